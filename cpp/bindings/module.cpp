@@ -1,0 +1,426 @@
+// Python bindings: the engine as the module `neuroceril_cpp`.
+//
+// Names of activations, kinds, rules and representations are plain strings so that
+// Python code reads like a model description; bad names raise ValueError listing the
+// valid ones. Region states are returned as numpy views of the engine's storage.
+#include "neuroceril/network.hpp"
+
+#include <pybind11/numpy.h>
+#include <pybind11/pybind11.h>
+#include <pybind11/stl.h>
+
+#include <map>
+
+namespace py = pybind11;
+using namespace nc;
+
+namespace {
+
+template <class E>
+E parse_enum(const std::string& what, const std::string& name, const std::map<std::string, E>& table) {
+    auto it = table.find(name);
+    if (it != table.end()) return it->second;
+    std::string valid;
+    for (const auto& kv : table) valid += (valid.empty() ? "" : ", ") + kv.first;
+    throw ValueError("unknown " + what + " '" + name + "'; expected one of: " + valid);
+}
+
+template <class E>
+std::string enum_name(E value, const std::map<std::string, E>& table) {
+    for (const auto& kv : table)
+        if (kv.second == value) return kv.first;
+    return "?";
+}
+
+const std::map<std::string, Activation> kActivations = {
+    {"sign", Activation::Sign}, {"heaviside", Activation::Heaviside}, {"tanh", Activation::Tanh}};
+const std::map<std::string, CodeKind> kCodes = {{"random", CodeKind::Random}, {"hadamard", CodeKind::Hadamard}};
+const std::map<std::string, ConnKind> kKinds = {
+    {"hetero", ConnKind::Hetero}, {"auto", ConnKind::Auto}, {"compare", ConnKind::Compare}};
+const std::map<std::string, Rule> kRules = {{"store_erase", Rule::StoreErase}, {"hebbian", Rule::Hebbian}};
+const std::map<std::string, Representation> kReps = {
+    {"dense", Representation::Dense}, {"lowrank", Representation::LowRank}, {"auto", Representation::Auto}};
+const std::map<std::string, GateKind> kGates = {
+    {"learn", GateKind::Learn},   {"stash", GateKind::Stash},       {"activate", GateKind::Activate},
+    {"noise", GateKind::Noise},   {"bias", GateKind::Bias},         {"read", GateKind::Read},
+    {"converge", GateKind::Converge}, {"print", GateKind::Print},   {"halt", GateKind::Halt}};
+const std::map<std::string, StopReason> kReasons = {
+    {"halted", StopReason::Halted}, {"max_steps", StopReason::MaxSteps},
+    {"input_exhausted", StopReason::InputExhausted}};
+
+using FArray = py::array_t<float, py::array::c_style | py::array::forcecast>;
+
+// A 1-D float32 array from Python, checked for shape; values are copied into a Vec.
+Vec to_vec(const FArray& a, Eigen::Index n, const std::string& what) {
+    if (a.ndim() != 1) throw ShapeError(what + " must be a 1-D array, got " + std::to_string(a.ndim()) + " dimensions");
+    check_size(a.shape(0), n, what);
+    Vec v = Eigen::Map<const Vec>(a.data(), a.shape(0));
+    check_finite(v, what);
+    return v;
+}
+
+// Rows of a 2-D array as the columns of a matrix (patterns are rows in numpy).
+Mat rows_to_cols(const FArray& a, Eigen::Index n, const std::string& what) {
+    if (a.ndim() != 2) throw ShapeError(what + " must be a 2-D array (patterns x units)");
+    check_size(a.shape(1), n, what + " (units per pattern)");
+    using RowMat = Eigen::Matrix<float, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor>;
+    Eigen::Map<const RowMat> m(a.data(), a.shape(0), a.shape(1));
+    return m.transpose();
+}
+
+py::array view(const Vec& v, py::handle owner, bool writable) {
+    py::array a(py::dtype::of<float>(), {v.size()}, {static_cast<py::ssize_t>(sizeof(float))}, v.data(), owner);
+    if (!writable) py::detail::array_proxy(a.ptr())->flags &= ~py::detail::npy_api::NPY_ARRAY_WRITEABLE_;
+    return a;
+}
+
+py::array to_numpy(const Vec& v) {
+    py::array_t<float> a(v.size());
+    std::copy(v.data(), v.data() + v.size(), a.mutable_data());
+    return std::move(a);
+}
+
+py::array to_numpy(const Mat& m) {
+    py::array_t<float> a({m.rows(), m.cols()});
+    auto r = a.mutable_unchecked<2>();
+    for (Eigen::Index i = 0; i < m.rows(); ++i)
+        for (Eigen::Index j = 0; j < m.cols(); ++j) r(i, j) = m(i, j);
+    return std::move(a);
+}
+
+// Masks given by name of a context region; "" or None means no mask.
+struct Masks {
+    Mask s, t;
+    Mask* src = nullptr;
+    Mask* tgt = nullptr;
+    Masks(Network& net, const std::optional<std::string>& src_ctx, const std::optional<std::string>& tgt_ctx) {
+        if (src_ctx && !src_ctx->empty()) {
+            s = Mask::from_state(net.region(*src_ctx).output());
+            src = &s;
+        }
+        if (tgt_ctx && !tgt_ctx->empty()) {
+            t = Mask::from_state(net.region(*tgt_ctx).output());
+            tgt = &t;
+        }
+    }
+};
+
+py::dict connection_stats(const Connection& c) {
+    py::dict d;
+    d["activations"] = c.stats().activations;
+    d["learnings"] = c.stats().learnings;
+    d["patterns"] = c.stats().patterns;
+    if (c.kind() != ConnKind::Compare) {
+        d["rank"] = c.weights().rank();
+        d["bytes"] = c.weights().bytes();
+        d["representation"] = c.weights().is_dense() ? "dense" : "lowrank";
+    }
+    return d;
+}
+
+std::vector<int> gate_ids(Network& net, const py::iterable& gates) {
+    std::vector<int> ids;
+    for (py::handle h : gates) {
+        if (py::isinstance<py::str>(h)) {
+            ids.push_back(net.gate_index(h.cast<std::string>()));
+        } else {
+            const int i = h.cast<int>();
+            if (i < 0 || i >= net.num_gates()) throw UnknownName("no gate with index " + std::to_string(i));
+            ids.push_back(i);
+        }
+    }
+    return ids;
+}
+
+py::list outputs_list(const std::vector<Output>& outs) {
+    py::list l;
+    for (const auto& o : outs) l.append(py::make_tuple(o.t, o.symbol, o.similarity));
+    return l;
+}
+
+}  // namespace
+
+PYBIND11_MODULE(neuroceril_cpp, m) {
+    m.doc() = "NeuroCERIL's attractor-network engine: regions, gated connections, one-step learning.";
+
+    // Base first: pybind11 tries the most recently registered translator first.
+    static py::exception<Error> engine_error(m, "EngineError", PyExc_RuntimeError);
+    static py::exception<UnknownName> unknown(m, "UnknownNameError", PyExc_KeyError);
+    static py::exception<ShapeError> shape(m, "ShapeError", PyExc_ValueError);
+    static py::exception<nc::ValueError> value(m, "EngineValueError", PyExc_ValueError);
+    py::register_exception_translator([](std::exception_ptr p) {
+        try {
+            if (p) std::rethrow_exception(p);
+        } catch (const UnknownName& e) {
+            py::set_error(unknown, e.what());
+        } catch (const ShapeError& e) {
+            py::set_error(shape, e.what());
+        } catch (const nc::ValueError& e) {
+            py::set_error(value, e.what());
+        } catch (const Error& e) {
+            py::set_error(engine_error, e.what());
+        }
+    });
+
+    py::class_<Region>(m, "Region", "A population of units with a code book; owned by its Network.")
+        .def_property_readonly("name", &Region::name)
+        .def_property_readonly("size", &Region::size)
+        .def_property_readonly("activation", [](const Region& r) { return enum_name(r.activation(), kActivations); })
+        .def_property_readonly("input", [](py::object self) { return view(self.cast<Region&>().input(), self, false); },
+                               "Read-only view of the input accumulated for the next cycle; add to it with drive().")
+        .def_property_readonly("output", [](py::object self) { return view(self.cast<Region&>().output(), self, false); },
+                               "Read-only view of the current state; use set_output to change it.")
+        .def_property_readonly("stash", [](py::object self) { return view(self.cast<Region&>().stash(), self, false); })
+        .def("set_output", [](Region& r, const FArray& a) { r.set_output(to_vec(a, r.size(), "output of '" + r.name() + "'")); })
+        .def("set_stash", [](Region& r, const FArray& a) { r.set_stash(to_vec(a, r.size(), "stash of '" + r.name() + "'")); })
+        .def("drive", [](Region& r, const FArray& a) { r.drive(to_vec(a, r.size(), "input to '" + r.name() + "'")); },
+             "Adds to the input of every unit (they take f(input) at the next cycle).")
+        .def("cycle", &Region::cycle, "Moves input through the activation into the output.")
+        .def("encode", [](const Region& r, const std::string& s) { return to_numpy(Vec(r.codebook().pattern(s))); })
+        .def("decode", [](const Region& r, const FArray& a) {
+                 auto [i, sim] = r.codebook().decode(to_vec(a, r.size(), "state to decode"));
+                 return py::make_tuple(i >= 0 ? py::object(py::str(r.codebook().symbol(i))) : py::object(py::none()), sim);
+             }, "Nearest symbol and its cosine similarity (None, 0.0) for an empty code book.")
+        .def("decode_output", [](const Region& r) {
+                 auto [i, sim] = r.codebook().decode(r.output());
+                 return py::make_tuple(i >= 0 ? py::object(py::str(r.codebook().symbol(i))) : py::object(py::none()), sim);
+             })
+        .def("has_symbol", [](const Region& r, const std::string& s) { return r.codebook().contains(s); })
+        .def_property_readonly("symbols", [](const Region& r) { return r.codebook().symbols(); });
+
+    py::class_<Connection>(m, "Connection", "A learned pathway between regions; owned by its Network.")
+        .def_property_readonly("name", &Connection::name)
+        .def_property_readonly("kind", [](const Connection& c) { return enum_name(c.kind(), kKinds); })
+        .def_property_readonly("target", [](const Connection& c) { return c.target().name(); })
+        .def_property_readonly("sources", [](const Connection& c) {
+            std::vector<std::string> s;
+            for (auto* r : c.sources()) s.push_back(r->name());
+            return s;
+        })
+        .def_property_readonly("representation", [](const Connection& c) -> std::string {
+            if (c.kind() == ConnKind::Compare) return "compare";
+            return c.weights().is_dense() ? "dense" : "lowrank";
+        })
+        .def_property_readonly("rank", [](const Connection& c) { return c.kind() == ConnKind::Compare ? 1 : c.weights().rank(); })
+        .def_property_readonly("bytes", [](const Connection& c) -> std::size_t {
+            return c.kind() == ConnKind::Compare ? c.source_size() * sizeof(float) : c.weights().bytes();
+        })
+        .def_property_readonly("stats", &connection_stats)
+        .def("weights", [](const Connection& c) {
+                 if (c.kind() == ConnKind::Compare) throw ValueError("a compare connection has no weight matrix");
+                 return to_numpy(c.weights().to_dense());
+             }, "The full weight matrix (target x source), materialised: for tests and small regions.")
+        .def("densify", [](Connection& c) {
+                 if (c.kind() != ConnKind::Compare) c.weights().densify();
+             })
+        .def("pattern_id", [](const Connection& c, const FArray& a) { return c.pattern_id(to_vec(a, c.source_size(), "pattern")); });
+
+    py::class_<Network>(m, "Network", "Regions, connections and gates, stepped in timesteps.")
+        .def(py::init<uint64_t>(), py::arg("seed") = 0)
+        .def_readwrite("converge_iters", &Network::converge_iters)
+        .def_readwrite("record_events", &Network::record_events)
+        .def("add_region", [](Network& n, const std::string& name, int size, const std::string& activation, double lam,
+                              double threshold, double pad, double gain, const std::string& code) -> Region& {
+                 RegionSpec s;
+                 s.name = name;
+                 s.size = size;
+                 s.activation = parse_enum("activation", activation, kActivations);
+                 s.lambda = lam;
+                 s.threshold = threshold;
+                 s.pad = pad;
+                 s.gain = gain;
+                 s.code = parse_enum("code book kind", code, kCodes);
+                 return n.region(n.add_region(s));
+             }, py::arg("name"), py::arg("size"), py::arg("activation") = "sign", py::arg("lam") = 0.1,
+             py::arg("threshold") = 0.5, py::arg("pad") = 0.9999, py::arg("gain") = 1.0, py::arg("code") = "random",
+             py::return_value_policy::reference_internal)
+        .def("add_connection", [](Network& n, const std::string& name, py::object sources, const std::string& target,
+                                  const std::string& kind, const std::string& rule, const std::string& representation,
+                                  double decay, double rate, const std::string& t, const std::string& f, bool record) -> Connection& {
+                 ConnectionSpec s;
+                 s.name = name;
+                 if (py::isinstance<py::str>(sources)) {
+                     s.sources.push_back(sources.cast<std::string>());
+                 } else {
+                     for (py::handle h : sources) s.sources.push_back(h.cast<std::string>());
+                 }
+                 s.target = target;
+                 s.kind = parse_enum("connection kind", kind, kKinds);
+                 s.rule = parse_enum("learning rule", rule, kRules);
+                 s.representation = parse_enum("representation", representation, kReps);
+                 s.decay = decay;
+                 s.rate = rate;
+                 s.true_symbol = t;
+                 s.false_symbol = f;
+                 s.record = record;
+                 return n.connection(n.add_connection(s));
+             }, py::arg("name"), py::arg("sources"), py::arg("target"), py::arg("kind") = "hetero",
+             py::arg("rule") = "store_erase", py::arg("representation") = "auto", py::arg("decay") = 0.0,
+             py::arg("rate") = 1.0, py::arg("true_symbol") = "true", py::arg("false_symbol") = "false",
+             py::arg("record") = true, py::return_value_policy::reference_internal)
+        .def("add_gate", [](Network& n, const std::string& name, const std::string& kind, const std::string& connection,
+                            const std::string& region, const std::string& src_context, const std::string& tgt_context,
+                            bool src_stash, bool tgt_stash, const std::string& symbol, bool always_open) {
+                 GateSpec g;
+                 g.name = name;
+                 g.kind = parse_enum("gate kind", kind, kGates);
+                 g.connection = connection;
+                 g.region = region;
+                 g.src_context = src_context;
+                 g.tgt_context = tgt_context;
+                 g.src_stash = src_stash;
+                 g.tgt_stash = tgt_stash;
+                 g.symbol = symbol;
+                 g.always_open = always_open;
+                 return n.add_gate(g);
+             }, py::arg("name"), py::arg("kind"), py::arg("connection") = "", py::arg("region") = "",
+             py::arg("src_context") = "", py::arg("tgt_context") = "", py::arg("src_stash") = false,
+             py::arg("tgt_stash") = false, py::arg("symbol") = "", py::arg("always_open") = false)
+        .def("set_controller", &Network::set_controller, py::arg("gate_region"), py::arg("readout"))
+        .def("region", py::overload_cast<const std::string&>(&Network::region), py::return_value_policy::reference_internal)
+        .def("connection", py::overload_cast<const std::string&>(&Network::connection),
+             py::return_value_policy::reference_internal)
+        .def_property_readonly("regions", [](Network& n) {
+            std::vector<std::string> v;
+            for (int i = 0; i < n.num_regions(); ++i) v.push_back(n.region(i).name());
+            return v;
+        })
+        .def_property_readonly("connections", [](Network& n) {
+            std::vector<std::string> v;
+            for (int i = 0; i < n.num_connections(); ++i) v.push_back(n.connection(i).name());
+            return v;
+        })
+        .def_property_readonly("gates", [](Network& n) {
+            std::vector<std::string> v;
+            for (int i = 0; i < n.num_gates(); ++i) v.push_back(n.gate(i).spec.name);
+            return v;
+        })
+        .def("add_symbol", [](Network& n, const std::string& region, const std::string& s, std::optional<FArray> pattern) {
+                 Region& r = n.region(region);
+                 if (pattern) return r.codebook().add(s, to_vec(*pattern, r.size(), "pattern for '" + s + "'"));
+                 return r.codebook().add(s, n.rng());
+             }, py::arg("region"), py::arg("symbol"), py::arg("pattern") = py::none(),
+             "Adds a symbol to a region's code book (a fresh pattern unless one is given); returns its index.")
+        .def("pattern", [](Network& n, const std::string& region) {
+                 Region& r = n.region(region);
+                 const RegionSpec& s = r.spec();
+                 return to_numpy(n.rng().pattern(r.size(), s.activation, s.lambda, s.pad));
+             }, "A fresh random pattern for the region, from the network's seeded generator.")
+        .def("activate", [](Network& n, const std::string& c, std::optional<std::string> sc, std::optional<std::string> tc) {
+                 Masks m(n, sc, tc);
+                 n.connection(c).activate(m.src, m.tgt);
+             }, py::arg("connection"), py::arg("src_context") = py::none(), py::arg("tgt_context") = py::none())
+        .def("compute", [](Network& n, const std::string& c, std::optional<std::string> sc, std::optional<std::string> tc) {
+                 Masks m(n, sc, tc);
+                 return to_numpy(n.connection(c).compute(m.src, m.tgt));
+             }, py::arg("connection"), py::arg("src_context") = py::none(), py::arg("tgt_context") = py::none(),
+             "The input the connection would give its target now (nothing is changed).")
+        .def("learn", [](Network& n, const std::string& c, std::optional<std::string> sc, std::optional<std::string> tc,
+                         bool ss, bool ts) {
+                 Masks m(n, sc, tc);
+                 auto [id, fresh] = n.connection(c).learn(m.src, m.tgt, ss, ts);
+                 return py::make_tuple(id, fresh);
+             }, py::arg("connection"), py::arg("src_context") = py::none(), py::arg("tgt_context") = py::none(),
+             py::arg("src_stash") = false, py::arg("tgt_stash") = false)
+        .def("flash", [](Network& n, const std::string& c, const FArray& X, const FArray& Y) {
+                 Connection& conn = n.connection(c);
+                 Mat Xm = rows_to_cols(X, conn.source_size(), "flash sources of '" + c + "'");
+                 Mat Ym = rows_to_cols(Y, conn.target().size(), "flash targets of '" + c + "'");
+                 py::gil_scoped_release release;
+                 conn.flash(Xm, Ym);
+             }, py::arg("connection"), py::arg("sources"), py::arg("targets"),
+             "Learns many pairs at once: row p of sources maps to row p of targets.")
+        .def("converge", [](Network& n, const std::string& c, std::optional<int> max_iters) {
+                 Connection& conn = n.connection(c);
+                 const int it = max_iters ? *max_iters : n.converge_iters;
+                 py::gil_scoped_release release;
+                 return conn.converge(it);
+             }, py::arg("connection"), py::arg("max_iters") = py::none())
+        .def("cycle", [](Network& n) {
+                 for (int i = 0; i < n.num_regions(); ++i) n.region(i).cycle();
+             }, "Cycles every region.")
+        .def("noise", [](Network& n, const std::string& region) {
+                 Region& r = n.region(region);
+                 const RegionSpec& s = r.spec();
+                 r.clamp(r.target_preactivation(n.rng().pattern(r.size(), s.activation, s.lambda, s.pad)));
+             })
+        .def("controller_gates", [](Network& n) {
+                 std::vector<std::string> v;
+                 for (int i : n.controller_gates()) v.push_back(n.gate(i).spec.name);
+                 return v;
+             })
+        .def("step", [](Network& n, std::optional<py::iterable> open) {
+                 if (open) {
+                     std::vector<int> ids = gate_ids(n, *open);
+                     return n.step(&ids);
+                 }
+                 return n.step(nullptr);
+             }, py::arg("open") = py::none(), "One timestep; returns True if a halt gate fired.")
+        .def("take_printed", [](Network& n) { return outputs_list(n.take_printed()); })
+        .def("run", [](Network& n, long long max_steps, std::vector<std::string> inputs, long long chunk) {
+                 if (max_steps < 0) throw ValueError("max_steps must be non-negative");
+                 if (chunk <= 0) throw ValueError("chunk must be positive");
+                 std::vector<Output> outs;
+                 std::size_t next = 0;
+                 long long steps = 0;
+                 StopReason reason = StopReason::MaxSteps;
+                 while (steps < max_steps) {
+                     RunResult r;
+                     {
+                         py::gil_scoped_release release;
+                         r = n.run_from(std::min(chunk, max_steps - steps), inputs, next);
+                     }
+                     steps += r.steps;
+                     outs.insert(outs.end(), r.outputs.begin(), r.outputs.end());
+                     reason = r.reason;
+                     if (reason != StopReason::MaxSteps) break;
+                     if (PyErr_CheckSignals() != 0) throw py::error_already_set();
+                 }
+                 py::dict d;
+                 d["steps"] = steps;
+                 d["reason"] = enum_name(reason, kReasons);
+                 d["outputs"] = outputs_list(outs);
+                 d["inputs_used"] = next;
+                 return d;
+             }, py::arg("max_steps"), py::arg("inputs") = std::vector<std::string>{}, py::arg("chunk") = 20000,
+             "Steps under the controller until a halt gate, max_steps, or a read with no input left.")
+        .def_property_readonly("time", &Network::time)
+        .def("reset_counts", &Network::reset_counts)
+        .def("stats", [](Network& n) {
+            py::dict gates, conns;
+            for (int i = 0; i < n.num_gates(); ++i) gates[py::str(n.gate(i).spec.name)] = n.gate_counts()[i];
+            for (int i = 0; i < n.num_connections(); ++i)
+                conns[py::str(n.connection(i).name())] = connection_stats(n.connection(i));
+            py::dict d;
+            d["time"] = n.time();
+            d["gates"] = gates;
+            d["connections"] = conns;
+            return d;
+        })
+        .def("events", [](Network& n) {
+            const auto& ev = n.events();
+            const auto count = static_cast<py::ssize_t>(ev.size());
+            py::array_t<long long> t(count);
+            py::array_t<int> kind(count), conn(count), pat(count), detail(count);
+            auto pt = t.mutable_unchecked<1>();
+            auto pk = kind.mutable_unchecked<1>();
+            auto pc = conn.mutable_unchecked<1>();
+            auto pp = pat.mutable_unchecked<1>();
+            auto pd = detail.mutable_unchecked<1>();
+            for (py::ssize_t i = 0; i < count; ++i) {
+                pt(i) = ev[i].t;
+                pk(i) = static_cast<int>(ev[i].kind);
+                pc(i) = ev[i].connection;
+                pp(i) = ev[i].pattern;
+                pd(i) = ev[i].detail;
+            }
+            py::dict d;
+            d["t"] = t;
+            d["kind"] = kind;
+            d["connection"] = conn;
+            d["pattern"] = pat;
+            d["detail"] = detail;
+            return d;
+        }, "Learning (kind 0) and retrieval (kind 1) events as numpy arrays.")
+        .def("clear_events", &Network::clear_events);
+}

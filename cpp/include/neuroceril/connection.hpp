@@ -1,0 +1,96 @@
+// Connections: learned pathways from one or more source regions into a target region.
+#pragma once
+
+#include "neuroceril/region.hpp"
+#include "neuroceril/weights.hpp"
+
+#include <optional>
+#include <string>
+#include <unordered_map>
+#include <vector>
+
+namespace nc {
+
+// Hetero: maps source patterns to target patterns (stack pushes and pops are hetero
+// connections of a stack region onto itself). Auto: a region onto itself without
+// self-connections; its learned patterns are attractors reached by converge.
+// Compare: one-shot memory of the last source pattern; activating it drives the
+// target to `true_symbol` when the source equals that pattern, else `false_symbol`.
+enum class ConnKind { Hetero, Auto, Compare };
+
+// StoreErase: normalised delta rule, W += (t - W x) x^T / |x|^2; the presented input
+// maps to t afterwards, whatever it mapped to before. Hebbian: W += rate * t x^T / |x|^2.
+enum class Rule { StoreErase, Hebbian };
+
+struct ConnectionSpec {
+    std::string name;
+    std::vector<std::string> sources;
+    std::string target;
+    ConnKind kind = ConnKind::Hetero;
+    Rule rule = Rule::StoreErase;
+    Representation representation = Representation::Auto;
+    double decay = 0.0;          // fraction of every weight forgotten at each learning event
+    double rate = 1.0;           // Hebbian learning rate
+    std::string true_symbol = "true", false_symbol = "false";  // Compare targets
+    bool record = true;          // keep per-pattern learning and retrieval events
+};
+
+// What the engine counts for each connection.
+struct ConnectionStats {
+    long long activations = 0;
+    long long learnings = 0;
+    long long patterns = 0;  // distinct source patterns learned
+};
+
+class Connection {
+public:
+    Connection(const ConnectionSpec& spec, std::vector<Region*> sources, Region* target);
+    Connection(const Connection&) = delete;
+    Connection& operator=(const Connection&) = delete;
+
+    const ConnectionSpec& spec() const { return spec_; }
+    const std::string& name() const { return spec_.name; }
+    ConnKind kind() const { return spec_.kind; }
+    Region& target() const { return *target_; }
+    const std::vector<Region*>& sources() const { return sources_; }
+    int source_size() const { return source_size_; }
+    const Weights& weights() const { return *weights_; }
+    Weights& weights() { return *weights_; }
+    const ConnectionStats& stats() const { return stats_; }
+
+    // The input this connection would give its target for the current source state.
+    Vec compute(const Mask* src_mask, const Mask* tgt_mask, bool from_stash = false) const;
+    // Adds that input to the target (restricted to tgt_mask's units).
+    void activate(const Mask* src_mask, const Mask* tgt_mask);
+    // One learning event: maps the (masked) source state to the target's output (or
+    // stash). Returns the learned pattern's id and whether it is new.
+    std::pair<int, bool> learn(const Mask* src_mask, const Mask* tgt_mask, bool src_stash,
+                               bool tgt_stash);
+    // Learns explicit pairs: the columns of X (source) map to the columns of Y (target
+    // patterns). StoreErase uses the batch (least-squares) form, which equals the
+    // sequential rule when the X columns are orthogonal and stores every pair exactly
+    // when they are independent; a repeated column keeps its last target.
+    void flash(const Mat& X, const Mat& Y);
+    // Iterates an Auto connection from the target's output until the state is a fixed
+    // point or max_iters; returns the iterations used.
+    int converge(int max_iters);
+    // Id of a learned source pattern, or -1.
+    int pattern_id(const VecRef& x) const;
+
+private:
+    Vec source_state(const Mask* src_mask, bool from_stash) const;
+    std::pair<int, bool> note_pattern(const VecRef& x);
+
+    ConnectionSpec spec_;
+    std::vector<Region*> sources_;
+    Region* target_;
+    int source_size_ = 0;
+    std::optional<Weights> weights_;
+    ConnectionStats stats_;
+    std::unordered_map<uint64_t, int> ids_;
+    // Compare
+    Vec stored_;
+    float stored_norm2_ = 0.0f;
+};
+
+}  // namespace nc

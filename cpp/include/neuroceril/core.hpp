@@ -1,0 +1,70 @@
+// Plain value types shared by the engine: vectors, errors and ternary bit patterns.
+#pragma once
+
+#include <Eigen/Dense>
+
+#include <cstdint>
+#include <stdexcept>
+#include <string>
+#include <vector>
+
+namespace nc {
+
+using Vec = Eigen::VectorXf;
+using Mat = Eigen::MatrixXf;
+using VecRef = Eigen::Ref<const Vec>;
+
+// Every error the engine raises derives from Error, so the bindings can map the
+// three families to KeyError / ValueError / RuntimeError without a catch-all that
+// would hide bugs.
+struct Error : std::runtime_error {
+    using std::runtime_error::runtime_error;
+};
+// A region, connection, gate or symbol name that does not exist.
+struct UnknownName : Error {
+    using Error::Error;
+};
+// A vector or matrix whose shape does not match the region it is meant for.
+struct ShapeError : Error {
+    using Error::Error;
+};
+// A value the engine cannot accept (NaN, a non-bipolar state for a sign region, ...).
+struct ValueError : Error {
+    using Error::Error;
+};
+
+// A pattern whose entries are -1, 0 or +1, packed as two bit planes. Discrete
+// regions only ever hold such patterns, and packing them turns the K dot products
+// of a low-rank activation into popcounts: 64 units per instruction instead of one.
+struct Bits {
+    int n = 0;
+    std::vector<uint64_t> nz;   // bit set where the entry is non-zero
+    std::vector<uint64_t> neg;  // bit set where the entry is -1
+
+    int words() const { return static_cast<int>(nz.size()); }
+    bool operator==(const Bits& o) const { return n == o.n && nz == o.nz && neg == o.neg; }
+};
+
+// Packs x; throws ValueError if an entry is not -1, 0 or +1.
+Bits pack(const VecRef& x);
+// Packs x where every entry is known to be -1, 0 or +1 (no check).
+void pack_unchecked(const VecRef& x, Bits& out);
+// Is every entry of x exactly -1, 0 or +1?
+bool is_ternary(const VecRef& x);
+// sum_i a_i * b_i for two packed patterns of the same length.
+int dot(const Bits& a, const Bits& b);
+// Same, with a's planes given as raw word pointers (columns stored contiguously).
+int dot(const uint64_t* a_nz, const uint64_t* a_neg, const Bits& b);
+// Number of non-zero entries.
+int count_nonzero(const Bits& a);
+// A 64-bit fingerprint of the sign pattern of x (its ternary image); equal patterns
+// give equal hashes, so it names stored memories without keeping copies of them.
+uint64_t hash_bits(const Bits& b);
+uint64_t hash_pattern(const VecRef& x);
+
+// Throws ValueError naming `what` if x holds a NaN or an infinity.
+void check_finite(const VecRef& x, const std::string& what);
+// Throws ShapeError naming `what` if x.size() != n.
+void check_size(Eigen::Index size, Eigen::Index n, const std::string& what);
+
+}  // namespace nc

@@ -1,0 +1,138 @@
+// The network: regions, connections and gates, stepped one timestep at a time.
+#pragma once
+
+#include "neuroceril/connection.hpp"
+#include "neuroceril/region.hpp"
+
+#include <memory>
+#include <string>
+#include <unordered_map>
+#include <utility>
+#include <vector>
+
+namespace nc {
+
+// What a gate does when it is open. A timestep runs the open gates in this order
+// (the canonical order), then cycles every region:
+//   Learn, Stash, Activate, Noise, Bias, Read  -- read the state at the step's start
+//   (cycle all regions)
+//   Converge, Print, Halt                       -- act on the new state
+enum class GateKind { Learn, Stash, Activate, Noise, Bias, Read, Converge, Print, Halt };
+
+struct GateSpec {
+    std::string name;
+    GateKind kind = GateKind::Activate;
+    std::string connection;   // Learn, Activate, Converge
+    std::string region;       // Stash, Noise, Bias, Read, Print
+    std::string src_context;  // context region masking the source (optional)
+    std::string tgt_context;  // context region masking the target (optional)
+    bool src_stash = false;   // Learn: take the source from its stash
+    bool tgt_stash = false;   // Learn: take the target from its stash
+    std::string symbol;       // Bias: the symbol whose pattern drives the region
+    bool always_open = false; // open every timestep whatever the controller says
+};
+
+struct Gate {
+    GateSpec spec;
+    GateKind kind;
+    int connection = -1, region = -1, src_ctx = -1, tgt_ctx = -1, symbol = -1;
+};
+
+// One recorded event: a learning event or an attractor retrieval.
+enum class EventKind { Learn = 0, Retrieve = 1 };
+struct Event {
+    long long t;
+    EventKind kind;
+    int connection;
+    int pattern;   // id within the connection; -1 if the state is no stored pattern
+    int detail;    // Learn: 1 if the pattern is new; Retrieve: converge iterations
+};
+
+struct Output {
+    long long t;
+    std::string symbol;
+    float similarity;
+    int region;
+};
+
+enum class StopReason { Halted, MaxSteps, InputExhausted };
+
+struct RunResult {
+    long long steps = 0;
+    StopReason reason = StopReason::MaxSteps;
+    std::vector<Output> outputs;
+};
+
+class Network {
+public:
+    explicit Network(uint64_t seed = 0);
+    Network(const Network&) = delete;
+    Network& operator=(const Network&) = delete;
+    Network(Network&&) = default;
+    Network& operator=(Network&&) = default;
+
+    int add_region(const RegionSpec& spec);
+    int add_connection(const ConnectionSpec& spec);
+    int add_gate(const GateSpec& spec);
+    // The gate region's units, one per gate (unit i <-> gate i), are driven by the given
+    // connections from controller regions at the start of each step; a unit above zero
+    // opens its gate.
+    void set_controller(const std::string& gate_region, const std::vector<std::string>& readout);
+
+    Region& region(const std::string& name);
+    Region& region(int i) { return *regions_.at(i); }
+    Connection& connection(const std::string& name);
+    Connection& connection(int i) { return *connections_.at(i); }
+    int region_index(const std::string& name) const;
+    int connection_index(const std::string& name) const;
+    int gate_index(const std::string& name) const;
+    int num_regions() const { return static_cast<int>(regions_.size()); }
+    int num_connections() const { return static_cast<int>(connections_.size()); }
+    int num_gates() const { return static_cast<int>(gates_.size()); }
+    const Gate& gate(int i) const { return gates_.at(i); }
+
+    Rng& rng() { return rng_; }
+    int converge_iters = 50;
+    bool record_events = true;
+
+    // The gates the controller opens for the current state (always-open ones included).
+    std::vector<int> controller_gates();
+    // One timestep with the given open gates (the controller's if null). Returns true
+    // if a Halt gate fired.
+    bool step(const std::vector<int>* open = nullptr);
+    // Steps until a Halt gate, max_steps, or a Read gate finding no input left. Inputs
+    // feed Read gates in order; Print gates append to the outputs.
+    RunResult run(long long max_steps, const std::vector<std::string>& inputs = {});
+    // Same, continuing from a position in `inputs` (used to run in chunks).
+    RunResult run_from(long long max_steps, const std::vector<std::string>& inputs, std::size_t& next_input);
+
+    long long time() const { return t_; }
+    const std::vector<long long>& gate_counts() const { return gate_counts_; }
+    const std::vector<Event>& events() const { return events_; }
+    void clear_events() { events_.clear(); }
+    void reset_counts();
+    // Symbols printed outside run() (by step()), oldest first; taking them clears the list.
+    std::vector<Output> take_printed() { return std::exchange(printed_, {}); }
+
+private:
+    Mask* context(int region, Mask& storage);
+
+    Rng rng_;
+    long long t_ = 0;
+    std::vector<std::unique_ptr<Region>> regions_;
+    std::vector<std::unique_ptr<Connection>> connections_;
+    std::vector<Gate> gates_;
+    std::unordered_map<std::string, int> region_of_, conn_of_, gate_of_;
+    int gate_region_ = -1;
+    std::vector<int> readout_;
+    std::vector<long long> gate_counts_;
+    std::vector<Event> events_;
+    // Run-time I/O, valid during run_from.
+    const std::vector<std::string>* inputs_ = nullptr;
+    std::size_t* next_input_ = nullptr;
+    std::vector<Output> printed_;
+    std::vector<Output>* outputs_ = nullptr;  // null: print into printed_
+    bool input_exhausted_ = false;
+};
+
+}  // namespace nc

@@ -1,0 +1,85 @@
+// Weight matrices built from one-step updates, stored densely or as a sum of rank-one
+// terms, with identical results up to float rounding.
+#pragma once
+
+#include "neuroceril/core.hpp"
+
+#include <memory>
+#include <unordered_map>
+#include <vector>
+
+namespace nc {
+
+// Dense: a rows x cols float matrix. LowRank: W = sum_k u_k v_k^T, with each v_k a
+// packed ternary source pattern and each u_k a float column on the target units it
+// may change; cost and memory grow with (rows + cols/32) x (stored patterns) instead
+// of rows x cols. Auto: low-rank while that is smaller, dense once it is not.
+enum class Representation { Dense, LowRank, Auto };
+
+// A set of units (the non-zero entries of a context region's output).
+struct Mask {
+    int n = 0;
+    std::vector<int> idx;
+    Vec dense;         // 0/1 indicator, n entries
+    uint64_t key = 0;  // identifies the set, so updates under one context share a block
+
+    static Mask from_state(const VecRef& state);
+};
+
+class Weights {
+public:
+    Weights(int rows, int cols, Representation rep, bool zero_diagonal);
+    Weights(const Weights&) = delete;
+    Weights& operator=(const Weights&) = delete;
+    Weights(Weights&&) = default;
+    Weights& operator=(Weights&&) = default;
+
+    int rows() const { return rows_; }
+    int cols() const { return cols_; }
+    bool is_dense() const { return dense_; }
+    Representation requested() const { return requested_; }
+    // Stored rank-one terms (low-rank) or 0 (dense).
+    int rank() const;
+    std::size_t bytes() const;
+
+    // y += W x. `xb` is x packed, required when the representation is low-rank.
+    void apply(const VecRef& x, const Bits* xb, Vec& y) const;
+    // W += u x^T, where u is zero outside `tgt` (all rows if null). Terms with the same
+    // source pattern and target set are merged, so re-learning an input does not grow W.
+    void add_outer(const VecRef& u, const Mask* tgt, const VecRef& x, const Bits* xb);
+    // W += sum_p U_p X_p^T (a batch of rank-one terms, e.g. the flash form of the rule).
+    void add_batch(const Mat& U, const Mat& X);
+    // Multiplies every weight by factor (weight decay), lazily in O(1).
+    void scale(float factor);
+    // The full matrix (for tests and conversions).
+    Mat to_dense() const;
+    // Converts a low-rank store to dense storage (exact up to rounding).
+    void densify();
+
+private:
+    struct Block {
+        bool all_rows = true;
+        std::vector<int> rows;           // target support when !all_rows
+        uint64_t key = 0;
+        Mat U;                            // |support| x capacity
+        std::vector<uint64_t> vnz, vneg;  // packed v columns, words() per column
+        std::unordered_map<uint64_t, int> col_of;  // source hash -> column
+        int k = 0;
+    };
+
+    Block& block_for(const Mask* tgt);
+    void maybe_densify();
+    void add_dense(const VecRef& u, const Mask* tgt, const VecRef& x);
+
+    int rows_, cols_, words_;
+    Representation requested_;
+    bool zero_diag_;
+    bool dense_;
+    float scale_ = 1.0f;
+    Mat W_;                       // dense storage
+    std::vector<std::unique_ptr<Block>> blocks_;
+    std::unordered_map<uint64_t, int> block_of_;
+    Vec diag_;                    // low-rank + zero_diagonal: diag(sum u v^T), subtracted in apply
+};
+
+}  // namespace nc

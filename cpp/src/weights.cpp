@@ -1,0 +1,287 @@
+#include "neuroceril/weights.hpp"
+
+#include <algorithm>
+
+#ifdef _OPENMP
+#include <omp.h>
+#endif
+
+namespace nc {
+
+namespace {
+
+// Work below this many multiply-adds is not worth waking a second thread for.
+constexpr long long kParallelWork = 1LL << 18;
+
+int thread_count(long long work) {
+#ifdef _OPENMP
+    return work >= kParallelWork ? omp_get_max_threads() : 1;
+#else
+    (void)work;
+    return 1;
+#endif
+}
+
+// y += A z, splitting the rows of A across threads (Eigen's GEMV is single-threaded).
+template <class MatA>
+void gemv_add(const MatA& A, const Vec& z, Eigen::Ref<Vec> y) {
+    const Eigen::Index rows = A.rows();
+    const int threads = thread_count(static_cast<long long>(rows) * A.cols());
+    if (threads <= 1) {
+        y.noalias() += A * z;
+        return;
+    }
+#pragma omp parallel for num_threads(threads) schedule(static)
+    for (int t = 0; t < threads; ++t) {
+        const Eigen::Index r0 = rows * t / threads, r1 = rows * (t + 1) / threads;
+        y.segment(r0, r1 - r0).noalias() += A.middleRows(r0, r1 - r0) * z;
+    }
+}
+
+inline float unpack(const uint64_t* nz, const uint64_t* neg, int i) {
+    const uint64_t bit = 1ULL << (i & 63);
+    if (!(nz[i >> 6] & bit)) return 0.0f;
+    return (neg[i >> 6] & bit) ? -1.0f : 1.0f;
+}
+
+}  // namespace
+
+Mask Mask::from_state(const VecRef& state) {
+    Mask m;
+    m.n = static_cast<int>(state.size());
+    m.dense = Vec::Zero(m.n);
+    Bits b;
+    b.n = m.n;
+    b.nz.assign((m.n + 63) / 64, 0);
+    b.neg.assign(b.nz.size(), 0);
+    for (int i = 0; i < m.n; ++i) {
+        if (state[i] != 0.0f) {
+            m.idx.push_back(i);
+            m.dense[i] = 1.0f;
+            b.nz[i >> 6] |= 1ULL << (i & 63);
+        }
+    }
+    m.key = hash_bits(b);
+    return m;
+}
+
+Weights::Weights(int rows, int cols, Representation rep, bool zero_diagonal)
+    : rows_(rows), cols_(cols), words_((cols + 63) / 64), requested_(rep), zero_diag_(zero_diagonal) {
+    if (rows <= 0 || cols <= 0) throw ValueError("a weight matrix needs at least one row and column");
+    if (zero_diagonal && rows != cols) throw ShapeError("only a square matrix can exclude self-connections");
+    dense_ = rep == Representation::Dense;
+    if (dense_) {
+        W_ = Mat::Zero(rows, cols);
+    } else if (zero_diag_) {
+        diag_ = Vec::Zero(rows);
+    }
+}
+
+int Weights::rank() const {
+    if (dense_) return 0;
+    int k = 0;
+    for (const auto& b : blocks_) k += b->k;
+    return k;
+}
+
+std::size_t Weights::bytes() const {
+    if (dense_) return static_cast<std::size_t>(W_.size()) * sizeof(float);
+    std::size_t total = static_cast<std::size_t>(diag_.size()) * sizeof(float);
+    for (const auto& b : blocks_) {
+        total += static_cast<std::size_t>(b->U.size()) * sizeof(float);
+        total += (b->vnz.capacity() + b->vneg.capacity()) * sizeof(uint64_t);
+        total += b->rows.capacity() * sizeof(int);
+    }
+    return total;
+}
+
+void Weights::apply(const VecRef& x, const Bits* xb, Vec& y) const {
+    check_size(x.size(), cols_, "source pattern");
+    check_size(y.size(), rows_, "target vector");
+    if (dense_) {
+        // Context-masked sources leave most columns idle: touch only the live ones.
+        std::vector<int> live;
+        for (int j = 0; j < cols_; ++j)
+            if (x[j] != 0.0f) live.push_back(j);
+        if (static_cast<int>(live.size()) * 2 < cols_) {
+            for (int j : live) y.noalias() += (scale_ * x[j]) * W_.col(j);
+        } else {
+            Vec tmp = Vec::Zero(rows_);
+            gemv_add(W_, x, tmp);
+            y += scale_ * tmp;
+        }
+        return;
+    }
+    if (!xb) throw ValueError("low-rank weights need a packed source pattern");
+    for (const auto& bp : blocks_) {
+        const Block& b = *bp;
+        if (b.k == 0) continue;
+        Vec z(b.k);
+        const int threads = thread_count(static_cast<long long>(b.k) * words_ * 16);
+#pragma omp parallel for num_threads(threads) schedule(static)
+        for (int c = 0; c < b.k; ++c) {
+            const std::size_t off = static_cast<std::size_t>(c) * words_;
+            z[c] = scale_ * static_cast<float>(dot(&b.vnz[off], &b.vneg[off], *xb));
+        }
+        const auto U = b.U.leftCols(b.k);
+        if (b.all_rows) {
+            gemv_add(U, z, y);
+        } else {
+            Vec tmp = Vec::Zero(U.rows());
+            gemv_add(U, z, tmp);
+            for (std::size_t i = 0; i < b.rows.size(); ++i) y[b.rows[i]] += tmp[i];
+        }
+    }
+    if (zero_diag_) y.array() -= scale_ * diag_.array() * x.array();
+}
+
+Weights::Block& Weights::block_for(const Mask* tgt) {
+    const bool all = tgt == nullptr || static_cast<int>(tgt->idx.size()) == rows_;
+    const uint64_t key = all ? 0 : tgt->key;
+    auto it = block_of_.find(key);
+    if (it != block_of_.end()) return *blocks_[it->second];
+    auto b = std::make_unique<Block>();
+    b->all_rows = all;
+    b->key = key;
+    if (!all) b->rows = tgt->idx;
+    b->U = Mat(all ? rows_ : static_cast<int>(b->rows.size()), 0);
+    block_of_.emplace(key, static_cast<int>(blocks_.size()));
+    blocks_.push_back(std::move(b));
+    return *blocks_.back();
+}
+
+void Weights::add_dense(const VecRef& u, const Mask* tgt, const VecRef& x) {
+    const float inv = 1.0f / scale_;
+    for (int j = 0; j < cols_; ++j) {
+        const float xj = x[j];
+        if (xj == 0.0f) continue;
+        if (!tgt) {
+            W_.col(j) += (xj * inv) * u;
+        } else {
+            for (int i : tgt->idx) W_(i, j) += xj * inv * u[i];
+        }
+        if (zero_diag_) W_(j, j) = 0.0f;
+    }
+}
+
+void Weights::add_outer(const VecRef& u, const Mask* tgt, const VecRef& x, const Bits* xb) {
+    check_size(u.size(), rows_, "update column");
+    check_size(x.size(), cols_, "source pattern");
+    if (dense_) {
+        add_dense(u, tgt, x);
+        return;
+    }
+    if (!xb) throw ValueError("low-rank weights need a packed source pattern");
+    Block& b = block_for(tgt);
+    const float inv = 1.0f / scale_;
+    Vec ub(b.U.rows());
+    if (b.all_rows) {
+        ub = u * inv;
+    } else {
+        for (std::size_t i = 0; i < b.rows.size(); ++i) ub[i] = u[b.rows[i]] * inv;
+    }
+    const uint64_t h = hash_bits(*xb);
+    int col = -1;
+    auto it = b.col_of.find(h);
+    if (it != b.col_of.end()) {
+        const std::size_t off = static_cast<std::size_t>(it->second) * words_;
+        if (std::equal(xb->nz.begin(), xb->nz.end(), b.vnz.begin() + off) &&
+            std::equal(xb->neg.begin(), xb->neg.end(), b.vneg.begin() + off))
+            col = it->second;
+    }
+    if (col >= 0) {
+        b.U.col(col) += ub;
+    } else {
+        if (b.k == b.U.cols()) b.U.conservativeResize(Eigen::NoChange, std::max<Eigen::Index>(8, 2 * b.k));
+        col = b.k++;
+        b.U.col(col) = ub;
+        b.vnz.insert(b.vnz.end(), xb->nz.begin(), xb->nz.end());
+        b.vneg.insert(b.vneg.end(), xb->neg.begin(), xb->neg.end());
+        b.col_of[h] = col;
+    }
+    if (zero_diag_) {
+        if (b.all_rows) {
+            diag_.array() += ub.array() * x.array();
+        } else {
+            for (std::size_t i = 0; i < b.rows.size(); ++i) diag_[b.rows[i]] += ub[i] * x[b.rows[i]];
+        }
+    }
+    if (requested_ == Representation::Auto) maybe_densify();
+}
+
+void Weights::add_batch(const Mat& U, const Mat& X) {
+    check_size(U.rows(), rows_, "batch update rows");
+    check_size(X.rows(), cols_, "batch source rows");
+    check_size(U.cols(), X.cols(), "batch update columns");
+    if (dense_) {
+        W_.noalias() += (U / scale_) * X.transpose();
+        if (zero_diag_) W_.diagonal().setZero();
+        return;
+    }
+    Bits xb;
+    for (Eigen::Index p = 0; p < X.cols(); ++p) {
+        pack_unchecked(X.col(p), xb);
+        add_outer(U.col(p), nullptr, X.col(p), &xb);
+        if (dense_) {
+            // Auto switched representation mid-batch: finish densely.
+            const Eigen::Index rest = X.cols() - p - 1;
+            if (rest > 0) add_batch(U.rightCols(rest), X.rightCols(rest));
+            return;
+        }
+    }
+}
+
+void Weights::scale(float factor) {
+    if (!(factor > 0.0f)) throw ValueError("weight decay factor must be positive");
+    scale_ *= factor;
+    if (scale_ < 1e-12f) {
+        // Fold the factor into storage before it underflows.
+        if (dense_) {
+            W_ *= scale_;
+        } else {
+            for (auto& b : blocks_) b->U *= scale_;
+            if (zero_diag_) diag_ *= scale_;
+        }
+        scale_ = 1.0f;
+    }
+}
+
+Mat Weights::to_dense() const {
+    if (dense_) return scale_ * W_;
+    Mat W = Mat::Zero(rows_, cols_);
+    for (const auto& bp : blocks_) {
+        const Block& b = *bp;
+        for (int c = 0; c < b.k; ++c) {
+            const uint64_t* nz = &b.vnz[static_cast<std::size_t>(c) * words_];
+            const uint64_t* neg = &b.vneg[static_cast<std::size_t>(c) * words_];
+            for (int j = 0; j < cols_; ++j) {
+                const float v = unpack(nz, neg, j);
+                if (v == 0.0f) continue;
+                if (b.all_rows) {
+                    W.col(j) += v * b.U.col(c);
+                } else {
+                    for (std::size_t i = 0; i < b.rows.size(); ++i) W(b.rows[i], j) += v * b.U(i, c);
+                }
+            }
+        }
+    }
+    if (zero_diag_) W.diagonal().setZero();
+    return scale_ * W;
+}
+
+void Weights::densify() {
+    if (dense_) return;
+    const float s = scale_;
+    W_ = to_dense() / s;
+    blocks_.clear();
+    block_of_.clear();
+    diag_.resize(0);
+    dense_ = true;
+}
+
+void Weights::maybe_densify() {
+    const std::size_t dense_bytes = static_cast<std::size_t>(rows_) * cols_ * sizeof(float);
+    if (bytes() > dense_bytes) densify();
+}
+
+}  // namespace nc

@@ -1,0 +1,103 @@
+#include "neuroceril/core.hpp"
+#include "neuroceril/region.hpp"
+
+#include <gtest/gtest.h>
+
+using namespace nc;
+
+TEST(Bits, PackedDotEqualsFloatDot) {
+    Rng rng(3);
+    for (int n : {1, 63, 64, 65, 1000}) {
+        Vec a = rng.pattern(n, Activation::Sign, 0, 1);
+        Vec b = rng.pattern(n, Activation::Sign, 0, 1);
+        Vec m = rng.pattern(n, Activation::Heaviside, 0.3, 1);
+        Vec am = a.cwiseProduct(m);
+        EXPECT_EQ(dot(pack(a), pack(b)), static_cast<int>(a.dot(b))) << n;
+        EXPECT_EQ(dot(pack(am), pack(b)), static_cast<int>(am.dot(b))) << n;
+        EXPECT_EQ(count_nonzero(pack(am)), static_cast<int>(m.sum())) << n;
+    }
+}
+
+TEST(Bits, PackRejectsNonTernary) {
+    Vec x(3);
+    x << 1, 0.5f, -1;
+    EXPECT_THROW(pack(x), ValueError);
+}
+
+TEST(Bits, HashSeparatesPatterns) {
+    Rng rng(5);
+    Vec a = rng.pattern(500, Activation::Sign, 0, 1);
+    Vec b = a;
+    b[17] = -b[17];
+    EXPECT_EQ(hash_pattern(a), hash_pattern(Vec(a)));
+    EXPECT_NE(hash_pattern(a), hash_pattern(b));
+}
+
+TEST(Rng, SameSeedSamePatterns) {
+    Rng r1(42), r2(42), r3(43);
+    Vec a = r1.pattern(256, Activation::Sign, 0, 1);
+    EXPECT_EQ(a, r2.pattern(256, Activation::Sign, 0, 1));
+    EXPECT_NE(a, r3.pattern(256, Activation::Sign, 0, 1));
+}
+
+TEST(Rng, SparsePatternsHaveLambdaN) {
+    Rng rng(1);
+    Vec m = rng.pattern(1000, Activation::Heaviside, 0.1, 1);
+    EXPECT_EQ(m.sum(), 100.0f);
+}
+
+TEST(Codebook, HadamardRowsAreOrthogonal) {
+    Codebook cb(64, Activation::Sign, CodeKind::Hadamard, 0, 1);
+    Rng rng(0);
+    for (int i = 0; i < 63; ++i) cb.add("s" + std::to_string(i), rng);
+    for (int i = 0; i < 63; ++i)
+        for (int j = 0; j < i; ++j) EXPECT_EQ(cb.pattern(i).dot(cb.pattern(j)), 0.0f);
+    EXPECT_THROW(cb.add("one-too-many", rng), ValueError);
+}
+
+TEST(Codebook, DecodesNoisyPatternToNearestSymbol) {
+    Codebook cb(256, Activation::Sign, CodeKind::Random, 0, 1);
+    Rng rng(9);
+    for (int i = 0; i < 50; ++i) cb.add("s" + std::to_string(i), rng);
+    Vec x = cb.pattern("s17");
+    for (int i = 0; i < 60; ++i) x[i * 4] = -x[i * 4];
+    auto [idx, sim] = cb.decode(x);
+    EXPECT_EQ(cb.symbol(idx), "s17");
+    EXPECT_NEAR(sim, 1.0 - 2.0 * 60 / 256, 1e-5);
+    EXPECT_THROW(cb.index("missing"), UnknownName);
+}
+
+TEST(Region, RejectsBadSpecsAndStates) {
+    RegionSpec s;
+    s.name = "r";
+    s.size = 0;
+    EXPECT_THROW(Region{s}, ValueError);
+    s.size = 4;
+    Region r(s);
+    Vec bad(4);
+    bad << 1, -1, 0.5f, 1;
+    EXPECT_THROW(r.set_output(bad), ValueError);
+    EXPECT_THROW(r.set_output(Vec::Ones(5)), ShapeError);
+    Vec nan = Vec::Ones(4);
+    nan[2] = std::numeric_limits<float>::quiet_NaN();
+    EXPECT_THROW(r.set_output(nan), ValueError);
+}
+
+TEST(Region, UndrivenUnitsHoldTheirState) {
+    RegionSpec s;
+    s.name = "r";
+    s.size = 6;
+    Region r(s);
+    Vec x(6);
+    x << 1, -1, 1, -1, 1, -1;
+    r.set_output(x);
+    EXPECT_FALSE(r.cycle());
+    EXPECT_EQ(r.output(), x);
+    Vec mask = Vec::Zero(6);
+    mask[0] = 1;
+    r.drive(Vec::Constant(6, -5.0f), &mask);
+    EXPECT_TRUE(r.cycle());
+    Vec expect = x;
+    expect[0] = -1;
+    EXPECT_EQ(r.output(), expect);
+}

@@ -1,0 +1,297 @@
+"""Import CERIL/SMILE transcripts (JSON) as Demos.
+
+Transcript shape: ``{"name": ..., "kind": "demo", "steps": [{"state": {...},
+"action": "move arm and grasp", "args": [...]}, ...]}``.  ``state`` is the full world
+*before* the step: object id -> type name, plus ``"gripping": [left, right]`` (object id
+or ``"nothing"``).
+
+Mapping to our symbolic demos:
+
+* arm indices ``1.0``/``2.0`` become ``left_gripper``/``right_gripper``;
+* change records are the differences between the state before step i and the state
+  before step i+1 (``gripping`` -> ``(X_gripper gripping OBJ|none)``; a changed type ->
+  ``(OBJ identity TYPE)``).  The last step has no following state, so it gets no change
+  records, except that with ``close_final_release`` a trailing ``release`` of a gripper
+  that still holds something records ``(X_gripper gripping none)``;
+* ``move arm and grasp [arm, obj]`` -> ``move_arm_and_grasp(gripper, obj)``;
+  ``release [arm]`` -> ``release(gripper)``;
+  ``press dock toggle [arm, switch, value]`` -> ``press_dock_toggle(gripper, switch,
+  value)`` (the value, e.g. ``2.0``, is kept as a float);
+  ``move grasped object [arm, dest, R, t]`` -> ``move_grasped_object(gripper, dest,
+  offset)`` where ``offset`` is ``true`` iff the placement translation relative to
+  ``dest`` is longer than :data:`OFFSET_THRESHOLD` (0.5 scene units: a drawer pulled
+  open, a block set down away from its target's origin, a drive left standing proud of
+  its slot).  The threshold is empirical: over the battery's 60 placements the largest
+  ``false`` is 0.487 and the smallest ``true`` 0.535;
+* ``objects`` holds both grippers (``gripping``) and every object named by an action
+  argument, in the transcript's order, with ``identity`` = its type;
+* with ``serialize`` (default), interleaved two-handed work is made sequential: after
+  a grasp, that arm's following actions up to its release are pulled forward, so each
+  grasp..release block is contiguous (the authors' battery demos are written this way;
+  the KB's schemas need contiguous effects).
+"""
+
+from __future__ import annotations
+
+import json
+import math
+from pathlib import Path
+from typing import Any
+
+from .demo import Action, Change, Demo, Value
+from .paper import table1_by_demo
+
+__all__ = ["TranscriptError", "OFFSET_THRESHOLD", "ARMS", "import_transcript",
+           "load_transcript", "parse_transcript"]
+
+OFFSET_THRESHOLD = 0.5
+ARMS = {1: "left_gripper", 2: "right_gripper"}
+_GRIPPING_SLOTS = ("left_gripper", "right_gripper")  # order of state["gripping"]
+_ACTIONS = {
+    "move arm and grasp": "move_arm_and_grasp",
+    "move grasped object": "move_grasped_object",
+    "release": "release",
+    "press dock toggle": "press_dock_toggle",
+}
+
+
+class TranscriptError(ValueError):
+    """A bad transcript; str is ``file: path: message`` (path like ``steps[3].args[1]``)."""
+
+    def __init__(self, message: str, filename: str, path: str) -> None:
+        super().__init__(f"{filename}: {path}: {message}")
+        self.message = message
+        self.filename = filename
+        self.path = path
+
+
+class _Ctx:
+    def __init__(self, filename: str) -> None:
+        self.filename = filename
+
+    def err(self, path: str, message: str) -> TranscriptError:
+        return TranscriptError(message, self.filename, path)
+
+    def get(self, obj: Any, key: str, path: str, typ: type | tuple[type, ...],
+            what: str) -> Any:
+        if not isinstance(obj, dict):
+            raise self.err(path, f"expected an object, found {_json_type(obj)}")
+        if key not in obj:
+            raise self.err(path, f"missing field '{key}'")
+        value = obj[key]
+        if not isinstance(value, typ) or isinstance(value, bool):
+            raise self.err(f"{path}.{key}".lstrip("."),
+                           f"expected {what}, found {_json_type(value)}")
+        return value
+
+    def number(self, x: Any, path: str) -> float:
+        if isinstance(x, bool) or not isinstance(x, (int, float)) or not math.isfinite(x):
+            raise self.err(path, f"expected a number, found {_json_type(x)}")
+        return float(x)
+
+
+def _json_type(x: Any) -> str:
+    if x is None:
+        return "null"
+    if isinstance(x, bool):
+        return "a boolean"
+    if isinstance(x, (int, float)):
+        return f"the number {x}"
+    if isinstance(x, str):
+        return f"the string {x!r}"
+    return "an array" if isinstance(x, list) else "an object"
+
+
+def _state(ctx: _Ctx, step: Any, path: str) -> dict[str, Any]:
+    state = ctx.get(step, "state", path, dict, "an object")
+    for k, v in state.items():
+        if k == "gripping":
+            if not isinstance(v, list) or len(v) != 2 or not all(isinstance(g, str) for g in v):
+                raise ctx.err(f"{path}.state.gripping", "expected [left, right] object ids")
+        elif not isinstance(v, str):
+            raise ctx.err(f"{path}.state.{k}", f"expected a type name, found {_json_type(v)}")
+    if "gripping" not in state:
+        raise ctx.err(f"{path}.state", "missing field 'gripping'")
+    return state
+
+
+def _arm(ctx: _Ctx, x: Any, path: str) -> str:
+    v = ctx.number(x, path)
+    if v not in ARMS:
+        raise ctx.err(path, f"arm must be 1 (left) or 2 (right), found {x}")
+    return ARMS[int(v)]
+
+
+def _object(ctx: _Ctx, x: Any, state: dict[str, Any], path: str) -> str:
+    if not isinstance(x, str):
+        raise ctx.err(path, f"expected an object id, found {_json_type(x)}")
+    if x not in state or x == "gripping":
+        raise ctx.err(path, f"unknown object '{x}' (not in this step's state)")
+    return x
+
+
+def _translation(ctx: _Ctx, t: Any, path: str) -> list[float]:
+    # accept a column vector [[x],[y],[z]] (as recorded) or a flat [x, y, z]
+    if not isinstance(t, list) or len(t) != 3:
+        raise ctx.err(path, "expected a 3-vector translation")
+    out = []
+    for i, row in enumerate(t):
+        if isinstance(row, list):
+            if len(row) != 1:
+                raise ctx.err(f"{path}[{i}]", "expected a 1-element row")
+            out.append(ctx.number(row[0], f"{path}[{i}][0]"))
+        else:
+            out.append(ctx.number(row, f"{path}[{i}]"))
+    return out
+
+
+def _rotation(ctx: _Ctx, r: Any, path: str) -> None:
+    if not isinstance(r, list) or len(r) != 3:
+        raise ctx.err(path, "expected a 3x3 rotation matrix")
+    for i, row in enumerate(r):
+        if not isinstance(row, list) or len(row) != 3:
+            raise ctx.err(f"{path}[{i}]", "expected a row of 3 numbers")
+        for j, x in enumerate(row):
+            ctx.number(x, f"{path}[{i}][{j}]")
+
+
+def _nargs(ctx: _Ctx, args: list[Any], n: int, path: str, action: str) -> None:
+    if len(args) != n:
+        raise ctx.err(path, f"'{action}' takes {n} argument(s), found {len(args)}")
+
+
+def _convert_action(ctx: _Ctx, action: str, args: list[Any], state: dict[str, Any],
+                    path: str) -> tuple[str, tuple[Value, ...], list[str]]:
+    """Return (type, args, object ids referenced)."""
+    apath = f"{path}.args"
+    if action not in _ACTIONS:
+        raise ctx.err(f"{path}.action", f"unknown action '{action}' (known: "
+                      f"{', '.join(_ACTIONS)})")
+    atype = _ACTIONS[action]
+    if action == "release":
+        _nargs(ctx, args, 1, apath, action)
+        return atype, (_arm(ctx, args[0], f"{apath}[0]"),), []
+    if action == "move arm and grasp":
+        _nargs(ctx, args, 2, apath, action)
+        obj = _object(ctx, args[1], state, f"{apath}[1]")
+        return atype, (_arm(ctx, args[0], f"{apath}[0]"), obj), [obj]
+    if action == "press dock toggle":
+        _nargs(ctx, args, 3, apath, action)
+        sw = _object(ctx, args[1], state, f"{apath}[1]")
+        value = ctx.number(args[2], f"{apath}[2]")
+        return atype, (_arm(ctx, args[0], f"{apath}[0]"), sw, value), [sw]
+    _nargs(ctx, args, 4, apath, action)
+    dest = _object(ctx, args[1], state, f"{apath}[1]")
+    _rotation(ctx, args[2], f"{apath}[2]")
+    t = _translation(ctx, args[3], f"{apath}[3]")
+    offset = "true" if math.sqrt(sum(x * x for x in t)) > OFFSET_THRESHOLD else "false"
+    return atype, (_arm(ctx, args[0], f"{apath}[0]"), dest, offset), [dest]
+
+
+def _held(name: str) -> str:
+    return "none" if name == "nothing" else name
+
+
+def _diff(before: dict[str, Any], after: dict[str, Any]) -> list[Change]:
+    changes = []
+    for slot, (b, a) in zip(_GRIPPING_SLOTS, zip(before["gripping"], after["gripping"])):
+        if a != b:
+            changes.append(Change(slot, "gripping", _held(a)))
+    for obj, typ in after.items():
+        if obj != "gripping" and obj in before and before[obj] != typ:
+            changes.append(Change(obj, "identity", typ))
+    return changes
+
+
+def _serialize(actions: list[Action]) -> list[Action]:
+    remaining = list(actions)
+    out: list[Action] = []
+    while remaining:
+        a = remaining.pop(0)
+        out.append(a)
+        if a.type != "move_arm_and_grasp":
+            continue
+        arm, block = a.args[0], []
+        for b in remaining:
+            if b.args and b.args[0] == arm:
+                block.append(b)
+                if b.type == "release":
+                    break
+        else:
+            continue  # never released: leave the order alone
+        for b in block:
+            remaining.remove(b)
+        out.extend(block)
+    return out
+
+
+def parse_transcript(data: Any, filename: str = "<json>", *, serialize: bool = True,
+                     close_final_release: bool = True, name: str | None = None) -> Demo:
+    """Take decoded transcript JSON (and options); return the equivalent Demo.
+
+    Raises TranscriptError naming the file and the JSON path of the bad field.
+    """
+    ctx = _Ctx(filename)
+    if not isinstance(data, dict):
+        raise ctx.err("$", f"expected an object, found {_json_type(data)}")
+    kind = data.get("kind", "demo")
+    if kind != "demo":
+        raise ctx.err("kind", f"expected 'demo', found {kind!r} (ground-truth files hold "
+                      "intentions, not observed actions)")
+    steps = ctx.get(data, "steps", "", list, "an array of steps")
+    raw_name = name or data.get("name") or Path(filename).stem
+    if not isinstance(raw_name, str):
+        raise ctx.err("name", f"expected a string, found {_json_type(raw_name)}")
+    demo_name = raw_name[5:] if raw_name.startswith("demo_") else raw_name
+
+    states = [_state(ctx, s, f"steps[{i}]") for i, s in enumerate(steps)]
+    actions: list[Action] = []
+    referenced: list[str] = []
+    for i, step in enumerate(steps):
+        path = f"steps[{i}]"
+        action = ctx.get(step, "action", path, str, "an action name")
+        args = ctx.get(step, "args", path, list, "an array of arguments")
+        atype, aargs, objs = _convert_action(ctx, action, args, states[i], path)
+        referenced.extend(objs)
+        changes = _diff(states[i], states[i + 1]) if i + 1 < len(steps) else []
+        actions.append(Action(atype, aargs, changes))
+    if close_final_release and actions and actions[-1].type == "release":
+        gripper = actions[-1].args[0]
+        held = states[-1]["gripping"][_GRIPPING_SLOTS.index(str(gripper))]
+        if held != "nothing":
+            actions[-1].changes.append(Change(str(gripper), "gripping", "none"))
+    if serialize:
+        actions = _serialize(actions)
+
+    objects: dict[str, dict[str, Value]] = {}
+    if states:
+        first = states[0]
+        for slot, held in zip(_GRIPPING_SLOTS, first["gripping"]):
+            objects[slot] = {"gripping": _held(held)}
+        wanted = set(referenced)
+        for obj, typ in first.items():
+            if obj in wanted:
+                objects[obj] = {"identity": typ}
+        for obj in referenced:  # objects absent initially but named later
+            if obj not in objects:
+                for st in states:
+                    if obj in st:
+                        objects[obj] = {"identity": st[obj]}
+                        break
+    row = table1_by_demo().get(demo_name)
+    title = row.task if row else demo_name
+    return Demo(demo_name, title, objects, actions, filename=filename)
+
+
+def load_transcript(path: str | Path, **options: Any) -> Demo:
+    """Take a path to a transcript JSON file (and parse_transcript options); return a Demo."""
+    p = Path(path)
+    try:
+        data = json.loads(p.read_text(encoding="utf-8"))
+    except json.JSONDecodeError as err:
+        raise TranscriptError(f"invalid JSON: {err.msg} (line {err.lineno}, column "
+                              f"{err.colno})", str(p), "$") from err
+    return parse_transcript(data, str(p), **options)
+
+
+import_transcript = load_transcript

@@ -1,0 +1,258 @@
+"""Knowledge-base files (``*.kb``): cause-effect schemas with constraints.
+
+A KB file is a sequence of schema forms (see ``kb/README.md``)::
+
+    (schema (CAUSE PARAM ...)
+      (effect (TYPE PARAM ...) [CONSTRAINT])
+      ...)
+
+Parameters are variables (symbols); a name repeated anywhere in a schema must unify with
+a single value.  Every cause parameter must occur in some effect, otherwise the inferred
+intention would have an unbound argument.  A constraint is an expression of the small
+constraint language below; it may use the schema's variables and the constants ``NIL``,
+``true`` and ``false``; it is evaluated (by :mod:`neuroceril.baseline`) against the
+environment at the start time of the hypothesis, after all effects have been matched.
+
+=========================  =================================================
+``'x`` / ``(quote x)``     the symbol (or number) x
+``(eq A B)``               true iff A and B are the same value
+``(not A)``                true iff A is false (``NIL`` or ``false``)
+``(and A ...)``            all true (short-circuit); ``(and)`` is true
+``(or A ...)``             first true value, else ``NIL``; ``(or)`` is ``NIL``
+``(try A [B])``            A, or B (default ``NIL``) if A reads a missing
+                           object or property
+``(prop OBJ 'PROP)``       property PROP of object OBJ in the environment
+=========================  =================================================
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+from .errors import FormatError, error_at
+from .reader import Float, Int, Pos, ReaderError, Symbol, is_symbol, pos_of, read_all, to_source
+
+__all__ = [
+    "OPERATORS",
+    "CONSTANTS",
+    "Effect",
+    "Schema",
+    "KB",
+    "parse_kb",
+    "load_kb",
+    "format_kb",
+    "write_kb",
+    "constraint_variables",
+]
+
+# operator -> (min args, max args or None)
+OPERATORS: dict[str, tuple[int, int | None]] = {
+    "quote": (1, 1),
+    "eq": (2, 2),
+    "not": (1, 1),
+    "and": (0, None),
+    "or": (0, None),
+    "try": (1, 2),
+    "prop": (2, 2),
+}
+CONSTANTS = frozenset({"NIL", "nil", "true", "false"})
+
+
+@dataclass
+class Effect:
+    """One effect of a schema: an action/intention pattern and an optional constraint.
+
+    ``constraint`` is the reader expression (Symbols, numbers, lists) or None.
+    """
+
+    type: str
+    params: tuple[str, ...]
+    constraint: Any | None = None
+    pos: Pos | None = field(default=None, compare=False, repr=False)
+
+
+@dataclass
+class Schema:
+    """A cause-effect schema: the cause (intention type and params) and ordered effects."""
+
+    type: str
+    params: tuple[str, ...]
+    effects: tuple[Effect, ...]
+    pos: Pos | None = field(default=None, compare=False, repr=False)
+
+    def __str__(self) -> str:
+        effs = ", ".join(f"{e.type}({', '.join(e.params)})" for e in self.effects)
+        return f"{self.type}({', '.join(self.params)}) -> {effs}"
+
+
+@dataclass
+class KB:
+    """A knowledge base: schemas in file order plus the first-effect index."""
+
+    schemas: list[Schema]
+    filename: str = field(default="<string>", compare=False, repr=False)
+
+    @property
+    def index(self) -> dict[str, list[Schema]]:
+        """Return type -> schemas whose FIRST effect has that type (file order)."""
+        idx: dict[str, list[Schema]] = {}
+        for s in self.schemas:
+            idx.setdefault(s.effects[0].type, []).append(s)
+        return idx
+
+    def cause_types(self) -> set[str]:
+        """Return the set of intention types some schema can infer."""
+        return {s.type for s in self.schemas}
+
+
+def constraint_variables(expr: Any) -> set[str]:
+    """Take a constraint expression; return the variable names it reads (not quoted)."""
+    out: set[str] = set()
+
+    def walk(x: Any) -> None:
+        if isinstance(x, Symbol):
+            if x.name not in CONSTANTS:
+                out.add(x.name)
+        elif isinstance(x, list) and x:
+            if is_symbol(x[0], "quote"):
+                return
+            for y in x[1:]:
+                walk(y)
+
+    walk(expr)
+    return out
+
+
+class _Ctx:
+    def __init__(self, filename: str) -> None:
+        self.filename = filename
+
+    def err(self, expr: Any, fallback: Any, fld: str, message: str) -> FormatError:
+        return error_at(expr, pos_of(fallback), self.filename, fld, message)
+
+
+def _check_constraint(ctx: _Ctx, x: Any, bound: set[str], fld: str, owner: Any) -> None:
+    if isinstance(x, Symbol):
+        if x.name not in CONSTANTS and x.name not in bound:
+            raise ctx.err(x, owner, fld, f"unbound variable '{x.name}' (bound: "
+                          f"{', '.join(sorted(bound)) or 'none'}; quote it for a symbol)")
+        return
+    if isinstance(x, str):
+        raise ctx.err(x, owner, fld, "string literals are not part of the constraint "
+                      "language; quote a symbol instead")
+    if isinstance(x, (Int, Float)) or (isinstance(x, (int, float)) and not isinstance(x, bool)):
+        return
+    if not isinstance(x, list) or not x:
+        raise ctx.err(x, owner, fld, "empty list in constraint")
+    op = x[0]
+    if not isinstance(op, Symbol) or op.name not in OPERATORS:
+        shown = to_source(op) if isinstance(op, (Symbol, int, float, str)) else "a list"
+        raise ctx.err(op, x, fld, f"unknown operator '{shown}' (allowed: "
+                      f"{', '.join(OPERATORS)})")
+    lo, hi = OPERATORS[op.name]
+    n = len(x) - 1
+    if n < lo or (hi is not None and n > hi):
+        want = str(lo) if lo == hi else (f"{lo}..{hi}" if hi is not None else f">= {lo}")
+        raise ctx.err(x, owner, fld, f"'{op.name}' takes {want} argument(s), got {n}")
+    if op.name == "quote":
+        if isinstance(x[1], list):
+            raise ctx.err(x[1], x, fld, "only symbols and numbers may be quoted")
+        return
+    for y in x[1:]:
+        _check_constraint(ctx, y, bound, fld, x)
+
+
+def _params(ctx: _Ctx, form: Any, owner: Any, fld: str, what: str) -> tuple[str, tuple[str, ...]]:
+    if not isinstance(form, list) or not form:
+        raise ctx.err(form, owner, fld, f"expected ({what} PARAM ...)")
+    if not isinstance(form[0], Symbol):
+        raise ctx.err(form[0], form, fld, f"expected a {what} name (a symbol)")
+    params = []
+    for j, p in enumerate(form[1:]):
+        if not isinstance(p, Symbol):
+            raise ctx.err(p, form, f"{fld}.params[{j}]", "parameters must be symbols")
+        if p.name in CONSTANTS:
+            raise ctx.err(p, form, f"{fld}.params[{j}]",
+                          f"'{p.name}' is a constant and cannot be a parameter")
+        params.append(p.name)
+    return form[0].name, tuple(params)
+
+
+def parse_kb(text: str, filename: str = "<string>") -> KB:
+    """Take KB source text and a file name; return the validated KB.
+
+    Raises FormatError naming file:line:col and the field (``schemas[i]...``).
+    """
+    try:
+        forms = read_all(text, filename)
+    except ReaderError as err:
+        raise FormatError.from_reader(err) from err
+    ctx = _Ctx(filename)
+    schemas: list[Schema] = []
+    for i, form in enumerate(forms):
+        fld = f"schemas[{i}]"
+        if not isinstance(form, list) or not form or not is_symbol(form[0], "schema"):
+            raise ctx.err(form, None, fld, "expected (schema (CAUSE PARAM ...) (effect ...) ...)")
+        if len(form) < 2:
+            raise ctx.err(form, None, f"{fld}.cause", "missing cause (CAUSE PARAM ...)")
+        ctype, cparams = _params(ctx, form[1], form, f"{fld}.cause", "cause")
+        effect_forms = form[2:]
+        if not effect_forms:
+            raise ctx.err(form, None, f"{fld}.effects",
+                          f"schema '{ctype}' has no effects")
+        raw: list[tuple[str, tuple[str, ...], Any, Any]] = []
+        for k, ef in enumerate(effect_forms):
+            efld = f"{fld}.effects[{k}]"
+            if not isinstance(ef, list) or not ef or not is_symbol(ef[0], "effect"):
+                raise ctx.err(ef, form, efld, "expected (effect (TYPE PARAM ...) [CONSTRAINT])")
+            if len(ef) not in (2, 3):
+                raise ctx.err(ef, form, efld,
+                              "an effect is (effect (TYPE PARAM ...)) plus at most one "
+                              "constraint (combine several with 'and')")
+            etype, eparams = _params(ctx, ef[1], ef, efld, "effect")
+            raw.append((etype, eparams, ef[2] if len(ef) == 3 else None, ef))
+        bound = {p for _, ps, _, _ in raw for p in ps}
+        for j, p in enumerate(cparams):
+            if p not in bound:
+                raise ctx.err(form[1][j + 1], form, f"{fld}.cause.params[{j}]",
+                              f"cause parameter '{p}' does not occur in any effect")
+        effects = []
+        for k, (etype, eparams, cons, ef) in enumerate(raw):
+            if cons is not None:
+                _check_constraint(ctx, cons, bound, f"{fld}.effects[{k}].constraint", ef)
+            effects.append(Effect(etype, eparams, cons, pos=pos_of(ef)))
+        schemas.append(Schema(ctype, cparams, tuple(effects), pos=pos_of(form)))
+    return KB(schemas, filename=filename)
+
+
+def load_kb(path: str | Path) -> KB:
+    """Take a path to a ``.kb`` file; return the validated KB."""
+    p = Path(path)
+    return parse_kb(p.read_text(encoding="utf-8"), str(p))
+
+
+def format_kb(kb: KB, header: list[str] | None = None,
+              comments: dict[int, list[str]] | None = None) -> str:
+    """Take a KB (plus optional header lines and comment lines keyed by schema index);
+    return KB file text that parse_kb reads back to an equal KB."""
+    out: list[str] = [f"; {h}".rstrip() for h in (header or [])]
+    for i, s in enumerate(kb.schemas):
+        if out:
+            out.append("")
+        for c in (comments or {}).get(i, []):
+            out.append(f"; {c}".rstrip())
+        out.append(f"(schema ({' '.join((s.type, *s.params))})")
+        for e in s.effects:
+            line = f"  (effect ({' '.join((e.type, *e.params))})"
+            if e.constraint is not None:
+                line += "\n    " + to_source(e.constraint)
+            out.append(line + ")")
+        out[-1] += ")"
+    return "\n".join(out) + "\n"
+
+
+def write_kb(kb: KB, path: str | Path, **kwargs: Any) -> None:
+    """Take a KB and a path; write the KB file (kwargs go to format_kb)."""
+    Path(path).write_text(format_kb(kb, **kwargs), encoding="utf-8")

@@ -1,0 +1,297 @@
+"""LISP reader shared by the virtual machine and the data formats.
+
+Dialect: ``(`` ``)`` lists, ``'x`` for ``(quote x)``, ``;`` comments to end of line,
+integers, floats, double-quoted strings (escapes ``\\"`` and ``\\\\`` only) and symbols
+made of ASCII letters, digits and ``- _ ? * . ! < > = + /``.  ``NIL``, ``true`` and
+``false`` are ordinary symbols; the machine gives them meaning.
+
+Representation (positions never take part in equality or hashing):
+
+* :class:`Symbol` -- its own type, equal only to another ``Symbol`` with the same name
+  (never to a ``str``, so symbols and strings stay distinct); hashes like its name.
+* :class:`String`, :class:`Int`, :class:`Float` -- subclasses of ``str``/``int``/``float``
+  that compare and hash exactly like the builtin value.
+* :class:`SList` -- a ``list`` subclass; list equality is element-wise as usual.
+
+Every object produced by the reader carries a ``pos`` attribute (:class:`Pos`: file,
+line, column, all 1-based) -- a side-channel that :func:`pos_of` reads.  Values built by
+hand (plain ``int``, ``list`` ...) are accepted everywhere and simply have no position.
+"""
+
+from __future__ import annotations
+
+import re
+from collections.abc import Iterator
+from dataclasses import dataclass
+from typing import Any, Union
+
+__all__ = [
+    "Pos",
+    "Symbol",
+    "String",
+    "Int",
+    "Float",
+    "SList",
+    "ReaderError",
+    "read_all",
+    "read_one",
+    "to_source",
+    "pos_of",
+    "sym",
+    "is_symbol",
+    "SYMBOL_CHARS",
+]
+
+SYMBOL_CHARS = frozenset(
+    "abcdefghijklmnopqrstuvwxyzABCDEFGHIJKLMNOPQRSTUVWXYZ0123456789-_?*.!<>=+/"
+)
+_NUMBER = re.compile(r"[+-]?(?:\d+\.?\d*(?:[eE][+-]?\d+)?|\.\d+(?:[eE][+-]?\d+)?)\Z")
+_INTEGER = re.compile(r"[+-]?\d+\Z")
+
+
+@dataclass(frozen=True)
+class Pos:
+    """A source position: file name, 1-based line and column."""
+
+    file: str
+    line: int
+    column: int
+
+    def __str__(self) -> str:
+        return f"{self.file}:{self.line}:{self.column}"
+
+
+class ReaderError(Exception):
+    """A syntax error; ``str(err)`` is ``file:line:col: message``."""
+
+    def __init__(self, message: str, filename: str, line: int, column: int) -> None:
+        super().__init__(f"{filename}:{line}:{column}: {message}")
+        self.message = message
+        self.filename = filename
+        self.line = line
+        self.column = column
+
+
+class Symbol:
+    """A symbol: compares and hashes by name only; ``pos`` is informational."""
+
+    __slots__ = ("name", "pos")
+
+    def __init__(self, name: str, pos: Pos | None = None) -> None:
+        self.name = name
+        self.pos = pos
+
+    def __eq__(self, other: object) -> bool:
+        if isinstance(other, Symbol):
+            return self.name == other.name
+        return NotImplemented
+
+    def __ne__(self, other: object) -> bool:
+        result = self.__eq__(other)
+        return result if result is NotImplemented else not result
+
+    def __hash__(self) -> int:
+        return hash(self.name)
+
+    def __repr__(self) -> str:
+        return f"Symbol({self.name!r})"
+
+    def __str__(self) -> str:
+        return self.name
+
+
+class String(str):
+    """A string literal read from source (equal to the plain ``str``)."""
+
+    pos: Pos | None = None
+
+
+class Int(int):
+    """An integer literal read from source (equal to the plain ``int``)."""
+
+    pos: Pos | None = None
+
+
+class Float(float):
+    """A float literal read from source (equal to the plain ``float``)."""
+
+    pos: Pos | None = None
+
+
+class SList(list):
+    """A list read from source; ``pos`` is the position of its ``(`` (or quote)."""
+
+    pos: Pos | None = None
+
+
+Expr = Union[Symbol, str, int, float, list]
+
+
+def sym(name: str) -> Symbol:
+    """Take a name and return a position-less Symbol."""
+    return Symbol(name)
+
+
+def is_symbol(x: Any, name: str | None = None) -> bool:
+    """Take any value (and optionally a name); return True if it is that Symbol."""
+    return isinstance(x, Symbol) and (name is None or x.name == name)
+
+
+def pos_of(x: Any) -> Pos | None:
+    """Take an expression; return its source Pos, or None if it was built by hand."""
+    return getattr(x, "pos", None)
+
+
+def _located(value: Any, pos: Pos) -> Any:
+    value.pos = pos
+    return value
+
+
+def _tokens(text: str, filename: str) -> Iterator[tuple[str, Any, Pos]]:
+    """Yield (kind, value, pos) with kind in '(', ')', "'", 'atom'."""
+    i, n, line, col = 0, len(text), 1, 1
+    while i < n:
+        c = text[i]
+        pos = Pos(filename, line, col)
+        if c == "\n":
+            i, line, col = i + 1, line + 1, 1
+        elif c in " \t\r\f\v":
+            i, col = i + 1, col + 1
+        elif c == ";":
+            while i < n and text[i] != "\n":
+                i += 1
+        elif c in "()'":
+            yield c, None, pos
+            i, col = i + 1, col + 1
+        elif c == '"':
+            j, chars = i + 1, []
+            l2, c2 = line, col + 1
+            while True:
+                if j >= n:
+                    raise ReaderError("unterminated string", filename, pos.line, pos.column)
+                d = text[j]
+                if d == '"':
+                    break
+                if d == "\\":
+                    e = text[j + 1] if j + 1 < n else ""
+                    if e not in ('"', "\\"):
+                        raise ReaderError(
+                            f"unknown string escape '\\{e}' (only \\\" and \\\\)",
+                            filename, l2, c2,
+                        )
+                    chars.append(e)
+                    j, c2 = j + 2, c2 + 2
+                    continue
+                chars.append(d)
+                if d == "\n":
+                    l2, c2 = l2 + 1, 1
+                else:
+                    c2 += 1
+                j += 1
+            yield "atom", _located(String("".join(chars)), pos), pos
+            i, line, col = j + 1, l2, c2 + 1
+        elif c in SYMBOL_CHARS:
+            j = i
+            while j < n and text[j] in SYMBOL_CHARS:
+                j += 1
+            tok = text[i:j]
+            yield "atom", _atom(tok, pos), pos
+            col += j - i
+            i = j
+        else:
+            shown = c if c.isprintable() else repr(c)
+            raise ReaderError(f"unexpected character '{shown}'", filename, line, col)
+
+
+def _atom(tok: str, pos: Pos) -> Any:
+    if _NUMBER.match(tok):
+        if _INTEGER.match(tok):
+            return _located(Int(int(tok)), pos)
+        return _located(Float(float(tok)), pos)
+    return Symbol(tok, pos)
+
+
+def read_all(text: str, filename: str = "<string>") -> list[Any]:
+    """Take source text (and a file name for messages); return its expressions in order.
+
+    Raises ReaderError for any syntax error.  Iterative, so deep nesting cannot overflow.
+    """
+    results: list[Any] = []
+    stack: list[SList] = []  # open lists, innermost last
+    quotes: list[list[Pos]] = [[]]  # pending quote marks per nesting level
+
+    def emit(value: Any) -> None:
+        # wrap in any pending quotes of the current level, innermost quote first
+        pending = quotes[-1]
+        while pending:
+            qpos = pending.pop()
+            value = _located(SList([Symbol("quote", qpos), value]), qpos)
+        (stack[-1] if stack else results).append(value)
+
+    for kind, value, pos in _tokens(text, filename):
+        if kind == "(":
+            stack.append(_located(SList(), pos))
+            quotes.append([])
+        elif kind == ")":
+            if not stack:
+                raise ReaderError("unexpected ')'", filename, pos.line, pos.column)
+            if quotes[-1]:
+                q = quotes[-1][0]
+                raise ReaderError("quote with nothing to quote", filename, q.line, q.column)
+            quotes.pop()
+            emit(stack.pop())
+        elif kind == "'":
+            quotes[-1].append(pos)
+        else:
+            emit(value)
+    if quotes[-1]:
+        q = quotes[-1][0]
+        raise ReaderError("quote with nothing to quote", filename, q.line, q.column)
+    if stack:
+        p = stack[-1].pos
+        assert p is not None
+        raise ReaderError("unclosed '('", filename, p.line, p.column)
+    return results
+
+
+def read_one(text: str, filename: str = "<string>") -> Any:
+    """Take source text holding exactly one expression; return it (ReaderError otherwise)."""
+    exprs = read_all(text, filename)
+    if len(exprs) != 1:
+        where = pos_of(exprs[1]) if len(exprs) > 1 else None
+        line, col = (where.line, where.column) if where else (1, 1)
+        raise ReaderError(
+            f"expected exactly one expression, found {len(exprs)}", filename, line, col
+        )
+    return exprs[0]
+
+
+def to_source(expr: Any) -> str:
+    """Take an expression; return text that reads back to an equal expression.
+
+    ``(quote x)`` prints as ``'x``.  Raises ValueError for values the dialect cannot
+    express (e.g. a symbol whose name is not a valid symbol token, or a bool).
+    """
+    if isinstance(expr, Symbol):
+        name = expr.name
+        if not name or any(c not in SYMBOL_CHARS for c in name) or _NUMBER.match(name):
+            raise ValueError(f"symbol name {name!r} cannot be written in this dialect")
+        return name
+    if isinstance(expr, bool):
+        raise ValueError("booleans have no source form; use the symbols true/false")
+    if isinstance(expr, str):
+        return '"' + expr.replace("\\", "\\\\").replace('"', '\\"') + '"'
+    if isinstance(expr, int):
+        return str(int(expr))
+    if isinstance(expr, float):
+        text = repr(float(expr))
+        if not _NUMBER.match(text):
+            raise ValueError(f"float {text} cannot be written in this dialect")
+        if _INTEGER.match(text):
+            text += ".0"
+        return text
+    if isinstance(expr, (list, tuple)):
+        if len(expr) == 2 and is_symbol(expr[0], "quote"):
+            return "'" + to_source(expr[1])
+        return "(" + " ".join(to_source(x) for x in expr) + ")"
+    raise ValueError(f"cannot write {type(expr).__name__} {expr!r}")

@@ -1,0 +1,181 @@
+"""Tests for the CERIL/SMILE transcript importer."""
+
+from __future__ import annotations
+
+import copy
+import json
+import math
+from collections import Counter
+from pathlib import Path
+from typing import Any
+
+import pytest
+from neuroceril.data import demo_path
+from neuroceril.demo import Change, load_demo
+from neuroceril.importer import OFFSET_THRESHOLD, TranscriptError, load_transcript, parse_transcript
+from neuroceril.paper import TABLE1
+
+NAMES = [row.demo for row in TABLE1]
+# The authors' files give these demos' final release no change record (the transcript
+# has no state after the last step); the other eight spell out "gripping none".
+NO_FINAL_CHANGE = {"il", "remove_red_drive_2", "swap_red_with_green_1"}
+# The transcripts record interleaved two-handed work in these demos.
+INTERLEAVED = {"swap_red_with_green_1", "swap_red_with_green_2"}
+
+
+def _corpus(shared: Path, name: str) -> Path:
+    return shared / "corpus/ceril_baxter" / f"demo_{name}.json"
+
+
+@pytest.mark.parametrize("name", NAMES)
+def test_reproduces_types_args_and_objects(name: str, shared: Path) -> None:
+    ours = load_demo(demo_path(name))
+    imported = load_transcript(_corpus(shared, name))
+    assert imported.name == name and imported.title == ours.title
+    assert imported.objects == ours.objects
+    assert [(a.type, a.args) for a in imported.actions] == \
+        [(a.type, a.args) for a in ours.actions]
+
+
+@pytest.mark.parametrize("name", NAMES)
+def test_reproduces_change_records(name: str, shared: Path) -> None:
+    ours = load_demo(demo_path(name))
+    closed = load_transcript(_corpus(shared, name))
+    bare = load_transcript(_corpus(shared, name), close_final_release=False)
+    # every change except the last action's is read off consecutive states
+    assert [a.changes for a in closed.actions[:-1]] == [a.changes for a in ours.actions[:-1]]
+    final = Change(ours.actions[-1].args[0], "gripping", "none")
+    assert closed.actions[-1].changes == [final]
+    assert bare.actions[-1].changes == []
+    if name in NO_FINAL_CHANGE:
+        assert bare == ours and closed != ours
+    else:
+        assert closed == ours and bare != ours
+
+
+@pytest.mark.parametrize("name", NAMES)
+def test_serialization_only_reorders_interleaved_demos(name: str, shared: Path) -> None:
+    raw = load_transcript(_corpus(shared, name), serialize=False)
+    ours = load_demo(demo_path(name))
+    assert Counter((a.type, a.args) for a in raw.actions) == \
+        Counter((a.type, a.args) for a in ours.actions)
+    same_order = [a.type for a in raw.actions] == [a.type for a in ours.actions]
+    assert same_order == (name not in INTERLEAVED)
+
+
+def test_offset_threshold_separates_the_battery(shared: Path) -> None:
+    norms: dict[str, list] = {"true": [], "false": []}
+    for name in NAMES:
+        steps = json.loads(_corpus(shared, name).read_text())["steps"]
+        imported = load_transcript(_corpus(shared, name), serialize=False)
+        for step, action in zip(steps, imported.actions):
+            if action.type == "move_grasped_object":
+                t = [row[0] for row in step["args"][3]]
+                norms[str(action.args[2])].append(math.sqrt(sum(x * x for x in t)))
+    assert len(norms["true"]) + len(norms["false"]) == 60
+    assert max(norms["false"]) < OFFSET_THRESHOLD < min(norms["true"])
+
+
+def _state(left: str = "nothing", right: str = "nothing") -> dict[str, Any]:
+    return {"table": "Block", "box": "Block", "sw": "DockSwitch", "gripping": [left, right]}
+
+
+SMALL: dict[str, Any] = {
+    "name": "demo_small",
+    "kind": "demo",
+    "steps": [
+        {"state": _state(), "action": "move arm and grasp", "args": [1.0, "box"]},
+        {"state": _state(left="box"), "action": "move grasped object",
+         "args": [1.0, "table", [[1, 0, 0], [0, 1, 0], [0, 0, 1]], [[0.1], [0.2], [0.3]]]},
+        {"state": _state(left="box"), "action": "release", "args": [1.0]},
+        {"state": _state(), "action": "press dock toggle", "args": [2.0, "sw", 1.0]},
+    ],
+}
+
+
+def test_small_transcript_mapping() -> None:
+    demo = parse_transcript(copy.deepcopy(SMALL), "small.json")
+    assert demo.name == "small" and demo.title == "small"
+    assert demo.objects == {"left_gripper": {"gripping": "none"},
+                            "right_gripper": {"gripping": "none"},
+                            "table": {"identity": "Block"}, "box": {"identity": "Block"},
+                            "sw": {"identity": "DockSwitch"}}
+    assert [(a.type, a.args) for a in demo.actions] == [
+        ("move_arm_and_grasp", ("left_gripper", "box")),
+        ("move_grasped_object", ("left_gripper", "table", "false")),
+        ("release", ("left_gripper",)),
+        ("press_dock_toggle", ("right_gripper", "sw", 1.0)),
+    ]
+    assert [a.changes for a in demo.actions] == [
+        [Change("left_gripper", "gripping", "box")], [],
+        [Change("left_gripper", "gripping", "none")], []]
+
+
+def test_identity_changes_are_recorded() -> None:
+    data = copy.deepcopy(SMALL)
+    data["steps"][3]["state"]["box"] = "Rubble"
+    demo = parse_transcript(data, "small.json")
+    assert Change("box", "identity", "Rubble") in demo.actions[2].changes
+
+
+def _bad(mutate: Any) -> TranscriptError:
+    data = copy.deepcopy(SMALL)
+    mutate(data)
+    with pytest.raises(TranscriptError) as info:
+        parse_transcript(data, "bad.json")
+    return info.value
+
+
+@pytest.mark.parametrize(
+    "mutate, path, fragment",
+    [
+        (lambda d: d["steps"][3]["args"].__setitem__(1, "switch9"), "steps[3].args[1]",
+         "unknown object 'switch9'"),
+        (lambda d: d["steps"][2]["args"].__setitem__(0, 3.0), "steps[2].args[0]",
+         "arm must be 1 (left) or 2 (right)"),
+        (lambda d: d["steps"][0]["args"].__setitem__(0, "left"), "steps[0].args[0]",
+         "expected a number"),
+        (lambda d: d["steps"][1]["args"][3].pop(), "steps[1].args[3]", "3-vector"),
+        (lambda d: d["steps"][1]["args"][2][1].__setitem__(2, None), "steps[1].args[2][1][2]",
+         "expected a number, found null"),
+        (lambda d: d["steps"][1]["args"].pop(), "steps[1].args", "takes 4 argument(s)"),
+        (lambda d: d["steps"][2].pop("args"), "steps[2]", "missing field 'args'"),
+        (lambda d: d["steps"][2].__setitem__("action", "wave"), "steps[2].action",
+         "unknown action 'wave'"),
+        (lambda d: d["steps"][2].__setitem__("action", 7), "steps[2].action",
+         "expected an action name"),
+        (lambda d: d["steps"][1].__setitem__("state", []), "steps[1].state",
+         "expected an object"),
+        (lambda d: d["steps"][1]["state"].__setitem__("gripping", ["box"]),
+         "steps[1].state.gripping", "[left, right]"),
+        (lambda d: d["steps"][1]["state"].pop("gripping"), "steps[1].state",
+         "missing field 'gripping'"),
+        (lambda d: d["steps"][1]["state"].__setitem__("box", 5), "steps[1].state.box",
+         "expected a type name"),
+        (lambda d: d["steps"].__setitem__(1, "oops"), "steps[1]", "expected an object"),
+        (lambda d: d.pop("steps"), "", "missing field 'steps'"),
+        (lambda d: d.__setitem__("kind", "ground_truth"), "kind", "ground-truth"),
+    ],
+)
+def test_errors_name_the_json_path(mutate: Any, path: str, fragment: str) -> None:
+    err = _bad(mutate)
+    assert err.path == path and fragment in err.message, err
+    assert str(err) == f"bad.json: {path}: {err.message}"
+
+
+def test_top_level_must_be_an_object() -> None:
+    with pytest.raises(TranscriptError,
+                       match=r"^bad\.json: \$: expected an object, found an array"):
+        parse_transcript([1, 2], "bad.json")
+
+
+def test_invalid_json_names_the_file(tmp_path: Path) -> None:
+    p = tmp_path / "broken.json"
+    p.write_text('{"steps": [')
+    with pytest.raises(TranscriptError, match=r"broken\.json: \$: invalid JSON"):
+        load_transcript(p)
+
+
+def test_ground_truth_files_are_refused(shared: Path) -> None:
+    with pytest.raises(TranscriptError, match="kind"):
+        load_transcript(shared / "corpus/ceril_baxter/demo_il_ground_truth.json")

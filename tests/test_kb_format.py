@@ -1,0 +1,160 @@
+"""Tests for the .kb format: the battery KB against the authors' KB, round trips, errors."""
+
+from __future__ import annotations
+
+import re
+from pathlib import Path
+from typing import Any
+
+import pytest
+from neuroceril.data import kb_path
+from neuroceril.errors import FormatError
+from neuroceril.kb import constraint_variables, format_kb, load_kb, parse_kb, write_kb
+from neuroceril.reader import Symbol, is_symbol, read_all, read_one, sym
+
+
+def _translate(x: Any) -> Any:
+    """Rewrite the authors' ``((env OBJ) 'PROP)`` into our ``(prop OBJ 'PROP)``."""
+    if isinstance(x, list):
+        if len(x) == 2 and isinstance(x[0], list) and len(x[0]) == 2 \
+                and is_symbol(x[0][0], "env"):
+            return [sym("prop"), _translate(x[0][1]), _translate(x[1])]
+        return [_translate(y) for y in x]
+    return x
+
+
+def _authors_kb(path: Path) -> list[tuple[str, tuple[str, ...], list[tuple[Any, ...]]]]:
+    text = "\n".join(line for line in path.read_text().splitlines()
+                     if not line.strip().startswith("#"))
+    (var_form,) = read_all(text)
+    recipes = var_form[2][1:]  # (var recipes (list (new Recipe 'CAUSE 'EFFECTS) ...))
+    out = []
+    for r in recipes:
+        assert is_symbol(r[1], "Recipe")
+        cause, effects = r[2][1], r[3][1]
+        effs = []
+        for e in effects:
+            pattern = e[0]
+            cons = _translate(e[1]) if len(e) > 1 else None
+            effs.append((pattern[0].name, tuple(p.name for p in pattern[1:]), cons))
+        out.append((cause[0].name, tuple(p.name for p in cause[1:]), effs))
+    return out
+
+
+def _ours(kb: Any) -> list[tuple[str, tuple[str, ...], list[tuple[Any, ...]]]]:
+    return [(s.type, s.params, [(e.type, e.params, e.constraint) for e in s.effects])
+            for s in kb.schemas]
+
+
+def test_il_kb_matches_the_authors_streamlined_kb(shared: Path) -> None:
+    authors = _authors_kb(shared / "reference/neuroceril/kbs/kb_il_streamlined.lisp")
+    assert _ours(load_kb(kb_path("il"))) == authors
+
+
+def test_il_kb_index_is_by_first_effect() -> None:
+    kb = load_kb(kb_path("il"))
+    idx = {t: [s.type for s in ss] for t, ss in kb.index.items()}
+    assert idx == {
+        "move_object": ["discard_object"],
+        "move_grasped_object": ["put_down_grasped_object"],
+        "move_arm_and_grasp": ["move_object", "open_dock_drawer", "close_dock_drawer"],
+    }
+    assert kb.cause_types() == {"discard_object", "put_down_grasped_object", "move_object",
+                                "open_dock_drawer", "close_dock_drawer"}
+
+
+def test_constraints_keep_positions_for_error_reports() -> None:
+    kb = load_kb(kb_path("il"))
+    cons = kb.schemas[0].effects[0].constraint
+    assert cons == read_one("(eq loc 'discard-bin)")
+    assert cons.pos is not None and cons.pos.file.endswith("il.kb")
+    assert constraint_variables(kb.schemas[1].effects[0].constraint) == {"gripper"}
+    assert constraint_variables(read_one("(and offset (not NIL) 'x)")) == {"offset"}
+
+
+def test_round_trip(tmp_path: Path) -> None:
+    kb = load_kb(kb_path("il"))
+    text = format_kb(kb, header=["hdr"], comments={1: ["about put_down"]})
+    assert parse_kb(text) == kb and "; about put_down" in text
+    write_kb(kb, tmp_path / "k.kb")
+    assert load_kb(tmp_path / "k.kb") == kb
+
+
+def test_readme_example_is_valid(repo: Path) -> None:
+    readme = (repo / "kb" / "README.md").read_text()
+    example = re.search(r"```lisp\n(.*?)```", readme, re.S)
+    assert example
+    kb = parse_kb(example.group(1), "README")
+    (schema,) = kb.schemas
+    assert (schema.type, schema.params) == ("relocate", ("obj", "loc"))
+    assert [e.type for e in schema.effects] == ["grasp", "move", "release"]
+
+
+def test_empty_kb_is_valid() -> None:
+    kb = parse_kb("; nothing yet\n")
+    assert kb.schemas == [] and kb.index == {}
+
+
+GOOD = """(schema (c obj loc)
+  (effect (grasp g obj)
+    (not (eq 'Drawer (try (prop obj 'identity)))))
+  (effect (put g loc)))
+"""
+
+
+def _replace(old: str, new: str) -> str:
+    assert old in GOOD
+    return GOOD.replace(old, new, 1)
+
+
+@pytest.mark.parametrize(
+    "text, line, col, field, fragment",
+    [
+        (_replace("(effect (put g loc)))", "(effect (put g loc))"), 1, 1, "syntax",
+         "unclosed '('"),
+        (_replace("'Drawer", "#Drawer"), 3, 14, "syntax", "unexpected character '#'"),
+        ("(schema (c x))", 1, 1, "schemas[0].effects", "schema 'c' has no effects"),
+        ("(schema)", 1, 1, "schemas[0].cause", "missing cause"),
+        ("(recipe (c x) (effect (a x)))", 1, 1, "schemas[0]", "expected (schema"),
+        (_replace("(not (eq", "(not (equal"), 3, 11, "schemas[0].effects[0].constraint",
+         "unknown operator 'equal'"),
+        (_replace("(prop obj 'identity)", "(prop ob 'identity)"), 3, 33,
+         "schemas[0].effects[0].constraint", "unbound variable 'ob'"),
+        (_replace("(prop obj 'identity)", "(prop obj identity)"), 3, 37,
+         "schemas[0].effects[0].constraint", "unbound variable 'identity'"),
+        (_replace("(not (eq", "(not (eq 'a"), 3, 10, "schemas[0].effects[0].constraint",
+         "'eq' takes 2 argument(s), got 3"),
+        (_replace("(put g loc)", "(put g 'loc)"), 4, 18, "schemas[0].effects[1].params[1]",
+         "parameters must be symbols"),
+        (_replace("(c obj loc)", "(c obj place)"), 1, 16, "schemas[0].cause.params[1]",
+         "cause parameter 'place' does not occur in any effect"),
+        (_replace("(put g loc)", "(put g NIL)"), 4, 18, "schemas[0].effects[1].params[1]",
+         "'NIL' is a constant"),
+        (_replace("'Drawer", '"Drawer"'), 3, 14, "schemas[0].effects[0].constraint",
+         "string literals are not part of the constraint language"),
+        (_replace("'Drawer", "'(a b)"), 3, 15, "schemas[0].effects[0].constraint",
+         "only symbols and numbers may be quoted"),
+        (_replace("(effect (put g loc))", "(effect (put g loc) g g)"), 4, 3,
+         "schemas[0].effects[1]", "at most one constraint"),
+        (_replace("(effect (put g loc))", "(efect (put g loc))"), 4, 3,
+         "schemas[0].effects[1]", "expected (effect"),
+        (_replace("(not (eq 'Drawer (try (prop obj 'identity))))", "(not ((eq) 'Drawer))"),
+         3, 11, "schemas[0].effects[0].constraint",
+         "unknown operator 'a list'"),
+        (GOOD + "\n(schema (d y) (effect (a y) (and y ())))", 6, 36,
+         "schemas[1].effects[0].constraint", "empty list"),
+    ],
+)
+def test_errors_name_file_line_column_and_field(text: str, line: int, col: int, field: str,
+                                                 fragment: str) -> None:
+    with pytest.raises(FormatError) as info:
+        parse_kb(text, "bad.kb")
+    err = info.value
+    assert fragment in err.message, err
+    assert (err.filename, err.line, err.column, err.field) == ("bad.kb", line, col, field), err
+    assert str(err).startswith(f"bad.kb:{line}:{col}: {field}: ")
+
+
+def test_variables_bound_by_any_effect_may_be_used() -> None:
+    kb = parse_kb("(schema (c a) (effect (x a) (eq b 'v)) (effect (y b)))")
+    assert isinstance(kb.schemas[0].effects[0].constraint[1], Symbol)
