@@ -20,7 +20,8 @@ add_library(nc_engine STATIC
   cpp/src/region.cpp
   cpp/src/weights.cpp
   cpp/src/connection.cpp
-  cpp/src/network.cpp)
+  cpp/src/network.cpp
+  cpp/src/symbolic.cpp)
 target_include_directories(nc_engine PUBLIC cpp/include)
 target_link_libraries(nc_engine PUBLIC Eigen3::Eigen)
 target_compile_options(nc_engine PRIVATE -Wall -Wextra)

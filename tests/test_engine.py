@@ -153,9 +153,9 @@ def test_same_seed_same_patterns():
     assert p1.size == 64
 
 
-def build_printer(words: list[str]) -> nc.Network:
-    """A controller that prints `words` in order and halts, built by flashing."""
-    net = nc.Network(9)
+def build_printer(words: list[str], symbolic: bool = False) -> nc.Network:
+    """A controller that prints `words` in order and halts, built by flashing symbols."""
+    net = nc.Network(9, symbolic=symbolic)
     ctrl = net.add_region("ctrl", 64, code="hadamard")
     net.add_region("lex", 128)
     net.add_region("gates", 16)
@@ -168,30 +168,26 @@ def build_printer(words: list[str]) -> nc.Network:
         net.add_gate(f"say_{w}", "bias", region="lex", symbol=w)
     net.add_gate("print", "print", region="lex")
     net.add_gate("halt", "halt")
-    program = []
-    for w in words:
-        program += [[f"say_{w}"], ["print"]]
-    program.append(["halt"])
+    program = [g for w in words for g in ([f"say_{w}"], ["print"])] + [["halt"]]
     states = [f"s{i}" for i in range(len(program) + 1)]
     for s in states:
         net.add_symbol("ctrl", s)
-    gate_names = net.gates
-    x = np.stack([ctrl.encode(s) for s in states[:-1]])
-    x_next = np.stack([ctrl.encode(s) for s in states[1:]])
-    g = -np.ones((len(program), 16), dtype=np.float32)
     for i, open_gates in enumerate(program):
+        pattern = -np.ones(16, dtype=np.float32)
         for name in open_gates:
-            g[i, gate_names.index(name)] = 1.0
-    net.flash("ctrl_next", x, x_next)
-    net.flash("readout", x, g)
+            pattern[net.gates.index(name)] = 1.0
+        net.add_symbol("gates", f"G{i}", pattern)
+    net.flash_symbols("ctrl_next", states[:-1], states[1:])
+    net.flash_symbols("readout", states[:-1], [f"G{i}" for i in range(len(program))])
     net.set_controller("gates", ["readout"])
-    ctrl.set_output(ctrl.encode("s0"))
+    ctrl.set_symbol("s0")
     return net
 
 
-def test_gate_loop_runs_inside_run_and_prints():
+@pytest.mark.parametrize("symbolic", [False, True])
+def test_gate_loop_runs_inside_run_and_prints(symbolic):
     words = ["open", "the", "drawer"]
-    net = build_printer(words)
+    net = build_printer(words, symbolic)
     res = net.run(1000)
     assert res["reason"] == "halted"
     assert res["steps"] == 2 * len(words) + 1
@@ -201,6 +197,62 @@ def test_gate_loop_runs_inside_run_and_prints():
     assert stats["gates"]["print"] == len(words)
     assert stats["gates"]["advance"] == res["steps"]
     assert stats["time"] == res["steps"]
+
+
+def test_symbolic_tables_emulate_the_linear_maps():
+    net = nc.Network(0, symbolic=True)
+    for r in ("a", "b", "t"):
+        net.add_region(r, 64)
+        for s in ("x", "y", "z"):
+            net.add_symbol(r, s)
+    ctx = net.add_region("ctx", 64, activation="heaviside")
+    net.add_symbol("ctx", "car")
+    net.add_connection("ab_t", ["a", "b"], "t")
+    # (x, x) -> y; (x, absent) -> z: a second source the connection never saw adds nothing.
+    net.flash_symbols("ab_t", [("x", "x"), ("x", None)], ["y", "z"])
+    a, b, t = net.region("a"), net.region("b"), net.region("t")
+    for bval, expected in (("x", "y"), ("z", "z")):
+        a.set_symbol("x")
+        b.set_symbol(bval)
+        net.activate("ab_t")
+        net.cycle()
+        assert t.symbol == expected
+    a.set_symbol("y")  # never learned as a first source: nothing explains it
+    net.activate("ab_t")
+    net.cycle()
+    assert t.symbol == "?"
+    # Contexts are part of the key.
+    net.add_connection("aa", "a", "a")
+    net.flash_symbols("aa", ["x"], ["z"], context_region="ctx", contexts="car")
+    a.set_symbol("x")
+    ctx.set_symbol("car")
+    net.activate("aa", src_context="ctx")
+    net.cycle()
+    assert a.symbol == "z"
+    a.set_symbol("x")
+    net.activate("aa")
+    net.cycle()
+    assert a.symbol == "?"
+
+
+def test_symbolic_mode_refuses_what_it_cannot_emulate():
+    net = nc.Network(0, symbolic=True)
+    for r in ("a", "b", "c"):
+        net.add_region(r, 16)
+        net.add_symbol(r, "x")
+    net.add_connection("ac", "a", "c")
+    net.add_connection("bc", "b", "c")
+    net.flash_symbols("ac", ["x"], ["x"])
+    net.add_symbol("b", "y")
+    net.add_symbol("c", "y")
+    net.flash_symbols("bc", ["x"], ["y"])
+    net.region("a").set_symbol("x")
+    net.region("b").set_symbol("x")
+    net.activate("ac")
+    with pytest.raises(nc.EngineError, match="two different inputs"):
+        net.activate("bc")
+    with pytest.raises(ValueError, match="store-erase"):
+        net.add_connection("h", "a", "b", rule="hebbian")
 
 
 def test_read_gate_consumes_inputs_and_stops_when_they_run_out():

@@ -185,6 +185,22 @@ PYBIND11_MODULE(neuroceril_cpp, m) {
                  auto [i, sim] = r.codebook().decode(r.output());
                  return py::make_tuple(i >= 0 ? py::object(py::str(r.codebook().symbol(i))) : py::object(py::none()), sim);
              })
+        .def("set_symbol", [](Region& r, const std::string& s) {
+                 const int i = r.codebook().index(s);
+                 if (r.codebook().names_only()) r.set_state_id(i);
+                 else r.set_output(r.codebook().pattern(i));
+             }, "Puts the region in the state of a code book symbol (either mode).")
+        .def("set_stash_symbol", [](Region& r, const std::string& s) {
+                 const int i = r.codebook().index(s);
+                 if (r.codebook().names_only()) r.set_stash_id(i);
+                 else r.set_stash(r.codebook().pattern(i));
+             })
+        .def_property_readonly("symbol", [](const Region& r) -> std::string {
+                 if (r.codebook().names_only()) return r.id_name(r.state_id());
+                 auto [i, sim] = r.codebook().decode(r.output());
+                 return i >= 0 ? r.codebook().symbol(i) : "?";
+             }, "The current state as a symbol: the id's name (symbolic) or the nearest symbol (neural).")
+        .def_property_readonly("state_id", &Region::state_id, "Symbolic mode: the state's id.")
         .def("has_symbol", [](const Region& r, const std::string& s) { return r.codebook().contains(s); })
         .def_property_readonly("symbols", [](const Region& r) { return r.codebook().symbols(); });
 
@@ -216,7 +232,8 @@ PYBIND11_MODULE(neuroceril_cpp, m) {
         .def("pattern_id", [](const Connection& c, const FArray& a) { return c.pattern_id(to_vec(a, c.source_size(), "pattern")); });
 
     py::class_<Network>(m, "Network", "Regions, connections and gates, stepped in timesteps.")
-        .def(py::init<uint64_t>(), py::arg("seed") = 0)
+        .def(py::init<uint64_t, bool>(), py::arg("seed") = 0, py::arg("symbolic") = false)
+        .def_property_readonly("symbolic", &Network::symbolic)
         .def_readwrite("converge_iters", &Network::converge_iters)
         .def_readwrite("record_events", &Network::record_events)
         .def("add_region", [](Network& n, const std::string& name, int size, const std::string& activation, double lam,
@@ -307,6 +324,11 @@ PYBIND11_MODULE(neuroceril_cpp, m) {
                  return to_numpy(n.rng().pattern(r.size(), s.activation, s.lambda, s.pad));
              }, "A fresh random pattern for the region, from the network's seeded generator.")
         .def("activate", [](Network& n, const std::string& c, std::optional<std::string> sc, std::optional<std::string> tc) {
+                 if (n.symbolic()) {
+                     if (tc && !tc->empty()) throw ValueError("symbolic mode cannot emulate a target context");
+                     n.connection(c).sym_activate(sc && !sc->empty() ? n.region(*sc).state_id() : -1);
+                     return;
+                 }
                  Masks m(n, sc, tc);
                  n.connection(c).activate(m.src, m.tgt);
              }, py::arg("connection"), py::arg("src_context") = py::none(), py::arg("tgt_context") = py::none())
@@ -317,6 +339,11 @@ PYBIND11_MODULE(neuroceril_cpp, m) {
              "The input the connection would give its target now (nothing is changed).")
         .def("learn", [](Network& n, const std::string& c, std::optional<std::string> sc, std::optional<std::string> tc,
                          bool ss, bool ts) {
+                 if (n.symbolic()) {
+                     if (tc && !tc->empty()) throw ValueError("symbolic mode cannot emulate a target context");
+                     auto [id, fresh] = n.connection(c).sym_learn(sc && !sc->empty() ? n.region(*sc).state_id() : -1, ss, ts);
+                     return py::make_tuple(id, fresh);
+                 }
                  Masks m(n, sc, tc);
                  auto [id, fresh] = n.connection(c).learn(m.src, m.tgt, ss, ts);
                  return py::make_tuple(id, fresh);
@@ -333,12 +360,79 @@ PYBIND11_MODULE(neuroceril_cpp, m) {
         .def("converge", [](Network& n, const std::string& c, std::optional<int> max_iters) {
                  Connection& conn = n.connection(c);
                  const int it = max_iters ? *max_iters : n.converge_iters;
+                 if (n.symbolic()) return conn.sym_converge();
                  py::gil_scoped_release release;
                  return conn.converge(it);
              }, py::arg("connection"), py::arg("max_iters") = py::none())
         .def("cycle", [](Network& n) {
-                 for (int i = 0; i < n.num_regions(); ++i) n.region(i).cycle();
+                 for (int i = 0; i < n.num_regions(); ++i) {
+                     if (n.symbolic()) n.region(i).cycle_id();
+                     else n.region(i).cycle();
+                 }
              }, "Cycles every region.")
+        .def("flash_symbols", [](Network& n, const std::string& c, const py::list& keys,
+                                 const std::vector<std::string>& targets, std::optional<std::string> ctx_region,
+                                 std::optional<py::object> contexts) {
+                 Connection& conn = n.connection(c);
+                 const std::size_t ns = conn.sources().size();
+                 const std::size_t P = targets.size();
+                 if (static_cast<std::size_t>(py::len(keys)) != P)
+                     throw ShapeError("flash_symbols into '" + c + "': " + std::to_string(py::len(keys)) +
+                                      " keys for " + std::to_string(P) + " targets");
+                 std::vector<std::vector<int>> ids(P, std::vector<int>(ns));
+                 for (std::size_t p = 0; p < P; ++p) {
+                     py::handle k = keys[p];
+                     std::vector<py::object> parts;
+                     if (py::isinstance<py::str>(k) || k.is_none()) parts.push_back(py::reinterpret_borrow<py::object>(k));
+                     else for (py::handle h : k) parts.push_back(py::reinterpret_borrow<py::object>(h));
+                     if (parts.size() != ns)
+                         throw ShapeError("flash_symbols into '" + c + "': key " + std::to_string(p) + " has " +
+                                          std::to_string(parts.size()) + " parts for " + std::to_string(ns) + " sources");
+                     for (std::size_t i = 0; i < ns; ++i)
+                         ids[p][i] = parts[i].is_none() ? kAbsent
+                                                       : conn.sources()[i]->codebook().index(parts[i].cast<std::string>());
+                 }
+                 std::vector<int> tgt(P), ctx;
+                 for (std::size_t p = 0; p < P; ++p) tgt[p] = conn.target().codebook().index(targets[p]);
+                 Region* cr = nullptr;
+                 if (ctx_region && !ctx_region->empty()) {
+                     cr = &n.region(*ctx_region);
+                     ctx.assign(P, -1);
+                     if (!contexts || contexts->is_none()) throw ValueError("flash_symbols: contexts needed with a context region");
+                     if (py::isinstance<py::str>(*contexts)) {
+                         ctx.assign(P, cr->codebook().index(contexts->cast<std::string>()));
+                     } else {
+                         py::list cl = contexts->cast<py::list>();
+                         if (static_cast<std::size_t>(py::len(cl)) != P) throw ShapeError("flash_symbols: one context per key");
+                         for (std::size_t p = 0; p < P; ++p)
+                             ctx[p] = cl[p].is_none() ? -1 : cr->codebook().index(cl[p].cast<std::string>());
+                     }
+                 }
+                 if (n.symbolic()) {
+                     conn.sym_flash(ids, tgt, ctx);
+                     return;
+                 }
+                 Mat X = Mat::Zero(conn.source_size(), static_cast<Eigen::Index>(P));
+                 Mat Y(conn.target().size(), static_cast<Eigen::Index>(P));
+                 for (std::size_t p = 0; p < P; ++p) {
+                     Eigen::Index off = 0;
+                     for (std::size_t i = 0; i < ns; ++i) {
+                         const Region& src = *conn.sources()[i];
+                         if (ids[p][i] != kAbsent) X.col(p).segment(off, src.size()) = src.codebook().pattern(ids[p][i]);
+                         off += src.size();
+                     }
+                     if (cr && ctx[p] >= 0) {
+                         check_size(cr->size(), conn.source_size(), "context region '" + cr->name() + "'");
+                         X.col(p).array() *= (cr->codebook().pattern(ctx[p]).array() != 0.0f).cast<float>();
+                     }
+                     Y.col(p) = conn.target().codebook().pattern(tgt[p]);
+                 }
+                 py::gil_scoped_release release;
+                 conn.flash(X, Y);
+             }, py::arg("connection"), py::arg("keys"), py::arg("targets"), py::arg("context_region") = py::none(),
+             py::arg("contexts") = py::none(),
+             "Learns symbol associations: keys[p] (one symbol or None per source) -> targets[p], "
+             "optionally under context symbols of a context region. Works in both modes.")
         .def("noise", [](Network& n, const std::string& region) {
                  Region& r = n.region(region);
                  const RegionSpec& s = r.spec();

@@ -3,7 +3,13 @@
 #include <Eigen/Cholesky>
 #include <Eigen/QR>
 
+#include <algorithm>
 #include <cmath>
+#include <optional>
+
+#ifdef _OPENMP
+#include <omp.h>
+#endif
 
 namespace nc {
 
@@ -196,13 +202,36 @@ void Connection::flash(const Mat& X, const Mat& Y) {
         }
         Eigen::LDLT<Eigen::MatrixXd> ldlt(G);
         Eigen::MatrixXd Rt = R.transpose().cast<double>();
-        Eigen::MatrixXd S;
-        if (ldlt.info() == Eigen::Success && ldlt.isPositive()) {
-            S = ldlt.solve(Rt);
-        } else {
-            S = G.completeOrthogonalDecomposition().solve(Rt);
+        R.resize(0, 0);
+        // The solve G S = R^T has one right-hand side per target unit and costs
+        // O(units x P^2): at 40000 units and P = 4000 it was ~90% of flash's time, on one
+        // core, because Eigen's triangular solves are single-threaded. The right-hand
+        // sides are independent, so solve column blocks of R^T on separate threads, in
+        // place (which also saves a second P x units double matrix). Each column sees the
+        // same factorisation; only Eigen's internal blocking may differ (rounding level).
+        const bool positive = ldlt.info() == Eigen::Success && ldlt.isPositive();
+        std::optional<Eigen::CompleteOrthogonalDecomposition<Eigen::MatrixXd>> cod;
+        if (!positive) cod.emplace(G);
+        const Eigen::Index ncols = Rt.cols();
+        const double work = static_cast<double>(P) * static_cast<double>(P) * static_cast<double>(ncols);
+#ifdef _OPENMP
+        const int threads = work >= double(1 << 22) ? std::max(1, omp_get_max_threads()) : 1;
+#else
+        const int threads = 1;
+#endif
+        (void)work;
+#pragma omp parallel for num_threads(threads) schedule(static)
+        for (int t = 0; t < threads; ++t) {
+            const Eigen::Index c0 = ncols * t / threads, c1 = ncols * (t + 1) / threads;
+            if (c1 == c0) continue;
+            auto blk = Rt.middleCols(c0, c1 - c0);
+            if (positive) {
+                ldlt.solveInPlace(blk);
+            } else {
+                blk = cod->solve(Eigen::MatrixXd(blk));
+            }
         }
-        U = S.transpose().cast<float>();
+        U = Rt.transpose().cast<float>();
     }
     weights_->add_batch(U, Xk);
     for (Eigen::Index i = 0; i < P; ++i) note_pattern(Xk.col(i));

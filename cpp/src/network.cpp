@@ -17,11 +17,12 @@ const char* kind_name(GateKind k) {
 
 }  // namespace
 
-Network::Network(uint64_t seed) : rng_(seed) {}
+Network::Network(uint64_t seed, bool symbolic) : rng_(seed), symbolic_(symbolic) {}
 
 int Network::add_region(const RegionSpec& spec) {
     if (region_of_.count(spec.name)) throw ValueError("region '" + spec.name + "' already exists");
     regions_.push_back(std::make_unique<Region>(spec));
+    if (symbolic_) regions_.back()->codebook().set_names_only(true);
     const int i = static_cast<int>(regions_.size()) - 1;
     region_of_.emplace(spec.name, i);
     return i;
@@ -53,7 +54,10 @@ int Network::add_connection(const ConnectionSpec& spec) {
     if (conn_of_.count(spec.name)) throw ValueError("connection '" + spec.name + "' already exists");
     std::vector<Region*> sources;
     for (const auto& s : spec.sources) sources.push_back(&region(s));
+    if (symbolic_ && spec.rule == Rule::Hebbian)
+        throw ValueError("connection '" + spec.name + "': symbolic mode models store-erase learning only");
     connections_.push_back(std::make_unique<Connection>(spec, std::move(sources), &region(spec.target)));
+    connections_.back()->set_symbolic(symbolic_);
     const int i = static_cast<int>(connections_.size()) - 1;
     conn_of_.emplace(spec.name, i);
     return i;
@@ -87,6 +91,8 @@ int Network::add_gate(const GateSpec& spec) {
                                      std::to_string(regions_[g.tgt_ctx]->size()) + " units, the target has " +
                                      std::to_string(c.target().size()));
             }
+            if (symbolic_ && g.tgt_ctx >= 0)
+                throw ValueError(where + ": symbolic mode cannot emulate a target context (a partial overwrite)");
             for (int ctx : {g.src_ctx, g.tgt_ctx})
                 if (ctx >= 0 && regions_[ctx]->activation() != Activation::Heaviside)
                     throw ValueError(where + ": context region '" + regions_[ctx]->name() +
@@ -125,9 +131,31 @@ void Network::set_controller(const std::string& gate_region, const std::vector<s
     readout_ = std::move(conns);
 }
 
+const std::vector<int>& Network::gates_of_state(int id) {
+    auto it = open_of_state_.find(id);
+    if (it != open_of_state_.end()) return it->second;
+    const Region& g = *regions_[gate_region_];
+    if (id < 0 || id >= g.codebook().size())
+        throw Error("the controller reached a state with no learned gate pattern (" + g.id_name(id) +
+                    ") at timestep " + std::to_string(t_));
+    std::vector<int> open;
+    const auto p = g.codebook().pattern(id);
+    for (int i = 0; i < num_gates(); ++i)
+        if (p[i] > 0.0f) open.push_back(i);
+    return open_of_state_.emplace(id, std::move(open)).first->second;
+}
+
 std::vector<int> Network::controller_gates() {
     std::vector<int> open;
-    if (gate_region_ >= 0) {
+    if (gate_region_ >= 0 && symbolic_) {
+        Region& g = *regions_[gate_region_];
+        for (int c : readout_) connections_[c]->sym_activate(-1);
+        g.cycle_id();
+        open = gates_of_state(g.state_id());
+        for (int i = 0; i < num_gates(); ++i)
+            if (gates_[i].spec.always_open && std::find(open.begin(), open.end(), i) == open.end())
+                open.push_back(i);
+    } else if (gate_region_ >= 0) {
         Region& g = *regions_[gate_region_];
         if (g.size() < num_gates())
             throw ShapeError("gate region '" + g.name() + "' has " + std::to_string(g.size()) +
@@ -174,24 +202,38 @@ bool Network::step(const std::vector<int>* open_in) {
         }
     };
     Mask ms, mt;
+    const bool sym = symbolic_;
+    // Symbolic contexts are the context region's state id; -1 means "no context".
+    auto ctx_id = [&](int region) { return region < 0 ? -1 : regions_[region]->state_id(); };
     run_phase(GateKind::Learn, [&](const Gate& g) {
         Connection& c = *connections_[g.connection];
-        auto [id, fresh] = c.learn(context(g.src_ctx, ms), context(g.tgt_ctx, mt), g.spec.src_stash,
-                                   g.spec.tgt_stash);
+        auto [id, fresh] = sym ? c.sym_learn(ctx_id(g.src_ctx), g.spec.src_stash, g.spec.tgt_stash)
+                               : c.learn(context(g.src_ctx, ms), context(g.tgt_ctx, mt), g.spec.src_stash,
+                                         g.spec.tgt_stash);
         if (record_events && c.spec().record) events_.push_back({t_, EventKind::Learn, g.connection, id, fresh ? 1 : 0});
     });
-    run_phase(GateKind::Stash, [&](const Gate& g) { regions_[g.region]->stash_output(); });
+    run_phase(GateKind::Stash, [&](const Gate& g) {
+        if (sym) regions_[g.region]->stash_state_id();
+        else regions_[g.region]->stash_output();
+    });
     run_phase(GateKind::Activate, [&](const Gate& g) {
-        connections_[g.connection]->activate(context(g.src_ctx, ms), context(g.tgt_ctx, mt));
+        Connection& c = *connections_[g.connection];
+        if (sym) c.sym_activate(ctx_id(g.src_ctx));
+        else c.activate(context(g.src_ctx, ms), context(g.tgt_ctx, mt));
     });
     run_phase(GateKind::Noise, [&](const Gate& g) {
         Region& r = *regions_[g.region];
+        if (sym) {
+            r.drive_id(r.fresh_id());
+            return;
+        }
         const RegionSpec& s = r.spec();
         r.clamp(r.target_preactivation(rng_.pattern(r.size(), s.activation, s.lambda, s.pad)));
     });
     run_phase(GateKind::Bias, [&](const Gate& g) {
         Region& r = *regions_[g.region];
-        r.drive(r.target_preactivation(r.codebook().pattern(g.symbol)));
+        if (sym) r.drive_id(g.symbol);
+        else r.drive(r.target_preactivation(r.codebook().pattern(g.symbol)));
     });
     run_phase(GateKind::Read, [&](const Gate& g) {
         Region& r = *regions_[g.region];
@@ -199,25 +241,36 @@ bool Network::step(const std::vector<int>* open_in) {
             input_exhausted_ = true;
             return;
         }
-        const std::string& sym = (*inputs_)[*next_input_];
-        if (!r.codebook().contains(sym))
-            throw UnknownName("input #" + std::to_string(*next_input_) + " '" + sym +
+        const std::string& sym_name = (*inputs_)[*next_input_];
+        if (!r.codebook().contains(sym_name))
+            throw UnknownName("input #" + std::to_string(*next_input_) + " '" + sym_name +
                               "' is not in the code book of region '" + r.name() + "'");
         ++*next_input_;
-        r.clamp(r.target_preactivation(r.codebook().pattern(sym)));
+        if (sym) r.drive_id(r.codebook().index(sym_name));
+        else r.clamp(r.target_preactivation(r.codebook().pattern(sym_name)));
     });
-    for (auto& r : regions_)
-        if (gate_region_ < 0 || r.get() != regions_[gate_region_].get()) r->cycle();
+    for (auto& r : regions_) {
+        if (gate_region_ >= 0 && r.get() == regions_[gate_region_].get()) continue;
+        if (sym) r->cycle_id();
+        else r->cycle();
+    }
     run_phase(GateKind::Converge, [&](const Gate& g) {
         Connection& c = *connections_[g.connection];
-        const int iters = c.converge(converge_iters);
-        if (record_events && c.spec().record)
-            events_.push_back({t_, EventKind::Retrieve, g.connection, c.pattern_id(c.target().output()), iters});
+        const int iters = sym ? c.sym_converge() : c.converge(converge_iters);
+        if (record_events && c.spec().record) {
+            const int pid = sym ? c.sym_pattern_id(c.target().state_id()) : c.pattern_id(c.target().output());
+            events_.push_back({t_, EventKind::Retrieve, g.connection, pid, iters});
+        }
     });
     run_phase(GateKind::Print, [&](const Gate& g) {
         const Region& r = *regions_[g.region];
+        auto* out = outputs_ ? outputs_ : &printed_;
+        if (sym) {
+            out->push_back({t_, r.id_name(r.state_id()), r.state_id() == kJunk ? 0.0f : 1.0f, g.region});
+            return;
+        }
         auto [i, sim] = r.codebook().decode(r.output());
-        (outputs_ ? outputs_ : &printed_)->push_back({t_, i >= 0 ? r.codebook().symbol(i) : std::string(), sim, g.region});
+        out->push_back({t_, i >= 0 ? r.codebook().symbol(i) : std::string(), sim, g.region});
     });
     bool halted = false;
     run_phase(GateKind::Halt, [&](const Gate&) { halted = true; });

@@ -50,9 +50,24 @@ int Codebook::index(const std::string& s) const {
     return it->second;
 }
 
+Eigen::Ref<const Vec> Codebook::pattern(int i) const {
+    if (i < 0 || i >= size()) throw UnknownName("no symbol with index " + std::to_string(i));
+    if (!names_only_) return patterns_.col(i);
+    auto it = explicit_.find(i);
+    if (it == explicit_.end())
+        throw Error("symbol '" + symbols_[i] + "' has no pattern in a symbolic (emulated) network");
+    return it->second;
+}
+
 int Codebook::add(const std::string& s, Rng& rng) {
     auto it = index_.find(s);
     if (it != index_.end()) return it->second;
+    if (names_only_) {
+        const int i = size();
+        symbols_.push_back(s);
+        index_.emplace(s, i);
+        return i;
+    }
     if (kind_ == CodeKind::Hadamard) {
         // Row 0 is all ones; skip it so that no symbol looks like a uniform bias.
         const int row = size() + 1;
@@ -70,6 +85,17 @@ int Codebook::add(const std::string& s, const VecRef& pattern) {
     check_finite(pattern, "pattern for symbol '" + s + "'");
     auto it = index_.find(s);
     int i;
+    if (names_only_) {
+        if (it != index_.end()) {
+            i = it->second;
+        } else {
+            i = size();
+            symbols_.push_back(s);
+            index_.emplace(s, i);
+        }
+        explicit_[i] = pattern;
+        return i;
+    }
     if (it != index_.end()) {
         i = it->second;
     } else {
@@ -89,7 +115,7 @@ int Codebook::add(const std::string& s, const VecRef& pattern) {
 
 std::pair<int, float> Codebook::decode(const VecRef& x) const {
     const int s = size();
-    if (s == 0) return {-1, 0.0f};
+    if (s == 0 || names_only_) return {-1, 0.0f};
     check_size(x.size(), n_, "state to decode");
     const float xn = x.norm();
     if (xn == 0.0f) return {-1, 0.0f};

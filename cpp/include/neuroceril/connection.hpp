@@ -7,6 +7,7 @@
 #include <optional>
 #include <string>
 #include <unordered_map>
+#include <unordered_set>
 #include <vector>
 
 namespace nc {
@@ -77,6 +78,21 @@ public:
     // Id of a learned source pattern, or -1.
     int pattern_id(const VecRef& x) const;
 
+    // Symbolic mode: each connection is its table of learned associations. A key is the
+    // tuple of source ids (stash ids if asked) and the source context's id; a key never
+    // learned gives kJunk, except that sources whose id this connection never saw count
+    // as absent -- the symbolic image of a linear map sending an orthogonal input to 0.
+    int sym_compute(int ctx_id, bool from_stash) const;
+    void sym_activate(int ctx_id);
+    std::pair<int, bool> sym_learn(int ctx_id, bool src_stash, bool tgt_stash);
+    int sym_converge();
+    // Stores key -> target for each row (ids per source, kAbsent allowed; ctx -1 = none).
+    void sym_flash(const std::vector<std::vector<int>>& keys, const std::vector<int>& targets,
+                   const std::vector<int>& ctx);
+    int sym_pattern_id(int state) const;
+    bool symbolic() const { return symbolic_; }
+    void set_symbolic(bool s) { symbolic_ = s; }
+
 private:
     Vec source_state(const Mask* src_mask, bool from_stash) const;
     std::pair<int, bool> note_pattern(const VecRef& x);
@@ -88,6 +104,13 @@ private:
     std::optional<Weights> weights_;
     ConnectionStats stats_;
     std::unordered_map<uint64_t, int> ids_;
+    // Symbolic tables
+    bool symbolic_ = false;
+    std::unordered_map<uint64_t, int> table_;
+    std::vector<std::unordered_set<int>> seen_;
+    std::unordered_set<int> attractors_;
+    int sym_stored_ = kJunk;
+    std::pair<int, bool> note_key(uint64_t key);
     // Compare
     Vec stored_;
     float stored_norm2_ = 0.0f;

@@ -65,7 +65,9 @@ struct RunResult {
 
 class Network {
 public:
-    explicit Network(uint64_t seed = 0);
+    // symbolic: every region holds a symbol id and every connection a table of learned
+    // associations (the emulated backend); the gate loop is the same code in both modes.
+    explicit Network(uint64_t seed = 0, bool symbolic = false);
     Network(const Network&) = delete;
     Network& operator=(const Network&) = delete;
     Network(Network&&) = default;
@@ -92,6 +94,9 @@ public:
     const Gate& gate(int i) const { return gates_.at(i); }
 
     Rng& rng() { return rng_; }
+    bool symbolic() const { return symbolic_; }
+    // The open gates for a symbolic gate-region state (cached per state).
+    const std::vector<int>& gates_of_state(int id);
     int converge_iters = 50;
     bool record_events = true;
 
@@ -118,6 +123,8 @@ private:
     Mask* context(int region, Mask& storage);
 
     Rng rng_;
+    bool symbolic_ = false;
+    std::unordered_map<int, std::vector<int>> open_of_state_;
     long long t_ = 0;
     std::vector<std::unique_ptr<Region>> regions_;
     std::vector<std::unique_ptr<Connection>> connections_;

@@ -52,11 +52,15 @@ public:
     int add(const std::string& s, Rng& rng);
     // Adds (or replaces) a symbol with an explicit pattern.
     int add(const std::string& s, const VecRef& pattern);
-    Eigen::Ref<const Vec> pattern(int i) const { return patterns_.col(i); }
+    Eigen::Ref<const Vec> pattern(int i) const;
     Eigen::Ref<const Vec> pattern(const std::string& s) const { return pattern(index(s)); }
     // The nearest symbol by cosine similarity and that similarity; ("", 0) if empty.
     std::pair<int, float> decode(const VecRef& x) const;
     const Mat& patterns() const { return patterns_; }
+    // Symbolic networks keep only names (and explicitly given patterns), so a large
+    // emulated region costs no pattern storage.
+    void set_names_only(bool v) { names_only_ = v; }
+    bool names_only() const { return names_only_; }
 
 private:
     int n_ = 0;
@@ -67,6 +71,8 @@ private:
     std::unordered_map<std::string, int> index_;
     Mat patterns_;     // n x capacity, first size() columns used
     Vec norms_;        // |pattern|, for cosine decoding
+    bool names_only_ = false;
+    std::unordered_map<int, Vec> explicit_;  // names-only mode: patterns given by the caller
 };
 
 struct RegionSpec {
@@ -82,6 +88,13 @@ struct RegionSpec {
 
 // A region owns its state vectors; their storage never moves after construction, so
 // Python can hold numpy views of them.
+// Symbolic ids: a state in symbolic (emulated) mode is a code book index, a runtime id
+// (a fresh memory made by noise), or one of these markers.
+constexpr int kJunk = -1;           // a state no learned association explains
+constexpr int kAbsent = -3;         // "this source contributes nothing" in flashed keys
+constexpr int kNoInput = -4;        // no drive pending this timestep
+constexpr int kRuntimeBase = 1 << 24;
+
 class Region {
 public:
     explicit Region(const RegionSpec& spec);
@@ -120,6 +133,19 @@ public:
     Vec target_preactivation(const VecRef& t) const;
     bool any_driven() const { return any_driven_; }
 
+    // Symbolic mode. The state is one id; a second, different drive in one timestep is
+    // an error, because the emulator cannot represent a superposition of two patterns.
+    int state_id() const { return sym_id_; }
+    int stash_id() const { return sym_stash_; }
+    void set_state_id(int id) { sym_id_ = id; }
+    void set_stash_id(int id) { sym_stash_ = id; }
+    void stash_state_id() { sym_stash_ = sym_id_; }
+    void drive_id(int id);
+    bool cycle_id();
+    int fresh_id() { return kRuntimeBase + next_runtime_++; }
+    // The printable name of a symbolic id: its symbol, "#n" for runtime ids, "?" for junk.
+    std::string id_name(int id) const;
+
 private:
     RegionSpec spec_;
     Vec input_, output_, stash_;
@@ -127,6 +153,8 @@ private:
     bool any_driven_ = false;
     bool all_driven_ = false;
     Codebook codebook_;
+    int sym_id_ = kJunk, sym_stash_ = kJunk, sym_pending_ = kNoInput;
+    int next_runtime_ = 0;
 };
 
 }  // namespace nc

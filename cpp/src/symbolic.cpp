@@ -1,0 +1,149 @@
+// Symbolic (emulated) mode of regions and connections: the same machine with every
+// pattern replaced by an id and every weight matrix by its table of associations.
+#include "neuroceril/connection.hpp"
+
+namespace nc {
+
+namespace {
+
+inline uint64_t mix(uint64_t h, uint64_t v) {
+    h ^= v + 0x9e3779b97f4a7c15ULL + (h << 6) + (h >> 2);
+    h ^= h >> 31;
+    h *= 0xbf58476d1ce4e5b9ULL;
+    return h ^ (h >> 29);
+}
+
+uint64_t make_key(const int* ids, std::size_t n, int ctx) {
+    uint64_t h = 0x51ed270b27a3c4f1ULL;
+    for (std::size_t i = 0; i < n; ++i) h = mix(h, static_cast<uint64_t>(static_cast<int64_t>(ids[i])));
+    return mix(h, static_cast<uint64_t>(static_cast<int64_t>(ctx)) + 7);
+}
+
+}  // namespace
+
+void Region::drive_id(int id) {
+    if (sym_pending_ != kNoInput && sym_pending_ != id)
+        throw Error("region '" + name() + "' is driven by two different inputs in one timestep (" +
+                    id_name(sym_pending_) + " and " + id_name(id) + "); the machine must drive a region once per step");
+    sym_pending_ = id;
+}
+
+bool Region::cycle_id() {
+    if (sym_pending_ == kNoInput) return false;
+    const bool changed = sym_pending_ != sym_id_;
+    sym_id_ = sym_pending_;
+    sym_pending_ = kNoInput;
+    return changed;
+}
+
+std::string Region::id_name(int id) const {
+    if (id >= kRuntimeBase) return "#" + std::to_string(id - kRuntimeBase);
+    if (id >= 0 && id < codebook_.size()) return codebook_.symbol(id);
+    return "?";
+}
+
+std::pair<int, bool> Connection::note_key(uint64_t key) {
+    auto it = ids_.find(key);
+    if (it != ids_.end()) return {it->second, false};
+    const int id = static_cast<int>(ids_.size());
+    ids_.emplace(key, id);
+    ++stats_.patterns;
+    return {id, true};
+}
+
+int Connection::sym_compute(int ctx_id, bool from_stash) const {
+    const std::size_t n = sources_.size();
+    int ids[8];
+    std::vector<int> big;
+    int* v = ids;
+    if (n > 8) {
+        big.resize(n);
+        v = big.data();
+    }
+    for (std::size_t i = 0; i < n; ++i) {
+        v[i] = from_stash ? sources_[i]->stash_id() : sources_[i]->state_id();
+        if (v[i] == kJunk) return kJunk;
+    }
+    if (spec_.kind == ConnKind::Compare) {
+        const Codebook& cb = target_->codebook();
+        return cb.index(v[0] == sym_stored_ ? spec_.true_symbol : spec_.false_symbol);
+    }
+    if (seen_.size() != n) return kJunk;  // nothing learned yet
+    auto it = table_.find(make_key(v, n, ctx_id));
+    if (it != table_.end()) return it->second;
+    bool replaced = false;
+    for (std::size_t i = 0; i < n; ++i) {
+        if (!seen_[i].count(v[i])) {
+            v[i] = kAbsent;
+            replaced = true;
+        }
+    }
+    if (replaced) {
+        it = table_.find(make_key(v, n, ctx_id));
+        if (it != table_.end()) return it->second;
+    }
+    return kJunk;
+}
+
+void Connection::sym_activate(int ctx_id) {
+    target_->drive_id(sym_compute(ctx_id, false));
+    ++stats_.activations;
+}
+
+std::pair<int, bool> Connection::sym_learn(int ctx_id, bool src_stash, bool tgt_stash) {
+    ++stats_.learnings;
+    const std::size_t n = sources_.size();
+    std::vector<int> v(n);
+    for (std::size_t i = 0; i < n; ++i) v[i] = src_stash ? sources_[i]->stash_id() : sources_[i]->state_id();
+    const uint64_t key = make_key(v.data(), n, ctx_id);
+    if (spec_.kind == ConnKind::Compare) {
+        sym_stored_ = v[0];
+        return note_key(key);
+    }
+    if (spec_.rule != Rule::StoreErase)
+        throw Error("connection '" + name() + "': symbolic mode models store-erase learning only");
+    const int target = tgt_stash ? target_->stash_id() : target_->state_id();
+    table_[key] = target;
+    if (seen_.size() != n) seen_.resize(n);
+    for (std::size_t i = 0; i < n; ++i) seen_[i].insert(v[i]);
+    if (spec_.kind == ConnKind::Auto) attractors_.insert(target);
+    return note_key(key);
+}
+
+int Connection::sym_converge() {
+    if (spec_.kind != ConnKind::Auto) throw ValueError("converge needs an auto-associative connection, not '" + name() + "'");
+    ++stats_.activations;
+    const int id = target_->state_id();
+    target_->set_state_id(attractors_.count(id) ? id : kJunk);
+    return 1;
+}
+
+int Connection::sym_pattern_id(int state) const {
+    auto it = ids_.find(make_key(&state, 1, -1));
+    return it == ids_.end() ? -1 : it->second;
+}
+
+void Connection::sym_flash(const std::vector<std::vector<int>>& keys, const std::vector<int>& targets,
+                           const std::vector<int>& ctx) {
+    const std::string where = "flash into '" + name() + "'";
+    if (keys.size() != targets.size() || (!ctx.empty() && ctx.size() != keys.size()))
+        throw ShapeError(where + ": keys, targets and contexts differ in number");
+    if (spec_.kind == ConnKind::Compare) throw ValueError(where + ": a compare connection learns one pattern at a time");
+    const std::size_t n = sources_.size();
+    if (seen_.size() != n) seen_.resize(n);
+    for (std::size_t p = 0; p < keys.size(); ++p) {
+        if (keys[p].size() != n)
+            throw ShapeError(where + ": key " + std::to_string(p) + " has " + std::to_string(keys[p].size()) +
+                             " ids for " + std::to_string(n) + " sources");
+        const int c = ctx.empty() ? -1 : ctx[p];
+        const uint64_t key = make_key(keys[p].data(), n, c);
+        table_[key] = targets[p];
+        for (std::size_t i = 0; i < n; ++i)
+            if (keys[p][i] != kAbsent) seen_[i].insert(keys[p][i]);
+        if (spec_.kind == ConnKind::Auto) attractors_.insert(targets[p]);
+        note_key(key);
+        ++stats_.learnings;
+    }
+}
+
+}  // namespace nc
