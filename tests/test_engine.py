@@ -370,3 +370,36 @@ def test_errors_raise_clear_python_exceptions(call, exc, text):
         call(net)
     assert isinstance(nc.UnknownNameError("x"), KeyError)
     assert issubclass(nc.ShapeError, ValueError)
+
+
+@pytest.mark.parametrize("symbolic", [False, True])
+def test_copy_moves_a_pattern_and_two_region_compare_matches(symbolic):
+    net = nc.Network(1, symbolic=symbolic)
+    a = net.add_region("a", 256)
+    b = net.add_region("b", 256)
+    cmp_ = net.add_region("cmp", 64)
+    rng = np.random.default_rng(0)
+    for s in ("x", "y"):
+        pattern = rng.choice([-1.0, 1.0], 256).astype(np.float32)
+        net.add_symbol("a", s, pattern)  # one pattern space for both registers
+        net.add_symbol("b", s, pattern)
+    for s in ("true", "false"):
+        net.add_symbol("cmp", s)
+    net.add_connection("a_to_b", "a", "b", kind="copy")
+    net.add_connection("same", ["a", "b"], "cmp", kind="compare")
+    a.set_symbol("x")
+    b.set_symbol("y")
+    net.activate("same")
+    net.cycle()
+    assert cmp_.symbol == "false"
+    net.activate("a_to_b")
+    net.cycle()
+    assert b.symbol == "x"
+    net.activate("same")
+    net.cycle()
+    assert cmp_.symbol == "true"
+    with pytest.raises(ValueError, match="does not learn"):
+        net.learn("a_to_b")
+    with pytest.raises(ValueError, match="same size"):
+        net.add_region("c", 8)
+        net.add_connection("bad", "a", "c", kind="copy")

@@ -36,7 +36,7 @@ const std::map<std::string, Activation> kActivations = {
     {"sign", Activation::Sign}, {"heaviside", Activation::Heaviside}, {"tanh", Activation::Tanh}};
 const std::map<std::string, CodeKind> kCodes = {{"random", CodeKind::Random}, {"hadamard", CodeKind::Hadamard}};
 const std::map<std::string, ConnKind> kKinds = {
-    {"hetero", ConnKind::Hetero}, {"auto", ConnKind::Auto}, {"compare", ConnKind::Compare}};
+    {"hetero", ConnKind::Hetero}, {"auto", ConnKind::Auto}, {"compare", ConnKind::Compare}, {"copy", ConnKind::Copy}};
 const std::map<std::string, Rule> kRules = {{"store_erase", Rule::StoreErase}, {"hebbian", Rule::Hebbian}};
 const std::map<std::string, Representation> kReps = {
     {"dense", Representation::Dense}, {"lowrank", Representation::LowRank}, {"auto", Representation::Auto}};
@@ -110,7 +110,7 @@ py::dict connection_stats(const Connection& c) {
     d["activations"] = c.stats().activations;
     d["learnings"] = c.stats().learnings;
     d["patterns"] = c.stats().patterns;
-    if (c.kind() != ConnKind::Compare) {
+    if (c.kind() != ConnKind::Compare && c.kind() != ConnKind::Copy) {
         d["rank"] = c.weights().rank();
         d["bytes"] = c.weights().bytes();
         d["representation"] = c.weights().is_dense() ? "dense" : "lowrank";
@@ -215,19 +215,24 @@ PYBIND11_MODULE(neuroceril_cpp, m) {
         })
         .def_property_readonly("representation", [](const Connection& c) -> std::string {
             if (c.kind() == ConnKind::Compare) return "compare";
+            if (c.kind() == ConnKind::Copy) return "copy";
             return c.weights().is_dense() ? "dense" : "lowrank";
         })
-        .def_property_readonly("rank", [](const Connection& c) { return c.kind() == ConnKind::Compare ? 1 : c.weights().rank(); })
+        .def_property_readonly("rank", [](const Connection& c) {
+            return c.kind() == ConnKind::Compare ? 1 : c.kind() == ConnKind::Copy ? 0 : c.weights().rank();
+        })
         .def_property_readonly("bytes", [](const Connection& c) -> std::size_t {
+            if (c.kind() == ConnKind::Copy) return 0;
             return c.kind() == ConnKind::Compare ? c.source_size() * sizeof(float) : c.weights().bytes();
         })
         .def_property_readonly("stats", &connection_stats)
         .def("weights", [](const Connection& c) {
-                 if (c.kind() == ConnKind::Compare) throw ValueError("a compare connection has no weight matrix");
+                 if (c.kind() == ConnKind::Compare || c.kind() == ConnKind::Copy)
+                     throw ValueError("connection '" + c.name() + "' has no learned weight matrix");
                  return to_numpy(c.weights().to_dense());
              }, "The full weight matrix (target x source), materialised: for tests and small regions.")
         .def("densify", [](Connection& c) {
-                 if (c.kind() != ConnKind::Compare) c.weights().densify();
+                 if (c.kind() != ConnKind::Compare && c.kind() != ConnKind::Copy) c.weights().densify();
              })
         .def("pattern_id", [](const Connection& c, const FArray& a) { return c.pattern_id(to_vec(a, c.source_size(), "pattern")); });
 

@@ -32,7 +32,15 @@ Connection::Connection(const ConnectionSpec& spec, std::vector<Region*> sources,
         throw ValueError(where + ": an auto-associative connection maps a region onto itself");
     if (!(spec.decay >= 0.0 && spec.decay < 1.0)) throw ValueError(where + ": decay must be in [0, 1)");
     if (spec.kind == ConnKind::Compare) {
-        stored_ = Vec::Zero(source_size_);
+        if (sources_.size() == 2 && sources_[0]->size() != sources_[1]->size())
+            throw ShapeError(where + ": the two regions a compare connection matches must have one size");
+        if (sources_.size() > 2) throw ValueError(where + ": a compare connection has one or two sources");
+        stored_ = Vec::Zero(sources_[0]->size());
+        return;
+    }
+    if (spec.kind == ConnKind::Copy) {
+        if (sources_.size() != 1 || sources_[0]->size() != target_->size())
+            throw ShapeError(where + ": a copy connection joins one source to a target of the same size");
         return;
     }
     Representation rep = spec.representation;
@@ -62,11 +70,20 @@ Vec Connection::source_state(const Mask* src_mask, bool from_stash) const {
 Vec Connection::compute(const Mask* src_mask, const Mask* tgt_mask, bool from_stash) const {
     const Vec x = source_state(src_mask, from_stash);
     Vec y = Vec::Zero(target_->size());
-    if (spec_.kind == ConnKind::Compare) {
+    if (spec_.kind == ConnKind::Copy) {
+        y = target_->target_preactivation(x);
+    } else if (spec_.kind == ConnKind::Compare) {
         const Codebook& cb = target_->codebook();
         const auto a = cb.pattern(spec_.true_symbol);
         const auto b = cb.pattern(spec_.false_symbol);
-        const float s = stored_norm2_ > 0 ? stored_.dot(x) / stored_norm2_ : 0.0f;
+        float s;
+        if (sources_.size() == 2) {
+            const Eigen::Index n = sources_[0]->size();
+            const float norm2 = x.head(n).squaredNorm();
+            s = norm2 > 0 ? x.head(n).dot(x.tail(n)) / norm2 : 0.0f;
+        } else {
+            s = stored_norm2_ > 0 ? stored_.dot(x) / stored_norm2_ : 0.0f;
+        }
         // Similarity 1 gives the true pattern, 0 the false one; the sign splits at 1/2.
         y = target_->target_preactivation(b) +
             s * (target_->target_preactivation(a) - target_->target_preactivation(b));
@@ -114,6 +131,8 @@ std::pair<int, bool> Connection::learn(const Mask* src_mask, const Mask* tgt_mas
     const float denom = x.squaredNorm();
     if (denom == 0.0f)
         throw ValueError("connection '" + name() + "': cannot learn from an all-zero source pattern");
+    if (spec_.kind == ConnKind::Copy || (spec_.kind == ConnKind::Compare && sources_.size() == 2))
+        throw ValueError("connection '" + name() + "' is fixed and does not learn");
     ++stats_.learnings;
     if (spec_.kind == ConnKind::Compare) {
         stored_ = x;
@@ -148,7 +167,8 @@ void Connection::flash(const Mat& X, const Mat& Y) {
     check_size(Y.rows(), target_->size(), where + ": target patterns (rows)");
     check_size(Y.cols(), X.cols(), where + ": number of target patterns");
     if (!X.allFinite() || !Y.allFinite()) throw ValueError(where + ": patterns contain NaN or infinity");
-    if (spec_.kind == ConnKind::Compare) throw ValueError(where + ": a compare connection learns one pattern at a time");
+    if (spec_.kind == ConnKind::Compare || spec_.kind == ConnKind::Copy)
+        throw ValueError(where + ": only hetero and auto connections learn in batches");
     if (X.cols() == 0) return;
     const bool packed = !weights_->is_dense() || all_discrete(sources_);
     // A repeated source keeps its last target, as sequential store-erase would.

@@ -60,20 +60,21 @@ int Connection::sym_compute(int ctx_id, bool from_stash) const {
         big.resize(n);
         v = big.data();
     }
-    for (std::size_t i = 0; i < n; ++i) {
-        v[i] = from_stash ? sources_[i]->stash_id() : sources_[i]->state_id();
-        if (v[i] == kJunk) return kJunk;
-    }
+    for (std::size_t i = 0; i < n; ++i) v[i] = from_stash ? sources_[i]->stash_id() : sources_[i]->state_id();
+    if (spec_.kind == ConnKind::Copy) return v[0];
     if (spec_.kind == ConnKind::Compare) {
-        const Codebook& cb = target_->codebook();
-        return cb.index(v[0] == sym_stored_ ? spec_.true_symbol : spec_.false_symbol);
+        // Junk matches nothing: a random pattern is far from any stored one.
+        const int other = n == 2 ? v[1] : sym_stored_;
+        const bool same = v[0] != kJunk && v[0] == other;
+        return target_->codebook().index(same ? spec_.true_symbol : spec_.false_symbol);
     }
     if (seen_.size() != n) return kJunk;  // nothing learned yet
     auto it = table_.find(make_key(v, n, ctx_id));
     if (it != table_.end()) return it->second;
     bool replaced = false;
+    // Junk, like an id never seen, is (nearly) orthogonal to every learned key.
     for (std::size_t i = 0; i < n; ++i) {
-        if (!seen_[i].count(v[i])) {
+        if (v[i] == kJunk || !seen_[i].count(v[i])) {
             v[i] = kAbsent;
             replaced = true;
         }
@@ -95,6 +96,8 @@ std::pair<int, bool> Connection::sym_learn(int ctx_id, bool src_stash, bool tgt_
     const std::size_t n = sources_.size();
     std::vector<int> v(n);
     for (std::size_t i = 0; i < n; ++i) v[i] = src_stash ? sources_[i]->stash_id() : sources_[i]->state_id();
+    if (spec_.kind == ConnKind::Copy || (spec_.kind == ConnKind::Compare && n == 2))
+        throw ValueError("connection '" + name() + "' is fixed and does not learn");
     const uint64_t key = make_key(v.data(), n, ctx_id);
     if (spec_.kind == ConnKind::Compare) {
         sym_stored_ = v[0];
@@ -128,7 +131,8 @@ void Connection::sym_flash(const std::vector<std::vector<int>>& keys, const std:
     const std::string where = "flash into '" + name() + "'";
     if (keys.size() != targets.size() || (!ctx.empty() && ctx.size() != keys.size()))
         throw ShapeError(where + ": keys, targets and contexts differ in number");
-    if (spec_.kind == ConnKind::Compare) throw ValueError(where + ": a compare connection learns one pattern at a time");
+    if (spec_.kind == ConnKind::Compare || spec_.kind == ConnKind::Copy)
+        throw ValueError(where + ": only hetero and auto connections learn in batches");
     const std::size_t n = sources_.size();
     if (seen_.size() != n) seen_.resize(n);
     for (std::size_t p = 0; p < keys.size(); ++p) {

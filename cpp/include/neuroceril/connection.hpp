@@ -17,7 +17,11 @@ namespace nc {
 // self-connections; its learned patterns are attractors reached by converge.
 // Compare: one-shot memory of the last source pattern; activating it drives the
 // target to `true_symbol` when the source equals that pattern, else `false_symbol`.
-enum class ConnKind { Hetero, Auto, Compare };
+// With two sources of equal size it compares them with each other instead (a match
+// detector), and learns nothing.
+// Copy: fixed one-to-one fibres from a source region onto a target of the same size;
+// moves a pattern between registers of one pattern space. Not learned.
+enum class ConnKind { Hetero, Auto, Compare, Copy };
 
 // StoreErase: normalised delta rule, W += (t - W x) x^T / |x|^2; the presented input
 // maps to t afterwards, whatever it mapped to before. Hebbian: W += rate * t x^T / |x|^2.
