@@ -61,6 +61,13 @@ Vec Connection::source_state(const Mask* src_mask, bool from_stash) const {
         off += r->size();
     }
     if (src_mask) {
+        if (spec_.kind == ConnKind::Compare && sources_.size() == 2 && src_mask->n == sources_[0]->size()) {
+            // A match detector gated by a context compares the two regions on its units.
+            const Eigen::Index n = src_mask->n;
+            x.head(n).array() *= src_mask->dense.array();
+            x.tail(n).array() *= src_mask->dense.array();
+            return x;
+        }
         check_size(src_mask->n, source_size_, "source context mask of '" + name() + "'");
         x.array() *= src_mask->dense.array();
     }

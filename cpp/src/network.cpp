@@ -79,7 +79,9 @@ int Network::add_gate(const GateSpec& spec) {
                 throw ValueError(where + ": '" + spec.connection + "' is not auto-associative");
             if (!spec.src_context.empty()) {
                 g.src_ctx = region_index(spec.src_context);
-                if (regions_[g.src_ctx]->size() != c.source_size())
+                const bool paired = c.kind() == ConnKind::Compare && c.sources().size() == 2 &&
+                                    regions_[g.src_ctx]->size() == c.sources()[0]->size();
+                if (!paired && regions_[g.src_ctx]->size() != c.source_size())
                     throw ShapeError(where + ": source context '" + spec.src_context + "' has " +
                                      std::to_string(regions_[g.src_ctx]->size()) + " units, the source has " +
                                      std::to_string(c.source_size()));

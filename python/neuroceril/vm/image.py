@@ -1,0 +1,107 @@
+"""Program images: s-expressions laid out as memory cells, ready to be learned.
+
+Takes expressions from the reader; returns an :class:`Image` -- the cells (cons cells,
+atoms, NIL), their types, car/cdr links and the atom <-> symbol links that the machine
+learns into `mem` when it is built. Identical sub-expressions are stored once.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import Any
+
+from ..reader import Float, Int, SList, String, Symbol
+
+__all__ = ["Image", "Cell", "NIL", "atom_type", "symbol_text"]
+
+NIL = "NIL"
+SELF_EVALUATING = {"NIL": "nil", "true": "true", "false": "false"}
+
+
+def symbol_text(x: Any) -> str:
+    """The lexicon symbol for an atom (numbers and strings keep their source text)."""
+    if isinstance(x, Symbol):
+        return x.name
+    if isinstance(x, String):
+        return '"' + str(x) + '"'
+    if isinstance(x, bool):
+        return "true" if x else "false"
+    if isinstance(x, (int, float, Int, Float)):
+        return repr(x) if isinstance(x, float) else str(int(x))
+    if isinstance(x, str):
+        return x
+    raise TypeError(f"not an atom: {x!r}")
+
+
+def atom_type(x: Any) -> str:
+    """The machine type of an atom: symbol, number, string, nil, true or false."""
+    if isinstance(x, Symbol):
+        return SELF_EVALUATING.get(x.name, "symbol")
+    if isinstance(x, String):
+        return "string"
+    if isinstance(x, (int, float)):
+        return "number"
+    return "symbol"
+
+
+@dataclass
+class Cell:
+    name: str
+    type: str
+    car: str | None = None
+    cdr: str | None = None
+    symbol: str | None = None  # atoms: the lexicon symbol they name
+
+
+@dataclass
+class Image:
+    """Cells by name; `atoms` maps a lexicon symbol to its (unique) atom cell."""
+
+    cells: dict[str, Cell] = field(default_factory=dict)
+    atoms: dict[str, str] = field(default_factory=dict)
+    _conses: dict[tuple[str, str], str] = field(default_factory=dict)
+
+    def __post_init__(self) -> None:
+        if NIL not in self.cells:
+            self.cells[NIL] = Cell(NIL, "nil", symbol=NIL)
+            self.atoms[NIL] = NIL
+
+    def atom(self, text: str, type_: str = "symbol") -> str:
+        """The atom cell of a lexicon symbol (created on first use)."""
+        if text == NIL:
+            return NIL
+        name = self.atoms.get(text)
+        if name is None:
+            name = f"a:{text}"
+            self.cells[name] = Cell(name, type_, symbol=text)
+            self.atoms[text] = name
+        return name
+
+    def cons(self, car: str, cdr: str) -> str:
+        """The cons cell (car . cdr), shared with any identical one already stored."""
+        key = (car, cdr)
+        name = self._conses.get(key)
+        if name is None:
+            name = f"c:{len(self._conses)}"
+            self.cells[name] = Cell(name, "cons", car=car, cdr=cdr)
+            self._conses[key] = name
+        return name
+
+    def add(self, expr: Any) -> str:
+        """Stores an expression; returns the name of its cell."""
+        if isinstance(expr, (list, SList)):
+            tail = NIL
+            for item in reversed(expr):
+                tail = self.cons(self.add(item), tail)
+            return tail
+        return self.atom(symbol_text(expr), atom_type(expr))
+
+    def add_list(self, names: list[str]) -> str:
+        """A list whose elements are already cells."""
+        tail = NIL
+        for n in reversed(names):
+            tail = self.cons(n, tail)
+        return tail
+
+    def symbols(self) -> list[str]:
+        return [c.symbol for c in self.cells.values() if c.symbol is not None]

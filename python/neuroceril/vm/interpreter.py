@@ -1,0 +1,682 @@
+"""The LISP interpreter as microcode, and the machine layout it runs on.
+
+`layout()` names the regions and connections; `microcode()` returns the interpreter's
+routines. Conventions (registers are regions):
+
+* ``mem`` -- the working pointer: the expression being evaluated on entry to `eval`,
+  its value on return. Only ``mem`` can be dereferenced (car/cdr, type, symbol).
+  ``ex``, ``val``, ``tmp`` are registers of the same pattern space (copies are fixed
+  one-to-one fibres).
+* ``env`` -- the current namespace; ``ns`` the namespace cursor of lookups and
+  definitions, ``nschk`` its check register, ``nns`` a namespace being built.
+* ``lex`` -- a symbol; ``type``, ``cmp`` -- what branches read; ``mctx`` / ``bctx`` --
+  context masks (car/cdr in mem, one mask per variable name in namespace space).
+* ``stk`` -- the runtime stack pointer; frames associate its position with a saved
+  register (connections ``stk_<reg>``); ``ret`` holds a continuation (a controller state).
+
+Calls: ``call(r, target, save)`` pushes a frame holding the continuation and the saved
+registers, jumps, and on return restores them and pops. The callee returns with
+``give_back(r)``. A jump to `eval` is a tail call: it reuses the current frame.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+from .micro import Microcode, Op, Routine, act, bias, conv, learn, noise, prt, stash
+
+__all__ = [
+    "Layout",
+    "layout",
+    "microcode",
+    "SPECIAL_FORMS",
+    "PRIMITIVES",
+    "TYPES",
+    "MEM_SPACE",
+    "NS_SPACE",
+    "FRAME_SLOTS",
+    "PARENT",
+]
+
+TYPES = ("cons", "symbol", "number", "string", "nil", "true", "false", "closure", "prim")
+SPECIAL_FORMS = (
+    "quote",
+    "if",
+    "progn",
+    "lambda",
+    "defun",
+    "let",
+    "var",
+    "setq",
+    "and",
+    "or",
+    "cond",
+)
+PRIMITIVES = ("car", "cdr", "cadr", "cons", "list", "eq", "atom", "listp", "not", "print", "eval")
+MEM_SPACE = ("mem", "ex", "val", "tmp")
+NS_SPACE = ("ns", "env", "nns")
+# nschk holds a binding's key -- the namespace pattern masked by the variable's context
+# -- with zeros off the mask, so it is a graded (tanh) register of namespace size.
+FRAME_SLOTS = ("ret", "ex", "val", "tmp", "env", "nns", "lex")
+PARENT = "^parent"
+PUNCTUATION = ("(", ")", ".", "<closure>", "<prim>", "<nl>")
+ERRORS = ("error:unbound-variable", "error:not-a-function", "error:stack-overflow")
+
+COPIES = (
+    ("mem", "ex"),
+    ("ex", "mem"),
+    ("mem", "val"),
+    ("val", "mem"),
+    ("mem", "tmp"),
+    ("tmp", "mem"),
+    ("env", "ns"),
+    ("env", "nschk"),
+    ("ns", "env"),
+    ("ns", "nschk"),
+    ("nns", "ns"),
+    ("nns", "nschk"),
+    ("nns", "env"),
+)
+
+
+@dataclass(frozen=True)
+class ConnDecl:
+    name: str
+    sources: tuple[str, ...]
+    target: str
+    kind: str = "hetero"
+
+
+@dataclass
+class Layout:
+    """Regions (name -> role) and connections of the machine."""
+
+    regions: dict[str, str] = field(default_factory=dict)
+    connections: list[ConnDecl] = field(default_factory=list)
+
+
+def layout() -> Layout:
+    """The machine's regions and connections (sizes are chosen by the builder)."""
+    lay = Layout()
+    for name, role in [
+        ("ctrl", "control"),
+        ("ret", "control"),
+        ("gates", "gates"),
+        ("lex", "lexicon"),
+        ("type", "tag"),
+        ("cmp", "tag"),
+        ("stk", "stack"),
+        ("mctx", "mem_context"),
+        ("bctx", "ns_context"),
+    ]:
+        lay.regions[name] = role
+    for name in MEM_SPACE:
+        lay.regions[name] = "mem"
+    for name in NS_SPACE:
+        lay.regions[name] = "ns"
+    lay.regions["nschk"] = "key"
+    c = lay.connections.append
+    c(ConnDecl("ctrl_next", ("ctrl",), "ctrl"))
+    c(ConnDecl("ret_ctrl", ("ret",), "ctrl", "copy"))
+    c(ConnDecl("readout", ("ctrl",), "gates"))
+    c(ConnDecl("mem_auto", ("mem",), "mem", "auto"))
+    c(ConnDecl("ns_auto", ("ns",), "ns", "auto"))
+    c(ConnDecl("lex_auto", ("lex",), "lex", "auto"))
+    c(ConnDecl("type_auto", ("type",), "type", "auto"))
+    c(ConnDecl("mem_mem", ("mem",), "mem"))
+    c(ConnDecl("mem_type", ("mem",), "type"))
+    c(ConnDecl("mem_lex", ("mem",), "lex"))
+    c(ConnDecl("lex_mem", ("lex",), "mem"))
+    c(ConnDecl("mem_ns", ("mem",), "ns"))
+    c(ConnDecl("lex_bctx", ("lex",), "bctx"))
+    for a, b in COPIES:
+        c(ConnDecl(f"{a}>{b}", (a,), b, "copy"))
+    c(ConnDecl("ns_val", ("ns",), "mem"))
+    c(ConnDecl("ns_chk", ("ns",), "nschk"))
+    c(ConnDecl("ns_up", ("ns",), "ns"))
+    c(ConnDecl("ns_match", ("ns", "nschk"), "cmp", "compare"))
+    c(ConnDecl("mem_match", ("mem", "val"), "cmp", "compare"))
+    c(ConnDecl("stk_push", ("stk",), "stk"))
+    c(ConnDecl("stk_pop", ("stk",), "stk"))
+    for slot in FRAME_SLOTS:
+        c(ConnDecl(f"stk_{slot}", ("stk",), slot))
+    return lay
+
+
+# -- macros ---------------------------------------------------------------------------
+def cp(a: str, b: str) -> Op:
+    """Copy register a into register b."""
+    return act(f"{a}>{b}")
+
+
+DEREF = (act("mem_mem", "mctx"), conv("mem_auto"))
+
+
+class Coder:
+    """Emits steps into routines; makes fresh labels for call continuations."""
+
+    def __init__(self, m: Microcode) -> None:
+        self.m = m
+        self.count = 0
+
+    def fresh(self, stem: str) -> str:
+        self.count += 1
+        return f"{stem}_{self.count}"
+
+    def walk(self, r: Routine, path: str, *first: Op, last: tuple[Op, ...] = ()) -> None:
+        """Dereference mem along `path` (a string of 'a' = car, 'd' = cdr). The first
+        step runs `first` too (e.g. the copy that brings the list into mem); the final
+        dereference step runs `last`, which must not read mem (it still holds the
+        previous cell when that step begins)."""
+        ctx = {"a": "car", "d": "cdr"}
+        r.step(*first, bias("mctx", ctx[path[0]]))
+        for i in range(len(path)):
+            ops = list(DEREF)
+            if i + 1 < len(path):
+                ops.append(bias("mctx", ctx[path[i + 1]]))
+            else:
+                ops.extend(last)
+            r.step(*ops)
+
+    def call(self, r: Routine, target: str, save: tuple[str, ...] = (), *after: Op) -> None:
+        """Call `target` (it returns with give_back); restore `save` and pop in the
+        continuation step, which also runs `after`."""
+        cont = self.fresh("k")
+        r.step(act("stk_push"), bias("ret", f"->{r.name}.{cont}"))
+        r.jump(target, learn("stk_ret"), *[learn(f"stk_{s}") for s in save])
+        r.label(cont)
+        r.step(*[act(f"stk_{s}") for s in save], act("stk_pop"), *after)
+
+    @staticmethod
+    def give_back(r: Routine, *ops: Op) -> None:
+        """Return to the continuation saved in the current frame (2 steps)."""
+        r.step(*ops, act("stk_ret"))
+        r.ret()
+
+    @staticmethod
+    def constant(r: Routine, symbol: str, *ops: Op, last: tuple[Op, ...] = ()) -> None:
+        """mem <- the atom cell of `symbol` (2 steps)."""
+        r.step(*ops, bias("lex", symbol))
+        r.step(act("lex_mem"), conv("mem_auto"), *last)
+
+    @staticmethod
+    def define(r: Routine, space: str = "env", *first: Op, last: tuple[Op, ...] = ()) -> None:
+        """Bind lex -> mem in the namespace held by `space` (env or nns): the value, and
+        the binding's key (which lookups retrieve and match to know it exists). 3 steps."""
+        r.step(*first, act("lex_bctx"), cp(space, "ns"))
+        r.step(learn("ns_val", "bctx"), act(f"{space}>nschk", "bctx"))
+        r.step(learn("ns_chk", "bctx"), *last)
+
+    @staticmethod
+    def error(r: Routine, name: str) -> None:
+        """Report an uncaught error and halt."""
+        r.halt(bias("lex", name), prt("lex"))
+
+    def new_namespace(self, r: Routine, parent: str, *first: Op) -> None:
+        """nns <- a fresh namespace whose parent is the namespace in `parent` (ns-space
+        register, not nns). 4 steps; leaves ns = nns."""
+        r.step(*first, noise("nns"), cp(parent, "ns"))
+        r.step(stash("ns"), cp("nns", "ns"), bias("bctx", PARENT))
+        r.step(act("ns>nschk", "bctx"), learn("ns_auto"), learn("ns_up", "bctx", tgt_stash=True))
+        r.step(learn("ns_chk", "bctx"))
+
+
+# -- the interpreter --------------------------------------------------------------------
+def microcode() -> Microcode:
+    """The interpreter's routines: main, eval, body, lookup, special forms, primitives."""
+    m = Microcode()
+    k = Coder(m)
+    _main(m, k)
+    _eval(m, k)
+    _body(m, k)
+    _special_forms(m, k)
+    _apply(m, k)
+    _primitives(m, k)
+    _printer(m, k)
+    _cons(m, k)
+    return m
+
+
+def _main(m: Microcode, k: Coder) -> None:
+    # mem = the program: a list of top-level expressions, evaluated in turn.
+    r = m.routine("main")
+    r.label("loop")
+    r.step(act("mem_type"), cp("mem", "ex"), bias("mctx", "car"))
+    r.branch("type", {"nil": "done"}, "one")
+    r.label("one")
+    r.step(*DEREF)
+    k.call(r, "eval", ("ex",), bias("mctx", "cdr"))
+    r.step(cp("ex", "mem"))
+    r.jump("loop", *DEREF)
+    r.label("done")
+    r.halt()
+
+
+def _eval(m: Microcode, k: Coder) -> None:
+    r = m.routine("eval")
+    r.step(act("mem_type"), cp("mem", "ex"), bias("mctx", "car"))
+    r.branch("type", {"symbol": "sym", "cons": "cons"}, "self")
+    r.label("self")
+    k.give_back(r)
+    # A symbol: look its value up through the namespace chain.
+    r.label("sym")
+    r.step(act("mem_lex"), conv("lex_auto"))
+    r.jump("lookup.start")
+    # A list: special form, or function application.
+    r.label("cons")
+    r.step(*DEREF)
+    r.step(act("mem_type"))
+    r.branch("type", {"symbol": "head"}, "apply.start")
+    r.label("head")
+    r.step(act("mem_lex"), conv("lex_auto"))
+    r.branch("lex", {f: f"form_{f}.start" for f in SPECIAL_FORMS}, "apply.start")
+
+    # lookup: lex = variable, env = namespace -> mem = value (returns to eval's caller)
+    lk = m.routine("lookup")
+    lk.label("start")
+    lk.step(act("lex_bctx"), cp("env", "ns"))
+    lk.label("try")
+    lk.step(act("ns_val", "bctx"), act("ns_chk", "bctx"), conv("mem_auto"))
+    lk.step(act("ns_match", "bctx"))
+    lk.branch("cmp", {"true": "found"}, "up")
+    lk.label("found")
+    k.give_back(lk)
+    lk.label("up")
+    lk.step(bias("bctx", PARENT))
+    lk.step(act("ns_chk", "bctx"))
+    lk.step(act("ns_match", "bctx"))
+    lk.branch("cmp", {"true": "climb"}, "unbound")
+    lk.label("climb")
+    lk.jump("try", act("ns_up", "bctx"), act("lex_bctx"), conv("ns_auto"))
+    lk.label("unbound")
+    k.error(lk, "error:unbound-variable")
+
+
+def _body(m: Microcode, k: Coder) -> None:
+    # mem = a list of expressions: evaluate each, give back the last value (NIL if none).
+    r = m.routine("body")
+    r.label("loop")
+    r.step(act("mem_type"), cp("mem", "ex"), bias("mctx", "cdr"))
+    r.branch("type", {"nil": "empty"}, "more")
+    r.label("empty")
+    k.give_back(r)
+    r.label("more")
+    r.step(*DEREF)
+    r.step(act("mem_type"))
+    r.branch("type", {"nil": "last"}, "notlast")
+    r.label("last")
+    k.walk(r, "a", cp("ex", "mem"))
+    r.jump("eval")
+    r.label("notlast")
+    k.walk(r, "a", cp("ex", "mem"))
+    k.call(r, "eval", ("ex",), bias("mctx", "cdr"))
+    r.step(cp("ex", "mem"))
+    r.jump("loop", *DEREF)
+
+
+def _special_forms(m: Microcode, k: Coder) -> None:
+    # Each starts with ex = the whole form, env = the environment.
+    r = m.routine("form_quote")
+    r.label("start")
+    k.walk(r, "da", cp("ex", "mem"), last=(act("stk_ret"),))
+    r.ret()
+
+    r = m.routine("form_if")
+    r.label("start")
+    k.walk(r, "da", cp("ex", "mem"))
+    k.call(r, "eval", ("ex",), act("mem_type"))
+    r.branch("type", {"nil": "else", "false": "else"}, "then")
+    r.label("then")
+    k.walk(r, "dda", cp("ex", "mem"))
+    r.jump("eval")
+    r.label("else")
+    k.walk(r, "ddd", cp("ex", "mem"))
+    r.step(act("mem_type"))
+    r.branch("type", {"nil": "none"}, "some")
+    r.label("none")
+    k.give_back(r)  # mem = NIL
+    r.label("some")
+    r.step(bias("mctx", "car"))
+    r.step(*DEREF)
+    r.jump("eval")
+
+    r = m.routine("form_progn")
+    r.label("start")
+    k.walk(r, "d", cp("ex", "mem"))
+    r.jump("body")
+
+    # (lambda params body...) -> a closure: car -> (params . body), ns -> env
+    r = m.routine("form_lambda")
+    r.label("start")
+    k.walk(r, "d", cp("ex", "mem"))
+    r.jump("make_closure.start")
+    c = m.routine("make_closure")
+    c.label("start")  # mem = (params . body)
+    c.step(
+        stash("mem"), noise("mem"), bias("type", "closure"), bias("mctx", "car"), cp("env", "ns")
+    )
+    c.step(
+        learn("mem_auto"),
+        learn("mem_type"),
+        learn("mem_mem", "mctx", tgt_stash=True),
+        learn("mem_ns"),
+        act("stk_ret"),
+    )
+    c.ret()
+
+    # (defun name params body...) binds name to a closure in env
+    r = m.routine("form_defun")
+    r.label("start")
+    k.walk(r, "d", cp("ex", "mem"))  # mem = (name params . body)
+    r.step(cp("mem", "val"), bias("mctx", "cdr"))
+    r.step(*DEREF)  # mem = (params . body)
+    k.call(r, "make_closure.start", ("val",))
+    k.walk(r, "a", cp("val", "mem"), cp("mem", "tmp"))
+    r.step(act("mem_lex"), conv("lex_auto"), cp("tmp", "mem"))
+    k.define(r)
+    k.give_back(r)
+
+    # (var name expr) defines name in the current namespace
+    r = m.routine("form_var")
+    r.label("start")
+    k.walk(r, "dda", cp("ex", "mem"))
+    k.call(r, "eval", ("ex",))
+    k.walk(r, "da", cp("ex", "mem"), cp("mem", "tmp"))
+    r.step(act("mem_lex"), conv("lex_auto"), cp("tmp", "mem"))
+    k.define(r)
+    k.give_back(r)
+
+    # (setq name expr) rebinds the nearest binding of name (defines it here if none)
+    r = m.routine("form_setq")
+    r.label("start")
+    k.walk(r, "dda", cp("ex", "mem"))
+    k.call(r, "eval", ("ex",))
+    k.walk(r, "da", cp("ex", "mem"), cp("mem", "tmp"))
+    r.step(act("mem_lex"), conv("lex_auto"))
+    r.step(act("lex_bctx"), cp("env", "ns"))
+    r.label("try")
+    r.step(act("ns_chk", "bctx"))
+    r.step(act("ns_match", "bctx"))
+    r.branch("cmp", {"true": "here"}, "up")
+    r.label("here")
+    r.step(cp("tmp", "mem"))
+    k.give_back(r, learn("ns_val", "bctx"))
+    r.label("up")
+    r.step(bias("bctx", PARENT))
+    r.step(act("ns_chk", "bctx"))
+    r.step(act("ns_match", "bctx"))
+    r.branch("cmp", {"true": "climb"}, "nowhere")
+    r.label("climb")
+    r.jump("try", act("ns_up", "bctx"), act("lex_bctx"), conv("ns_auto"))
+    r.label("nowhere")
+    r.step(cp("tmp", "mem"))
+    k.define(r)
+    k.give_back(r)
+
+    # (let ((v e) ...) body...): sequential bindings in a new namespace (like let*)
+    r = m.routine("form_let")
+    r.label("start")
+    k.call(r, "let_inner", ("env",))
+    k.give_back(r)
+    r = m.routine("let_inner")
+    k.new_namespace(r, "env")
+    k.walk(r, "da", cp("ex", "mem"), cp("nns", "env"))
+    r.label("loop")
+    r.step(act("mem_type"), cp("mem", "val"), bias("mctx", "car"))
+    r.branch("type", {"nil": "run_body"}, "one")
+    r.label("one")
+    r.step(*DEREF)  # mem = (v e)
+    k.walk(r, "a", cp("mem", "tmp"))  # mem = v
+    r.step(act("mem_lex"), cp("tmp", "mem"), bias("mctx", "cdr"))
+    r.step(*DEREF, conv("lex_auto"), bias("mctx", "car"))
+    r.step(*DEREF)  # mem = e
+    k.call(r, "eval", ("val", "ex", "lex"))
+    k.define(r)
+    k.walk(r, "d", cp("val", "mem"))
+    r.jump("loop")
+    r.label("run_body")
+    k.walk(r, "dd", cp("ex", "mem"))
+    r.jump("body")
+
+    # (and a b ...) / (or a b ...): short-circuit; value of the last evaluated form
+    for name, stop_on_false in (("and", True), ("or", False)):
+        r = m.routine(f"form_{name}")
+        r.label("start")
+        k.walk(r, "d", cp("ex", "mem"))
+        r.step(act("mem_type"))
+        r.branch("type", {"nil": "empty"}, "loop")
+        r.label("empty")
+        if stop_on_false:
+            k.constant(r, "true", last=(act("stk_ret"),))
+        else:
+            r.step(act("stk_ret"))  # mem = NIL
+        r.ret()
+        r.label("loop")  # mem = remaining forms (non-empty)
+        r.step(cp("mem", "ex"), bias("mctx", "cdr"))
+        r.step(*DEREF)
+        r.step(act("mem_type"))
+        r.branch("type", {"nil": "last"}, "notlast")
+        r.label("last")
+        k.walk(r, "a", cp("ex", "mem"))
+        r.jump("eval")
+        r.label("notlast")
+        k.walk(r, "a", cp("ex", "mem"))
+        k.call(r, "eval", ("ex",), act("mem_type"))
+        falsy = (
+            {"nil": "stop", "false": "stop"} if stop_on_false else {"nil": "next", "false": "next"}
+        )
+        r.branch("type", falsy, "next" if stop_on_false else "stop")
+        r.label("stop")
+        k.give_back(r)
+        r.label("next")
+        k.walk(r, "d", cp("ex", "mem"))
+        r.jump("loop")
+
+    # (cond (test form...) ...): the first clause whose test is true
+    r = m.routine("form_cond")
+    r.label("start")
+    k.walk(r, "d", cp("ex", "mem"))
+    r.label("loop")
+    r.step(act("mem_type"), cp("mem", "ex"), bias("mctx", "car"))
+    r.branch("type", {"nil": "none"}, "clause")
+    r.label("none")
+    k.give_back(r)
+    r.label("clause")
+    r.step(*DEREF, bias("mctx", "car"))  # mem = (test form...)
+    r.step(*DEREF)  # mem = test
+    k.call(r, "eval", ("ex",), act("mem_type"))
+    r.branch("type", {"nil": "next", "false": "next"}, "chosen")
+    r.label("next")
+    k.walk(r, "d", cp("ex", "mem"))
+    r.jump("loop")
+    r.label("chosen")
+    k.walk(r, "ad", cp("ex", "mem"))
+    r.jump("body")
+
+
+def _apply(m: Microcode, k: Coder) -> None:
+    # mem = head expression, ex = the whole form.
+    r = m.routine("apply")
+    r.label("start")
+    k.call(r, "eval", ("ex",), act("mem_type"))
+    r.branch("type", {"closure": "closure", "prim": "prim"}, "bad")
+    r.label("bad")
+    k.error(r, "error:not-a-function")
+    r.label("prim")
+    r.step(act("mem_lex"), conv("lex_auto"))
+    r.branch("lex", {p: f"prim_{p}.start" for p in PRIMITIVES}, "bad")
+    r.label("closure")
+    k.call(r, "apply_closure", ("env",))
+    k.give_back(r)
+
+    # mem = closure, ex = form, env = caller's environment (saved by the caller).
+    r = m.routine("apply_closure")
+    r.step(act("mem_ns"), conv("ns_auto"), noise("nns"), cp("mem", "tmp"), bias("mctx", "car"))
+    r.step(stash("ns"), cp("nns", "ns"), bias("bctx", PARENT), *DEREF)  # mem = (params . body)
+    r.step(
+        act("ns>nschk", "bctx"),
+        learn("ns_auto"),
+        learn("ns_up", "bctx", tgt_stash=True),
+        cp("mem", "tmp"),
+        bias("mctx", "car"),
+    )
+    r.step(learn("ns_chk", "bctx"), *DEREF)  # mem = params
+    r.step(cp("mem", "val"), cp("ex", "mem"), bias("mctx", "cdr"))
+    r.step(*DEREF)  # mem = args
+    r.step(cp("mem", "ex"))
+    r.label("loop")  # val = params left, ex = args left, nns = callee namespace
+    r.step(cp("val", "mem"))
+    r.step(act("mem_type"), bias("mctx", "car"))
+    r.branch("type", {"nil": "run"}, "one")
+    r.label("one")
+    r.step(*DEREF)  # mem = parameter
+    r.step(act("mem_lex"), cp("ex", "mem"))
+    r.step(*DEREF, conv("lex_auto"))  # mem = argument expression
+    k.call(r, "eval", ("val", "ex", "nns", "tmp", "lex"))
+    k.define(r, "nns")
+    r.step(cp("val", "mem"), bias("mctx", "cdr"))
+    r.step(*DEREF)
+    r.step(cp("mem", "val"), cp("ex", "mem"))
+    r.step(*DEREF)
+    r.jump("loop", cp("mem", "ex"))
+    r.label("run")
+    k.walk(r, "d", cp("tmp", "mem"), cp("nns", "env"))
+    r.jump("body")
+
+
+def _eval_args(k: Coder, r: Routine, n: int) -> None:
+    """Evaluate the first n arguments of the form in ex: with n = 2 the first value ends
+    in val and the second in mem; with n = 1 the value is in mem."""
+    k.walk(r, "da", cp("ex", "mem"))
+    if n == 1:
+        k.call(r, "eval")
+        return
+    k.call(r, "eval", ("ex",))
+    k.walk(r, "dda", cp("ex", "mem"), cp("mem", "val"))
+    k.call(r, "eval", ("val",))
+
+
+def _truth(k: Coder, r: Routine, true_label: str, false_label: str) -> None:
+    r.label(true_label)
+    k.constant(r, "true", last=(act("stk_ret"),))
+    r.ret()
+    r.label(false_label)
+    k.constant(r, "false", last=(act("stk_ret"),))
+    r.ret()
+
+
+def _primitives(m: Microcode, k: Coder) -> None:
+    # Each starts with ex = the whole form.
+    for name, path in (("car", "a"), ("cdr", "d"), ("cadr", "da")):
+        r = m.routine(f"prim_{name}")
+        r.label("start")
+        _eval_args(k, r, 1)
+        k.walk(r, path, last=(act("stk_ret"),))
+        r.ret()
+
+    r = m.routine("prim_cons")
+    r.label("start")
+    _eval_args(k, r, 2)
+    r.jump("make_cons.start")
+
+    r = m.routine("prim_list")
+    r.label("start")
+    k.walk(r, "d", cp("ex", "mem"))
+    r.jump("evlis.start")
+
+    r = m.routine("prim_eq")
+    r.label("start")
+    _eval_args(k, r, 2)
+    r.step(act("mem_match"))
+    r.branch("cmp", {"true": "yes"}, "no")
+    _truth(k, r, "yes", "no")
+
+    for name, true_types in (
+        ("atom", ("symbol", "number", "string", "nil", "true", "false")),
+        ("listp", ("cons", "nil")),
+        ("not", ("nil", "false")),
+    ):
+        r = m.routine(f"prim_{name}")
+        r.label("start")
+        _eval_args(k, r, 1)
+        r.step(act("mem_type"))
+        r.branch("type", {t: "yes" for t in true_types}, "no")
+        _truth(k, r, "yes", "no")
+
+    r = m.routine("prim_print")
+    r.label("start")
+    _eval_args(k, r, 1)
+    r.step(cp("mem", "tmp"))
+    k.call(r, "print_value", ("tmp",))
+    k.give_back(r, cp("tmp", "mem"), bias("lex", "<nl>"), prt("lex"))
+
+    r = m.routine("prim_eval")
+    r.label("start")
+    _eval_args(k, r, 1)
+    r.jump("eval")
+
+    # evlis: mem = list of expressions -> a fresh list of their values
+    r = m.routine("evlis")
+    r.label("start")
+    r.step(act("mem_type"), cp("mem", "ex"), bias("mctx", "car"))
+    r.branch("type", {"nil": "empty"}, "one")
+    r.label("empty")
+    k.give_back(r)
+    r.label("one")
+    r.step(*DEREF)
+    k.call(r, "eval", ("ex",), bias("mctx", "cdr"))
+    r.step(cp("ex", "mem"), cp("mem", "val"))
+    r.step(*DEREF)
+    k.call(r, "evlis.start", ("val",))
+    r.jump("make_cons.start")
+
+
+def _cons(m: Microcode, k: Coder) -> None:
+    # val = car, mem = cdr -> mem = a new cons cell (gives back to the caller).
+    r = m.routine("make_cons")
+    r.label("start")
+    r.step(stash("mem"), noise("mem"), bias("mctx", "cdr"), bias("type", "cons"))
+    r.step(
+        learn("mem_mem", "mctx", tgt_stash=True),
+        learn("mem_auto"),
+        learn("mem_type"),
+        cp("mem", "tmp"),
+        cp("val", "mem"),
+        bias("mctx", "car"),
+    )
+    r.step(stash("mem"), cp("tmp", "mem"))
+    k.give_back(r, learn("mem_mem", "mctx", tgt_stash=True))
+
+
+def _printer(m: Microcode, k: Coder) -> None:
+    # print_value: mem = value; prints it as tokens on lex.
+    r = m.routine("print_value")
+    r.step(act("mem_type"))
+    r.branch("type", {"cons": "list", "closure": "closure", "prim": "prim"}, "atom")
+    r.label("atom")
+    r.step(act("mem_lex"), conv("lex_auto"))
+    k.give_back(r, prt("lex"))
+    r.label("closure")
+    k.give_back(r, bias("lex", "<closure>"), prt("lex"))
+    r.label("prim")
+    k.give_back(r, bias("lex", "<prim>"), prt("lex"))
+    r.label("list")
+    r.step(bias("lex", "("), prt("lex"), cp("mem", "val"))
+    r.label("item")
+    k.walk(r, "a", cp("val", "mem"))
+    k.call(r, "print_value", ("val",))
+    k.walk(r, "d", cp("val", "mem"))
+    r.step(act("mem_type"))
+    r.branch("type", {"nil": "close", "cons": "more"}, "dotted")
+    r.label("more")
+    r.jump("item", cp("mem", "val"))
+    r.label("dotted")
+    r.step(bias("lex", "."), prt("lex"), cp("mem", "val"))
+    k.call(r, "print_value")
+    r.label("close")
+    k.give_back(r, bias("lex", ")"), prt("lex"))
+
+
+def vocabulary() -> list[str]:
+    """Symbols the interpreter itself needs in the lexicon."""
+    return [*SPECIAL_FORMS, *PRIMITIVES, *PUNCTUATION, *ERRORS, "NIL", "true", "false"]
