@@ -51,6 +51,35 @@ PROGRAMS = [
     ("shadowing", "(var x 'outer) (defun f (x) x) (print (f 'inner)) (print x)", "inner\nouter\n"),
 ]
 
+PROGRAMS += [
+    ("try_raise", "(print (try (raise) 'caught))", "caught\n"),
+    ("try_no_error", "(print (try 'fine 'caught))", "fine\n"),
+    ("try_without_handler", "(print (try (car (raise))))", "NIL\n"),
+    ("unbound_is_catchable", "(print (try undefined-var 'handled))", "handled\n"),
+    ("nested_try", "(print (try (try (raise) (raise)) 'outer))", "outer\n"),
+    (
+        "raise_from_function",
+        "(defun f (x) (if x (raise) 'ok)) (print (try (f 'a) 'err)) (print (f NIL))",
+        "err\nok\n",
+    ),
+    ("dolist", "(dolist (x '(a b c)) (print x))", "a\nb\nc\n"),
+    (
+        "loop_exit_by_raise",
+        "(var n '(1 2 3)) (print (try (loop (print (car n)) (setq n (cdr n))"
+        " (if n NIL (raise))) 'done))",
+        "1\n2\n3\ndone\n",
+    ),
+    ("longer", "(print (longer? '(a b c) '(d e))) (print (longer? '(a) '(d e)))", "true\nfalse\n"),
+    (
+        "y_combinator",
+        "(var Y (lambda (f) ((lambda (x) (f (lambda (v) ((x x) v))))"
+        " (lambda (x) (f (lambda (v) ((x x) v)))))))"
+        " (var len (Y (lambda (self) (lambda (l) (if l (cons 'i (self (cdr l))) NIL)))))"
+        " (print (len '(a b c)))",
+        "(i i i)\n",
+    ),
+]
+
 SMALL = Sizes(mem=1024, ns=1024)
 
 
@@ -78,9 +107,17 @@ def test_neural_backend_alone_prints_the_same():
     assert res.timesteps == run_source(src, backend="emulated").timesteps
 
 
-def test_unbound_variable_is_an_error_not_a_hang():
-    res = run_source("(print y)", backend="emulated")
-    assert res.error == "error:unbound-variable"
+@pytest.mark.parametrize(
+    "source, error",
+    [
+        ("(print y)", "error:unbound-variable"),
+        ("(raise)", "error:raise"),
+        ("('a 'b)", "error:not-a-function"),
+    ],
+)
+def test_uncaught_errors_halt_with_a_clear_error(source, error):
+    res = run_source(source, backend="emulated")
+    assert res.error == error
     assert res.reason == "halted"
 
 

@@ -120,6 +120,7 @@ def build(
         "type": 16,
         "cmp": 4,
         "stk": n_stk,
+        "estk": 64,
         "mctx": sizes.mem,
         "bctx": sizes.ns,
     }
@@ -130,7 +131,7 @@ def build(
     region_sizes["nschk"] = sizes.ns
     for name in lay.regions:
         n = region_sizes[name]
-        if name in ("ctrl", "ret", "lex", "type", "cmp", "stk"):
+        if name in ("ctrl", "ret", "lex", "type", "cmp", "stk", "estk"):
             net.add_region(name, n, code="hadamard")
         elif name in ("mctx", "bctx"):
             net.add_region(name, n, activation="heaviside", lam=sizes.bctx_lambda)
@@ -165,6 +166,8 @@ def build(
         net.add_symbol("cmp", s)
     for i in range(n_stk - 1):
         net.add_symbol("stk", f"s{i}")
+    for i in range(63):
+        net.add_symbol("estk", f"e{i}")
     half = np.zeros((2, sizes.mem), np.float32)
     order = rng.permutation(sizes.mem)
     half[0, order[: sizes.mem // 2]] = 1.0
@@ -263,6 +266,9 @@ def build(
     stack = [f"s{i}" for i in range(n_stk - 1)]
     net.flash_symbols("stk_push", stack[:-1], stack[1:])
     net.flash_symbols("stk_pop", stack[1:], stack[:-1])
+    handlers = [f"e{i}" for i in range(63)]
+    net.flash_symbols("estk_push", handlers[:-1], handlers[1:])
+    net.flash_symbols("estk_pop", handlers[1:], handlers[:-1])
 
     # Initial state: main, with the program in mem and the global namespace.
     net.set_controller("gates", ["readout"])
@@ -270,6 +276,7 @@ def build(
     net.region("mem").set_symbol(program_cell)
     net.region("env").set_symbol(GLOBAL_NS)
     net.region("stk").set_symbol("s0")
+    net.region("estk").set_symbol("e0")
     net.reset_counts()
     return Built(
         net,

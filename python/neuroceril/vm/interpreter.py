@@ -51,8 +51,25 @@ SPECIAL_FORMS = (
     "and",
     "or",
     "cond",
+    "try",
+    "raise",
+    "loop",
+    "dolist",
 )
-PRIMITIVES = ("car", "cdr", "cadr", "cons", "list", "eq", "atom", "listp", "not", "print", "eval")
+PRIMITIVES = (
+    "car",
+    "cdr",
+    "cadr",
+    "cons",
+    "list",
+    "eq",
+    "atom",
+    "listp",
+    "not",
+    "print",
+    "eval",
+    "longer?",
+)
 MEM_SPACE = ("mem", "ex", "val", "tmp")
 NS_SPACE = ("ns", "env", "nns")
 # nschk holds a binding's key -- the namespace pattern masked by the variable's context
@@ -60,7 +77,8 @@ NS_SPACE = ("ns", "env", "nns")
 FRAME_SLOTS = ("ret", "ex", "val", "tmp", "env", "nns", "lex")
 PARENT = "^parent"
 PUNCTUATION = ("(", ")", ".", "<closure>", "<prim>", "<nl>")
-ERRORS = ("error:unbound-variable", "error:not-a-function", "error:stack-overflow")
+ERRORS = ("error:unbound-variable", "error:not-a-function", "error:raise")
+EXCEPTION_SLOTS = ("stk", "env", "ex")
 
 COPIES = (
     ("mem", "ex"),
@@ -106,6 +124,7 @@ def layout() -> Layout:
         ("type", "tag"),
         ("cmp", "tag"),
         ("stk", "stack"),
+        ("estk", "stack"),
         ("mctx", "mem_context"),
         ("bctx", "ns_context"),
     ]:
@@ -140,6 +159,10 @@ def layout() -> Layout:
     c(ConnDecl("stk_pop", ("stk",), "stk"))
     for slot in FRAME_SLOTS:
         c(ConnDecl(f"stk_{slot}", ("stk",), slot))
+    c(ConnDecl("estk_push", ("estk",), "estk"))
+    c(ConnDecl("estk_pop", ("estk",), "estk"))
+    for slot in EXCEPTION_SLOTS:
+        c(ConnDecl(f"estk_{slot}", ("estk",), slot))
     return lay
 
 
@@ -209,8 +232,8 @@ class Coder:
 
     @staticmethod
     def error(r: Routine, name: str) -> None:
-        """Report an uncaught error and halt."""
-        r.halt(bias("lex", name), prt("lex"))
+        """Raise the error `name`: unwind to the innermost try (or halt, uncaught)."""
+        r.jump("unwind", bias("lex", name))
 
     def new_namespace(self, r: Routine, parent: str, *first: Op) -> None:
         """nns <- a fresh namespace whose parent is the namespace in `parent` (ns-space
@@ -234,6 +257,8 @@ def microcode() -> Microcode:
     _primitives(m, k)
     _printer(m, k)
     _cons(m, k)
+    _exceptions(m, k)
+    _loops(m, k)
     return m
 
 
@@ -615,6 +640,25 @@ def _primitives(m: Microcode, k: Coder) -> None:
     _eval_args(k, r, 1)
     r.jump("eval")
 
+    # (longer? a b): is list a longer than list b?
+    r = m.routine("prim_longer?")
+    r.label("start")
+    _eval_args(k, r, 2)
+    r.step(cp("mem", "tmp"))
+    r.label("loop")
+    r.step(cp("val", "mem"))
+    r.step(act("mem_type"), cp("tmp", "mem"))
+    r.branch("type", {"nil": "no"}, "a_left")
+    r.label("a_left")
+    r.step(act("mem_type"))
+    r.branch("type", {"nil": "yes"}, "both")
+    r.label("both")
+    k.walk(r, "d", cp("val", "mem"))
+    r.step(cp("mem", "val"), cp("tmp", "mem"))
+    r.step(*DEREF)
+    r.jump("loop", cp("mem", "tmp"))
+    _truth(k, r, "yes", "no")
+
     # evlis: mem = list of expressions -> a fresh list of their values
     r = m.routine("evlis")
     r.label("start")
@@ -680,3 +724,72 @@ def _printer(m: Microcode, k: Coder) -> None:
 def vocabulary() -> list[str]:
     """Symbols the interpreter itself needs in the lexicon."""
     return [*SPECIAL_FORMS, *PRIMITIVES, *PUNCTUATION, *ERRORS, "NIL", "true", "false"]
+
+
+def _exceptions(m: Microcode, k: Coder) -> None:
+    # (try expr [handler]): the exception stack remembers where to resume -- the runtime
+    # stack pointer, the environment and the try form -- and a raise restores them.
+    r = m.routine("form_try")
+    r.label("start")
+    r.step(act("estk_push"))
+    r.step(*[learn(f"estk_{s}") for s in EXCEPTION_SLOTS], cp("ex", "mem"), bias("mctx", "cdr"))
+    r.step(*DEREF, bias("mctx", "car"))
+    r.step(*DEREF)  # mem = expr
+    k.call(r, "eval", (), act("estk_pop"))
+    k.give_back(r)
+
+    r = m.routine("form_raise")
+    r.label("start")
+    k.error(r, "error:raise")
+
+    # unwind: lex = the error. Resume at the innermost try's handler, in its environment,
+    # giving back to whoever evaluated the try; with no try left, report and halt.
+    r = m.routine("unwind")
+    r.branch("estk", {"e0": "uncaught"}, "handle")
+    r.label("handle")
+    r.step(*[act(f"estk_{s}") for s in EXCEPTION_SLOTS], act("estk_pop"))
+    k.walk(r, "dd", cp("ex", "mem"))
+    r.step(act("mem_type"), bias("mctx", "car"))
+    r.branch("type", {"nil": "no_handler"}, "handler")
+    r.label("no_handler")
+    k.give_back(r)  # mem = NIL
+    r.label("handler")
+    r.step(*DEREF)
+    r.jump("eval")
+    r.label("uncaught")
+    r.halt(prt("lex"))
+
+
+def _loops(m: Microcode, k: Coder) -> None:
+    # (loop body...): evaluate the body forever; leave it with raise inside a try.
+    r = m.routine("form_loop")
+    r.label("start")
+    k.walk(r, "d", cp("ex", "mem"))
+    k.call(r, "body", ("ex",))
+    r.jump("start")
+
+    # (dolist (x list) body...): x bound to each element in turn in a new namespace.
+    r = m.routine("form_dolist")
+    r.label("start")
+    k.call(r, "dolist_inner", ("env",))
+    k.give_back(r)
+    r = m.routine("dolist_inner")
+    k.walk(r, "dada", cp("ex", "mem"))
+    k.call(r, "eval", ("ex",))
+    k.new_namespace(r, "env", cp("mem", "val"))
+    r.step(cp("nns", "env"))
+    r.label("loop")  # val = elements left
+    r.step(cp("val", "mem"))
+    r.step(act("mem_type"), bias("mctx", "car"))
+    r.branch("type", {"nil": "done"}, "one")
+    r.label("done")
+    k.give_back(r)  # mem = NIL
+    r.label("one")
+    r.step(*DEREF)  # mem = element
+    k.walk(r, "daa", cp("mem", "tmp"), cp("ex", "mem"))  # (dolist (x ...) ...) -> x
+    r.step(act("mem_lex"), cp("tmp", "mem"))
+    k.define(r, "env", conv("lex_auto"))
+    k.walk(r, "dd", cp("ex", "mem"))
+    k.call(r, "body", ("ex", "val"))
+    k.walk(r, "d", cp("val", "mem"))
+    r.jump("loop", cp("mem", "val"))
