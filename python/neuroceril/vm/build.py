@@ -107,6 +107,9 @@ def build(
 
     for constant in ("true", "false"):
         image.atom(constant, constant)  # primitives answer with these atoms
+    for name in TYPES:
+        if name not in ("nil", "true", "false"):
+            image.atom(name)  # (type x) answers with these
     lexicon = list(dict.fromkeys([*vocabulary(), *image.symbols()]))
     n_ctrl = _pow2(len(asm.states) + 2)
     n_lex = _pow2(len(lexicon) + 2)
@@ -237,15 +240,16 @@ def build(
     net.flash_symbols("ns_auto", [GLOBAL_NS], [GLOBAL_NS])
     net.flash_symbols("lex_auto", lexicon, lexicon)
     net.flash_symbols("type_auto", list(TYPES), list(TYPES))
-    conses = [c for c in image.cells.values() if c.type == "cons"]
-    if conses:
-        net.flash_symbols(
-            "mem_mem",
-            [c.name for c in conses] * 2,
-            [c.car for c in conses] + [c.cdr for c in conses],
-            context_region="mctx",
-            contexts=["car"] * len(conses) + ["cdr"] * len(conses),
-        )
+    # Cons cells' links; NIL's car and cdr are NIL, as in Common LISP.
+    links = [(c.name, c.car, c.cdr) for c in image.cells.values() if c.type == "cons"]
+    links.append(("NIL", "NIL", "NIL"))
+    net.flash_symbols(
+        "mem_mem",
+        [n for n, _, _ in links] * 2,
+        [a for _, a, _ in links] + [d for _, _, d in links],
+        context_region="mctx",
+        contexts=["car"] * len(links) + ["cdr"] * len(links),
+    )
     typed = [(c.name, c.type) for c in image.cells.values()] + [(p, "prim") for p in prim_cells]
     net.flash_symbols("mem_type", [n for n, _ in typed], [t for _, t in typed])
     atoms = [(c.name, c.symbol) for c in image.cells.values() if c.symbol is not None]

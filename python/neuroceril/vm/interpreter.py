@@ -38,7 +38,19 @@ __all__ = [
     "PARENT",
 ]
 
-TYPES = ("cons", "symbol", "number", "string", "nil", "true", "false", "closure", "prim")
+TYPES = (
+    "cons",
+    "symbol",
+    "number",
+    "string",
+    "nil",
+    "true",
+    "false",
+    "closure",
+    "prim",
+    "object",
+    "class",
+)
 SPECIAL_FORMS = (
     "quote",
     "if",
@@ -55,6 +67,10 @@ SPECIAL_FORMS = (
     "raise",
     "loop",
     "dolist",
+    "defclass",
+    "new",
+    "send",
+    "super",
 )
 PRIMITIVES = (
     "car",
@@ -69,7 +85,14 @@ PRIMITIVES = (
     "print",
     "eval",
     "longer?",
+    "get_attr",
+    "set_attr",
+    "has_attr",
+    "type",
+    "instance_of",
 )
+# Names the class system binds in namespaces (never written by programs).
+CLASS_NAMES = ("self", "init", "^self", "^name", "^method")
 MEM_SPACE = ("mem", "ex", "val", "tmp")
 NS_SPACE = ("ns", "env", "nns")
 # nschk holds a binding's key -- the namespace pattern masked by the variable's context
@@ -77,7 +100,15 @@ NS_SPACE = ("ns", "env", "nns")
 FRAME_SLOTS = ("ret", "ex", "val", "tmp", "env", "nns", "lex")
 PARENT = "^parent"
 PUNCTUATION = ("(", ")", ".", "<closure>", "<prim>", "<nl>")
-ERRORS = ("error:unbound-variable", "error:not-a-function", "error:raise")
+ERRORS = (
+    "error:unbound-variable",
+    "error:not-a-function",
+    "error:raise",
+    "error:not-a-class",
+    "error:unknown-method",
+    "error:unknown-attribute",
+    "error:no-super",
+)
 EXCEPTION_SLOTS = ("stk", "env", "ex")
 
 COPIES = (
@@ -87,6 +118,7 @@ COPIES = (
     ("val", "mem"),
     ("mem", "tmp"),
     ("tmp", "mem"),
+    ("tmp", "val"),
     ("env", "ns"),
     ("env", "nschk"),
     ("ns", "env"),
@@ -223,11 +255,14 @@ class Coder:
         r.step(act("lex_mem"), conv("mem_auto"), *last)
 
     @staticmethod
-    def define(r: Routine, space: str = "env", *first: Op, last: tuple[Op, ...] = ()) -> None:
-        """Bind lex -> mem in the namespace held by `space` (env or nns): the value, and
-        the binding's key (which lookups retrieve and match to know it exists). 3 steps."""
-        r.step(*first, act("lex_bctx"), cp(space, "ns"))
-        r.step(learn("ns_val", "bctx"), act(f"{space}>nschk", "bctx"))
+    def define(
+        r: Routine, space: str | None = "env", *first: Op, last: tuple[Op, ...] = ()
+    ) -> None:
+        """Bind lex -> mem in the namespace held by `space` (env or nns; None: the one
+        already in ns): the value, and the binding's key (which lookups retrieve and
+        match to know it exists). 3 steps."""
+        r.step(*first, act("lex_bctx"), *([cp(space, "ns")] if space else []))
+        r.step(learn("ns_val", "bctx"), act(f"{space or 'ns'}>nschk", "bctx"))
         r.step(learn("ns_chk", "bctx"), *last)
 
     @staticmethod
@@ -238,7 +273,7 @@ class Coder:
     def new_namespace(self, r: Routine, parent: str, *first: Op) -> None:
         """nns <- a fresh namespace whose parent is the namespace in `parent` (ns-space
         register, not nns). 4 steps; leaves ns = nns."""
-        r.step(*first, noise("nns"), cp(parent, "ns"))
+        r.step(*first, noise("nns"), *([cp(parent, "ns")] if parent != "ns" else []))
         r.step(stash("ns"), cp("nns", "ns"), bias("bctx", PARENT))
         r.step(act("ns>nschk", "bctx"), learn("ns_auto"), learn("ns_up", "bctx", tgt_stash=True))
         r.step(learn("ns_chk", "bctx"))
@@ -259,6 +294,9 @@ def microcode() -> Microcode:
     _cons(m, k)
     _exceptions(m, k)
     _loops(m, k)
+    _find(m, k)
+    _classes(m, k)
+    _attributes(m, k)
     return m
 
 
@@ -524,17 +562,24 @@ def _apply(m: Microcode, k: Coder) -> None:
     r = m.routine("apply")
     r.label("start")
     k.call(r, "eval", ("ex",), act("mem_type"))
-    r.branch("type", {"closure": "closure", "prim": "prim"}, "bad")
+    r.branch("type", {"closure": "closure", "prim": "prim", "object": "object"}, "bad")
     r.label("bad")
     k.error(r, "error:not-a-function")
     r.label("prim")
     r.step(act("mem_lex"), conv("lex_auto"))
     r.branch("lex", {p: f"prim_{p}.start" for p in PRIMITIVES}, "bad")
+    r.label("object")  # (obj 'name) reads an attribute
+    k.walk(r, "da", cp("mem", "val"), cp("ex", "mem"))
+    k.call(r, "eval", ("val",))
+    r.jump("prim_get_attr.have")
     r.label("closure")
+    k.walk(r, "d", cp("mem", "tmp"), cp("ex", "mem"))
+    r.step(cp("mem", "ex"), cp("tmp", "mem"))
     k.call(r, "apply_closure", ("env",))
     k.give_back(r)
 
-    # mem = closure, ex = form, env = caller's environment (saved by the caller).
+    # mem = closure, ex = argument list, env = caller's environment (the caller saved
+    # it). The callee's namespace sits under the closure's defining one.
     r = m.routine("apply_closure")
     r.step(act("mem_ns"), conv("ns_auto"), noise("nns"), cp("mem", "tmp"), bias("mctx", "car"))
     r.step(stash("ns"), cp("nns", "ns"), bias("bctx", PARENT), *DEREF)  # mem = (params . body)
@@ -546,9 +591,27 @@ def _apply(m: Microcode, k: Coder) -> None:
         bias("mctx", "car"),
     )
     r.step(learn("ns_chk", "bctx"), *DEREF)  # mem = params
-    r.step(cp("mem", "val"), cp("ex", "mem"), bias("mctx", "cdr"))
-    r.step(*DEREF)  # mem = args
-    r.step(cp("mem", "ex"))
+    r.jump("bind_args.start", cp("mem", "val"))
+
+    # invoke: a method call. mem = closure, val = self, ex = argument list. The method's
+    # namespace sits under the object's (so attributes read as variables) and binds
+    # ^method (for super).
+    r = m.routine("invoke")
+    r.step(cp("mem", "tmp"), cp("val", "mem"))
+    r.step(act("mem_ns"), conv("ns_auto"), noise("nns"), cp("tmp", "mem"))
+    r.step(stash("ns"), cp("nns", "ns"), bias("bctx", PARENT))
+    r.step(act("ns>nschk", "bctx"), learn("ns_auto"), learn("ns_up", "bctx", tgt_stash=True))
+    r.step(learn("ns_chk", "bctx"), bias("lex", "^method"))
+    k.define(r, "nns", last=(bias("mctx", "car"),))
+    r.step(*DEREF)  # mem = (params . body)
+    r.step(cp("mem", "tmp"), bias("mctx", "car"))
+    r.step(*DEREF)  # mem = params
+    r.jump("bind_args.start", cp("mem", "val"))
+
+    # bind_args: val = parameters, ex = argument expressions, tmp = (params . body),
+    # nns = the callee's namespace: bind each evaluated argument, then run the body.
+    r = m.routine("bind_args")
+    r.label("start")
     r.label("loop")  # val = params left, ex = args left, nns = callee namespace
     r.step(cp("val", "mem"))
     r.step(act("mem_type"), bias("mctx", "car"))
@@ -578,7 +641,7 @@ def _eval_args(k: Coder, r: Routine, n: int) -> None:
         return
     k.call(r, "eval", ("ex",))
     k.walk(r, "dda", cp("ex", "mem"), cp("mem", "val"))
-    k.call(r, "eval", ("val",))
+    k.call(r, "eval", ("val", "ex"))
 
 
 def _truth(k: Coder, r: Routine, true_label: str, false_label: str) -> None:
@@ -723,7 +786,17 @@ def _printer(m: Microcode, k: Coder) -> None:
 
 def vocabulary() -> list[str]:
     """Symbols the interpreter itself needs in the lexicon."""
-    return [*SPECIAL_FORMS, *PRIMITIVES, *PUNCTUATION, *ERRORS, "NIL", "true", "false"]
+    return [
+        *SPECIAL_FORMS,
+        *PRIMITIVES,
+        *PUNCTUATION,
+        *ERRORS,
+        *CLASS_NAMES,
+        *TYPES,
+        "NIL",
+        "true",
+        "false",
+    ]
 
 
 def _exceptions(m: Microcode, k: Coder) -> None:
@@ -793,3 +866,233 @@ def _loops(m: Microcode, k: Coder) -> None:
     k.call(r, "body", ("ex", "val"))
     k.walk(r, "d", cp("val", "mem"))
     r.jump("loop", cp("mem", "val"))
+
+
+def _find(m: Microcode, k: Coder) -> None:
+    # find: lex = name, ns = first namespace -> cmp = true and mem = value, or cmp = false.
+    r = m.routine("find")
+    r.label("start")
+    r.step(act("lex_bctx"))
+    r.label("try")
+    r.step(act("ns_val", "bctx"), act("ns_chk", "bctx"), conv("mem_auto"))
+    r.step(act("ns_match", "bctx"))
+    r.branch("cmp", {"true": "found"}, "up")
+    r.label("found")
+    k.give_back(r)
+    r.label("up")
+    r.step(bias("bctx", PARENT))
+    r.step(act("ns_chk", "bctx"))
+    r.step(act("ns_match", "bctx"))
+    r.branch("cmp", {"true": "climb"}, "missing")
+    r.label("climb")
+    r.jump("try", act("ns_up", "bctx"), act("lex_bctx"), conv("ns_auto"))
+    r.label("missing")
+    k.give_back(r)
+
+
+def _object_ns(r: Routine, *first: Op) -> None:
+    """ns <- the namespace of the object or class cell in mem (1 step)."""
+    r.step(*first, act("mem_ns"), conv("ns_auto"))
+
+
+def _classes(m: Microcode, k: Coder) -> None:
+    # (defclass Name Parent (method (params) body...) ...): a class is a cell whose
+    # namespace holds its methods, ^self (the cell) and ^name, under its parent's.
+    r = m.routine("form_defclass")
+    r.label("start")
+    k.call(r, "defclass_inner", ("env",))
+    k.give_back(r)
+    r = m.routine("defclass_inner")
+    k.walk(r, "dda", cp("ex", "mem"))
+    k.call(r, "eval", ("ex",), act("mem_type"))
+    r.branch("type", {"nil": "root", "class": "sub"}, "bad_parent")
+    r.label("bad_parent")
+    k.error(r, "error:not-a-class")
+    r.label("root")
+    r.jump("made", cp("env", "ns"))
+    r.label("sub")
+    _object_ns(r)
+    r.label("made")
+    k.new_namespace(r, "ns")
+    r.step(noise("mem"), bias("type", "class"))
+    r.step(
+        learn("mem_auto"),
+        learn("mem_type"),
+        learn("mem_ns"),
+        cp("mem", "val"),
+        bias("lex", "^self"),
+    )
+    k.define(r, "nns")  # C.^self = the class cell
+    k.walk(r, "da", cp("ex", "mem"))  # mem = the name
+    r.step(act("mem_lex"), cp("mem", "tmp"))
+    k.define(r, "env", cp("val", "mem"), conv("lex_auto"))  # Name = the class cell
+    r.step(cp("tmp", "mem"), bias("lex", "^name"))
+    k.define(r, "nns")  # C.^name = the name
+    k.walk(r, "ddd", cp("ex", "mem"), cp("nns", "env"))  # methods close over C
+    r.label("method")
+    r.step(act("mem_type"), cp("mem", "val"), bias("mctx", "car"))
+    r.branch("type", {"nil": "done"}, "one")
+    r.label("done")
+    k.give_back(r)  # mem = NIL
+    r.label("one")
+    r.step(*DEREF)  # mem = (name params . body)
+    r.step(cp("mem", "tmp"), bias("mctx", "cdr"))
+    r.step(*DEREF)  # mem = (params . body)
+    k.call(r, "make_closure.start", ("val", "tmp", "nns"))
+    k.walk(r, "a", cp("mem", "ex"), cp("tmp", "mem"))  # ex = closure; mem = method name
+    r.step(act("mem_lex"), cp("ex", "mem"))
+    k.define(r, "nns", conv("lex_auto"))
+    k.walk(r, "d", cp("val", "mem"))
+    r.jump("method")
+
+    # (new Class args...): an object cell whose namespace (self, attributes) sits under
+    # the class's; init, if the class chain has one, runs on it.
+    r = m.routine("form_new")
+    r.label("start")
+    k.walk(r, "da", cp("ex", "mem"))
+    k.call(r, "eval", ("ex",), act("mem_type"))
+    r.branch("type", {"class": "ok"}, "bad")
+    r.label("bad")
+    k.error(r, "error:not-a-class")
+    r.label("ok")
+    _object_ns(r)
+    k.new_namespace(r, "ns")
+    r.step(noise("mem"), bias("type", "object"))
+    r.step(
+        learn("mem_auto"), learn("mem_type"), learn("mem_ns"), cp("mem", "val"), bias("lex", "self")
+    )
+    k.define(r, "nns", last=(bias("lex", "init"),))  # O.self = the object
+    k.call(r, "find.start", ("val", "ex"))
+    r.branch("cmp", {"true": "init"}, "built")
+    r.label("built")
+    k.give_back(r, cp("val", "mem"))
+    r.label("init")
+    k.walk(r, "dd", cp("mem", "tmp"), cp("ex", "mem"))
+    r.step(cp("mem", "ex"), cp("tmp", "mem"))
+    k.call(r, "invoke", ("val", "env"))
+    r.step(cp("val", "mem"))
+    k.give_back(r)
+
+    # (send obj 'method args...)
+    r = m.routine("form_send")
+    r.label("start")
+    k.walk(r, "da", cp("ex", "mem"))
+    k.call(r, "eval", ("ex",))
+    k.walk(r, "dda", cp("ex", "mem"), cp("mem", "val"))
+    k.call(r, "eval", ("ex", "val"))
+    r.step(act("mem_lex"), cp("val", "mem"))
+    _object_ns(r, conv("lex_auto"))
+    k.call(r, "find.start", ("val", "ex"))
+    r.branch("cmp", {"true": "found"}, "missing")
+    r.label("missing")
+    k.error(r, "error:unknown-method")
+    r.label("found")
+    k.walk(r, "ddd", cp("mem", "tmp"), cp("ex", "mem"))
+    r.step(cp("mem", "ex"), cp("tmp", "mem"))
+    k.call(r, "invoke", ("env",))
+    k.give_back(r)
+
+    # (super 'method args...): the method as the parent of the current method's class
+    # defines it, on the same self.
+    r = m.routine("form_super")
+    r.label("start")
+    k.walk(r, "da", cp("ex", "mem"))
+    k.call(r, "eval", ("ex",))  # mem = the method's name
+    r.step(cp("mem", "tmp"), bias("lex", "self"), cp("env", "ns"))
+    k.call(r, "find.start", ("ex", "tmp"))  # mem = self
+    r.step(cp("mem", "val"), bias("lex", "^method"), cp("env", "ns"))
+    k.call(r, "find.start", ("ex", "tmp", "val"))  # mem = the running method
+    r.branch("cmp", {"true": "have"}, "none")
+    r.label("none")
+    k.error(r, "error:no-super")
+    r.label("have")
+    _object_ns(r, bias("bctx", PARENT))  # ns = the class that defines it
+    r.step(act("ns_chk", "bctx"))
+    r.step(act("ns_match", "bctx"))
+    r.branch("cmp", {"true": "up"}, "none")
+    r.label("up")
+    r.step(act("ns_up", "bctx"), conv("ns_auto"), cp("tmp", "mem"))
+    r.step(act("mem_lex"))
+    k.call(r, "find.start", ("ex", "val"), conv("lex_auto"))
+    r.branch("cmp", {"true": "call"}, "none")
+    r.label("call")
+    k.walk(r, "dd", cp("mem", "tmp"), cp("ex", "mem"))
+    r.step(cp("mem", "ex"), cp("tmp", "mem"))
+    k.call(r, "invoke", ("env",))
+    k.give_back(r)
+
+
+def _attributes(m: Microcode, k: Coder) -> None:
+    # (get_attr obj 'name), (obj 'name): the attribute through the object's chain.
+    r = m.routine("prim_get_attr")
+    r.label("start")
+    _eval_args(k, r, 2)
+    r.label("have")  # val = object, mem = name
+    r.step(act("mem_lex"), cp("val", "mem"))
+    _object_ns(r, conv("lex_auto"))
+    k.call(r, "find.start")
+    r.branch("cmp", {"true": "found"}, "missing")
+    r.label("found")
+    k.give_back(r)
+    r.label("missing")
+    k.error(r, "error:unknown-attribute")
+
+    r = m.routine("prim_has_attr")
+    r.label("start")
+    _eval_args(k, r, 2)
+    r.step(act("mem_lex"), cp("val", "mem"))
+    _object_ns(r, conv("lex_auto"))
+    k.call(r, "find.start")
+    r.branch("cmp", {"true": "yes"}, "no")
+    _truth(k, r, "yes", "no")
+
+    # (set_attr obj 'name value): binds the attribute in the object's own namespace.
+    r = m.routine("prim_set_attr")
+    r.label("start")
+    _eval_args(k, r, 2)  # val = object, mem = name
+    r.step(cp("mem", "tmp"))
+    k.walk(r, "ddda", cp("ex", "mem"))
+    k.call(r, "eval", ("val", "tmp"))
+    r.step(cp("mem", "ex"), cp("tmp", "mem"))
+    r.step(act("mem_lex"), cp("val", "mem"))
+    _object_ns(r, conv("lex_auto"), cp("ex", "mem"))
+    k.define(r, None)
+    k.give_back(r)
+
+    # (type x): an object's or class's class name, else the machine type as a symbol.
+    r = m.routine("prim_type")
+    r.label("start")
+    _eval_args(k, r, 1)
+    r.step(act("mem_type"))
+    plain = [t for t in TYPES if t not in ("object", "class")]
+    r.branch("type", {"object": "named", "class": "named", **{t: f"is_{t}" for t in plain}}, None)
+    r.label("named")
+    _object_ns(r, bias("lex", "^name"))
+    k.call(r, "find.start")
+    k.give_back(r)
+    for t in plain:
+        r.label(f"is_{t}")
+        k.constant(r, t, last=(act("stk_ret"),))
+        r.ret()
+
+    # (instance_of obj Class): is Class on the object's class chain?
+    r = m.routine("prim_instance_of")
+    r.label("start")
+    _eval_args(k, r, 2)  # val = object, mem = class
+    r.step(cp("mem", "tmp"), cp("val", "mem"))
+    _object_ns(r, cp("tmp", "val"))  # ns = the object's namespace, val = the class
+    r.label("climb")
+    r.step(bias("bctx", PARENT))
+    r.step(act("ns_chk", "bctx"))
+    r.step(act("ns_match", "bctx"))
+    r.branch("cmp", {"true": "up"}, "no")
+    r.label("up")
+    r.step(act("ns_up", "bctx"), bias("lex", "^self"))
+    r.step(conv("ns_auto"), act("lex_bctx"))
+    r.step(act("ns_val", "bctx"), act("ns_chk", "bctx"), conv("mem_auto"))
+    r.step(act("ns_match", "bctx"))
+    r.branch("cmp", {"true": "compare"}, "no")
+    r.label("compare")
+    r.step(act("mem_match"))
+    r.branch("cmp", {"true": "yes"}, "climb")
+    _truth(k, r, "yes", "no")

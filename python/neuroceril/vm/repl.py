@@ -122,7 +122,7 @@ class Session:
         # Replays are deterministic, so the old output is a prefix of the new one; if a
         # backend ever breaks that, show everything rather than hide a divergence.
         if output.startswith(self.printed):
-            return output[len(self.printed):]
+            return output[len(self.printed) :]
         return output
 
 
@@ -175,8 +175,7 @@ def interactive(
     except ImportError:
         pass
     session = Session(backend, seed=seed, sizes=sizes, max_steps=max_steps)
-    print("NeuroCERIL machine; each input replays the session on a fresh machine. "
-          "Ctrl-D exits.")
+    print("NeuroCERIL machine; each input replays the session on a fresh machine. Ctrl-D exits.")
     while True:
         try:
             line = input(session.prompt)

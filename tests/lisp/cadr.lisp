@@ -1,0 +1,3 @@
+; cadr and comments
+(print (cadr '(a b c))) ; the second element
+(print (cadr '(x)))

@@ -1,0 +1,2 @@
+; car
+(print (car '(a b)))

@@ -1,0 +1,8 @@
+; class attributes
+(defclass Point NIL
+  (init (x y) (set_attr self 'x x) (set_attr self 'y y))
+  (coords () (list x y))
+  (getx () x))
+(var p (new Point 'a 'b))
+(print (p 'x))
+(print (get_attr p 'y))

@@ -1,0 +1,8 @@
+; class set attr
+(defclass Point NIL
+  (init (x y) (set_attr self 'x x) (set_attr self 'y y))
+  (coords () (list x y))
+  (getx () x))
+(var p (new Point 'a 'b))
+(set_attr p 'x 'c)
+(print (send p 'getx))

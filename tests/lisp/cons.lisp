@@ -1,0 +1,2 @@
+; cons
+(print (cons 'x '(y)))

@@ -1,0 +1,2 @@
+; defun
+(defun f (x) (cons x x)) (print (f 'a))

@@ -1,0 +1,2 @@
+; dolist
+(dolist (x '(a b c)) (print x))

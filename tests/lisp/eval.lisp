@@ -1,0 +1,2 @@
+; eval
+(print (eval '(car '(z w))))

@@ -1,0 +1,2 @@
+; let
+(let ((a 'p) (b 'q)) (print (list a b)))

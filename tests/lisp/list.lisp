@@ -1,0 +1,2 @@
+; list
+(print '(a b c))

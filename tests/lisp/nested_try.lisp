@@ -1,0 +1,2 @@
+; nested try
+(print (try (try (raise) (raise)) 'outer))

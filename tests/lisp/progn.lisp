@@ -1,0 +1,2 @@
+; progn
+(print (progn 'a 'b))

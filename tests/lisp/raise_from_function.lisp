@@ -1,0 +1,2 @@
+; raise from function
+(defun f (x) (if x (raise) 'ok)) (print (try (f 'a) 'err)) (print (f NIL))

@@ -1,0 +1,2 @@
+; shadowing
+(var x 'outer) (defun f (x) x) (print (f 'inner)) (print x)

@@ -1,0 +1,2 @@
+; try no error
+(print (try 'fine 'caught))

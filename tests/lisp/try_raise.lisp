@@ -1,0 +1,2 @@
+; try raise
+(print (try (raise) 'caught))

@@ -1,0 +1,2 @@
+; try without handler
+(print (try (car (raise))))

@@ -1,0 +1,2 @@
+; unbound is catchable
+(print (try undefined-var 'handled))

@@ -1,0 +1,2 @@
+; var setq
+(var x 'q) (print x) (setq x 'r) (print x)
