@@ -75,3 +75,30 @@ def test_memory_metrics_count_run_time_associations_only():
     assert res.metrics["bindings"] == 0
     quoted = run_source("(print '(x y))", backend="emulated")
     assert quoted.metrics["attractors"] == 0  # program cells are flashed, not counted
+
+
+def test_check_catches_a_network_beyond_its_capacity():
+    source, _ = BY_NAME["reverse"]
+    too_small = run_source(source, backend="check", sizes=Sizes(mem=128, ns=128), max_steps=20000)
+    assert too_small.mismatch is not None
+    assert too_small.reason == "mismatch"
+    roomy = run_source(source, backend="check", sizes=Sizes(mem=512, ns=512))
+    assert roomy.mismatch is None
+
+
+def test_sizes_follow_the_program_unless_given():
+    small = run_source("(print 'a)", backend="emulated")
+    big_src = "(print '(" + " ".join(f"s{i}" for i in range(400)) + "))"
+    big = run_source(big_src, backend="emulated")
+    assert big.sizes["mem"] > small.sizes["mem"] >= 1024
+    given = run_source("(print 'a)", backend="emulated", sizes=Sizes(mem=2048, ns=1024))
+    assert given.sizes["mem"] == 2048 and given.sizes["ns"] == 1024
+
+
+def test_run_reports_gate_counts_and_lifespans():
+    source, _ = BY_NAME["reverse"]
+    res = run_source(source, backend="emulated")
+    assert res.gates["activate:ctrl_next"] > 0
+    assert sum(res.gates.values()) >= res.timesteps
+    assert len(res.lifespans) == res.metrics["attractors"]
+    assert all(born <= last <= res.timesteps for born, last in res.lifespans)

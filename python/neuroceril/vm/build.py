@@ -49,18 +49,26 @@ def _pow2(n: int) -> int:
 
 @dataclass
 class Sizes:
-    """Region sizes. `mem` and `ns` are the memories; the rest follow from the program
-    and the interpreter unless given."""
+    """Region sizes. `mem` and `ns` are the two large memories (units); the control,
+    lexicon and stack regions follow from the interpreter and the program."""
 
     mem: int = 4096
     ns: int = 4096
     stack_depth: int = 255
     bctx_lambda: float = 0.1
 
-    def scaled(self, capacity: float) -> Sizes:
-        return Sizes(
-            int(self.mem * capacity), int(self.ns * capacity), self.stack_depth, self.bctx_lambda
-        )
+    @classmethod
+    def for_program(cls, image: Image, capacity: float = 1.0) -> Sizes:
+        """Sizes from the program and a capacity setting: `capacity` = 1 gives each
+        memory about 16 units per program cell (the store-erase rule recalls every
+        attractor exactly up to about N/32 stored patterns, and a run adds its own),
+        at least 1024 units, rounded up to a multiple of 256."""
+        cells = len(image.cells) + 64
+
+        def size(n: float) -> int:
+            return max(1024, int(-(-n // 256) * 256))
+
+        return cls(mem=size(16 * cells * capacity), ns=size(16 * cells * capacity))
 
 
 @dataclass
@@ -99,7 +107,7 @@ def build(
     """Build the machine for `image`, starting at `main` with mem = program_cell."""
     import neuroceril_cpp as nc
 
-    sizes = sizes or Sizes()
+    sizes = sizes or Sizes.for_program(image)
     asm = assembly()
     lay = layout()
     net = nc.Network(seed, symbolic=symbolic)

@@ -53,6 +53,8 @@ class RunResult:
     error: str | None = None
     mismatch: Mismatch | None = None
     lifespans: list[tuple[int, int]] = field(default_factory=list)
+    gates: dict[str, int] = field(default_factory=dict)
+    sizes: dict[str, int] = field(default_factory=dict)
 
 
 def render(tokens: list[str]) -> str:
@@ -121,7 +123,12 @@ def _finish(
     error = next((t for t in tokens if t.startswith("error:")), None)
     metrics, lifespans = _metrics(built)
     metrics["timesteps"] = steps
-    return RunResult(render(tokens), tokens, reason, steps, metrics, error, mismatch, lifespans)
+    net = built.net
+    gates = {g: n for g, n in net.stats()["gates"].items() if n}
+    sizes = {r: net.region(r).size for r in net.regions}
+    return RunResult(
+        render(tokens), tokens, reason, steps, metrics, error, mismatch, lifespans, gates, sizes
+    )
 
 
 def run_program(
