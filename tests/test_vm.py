@@ -8,6 +8,7 @@ pytest.importorskip("neuroceril_cpp")
 
 from pathlib import Path  # noqa: E402
 
+from neuroceril.reader import read_all  # noqa: E402
 from neuroceril.vm.build import Sizes  # noqa: E402
 from neuroceril.vm.machine import run_source  # noqa: E402
 
@@ -16,6 +17,8 @@ PROGRAMS = [
     (path.stem, path.read_text(), path.with_suffix(".out").read_text())
     for path in sorted(SUITE.glob("*.lisp"))
 ]
+# Programs that (read) take their input expressions from NAME.in.
+INPUTS = {p.stem: read_all(p.read_text(), str(p)) for p in SUITE.glob("*.in")}
 BY_NAME = {name: (source, out) for name, source, out in PROGRAMS}
 
 SMALL = Sizes(mem=1024, ns=1024)
@@ -23,17 +26,17 @@ SMALL = Sizes(mem=1024, ns=1024)
 
 @pytest.mark.parametrize("name, source, expected", PROGRAMS, ids=[p[0] for p in PROGRAMS])
 def test_emulated(name, source, expected):
-    res = run_source(source, backend="emulated")
+    res = run_source(source, backend="emulated", inputs=INPUTS.get(name))
     assert res.reason == "halted"
     assert res.output == expected
 
 
 @pytest.mark.parametrize("name, source, expected", PROGRAMS, ids=[p[0] for p in PROGRAMS])
 def test_check_neural_matches_emulator(name, source, expected):
-    res = run_source(source, backend="check", sizes=SMALL)
+    res = run_source(source, backend="check", sizes=SMALL, inputs=INPUTS.get(name))
     assert res.mismatch is None, str(res.mismatch)
     assert res.output == expected
-    emu = run_source(source, backend="emulated", sizes=SMALL)
+    emu = run_source(source, backend="emulated", sizes=SMALL, inputs=INPUTS.get(name))
     assert res.timesteps == emu.timesteps
     assert res.metrics == emu.metrics
 
@@ -102,3 +105,30 @@ def test_run_reports_gate_counts_and_lifespans():
     assert sum(res.gates.values()) >= res.timesteps
     assert len(res.lifespans) == res.metrics["attractors"]
     assert all(born <= last <= res.timesteps for born, last in res.lifespans)
+
+
+@pytest.mark.parametrize("backend", ["emulated", "check"])
+def test_read_builds_expressions_from_input_and_interns_new_symbols(backend):
+    from neuroceril.reader import read_all
+
+    src = "(print (read)) (print (car (read))) (var e (read)) (print (eval e))"
+    inputs = read_all("foo (a (b c) d) (cons 'never-seen '(x))")
+    res = run_source(src, backend=backend, inputs=inputs, sizes=SMALL)
+    assert res.mismatch is None
+    assert res.output == "foo\na\n(never-seen x)\n"
+    # Reading built the lists as new cells: attractors learned during the run.
+    assert res.metrics["attractors"] > 0
+
+
+@pytest.mark.parametrize("backend", ["emulated", "check"])
+def test_session_is_one_machine_whose_definitions_persist(backend):
+    from neuroceril.reader import read_all
+    from neuroceril.vm.machine import Session
+
+    s = Session(backend, sizes=SMALL)
+    assert s.feed(read_all("(defun twice (x) (list x x))")).output == "<closure>\n"
+    assert s.feed(read_all("(var z 'brand-new)")).output == "brand-new\n"
+    res = s.feed(read_all("(twice z)"))
+    assert res.output == "(brand-new brand-new)\n"
+    assert res.mismatch is None
+    assert s.feed(read_all("(car undefined)")).error == "error:unbound-variable"

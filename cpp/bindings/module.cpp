@@ -456,18 +456,21 @@ PYBIND11_MODULE(neuroceril_cpp, m) {
                  return n.step(nullptr);
              }, py::arg("open") = py::none(), "One timestep; returns True if a halt gate fired.")
         .def("take_printed", [](Network& n) { return outputs_list(n.take_printed()); })
+        .def("feed", &Network::feed, py::arg("inputs"), "Queues input symbols for read gates.")
+        .def_property_readonly("pending_inputs", &Network::pending_inputs)
         .def("run", [](Network& n, long long max_steps, std::vector<std::string> inputs, long long chunk) {
                  if (max_steps < 0) throw ValueError("max_steps must be non-negative");
                  if (chunk <= 0) throw ValueError("chunk must be positive");
+                 n.feed(inputs);
+                 const std::size_t queued = n.pending_inputs();
                  std::vector<Output> outs;
-                 std::size_t next = 0;
                  long long steps = 0;
                  StopReason reason = StopReason::MaxSteps;
                  while (steps < max_steps) {
                      RunResult r;
                      {
                          py::gil_scoped_release release;
-                         r = n.run_from(std::min(chunk, max_steps - steps), inputs, next);
+                         r = n.run(std::min(chunk, max_steps - steps));
                      }
                      steps += r.steps;
                      outs.insert(outs.end(), r.outputs.begin(), r.outputs.end());
@@ -479,7 +482,7 @@ PYBIND11_MODULE(neuroceril_cpp, m) {
                  d["steps"] = steps;
                  d["reason"] = enum_name(reason, kReasons);
                  d["outputs"] = outputs_list(outs);
-                 d["inputs_used"] = next;
+                 d["inputs_used"] = queued - n.pending_inputs();
                  return d;
              }, py::arg("max_steps"), py::arg("inputs") = std::vector<std::string>{}, py::arg("chunk") = 20000,
              "Steps under the controller until a halt gate, max_steps, or a read with no input left.")

@@ -239,15 +239,15 @@ bool Network::step(const std::vector<int>* open_in) {
     });
     run_phase(GateKind::Read, [&](const Gate& g) {
         Region& r = *regions_[g.region];
-        if (!inputs_ || *next_input_ >= inputs_->size()) {
+        if (pending_inputs() == 0) {
             input_exhausted_ = true;
             return;
         }
-        const std::string& sym_name = (*inputs_)[*next_input_];
+        const std::string& sym_name = input_queue_[input_pos_];
         if (!r.codebook().contains(sym_name))
-            throw UnknownName("input #" + std::to_string(*next_input_) + " '" + sym_name +
+            throw UnknownName("input #" + std::to_string(input_pos_) + " '" + sym_name +
                               "' is not in the code book of region '" + r.name() + "'");
-        ++*next_input_;
+        ++input_pos_;
         if (sym) r.drive_id(r.codebook().index(sym_name));
         else r.clamp(r.target_preactivation(r.codebook().pattern(sym_name)));
     });
@@ -280,27 +280,29 @@ bool Network::step(const std::vector<int>* open_in) {
     return halted;
 }
 
-RunResult Network::run(long long max_steps, const std::vector<std::string>& inputs) {
-    std::size_t next = 0;
-    return run_from(max_steps, inputs, next);
+void Network::feed(const std::vector<std::string>& inputs) {
+    if (input_pos_ == input_queue_.size()) {
+        input_queue_.clear();
+        input_pos_ = 0;
+    }
+    input_queue_.insert(input_queue_.end(), inputs.begin(), inputs.end());
 }
 
-RunResult Network::run_from(long long max_steps, const std::vector<std::string>& inputs, std::size_t& next_input) {
+RunResult Network::run(long long max_steps, const std::vector<std::string>& inputs) {
+    feed(inputs);
     RunResult res;
-    inputs_ = &inputs;
-    next_input_ = &next_input;
     outputs_ = &res.outputs;
     input_exhausted_ = false;
     struct Reset {
         Network* n;
-        ~Reset() { n->inputs_ = nullptr; n->next_input_ = nullptr; n->outputs_ = nullptr; }
+        ~Reset() { n->outputs_ = nullptr; }
     } reset{this};
     res.reason = StopReason::MaxSteps;
     while (res.steps < max_steps) {
         std::vector<int> open = controller_gates();
         bool reads = false;
         for (int i : open) reads = reads || gates_[i].kind == GateKind::Read;
-        if (reads && next_input >= inputs.size()) {
+        if (reads && pending_inputs() == 0) {
             // Stop before the step so that a caller can supply input and resume here.
             res.reason = StopReason::InputExhausted;
             break;

@@ -105,11 +105,13 @@ public:
     // One timestep with the given open gates (the controller's if null). Returns true
     // if a Halt gate fired.
     bool step(const std::vector<int>* open = nullptr);
-    // Steps until a Halt gate, max_steps, or a Read gate finding no input left. Inputs
-    // feed Read gates in order; Print gates append to the outputs.
+    // Queues input symbols for Read gates (consumed in order by step and run).
+    void feed(const std::vector<std::string>& inputs);
+    std::size_t pending_inputs() const { return input_queue_.size() - input_pos_; }
+    // Steps until a Halt gate, max_steps, or a Read gate finding no input left (it stops
+    // before that step, so feeding more input and running again resumes there). `inputs`
+    // are queued first; Print gates append to the outputs.
     RunResult run(long long max_steps, const std::vector<std::string>& inputs = {});
-    // Same, continuing from a position in `inputs` (used to run in chunks).
-    RunResult run_from(long long max_steps, const std::vector<std::string>& inputs, std::size_t& next_input);
 
     long long time() const { return t_; }
     const std::vector<long long>& gate_counts() const { return gate_counts_; }
@@ -134,9 +136,9 @@ private:
     std::vector<int> readout_;
     std::vector<long long> gate_counts_;
     std::vector<Event> events_;
-    // Run-time I/O, valid during run_from.
-    const std::vector<std::string>* inputs_ = nullptr;
-    std::size_t* next_input_ = nullptr;
+    // Input symbols not yet read, and where run() collects printed symbols.
+    std::vector<std::string> input_queue_;
+    std::size_t input_pos_ = 0;
     std::vector<Output> printed_;
     std::vector<Output>* outputs_ = nullptr;  // null: print into printed_
     bool input_exhausted_ = false;

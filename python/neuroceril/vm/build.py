@@ -102,9 +102,18 @@ def _flash_keys(net, symbolic: bool, namespace: str, names: list[str]) -> None:
 
 
 def build(
-    image: Image, program_cell: str, *, symbolic: bool, seed: int = 0, sizes: Sizes | None = None
+    image: Image,
+    program_cell: str,
+    *,
+    symbolic: bool,
+    seed: int = 0,
+    sizes: Sizes | None = None,
+    start: str = "main/0",
+    spare_symbols: int = 64,
 ) -> Built:
-    """Build the machine for `image`, starting at `main` with mem = program_cell."""
+    """Build the machine for `image`, starting at controller state `start` (main: run
+    the program list in mem = program_cell; repl/0: read-eval-print input), with room in
+    the lexicon for `spare_symbols` symbols first seen in the input."""
     import neuroceril_cpp as nc
 
     sizes = sizes or Sizes.for_program(image)
@@ -115,12 +124,14 @@ def build(
 
     for constant in ("true", "false"):
         image.atom(constant, constant)  # primitives answer with these atoms
-    for name in TYPES:
-        if name not in ("nil", "true", "false"):
-            image.atom(name)  # (type x) answers with these
+    for name in vocabulary():
+        if name not in ("NIL", "true", "false"):
+            # Every symbol the interpreter knows has its atom, so reading it at run time
+            # finds the atom (and its context mask) instead of making a new one.
+            image.atom(name)
     lexicon = list(dict.fromkeys([*vocabulary(), *image.symbols()]))
     n_ctrl = _pow2(len(asm.states) + 2)
-    n_lex = _pow2(len(lexicon) + 2)
+    n_lex = _pow2(len(lexicon) + 2 + spare_symbols)
     n_stk = _pow2(sizes.stack_depth + 2)
     gate_names = list(asm.gates)
     region_sizes = {
@@ -284,7 +295,7 @@ def build(
 
     # Initial state: main, with the program in mem and the global namespace.
     net.set_controller("gates", ["readout"])
-    net.region("ctrl").set_symbol("main/0")
+    net.region("ctrl").set_symbol(start)
     net.region("mem").set_symbol(program_cell)
     net.region("env").set_symbol(GLOBAL_NS)
     net.region("stk").set_symbol("s0")
@@ -294,6 +305,6 @@ def build(
         net,
         symbolic,
         image,
-        {"mem": MEM_SPACE, "ns": NS_SPACE},
+        {"mem": MEM_SPACE, "ns": NS_SPACE, "bctx": ("bctx",)},
         {c: i for i, c in enumerate(net.connections)},
     )

@@ -23,7 +23,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass, field
 
-from .micro import Microcode, Op, Routine, act, bias, conv, learn, noise, prt, stash
+from .micro import Microcode, Op, Routine, act, bias, conv, learn, noise, prt, read, stash
 
 __all__ = [
     "Layout",
@@ -90,6 +90,7 @@ PRIMITIVES = (
     "has_attr",
     "type",
     "instance_of",
+    "read",
 )
 # Names the class system binds in namespaces (never written by programs).
 CLASS_NAMES = ("self", "init", "^self", "^name", "^method")
@@ -108,6 +109,7 @@ ERRORS = (
     "error:unknown-method",
     "error:unknown-attribute",
     "error:no-super",
+    "error:unexpected-close",
 )
 EXCEPTION_SLOTS = ("stk", "env", "ex")
 
@@ -187,6 +189,7 @@ def layout() -> Layout:
     c(ConnDecl("ns_up", ("ns",), "ns"))
     c(ConnDecl("ns_match", ("ns", "nschk"), "cmp", "compare"))
     c(ConnDecl("mem_match", ("mem", "val"), "cmp", "compare"))
+    c(ConnDecl("lex_same", ("lex",), "cmp", "compare"))
     c(ConnDecl("stk_push", ("stk",), "stk"))
     c(ConnDecl("stk_pop", ("stk",), "stk"))
     for slot in FRAME_SLOTS:
@@ -297,6 +300,7 @@ def microcode() -> Microcode:
     _find(m, k)
     _classes(m, k)
     _attributes(m, k)
+    _reader(m, k)
     return m
 
 
@@ -1096,3 +1100,70 @@ def _attributes(m: Microcode, k: Coder) -> None:
     r.step(act("mem_match"))
     r.branch("cmp", {"true": "yes"}, "climb")
     _truth(k, r, "yes", "no")
+
+
+def _reader(m: Microcode, k: Coder) -> None:
+    # read_expr: the next expression from the input tokens (via the read gate) -> mem.
+    r = m.routine("read_expr")
+    r.label("start")
+    r.step(read("lex"))
+    r.branch("lex", {"(": "list", ")": "stray"}, "atom")
+    r.label("stray")
+    k.error(r, "error:unexpected-close")
+    r.label("atom")
+    r.jump("intern.start")
+    r.label("list")
+    r.jump("read_list.start")
+
+    # read_list: elements up to the closing parenthesis -> a fresh list.
+    r = m.routine("read_list")
+    r.label("start")
+    r.step(read("lex"))
+    r.branch("lex", {")": "end", "(": "sub"}, "atom")
+    r.label("end")
+    k.constant(r, "NIL")
+    k.give_back(r)
+    r.label("atom")
+    k.call(r, "intern.start")
+    r.jump("element")
+    r.label("sub")
+    k.call(r, "read_list.start")
+    r.label("element")
+    r.step(cp("mem", "val"))
+    k.call(r, "read_list.start", ("val",))
+    r.jump("make_cons.start")
+
+    # intern: lex = a symbol -> mem = its atom, made (and learned) if the symbol is new.
+    # The symbol waits in lex's stash; the one-shot match tells whether the atom that
+    # lex_mem retrieves names it.
+    r = m.routine("intern")
+    r.label("start")
+    r.step(stash("lex"), learn("lex_same"), act("lex_mem"), conv("mem_auto"))
+    r.step(act("mem_lex"))
+    r.step(act("lex_same"))
+    r.branch("cmp", {"true": "known"}, "new")
+    r.label("known")
+    k.give_back(r)
+    r.label("new")
+    r.step(noise("mem"), bias("type", "symbol"), noise("bctx"))
+    k.give_back(
+        r,
+        learn("mem_auto"),
+        learn("mem_type"),
+        learn("mem_lex", tgt_stash=True),
+        learn("lex_mem", src_stash=True),
+        learn("lex_bctx", src_stash=True),
+        learn("lex_auto", src_stash=True, tgt_stash=True),
+    )
+
+    r = m.routine("prim_read")
+    r.label("start")
+    r.jump("read_expr.start")
+
+    # The machine's own read-eval-print loop.
+    r = m.routine("repl")
+    r.label("loop")
+    k.call(r, "read_expr.start")
+    k.call(r, "eval")
+    k.call(r, "print_value")
+    r.jump("loop", bias("lex", "<nl>"), prt("lex"))

@@ -15,9 +15,19 @@ import numpy as np
 
 from ..reader import read_all
 from .build import Built, Sizes, build
-from .image import Image
+from .image import NIL, Image, symbol_text
 
-__all__ = ["RunResult", "Mismatch", "MachineError", "run_source", "run_program", "render"]
+__all__ = [
+    "RunResult",
+    "Mismatch",
+    "MachineError",
+    "Session",
+    "Lockstep",
+    "run_source",
+    "run_program",
+    "render",
+    "tokens_of",
+]
 
 BACKENDS = ("neural", "emulated", "check")
 
@@ -131,6 +141,32 @@ def _finish(
     )
 
 
+def tokens_of(exprs: list[Any]) -> list[str]:
+    """Expressions as the lexicon tokens the machine's reader consumes."""
+    out: list[str] = []
+
+    def walk(x: Any) -> None:
+        if isinstance(x, list):
+            out.append("(")
+            for item in x:
+                walk(item)
+            out.append(")")
+        else:
+            out.append(symbol_text(x))
+
+    for e in exprs:
+        walk(e)
+    return out
+
+
+def _offer(built: Built, tokens: list[str]) -> None:
+    """Symbol I/O service: put symbols first seen in the input into the lexicon."""
+    lex = built.net.region("lex")
+    for t in tokens:
+        if not lex.has_symbol(t):
+            built.net.add_symbol("lex", t)
+
+
 def run_program(
     exprs: list[Any],
     backend: str = "emulated",
@@ -138,22 +174,28 @@ def run_program(
     seed: int = 0,
     sizes: Sizes | None = None,
     max_steps: int = 50_000_000,
+    inputs: list[Any] | None = None,
 ) -> RunResult:
-    """Run expressions on a backend (neural, emulated or check)."""
+    """Run expressions on a backend (neural, emulated or check); `inputs` are the
+    expressions `(read)` returns, in order."""
     if backend not in BACKENDS:
         raise ValueError(f"unknown backend {backend!r}; expected one of {', '.join(BACKENDS)}")
     image, program = load(exprs)
+    tokens = tokens_of(inputs or [])
     if backend == "check":
-        return _run_check(image, program, seed, sizes, max_steps)
+        lock = Lockstep(image, program, seed, sizes)
+        lock.feed(tokens)
+        return lock.run(max_steps)
     built = build(image, program, symbolic=backend == "emulated", seed=seed, sizes=sizes)
+    _offer(built, tokens)
     try:
-        res = built.net.run(max_steps)
+        res = built.net.run(max_steps, tokens)
     except RuntimeError as err:
         raise MachineError(
             f"{backend} backend stopped at timestep {built.net.time}: {err}"
         ) from err
-    tokens = [sym for _, sym, _ in res["outputs"]]
-    return _finish(built, tokens, res["reason"], res["steps"])
+    printed = [sym for _, sym, _ in res["outputs"]]
+    return _finish(built, printed, res["reason"], res["steps"])
 
 
 def run_source(text: str, filename: str = "<string>", **kw: Any) -> RunResult:
@@ -161,57 +203,131 @@ def run_source(text: str, filename: str = "<string>", **kw: Any) -> RunResult:
     return run_program(read_all(text, filename), **kw)
 
 
+class Session:
+    """An interactive machine: its own read-eval-print loop, fed expression by
+    expression; definitions persist because it is one machine throughout."""
+
+    def __init__(
+        self,
+        backend: str = "emulated",
+        *,
+        seed: int = 0,
+        sizes: Sizes | None = None,
+        max_steps: int = 50_000_000,
+    ) -> None:
+        if backend not in BACKENDS:
+            raise ValueError(f"unknown backend {backend!r}; expected one of {', '.join(BACKENDS)}")
+        image = Image()
+        sizes = sizes or Sizes.for_program(image, capacity=4.0)
+        self.backend = backend
+        self.max_steps = max_steps
+        if backend == "check":
+            self.lock: Lockstep | None = Lockstep(image, NIL, seed, sizes, start="repl/0")
+            self.built = self.lock.emul
+        else:
+            self.lock = None
+            self.built = build(
+                image, NIL, symbolic=backend == "emulated", seed=seed, sizes=sizes, start="repl/0"
+            )
+        self.timesteps = 0
+
+    def feed(self, exprs: list[Any]) -> RunResult:
+        """Evaluate expressions; returns what they printed (each value is printed)."""
+        tokens = tokens_of(exprs)
+        if self.lock is not None:
+            self.lock.feed(tokens)
+            res = self.lock.run(self.max_steps)
+            self.timesteps = res.timesteps
+            return res
+        _offer(self.built, tokens)
+        out = self.built.net.run(self.max_steps, tokens)
+        self.timesteps += out["steps"]
+        printed = [sym for _, sym, _ in out["outputs"]]
+        return _finish(self.built, printed, out["reason"], self.timesteps)
+
+
 # -- check: both backends in lockstep --------------------------------------------------
 _SKIP = {"gates", "nschk"}  # nschk is verified through the match it feeds (cmp)
 
 
-def _run_check(
-    image: Image, program: str, seed: int, sizes: Sizes | None, max_steps: int
-) -> RunResult:
-    neural = build(image, program, symbolic=False, seed=seed, sizes=sizes)
-    emul = build(image, program, symbolic=True, seed=seed, sizes=sizes)
-    nn, en = neural.net, emul.net
-    space_of = {r: sp for sp, regs in neural.spaces.items() for r in regs}
-    regions = [r for r in nn.regions if r not in _SKIP]
-    tokens: list[str] = []
-    steps = 0
-    reason = "max_steps"
-    threshold = 0.5
-    while steps < max_steps:
-        gates_e = en.controller_gates()
-        gates_n = nn.controller_gates()
-        if gates_e != gates_n:
-            mm = Mismatch(steps, "gates", ",".join(gates_n), ",".join(gates_e), 0.0)
-            return _finish(emul, tokens, "mismatch", steps, mm)
-        halted_e = en.step(gates_e)
-        halted_n = nn.step(gates_n)
-        steps += 1
-        # Fresh memories: name the neural pattern after the emulator's id, in every
-        # register of its pattern space, so later states decode to the same name.
-        for g in gates_e:
+class Lockstep:
+    """The neural and the emulated machine stepped together; stops at the first
+    timestep where a region of the neural one decodes to another symbol."""
+
+    THRESHOLD = 0.5
+
+    def __init__(
+        self, image: Image, program: str, seed: int, sizes: Sizes | None, start: str = "main/0"
+    ) -> None:
+        self.neural = build(image, program, symbolic=False, seed=seed, sizes=sizes, start=start)
+        self.emul = build(image, program, symbolic=True, seed=seed, sizes=sizes, start=start)
+        self.space_of = {r: sp for sp, regs in self.neural.spaces.items() for r in regs}
+        self.regions = [r for r in self.neural.net.regions if r not in _SKIP]
+        self.steps = 0
+        self.tokens: list[str] = []
+        self.mismatch: Mismatch | None = None
+
+    def feed(self, tokens: list[str]) -> None:
+        for built in (self.neural, self.emul):
+            _offer(built, tokens)
+            built.net.feed(tokens)
+
+    def run(self, max_steps: int) -> RunResult:
+        nn, en = self.neural.net, self.emul.net
+        printed: list[str] = []
+        reason = "max_steps"
+        budget = max_steps
+        while budget > 0 and self.mismatch is None:
+            gates_e = en.controller_gates()
+            gates_n = nn.controller_gates()
+            if gates_e != gates_n:
+                self.mismatch = Mismatch(
+                    self.steps, "gates", ",".join(gates_n), ",".join(gates_e), 0
+                )
+                break
+            if en.pending_inputs == 0 and any(g.startswith("read:") for g in gates_e):
+                reason = "input_exhausted"
+                break
+            halted_e = en.step(gates_e)
+            halted_n = nn.step(gates_n)
+            self.steps += 1
+            budget -= 1
+            self._name_fresh_memories(gates_e)
+            self._compare()
+            out_e = [sym for _, sym, _ in en.take_printed()]
+            out_n = [sym for _, sym, _ in nn.take_printed()]
+            if self.mismatch is None and out_e != out_n:
+                self.mismatch = Mismatch(self.steps, "output", " ".join(out_n), " ".join(out_e), 0)
+            printed.extend(out_e)
+            if halted_e or halted_n:
+                reason = "halted"
+                break
+        if self.mismatch is not None:
+            reason = "mismatch"
+        return _finish(self.emul, printed, reason, self.steps, self.mismatch)
+
+    def _name_fresh_memories(self, gates: list[str]) -> None:
+        # A fresh memory gets the emulator's id as its name in every register of its
+        # pattern space, so that later states decode to the same name.
+        nn, en = self.neural.net, self.emul.net
+        for g in gates:
             if g.startswith("noise:"):
                 region = g.split(":", 1)[1]
                 name = en.region(region).symbol
                 pattern = np.array(nn.region(region).output)
-                for r in neural.spaces[space_of[region]]:
+                for r in self.neural.spaces[self.space_of[region]]:
                     nn.add_symbol(r, name, pattern)
-        for r in regions:
+
+    def _compare(self) -> None:
+        nn, en = self.neural.net, self.emul.net
+        for r in self.regions:
             want = en.region(r).symbol
             if want == "?":
                 # Junk is "don't care": the emulator holds no meaningful pattern here,
                 # and a decision taken on it would show up as a control mismatch.
                 continue
             got, sim = nn.region(r).decode_output()
-            got = got if (got is not None and sim >= threshold) else "?"
+            got = got if (got is not None and sim >= self.THRESHOLD) else "?"
             if got != want:
-                return _finish(emul, tokens, "mismatch", steps, Mismatch(steps, r, got, want, sim))
-        out_e = [s for _, s, _ in en.take_printed()]
-        out_n = [s for _, s, _ in nn.take_printed()]
-        if out_e != out_n:
-            mm = Mismatch(steps, "output", " ".join(out_n), " ".join(out_e), 0.0)
-            return _finish(emul, tokens, "mismatch", steps, mm)
-        tokens.extend(out_e)
-        if halted_e or halted_n:
-            reason = "halted"
-            break
-    return _finish(emul, tokens, reason, steps)
+                self.mismatch = Mismatch(self.steps, r, got, want, sim)
+                return

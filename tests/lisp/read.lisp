@@ -1,0 +1,2 @@
+; read: (read) returns the next expression of the input
+(print (read))
