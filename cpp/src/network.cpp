@@ -115,6 +115,7 @@ int Network::add_gate(const GateSpec& spec) {
     }
     gates_.push_back(g);
     gate_counts_.push_back(0);
+    open_of_state_.clear();
     const int i = static_cast<int>(gates_.size()) - 1;
     gate_of_.emplace(spec.name, i);
     return i;
@@ -143,20 +144,18 @@ const std::vector<int>& Network::gates_of_state(int id) {
     std::vector<int> open;
     const auto p = g.codebook().pattern(id);
     for (int i = 0; i < num_gates(); ++i)
-        if (p[i] > 0.0f) open.push_back(i);
+        if (p[i] > 0.0f || gates_[i].spec.always_open) open.push_back(i);
     return open_of_state_.emplace(id, std::move(open)).first->second;
 }
 
-std::vector<int> Network::controller_gates() {
-    std::vector<int> open;
+const std::vector<int>& Network::controller_gates() {
+    std::vector<int>& open = open_;
+    open.clear();
     if (gate_region_ >= 0 && symbolic_) {
         Region& g = *regions_[gate_region_];
         for (int c : readout_) connections_[c]->sym_activate(-1);
         g.cycle_id();
         open = gates_of_state(g.state_id());
-        for (int i = 0; i < num_gates(); ++i)
-            if (gates_[i].spec.always_open && std::find(open.begin(), open.end(), i) == open.end())
-                open.push_back(i);
     } else if (gate_region_ >= 0) {
         Region& g = *regions_[gate_region_];
         if (g.size() < num_gates())
@@ -186,21 +185,31 @@ void Network::reset_counts() {
 }
 
 bool Network::step(const std::vector<int>* open_in) {
-    std::vector<int> open = open_in ? *open_in : controller_gates();
-    if (open_in) {
-        for (int i : open)
-            if (i < 0 || i >= num_gates()) throw UnknownName("no gate with index " + std::to_string(i));
-        for (int i = 0; i < num_gates(); ++i)
-            if (gates_[i].spec.always_open && std::find(open.begin(), open.end(), i) == open.end())
-                open.push_back(i);
-    }
-    std::array<std::vector<int>, kPhases> phase;
-    for (int i : open) phase[static_cast<int>(gates_[i].kind)].push_back(i);
-    for (auto& p : phase) std::sort(p.begin(), p.end());
+    if (!open_in) return run_step(controller_gates());
+    std::vector<int> open = *open_in;
+    for (int i : open)
+        if (i < 0 || i >= num_gates()) throw UnknownName("no gate with index " + std::to_string(i));
+    for (int i = 0; i < num_gates(); ++i)
+        if (gates_[i].spec.always_open && std::find(open.begin(), open.end(), i) == open.end())
+            open.push_back(i);
+    return run_step(open);
+}
+
+bool Network::run_step(const std::vector<int>& open_gates) {
+    // Canonical order: by kind, then by gate index. A reused buffer keeps the hot loop
+    // free of allocations.
+    std::vector<int>& open = order_;
+    open.assign(open_gates.begin(), open_gates.end());
+    std::sort(open.begin(), open.end(), [this](int a, int b) {
+        const int ka = static_cast<int>(gates_[a].kind), kb = static_cast<int>(gates_[b].kind);
+        return ka != kb ? ka < kb : a < b;
+    });
+    std::size_t pos = 0;
     auto run_phase = [&](GateKind k, auto&& fn) {
-        for (int i : phase[static_cast<int>(k)]) {
-            fn(gates_[i]);
-            ++gate_counts_[i];
+        while (pos < open.size() && gates_[open[pos]].kind == k) {
+            fn(gates_[open[pos]]);
+            ++gate_counts_[open[pos]];
+            ++pos;
         }
     };
     Mask ms, mt;
@@ -299,7 +308,7 @@ RunResult Network::run(long long max_steps, const std::vector<std::string>& inpu
     } reset{this};
     res.reason = StopReason::MaxSteps;
     while (res.steps < max_steps) {
-        std::vector<int> open = controller_gates();
+        const std::vector<int>& open = controller_gates();
         bool reads = false;
         for (int i : open) reads = reads || gates_[i].kind == GateKind::Read;
         if (reads && pending_inputs() == 0) {
@@ -307,7 +316,7 @@ RunResult Network::run(long long max_steps, const std::vector<std::string>& inpu
             res.reason = StopReason::InputExhausted;
             break;
         }
-        const bool halted = step(&open);
+        const bool halted = run_step(open);
         ++res.steps;
         if (halted) {
             res.reason = StopReason::Halted;

@@ -11,7 +11,7 @@ namespace nc {
 namespace {
 
 // Work below this many multiply-adds is not worth waking a second thread for.
-constexpr long long kParallelWork = 1LL << 18;
+constexpr long long kParallelWork = 1LL << 21;
 
 int thread_count(long long work) {
 #ifdef _OPENMP
@@ -124,6 +124,21 @@ void Weights::apply(const VecRef& x, const Bits* xb, Vec& y) const {
             z[c] = scale_ * static_cast<float>(dot(&b.vnz[off], &b.vneg[off], *xb));
         }
         const auto U = b.U.leftCols(b.k);
+        // Orthogonal (Hadamard) codes make most dot products exactly zero: adding only
+        // the live columns is the same sum without the zero terms.
+        int live = 0;
+        for (int c = 0; c < b.k; ++c) live += z[c] != 0.0f;
+        if (live * 8 < b.k) {
+            for (int c = 0; c < b.k; ++c) {
+                if (z[c] == 0.0f) continue;
+                if (b.all_rows) {
+                    y.noalias() += z[c] * U.col(c);
+                } else {
+                    for (std::size_t i = 0; i < b.rows.size(); ++i) y[b.rows[i]] += z[c] * U(i, c);
+                }
+            }
+            continue;
+        }
         if (b.all_rows) {
             gemv_add(U, z, y);
         } else {

@@ -101,7 +101,7 @@ public:
     bool record_events = true;
 
     // The gates the controller opens for the current state (always-open ones included).
-    std::vector<int> controller_gates();
+    const std::vector<int>& controller_gates();
     // One timestep with the given open gates (the controller's if null). Returns true
     // if a Halt gate fired.
     bool step(const std::vector<int>* open = nullptr);
@@ -123,6 +123,8 @@ public:
 
 private:
     Mask* context(int region, Mask& storage);
+    bool run_step(const std::vector<int>& open);
+    std::vector<int> open_, order_;
 
     Rng rng_;
     bool symbolic_ = false;
