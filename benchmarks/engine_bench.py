@@ -122,8 +122,17 @@ def blas_info() -> list:
         from threadpoolctl import threadpool_info
 
         return [
-            {k: d.get(k) for k in ("internal_api", "version", "num_threads", "architecture",
-                                    "threading_layer", "filepath")}
+            {
+                k: d.get(k)
+                for k in (
+                    "internal_api",
+                    "version",
+                    "num_threads",
+                    "architecture",
+                    "threading_layer",
+                    "filepath",
+                )
+            }
             for d in threadpool_info()
         ]
     except ImportError:
@@ -169,8 +178,9 @@ def w_stream(args) -> dict:
     x = np.ones(n, np.float32)
     bestg = min(timed(lambda: M @ x, min_reps=5, max_reps=8, budget=0.5))
     res["blas_gemv_GBps"] = M.nbytes / bestg / 1e9
-    res["stream_GBps"] = max(res[f"sum_{nt}threads_GBps"], res["blas_gemv_GBps"],
-                             res["sum_1thread_GBps"])
+    res["stream_GBps"] = max(
+        res[f"sum_{nt}threads_GBps"], res["blas_gemv_GBps"], res["sum_1thread_GBps"]
+    )
     return res
 
 
@@ -202,24 +212,43 @@ def w_check(args) -> dict:
     return out
 
 
-def np_learn(W: np.ndarray, x: np.ndarray, t: np.ndarray, zero_diag: bool,
-             live: np.ndarray | None = None) -> None:
+def np_learn(
+    W: np.ndarray,
+    x: np.ndarray,
+    t: np.ndarray,
+    zero_diag: bool,
+    method: str = "sger",
+    live: np.ndarray | None = None,
+) -> None:
     """Dense store-erase: W += (t - W x) x^T / |x|^2, in place.
 
-    The rank-one update is BLAS sger on W^T (in place, multi-threaded); with a source mask
-    only the live columns change, updated by fancy indexing in row chunks when that is
-    cheaper (`live` given).
+    The rank-one update is done by one of:
+      sger  - BLAS rank-one update of W^T in place (scipy; multi-threaded);
+      chunk - numpy outer product into a cache-sized buffer, added row-chunk by row-chunk
+              (one BLAS pool only: scipy's second OpenBLAS pool can thrash with numpy's on
+              a 2-core machine, which costs ~8 ms per call at small N);
+      cols  - with a masked source, only the live columns (fancy indexing in row chunks).
+    The benchmark times the variants and keeps the fastest as the baseline.
     """
-    from scipy.linalg.blas import sger
-
     u = (t - W @ x) / float(x @ x)
-    if live is None:
+    n_rows, n_cols = W.shape
+    if method == "sger":
+        from scipy.linalg.blas import sger
+
         sger(1.0, x, u, a=W.T, overwrite_a=True)
+    elif method == "chunk":
+        step = max(1, (1 << 18) // n_cols)
+        buf = np.empty((step, n_cols), np.float32)
+        for r0 in range(0, n_rows, step):
+            r1 = min(n_rows, r0 + step)
+            b = buf[: r1 - r0]
+            np.multiply(u[r0:r1, None], x[None, :], out=b)
+            W[r0:r1] += b
     else:
         xl = x[live]
         step = max(1, (8 << 20) // (4 * max(1, live.size)))
-        for r0 in range(0, W.shape[0], step):
-            W[r0:r0 + step, live] += np.outer(u[r0:r0 + step], xl)
+        for r0 in range(0, n_rows, step):
+            W[r0 : r0 + step, live] += np.outer(u[r0 : r0 + step], xl)
     if zero_diag:
         np.fill_diagonal(W, 0.0)
 
@@ -246,7 +275,7 @@ def w_numpy(args) -> dict:
     # (what net.flash stores); built with one float32 GEMM into a preallocated matrix.
     t0 = time.perf_counter()
     X = random_patterns(rng, kb, n).T.copy()  # n x kb
-    G = (X.T.astype(np.float64) @ X.astype(np.float64))
+    G = X.T.astype(np.float64) @ X.astype(np.float64)
     A = np.linalg.solve(G, X.T.astype(np.float64)).T.astype(np.float32)  # n x kb
     W = np.empty((n, n), np.float32)
     np.matmul(A, X.T, out=W)
@@ -282,14 +311,18 @@ def w_numpy(args) -> dict:
     res["converge_recall"] = ok / len(conv_t)
     # learning (auto: t = x, zero diagonal)
     fresh = random_patterns(rng, 8, n)
-    ts, j = [], [0]
+    j = [0]
+    variants = {}
+    for method in ("sger", "chunk"):
 
-    def learn_auto():
-        np_learn(W, fresh[j[0] % 8], fresh[j[0] % 8], zero_diag=True)
-        j[0] += 1
+        def learn_auto(method=method):
+            np_learn(W, fresh[j[0] % 8], fresh[j[0] % 8], zero_diag=True, method=method)
+            j[0] += 1
 
-    ts = timed(learn_auto, min_reps=3, max_reps=6, budget=budget)
-    res["learn_s"] = med(ts)
+        variants[method] = med(timed(learn_auto, min_reps=3, max_reps=6, budget=budget))
+    res["learn_variants_s"] = variants
+    res["learn_variant"] = min(variants, key=variants.get)
+    res["learn_s"] = variants[res["learn_variant"]]
 
     # context-masked source (hetero mem->mem): x * mask_src
     ctx = heaviside_patterns(rng, 2, n, LAM)
@@ -299,14 +332,22 @@ def w_numpy(args) -> dict:
     tgt = random_patterns(rng, 1, n)[0]
     ts = timed(lambda: W @ xs, min_reps=3, max_reps=15, budget=budget)
     res["src_activation_s"] = med(ts)
-    # learning with a masked source: full-width sger, or only the live columns; keep the
-    # faster so the baseline is the best numpy can do with this representation.
-    t_full = timed(lambda: np_learn(W, xs, tgt, zero_diag=False), min_reps=3, max_reps=6,
-                   budget=budget)
-    t_cols = timed(lambda: np_learn(W, xs, tgt, zero_diag=False, live=live), min_reps=3,
-                   max_reps=6, budget=budget)
-    res["src_learn_s"] = min(med(t_full), med(t_cols))
-    res["src_learn_variant"] = "sger" if med(t_full) <= med(t_cols) else "live-columns"
+    # learning with a masked source: full-width rank-one update, or only the live columns;
+    # keep the fastest so the baseline is the best numpy can do with this representation.
+    variants = {
+        m: med(
+            timed(
+                lambda m=m: np_learn(W, xs, tgt, zero_diag=False, method=m, live=live),
+                min_reps=3,
+                max_reps=6,
+                budget=budget,
+            )
+        )
+        for m in ("sger", "chunk", "cols")
+    }
+    res["src_learn_variants_s"] = variants
+    res["src_learn_variant"] = min(variants, key=variants.get)
+    res["src_learn_s"] = variants[res["src_learn_variant"]]
 
     # source and target masked: only the target's rows are computed and changed
     def act_rows():
@@ -422,8 +463,13 @@ def w_engine(args) -> dict:
             mem.set_output(S_s[i[0]])
             ctx.set_output(C[w_s[i[0]]])
 
-        ts = timed(lambda: net.compute("next", src_context="ctx", tgt_context=tctx), set_probe,
-                   min_reps=5, max_reps=40, budget=budget)
+        ts = timed(
+            lambda: net.compute("next", src_context="ctx", tgt_context=tctx),
+            set_probe,
+            min_reps=5,
+            max_reps=40,
+            budget=budget,
+        )
         res["activation_s"] = med(ts)
         # recall of the stored (masked) association: sign of the input on the target rows
         ok = 0
@@ -445,8 +491,13 @@ def w_engine(args) -> dict:
             mem.set_stash(fresh_t[i[0] % 10])
             ctx.set_output(C[i[0] % N_CONTEXTS])
 
-        ts = timed(lambda: net.learn("next", src_context="ctx", tgt_context=tctx, tgt_stash=True),
-                   set_fresh, min_reps=3, max_reps=10, budget=budget)
+        ts = timed(
+            lambda: net.learn("next", src_context="ctx", tgt_context=tctx, tgt_stash=True),
+            set_fresh,
+            min_reps=3,
+            max_reps=10,
+            budget=budget,
+        )
         res["learn_s"] = med(ts)
     res["peak_rss"] = proc_status()["VmHWM"]
     return res
@@ -478,12 +529,19 @@ def w_sequential(args) -> dict:
     per = {}
     for ck in checkpoints:
         if ck <= kmax:
-            w = times[max(0, ck - 32):ck]
+            w = times[max(0, ck - 32) : ck]
             per[str(ck)] = float(np.median(w))
     return {
-        "n": n, "kmax": kmax, "learn_s_at_k": per, "build_s": total,
-        "representation": conn.representation, "rank": conn.rank, "bytes": conn.bytes,
-        "base_rss": base, "rss": st["VmRSS"], "peak_rss": st["VmHWM"],
+        "n": n,
+        "kmax": kmax,
+        "learn_s_at_k": per,
+        "build_s": total,
+        "representation": conn.representation,
+        "rank": conn.rank,
+        "bytes": conn.bytes,
+        "base_rss": base,
+        "rss": st["VmRSS"],
+        "peak_rss": st["VmHWM"],
     }
 
 
@@ -515,26 +573,97 @@ def w_capacity(args) -> dict:
                 out = mem.output
                 exact += int(np.array_equal(out, P[j]))
                 overlap.append(float(out @ P[j]) / n)
-            rows.append({
-                "n": n, "k": k, "k_over_n": k / n, "method": method,
-                "recall": exact / len(probe), "probes": len(probe),
-                "mean_overlap": float(np.mean(overlap)), "mean_iters": float(np.mean(its)),
-                "representation": net.connection("auto").representation,
-            })
+            rows.append(
+                {
+                    "n": n,
+                    "k": k,
+                    "k_over_n": k / n,
+                    "method": method,
+                    "recall": exact / len(probe),
+                    "probes": len(probe),
+                    "mean_overlap": float(np.mean(overlap)),
+                    "mean_iters": float(np.mean(its)),
+                    "representation": net.connection("auto").representation,
+                }
+            )
     return {"n": n, "rows": rows}
 
 
-WORKERS = {"stream": w_stream, "check": w_check, "numpy": w_numpy, "engine": w_engine,
-           "seq": w_sequential, "capacity": w_capacity}
+WORKERS = {
+    "stream": w_stream,
+    "check": w_check,
+    "numpy": w_numpy,
+    "engine": w_engine,
+    "seq": w_sequential,
+    "capacity": w_capacity,
+}
 
 
-def run_worker(kind: str, args: dict) -> dict:
+def cpu_busy_s() -> float:
+    """CPU seconds all processes have used so far (from /proc/stat), or 0 if unavailable."""
+    try:
+        with open("/proc/stat") as f:
+            v = [int(x) for x in f.readline().split()[1:]]
+        # user nice system idle iowait irq softirq steal: everything but idle and iowait
+        return (sum(v[:8]) - v[3] - v[4]) / os.sysconf("SC_CLK_TCK")
+    except (OSError, ValueError):
+        return 0.0
+
+
+def children_cpu_s() -> float:
+    import resource
+
+    r = resource.getrusage(resource.RUSAGE_CHILDREN)
+    return r.ru_utime + r.ru_stime
+
+
+def other_load(seconds: float = 1.0) -> float:
+    """Cores kept busy by other processes over the next `seconds` (this one is idle)."""
+    b0 = cpu_busy_s()
+    time.sleep(seconds)
+    return max(0.0, (cpu_busy_s() - b0) / seconds)
+
+
+def wait_for_quiet(max_wait: float, threshold: float = 0.15) -> float:
+    """Waits (up to max_wait s) until other processes use < threshold cores; returns load."""
+    t0 = time.perf_counter()
+    load = other_load(0.5)
+    while load > threshold and time.perf_counter() - t0 < max_wait:
+        load = other_load(1.0)
+    return load
+
+
+WAIT_BUDGET = {"left": 240.0}  # seconds the whole run may spend waiting for a quiet machine
+
+
+def run_worker(kind: str, args: dict, retries: int = 2) -> dict:
+    """Runs a worker in a fresh interpreter. The machine may be shared (2 cores): CPU used
+    by other processes during the run is measured, and a contended run is repeated after
+    waiting for the machine to go quiet; the result records the contention it saw."""
     cmd = [sys.executable, str(Path(__file__).resolve()), "--worker", kind, json.dumps(args)]
-    p = subprocess.run(cmd, capture_output=True, text=True)
-    for line in reversed(p.stdout.splitlines()):
-        if line.startswith("RESULT "):
-            return json.loads(line[len("RESULT "):])
-    raise RuntimeError(f"worker {kind} {args} failed (rc={p.returncode}):\n{p.stderr[-3000:]}")
+    res = None
+    for attempt in range(retries + 1):
+        b0, c0, t0 = cpu_busy_s(), children_cpu_s(), time.perf_counter()
+        p = subprocess.run(cmd, capture_output=True, text=True)
+        wall = time.perf_counter() - t0
+        others = max(0.0, (cpu_busy_s() - b0) - (children_cpu_s() - c0)) / max(wall, 1e-9)
+        res = None
+        for line in reversed(p.stdout.splitlines()):
+            if line.startswith("RESULT "):
+                res = json.loads(line[len("RESULT ") :])
+                break
+        if res is None:
+            raise RuntimeError(
+                f"worker {kind} {args} failed (rc={p.returncode}):\n{p.stderr[-3000:]}"
+            )
+        res["other_load"] = others
+        res["attempts"] = attempt + 1
+        if others < 0.15 or attempt == retries or WAIT_BUDGET["left"] <= 0:
+            break
+        t_wait = time.perf_counter()
+        wait_for_quiet(min(60.0, WAIT_BUDGET["left"]))
+        WAIT_BUDGET["left"] -= time.perf_counter() - t_wait
+    return res
 
 
 # --------------------------------------------------------------------------- report
@@ -560,7 +689,7 @@ def analyse(R: dict) -> dict:
     base = {d["n"]: d for d in R["numpy"]}
     rows = []
     for e in R["engine"]:
-        n, k, mode = e["n"], e["k"], e["mode"]
+        n, mode = e["n"], e["mode"]
         b = base[n]
         r = dict(e)
         if e["representation"] == "dense":
@@ -601,7 +730,8 @@ def analyse(R: dict) -> dict:
     nb = sorted(base)
     if len(nb) >= 2:
         fits["numpy_activation_vs_N"] = float(
-            np.polyfit(np.log(nb), np.log([base[n]["activation_s"] for n in nb]), 1)[0])
+            np.polyfit(np.log(nb), np.log([base[n]["activation_s"] for n in nb]), 1)[0]
+        )
     return {"rows": rows, "fits": fits}
 
 
@@ -616,26 +746,47 @@ def targets(R: dict, A: dict) -> list:
             if not vals:
                 continue
             worst = min(vals, key=lambda kv: kv[1])
-            out.append({
-                "target": f">= 10x vs numpy, {op}, {mode}, N={nmax}, K<={kcap}",
-                "met": worst[1] >= 10, "value": f"min {worst[1]:.1f}x (at K={worst[0]})",
-            })
-    big = [r for r in A["rows"] if r["n"] == nmax and r["k"] == max(x["k"] for x in A["rows"])
-           and r["mode"] == "auto"]
+            out.append(
+                {
+                    "target": f">= 10x vs numpy, {op}, {mode}, N={nmax}, K<={kcap}",
+                    "met": worst[1] >= 10,
+                    "value": f"min {worst[1]:.1f}x (at K={worst[0]})",
+                }
+            )
+    big = [
+        r
+        for r in A["rows"]
+        if r["n"] == nmax and r["k"] == max(x["k"] for x in A["rows"]) and r["mode"] == "auto"
+    ]
     for r in big:
-        out.append({"target": f"N={nmax}, K={r['k']} region under 2 GB (connection.bytes)",
-                    "met": r["bytes"] < 2e9, "value": f"{gb(r['bytes']):.3f} GB"})
+        out.append(
+            {
+                "target": f"N={nmax}, K={r['k']} region under 2 GB (connection.bytes)",
+                "met": r["bytes"] < 2e9,
+                "value": f"{gb(r['bytes']):.3f} GB",
+            }
+        )
     for s in R.get("sequential", []):
         if s["n"] == nmax:
-            out.append({"target": f"N={nmax}, K={s['kmax']} built by sequential learning: "
-                                  f"peak RSS of the whole process under 2 GB",
-                        "met": s["peak_rss"] < 2e9, "value": f"{gb(s['peak_rss']):.3f} GB"})
+            out.append(
+                {
+                    "target": f"N={nmax}, K={s['kmax']} built by sequential learning: "
+                    f"peak RSS of the whole process under 2 GB",
+                    "met": s["peak_rss"] < 2e9,
+                    "value": f"{gb(s['peak_rss']):.3f} GB",
+                }
+            )
     fits = A["fits"]
     if "activation_s" in fits:
-        out.append({"target": "activation cost grows with N x K (log-log slope ~1), not N^2",
-                    "met": 0.7 <= fits["activation_s"] <= 1.3,
-                    "value": f"slope {fits['activation_s']:.2f} vs N*K "
-                             f"(numpy: {fits.get('numpy_activation_vs_N', float('nan')):.2f} vs N)"})
+        out.append(
+            {
+                "target": "activation cost grows with N x K (log-log slope ~1), not N^2",
+                "met": 0.7 <= fits["activation_s"] <= 1.3,
+                "value": f"slope {fits['activation_s']:.2f} vs N*K "
+                f"(numpy: {fits.get('numpy_activation_vs_N', float('nan')):.2f}"
+                " vs N)",
+            }
+        )
     return out
 
 
@@ -646,21 +797,39 @@ def markdown(R: dict, A: dict, T: list) -> str:
     L.append(f"- CPU: {m['cpu']} ({m['cores']} cores), Python {m['python']}, numpy {m['numpy']}")
     for b in m["blas"]:
         L.append(f"- BLAS: {b}")
-    L.append(f"- OPENBLAS_CORETYPE={m['OPENBLAS_CORETYPE']!r}, OMP_NUM_THREADS="
-             f"{m['OMP_NUM_THREADS']!r}")
+    L.append(
+        f"- OPENBLAS_CORETYPE={m['OPENBLAS_CORETYPE']!r}, OMP_NUM_THREADS={m['OMP_NUM_THREADS']!r}"
+    )
     s = R["stream"]
     nt = m["cores"]
-    L.append(f"- streaming read bandwidth: numpy sum {s['sum_1thread_GBps']:.1f} GB/s (1 thread), "
-             f"{s.get(f'sum_{nt}threads_GBps', 0):.1f} GB/s ({nt} threads), BLAS GEMV "
-             f"{s['blas_gemv_GBps']:.1f} GB/s; bound used below: **{s['stream_GBps']:.1f} GB/s**")
+    L.append(
+        f"- streaming read bandwidth: numpy sum {s['sum_1thread_GBps']:.1f} GB/s (1 thread), "
+        f"{s.get(f'sum_{nt}threads_GBps', 0):.1f} GB/s ({nt} threads), BLAS GEMV "
+        f"{s['blas_gemv_GBps']:.1f} GB/s; bound used below: **{s['stream_GBps']:.1f} GB/s**"
+    )
     c = R["check"]
-    L.append(f"- baseline = engine rule (N={R['check_n']}, {R['check_k']} sequential store-erase "
-             f"events): max |W_numpy - W_engine| = {c['lowrank']['max_abs_weight_diff']:.1e} "
-             f"(low-rank), {c['dense']['max_abs_weight_diff']:.1e} (dense)")
+    L.append(
+        f"- baseline = engine rule (N={R['check_n']}, {R['check_k']} sequential store-erase "
+        f"events): max |W_numpy - W_engine| = {c['lowrank']['max_abs_weight_diff']:.1e} "
+        f"(low-rank), {c['dense']['max_abs_weight_diff']:.1e} (dense)"
+    )
+    L.append(f"- engine module: `{m.get('module')}`")
+    busy = [(t, v) for t, v in R.get("contention", []) if v >= 0.15]
+    worst = max((v for _, v in R.get("contention", [])), default=0.0)
+    L.append(
+        f"- other processes' CPU use during the measurements: max {worst:.2f} cores"
+        + (
+            f"; contended after retries (numbers less reliable): {', '.join(t for t, _ in busy)}"
+            if busy
+            else " (no measurement was contended)"
+        )
+    )
     L.append("")
     L.append("### Dense numpy baseline (float32 N x N, cost independent of K)\n")
-    L.append("| N | matrix | peak RSS | activation | learn | converge (iters) | per iter | "
-             "src: act / learn | src+tgt: act / learn | BW frac act / learn |")
+    L.append(
+        "| N | matrix | peak RSS | activation | learn | converge (iters) | per iter | "
+        "src: act / learn | src+tgt: act / learn | BW frac act / learn |"
+    )
     L.append("|---|---|---|---|---|---|---|---|---|---|")
     for b in R["numpy"]:
         L.append(
@@ -669,24 +838,31 @@ def markdown(R: dict, A: dict, T: list) -> str:
             f"({b['converge_iters']:.1f}) | {fmt_t(b['converge_per_iter_s'])} | "
             f"{fmt_t(b['src_activation_s'])} / {fmt_t(b['src_learn_s'])} | "
             f"{fmt_t(b['srctgt_activation_s'])} / {fmt_t(b['srctgt_learn_s'])} | "
-            f"{b['act_bw_frac']:.0%} / {b['learn_bw_frac']:.0%} |")
+            f"{b['act_bw_frac']:.0%} / {b['learn_bw_frac']:.0%} |"
+        )
     L.append("")
     L.append("### Engine (time per operation, speed-up vs the numpy baseline at the same N)\n")
-    L.append("`auto`: auto-associative, flash-built; `src`: hetero mem->mem, source masked by a "
-             "heaviside context (lam=0.1), flash-built; `srctgt`: source and target masked, built "
-             "by sequential learning. Peak RSS is the fresh process's VmHWM (includes the K x N "
-             "pattern arrays and flash's temporaries); RSS after is VmRSS once the patterns are "
-             "freed. BW = bytes of the representation an activation must read (float U + bit "
-             "planes) / time, as a fraction of the streaming bound.\n")
-    L.append("| mode | N | K | rep | rank | bytes | peak RSS | RSS after | build | activation "
-             "(x np) | learn (x np) | converge: time, iters, recall (x np/iter) | BW act / learn"
-             " / conv |")
+    L.append(
+        "`auto`: auto-associative, flash-built; `src`: hetero mem->mem, source masked by a "
+        "heaviside context (lam=0.1), flash-built; `srctgt`: source and target masked, built "
+        "by sequential learning. Peak RSS is the fresh process's VmHWM (includes the K x N "
+        "pattern arrays and flash's temporaries); RSS after is VmRSS once the patterns are "
+        "freed. BW = bytes of the representation an activation must read (float U + bit "
+        "planes) / time, as a fraction of the streaming bound.\n"
+    )
+    L.append(
+        "| mode | N | K | rep | rank | bytes | peak RSS | RSS after | build | activation "
+        "(x np) | learn (x np) | converge: time, iters, recall (x np/iter) | BW act / learn"
+        " / conv |"
+    )
     L.append("|---|---|---|---|---|---|---|---|---|---|---|---|---|")
     for r in A["rows"]:
         conv = "–"
         if r["mode"] == "auto":
-            conv = (f"{fmt_t(r['converge_s'])}, {r['converge_iters']:.1f}, "
-                    f"{r['converge_recall']:.0%} ({r['speedup_converge']:.1f}x)")
+            conv = (
+                f"{fmt_t(r['converge_s'])}, {r['converge_iters']:.1f}, "
+                f"{r['converge_recall']:.0%} ({r['speedup_converge']:.1f}x)"
+            )
         elif "recall" in r:
             conv = f"recall {r['recall']:.0%}"
         bwc = f" / {r['conv_bw_frac']:.0%}" if "conv_bw_frac" in r else ""
@@ -696,29 +872,42 @@ def markdown(R: dict, A: dict, T: list) -> str:
             f"{gb(r['rss_after_build']):.2f} GB | {fmt_t(r['build_s'])} | "
             f"{fmt_t(r['activation_s'])} ({r['speedup_activation']:.1f}x) | "
             f"{fmt_t(r['learn_s'])} ({r['speedup_learn']:.1f}x) | {conv} | "
-            f"{r['act_bw_frac']:.0%} / {r['learn_bw_frac']:.0%}{bwc} |")
+            f"{r['act_bw_frac']:.0%} / {r['learn_bw_frac']:.0%}{bwc} |"
+        )
     L.append("")
     if R.get("sequential"):
         L.append("### Sequential learning (what a running machine does)\n")
         ks = sorted({int(k) for s in R["sequential"] for k in s["learn_s_at_k"]})
-        L.append("| N | " + " | ".join(f"learn @K={k}" for k in ks) +
-                 " | total build | rep | bytes | peak RSS |")
+        L.append(
+            "| N | "
+            + " | ".join(f"learn @K={k}" for k in ks)
+            + " | total build | rep | bytes | peak RSS |"
+        )
         L.append("|---|" + "---|" * len(ks) + "---|---|---|---|")
         for s in R["sequential"]:
             cells = [fmt_t(s["learn_s_at_k"].get(str(k))) for k in ks]
-            L.append(f"| {s['n']} | " + " | ".join(cells) +
-                     f" | {fmt_t(s['build_s'])} (K={s['kmax']}) | {s['representation']} | "
-                     f"{gb(s['bytes']):.3f} GB | {gb(s['peak_rss']):.2f} GB |")
+            L.append(
+                f"| {s['n']} | "
+                + " | ".join(cells)
+                + f" | {fmt_t(s['build_s'])} (K={s['kmax']}) | {s['representation']} | "
+                f"{gb(s['bytes']):.3f} GB | {gb(s['peak_rss']):.2f} GB |"
+            )
         L.append("")
     if A["fits"]:
         L.append("### Scaling\n")
         f = A["fits"]
-        L.append("Log-log slopes of time against N x rank over the low-rank `auto` points "
-                 "(1 = linear in N x K): " +
-                 ", ".join(f"{k.replace('_s', '')} {v:.2f}" for k, v in f.items()
-                           if not k.startswith("numpy")) +
-                 (f"; numpy activation vs N: {f['numpy_activation_vs_N']:.2f} (2 = N^2)."
-                  if "numpy_activation_vs_N" in f else "."))
+        L.append(
+            "Log-log slopes of time against N x rank over the low-rank `auto` points "
+            "(1 = linear in N x K): "
+            + ", ".join(
+                f"{k.replace('_s', '')} {v:.2f}" for k, v in f.items() if not k.startswith("numpy")
+            )
+            + (
+                f"; numpy activation vs N: {f['numpy_activation_vs_N']:.2f} (2 = N^2)."
+                if "numpy_activation_vs_N" in f
+                else "."
+            )
+        )
         L.append("")
     if R.get("capacity"):
         L.append("### Capacity (exact recall from 10%-flipped cues)\n")
@@ -730,9 +919,11 @@ def markdown(R: dict, A: dict, T: list) -> str:
                 by.setdefault(row["k"], {})[row["method"]] = row
             for k in sorted(by):
                 s_, f_ = by[k].get("sequential"), by[k].get("flash")
-                L.append(f"| {cap['n']} | {k} | {k / cap['n']:.4f} | "
-                         f"{s_['recall']:.1%} (overlap {s_['mean_overlap']:.3f}) | "
-                         f"{f_['recall']:.1%} (overlap {f_['mean_overlap']:.3f}) |")
+                L.append(
+                    f"| {cap['n']} | {k} | {k / cap['n']:.4f} | "
+                    f"{s_['recall']:.1%} (overlap {s_['mean_overlap']:.3f}) | "
+                    f"{f_['recall']:.1%} (overlap {f_['mean_overlap']:.3f}) |"
+                )
         L.append("")
     L.append("### Targets\n")
     L.append("| target | met | value |")
@@ -757,15 +948,26 @@ def plots(R: dict, A: dict, out: Path) -> list:
         pts = sorted((r for r in A["rows"] if r["mode"] == mode), key=lambda r: (r["n"], r["k"]))
         for n in sorted({r["n"] for r in pts}):
             sub = [r for r in pts if r["n"] == n]
-            line, = ax.loglog([r["n"] * r["k"] for r in sub], [r["activation_s"] for r in sub],
-                              marker=marker, ls="-" if mode == "auto" else "--",
-                              color=colors.get(n), label=f"engine {mode} N={n}")
+            (line,) = ax.loglog(
+                [r["n"] * r["k"] for r in sub],
+                [r["activation_s"] for r in sub],
+                marker=marker,
+                ls="-" if mode == "auto" else "--",
+                color=colors.get(n),
+                label=f"engine {mode} N={n}",
+            )
             colors.setdefault(n, line.get_color())
     ks = sorted({r["k"] for r in A["rows"]})
     for b in R["numpy"]:
         n = b["n"]
-        ax.loglog([n * ks[0], n * ks[-1]], [b["activation_s"]] * 2, ls=":", lw=2,
-                  color=colors.get(n, "k"), label=f"numpy dense N={n}")
+        ax.loglog(
+            [n * ks[0], n * ks[-1]],
+            [b["activation_s"]] * 2,
+            ls=":",
+            lw=2,
+            color=colors.get(n, "k"),
+            label=f"numpy dense N={n}",
+        )
     nk = np.array(sorted({r["n"] * r["k"] for r in A["rows"]}), float)
     if len(nk):
         bw = R["stream"]["stream_GBps"] * 1e9
@@ -776,11 +978,19 @@ def plots(R: dict, A: dict, out: Path) -> list:
     ax.legend(fontsize=6, ncol=2)
     ax.grid(True, which="both", alpha=0.3)
     ax = axes[1]
-    for op, key in (("activation", "activation_s"), ("learn", "learn_s"),
-                    ("converge/iter", "converge_per_iter_s")):
+    for op, key in (
+        ("activation", "activation_s"),
+        ("learn", "learn_s"),
+        ("converge/iter", "converge_per_iter_s"),
+    ):
         sub = sorted((r for r in A["rows"] if r["mode"] == "auto"), key=lambda r: r["n"] * r["k"])
-        ax.loglog([r["n"] * r["k"] for r in sub], [r[key] for r in sub], marker="o", ls="",
-                  label=f"engine {op}")
+        ax.loglog(
+            [r["n"] * r["k"] for r in sub],
+            [r[key] for r in sub],
+            marker="o",
+            ls="",
+            label=f"engine {op}",
+        )
     nn = np.array([b["n"] for b in R["numpy"]], float)
     for op, key in (("activation", "activation_s"), ("learn", "learn_s")):
         ax.loglog(nn * nn, [b[key] for b in R["numpy"]], marker="x", label=f"numpy {op} (vs N²)")
@@ -799,10 +1009,16 @@ def plots(R: dict, A: dict, out: Path) -> list:
         fig, ax = plt.subplots(figsize=(6.5, 4.5))
         for cap in R["capacity"]:
             for method, ls in (("sequential", "-"), ("flash", "--")):
-                rows = sorted((r for r in cap["rows"] if r["method"] == method),
-                              key=lambda r: r["k"])
-                ax.plot([r["k_over_n"] for r in rows], [r["recall"] for r in rows], marker="o",
-                        ls=ls, label=f"{method}, N={cap['n']}")
+                rows = sorted(
+                    (r for r in cap["rows"] if r["method"] == method), key=lambda r: r["k"]
+                )
+                ax.plot(
+                    [r["k_over_n"] for r in rows],
+                    [r["recall"] for r in rows],
+                    marker="o",
+                    ls=ls,
+                    label=f"{method}, N={cap['n']}",
+                )
         ax.set_xscale("log", base=2)
         ax.set_xlabel("K / N (stored patterns per unit)")
         ax.set_ylabel("exact recall from 10%-flipped cues")
@@ -831,9 +1047,21 @@ def machine_info() -> dict:
     except OSError:
         pass
     ensure_blas_threads()
+    try:
+        import neuroceril_cpp as nc
+
+        st = os.stat(nc.__file__)
+        built = time.strftime("%Y-%m-%d %H:%M", time.localtime(st.st_mtime))
+        module = f"{nc.__file__} (built {built})"
+    except ImportError:
+        module = None
     return {
-        "cpu": cpu, "cores": os.cpu_count(), "python": platform.python_version(),
-        "numpy": np.__version__, "blas": blas_info(),
+        "module": module,
+        "cpu": cpu,
+        "cores": os.cpu_count(),
+        "python": platform.python_version(),
+        "numpy": np.__version__,
+        "blas": blas_info(),
         "OPENBLAS_CORETYPE": os.environ.get("OPENBLAS_CORETYPE"),
         "OMP_NUM_THREADS": os.environ.get("OMP_NUM_THREADS"),
     }
@@ -852,7 +1080,7 @@ def estimate(kind: str, a: dict) -> float:
     if kind == "seq":
         return 1 + 2 * a["n"] * a["kmax"] ** 2 / 2.0e10
     if kind == "capacity":
-        return 1 + a["n"] ** 2 * 2e-6
+        return 1 + a["n"] ** 3 * 1.5e-9 * a["max_probe"] / 128
     return 5
 
 
@@ -861,10 +1089,31 @@ def main(argv=None):
     ap.add_argument("--out", default="out/bench", help="output directory")
     ap.add_argument("--quick", action="store_true", help="fast smoke run with small N")
     ap.add_argument("--ns", type=int, nargs="*", help="region sizes (default 4096 16384 40000)")
-    ap.add_argument("--ks", type=int, nargs="*", help="stored patterns (default 500 1000 2000 4000)")
+    ap.add_argument(
+        "--ks", type=int, nargs="*", help="stored patterns (default 500 1000 2000 4000)"
+    )
     ap.add_argument("--modes", nargs="*", default=["auto", "src", "srctgt"])
     ap.add_argument("--no-sequential", action="store_true", help="skip the sequential fills")
+    ap.add_argument(
+        "--capacity-ns",
+        type=int,
+        nargs="*",
+        help="region sizes of the capacity curve (default 2048; 4096 adds ~1 min)",
+    )
     ap.add_argument("--no-capacity", action="store_true", help="skip the capacity curve")
+    ap.add_argument(
+        "--reuse",
+        metavar="JSON",
+        help="results.json of an earlier run: reuse its uncontended results of "
+        "identical tasks and rerun only the others",
+    )
+    ap.add_argument(
+        "--max-wait",
+        type=float,
+        default=240.0,
+        help="total seconds to wait for a quiet machine when a run was contended "
+        "by other processes (default 240)",
+    )
     ap.add_argument("--worker", nargs=2, help=argparse.SUPPRESS)
     args = ap.parse_args(argv)
     if args.worker:
@@ -877,49 +1126,103 @@ def main(argv=None):
 
     ns = args.ns or ([1024, 2048] if args.quick else [4096, 16384, 40000])
     ks = args.ks or ([64, 128] if args.quick else [500, 1000, 2000, 4000])
-    cap_ns = [512] if args.quick else [2048, 4096]
-    fracs = ([1 / 32, 1 / 8, 1 / 2] if args.quick else
-             [1 / 64, 1 / 32, 1 / 16, 3 / 32, 1 / 8, 3 / 16, 1 / 4, 3 / 8, 1 / 2, 3 / 4])
+    cap_ns = args.capacity_ns or ([512] if args.quick else [2048])
+    fracs = (
+        [1 / 32, 1 / 8, 1 / 2]
+        if args.quick
+        else [1 / 64, 1 / 32, 1 / 16, 3 / 32, 1 / 8, 3 / 16, 1 / 4, 3 / 8, 1 / 2]
+    )
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
 
-    tasks = [("stream", {"gib": 0.25 if args.quick else 1.5}, "stream"),
-             ("check", {"n": 256 if args.quick else 1024, "k": 32 if args.quick else 64}, "check")]
+    tasks = [
+        ("stream", {"gib": 0.25 if args.quick else 1.5}, "stream"),
+        ("check", {"n": 256 if args.quick else 1024, "k": 32 if args.quick else 64}, "check"),
+    ]
     for n in ns:
         tasks.append(("numpy", {"n": n, "quick": args.quick}, "numpy"))
     for n in ns:
         for k in ks:
             for mode in args.modes:
-                tasks.append(("engine", {"n": n, "k": k, "mode": mode, "quick": args.quick},
-                              "engine"))
+                tasks.append(
+                    ("engine", {"n": n, "k": k, "mode": mode, "quick": args.quick}, "engine")
+                )
     if not args.no_sequential:
         for n in ns:
             tasks.append(("seq", {"n": n, "kmax": max(ks), "checkpoints": ks}, "sequential"))
     if not args.no_capacity:
         for n in cap_ns:
-            tasks.append(("capacity", {"n": n, "fracs": fracs, "max_probe": 64 if args.quick
-                                       else 256}, "capacity"))
+            # past capacity a cue wanders for converge_iters (50) steps: probe fewer at 4096
+            tasks.append(
+                (
+                    "capacity",
+                    {
+                        "n": n,
+                        "fracs": fracs,
+                        "max_probe": 64 if args.quick else (256 if n <= 2048 else 128),
+                    },
+                    "capacity",
+                )
+            )
 
-    R = {"machine": machine_info(), "args": vars(args), "numpy": [], "engine": [],
-         "sequential": [], "capacity": []}
-    print(f"engine benchmark: N={ns} K={ks} modes={args.modes}; BLAS "
-          f"{[(b.get('internal_api'), b.get('version'), b.get('num_threads')) for b in R['machine']['blas']]}"
-          f"; OPENBLAS_CORETYPE={R['machine']['OPENBLAS_CORETYPE']!r}", flush=True)
+    WAIT_BUDGET["left"] = args.max_wait
+    old = {}
+    if args.reuse:
+        prev = json.loads(Path(args.reuse).read_text())
+        for slot in ("stream", "check"):
+            if isinstance(prev.get(slot), dict) and "task" in prev[slot]:
+                old[prev[slot]["task"]] = prev[slot]
+        for slot in ("numpy", "engine", "sequential", "capacity"):
+            for r in prev.get(slot, []):
+                if "task" in r:
+                    old[r["task"]] = r
+    R = {
+        "machine": machine_info(),
+        "args": vars(args),
+        "numpy": [],
+        "engine": [],
+        "sequential": [],
+        "capacity": [],
+        "contention": [],
+    }
+    blas = [
+        (b.get("internal_api"), b.get("version"), b.get("num_threads"))
+        for b in R["machine"]["blas"]
+    ]
+    print(
+        f"engine benchmark: N={ns} K={ks} modes={args.modes}; BLAS {blas}"
+        f"; OPENBLAS_CORETYPE={R['machine']['OPENBLAS_CORETYPE']!r}",
+        flush=True,
+    )
     t_start = time.perf_counter()
     total = sum(estimate(k, a) for k, a, _ in tasks)
-    with tqdm(total=round(total, 1), unit="est-s", dynamic_ncols=True,
-              bar_format="{l_bar}{bar}| {n:.0f}/{total:.0f} est-s [{elapsed}<{remaining}, "
-                         "{rate_fmt}]") as bar:
+    with tqdm(
+        total=round(total, 1),
+        unit="est-s",
+        dynamic_ncols=True,
+        bar_format="{l_bar}{bar}| {n:.0f}/{total:.0f} est-s [{elapsed}<{remaining}, {rate_fmt}]",
+    ) as bar:
         for kind, a, slot in tasks:
-            label = kind + " " + " ".join(f"{k}={v}" for k, v in a.items()
-                                          if k in ("n", "k", "mode", "kmax"))
+            label = (
+                kind
+                + " "
+                + " ".join(f"{k}={v}" for k, v in a.items() if k in ("n", "k", "mode", "kmax"))
+            )
             bar.set_description(label)
-            res = run_worker(kind, a)
+            key = f"{kind}:{json.dumps(a, sort_keys=True)}"
+            if key in old and old[key].get("other_load", 1.0) < 0.15:
+                res = dict(old[key], reused=True)
+            else:
+                res = run_worker(kind, a)
+                res["task"] = key
+            R["contention"].append((label, res["other_load"]))
             if slot in ("stream", "check"):
                 R[slot] = res
             else:
                 R[slot].append(res)
             bar.update(estimate(kind, a))
+            # keep what has been measured so far (a long run can then be resumed with --reuse)
+            (out / "results.partial.json").write_text(json.dumps(R, default=float))
     R["check_n"], R["check_k"] = tasks[1][1]["n"], tasks[1][1]["k"]
     R["wall_s"] = time.perf_counter() - t_start
     A = analyse(R)

@@ -46,8 +46,9 @@ def test_paper_abstract_example_prefers_z() -> None:
     assert result.min_cardinality == 1
     assert [_labels(c) for c in result.covers] == [["Z()"]]
     everything = sorted(tuple(_labels(c)) for c in result.iter_all_covers())
-    assert everything == sorted([("A()", "B()", "C()"), ("A()", "B()", "Y()"),
-                                 ("X()", "C()"), ("X()", "Y()"), ("Z()",)])
+    assert everything == sorted(
+        [("A()", "B()", "C()"), ("A()", "B()", "Y()"), ("X()", "C()"), ("X()", "Y()"), ("Z()",)]
+    )
     assert result.total_covers == 5
     assert ("X()", "Y()") in everything  # the two-intention cover exists but loses
 

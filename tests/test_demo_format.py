@@ -50,9 +50,13 @@ def _authors_demo(path: Path) -> tuple[dict[str, dict[str, Any]], list[Action]]:
         if not isinstance(entry, list):
             continue  # the terminating NIL
         act, *changes = entry
-        actions.append(Action(act[0].name, tuple(_value(a) for a in act[1:]),
-                              [Change(*(_value(x) for x in c)) for c in changes
-                               if isinstance(c, list)]))
+        actions.append(
+            Action(
+                act[0].name,
+                tuple(_value(a) for a in act[1:]),
+                [Change(*(_value(x) for x in c)) for c in changes if isinstance(c, list)],
+            )
+        )
     return objects, actions
 
 
@@ -62,8 +66,9 @@ def test_every_table1_demo_is_bundled() -> None:
     assert data_dir("lisp").is_dir()
 
 
-def test_data_dirs_honour_override_and_report_misses(tmp_path: Path,
-                                                     monkeypatch: pytest.MonkeyPatch) -> None:
+def test_data_dirs_honour_override_and_report_misses(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
     (tmp_path / "demos").mkdir()
     (tmp_path / "demos" / "mine.demo").write_text('(demo mine (title "m") (objects) (actions))')
     monkeypatch.setenv("NEUROCERIL_DATA", str(tmp_path))
@@ -160,33 +165,67 @@ def _replace(old: str, new: str) -> str:
         (_replace("(actions", "(actions ("), 1, 1, "syntax", "unclosed '('"),
         (GOOD + ")", 7, 1, "syntax", "unexpected ')'"),
         (_replace('(title "T")', ""), 1, 1, "title", "missing field 'title'"),
-        (_replace('(title "T")', '(title "T") (title "U")'), 2, 16, "title",
-         "duplicate field"),
+        (_replace('(title "T")', '(title "T") (title "U")'), 2, 16, "title", "duplicate field"),
         (_replace('(title "T")', '(title "T") (colour red)'), 2, 16, "colour", "unknown field"),
         (_replace('(title "T")', "(title T)"), 2, 3, "title", "expected (title"),
-        (_replace("(grasp g box)", "(grasp g bx)"), 5, 20, "actions[0].args[1]",
-         "unknown object 'bx'"),
-        (_replace("(change g gripping none)", "(change gg gripping none)"), 6, 31,
-         "actions[1].changes[0].object", "unknown object 'gg'"),
-        (_replace("(change g gripping box)", "(change g gripping)"), 5, 25,
-         "actions[0].changes[0]", "expected (change OBJECT PROPERTY VALUE)"),
-        (_replace("(grasp g box)", '(grasp g "box")'), 5, 20, "actions[0].args[1]",
-         "found a string"),
-        (_replace("(step (release g)", "(do (release g)"), 6, 5, "actions[1]",
-         "expected (step"),
-        (_replace("(box (identity Block))", "(g (identity Block))"), 3, 33, "objects[1]",
-         "duplicate object 'g'"),
-        (_replace("(identity Block)", "(identity Block) (identity Drawer)"), 3, 55,
-         "objects.box[1]", "duplicate property 'identity'"),
-        (_replace("(identity Block)", "(identity (a b))"), 3, 47, "objects.box.identity",
-         "found a list"),
+        (
+            _replace("(grasp g box)", "(grasp g bx)"),
+            5,
+            20,
+            "actions[0].args[1]",
+            "unknown object 'bx'",
+        ),
+        (
+            _replace("(change g gripping none)", "(change gg gripping none)"),
+            6,
+            31,
+            "actions[1].changes[0].object",
+            "unknown object 'gg'",
+        ),
+        (
+            _replace("(change g gripping box)", "(change g gripping)"),
+            5,
+            25,
+            "actions[0].changes[0]",
+            "expected (change OBJECT PROPERTY VALUE)",
+        ),
+        (
+            _replace("(grasp g box)", '(grasp g "box")'),
+            5,
+            20,
+            "actions[0].args[1]",
+            "found a string",
+        ),
+        (_replace("(step (release g)", "(do (release g)"), 6, 5, "actions[1]", "expected (step"),
+        (
+            _replace("(box (identity Block))", "(g (identity Block))"),
+            3,
+            33,
+            "objects[1]",
+            "duplicate object 'g'",
+        ),
+        (
+            _replace("(identity Block)", "(identity Block) (identity Drawer)"),
+            3,
+            55,
+            "objects.box[1]",
+            "duplicate property 'identity'",
+        ),
+        (
+            _replace("(identity Block)", "(identity (a b))"),
+            3,
+            47,
+            "objects.box.identity",
+            "found a list",
+        ),
         (GOOD.replace("(demo d", "(demo"), 2, 3, "name", "expected the demo name"),
         (GOOD + "(demo e)", 7, 1, "demo", "exactly one (demo ...) form, found 2"),
         ("(dmo d)", 1, 1, "demo", "expected a form (demo NAME ...)"),
     ],
 )
-def test_errors_name_file_line_column_and_field(text: str, line: int, col: int, field: str,
-                                                 fragment: str) -> None:
+def test_errors_name_file_line_column_and_field(
+    text: str, line: int, col: int, field: str, fragment: str
+) -> None:
     with pytest.raises(FormatError) as info:
         parse_demo(text, "bad.demo")
     err = info.value

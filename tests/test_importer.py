@@ -33,8 +33,7 @@ def test_reproduces_types_args_and_objects(name: str, shared: Path) -> None:
     imported = load_transcript(_corpus(shared, name))
     assert imported.name == name and imported.title == ours.title
     assert imported.objects == ours.objects
-    assert [(a.type, a.args) for a in imported.actions] == \
-        [(a.type, a.args) for a in ours.actions]
+    assert [(a.type, a.args) for a in imported.actions] == [(a.type, a.args) for a in ours.actions]
 
 
 @pytest.mark.parametrize("name", NAMES)
@@ -57,8 +56,9 @@ def test_reproduces_change_records(name: str, shared: Path) -> None:
 def test_serialization_only_reorders_interleaved_demos(name: str, shared: Path) -> None:
     raw = load_transcript(_corpus(shared, name), serialize=False)
     ours = load_demo(demo_path(name))
-    assert Counter((a.type, a.args) for a in raw.actions) == \
-        Counter((a.type, a.args) for a in ours.actions)
+    assert Counter((a.type, a.args) for a in raw.actions) == Counter(
+        (a.type, a.args) for a in ours.actions
+    )
     same_order = [a.type for a in raw.actions] == [a.type for a in ours.actions]
     assert same_order == (name not in INTERLEAVED)
 
@@ -85,8 +85,11 @@ SMALL: dict[str, Any] = {
     "kind": "demo",
     "steps": [
         {"state": _state(), "action": "move arm and grasp", "args": [1.0, "box"]},
-        {"state": _state(left="box"), "action": "move grasped object",
-         "args": [1.0, "table", [[1, 0, 0], [0, 1, 0], [0, 0, 1]], [[0.1], [0.2], [0.3]]]},
+        {
+            "state": _state(left="box"),
+            "action": "move grasped object",
+            "args": [1.0, "table", [[1, 0, 0], [0, 1, 0], [0, 0, 1]], [[0.1], [0.2], [0.3]]],
+        },
         {"state": _state(left="box"), "action": "release", "args": [1.0]},
         {"state": _state(), "action": "press dock toggle", "args": [2.0, "sw", 1.0]},
     ],
@@ -96,10 +99,13 @@ SMALL: dict[str, Any] = {
 def test_small_transcript_mapping() -> None:
     demo = parse_transcript(copy.deepcopy(SMALL), "small.json")
     assert demo.name == "small" and demo.title == "small"
-    assert demo.objects == {"left_gripper": {"gripping": "none"},
-                            "right_gripper": {"gripping": "none"},
-                            "table": {"identity": "Block"}, "box": {"identity": "Block"},
-                            "sw": {"identity": "DockSwitch"}}
+    assert demo.objects == {
+        "left_gripper": {"gripping": "none"},
+        "right_gripper": {"gripping": "none"},
+        "table": {"identity": "Block"},
+        "box": {"identity": "Block"},
+        "sw": {"identity": "DockSwitch"},
+    }
     assert [(a.type, a.args) for a in demo.actions] == [
         ("move_arm_and_grasp", ("left_gripper", "box")),
         ("move_grasped_object", ("left_gripper", "table", "false")),
@@ -107,8 +113,11 @@ def test_small_transcript_mapping() -> None:
         ("press_dock_toggle", ("right_gripper", "sw", 1.0)),
     ]
     assert [a.changes for a in demo.actions] == [
-        [Change("left_gripper", "gripping", "box")], [],
-        [Change("left_gripper", "gripping", "none")], []]
+        [Change("left_gripper", "gripping", "box")],
+        [],
+        [Change("left_gripper", "gripping", "none")],
+        [],
+    ]
 
 
 def test_identity_changes_are_recorded() -> None:
@@ -129,29 +138,55 @@ def _bad(mutate: Any) -> TranscriptError:
 @pytest.mark.parametrize(
     "mutate, path, fragment",
     [
-        (lambda d: d["steps"][3]["args"].__setitem__(1, "switch9"), "steps[3].args[1]",
-         "unknown object 'switch9'"),
-        (lambda d: d["steps"][2]["args"].__setitem__(0, 3.0), "steps[2].args[0]",
-         "arm must be 1 (left) or 2 (right)"),
-        (lambda d: d["steps"][0]["args"].__setitem__(0, "left"), "steps[0].args[0]",
-         "expected a number"),
+        (
+            lambda d: d["steps"][3]["args"].__setitem__(1, "switch9"),
+            "steps[3].args[1]",
+            "unknown object 'switch9'",
+        ),
+        (
+            lambda d: d["steps"][2]["args"].__setitem__(0, 3.0),
+            "steps[2].args[0]",
+            "arm must be 1 (left) or 2 (right)",
+        ),
+        (
+            lambda d: d["steps"][0]["args"].__setitem__(0, "left"),
+            "steps[0].args[0]",
+            "expected a number",
+        ),
         (lambda d: d["steps"][1]["args"][3].pop(), "steps[1].args[3]", "3-vector"),
-        (lambda d: d["steps"][1]["args"][2][1].__setitem__(2, None), "steps[1].args[2][1][2]",
-         "expected a number, found null"),
+        (
+            lambda d: d["steps"][1]["args"][2][1].__setitem__(2, None),
+            "steps[1].args[2][1][2]",
+            "expected a number, found null",
+        ),
         (lambda d: d["steps"][1]["args"].pop(), "steps[1].args", "takes 4 argument(s)"),
         (lambda d: d["steps"][2].pop("args"), "steps[2]", "missing field 'args'"),
-        (lambda d: d["steps"][2].__setitem__("action", "wave"), "steps[2].action",
-         "unknown action 'wave'"),
-        (lambda d: d["steps"][2].__setitem__("action", 7), "steps[2].action",
-         "expected an action name"),
-        (lambda d: d["steps"][1].__setitem__("state", []), "steps[1].state",
-         "expected an object"),
-        (lambda d: d["steps"][1]["state"].__setitem__("gripping", ["box"]),
-         "steps[1].state.gripping", "[left, right]"),
-        (lambda d: d["steps"][1]["state"].pop("gripping"), "steps[1].state",
-         "missing field 'gripping'"),
-        (lambda d: d["steps"][1]["state"].__setitem__("box", 5), "steps[1].state.box",
-         "expected a type name"),
+        (
+            lambda d: d["steps"][2].__setitem__("action", "wave"),
+            "steps[2].action",
+            "unknown action 'wave'",
+        ),
+        (
+            lambda d: d["steps"][2].__setitem__("action", 7),
+            "steps[2].action",
+            "expected an action name",
+        ),
+        (lambda d: d["steps"][1].__setitem__("state", []), "steps[1].state", "expected an object"),
+        (
+            lambda d: d["steps"][1]["state"].__setitem__("gripping", ["box"]),
+            "steps[1].state.gripping",
+            "[left, right]",
+        ),
+        (
+            lambda d: d["steps"][1]["state"].pop("gripping"),
+            "steps[1].state",
+            "missing field 'gripping'",
+        ),
+        (
+            lambda d: d["steps"][1]["state"].__setitem__("box", 5),
+            "steps[1].state.box",
+            "expected a type name",
+        ),
         (lambda d: d["steps"].__setitem__(1, "oops"), "steps[1]", "expected an object"),
         (lambda d: d.pop("steps"), "", "missing field 'steps'"),
         (lambda d: d.__setitem__("kind", "ground_truth"), "kind", "ground-truth"),
@@ -164,8 +199,9 @@ def test_errors_name_the_json_path(mutate: Any, path: str, fragment: str) -> Non
 
 
 def test_top_level_must_be_an_object() -> None:
-    with pytest.raises(TranscriptError,
-                       match=r"^bad\.json: \$: expected an object, found an array"):
+    with pytest.raises(
+        TranscriptError, match=r"^bad\.json: \$: expected an object, found an array"
+    ):
         parse_transcript([1, 2], "bad.json")
 
 

@@ -16,16 +16,16 @@ from neuroceril.reader import Symbol, is_symbol, read_all, read_one, sym
 def _translate(x: Any) -> Any:
     """Rewrite the authors' ``((env OBJ) 'PROP)`` into our ``(prop OBJ 'PROP)``."""
     if isinstance(x, list):
-        if len(x) == 2 and isinstance(x[0], list) and len(x[0]) == 2 \
-                and is_symbol(x[0][0], "env"):
+        if len(x) == 2 and isinstance(x[0], list) and len(x[0]) == 2 and is_symbol(x[0][0], "env"):
             return [sym("prop"), _translate(x[0][1]), _translate(x[1])]
         return [_translate(y) for y in x]
     return x
 
 
 def _authors_kb(path: Path) -> list[tuple[str, tuple[str, ...], list[tuple[Any, ...]]]]:
-    text = "\n".join(line for line in path.read_text().splitlines()
-                     if not line.strip().startswith("#"))
+    text = "\n".join(
+        line for line in path.read_text().splitlines() if not line.strip().startswith("#")
+    )
     (var_form,) = read_all(text)
     recipes = var_form[2][1:]  # (var recipes (list (new Recipe 'CAUSE 'EFFECTS) ...))
     out = []
@@ -42,8 +42,10 @@ def _authors_kb(path: Path) -> list[tuple[str, tuple[str, ...], list[tuple[Any, 
 
 
 def _ours(kb: Any) -> list[tuple[str, tuple[str, ...], list[tuple[Any, ...]]]]:
-    return [(s.type, s.params, [(e.type, e.params, e.constraint) for e in s.effects])
-            for s in kb.schemas]
+    return [
+        (s.type, s.params, [(e.type, e.params, e.constraint) for e in s.effects])
+        for s in kb.schemas
+    ]
 
 
 def test_il_kb_matches_the_authors_streamlined_kb(shared: Path) -> None:
@@ -59,8 +61,13 @@ def test_il_kb_index_is_by_first_effect() -> None:
         "move_grasped_object": ["put_down_grasped_object"],
         "move_arm_and_grasp": ["move_object", "open_dock_drawer", "close_dock_drawer"],
     }
-    assert kb.cause_types() == {"discard_object", "put_down_grasped_object", "move_object",
-                                "open_dock_drawer", "close_dock_drawer"}
+    assert kb.cause_types() == {
+        "discard_object",
+        "put_down_grasped_object",
+        "move_object",
+        "open_dock_drawer",
+        "close_dock_drawer",
+    }
 
 
 def test_constraints_keep_positions_for_error_reports() -> None:
@@ -110,43 +117,107 @@ def _replace(old: str, new: str) -> str:
 @pytest.mark.parametrize(
     "text, line, col, field, fragment",
     [
-        (_replace("(effect (put g loc)))", "(effect (put g loc))"), 1, 1, "syntax",
-         "unclosed '('"),
+        (_replace("(effect (put g loc)))", "(effect (put g loc))"), 1, 1, "syntax", "unclosed '('"),
         (_replace("'Drawer", "#Drawer"), 3, 14, "syntax", "unexpected character '#'"),
         ("(schema (c x))", 1, 1, "schemas[0].effects", "schema 'c' has no effects"),
         ("(schema)", 1, 1, "schemas[0].cause", "missing cause"),
         ("(recipe (c x) (effect (a x)))", 1, 1, "schemas[0]", "expected (schema"),
-        (_replace("(not (eq", "(not (equal"), 3, 11, "schemas[0].effects[0].constraint",
-         "unknown operator 'equal'"),
-        (_replace("(prop obj 'identity)", "(prop ob 'identity)"), 3, 33,
-         "schemas[0].effects[0].constraint", "unbound variable 'ob'"),
-        (_replace("(prop obj 'identity)", "(prop obj identity)"), 3, 37,
-         "schemas[0].effects[0].constraint", "unbound variable 'identity'"),
-        (_replace("(not (eq", "(not (eq 'a"), 3, 10, "schemas[0].effects[0].constraint",
-         "'eq' takes 2 argument(s), got 3"),
-        (_replace("(put g loc)", "(put g 'loc)"), 4, 18, "schemas[0].effects[1].params[1]",
-         "parameters must be symbols"),
-        (_replace("(c obj loc)", "(c obj place)"), 1, 16, "schemas[0].cause.params[1]",
-         "cause parameter 'place' does not occur in any effect"),
-        (_replace("(put g loc)", "(put g NIL)"), 4, 18, "schemas[0].effects[1].params[1]",
-         "'NIL' is a constant"),
-        (_replace("'Drawer", '"Drawer"'), 3, 14, "schemas[0].effects[0].constraint",
-         "string literals are not part of the constraint language"),
-        (_replace("'Drawer", "'(a b)"), 3, 15, "schemas[0].effects[0].constraint",
-         "only symbols and numbers may be quoted"),
-        (_replace("(effect (put g loc))", "(effect (put g loc) g g)"), 4, 3,
-         "schemas[0].effects[1]", "at most one constraint"),
-        (_replace("(effect (put g loc))", "(efect (put g loc))"), 4, 3,
-         "schemas[0].effects[1]", "expected (effect"),
-        (_replace("(not (eq 'Drawer (try (prop obj 'identity))))", "(not ((eq) 'Drawer))"),
-         3, 11, "schemas[0].effects[0].constraint",
-         "unknown operator 'a list'"),
-        (GOOD + "\n(schema (d y) (effect (a y) (and y ())))", 6, 36,
-         "schemas[1].effects[0].constraint", "empty list"),
+        (
+            _replace("(not (eq", "(not (equal"),
+            3,
+            11,
+            "schemas[0].effects[0].constraint",
+            "unknown operator 'equal'",
+        ),
+        (
+            _replace("(prop obj 'identity)", "(prop ob 'identity)"),
+            3,
+            33,
+            "schemas[0].effects[0].constraint",
+            "unbound variable 'ob'",
+        ),
+        (
+            _replace("(prop obj 'identity)", "(prop obj identity)"),
+            3,
+            37,
+            "schemas[0].effects[0].constraint",
+            "unbound variable 'identity'",
+        ),
+        (
+            _replace("(not (eq", "(not (eq 'a"),
+            3,
+            10,
+            "schemas[0].effects[0].constraint",
+            "'eq' takes 2 argument(s), got 3",
+        ),
+        (
+            _replace("(put g loc)", "(put g 'loc)"),
+            4,
+            18,
+            "schemas[0].effects[1].params[1]",
+            "parameters must be symbols",
+        ),
+        (
+            _replace("(c obj loc)", "(c obj place)"),
+            1,
+            16,
+            "schemas[0].cause.params[1]",
+            "cause parameter 'place' does not occur in any effect",
+        ),
+        (
+            _replace("(put g loc)", "(put g NIL)"),
+            4,
+            18,
+            "schemas[0].effects[1].params[1]",
+            "'NIL' is a constant",
+        ),
+        (
+            _replace("'Drawer", '"Drawer"'),
+            3,
+            14,
+            "schemas[0].effects[0].constraint",
+            "string literals are not part of the constraint language",
+        ),
+        (
+            _replace("'Drawer", "'(a b)"),
+            3,
+            15,
+            "schemas[0].effects[0].constraint",
+            "only symbols and numbers may be quoted",
+        ),
+        (
+            _replace("(effect (put g loc))", "(effect (put g loc) g g)"),
+            4,
+            3,
+            "schemas[0].effects[1]",
+            "at most one constraint",
+        ),
+        (
+            _replace("(effect (put g loc))", "(efect (put g loc))"),
+            4,
+            3,
+            "schemas[0].effects[1]",
+            "expected (effect",
+        ),
+        (
+            _replace("(not (eq 'Drawer (try (prop obj 'identity))))", "(not ((eq) 'Drawer))"),
+            3,
+            11,
+            "schemas[0].effects[0].constraint",
+            "unknown operator 'a list'",
+        ),
+        (
+            GOOD + "\n(schema (d y) (effect (a y) (and y ())))",
+            6,
+            36,
+            "schemas[1].effects[0].constraint",
+            "empty list",
+        ),
     ],
 )
-def test_errors_name_file_line_column_and_field(text: str, line: int, col: int, field: str,
-                                                 fragment: str) -> None:
+def test_errors_name_file_line_column_and_field(
+    text: str, line: int, col: int, field: str, fragment: str
+) -> None:
     with pytest.raises(FormatError) as info:
         parse_kb(text, "bad.kb")
     err = info.value

@@ -57,7 +57,7 @@ def test_comments_and_whitespace() -> None:
 
 
 def test_positions_are_recorded() -> None:
-    text = "(a\n  (bb 12)\n\t\"s\" 'q)"
+    text = '(a\n  (bb 12)\n\t"s" \'q)'
     top = read_one(text, "f.lisp")
     assert pos_of(top) == Pos("f.lisp", 1, 1)
     assert pos_of(top[0]) == Pos("f.lisp", 1, 2)
@@ -86,10 +86,10 @@ def test_symbols_and_strings_are_distinct() -> None:
 
 
 def test_to_source_round_trip() -> None:
-    text = "(a -1 2.5 1e+16 \"q\\\"\\\\\" 'b (c (d)) () 'NIL true)"
+    text = '(a -1 2.5 1e+16 "q\\"\\\\" \'b (c (d)) () \'NIL true)'
     expr = read_one(text)
     out = to_source(expr)
-    assert out == "(a -1 2.5 1e+16 \"q\\\"\\\\\" 'b (c (d)) () 'NIL true)"
+    assert out == '(a -1 2.5 1e+16 "q\\"\\\\" \'b (c (d)) () \'NIL true)'
     assert read_one(out) == expr
     assert to_source(2.0) == "2.0" and read_one(to_source(3.0)) == 3.0
 
@@ -100,8 +100,11 @@ def test_to_source_rejects_unwritable_values() -> None:
             to_source(bad)
 
 
-@pytest.mark.parametrize("path", sorted((REPO / "demos").glob("*.demo"))
-                         + sorted((REPO / "kb").glob("*.kb")), ids=lambda p: p.name)
+@pytest.mark.parametrize(
+    "path",
+    sorted((REPO / "demos").glob("*.demo")) + sorted((REPO / "kb").glob("*.kb")),
+    ids=lambda p: p.name,
+)
 def test_data_files_round_trip(path: Path) -> None:
     exprs = read_all(path.read_text(), str(path))
     assert exprs and read_all(" ".join(to_source(e) for e in exprs)) == exprs

@@ -85,7 +85,7 @@ def test_check_catches_a_network_beyond_its_capacity():
     too_small = run_source(source, backend="check", sizes=Sizes(mem=128, ns=128), max_steps=20000)
     assert too_small.mismatch is not None
     assert too_small.reason == "mismatch"
-    roomy = run_source(source, backend="check", sizes=Sizes(mem=512, ns=512))
+    roomy = run_source(source, backend="check", sizes=SMALL)
     assert roomy.mismatch is None
 
 

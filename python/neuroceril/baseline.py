@@ -162,8 +162,11 @@ def _arg_text(v: Value) -> str:
 
 def node_to_tree(node: Node) -> Tree:
     """Take a Node; return its explanation Tree (arguments as text)."""
-    return Tree(node.type, tuple(_arg_text(a) for a in node.args),
-                tuple(node_to_tree(c) for c in node.children))
+    return Tree(
+        node.type,
+        tuple(_arg_text(a) for a in node.args),
+        tuple(node_to_tree(c) for c in node.children),
+    )
 
 
 @dataclass
@@ -176,8 +179,9 @@ class _Hyp:
     deferred: tuple[int, ...]  # effects whose constraints await later bindings
 
 
-def _unify(params: Sequence[str], args: Sequence[Value],
-           bindings: dict[str, Value]) -> dict[str, Value] | None:
+def _unify(
+    params: Sequence[str], args: Sequence[Value], bindings: dict[str, Value]
+) -> dict[str, Value] | None:
     if len(params) != len(args):
         return None
     out = dict(bindings)
@@ -210,8 +214,12 @@ def build_chart(demo: Demo, kb: KB) -> Chart:
     waiting: dict[int, list[_Hyp]] = {}
     by_start: dict[int, list[Node]] = {}
     seen: set[tuple[Any, ...]] = set()
-    cvars = {id(e): constraint_variables(e.constraint) for s in kb.schemas for e in s.effects
-             if e.constraint is not None}
+    cvars = {
+        id(e): constraint_variables(e.constraint)
+        for s in kb.schemas
+        for e in s.effects
+        if e.constraint is not None
+    }
 
     def ready(b: Mapping[str, Value], eff: Effect) -> bool:
         return cvars[id(eff)] <= b.keys()
@@ -322,8 +330,7 @@ def _min_table(chart: Chart) -> tuple[dict[int, int], dict[int, int]]:
     return best, count
 
 
-def _iter_covers(chart: Chart, t: int,
-                 best: dict[int, int] | None) -> Iterator[tuple[Node, ...]]:
+def _iter_covers(chart: Chart, t: int, best: dict[int, int] | None) -> Iterator[tuple[Node, ...]]:
     if t == chart.n:
         yield ()
         return

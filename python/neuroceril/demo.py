@@ -106,9 +106,7 @@ class _Ctx:
     def value(self, x: Any, fld: str) -> Value:
         if isinstance(x, Symbol):
             return x.name
-        if isinstance(x, (Int, Float)) or (
-            isinstance(x, (int, float)) and not isinstance(x, bool)
-        ):
+        if isinstance(x, (Int, Float)) or (isinstance(x, (int, float)) and not isinstance(x, bool)):
             return float(x) if isinstance(x, float) else int(x)
         kind = "a list" if isinstance(x, list) else "a string"
         raise self.err(x, fld, f"expected a symbol or a number, found {kind}")
@@ -130,8 +128,12 @@ def _kind(x: Any) -> str:
 
 
 def collect_fields(
-    ctx: _Ctx, forms: list[Any], allowed: tuple[str, ...], required: tuple[str, ...],
-    owner: Any, owner_field: str,
+    ctx: _Ctx,
+    forms: list[Any],
+    allowed: tuple[str, ...],
+    required: tuple[str, ...],
+    owner: Any,
+    owner_field: str,
 ) -> dict[str, SList]:
     """Take field forms ``(NAME ...)``; return NAME -> form, reporting missing/dupes."""
     found: dict[str, SList] = {}
@@ -140,12 +142,14 @@ def collect_fields(
             raise ctx.err(form, f"{owner_field}[{i}]", "expected a field like (title ...)")
         name = form[0].name
         if name not in allowed:
-            raise ctx.err(form[0], name, f"unknown field '{name}' (allowed: "
-                          f"{', '.join(allowed)})")
+            raise ctx.err(form[0], name, f"unknown field '{name}' (allowed: {', '.join(allowed)})")
         if name in found:
             first = pos_of(found[name])
-            raise ctx.err(form[0], name, f"duplicate field '{name}'"
-                          + (f" (first at line {first.line})" if first else ""))
+            raise ctx.err(
+                form[0],
+                name,
+                f"duplicate field '{name}'" + (f" (first at line {first.line})" if first else ""),
+            )
         found[name] = form
     for name in required:
         if name not in found:
@@ -164,22 +168,40 @@ def parse_demo(text: str, filename: str = "<string>") -> Demo:
         raise FormatError.from_reader(err) from err
     if len(forms) != 1:
         where = forms[1] if len(forms) > 1 else None
-        raise error_at(where, Pos(filename, 1, 1), filename, "demo",
-                       f"expected exactly one (demo ...) form, found {len(forms)}")
+        raise error_at(
+            where,
+            Pos(filename, 1, 1),
+            filename,
+            "demo",
+            f"expected exactly one (demo ...) form, found {len(forms)}",
+        )
     top = forms[0]
     ctx = _Ctx(filename, top)
-    if not isinstance(top, list) or not top or not isinstance(top[0], Symbol) \
-            or top[0].name != "demo":
+    if (
+        not isinstance(top, list)
+        or not top
+        or not isinstance(top[0], Symbol)
+        or top[0].name != "demo"
+    ):
         raise ctx.err(top, "demo", "expected a form (demo NAME ...)")
     if len(top) < 2:
         raise ctx.err(top, "name", "missing demo name after 'demo'")
     name = ctx.symbol(top[1], "name", "the demo name")
-    fields = collect_fields(ctx, list(top[2:]), ("title", "objects", "actions"),
-                            ("title", "objects", "actions"), top, "demo")
+    fields = collect_fields(
+        ctx,
+        list(top[2:]),
+        ("title", "objects", "actions"),
+        ("title", "objects", "actions"),
+        top,
+        "demo",
+    )
 
     title_form = fields["title"]
-    if len(title_form) != 2 or not isinstance(title_form[1], str) \
-            or isinstance(title_form[1], Symbol):
+    if (
+        len(title_form) != 2
+        or not isinstance(title_form[1], str)
+        or isinstance(title_form[1], Symbol)
+    ):
         raise ctx.err(title_form, "title", 'expected (title "text")')
     title = str(title_form[1])
 
@@ -205,8 +227,12 @@ def parse_demo(text: str, filename: str = "<string>") -> Demo:
     actions: list[Action] = []
     for i, step in enumerate(fields["actions"][1:]):
         fld = f"actions[{i}]"
-        if not isinstance(step, list) or len(step) < 2 or not isinstance(step[0], Symbol) \
-                or step[0].name != "step":
+        if (
+            not isinstance(step, list)
+            or len(step) < 2
+            or not isinstance(step[0], Symbol)
+            or step[0].name != "step"
+        ):
             raise ctx.err(step, fld, "expected (step (ACTION ARG ...) (change ...) ...)")
         act = step[1]
         if not isinstance(act, list) or not act:
@@ -221,8 +247,12 @@ def parse_demo(text: str, filename: str = "<string>") -> Demo:
         changes: list[Change] = []
         for k, ch in enumerate(step[2:]):
             cfld = f"{fld}.changes[{k}]"
-            if not isinstance(ch, list) or len(ch) != 4 or not isinstance(ch[0], Symbol) \
-                    or ch[0].name != "change":
+            if (
+                not isinstance(ch, list)
+                or len(ch) != 4
+                or not isinstance(ch[0], Symbol)
+                or ch[0].name != "change"
+            ):
                 raise ctx.err(ch, cfld, "expected (change OBJECT PROPERTY VALUE)")
             obj = ctx.symbol(ch[1], f"{cfld}.object", "an object id")
             if obj not in objects:
@@ -246,8 +276,9 @@ def _atom_src(v: Value) -> str:
     return to_source(Symbol(v)) if isinstance(v, str) else to_source(v)
 
 
-def format_demo(demo: Demo, header: list[str] | None = None,
-                step_comments: dict[int, str] | None = None) -> str:
+def format_demo(
+    demo: Demo, header: list[str] | None = None, step_comments: dict[int, str] | None = None
+) -> str:
     """Take a Demo (plus optional header comment lines and comments keyed by step index);
     return the demo file text, which parse_demo reads back to an equal Demo."""
     out: list[str] = []

@@ -30,8 +30,9 @@ class FormatError(ValueError):
         return cls(err.message, err.filename, err.line, err.column, "syntax")
 
 
-def error_at(expr: Any, fallback: Pos | None, filename: str, field: str,
-             message: str) -> FormatError:
+def error_at(
+    expr: Any, fallback: Pos | None, filename: str, field: str, message: str
+) -> FormatError:
     """Take the offending expression (or a fallback position); return a FormatError there."""
     pos = pos_of(expr) or fallback
     line, col = (pos.line, pos.column) if pos else (1, 1)

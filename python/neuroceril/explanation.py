@@ -60,16 +60,19 @@ def parse_explanation(text: str, filename: str = "<string>") -> list[Tree]:
             continue
         indent = len(raw) - len(raw.lstrip(" "))
         if indent % 2 or raw[indent] == "\t":
-            raise ExplanationSyntaxError("indentation must be a multiple of two spaces",
-                                         filename, lineno)
+            raise ExplanationSyntaxError(
+                "indentation must be a multiple of two spaces", filename, lineno
+            )
         depth = indent // 2
         m = _LINE.match(raw.strip())
         if not m:
-            raise ExplanationSyntaxError(f"expected type(args), found {raw.strip()!r}",
-                                         filename, lineno)
+            raise ExplanationSyntaxError(
+                f"expected type(args), found {raw.strip()!r}", filename, lineno
+            )
         if depth > (stack[-1][0] + 1 if stack else 0):
-            raise ExplanationSyntaxError("indented more than one level below its parent",
-                                         filename, lineno)
+            raise ExplanationSyntaxError(
+                "indented more than one level below its parent", filename, lineno
+            )
         close_to(depth)
         args = tuple(a.strip() for a in m.group(2).split(",")) if m.group(2).strip() else ()
         stack.append((depth, m.group(1), args, []))

@@ -41,8 +41,14 @@ from typing import Any
 from .demo import Action, Change, Demo, Value
 from .paper import table1_by_demo
 
-__all__ = ["TranscriptError", "OFFSET_THRESHOLD", "ARMS", "import_transcript",
-           "load_transcript", "parse_transcript"]
+__all__ = [
+    "TranscriptError",
+    "OFFSET_THRESHOLD",
+    "ARMS",
+    "import_transcript",
+    "load_transcript",
+    "parse_transcript",
+]
 
 OFFSET_THRESHOLD = 0.5
 ARMS = {1: "left_gripper", 2: "right_gripper"}
@@ -72,16 +78,16 @@ class _Ctx:
     def err(self, path: str, message: str) -> TranscriptError:
         return TranscriptError(message, self.filename, path)
 
-    def get(self, obj: Any, key: str, path: str, typ: type | tuple[type, ...],
-            what: str) -> Any:
+    def get(self, obj: Any, key: str, path: str, typ: type | tuple[type, ...], what: str) -> Any:
         if not isinstance(obj, dict):
             raise self.err(path, f"expected an object, found {_json_type(obj)}")
         if key not in obj:
             raise self.err(path, f"missing field '{key}'")
         value = obj[key]
         if not isinstance(value, typ) or isinstance(value, bool):
-            raise self.err(f"{path}.{key}".lstrip("."),
-                           f"expected {what}, found {_json_type(value)}")
+            raise self.err(
+                f"{path}.{key}".lstrip("."), f"expected {what}, found {_json_type(value)}"
+            )
         return value
 
     def number(self, x: Any, path: str) -> float:
@@ -160,13 +166,13 @@ def _nargs(ctx: _Ctx, args: list[Any], n: int, path: str, action: str) -> None:
         raise ctx.err(path, f"'{action}' takes {n} argument(s), found {len(args)}")
 
 
-def _convert_action(ctx: _Ctx, action: str, args: list[Any], state: dict[str, Any],
-                    path: str) -> tuple[str, tuple[Value, ...], list[str]]:
+def _convert_action(
+    ctx: _Ctx, action: str, args: list[Any], state: dict[str, Any], path: str
+) -> tuple[str, tuple[Value, ...], list[str]]:
     """Return (type, args, object ids referenced)."""
     apath = f"{path}.args"
     if action not in _ACTIONS:
-        raise ctx.err(f"{path}.action", f"unknown action '{action}' (known: "
-                      f"{', '.join(_ACTIONS)})")
+        raise ctx.err(f"{path}.action", f"unknown action '{action}' (known: {', '.join(_ACTIONS)})")
     atype = _ACTIONS[action]
     if action == "release":
         _nargs(ctx, args, 1, apath, action)
@@ -225,8 +231,14 @@ def _serialize(actions: list[Action]) -> list[Action]:
     return out
 
 
-def parse_transcript(data: Any, filename: str = "<json>", *, serialize: bool = True,
-                     close_final_release: bool = True, name: str | None = None) -> Demo:
+def parse_transcript(
+    data: Any,
+    filename: str = "<json>",
+    *,
+    serialize: bool = True,
+    close_final_release: bool = True,
+    name: str | None = None,
+) -> Demo:
     """Take decoded transcript JSON (and options); return the equivalent Demo.
 
     Raises TranscriptError naming the file and the JSON path of the bad field.
@@ -236,8 +248,11 @@ def parse_transcript(data: Any, filename: str = "<json>", *, serialize: bool = T
         raise ctx.err("$", f"expected an object, found {_json_type(data)}")
     kind = data.get("kind", "demo")
     if kind != "demo":
-        raise ctx.err("kind", f"expected 'demo', found {kind!r} (ground-truth files hold "
-                      "intentions, not observed actions)")
+        raise ctx.err(
+            "kind",
+            f"expected 'demo', found {kind!r} (ground-truth files hold "
+            "intentions, not observed actions)",
+        )
     steps = ctx.get(data, "steps", "", list, "an array of steps")
     raw_name = name or data.get("name") or Path(filename).stem
     if not isinstance(raw_name, str):
@@ -289,8 +304,9 @@ def load_transcript(path: str | Path, **options: Any) -> Demo:
     try:
         data = json.loads(p.read_text(encoding="utf-8"))
     except json.JSONDecodeError as err:
-        raise TranscriptError(f"invalid JSON: {err.msg} (line {err.lineno}, column "
-                              f"{err.colno})", str(p), "$") from err
+        raise TranscriptError(
+            f"invalid JSON: {err.msg} (line {err.lineno}, column {err.colno})", str(p), "$"
+        ) from err
     return parse_transcript(data, str(p), **options)
 
 

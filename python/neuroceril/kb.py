@@ -136,12 +136,21 @@ class _Ctx:
 def _check_constraint(ctx: _Ctx, x: Any, bound: set[str], fld: str, owner: Any) -> None:
     if isinstance(x, Symbol):
         if x.name not in CONSTANTS and x.name not in bound:
-            raise ctx.err(x, owner, fld, f"unbound variable '{x.name}' (bound: "
-                          f"{', '.join(sorted(bound)) or 'none'}; quote it for a symbol)")
+            raise ctx.err(
+                x,
+                owner,
+                fld,
+                f"unbound variable '{x.name}' (bound: "
+                f"{', '.join(sorted(bound)) or 'none'}; quote it for a symbol)",
+            )
         return
     if isinstance(x, str):
-        raise ctx.err(x, owner, fld, "string literals are not part of the constraint "
-                      "language; quote a symbol instead")
+        raise ctx.err(
+            x,
+            owner,
+            fld,
+            "string literals are not part of the constraint language; quote a symbol instead",
+        )
     if isinstance(x, (Int, Float)) or (isinstance(x, (int, float)) and not isinstance(x, bool)):
         return
     if not isinstance(x, list) or not x:
@@ -149,8 +158,7 @@ def _check_constraint(ctx: _Ctx, x: Any, bound: set[str], fld: str, owner: Any) 
     op = x[0]
     if not isinstance(op, Symbol) or op.name not in OPERATORS:
         shown = to_source(op) if isinstance(op, (Symbol, int, float, str)) else "a list"
-        raise ctx.err(op, x, fld, f"unknown operator '{shown}' (allowed: "
-                      f"{', '.join(OPERATORS)})")
+        raise ctx.err(op, x, fld, f"unknown operator '{shown}' (allowed: {', '.join(OPERATORS)})")
     lo, hi = OPERATORS[op.name]
     n = len(x) - 1
     if n < lo or (hi is not None and n > hi):
@@ -174,8 +182,9 @@ def _params(ctx: _Ctx, form: Any, owner: Any, fld: str, what: str) -> tuple[str,
         if not isinstance(p, Symbol):
             raise ctx.err(p, form, f"{fld}.params[{j}]", "parameters must be symbols")
         if p.name in CONSTANTS:
-            raise ctx.err(p, form, f"{fld}.params[{j}]",
-                          f"'{p.name}' is a constant and cannot be a parameter")
+            raise ctx.err(
+                p, form, f"{fld}.params[{j}]", f"'{p.name}' is a constant and cannot be a parameter"
+            )
         params.append(p.name)
     return form[0].name, tuple(params)
 
@@ -200,24 +209,31 @@ def parse_kb(text: str, filename: str = "<string>") -> KB:
         ctype, cparams = _params(ctx, form[1], form, f"{fld}.cause", "cause")
         effect_forms = form[2:]
         if not effect_forms:
-            raise ctx.err(form, None, f"{fld}.effects",
-                          f"schema '{ctype}' has no effects")
+            raise ctx.err(form, None, f"{fld}.effects", f"schema '{ctype}' has no effects")
         raw: list[tuple[str, tuple[str, ...], Any, Any]] = []
         for k, ef in enumerate(effect_forms):
             efld = f"{fld}.effects[{k}]"
             if not isinstance(ef, list) or not ef or not is_symbol(ef[0], "effect"):
                 raise ctx.err(ef, form, efld, "expected (effect (TYPE PARAM ...) [CONSTRAINT])")
             if len(ef) not in (2, 3):
-                raise ctx.err(ef, form, efld,
-                              "an effect is (effect (TYPE PARAM ...)) plus at most one "
-                              "constraint (combine several with 'and')")
+                raise ctx.err(
+                    ef,
+                    form,
+                    efld,
+                    "an effect is (effect (TYPE PARAM ...)) plus at most one "
+                    "constraint (combine several with 'and')",
+                )
             etype, eparams = _params(ctx, ef[1], ef, efld, "effect")
             raw.append((etype, eparams, ef[2] if len(ef) == 3 else None, ef))
         bound = {p for _, ps, _, _ in raw for p in ps}
         for j, p in enumerate(cparams):
             if p not in bound:
-                raise ctx.err(form[1][j + 1], form, f"{fld}.cause.params[{j}]",
-                              f"cause parameter '{p}' does not occur in any effect")
+                raise ctx.err(
+                    form[1][j + 1],
+                    form,
+                    f"{fld}.cause.params[{j}]",
+                    f"cause parameter '{p}' does not occur in any effect",
+                )
         effects = []
         for k, (etype, eparams, cons, ef) in enumerate(raw):
             if cons is not None:
@@ -233,8 +249,9 @@ def load_kb(path: str | Path) -> KB:
     return parse_kb(p.read_text(encoding="utf-8"), str(p))
 
 
-def format_kb(kb: KB, header: list[str] | None = None,
-              comments: dict[int, list[str]] | None = None) -> str:
+def format_kb(
+    kb: KB, header: list[str] | None = None, comments: dict[int, list[str]] | None = None
+) -> str:
     """Take a KB (plus optional header lines and comment lines keyed by schema index);
     return KB file text that parse_kb reads back to an equal KB."""
     out: list[str] = [f"; {h}".rstrip() for h in (header or [])]

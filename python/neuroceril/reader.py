@@ -177,7 +177,9 @@ def _tokens(text: str, filename: str) -> Iterator[tuple[str, Any, Pos]]:
                     if e not in ('"', "\\"):
                         raise ReaderError(
                             f"unknown string escape '\\{e}' (only \\\" and \\\\)",
-                            filename, l2, c2,
+                            filename,
+                            l2,
+                            c2,
                         )
                     chars.append(e)
                     j, c2 = j + 2, c2 + 2

@@ -19,6 +19,7 @@ from .interpreter import (
     NS_SPACE,
     PARENT,
     PRIMITIVES,
+    REPL_MARKER,
     TYPES,
     layout,
     microcode,
@@ -124,8 +125,9 @@ def build(
 
     for constant in ("true", "false"):
         image.atom(constant, constant)  # primitives answer with these atoms
+    image.atom(REPL_MARKER, "marker")
     for name in vocabulary():
-        if name not in ("NIL", "true", "false"):
+        if name not in ("NIL", "true", "false", REPL_MARKER):
             # Every symbol the interpreter knows has its atom, so reading it at run time
             # finds the atom (and its context mask) instead of making a new one.
             image.atom(name)

@@ -50,7 +50,9 @@ TYPES = (
     "prim",
     "object",
     "class",
+    "marker",
 )
+REPL_MARKER = "<repl>"  # the "try form" of the REPL's own handler
 SPECIAL_FORMS = (
     "quote",
     "if",
@@ -100,7 +102,7 @@ NS_SPACE = ("ns", "env", "nns")
 # -- with zeros off the mask, so it is a graded (tanh) register of namespace size.
 FRAME_SLOTS = ("ret", "ex", "val", "tmp", "env", "nns", "lex")
 PARENT = "^parent"
-PUNCTUATION = ("(", ")", ".", "<closure>", "<prim>", "<nl>")
+PUNCTUATION = ("(", ")", ".", "<closure>", "<prim>", "<nl>", "<repl>")
 ERRORS = (
     "error:unbound-variable",
     "error:not-a-function",
@@ -825,6 +827,12 @@ def _exceptions(m: Microcode, k: Coder) -> None:
     r.branch("estk", {"e0": "uncaught"}, "handle")
     r.label("handle")
     r.step(*[act(f"estk_{s}") for s in EXCEPTION_SLOTS], act("estk_pop"))
+    r.step(cp("ex", "mem"))
+    r.step(act("mem_type"))
+    r.branch("type", {"marker": "at_repl"}, "try_form")
+    r.label("at_repl")  # the REPL catches it: report, and read the next input
+    r.jump("repl.loop", prt("lex"))
+    r.label("try_form")
     k.walk(r, "dd", cp("ex", "mem"))
     r.step(act("mem_type"), bias("mctx", "car"))
     r.branch("type", {"nil": "no_handler"}, "handler")
@@ -1161,9 +1169,15 @@ def _reader(m: Microcode, k: Coder) -> None:
     r.jump("read_expr.start")
 
     # The machine's own read-eval-print loop.
+    # Each input runs under the REPL's own handler: an uncaught error is reported and the
+    # loop goes on in the global namespace.
     r = m.routine("repl")
     r.label("loop")
+    k.constant(r, REPL_MARKER)
+    r.step(cp("mem", "ex"), act("estk_push"))
+    r.step(*[learn(f"estk_{s}") for s in EXCEPTION_SLOTS])
     k.call(r, "read_expr.start")
     k.call(r, "eval")
     k.call(r, "print_value")
-    r.jump("loop", bias("lex", "<nl>"), prt("lex"))
+    r.step(act("estk_pop"), bias("lex", "<nl>"))
+    r.jump("loop", prt("lex"))

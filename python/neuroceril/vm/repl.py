@@ -1,18 +1,13 @@
-"""`neuroceril repl`: an interactive session on the machine, by replay.
+"""`neuroceril repl`: an interactive session with the machine's own read-eval-print loop.
 
-The machine has no runtime reader yet: a program is laid out in memory before the
-network is built, and a built network cannot take more source. So each input replays
-the session on a fresh machine: the session keeps the list of accepted expressions and,
-for every new input, builds and runs a fresh machine on all of them, then prints only
-the output produced after the previous inputs' output. Each input therefore costs a
-whole run of the session so far (quadratic in the session's length), and definitions
-persist because they are re-evaluated, not because the machine remembers them.
-
-An input that does not read (reported as ``<repl>:line:col: message``, lines counted
-over the whole session), ends in an uncaught machine error, or hits the step limit is
-reported and dropped from the session, so the next input runs as if it was never typed.
-The prompt is ``> ``, and ``. `` while the input so far has an unclosed ``(`` or string.
-Only printed output is shown: the machine does not echo the values of expressions.
+One machine runs for the whole session (`neuroceril.vm.machine.Session`): it reads each
+input expression from its input tokens with the `read` microcode, evaluates it, prints
+its value, and waits for the next input -- so definitions persist because the machine
+remembers them. An uncaught error is caught by the machine's REPL handler, reported, and
+the loop goes on. Python buffers lines until they read as complete expressions (a
+reader error is reported as ``<repl>:line:col: message``, lines counted over the whole
+session) and serves the tokens. The prompt is ``> ``, and ``. `` while the input so far
+has an unclosed ``(`` or string.
 """
 
 from __future__ import annotations
@@ -23,7 +18,8 @@ from typing import Any, TextIO
 
 from ..reader import ReaderError, read_all
 from .build import Sizes
-from .machine import BACKENDS, MachineError, render, run_program
+from .machine import BACKENDS, MachineError, render
+from .machine import Session as MachineSession
 
 __all__ = ["Session", "repl", "interactive", "PROMPT", "CONTINUE", "FILENAME"]
 
@@ -33,7 +29,7 @@ _INCOMPLETE = ("unclosed '('", "unterminated string")
 
 
 class Session:
-    """A REPL session: the accepted expressions and the output they have printed."""
+    """A REPL session: line buffering around one running machine."""
 
     def __init__(
         self,
@@ -43,15 +39,14 @@ class Session:
         sizes: Sizes | None = None,
         max_steps: int = 50_000_000,
     ) -> None:
-        """Take the backend and run options used for every replay."""
+        """Take the backend and run options of the machine."""
         if backend not in BACKENDS:
             raise ValueError(f"unknown backend {backend!r}; expected one of {BACKENDS}")
-        self.backend, self.seed, self.sizes, self.max_steps = backend, seed, sizes, max_steps
-        self.exprs: list[Any] = []
-        self.printed = ""  # rendered output of the accepted expressions
+        self.machine = MachineSession(backend, seed=seed, sizes=sizes, max_steps=max_steps)
         self.pending: list[str] = []  # lines of an input still being typed
         self.first_line = 1  # session line number of the pending input's first line
         self.lines_read = 0
+        self.dead = ""  # why the machine stopped for good, if it did
 
     @property
     def prompt(self) -> str:
@@ -61,8 +56,8 @@ class Session:
     def feed(self, line: str) -> tuple[str, str]:
         """Take one line of input; return (new output, error message), either may be ''.
 
-        Lines are buffered until they read as complete expressions; then the session is
-        replayed with them appended.
+        Lines are buffered until they read as complete expressions; then the machine
+        evaluates them.
         """
         if not self.pending:
             self.first_line = self.lines_read + 1
@@ -79,7 +74,7 @@ class Session:
         self.pending = []
         if not exprs:
             return "", ""  # blank line or comment
-        return self._replay(exprs)
+        return self._evaluate(exprs)
 
     def finish(self) -> str:
         """At end of input, return the error for an unfinished pending input (or '')."""
@@ -98,32 +93,23 @@ class Session:
         line = self.first_line + exc.line - 1
         return f"{FILENAME}:{line}:{exc.column}: {exc.message}"
 
-    def _replay(self, new: list[Any]) -> tuple[str, str]:
-        exprs = self.exprs + new
+    def _evaluate(self, new: list[Any]) -> tuple[str, str]:
+        if self.dead:
+            return "", self.dead
         try:
-            res = run_program(
-                exprs, self.backend, seed=self.seed, sizes=self.sizes, max_steps=self.max_steps
-            )
+            res = self.machine.feed(new)
         except MachineError as exc:
-            return "", f"error: {exc}"
+            self.dead = f"error: {exc}"
+            return "", self.dead
+        shown = [t for t in res.tokens if not t.startswith("error:")]
+        errors = [t for t in res.tokens if t.startswith("error:")]
         if res.mismatch is not None:
-            return self._fresh(res.output), f"check backend mismatch at {res.mismatch}"
-        if res.error is not None:
-            cut = res.tokens.index(res.error)
-            return self._fresh(render(res.tokens[:cut])), res.error
-        if res.reason != "halted":
-            stop = f"stopped after {res.timesteps} timesteps ({res.reason})"
-            return self._fresh(res.output), stop
-        fresh = self._fresh(res.output)
-        self.exprs, self.printed = exprs, res.output
-        return fresh, ""
-
-    def _fresh(self, output: str) -> str:
-        # Replays are deterministic, so the old output is a prefix of the new one; if a
-        # backend ever breaks that, show everything rather than hide a divergence.
-        if output.startswith(self.printed):
-            return output[len(self.printed) :]
-        return output
+            self.dead = f"check backend mismatch at {res.mismatch}"
+            return render(shown), self.dead
+        if res.reason not in ("input_exhausted",):
+            self.dead = f"the machine stopped ({res.reason}) after {res.timesteps} timesteps"
+            return render(shown), self.dead
+        return render(shown), "\n".join(errors)
 
 
 def repl(
@@ -140,7 +126,7 @@ def repl(
     """Take input lines and an output stream; run the session, return 0 at end of input.
 
     Errors go to `err` (default `out`); prompts are written to `out` when `prompts`.
-    Each input replays the session on a fresh machine.
+    One machine serves the whole session.
     """
     err = err or out
     session = Session(backend, seed=seed, sizes=sizes, max_steps=max_steps)
@@ -175,7 +161,7 @@ def interactive(
     except ImportError:
         pass
     session = Session(backend, seed=seed, sizes=sizes, max_steps=max_steps)
-    print("NeuroCERIL machine; each input replays the session on a fresh machine. Ctrl-D exits.")
+    print("NeuroCERIL machine REPL (one machine for the session). Ctrl-D exits.")
     while True:
         try:
             line = input(session.prompt)

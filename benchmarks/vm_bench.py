@@ -1,0 +1,526 @@
+#!/usr/bin/env python3
+"""Benchmark of the neural LISP machine: timesteps per second of each backend.
+
+What it measures (one run, one machine):
+
+* ``programs``: every program of tests/test_vm.py on the emulated, neural and check
+  backends at mem = ns = 1024 (the tests' sizes); build time and run time separately,
+  and whether the output is the expected one;
+* ``long``: a long program on every backend (reversing a 10-element list 4 times, about
+  12,800 timesteps: a reversal program long enough to time, yet whose fresh cells still
+  fit the neural machine's memories at mem = ns = 1024 -- 20 elements twice did not on
+  every version), and a much longer one (a 60-element list reversed 20
+  times, about 340,000 timesteps) on the emulated backend only, since it overflows the
+  memories of the neural machine at these sizes;
+* ``sizes``: the neural backend's cost per timestep on the long program as mem = ns grows
+  (1024 ... 16384), against the network's total units (sum of its region sizes).
+
+Run time alone is ``built.net.run(max_steps)`` on a network from ``build()``; the build is
+timed apart. The check backend steps both networks from Python and has no separate run
+call, so its run time is its whole run minus the two builds, timed once more apart.
+
+Anchors (measured by others on this kind of machine): the authors' Python emulator
+about 21,000 timesteps/s; their numpy neural backend about 330 timesteps/s at 15,000
+units in all. Targets: emulated >= 1,000,000 timesteps/s; neural >= 20x the numpy figure
+at the same size (interpolated log-log to 15,000 units).
+
+The machine may be shared: every measurement records the CPU (in cores) other processes
+used while it ran. Outputs go to ``--out`` (default out/vm_bench): results.json,
+results.md, neural_cost.png. ``--quick`` is a short smoke run.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import platform
+import resource
+import sys
+import time
+from collections.abc import Callable
+from pathlib import Path
+from typing import Any
+
+ROOT = Path(__file__).resolve().parent.parent
+# By default benchmark the repository's sources (as the tests do); --installed benchmarks
+# the installed package instead (useful when the sources are ahead of the built engine).
+if "--installed" not in sys.argv:
+    sys.path.insert(0, str(ROOT / "python"))
+sys.path.insert(0, str(ROOT / "tests"))
+
+import neuroceril  # noqa: E402
+import neuroceril_cpp  # noqa: E402
+from neuroceril.reader import read_all  # noqa: E402
+from neuroceril.vm.build import Sizes, build  # noqa: E402
+from neuroceril.vm.machine import load, render, run_program  # noqa: E402
+from test_vm import PROGRAMS  # noqa: E402
+
+EMULATOR_ANCHOR = 21_000.0  # authors' Python emulator, timesteps/s
+NUMPY_ANCHOR = 330.0  # authors' numpy neural backend, timesteps/s ...
+NUMPY_ANCHOR_UNITS = 15_000  # ... at this many units in all
+EMULATED_TARGET = 1_000_000.0
+NEURAL_FACTOR = 20.0
+SMALL = Sizes(mem=1024, ns=1024)
+MAX_STEPS = 50_000_000
+
+
+def reversal(n: int, times: int) -> str:
+    """Take a list length and a repeat count; return a program that reverses an n-element
+    list `times` times and prints it."""
+    items = " ".join(f"a{i}" for i in range(n))
+    counter = " ".join(["x"] * times)
+    return (
+        "(defun rev (l acc) (if l (rev (cdr l) (cons (car l) acc)) acc))\n"
+        "(defun again (n l) (if n (again (cdr n) (rev l NIL)) l))\n"
+        f"(print (again '({counter}) '({items})))\n"
+    )
+
+
+# --------------------------------------------------------------------------- helpers
+
+
+def cpu_busy_s() -> float:
+    """Return the CPU seconds all processes have used since boot (Linux /proc/stat)."""
+    with open("/proc/stat") as f:
+        fields = [int(x) for x in f.readline().split()[1:]]
+    # user nice system idle iowait irq softirq steal: everything but idle and iowait
+    busy = fields[0] + fields[1] + fields[2] + sum(fields[5:8])
+    return busy / os.sysconf("SC_CLK_TCK")
+
+
+def own_cpu_s() -> float:
+    """Return the CPU seconds this process (all its threads) has used."""
+    ru = resource.getrusage(resource.RUSAGE_SELF)
+    return ru.ru_utime + ru.ru_stime
+
+
+def measured(fn: Callable[[], Any]) -> tuple[Any, float, float]:
+    """Take a function; run it, return (its value, wall seconds, cores used by others)."""
+    b0, c0, t0 = cpu_busy_s(), own_cpu_s(), time.perf_counter()
+    value = fn()
+    wall = time.perf_counter() - t0
+    others = max(0.0, (cpu_busy_s() - b0) - (own_cpu_s() - c0)) / max(wall, 1e-9)
+    # /proc/stat ticks are 10 ms: on very short runs the estimate is meaningless.
+    return value, wall, (others if wall >= 0.2 else float("nan"))
+
+
+def total_units(net: Any) -> int:
+    """Take an engine network; return the sum of its region sizes."""
+    return int(sum(net.region(name).size for name in net.regions))
+
+
+def run_once(source: str, backend: str, sizes: Sizes, seed: int = 0) -> dict[str, Any]:
+    """Take a program, a backend and sizes; build and run it once, return the timings.
+
+    Returns a dict with steps, reason, output, build_s, run_s, units and other_load.
+    """
+    exprs = read_all(source, "<bench>")
+    if backend == "check":
+        # No separate run call: time the builds apart, then the whole check run.
+        def builds() -> Any:
+            for symbolic in (False, True):
+                image, cell = load(exprs)
+                net = build(image, cell, symbolic=symbolic, seed=seed, sizes=sizes).net
+            return net
+
+        net, build_s, _ = measured(builds)
+        res, wall, others = measured(
+            lambda: run_program(exprs, "check", seed=seed, sizes=sizes, max_steps=MAX_STEPS)
+        )
+        ok = res.mismatch is None
+        return {
+            "steps": res.timesteps,
+            "reason": res.reason,
+            "output": res.output,
+            "build_s": build_s,
+            "run_s": max(wall - build_s, 1e-9),
+            "wall_s": wall,
+            "units": total_units(net),
+            "other_load": others,
+            "consistent": ok,
+            "mismatch": None if ok else str(res.mismatch),
+        }
+    image, cell = load(exprs)
+    built, build_s, _ = measured(
+        lambda: build(image, cell, symbolic=backend == "emulated", seed=seed, sizes=sizes)
+    )
+    res, run_s, others = measured(lambda: built.net.run(MAX_STEPS))
+    output = render([sym for _, sym, _ in res["outputs"]])
+    return {
+        "steps": int(res["steps"]),
+        "reason": res["reason"],
+        "output": output,
+        "build_s": build_s,
+        "run_s": run_s,
+        "wall_s": build_s + run_s,
+        "units": total_units(built.net),
+        "other_load": others,
+    }
+
+
+def best_of(source: str, backend: str, sizes: Sizes, repeat: int) -> dict[str, Any]:
+    """Take run_once's arguments and a repeat count; return the run with the least run time."""
+    runs = [run_once(source, backend, sizes) for _ in range(max(1, repeat))]
+    best = min(runs, key=lambda r: r["run_s"])
+    best["repeats"] = len(runs)
+    return best
+
+
+def rate(steps: float, seconds: float) -> float:
+    """Take timesteps and seconds; return timesteps per second (0 if no time)."""
+    return steps / seconds if seconds > 0 else 0.0
+
+
+def interpolate_loglog(xs: list[float], ys: list[float], x: float) -> float | None:
+    """Take points (xs increasing) and an x; return y interpolated on a log-log line
+    through the two neighbouring points (extrapolated from the end segments), or None
+    with fewer than two points."""
+    import math
+
+    if len(xs) < 2:
+        return None
+    i = 0
+    while i < len(xs) - 2 and x > xs[i + 1]:
+        i += 1
+    lx0, lx1 = math.log(xs[i]), math.log(xs[i + 1])
+    ly0, ly1 = math.log(ys[i]), math.log(ys[i + 1])
+    return math.exp(ly0 + (ly1 - ly0) * (math.log(x) - lx0) / (lx1 - lx0))
+
+
+# --------------------------------------------------------------------------- sections
+
+
+def bench_programs(
+    backends: list[str], programs: list[tuple[str, str, str]], repeat: int, bar: Any
+) -> list[dict[str, Any]]:
+    """Take backends, (name, source, expected) programs, repeats and a progress bar; return
+    one row per (backend, program)."""
+    rows = []
+    for backend in backends:
+        for name, source, expected in programs:
+            bar.set_postfix_str(f"{backend} {name}")
+            r = best_of(source, backend, SMALL, repeat if backend == "emulated" else 1)
+            r.update(backend=backend, program=name, correct=r["output"] == expected)
+            rows.append(r)
+            bar.update(1)
+    return rows
+
+
+def summarize_programs(rows: list[dict[str, Any]]) -> list[dict[str, Any]]:
+    """Take the per-program rows; return one total per backend."""
+    out = []
+    for backend in dict.fromkeys(r["backend"] for r in rows):
+        sel = [r for r in rows if r["backend"] == backend]
+        steps = sum(r["steps"] for r in sel)
+        run_s = sum(r["run_s"] for r in sel)
+        wall_s = sum(r["wall_s"] for r in sel)
+        out.append(
+            {
+                "backend": backend,
+                "programs": len(sel),
+                "correct": sum(r["correct"] for r in sel),
+                "steps": steps,
+                "build_s": sum(r["build_s"] for r in sel),
+                "run_s": run_s,
+                "wall_s": wall_s,
+                "steps_per_s_run": rate(steps, run_s),
+                "steps_per_s_wall": rate(steps, wall_s),
+            }
+        )
+    return out
+
+
+# --------------------------------------------------------------------------- report
+
+
+def fmt(x: float, digits: int = 0) -> str:
+    """Take a number; return it with thousands separators (or '-' for None/NaN)."""
+    if x is None or x != x:
+        return "-"
+    return f"{x:,.{digits}f}"
+
+
+def report(R: dict[str, Any]) -> str:
+    """Take the results dict; return the markdown report."""
+    L = ["# Neural LISP machine benchmark", ""]
+    m = R["machine"]
+    L.append(
+        f"- {m['when']}, {m['platform']}, {m['cpus']} CPUs, OMP_NUM_THREADS="
+        f"{m['OMP_NUM_THREADS']!r}, load average at start {m['loadavg_start']}"
+    )
+    L.append(f"- neuroceril from `{m['neuroceril']}`, engine `{m['neuroceril_cpp']}`")
+    L.append(f"- command: `{m['command']}`")
+    loads = [
+        r["other_load"]
+        for sec in ("programs", "long", "sizes")
+        for r in R[sec]
+        if r.get("other_load") == r.get("other_load") and r.get("other_load") is not None
+    ]
+    if loads:
+        L.append(
+            f"- CPU used by other processes during the timed runs: max {max(loads):.2f} "
+            f"cores, mean {sum(loads) / len(loads):.2f} (runs >= 0.2 s only)"
+        )
+    L += [
+        "",
+        "## Test programs (mem = ns = 1024), all programs of tests/test_vm.py",
+        "",
+        "| backend | correct | timesteps | build s | run s | timesteps/s (run) "
+        "| timesteps/s (incl. build) |",
+        "|---|---|---|---|---|---|---|",
+    ]
+    for s in R["programs_summary"]:
+        L.append(
+            f"| {s['backend']} | {s['correct']}/{s['programs']} | {fmt(s['steps'])} | "
+            f"{s['build_s']:.3f} | {s['run_s']:.3f} | {fmt(s['steps_per_s_run'])} | "
+            f"{fmt(s['steps_per_s_wall'])} |"
+        )
+    L += [
+        "",
+        "## Long programs",
+        "",
+        "| program | backend | mem=ns | units | correct | timesteps | build s | run s "
+        "| timesteps/s (run) | timesteps/s (incl. build) | other load |",
+        "|---|---|---|---|---|---|---|---|---|---|---|",
+    ]
+    for r in R["long"]:
+        L.append(
+            f"| {r['program']} | {r['backend']} | {r['mem']} | {fmt(r['units'])} | "
+            f"{'yes' if r['correct'] else 'NO'} | {fmt(r['steps'])} | {r['build_s']:.3f} | "
+            f"{r['run_s']:.3f} | {fmt(rate(r['steps'], r['run_s']))} | "
+            f"{fmt(rate(r['steps'], r['wall_s']))} | {fmt(r['other_load'], 2)} |"
+        )
+    L += [
+        "",
+        f"## Neural backend against size ({R['sizes_program']})",
+        "",
+        "| mem=ns | total units | correct | timesteps | build s | run s | ms/timestep "
+        "| timesteps/s (run) | timesteps/s (incl. build) | other load |",
+        "|---|---|---|---|---|---|---|---|---|---|",
+    ]
+    for r in R["sizes"]:
+        L.append(
+            f"| {r['mem']} | {fmt(r['units'])} | {'yes' if r['correct'] else 'NO'} | "
+            f"{fmt(r['steps'])} | {r['build_s']:.3f} | {r['run_s']:.3f} | "
+            f"{1e3 * r['run_s'] / max(r['steps'], 1):.4f} | "
+            f"{fmt(rate(r['steps'], r['run_s']))} | {fmt(rate(r['steps'], r['wall_s']))} "
+            f"| {fmt(r['other_load'], 2)} |"
+        )
+    L += [
+        "",
+        "## Against the anchors and targets",
+        "",
+        "| what | anchor | target | measured | met |",
+        "|---|---|---|---|---|",
+    ]
+    for t in R["targets"]:
+        L.append(
+            f"| {t['what']} | {t['anchor']} | {t['target']} | {t['measured']} | "
+            f"{'yes' if t['met'] else 'no'} |"
+        )
+    L += ["", "Per-program rows are in results.json.", ""]
+    return "\n".join(L)
+
+
+def plot(R: dict[str, Any], path: Path) -> None:
+    """Take the results and a PNG path; plot neural seconds per timestep against units."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    rows = [r for r in R["sizes"] if r["steps"] > 0]
+    if not rows:
+        return
+    units = [r["units"] for r in rows]
+    spt = [r["run_s"] / r["steps"] for r in rows]
+    fig, ax = plt.subplots(figsize=(6.4, 4.4))
+    ax.loglog(units, spt, "o-", label="neuroceril_cpp neural backend (run only)")
+    for r, u, s in zip(rows, units, spt):
+        ax.annotate(
+            f"mem={r['mem']}", (u, s), textcoords="offset points", xytext=(4, -10), fontsize=7
+        )
+    ax.loglog(
+        [NUMPY_ANCHOR_UNITS],
+        [1 / NUMPY_ANCHOR],
+        "s",
+        color="tab:red",
+        label=f"authors' numpy backend ({NUMPY_ANCHOR:.0f} timesteps/s)",
+    )
+    ax.loglog(
+        [NUMPY_ANCHOR_UNITS],
+        [1 / (NEURAL_FACTOR * NUMPY_ANCHOR)],
+        "v",
+        color="tab:green",
+        label=f"target ({NEURAL_FACTOR:.0f}x numpy)",
+    )
+    ax.set_xlabel("total units (sum of region sizes)")
+    ax.set_ylabel("seconds per timestep")
+    ax.set_title(f"Neural backend cost per timestep ({R['sizes_program']})")
+    ax.grid(True, which="both", alpha=0.3)
+    ax.legend(fontsize=8)
+    fig.tight_layout()
+    fig.savefig(path, dpi=120)
+    plt.close(fig)
+
+
+def targets(R: dict[str, Any]) -> list[dict[str, Any]]:
+    """Take the results; return the comparisons against the anchors and targets."""
+    out = []
+    emu = [r for r in R["long"] if r["backend"] == "emulated"]
+    if emu:
+        best = max(emu, key=lambda r: r["steps"])
+        v = rate(best["steps"], best["run_s"])
+        out.append(
+            {
+                "what": f"emulated timesteps/s ({best['program']}, run only)",
+                "anchor": f"{EMULATOR_ANCHOR:,.0f}",
+                "target": f">= {EMULATED_TARGET:,.0f}",
+                "measured": f"{v:,.0f} ({v / EMULATOR_ANCHOR:.0f}x anchor)",
+                "met": v >= EMULATED_TARGET,
+            }
+        )
+    # Only sizes at which the program printed the right output count as measurements.
+    rows = [r for r in R["sizes"] if r["steps"] > 0 and r["correct"]]
+    if rows:
+        xs = [float(r["units"]) for r in rows]
+        ys = [rate(r["steps"], r["run_s"]) for r in rows]
+        at = interpolate_loglog(xs, ys, NUMPY_ANCHOR_UNITS)
+        if at is not None:
+            goal = NEURAL_FACTOR * NUMPY_ANCHOR
+            out.append(
+                {
+                    "what": f"neural timesteps/s at {NUMPY_ANCHOR_UNITS:,} units "
+                    "(log-log interpolation of the size sweep, run only)",
+                    "anchor": f"{NUMPY_ANCHOR:,.0f}",
+                    "target": f">= {goal:,.0f}",
+                    "measured": f"{at:,.0f} ({at / NUMPY_ANCHOR:.0f}x numpy)",
+                    "met": at >= goal,
+                }
+            )
+    return out
+
+
+# --------------------------------------------------------------------------- main
+
+
+def main(argv: list[str] | None = None) -> int:
+    """Parse argv, run the benchmark, write the reports; return an exit status."""
+    from tqdm import tqdm
+
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--out", default="out/vm_bench", help="output directory")
+    ap.add_argument("--quick", action="store_true", help="short smoke run")
+    ap.add_argument(
+        "--sizes",
+        type=int,
+        nargs="*",
+        default=None,
+        help="mem = ns sizes of the neural sweep (default 1024 ... 16384)",
+    )
+    ap.add_argument(
+        "--repeat",
+        type=int,
+        default=3,
+        help="runs per emulated test program, best kept (default 3)",
+    )
+    ap.add_argument(
+        "--installed",
+        action="store_true",
+        help="benchmark the installed neuroceril package, not the sources",
+    )
+    ap.add_argument(
+        "--skip",
+        nargs="*",
+        default=[],
+        choices=["programs", "long", "sizes"],
+        help="sections to leave out",
+    )
+    args = ap.parse_args(argv)
+
+    if args.quick:
+        programs = PROGRAMS[:4]
+        long_all, long_emu = reversal(10, 1), reversal(60, 2)
+        long_names = ("rev10x1", "rev60x2")
+        sizes = args.sizes or [1024, 2048]
+    else:
+        programs = PROGRAMS
+        long_all, long_emu = reversal(10, 4), reversal(60, 20)
+        long_names = ("rev10x4", "rev60x20")
+        sizes = args.sizes or [1024, 2048, 4096, 8192, 16384]
+    backends = ["emulated", "neural", "check"]
+    out_dir = Path(args.out)
+    out_dir.mkdir(parents=True, exist_ok=True)
+
+    st = os.stat(neuroceril_cpp.__file__)
+    R: dict[str, Any] = {
+        "machine": {
+            "when": time.strftime("%Y-%m-%d %H:%M:%S"),
+            "platform": platform.platform(),
+            "cpus": os.cpu_count(),
+            "OMP_NUM_THREADS": os.environ.get("OMP_NUM_THREADS"),
+            "loadavg_start": [round(x, 2) for x in os.getloadavg()],
+            "neuroceril": str(Path(neuroceril.__file__).parent),
+            "neuroceril_cpp": f"{neuroceril_cpp.__file__} (built "
+            f"{time.strftime('%Y-%m-%d %H:%M', time.localtime(st.st_mtime))})",
+            "command": " ".join([Path(sys.argv[0]).name, *(argv or sys.argv[1:])]),
+        },
+        "anchors": {
+            "emulator_timesteps_per_s": EMULATOR_ANCHOR,
+            "numpy_timesteps_per_s": NUMPY_ANCHOR,
+            "numpy_units": NUMPY_ANCHOR_UNITS,
+        },
+        "programs": [],
+        "programs_summary": [],
+        "long": [],
+        "sizes": [],
+        "sizes_program": long_names[0],
+    }
+    emulated_expect: dict[str, str] = {}
+
+    t_start = time.perf_counter()
+    if "programs" not in args.skip:
+        with tqdm(
+            total=len(backends) * len(programs), desc="test programs", dynamic_ncols=True
+        ) as bar:
+            R["programs"] = bench_programs(backends, programs, args.repeat, bar)
+        R["programs_summary"] = summarize_programs(R["programs"])
+
+    if "long" not in args.skip:
+        plan = [(long_names[0], long_all, b) for b in backends]
+        plan.append((long_names[1], long_emu, "emulated"))
+        for name, source, backend in tqdm(plan, desc="long programs", dynamic_ncols=True):
+            r = run_once(source, backend, SMALL)
+            # The emulator is the reference; the other backends must print what it prints.
+            emulated_expect.setdefault(name, r["output"] if backend == "emulated" else "")
+            r.update(
+                program=name,
+                backend=backend,
+                mem=SMALL.mem,
+                correct=r["output"] == emulated_expect[name] and r["reason"] == "halted",
+            )
+            R["long"].append(r)
+
+    if "sizes" not in args.skip:
+        expect = (
+            emulated_expect.get(long_names[0]) or run_once(long_all, "emulated", SMALL)["output"]
+        )
+        for n in tqdm(sizes, desc="neural sizes", dynamic_ncols=True):
+            r = run_once(long_all, "neural", Sizes(mem=n, ns=n))
+            r.update(mem=n, correct=r["output"] == expect and r["reason"] == "halted")
+            R["sizes"].append(r)
+
+    R["targets"] = targets(R)
+    R["total_seconds"] = time.perf_counter() - t_start
+    (out_dir / "results.json").write_text(json.dumps(R, indent=1) + "\n")
+    md = report(R)
+    (out_dir / "results.md").write_text(md)
+    plot(R, out_dir / "neural_cost.png")
+    print(md)
+    print(f"wrote {out_dir}/results.json, results.md, neural_cost.png ({R['total_seconds']:.0f} s)")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
