@@ -54,7 +54,7 @@ import neuroceril_cpp  # noqa: E402
 from neuroceril.reader import read_all  # noqa: E402
 from neuroceril.vm.build import Sizes, build  # noqa: E402
 from neuroceril.vm.machine import load, render, run_program  # noqa: E402
-from test_vm import PROGRAMS  # noqa: E402
+from test_vm import INPUTS, PROGRAMS  # noqa: E402
 
 EMULATOR_ANCHOR = 21_000.0  # authors' Python emulator, timesteps/s
 NUMPY_ANCHOR = 330.0  # authors' numpy neural backend, timesteps/s ...
@@ -440,12 +440,12 @@ def main(argv: list[str] | None = None) -> int:
     args = ap.parse_args(argv)
 
     if args.quick:
-        programs = PROGRAMS[:4]
+        programs = [p for p in PROGRAMS if p[0] not in INPUTS][:4]
         long_all, long_emu = reversal(10, 1), reversal(60, 2)
         long_names = ("rev10x1", "rev60x2")
         sizes = args.sizes or [1024, 2048]
     else:
-        programs = PROGRAMS
+        programs = [p for p in PROGRAMS if p[0] not in INPUTS]  # (read) programs need input
         long_all, long_emu = reversal(10, 4), reversal(60, 20)
         long_names = ("rev10x4", "rev60x20")
         sizes = args.sizes or [1024, 2048, 4096, 8192, 16384]

@@ -41,11 +41,12 @@ def test_check_neural_matches_emulator(name, source, expected):
     assert res.metrics == emu.metrics
 
 
-def test_neural_backend_alone_prints_the_same():
-    src, out = BY_NAME["append"]
-    res = run_source(src, backend="neural", sizes=SMALL)
-    assert res.output == out
-    assert res.timesteps == run_source(src, backend="emulated").timesteps
+@pytest.mark.parametrize("name, source, expected", PROGRAMS, ids=[p[0] for p in PROGRAMS])
+def test_neural_backend_alone_prints_the_same(name, source, expected):
+    res = run_source(source, backend="neural", sizes=SMALL, inputs=INPUTS.get(name))
+    assert res.output == expected
+    emulated = run_source(source, backend="emulated", sizes=SMALL, inputs=INPUTS.get(name))
+    assert res.timesteps == emulated.timesteps
 
 
 @pytest.mark.parametrize(
@@ -54,6 +55,7 @@ def test_neural_backend_alone_prints_the_same():
         ("(print y)", "error:unbound-variable"),
         ("(raise)", "error:raise"),
         ("('a 'b)", "error:not-a-function"),
+        ("(defun loop () (quote x))", "error:reserved-name"),
     ],
 )
 def test_uncaught_errors_halt_with_a_clear_error(source, error):

@@ -112,6 +112,7 @@ ERRORS = (
     "error:unknown-attribute",
     "error:no-super",
     "error:unexpected-close",
+    "error:reserved-name",
 )
 EXCEPTION_SLOTS = ("stk", "env", "ex")
 
@@ -442,6 +443,11 @@ def _special_forms(m: Microcode, k: Coder) -> None:
     k.call(r, "make_closure.start", ("val",))
     k.walk(r, "a", cp("val", "mem"), cp("mem", "tmp"))
     r.step(act("mem_lex"), conv("lex_auto"), cp("tmp", "mem"))
+    # A function named like a special form could never be called: refuse it.
+    r.branch("lex", {f: "reserved" for f in SPECIAL_FORMS}, "named")
+    r.label("reserved")
+    k.error(r, "error:reserved-name")
+    r.label("named")
     k.define(r)
     k.give_back(r)
 
