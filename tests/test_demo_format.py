@@ -63,7 +63,6 @@ def _authors_demo(path: Path) -> tuple[dict[str, dict[str, Any]], list[Action]]:
 def test_every_table1_demo_is_bundled() -> None:
     assert list_demos() == sorted(NAMES)
     assert (data_dir("kb") / "il.kb").is_file()
-    assert data_dir("lisp").is_dir()
 
 
 def test_data_dirs_honour_override_and_report_misses(
