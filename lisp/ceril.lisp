@@ -1,7 +1,9 @@
 ; Hypothetico-deductive causal inference (Davis et al., Algorithm 1), in the machine's
-; LISP. Expects KB (schemas), OBJECTS (the initial environment as (object property
-; value) records) and ACTIONS (each ((type arg ...) (change ...))) to be defined; prints
-; the most parsimonious explanation as nested (type (args) child ...) lists.
+; LISP. Expects (schemas-for type) -- the knowledge base: the schemas whose first effect
+; has that type -- OBJECTS (the initial environment as (object property value) records)
+; and ACTIONS (each ((type arg ...) (change ...))) to be defined; prints the most
+; parsimonious explanation as nested (type (args) child ...) lists. A constraint is an
+; expression evaluated where `bs` holds the bindings.
 ;
 ; Data:  intention  (type args start end children)     start/end: Timepoint objects
 ;        schema     (type params effects)               effect: (type params constraint)
@@ -10,24 +12,26 @@
 
 (defun append (a b) (if a (cons (car a) (append (cdr a) b)) b))
 (defun reverse-onto (l acc) (if l (reverse-onto (cdr l) (cons (car l) acc)) acc))
+(var *found* NIL)
 (defun assoc (key alist)
-  (cond ((not alist) NIL)
-        ((eq (car (car alist)) key) (car alist))
-        (true (assoc key (cdr alist)))))
+  (try (progn (dolist (pair alist) (if (eq (car pair) key) (progn (setq *found* pair) (raise)) NIL))
+              NIL)
+       *found*))
 (defun val (name bs) (cadr (assoc name bs)))
 
-(defun i-start (i) (car (cdr (cdr i))))
-(defun i-end (i) (car (cdr (cdr (cdr i)))))
-(defun i-children (i) (car (cdr (cdr (cdr (cdr i))))))
 
 ; The environment at a timepoint is a list of change records in front of the previous
 ; timepoint's (shared, never copied); a property's value is its latest record.
 (var *env* NIL)
-(defun lookup-prop (obj p env)
-  (cond ((not env) (raise))
-        ((and (eq (car (car env)) obj) (eq (cadr (car env)) p)) (car (cdr (cdr (car env)))))
-        (true (lookup-prop obj p (cdr env)))))
-(defun prop (obj p) (lookup-prop obj p *env*))
+(defun prop (obj p)
+  (if (try (progn (dolist (r *env*)
+                    (if (eq (car r) obj)
+                        (if (eq (cadr r) p) (progn (setq *found* (caddr r)) (raise)) NIL)
+                        NIL))
+                  true)
+           false)
+      (raise)  ; no record: the property is missing
+      *found*))
 
 (defclass Timepoint NIL
   (init (env)
@@ -49,14 +53,9 @@
 
 (defun values-of (names bs) (if names (cons (val (car names) bs) (values-of (cdr names) bs)) NIL))
 
-(defun schemas-for (type kb)
-  (cond ((not kb) NIL)
-        ((eq (car (car (car (cdr (cdr (car kb)))))) type) (cons (car kb) (schemas-for type (cdr kb))))
-        (true (schemas-for type (cdr kb)))))
-
 (defun process (a)
-  (let ((start (i-start a))
-        (end (i-end a))
+  (let ((start (caddr a))
+        (end (cadddr a))
         (len (cons 'i (get_attr start 'len))))
     ; Parsimony: keep the intention with the shortest path back to the start (on a tie
     ; the later, more abstract one).
@@ -64,27 +63,27 @@
         (progn (set_attr end 'best a) (set_attr end 'len len))
         NIL)
     ; Evocation: schemas whose first effect this observation could be.
-    (dolist (s (schemas-for (car a) KB))
-      (verify (list s (car (cdr (cdr s))) NIL start NIL) a))
+    (dolist (s (schemas-for (car a)))
+      (verify (list s (caddr s) NIL start NIL) a))
     ; Prediction: hypotheses at the start that predicted this type.
     (dolist (h (get_attr start 'hyps))
       (if (eq (car (car (cadr h))) (car a)) (verify h a) NIL))))
 
 (defun verify (h a)
   (let ((effect (car (cadr h)))
-        (bs (unify (cadr effect) (cadr a) (car (cdr (cdr h))))))
+        (bs (unify (cadr effect) (cadr a) (caddr h))))
     (if (eq bs 'fail)
         NIL
-        (let ((hstart (car (cdr (cdr (cdr h)))))
-              (check (car (cdr (cdr effect)))))
+        (let ((hstart (cadddr h))
+              (check (caddr effect)))
           (setq *env* (get_attr hstart 'env))
-          (if (or (not check) (check bs))
+          (if (or (not check) (eval check))
               (let ((rest (cdr (cadr h)))
-                    (kids (cons a (car (cdr (cdr (cdr (cdr h))))))))
+                    (kids (cons a (car (cdr (cdddr h))))))
                 (if rest
-                    (set_attr (i-end a) 'hyps
-                              (cons (list (car h) rest bs hstart kids) (get_attr (i-end a) 'hyps)))
-                    (process (list (car (car h)) (values-of (cadr (car h)) bs) hstart (i-end a)
+                    (set_attr (cadddr a) 'hyps
+                              (cons (list (car h) rest bs hstart kids) (get_attr (cadddr a) 'hyps)))
+                    (process (list (car (car h)) (values-of (cadr (car h)) bs) hstart (cadddr a)
                                    (reverse-onto kids NIL)))))
               NIL)))))
 
@@ -97,9 +96,10 @@
 
 (defun trace (tp)
   (let ((a (get_attr tp 'best)))
-    (if a (append (trace (i-start a)) (list a)) NIL)))
+    (if a (append (trace (caddr a)) (list a)) NIL)))
 
-(defun tree (i) (cons (car i) (cons (cadr i) (trees (i-children i)))))
+(defun tree (i) (cons (car i) (cons (cadr i) (trees (car (cdr (cdddr i)))))))
 (defun trees (l) (if l (cons (tree (car l)) (trees (cdr l))) NIL))
 
+(print '<begin>)  ; what follows is the inference itself: the run's metrics start here
 (print (trees (trace (observe ACTIONS (new Timepoint OBJECTS)))))

@@ -21,7 +21,7 @@ PROGRAMS = [
 INPUTS = {p.stem: read_all(p.read_text(), str(p)) for p in SUITE.glob("*.in")}
 BY_NAME = {name: (source, out) for name, source, out in PROGRAMS}
 
-SMALL = Sizes(mem=1024, ns=1024)
+SMALL = Sizes(mem=1024, ns=2048)  # namespaces need the room: every call makes one
 
 
 @pytest.mark.parametrize("name, source, expected", PROGRAMS, ids=[p[0] for p in PROGRAMS])

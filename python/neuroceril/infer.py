@@ -27,8 +27,8 @@ def _atom(v: Any) -> str:
 
 
 def _constraint(expr: Any, names: set[str]) -> str:
-    """A constraint as a one-argument function of the bindings: each schema variable
-    becomes (val 'name bs); quoted data stays as it is."""
+    """A constraint as an expression of the bindings `bs`: each schema variable becomes
+    (val 'name bs); quoted data stays as it is."""
 
     def walk(x: Any) -> str:
         if isinstance(x, Symbol) and x.name in names:
@@ -39,22 +39,27 @@ def _constraint(expr: Any, names: set[str]) -> str:
             return "(" + " ".join(walk(y) for y in x) + ")"
         return to_source(x)
 
-    return f"(lambda (bs) {walk(expr)})"
+    return walk(expr)
 
 
 def kb_source(kb: KB) -> str:
-    """The knowledge base as a LISP definition of KB."""
-    out = ["(var KB (list"]
+    """The knowledge base compiled into the program: `schemas-for` returns the (quoted,
+    so built with the program, not at run time) schemas whose first effect has a type."""
+    by_first: dict[str, list[str]] = {}
     for s in kb.schemas:
         names = set(s.params) | {p for e in s.effects for p in e.params}
         effects = " ".join(
-            f"(list '{e.type} '({' '.join(e.params)}) "
+            f"({e.type} ({' '.join(e.params)}) "
             f"{_constraint(e.constraint, names) if e.constraint is not None else 'NIL'})"
             for e in s.effects
         )
-        out.append(f"  (list '{s.type} '({' '.join(s.params)}) (list {effects}))")
-    out.append("))")
-    return "\n".join(out)
+        by_first.setdefault(s.effects[0].type, []).append(
+            f"({s.type} ({' '.join(s.params)}) ({effects}))"
+        )
+    clauses = "\n        ".join(
+        f"((eq type '{t}) '({' '.join(schemas)}))" for t, schemas in by_first.items()
+    )
+    return f"(defun schemas-for (type)\n  (cond {clauses}\n        (true NIL)))"
 
 
 def demo_source(demo: Demo) -> str:

@@ -78,6 +78,10 @@ PRIMITIVES = (
     "car",
     "cdr",
     "cadr",
+    "cddr",
+    "caddr",
+    "cdddr",
+    "cadddr",
     "cons",
     "list",
     "eq",
@@ -102,7 +106,9 @@ NS_SPACE = ("ns", "env", "nns")
 # -- with zeros off the mask, so it is a graded (tanh) register of namespace size.
 FRAME_SLOTS = ("ret", "ex", "val", "tmp", "env", "nns", "lex")
 PARENT = "^parent"
-PUNCTUATION = ("(", ")", ".", "<closure>", "<prim>", "<nl>", "<repl>")
+PUNCTUATION = ("(", ")", ".", "<closure>", "<prim>", "<nl>", "<repl>", "<begin>")
+# A program prints <begin> to start the measured part of its run (after its setup).
+BEGIN = "<begin>"
 ERRORS = (
     "error:unbound-variable",
     "error:not-a-function",
@@ -667,7 +673,16 @@ def _truth(k: Coder, r: Routine, true_label: str, false_label: str) -> None:
 
 def _primitives(m: Microcode, k: Coder) -> None:
     # Each starts with ex = the whole form.
-    for name, path in (("car", "a"), ("cdr", "d"), ("cadr", "da")):
+    # c[ad]+r: the path read right to left, as in Common LISP.
+    for name, path in (
+        ("car", "a"),
+        ("cdr", "d"),
+        ("cadr", "da"),
+        ("cddr", "dd"),
+        ("caddr", "dda"),
+        ("cdddr", "ddd"),
+        ("cadddr", "ddda"),
+    ):
         r = m.routine(f"prim_{name}")
         r.label("start")
         _eval_args(k, r, 1)

@@ -16,6 +16,7 @@ import numpy as np
 from ..reader import read_all
 from .build import Built, Sizes, build
 from .image import NIL, Image, symbol_text
+from .interpreter import BEGIN
 
 __all__ = [
     "RunResult",
@@ -72,6 +73,8 @@ def render(tokens: list[str]) -> str:
     out: list[str] = []
     prev = ""
     for tok in tokens:
+        if tok == BEGIN:
+            continue
         if tok == "<nl>":
             out.append("\n")
         else:
@@ -89,10 +92,13 @@ def load(exprs: list[Any]) -> tuple[Image, str]:
     return image, image.add_list([image.add(e) for e in exprs])
 
 
-def _metrics(built: Built) -> tuple[dict[str, int], list[tuple[int, int]]]:
+def _metrics(built: Built, since: int = 0) -> tuple[dict[str, int], list[tuple[int, int]]]:
+    """Memory metrics and attractor lifespans from the events at or after `since`."""
     net = built.net
     ev = net.events()
     names = net.connections
+    keep = np.asarray(ev["t"]) >= since
+    ev = {k: np.asarray(v)[keep] for k, v in ev.items()}
     conn = np.asarray(ev["connection"])
     kind = np.asarray(ev["kind"])
     detail = np.asarray(ev["detail"])
@@ -128,11 +134,20 @@ def _metrics(built: Built) -> tuple[dict[str, int], list[tuple[int, int]]]:
 
 
 def _finish(
-    built: Built, tokens: list[str], reason: str, steps: int, mismatch: Mismatch | None = None
+    built: Built,
+    timed: list[tuple[int, str]],
+    reason: str,
+    steps: int,
+    mismatch: Mismatch | None = None,
 ) -> RunResult:
+    """Collect a run's result from the printed (timestep, symbol) pairs. If the program
+    printed <begin>, metrics count from that timestep on."""
+    tokens = [s for _, s in timed]
     error = next((t for t in tokens if t.startswith("error:")), None)
-    metrics, lifespans = _metrics(built)
-    metrics["timesteps"] = steps
+    since = next((t for t, s in timed if s == BEGIN), 0)
+    metrics, lifespans = _metrics(built, since)
+    metrics["timesteps"] = steps - since
+    metrics["setup_timesteps"] = since
     net = built.net
     gates = {g: n for g, n in net.stats()["gates"].items() if n}
     sizes = {r: net.region(r).size for r in net.regions}
@@ -194,7 +209,7 @@ def run_program(
         raise MachineError(
             f"{backend} backend stopped at timestep {built.net.time}: {err}"
         ) from err
-    printed = [sym for _, sym, _ in res["outputs"]]
+    printed = [(t, sym) for t, sym, _ in res["outputs"]]
     return _finish(built, printed, res["reason"], res["steps"])
 
 
@@ -242,7 +257,7 @@ class Session:
         _offer(self.built, tokens)
         out = self.built.net.run(self.max_steps, tokens)
         self.timesteps += out["steps"]
-        printed = [sym for _, sym, _ in out["outputs"]]
+        printed = [(t, sym) for t, sym, _ in out["outputs"]]
         return _finish(self.built, printed, out["reason"], self.timesteps)
 
 
@@ -274,7 +289,7 @@ class Lockstep:
 
     def run(self, max_steps: int) -> RunResult:
         nn, en = self.neural.net, self.emul.net
-        printed: list[str] = []
+        printed: list[tuple[int, str]] = []
         reason = "max_steps"
         budget = max_steps
         while budget > 0 and self.mismatch is None:
@@ -294,10 +309,11 @@ class Lockstep:
             budget -= 1
             self._name_fresh_memories(gates_e)
             self._compare()
-            out_e = [sym for _, sym, _ in en.take_printed()]
-            out_n = [sym for _, sym, _ in nn.take_printed()]
+            out_e = [(t, sym) for t, sym, _ in en.take_printed()]
+            out_n = [(t, sym) for t, sym, _ in nn.take_printed()]
             if self.mismatch is None and out_e != out_n:
-                self.mismatch = Mismatch(self.steps, "output", " ".join(out_n), " ".join(out_e), 0)
+                shown = [" ".join(s for _, s in o) for o in (out_n, out_e)]
+                self.mismatch = Mismatch(self.steps, "output", shown[0], shown[1], 0)
             printed.extend(out_e)
             if halted_e or halted_n:
                 reason = "halted"
