@@ -1,14 +1,15 @@
 """The `neuroceril` command line.
 
 Subcommands: `engine-demo` (a short demonstration of the attractor engine), `run` (run a
-LISP file on the neural machine) and `repl` (an interactive session on it). Later stages
-add `explain` and `battery`.
+LISP file on the neural machine), `repl` (an interactive session on it), `explain` (infer
+the explanation of a demonstration) and `battery` (the paper's Table 1 and Figures 6-8).
 """
 
 from __future__ import annotations
 
 import argparse
 import sys
+from pathlib import Path
 
 BACKENDS = ("neural", "emulated", "check")
 
@@ -77,7 +78,158 @@ def _parser() -> argparse.ArgumentParser:
         "persist and an uncaught error is reported without ending the session. Ctrl-D exits.",
     )
     _machine_options(repl)
+
+    exp = sub.add_parser(
+        "explain",
+        help="infer the most parsimonious explanation of a demonstration",
+        description="Explain a demonstration with a knowledge base on the machine and print "
+        "the explanation. Exit status: 0 ok, 1 the run failed (machine error, step limit), "
+        "2 unreadable or malformed demo/KB file (file:line:col: field: message), "
+        "3 check-backend mismatch.",
+    )
+    exp.add_argument("demo", help="a demo name in demos/ (e.g. il) or a path to a .demo file")
+    exp.add_argument(
+        "--kb", default="il", help="a KB name in kb/ or a path to a .kb file (default il)"
+    )
+    _backend_options(exp)
+    exp.add_argument(
+        "--format",
+        choices=("text", "json"),
+        default="text",
+        help="indented explanation text, or JSON with top_level, tree and stats (default text)",
+    )
+    exp.add_argument(
+        "--picture", metavar="PATH", default=None, help="also draw the explanation as a PNG"
+    )
+
+    bat = sub.add_parser(
+        "battery",
+        help="run the Table 1 battery and draw Figures 6-8",
+        description="Explain the 11 Table 1 demonstrations; write table1.csv, table1.md, "
+        "figure7.png, figure8_<demo>.png and figure6_<demo>.png into the output directory "
+        "and print the markdown table. Exit status 1 if any run failed.",
+    )
+    _backend_options(bat)
+    bat.add_argument(
+        "--out", default="out/battery", metavar="DIR", help="output directory (default out/battery)"
+    )
+    bat.add_argument(
+        "--figure8-demo",
+        default="replace_red_with_spare_1",
+        metavar="NAME",
+        help="demo for the lifespan/memory-load and explanation figures (default "
+        "replace_red_with_spare_1)",
+    )
+    bat.add_argument("--no-progress", action="store_true", help="hide the progress bar")
     return parser
+
+
+def _backend_options(p: argparse.ArgumentParser) -> None:
+    """Add --backend and --seed to parser p (the options of `explain` and `battery`)."""
+    p.add_argument(
+        "--backend",
+        choices=BACKENDS,
+        default="emulated",
+        help="neural network, its symbolic emulator, or both compared step by "
+        "step (default emulated)",
+    )
+    p.add_argument("--seed", type=int, default=0, help="random seed (default 0)")
+
+
+def _data_file(arg: str, kind: str, suffix: str) -> Path:
+    """Take a command-line name or path, its data kind (demos/kb) and file suffix; return
+    the file: an existing path or one ending in suffix as given, else the bundled one."""
+    p = Path(arg)
+    if p.suffix == suffix or p.exists() or "/" in arg:
+        return p
+    from .data import data_dir
+
+    return data_dir(kind) / f"{arg}{suffix}"
+
+
+def _explain(args: argparse.Namespace) -> int:
+    """Run `neuroceril explain` with parsed args; return the exit status."""
+    import json
+
+    from .demo import load_demo
+    from .errors import FormatError
+    from .kb import load_kb
+
+    loaded = []
+    for arg, kind, suffix, loader in (
+        (args.demo, "demos", ".demo", load_demo),
+        (args.kb, "kb", ".kb", load_kb),
+    ):
+        path = _data_file(arg, kind, suffix)
+        try:
+            loaded.append(loader(path))
+        except FormatError as exc:
+            print(exc, file=sys.stderr)  # already "file:line:col: field: message"
+            return 2
+        except FileNotFoundError:
+            hint = ""
+            if path.parent.is_dir() and str(path) != arg:  # a name, not a path: list names
+                names = sorted(f.stem for f in path.parent.glob(f"*{suffix}"))
+                hint = f" (bundled: {', '.join(names)})"
+            print(f"neuroceril explain: {path}: no such file{hint}", file=sys.stderr)
+            return 2
+        except (OSError, UnicodeDecodeError) as exc:
+            print(f"neuroceril explain: cannot read {path}: {exc}", file=sys.stderr)
+            return 2
+    demo, kb = loaded
+
+    from .explainer import explanation_json, explanation_picture, explanation_text
+    from .infer import explain
+    from .vm.machine import MachineError
+
+    try:
+        inf = explain(demo, kb, backend=args.backend, seed=args.seed)
+    except MachineError as exc:
+        print(f"neuroceril explain: {exc}", file=sys.stderr)
+        return 1
+    run = inf.run
+    if args.format == "json":
+        sys.stdout.write(json.dumps(explanation_json(inf), indent=2) + "\n")
+    else:
+        sys.stdout.write(explanation_text(inf))
+    if args.picture:
+        explanation_picture(inf, args.picture, title=demo.title)
+    if run.mismatch is not None:
+        print(f"neuroceril explain: check backend mismatch at {run.mismatch}", file=sys.stderr)
+        return 3
+    if run.error or run.reason != "halted":
+        print(f"neuroceril explain: run stopped: {run.error or run.reason}", file=sys.stderr)
+        return 1
+    return 0
+
+
+def _battery(args: argparse.Namespace) -> int:
+    """Run `neuroceril battery` with parsed args; return the exit status."""
+    from .battery import markdown_table, run_battery
+    from .paper import TABLE1
+
+    if args.figure8_demo not in {r.demo for r in TABLE1}:
+        names = ", ".join(r.demo for r in TABLE1)
+        print(
+            f"neuroceril battery: unknown demo {args.figure8_demo!r} (one of {names})",
+            file=sys.stderr,
+        )
+        return 2
+    rows = run_battery(
+        backend=args.backend,
+        out=Path(args.out),
+        seed=args.seed,
+        progress=not args.no_progress,
+        figure8_demo=args.figure8_demo,
+    )
+    sys.stdout.write(
+        markdown_table(rows, figure8_demo=args.figure8_demo, backend=args.backend, seed=args.seed)
+    )
+    print(
+        f"\nwrote {args.out}/: table1.csv table1.md figure7.png "
+        f"figure8_{args.figure8_demo}.png figure6_{args.figure8_demo}.png"
+    )
+    return 0 if all(r.ok for r in rows) else 1
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -88,6 +240,10 @@ def main(argv: list[str] | None = None) -> int:
 
         engine_main(seed=args.seed)
         return 0
+    if args.command == "explain":
+        return _explain(args)
+    if args.command == "battery":
+        return _battery(args)
     # The machine modules import the C++ engine; load them only for these subcommands.
     from .vm.cli_run import make_sizes, run_file
 

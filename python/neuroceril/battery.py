@@ -1,0 +1,477 @@
+"""The Table 1 battery: run every demonstration, compare with the paper, draw Figures 6-8.
+
+:func:`run_battery` explains the 11 Table 1 demonstrations on one backend and returns one
+:class:`Row` per demonstration (our counts next to the paper's).  Given an output
+directory it also writes
+
+* ``table1.csv`` -- our columns, then the paper's (``paper_*``);
+* ``table1.md`` -- both side by side, ours/paper ratios, the R² of the linear fits and
+  the memory-load maxima;
+* ``figure7.png`` -- memory usage and runtime against demonstration length, with fits;
+* ``figure8_<demo>.png`` -- attractor lifespans and memory load for one demonstration;
+* ``figure6_<demo>.png`` -- that demonstration's explanation (see neuroceril.explainer).
+"""
+
+from __future__ import annotations
+
+import csv
+import time
+from collections.abc import Sequence
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import TYPE_CHECKING
+
+import numpy as np
+
+from .data import demo_path, kb_path
+from .demo import load_demo
+from .explainer import explanation_picture
+from .infer import Inference, explain
+from .kb import load_kb
+from .paper import TABLE1, Table1Row
+
+if TYPE_CHECKING:
+    from matplotlib.figure import Figure
+
+__all__ = [
+    "COUNTS",
+    "CSV_COLUMNS",
+    "DEFAULT_FIGURE8_DEMO",
+    "Row",
+    "Fit",
+    "LoadPeak",
+    "run_battery",
+    "linear_fit",
+    "fits",
+    "memory_load",
+    "peak_living_ratio",
+    "write_csv",
+    "markdown_table",
+    "figure7",
+    "figure8",
+]
+
+OURS = ("demo", "act", "interp", "timesteps", "attr", "transit", "bindings")
+CSV_COLUMNS = OURS + tuple(f"paper_{c}" for c in OURS[1:])
+COUNTS = ("timesteps", "attr", "transit", "bindings")  # the counts compared by ratio
+DEFAULT_FIGURE8_DEMO = "replace_red_with_spare_1"
+# The memory-load maximum is also reported after this fraction of the run, because in
+# the first few hundred timesteps nearly every memory is still alive (1 of 1, 3 of 4...).
+WARMUP = 0.05
+
+
+@dataclass
+class Row:
+    """One demonstration's result: our Table 1 numbers, the paper's row and run details."""
+
+    demo: str
+    title: str
+    act: int
+    interp: int
+    timesteps: int
+    attr: int
+    transit: int
+    bindings: int
+    paper: Table1Row
+    reason: str = "halted"
+    error: str | None = None
+    covers: bool = True  # the explanation's leaves are the demo's actions, in order
+    wall: float = 0.0
+    lifespans: list[tuple[int, int]] = field(default_factory=list, repr=False)
+    inference: Inference | None = field(default=None, repr=False, compare=False)
+
+    @property
+    def ok(self) -> bool:
+        """True iff the run halted without error and the explanation covers the demo."""
+        return self.reason == "halted" and self.error is None and self.covers
+
+    def csv_record(self) -> dict[str, object]:
+        """Return the row as a dict keyed by CSV_COLUMNS."""
+        rec: dict[str, object] = {c: getattr(self, c) for c in OURS}
+        rec.update({f"paper_{c}": getattr(self.paper, c) for c in OURS[1:]})
+        return rec
+
+
+def _row(paper: Table1Row, inf: Inference, act_labels: list[str], wall: float) -> Row:
+    """Take the paper's row, our Inference, the demo's action labels and the wall time;
+    return the Row."""
+    run = inf.run
+    leaves = [leaf.label() for t in inf.trees for leaf in t.leaves()]
+    reason = run.reason if run.mismatch is None else f"mismatch: {run.mismatch}"
+    return Row(
+        demo=paper.demo,
+        title=paper.task,
+        act=len(act_labels),
+        interp=len(inf.trees),
+        timesteps=run.timesteps,
+        attr=int(run.metrics.get("attractors", 0)),
+        transit=int(run.metrics.get("transitions", 0)),
+        bindings=int(run.metrics.get("bindings", 0)),
+        paper=paper,
+        reason=reason,
+        error=run.error,
+        covers=leaves == act_labels,
+        wall=wall,
+        lifespans=list(run.lifespans),
+        inference=inf,
+    )
+
+
+def run_battery(
+    backend: str = "emulated",
+    out: Path | str | None = None,
+    seed: int = 0,
+    progress: bool = True,
+    figure8_demo: str = DEFAULT_FIGURE8_DEMO,
+    kb: str | Path = "il",
+) -> list[Row]:
+    """Take a backend, an optional output directory, a seed, whether to show a progress
+    bar, the demo for Figures 6 and 8 and the KB (name or path); run the Table 1 demos in
+    the paper's order and return their Rows, writing the tables and figures into out."""
+    from tqdm import tqdm
+
+    if figure8_demo not in {r.demo for r in TABLE1}:
+        raise ValueError(f"unknown Figure 8 demo {figure8_demo!r}")
+    kb_file = Path(kb) if Path(kb).suffix == ".kb" else kb_path(str(kb))
+    knowledge = load_kb(kb_file)
+    rows: list[Row] = []
+    bar = tqdm(TABLE1, desc=f"battery ({backend})", unit="demo", disable=not progress)
+    for paper in bar:
+        bar.set_postfix_str(paper.demo)
+        demo = load_demo(demo_path(paper.demo))
+        start = time.perf_counter()
+        inf = explain(demo, knowledge, backend=backend, seed=seed)
+        wall = time.perf_counter() - start
+        rows.append(_row(paper, inf, [str(a) for a in demo.actions], wall))
+    bar.close()
+    if out is not None:
+        write_outputs(rows, Path(out), figure8_demo=figure8_demo, backend=backend, seed=seed)
+    return rows
+
+
+def write_outputs(
+    rows: list[Row], out: Path, *, figure8_demo: str, backend: str, seed: int
+) -> dict[str, Path]:
+    """Take battery Rows, a directory, the Figure 6/8 demo and the run settings; write the
+    CSV, markdown and figures; return name -> path of each file written."""
+    out.mkdir(parents=True, exist_ok=True)
+    paths = {
+        "csv": write_csv(rows, out / "table1.csv"),
+        "figure7": figure7(rows, out / "figure7.png"),
+    }
+    chosen = next(r for r in rows if r.demo == figure8_demo)
+    paths["figure8"] = figure8(chosen, out / f"figure8_{chosen.demo}.png")
+    if chosen.inference is not None:
+        paths["figure6"] = explanation_picture(
+            chosen.inference, out / f"figure6_{chosen.demo}.png", title=chosen.title
+        )
+    md = out / "table1.md"
+    md.write_text(markdown_table(rows, figure8_demo=figure8_demo, backend=backend, seed=seed))
+    paths["md"] = md
+    return paths
+
+
+# --------------------------------------------------------------------------- analysis
+
+
+@dataclass(frozen=True)
+class Fit:
+    """A least-squares line y = slope * x + intercept and its coefficient of determination."""
+
+    slope: float
+    intercept: float
+    r2: float
+
+
+def linear_fit(x: Sequence[float], y: Sequence[float]) -> Fit:
+    """Take paired samples; return the least-squares line and its R² (1.0 if y is constant
+    and fitted exactly)."""
+    xa, ya = np.asarray(x, float), np.asarray(y, float)
+    slope, intercept = np.polyfit(xa, ya, 1)
+    resid = ya - (slope * xa + intercept)
+    ss_tot = float(((ya - ya.mean()) ** 2).sum())
+    ss_res = float((resid**2).sum())
+    r2 = 1.0 - ss_res / ss_tot if ss_tot > 0 else 1.0
+    return Fit(float(slope), float(intercept), r2)
+
+
+def fits(rows: Sequence[Row | Table1Row]) -> dict[str, Fit]:
+    """Take rows (ours or the paper's); return count name -> linear fit against act."""
+    x = [r.act for r in rows]
+    return {c: linear_fit(x, [getattr(r, c) for r in rows]) for c in COUNTS}
+
+
+def memory_load(
+    lifespans: Sequence[tuple[int, int]], times: Sequence[int] | None = None
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Take (first_learned, last_retrieved) per memory and optional sample times; return
+    (times, total, living) as arrays.
+
+    total[k] counts memories learned at or before times[k]; living[k] counts those also
+    retrieved after it (first <= t < last).  Without times, the sample times are every
+    distinct first/last timestep, where the two step functions change value.
+    """
+    spans = np.asarray(lifespans, dtype=np.int64).reshape(-1, 2)
+    first = np.sort(spans[:, 0])
+    last = np.sort(spans[:, 1])
+    if times is None:
+        times = np.unique(np.concatenate([first, last]))
+    t = np.asarray(times, dtype=np.int64)
+    total = np.searchsorted(first, t, side="right")
+    # living = learned by t minus those whose last retrieval is at or before t; a memory
+    # whose last retrieval is at or before t has first <= last <= t, so it is in total.
+    dead = np.searchsorted(last, t, side="right")
+    return t, total, total - dead
+
+
+@dataclass(frozen=True)
+class LoadPeak:
+    """The largest living/total ratio over a time window, where it occurs and the counts."""
+
+    ratio: float
+    t: int
+    living: int
+    total: int
+    start: int  # the window is t >= start
+
+
+def peak_living_ratio(lifespans: Sequence[tuple[int, int]], start: int = 0) -> LoadPeak:
+    """Take lifespans and a start timestep; return the maximum of living/total over t >=
+    start (ratio 0 at t=start when nothing has been learned)."""
+    t, _, _ = memory_load(lifespans)
+    # The step functions are right-continuous, so the window's start is a sample too.
+    t = np.concatenate([[start], t[t >= start]])
+    _, total, living = memory_load(lifespans, t)
+    ratio = np.divide(living, total, out=np.zeros(len(t)), where=total > 0)
+    k = int(np.argmax(ratio))
+    return LoadPeak(float(ratio[k]), int(t[k]), int(living[k]), int(total[k]), start)
+
+
+def load_peaks(row: Row) -> tuple[LoadPeak, LoadPeak]:
+    """Take a Row; return the living/total peak over the whole run and after WARMUP."""
+    return (
+        peak_living_ratio(row.lifespans, 0),
+        peak_living_ratio(row.lifespans, int(WARMUP * row.timesteps)),
+    )
+
+
+# ----------------------------------------------------------------------------- tables
+
+
+def write_csv(rows: Sequence[Row], path: Path) -> Path:
+    """Take Rows and a path; write table1.csv (CSV_COLUMNS) and return the path."""
+    with open(path, "w", newline="") as f:
+        w = csv.DictWriter(f, fieldnames=list(CSV_COLUMNS))
+        w.writeheader()
+        for r in rows:
+            w.writerow(r.csv_record())
+    return path
+
+
+def markdown_table(
+    rows: Sequence[Row],
+    *,
+    figure8_demo: str = DEFAULT_FIGURE8_DEMO,
+    backend: str = "emulated",
+    seed: int = 0,
+) -> str:
+    """Take Rows and the run settings; return the markdown report: Table 1 ours vs the
+    paper's, the fits' R², the memory-load maxima and any failed runs."""
+    head = ["Task", "Act", "Interp"]
+    for c in COUNTS:
+        name = {
+            "timesteps": "Timesteps",
+            "attr": "Attr",
+            "transit": "Transit",
+            "bindings": "Bindings",
+        }[c]
+        head += [name, f"{name} (paper)", "ratio"]
+    lines = [
+        f"# Table 1 — NeuroCERIL on the battery ({backend} backend, seed {seed})",
+        "",
+        "Act and Interp are shown as ours / paper's; ratio = ours / paper's.",
+        "",
+        "| " + " | ".join(head) + " |",
+        "|" + "|".join([":---"] + ["---:"] * (len(head) - 1)) + "|",
+    ]
+    for r in rows:
+        cells = [r.title, f"{r.act} / {r.paper.act}", f"{r.interp} / {r.paper.interp}"]
+        for c in COUNTS:
+            ours, theirs = getattr(r, c), getattr(r.paper, c)
+            cells += [str(ours), str(theirs), f"{ours / theirs:.2f}"]
+        lines.append("| " + " | ".join(cells) + " |")
+    ours_fit, paper_fit = fits(rows), fits([r.paper for r in rows])
+    lines += [
+        "",
+        "## Linear fits against demonstration length (Figure 7)",
+        "",
+        "| Count | slope (ours) | intercept (ours) | R² (ours) | slope (paper) | R² (paper) |",
+        "|:---|---:|---:|---:|---:|---:|",
+    ]
+    for c in COUNTS:
+        o, p = ours_fit[c], paper_fit[c]
+        lines.append(
+            f"| {c} | {o.slope:.1f} | {o.intercept:.1f} | {o.r2:.4f} | {p.slope:.1f} | {p.r2:.4f} |"
+        )
+    chosen = next((r for r in rows if r.demo == figure8_demo), None)
+    if chosen is not None:
+        whole, _ = load_peaks(chosen)
+        lines += [
+            "",
+            f"## Memory load (Figure 8, {chosen.title})",
+            "",
+            f"{len(chosen.lifespans)} attractors learned during the run. The paper says the "
+            "living memories never exceed 20% of those learned so far. Windows after the "
+            f"first {WARMUP:.0%} skip the trivial start; the later ones are for context.",
+            "",
+            "| window | max living / total | at timestep | living | total |",
+            "|:---|---:|---:|---:|---:|",
+            f"| whole run | {whole.ratio:.1%} | {whole.t} | {whole.living} | {whole.total} |",
+        ]
+        for frac in (WARMUP, 0.25, 0.5):
+            pk = peak_living_ratio(chosen.lifespans, int(frac * chosen.timesteps))
+            lines.append(
+                f"| t ≥ {pk.start} ({frac:.0%} of the run) | {pk.ratio:.1%} | {pk.t} | "
+                f"{pk.living} | {pk.total} |"
+            )
+    bad = [r for r in rows if not r.ok]
+    lines += ["", "## Runs", ""]
+    if bad:
+        for r in bad:
+            why = r.error or (
+                "explanation does not cover the demo" if r.reason == "halted" else r.reason
+            )
+            lines.append(f"- {r.title}: FAILED ({why})")
+    else:
+        lines.append(
+            f"All {len(rows)} runs halted without error and every explanation's leaves are "
+            "the demonstration's actions in order."
+        )
+    lines.append(f"Wall time: {sum(r.wall for r in rows):.1f} s.")
+    return "\n".join(lines) + "\n"
+
+
+# ---------------------------------------------------------------------------- figures
+
+
+def _figure(width: float, height: float) -> Figure:
+    """Return a matplotlib Figure of the given size (inches) drawing with Agg."""
+    from matplotlib.backends.backend_agg import FigureCanvasAgg
+    from matplotlib.figure import Figure
+
+    fig = Figure(figsize=(width, height), dpi=120)
+    FigureCanvasAgg(fig)  # Agg without pyplot: no global backend switch, no display
+    return fig
+
+
+def _short(v: float, _pos: int) -> str:
+    """Take a tick value; return it as 0, 500k, 1.5m (the paper's runtime axis style)."""
+    if abs(v) >= 1e6:
+        return f"{v / 1e6:g}m"
+    return f"{v / 1e3:g}k" if abs(v) >= 1e3 else f"{v:g}"
+
+
+def figure7(rows: Sequence[Row], path: Path) -> Path:
+    """Take Rows and a path; draw memory usage and runtime against demonstration length
+    with dashed least-squares lines (R² in the legend); save as PNG and return the path."""
+    from matplotlib.ticker import FuncFormatter
+
+    fig = _figure(11, 4.6)
+    ax_m, ax_t = fig.subplots(1, 2)
+    x = np.array([r.act for r in rows], float)
+    # Like the paper, start the axis just left of the shortest demonstration.
+    xs = np.linspace(max(0.0, x.min() - 2), x.max() + 3, 50)
+    ours = fits(rows)
+    series = (
+        ("bindings", "Bindings", "^", "C2"),
+        ("transit", "Transitions", "x", "C1"),
+        ("attr", "Attractors", "o", "C0"),
+    )
+    for key, name, marker, color in series:
+        y = [getattr(r, key) for r in rows]
+        f = ours[key]
+        ax_m.scatter(
+            x,
+            y,
+            marker=marker,
+            color=color,
+            facecolors="none" if marker != "x" else color,
+            label=f"{name} (R² = {f.r2:.3f})",
+            zorder=3,
+        )
+        ax_m.plot(xs, f.slope * xs + f.intercept, "--", color=color, lw=1)
+    ax_m.set(
+        title="(a) Memory usage",
+        xlabel="Demonstration length (actions)",
+        ylabel="Count",
+        xlim=(xs[0], xs[-1]),
+        ylim=(0, None),
+    )
+    ax_m.legend(title="Memory type", loc="upper left", fontsize=8)
+    y = [r.timesteps for r in rows]
+    f = ours["timesteps"]
+    ax_t.scatter(x, y, marker="*", color="k", s=60, label=f"Timesteps (R² = {f.r2:.3f})", zorder=3)
+    ax_t.plot(xs, f.slope * xs + f.intercept, "--", color="C3", lw=1)
+    ax_t.set(
+        title="(b) Runtime",
+        xlabel="Demonstration length (actions)",
+        ylabel="Timesteps",
+        xlim=(xs[0], xs[-1]),
+        ylim=(0, None),
+    )
+    ax_t.yaxis.set_major_formatter(FuncFormatter(_short))
+    ax_t.legend(loc="upper left", fontsize=8)
+    for ax in (ax_m, ax_t):
+        ax.grid(alpha=0.3)
+    fig.tight_layout()
+    fig.savefig(path)
+    return path
+
+
+def figure8(row: Row, path: Path) -> Path:
+    """Take a Row and a path; draw (a) one line per attractor from first learned to last
+    retrieved and (b) total vs living memories over time; save as PNG, return the path."""
+    from matplotlib.collections import LineCollection
+
+    spans = sorted(row.lifespans)  # memory index = order of learning
+    fig = _figure(7, 8.5)
+    ax_a, ax_b = fig.subplots(2, 1, sharex=True)
+    segs = [((a, i), (b, i)) for i, (a, b) in enumerate(spans)]
+    ax_a.add_collection(LineCollection(segs, colors="C0", linewidths=0.35))
+    # Memories never retrieved after learning would be invisible as zero-length lines.
+    flat = [(a, i) for i, (a, b) in enumerate(spans) if a == b]
+    if flat:
+        ax_a.scatter(*zip(*flat), s=1.5, color="C0")
+    ax_a.set(
+        title=f"(a) Memory lifespans — {row.title}",
+        ylabel="Memory index",
+        xlim=(0, row.timesteps),
+        ylim=(0, max(len(spans), 1)),
+    )
+    t, total, living = memory_load(spans)
+    ax_b.step(t, total, where="post", color="k", label="Total")
+    ax_b.step(t, living, where="post", color="C1", label="“Alive”")
+    # The paper's claim, for reference: alive stays below 20% of the total.
+    ax_b.step(t, 0.2 * total, where="post", color="0.5", ls=":", lw=1, label="20% of total")
+    whole, late = load_peaks(row)
+    ax_b.plot(
+        [late.t],
+        [late.living],
+        "o",
+        color="C3",
+        ms=4,
+        label=f"max alive/total after {WARMUP:.0%}: {late.ratio:.1%}",
+    )
+    ax_b.plot([], [], " ", label=f"max alive/total, whole run: {whole.ratio:.1%}")
+    ax_b.set(
+        title="(b) Memory load",
+        xlabel="Time (timesteps)",
+        ylabel="Count",
+        ylim=(0, max(len(spans), 1) * 1.05),
+    )
+    ax_b.legend(loc="upper left", fontsize=8)
+    for ax in (ax_a, ax_b):
+        ax.grid(alpha=0.3)
+    fig.tight_layout()
+    fig.savefig(path)
+    return path
