@@ -8,7 +8,7 @@
 ; Data:  intention  (type args start end children)     start/end: Timepoint objects
 ;        schema     (type params effects)               effect: (type params constraint)
 ;        hypothesis (schema effects-left bindings start children-so-far)
-;        bindings   ((name value) ...)
+;        bindings   ((name . value) ...)
 
 (defun append (a b) (if a (cons (car a) (append (cdr a) b)) b))
 (defun reverse-onto (l acc) (if l (reverse-onto (cdr l) (cons (car l) acc)) acc))
@@ -17,7 +17,7 @@
   (try (progn (dolist (pair alist) (if (eq (car pair) key) (progn (setq *found* pair) (raise)) NIL))
               NIL)
        *found*))
-(defun val (name bs) (cadr (assoc name bs)))
+(defun val (name bs) (cdr (assoc name bs)))
 
 
 ; The environment at a timepoint is a list of change records in front of the previous
@@ -48,8 +48,8 @@
         (true
           (let ((b (assoc (car params) bs)))
             (if b
-                (if (eq (cadr b) (car args)) (unify (cdr params) (cdr args) bs) 'fail)
-                (unify (cdr params) (cdr args) (cons (list (car params) (car args)) bs)))))))
+                (if (eq (cdr b) (car args)) (unify (cdr params) (cdr args) bs) 'fail)
+                (unify (cdr params) (cdr args) (cons (cons (car params) (car args)) bs)))))))
 
 (defun values-of (names bs) (if names (cons (val (car names) bs) (values-of (cdr names) bs)) NIL))
 
