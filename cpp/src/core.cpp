@@ -4,20 +4,6 @@
 
 namespace nc {
 
-namespace {
-
-inline uint64_t mix(uint64_t h, uint64_t v) {
-    // splitmix64 finaliser applied to the running state: cheap and well spread.
-    h ^= v + 0x9e3779b97f4a7c15ULL + (h << 6) + (h >> 2);
-    h ^= h >> 30;
-    h *= 0xbf58476d1ce4e5b9ULL;
-    h ^= h >> 27;
-    h *= 0x94d049bb133111ebULL;
-    h ^= h >> 31;
-    return h;
-}
-
-}  // namespace
 
 void pack_unchecked(const VecRef& x, Bits& out) {
     const int n = static_cast<int>(x.size());
@@ -69,7 +55,7 @@ int count_nonzero(const Bits& a) {
 
 uint64_t hash_bits(const Bits& b) {
     uint64_t h = static_cast<uint64_t>(b.n);
-    for (int i = 0; i < b.words(); ++i) h = mix(mix(h, b.nz[i]), b.neg[i]);
+    for (int i = 0; i < b.words(); ++i) h = hash_mix(hash_mix(h, b.nz[i]), b.neg[i]);
     return h;
 }
 

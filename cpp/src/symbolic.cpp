@@ -6,17 +6,10 @@ namespace nc {
 
 namespace {
 
-inline uint64_t mix(uint64_t h, uint64_t v) {
-    h ^= v + 0x9e3779b97f4a7c15ULL + (h << 6) + (h >> 2);
-    h ^= h >> 31;
-    h *= 0xbf58476d1ce4e5b9ULL;
-    return h ^ (h >> 29);
-}
-
 uint64_t make_key(const int* ids, std::size_t n, int ctx) {
     uint64_t h = 0x51ed270b27a3c4f1ULL;
-    for (std::size_t i = 0; i < n; ++i) h = mix(h, static_cast<uint64_t>(static_cast<int64_t>(ids[i])));
-    return mix(h, static_cast<uint64_t>(static_cast<int64_t>(ctx)) + 7);
+    for (std::size_t i = 0; i < n; ++i) h = hash_mix(h, static_cast<uint64_t>(static_cast<int64_t>(ids[i])));
+    return hash_mix(h, static_cast<uint64_t>(static_cast<int64_t>(ctx)) + 7);
 }
 
 }  // namespace

@@ -62,6 +62,17 @@ int count_nonzero(const Bits& a);
 uint64_t hash_bits(const Bits& b);
 uint64_t hash_pattern(const VecRef& x);
 
+// Folds v into a running 64-bit hash (splitmix64 finaliser): cheap and well spread.
+inline uint64_t hash_mix(uint64_t h, uint64_t v) {
+    h ^= v + 0x9e3779b97f4a7c15ULL + (h << 6) + (h >> 2);
+    h ^= h >> 30;
+    h *= 0xbf58476d1ce4e5b9ULL;
+    h ^= h >> 27;
+    h *= 0x94d049bb133111ebULL;
+    h ^= h >> 31;
+    return h;
+}
+
 // Throws ValueError naming `what` if x holds a NaN or an infinity.
 void check_finite(const VecRef& x, const std::string& what);
 // Throws ShapeError naming `what` if x.size() != n.
