@@ -16,14 +16,7 @@ BACKENDS = ("neural", "emulated", "check")
 
 def _machine_options(p: argparse.ArgumentParser) -> None:
     """Add the options shared by `run` and `repl` to parser p."""
-    p.add_argument(
-        "--backend",
-        choices=BACKENDS,
-        default="emulated",
-        help="neural network, its symbolic emulator, or both compared step by "
-        "step (default emulated)",
-    )
-    p.add_argument("--seed", type=int, default=0, help="random seed (default 0)")
+    _backend_options(p)
     p.add_argument(
         "--mem",
         type=int,

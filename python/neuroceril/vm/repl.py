@@ -18,7 +18,7 @@ from typing import Any, TextIO
 
 from ..reader import ReaderError, read_all
 from .build import Sizes
-from .machine import BACKENDS, MachineError, render
+from .machine import MachineError, render
 from .machine import Session as MachineSession
 
 __all__ = ["Session", "repl", "interactive", "PROMPT", "CONTINUE", "FILENAME"]
@@ -39,9 +39,7 @@ class Session:
         sizes: Sizes | None = None,
         max_steps: int = 50_000_000,
     ) -> None:
-        """Take the backend and run options of the machine."""
-        if backend not in BACKENDS:
-            raise ValueError(f"unknown backend {backend!r}; expected one of {BACKENDS}")
+        """Take the backend and run options of the machine (which validates them)."""
         self.machine = MachineSession(backend, seed=seed, sizes=sizes, max_steps=max_steps)
         self.pending: list[str] = []  # lines of an input still being typed
         self.first_line = 1  # session line number of the pending input's first line
