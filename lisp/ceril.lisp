@@ -1,105 +1,101 @@
 ; Hypothetico-deductive causal inference (Davis et al., Algorithm 1), in the machine's
-; LISP. Expects (schemas-for type) -- the knowledge base: the schemas whose first effect
-; has that type -- OBJECTS (the initial environment as (object property value) records)
-; and ACTIONS (each ((type arg ...) (change ...))) to be defined; prints the most
-; parsimonious explanation as nested (type (args) child ...) lists. A constraint is an
-; expression evaluated where `bs` holds the bindings.
+; LISP. The knowledge base arrives compiled (python/neuroceril/infer.py): each schema
+; is a chain of effect nodes, and the nodes of first effects are registered with
+; `evokes`. `observe` takes one demonstration step; `explanation` prints the most
+; parsimonious explanation at the latest timepoint.
 ;
-; Data:  intention  (type args start end children)     start/end: Timepoint objects
-;        schema     (type params effects)               effect: (type params constraint)
-;        hypothesis (schema effects-left bindings start children-so-far)
-;        bindings   ((name . value) ...)
+; Data:  effect node   (type test . next)    test: (lambda (args bs) ...) -> the
+;                                            extended bindings, or for a last effect
+;                                            the intention's head; 'fail if refuted
+;        head          (type arg ...)        an observed action or inferred intention
+;        record        head | (head . kids)  an observation | an intention (kids newest
+;                                            first)
+;        hypothesis    (next-effect bs start . kids)
+;        bindings      values, newest first; the compiler knows each variable's place
+;        history       ((timepoint . value) ...) of one property, newest first
+;
+; A Timepoint's attributes: prev, and, once an action ends there, best (the record on
+; the most parsimonious path back to the start), from (where that record starts) and
+; len (that path's length, a list of i); plus one attribute per predicted type: the
+; hypotheses waiting there for an action of that type.
 
+(defclass Table NIL)        ; a bare namespace
+(defclass Timepoint NIL)
+
+(var EVOKES (new Table))    ; action type -> effect nodes it is the first effect of
+(defun effect (type test next) (cons type (cons test next)))
+(defun evokes (type node)
+  (set_attr EVOKES type (append (try (get_attr EVOKES type) NIL) (list node))))
 (defun append (a b) (if a (cons (car a) (append (cdr a) b)) b))
-(defun reverse-onto (l acc) (if l (reverse-onto (cdr l) (cons (car l) acc)) acc))
-(var *found* NIL)
-(defun assoc (key alist)
-  (try (progn (dolist (pair alist) (if (eq (car pair) key) (progn (setq *found* pair) (raise)) NIL))
-              NIL)
-       *found*))
-(defun val (name bs) (cdr (assoc name bs)))
 
+; The environment (Figure 5): WORLD maps an object to a Table of property histories.
+; A change is recorded once, at the timepoint where it holds; a query at a timepoint
+; takes the newest record not after it. Nothing is copied from timepoint to timepoint.
+(var WORLD (new Table))
+(var *now* (new Timepoint))  ; the latest timepoint whose changes are recorded
+(set_attr *now* 'len NIL)
+(var *end* NIL)              ; the end of the action being explained
+(var *tp* NIL)               ; where the constraint being tested looks at the world
 
-; The environment at a timepoint is a list of change records in front of the previous
-; timepoint's (shared, never copied); a property's value is its latest record.
-(var *env* NIL)
-(defun prop (obj p)
-  (if (try (progn (dolist (r *env*)
-                    (if (eq (car r) obj)
-                        (if (eq (cadr r) p) (progn (setq *found* (caddr r)) (raise)) NIL)
-                        NIL))
-                  true)
-           false)
-      (raise)  ; no record: the property is missing
-      *found*))
+(defun note (c at)           ; c = (object property value), true from timepoint `at` on
+  (let ((o (try (get_attr WORLD (car c))
+                (let ((fresh (new Table))) (set_attr WORLD (car c) fresh) fresh))))
+    (set_attr o (cadr c) (cons (cons at (caddr c)) (try (get_attr o (cadr c)) NIL)))))
+(defun world (records) (dolist (r records) (note r 'initial)))
 
-(defclass Timepoint NIL
-  (init (env)
-    (set_attr self 'env env)
-    (set_attr self 'best NIL)   ; parsimony pointer: the intention ending here ...
-    (set_attr self 'len NIL)    ; ... and the length of its path back to the start
-    (set_attr self 'hyps NIL))) ; hypotheses predicting what follows this timepoint
+(defun prop (obj p)          ; raises when the object or the property is unknown
+  (let ((h (get_attr (get_attr WORLD obj) p)))
+    (if (eq *tp* *now*) (cdar h) (state-at h))))
+(defun state-at (h) (if (after (caar h) *now*) (state-at (cdr h)) (cdar h)))
+(defun after (at cur)        ; is `at` later than *tp*? walk back from cur to *tp*
+  (cond ((eq cur *tp*) false)
+        ((eq cur at) true)
+        (true (after at (get_attr cur 'prev)))))
 
-; Parameters of an effect against an observation's arguments, given bindings: the
-; extended bindings, or fail when a repeated name meets a different value.
-(defun unify (params args bs)
-  (cond ((not params) (if args 'fail bs))
-        ((not args) 'fail)
-        (true
-          (let ((b (assoc (car params) bs)))
-            (if b
-                (if (eq (cdr b) (car args)) (unify (cdr params) (cdr args) bs) 'fail)
-                (unify (cdr params) (cdr args) (cons (cons (car params) (car args)) bs)))))))
+; An observation or an inferred intention, `rec` with head `head`, from `start` to *end*.
+(defun process (head rec start)
+  ; Parsimony: keep the record with the shortest path back to the start (on a tie the
+  ; later, more abstract one).
+  (let ((ls (get_attr start 'len)))
+    (if (or (not (has_attr *end* 'len)) (longer? (get_attr *end* 'len) ls))
+        (progn (set_attr *end* 'best rec)
+               (set_attr *end* 'from start)
+               (set_attr *end* 'len (cons 'i ls)))
+        NIL))
+  ; Evocation: schemas whose first effect this could be.
+  (dolist (e (try (get_attr EVOKES (car head)) NIL))
+    (verify e NIL start NIL head rec))
+  ; Prediction: the hypotheses waiting at the start for this type.
+  (dolist (h (try (get_attr start (car head)) NIL))
+    (verify (car h) (cadr h) (caddr h) (cdddr h) head rec)))
 
-(defun values-of (names bs) (if names (cons (val (car names) bs) (values-of (cdr names) bs)) NIL))
+; Does `rec` fulfil effect node `e` of a hypothesis (bindings bs, started at hstart,
+; children so far kids)? If so, wait for its next effect at *end*, or, when it was the
+; last, explain the new intention in turn.
+(defun verify (e bs hstart kids head rec)
+  (setq *tp* hstart)
+  (let ((r ((cadr e) (cdr head) bs)))
+    (cond ((eq r 'fail) NIL)
+          ((cddr e)
+           (set_attr *end* (car (cddr e))
+                     (cons (cons (cddr e) (cons r (cons hstart (cons rec kids))))
+                           (try (get_attr *end* (car (cddr e))) NIL))))
+          (true (process r (cons r (cons rec kids)) hstart)))))
 
-(defun process (a)
-  (let ((start (caddr a))
-        (end (cadddr a))
-        (len (cons 'i (get_attr start 'len))))
-    ; Parsimony: keep the intention with the shortest path back to the start (on a tie
-    ; the later, more abstract one).
-    (if (or (not (get_attr end 'best)) (not (longer? len (get_attr end 'len))))
-        (progn (set_attr end 'best a) (set_attr end 'len len))
-        NIL)
-    ; Evocation: schemas whose first effect this observation could be.
-    (dolist (s (schemas-for (car a)))
-      (verify (list s (caddr s) NIL start NIL) a))
-    ; Prediction: hypotheses at the start that predicted this type.
-    (dolist (h (get_attr start 'hyps))
-      (if (eq (car (car (cadr h))) (car a)) (verify h a) NIL))))
+; One demonstration step: ((type arg ...) (change ...)).
+(defun observe (step)
+  (setq *end* (new Timepoint))
+  (set_attr *end* 'prev *now*)
+  (process (car step) (car step) *now*)
+  (dolist (c (cadr step)) (note c *end*))
+  (setq *now* *end*))
 
-(defun verify (h a)
-  (let ((effect (car (cadr h)))
-        (bs (unify (cadr effect) (cadr a) (caddr h))))
-    (if (eq bs 'fail)
-        NIL
-        (let ((hstart (cadddr h))
-              (check (caddr effect)))
-          (setq *env* (get_attr hstart 'env))
-          (if (or (not check) (eval check))
-              (let ((rest (cdr (cadr h)))
-                    (kids (cons a (car (cdr (cdddr h))))))
-                (if rest
-                    (set_attr (cadddr a) 'hyps
-                              (cons (list (car h) rest bs hstart kids) (get_attr (cadddr a) 'hyps)))
-                    (process (list (car (car h)) (values-of (cadr (car h)) bs) hstart (cadddr a)
-                                   (reverse-onto kids NIL)))))
-              NIL)))))
-
-(defun observe (actions prev)
-  (if actions
-      (let ((now (new Timepoint (append (cadr (car actions)) (get_attr prev 'env)))))
-        (process (list (car (car (car actions))) (cdr (car (car actions))) prev now NIL))
-        (observe (cdr actions) now))
-      prev))
-
-(defun trace (tp)
-  (let ((a (get_attr tp 'best)))
-    (if a (append (trace (caddr a)) (list a)) NIL)))
-
-(defun tree (i) (cons (car i) (cons (cadr i) (trees (car (cdr (cdddr i)))))))
-(defun trees (l) (if l (cons (tree (car l)) (trees (cdr l))) NIL))
-
-(print '<begin>)  ; what follows is the inference itself: the run's metrics start here
-(print (trees (trace (observe ACTIONS (new Timepoint OBJECTS)))))
+; The explanation at the latest timepoint, top-level records newest first, each as
+; an observed head or <in> head record... <out>.
+(defun explanation () (print '<explanation>) (show *now*) (print '<end>))
+(defun show (tp)
+  (if (has_attr tp 'best) (progn (show-record (get_attr tp 'best)) (show (get_attr tp 'from))) NIL))
+(defun show-record (rec)
+  (if (eq (type (car rec)) 'cons)
+      (progn (print '<in>) (print (car rec)) (dolist (k (cdr rec)) (show-record k)) (print '<out>))
+      (print rec)))

@@ -33,8 +33,12 @@ def test_battery_demo_matches_the_paper_and_the_authors_tree(name, kb, shared):
     assert leaves == [f"{a.type}({', '.join(map(str, a.args))})" for a in demo.actions]
     reference = shared / "reference" / "neuroceril" / "explanations" / f"demo_{name}.txt"
     assert inf.trees == parse_explanation(reference.read_text(), str(reference))
-    # The online algorithm needs fewer timesteps than the paper's machine.
-    assert inf.run.timesteps <= row.timesteps
+    # Every Table 1 count is at or below the paper's.
+    m = inf.run.metrics
+    assert m["timesteps"] <= row.timesteps
+    assert m["attractors"] <= row.attr
+    assert m["transitions"] <= row.transit
+    assert m["bindings"] <= row.bindings
 
 
 def test_an_empty_demonstration_explains_to_nothing(kb):
@@ -43,3 +47,71 @@ def test_an_empty_demonstration_explains_to_nothing(kb):
     demo = parse_demo('(demo empty (title "nothing") (objects (a (p v))) (actions))')
     inf = explain(demo, kb)
     assert inf.trees == [] and inf.run.error is None
+
+
+def test_counts_grow_linearly_with_demonstration_length(kb):
+    from neuroceril.battery import linear_fit
+
+    runs = [explain(load_demo(demo_path(name)), kb).run for name in sorted(ROWS)]
+    length = [ROWS[name].act for name in sorted(ROWS)]
+    for count in ("timesteps", "attractors", "transitions", "bindings"):
+        assert linear_fit(length, [r.metrics[count] for r in runs]).r2 >= 0.98, count
+
+
+@pytest.mark.parametrize("name", ["remove_red_drive_1", "swap_red_with_green_2", "um"])
+def test_online_explanation_after_each_action_equals_the_offline_one_of_the_prefix(name, kb):
+    from dataclasses import replace
+
+    from neuroceril.infer import OnlineInference
+
+    demo = load_demo(demo_path(name))
+    online = OnlineInference(kb, demo.objects)
+    checked = {1, len(demo.actions) // 2, len(demo.actions)}
+    for n, action in enumerate(demo.actions, 1):
+        trees = online.observe(action)
+        if n in checked:
+            assert trees == explain(replace(demo, actions=demo.actions[:n]), kb).trees, n
+    assert online.trees == explain(demo, kb).trees
+
+
+def test_online_inference_rejects_a_bad_action_and_goes_on(kb):
+    from neuroceril.demo import Action, Change
+    from neuroceril.errors import InputError
+    from neuroceril.infer import OnlineInference
+
+    demo = load_demo(demo_path("remove_red_drive_1"))
+    online = OnlineInference(kb, demo.objects)
+    online.observe(demo.actions[0])
+    bad = [
+        (Action("move_arm_and_grasp", ("right_gripper", "c9")), "args[1]: unknown object 'c9'"),
+        (Action("release", ()), "release takes 1 arguments in the KB, got 0"),
+        (Action("release", ("left_gripper",), [Change("shelf", "p", "v")]), "changes[0]"),
+    ]
+    for action, message in bad:
+        with pytest.raises(InputError, match=r"action 1: .*" + message.replace("[", r"\[")):
+            online.observe(action)
+    for action in demo.actions[1:]:
+        trees = online.observe(action)
+    assert trees == explain(demo, kb).trees
+
+
+def test_explain_names_the_action_whose_arity_the_kb_does_not_know(kb):
+    from neuroceril.demo import parse_demo
+    from neuroceril.errors import FormatError
+
+    text = """(demo bad (title "t") (objects (g (gripping none)) (b (identity Block)))
+  (actions
+    (step (move_arm_and_grasp g b))
+    (step (release g b))))"""
+    with pytest.raises(FormatError) as err:
+        explain(parse_demo(text, "bad.demo"), kb)
+    assert str(err.value).startswith("bad.demo:4:") and "actions[1].args" in str(err.value)
+
+
+def test_an_action_type_no_schema_mentions_explains_itself(kb):
+    from neuroceril.demo import parse_demo
+
+    text = """(demo odd (title "t") (objects (g (gripping none)) (b (identity Block)))
+  (actions (step (wave g)) (step (move_arm_and_grasp g b))))"""
+    inf = explain(parse_demo(text), kb)
+    assert [t.label() for t in inf.trees] == ["wave(g)", "move_arm_and_grasp(g, b)"]

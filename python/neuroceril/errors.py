@@ -6,7 +6,7 @@ from typing import Any
 
 from .reader import Pos, ReaderError, pos_of
 
-__all__ = ["FormatError", "error_at"]
+__all__ = ["FormatError", "InputError", "error_at"]
 
 
 class FormatError(ValueError):
@@ -37,3 +37,13 @@ def error_at(
     pos = pos_of(expr) or fallback
     line, col = (pos.line, pos.column) if pos else (1, 1)
     return FormatError(message, filename, line, col, field)
+
+
+class InputError(ValueError):
+    """Bad input that comes from no file (a streamed action, a message); ``str(err)`` is
+    ``field: message``, e.g. ``action 3: args[1]: unknown object 'c9'``."""
+
+    def __init__(self, message: str, field: str) -> None:
+        super().__init__(f"{field}: {message}")
+        self.message = message
+        self.field = field

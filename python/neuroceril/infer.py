@@ -8,31 +8,49 @@ backend, and returns the explanation trees the machine printed with the run's re
 
 from __future__ import annotations
 
+from collections.abc import Iterator
 from dataclasses import dataclass
 from typing import Any
 
 from .data import data_dir
-from .demo import Demo
+from .demo import LITERALS, Action, Demo
+from .errors import FormatError, InputError
 from .explanation import Tree
-from .kb import KB
+from .kb import KB, Schema
 from .reader import SList, Symbol, read_all, to_source
 from .vm.build import Sizes
-from .vm.machine import RunResult, run_source
+from .vm.interpreter import BEGIN
+from .vm.machine import Machine, MachineError, RunResult, run_source
 
-__all__ = ["Inference", "program_source", "explain"]
+__all__ = [
+    "Inference",
+    "OnlineInference",
+    "program_source",
+    "parse_explanation",
+    "problems",
+    "check_demo",
+    "explain",
+]
 
 
 def _atom(v: Any) -> str:
     return to_source(v) if not isinstance(v, str) else v
 
 
-def _constraint(expr: Any, names: set[str]) -> str:
-    """A constraint as an expression of the bindings `bs`: each schema variable becomes
-    (val 'name bs); quoted data stays as it is."""
+def _nth(i: int, x: str) -> str:
+    """The expression for element i of list x."""
+    for _ in range(i // 3):
+        x = f"(cdddr {x})"
+    return f"({('car', 'cadr', 'caddr')[i % 3]} {x})"
+
+
+def _substitute(expr: Any, where: dict[str, str]) -> str:
+    """A constraint as source, each schema variable replaced by the expression that holds
+    its value; quoted data stays as it is."""
 
     def walk(x: Any) -> str:
-        if isinstance(x, Symbol) and x.name in names:
-            return f"(val '{x.name} bs)"
+        if isinstance(x, Symbol) and x.name in where:
+            return where[x.name]
         if isinstance(x, (list, SList)):
             if x and isinstance(x[0], Symbol) and x[0].name == "quote":
                 return to_source(x)
@@ -42,49 +60,144 @@ def _constraint(expr: Any, names: set[str]) -> str:
     return walk(expr)
 
 
+def _effect_test(schema: Schema, i: int, bound: list[str]) -> tuple[str, list[str]]:
+    """Effect i's test, compiled: unification against the values bound so far (`bound`,
+    newest first, as the bindings list holds them) and the effect's constraint.
+
+    Head unification is compiled, as a Prolog compiler compiles clause heads: each
+    parameter already bound becomes an eq test against its known place in the bindings,
+    each new one is taken from the arguments. Returns the test's source and the bound
+    variables after it."""
+    effect = schema.effects[i]
+    where: dict[str, str] = {}
+    tests: list[str] = []
+    fresh: list[str] = []
+    for j, name in enumerate(effect.params):
+        arg = _nth(j, "args")
+        if name in where:  # repeated here or bound before: the same value
+            tests.append(f"(eq {arg} {where[name]})")
+        elif name in bound:
+            where[name] = _nth(bound.index(name), "bs")
+            tests.append(f"(eq {arg} {where[name]})")
+        else:
+            where[name] = arg
+            fresh.append(name)
+    if effect.constraint is not None:
+        tests.append(_substitute(effect.constraint, where))
+    if i + 1 < len(schema.effects):
+        value = "bs"
+        for name in fresh:
+            value = f"(cons {where[name]} {value})"
+        after = list(reversed(fresh)) + bound
+    else:  # the last effect yields the intention's head
+        for p in schema.params:
+            where.setdefault(p, _nth(bound.index(p), "bs") if p in bound else "NIL")
+        value = f"(list '{schema.type} {' '.join(where[p] for p in schema.params)})"
+        after = bound
+    if not tests:
+        return f"(lambda (args bs) {value})", after
+    cond = tests[0] if len(tests) == 1 else f"(and {' '.join(tests)})"
+    return f"(lambda (args bs) (if {cond} {value} 'fail))", after
+
+
 def kb_source(kb: KB) -> str:
-    """The knowledge base compiled into the program: `schemas-for` returns the (quoted,
-    so built with the program, not at run time) schemas whose first effect has a type."""
-    by_first: dict[str, list[str]] = {}
+    """The knowledge base compiled into the program: per schema, its chain of effect
+    nodes (type, compiled test, next), registered under its first effect's type."""
+    out = []
     for s in kb.schemas:
-        names = set(s.params) | {p for e in s.effects for p in e.params}
-        effects = " ".join(
-            f"({e.type} ({' '.join(e.params)}) "
-            f"{_constraint(e.constraint, names) if e.constraint is not None else 'NIL'})"
-            for e in s.effects
-        )
-        by_first.setdefault(s.effects[0].type, []).append(
-            f"({s.type} ({' '.join(s.params)}) ({effects}))"
-        )
-    clauses = "\n        ".join(
-        f"((eq type '{t}) '({' '.join(schemas)}))" for t, schemas in by_first.items()
-    )
-    return f"(defun schemas-for (type)\n  (cond {clauses}\n        (true NIL)))"
+        bound: list[str] = []
+        tests = []
+        for i in range(len(s.effects)):
+            test, bound = _effect_test(s, i, bound)
+            tests.append(test)
+        chain = "NIL"
+        for e, test in reversed(list(zip(s.effects, tests))):
+            chain = f"(effect '{e.type}\n    {test}\n    {chain})"
+        out.append(f"; {s}\n(evokes '{s.effects[0].type} {chain})")
+    return "\n".join(out)
 
 
-def demo_source(demo: Demo) -> str:
-    """The demonstration as LISP definitions of OBJECTS and ACTIONS."""
+def objects_source(objects: dict[str, dict[str, Any]]) -> str:
+    """The initial environment: (world '((object property value) ...))."""
     records = [
         f"({obj} {prop} {_atom(val)})"
-        for obj, props in demo.objects.items()
+        for obj, props in objects.items()
         for prop, val in props.items()
     ]
-    steps = []
-    for a in demo.actions:
-        changes = " ".join(f"({c.obj} {c.prop} {_atom(c.value)})" for c in a.changes)
-        steps.append(f"(({a.type} {' '.join(_atom(x) for x in a.args)}) ({changes}))")
-    return f"(var OBJECTS '({' '.join(records)}))\n(var ACTIONS '(\n  " + "\n  ".join(steps) + "))"
+    return f"(world '({' '.join(records)}))"
+
+
+def step_source(a: Action) -> str:
+    """One demonstration step as data: ((type arg ...) ((object property value) ...))."""
+    changes = " ".join(f"({c.obj} {c.prop} {_atom(c.value)})" for c in a.changes)
+    return f"(({' '.join([a.type, *(_atom(x) for x in a.args)])}) ({changes}))"
 
 
 def program_source(demo: Demo, kb: KB) -> str:
-    """The whole program the machine runs for one demonstration."""
-    ceril = (data_dir("lisp") / "ceril.lisp").read_text()
-    return kb_source(kb) + "\n" + demo_source(demo) + "\n" + ceril
+    """The whole program the machine runs for one demonstration: the inference program,
+    the compiled KB, the initial environment, then each step observed in turn (the
+    steps are quoted data, built with the program)."""
+    steps = "\n  ".join(step_source(a) for a in demo.actions)
+    return (
+        _ceril() + "\n" + kb_source(kb) + "\n" + objects_source(demo.objects) + "\n"
+        f"(var STEPS '(\n  {steps}))\n"
+        f"(print '{BEGIN})  ; the run's metrics start here\n"
+        "(dolist (s STEPS) (observe s))\n(explanation)\n"
+    )
 
 
-def _tree(x: Any) -> Tree:
-    args = tuple(_atom(a) for a in x[1]) if len(x) > 1 and x[1] != Symbol("NIL") else ()
-    return Tree(_atom(x[0]), args, tuple(_tree(c) for c in x[2:]))
+def _ceril() -> str:
+    return (data_dir("lisp") / "ceril.lisp").read_text()
+
+
+def _records(items: Iterator[Any], stop: str) -> list[Tree]:
+    """Records as the machine prints them (newest first), up to the symbol `stop`."""
+    out: list[Tree] = []
+    for x in items:
+        if x == Symbol(stop):
+            break
+        if x == Symbol("<in>"):
+            head = next(items)
+            kids = _records(items, "<out>")
+        else:
+            head, kids = x, []
+        out.append(Tree(_atom(head[0]), tuple(_atom(a) for a in head[1:]), tuple(kids)))
+    return out[::-1]
+
+
+def parse_explanation(printed: list[Any]) -> list[Tree]:
+    """The top-level trees of the last explanation in the machine's printed output."""
+    marks = [i for i, x in enumerate(printed) if x == Symbol("<explanation>")]
+    if not marks:
+        return []
+    return _records(iter(printed[marks[-1] + 1 :]), "<end>")
+
+
+def problems(
+    kb: KB, objects: dict[str, dict[str, Any]], action: Action
+) -> Iterator[tuple[str, str]]:
+    """What is wrong with an action, as (field, message) pairs: arguments or change
+    records naming unknown objects, or an arity other than the knowledge base's for
+    that action type. An action type no schema mentions is fine: it explains itself."""
+    arities = {len(e.params) for s in kb.schemas for e in s.effects if e.type == action.type}
+    arities |= {len(s.params) for s in kb.schemas if s.type == action.type}
+    if arities and len(action.args) not in arities:
+        want = " or ".join(str(n) for n in sorted(arities))
+        yield "args", f"{action.type} takes {want} arguments in the KB, got {len(action.args)}"
+    for j, a in enumerate(action.args):
+        if isinstance(a, str) and a not in objects and a not in LITERALS:
+            yield f"args[{j}]", f"unknown object {a!r}"
+    for j, c in enumerate(action.changes):
+        if c.obj not in objects:
+            yield f"changes[{j}]", f"unknown object {c.obj!r}"
+
+
+def check_demo(demo: Demo, kb: KB) -> None:
+    """Raise FormatError at the first action of the demonstration the KB cannot take."""
+    for i, a in enumerate(demo.actions):
+        for fld, msg in problems(kb, demo.objects, a):
+            line, col = (a.pos.line, a.pos.column) if a.pos else (1, 1)
+            raise FormatError(msg, demo.filename, line, col, f"actions[{i}].{fld}")
 
 
 @dataclass
@@ -98,13 +211,59 @@ class Inference:
 def explain(
     demo: Demo, kb: KB, backend: str = "emulated", *, seed: int = 0, sizes: Sizes | None = None
 ) -> Inference:
-    """Run the inference program on the demonstration; return its explanation."""
+    """Run the inference program on the demonstration; return its explanation.
+    Raises FormatError for an action the KB cannot take (see `problems`)."""
+    check_demo(demo, kb)
     res = run_source(
         program_source(demo, kb), f"<{demo.name}>", backend=backend, seed=seed, sizes=sizes
     )
     if res.error or res.mismatch or res.reason != "halted":
         return Inference([], res)
-    printed = read_all(res.output)
-    top = printed[0] if printed else []
-    trees = [] if top == Symbol("NIL") else [_tree(t) for t in top]
-    return Inference(trees, res)
+    return Inference(parse_explanation(read_all(res.output)), res)
+
+
+_ONLINE = f"(print '{BEGIN})\n(loop (observe (read)) (explanation))\n"
+
+
+class OnlineInference:
+    """Explanation as the demonstration happens: one machine runs the inference program,
+    which reads each step when it is given and prints the current best explanation.
+
+    The initial environment is fixed when the machine is built; `observe` takes one
+    action, checks it (InputError naming the field), and returns the explanation of the
+    demonstration so far. `run` is the latest RunResult (metrics count from the first
+    action on)."""
+
+    def __init__(
+        self,
+        kb: KB,
+        objects: dict[str, dict[str, Any]],
+        backend: str = "emulated",
+        *,
+        seed: int = 0,
+        sizes: Sizes | None = None,
+    ) -> None:
+        self.kb = kb
+        self.objects = {o: dict(p) for o, p in objects.items()}
+        source = _ceril() + "\n" + kb_source(kb) + "\n" + objects_source(self.objects) + _ONLINE
+        self.machine = Machine(read_all(source, "<online>"), backend, seed=seed, sizes=sizes)
+        self.actions: list[Action] = []
+        self.trees: list[Tree] = []
+        self.run: RunResult = self._feed([])
+
+    def _feed(self, exprs: list[Any]) -> RunResult:
+        res = self.machine.feed(exprs)
+        if res.error or res.mismatch or res.reason != "input_exhausted":
+            what = res.error or (res.mismatch and f"check mismatch: {res.mismatch}") or res.reason
+            raise MachineError(f"the inference machine stopped: {what}")
+        return res
+
+    def observe(self, action: Action) -> list[Tree]:
+        """Take the next action; return the best explanation of all actions so far."""
+        n = len(self.actions)
+        for fld, msg in problems(self.kb, self.objects, action):
+            raise InputError(msg, f"action {n}: {fld}")
+        self.run = self._feed(read_all(step_source(action), f"<action {n}>"))
+        self.actions.append(action)
+        self.trees = parse_explanation(read_all(self.run.output))
+        return self.trees

@@ -5,3 +5,7 @@
 (print (cdddr l))
 (print (cadddr l))
 (print (caddr '(x)))
+(var pairs '((k v) (j w)))
+(print (caar pairs))
+(print (cdar pairs))
+(print (cdar NIL))

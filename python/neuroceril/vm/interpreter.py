@@ -77,6 +77,8 @@ SPECIAL_FORMS = (
 PRIMITIVES = (
     "car",
     "cdr",
+    "caar",
+    "cdar",
     "cadr",
     "cddr",
     "caddr",
@@ -675,6 +677,8 @@ def _primitives(m: Microcode, k: Coder) -> None:
     for name, path in (
         ("car", "a"),
         ("cdr", "d"),
+        ("caar", "aa"),
+        ("cdar", "ad"),
         ("cadr", "da"),
         ("cddr", "dd"),
         ("caddr", "dda"),

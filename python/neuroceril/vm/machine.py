@@ -22,6 +22,7 @@ __all__ = [
     "RunResult",
     "Mismatch",
     "MachineError",
+    "Machine",
     "Session",
     "Lockstep",
     "run_source",
@@ -116,20 +117,18 @@ def _metrics(built: Built, since: int = 0) -> tuple[dict[str, int], list[tuple[i
         "namespaces": count("ns_auto", True),
     }
     # Lifespans of the attractors learned during the run: first learned -> last retrieved.
-    mem_auto = names.index("mem_auto")
-    t = np.asarray(ev["t"])
-    pattern = np.asarray(ev["pattern"])
-    born: dict[int, int] = {}
-    last: dict[int, int] = {}
-    for ti, ki, ci, pi, di in zip(t, kind, conn, pattern, detail):
-        if ci != mem_auto or pi < 0:
-            continue
-        if ki == 0 and di == 1:
-            born[int(pi)] = int(ti)
-            last[int(pi)] = int(ti)
-        elif ki == 1 and int(pi) in born:
-            last[int(pi)] = int(ti)
-    lifespans = [(born[p], last[p]) for p in sorted(born)]
+    t = np.asarray(ev["t"], dtype=np.int64)
+    pattern = np.asarray(ev["pattern"], dtype=np.int64)
+    mine = (conn == names.index("mem_auto")) & (pattern >= 0)
+    fresh = mine & (kind == 0) & (detail == 1)
+    born_t = np.full(int(pattern.max(initial=0)) + 1, -1, dtype=np.int64)
+    born_t[pattern[fresh][::-1]] = t[fresh][::-1]  # the first learning wins
+    seen = mine & ((kind == 1) | fresh) & (born_t[np.where(mine, pattern, 0)] >= 0)
+    seen &= t >= born_t[np.where(mine, pattern, 0)]
+    last_t = born_t.copy()
+    np.maximum.at(last_t, pattern[seen], t[seen])
+    ids = np.flatnonzero(born_t >= 0)
+    lifespans = list(zip(born_t[ids].tolist(), last_t[ids].tolist()))
     return metrics, lifespans
 
 
@@ -218,12 +217,16 @@ def run_source(text: str, filename: str = "<string>", **kw: Any) -> RunResult:
     return run_program(read_all(text, filename), **kw)
 
 
-class Session:
-    """An interactive machine: its own read-eval-print loop, fed expression by
-    expression; definitions persist because it is one machine throughout."""
+class Machine:
+    """A machine that stays up between inputs: built once for a program, then fed
+    expressions that its `(read)` calls consume. Each `feed` runs until the program
+    halts or waits for input it does not have yet, and returns what it printed.
+
+    With no program it starts in its own read-eval-print loop (a REPL session)."""
 
     def __init__(
         self,
+        exprs: list[Any] | None = None,
         backend: str = "emulated",
         *,
         seed: int = 0,
@@ -232,33 +235,52 @@ class Session:
     ) -> None:
         if backend not in BACKENDS:
             raise ValueError(f"unknown backend {backend!r}; expected one of {', '.join(BACKENDS)}")
-        image = Image()
-        sizes = sizes or Sizes.for_program(image, capacity=4.0)
+        if exprs is None:
+            image, program, start = Image(), NIL, "repl/0"
+            sizes = sizes or Sizes.for_program(image, capacity=4.0)
+        else:
+            (image, program), start = load(exprs), "main/0"
         self.backend = backend
         self.max_steps = max_steps
         if backend == "check":
-            self.lock: Lockstep | None = Lockstep(image, NIL, seed, sizes, start="repl/0")
+            self.lock: Lockstep | None = Lockstep(image, program, seed, sizes, start=start)
             self.built = self.lock.emul
         else:
             self.lock = None
             self.built = build(
-                image, NIL, symbolic=backend == "emulated", seed=seed, sizes=sizes, start="repl/0"
+                image, program, symbolic=backend == "emulated", seed=seed, sizes=sizes, start=start
             )
         self.timesteps = 0
+        self.halted = False
 
     def feed(self, exprs: list[Any]) -> RunResult:
-        """Evaluate expressions; returns what they printed (each value is printed)."""
+        """Give the machine expressions to read and run it; returns what it printed."""
         tokens = tokens_of(exprs)
         if self.lock is not None:
             self.lock.feed(tokens)
             res = self.lock.run(self.max_steps)
             self.timesteps = res.timesteps
-            return res
-        _offer(self.built, tokens)
-        out = self.built.net.run(self.max_steps, tokens)
-        self.timesteps += out["steps"]
-        printed = [(t, sym) for t, sym, _ in out["outputs"]]
-        return _finish(self.built, printed, out["reason"], self.timesteps)
+        else:
+            _offer(self.built, tokens)
+            try:
+                out = self.built.net.run(self.max_steps, tokens)
+            except RuntimeError as err:
+                raise MachineError(
+                    f"{self.backend} backend stopped at timestep {self.built.net.time}: {err}"
+                ) from err
+            self.timesteps += out["steps"]
+            printed = [(t, sym) for t, sym, _ in out["outputs"]]
+            res = _finish(self.built, printed, out["reason"], self.timesteps)
+        self.halted = res.reason == "halted"
+        return res
+
+
+class Session(Machine):
+    """A REPL session: a machine with no program, in its read-eval-print loop, whose
+    definitions persist from one feed to the next."""
+
+    def __init__(self, backend: str = "emulated", **kw: Any) -> None:
+        super().__init__(None, backend, **kw)
 
 
 # -- check: both backends in lockstep --------------------------------------------------
