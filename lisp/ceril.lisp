@@ -1,5 +1,5 @@
 ; Hypothetico-deductive causal inference (Davis et al., Algorithm 1), in the machine's
-; LISP. The knowledge base arrives compiled (python/neuroceril/infer.py): each schema
+; LISP. COUNTER must be defined first (see below). The knowledge base arrives compiled (python/neuroceril/infer.py): each schema
 ; is a chain of effect nodes, and the nodes of first effects are registered with
 ; `evokes`. `observe` takes one demonstration step; `explanation` prints the most
 ; parsimonious explanation at the latest timepoint.
@@ -16,8 +16,12 @@
 ;
 ; A Timepoint's attributes: prev, and, once an action ends there, best (the record on
 ; the most parsimonious path back to the start), from (where that record starts) and
-; len (that path's length, a list of i); plus one attribute per predicted type: the
-; hypotheses waiting there for an action of that type.
+; len (that path's length); plus one attribute per predicted type: the hypotheses
+; waiting there for an action of that type.
+;
+; A length k is the k-th tail of the constant list COUNTER (defined with the program,
+; one element per possible step): the next length is its cdr, and a shorter length is
+; a longer tail. Counting thus learns nothing at run time.
 
 (defclass Table NIL)        ; a bare namespace
 (defclass Timepoint NIL)
@@ -33,7 +37,7 @@
 ; takes the newest record not after it. Nothing is copied from timepoint to timepoint.
 (var WORLD (new Table))
 (var *now* (new Timepoint))  ; the latest timepoint whose changes are recorded
-(set_attr *now* 'len NIL)
+(set_attr *now* 'len COUNTER)
 (var *end* NIL)              ; the end of the action being explained
 (var *tp* NIL)               ; where the constraint being tested looks at the world
 
@@ -57,10 +61,10 @@
   ; Parsimony: keep the record with the shortest path back to the start (on a tie the
   ; later, more abstract one).
   (let ((ls (get_attr start 'len)))
-    (if (or (not (has_attr *end* 'len)) (longer? (get_attr *end* 'len) ls))
+    (if (or (not (has_attr *end* 'len)) (longer? ls (get_attr *end* 'len)))
         (progn (set_attr *end* 'best rec)
                (set_attr *end* 'from start)
-               (set_attr *end* 'len (cons 'i ls)))
+               (set_attr *end* 'len (cdr ls)))
         NIL))
   ; Evocation: schemas whose first effect this could be.
   (dolist (e (try (get_attr EVOKES (car head)) NIL))

@@ -26,7 +26,7 @@ def test_battery_demo_matches_the_paper_and_the_authors_tree(name, kb, shared):
     demo = load_demo(demo_path(name))
     inf = explain(demo, kb, backend="emulated")
     row = ROWS[name]
-    assert inf.run.reason == "halted" and inf.run.error is None
+    assert inf.ok
     assert len(demo.actions) == row.act
     assert len(inf.trees) == row.interp
     leaves = [leaf.label() for t in inf.trees for leaf in t.leaves()]

@@ -73,7 +73,7 @@ class Row:
     transit: int
     bindings: int
     paper: Table1Row
-    reason: str = "halted"
+    reason: str = "done"
     error: str | None = None
     covers: bool = True  # the explanation's leaves are the demo's actions, in order
     wall: float = 0.0
@@ -82,8 +82,9 @@ class Row:
 
     @property
     def ok(self) -> bool:
-        """True iff the run halted without error and the explanation covers the demo."""
-        return self.reason == "halted" and self.error is None and self.covers
+        """True iff the run explained the whole demo without error and the explanation
+        covers it."""
+        return self.reason == "done" and self.error is None and self.covers
 
     def csv_record(self) -> dict[str, object]:
         """Return the row as a dict keyed by CSV_COLUMNS."""
@@ -97,7 +98,9 @@ def _row(paper: Table1Row, inf: Inference, act_labels: list[str], wall: float) -
     return the Row."""
     run = inf.run
     leaves = [leaf.label() for t in inf.trees for leaf in t.leaves()]
-    reason = run.reason if run.mismatch is None else f"mismatch: {run.mismatch}"
+    reason = "done" if inf.ok else run.reason
+    if run.mismatch is not None:
+        reason = f"mismatch: {run.mismatch}"
     return Row(
         demo=paper.demo,
         title=paper.task,
@@ -334,17 +337,27 @@ def markdown_table(
                 f"| t ≥ {pk.start} ({frac:.0%} of the run) | {pk.ratio:.1%} | {pk.t} | "
                 f"{pk.living} | {pk.total} |"
             )
+        t, _, living = memory_load(chosen.lifespans)
+        if len(t):
+            k = int(np.argmax(living))
+            paper = next(p for p in TABLE1 if p.demo == chosen.demo)
+            lines += [
+                "",
+                f"Peak working set: {int(living[k])} living attractors (at timestep {int(t[k])}), "
+                f"{living[k] / len(chosen.lifespans):.0%} of the {len(chosen.lifespans)} this run "
+                f"learns; the paper's bound, 20% of its {paper.attr}, is {0.2 * paper.attr:.0f}.",
+            ]
     bad = [r for r in rows if not r.ok]
     lines += ["", "## Runs", ""]
     if bad:
         for r in bad:
             why = r.error or (
-                "explanation does not cover the demo" if r.reason == "halted" else r.reason
+                "explanation does not cover the demo" if r.reason == "done" else r.reason
             )
             lines.append(f"- {r.title}: FAILED ({why})")
     else:
         lines.append(
-            f"All {len(rows)} runs halted without error and every explanation's leaves are "
+            f"All {len(rows)} runs finished without error and every explanation's leaves are "
             "the demonstration's actions in order."
         )
     lines.append(f"Wall time: {sum(r.wall for r in rows):.1f} s.")

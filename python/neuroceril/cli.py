@@ -190,7 +190,7 @@ def _explain(args: argparse.Namespace) -> int:
     if run.mismatch is not None:
         print(f"neuroceril explain: check backend mismatch at {run.mismatch}", file=sys.stderr)
         return 3
-    if run.error or run.reason != "halted":
+    if not inf.ok:
         print(f"neuroceril explain: run stopped: {run.error or run.reason}", file=sys.stderr)
         return 1
     return 0

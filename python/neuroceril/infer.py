@@ -26,6 +26,8 @@ __all__ = [
     "Inference",
     "OnlineInference",
     "program_source",
+    "world_expr",
+    "step_expr",
     "parse_explanation",
     "problems",
     "check_demo",
@@ -117,33 +119,43 @@ def kb_source(kb: KB) -> str:
     return "\n".join(out)
 
 
-def objects_source(objects: dict[str, dict[str, Any]]) -> str:
-    """The initial environment: (world '((object property value) ...))."""
-    records = [
-        f"({obj} {prop} {_atom(val)})"
-        for obj, props in objects.items()
-        for prop, val in props.items()
-    ]
-    return f"(world '({' '.join(records)}))"
-
-
-def step_source(a: Action) -> str:
-    """One demonstration step as data: ((type arg ...) ((object property value) ...))."""
-    changes = " ".join(f"({c.obj} {c.prop} {_atom(c.value)})" for c in a.changes)
-    return f"(({' '.join([a.type, *(_atom(x) for x in a.args)])}) ({changes}))"
-
-
-def program_source(demo: Demo, kb: KB) -> str:
-    """The whole program the machine runs for one demonstration: the inference program,
-    the compiled KB, the initial environment, then each step observed in turn (the
-    steps are quoted data, built with the program)."""
-    steps = "\n  ".join(step_source(a) for a in demo.actions)
-    return (
-        _ceril() + "\n" + kb_source(kb) + "\n" + objects_source(demo.objects) + "\n"
-        f"(var STEPS '(\n  {steps}))\n"
-        f"(print '{BEGIN})  ; the run's metrics start here\n"
-        "(dolist (s STEPS) (observe s))\n(explanation)\n"
+def world_expr(objects: dict[str, dict[str, Any]]) -> SList:
+    """The initial environment as the machine reads it: ((object property value) ...)."""
+    return _data(
+        [[obj, prop, val] for obj, props in objects.items() for prop, val in props.items()]
     )
+
+
+def step_expr(a: Action) -> SList:
+    """One demonstration step as the machine reads it:
+    ((type arg ...) ((object property value) ...))."""
+    return _data([[a.type, *a.args], [[c.obj, c.prop, c.value] for c in a.changes]])
+
+
+def _data(x: Any) -> Any:
+    if isinstance(x, list):
+        return SList(_data(y) for y in x)
+    return x if not isinstance(x, str) else Symbol(x)
+
+
+def program_source(kb: KB, max_actions: int) -> str:
+    """The program the machine runs: the inference program and the compiled KB, then a
+    loop that serves its input. It reads the initial environment, then each step, which
+    it observes, or the symbol `explain`, on which it prints the explanation so far.
+    The demonstration is data of the run, not of the program: its memories count."""
+    return "\n".join([counter_source(max_actions), _ceril(), kb_source(kb), _SERVE])
+
+
+_SERVE = f"""(print '{BEGIN})  ; the run's metrics start here
+(world (read))
+(loop (let ((s (read))) (if (eq s 'explain) (explanation) (observe s))))
+"""
+EXPLAIN = Symbol("explain")
+
+
+def counter_source(steps: int) -> str:
+    """COUNTER, the program's lengths: a list with one element per step, plus one."""
+    return f"(var COUNTER '({' '.join('i' * (steps + 1))}))"
 
 
 def _ceril() -> str:
@@ -207,6 +219,13 @@ class Inference:
     trees: list[Tree]
     run: RunResult
 
+    @property
+    def ok(self) -> bool:
+        """The machine observed the whole demonstration and explained it: it waits for
+        more input, with no error and (on check) no mismatch."""
+        r = self.run
+        return r.error is None and r.mismatch is None and r.reason == "input_exhausted"
+
 
 def explain(
     demo: Demo, kb: KB, backend: str = "emulated", *, seed: int = 0, sizes: Sizes | None = None
@@ -214,22 +233,27 @@ def explain(
     """Run the inference program on the demonstration; return its explanation.
     Raises FormatError for an action the KB cannot take (see `problems`)."""
     check_demo(demo, kb)
+    inputs = [world_expr(demo.objects), *map(step_expr, demo.actions), EXPLAIN]
     res = run_source(
-        program_source(demo, kb), f"<{demo.name}>", backend=backend, seed=seed, sizes=sizes
+        program_source(kb, len(demo.actions)),
+        f"<{demo.name}>",
+        backend=backend,
+        seed=seed,
+        sizes=sizes,
+        inputs=inputs,
     )
-    if res.error or res.mismatch or res.reason != "halted":
-        return Inference([], res)
-    return Inference(parse_explanation(read_all(res.output)), res)
-
-
-_ONLINE = f"(print '{BEGIN})\n(loop (observe (read)) (explanation))\n"
+    inf = Inference([], res)
+    if inf.ok:
+        inf.trees = parse_explanation(read_all(res.output))
+    return inf
 
 
 class OnlineInference:
     """Explanation as the demonstration happens: one machine runs the inference program,
     which reads each step when it is given and prints the current best explanation.
 
-    The initial environment is fixed when the machine is built; `observe` takes one
+    The initial environment and the longest demonstration (`max_actions`) are fixed when
+    the machine is built; `observe` takes one
     action, checks it (InputError naming the field), and returns the explanation of the
     demonstration so far. `run` is the latest RunResult (metrics count from the first
     action on)."""
@@ -242,14 +266,16 @@ class OnlineInference:
         *,
         seed: int = 0,
         sizes: Sizes | None = None,
+        max_actions: int = 256,
     ) -> None:
         self.kb = kb
         self.objects = {o: dict(p) for o, p in objects.items()}
-        source = _ceril() + "\n" + kb_source(kb) + "\n" + objects_source(self.objects) + _ONLINE
+        self.max_actions = max_actions
+        source = program_source(kb, max_actions)
         self.machine = Machine(read_all(source, "<online>"), backend, seed=seed, sizes=sizes)
         self.actions: list[Action] = []
         self.trees: list[Tree] = []
-        self.run: RunResult = self._feed([])
+        self.run: RunResult = self._feed([world_expr(self.objects)])
 
     def _feed(self, exprs: list[Any]) -> RunResult:
         res = self.machine.feed(exprs)
@@ -261,9 +287,11 @@ class OnlineInference:
     def observe(self, action: Action) -> list[Tree]:
         """Take the next action; return the best explanation of all actions so far."""
         n = len(self.actions)
+        if n == self.max_actions:
+            raise InputError(f"this machine was built for {n} actions", f"action {n}")
         for fld, msg in problems(self.kb, self.objects, action):
             raise InputError(msg, f"action {n}: {fld}")
-        self.run = self._feed(read_all(step_source(action), f"<action {n}>"))
+        self.run = self._feed([step_expr(action), EXPLAIN])
         self.actions.append(action)
         self.trees = parse_explanation(read_all(self.run.output))
         return self.trees
