@@ -2,7 +2,7 @@
 emulator (the check backend), or on the neural machine alone.
 
     python3 benchmarks/neural_battery.py remove_red_drive_1 remove_red_drive_2 \
-        [--backend check|neural] [--capacity 1.0] [--out out/neural]
+        [--backend check|neural] [--capacity 1.5] [--out out/neural]
 
 For each demo it reports whether the run was clean (no region of the neural machine
 decoded to a symbol other than the emulator's), whether the explanation equals the
@@ -26,13 +26,14 @@ from neuroceril.kb import load_kb
 from neuroceril.reader import read_all
 from neuroceril.vm.build import Sizes
 from neuroceril.vm.machine import load
+from tqdm import tqdm
 
 
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("demos", nargs="+")
     ap.add_argument("--backend", choices=("check", "neural"), default="check")
-    ap.add_argument("--capacity", type=float, default=1.0, help="Sizes.for_program capacity")
+    ap.add_argument("--capacity", type=float, default=1.5, help="Sizes.for_run capacity")
     ap.add_argument("--seed", type=int, default=0)
     ap.add_argument("--out", default="out/neural")
     args = ap.parse_args(argv)
@@ -42,15 +43,17 @@ def main(argv: list[str] | None = None) -> int:
     rows = []
     for name in args.demos:
         demo = load_demo(demo_path(name))
-        image, _ = load(read_all(program_source(demo, kb)))
-        sizes = Sizes.for_program(image, capacity=args.capacity)
+        image, _ = load(read_all(program_source(kb, len(demo.actions))))
         reference = explain(demo, kb, "emulated")
-        print(f"{name}: {args.backend} at mem={sizes.mem} ns={sizes.ns}, "
-              f"{reference.run.timesteps + reference.run.metrics['setup_timesteps']} timesteps",
-              flush=True)
-        t0 = time.perf_counter()
-        inf = explain(demo, kb, args.backend, seed=args.seed, sizes=sizes)
-        wall = time.perf_counter() - t0
+        # The emulator's rehearsal says how much the run learns (after its setup, which
+        # learns less: `capacity` leaves room for it); size for that.
+        sizes = Sizes.for_run(image, reference.run.metrics, capacity=args.capacity)
+        total = reference.run.timesteps
+        desc = f"{name} {args.backend} mem={sizes.mem} ns={sizes.ns}"
+        with tqdm(total=total, desc=desc, unit="ts", unit_scale=True) as bar:
+            t0 = time.perf_counter()
+            inf = explain(demo, kb, args.backend, seed=args.seed, sizes=sizes, progress=bar.update)
+            wall = time.perf_counter() - t0
         mm = inf.run.mismatch
         row = {
             "demo": name,

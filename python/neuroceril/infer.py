@@ -8,7 +8,7 @@ backend, and returns the explanation trees the machine printed with the run's re
 
 from __future__ import annotations
 
-from collections.abc import Iterator
+from collections.abc import Callable, Iterator
 from dataclasses import dataclass
 from typing import Any
 
@@ -228,10 +228,17 @@ class Inference:
 
 
 def explain(
-    demo: Demo, kb: KB, backend: str = "emulated", *, seed: int = 0, sizes: Sizes | None = None
+    demo: Demo,
+    kb: KB,
+    backend: str = "emulated",
+    *,
+    seed: int = 0,
+    sizes: Sizes | None = None,
+    progress: Callable[[int], object] | None = None,
 ) -> Inference:
     """Run the inference program on the demonstration; return its explanation.
-    Raises FormatError for an action the KB cannot take (see `problems`)."""
+    Raises FormatError for an action the KB cannot take (see `problems`); `progress`
+    is called with each batch of timesteps done."""
     check_demo(demo, kb)
     inputs = [world_expr(demo.objects), *map(step_expr, demo.actions), EXPLAIN]
     res = run_source(
@@ -241,6 +248,7 @@ def explain(
         seed=seed,
         sizes=sizes,
         inputs=inputs,
+        progress=progress,
     )
     inf = Inference([], res)
     if inf.ok:

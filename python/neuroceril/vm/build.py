@@ -64,12 +64,23 @@ class Sizes:
         memory about 16 units per program cell (the store-erase rule recalls every
         attractor exactly up to about N/32 stored patterns, and a run adds its own),
         at least 1024 units, rounded up to a multiple of 256."""
+        return cls.for_run(image, {}, capacity)
+
+    @classmethod
+    def for_run(cls, image: Image, metrics: dict[str, int], capacity: float = 1.0) -> Sizes:
+        """Sizes for a program and what a run of it learns (the metrics of an emulated
+        rehearsal: attractors, namespaces): 16 units per program cell, which is flashed,
+        and 32 per memory learned at run time, one step at a time (the store-erase
+        rule's exact range), times `capacity`."""
         cells = len(image.cells) + 64
 
         def size(n: float) -> int:
-            return max(1024, int(-(-n // 256) * 256))
+            return max(1024, int(-(-n * capacity // 256) * 256))
 
-        return cls(mem=size(16 * cells * capacity), ns=size(16 * cells * capacity))
+        return cls(
+            mem=size(16 * cells + 32 * metrics.get("attractors", 0)),
+            ns=size(16 * cells + 32 * metrics.get("namespaces", 0)),
+        )
 
 
 @dataclass

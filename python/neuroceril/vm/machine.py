@@ -8,6 +8,7 @@ compares them (check); every decision is the network's.
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -32,6 +33,7 @@ __all__ = [
 ]
 
 BACKENDS = ("neural", "emulated", "check")
+PROGRESS_BATCH = 10_000  # timesteps between progress reports
 
 
 class MachineError(RuntimeError):
@@ -189,27 +191,14 @@ def run_program(
     sizes: Sizes | None = None,
     max_steps: int = 50_000_000,
     inputs: list[Any] | None = None,
+    progress: Callable[[int], object] | None = None,
 ) -> RunResult:
     """Run expressions on a backend (neural, emulated or check); `inputs` are the
-    expressions `(read)` returns, in order."""
-    if backend not in BACKENDS:
-        raise ValueError(f"unknown backend {backend!r}; expected one of {', '.join(BACKENDS)}")
-    image, program = load(exprs)
-    tokens = tokens_of(inputs or [])
-    if backend == "check":
-        lock = Lockstep(image, program, seed, sizes)
-        lock.feed(tokens)
-        return lock.run(max_steps)
-    built = build(image, program, symbolic=backend == "emulated", seed=seed, sizes=sizes)
-    _offer(built, tokens)
-    try:
-        res = built.net.run(max_steps, tokens)
-    except RuntimeError as err:
-        raise MachineError(
-            f"{backend} backend stopped at timestep {built.net.time}: {err}"
-        ) from err
-    printed = [(t, sym) for t, sym, _ in res["outputs"]]
-    return _finish(built, printed, res["reason"], res["steps"])
+    expressions `(read)` returns, in order; `progress` is called with each batch of
+    timesteps done (e.g. a progress bar's update)."""
+    return Machine(exprs, backend, seed=seed, sizes=sizes, max_steps=max_steps).feed(
+        inputs or [], progress=progress
+    )
 
 
 def run_source(text: str, filename: str = "<string>", **kw: Any) -> RunResult:
@@ -253,26 +242,42 @@ class Machine:
         self.timesteps = 0
         self.halted = False
 
-    def feed(self, exprs: list[Any]) -> RunResult:
-        """Give the machine expressions to read and run it; returns what it printed."""
+    def feed(self, exprs: list[Any], progress: Callable[[int], object] | None = None) -> RunResult:
+        """Give the machine expressions to read and run it; returns what it printed.
+        `progress`, if given, is called with each batch of timesteps done."""
         tokens = tokens_of(exprs)
         if self.lock is not None:
             self.lock.feed(tokens)
-            res = self.lock.run(self.max_steps)
+            res = self.lock.run(self.max_steps, progress)
             self.timesteps = res.timesteps
         else:
             _offer(self.built, tokens)
-            try:
-                out = self.built.net.run(self.max_steps, tokens)
-            except RuntimeError as err:
-                raise MachineError(
-                    f"{self.backend} backend stopped at timestep {self.built.net.time}: {err}"
-                ) from err
-            self.timesteps += out["steps"]
-            printed = [(t, sym) for t, sym, _ in out["outputs"]]
-            res = _finish(self.built, printed, out["reason"], self.timesteps)
+            reason, printed = self._run(tokens, progress)
+            res = _finish(self.built, printed, reason, self.timesteps)
         self.halted = res.reason == "halted"
         return res
+
+    def _run(
+        self, tokens: list[str], progress: Callable[[int], object] | None
+    ) -> tuple[str, list[tuple[int, str]]]:
+        # Without a progress callback the engine runs in one call; with one, in batches.
+        net, budget, printed = self.built.net, self.max_steps, []
+        while True:
+            batch = budget if progress is None else min(budget, PROGRESS_BATCH)
+            try:
+                out = net.run(batch, tokens)
+            except RuntimeError as err:
+                raise MachineError(
+                    f"{self.backend} backend stopped at timestep {net.time}: {err}"
+                ) from err
+            tokens = []
+            self.timesteps += out["steps"]
+            budget -= out["steps"]
+            printed += [(t, sym) for t, sym, _ in out["outputs"]]
+            if progress is not None:
+                progress(out["steps"])
+            if out["reason"] != "max_steps" or budget <= 0:
+                return out["reason"], printed
 
 
 class Session(Machine):
@@ -309,7 +314,7 @@ class Lockstep:
             _offer(built, tokens)
             built.net.feed(tokens)
 
-    def run(self, max_steps: int) -> RunResult:
+    def run(self, max_steps: int, progress: Callable[[int], object] | None = None) -> RunResult:
         nn, en = self.neural.net, self.emul.net
         printed: list[tuple[int, str]] = []
         reason = "max_steps"
@@ -329,6 +334,8 @@ class Lockstep:
             halted_n = nn.step(gates_n)
             self.steps += 1
             budget -= 1
+            if progress is not None and self.steps % 1000 == 0:
+                progress(1000)
             self._name_fresh_memories(gates_e)
             self._compare()
             out_e = [(t, sym) for t, sym, _ in en.take_printed()]
