@@ -116,7 +116,12 @@ def test_markdown_reports_the_table_ratios_r2_and_memory_load(battery):
     r = rows[0]
     assert f"| {r.timesteps} | {r.paper.timesteps} | {r.timesteps / r.paper.timesteps:.2f} |" in md
     assert "R² (ours)" in md and "R² (paper)" in md
-    assert "| whole run |" in md and "(5% of the run)" in md
+    assert "| whole run |" in md and "(5% of the inference)" in md
+    spare = next(r for r in rows if r.demo == "replace_red_with_spare_1")
+    last_birth = max(b for b, _ in spare.lifespans)
+    kept = sum(1 for _, d in spare.lifespans if d > last_birth)
+    assert 0 < kept < len(spare.lifespans)
+    assert f"When the run learns its last attractor, {kept} " in md
 
 
 @pytest.mark.parametrize(

@@ -250,11 +250,18 @@ def peak_living_ratio(lifespans: Sequence[tuple[int, int]], start: int = 0) -> L
     return LoadPeak(float(ratio[k]), int(t[k]), int(living[k]), int(total[k]), start)
 
 
+def window_start(row: Row, frac: float) -> int:
+    """The timestep `frac` of the way through the inference (from its first learning, so
+    the program's setup does not count, to the end of the run)."""
+    t0 = min((b for b, _ in row.lifespans), default=0)
+    return int(t0 + frac * (row.timesteps - t0))
+
+
 def load_peaks(row: Row) -> tuple[LoadPeak, LoadPeak]:
     """Take a Row; return the living/total peak over the whole run and after WARMUP."""
     return (
         peak_living_ratio(row.lifespans, 0),
-        peak_living_ratio(row.lifespans, int(WARMUP * row.timesteps)),
+        peak_living_ratio(row.lifespans, window_start(row, WARMUP)),
     )
 
 
@@ -332,9 +339,9 @@ def markdown_table(
             f"| whole run | {whole.ratio:.1%} | {whole.t} | {whole.living} | {whole.total} |",
         ]
         for frac in (WARMUP, 0.25, 0.5):
-            pk = peak_living_ratio(chosen.lifespans, int(frac * chosen.timesteps))
+            pk = peak_living_ratio(chosen.lifespans, window_start(chosen, frac))
             lines.append(
-                f"| t ≥ {pk.start} ({frac:.0%} of the run) | {pk.ratio:.1%} | {pk.t} | "
+                f"| t ≥ {pk.start} ({frac:.0%} of the inference) | {pk.ratio:.1%} | {pk.t} | "
                 f"{pk.living} | {pk.total} |"
             )
         t, _, living = memory_load(chosen.lifespans)
@@ -346,6 +353,16 @@ def markdown_table(
                 f"Peak working set: {int(living[k])} living attractors (at timestep {int(t[k])}), "
                 f"{living[k] / len(chosen.lifespans):.0%} of the {len(chosen.lifespans)} this run "
                 f"learns; the paper's bound, 20% of its {paper.attr}, is {0.2 * paper.attr:.0f}.",
+            ]
+            last_birth = max(b for b, _ in chosen.lifespans)
+            kept = sum(1 for _, d in chosen.lifespans if d > last_birth)
+            lines += [
+                "",
+                f"When the run learns its last attractor, {kept} "
+                f"({kept / len(chosen.lifespans):.0%}) are still to be retrieved: mostly the "
+                "observed actions and the intentions that the final explanation prints. "
+                "A program that prints its explanation from the records it inferred cannot "
+                "go below that share at that moment.",
             ]
     bad = [r for r in rows if not r.ok]
     lines += ["", "## Runs", ""]
