@@ -1,9 +1,11 @@
 """Causal inference on the machine: a demonstration and a knowledge base in, the most
 parsimonious explanation out.
 
-Takes a :class:`~neuroceril.demo.Demo` and a :class:`~neuroceril.kb.KB`; writes them as
-LISP data in front of the inference program (``lisp/ceril.lisp``), runs it on a
-backend, and returns the explanation trees the machine printed with the run's result.
+Takes a :class:`~neuroceril.demo.Demo` and a :class:`~neuroceril.kb.KB`. The KB is
+compiled into LISP and put after the inference program (``lisp/ceril.lisp``). The
+machine runs that program on a backend and reads the demonstration as its input.
+Returns the explanation trees the machine printed, with the run's result.
+:class:`OnlineInference` does the same one action at a time.
 """
 
 from __future__ import annotations
