@@ -185,6 +185,9 @@ PYBIND11_MODULE(neuroceril_cpp, m) {
                  auto [i, sim] = r.codebook().decode(r.output());
                  return py::make_tuple(i >= 0 ? py::object(py::str(r.codebook().symbol(i))) : py::object(py::none()), sim);
              })
+        .def("similarity", [](const Region& r, const std::string& s) {
+                 return r.codebook().similarity(r.codebook().index(s), r.output());
+             }, "Cosine similarity of the output with a symbol's pattern (neural mode).")
         .def("set_symbol", [](Region& r, const std::string& s) {
                  const int i = r.codebook().index(s);
                  if (r.codebook().names_only()) r.set_state_id(i);

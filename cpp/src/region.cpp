@@ -132,6 +132,13 @@ std::pair<int, float> Codebook::decode(const VecRef& x) const {
     return {best, best_sim};
 }
 
+float Codebook::similarity(int i, const VecRef& x) const {
+    check_size(x.size(), n_, "state to compare");
+    const auto p = pattern(i);
+    const float d = p.norm() * x.norm();
+    return d > 0 ? p.dot(x) / d : 0.0f;
+}
+
 Region::Region(const RegionSpec& spec) : spec_(spec) {
     if (spec.size <= 0) throw ValueError("region '" + spec.name + "' must have at least one unit");
     if (spec.name.empty()) throw ValueError("a region needs a name");

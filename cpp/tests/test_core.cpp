@@ -1,3 +1,4 @@
+#include <cmath>
 #include "neuroceril/core.hpp"
 #include "neuroceril/region.hpp"
 
@@ -64,6 +65,10 @@ TEST(Codebook, DecodesNoisyPatternToNearestSymbol) {
     auto [idx, sim] = cb.decode(x);
     EXPECT_EQ(cb.symbol(idx), "s17");
     EXPECT_NEAR(sim, 1.0 - 2.0 * 60 / 256, 1e-5);
+    EXPECT_NEAR(cb.similarity(cb.index("s17"), x), sim, 1e-5);
+    EXPECT_LT(std::abs(cb.similarity(cb.index("s3"), x)), 0.3f);
+    EXPECT_EQ(cb.similarity(0, Vec::Zero(256)), 0.0f);
+    EXPECT_THROW(cb.similarity(0, Vec::Zero(5)), ShapeError);
     EXPECT_THROW(cb.index("missing"), UnknownName);
 }
 

@@ -56,6 +56,8 @@ public:
     Eigen::Ref<const Vec> pattern(const std::string& s) const { return pattern(index(s)); }
     // The nearest symbol by cosine similarity and that similarity; ("", 0) if empty.
     std::pair<int, float> decode(const VecRef& x) const;
+    // The cosine similarity of x with symbol i's pattern (0 for a zero vector).
+    float similarity(int i, const VecRef& x) const;
     const Mat& patterns() const { return patterns_; }
     // Symbolic networks keep only names (and explicitly given patterns), so a large
     // emulated region costs no pattern storage.

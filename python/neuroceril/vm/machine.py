@@ -297,6 +297,11 @@ class Lockstep:
     timestep where a region of the neural one decodes to another symbol."""
 
     THRESHOLD = 0.5
+    # A state this close to the expected pattern decodes to it: another pattern p with
+    # cos(p, want) = rho is within SURE*rho + sqrt((1 - SURE^2)(1 - rho^2)) of it, below SURE for
+    # any code book whose patterns overlap by rho < 0.25 (random, sparse and Hadamard
+    # codes here stay far below). One dot product instead of a full decode.
+    SURE = 0.8
 
     def __init__(
         self, image: Image, program: str, seed: int, sizes: Sizes | None, start: str = "main/0"
@@ -371,7 +376,10 @@ class Lockstep:
                 # Junk is "don't care": the emulator holds no meaningful pattern here,
                 # and a decision taken on it would show up as a control mismatch.
                 continue
-            got, sim = nn.region(r).decode_output()
+            region = nn.region(r)
+            if region.has_symbol(want) and region.similarity(want) >= self.SURE:
+                continue
+            got, sim = region.decode_output()
             got = got if (got is not None and sim >= self.THRESHOLD) else "?"
             if got != want:
                 self.mismatch = Mismatch(self.steps, r, got, want, sim)
