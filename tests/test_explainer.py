@@ -130,8 +130,10 @@ def test_explain_an_empty_demo_gives_an_empty_explanation(main, capsys, tmp_path
         ('(demo x (title "t")\n  (objects (a (p v)))\n  (actions))\n)\n', "4:1: syntax: "),
         ('(demo x (title "t")\n  (objects (a (p v)))\n  (actions (step (f b))))\n',
          "3:21: actions[0].args[0]: unknown object 'b'"),
+        ('(demo x (title "t")\n  (objects (g (p v)))\n  (actions (step (release g g))))\n',
+         "3:12: actions[0].args: release takes 1 arguments in the KB, got 2"),
     ],
-    ids=["syntax", "unknown-object"],
+    ids=["syntax", "unknown-object", "arity"],
 )  # fmt: skip
 def test_explain_a_bad_demo_exits_2_with_file_line_col(main, capsys, tmp_path, text, where):
     path = tmp_path / "bad.demo"

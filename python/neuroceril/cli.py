@@ -177,6 +177,9 @@ def _explain(args: argparse.Namespace) -> int:
 
     try:
         inf = explain(demo, kb, backend=args.backend, seed=args.seed)
+    except FormatError as exc:  # an action the KB cannot take
+        print(exc, file=sys.stderr)
+        return 2
     except MachineError as exc:
         print(f"neuroceril explain: {exc}", file=sys.stderr)
         return 1
