@@ -430,6 +430,19 @@ def figure7(rows: Sequence[Row], path: Path) -> Path:
             zorder=3,
         )
         ax_m.plot(xs, f.slope * xs + f.intercept, "--", color=color, lw=1)
+        # The paper's counts for the same demonstrations, faint, for comparison.
+        ax_m.scatter(
+            x,
+            [getattr(r.paper, key) for r in rows],
+            marker=marker,
+            color=color,
+            alpha=0.3,
+            s=14,
+            facecolors="none" if marker != "x" else color,
+        )
+    ax_m.scatter(
+        [], [], marker="o", color="0.6", s=14, facecolors="none", label="faint: the paper's"
+    )
     ax_m.set(
         title="(a) Memory usage",
         xlabel="Demonstration length (actions)",
@@ -441,6 +454,15 @@ def figure7(rows: Sequence[Row], path: Path) -> Path:
     y = [r.timesteps for r in rows]
     f = ours["timesteps"]
     ax_t.scatter(x, y, marker="*", color="k", s=60, label=f"Timesteps (R² = {f.r2:.3f})", zorder=3)
+    ax_t.scatter(
+        x,
+        [r.paper.timesteps for r in rows],
+        marker="*",
+        color="k",
+        s=30,
+        alpha=0.3,
+        label="the paper's",
+    )
     ax_t.plot(xs, f.slope * xs + f.intercept, "--", color="C3", lw=1)
     ax_t.set(
         title="(b) Runtime",
