@@ -115,3 +115,31 @@ def test_an_action_type_no_schema_mentions_explains_itself(kb):
   (actions (step (wave g)) (step (move_arm_and_grasp g b))))"""
     inf = explain(parse_demo(text), kb)
     assert [t.label() for t in inf.trees] == ["wave(g)", "move_arm_and_grasp(g, b)"]
+
+
+HISTORY_KB = """(schema (grab_from_empty obj)
+  (effect (move_arm_and_grasp g obj))
+  (effect (release g)
+    (eq (prop g 'gripping) 'none)))"""
+
+
+@pytest.mark.parametrize("before, explained", [("none", True), ("c", False)])
+def test_a_later_effect_reads_the_world_as_it_was_when_its_hypothesis_started(before, explained):
+    # The release's constraint is tested after the grasp changed `gripping`: it must see
+    # the value at the hypothesis' start, found by skipping the newer record.
+    from neuroceril.demo import parse_demo
+    from neuroceril.kb import parse_kb
+
+    text = f"""(demo d (title "t") (objects (g (gripping {before})) (b (identity Block)) (c))
+  (actions (step (move_arm_and_grasp g b) (change g gripping b))
+           (step (release g) (change g gripping none))))"""
+    inf = explain(parse_demo(text), parse_kb(HISTORY_KB))
+    labels = [t.label() for t in inf.trees]
+    assert labels == (
+        ["grab_from_empty(b)"]
+        if explained
+        else [
+            "move_arm_and_grasp(g, b)",
+            "release(g)",
+        ]
+    )
