@@ -15,6 +15,7 @@ from __future__ import annotations
 import argparse
 import json
 import os
+import resource
 import sys
 import time
 from pathlib import Path
@@ -69,6 +70,7 @@ def main(argv: list[str] | None = None) -> int:
             "wall_s": round(wall, 1),
             "timesteps_per_s": round(inf.run.timesteps / wall),
             "emulated_wall_s": None,
+            "peak_rss_gb": round(resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 2**20, 2),
         }
         t0 = time.perf_counter()
         explain(demo, kb, "emulated")
@@ -76,12 +78,13 @@ def main(argv: list[str] | None = None) -> int:
         print(json.dumps(row), flush=True)
         rows.append(row)
     (out / "neural.json").write_text(json.dumps(rows, indent=1) + "\n")
-    head = "| demo | backend | mem | ns | clean | same tree | timesteps | wall s | ts/s |"
-    lines = [head, "|" + "---|" * 9]
+    head = "| demo | backend | mem | ns | clean | same tree | timesteps | wall s | ts/s | RSS GB |"
+    lines = [head, "|" + "---|" * 10]
     for r in rows:
         lines.append(
             f"| {r['demo']} | {r['backend']} | {r['mem']} | {r['ns']} | {r['clean']} | "
-            f"{r['same_explanation']} | {r['timesteps']} | {r['wall_s']} | {r['timesteps_per_s']} |"
+            f"{r['same_explanation']} | {r['timesteps']} | {r['wall_s']} | "
+            f"{r['timesteps_per_s']} | {r['peak_rss_gb']} |"
         )
     env = f"OMP_NUM_THREADS={os.environ.get('OMP_NUM_THREADS', 'unset')}"
     (out / "neural.md").write_text("\n".join(lines) + f"\n\n{env}\n")
