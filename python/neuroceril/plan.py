@@ -1,0 +1,339 @@
+"""Plan refinement: the explanation's top-level intentions, refined top-down through the
+knowledge base into Baxter primitives for the robot's *current* world (imitation, not
+replay).  Pure Python; the ROS bridge (``ros/``) sends the result to a robot.
+
+:func:`plan` takes the top-level :class:`~neuroceril.explanation.Tree` s of an explanation,
+the :class:`~neuroceril.kb.KB` and a :class:`~neuroceril.world.World`, and refines each
+intention in order, each starting from the world the previous ones leave:
+
+* A primitive (``move_arm_and_grasp``, ``move_grasped_object``, ``release``,
+  ``press_dock_toggle``) is checked against the world's preconditions
+  (:meth:`World.apply <neuroceril.world.World.apply>`) and becomes one :class:`Step`.
+* An intention is expanded through a schema of its type (the one the demonstration used
+  first, then the others in KB order): its parameters are unified with the intention's
+  arguments and its effects are refined in order, depth first, backtracking over choices.
+  Each constraint is checked, as in inference, against the world at the start of the
+  intention, as soon as all its variables are bound.
+
+**Where the values of free parameters come from.**  A parameter bound by the intention
+(or, through unification, by an earlier effect) is fixed.  A parameter that is not -- the
+gripper in ``move_object``, the place and offset the drawer moves to in
+``open_dock_drawer`` -- is chosen from the current world: its candidates are the world's
+values of the parameter's kind (grippers, objects, true/false, ...), filtered by the
+schema's constraints and the primitives' preconditions.  Among the valid candidates the
+value the demonstration bound (the corresponding node of the explanation tree's
+children) is preferred, then the world's order.  So in the demonstrated world the plan
+reproduces the demonstration, and where the demonstrated choice is not valid (the arm
+busy, its gripper full) another one is taken.
+
+**Grippers are means, not ends.**  A top-level intention's gripper arguments (the hand in
+``press_dock_toggle(right_gripper, dock-body_8_2, 2.0)``) are treated as free, with the
+demonstrated gripper preferred.
+
+**Already achieved.**  A top-level intention whose refinement would leave the world
+unchanged (the drawer is already open, the switch already at that value) is skipped.
+
+No refinement for an intention raises :class:`PlanError`, which names the intention and
+the preconditions that failed.  There is no randomness: choices are deterministic.
+"""
+
+from __future__ import annotations
+
+import itertools
+from collections.abc import Iterator, Sequence
+from dataclasses import dataclass
+
+from .baseline import ConstraintError, ConstraintLookupError, evaluate_constraint, truthy
+from .demo import Value
+from .explanation import Tree
+from .kb import KB, Schema, constraint_variables
+from .world import PRIMITIVES, RELEASED, Rejected, World, format_value, parse_value
+
+__all__ = ["Step", "Command", "Plan", "PlanError", "param_kinds", "plan", "to_command"]
+
+
+@dataclass(frozen=True)
+class Step:
+    """One primitive of a plan, the top-level intention it serves and the intentions
+    above it (labels, top-level first)."""
+
+    primitive: str
+    args: tuple[Value, ...]
+    intention: int
+    path: tuple[str, ...] = ()
+
+    def label(self) -> str:
+        return f"{self.primitive}({', '.join(format_value(a) for a in self.args)})"
+
+
+@dataclass(frozen=True)
+class Command:
+    """A robot-level command: a primitive for an arm, with the arguments after the gripper
+    as text (``move_grasped_object`` on ``right``: ``("discard-bin", "true")``)."""
+
+    primitive: str
+    arm: str
+    args: tuple[str, ...]
+
+    def label(self) -> str:
+        return f"{self.primitive}[{self.arm}]({', '.join(self.args)})"
+
+
+def to_command(step: Step, world: World) -> Command:
+    """Take a Step and the world (for the gripper's arm); return its Command."""
+    gripper = step.args[0]
+    return Command(step.primitive, world.arm_of(str(gripper)),
+                   tuple(format_value(a) for a in step.args[1:]))
+
+
+@dataclass
+class Plan:
+    """The refinement of some intentions: the steps in order, the intentions skipped as
+    already achieved, the start world and the predicted final world."""
+
+    intentions: list[Tree]
+    steps: list[Step]
+    skipped: list[int]
+    start: World
+    world: World
+
+    def commands(self) -> list[Command]:
+        """Return the steps as robot commands (the arm taken from the start world)."""
+        return [to_command(s, self.start) for s in self.steps]
+
+
+class PlanError(ValueError):
+    """No valid refinement; ``intention`` is the top-level index (None: bad input)."""
+
+    def __init__(self, message: str, intention: int | None = None,
+                 label: str | None = None, reasons: Sequence[str] = ()) -> None:
+        super().__init__(message)
+        self.intention = intention
+        self.label = label
+        self.reasons = list(reasons)
+
+
+class _Budget(Exception):
+    pass
+
+
+def param_kinds(kb: KB) -> list[dict[str, str]]:
+    """Take a KB; return, per schema, variable -> kind (gripper, object, place, offset,
+    switch, value), propagated from the primitives' signatures through the schemas."""
+    kinds: list[dict[str, str]] = [{} for _ in kb.schemas]
+    changed = True
+    while changed:
+        changed = False
+        for i, s in enumerate(kb.schemas):
+            for e in s.effects:
+                sigs: list[tuple[str | None, ...]] = []
+                if e.type in PRIMITIVES:
+                    sigs.append(PRIMITIVES[e.type])
+                for j, s2 in enumerate(kb.schemas):
+                    if s2.type == e.type and len(s2.params) == len(e.params):
+                        sigs.append(tuple(kinds[j].get(p) for p in s2.params))
+                for sig in sigs:
+                    for p, k in zip(e.params, sig):
+                        if k is not None and p not in kinds[i]:
+                            kinds[i][p] = k
+                            changed = True
+    return kinds
+
+
+def _domain(kind: str | None, world: World) -> list[Value]:
+    objs = list(world.objects)
+    if kind == "gripper":
+        return list(world.grippers())
+    if kind in ("object", "place"):
+        return objs
+    if kind == "offset":
+        return ["true", "false"]
+    if kind == "switch":
+        return [o for o in objs if world.is_switch(o)]
+    numbers = [v for v in world.values() if isinstance(v, (int, float))]
+    if kind == "value":
+        return numbers + [v for v in (RELEASED, 1.0) if v not in numbers]
+    return [*world.values(), *[b for b in ("true", "false") if b not in world.values()]]
+
+
+def _candidates(kind: str | None, world: World, preferred: Value | None) -> list[Value]:
+    dom = _domain(kind, world)
+    if preferred is None:
+        return dom
+    return [preferred, *[v for v in dom if v != preferred]]
+
+
+class _Search:
+    def __init__(self, kb: KB, max_nodes: int) -> None:
+        self.kb = kb
+        self.kinds = param_kinds(kb)
+        self.by_type: dict[str, list[int]] = {}
+        for i, s in enumerate(kb.schemas):
+            self.by_type.setdefault(s.type, []).append(i)
+        self.max_nodes = max_nodes
+        self.nodes = 0
+        self.reasons: list[str] = []   # failed preconditions, missing schemas
+        self.filtered: list[str] = []  # candidates that a constraint excluded
+
+    def note(self, reason: str, constraint: bool = False) -> None:
+        box = self.filtered if constraint else self.reasons
+        if reason not in box:
+            box.append(reason)
+
+    def tick(self) -> None:
+        self.nodes += 1
+        if self.nodes > self.max_nodes:
+            raise _Budget
+
+    def cause_kinds(self, typ: str) -> list[str | None]:
+        if typ in PRIMITIVES:
+            return list(PRIMITIVES[typ])
+        for i in self.by_type.get(typ, []):
+            return [self.kinds[i].get(p) for p in self.kb.schemas[i].params]
+        return []
+
+    # ------------------------------------------------------------------ expansion
+    def expand(self, typ: str, args: Sequence[Value | None], demo: Tree | None, world: World,
+               path: tuple[str, ...], top: int) -> Iterator[tuple[list[Step], World]]:
+        """Yield (steps, world after) for each refinement of typ(args), preferred first;
+        a None argument is free (the demo's value at that position is preferred)."""
+        self.tick()
+        if typ in PRIMITIVES:
+            yield from self.primitive(typ, args, demo, world, path, top)
+            return
+        if typ not in self.by_type:
+            self.note(f"'{typ}' is neither a primitive nor the cause of a schema")
+            return
+        order = list(self.by_type[typ])
+        if demo is not None and demo.children:
+            kids = [c.type for c in demo.children]
+            order.sort(key=lambda i: [e.type for e in self.kb.schemas[i].effects] != kids)
+        label = f"{typ}({', '.join('?' if a is None else format_value(a) for a in args)})"
+        for i in order:
+            s = self.kb.schemas[i]
+            if len(s.params) != len(args):
+                self.note(f"{label}: schema {s} takes {len(s.params)} arguments")
+                continue
+            bs: dict[str, Value] = {}
+            ok = True
+            for p, a in zip(s.params, args):
+                if a is None:
+                    continue
+                if p in bs and bs[p] != a:
+                    ok = False
+                    break
+                bs[p] = a
+            if not ok:
+                continue
+            kids = list(demo.children) if demo is not None and [
+                c.type for c in demo.children] == [e.type for e in s.effects] else None
+            yield from self.effects(i, s, 0, bs, kids, world, world.env(), (*path, label), [],
+                                    top)
+
+    def effects(self, i: int, s: Schema, k: int, bs: dict[str, Value], kids: list[Tree] | None,
+                world: World, env: dict, path: tuple[str, ...], steps: list[Step],
+                top: int) -> Iterator[tuple[list[Step], World]]:
+        if k == len(s.effects):
+            yield steps, world
+            return
+        e = s.effects[k]
+        kid = kids[k] if kids is not None else None
+        free = list(dict.fromkeys(p for p in e.params if p not in bs))
+        options = []
+        for p in free:
+            pref = None
+            if kid is not None:
+                pos = e.params.index(p)
+                if pos < len(kid.args):
+                    pref = parse_value(kid.args[pos])
+            options.append(_candidates(self.kinds[i].get(p), world, pref))
+        for values in itertools.product(*options):
+            self.tick()
+            bs2 = {**bs, **dict(zip(free, values))}
+            if not self.constraints_hold(s, bs2, env, path):
+                continue
+            args = tuple(bs2[p] for p in e.params)
+            for sub, after in self.expand(e.type, args, kid, world, path, top):
+                yield from self.effects(i, s, k + 1, bs2, kids, after, env, path,
+                                        steps + sub, top)
+
+    def constraints_hold(self, s: Schema, bs: dict[str, Value], env: dict,
+                         path: tuple[str, ...]) -> bool:
+        for e in s.effects:
+            if e.constraint is None or not constraint_variables(e.constraint) <= set(bs):
+                continue
+            try:
+                ok = truthy(evaluate_constraint(e.constraint, bs, env))
+            except (ConstraintLookupError, ConstraintError):
+                ok = False
+            if not ok:
+                shown = ", ".join(f"{k}={format_value(v)}" for k, v in bs.items())
+                where = path[-1] if path else s.type
+                self.note(f"{where}: constraint of {e.type} fails for {shown}", True)
+                return False
+        return True
+
+    def primitive(self, typ: str, args: Sequence[Value | None], demo: Tree | None,
+                  world: World, path: tuple[str, ...],
+                  top: int) -> Iterator[tuple[list[Step], World]]:
+        kinds = PRIMITIVES[typ]
+        if len(args) != len(kinds):
+            self.note(f"{typ} takes {len(kinds)} arguments, got {len(args)}")
+            return
+        options: list[list[Value]] = []
+        for pos, (a, kind) in enumerate(zip(args, kinds)):
+            if a is not None:
+                options.append([a])
+                continue
+            pref = parse_value(demo.args[pos]) if demo is not None and pos < len(
+                demo.args) else None
+            options.append(_candidates(kind, world, pref))
+        for values in itertools.product(*options):
+            self.tick()
+            try:
+                after = world.apply(typ, values)
+            except Rejected as r:
+                self.note(str(r))
+                continue
+            yield [Step(typ, tuple(values), top, path)], after
+
+
+def plan(intentions: Sequence[Tree], kb: KB, world: World, *, max_nodes: int = 200_000) -> Plan:
+    """Take top-level intentions (explanation Trees, with the demonstration's hierarchy
+    as their children), a KB and the robot's current World; return the Plan.
+
+    Raises PlanError naming the first intention that has no valid refinement.
+    """
+    search = _Search(kb, max_nodes)
+    steps: list[Step] = []
+    skipped: list[int] = []
+    cur = world
+    for t, node in enumerate(intentions):
+        if not isinstance(node, Tree):
+            raise PlanError(f"intentions[{t}]: expected a Tree, got {type(node).__name__}", t)
+        args: list[Value | None] = [parse_value(a) for a in node.args]
+        for pos, kind in enumerate(search.cause_kinds(node.type)):
+            if kind == "gripper" and pos < len(args):
+                args[pos] = None
+        search.reasons, search.filtered = [], []
+        search.nodes = 0
+        try:
+            found = next(search.expand(node.type, args, node, cur, (), t), None)
+        except _Budget:
+            raise PlanError(
+                f"intentions[{t}] {node.label()}: search budget of {max_nodes} nodes exhausted",
+                t, node.label(), search.reasons) from None
+        if found is None:
+            reasons = search.reasons or search.filtered
+            why = "; ".join(reasons[:8]) or "no schema applies"
+            raise PlanError(
+                f"intentions[{t}] {node.label()}: no valid refinement in the current world: "
+                f"{why}", t, node.label(), reasons)
+        sub, after = found
+        if after.objects == cur.objects:
+            skipped.append(t)
+            continue
+        steps.extend(sub)
+        cur = after
+    return Plan(list(intentions), steps, skipped, world, cur)
+

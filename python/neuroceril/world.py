@@ -1,0 +1,601 @@
+"""A Baxter-style world: the state the planner reasons about and the simulator executes.
+
+A :class:`World` is a set of objects with named properties, exactly like a demonstration's
+``objects`` (so KB constraints read it unchanged), plus the properties that a robot needs
+and a demonstration does not record.  Properties the model understands:
+
+==================  ==============================  ===========================================
+object              property                        meaning
+==================  ==============================  ===========================================
+gripper             ``arm`` (left/right)            the arm it belongs to (``*_gripper`` objects)
+                    ``gripping`` (object / none)    what it holds
+                    ``available`` (true/false)      false: the arm is busy with something else
+drawer (DockDrawer) ``housing`` (object)            what it slides in (the dock case)
+                    ``open`` (true/false)
+slot (DockSlot)     ``drawer``, ``switch``          the drawer it is in, its release switch
+switch (DockSwitch) ``state`` (number)              the toggle value; ``2.0`` releases the slot
+                    ``slot``                        the slot it releases
+any movable object  ``at`` (object), ``offset``     where it rests; absent: at its start place,
+                                                    outside every drawer
+anything            ``fixed`` (true)                never grasped (tables, bins, dock parts)
+==================  ==============================  ===========================================
+
+The four primitives are CERIL's Baxter actions, with the demonstrations' argument order:
+
+* ``move_arm_and_grasp(gripper, obj)`` -- the gripper must be empty and its arm available;
+  ``obj`` must not be fixed, held by the other gripper, under another object (something
+  resting on it with offset false), inside a closed drawer, or locked in a slot (its
+  switch set to a value other than 2.0).
+* ``move_grasped_object(gripper, place, offset)`` -- the gripper must hold something;
+  ``offset`` is true or false.  A drawer only moves in its housing (offset true = open,
+  false = closed; a drawer cannot close on an object that a gripper still holds inside
+  it); anything else moves onto ``place`` (not itself, a gripper, a switch or a held
+  object), never into a closed drawer.
+* ``release(gripper)`` -- the gripper must hold something.
+* ``press_dock_toggle(gripper, switch, value)`` -- an empty gripper of an available arm
+  presses a switch of an open drawer; the switch's state becomes ``value``.
+
+:meth:`World.apply` checks these preconditions and raises :class:`Rejected` with the
+reason; the simulator and the planner share them.
+
+**A world for a demonstration** (:func:`world_for_demo`): the demo's objects, plus what can
+be deduced -- grippers get their arm from the name (``left_gripper`` -> ``left``); a drawer's
+housing is where the demonstration first moves it (else the dock case) and it starts
+closed if that first move opens it; switch ``B_N_2`` releases slot ``B_N_1`` (SMILE's
+naming), which is added when the demo does not list it and belongs to drawer ``B``;
+objects the demonstration never grasps, and dock cases, slots and switches, are fixed.
+Initial locations and switch states are not in a demonstration: an optional world file
+(``ros/worlds/NAME.world``, :func:`parse_world`) gives them, and its properties override
+the deduced ones.
+
+**The goal a demonstration reached** (:func:`goal_of`): simulate its actions from that
+world; the final value of every property that some action set is a goal (a drawer opened
+and closed again must end closed), except what the grippers hold (the hands are means,
+not ends).
+"""
+
+from __future__ import annotations
+
+import re
+from collections.abc import Iterable, Mapping, Sequence
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+from .demo import Action, Demo, Value
+from .errors import FormatError, error_at
+from .reader import Float, Int, Pos, ReaderError, Symbol, pos_of, read_all, to_source
+
+__all__ = [
+    "PRIMITIVES",
+    "RELEASED",
+    "FIXED_IDENTITIES",
+    "Rejected",
+    "World",
+    "world_from_demo",
+    "world_for_demo",
+    "parse_world",
+    "load_world",
+    "format_world",
+    "simulate",
+    "goal_of",
+    "unmet_goals",
+    "parse_value",
+    "format_value",
+]
+
+#: primitive -> the kind of each argument
+PRIMITIVES: dict[str, tuple[str, ...]] = {
+    "move_arm_and_grasp": ("gripper", "object"),
+    "move_grasped_object": ("gripper", "place", "offset"),
+    "release": ("gripper",),
+    "press_dock_toggle": ("gripper", "switch", "value"),
+}
+#: the switch value that releases a slot (CERIL's demonstrations press 2.0 before taking a
+#: drive out and 1.0 after putting one in)
+RELEASED = 2.0
+FIXED_IDENTITIES = frozenset({"DockCase", "DockSlot", "DockSwitch"})
+NONE = "none"
+_BOOL = ("true", "false")
+_SWITCH_NAME = re.compile(r"(.+)_(\d+)_2\Z")
+_SLOT_NAME = re.compile(r"(.+)_(\d+)_1\Z")
+
+
+class Rejected(ValueError):
+    """A primitive whose preconditions do not hold; ``str`` names it and the reason."""
+
+    def __init__(self, primitive: str, args: Sequence[Value], reason: str) -> None:
+        self.primitive = primitive
+        self.args = tuple(args)
+        self.reason = reason
+        shown = ", ".join(format_value(a) for a in args)
+        super().__init__(f"{primitive}({shown}): {reason}")
+
+
+def parse_value(text: str) -> Value:
+    """Take a value as text (``c4``, ``2.0``, ``true``); return it as a demo Value
+    (numbers become int/float with the reader's rules, anything else stays a str)."""
+    text = text.strip()
+    try:
+        forms = read_all(text)
+    except ReaderError:
+        return text
+    if len(forms) == 1 and isinstance(forms[0], Float):
+        return float(forms[0])
+    if len(forms) == 1 and isinstance(forms[0], Int):
+        return int(forms[0])
+    return text
+
+
+def format_value(v: Value) -> str:
+    """Take a Value; return its text (floats keep their point: ``2.0``)."""
+    return repr(v) if isinstance(v, float) else str(v)
+
+
+def _same(a: Any, b: Any) -> bool:
+    """Values are equal as demo values (2 == 2.0 is fine, 'true' != True never arises)."""
+    return a == b
+
+
+@dataclass
+class World:
+    """Objects and their properties (see the module docstring)."""
+
+    objects: dict[str, dict[str, Value]] = field(default_factory=dict)
+
+    # ------------------------------------------------------------------ reading
+    def copy(self) -> World:
+        """Return an independent copy."""
+        return World({o: dict(p) for o, p in self.objects.items()})
+
+    def get(self, obj: str, prop: str, default: Value | None = None) -> Value | None:
+        """Take an object and a property; return its value (or ``default``)."""
+        return self.objects.get(obj, {}).get(prop, default)
+
+    def identity(self, obj: str) -> str | None:
+        v = self.get(obj, "identity")
+        return None if v is None else str(v)
+
+    def grippers(self) -> list[str]:
+        """Return the grippers (objects with an ``arm``), in object order."""
+        return [o for o, p in self.objects.items() if "arm" in p]
+
+    def arm_of(self, gripper: str) -> str:
+        """Take a gripper; return its arm name (KeyError if it is not a gripper)."""
+        if not self.is_gripper(gripper):
+            raise KeyError(f"'{gripper}' is not a gripper")
+        return str(self.objects[gripper]["arm"])
+
+    def gripper_of_arm(self, arm: str) -> str:
+        """Take an arm name; return its gripper (KeyError if there is none)."""
+        for g in self.grippers():
+            if str(self.objects[g]["arm"]) == arm:
+                return g
+        raise KeyError(f"no gripper on arm '{arm}' (arms: {', '.join(self.arms())})")
+
+    def arms(self) -> list[str]:
+        return [str(self.objects[g]["arm"]) for g in self.grippers()]
+
+    def is_gripper(self, obj: Any) -> bool:
+        return isinstance(obj, str) and "arm" in self.objects.get(obj, {})
+
+    def holding(self, gripper: str) -> str | None:
+        """Take a gripper; return what it holds (None when empty)."""
+        v = self.get(gripper, "gripping", NONE)
+        return None if v in (NONE, "NIL", "nil", None) else str(v)
+
+    def holder_of(self, obj: str) -> str | None:
+        """Take an object; return the gripper holding it, or None."""
+        for g in self.grippers():
+            if self.holding(g) == obj:
+                return g
+        return None
+
+    def available(self, gripper: str) -> bool:
+        return self.get(gripper, "available", "true") != "false"
+
+    def is_drawer(self, obj: Any) -> bool:
+        return isinstance(obj, str) and self.identity(obj) == "DockDrawer"
+
+    def is_switch(self, obj: Any) -> bool:
+        return isinstance(obj, str) and self.identity(obj) == "DockSwitch"
+
+    def is_fixed(self, obj: str) -> bool:
+        return self.get(obj, "fixed") == "true" or self.identity(obj) in FIXED_IDENTITIES
+
+    def drawer_open(self, drawer: str) -> bool:
+        return self.get(drawer, "open", "false") == "true"
+
+    def drawer_containing(self, obj: str) -> str | None:
+        """Take an object or a slot; return the drawer it is inside (None: outside)."""
+        seen: set[str] = set()
+        cur: str | None = obj
+        while cur is not None and cur not in seen:
+            seen.add(cur)
+            if cur != obj and self.is_drawer(cur):
+                return cur
+            if self.identity(cur) == "DockSlot":
+                d = self.get(cur, "drawer")
+                return str(d) if d is not None else None
+            nxt = self.get(cur, "at")
+            cur = str(nxt) if nxt is not None else None
+        return None
+
+    def slot_lock(self, obj: str) -> tuple[str, str, Value] | None:
+        """Take an object; return (slot, switch, state) if it sits in a locked slot."""
+        slot = self.get(obj, "at")
+        if slot is None or self.identity(str(slot)) != "DockSlot":
+            return None
+        switch = self.get(str(slot), "switch")
+        if switch is None:
+            return None
+        state = self.get(str(switch), "state")
+        if state is None or _same(state, RELEASED):
+            return None
+        return str(slot), str(switch), state
+
+    def env(self) -> dict[str, dict[str, Value]]:
+        """Return the objects as a constraint environment (a copy)."""
+        return {o: dict(p) for o, p in self.objects.items()}
+
+    def values(self) -> list[Value]:
+        """Return every object id and property value in the world, without repeats."""
+        out: list[Value] = []
+        seen: set[Any] = set()
+        for o, props in self.objects.items():
+            for v in (o, *props.values()):
+                key = (type(v).__name__ if not isinstance(v, (int, float)) else "num", v)
+                if key not in seen:
+                    seen.add(key)
+                    out.append(v)
+        return out
+
+    # ---------------------------------------------------------------- acting
+    def check(self, primitive: str, args: Sequence[Value]) -> None:
+        """Take a primitive and its arguments; raise Rejected unless it can run now."""
+        self._run(primitive, tuple(args), dry=True)
+
+    def apply(self, primitive: str, args: Sequence[Value]) -> World:
+        """Take a primitive and its arguments; return the world after it (self unchanged).
+
+        Raises Rejected (with the reason) when a precondition fails.
+        """
+        new = self.copy()
+        new._run(primitive, tuple(args), dry=False)
+        return new
+
+    def _run(self, primitive: str, args: tuple[Value, ...], dry: bool) -> None:
+        def no(reason: str) -> Rejected:
+            return Rejected(primitive, args, reason)
+
+        if primitive not in PRIMITIVES:
+            raise no(f"unknown primitive (known: {', '.join(PRIMITIVES)})")
+        kinds = PRIMITIVES[primitive]
+        if len(args) != len(kinds):
+            raise no(
+                f"takes {len(kinds)} argument(s) ({', '.join(kinds)}), got {len(args)}"
+            )
+        g = args[0]
+        if not self.is_gripper(g):
+            grippers = ", ".join(self.grippers())
+            raise no(f"'{format_value(g)}' is not a gripper (grippers: {grippers})")
+        assert isinstance(g, str)
+        if not self.available(g):
+            raise no(f"the {self.arm_of(g)} arm is busy")
+        held = self.holding(g)
+        objs = self.objects
+
+        if primitive == "move_arm_and_grasp":
+            obj = args[1]
+            if not isinstance(obj, str) or obj not in objs:
+                raise no(f"unknown object '{format_value(obj)}'")
+            if held is not None:
+                raise no(f"{g} already holds {held}")
+            if self.is_gripper(obj):
+                raise no(f"{obj} is a gripper")
+            other = self.holder_of(obj)
+            if other is not None:
+                raise no(f"{obj} is held by {other}")
+            if self.is_fixed(obj):
+                raise no(f"{obj} is fixed and cannot be grasped")
+            for o in objs:
+                if o != obj and self.get(o, "at") == obj and self.get(o, "offset") == "false":
+                    raise no(f"{o} rests on {obj}")
+            if not self.is_drawer(obj):
+                d = self.drawer_containing(obj)
+                if d is not None and not self.drawer_open(d):
+                    raise no(f"{obj} is inside the closed drawer {d}")
+                lock = self.slot_lock(obj)
+                if lock is not None:
+                    slot, switch, state = lock
+                    raise no(
+                        f"{obj} is locked in {slot} (switch {switch} is {format_value(state)}; "
+                        f"it releases at {format_value(RELEASED)})"
+                    )
+            if not dry:
+                objs[g]["gripping"] = obj
+            return
+
+        if primitive == "move_grasped_object":
+            place, offset = args[1], args[2]
+            if held is None:
+                raise no(f"{g} holds nothing")
+            if offset not in _BOOL:
+                raise no(f"offset must be true or false, got '{format_value(offset)}'")
+            if not isinstance(place, str) or place not in objs:
+                raise no(f"unknown place '{format_value(place)}'")
+            if self.is_drawer(held):
+                housing = self.get(held, "housing")
+                if housing is not None and place != housing:
+                    raise no(f"the drawer {held} only moves in its housing {housing}")
+                if offset == "false":
+                    for other in self.grippers():
+                        h = self.holding(other)
+                        if h is not None and h != held and self.drawer_containing(h) == held:
+                            raise no(f"cannot close {held}: {other} holds {h} inside it")
+                if not dry:
+                    objs[held]["open"] = offset
+                return
+            if place == held:
+                raise no(f"cannot move {held} onto itself")
+            if self.is_gripper(place) or self.is_switch(place):
+                raise no(f"{place} is not a place to put things")
+            if self.holder_of(place) is not None:
+                raise no(f"{place} is held by {self.holder_of(place)}")
+            d = self.drawer_containing(place)
+            if d is not None and not self.drawer_open(d):
+                raise no(f"cannot move {held} into the closed drawer {d}")
+            # a place resting (transitively) on the held object would make a cycle
+            cur: Any = place
+            seen: set[Any] = set()
+            while isinstance(cur, str) and cur not in seen:
+                if cur == held:
+                    raise no(f"{place} rests on {held}")
+                seen.add(cur)
+                cur = self.get(cur, "at")
+            if not dry:
+                objs[held]["at"] = place
+                objs[held]["offset"] = offset
+            return
+
+        if primitive == "release":
+            if held is None:
+                raise no(f"{g} holds nothing")
+            if not dry:
+                objs[g]["gripping"] = NONE
+            return
+
+        # press_dock_toggle
+        switch, value = args[1], args[2]
+        if held is not None:
+            raise no(f"{g} holds {held}; press with an empty gripper")
+        if not self.is_switch(switch):
+            raise no(f"'{format_value(switch)}' is not a switch")
+        if isinstance(value, str):
+            raise no(f"the switch value must be a number, got '{value}'")
+        assert isinstance(switch, str)
+        slot = self.get(switch, "slot")
+        d = self.drawer_containing(str(slot)) if slot is not None else None
+        if d is not None and not self.drawer_open(d):
+            raise no(f"{switch} is inside the closed drawer {d}")
+        if not dry:
+            objs[switch]["state"] = value
+
+
+# ---------------------------------------------------------------------------- deduction
+
+
+def _first_drawer_moves(demo: Demo) -> dict[str, tuple[str, Value]]:
+    """Return drawer -> (place, offset) of the first move_grasped_object that moves it."""
+    holding: dict[str, str] = {}
+    out: dict[str, tuple[str, Value]] = {}
+    for a in demo.actions:
+        if a.type == "move_arm_and_grasp" and len(a.args) == 2:
+            holding[str(a.args[0])] = str(a.args[1])
+        elif a.type == "move_grasped_object" and len(a.args) == 3:
+            obj = holding.get(str(a.args[0]))
+            if obj is not None and obj not in out:
+                out[obj] = (str(a.args[1]), a.args[2])
+        elif a.type == "release" and a.args:
+            holding.pop(str(a.args[0]), None)
+    return out
+
+
+def world_from_demo(demo: Demo) -> World:
+    """Take a Demo; return the world deduced from it (conventions in the module doc)."""
+    objs: dict[str, dict[str, Value]] = {o: dict(p) for o, p in demo.objects.items()}
+    grasped = {
+        str(a.args[1]) for a in demo.actions if a.type == "move_arm_and_grasp" and len(a.args) > 1
+    }
+    for o, p in objs.items():
+        if "gripping" in p or o.endswith("_gripper"):
+            p.setdefault("arm", o[: -len("_gripper")] if o.endswith("_gripper") else o)
+            p.setdefault("gripping", NONE)
+    drawers = [o for o, p in objs.items() if p.get("identity") == "DockDrawer"]
+    cases = [o for o, p in objs.items() if p.get("identity") == "DockCase"]
+    first = _first_drawer_moves(demo)
+    for d in drawers:
+        if d in first:
+            objs[d].setdefault("housing", first[d][0])
+            objs[d].setdefault("open", "false" if first[d][1] == "true" else "true")
+        else:
+            if cases:
+                objs[d].setdefault("housing", cases[0])
+            objs[d].setdefault("open", "false")
+    for sw in [o for o, p in objs.items() if p.get("identity") == "DockSwitch"]:
+        m = _SWITCH_NAME.match(sw)
+        if m:
+            slot = f"{m.group(1)}_{m.group(2)}_1"
+            objs.setdefault(slot, {"identity": "DockSlot"})
+            objs[slot].setdefault("switch", sw)
+            objs[sw].setdefault("slot", slot)
+    for slot in [o for o, p in objs.items() if p.get("identity") == "DockSlot"]:
+        m = _SLOT_NAME.match(slot)
+        base = m.group(1) if m else None
+        if base in objs and objs[base].get("identity") == "DockDrawer":
+            objs[slot].setdefault("drawer", base)
+        elif len(drawers) == 1:
+            objs[slot].setdefault("drawer", drawers[0])
+    for o, p in objs.items():
+        if "arm" in p or p.get("identity") == "DockDrawer":
+            continue
+        if p.get("identity") in FIXED_IDENTITIES or o not in grasped:
+            p.setdefault("fixed", "true")
+    return World(objs)
+
+
+def world_for_demo(demo: Demo, description: World | None = None) -> World:
+    """Take a Demo and an optional world description; return the deduced world with the
+    description's objects and properties laid over it."""
+    world = world_from_demo(demo)
+    if description is not None:
+        for o, props in description.objects.items():
+            world.objects.setdefault(o, {}).update(props)
+    return world
+
+
+# ---------------------------------------------------------------------------- world files
+
+
+def parse_world(text: str, filename: str = "<string>") -> tuple[str, World]:
+    """Take world file text; return (name, World).
+
+    Format: ``(world NAME (objects (ID (PROPERTY VALUE) ...) ...))``.  Values are symbols or
+    numbers; ``at``, ``housing``, ``drawer``, ``switch``, ``slot`` and ``gripping`` (unless
+    ``none``) must name objects of the file.  Errors are FormatError
+    ``file:line:col: field: message``.
+    """
+    try:
+        forms = read_all(text, filename)
+    except ReaderError as err:
+        raise FormatError.from_reader(err) from err
+    start = Pos(filename, 1, 1)
+    if len(forms) != 1:
+        raise error_at(forms[1] if len(forms) > 1 else None, start, filename, "world",
+                       f"expected exactly one (world ...) form, found {len(forms)}")
+    top = forms[0]
+    fallback = pos_of(top) or start
+
+    def err(x: Any, fld: str, msg: str) -> FormatError:
+        return error_at(x, fallback, filename, fld, msg)
+
+    if not isinstance(top, list) or len(top) < 2 or top[0] != Symbol("world"):
+        raise err(top, "world", "expected (world NAME (objects ...))")
+    if not isinstance(top[1], Symbol):
+        raise err(top[1], "name", "expected the world name (a symbol)")
+    name = top[1].name
+    if len(top) != 3 or not isinstance(top[2], list) or not top[2] or top[2][0] != Symbol(
+        "objects"
+    ):
+        raise err(top, "objects", "expected exactly one field (objects ...)")
+    objects: dict[str, dict[str, Value]] = {}
+    where: dict[tuple[str, str], Any] = {}
+    for i, entry in enumerate(top[2][1:]):
+        fld = f"objects[{i}]"
+        if not isinstance(entry, list) or not entry or not isinstance(entry[0], Symbol):
+            raise err(entry, fld, "expected (OBJECT (PROPERTY VALUE) ...)")
+        obj = entry[0].name
+        if obj in objects:
+            raise err(entry[0], fld, f"duplicate object '{obj}'")
+        props: dict[str, Value] = {}
+        for j, pv in enumerate(entry[1:]):
+            pfld = f"objects.{obj}[{j}]"
+            if not isinstance(pv, list) or len(pv) != 2 or not isinstance(pv[0], Symbol):
+                raise err(pv, pfld, "expected (PROPERTY VALUE)")
+            prop = pv[0].name
+            if prop in props:
+                raise err(pv[0], pfld, f"duplicate property '{prop}' of '{obj}'")
+            v = pv[1]
+            if isinstance(v, Symbol):
+                props[prop] = v.name
+            elif isinstance(v, (Int, Float)):
+                props[prop] = float(v) if isinstance(v, Float) else int(v)
+            else:
+                raise err(v, f"objects.{obj}.{prop}", "expected a symbol or a number")
+            where[(obj, prop)] = pv[1]
+        objects[obj] = props
+    for (obj, prop), expr in where.items():
+        v = objects[obj][prop]
+        if prop in ("at", "housing", "drawer", "switch", "slot", "gripping"):
+            if prop == "gripping" and v == NONE:
+                continue
+            if not isinstance(v, str) or v not in objects:
+                raise err(expr, f"objects.{obj}.{prop}", f"unknown object '{format_value(v)}'")
+        if prop in ("open", "offset", "available", "fixed") and v not in _BOOL:
+            raise err(expr, f"objects.{obj}.{prop}", f"expected true or false, got '{v}'")
+    return name, World(objects)
+
+
+def load_world(path: str | Path) -> tuple[str, World]:
+    """Take a path to a ``.world`` file; return (name, World)."""
+    p = Path(path)
+    return parse_world(p.read_text(encoding="utf-8"), str(p))
+
+
+def format_world(name: str, world: World) -> str:
+    """Take a name and a World; return world file text (parse_world reads it back)."""
+    lines = [f"(world {name}", "  (objects"]
+    for o, props in world.objects.items():
+        inner = " ".join(
+            f"({p} {to_source(Symbol(v)) if isinstance(v, str) else to_source(v)})"
+            for p, v in props.items()
+        )
+        lines.append(f"    ({o}{' ' + inner if inner else ''})")
+    lines[-1] += "))"
+    return "\n".join(lines) + "\n"
+
+
+# ---------------------------------------------------------------------------- goals
+
+
+def simulate(world: World, actions: Iterable[Action | tuple[str, Sequence[Value]]]) -> World:
+    """Take a world and actions (Actions or (primitive, args)); return the final world.
+
+    Raises Rejected, naming the action's index in ``reason``, when one cannot run.
+    """
+    for i, a in enumerate(actions):
+        ptype, args = (a.type, a.args) if isinstance(a, Action) else (a[0], tuple(a[1]))
+        try:
+            world = world.apply(ptype, args)
+        except Rejected as r:
+            raise Rejected(r.primitive, r.args, f"action {i}: {r.reason}") from None
+    return world
+
+
+def goal_of(demo: Demo, world: World | None = None) -> dict[tuple[str, str], Value]:
+    """Take a Demo (and its world; deduced when None); return the goal it reached:
+    (object, property) -> final value for every property that some action of the
+    demonstration set (so a drawer opened and closed again has the goal "closed"; an
+    object's ``offset`` goes with its ``at``), except what the grippers hold."""
+    cur = world if world is not None else world_from_demo(demo)
+    touched: list[tuple[str, str]] = []
+    for i, a in enumerate(demo.actions):
+        try:
+            nxt = cur.apply(a.type, a.args)
+        except Rejected as r:
+            raise Rejected(r.primitive, r.args, f"action {i}: {r.reason}") from None
+        for o, props in nxt.objects.items():
+            for p, v in props.items():
+                before = cur.get(o, p)
+                if (before is None or not _same(before, v)) and (o, p) not in touched:
+                    touched.append((o, p))
+        cur = nxt
+    for o, p in list(touched):
+        if p == "at" and (o, "offset") not in touched and cur.get(o, "offset") is not None:
+            touched.append((o, "offset"))
+    return {
+        (o, p): cur.objects[o][p]
+        for o, p in touched
+        if not (p == "gripping" and cur.is_gripper(o))
+    }
+
+
+def unmet_goals(world: World, goal: Mapping[tuple[str, str], Value]) -> list[str]:
+    """Take a world and a goal; return one line per unmet goal (empty: goal reached)."""
+    out = []
+    for (o, p), v in goal.items():
+        have = world.get(o, p)
+        if have is None or not _same(have, v):
+            shown = "missing" if have is None else format_value(have)
+            out.append(f"{o}.{p} should be {format_value(v)}, is {shown}")
+    return out

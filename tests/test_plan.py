@@ -1,0 +1,314 @@
+"""Plan refinement and the Baxter world model: pure Python, no ROS, no machine (the
+explanations come from the symbolic baseline, which gives the machine's trees)."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import pytest
+from neuroceril.baseline import explain as baseline_explain
+from neuroceril.data import demo_path, kb_path, list_demos
+from neuroceril.demo import load_demo
+from neuroceril.errors import FormatError
+from neuroceril.explanation import Tree, parse_explanation
+from neuroceril.kb import load_kb, parse_kb
+from neuroceril.plan import PlanError, Step, param_kinds, plan, to_command
+from neuroceril.world import (
+    Rejected,
+    World,
+    format_world,
+    goal_of,
+    load_world,
+    parse_value,
+    parse_world,
+    simulate,
+    unmet_goals,
+    world_for_demo,
+    world_from_demo,
+)
+
+REPO = Path(__file__).resolve().parents[1]
+WORLDS = REPO / "ros" / "worlds"
+BATTERY = list_demos()
+DOCK = sorted(p.stem for p in WORLDS.glob("*.world"))
+
+
+@pytest.fixture(scope="module")
+def kb():
+    return load_kb(kb_path("il"))
+
+
+def world_of(name: str) -> World:
+    demo = load_demo(demo_path(name))
+    wf = WORLDS / f"{name}.world"
+    return world_for_demo(demo, load_world(wf)[1] if wf.is_file() else None)
+
+
+_TREES: dict[str, list[Tree]] = {}
+
+
+def trees_of(name: str, kb) -> list[Tree]:
+    if name not in _TREES:
+        _TREES[name] = list(baseline_explain(load_demo(demo_path(name)), kb).trees(0))
+    return _TREES[name]
+
+
+def demo_steps(name: str) -> list[str]:
+    return [f"{a.type}({', '.join(map(str, a.args))})" for a in load_demo(demo_path(name)).actions]
+
+
+def test_the_battery_has_worlds_for_the_dock_demos():
+    assert len(DOCK) == 8 and set(DOCK) <= set(BATTERY)
+
+
+# ---------------------------------------------------------------------------- world model
+
+
+@pytest.mark.parametrize("name", BATTERY)
+def test_each_demonstration_runs_in_its_world_and_agrees_with_its_change_records(name):
+    demo = load_demo(demo_path(name))
+    world = world_of(name)
+    for i, a in enumerate(demo.actions):
+        world = world.apply(a.type, a.args)
+        for c in a.changes:
+            assert world.get(c.obj, c.prop) == c.value, (i, c)
+    assert all(world.holding(g) is None for g in world.grippers())
+
+
+def test_deduced_world_conventions():
+    w = world_from_demo(load_demo(demo_path("remove_red_drive_1")))
+    assert w.arm_of("left_gripper") == "left" and w.gripper_of_arm("right") == "right_gripper"
+    assert w.get("dock-body", "housing") == "dock-case" and not w.drawer_open("dock-body")
+    # slot 8 is implied by its switch and belongs to the drawer
+    assert w.get("dock-body_8_2", "slot") == "dock-body_8_1"
+    assert w.drawer_containing("dock-body_8_1") == "dock-body"
+    assert w.is_fixed("discard-bin") and w.is_fixed("dock-case") and not w.is_fixed("c4")
+
+
+def test_goals_of_the_dock_demonstrations(kb):
+    goal = goal_of(load_demo(demo_path("replace_red_with_spare_1")), world_of(
+        "replace_red_with_spare_1"))
+    assert goal[("c2", "at")] == "discard-bin"          # the red drive discarded
+    assert goal[("c5", "at")] == "dock-body_6_1"        # the spare in its slot
+    assert goal[("dock-body", "open")] == "false"       # the drawer closed (again)
+    assert goal[("dock-body_6_2", "state")] == 1.0
+    assert not any(p == "gripping" for _, p in goal)
+
+
+@pytest.mark.parametrize(
+    ("prim", "args", "setup", "reason"),
+    [
+        ("move_arm_and_grasp", ("right_gripper", "c4"), {"right_gripper": {"gripping": "c4"}},
+         "already holds"),
+        ("release", ("right_gripper",), {}, "holds nothing"),
+        ("move_grasped_object", ("right_gripper", "discard-bin", "true"), {}, "holds nothing"),
+        ("move_arm_and_grasp", ("right_gripper", "c4"), {}, "inside the closed drawer"),
+        ("move_arm_and_grasp", ("right_gripper", "c4"), {"dock-body": {"open": "true"}},
+         "locked in dock-body_8_1"),
+        ("move_arm_and_grasp", ("right_gripper", "discard-bin"), {}, "fixed"),
+        ("move_arm_and_grasp", ("right_gripper", "c4"), {"right_gripper": {"available": "false"}},
+         "right arm is busy"),
+        ("press_dock_toggle", ("right_gripper", "dock-body_8_2", 2.0), {},
+         "inside the closed drawer"),
+        ("press_dock_toggle", ("left_gripper", "dock-body_8_2", 2.0),
+         {"dock-body": {"open": "true"}, "left_gripper": {"gripping": "dock-body"}},
+         "empty gripper"),
+        ("move_grasped_object", ("right_gripper", "dock-body_8_1", "false"),
+         {"right_gripper": {"gripping": "c4"}, "c4": {"at": "discard-bin"}},
+         "into the closed drawer"),
+        ("move_grasped_object", ("right_gripper", "discard-bin", "true"),
+         {"right_gripper": {"gripping": "dock-body"}}, "only moves in its housing"),
+        ("move_grasped_object", ("left_gripper", "dock-case", "false"),
+         {"dock-body": {"open": "true"}, "left_gripper": {"gripping": "dock-body"},
+          "right_gripper": {"gripping": "c4"}}, "holds c4 inside it"),
+        ("move_grasped_object", ("right_gripper", "discard-bin", "maybe"),
+         {"right_gripper": {"gripping": "c4"}}, "offset must be true or false"),
+        ("fly", ("right_gripper",), {}, "unknown primitive"),
+        ("release", ("c4",), {}, "not a gripper"),
+    ],
+)
+def test_preconditions_reject_with_a_reason(prim, args, setup, reason):
+    w = world_of("remove_red_drive_1")
+    for obj, props in setup.items():
+        w.objects[obj].update(props)
+    with pytest.raises(Rejected, match=reason):
+        w.apply(prim, args)
+
+
+def test_a_grasped_block_under_another_is_refused():
+    w = World({"g": {"arm": "left", "gripping": "none"}, "table": {"fixed": "true"},
+               "a": {"at": "table", "offset": "true"}, "b": {"at": "a", "offset": "false"}})
+    with pytest.raises(Rejected, match="b rests on a"):
+        w.apply("move_arm_and_grasp", ("g", "a"))
+    w2 = simulate(w, [("move_arm_and_grasp", ("g", "b")),
+                      ("move_grasped_object", ("g", "table", "true")), ("release", ("g",))])
+    assert w2.get("b", "at") == "table"
+    w2.apply("move_arm_and_grasp", ("g", "a"))
+
+
+def test_world_files_round_trip_and_report_errors():
+    name, w = load_world(WORLDS / "swap_red_with_green_1.world")
+    assert name == "swap_red_with_green_1" and w.get("dock-body_5_2", "state") == 1.0
+    assert parse_world(format_world(name, w)) == (name, w)
+    with pytest.raises(FormatError, match=r"x.world:1:26: objects.a.at: unknown object 'nowhere'"):
+        parse_world("(world w (objects (a (at nowhere))))", "x.world")
+    with pytest.raises(FormatError, match=r"objects.d.open: expected true or false"):
+        parse_world("(world w (objects (d (open 1))))", "x.world")
+    with pytest.raises(FormatError, match="duplicate object 'a'"):
+        parse_world("(world w (objects (a) (a)))", "x.world")
+
+
+def test_values_parse_like_the_demo_reader():
+    assert parse_value("2.0") == 2.0 and isinstance(parse_value("2.0"), float)
+    assert parse_value("3") == 3 and parse_value("c4") == "c4" and parse_value("true") == "true"
+
+
+# ---------------------------------------------------------------------------- planning
+
+
+def test_parameter_kinds_follow_the_primitives(kb):
+    kinds = {s.type: k for s, k in zip(kb.schemas, param_kinds(kb))}
+    assert kinds["move_object"] == {"gripper": "gripper", "obj": "object", "loc": "place",
+                                    "offset": "offset"}
+    assert kinds["open_dock_drawer"]["loc"] == "place"
+    assert kinds["discard_object"]["obj"] == "object"
+
+
+@pytest.mark.parametrize("name", BATTERY)
+def test_in_the_demonstrated_world_the_plan_is_the_demonstration(kb, name):
+    p = plan(trees_of(name, kb), kb, world_of(name))
+    assert [s.label() for s in p.steps] == demo_steps(name)
+    assert p.skipped == []
+    assert unmet_goals(p.world, goal_of(load_demo(demo_path(name)), world_of(name))) == []
+
+
+def _busy_right(w: World) -> World:
+    w.objects["right_gripper"]["available"] = "false"
+    return w
+
+
+def _full_right(w: World) -> World:
+    w.objects["spanner"] = {"identity": "Tool"}
+    w.objects["right_gripper"]["gripping"] = "spanner"
+    return w
+
+
+def _swapped(w: World) -> World:
+    """The arms swapped: the gripper the demonstration used is on the left now."""
+    w.objects["left_gripper"]["arm"], w.objects["right_gripper"]["arm"] = "right", "left"
+    return w
+
+
+@pytest.mark.parametrize("change", [_busy_right, _full_right])
+@pytest.mark.parametrize("name", BATTERY)
+def test_with_the_right_arm_unusable_the_same_intentions_use_the_left(kb, name, change):
+    trees = trees_of(name, kb)
+    start = change(world_of(name))
+    p = plan(trees, kb, start)
+    assert [s.label() for s in p.steps] != demo_steps(name)
+    assert {c.arm for c in p.commands()} == {"left"}
+    # valid: the world model runs it, and it reaches the demonstration's goal
+    end = simulate(start, [(s.primitive, s.args) for s in p.steps])
+    assert end.objects == p.world.objects
+    assert unmet_goals(end, goal_of(load_demo(demo_path(name)), world_of(name))) == []
+
+
+def test_swapped_arms_change_the_commands_not_the_grippers(kb):
+    name = "remove_red_drive_1"
+    same = plan(trees_of(name, kb), kb, world_of(name))
+    swapped = plan(trees_of(name, kb), kb, _swapped(world_of(name)))
+    assert [s.label() for s in swapped.steps] == [s.label() for s in same.steps]
+    assert {c.arm for c in same.commands()} == {"right"}
+    assert {c.arm for c in swapped.commands()} == {"left"}
+
+
+def test_achieved_intentions_are_skipped(kb):
+    name = "replace_red_with_spare_1"
+    w = world_of(name)
+    w.objects["dock-body"]["open"] = "true"
+    w.objects["dock-body_6_2"]["state"] = 2.0
+    p = plan(trees_of(name, kb), kb, w)
+    assert [trees_of(name, kb)[i].label() for i in p.skipped] == [
+        "open_dock_drawer(dock-body)", "press_dock_toggle(right_gripper, dock-body_6_2, 2.0)"]
+    assert len(p.steps) == len(demo_steps(name)) - 4
+    assert unmet_goals(p.world, goal_of(load_demo(demo_path(name)), world_of(name))) == []
+
+
+def test_a_drawer_held_by_a_busy_hand_blocks_the_plan(kb):
+    # the right arm holds the drawer and is busy: the left arm cannot grasp it
+    name = "remove_red_drive_1"
+    w = world_of(name)
+    w.objects["right_gripper"].update(gripping="dock-body", available="false")
+    with pytest.raises(PlanError, match=r"intentions\[0\] open_dock_drawer\(dock-body\)"):
+        plan(trees_of(name, kb), kb, w)
+
+
+def test_free_parameters_are_solved_from_the_world(kb):
+    # open_dock_drawer(dock-body) with no demonstration below it: loc and offset are free
+    w = world_of("remove_red_drive_1")
+    p = plan([Tree("open_dock_drawer", ("dock-body",))], kb, w)
+    assert [s.label() for s in p.steps] == [
+        "move_arm_and_grasp(left_gripper, dock-body)",
+        "move_grasped_object(left_gripper, dock-case, true)",
+        "release(left_gripper)"]
+    assert p.world.drawer_open("dock-body")
+
+
+def test_impossible_goals_are_clear_errors(kb):
+    w = world_of("remove_red_drive_1")
+    # the red drive cannot leave a closed drawer
+    with pytest.raises(PlanError) as err:
+        plan([Tree("discard_object", ("c4",))], kb, w)
+    assert err.value.intention == 0 and "discard_object(c4)" in str(err.value)
+    assert "inside the closed drawer dock-body" in str(err.value)
+    # nor a locked slot
+    w.objects["dock-body"]["open"] = "true"
+    with pytest.raises(PlanError, match="locked in dock-body_8_1"):
+        plan([Tree("discard_object", ("c4",))], kb, w)
+    # both arms busy
+    for g in w.grippers():
+        w.objects[g]["available"] = "false"
+    with pytest.raises(PlanError, match="busy"):
+        plan(trees_of("remove_red_drive_1", kb), kb, w)
+    # unknown things
+    with pytest.raises(PlanError, match="neither a primitive nor the cause of a schema"):
+        plan([Tree("juggle", ("c4",))], kb, world_of("remove_red_drive_1"))
+    with pytest.raises(PlanError, match="unknown object 'c99'"):
+        plan([Tree("discard_object", ("c99",))], kb, world_of("remove_red_drive_1"))
+
+
+def test_the_later_intentions_start_from_where_the_earlier_ones_left(kb):
+    w = world_of("remove_red_drive_1")
+    w.objects["dock-body"]["open"] = "true"
+    w.objects["dock-body_8_2"]["state"] = 2.0
+    p = plan([Tree("discard_object", ("c4",)), Tree("close_dock_drawer", ("dock-body",))], kb, w)
+    assert p.steps[0] == Step("move_arm_and_grasp", ("left_gripper", "c4"), 0,
+                              ("discard_object(c4)", "move_object(c4, discard-bin, true)"))
+    assert p.steps[-1].intention == 1
+    assert p.world.get("c4", "at") == "discard-bin" and not p.world.drawer_open("dock-body")
+    assert to_command(p.steps[0], w).arm == "left"
+
+
+def test_search_budget_is_reported(kb):
+    w = world_of("remove_red_drive_1")
+    for g in w.grippers():
+        w.objects[g]["available"] = "false"
+    with pytest.raises(PlanError, match="budget of 5 nodes"):
+        plan(trees_of("remove_red_drive_1", kb), kb, w, max_nodes=5)
+
+
+def test_a_kb_with_alternative_schemas_backtracks():
+    kb = parse_kb("""
+        (schema (tidy obj) (effect (move_object obj loc offset) (eq loc 'bin)))
+        (schema (move_object obj loc offset)
+          (effect (move_arm_and_grasp gripper obj))
+          (effect (move_grasped_object gripper loc offset))
+          (effect (release gripper)))
+    """)
+    w = World({"left_gripper": {"arm": "left", "gripping": "none"},
+               "right_gripper": {"arm": "right", "gripping": "none", "available": "false"},
+               "bin": {"fixed": "true"}, "cup": {"identity": "Cup"}})
+    p = plan(parse_explanation("tidy(cup)\n"), kb, w)
+    assert [s.label() for s in p.steps] == [
+        "move_arm_and_grasp(left_gripper, cup)", "move_grasped_object(left_gripper, bin, true)",
+        "release(left_gripper)"]
