@@ -9,3 +9,22 @@ cmake --build build/ctest
 ctest --test-dir build/ctest --output-on-failure
 
 "$PY" -m pytest -q
+
+# ROS 1 bridge: the integration tests run under the interpreter that has rospy and
+# neuroceril (set up by scripts/install.sh); the pytest run above skips them.
+if [ -x build/ros/venv/bin/python ] && [ -f build/ros/ws/devel/setup.bash ] \
+    && command -v roscore >/dev/null; then
+  (
+    set +u
+    # shellcheck disable=SC1091
+    source build/ros/ws/devel/setup.bash
+    set -u
+    OMP_NUM_THREADS=${OMP_NUM_THREADS:-1} build/ros/venv/bin/python -m pytest -q \
+      tests/test_ros_bridge.py
+  )
+elif [ "${CI:-}" = "true" ]; then
+  echo "ROS bridge integration tests cannot run: ROS 1 or build/ros missing" >&2
+  exit 1
+else
+  echo "ROS bridge integration tests not run: ROS 1 or build/ros missing (scripts/install.sh)"
+fi

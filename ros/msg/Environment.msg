@@ -1,0 +1,5 @@
+# The initial environment of a demonstration; sent before its first action. It starts a new
+# demonstration (and a new inference machine) on the bridge; the bridge answers on demo/ack.
+std_msgs/Header header
+string demo          # the demonstration's name; its actions and its end carry the same name
+Object[] objects

@@ -1,0 +1,415 @@
+"""ROS 1 integration tests: a real roscore on loopback (a free port), the simulated Baxter
+and the bridge started with rosrun, battery demonstrations streamed to the bridge.
+
+Needs ROS 1 (Debian's packages), the catkin workspace build/ros/ws and an interpreter that
+imports rospy, neuroceril and neuroceril_cpp: scripts/install.sh sets all of it up and
+scripts/test.sh runs this file with build/ros/venv/bin/python.  Anywhere else it skips.
+"""
+
+from __future__ import annotations
+
+import os
+import pkgutil
+import shutil
+import sys
+import time
+from pathlib import Path
+
+import pytest
+
+REPO = Path(__file__).resolve().parents[1]
+WS = REPO / "build" / "ros" / "ws"
+SETUP = WS / "devel" / "setup.bash"
+
+if shutil.which("roscore") is None or shutil.which("rosrun") is None:
+    pytest.skip("ROS 1 is not installed (scripts/install.sh installs it)", allow_module_level=True)
+if not SETUP.is_file():
+    pytest.skip(f"catkin workspace not built ({SETUP} missing; run scripts/install.sh)",
+                allow_module_level=True)
+try:
+    import rospy  # noqa: F401
+except ImportError:
+    pytest.skip(f"rospy is not importable by {sys.executable}; scripts/test.sh runs this file "
+                "with build/ros/venv/bin/python", allow_module_level=True)
+pytest.importorskip("neuroceril_cpp")
+
+import neuroceril  # noqa: E402
+
+# The catkin way: `neuroceril` is one namespace of the library, the ROS nodes (ros/src) and
+# the generated messages (the workspace's devel space).
+neuroceril.__path__.append(str(REPO / "ros" / "src" / "neuroceril"))
+from neuroceril.ros.harness import RosGraph, sourced_env  # noqa: E402
+
+for _p in reversed(sourced_env(SETUP).get("PYTHONPATH", "").split(os.pathsep)):
+    if _p and _p not in sys.path:
+        sys.path.insert(1, _p)
+neuroceril.__path__ = pkgutil.extend_path(neuroceril.__path__, "neuroceril")
+
+import rosgraph  # noqa: E402
+import rospy  # noqa: E402, F811
+from neuroceril import msg as types  # noqa: E402
+from neuroceril import srv  # noqa: E402
+from neuroceril.data import demo_path, kb_path, list_demos  # noqa: E402
+from neuroceril.demo import load_demo  # noqa: E402
+from neuroceril.explanation import format_explanation  # noqa: E402
+from neuroceril.infer import explain  # noqa: E402
+from neuroceril.kb import load_kb  # noqa: E402
+from neuroceril.ros.convert import (  # noqa: E402
+    action_to_msg,
+    objects_from_msgs,
+    objects_to_msgs,
+)
+from neuroceril.ros.master import MasterWatch  # noqa: E402
+from neuroceril.ros.streamer import DemoStreamer  # noqa: E402
+from neuroceril.world import World, goal_of, load_world, unmet_goals, world_for_demo  # noqa: E402
+
+BATTERY = list_demos()
+DOCK = [n for n in BATTERY if (REPO / "ros" / "worlds" / f"{n}.world").is_file()]
+TIMEOUT = 1.0  # the bridge's command timeout in these tests (seconds)
+
+
+def demo_world(name: str) -> World:
+    demo = load_demo(demo_path(name))
+    wf = REPO / "ros" / "worlds" / f"{name}.world"
+    return world_for_demo(demo, load_world(wf)[1] if wf.is_file() else None)
+
+
+def demo_labels(name: str) -> list[str]:
+    """The demonstration's actions as the commands the same world should produce."""
+    world = demo_world(name)
+    out = []
+    for a in load_demo(demo_path(name)).actions:
+        args = ", ".join(str(x) for x in a.args[1:])
+        out.append(f"{a.type}[{world.arm_of(str(a.args[0]))}]({args})")
+    return out
+
+
+def labels(commands) -> list[str]:
+    return [f"{c.primitive}[{c.arm}]({', '.join(c.args)})" for c in commands]
+
+
+class Ros:
+    """A roscore, the simulator and the bridge, as processes; the test process is a node."""
+
+    def __init__(self, logdir: Path) -> None:
+        self.graph = RosGraph(SETUP, logdir)
+        self.logdir = logdir
+        self.graph.start_master()
+        self.graph.node("sim", "baxter_sim.py")
+        self.graph.node("bridge", "bridge.py", command_timeout=TIMEOUT, command_retries=2,
+                        retry_backoff=0.1, master_check_period=0.3)
+        rospy.init_node("neuroceril_test", anonymous=True, disable_signals=True)
+        self.watch = MasterWatch(0.3)
+        self.watch.start()
+        self.wait_services()
+        self.streamer = DemoStreamer(timeout=60.0)
+        self.streamer.wait_connected()
+        self.executions: list = []
+        rospy.Subscriber("execution", types.Execution, self.executions.append)
+
+    def restart_master(self) -> None:
+        self.graph.restart_master()
+
+    def wait_services(self, timeout: float = 60.0) -> None:
+        for name in ("/baxter/command", "/baxter/get_state", "/baxter/reset", "/execute",
+                     "/explain_demo"):
+            try:
+                rospy.wait_for_service(name, timeout)
+            except rospy.ROSException:
+                raise RuntimeError(f"service {name} did not appear; logs in {self.logdir}"
+                                   ) from None
+
+    def alive(self) -> bool:
+        return self.graph.alive("sim", "bridge")
+
+    def close(self) -> None:
+        rospy.signal_shutdown("tests done")
+        self.graph.close()
+
+    # ------------------------------------------------------------------ helpers
+    def reset(self, world: World | None = None, reject=(), reply_delay: float = 0.0,
+              delayed_replies: int = 0) -> None:
+        res = rospy.ServiceProxy("/baxter/reset", srv.ResetWorld)(
+            objects=objects_to_msgs(world.objects, types) if world is not None else [],
+            reject=list(reject), reply_delay=reply_delay, delayed_replies=delayed_replies)
+        assert res.ok, res.message
+
+    def world(self) -> tuple[World, int]:
+        state = rospy.ServiceProxy("/baxter/get_state", srv.GetWorld)().state
+        return World(objects_from_msgs(state.objects)), state.executed
+
+    def execute(self, dry_run: bool = False):
+        return rospy.ServiceProxy("/execute", srv.Execute)(dry_run=dry_run)
+
+    def stream(self, name: str, **kw):
+        return self.streamer.stream(load_demo(demo_path(name)), **kw)
+
+
+@pytest.fixture(scope="module")
+def ros(tmp_path_factory):
+    r = Ros(tmp_path_factory.mktemp("ros"))
+    yield r
+    r.close()
+
+
+@pytest.fixture(scope="module")
+def kb():
+    return load_kb(kb_path("il"))
+
+
+@pytest.fixture(autouse=True)
+def _nodes_alive(request):
+    yield
+    if "ros" in request.fixturenames:
+        r = request.getfixturevalue("ros")
+        assert r.alive(), f"a node died; logs in {r.logdir}"
+
+
+# ---------------------------------------------------------------------------- explanation
+
+
+@pytest.mark.parametrize("name", BATTERY)
+def test_streamed_explanation_after_the_last_action_equals_the_offline_one(ros, kb, name):
+    demo = load_demo(demo_path(name))
+    res = ros.stream(name)
+    assert all(a.ok for a in res.acks)
+    assert [e.actions for e in res.explanations] == list(range(1, len(demo.actions) + 1))
+    offline = explain(demo, kb).trees
+    last = res.last
+    assert last.text == format_explanation(offline)
+    assert list(last.top_level) == [t.label() for t in offline]
+    # the hierarchy: every observed action is a leaf, in order
+    leaves = [n.label for n in last.nodes if n.observed]
+    assert leaves == [f"{a.type}({', '.join(map(str, a.args))})" for a in demo.actions]
+    assert all(n.parent < i for i, n in enumerate(last.nodes))
+    # the whole-demonstration service gives the same explanation
+    whole = rospy.ServiceProxy("/explain_demo", srv.ExplainDemo)(path=str(demo_path(name)))
+    assert whole.ok and whole.explanation.text == last.text
+
+
+def test_explain_demo_service_takes_a_message_and_reports_errors(ros, kb):
+    demo = load_demo(demo_path("remove_red_drive_1"))
+    env = types.Environment(demo="msg", objects=objects_to_msgs(demo.objects, types))
+    actions = [action_to_msg(a, "msg", i, types) for i, a in enumerate(demo.actions)]
+    call = rospy.ServiceProxy("/explain_demo", srv.ExplainDemo)
+    res = call(environment=env, actions=actions)
+    assert res.ok and res.explanation.text == format_explanation(explain(demo, kb).trees)
+    bad = call(path="/nonexistent/x.demo")
+    assert not bad.ok and "x.demo" in bad.error
+    actions[4].args = ["right_gripper", "c99"]
+    bad = call(environment=env, actions=actions)
+    assert not bad.ok and "actions[4].args[1]" in bad.error and "c99" in bad.error
+
+
+# ---------------------------------------------------------------------------- plans
+
+
+@pytest.mark.parametrize("name", BATTERY)
+def test_plan_in_the_demonstrated_world_imitates_and_reaches_the_goal(ros, name):
+    world = demo_world(name)
+    ros.reset(world)
+    ros.stream(name)
+    res = ros.execute()
+    assert res.ok and res.state == "succeeded", res.message
+    assert labels(res.commands) == demo_labels(name)
+    final, executed = ros.world()
+    assert executed == len(res.commands)
+    assert unmet_goals(final, goal_of(load_demo(demo_path(name)), world)) == []
+
+
+def _right_arm_busy(w: World) -> World:
+    w.objects["right_gripper"]["available"] = "false"
+    return w
+
+
+def _right_hand_full(w: World) -> World:
+    w.objects["tool"] = {"identity": "Tool"}
+    w.objects["right_gripper"]["gripping"] = "tool"
+    return w
+
+
+def _drawer_open_slot_released(w: World) -> World:
+    w.objects["dock-body"]["open"] = "true"
+    first = next(o for o, p in w.objects.items() if p.get("identity") == "DockSwitch")
+    w.objects[first]["state"] = 2.0
+    return w
+
+
+CHANGES = {"right_arm_busy": _right_arm_busy, "right_hand_full": _right_hand_full,
+           "drawer_open": _drawer_open_slot_released}
+CASES = [(n, c) for n in ("remove_red_drive_1", "replace_red_with_spare_1",
+                          "swap_red_with_green_1", "il")
+         for c in CHANGES if c != "drawer_open" or n in DOCK]
+
+
+@pytest.mark.parametrize(("name", "change"), CASES)
+def test_from_a_changed_initial_state_the_plan_differs_and_reaches_the_goal(ros, name, change):
+    demo = load_demo(demo_path(name))
+    goal = goal_of(demo, demo_world(name))
+    ros.reset(CHANGES[change](demo_world(name)))
+    ros.stream(name)
+    res = ros.execute()
+    assert res.ok, res.message
+    got = labels(res.commands)
+    assert got != demo_labels(name)
+    if change != "drawer_open":
+        assert all("[left]" in c for c in got)
+    else:
+        assert len(got) < len(demo_labels(name))
+    final, executed = ros.world()
+    assert executed == len(got)
+    assert unmet_goals(final, goal) == []
+    if change == "right_hand_full":
+        assert final.holding("right_gripper") == "tool"
+
+
+def test_end_of_demonstration_with_execute_publishes_the_outcome(ros):
+    ros.reset(demo_world("remove_red_drive_2"))
+    n = len(ros.executions)
+    ros.stream("remove_red_drive_2", execute=True)
+    end = time.monotonic() + 30
+    while time.monotonic() < end and not any(
+            e.state != "running" for e in ros.executions[n:]):
+        time.sleep(0.05)
+    final = [e for e in ros.executions[n:] if e.state != "running"]
+    assert final and final[-1].state == "succeeded", final
+    assert final[-1].done == len(final[-1].commands) == 10
+    world, _ = ros.world()
+    assert unmet_goals(world, goal_of(load_demo(demo_path("remove_red_drive_2")),
+                                      demo_world("remove_red_drive_2"))) == []
+
+
+def test_an_impossible_plan_is_reported_and_nothing_is_sent(ros):
+    w = demo_world("remove_red_drive_1")
+    for g in ("left_gripper", "right_gripper"):
+        w.objects[g]["available"] = "false"
+    ros.reset(w)
+    ros.stream("remove_red_drive_1")
+    res = ros.execute()
+    assert not res.ok and res.state == "failed"
+    assert "intentions[0] open_dock_drawer(dock-body)" in res.message and "busy" in res.message
+    assert ros.world()[1] == 0
+
+
+# ---------------------------------------------------------------------------- faults
+
+
+def test_a_rejected_command_aborts_and_a_new_execution_resumes(ros):
+    name = "replace_red_with_spare_1"
+    world = demo_world(name)
+    ros.reset(world, reject=["#3"])
+    ros.stream(name)
+    res = ros.execute()
+    assert not res.ok and res.state == "aborted"
+    assert "command 3" in res.message and "rejected" in res.message
+    assert "fault injection" in res.message
+    _, executed = ros.world()
+    assert executed == 3  # the three before it; nothing after it was sent
+    # executing again replans from where the robot stopped and reaches the goal
+    again = ros.execute()
+    assert again.ok, again.message
+    assert len(again.commands) == len(demo_labels(name)) - 3
+    final, _ = ros.world()
+    assert unmet_goals(final, goal_of(load_demo(demo_path(name)), world)) == []
+
+
+def test_a_lost_acknowledgement_is_retried_and_nothing_runs_twice(ros):
+    name = "remove_red_drive_1"
+    world = demo_world(name)
+    ros.reset(world, reply_delay=TIMEOUT * 1.6, delayed_replies=2)
+    ros.stream(name)
+    res = ros.execute()
+    assert res.ok, res.message
+    final, executed = ros.world()
+    assert executed == len(res.commands) == 7
+    assert unmet_goals(final, goal_of(load_demo(demo_path(name)), world)) == []
+
+
+def test_too_many_lost_acknowledgements_fail_the_plan(ros):
+    ros.reset(demo_world("remove_red_drive_1"), reply_delay=TIMEOUT * 1.3, delayed_replies=3)
+    ros.stream("remove_red_drive_1")
+    res = ros.execute()
+    assert not res.ok and res.state == "failed"
+    assert "command 0" in res.message and "no acknowledgement after 3 attempt" in res.message
+    assert ros.world()[1] == 1  # executed once, in spite of three sends
+    time.sleep(TIMEOUT * 1.5)
+
+
+# ---------------------------------------------------------------------------- bad input
+
+
+def _action(demo: str, index: int, type_: str, *args: str, changes=()) -> object:
+    return types.Action(demo=demo, index=index, type=type_, args=list(args),
+                        changes=[types.Change(object=o, property=p, value=v)
+                                 for o, p, v in changes])
+
+
+def test_bad_input_gets_an_error_reply_and_the_bridge_keeps_running(ros):
+    s = ros.streamer
+    ack, _, _ = s.action_msg(_action("never_started", 0, "release", "right_gripper"))
+    assert not ack.ok and ack.field == "demo" and "before the initial environment" in ack.error
+    demo = load_demo(demo_path("remove_red_drive_1"))
+    assert s.environment("bad", demo.objects).ok
+    cases = [
+        (_action("bad", 0, "teleport", "right_gripper"), "type", "unknown action 'teleport'"),
+        (_action("bad", 0, "move_arm_and_grasp", "right_gripper"), "args", "takes 2 arguments"),
+        (_action("bad", 0, "move_arm_and_grasp"), "args", "got 0"),
+        (_action("bad", 0, "move_arm_and_grasp", "right_gripper", "c 4"), "args[1]",
+         "malformed"),
+        (_action("bad", 0, "move_arm_and_grasp", "right_gripper", ""), "args[1]", "empty"),
+        (_action("bad", 0, "move_arm_and_grasp", "right_gripper", "c9"), "args[1]",
+         "unknown object 'c9'"),
+        (_action("bad", 0, "release", "right_gripper", changes=[("ghost", "gripping", "none")]),
+         "changes[0].object", "ghost"),
+        (_action("bad", 0, "release", "right_gripper", changes=[("c4", "", "x")]),
+         "changes[0].property", "empty property name"),
+        (_action("bad", 3, "release", "right_gripper"), "index", "expected action 0"),
+        (_action("", 0, "release", "right_gripper"), "demo", "before the initial environment"),
+    ]
+    for m, field, text in cases:
+        ack, expl, _ = s.action_msg(m)
+        assert not ack.ok and expl is None, (field, ack)
+        assert ack.field == field and text in ack.error, (field, ack.field, ack.error)
+    bad_env = types.Environment(demo="bad2", objects=[types.Object(id="a"), types.Object(id="a")])
+    ack = s.send(s.env_pub, bad_env, "environment", "bad2", -1, False)[0]
+    assert not ack.ok and "duplicate object 'a'" in ack.error
+    # the same demonstration still streams and explains correctly afterwards
+    a0 = demo.actions[0]
+    ack, expl, _ = s.action_msg(action_to_msg(a0, "bad", 0, types))
+    assert ack.ok and expl.actions == 1
+    assert ros.alive()
+    res = ros.stream("remove_red_drive_1")
+    assert res.last.top_level[-1] == "discard_object(c4)"
+
+
+# ---------------------------------------------------------------------------- master restart
+
+
+def test_a_restarted_master_is_rejoined_by_the_bridge_and_the_simulator(ros):
+    """Last in this file: after the master restarts, the nodes register again (new nodes
+    find them), and streaming, explaining and executing work as before."""
+    old = rosgraph.Master("/probe").getPid()
+    ros.restart_master()
+    assert rosgraph.Master("/probe").getPid() != old
+    ros.wait_services(30.0)
+    master = rosgraph.Master("/probe")
+    end = time.monotonic() + 30
+    while time.monotonic() < end:
+        pubs, subs, _ = master.getSystemState()
+        pub = dict((t, n) for t, n in pubs)
+        sub = dict((t, n) for t, n in subs)
+        if "/explanation" in pub and "/demo/action" in sub and "/baxter/state" in pub:
+            break
+        time.sleep(0.1)
+    else:
+        raise AssertionError("the bridge's topics were not registered again")
+    name = "replace_red_with_green_1"
+    world = demo_world(name)
+    ros.reset(world)
+    res = ros.stream(name)
+    assert res.last.text == format_explanation(
+        explain(load_demo(demo_path(name)), load_kb(kb_path("il"))).trees)
+    out = ros.execute()
+    assert out.ok, out.message
+    final, _ = ros.world()
+    assert unmet_goals(final, goal_of(load_demo(demo_path(name)), world)) == []

@@ -1,0 +1,229 @@
+"""The ROS-free parts of the bridge (ros/src/neuroceril/ros): message conversion with its
+input checks, and command sending with acknowledgement, timeout, retry and abort.
+Messages are stand-ins (SimpleNamespace), so these run without ROS."""
+
+from __future__ import annotations
+
+import threading
+import time
+from pathlib import Path
+from types import SimpleNamespace as NS
+
+import neuroceril
+import pytest
+from neuroceril.data import demo_path, kb_path
+from neuroceril.demo import load_demo
+from neuroceril.errors import InputError
+from neuroceril.explanation import parse_explanation
+from neuroceril.kb import load_kb
+from neuroceril.plan import Command
+
+REPO = Path(__file__).resolve().parents[1]
+ROS_PKG = REPO / "ros" / "src" / "neuroceril"
+if str(ROS_PKG) not in neuroceril.__path__:
+    neuroceril.__path__.append(str(ROS_PKG))  # what the catkin namespace does
+
+from neuroceril.ros.convert import (  # noqa: E402
+    action_from_msg,
+    action_to_msg,
+    command_from_msg,
+    command_to_msg,
+    demo_from_msgs,
+    explanation_nodes,
+    objects_from_msgs,
+    objects_to_msgs,
+)
+from neuroceril.ros.sender import CommandSender, Reply, call_with_timeout  # noqa: E402
+from neuroceril.world import World  # noqa: E402
+
+TYPES = NS(Object=NS, Property=NS, Action=NS, Change=NS, Command=NS)
+
+
+@pytest.fixture(scope="module")
+def kb():
+    return load_kb(kb_path("il"))
+
+
+def obj(id_, **props):
+    return NS(id=id_, properties=[NS(name=k, value=v) for k, v in props.items()])
+
+
+def act(type_, *args, changes=()):
+    return NS(type=type_, args=list(args),
+              changes=[NS(object=o, property=p, value=v) for o, p, v in changes])
+
+
+# ---------------------------------------------------------------------------- conversion
+
+
+def test_objects_round_trip_with_typed_values():
+    demo = load_demo(demo_path("remove_red_drive_1"))
+    msgs = objects_to_msgs({**demo.objects, "s": {"state": 2.0, "n": 3}}, TYPES)
+    back = objects_from_msgs(msgs)
+    assert back["s"] == {"state": 2.0, "n": 3} and isinstance(back["s"]["state"], float)
+    assert {k: v for k, v in back.items() if k != "s"} == demo.objects
+
+
+@pytest.mark.parametrize(("objects", "field", "text"), [
+    ([obj("a"), obj("a")], "objects[1].id", "duplicate object 'a'"),
+    ([obj("")], "objects[0].id", "bad object id"),
+    ([NS(id="a", properties=[NS(name="", value="x")])], "objects[0].properties[0].name",
+     "empty property name"),
+    ([obj("a", colour="")], "objects[0].properties[0].value", "empty value"),
+    ([obj("a", colour="dark red")], "objects[0].properties[0].value", "malformed"),
+    ([NS(id="a", properties=[NS(name="p", value="1"), NS(name="p", value="2")])],
+     "objects[0].properties[1].name", "duplicate property 'p'"),
+])
+def test_bad_objects_name_the_field(objects, field, text):
+    with pytest.raises(InputError) as err:
+        objects_from_msgs(objects)
+    assert err.value.field == field and text in err.value.message
+
+
+def test_actions_are_checked_against_the_environment_and_the_primitives(kb):
+    objects = load_demo(demo_path("remove_red_drive_1")).objects
+    a = action_from_msg(act("press_dock_toggle", "right_gripper", "dock-body_8_2", "2.0"),
+                        objects, kb)
+    assert a.args == ("right_gripper", "dock-body_8_2", 2.0)
+    cases = [
+        (act("teleport", "right_gripper"), "type", "unknown action"),
+        (act("", "right_gripper"), "type", "missing action type"),
+        (act("release"), "args", "release takes 1 arguments (gripper), got 0"),
+        (act("release", "right_gripper", "c4"), "args", "got 2"),
+        (act("move_arm_and_grasp", "right_gripper", "c44"), "args[1]", "unknown object 'c44'"),
+        (act("move_arm_and_grasp", "right_gripper", "(c4)"), "args[1]", "malformed"),
+        (act("release", "right_gripper", changes=[("c4", "gripping", "")]), "changes[0].value",
+         "empty value"),
+    ]
+    for m, field, text in cases:
+        with pytest.raises(InputError) as err:
+            action_from_msg(m, objects, kb)
+        assert err.value.field == field and text in err.value.message, (field, err.value)
+
+
+def test_a_demonstration_from_messages_equals_the_file(kb):
+    demo = load_demo(demo_path("replace_red_with_spare_1"))
+    env = NS(demo=demo.name, objects=objects_to_msgs(demo.objects, TYPES))
+    msgs = [action_to_msg(a, demo.name, i, TYPES) for i, a in enumerate(demo.actions)]
+    back = demo_from_msgs(env, msgs, kb)
+    assert back.objects == demo.objects and back.actions == demo.actions
+    msgs[5].args = ["right_gripper"]
+    with pytest.raises(InputError, match=r"actions\[5\]\.args"):
+        demo_from_msgs(env, msgs, kb)
+
+
+def test_explanation_nodes_give_the_hierarchy_with_spans():
+    trees = parse_explanation("a(x)\n  p(1)\n  b(y)\n    p(2)\n    p(3)\nq(4)\n")
+    nodes = explanation_nodes(trees)
+    assert [(n["label"], n["parent"], n["depth"], n["start"], n["end"], n["observed"])
+            for n in nodes] == [
+        ("a(x)", -1, 0, 0, 3, False), ("p(1)", 0, 1, 0, 1, True), ("b(y)", 0, 1, 1, 3, False),
+        ("p(2)", 2, 2, 1, 2, True), ("p(3)", 2, 2, 2, 3, True), ("q(4)", -1, 0, 3, 4, True)]
+
+
+def test_commands_convert_both_ways():
+    w = World({"left_gripper": {"arm": "left", "gripping": "none"}})
+    m = command_to_msg("id-1", Command("press_dock_toggle", "left", ("s", "2.0")), TYPES)
+    assert command_from_msg(m, w) == ("press_dock_toggle", ("left_gripper", "s", 2.0))
+    for change, field in [({"id": ""}, "command.id"), ({"primitive": "fly"}, "command.primitive"),
+                          ({"arm": "middle"}, "command.arm"), ({"args": ["s"]}, "command.args")]:
+        bad = NS(**{**vars(m), **change})
+        with pytest.raises(InputError) as err:
+            command_from_msg(bad, w)
+        assert err.value.field == field
+
+
+# ---------------------------------------------------------------------------- sending
+
+
+class FakeRobot:
+    """Executes each id once; can reject, be slow for the first replies, or be away."""
+
+    def __init__(self, reject=(), slow=0, delay=0.0, away=0):
+        self.executed: list[str] = []
+        self.seen: dict[str, Reply] = {}
+        self.calls = 0
+        self.reject, self.slow, self.delay, self.away = set(reject), slow, delay, away
+        self.lock = threading.Lock()
+
+    def __call__(self, cid: str) -> Reply:
+        with self.lock:
+            self.calls += 1
+            if self.away > 0:
+                self.away -= 1
+                raise ConnectionError("service unavailable")
+            slow = self.slow > 0
+            self.slow -= 1
+            if cid in self.seen:
+                r = Reply(self.seen[cid].accepted, True, self.seen[cid].message)
+            elif cid in self.reject:
+                r = self.seen[cid] = Reply(False, False, "gripper full")
+            else:
+                self.executed.append(cid)
+                r = self.seen[cid] = Reply(True)
+        if slow:
+            time.sleep(self.delay)
+        return r
+
+
+def sender(robot, **kw):
+    return CommandSender(robot, timeout=kw.pop("timeout", 0.2), backoff=0.01, **kw)
+
+
+def test_all_commands_in_order_each_once():
+    robot = FakeRobot()
+    progress = []
+    out = sender(robot, progress=progress.append).send_all(["a", "b", "c"])
+    assert out.state == "succeeded" and out.done == 3 and out.failed == -1
+    assert robot.executed == ["a", "b", "c"] and progress == [1, 2, 3] and robot.calls == 3
+
+
+def test_a_rejection_aborts_at_once_and_sends_nothing_more():
+    robot = FakeRobot(reject={"b"})
+    out = sender(robot, retries=3).send_all(["a", "b", "c"])
+    assert out.state == "aborted" and out.done == 1 and out.failed == 1
+    assert "command 1 b rejected by the robot: gripper full" in out.message
+    assert robot.executed == ["a"] and robot.calls == 2
+
+
+def test_a_late_acknowledgement_is_retried_with_the_same_id():
+    robot = FakeRobot(slow=1, delay=0.5)
+    s = sender(robot, retries=2)
+    out = s.send_all(["a", "b"])
+    assert out.state == "succeeded" and robot.executed == ["a", "b"]
+    assert s.attempts == 3  # a twice (same id), b once
+
+
+def test_no_acknowledgement_within_the_bounded_retries_fails():
+    robot = FakeRobot(slow=3, delay=0.5)
+    logs = []
+    out = sender(robot, retries=2, log=lambda lvl, t: logs.append(lvl)).send_all(["a", "b"])
+    assert out.state == "failed" and out.failed == 0 and out.done == 0
+    assert "no acknowledgement after 3 attempt(s)" in out.message
+    assert robot.executed == ["a"] and "b" not in robot.seen
+    assert logs == ["warn", "warn", "warn", "error"]
+
+
+def test_an_unreachable_robot_is_retried():
+    robot = FakeRobot(away=2)
+    out = sender(robot, retries=2).send_all(["a"])
+    assert out.state == "succeeded" and robot.calls == 3
+    out = sender(FakeRobot(away=5), retries=1).send_all(["a"])
+    assert out.state == "failed" and "ConnectionError: service unavailable" in out.message
+
+
+def test_stop_ends_the_execution_and_bad_settings_are_refused():
+    out = sender(FakeRobot(), stop=lambda: True).send_all(["a"])
+    assert out.state == "failed" and "stopped" in out.message
+    with pytest.raises(ValueError, match="timeout"):
+        CommandSender(FakeRobot(), timeout=0)
+    with pytest.raises(ValueError, match="retries"):
+        CommandSender(FakeRobot(), retries=-1)
+
+
+def test_call_with_timeout():
+    assert call_with_timeout(lambda: 7, 1.0) == 7
+    with pytest.raises(KeyError):
+        call_with_timeout(lambda: {}["x"], 1.0)
+    with pytest.raises(TimeoutError, match="0.05 s"):
+        call_with_timeout(lambda: time.sleep(0.5), 0.05)
