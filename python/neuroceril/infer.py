@@ -22,11 +22,12 @@ from .kb import KB, Schema
 from .reader import SList, Symbol, read_all, to_source
 from .vm.build import Sizes
 from .vm.interpreter import BEGIN
-from .vm.machine import Machine, MachineError, RunResult, run_source
+from .vm.machine import Machine, MachineError, RunResult, load, run_source
 
 __all__ = [
     "Inference",
     "OnlineInference",
+    "online_sizes",
     "program_source",
     "world_expr",
     "step_expr",
@@ -258,12 +259,27 @@ def explain(
     return inf
 
 
+# What one observed action learns, at most, over the battery (toy blocks UM: 22
+# attractors and 27 namespaces per action), with a margin.
+PER_ACTION = {"attractors": 25, "namespaces": 30}
+
+
+def online_sizes(program: list[Any], objects: dict[str, dict[str, Any]], actions: int) -> Sizes:
+    """Memory sizes for a machine that will observe about `actions` actions in a world of
+    `objects` (each property's history takes a few cells)."""
+    image, _ = load(program)
+    world = 4 * sum(len(p) for p in objects.values())
+    run = {k: v * actions + world for k, v in PER_ACTION.items()}
+    return Sizes.for_run(image, run, capacity=1.5)
+
+
 class OnlineInference:
     """Explanation as the demonstration happens: one machine runs the inference program,
     which reads each step when it is given and prints the current best explanation.
 
     The initial environment and the longest demonstration (`max_actions`) are fixed when
-    the machine is built; `observe` takes one
+    the machine is built. On the neural and check backends, memories without given
+    `sizes` are sized for `expected_actions` (see `online_sizes`). `observe` takes one
     action, checks it (InputError naming the field), and returns the explanation of the
     demonstration so far. `run` is the latest RunResult (metrics count from the first
     action on)."""
@@ -277,12 +293,15 @@ class OnlineInference:
         seed: int = 0,
         sizes: Sizes | None = None,
         max_actions: int = 256,
+        expected_actions: int = 16,
     ) -> None:
         self.kb = kb
         self.objects = {o: dict(p) for o, p in objects.items()}
         self.max_actions = max_actions
-        source = program_source(kb, max_actions)
-        self.machine = Machine(read_all(source, "<online>"), backend, seed=seed, sizes=sizes)
+        program = read_all(program_source(kb, max_actions), "<online>")
+        if sizes is None and backend != "emulated":
+            sizes = online_sizes(program, self.objects, expected_actions)
+        self.machine = Machine(program, backend, seed=seed, sizes=sizes)
         self.actions: list[Action] = []
         self.trees: list[Tree] = []
         self.run: RunResult = self._feed([world_expr(self.objects)])
@@ -291,7 +310,10 @@ class OnlineInference:
         res = self.machine.feed(exprs)
         if res.error or res.mismatch or res.reason != "input_exhausted":
             what = res.error or (res.mismatch and f"check mismatch: {res.mismatch}") or res.reason
-            raise MachineError(f"the inference machine stopped: {what}")
+            hint = ""
+            if self.machine.backend == "neural" and res.error:
+                hint = " (on the neural backend: likely memories too small for the run; check)"
+            raise MachineError(f"the inference machine stopped: {what}{hint}")
         return res
 
     def observe(self, action: Action) -> list[Tree]:
