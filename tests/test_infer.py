@@ -6,6 +6,7 @@ import pytest
 
 pytest.importorskip("neuroceril_cpp")
 
+from neuroceril.battery import peak_working_set  # noqa: E402
 from neuroceril.data import demo_path, kb_path  # noqa: E402
 from neuroceril.demo import load_demo  # noqa: E402
 from neuroceril.explanation import parse_explanation  # noqa: E402
@@ -39,6 +40,8 @@ def test_battery_demo_matches_the_paper_and_the_authors_tree(name, kb, shared):
     assert m["attractors"] <= row.attr
     assert m["transitions"] <= row.transit
     assert m["bindings"] <= row.bindings
+    # The paper's memory-load claim: the living memories never exceed 20% of the total.
+    assert peak_working_set(inf.run.lifespans).ratio <= 0.20
 
 
 def test_an_empty_demonstration_explains_to_nothing(kb):
@@ -123,26 +126,66 @@ HISTORY_KB = """(schema (grab_from_empty obj)
     (eq (prop g 'gripping) 'none)))"""
 
 
-@pytest.mark.parametrize("before, explained", [("none", True), ("c", False)])
-def test_a_later_effect_reads_the_world_as_it_was_when_its_hypothesis_started(before, explained):
+@pytest.mark.parametrize(
+    "start, touched, explained",
+    [
+        ("none", "none", True),  # none from the start on
+        ("c", "c", False),  # never none
+        ("c", "none", True),  # none from the first step on: skip the grasp's record only
+    ],
+)
+def test_a_later_effect_reads_the_world_as_it_was_when_its_hypothesis_started(
+    start, touched, explained
+):
     # The release's constraint is tested after the grasp changed `gripping`: it must see
-    # the value at the hypothesis' start, found by skipping the newer record.
+    # the value at the hypothesis' start (after the touch), found by skipping the newer
+    # record and no more. Taking the newest record, or the initial value, fails a case.
     from neuroceril.demo import parse_demo
     from neuroceril.kb import parse_kb
 
-    text = f"""(demo d (title "t") (objects (g (gripping {before})) (b (identity Block)) (c))
-  (actions (step (move_arm_and_grasp g b) (change g gripping b))
+    text = f"""(demo d (title "t") (objects (g (gripping {start})) (b (identity Block)) (c))
+  (actions (step (touch g) (change g gripping {touched}))
+           (step (move_arm_and_grasp g b) (change g gripping b))
            (step (release g) (change g gripping none))))"""
     inf = explain(parse_demo(text), parse_kb(HISTORY_KB))
     labels = [t.label() for t in inf.trees]
     assert labels == (
-        ["grab_from_empty(b)"]
+        ["touch(g)", "grab_from_empty(b)"]
         if explained
-        else [
-            "move_arm_and_grasp(g, b)",
-            "release(g)",
-        ]
+        else ["touch(g)", "move_arm_and_grasp(g, b)", "release(g)"]
     )
+
+
+def test_the_explainer_rebuilds_trees_from_what_the_machine_printed():
+    from neuroceril.demo import Action
+    from neuroceril.infer import Log
+    from neuroceril.reader import read_all
+
+    actions = [Action("a", ("x",)), Action("b", ()), Action("c", ("y", 2.0))]
+    log = Log(actions)
+    # Intentions are printed when inferred (kids newest first), then the cover.
+    log.read(read_all("<in> <i> 2 0 (p x) 2 1 <out> <in> <i> 3 0 (q) 3 <i> 2 0 <out>"))
+    assert log.trees() == []
+    log.read(read_all("<explanation> <i> 3 0 <end>"))
+    (q,) = log.trees()
+    assert q.label() == "q()"
+    assert [k.label() for k in q.children] == ["p(x)", "c(y, 2.0)"]
+    assert [k.label() for k in q.children[0].children] == ["a(x)", "b()"]
+
+
+def test_more_intentions_at_one_timepoint_than_the_program_counts_is_a_clear_error():
+    from neuroceril.demo import parse_demo
+    from neuroceril.infer import MAX_INTENTIONS_PER_STEP
+    from neuroceril.kb import parse_kb
+
+    n = MAX_INTENTIONS_PER_STEP + 2
+    kb = parse_kb("\n".join(f"(schema (s{i} x) (effect (wave x)))" for i in range(n)))
+    demo = parse_demo('(demo d (title "t") (objects (g (p v))) (actions (step (wave g))))')
+    inf = explain(demo, kb)
+    assert not inf.ok and inf.trees == []
+    assert inf.error == "too-many-intentions-at-one-timepoint"
+    fewer = parse_kb("\n".join(f"(schema (s{i} x) (effect (wave x)))" for i in range(n - 3)))
+    assert explain(demo, fewer).ok
 
 
 def test_the_inference_program_runs_clean_on_the_neural_machine():

@@ -45,6 +45,7 @@ __all__ = [
     "fits",
     "memory_load",
     "peak_living_ratio",
+    "peak_working_set",
     "write_csv",
     "markdown_table",
     "figure7",
@@ -250,19 +251,24 @@ def peak_living_ratio(lifespans: Sequence[tuple[int, int]], start: int = 0) -> L
     return LoadPeak(float(ratio[k]), int(t[k]), int(living[k]), int(total[k]), start)
 
 
+def peak_working_set(lifespans: Sequence[tuple[int, int]]) -> LoadPeak:
+    """Take lifespans; return the most memories alive at once, when, and their share of
+    all the memories the run learns (the paper's Figure 8b: "never exceeds 20% of the
+    total"). `total` is the whole run's; `start` is the first learning."""
+    n = len(lifespans)
+    if n == 0:
+        return LoadPeak(0.0, 0, 0, 0, 0)
+    t, _, living = memory_load(lifespans)
+    k = int(np.argmax(living))
+    start = min(b for b, _ in lifespans)
+    return LoadPeak(int(living[k]) / n, int(t[k]), int(living[k]), n, start)
+
+
 def window_start(row: Row, frac: float) -> int:
     """The timestep `frac` of the way through the inference (from its first learning, so
     the program's setup does not count, to the end of the run)."""
     t0 = min((b for b, _ in row.lifespans), default=0)
     return int(t0 + frac * (row.timesteps - t0))
-
-
-def load_peaks(row: Row) -> tuple[LoadPeak, LoadPeak]:
-    """Take a Row; return the living/total peak over the whole run and after WARMUP."""
-    return (
-        peak_living_ratio(row.lifespans, 0),
-        peak_living_ratio(row.lifespans, window_start(row, WARMUP)),
-    )
 
 
 # ----------------------------------------------------------------------------- tables
@@ -323,47 +329,42 @@ def markdown_table(
         lines.append(
             f"| {c} | {o.slope:.1f} | {o.intercept:.1f} | {o.r2:.4f} | {p.slope:.1f} | {p.r2:.4f} |"
         )
+    lines += [
+        "",
+        "## Memory load (Figure 8)",
+        "",
+        "Attractors learned during the run, and the most of them alive at once (learned, "
+        "and to be retrieved later). The paper: the living memories never exceed 20% of "
+        "the total learned.",
+        "",
+        "| Demo | learned | peak alive | share | at (of the inference) |",
+        "|:---|---:|---:|---:|---:|",
+    ]
+    for r in rows:
+        pk = peak_working_set(r.lifespans)
+        end = max((d for _, d in r.lifespans), default=pk.start)
+        where = (pk.t - pk.start) / max(end - pk.start, 1)
+        lines.append(f"| {r.title} | {pk.total} | {pk.living} | {pk.ratio:.1%} | {where:.0%} |")
     chosen = next((r for r in rows if r.demo == figure8_demo), None)
-    if chosen is not None:
-        whole, _ = load_peaks(chosen)
+    if chosen is not None and chosen.lifespans:
+        paper = next(p for p in TABLE1 if p.demo == chosen.demo)
+        pk = peak_working_set(chosen.lifespans)
         lines += [
             "",
-            f"## Memory load (Figure 8, {chosen.title})",
+            f"{chosen.title} (Figure 8's demo): at most {pk.living} alive, against the "
+            f"paper's bound of 20% of its {paper.attr}, {0.2 * paper.attr:.0f}. Counted "
+            "against the memories learned so far instead, the share is high at the start "
+            "(the first memory is 1 of 1) and falls as the run goes on:",
             "",
-            f"{len(chosen.lifespans)} attractors learned during the run. The paper says the "
-            "living memories never exceed 20% of those learned so far. Windows after the "
-            f"first {WARMUP:.0%} skip the trivial start; the later ones are for context.",
-            "",
-            "| window | max living / total | at timestep | living | total |",
+            "| window | max living / learned so far | at timestep | living | learned |",
             "|:---|---:|---:|---:|---:|",
-            f"| whole run | {whole.ratio:.1%} | {whole.t} | {whole.living} | {whole.total} |",
         ]
         for frac in (WARMUP, 0.25, 0.5):
-            pk = peak_living_ratio(chosen.lifespans, window_start(chosen, frac))
+            lp = peak_living_ratio(chosen.lifespans, window_start(chosen, frac))
             lines.append(
-                f"| t ≥ {pk.start} ({frac:.0%} of the inference) | {pk.ratio:.1%} | {pk.t} | "
-                f"{pk.living} | {pk.total} |"
+                f"| t ≥ {lp.start} ({frac:.0%} of the inference) | {lp.ratio:.1%} | {lp.t} | "
+                f"{lp.living} | {lp.total} |"
             )
-        t, _, living = memory_load(chosen.lifespans)
-        if len(t):
-            k = int(np.argmax(living))
-            paper = next(p for p in TABLE1 if p.demo == chosen.demo)
-            lines += [
-                "",
-                f"Peak working set: {int(living[k])} living attractors (at timestep {int(t[k])}), "
-                f"{living[k] / len(chosen.lifespans):.0%} of the {len(chosen.lifespans)} this run "
-                f"learns; the paper's bound, 20% of its {paper.attr}, is {0.2 * paper.attr:.0f}.",
-            ]
-            last_birth = max(b for b, _ in chosen.lifespans)
-            kept = sum(1 for _, d in chosen.lifespans if d > last_birth)
-            lines += [
-                "",
-                f"When the run learns its last attractor, {kept} "
-                f"({kept / len(chosen.lifespans):.0%}) are still to be retrieved: mostly the "
-                "observed actions and the intentions that the final explanation prints. "
-                "A program that prints its explanation from the records it inferred cannot "
-                "go below that share at that moment.",
-            ]
     bad = [r for r in rows if not r.ok]
     lines += ["", "## Runs", ""]
     if bad:
@@ -497,24 +498,23 @@ def figure8(row: Row, path: Path) -> Path:
     ax_a.set(
         title=f"(a) Memory lifespans — {row.title}",
         ylabel="Memory index",
-        xlim=(0, row.timesteps),
+        xlim=(min((a for a, _ in spans), default=0), max((b for _, b in spans), default=1)),
         ylim=(0, max(len(spans), 1)),
     )
     t, total, living = memory_load(spans)
     ax_b.step(t, total, where="post", color="k", label="Total")
     ax_b.step(t, living, where="post", color="C1", label="“Alive”")
-    # The paper's claim, for reference: alive stays below 20% of the total.
-    ax_b.step(t, 0.2 * total, where="post", color="0.5", ls=":", lw=1, label="20% of total")
-    whole, late = load_peaks(row)
+    pk = peak_working_set(spans)
+    # The paper's claim, for reference: alive stays below 20% of the total learned.
+    ax_b.axhline(0.2 * len(spans), color="0.5", ls=":", lw=1, label="20% of the total")
     ax_b.plot(
-        [late.t],
-        [late.living],
+        [pk.t],
+        [pk.living],
         "o",
         color="C3",
         ms=4,
-        label=f"max alive/total after {WARMUP:.0%}: {late.ratio:.1%}",
+        label=f"peak alive: {pk.living} ({pk.ratio:.1%} of {pk.total})",
     )
-    ax_b.plot([], [], " ", label=f"max alive/total, whole run: {whole.ratio:.1%}")
     ax_b.set(
         title="(b) Memory load",
         xlabel="Time (timesteps)",

@@ -194,7 +194,7 @@ def _explain(args: argparse.Namespace) -> int:
         print(f"neuroceril explain: check backend mismatch at {run.mismatch}", file=sys.stderr)
         return 3
     if not inf.ok:
-        print(f"neuroceril explain: run stopped: {run.error or run.reason}", file=sys.stderr)
+        print(f"neuroceril explain: run stopped: {inf.error or run.reason}", file=sys.stderr)
         return 1
     return 0
 

@@ -4,14 +4,16 @@ parsimonious explanation out.
 Takes a :class:`~neuroceril.demo.Demo` and a :class:`~neuroceril.kb.KB`. The KB is
 compiled into LISP and put after the inference program (``lisp/ceril.lisp``). The
 machine runs that program on a backend and reads the demonstration as its input.
-Returns the explanation trees the machine printed, with the run's result.
-:class:`OnlineInference` does the same one action at a time.
+It prints each intention when it infers it, and on `explain` the records of the best
+cover; :class:`Log` (the explainer) rebuilds the explanation trees from that output.
+Returns those trees with the run's result. :class:`OnlineInference` does the same one
+action at a time.
 """
 
 from __future__ import annotations
 
 from collections.abc import Callable, Iterator
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from typing import Any
 
 from .data import data_dir
@@ -26,16 +28,22 @@ from .vm.machine import Machine, MachineError, RunResult, load, run_source
 
 __all__ = [
     "Inference",
+    "Log",
     "OnlineInference",
     "online_sizes",
     "program_source",
-    "world_expr",
-    "step_expr",
+    "world_exprs",
+    "step_exprs",
     "parse_explanation",
     "problems",
     "check_demo",
     "explain",
 ]
+
+
+# The most intentions one step may yield (COUNTER's serials); the battery's most is
+# measured by tests/test_infer.py.
+MAX_INTENTIONS_PER_STEP = 32
 
 
 def _atom(v: Any) -> str:
@@ -105,34 +113,71 @@ def _effect_test(schema: Schema, i: int, bound: list[str]) -> tuple[str, list[st
     return f"(lambda (args bs) (if {cond} {value} 'fail))", after
 
 
+@dataclass
+class _Node:
+    """An effect node of the compiled KB: its type, its compiled test and the nodes
+    that may follow it."""
+
+    type: str
+    test: str
+    children: list[_Node] = field(default_factory=list)
+
+    def source(self, indent: str) -> str:
+        groups: dict[str, list[_Node]] = {}
+        for c in self.children:
+            groups.setdefault(c.type, []).append(c)
+        inner = indent + "  "
+        nexts = " ".join(
+            "(list " + " ".join(c.source(inner) for c in g) + ")" for g in groups.values()
+        )
+        tail = f"(list {nexts})" if nexts else "NIL"
+        return f"\n{indent}(effect '{self.type} {self.test} {tail})"
+
+
 def kb_source(kb: KB) -> str:
-    """The knowledge base compiled into the program: per schema, its chain of effect
-    nodes (type, compiled test, next), registered under its first effect's type."""
-    out = []
+    """The knowledge base compiled into the program, as a trie of effect nodes whose
+    roots are registered under their types with `evokes`; `expects` makes the table of
+    hypotheses waiting for each type that follows another.
+
+    Schemas that begin with the same effects share those nodes, as rules share the
+    nodes of their common conditions in a Rete network: a test is the same when its
+    compiled source is (it names places in the bindings, not variables). So one
+    hypothesis stands for all the schemas that agree so far, and it is tested once."""
+    roots: list[_Node] = []
     for s in kb.schemas:
         bound: list[str] = []
-        tests = []
-        for i in range(len(s.effects)):
+        level = roots
+        for i, e in enumerate(s.effects):
             test, bound = _effect_test(s, i, bound)
-            tests.append(test)
-        chain = "NIL"
-        for e, test in reversed(list(zip(s.effects, tests))):
-            chain = f"(effect '{e.type}\n    {test}\n    {chain})"
-        out.append(f"; {s}\n(evokes '{s.effects[0].type} {chain})")
+            node = next((n for n in level if (n.type, n.test) == (e.type, test)), None)
+            if node is None:
+                node = _Node(e.type, test)
+                level.append(node)
+            level = node.children
+    out = [f"; {s}" for s in kb.schemas]
+    out += [f"(evokes '{n.type} {n.source('  ')})" for n in roots]
+    waited: list[str] = []
+    stack = list(roots)
+    while stack:
+        n = stack.pop()
+        waited += [c.type for c in n.children if c.type not in waited]
+        stack += n.children
+    out += [f"(expects '{t})" for t in waited]
     return "\n".join(out)
 
 
-def world_expr(objects: dict[str, dict[str, Any]]) -> SList:
-    """The initial environment as the machine reads it: ((object property value) ...)."""
-    return _data(
-        [[obj, prop, val] for obj, props in objects.items() for prop, val in props.items()]
-    )
+def world_exprs(objects: dict[str, dict[str, Any]]) -> list[SList]:
+    """The initial environment as the machine reads it: one (object property value)
+    fact per read, so that each fact's cells die once it is noted."""
+    return [
+        _data([obj, prop, val]) for obj, props in objects.items() for prop, val in props.items()
+    ]
 
 
-def step_expr(a: Action) -> SList:
-    """One demonstration step as the machine reads it:
-    ((type arg ...) ((object property value) ...))."""
-    return _data([[a.type, *a.args], [[c.obj, c.prop, c.value] for c in a.changes]])
+def step_exprs(a: Action) -> list[Any]:
+    """One demonstration step as the machine reads it: the symbol `step`, the action
+    (type arg ...), then its changes as facts (object property value)."""
+    return [STEP, _data([a.type, *a.args]), *(_data([c.obj, c.prop, c.value]) for c in a.changes)]
 
 
 def _data(x: Any) -> Any:
@@ -143,49 +188,93 @@ def _data(x: Any) -> Any:
 
 def program_source(kb: KB, max_actions: int) -> str:
     """The program the machine runs: the inference program and the compiled KB, then a
-    loop that serves its input. It reads the initial environment, then each step, which
-    it observes, or the symbol `explain`, on which it prints the explanation so far.
+    loop that serves its input (see `world_exprs` and `step_exprs`): a fact, which holds
+    from the latest timepoint on; the symbol `step` and an action, which it observes; or
+    the symbol `explain`, on which it prints the explanation so far.
     The demonstration is data of the run, not of the program: its memories count."""
     return "\n".join([counter_source(max_actions), _ceril(), kb_source(kb), _SERVE])
 
 
 _SERVE = f"""(print '{BEGIN})  ; the run's metrics start here
-(world (read))
-(loop (let ((s (read))) (if (eq s 'explain) (explanation) (observe s))))
+(loop (let ((s (read)))
+        (cond ((eq s 'step) (observe (read)))
+              ((eq s 'explain) (explanation))
+              (true (note s)))))
 """
 EXPLAIN = Symbol("explain")
+STEP = Symbol("step")
 
 
 def counter_source(steps: int) -> str:
-    """COUNTER, the program's lengths: a list with one element per step, plus one."""
-    return f"(var COUNTER '({' '.join('i' * (steps + 1))}))"
+    """COUNTER, the program's indices, lengths and serials: the numbers 0 .. n, with n
+    the number of steps or, if more, the most intentions one step may yield."""
+    n = max(steps, MAX_INTENTIONS_PER_STEP)
+    return f"(var COUNTER '({' '.join(map(str, range(n + 1)))}))"
 
 
 def _ceril() -> str:
     return (data_dir("lisp") / "ceril.lisp").read_text()
 
 
-def _records(items: Iterator[Any], stop: str) -> list[Tree]:
-    """Records as the machine prints them (newest first), up to the symbol `stop`."""
-    out: list[Tree] = []
+Record = tuple[int, ...]  # (i,): the i-th observation; (i, k): the k-th intention at i
+
+
+class Log:
+    """What the machine printed about intentions, read as it comes: each intention's
+    head and children when it was inferred, and the latest explanation's records.
+
+    `actions` are the demonstration's actions: the record of an observation is its index.
+    """
+
+    def __init__(self, actions: list[Action]) -> None:
+        self.actions = actions
+        self.intentions: dict[Record, tuple[Any, list[Record]]] = {}
+        self.cover: list[Record] | None = None
+
+    def read(self, printed: list[Any]) -> None:
+        """Take the expressions of one run's output; note its intentions and explanation."""
+        items = iter(printed)
+        for x in items:
+            if x == Symbol("<in>"):
+                rec = _record(next(items), items)
+                head = next(items)
+                self.intentions[rec] = (head, _records(items, "<out>"))
+            elif x == Symbol("<explanation>"):
+                self.cover = _records(items, "<end>")[::-1]
+
+    def trees(self) -> list[Tree]:
+        """The latest explanation's top-level trees, oldest first ([] if none yet)."""
+        return [self.tree(r) for r in self.cover or []]
+
+    def tree(self, rec: Record) -> Tree:
+        if len(rec) == 1:
+            a = self.actions[rec[0] - 1]
+            return Tree(a.type, tuple(_atom(v) for v in a.args))
+        head, kids = self.intentions[rec]
+        return Tree(
+            _atom(head[0]), tuple(_atom(a) for a in head[1:]), tuple(map(self.tree, kids[::-1]))
+        )
+
+
+def _record(x: Any, items: Iterator[Any]) -> Record:
+    return (int(next(items)), int(next(items))) if x == Symbol("<i>") else (int(x),)
+
+
+def _records(items: Iterator[Any], stop: str) -> list[Record]:
+    """Records as the machine prints them, up to the symbol `stop`."""
+    out: list[Record] = []
     for x in items:
         if x == Symbol(stop):
             break
-        if x == Symbol("<in>"):
-            head = next(items)
-            kids = _records(items, "<out>")
-        else:
-            head, kids = x, []
-        out.append(Tree(_atom(head[0]), tuple(_atom(a) for a in head[1:]), tuple(kids)))
-    return out[::-1]
+        out.append(_record(x, items))
+    return out
 
 
-def parse_explanation(printed: list[Any]) -> list[Tree]:
-    """The top-level trees of the last explanation in the machine's printed output."""
-    marks = [i for i, x in enumerate(printed) if x == Symbol("<explanation>")]
-    if not marks:
-        return []
-    return _records(iter(printed[marks[-1] + 1 :]), "<end>")
+def parse_explanation(printed: list[Any], actions: list[Action]) -> list[Tree]:
+    """The top-level trees of the last explanation in a run's printed output."""
+    log = Log(actions)
+    log.read(printed)
+    return log.trees()
 
 
 def problems(
@@ -223,6 +312,14 @@ class Inference:
     run: RunResult
 
     @property
+    def error(self) -> str | None:
+        """Why the run stopped, if it failed: the inference program's own reason when it
+        gave one (see STOPS), else the machine's error."""
+        if self.run.error is None:
+            return None
+        return next((t for t in self.run.tokens if t in STOPS), self.run.error)
+
+    @property
     def ok(self) -> bool:
         """The machine observed the whole demonstration and explained it: it waits for
         more input, with no error and (on check) no mismatch."""
@@ -243,7 +340,11 @@ def explain(
     Raises FormatError for an action the KB cannot take (see `problems`); `progress`
     is called with each batch of timesteps done."""
     check_demo(demo, kb)
-    inputs = [world_expr(demo.objects), *map(step_expr, demo.actions), EXPLAIN]
+    inputs = [
+        *world_exprs(demo.objects),
+        *(x for a in demo.actions for x in step_exprs(a)),
+        EXPLAIN,
+    ]
     res = run_source(
         program_source(kb, len(demo.actions)),
         f"<{demo.name}>",
@@ -255,13 +356,16 @@ def explain(
     )
     inf = Inference([], res)
     if inf.ok:
-        inf.trees = parse_explanation(read_all(res.output))
+        inf.trees = parse_explanation(read_all(res.output), demo.actions)
     return inf
 
 
-# What one observed action learns, at most, over the battery (toy blocks UM: 22
-# attractors and 27 namespaces per action), with a margin.
-PER_ACTION = {"attractors": 25, "namespaces": 30}
+# What the inference program prints before it raises on a limit of its counters.
+STOPS = ("too-many-intentions-at-one-timepoint", "more-steps-than-the-program-counts")
+
+# What one observed action learns, at most, over the battery (remove_red_drive_1: 18
+# attractors per action; toy blocks IL: 29 namespaces), with a margin.
+PER_ACTION = {"attractors": 22, "namespaces": 34}
 
 
 def online_sizes(program: list[Any], objects: dict[str, dict[str, Any]], actions: int) -> Sizes:
@@ -303,13 +407,16 @@ class OnlineInference:
             sizes = online_sizes(program, self.objects, expected_actions)
         self.machine = Machine(program, backend, seed=seed, sizes=sizes)
         self.actions: list[Action] = []
+        self.log = Log(self.actions)
         self.trees: list[Tree] = []
-        self.run: RunResult = self._feed([world_expr(self.objects)])
+        self.run: RunResult = self._feed(world_exprs(self.objects))
 
     def _feed(self, exprs: list[Any]) -> RunResult:
         res = self.machine.feed(exprs)
         if res.error or res.mismatch or res.reason != "input_exhausted":
-            what = res.error or (res.mismatch and f"check mismatch: {res.mismatch}") or res.reason
+            stop = next((t for t in res.tokens if t in STOPS), None)
+            what = stop or res.error or (res.mismatch and f"check mismatch: {res.mismatch}")
+            what = what or res.reason
             hint = ""
             if self.machine.backend == "neural" and res.error:
                 hint = " (on the neural backend: likely memories too small for the run; check)"
@@ -323,7 +430,8 @@ class OnlineInference:
             raise InputError(f"this machine was built for {n} actions", f"action {n}")
         for fld, msg in problems(self.kb, self.objects, action):
             raise InputError(msg, f"action {n}: {fld}")
-        self.run = self._feed([step_expr(action), EXPLAIN])
+        self.run = self._feed([*step_exprs(action), EXPLAIN])
         self.actions.append(action)
-        self.trees = parse_explanation(read_all(self.run.output))
+        self.log.read(read_all(self.run.output))
+        self.trees = self.log.trees()
         return self.trees
