@@ -12,6 +12,7 @@ from neuroceril.battery import (
     linear_fit,
     memory_load,
     peak_living_ratio,
+    peak_working_set,
 )
 from neuroceril.paper import TABLE1
 
@@ -116,12 +117,20 @@ def test_markdown_reports_the_table_ratios_r2_and_memory_load(battery):
     r = rows[0]
     assert f"| {r.timesteps} | {r.paper.timesteps} | {r.timesteps / r.paper.timesteps:.2f} |" in md
     assert "R² (ours)" in md and "R² (paper)" in md
-    assert "| whole run |" in md and "(5% of the inference)" in md
-    spare = next(r for r in rows if r.demo == "replace_red_with_spare_1")
-    last_birth = max(b for b, _ in spare.lifespans)
-    kept = sum(1 for _, d in spare.lifespans if d > last_birth)
-    assert 0 < kept < len(spare.lifespans)
-    assert f"When the run learns its last attractor, {kept} " in md
+    assert "(5% of the inference)" in md
+    # The memory-load table: each demo's peak of living memories against its total.
+    for r in rows:
+        pk = peak_working_set(r.lifespans)
+        assert 0 < pk.living < pk.total == r.attr
+        assert f"| {r.title} | {pk.total} | {pk.living} | {pk.ratio:.1%} |" in md
+
+
+def test_peak_working_set_is_the_most_alive_at_once_over_all_learned():
+    pk = peak_working_set(SPANS)
+    # SPANS: at most two alive at once, first at t=2; four memories learned in all.
+    assert (pk.living, pk.t, pk.total, pk.start) == (2, 2, len(SPANS), 0)
+    assert pk.ratio == 2 / len(SPANS)
+    assert peak_working_set([]).living == 0
 
 
 @pytest.mark.parametrize(
@@ -144,7 +153,7 @@ def test_battery_subcommand_prints_the_table_and_takes_a_figure8_demo(tmp_path, 
     cap = capsys.readouterr()
     assert cap.out.startswith("# Table 1")
     assert "| Remove red drive (1) | 7 / 7 | 3 / 3 |" in cap.out
-    assert "Memory load (Figure 8, Remove red drive (1))" in cap.out
+    assert "Remove red drive (1) (Figure 8's demo): at most " in cap.out
     assert (out / "table1.md").read_text() in cap.out
     for name in ("table1.csv", "figure7.png", "figure8_remove_red_drive_1.png"):
         assert Path(out / name).stat().st_size > 0
