@@ -267,11 +267,16 @@ def test_end_of_demonstration_with_execute_publishes_the_outcome(ros):
     ros.reset(demo_world("remove_red_drive_2"))
     n = len(ros.executions)
     ros.stream("remove_red_drive_2", execute=True)
+
+    def finished():
+        # An earlier test's execution may still be arriving: keep this demo's only.
+        return [e for e in ros.executions[n:]
+                if e.demo == "remove_red_drive_2" and e.state != "running"]
+
     end = time.monotonic() + 30
-    while time.monotonic() < end and not any(
-            e.state != "running" for e in ros.executions[n:]):
+    while time.monotonic() < end and not finished():
         time.sleep(0.05)
-    final = [e for e in ros.executions[n:] if e.state != "running"]
+    final = finished()
     assert final and final[-1].state == "succeeded", final
     assert final[-1].done == len(final[-1].commands) == 10
     world, _ = ros.world()
