@@ -41,8 +41,9 @@ __all__ = [
 ]
 
 
-# The most intentions one step may yield (COUNTER's serials); the battery's most is
-# measured by tests/test_infer.py.
+# The fewest intentions the program can name at one timepoint (COUNTER's serials: one
+# more than this, or than the steps); past them the run stops with
+# too-many-intentions-at-one-timepoint.
 MAX_INTENTIONS_PER_STEP = 32
 
 
@@ -156,7 +157,7 @@ def kb_source(kb: KB) -> str:
             level = node.children
     out = [f"; {s}" for s in kb.schemas]
     out += [f"(evokes '{n.type} {n.source('  ')})" for n in roots]
-    waited: list[str] = []
+    waited: list[str] = []  # the types of effects that follow another
     stack = list(roots)
     while stack:
         n = stack.pop()
