@@ -17,10 +17,14 @@ find_package(OpenMP COMPONENTS CXX)
 
 add_library(nc_engine STATIC
   cpp/src/core.cpp
+  cpp/src/spectrum.cpp
+  cpp/src/codebook.cpp
+  cpp/src/spectral.cpp
   cpp/src/region.cpp
   cpp/src/weights.cpp
   cpp/src/connection.cpp
   cpp/src/network.cpp
+  cpp/src/lockstep.cpp
   cpp/src/symbolic.cpp)
 target_include_directories(nc_engine PUBLIC cpp/include)
 target_link_libraries(nc_engine PUBLIC Eigen3::Eigen)
@@ -55,7 +59,8 @@ if(NEUROCERIL_BUILD_TESTS)
   add_executable(engine_tests
     cpp/tests/test_core.cpp
     cpp/tests/test_weights.cpp
-    cpp/tests/test_network.cpp)
+    cpp/tests/test_network.cpp
+    cpp/tests/test_spectral.cpp)
   target_link_libraries(engine_tests PRIVATE nc_engine GTest::gtest GTest::gtest_main)
   include(GoogleTest)
   gtest_discover_tests(engine_tests)

@@ -194,20 +194,14 @@ def test_the_inference_program_runs_clean_on_the_neural_machine():
     # history and completes an intention (~20k timesteps; the battery's demos take
     # minutes each: benchmarks/neural_battery.py).
     from neuroceril.demo import parse_demo
-    from neuroceril.infer import program_source
     from neuroceril.kb import parse_kb
-    from neuroceril.reader import read_all
-    from neuroceril.vm.build import Sizes
-    from neuroceril.vm.machine import load
 
     kb = parse_kb(HISTORY_KB)
     demo = parse_demo("""(demo d (title "t") (objects (g (gripping none)) (b (identity Block)))
   (actions (step (move_arm_and_grasp g b) (change g gripping b))
            (step (release g) (change g gripping none))))""")
     reference = explain(demo, kb)
-    image, _ = load(read_all(program_source(kb, len(demo.actions))))
-    sizes = Sizes.for_run(image, reference.run.metrics)
-    checked = explain(demo, kb, "check", sizes=sizes)
+    checked = explain(demo, kb, "check")  # sized by the rule (infer.sizes_for)
     assert checked.run.mismatch is None and checked.ok
     assert checked.trees == reference.trees
     assert [t.label() for t in checked.trees] == ["grab_from_empty(b)"]

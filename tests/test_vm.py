@@ -21,7 +21,11 @@ PROGRAMS = [
 INPUTS = {p.stem: read_all(p.read_text(), str(p)) for p in SUITE.glob("*.in")}
 BY_NAME = {name: (source, out) for name, source, out in PROGRAMS}
 
-SMALL = Sizes(mem=1024, ns=2048)  # namespaces need the room: every call makes one
+# The default sizes (Sizes.for_program) hold every suite program's run exactly (the
+# largest, y_combinator, makes 16 namespaces and 15 attractors).
+SMALL = None
+# The machine on random codes, as the first releases built it.
+RANDOM = Sizes(mem=1024, ns=2048, codes="random")  # namespaces need the room: every call makes one
 
 
 @pytest.mark.parametrize("name, source, expected", PROGRAMS, ids=[p[0] for p in PROGRAMS])
@@ -39,6 +43,14 @@ def test_check_neural_matches_emulator(name, source, expected):
     emu = run_source(source, backend="emulated", sizes=SMALL, inputs=INPUTS.get(name))
     assert res.timesteps == emu.timesteps
     assert res.metrics == emu.metrics
+
+
+@pytest.mark.parametrize("name", ["reverse", "closure", "class_inheritance_super", "nested_try"])
+def test_check_on_random_codes_matches_emulator(name):
+    source, expected = BY_NAME[name]
+    res = run_source(source, backend="check", sizes=RANDOM, inputs=INPUTS.get(name))
+    assert res.mismatch is None, str(res.mismatch)
+    assert res.output == expected
 
 
 @pytest.mark.parametrize("name, source, expected", PROGRAMS, ids=[p[0] for p in PROGRAMS])
@@ -82,21 +94,43 @@ def test_memory_metrics_count_run_time_associations_only():
     assert quoted.metrics["attractors"] == 0  # program cells are flashed, not counted
 
 
-def test_check_catches_a_network_beyond_its_capacity():
+def test_check_catches_a_random_code_network_beyond_its_capacity():
     source, _ = BY_NAME["reverse"]
-    too_small = run_source(source, backend="check", sizes=Sizes(mem=128, ns=128), max_steps=20000)
+    small = Sizes(mem=128, ns=128, codes="random")
+    too_small = run_source(source, backend="check", sizes=small, max_steps=20000)
     assert too_small.mismatch is not None
     assert too_small.reason == "mismatch"
-    roomy = run_source(source, backend="check", sizes=SMALL)
+    roomy = run_source(source, backend="check", sizes=RANDOM)
     assert roomy.mismatch is None
+
+
+def test_orthogonal_network_too_small_for_its_run_stops_on_its_own():
+    # reverse makes 5 namespaces; 4 rows (3 patterns and G) cannot hold them. The neural
+    # backend alone names where it ran out, with no emulator to compare against.
+    from neuroceril.vm.build import name_blocks
+    from neuroceril.vm.machine import MachineError, load
+    from neuroceril_cpp import CapacityError
+
+    source, expected = BY_NAME["reverse"]
+    names = name_blocks(load(read_all(source))[0])
+    with pytest.raises(MachineError) as err:
+        run_source(source, backend="neural", sizes=Sizes(mem=1024, ns=4 * names))
+    assert isinstance(err.value.__cause__, CapacityError)
+    assert err.value.__cause__.region == "nns" and err.value.__cause__.timestep > 0
+    assert "pattern space 'ns' is full" in str(err.value)
+    assert (
+        run_source(source, backend="neural", sizes=Sizes(mem=1024, ns=8 * names)).output == expected
+    )
 
 
 def test_sizes_follow_the_program_unless_given():
     small = run_source("(print 'a)", backend="emulated")
     big_src = "(print '(" + " ".join(f"s{i}" for i in range(400)) + "))"
     big = run_source(big_src, backend="emulated")
-    assert big.sizes["mem"] > small.sizes["mem"] >= 1024
-    given = run_source("(print 'a)", backend="emulated", sizes=Sizes(mem=2048, ns=1024))
+    assert big.sizes["mem"] > small.sizes["mem"]
+    given = run_source(
+        "(print 'a)", backend="emulated", sizes=Sizes(mem=2048, ns=1024, codes="random")
+    )
     assert given.sizes["mem"] == 2048 and given.sizes["ns"] == 1024
 
 

@@ -3,6 +3,7 @@
 // Names of activations, kinds, rules and representations are plain strings so that
 // Python code reads like a model description; bad names raise ValueError listing the
 // valid ones. Region states are returned as numpy views of the engine's storage.
+#include "neuroceril/lockstep.hpp"
 #include "neuroceril/network.hpp"
 
 #include <pybind11/numpy.h>
@@ -34,12 +35,14 @@ std::string enum_name(E value, const std::map<std::string, E>& table) {
 
 const std::map<std::string, Activation> kActivations = {
     {"sign", Activation::Sign}, {"heaviside", Activation::Heaviside}, {"tanh", Activation::Tanh}};
-const std::map<std::string, CodeKind> kCodes = {{"random", CodeKind::Random}, {"hadamard", CodeKind::Hadamard}};
+const std::map<std::string, CodeKind> kCodes = {
+    {"random", CodeKind::Random}, {"hadamard", CodeKind::Hadamard}, {"orthogonal", CodeKind::Orthogonal}};
 const std::map<std::string, ConnKind> kKinds = {
     {"hetero", ConnKind::Hetero}, {"auto", ConnKind::Auto}, {"compare", ConnKind::Compare}, {"copy", ConnKind::Copy}};
 const std::map<std::string, Rule> kRules = {{"store_erase", Rule::StoreErase}, {"hebbian", Rule::Hebbian}};
 const std::map<std::string, Representation> kReps = {
-    {"dense", Representation::Dense}, {"lowrank", Representation::LowRank}, {"auto", Representation::Auto}};
+    {"dense", Representation::Dense}, {"lowrank", Representation::LowRank}, {"auto", Representation::Auto},
+    {"spectral", Representation::Spectral}};
 const std::map<std::string, GateKind> kGates = {
     {"learn", GateKind::Learn},   {"stash", GateKind::Stash},       {"activate", GateKind::Activate},
     {"noise", GateKind::Noise},   {"bias", GateKind::Bias},         {"read", GateKind::Read},
@@ -95,25 +98,32 @@ struct Masks {
     Mask* tgt = nullptr;
     Masks(Network& net, const std::optional<std::string>& src_ctx, const std::optional<std::string>& tgt_ctx) {
         if (src_ctx && !src_ctx->empty()) {
-            s = Mask::from_state(net.region(*src_ctx).output());
+            s = net.mask_of(net.region_index(*src_ctx));
             src = &s;
         }
         if (tgt_ctx && !tgt_ctx->empty()) {
-            t = Mask::from_state(net.region(*tgt_ctx).output());
+            t = net.mask_of(net.region_index(*tgt_ctx));
             tgt = &t;
         }
     }
 };
+
+std::string representation(const Connection& c) {
+    if (c.kind() == ConnKind::Compare) return "compare";
+    if (c.kind() == ConnKind::Copy) return "copy";
+    if (c.spectral()) return "spectral";
+    return c.weights().is_dense() ? "dense" : "lowrank";
+}
 
 py::dict connection_stats(const Connection& c) {
     py::dict d;
     d["activations"] = c.stats().activations;
     d["learnings"] = c.stats().learnings;
     d["patterns"] = c.stats().patterns;
-    if (c.kind() != ConnKind::Compare && c.kind() != ConnKind::Copy) {
-        d["rank"] = c.weights().rank();
-        d["bytes"] = c.weights().bytes();
-        d["representation"] = c.weights().is_dense() ? "dense" : "lowrank";
+    if (c.has_weights()) {
+        d["rank"] = c.rank();
+        d["bytes"] = c.bytes();
+        d["representation"] = representation(c);
     }
     return d;
 }
@@ -148,9 +158,19 @@ PYBIND11_MODULE(neuroceril_cpp, m) {
     static py::exception<UnknownName> unknown(m, "UnknownNameError", PyExc_KeyError);
     static py::exception<ShapeError> shape(m, "ShapeError", PyExc_ValueError);
     static py::exception<nc::ValueError> value(m, "EngineValueError", PyExc_ValueError);
+    static py::exception<SelfCheckError> selfcheck(m, "SelfCheckError", engine_error.ptr());
+    static py::exception<CapacityError> capacity(m, "CapacityError", selfcheck.ptr());
     py::register_exception_translator([](std::exception_ptr p) {
         try {
             if (p) std::rethrow_exception(p);
+        } catch (const SelfCheckError& e) {
+            // The exception carries where it happened: .timestep and .region.
+            const bool cap = dynamic_cast<const CapacityError*>(&e) != nullptr;
+            py::object type = cap ? py::object(capacity) : py::object(selfcheck);
+            py::object inst = type(e.what());
+            inst.attr("timestep") = e.timestep;
+            inst.attr("region") = e.region;
+            PyErr_SetObject(type.ptr(), inst.ptr());
         } catch (const UnknownName& e) {
             py::set_error(unknown, e.what());
         } catch (const ShapeError& e) {
@@ -182,27 +202,39 @@ PYBIND11_MODULE(neuroceril_cpp, m) {
                  return py::make_tuple(i >= 0 ? py::object(py::str(r.codebook().symbol(i))) : py::object(py::none()), sim);
              }, "Nearest symbol and its cosine similarity (None, 0.0) for an empty code book.")
         .def("decode_output", [](const Region& r) {
-                 auto [i, sim] = r.codebook().decode(r.output());
+                 auto [i, sim] = r.spectral() ? r.codebook().decode(r.output_spec()) : r.codebook().decode(r.output());
                  return py::make_tuple(i >= 0 ? py::object(py::str(r.codebook().symbol(i))) : py::object(py::none()), sim);
              })
         .def("similarity", [](const Region& r, const std::string& s) {
-                 return r.codebook().similarity(r.codebook().index(s), r.output());
+                 const int i = r.codebook().index(s);
+                 return r.spectral() ? r.codebook().similarity(i, r.output_spec()) : r.codebook().similarity(i, r.output());
              }, "Cosine similarity of the output with a symbol's pattern (neural mode).")
         .def("set_symbol", [](Region& r, const std::string& s) {
                  const int i = r.codebook().index(s);
                  if (r.codebook().names_only()) r.set_state_id(i);
+                 else if (r.spectral()) r.set_output_spec(r.codebook().spec(i));
                  else r.set_output(r.codebook().pattern(i));
              }, "Puts the region in the state of a code book symbol (either mode).")
         .def("set_stash_symbol", [](Region& r, const std::string& s) {
                  const int i = r.codebook().index(s);
                  if (r.codebook().names_only()) r.set_stash_id(i);
+                 else if (r.spectral()) r.set_stash_spec(r.codebook().spec(i));
                  else r.set_stash(r.codebook().pattern(i));
              })
         .def_property_readonly("symbol", [](const Region& r) -> std::string {
                  if (r.codebook().names_only()) return r.id_name(r.state_id());
-                 auto [i, sim] = r.codebook().decode(r.output());
+                 auto [i, sim] = r.spectral() ? r.codebook().decode(r.output_spec()) : r.codebook().decode(r.output());
                  return i >= 0 ? r.codebook().symbol(i) : "?";
              }, "The current state as a symbol: the id's name (symbolic) or the nearest symbol (neural).")
+        .def_property_readonly("spectral", &Region::spectral,
+                               "Whether the region holds its states as code coefficients (Hadamard or orthogonal code).")
+        .def_property_readonly("space", [](const Region& r) { return r.codebook().space(); })
+        .def_property_readonly("free_patterns", [](const Region& r) { return r.codebook().free_patterns(); },
+                               "Orthogonal patterns its space can still hand out (-1: no limit).")
+        .def_property_readonly("coefficients", [](const Region& r) {
+                 const Spec& sp = r.output_spec();
+                 return py::make_tuple(sp.idx, sp.val);
+             }, "The output as (indices, values) of its code coefficients (spectral regions).")
         .def_property_readonly("state_id", &Region::state_id, "Symbolic mode: the state's id.")
         .def("has_symbol", [](const Region& r, const std::string& s) { return r.codebook().contains(s); })
         .def_property_readonly("symbols", [](const Region& r) { return r.codebook().symbols(); });
@@ -216,25 +248,18 @@ PYBIND11_MODULE(neuroceril_cpp, m) {
             for (auto* r : c.sources()) s.push_back(r->name());
             return s;
         })
-        .def_property_readonly("representation", [](const Connection& c) -> std::string {
-            if (c.kind() == ConnKind::Compare) return "compare";
-            if (c.kind() == ConnKind::Copy) return "copy";
-            return c.weights().is_dense() ? "dense" : "lowrank";
-        })
-        .def_property_readonly("rank", [](const Connection& c) {
-            return c.kind() == ConnKind::Compare ? 1 : c.kind() == ConnKind::Copy ? 0 : c.weights().rank();
-        })
-        .def_property_readonly("bytes", [](const Connection& c) -> std::size_t {
-            if (c.kind() == ConnKind::Copy) return 0;
-            return c.kind() == ConnKind::Compare ? c.source_size() * sizeof(float) : c.weights().bytes();
-        })
+        .def_property_readonly("representation", &representation)
+        .def_property_readonly("rank", &Connection::rank)
+        .def_property_readonly("bytes", &Connection::bytes)
         .def_property_readonly("stats", &connection_stats)
         .def("weights", [](const Connection& c) {
                  if (c.kind() == ConnKind::Compare || c.kind() == ConnKind::Copy)
                      throw ValueError("connection '" + c.name() + "' has no learned weight matrix");
-                 return to_numpy(c.weights().to_dense());
+                 return to_numpy(c.weight_matrix());
              }, "The full weight matrix (target x source), materialised: for tests and small regions.")
         .def("densify", [](Connection& c) {
+                 if (c.spectral() && c.has_weights())
+                     throw ValueError("connection '" + c.name() + "' has spectral weights, which stay spectral");
                  if (c.kind() != ConnKind::Compare && c.kind() != ConnKind::Copy) c.weights().densify();
              })
         .def("pattern_id", [](const Connection& c, const FArray& a) { return c.pattern_id(to_vec(a, c.source_size(), "pattern")); });
@@ -244,9 +269,15 @@ PYBIND11_MODULE(neuroceril_cpp, m) {
         .def_property_readonly("symbolic", &Network::symbolic)
         .def_readwrite("converge_iters", &Network::converge_iters)
         .def_readwrite("record_events", &Network::record_events)
+        .def_readwrite("self_check", &Network::self_check)
+        .def_readwrite("check_high", &Network::check_high)
+        .def_readwrite("check_low", &Network::check_low)
         .def("add_region", [](Network& n, const std::string& name, int size, const std::string& activation, double lam,
-                              double threshold, double pad, double gain, const std::string& code) -> Region& {
+                              double threshold, double pad, double gain, const std::string& code,
+                              const std::string& space, int blocks) -> Region& {
                  RegionSpec s;
+                 s.space = space;
+                 s.blocks = blocks;
                  s.name = name;
                  s.size = size;
                  s.activation = parse_enum("activation", activation, kActivations);
@@ -258,10 +289,13 @@ PYBIND11_MODULE(neuroceril_cpp, m) {
                  return n.region(n.add_region(s));
              }, py::arg("name"), py::arg("size"), py::arg("activation") = "sign", py::arg("lam") = 0.1,
              py::arg("threshold") = 0.5, py::arg("pad") = 0.9999, py::arg("gain") = 1.0, py::arg("code") = "random",
-             py::return_value_policy::reference_internal)
+             py::arg("space") = "", py::arg("blocks") = 1, py::return_value_policy::reference_internal,
+             "Adds a region. code: random (dense), hadamard or orthogonal (spectral; `blocks` blocks, "
+             "a power of two units each); regions of one `space` share their code book.")
         .def("add_connection", [](Network& n, const std::string& name, py::object sources, const std::string& target,
                                   const std::string& kind, const std::string& rule, const std::string& representation,
-                                  double decay, double rate, const std::string& t, const std::string& f, bool record) -> Connection& {
+                                  double decay, double rate, const std::string& t, const std::string& f, bool record,
+                                  bool decision) -> Connection& {
                  ConnectionSpec s;
                  s.name = name;
                  if (py::isinstance<py::str>(sources)) {
@@ -278,11 +312,12 @@ PYBIND11_MODULE(neuroceril_cpp, m) {
                  s.true_symbol = t;
                  s.false_symbol = f;
                  s.record = record;
+                 s.decision = decision;
                  return n.connection(n.add_connection(s));
              }, py::arg("name"), py::arg("sources"), py::arg("target"), py::arg("kind") = "hetero",
              py::arg("rule") = "store_erase", py::arg("representation") = "auto", py::arg("decay") = 0.0,
              py::arg("rate") = 1.0, py::arg("true_symbol") = "true", py::arg("false_symbol") = "false",
-             py::arg("record") = true, py::return_value_policy::reference_internal)
+             py::arg("record") = true, py::arg("decision") = false, py::return_value_policy::reference_internal)
         .def("add_gate", [](Network& n, const std::string& name, const std::string& kind, const std::string& connection,
                             const std::string& region, const std::string& src_context, const std::string& tgt_context,
                             bool src_stash, bool tgt_stash, const std::string& symbol, bool always_open) {
@@ -328,9 +363,11 @@ PYBIND11_MODULE(neuroceril_cpp, m) {
              "Adds a symbol to a region's code book (a fresh pattern unless one is given); returns its index.")
         .def("pattern", [](Network& n, const std::string& region) {
                  Region& r = n.region(region);
+                 if (r.spectral()) return to_numpy(r.codebook().fresh(n.rng()));
                  const RegionSpec& s = r.spec();
                  return to_numpy(n.rng().pattern(r.size(), s.activation, s.lambda, s.pad));
-             }, "A fresh random pattern for the region, from the network's seeded generator.")
+             }, "A fresh pattern for the region: random from the network's seeded generator, or the next free "
+                "orthogonal pattern of its space.")
         .def("activate", [](Network& n, const std::string& c, std::optional<std::string> sc, std::optional<std::string> tc) {
                  if (n.symbolic()) {
                      if (tc && !tc->empty()) throw ValueError("symbolic mode cannot emulate a target context");
@@ -380,7 +417,7 @@ PYBIND11_MODULE(neuroceril_cpp, m) {
              }, "Cycles every region.")
         .def("flash_symbols", [](Network& n, const std::string& c, const py::list& keys,
                                  const std::vector<std::string>& targets, std::optional<std::string> ctx_region,
-                                 std::optional<py::object> contexts) {
+                                 std::optional<py::object> contexts, bool mask_targets, double target_scale) {
                  Connection& conn = n.connection(c);
                  const std::size_t ns = conn.sources().size();
                  const std::size_t P = targets.size();
@@ -415,9 +452,47 @@ PYBIND11_MODULE(neuroceril_cpp, m) {
                          for (std::size_t p = 0; p < P; ++p)
                              ctx[p] = cl[p].is_none() ? -1 : cr->codebook().index(cl[p].cast<std::string>());
                      }
+                     if (cr->size() != conn.source_size())
+                         throw ShapeError("flash_symbols into '" + c + "': context region '" + cr->name() + "' has " +
+                                          std::to_string(cr->size()) + " units, the source " +
+                                          std::to_string(conn.source_size()));
                  }
+                 if (mask_targets && cr && cr->size() != conn.target().size())
+                     throw ShapeError("flash_symbols into '" + c + "': masked targets need a target of the context's size");
                  if (n.symbolic()) {
                      conn.sym_flash(ids, tgt, ctx);
+                     return;
+                 }
+                 const float scale = static_cast<float>(target_scale);
+                 if (conn.spectral()) {
+                     // Patterns as code coefficients: nothing the size of a region x patterns.
+                     std::vector<Spec> X(P), Y(P);
+                     for (std::size_t p = 0; p < P; ++p) {
+                         int off = 0;
+                         for (std::size_t i = 0; i < ns; ++i) {
+                             const Region& src = *conn.sources()[i];
+                             if (ids[p][i] != kAbsent) {
+                                 const Spec& part = src.codebook().spec(ids[p][i]);
+                                 for (std::size_t k = 0; k < part.nnz(); ++k) X[p].push(part.idx[k] + off, part.val[k]);
+                             }
+                             off += src.size();
+                         }
+                         const Region& t = conn.target();
+                         Y[p] = t.spectral() ? t.codebook().spec(tgt[p]) : Spec{};
+                         if (!t.spectral()) {
+                             const Vec y = t.codebook().pattern(tgt[p]);
+                             for (Eigen::Index u = 0; u < y.size(); ++u)
+                                 if (y[u] != 0.0f) Y[p].push(static_cast<int>(u), y[u]);
+                         }
+                         if (cr && ctx[p] >= 0) {
+                             const Mask m = mask_of_spec(*cr, cr->codebook().spec(ctx[p]));
+                             X[p] = mask_coefficients(X[p], *conn.sources()[0]->basis(), m);
+                             if (mask_targets) Y[p] = mask_coefficients(Y[p], *t.basis(), m);
+                         }
+                         if (scale != 1.0f) Y[p] = scaled(Y[p], scale);
+                     }
+                     py::gil_scoped_release release;
+                     conn.flash_spec(X, Y);
                      return;
                  }
                  Mat X = Mat::Zero(conn.source_size(), static_cast<Eigen::Index>(P));
@@ -429,20 +504,27 @@ PYBIND11_MODULE(neuroceril_cpp, m) {
                          if (ids[p][i] != kAbsent) X.col(p).segment(off, src.size()) = src.codebook().pattern(ids[p][i]);
                          off += src.size();
                      }
-                     if (cr && ctx[p] >= 0) {
-                         check_size(cr->size(), conn.source_size(), "context region '" + cr->name() + "'");
-                         X.col(p).array() *= (cr->codebook().pattern(ctx[p]).array() != 0.0f).cast<float>();
-                     }
                      Y.col(p) = conn.target().codebook().pattern(tgt[p]);
+                     if (cr && ctx[p] >= 0) {
+                         const Vec m = (cr->codebook().pattern(ctx[p]).array() != 0.0f).cast<float>();
+                         X.col(p).array() *= m.array();
+                         if (mask_targets) Y.col(p).array() *= m.array();
+                     }
+                     Y.col(p) *= scale;
                  }
                  py::gil_scoped_release release;
                  conn.flash(X, Y);
              }, py::arg("connection"), py::arg("keys"), py::arg("targets"), py::arg("context_region") = py::none(),
-             py::arg("contexts") = py::none(),
+             py::arg("contexts") = py::none(), py::arg("mask_targets") = false, py::arg("target_scale") = 1.0,
              "Learns symbol associations: keys[p] (one symbol or None per source) -> targets[p], "
-             "optionally under context symbols of a context region. Works in both modes.")
+             "optionally under context symbols of a context region (mask_targets: the targets are masked "
+             "by the same context; target_scale multiplies them). Works in both modes.")
         .def("noise", [](Network& n, const std::string& region) {
                  Region& r = n.region(region);
+                 if (r.spectral()) {
+                     r.clamp_spec(r.target_preactivation(r.codebook().fresh_spec()));
+                     return;
+                 }
                  const RegionSpec& s = r.spec();
                  r.clamp(r.target_preactivation(n.rng().pattern(r.size(), s.activation, s.lambda, s.pad)));
              })
@@ -528,4 +610,39 @@ PYBIND11_MODULE(neuroceril_cpp, m) {
             return d;
         }, "Learning (kind 0) and retrieval (kind 1) events as numpy arrays.")
         .def("clear_events", &Network::clear_events);
+
+    py::class_<Lockstep>(m, "Lockstep",
+                         "Check mode: a neural network and its symbolic emulation stepped together; stops at "
+                         "the first timestep where the neural one opens other gates, prints another symbol or "
+                         "holds a state that decodes to another symbol than the emulator's.")
+        .def(py::init<Network&, Network&, std::vector<std::string>, float, float>(), py::arg("neural"),
+             py::arg("emulated"), py::arg("skip") = std::vector<std::string>{}, py::arg("sure") = 0.8f,
+             py::arg("threshold") = 0.5f, py::keep_alive<1, 2>(), py::keep_alive<1, 3>())
+        .def("feed", &Lockstep::feed, py::arg("inputs"), "Queues input symbols for both networks.")
+        .def("run", [](Lockstep& l, long long max_steps) {
+                 if (max_steps < 0) throw ValueError("max_steps must be non-negative");
+                 LockstepResult r;
+                 {
+                     py::gil_scoped_release release;
+                     r = l.run(max_steps);
+                 }
+                 py::dict d;
+                 d["steps"] = r.steps;
+                 d["reason"] = enum_name(r.reason, kReasons);
+                 d["outputs"] = outputs_list(r.outputs);
+                 if (r.mismatch) {
+                     py::dict mm;
+                     mm["timestep"] = r.mismatch->timestep;
+                     mm["region"] = r.mismatch->region;
+                     mm["neural"] = r.mismatch->neural;
+                     mm["emulated"] = r.mismatch->emulated;
+                     mm["similarity"] = r.mismatch->similarity;
+                     d["mismatch"] = mm;
+                 } else {
+                     d["mismatch"] = py::none();
+                 }
+                 return d;
+             }, py::arg("max_steps"),
+             "Steps both until a halt, max_steps, a read with no input left or the first mismatch.")
+        .def_property_readonly("steps", &Lockstep::steps);
 }

@@ -21,6 +21,26 @@ bool all_discrete(const std::vector<Region*>& rs) {
     return true;
 }
 
+bool all_spectral(const std::vector<Region*>& rs) {
+    for (const Region* r : rs)
+        if (!r->spectral()) return false;
+    return true;
+}
+
+// A dense vector as coefficients of the unit basis (B = 1).
+Spec unit_spec(const VecRef& x) {
+    Spec s;
+    for (Eigen::Index i = 0; i < x.size(); ++i)
+        if (x[i] != 0.0f) s.push(static_cast<int>(i), x[i]);
+    return s;
+}
+
+Vec units_of(const Spec& s, int n) {
+    Vec x = Vec::Zero(n);
+    for (std::size_t k = 0; k < s.nnz(); ++k) x[s.idx[k]] = s.val[k];
+    return x;
+}
+
 }  // namespace
 
 Connection::Connection(const ConnectionSpec& spec, std::vector<Region*> sources, Region* target)
@@ -36,22 +56,91 @@ Connection::Connection(const ConnectionSpec& spec, std::vector<Region*> sources,
             throw ShapeError(where + ": the two regions a compare connection matches must have one size");
         if (sources_.size() > 2) throw ValueError(where + ": a compare connection has one or two sources");
         stored_ = Vec::Zero(sources_[0]->size());
+        spectral_path_ = all_spectral(sources_) && target_->spectral() &&
+                         (sources_.size() == 1 || sources_[0]->basis() == sources_[1]->basis());
         return;
     }
     if (spec.kind == ConnKind::Copy) {
         if (sources_.size() != 1 || sources_[0]->size() != target_->size())
             throw ShapeError(where + ": a copy connection joins one source to a target of the same size");
+        spectral_path_ = sources_[0]->spectral() && target_->basis() == sources_[0]->basis();
         return;
     }
     Representation rep = spec.representation;
+    const bool spectral_ok = all_spectral(sources_);
+    if (rep == Representation::Spectral && !spectral_ok)
+        throw ValueError(where + ": spectral weights need sources with Hadamard or orthogonal codes");
+    if (spectral_ok && (rep == Representation::Auto || rep == Representation::Spectral)) {
+        SourceLayout layout;
+        for (const Region* r : sources_) {
+            layout.parts.push_back({layout.size, r->size(), r->basis()->block()});
+            layout.size += r->size();
+        }
+        const Basis* tb = target_->basis();
+        sweights_.emplace(std::move(layout), target_->size(), tb ? tb->block() : 1, tb ? tb->shift() : 0,
+                          spec.kind == ConnKind::Auto);
+        spectral_path_ = true;
+        return;
+    }
     if (!all_discrete(sources_)) {
         // Packed low-rank terms need ternary source patterns.
         if (rep == Representation::LowRank)
             throw ValueError(where + ": low-rank weights need discrete (sign or heaviside) sources");
         rep = Representation::Dense;
     }
+    if (rep == Representation::Spectral) rep = Representation::Auto;
     weights_.emplace(target_->size(), source_size_, rep, spec.kind == ConnKind::Auto);
 }
+
+const Weights& Connection::weights() const {
+    if (!weights_) throw ValueError("connection '" + name() + "' has no dense or low-rank weights");
+    return *weights_;
+}
+
+Weights& Connection::weights() {
+    if (!weights_) throw ValueError("connection '" + name() + "' has no dense or low-rank weights");
+    return *weights_;
+}
+
+const SpectralWeights& Connection::spectral_weights() const {
+    if (!sweights_) throw ValueError("connection '" + name() + "' has no spectral weights");
+    return *sweights_;
+}
+
+int Connection::rank() const {
+    if (sweights_) return sweights_->rank();
+    if (weights_) return weights_->rank();
+    return spec_.kind == ConnKind::Compare ? 1 : 0;
+}
+
+std::size_t Connection::bytes() const {
+    if (sweights_) return sweights_->bytes();
+    if (weights_) return weights_->bytes();
+    return spec_.kind == ConnKind::Compare ? static_cast<std::size_t>(source_size_) * sizeof(float) : 0;
+}
+
+Mat Connection::weight_matrix() const {
+    if (weights_) return weights_->to_dense();
+    if (!sweights_) throw ValueError("connection '" + name() + "' has no learned weight matrix");
+    Mat W = Mat::Zero(target_->size(), source_size_);
+    for (const auto& [x, u] : sweights_->terms()) {
+        Vec xv(source_size_);
+        Eigen::Index off = 0;
+        for (const Region* r : sources_) {
+            Spec part;
+            for (std::size_t k = 0; k < x.nnz(); ++k)
+                if (x.idx[k] >= off && x.idx[k] < off + r->size()) part.push(x.idx[k] - static_cast<int>(off), x.val[k]);
+            xv.segment(off, r->size()) = r->basis()->synthesise(part);
+            off += r->size();
+        }
+        const Vec uv = target_->spectral() ? target_->basis()->synthesise(u) : units_of(u, target_->size());
+        W += uv * xv.transpose();
+    }
+    if (spec_.kind == ConnKind::Auto) W.diagonal().setZero();
+    return W;
+}
+
+// -- dense and low-rank route ----------------------------------------------------------
 
 Vec Connection::source_state(const Mask* src_mask, bool from_stash) const {
     Vec x(source_size_);
@@ -61,79 +150,94 @@ Vec Connection::source_state(const Mask* src_mask, bool from_stash) const {
         off += r->size();
     }
     if (src_mask) {
+        const Vec& m = src_mask->units();
         if (spec_.kind == ConnKind::Compare && sources_.size() == 2 && src_mask->n == sources_[0]->size()) {
             // A match detector gated by a context compares the two regions on its units.
             const Eigen::Index n = src_mask->n;
-            x.head(n).array() *= src_mask->dense.array();
-            x.tail(n).array() *= src_mask->dense.array();
+            x.head(n).array() *= m.array();
+            x.tail(n).array() *= m.array();
             return x;
         }
         check_size(src_mask->n, source_size_, "source context mask of '" + name() + "'");
-        x.array() *= src_mask->dense.array();
+        x.array() *= m.array();
     }
     return x;
 }
 
 Vec Connection::compute(const Mask* src_mask, const Mask* tgt_mask, bool from_stash) const {
-    const Vec x = source_state(src_mask, from_stash);
-    Vec y = Vec::Zero(target_->size());
-    if (spec_.kind == ConnKind::Copy) {
-        y = target_->target_preactivation(x);
-    } else if (spec_.kind == ConnKind::Compare) {
-        const Codebook& cb = target_->codebook();
-        const auto a = cb.pattern(spec_.true_symbol);
-        const auto b = cb.pattern(spec_.false_symbol);
-        float s;
-        if (sources_.size() == 2) {
-            const Eigen::Index n = sources_[0]->size();
-            const float norm2 = x.head(n).squaredNorm();
-            s = norm2 > 0 ? x.head(n).dot(x.tail(n)) / norm2 : 0.0f;
-        } else {
-            s = stored_norm2_ > 0 ? stored_.dot(x) / stored_norm2_ : 0.0f;
-        }
-        // Similarity 1 gives the true pattern, 0 the false one; the sign splits at 1/2.
-        y = target_->target_preactivation(b) +
-            s * (target_->target_preactivation(a) - target_->target_preactivation(b));
-    } else if (weights_->is_dense()) {
-        weights_->apply(x, nullptr, y);
+    Vec y;
+    if (spectral_path_) {
+        const Spec s = compute_spec(src_mask, from_stash);
+        y = target_->spectral() ? target_->basis()->synthesise(s) : units_of(s, target_->size());
     } else {
-        if (!is_ternary(x))
-            throw ValueError("connection '" + name() + "': source state is not a discrete pattern");
-        Bits xb;
-        pack_unchecked(x, xb);
-        weights_->apply(x, &xb, y);
+        const Vec x = source_state(src_mask, from_stash);
+        y = Vec::Zero(target_->size());
+        if (spec_.kind == ConnKind::Copy) {
+            y = target_->target_preactivation(x);
+        } else if (spec_.kind == ConnKind::Compare) {
+            const Codebook& cb = target_->codebook();
+            const Vec a = cb.pattern(spec_.true_symbol);
+            const Vec b = cb.pattern(spec_.false_symbol);
+            float s;
+            if (sources_.size() == 2) {
+                const Eigen::Index n = sources_[0]->size();
+                const float norm2 = x.head(n).squaredNorm();
+                s = norm2 > 0 ? x.head(n).dot(x.tail(n)) / norm2 : 0.0f;
+            } else {
+                s = stored_norm2_ > 0 ? stored_.dot(x) / stored_norm2_ : 0.0f;
+            }
+            // Similarity 1 gives the true pattern, 0 the false one; the sign splits at 1/2.
+            y = target_->target_preactivation(b) +
+                s * (target_->target_preactivation(a) - target_->target_preactivation(b));
+        } else if (weights_->is_dense()) {
+            weights_->apply(x, nullptr, y);
+        } else {
+            if (!is_ternary(x))
+                throw ValueError("connection '" + name() + "': source state is not a discrete pattern");
+            Bits xb;
+            pack_unchecked(x, xb);
+            weights_->apply(x, &xb, y);
+        }
     }
     if (tgt_mask) {
         check_size(tgt_mask->n, target_->size(), "target context mask of '" + name() + "'");
-        y.array() *= tgt_mask->dense.array();
+        y.array() *= tgt_mask->units().array();
     }
     return y;
 }
 
 void Connection::activate(const Mask* src_mask, const Mask* tgt_mask) {
-    const Vec y = compute(src_mask, tgt_mask);
-    target_->drive(y, tgt_mask ? &tgt_mask->dense : nullptr);
+    if (spectral_path_ && !tgt_mask) {
+        target_->drive_spec(compute_spec(src_mask));
+    } else {
+        const Vec y = compute(src_mask, tgt_mask);
+        target_->drive(y, tgt_mask ? &tgt_mask->units() : nullptr);
+    }
     ++stats_.activations;
 }
 
-std::pair<int, bool> Connection::note_pattern(const VecRef& x) {
-    const uint64_t h = hash_pattern(x);
-    auto it = ids_.find(h);
-    if (it != ids_.end()) return {it->second, false};
-    const int id = static_cast<int>(ids_.size());
-    ids_.emplace(h, id);
-    ++stats_.patterns;
-    return {id, true};
-}
+std::pair<int, bool> Connection::note_pattern(const VecRef& x) { return note_key(hash_pattern(x)); }
 
 int Connection::pattern_id(const VecRef& x) const {
     if (x.size() != source_size_) return -1;
+    if (spectral_path_ && sources_.size() == 1) return pattern_id(sources_[0]->basis()->analyse(x));
     auto it = ids_.find(hash_pattern(x));
     return it == ids_.end() ? -1 : it->second;
 }
 
+int Connection::pattern_id(const Spec& x) const {
+    auto it = ids_.find(hash_spec(x));
+    return it == ids_.end() ? -1 : it->second;
+}
+
+int Connection::target_pattern_id() const {
+    if (spectral_path_) return pattern_id(target_->output_spec());
+    return pattern_id(target_->output());
+}
+
 std::pair<int, bool> Connection::learn(const Mask* src_mask, const Mask* tgt_mask, bool src_stash,
                                        bool tgt_stash) {
+    if (spectral_path_) return learn_spectral(src_mask, tgt_mask, src_stash, tgt_stash);
     const Vec x = source_state(src_mask, src_stash);
     const float denom = x.squaredNorm();
     if (denom == 0.0f)
@@ -156,7 +260,7 @@ std::pair<int, bool> Connection::learn(const Mask* src_mask, const Mask* tgt_mas
     }
     if (tgt_mask) {
         check_size(tgt_mask->n, target_->size(), "target context mask of '" + name() + "'");
-        u.array() *= tgt_mask->dense.array();
+        u.array() *= tgt_mask->units().array();
     }
     if (weights_->is_dense()) {
         weights_->add_outer(u, tgt_mask, x, nullptr);
@@ -177,6 +281,20 @@ void Connection::flash(const Mat& X, const Mat& Y) {
     if (spec_.kind == ConnKind::Compare || spec_.kind == ConnKind::Copy)
         throw ValueError(where + ": only hetero and auto connections learn in batches");
     if (X.cols() == 0) return;
+    if (spectral_path_) {
+        std::vector<Spec> xs(X.cols()), ys(X.cols());
+        for (Eigen::Index p = 0; p < X.cols(); ++p) {
+            Eigen::Index off = 0;
+            for (const Region* r : sources_) {
+                const Spec part = r->basis()->analyse(X.col(p).segment(off, r->size()));
+                for (std::size_t k = 0; k < part.nnz(); ++k) xs[p].push(part.idx[k] + static_cast<int>(off), part.val[k]);
+                off += r->size();
+            }
+            ys[p] = target_->spectral() ? target_->basis()->analyse(Y.col(p)) : unit_spec(Y.col(p));
+        }
+        flash_spec(xs, ys);
+        return;
+    }
     const bool packed = !weights_->is_dense() || all_discrete(sources_);
     // A repeated source keeps its last target, as sequential store-erase would.
     std::vector<Eigen::Index> keep;
@@ -267,10 +385,14 @@ void Connection::flash(const Mat& X, const Mat& Y) {
 
 int Connection::converge(int max_iters) {
     if (spec_.kind != ConnKind::Auto) throw ValueError("converge needs an auto-associative connection, not '" + name() + "'");
+    if (spectral_path_) return converge_spectral(max_iters);
     Vec x = target_->output();
     Vec h(x.size()), next;
     Bits xb;
     int it = 0;
+    converged_ = false;
+    std::vector<Vec> seen{x};
+    std::unordered_map<uint64_t, std::vector<int>> at{{hash_pattern(x), {0}}};
     while (it < max_iters) {
         h.setZero();
         if (weights_->is_dense()) {
@@ -282,10 +404,249 @@ int Connection::converge(int max_iters) {
         target_->activate_into(h, next);
         ++it;
         ++stats_.activations;
-        if (next == x) break;
+        if (next == x) {
+            converged_ = true;
+            break;
+        }
         x.swap(next);
+        // A recurring state: the rest of the budget goes round the cycle (see above).
+        int first = -1;
+        auto& same = at[hash_pattern(x)];
+        for (int k : same)
+            if (seen[k] == x) first = k;
+        if (first >= 0) {
+            const int period = it - first;
+            x = seen[first + (max_iters - it) % period];
+            stats_.activations += max_iters - it;
+            it = max_iters;
+            break;
+        }
+        same.push_back(it);
+        seen.push_back(x);
     }
     target_->assign_output(x);
+    return it;
+}
+
+// -- spectral route ----------------------------------------------------------------------
+
+Mask mask_of_spec(const Region& r, const Spec& s) {
+    const Basis& b = *r.basis();
+    std::vector<char> on(b.blocks(), 0);
+    bool blocks = !b.has_signs();
+    for (std::size_t k = 0; k < s.nnz() && blocks; ++k) {
+        blocks = (s.idx[k] & (b.block() - 1)) == 0 && s.val[k] == static_cast<float>(b.block());
+        if (blocks) on[s.idx[k] >> b.shift()] = 1;
+    }
+    if (blocks) return Mask::from_blocks(r.size(), b.block(), std::move(on));
+    return Mask::from_state(b.synthesise(s));
+}
+
+Spec mask_coefficients(const Spec& x, const Basis& b, const Mask& m) {
+    if (m.block == b.block() && static_cast<int>(m.on.size()) == b.blocks()) {
+        Spec out;
+        for (std::size_t k = 0; k < x.nnz(); ++k)
+            if (m.on[x.idx[k] >> b.shift()]) out.push(x.idx[k], x.val[k]);
+        return out;
+    }
+    check_size(m.n, b.size(), "context mask");
+    Vec units = b.synthesise(x);
+    units.array() *= m.units().array();
+    return b.analyse(units);
+}
+
+Spec Connection::mask_spec(const Spec& x, const Region& src, const Mask& m) const {
+    check_size(m.n, src.size(), "source context mask of '" + name() + "'");
+    return mask_coefficients(x, *src.basis(), m);
+}
+
+Spec Connection::source_spec(const Mask* src_mask, bool from_stash) const {
+    if (!spectral_path_) throw Error("connection '" + name() + "' does not run on coefficients");
+    auto state = [&](const Region* r) -> const Spec& { return from_stash ? r->stash_spec() : r->output_spec(); };
+    if (sources_.size() == 1) {
+        if (!src_mask) return state(sources_[0]);
+        return mask_spec(state(sources_[0]), *sources_[0], *src_mask);
+    }
+    const bool paired = spec_.kind == ConnKind::Compare && src_mask && src_mask->n == sources_[0]->size();
+    if (src_mask && !paired) {
+        // A mask over several sources: apply it in unit space (not used by the machine).
+        check_size(src_mask->n, source_size_, "source context mask of '" + name() + "'");
+        Vec x = source_state(src_mask, from_stash);
+        Spec out;
+        Eigen::Index off = 0;
+        for (const Region* r : sources_) {
+            const Spec part = r->basis()->analyse(x.segment(off, r->size()));
+            for (std::size_t k = 0; k < part.nnz(); ++k) out.push(part.idx[k] + static_cast<int>(off), part.val[k]);
+            off += r->size();
+        }
+        return out;
+    }
+    Spec out;
+    int off = 0;
+    for (const Region* r : sources_) {
+        const Spec part = paired ? mask_spec(state(r), *r, *src_mask) : state(r);
+        for (std::size_t k = 0; k < part.nnz(); ++k) out.push(part.idx[k] + off, part.val[k]);
+        off += r->size();
+    }
+    return out;
+}
+
+Spec Connection::target_spec(const Region& r, bool from_stash) const {
+    if (r.spectral()) return from_stash ? r.stash_spec() : r.output_spec();
+    return unit_spec(from_stash ? r.stash() : r.output());
+}
+
+Spec Connection::spectral_compare(const Mask* src_mask, bool from_stash) const {
+    double s = 0.0;
+    if (sources_.size() == 2) {
+        auto state = [&](const Region* r) -> Spec {
+            const Spec& x = from_stash ? r->stash_spec() : r->output_spec();
+            return src_mask ? mask_spec(x, *r, *src_mask) : x;
+        };
+        const Spec a = state(sources_[0]), b = state(sources_[1]);
+        const Basis& basis = *sources_[0]->basis();
+        const double norm2 = basis.norm2(a);
+        s = norm2 > 0 ? basis.dot(a, b) / norm2 : 0.0;
+    } else {
+        const Spec x = source_spec(src_mask, from_stash);
+        s = stored_norm2_ > 0 ? sources_[0]->basis()->dot(stored_spec_, x) / stored_norm2_ : 0.0;
+    }
+    const Codebook& cb = target_->codebook();
+    const Spec a = target_->target_preactivation(cb.spec(cb.index(spec_.true_symbol)));
+    const Spec b = target_->target_preactivation(cb.spec(cb.index(spec_.false_symbol)));
+    // Similarity 1 gives the true pattern, 0 the false one; the sign splits at 1/2.
+    return axpy(b, axpy(a, b, -1.0f), static_cast<float>(s));
+}
+
+Spec Connection::compute_spec(const Mask* src_mask, bool from_stash) const {
+    if (!spectral_path_) throw Error("connection '" + name() + "' does not run on coefficients");
+    if (spec_.kind == ConnKind::Copy) return target_->target_preactivation(source_spec(src_mask, from_stash));
+    if (spec_.kind == ConnKind::Compare) return spectral_compare(src_mask, from_stash);
+    if (acc_.size() != target_->size()) acc_.resize(target_->size());
+    sweights_->apply(source_spec(src_mask, from_stash), acc_);
+    return acc_.take();
+}
+
+std::pair<int, bool> Connection::learn_spectral(const Mask* src_mask, const Mask* tgt_mask, bool src_stash,
+                                                bool tgt_stash) {
+    if (spec_.kind == ConnKind::Copy || (spec_.kind == ConnKind::Compare && sources_.size() == 2))
+        throw ValueError("connection '" + name() + "' is fixed and does not learn");
+    const Spec x = source_spec(src_mask, src_stash);
+    if (x.empty()) throw ValueError("connection '" + name() + "': cannot learn from an all-zero source pattern");
+    ++stats_.learnings;
+    if (spec_.kind == ConnKind::Compare) {
+        stored_spec_ = x;
+        stored_norm2_ = static_cast<float>(sources_[0]->basis()->norm2(x));
+        return note_key(hash_spec(x));
+    }
+    const double denom = sweights_->layout().norm2(x);
+    if (spec_.decay > 0) sweights_->scale(static_cast<float>(1.0 - spec_.decay));
+    Spec t = target_spec(*target_, tgt_stash);
+    if (target_->spectral()) t = target_->target_preactivation(t);
+    else if (!target_->discrete()) t = unit_spec(target_->target_preactivation(units_of(t, target_->size())));
+    Spec u;
+    if (spec_.rule == Rule::StoreErase) {
+        if (acc_.size() != target_->size()) acc_.resize(target_->size());
+        sweights_->apply(x, acc_);
+        u = scaled(axpy(t, acc_.take(), -1.0f), static_cast<float>(1.0 / denom));
+    } else {
+        u = scaled(t, static_cast<float>(spec_.rate / denom));
+    }
+    if (tgt_mask) {
+        check_size(tgt_mask->n, target_->size(), "target context mask of '" + name() + "'");
+        if (target_->spectral()) {
+            u = mask_spec(u, *target_, *tgt_mask);
+        } else {
+            Vec uv = units_of(u, target_->size());
+            uv.array() *= tgt_mask->units().array();
+            u = unit_spec(uv);
+        }
+    }
+    sweights_->add(x, u);
+    return note_key(hash_spec(x));
+}
+
+void Connection::flash_spec(const std::vector<Spec>& X, const std::vector<Spec>& Y) {
+    const std::string where = "flash into '" + name() + "'";
+    if (!sweights_) throw ValueError(where + ": spectral flash needs spectral weights");
+    if (X.size() != Y.size()) throw ShapeError(where + ": sources and targets differ in number");
+    std::vector<Spec> T(Y.size());
+    for (std::size_t p = 0; p < X.size(); ++p) {
+        if (X[p].empty()) throw ValueError(where + ": source pattern " + std::to_string(p) + " is all zero");
+        if (target_->spectral()) T[p] = target_->target_preactivation(Y[p]);
+        else if (!target_->discrete()) T[p] = unit_spec(target_->target_preactivation(units_of(Y[p], target_->size())));
+        else T[p] = Y[p];
+    }
+    if (spec_.decay > 0) sweights_->scale(static_cast<float>(std::pow(1.0 - spec_.decay, double(X.size()))));
+    if (acc_.size() != target_->size()) acc_.resize(target_->size());
+    if (spec_.rule == Rule::Hebbian) {
+        for (std::size_t p = 0; p < X.size(); ++p)
+            sweights_->add(X[p], scaled(T[p], static_cast<float>(spec_.rate / sweights_->layout().norm2(X[p]))));
+    } else {
+        sweights_->flash(X, T, acc_);
+    }
+    for (const Spec& x : X) note_key(hash_spec(x));
+    stats_.learnings += static_cast<long long>(X.size());
+}
+
+int Connection::converge_spectral(int max_iters) {
+    Spec x = target_->output_spec();
+    const uint64_t start_hash = hash_spec(x);
+    const uint64_t version = sweights_->version() * 64 + static_cast<uint64_t>(max_iters);
+    for (const Converged& m : memo_) {
+        if (m.version == version && m.start_hash == start_hash && m.start == x) {
+            stats_.activations += m.iters;
+            converged_ = m.fixed;
+            if (m.end != x) target_->set_output_spec(m.end);
+            return m.iters;
+        }
+    }
+    int it = 0;
+    converged_ = false;
+    if (acc_.size() != target_->size()) acc_.resize(target_->size());
+    // The dynamics are deterministic: once a state recurs the rest of the budget only
+    // goes round the cycle, so the state after max_iters iterations is read off it.
+    // Most converges end after one iteration; only a state still moving after two
+    // pays for the bookkeeping.
+    const Spec x0 = x;
+    std::vector<Spec> seen;
+    std::unordered_map<uint64_t, std::vector<int>> at;
+    while (it < max_iters) {
+        sweights_->apply(x, acc_);
+        Spec next = target_->activate_spec(acc_.take());
+        ++it;
+        ++stats_.activations;
+        if (next == x) {
+            converged_ = true;
+            break;
+        }
+        if (it == 2) {
+            seen = {x0, x};  // the states after 0 and 1 iterations
+            at[hash_spec(x0)].push_back(0);
+            at[hash_spec(x)].push_back(1);
+        }
+        x = std::move(next);
+        if (it < 2) continue;
+        int first = -1;
+        auto& same = at[hash_spec(x)];
+        for (int k : same)
+            if (seen[k] == x) first = k;
+        if (first >= 0) {
+            const int period = it - first;
+            x = seen[first + (max_iters - it) % period];
+            stats_.activations += max_iters - it;
+            it = max_iters;
+            break;
+        }
+        same.push_back(it);
+        seen.push_back(x);
+    }
+    if (it > 1) {
+        // Only converges that moved are worth remembering; keep the few latest.
+        if (memo_.size() == 4) memo_.erase(memo_.begin());
+        memo_.push_back({version, start_hash, target_->output_spec(), x, it, converged_});
+    }
+    if (x != target_->output_spec()) target_->set_output_spec(x);
     return it;
 }
 

@@ -21,11 +21,74 @@ Network::Network(uint64_t seed, bool symbolic) : rng_(seed), symbolic_(symbolic)
 
 int Network::add_region(const RegionSpec& spec) {
     if (region_of_.count(spec.name)) throw ValueError("region '" + spec.name + "' already exists");
-    regions_.push_back(std::make_unique<Region>(spec));
-    if (symbolic_) regions_.back()->codebook().set_names_only(true);
+    const std::string where = "region '" + spec.name + "'";
+    if (spec.size <= 0) throw ValueError(where + " must have at least one unit");
+    const bool pow2 = (spec.size & (spec.size - 1)) == 0;
+    if (spec.code == CodeKind::Hadamard && (spec.activation != Activation::Sign || !pow2))
+        throw ValueError(where + ": a Hadamard code book needs a sign region whose size is a power of two");
+    if (spec.code == CodeKind::Orthogonal) {
+        const int blk = spec.blocks > 0 && spec.size % spec.blocks == 0 ? spec.size / spec.blocks : 0;
+        if (blk == 0 || (blk & (blk - 1)) != 0)
+            throw ValueError(where + ": an orthogonal code needs " + std::to_string(spec.size) + " units in " +
+                             std::to_string(spec.blocks) + " blocks whose size is a power of two");
+    }
+    auto make = [&]() -> std::shared_ptr<Codebook> {
+        const std::string space = spec.space.empty() ? spec.name : spec.space;
+        if (symbolic_ || spec.code == CodeKind::Random) {
+            auto cb = std::make_shared<Codebook>(spec.size, spec.activation, spec.code, spec.lambda, spec.pad);
+            cb->set_names_only(symbolic_);
+            return cb;
+        }
+        const int blocks = spec.code == CodeKind::Hadamard ? 1 : spec.blocks;
+        const int block = spec.size / blocks;
+        std::vector<float> signs;
+        std::vector<int> order;
+        if (spec.code == CodeKind::Orthogonal && spec.activation != Activation::Heaviside) {
+            // Random sign flips make the rows look like random patterns; the order in
+            // which rows are handed out is a seeded shuffle. Row 0 (all ones) is kept
+            // out, as in the Hadamard code.
+            signs.resize(spec.size);
+            for (int i = 0; i < spec.size; i += 64) {
+                const uint64_t r = rng_.next();
+                for (int j = 0; j < 64 && i + j < spec.size; ++j) signs[i + j] = ((r >> j) & 1) ? -1.0f : 1.0f;
+            }
+            for (int q = 1; q < block; ++q) order.push_back(q);
+            for (std::size_t i = order.size(); i > 1; --i) std::swap(order[i - 1], order[rng_.next() % i]);
+        } else if (spec.code == CodeKind::Orthogonal) {
+            for (int b = 0; b < blocks; ++b) order.push_back(b);  // block masks, one per symbol
+        } else {
+            for (int q = 1; q < block; ++q) order.push_back(q);
+        }
+        auto basis = std::make_shared<Basis>(spec.size, blocks, std::move(signs));
+        return std::make_shared<Codebook>(std::move(basis), spec.activation, spec.code, spec.pad, std::move(order),
+                                          space);
+    };
+    std::shared_ptr<Codebook> cb;
+    if (!spec.space.empty()) {
+        auto it = spaces_.find(spec.space);
+        if (it != spaces_.end()) {
+            cb = it->second;
+            const Region& first = *regions_[region_of_.at(first_of_space(spec.space))];
+            if (first.size() != spec.size || first.spec().code != spec.code || first.spec().blocks != spec.blocks)
+                throw ValueError(where + " joins pattern space '" + spec.space + "' of region '" + first.name() +
+                                 "' but differs from it in size, code or blocks");
+        } else {
+            cb = make();
+            spaces_.emplace(spec.space, cb);
+        }
+    } else {
+        cb = make();
+    }
+    regions_.push_back(std::make_unique<Region>(spec, cb));
     const int i = static_cast<int>(regions_.size()) - 1;
     region_of_.emplace(spec.name, i);
     return i;
+}
+
+std::string Network::first_of_space(const std::string& space) const {
+    for (const auto& r : regions_)
+        if (r->spec().space == space) return r->name();
+    throw UnknownName("no region in space '" + space + "'");
 }
 
 int Network::region_index(const std::string& name) const {
@@ -131,6 +194,10 @@ void Network::set_controller(const std::string& gate_region, const std::vector<s
         conns.push_back(c);
     }
     gate_region_ = gr;
+    controller_regions_.clear();
+    for (int c : conns)
+        for (const Region* r : connections_[c]->sources())
+            controller_regions_.push_back(region_index(r->name()));
     readout_ = std::move(conns);
 }
 
@@ -157,6 +224,8 @@ const std::vector<int>& Network::controller_gates() {
         g.cycle_id();
         open = gates_of_state(g.state_id());
     } else if (gate_region_ >= 0) {
+        if (self_check)
+            for (int r : controller_regions_) check_symbol(*regions_[r], "the controller state", false);
         Region& g = *regions_[gate_region_];
         if (g.size() < num_gates())
             throw ShapeError("gate region '" + g.name() + "' has " + std::to_string(g.size()) +
@@ -172,10 +241,34 @@ const std::vector<int>& Network::controller_gates() {
     return open;
 }
 
+Mask Network::mask_of(int region) const {
+    const Region& r = *regions_.at(region);
+    // Whole blocks (each block's only coefficient its DC term, B) are a block mask.
+    if (r.spectral()) return mask_of_spec(r, r.output_spec());
+    return Mask::from_state(r.output());
+}
+
 Mask* Network::context(int region, Mask& storage) {
     if (region < 0) return nullptr;
-    storage = Mask::from_state(regions_[region]->output());
+    storage = mask_of(region);
     return &storage;
+}
+
+void Network::fail(const std::string& what, const Region* r) const {
+    const std::string name = r ? r->name() : "";
+    throw SelfCheckError("self-check failed at timestep " + std::to_string(t_) + (r ? ", region '" + name + "'" : "") +
+                             ": " + what,
+                         t_, name);
+}
+
+void Network::check_symbol(const Region& r, const char* what, bool junk_ok) const {
+    const Codebook& cb = r.codebook();
+    const auto [i, sim] = r.spectral() ? cb.decode(r.output_spec()) : cb.decode(r.output());
+    if (sim >= check_high || (junk_ok && sim <= check_low)) return;
+    const std::string best = i >= 0 ? "'" + cb.symbol(i) + "'" : "no symbol";
+    fail(std::string(what) + " is no symbol of its code book (nearest " + best + ", similarity " +
+             std::to_string(sim) + ", needed " + std::to_string(check_high) + ")",
+         &r);
 }
 
 void Network::reset_counts() {
@@ -229,13 +322,28 @@ bool Network::run_step(const std::vector<int>& open_gates) {
     });
     run_phase(GateKind::Activate, [&](const Gate& g) {
         Connection& c = *connections_[g.connection];
-        if (sym) c.sym_activate(ctx_id(g.src_ctx));
-        else c.activate(context(g.src_ctx, ms), context(g.tgt_ctx, mt));
+        if (sym) {
+            c.sym_activate(ctx_id(g.src_ctx));
+            return;
+        }
+        if (self_check && c.spec().decision)
+            for (const Region* r : c.sources()) check_symbol(*r, "a source of a decision", true);
+        c.activate(context(g.src_ctx, ms), context(g.tgt_ctx, mt));
     });
     run_phase(GateKind::Noise, [&](const Gate& g) {
         Region& r = *regions_[g.region];
         if (sym) {
             r.drive_id(r.fresh_id());
+            return;
+        }
+        if (r.spectral()) {
+            try {
+                r.clamp_spec(r.target_preactivation(r.codebook().fresh_spec()));
+            } catch (const CapacityError& e) {
+                throw CapacityError("self-check failed at timestep " + std::to_string(t_) + ", region '" + r.name() +
+                                        "': a new memory is needed but " + e.what(),
+                                    t_, r.name());
+            }
             return;
         }
         const RegionSpec& s = r.spec();
@@ -244,6 +352,7 @@ bool Network::run_step(const std::vector<int>& open_gates) {
     run_phase(GateKind::Bias, [&](const Gate& g) {
         Region& r = *regions_[g.region];
         if (sym) r.drive_id(g.symbol);
+        else if (r.spectral()) r.drive_spec(r.target_preactivation(r.codebook().spec(g.symbol)));
         else r.drive(r.target_preactivation(r.codebook().pattern(g.symbol)));
     });
     run_phase(GateKind::Read, [&](const Gate& g) {
@@ -257,8 +366,10 @@ bool Network::run_step(const std::vector<int>& open_gates) {
             throw UnknownName("input #" + std::to_string(input_pos_) + " '" + sym_name +
                               "' is not in the code book of region '" + r.name() + "'");
         ++input_pos_;
-        if (sym) r.drive_id(r.codebook().index(sym_name));
-        else r.clamp(r.target_preactivation(r.codebook().pattern(sym_name)));
+        const int id = r.codebook().index(sym_name);
+        if (sym) r.drive_id(id);
+        else if (r.spectral()) r.clamp_spec(r.target_preactivation(r.codebook().spec(id)));
+        else r.clamp(r.target_preactivation(r.codebook().pattern(id)));
     });
     for (auto& r : regions_) {
         if (gate_region_ >= 0 && r.get() == regions_[gate_region_].get()) continue;
@@ -268,8 +379,12 @@ bool Network::run_step(const std::vector<int>& open_gates) {
     run_phase(GateKind::Converge, [&](const Gate& g) {
         Connection& c = *connections_[g.connection];
         const int iters = sym ? c.sym_converge() : c.converge(converge_iters);
+        if (!sym && self_check && !c.converged())
+            fail("converge through '" + c.name() + "' reached no fixed point in " + std::to_string(iters) +
+                     " iterations",
+                 &c.target());
         if (record_events && c.spec().record) {
-            const int pid = sym ? c.sym_pattern_id(c.target().state_id()) : c.pattern_id(c.target().output());
+            const int pid = sym ? c.sym_pattern_id(c.target().state_id()) : c.target_pattern_id();
             events_.push_back({t_, EventKind::Retrieve, g.connection, pid, iters});
         }
     });
@@ -280,7 +395,12 @@ bool Network::run_step(const std::vector<int>& open_gates) {
             out->push_back({t_, r.id_name(r.state_id()), r.state_id() == kJunk ? 0.0f : 1.0f, g.region});
             return;
         }
-        auto [i, sim] = r.codebook().decode(r.output());
+        auto [i, sim] = r.spectral() ? r.codebook().decode(r.output_spec()) : r.codebook().decode(r.output());
+        if (self_check && sim < check_high)
+            fail("the printed state is no symbol of its code book (nearest " +
+                     (i >= 0 ? "'" + r.codebook().symbol(i) + "'" : std::string("none")) + ", similarity " +
+                     std::to_string(sim) + ")",
+                 &r);
         out->push_back({t_, i >= 0 ? r.codebook().symbol(i) : std::string(), sim, g.region});
     });
     bool halted = false;

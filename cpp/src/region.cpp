@@ -5,163 +5,103 @@
 
 namespace nc {
 
-Vec Rng::pattern(int n, Activation act, double lambda, double pad) {
-    Vec v(n);
-    switch (act) {
-        case Activation::Sign:
-        case Activation::Tanh: {
-            const float mag = act == Activation::Sign ? 1.0f : static_cast<float>(pad);
-            for (int i = 0; i < n; i += 64) {
-                const uint64_t r = next();
-                for (int j = 0; j < 64 && i + j < n; ++j) v[i + j] = ((r >> j) & 1) ? mag : -mag;
-            }
-            break;
-        }
-        case Activation::Heaviside: {
-            // Exactly round(lambda * n) ones (at least one), chosen by a partial shuffle:
-            // a fixed count keeps the normalised learning rule's step size uniform.
-            v.setZero();
-            const int k = std::max(1, static_cast<int>(std::lround(lambda * n)));
-            std::vector<int> idx(n);
-            for (int i = 0; i < n; ++i) idx[i] = i;
-            for (int i = 0; i < k; ++i) {
-                const int j = i + static_cast<int>(next() % static_cast<uint64_t>(n - i));
-                std::swap(idx[i], idx[j]);
-                v[idx[i]] = 1.0f;
-            }
-            break;
-        }
-    }
-    return v;
+namespace {
+
+// Relative margin by which a block's leading coefficient must beat the rest before the
+// activation is taken from it alone: float rounding in the dense route is far smaller,
+// so both routes give the same units.
+constexpr float kMargin = 1e-4f;
+
+float tanh_of(float x, float) { return std::tanh(x); }
+float atanh_clip(float x, float pad) {
+    const float c = std::max(-pad, std::min(pad, x));
+    return std::atanh(c);
 }
 
-Vec hadamard_row(int n, int row) {
-    Vec v(n);
-    for (int j = 0; j < n; ++j) v[j] = (__builtin_popcount(static_cast<unsigned>(row & j)) & 1) ? -1.0f : 1.0f;
-    return v;
-}
+}  // namespace
 
-Codebook::Codebook(int n, Activation act, CodeKind kind, double lambda, double pad)
-    : n_(n), act_(act), kind_(kind), lambda_(lambda), pad_(pad), patterns_(n, 0), norms_(0) {}
-
-int Codebook::index(const std::string& s) const {
-    auto it = index_.find(s);
-    if (it == index_.end()) throw UnknownName("symbol '" + s + "' is not in the code book");
-    return it->second;
-}
-
-Eigen::Ref<const Vec> Codebook::pattern(int i) const {
-    if (i < 0 || i >= size()) throw UnknownName("no symbol with index " + std::to_string(i));
-    if (!names_only_) return patterns_.col(i);
-    auto it = explicit_.find(i);
-    if (it == explicit_.end())
-        throw Error("symbol '" + symbols_[i] + "' has no pattern in a symbolic (emulated) network");
-    return it->second;
-}
-
-int Codebook::add(const std::string& s, Rng& rng) {
-    auto it = index_.find(s);
-    if (it != index_.end()) return it->second;
-    if (names_only_) {
-        const int i = size();
-        symbols_.push_back(s);
-        index_.emplace(s, i);
-        return i;
-    }
-    if (kind_ == CodeKind::Hadamard) {
-        // Row 0 is all ones; skip it so that no symbol looks like a uniform bias.
-        const int row = size() + 1;
-        if (row >= n_) {
-            throw ValueError("Hadamard code book of size " + std::to_string(n_) +
-                             " cannot hold more than " + std::to_string(n_ - 1) + " symbols");
-        }
-        return add(s, hadamard_row(n_, row));
-    }
-    return add(s, rng.pattern(n_, act_, lambda_, pad_));
-}
-
-int Codebook::add(const std::string& s, const VecRef& pattern) {
-    check_size(pattern.size(), n_, "pattern for symbol '" + s + "'");
-    check_finite(pattern, "pattern for symbol '" + s + "'");
-    auto it = index_.find(s);
-    int i;
-    if (names_only_) {
-        if (it != index_.end()) {
-            i = it->second;
-        } else {
-            i = size();
-            symbols_.push_back(s);
-            index_.emplace(s, i);
-        }
-        explicit_[i] = pattern;
-        return i;
-    }
-    if (it != index_.end()) {
-        i = it->second;
-    } else {
-        i = size();
-        if (i == patterns_.cols()) {
-            const Eigen::Index cap = std::max<Eigen::Index>(16, 2 * patterns_.cols());
-            patterns_.conservativeResize(n_, cap);
-            norms_.conservativeResize(cap);
-        }
-        symbols_.push_back(s);
-        index_.emplace(s, i);
-    }
-    patterns_.col(i) = pattern;
-    norms_[i] = pattern.norm();
-    return i;
-}
-
-std::pair<int, float> Codebook::decode(const VecRef& x) const {
-    const int s = size();
-    if (s == 0 || names_only_) return {-1, 0.0f};
-    check_size(x.size(), n_, "state to decode");
-    const float xn = x.norm();
-    if (xn == 0.0f) return {-1, 0.0f};
-    Vec sims = patterns_.leftCols(s).transpose() * x;
-    int best = 0;
-    float best_sim = -2.0f;
-    for (int i = 0; i < s; ++i) {
-        const float c = norms_[i] > 0 ? sims[i] / (norms_[i] * xn) : 0.0f;
-        if (c > best_sim) {
-            best_sim = c;
-            best = i;
-        }
-    }
-    return {best, best_sim};
-}
-
-float Codebook::similarity(int i, const VecRef& x) const {
-    check_size(x.size(), n_, "state to compare");
-    const auto p = pattern(i);
-    const float d = p.norm() * x.norm();
-    return d > 0 ? p.dot(x) / d : 0.0f;
-}
-
-Region::Region(const RegionSpec& spec) : spec_(spec) {
+Region::Region(const RegionSpec& spec, std::shared_ptr<Codebook> codebook)
+    : spec_(spec), codebook_(std::move(codebook)) {
     if (spec.size <= 0) throw ValueError("region '" + spec.name + "' must have at least one unit");
     if (spec.name.empty()) throw ValueError("a region needs a name");
     if (spec.activation == Activation::Heaviside && !(spec.lambda > 0 && spec.lambda <= 1))
         throw ValueError("region '" + spec.name + "': lambda must be in (0, 1]");
     if (spec.activation == Activation::Tanh && !(spec.pad > 0 && spec.pad < 1))
         throw ValueError("region '" + spec.name + "': pad must be in (0, 1)");
-    if (spec.code == CodeKind::Hadamard) {
-        if (spec.activation != Activation::Sign || (spec.size & (spec.size - 1)) != 0)
-            throw ValueError("region '" + spec.name +
-                             "': a Hadamard code book needs a sign region whose size is a power of two");
-    }
+    if (!codebook_) throw ValueError("region '" + spec.name + "' needs a code book");
+    basis_ = codebook_->names_only() ? nullptr : codebook_->basis();
     const int n = spec.size;
     input_ = Vec::Zero(n);
     stash_ = Vec::Zero(n);
     // A discrete region starts in a valid state of its activation (all -1, or all 0).
     output_ = Vec::Constant(n, spec.activation == Activation::Sign ? -1.0f : 0.0f);
     driven_.assign(n, 0);
-    codebook_ = Codebook(n, spec.activation, spec.code, spec.lambda, spec.pad);
+    if (basis_) {
+        in_acc_.resize(n);
+        out_spec_ok_ = false;  // analysed when first read
+        stash_spec_ok_ = true;  // zero
+    }
+}
+
+const Vec& Region::input() const {
+    if (basis_ && !dense_in_) {
+        // A read-only look at the pending coefficients (rare: tests and Python).
+        SpecAccum& acc = const_cast<SpecAccum&>(in_acc_);
+        Spec s = acc.take();
+        acc.add(s, 1.0f);
+        const Vec x = basis_->synthesise(s);
+        input_ = x;  // copy into the existing storage: Python may hold a view
+    }
+    return input_;
+}
+
+const Vec& Region::output() const {
+    if (basis_ && !out_units_ok_) {
+        const Vec x = basis_->synthesise(out_s_);
+        output_ = x;  // copy into the existing storage: Python may hold a view
+        out_units_ok_ = true;
+    }
+    return output_;
+}
+
+const Vec& Region::stash() const {
+    if (basis_ && !stash_units_ok_) {
+        const Vec x = basis_->synthesise(stash_s_);
+        stash_ = x;
+        stash_units_ok_ = true;
+    }
+    return stash_;
+}
+
+const Spec& Region::output_spec() const {
+    if (!basis_) throw Error("region '" + name() + "' is not spectral");
+    if (!out_spec_ok_) {
+        out_s_ = basis_->analyse(output_);
+        out_spec_ok_ = true;
+    }
+    return out_s_;
+}
+
+const Spec& Region::stash_spec() const {
+    if (!basis_) throw Error("region '" + name() + "' is not spectral");
+    if (!stash_spec_ok_) {
+        stash_s_ = basis_->analyse(stash_);
+        stash_spec_ok_ = true;
+    }
+    return stash_s_;
+}
+
+void Region::to_dense_input() {
+    if (dense_in_) return;
+    Spec s = in_acc_.take();
+    const Vec x = s.empty() ? Vec::Zero(size()) : basis_->synthesise(s);
+    input_ = x;
+    dense_in_ = true;
 }
 
 void Region::drive(const VecRef& x, const Vec* mask) {
     check_size(x.size(), size(), "input to region '" + name() + "'");
+    if (basis_) to_dense_input();
     any_driven_ = true;
     if (!mask) {
         input_ += x;
@@ -176,9 +116,37 @@ void Region::drive(const VecRef& x, const Vec* mask) {
     }
 }
 
+void Region::drive_spec(const Spec& s, float scale) {
+    if (!basis_) {
+        // A dense region driven from coefficients of a unit basis (B = 1).
+        Vec x = Vec::Zero(size());
+        for (std::size_t k = 0; k < s.nnz(); ++k) x[s.idx[k]] = scale * s.val[k];
+        drive(x);
+        return;
+    }
+    any_driven_ = all_driven_ = true;
+    if (dense_in_) {
+        input_ += scale * basis_->synthesise(s);
+        return;
+    }
+    in_acc_.add(s, scale);
+}
+
 void Region::clamp(const VecRef& x) {
     check_size(x.size(), size(), "input to region '" + name() + "'");
+    if (basis_) {
+        in_acc_.clear();
+        dense_in_ = true;
+    }
     input_ = x;
+    any_driven_ = all_driven_ = true;
+}
+
+void Region::clamp_spec(const Spec& s) {
+    if (!basis_) throw Error("region '" + name() + "' is not spectral");
+    in_acc_.clear();
+    dense_in_ = false;
+    in_acc_.add(s, 1.0f);
     any_driven_ = all_driven_ = true;
 }
 
@@ -195,13 +163,49 @@ void Region::set_output(const VecRef& x) {
                              " at unit " + std::to_string(i) + ", not allowed by its activation");
         }
     }
-    output_ = x;
+    assign_output(x);
+}
+
+void Region::assign_output(const VecRef& x) {
+    output_ = x;  // assign, never swap: Python may hold a view of this storage
+    out_units_ok_ = true;
+    out_spec_ok_ = basis_ == nullptr;
+    ++version_;
+}
+
+void Region::set_output_spec(const Spec& s) {
+    if (!basis_) throw Error("region '" + name() + "' is not spectral");
+    out_s_ = s;
+    out_spec_ok_ = true;
+    out_units_ok_ = false;
+    ++version_;
 }
 
 void Region::set_stash(const VecRef& x) {
     check_size(x.size(), size(), "stash of region '" + name() + "'");
     check_finite(x, "stash of region '" + name() + "'");
     stash_ = x;
+    stash_units_ok_ = true;
+    stash_spec_ok_ = basis_ == nullptr;
+}
+
+void Region::set_stash_spec(const Spec& s) {
+    if (!basis_) throw Error("region '" + name() + "' is not spectral");
+    stash_s_ = s;
+    stash_spec_ok_ = true;
+    stash_units_ok_ = false;
+}
+
+void Region::stash_output() {
+    if (!basis_) {
+        stash_ = output_;
+        return;
+    }
+    if (out_spec_ok_) {
+        set_stash_spec(out_s_);
+    } else {
+        set_stash(output_);
+    }
 }
 
 void Region::activate_into(const VecRef& h, Vec& out) const {
@@ -222,29 +226,146 @@ void Region::activate_into(const VecRef& h, Vec& out) const {
     }
 }
 
+Spec Region::map_odd(const Spec& h, float (*f)(float, float), float arg) const {
+    const int B = basis_->block();
+    Spec out;
+    std::vector<float> units(B);
+    Vec tmp;
+    for (const BlockRange& r : block_ranges(h, basis_->shift())) {
+        if (r.hi - r.lo == 1) {
+            // One coefficient: the block's units are +-v/B, so f(+-v/B) = +-f(v/B).
+            const float v = f(h.val[r.lo] / B, arg) * B;
+            if (v != 0.0f) out.push(h.idx[r.lo], v);
+            continue;
+        }
+        basis_->synthesise_block(r.block, h, r.lo, r.hi, units.data());
+        for (int j = 0; j < B; ++j) units[j] = f(units[j], arg);
+        // Analyse expects unit values before the sign flip is undone: it applies d itself.
+        basis_->analyse_block(r.block, units.data(), out);
+    }
+    return out;
+}
+
+Spec Region::activate_spec(const Spec& h) const {
+    const int B = basis_->block();
+    const int shift = basis_->shift();
+    Spec out;
+    std::vector<float> units(B);
+    switch (spec_.activation) {
+        case Activation::Tanh:
+            return map_odd(h, tanh_of, 0.0f);
+        case Activation::Heaviside: {
+            const float th = static_cast<float>(spec_.threshold);
+            for (const BlockRange& r : block_ranges(h, shift)) {
+                // Without sign flips a block's units are dc/B plus the other rows, whose
+                // sum is bounded by their L1 norm over B: decide the block from dc if it can.
+                float dc = 0.0f, rest = 0.0f;
+                for (std::size_t k = r.lo; k < r.hi; ++k) {
+                    if ((h.idx[k] & (B - 1)) == 0) dc = h.val[k];
+                    else rest += std::fabs(h.val[k]);
+                }
+                if (!basis_->has_signs()) {
+                    const float lo = (dc - rest) / B, hi = (dc + rest) / B;
+                    const float slack = kMargin * (std::fabs(dc) + rest) / B + 1e-30f;
+                    if (lo > th + slack) {
+                        out.push(r.block * B, static_cast<float>(B));
+                        continue;
+                    }
+                    if (hi < th - slack) continue;
+                }
+                basis_->synthesise_block(r.block, h, r.lo, r.hi, units.data());
+                bool any = false;
+                for (int j = 0; j < B; ++j) {
+                    units[j] = units[j] > th ? 1.0f : 0.0f;
+                    any = any || units[j] != 0.0f;
+                }
+                if (any) basis_->analyse_block(r.block, units.data(), out);
+            }
+            return out;
+        }
+        case Activation::Sign: {
+            const auto ranges = block_ranges(h, shift);
+            std::size_t next = 0;
+            for (int b = 0; b < basis_->blocks(); ++b) {
+                if (next == ranges.size() || ranges[next].block != b) {
+                    // No input: every unit is sign(0) = +1.
+                    basis_->ones_block(b, out);
+                    continue;
+                }
+                const BlockRange& r = ranges[next++];
+                std::size_t lead = r.lo;
+                float total = 0.0f;
+                for (std::size_t k = r.lo; k < r.hi; ++k) {
+                    total += std::fabs(h.val[k]);
+                    if (std::fabs(h.val[k]) > std::fabs(h.val[lead])) lead = k;
+                }
+                const float top = std::fabs(h.val[lead]);
+                if (top - (total - top) > kMargin * total) {
+                    // The leading row outweighs all others on every unit.
+                    out.push(h.idx[lead], h.val[lead] > 0 ? static_cast<float>(B) : -static_cast<float>(B));
+                    continue;
+                }
+                basis_->synthesise_block(r.block, h, r.lo, r.hi, units.data());
+                for (int j = 0; j < B; ++j) units[j] = units[j] >= 0.0f ? 1.0f : -1.0f;
+                basis_->analyse_block(r.block, units.data(), out);
+            }
+            return out;
+        }
+    }
+    return out;
+}
+
 Vec Region::target_preactivation(const VecRef& t) const {
     if (spec_.activation != Activation::Tanh) return t;
     const float p = static_cast<float>(spec_.pad);
     return t.array().max(-p).min(p).atanh();
 }
 
+Spec Region::target_preactivation(const Spec& t) const {
+    if (spec_.activation != Activation::Tanh) return t;
+    return map_odd(t, atanh_clip, static_cast<float>(spec_.pad));
+}
+
 bool Region::cycle() {
+    return basis_ ? cycle_spectral() : cycle_dense();
+}
+
+bool Region::cycle_dense() {
     if (!any_driven_ && spec_.gain > 0 && spec_.activation != Activation::Tanh) {
         // A discrete state under positive recurrent gain maps to itself.
         return false;
     }
     const float g = static_cast<float>(spec_.gain);
+    const Vec& out = output();
     if (!all_driven_) {
         for (int i = 0; i < size(); ++i)
-            if (!driven_[i]) input_[i] = g * output_[i];
+            if (!driven_[i]) input_[i] = g * out[i];
     }
     Vec next;
     activate_into(input_, next);
-    const bool changed = next != output_;
-    output_ = next;  // assign, never swap: Python may hold a view of this storage
+    const bool changed = next != out;
+    if (changed || basis_) assign_output(next);
     input_.setZero();
     if (any_driven_) std::fill(driven_.begin(), driven_.end(), 0);
     any_driven_ = all_driven_ = false;
+    dense_in_ = false;
+    return changed;
+}
+
+bool Region::cycle_spectral() {
+    if (dense_in_) return cycle_dense();
+    if (!any_driven_) {
+        if (spec_.gain > 0 && spec_.activation != Activation::Tanh) return false;
+        const Spec h = scaled(output_spec(), static_cast<float>(spec_.gain));
+        Spec next = activate_spec(h);
+        const bool changed = next != out_s_;
+        if (changed) set_output_spec(next);
+        return changed;
+    }
+    Spec next = activate_spec(in_acc_.take());
+    any_driven_ = all_driven_ = false;
+    const bool changed = !out_spec_ok_ || next != out_s_;
+    if (changed) set_output_spec(next);
     return changed;
 }
 

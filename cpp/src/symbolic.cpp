@@ -31,7 +31,7 @@ bool Region::cycle_id() {
 
 std::string Region::id_name(int id) const {
     if (id >= kRuntimeBase) return "#" + std::to_string(id - kRuntimeBase);
-    if (id >= 0 && id < codebook_.size()) return codebook_.symbol(id);
+    if (id >= 0 && id < codebook_->size()) return codebook_->symbol(id);
     return "?";
 }
 

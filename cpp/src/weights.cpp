@@ -65,6 +65,35 @@ Mask Mask::from_state(const VecRef& state) {
     return m;
 }
 
+Mask Mask::from_blocks(int n, int block, std::vector<char> on) {
+    Mask m;
+    m.n = n;
+    m.block = block;
+    m.on = std::move(on);
+    uint64_t h = 0x6a09e667f3bcc909ULL ^ static_cast<uint64_t>(n);
+    for (std::size_t b = 0; b < m.on.size(); ++b)
+        if (m.on[b]) h = hash_mix(h, b + 1);
+    m.key = h;
+    return m;
+}
+
+const Vec& Mask::units() const {
+    if (dense.size() != n) {
+        Mask& self = const_cast<Mask&>(*this);
+        self.dense = Vec::Zero(n);
+        self.idx.clear();
+        for (std::size_t b = 0; b < on.size(); ++b) {
+            if (!on[b]) continue;
+            for (int j = 0; j < block; ++j) {
+                const int i = static_cast<int>(b) * block + j;
+                self.dense[i] = 1.0f;
+                self.idx.push_back(i);
+            }
+        }
+    }
+    return dense;
+}
+
 Weights::Weights(int rows, int cols, Representation rep, bool zero_diagonal)
     : rows_(rows), cols_(cols), words_((cols + 63) / 64), requested_(rep), zero_diag_(zero_diagonal) {
     if (rows <= 0 || cols <= 0) throw ValueError("a weight matrix needs at least one row and column");

@@ -1,6 +1,6 @@
 #include <cmath>
 #include "neuroceril/core.hpp"
-#include "neuroceril/region.hpp"
+#include "neuroceril/network.hpp"
 
 #include <gtest/gtest.h>
 
@@ -76,9 +76,10 @@ TEST(Region, RejectsBadSpecsAndStates) {
     RegionSpec s;
     s.name = "r";
     s.size = 0;
-    EXPECT_THROW(Region{s}, ValueError);
+    Network net;
+    EXPECT_THROW(net.add_region(s), ValueError);
     s.size = 4;
-    Region r(s);
+    Region& r = net.region(net.add_region(s));
     Vec bad(4);
     bad << 1, -1, 0.5f, 1;
     EXPECT_THROW(r.set_output(bad), ValueError);
@@ -92,7 +93,8 @@ TEST(Region, UndrivenUnitsHoldTheirState) {
     RegionSpec s;
     s.name = "r";
     s.size = 6;
-    Region r(s);
+    Network net;
+    Region& r = net.region(net.add_region(s));
     Vec x(6);
     x << 1, -1, 1, -1, 1, -1;
     r.set_output(x);

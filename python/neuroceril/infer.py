@@ -31,6 +31,9 @@ __all__ = [
     "Log",
     "OnlineInference",
     "online_sizes",
+    "sizes_for",
+    "expected_learning",
+    "demo_facts",
     "program_source",
     "world_exprs",
     "step_exprs",
@@ -339,15 +342,19 @@ def explain(
 ) -> Inference:
     """Run the inference program on the demonstration; return its explanation.
     Raises FormatError for an action the KB cannot take (see `problems`); `progress`
-    is called with each batch of timesteps done."""
+    is called with each batch of timesteps done. On the neural and check backends,
+    memories without given `sizes` follow the sizing rule (`sizes_for`)."""
     check_demo(demo, kb)
     inputs = [
         *world_exprs(demo.objects),
         *(x for a in demo.actions for x in step_exprs(a)),
         EXPLAIN,
     ]
+    source = program_source(kb, len(demo.actions))
+    if sizes is None and backend != "emulated":
+        sizes = sizes_for(read_all(source), len(demo.actions), demo_facts(demo))
     res = run_source(
-        program_source(kb, len(demo.actions)),
+        source,
         f"<{demo.name}>",
         backend=backend,
         seed=seed,
@@ -364,18 +371,55 @@ def explain(
 # What the inference program prints before it raises on a limit of its counters.
 STOPS = ("too-many-intentions-at-one-timepoint", "more-steps-than-the-program-counts")
 
-# What one observed action learns, at most, over the battery (remove_red_drive_1: 18
-# attractors per action; toy blocks IL: 29 namespaces), with a margin.
-PER_ACTION = {"attractors": 22, "namespaces": 34}
+# The sizing rule: what the inference program learns, at most, measured over the
+# battery from its first timestep (setup included), with a margin. Per observed action
+# 17-18 attractors and 29-34 namespaces; per fact of the world or of its changes a few
+# more; and the program's own setup, 71 attractors and 33 namespaces for ceril.lisp with
+# the il KB (6% and 3% of its 1130 cells). `sizes_for` multiplies the sum by HEADROOM.
+PER_ACTION = {"attractors": 20, "namespaces": 32}
+PER_FACT = {"attractors": 6, "namespaces": 6}
+SETUP_PER_CELL = {"attractors": 0.1, "namespaces": 0.05}
+HEADROOM = 1.5
+
+
+def expected_learning(program: list[Any], actions: int, facts: int) -> dict[str, int]:
+    """What a run of the inference program over `actions` actions and `facts` facts (the
+    world's initial properties and the actions' changes) learns at most, by the rule
+    above: {"attractors": ..., "namespaces": ...}."""
+    image, _ = load(program)
+    cells = len(image.cells)
+    return {
+        k: int(SETUP_PER_CELL[k] * cells + PER_ACTION[k] * actions + PER_FACT[k] * facts)
+        for k in PER_ACTION
+    }
+
+
+def sizes_for(
+    program: list[Any],
+    actions: int,
+    facts: int,
+    headroom: float = HEADROOM,
+    codes: str = "orthogonal",
+) -> Sizes:
+    """Memory sizes for the inference program over `actions` actions and `facts` facts,
+    with no rehearsal: the rule's counts (`expected_learning`) times `headroom`."""
+    image, _ = load(program)
+    need = expected_learning(program, actions, facts)
+    return Sizes.for_counts(
+        image, need["attractors"], need["namespaces"], codes=codes, headroom=headroom
+    )
+
+
+def demo_facts(demo: Demo) -> int:
+    """The facts a demonstration gives the machine: its world's properties and changes."""
+    return sum(len(p) for p in demo.objects.values()) + sum(len(a.changes) for a in demo.actions)
 
 
 def online_sizes(program: list[Any], objects: dict[str, dict[str, Any]], actions: int) -> Sizes:
     """Memory sizes for a machine that will observe about `actions` actions in a world of
-    `objects` (each property's history takes a few cells)."""
-    image, _ = load(program)
-    world = 4 * sum(len(p) for p in objects.values())
-    run = {k: v * actions + world for k, v in PER_ACTION.items()}
-    return Sizes.for_run(image, run, capacity=1.5)
+    `objects` (the sizing rule, with two changes per action)."""
+    facts = sum(len(p) for p in objects.values()) + 2 * actions
+    return sizes_for(program, actions, facts)
 
 
 class OnlineInference:

@@ -2,6 +2,7 @@
 #pragma once
 
 #include "neuroceril/region.hpp"
+#include "neuroceril/spectral.hpp"
 #include "neuroceril/weights.hpp"
 
 #include <optional>
@@ -38,6 +39,7 @@ struct ConnectionSpec {
     double rate = 1.0;           // Hebbian learning rate
     std::string true_symbol = "true", false_symbol = "false";  // Compare targets
     bool record = true;          // keep per-pattern learning and retrieval events
+    bool decision = false;       // self-check: its sources must each hold a symbol or junk
 };
 
 // What the engine counts for each connection.
@@ -46,6 +48,12 @@ struct ConnectionStats {
     long long learnings = 0;
     long long patterns = 0;  // distinct source patterns learned
 };
+
+// The mask a state of a (spectral) context region stands for: block form when the
+// state is whole blocks, else unit form.
+Mask mask_of_spec(const Region& r, const Spec& s);
+// x (coefficients in basis b) restricted to the units of m.
+Spec mask_coefficients(const Spec& x, const Basis& b, const Mask& m);
 
 class Connection {
 public:
@@ -59,12 +67,21 @@ public:
     Region& target() const { return *target_; }
     const std::vector<Region*>& sources() const { return sources_; }
     int source_size() const { return source_size_; }
-    const Weights& weights() const { return *weights_; }
-    Weights& weights() { return *weights_; }
+    // Does it run on code coefficients (all its regions spectral)?
+    bool spectral() const { return spectral_path_; }
+    bool has_weights() const { return weights_.has_value() || sweights_.has_value(); }
+    const Weights& weights() const;
+    Weights& weights();
+    const SpectralWeights& spectral_weights() const;
+    int rank() const;
+    std::size_t bytes() const;
+    Mat weight_matrix() const;
     const ConnectionStats& stats() const { return stats_; }
 
     // The input this connection would give its target for the current source state.
     Vec compute(const Mask* src_mask, const Mask* tgt_mask, bool from_stash = false) const;
+    // The same in target coefficients (spectral connections).
+    Spec compute_spec(const Mask* src_mask, bool from_stash = false) const;
     // Adds that input to the target (restricted to tgt_mask's units).
     void activate(const Mask* src_mask, const Mask* tgt_mask);
     // One learning event: maps the (masked) source state to the target's output (or
@@ -76,11 +93,19 @@ public:
     // sequential rule when the X columns are orthogonal and stores every pair exactly
     // when they are independent; a repeated column keeps its last target.
     void flash(const Mat& X, const Mat& Y);
+    // The same with sources and target patterns as coefficients (spectral connections).
+    void flash_spec(const std::vector<Spec>& X, const std::vector<Spec>& Y);
     // Iterates an Auto connection from the target's output until the state is a fixed
-    // point or max_iters; returns the iterations used.
+    // point or max_iters; returns the iterations used (converged() says which).
     int converge(int max_iters);
+    bool converged() const { return converged_; }
     // Id of a learned source pattern, or -1.
     int pattern_id(const VecRef& x) const;
+    int pattern_id(const Spec& x) const;
+    // The id of the target's current state as a source pattern (converge events).
+    int target_pattern_id() const;
+    // The source pattern as coefficients, masked (spectral connections).
+    Spec source_spec(const Mask* src_mask, bool from_stash) const;
 
     // Symbolic mode: each connection is its table of learned associations. A key is the
     // tuple of source ids (stash ids if asked) and the source context's id; a key never
@@ -100,24 +125,44 @@ public:
 private:
     Vec source_state(const Mask* src_mask, bool from_stash) const;
     std::pair<int, bool> note_pattern(const VecRef& x);
+    std::pair<int, bool> note_key(uint64_t key);
+    // A region's state as target coefficients (unit coordinates for a dense target).
+    Spec target_spec(const Region& r, bool from_stash) const;
+    Spec mask_spec(const Spec& x, const Region& src, const Mask& m) const;
+    Spec spectral_compare(const Mask* src_mask, bool from_stash) const;
+    std::pair<int, bool> learn_spectral(const Mask* src_mask, const Mask* tgt_mask, bool src_stash, bool tgt_stash);
+    int converge_spectral(int max_iters);
 
     ConnectionSpec spec_;
     std::vector<Region*> sources_;
     Region* target_;
     int source_size_ = 0;
+    bool spectral_path_ = false;
     std::optional<Weights> weights_;
+    std::optional<SpectralWeights> sweights_;
     ConnectionStats stats_;
     std::unordered_map<uint64_t, int> ids_;
+    bool converged_ = true;
+    mutable SpecAccum acc_;
+    // The last converges' results: the same start under the same weights ends the same
+    // way (the dynamics are deterministic), as failed lookups do many times over.
+    struct Converged {
+        uint64_t version, start_hash;
+        Spec start, end;
+        int iters;
+        bool fixed;
+    };
+    std::vector<Converged> memo_;
     // Symbolic tables
     bool symbolic_ = false;
     std::unordered_map<uint64_t, int> table_;
     std::vector<std::unordered_set<int>> seen_;
     std::unordered_set<int> attractors_;
     int sym_stored_ = kJunk;
-    std::pair<int, bool> note_key(uint64_t key);
     // Compare
     Vec stored_;
     float stored_norm2_ = 0.0f;
+    Spec stored_spec_;
 };
 
 }  // namespace nc

@@ -32,6 +32,16 @@ struct ShapeError : Error {
 struct ValueError : Error {
     using Error::Error;
 };
+// The network's own check failed: a state that decodes to no symbol where one is
+// needed, a converge with no fixed point, a pattern space with no free pattern. It
+// names the timestep and the region, so a network too small for its program stops
+// where it first goes wrong instead of computing on garbage.
+struct SelfCheckError : Error {
+    SelfCheckError(const std::string& what, long long t = -1, std::string region = "")
+        : Error(what), timestep(t), region(std::move(region)) {}
+    long long timestep;
+    std::string region;
+};
 
 // A pattern whose entries are -1, 0 or +1, packed as two bit planes. Discrete
 // regions only ever hold such patterns, and packing them turns the K dot products

@@ -99,6 +99,15 @@ public:
     const std::vector<int>& gates_of_state(int id);
     int converge_iters = 50;
     bool record_events = true;
+    // The neural network's own check (no emulator needed): every timestep the controller
+    // state, every printed symbol and every source of a decision connection must decode
+    // to a symbol with similarity >= check_high (decision sources may instead be junk,
+    // <= check_low), and every converge must reach a fixed point; a failure raises
+    // SelfCheckError naming the timestep and region.
+    bool self_check = false;
+    float check_high = 0.9f, check_low = 0.1f;
+    // The mask a context region's state stands for (block form for spectral regions).
+    Mask mask_of(int region) const;
 
     // The gates the controller opens for the current state (always-open ones included).
     const std::vector<int>& controller_gates();
@@ -123,6 +132,9 @@ public:
 
 private:
     Mask* context(int region, Mask& storage);
+    void check_symbol(const Region& r, const char* what, bool junk_ok) const;
+    std::string first_of_space(const std::string& space) const;
+    [[noreturn]] void fail(const std::string& what, const Region* r) const;
     bool run_step(const std::vector<int>& open);
     std::vector<int> open_, order_;
 
@@ -134,6 +146,8 @@ private:
     std::vector<std::unique_ptr<Connection>> connections_;
     std::vector<Gate> gates_;
     std::unordered_map<std::string, int> region_of_, conn_of_, gate_of_;
+    std::unordered_map<std::string, std::shared_ptr<Codebook>> spaces_;
+    std::vector<int> controller_regions_;  // sources of the readout: the controller state
     int gate_region_ = -1;
     std::vector<int> readout_;
     std::vector<long long> gate_counts_;

@@ -3,6 +3,7 @@
 #pragma once
 
 #include "neuroceril/core.hpp"
+#include "neuroceril/spectrum.hpp"
 
 #include <memory>
 #include <unordered_map>
@@ -13,17 +14,27 @@ namespace nc {
 // Dense: a rows x cols float matrix. LowRank: W = sum_k u_k v_k^T, with each v_k a
 // packed ternary source pattern and each u_k a float column on the target units it
 // may change; cost and memory grow with (rows + cols/32) x (stored patterns) instead
-// of rows x cols. Auto: low-rank while that is smaller, dense once it is not.
-enum class Representation { Dense, LowRank, Auto };
+// of rows x cols. Auto: spectral between spectral regions, else low-rank while that is
+// smaller and dense once it is not. Spectral: terms in code coordinates (spectral.hpp).
+enum class Representation { Dense, LowRank, Auto, Spectral };
 
-// A set of units (the non-zero entries of a context region's output).
+// A set of units (the non-zero entries of a context region's output). A mask made from
+// a spectral region whose state is whole blocks also knows those blocks, so masking a
+// spectrum is keeping the coefficients of those blocks.
 struct Mask {
     int n = 0;
     std::vector<int> idx;
     Vec dense;         // 0/1 indicator, n entries
     uint64_t key = 0;  // identifies the set, so updates under one context share a block
+    int block = 0;                // > 0: the mask is the union of the blocks in `on`
+    std::vector<char> on;         // per block of `block` units
 
     static Mask from_state(const VecRef& state);
+    // From a (context) region's state; cheap for a spectral region holding whole blocks.
+    static Mask from_blocks(int n, int block, std::vector<char> on);
+    bool has_units() const { return dense.size() == n; }
+    // The 0/1 indicator, built on first use for a block mask.
+    const Vec& units() const;
 };
 
 class Weights {

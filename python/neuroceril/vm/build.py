@@ -5,11 +5,21 @@ Takes the interpreter's layout and assembled microcode, a program :class:`Image`
 and a seed; returns a :class:`Built` network whose initial state starts the program.
 Everything learned here is "flashed" (batch learning at build time) and excluded from
 the run's memory metrics.
+
+Codes. With ``codes="orthogonal"`` (the default) every pattern of the machine is
+orthogonal to every other of its space: the memory registers use Walsh-Hadamard rows
+inside two blocks (one per car/cdr context, so a cell masked by car is orthogonal to
+every other masked cell), and the namespace registers use one block per name that a
+binding can be made under (so every binding key -- a namespace under a name's mask --
+is orthogonal to every other key). The engine then runs every connection on code
+coefficients, exactly (``neuroceril_cpp`` docs). ``codes="random"`` is the machine of
+the first releases: independent random patterns, dense or low-rank weights.
 """
 
 from __future__ import annotations
 
 from dataclasses import dataclass, field
+from typing import Any
 
 import numpy as np
 
@@ -27,10 +37,24 @@ from .interpreter import (
 )
 from .micro import Assembly, branch_connection
 
-__all__ = ["Sizes", "Built", "build", "assembly"]
+__all__ = ["Sizes", "Built", "build", "assembly", "lexicon_of", "name_blocks"]
 
 GLOBAL_NS = "G"
+CODES = ("orthogonal", "random")
 _ASSEMBLY: Assembly | None = None
+
+# Regions with Hadamard (control) codes; the rest are the machine's memories.
+_CONTROL = ("ctrl", "ret", "lex", "type", "cmp", "stk", "estk")
+# The pattern space of each region (regions of one space share their code book).
+_SPACE = {
+    **{r: "mem" for r in MEM_SPACE},
+    **{r: "ns" for r in NS_SPACE},
+    "nschk": "ns",
+    "ctrl": "control",
+    "ret": "control",
+    "mctx": "mctx",
+    "bctx": "bctx",
+}
 
 
 def assembly() -> Assembly:
@@ -41,45 +65,107 @@ def assembly() -> Assembly:
     return _ASSEMBLY
 
 
-def _pow2(n: int) -> int:
+def _pow2(n: float) -> int:
     p = 1
     while p < n:
         p *= 2
     return p
 
 
+def lexicon_of(image: Image) -> list[str]:
+    """The symbols the machine's lexicon holds for a program: the interpreter's
+    vocabulary, then the program's symbols, in order."""
+    return list(dict.fromkeys([*vocabulary(), *image.symbols()]))
+
+
+def name_blocks(image: Image) -> int:
+    """Blocks of the namespace registers under orthogonal codes: one per symbol a
+    binding can be made under (the lexicon and the parent link), a power of two."""
+    return _pow2(len(lexicon_of(image)) + 1)
+
+
+def _memory_cells(image: Image) -> int:
+    """Cells the builder stores for a program: its image, the atoms of the interpreter's
+    vocabulary and constants it adds, and the primitives."""
+    extra = {n for n in vocabulary() if n not in image.atoms}
+    return len(image.cells) + len(extra) + 3 + len(PRIMITIVES)
+
+
 @dataclass
 class Sizes:
     """Region sizes. `mem` and `ns` are the two large memories (units); the control,
-    lexicon and stack regions follow from the interpreter and the program."""
+    lexicon and stack regions follow from the interpreter and the program.
+
+    With orthogonal codes a memory's size is its capacity, exactly: the mem registers
+    hold ``mem / 2 - 1`` patterns (cells, program and run-time) and the namespace
+    registers ``ns / names - 1`` namespaces, where ``names`` is the number of blocks,
+    one per symbol a binding can be made under (a power of two fixed by the lexicon).
+    The builder rounds both up to those layouts. With random codes, recall degrades
+    gradually with load instead (about 32 units per stored pattern keep it exact)."""
 
     mem: int = 4096
     ns: int = 4096
+    codes: str = "orthogonal"
     stack_depth: int = 255
     bctx_lambda: float = 0.1
 
     @classmethod
-    def for_program(cls, image: Image, capacity: float = 1.0) -> Sizes:
-        """Sizes from the program and a capacity setting: `capacity` = 1 gives each
-        memory about 16 units per program cell (the store-erase rule recalls every
-        attractor exactly up to about N/32 stored patterns, and a run adds its own),
-        at least 1024 units, rounded up to a multiple of 256."""
-        return cls.for_run(image, {}, capacity)
+    def for_program(cls, image: Image, capacity: float = 1.0, codes: str = "orthogonal") -> Sizes:
+        """Sizes for a program with room for what a short run learns: `capacity` scales
+        the room for run-time memories (orthogonal: 64 patterns and 32 namespaces, at
+        least; random: 16 units per program cell, at least 1024 units)."""
+        return cls.for_counts(image, 64 * capacity, 32 * capacity, codes=codes, headroom=1.0)
 
     @classmethod
-    def for_run(cls, image: Image, metrics: dict[str, int], capacity: float = 1.0) -> Sizes:
+    def for_run(
+        cls, image: Image, metrics: dict[str, int], capacity: float = 1.0, codes: str = "orthogonal"
+    ) -> Sizes:
         """Sizes for a program and what a run of it learns (the metrics of an emulated
-        rehearsal: attractors, namespaces): 16 units per program cell, which is flashed,
-        and 32 per memory learned at run time, one step at a time (the store-erase
-        rule's exact range), times `capacity`."""
+        rehearsal: attractors, namespaces), with `capacity` as the headroom factor."""
+        return cls.for_counts(
+            image,
+            metrics.get("attractors", 0),
+            metrics.get("namespaces", 0),
+            codes=codes,
+            headroom=capacity,
+        )
+
+    @classmethod
+    def for_counts(
+        cls,
+        image: Image,
+        attractors: float,
+        namespaces: float,
+        *,
+        codes: str = "orthogonal",
+        headroom: float = 1.5,
+    ) -> Sizes:
+        """Sizes for a program whose run learns about `attractors` memories and
+        `namespaces` namespaces, times `headroom`.
+
+        Orthogonal codes: mem = 2 x the power of two above (program cells + headroom x
+        attractors + 1), ns = names x the power of two above (headroom x namespaces + 2).
+        Random codes: 16 units per program cell (flashed) and 32 per run-time memory
+        (the store-erase rule's exact range), times `headroom`, in multiples of 256."""
+        if codes not in CODES:
+            raise ValueError(f"unknown codes {codes!r}; expected one of {', '.join(CODES)}")
+        cells = _memory_cells(image)
+        if codes == "orthogonal":
+            names = name_blocks(image)
+            return cls(
+                mem=2 * _pow2(cells + headroom * attractors + 1),
+                ns=names * _pow2(headroom * namespaces + 2),
+                codes=codes,
+            )
         cells = len(image.cells) + 64
 
         def size(n: float) -> int:
-            return max(1024, int(-(-n * capacity // 256) * 256))
+            return max(1024, int(-(-n * headroom // 256) * 256))
 
         return cls(
-            mem=size(16 * cells + 32 * metrics.get("attractors", 0)),
-            ns=size(16 * cells + 32 * metrics.get("namespaces", 0)),
+            mem=size(16 * cells + 32 * attractors),
+            ns=size(16 * cells + 32 * namespaces),
+            codes=codes,
         )
 
 
@@ -94,46 +180,20 @@ class Built:
     connection_ids: dict[str, int] = field(default_factory=dict)
 
 
-def _flash_keys(net, symbolic: bool, namespace: str, names: list[str]) -> None:
-    """The existence checks of bindings of `names` in `namespace`: each binding's key
-    (the namespace pattern masked by the name's context) maps to itself in nschk."""
-    if symbolic:
-        net.flash_symbols(
-            "ns_chk",
-            [namespace] * len(names),
-            [namespace] * len(names),
-            context_region="bctx",
-            contexts=names,
-        )
-        return
-    pattern = net.region("ns").encode(namespace)
-    masks = np.stack([(net.region("bctx").encode(n) != 0).astype(np.float32) for n in names])
-    keys = masks * pattern[None, :]
-    pad = 0.9999
-    net.flash("ns_chk", keys, pad * keys)
+@dataclass
+class _Plan:
+    """What the builder decided before making the network: sizes and symbol lists."""
+
+    sizes: Sizes
+    lexicon: list[str]
+    region_sizes: dict[str, int]
+    names_blocks: int
+    cells: list[str]
+    prim_cells: list[str]
 
 
-def build(
-    image: Image,
-    program_cell: str,
-    *,
-    symbolic: bool,
-    seed: int = 0,
-    sizes: Sizes | None = None,
-    start: str = "main/0",
-    spare_symbols: int = 64,
-) -> Built:
-    """Build the machine for `image`, starting at controller state `start` (main: run
-    the program list in mem = program_cell; repl/0: read-eval-print input), with room in
-    the lexicon for `spare_symbols` symbols first seen in the input."""
-    import neuroceril_cpp as nc
-
-    sizes = sizes or Sizes.for_program(image)
-    asm = assembly()
-    lay = layout()
-    net = nc.Network(seed, symbolic=symbolic)
-    rng = np.random.default_rng(seed + 1)
-
+def _plan(image: Image, sizes: Sizes, spare_symbols: int) -> _Plan:
+    """Add the atoms the interpreter needs to the image; choose every region's size."""
     for constant in ("true", "false"):
         image.atom(constant, constant)  # primitives answer with these atoms
     image.atom(REPL_MARKER, "marker")
@@ -142,85 +202,100 @@ def build(
             # Every symbol the interpreter knows has its atom, so reading it at run time
             # finds the atom (and its context mask) instead of making a new one.
             image.atom(name)
-    lexicon = list(dict.fromkeys([*vocabulary(), *image.symbols()]))
+    asm = assembly()
+    lexicon = lexicon_of(image)
     n_ctrl = _pow2(len(asm.states) + 2)
-    n_lex = _pow2(len(lexicon) + 2 + spare_symbols)
-    n_stk = _pow2(sizes.stack_depth + 2)
-    gate_names = list(asm.gates)
+    mem, ns, names = sizes.mem, sizes.ns, 1
+    if sizes.codes == "orthogonal":
+        # Two blocks of rows for mem (car, cdr); one block per binding name for ns.
+        names = name_blocks(image)
+        mem = 2 * _pow2(max(mem, 2) / 2)
+        ns = names * _pow2(max(ns, names) / names)
     region_sizes = {
         "ctrl": n_ctrl,
         "ret": n_ctrl,
-        "gates": max(len(gate_names), 1),
-        "lex": n_lex,
+        "gates": max(len(asm.gates), 1),
+        "lex": _pow2(len(lexicon) + 2 + spare_symbols),
         "type": 16,
         "cmp": 4,
-        "stk": n_stk,
+        "stk": _pow2(sizes.stack_depth + 2),
         "estk": 64,
-        "mctx": sizes.mem,
-        "bctx": sizes.ns,
+        "mctx": mem,
+        "bctx": ns,
+        "nschk": ns,
+        **{r: mem for r in MEM_SPACE},
+        **{r: ns for r in NS_SPACE},
     }
-    for r in MEM_SPACE:
-        region_sizes[r] = sizes.mem
-    for r in NS_SPACE:
-        region_sizes[r] = sizes.ns
-    region_sizes["nschk"] = sizes.ns
-    for name in lay.regions:
-        n = region_sizes[name]
-        if name in ("ctrl", "ret", "lex", "type", "cmp", "stk", "estk"):
-            net.add_region(name, n, code="hadamard")
+    return _Plan(
+        sizes, lexicon, region_sizes, names, list(image.cells), [f"p:{p}" for p in PRIMITIVES]
+    )
+
+
+def _add_regions(net: Any, plan: _Plan) -> None:
+    orthogonal = plan.sizes.codes == "orthogonal"
+    for name in layout().regions:
+        n = plan.region_sizes[name]
+        space = _SPACE.get(name, "")
+        if name in _CONTROL:
+            net.add_region(name, n, code="hadamard", space=space)
         elif name in ("mctx", "bctx"):
-            net.add_region(name, n, activation="heaviside", lam=sizes.bctx_lambda)
-        elif name == "nschk":
-            net.add_region(name, n, activation="tanh")
-        else:
+            blocks = 2 if name == "mctx" else plan.names_blocks
+            if orthogonal:
+                net.add_region(
+                    name, n, activation="heaviside", code="orthogonal", space=space, blocks=blocks
+                )
+            else:
+                net.add_region(
+                    name, n, activation="heaviside", lam=plan.sizes.bctx_lambda, space=space
+                )
+        elif name == "gates":
             net.add_region(name, n)
+        else:
+            activation = "tanh" if name == "nschk" else "sign"
+            if orthogonal:
+                blocks = 2 if space == "mem" else plan.names_blocks
+                net.add_region(
+                    name, n, activation=activation, code="orthogonal", space=space, blocks=blocks
+                )
+            else:
+                net.add_region(name, n, activation=activation, space=space)
 
-    def shared(space: tuple[str, ...], names: list[str], patterns: np.ndarray | None) -> None:
-        for i, s in enumerate(names):
-            for r in space:
-                if patterns is None:
-                    net.add_symbol(r, s)
-                else:
-                    net.add_symbol(r, s, patterns[i])
 
-    def bipolar(n: int, k: int) -> np.ndarray:
-        return rng.choice(np.array([-1.0, 1.0], np.float32), size=(k, n))
-
-    # Code books. Registers of one pattern space share patterns, so copies are exact.
-    if symbolic:
-        shared(("ctrl", "ret"), asm.states, None)
-    else:
-        for s in asm.states:
-            net.add_symbol("ctrl", s)
-        shared(("ret",), asm.states, np.stack([net.region("ctrl").encode(s) for s in asm.states]))
-    for s in lexicon:
+def _add_code_books(net: Any, plan: _Plan, symbolic: bool, rng: np.random.Generator) -> None:
+    asm = assembly()
+    for s in asm.states:
+        net.add_symbol("ctrl", s)
+    for s in plan.lexicon:
         net.add_symbol("lex", s)
     for t in TYPES:
         net.add_symbol("type", t)
     for s in ("true", "false"):
         net.add_symbol("cmp", s)
-    for i in range(n_stk - 1):
+    for i in range(plan.region_sizes["stk"] - 1):
         net.add_symbol("stk", f"s{i}")
     for i in range(63):
         net.add_symbol("estk", f"e{i}")
-    half = np.zeros((2, sizes.mem), np.float32)
-    order = rng.permutation(sizes.mem)
-    half[0, order[: sizes.mem // 2]] = 1.0
-    half[1, order[sizes.mem // 2 :]] = 1.0
-    net.add_symbol("mctx", "car", half[0])
-    net.add_symbol("mctx", "cdr", half[1])
-    for s in [*lexicon, PARENT]:
+    n_mem = plan.region_sizes["mem"]
+    if plan.sizes.codes == "orthogonal" or symbolic:
+        net.add_symbol("mctx", "car")  # block 0 (orthogonal codes)
+        net.add_symbol("mctx", "cdr")  # block 1
+    else:
+        half = np.zeros((2, n_mem), np.float32)
+        order = rng.permutation(n_mem)
+        half[0, order[: n_mem // 2]] = 1.0
+        half[1, order[n_mem // 2 :]] = 1.0
+        net.add_symbol("mctx", "car", half[0])
+        net.add_symbol("mctx", "cdr", half[1])
+    for s in [*plan.lexicon, PARENT]:
         net.add_symbol("bctx", s)
-    cells = list(image.cells)
-    prim_cells = [f"p:{p}" for p in PRIMITIVES]
-    mem_names = cells + prim_cells
-    shared(MEM_SPACE, mem_names, None if symbolic else bipolar(sizes.mem, len(mem_names)))
-    shared(NS_SPACE, [GLOBAL_NS], None if symbolic else bipolar(sizes.ns, 1))
-    if symbolic:
-        net.add_symbol("nschk", GLOBAL_NS)  # same ids as ns: the match compares ids
+    for s in [*plan.cells, *plan.prim_cells]:
+        net.add_symbol("mem", s)
+    net.add_symbol("ns", GLOBAL_NS)
 
-    # Gates: one per distinct operation; one gate-set symbol per controller state.
-    for decl in lay.connections:
+
+def _add_connections_and_gates(net: Any) -> None:
+    asm = assembly()
+    for decl in layout().connections:
         net.add_connection(
             decl.name,
             list(decl.sources),
@@ -231,9 +306,11 @@ def build(
         )
     for region, table in asm.branches.items():
         for state in table:
-            net.add_connection(branch_connection(state), ["ctrl", region], "ctrl")
+            # A branch is a decision: the self-check wants the region it reads to hold a
+            # symbol (or plain junk, which takes the default), never something between.
+            net.add_connection(branch_connection(state), ["ctrl", region], "ctrl", decision=True)
     for name, op in asm.gates.items():
-        kwargs = {}
+        kwargs: dict[str, Any] = {}
         if op.kind in ("activate", "learn", "converge"):
             kwargs["connection"] = op.target
         elif op.kind != "halt":
@@ -249,12 +326,15 @@ def build(
         net.add_gate(name, op.kind, **kwargs)
     gate_index = {g: i for i, g in enumerate(net.gates)}
     for state in asm.states:
-        pattern = -np.ones(len(gate_names), np.float32)
+        pattern = -np.ones(len(asm.gates), np.float32)
         for op in asm.ops[state]:
             pattern[gate_index[op.name]] = 1.0
         net.add_symbol("gates", f"G:{state}", pattern)
 
-    # The controller: transitions, branch tables, readout.
+
+def _flash_controller(net: Any) -> None:
+    """The controller: transitions, branch tables, readout."""
+    asm = assembly()
     nxt = [s for s in asm.states if s in asm.next]
     net.flash_symbols("ctrl_next", nxt, [asm.next[s] for s in nxt])
     for table in asm.branches.values():
@@ -267,10 +347,13 @@ def build(
             net.flash_symbols(branch_connection(state), keys, targets)
     net.flash_symbols("readout", asm.states, [f"G:{s}" for s in asm.states])
 
-    # Memory: the program image and the primitives, as attractors and transitions.
+
+def _flash_memory(net: Any, plan: _Plan, image: Image) -> None:
+    """The program image and the primitives, as attractors and transitions."""
+    mem_names = [*plan.cells, *plan.prim_cells]
     net.flash_symbols("mem_auto", mem_names, mem_names)
     net.flash_symbols("ns_auto", [GLOBAL_NS], [GLOBAL_NS])
-    net.flash_symbols("lex_auto", lexicon, lexicon)
+    net.flash_symbols("lex_auto", plan.lexicon, plan.lexicon)
     net.flash_symbols("type_auto", list(TYPES), list(TYPES))
     # Cons cells' links; NIL's car and cdr are NIL, as in Common LISP.
     links = [(c.name, c.car, c.cdr) for c in image.cells.values() if c.type == "cons"]
@@ -282,29 +365,64 @@ def build(
         context_region="mctx",
         contexts=["car"] * len(links) + ["cdr"] * len(links),
     )
-    typed = [(c.name, c.type) for c in image.cells.values()] + [(p, "prim") for p in prim_cells]
+    typed = [(c.name, c.type) for c in image.cells.values()]
+    typed += [(p, "prim") for p in plan.prim_cells]
     net.flash_symbols("mem_type", [n for n, _ in typed], [t for _, t in typed])
     atoms = [(c.name, c.symbol) for c in image.cells.values() if c.symbol is not None]
     atoms += [(f"p:{p}", p) for p in PRIMITIVES]
     net.flash_symbols("mem_lex", [n for n, _ in atoms], [s for _, s in atoms])
-    interned = [(s, image.atoms[s]) for s in lexicon if s in image.atoms]
+    interned = [(s, image.atoms[s]) for s in plan.lexicon if s in image.atoms]
     net.flash_symbols("lex_mem", [s for s, _ in interned], [c for _, c in interned])
-    net.flash_symbols("lex_bctx", lexicon, lexicon)
-    # The global namespace binds each primitive's name to it.
+    net.flash_symbols("lex_bctx", plan.lexicon, plan.lexicon)
+    # The global namespace binds each primitive's name to it, and knows that it does:
+    # each binding's key (the namespace under the name's mask) maps to itself in nschk.
+    names = list(PRIMITIVES)
     net.flash_symbols(
-        "ns_val",
-        [GLOBAL_NS] * len(PRIMITIVES),
-        prim_cells,
-        context_region="bctx",
-        contexts=list(PRIMITIVES),
+        "ns_val", [GLOBAL_NS] * len(names), plan.prim_cells, context_region="bctx", contexts=names
     )
-    _flash_keys(net, symbolic, GLOBAL_NS, list(PRIMITIVES))
-    stack = [f"s{i}" for i in range(n_stk - 1)]
+    net.flash_symbols(
+        "ns_chk",
+        [GLOBAL_NS] * len(names),
+        [GLOBAL_NS] * len(names),
+        context_region="bctx",
+        contexts=names,
+        mask_targets=True,
+        target_scale=0.9999,
+    )
+    stack = [f"s{i}" for i in range(plan.region_sizes["stk"] - 1)]
     net.flash_symbols("stk_push", stack[:-1], stack[1:])
     net.flash_symbols("stk_pop", stack[1:], stack[:-1])
     handlers = [f"e{i}" for i in range(63)]
     net.flash_symbols("estk_push", handlers[:-1], handlers[1:])
     net.flash_symbols("estk_pop", handlers[1:], handlers[:-1])
+
+
+def build(
+    image: Image,
+    program_cell: str,
+    *,
+    symbolic: bool,
+    seed: int = 0,
+    sizes: Sizes | None = None,
+    start: str = "main/0",
+    spare_symbols: int = 64,
+) -> Built:
+    """Build the machine for `image`, starting at controller state `start` (main: run
+    the program list in mem = program_cell; repl/0: read-eval-print input), with room in
+    the lexicon for `spare_symbols` symbols first seen in the input. A program with more
+    cells than orthogonal `sizes` hold raises neuroceril_cpp.CapacityError."""
+    import neuroceril_cpp as nc
+
+    sizes = sizes or Sizes.for_program(image)
+    if sizes.codes not in CODES:
+        raise ValueError(f"unknown codes {sizes.codes!r}; expected one of {', '.join(CODES)}")
+    plan = _plan(image, sizes, spare_symbols)
+    net = nc.Network(seed, symbolic=symbolic)
+    _add_regions(net, plan)
+    _add_code_books(net, plan, symbolic, np.random.default_rng(seed + 1))
+    _add_connections_and_gates(net)
+    _flash_controller(net)
+    _flash_memory(net, plan, image)
 
     # Initial state: main, with the program in mem and the global namespace.
     net.set_controller("gates", ["readout"])

@@ -233,7 +233,7 @@ class Machine:
         self.max_steps = max_steps
         if backend == "check":
             self.lock: Lockstep | None = Lockstep(image, program, seed, sizes, start=start)
-            self.built = self.lock.emul
+            self.built = self.lock.neural
         else:
             self.lock = None
             self.built = build(
@@ -289,98 +289,59 @@ class Session(Machine):
 
 
 # -- check: both backends in lockstep --------------------------------------------------
-_SKIP = {"gates", "nschk"}  # nschk is verified through the match it feeds (cmp)
+_SKIP = ["gates", "nschk"]  # nschk is verified through the match it feeds (cmp)
 
 
 class Lockstep:
-    """The neural and the emulated machine stepped together; stops at the first
-    timestep where a region of the neural one decodes to another symbol."""
+    """The neural and the emulated machine stepped together (neuroceril_cpp.Lockstep);
+    stops at the first timestep where a region of the neural one decodes to another
+    symbol. Its result carries the neural network's own metrics and lifespans (from
+    the network's events), so that they can be compared with the emulator's."""
 
-    THRESHOLD = 0.5
     # A state this close to the expected pattern decodes to it: another pattern p with
     # cos(p, want) = rho is within SURE*rho + sqrt((1 - SURE^2)(1 - rho^2)) of it, below SURE for
     # any code book whose patterns overlap by rho < 0.25 (random, sparse and Hadamard
     # codes here stay far below). One dot product instead of a full decode.
     SURE = 0.8
+    THRESHOLD = 0.5
 
     def __init__(
         self, image: Image, program: str, seed: int, sizes: Sizes | None, start: str = "main/0"
     ) -> None:
+        import neuroceril_cpp as nc
+
         self.neural = build(image, program, symbolic=False, seed=seed, sizes=sizes, start=start)
         self.emul = build(image, program, symbolic=True, seed=seed, sizes=sizes, start=start)
-        self.space_of = {r: sp for sp, regs in self.neural.spaces.items() for r in regs}
-        self.regions = [r for r in self.neural.net.regions if r not in _SKIP]
-        self.steps = 0
-        self.tokens: list[str] = []
+        self.lock = nc.Lockstep(
+            self.neural.net, self.emul.net, _SKIP, sure=self.SURE, threshold=self.THRESHOLD
+        )
         self.mismatch: Mismatch | None = None
+
+    @property
+    def steps(self) -> int:
+        return self.lock.steps
 
     def feed(self, tokens: list[str]) -> None:
         for built in (self.neural, self.emul):
             _offer(built, tokens)
-            built.net.feed(tokens)
+        self.lock.feed(tokens)
 
     def run(self, max_steps: int, progress: Callable[[int], object] | None = None) -> RunResult:
-        nn, en = self.neural.net, self.emul.net
-        printed: list[tuple[int, str]] = []
-        reason = "max_steps"
-        budget = max_steps
-        while budget > 0 and self.mismatch is None:
-            gates_e = en.controller_gates()
-            gates_n = nn.controller_gates()
-            if gates_e != gates_n:
-                self.mismatch = Mismatch(
-                    self.steps, "gates", ",".join(gates_n), ",".join(gates_e), 0
-                )
+        budget, printed = max_steps, []
+        while budget > 0:
+            batch = budget if progress is None else min(budget, PROGRESS_BATCH)
+            out = self.lock.run(batch)
+            budget -= out["steps"]
+            printed += [(t, sym) for t, sym, _ in out["outputs"]]
+            if progress is not None:
+                progress(out["steps"])
+            if out["mismatch"] is not None or out["reason"] != "max_steps":
                 break
-            if en.pending_inputs == 0 and any(g.startswith("read:") for g in gates_e):
-                reason = "input_exhausted"
-                break
-            halted_e = en.step(gates_e)
-            halted_n = nn.step(gates_n)
-            self.steps += 1
-            budget -= 1
-            if progress is not None and self.steps % 1000 == 0:
-                progress(1000)
-            self._name_fresh_memories(gates_e)
-            self._compare()
-            out_e = [(t, sym) for t, sym, _ in en.take_printed()]
-            out_n = [(t, sym) for t, sym, _ in nn.take_printed()]
-            if self.mismatch is None and out_e != out_n:
-                shown = [" ".join(s for _, s in o) for o in (out_n, out_e)]
-                self.mismatch = Mismatch(self.steps, "output", shown[0], shown[1], 0)
-            printed.extend(out_e)
-            if halted_e or halted_n:
-                reason = "halted"
-                break
-        if self.mismatch is not None:
+        reason = out["reason"]
+        mm = out["mismatch"]
+        if mm is not None:
+            self.mismatch = Mismatch(
+                mm["timestep"], mm["region"], mm["neural"], mm["emulated"], mm["similarity"]
+            )
             reason = "mismatch"
-        return _finish(self.emul, printed, reason, self.steps, self.mismatch)
-
-    def _name_fresh_memories(self, gates: list[str]) -> None:
-        # A fresh memory gets the emulator's id as its name in every register of its
-        # pattern space, so that later states decode to the same name.
-        nn, en = self.neural.net, self.emul.net
-        for g in gates:
-            if g.startswith("noise:"):
-                region = g.split(":", 1)[1]
-                name = en.region(region).symbol
-                pattern = np.array(nn.region(region).output)
-                for r in self.neural.spaces[self.space_of[region]]:
-                    nn.add_symbol(r, name, pattern)
-
-    def _compare(self) -> None:
-        nn, en = self.neural.net, self.emul.net
-        for r in self.regions:
-            want = en.region(r).symbol
-            if want == "?":
-                # Junk is "don't care": the emulator holds no meaningful pattern here,
-                # and a decision taken on it would show up as a control mismatch.
-                continue
-            region = nn.region(r)
-            if region.has_symbol(want) and region.similarity(want) >= self.SURE:
-                continue
-            got, sim = region.decode_output()
-            got = got if (got is not None and sim >= self.THRESHOLD) else "?"
-            if got != want:
-                self.mismatch = Mismatch(self.steps, r, got, want, sim)
-                return
+        return _finish(self.neural, printed, reason, self.steps, self.mismatch)

@@ -1,0 +1,120 @@
+// Spectral coordinates: a region's vectors written in the basis of its orthogonal code.
+//
+// A spectral region of n = M x B units is M blocks of B units (B a power of two). Its
+// code patterns are Walsh-Hadamard rows inside each block, after a fixed random sign
+// flip d per unit, so a pattern, a block mask or a masked pattern has only a few
+// non-zero coefficients. Every linear map between such regions is then a sparse
+// operation on coefficients, exactly equal to the dense product (see spectral.hpp).
+#pragma once
+
+#include "neuroceril/core.hpp"
+
+#include <cstdint>
+#include <vector>
+
+namespace nc {
+
+// A sparse coefficient vector: strictly increasing indices, no stored zeros. Index
+// i = b * B + q is coefficient q of block b.
+struct Spec {
+    std::vector<int> idx;
+    std::vector<float> val;
+
+    std::size_t nnz() const { return idx.size(); }
+    bool empty() const { return idx.empty(); }
+    void clear() {
+        idx.clear();
+        val.clear();
+    }
+    void push(int i, float v) {
+        idx.push_back(i);
+        val.push_back(v);
+    }
+    bool operator==(const Spec& o) const { return idx == o.idx && val == o.val; }
+    bool operator!=(const Spec& o) const { return !(*this == o); }
+};
+
+// sum_i a_i * b_i (raw coefficients; see Basis::dot for the inner product of vectors).
+double raw_dot(const Spec& a, const Spec& b);
+// a * s (a copy).
+Spec scaled(const Spec& a, float s);
+// a + s * b.
+Spec axpy(const Spec& a, const Spec& b, float s);
+// A 64-bit fingerprint of the exact coefficients: equal vectors give equal hashes.
+uint64_t hash_spec(const Spec& a);
+
+// Sums many sparse vectors into one: a dense scratch of n values plus the list of
+// entries touched, so that clearing costs only what was added.
+class SpecAccum {
+public:
+    explicit SpecAccum(int n = 0) { resize(n); }
+    void resize(int n);
+    int size() const { return static_cast<int>(val_.size()); }
+    void add(int i, float v) {
+        if (!mark_[i]) {
+            mark_[i] = 1;
+            touched_.push_back(i);
+        }
+        val_[i] += v;
+    }
+    void add(const Spec& s, float scale, int offset = 0);
+    bool empty() const { return touched_.empty(); }
+    // The sum as a Spec (zeros dropped); the accumulator is left empty.
+    Spec take();
+    void clear();
+
+private:
+    std::vector<float> val_;
+    std::vector<char> mark_;
+    std::vector<int> touched_;
+};
+
+// In-place unnormalised Walsh-Hadamard transform of n = 2^k values.
+void fwht(float* x, int n);
+
+// The coordinates of one region (or of every region of one pattern space).
+class Basis {
+public:
+    Basis() = default;
+    // n units as `blocks` blocks of n / blocks units (a power of two); `signs`, if not
+    // empty, are the per-unit flips d (+-1).
+    Basis(int n, int blocks, std::vector<float> signs);
+
+    int size() const { return n_; }
+    int blocks() const { return blocks_; }
+    int block() const { return block_; }
+    int shift() const { return shift_; }
+    bool has_signs() const { return !d_.empty(); }
+    float sign(int unit) const { return d_.empty() ? 1.0f : d_[unit]; }
+
+    // Coefficients of a unit vector: per block H (d . x). Exact zeros are dropped.
+    Spec analyse(const VecRef& x) const;
+    // Coefficients of one block b of a unit vector (x points at the block's B values).
+    void analyse_block(int b, const float* x, Spec& out) const;
+    // The unit vector of a spectrum: per block d . H s / B.
+    Vec synthesise(const Spec& s) const;
+    // Writes block b of the unit vector (its coefficients are s.idx[lo, hi)).
+    void synthesise_block(int b, const Spec& s, std::size_t lo, std::size_t hi, float* out) const;
+    // x . y and |x|^2 from coefficients (Parseval, per block).
+    double dot(const Spec& a, const Spec& b) const { return raw_dot(a, b) / block_; }
+    double norm2(const Spec& a) const { return raw_dot(a, a) / block_; }
+    // The spectrum of a code pattern: row q of every block in `blocks` (all if empty),
+    // +-1 valued, so each coefficient is B (before the sign flips are undone).
+    Spec row(int q, const std::vector<int>& blocks = {}) const;
+    // The spectrum of the all-ones vector on block b (the sign of a zero input).
+    void ones_block(int b, Spec& out) const;
+
+private:
+    int n_ = 0, blocks_ = 0, block_ = 1, shift_ = 0;
+    std::vector<float> d_;
+};
+
+// Where one entry of a spectrum lives: the range [lo, hi) of block b's coefficients.
+struct BlockRange {
+    int block;
+    std::size_t lo, hi;
+};
+// The blocks of s that have coefficients, in order.
+std::vector<BlockRange> block_ranges(const Spec& s, int shift);
+
+}  // namespace nc

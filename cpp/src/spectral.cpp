@@ -1,0 +1,237 @@
+#include "neuroceril/spectral.hpp"
+
+#include <Eigen/Cholesky>
+#include <Eigen/QR>
+
+#include <algorithm>
+#include <numeric>
+
+namespace nc {
+
+float SourceLayout::inv_block(int i) const {
+    for (const Part& p : parts)
+        if (i < p.offset + p.size) return 1.0f / static_cast<float>(p.block);
+    return 1.0f;
+}
+
+double SourceLayout::dot(const Spec& a, const Spec& b) const {
+    if (parts.size() == 1) return raw_dot(a, b) / parts[0].block;
+    double s = 0.0;
+    std::size_t i = 0, j = 0;
+    while (i < a.nnz() && j < b.nnz()) {
+        if (a.idx[i] < b.idx[j]) {
+            ++i;
+        } else if (a.idx[i] > b.idx[j]) {
+            ++j;
+        } else {
+            s += static_cast<double>(a.val[i]) * b.val[j] * inv_block(a.idx[i]);
+            ++i;
+            ++j;
+        }
+    }
+    return s;
+}
+
+void xor_convolve(const Spec& a, const Spec& b, int block, int shift, float scale, SpecAccum& out) {
+    const auto ra = block_ranges(a, shift), rb = block_ranges(b, shift);
+    const float inv = scale / static_cast<float>(block);
+    std::size_t j = 0;
+    std::vector<float> fa, fb;
+    for (const BlockRange& x : ra) {
+        while (j < rb.size() && rb[j].block < x.block) ++j;
+        if (j == rb.size()) break;
+        const BlockRange& y = rb[j];
+        if (y.block != x.block) continue;
+        const int base = x.block * block;
+        const std::size_t na = x.hi - x.lo, nb = y.hi - y.lo;
+        if (static_cast<double>(na) * nb <= 4.0 * block * (shift + 1)) {
+            for (std::size_t p = x.lo; p < x.hi; ++p)
+                for (std::size_t q = y.lo; q < y.hi; ++q)
+                    out.add(base + ((a.idx[p] - base) ^ (b.idx[q] - base)), inv * a.val[p] * b.val[q]);
+            continue;
+        }
+        // Dense blocks: convolution theorem, a (*) b = H (Ha . Hb) / B.
+        fa.assign(block, 0.0f);
+        fb.assign(block, 0.0f);
+        for (std::size_t p = x.lo; p < x.hi; ++p) fa[a.idx[p] - base] = a.val[p];
+        for (std::size_t q = y.lo; q < y.hi; ++q) fb[b.idx[q] - base] = b.val[q];
+        fwht(fa.data(), block);
+        fwht(fb.data(), block);
+        for (int k = 0; k < block; ++k) fa[k] *= fb[k];
+        fwht(fa.data(), block);
+        const float s = inv / static_cast<float>(block);
+        for (int k = 0; k < block; ++k)
+            if (fa[k] != 0.0f) out.add(base + k, s * fa[k]);
+    }
+}
+
+SpectralWeights::SpectralWeights(SourceLayout src, int target_size, int target_block, int target_shift,
+                                 bool zero_diagonal)
+    : src_(std::move(src)), target_size_(target_size), target_block_(target_block), target_shift_(target_shift),
+      zero_diag_(zero_diagonal) {
+    head_.assign(src_.size, -1);
+}
+
+std::size_t SpectralWeights::bytes() const {
+    std::size_t b = head_.size() * sizeof(int) + links_.size() * sizeof(Link) + diag_.nnz() * 8;
+    for (const Term& t : terms_) b += (t.x.nnz() + t.u.nnz()) * (sizeof(int) + sizeof(float)) + sizeof(Term);
+    return b;
+}
+
+void SpectralWeights::index(int t) {
+    const Spec& x = terms_[t].x;
+    for (std::size_t k = 0; k < x.nnz(); ++k) {
+        const int i = x.idx[k];
+        links_.push_back({head_[i], t, x.val[k] * src_.inv_block(i)});
+        head_[i] = static_cast<int>(links_.size()) - 1;
+    }
+}
+
+void SpectralWeights::apply(const Spec& x, SpecAccum& y) const {
+    if (z_.size() < terms_.size()) {
+        z_.resize(terms_.size(), 0.0f);
+        zmark_.resize(terms_.size(), 0);
+    }
+    for (std::size_t k = 0; k < x.nnz(); ++k) {
+        const float xv = x.val[k];
+        for (int l = head_[x.idx[k]]; l >= 0; l = links_[l].next) {
+            const Link& e = links_[l];
+            if (!zmark_[e.term]) {
+                zmark_[e.term] = 1;
+                touched_.push_back(e.term);
+            }
+            z_[e.term] += xv * e.w;
+        }
+    }
+    for (int t : touched_) {
+        if (z_[t] != 0.0f) y.add(terms_[t].u, scale_ * z_[t]);
+        z_[t] = 0.0f;
+        zmark_[t] = 0;
+    }
+    touched_.clear();
+    if (zero_diag_ && !diag_.empty()) xor_convolve(diag_, x, target_block_, target_shift_, -scale_, y);
+}
+
+void SpectralWeights::add(const Spec& x, const Spec& u) {
+    if (x.empty() || u.empty()) return;
+    ++version_;
+    const float inv = 1.0f / scale_;
+    const uint64_t h = hash_spec(x);
+    int t = -1;
+    auto it = by_hash_.find(h);
+    if (it != by_hash_.end()) {
+        for (int c : it->second)
+            if (terms_[c].x == x) t = c;
+    }
+    if (t >= 0) {
+        terms_[t].u = axpy(terms_[t].u, u, inv);
+    } else {
+        terms_.push_back({x, scaled(u, inv), h});
+        t = static_cast<int>(terms_.size()) - 1;
+        by_hash_[h].push_back(t);
+        index(t);
+    }
+    if (zero_diag_) {
+        // diag(W) gains u . x unit by unit; keep its spectrum (see xor_convolve).
+        if (diag_acc_.size() != target_size_) diag_acc_.resize(target_size_);
+        diag_acc_.add(diag_, 1.0f);
+        xor_convolve(u, x, target_block_, target_shift_, inv, diag_acc_);
+        diag_ = diag_acc_.take();
+    }
+}
+
+void SpectralWeights::scale(float factor) {
+    if (!(factor > 0.0f)) throw ValueError("weight decay factor must be positive");
+    ++version_;
+    scale_ *= factor;
+    if (scale_ < 1e-12f) {
+        for (Term& t : terms_) t.u = scaled(t.u, scale_);
+        diag_ = scaled(diag_, scale_);
+        scale_ = 1.0f;
+    }
+}
+
+std::vector<std::pair<Spec, Spec>> SpectralWeights::terms() const {
+    std::vector<std::pair<Spec, Spec>> out;
+    for (const Term& t : terms_) out.emplace_back(t.x, scaled(t.u, scale_));
+    return out;
+}
+
+void SpectralWeights::flash(const std::vector<Spec>& X, const std::vector<Spec>& T, SpecAccum& scratch) {
+    const std::size_t n = X.size();
+    // A repeated source keeps its last target, as sequential store-erase would.
+    std::unordered_map<uint64_t, std::size_t> last;
+    for (std::size_t p = 0; p < n; ++p) last[hash_spec(X[p])] = p;
+    std::vector<std::size_t> keep;
+    for (std::size_t p = 0; p < n; ++p)
+        if (last[hash_spec(X[p])] == p) keep.push_back(p);
+    const std::size_t P = keep.size();
+    // Residuals of what is already stored.
+    std::vector<Spec> R(P);
+    for (std::size_t i = 0; i < P; ++i) {
+        apply(X[keep[i]], scratch);
+        R[i] = axpy(T[keep[i]], scratch.take(), -1.0f);
+    }
+    // The Gram matrix of the sources, from shared coefficients only.
+    std::unordered_map<int, std::vector<std::pair<int, float>>> at;
+    for (std::size_t i = 0; i < P; ++i) {
+        const Spec& x = X[keep[i]];
+        for (std::size_t k = 0; k < x.nnz(); ++k) at[x.idx[k]].push_back({static_cast<int>(i), x.val[k]});
+    }
+    std::vector<std::unordered_map<int, double>> G(P);
+    for (const auto& kv : at) {
+        const float w = src_.inv_block(kv.first);
+        const auto& l = kv.second;
+        for (std::size_t a = 0; a < l.size(); ++a)
+            for (std::size_t b = a; b < l.size(); ++b) {
+                const double v = static_cast<double>(l[a].second) * l[b].second * w;
+                G[l[a].first][l[b].first] += v;
+                if (a != b) G[l[b].first][l[a].first] += v;
+            }
+    }
+    // Independent groups of overlapping sources solve separately.
+    std::vector<int> parent(P);
+    std::iota(parent.begin(), parent.end(), 0);
+    auto find = [&](int a) {
+        while (parent[a] != a) a = parent[a] = parent[parent[a]];
+        return a;
+    };
+    for (std::size_t i = 0; i < P; ++i)
+        for (const auto& kv : G[i])
+            if (kv.second != 0.0) parent[find(static_cast<int>(i))] = find(kv.first);
+    std::unordered_map<int, std::vector<int>> groups;
+    for (std::size_t i = 0; i < P; ++i) groups[find(static_cast<int>(i))].push_back(static_cast<int>(i));
+    std::vector<Spec> U(P);
+    for (auto& kv : groups) {
+        const std::vector<int>& g = kv.second;
+        if (g.size() == 1) {
+            const double d = G[g[0]][g[0]];
+            if (d == 0.0) throw ValueError("flash: a source pattern is all zero");
+            U[g[0]] = scaled(R[g[0]], static_cast<float>(1.0 / d));
+            continue;
+        }
+        const Eigen::Index m = static_cast<Eigen::Index>(g.size());
+        Eigen::MatrixXd Gm(m, m);
+        for (Eigen::Index a = 0; a < m; ++a)
+            for (Eigen::Index b = 0; b < m; ++b) {
+                auto f = G[g[a]].find(g[b]);
+                Gm(a, b) = f == G[g[a]].end() ? 0.0 : f->second;
+            }
+        // U_g = R_g G^-1: coefficient a of U is sum_b R_b (G^-1)_{b a}.
+        Eigen::MatrixXd Ginv;
+        Eigen::LDLT<Eigen::MatrixXd> ldlt(Gm);
+        if (ldlt.info() == Eigen::Success && ldlt.isPositive()) {
+            Ginv = ldlt.solve(Eigen::MatrixXd::Identity(m, m));
+        } else {
+            Ginv = Eigen::CompleteOrthogonalDecomposition<Eigen::MatrixXd>(Gm).pseudoInverse();
+        }
+        for (Eigen::Index a = 0; a < m; ++a) {
+            for (Eigen::Index b = 0; b < m; ++b)
+                if (Ginv(b, a) != 0.0) scratch.add(R[g[b]], static_cast<float>(Ginv(b, a)));
+            U[g[a]] = scratch.take();
+        }
+    }
+    for (std::size_t i = 0; i < P; ++i) add(X[keep[i]], U[i]);
+}
+
+}  // namespace nc

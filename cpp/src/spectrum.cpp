@@ -1,0 +1,220 @@
+#include "neuroceril/spectrum.hpp"
+
+#include <algorithm>
+#include <cstring>
+
+namespace nc {
+
+double raw_dot(const Spec& a, const Spec& b) {
+    double s = 0.0;
+    std::size_t i = 0, j = 0;
+    while (i < a.idx.size() && j < b.idx.size()) {
+        if (a.idx[i] < b.idx[j]) {
+            ++i;
+        } else if (a.idx[i] > b.idx[j]) {
+            ++j;
+        } else {
+            s += static_cast<double>(a.val[i]) * b.val[j];
+            ++i;
+            ++j;
+        }
+    }
+    return s;
+}
+
+Spec scaled(const Spec& a, float s) {
+    Spec out;
+    if (s == 0.0f) return out;
+    out.idx.reserve(a.nnz());
+    out.val.reserve(a.nnz());
+    for (std::size_t i = 0; i < a.nnz(); ++i) {
+        const float v = a.val[i] * s;
+        if (v != 0.0f) out.push(a.idx[i], v);
+    }
+    return out;
+}
+
+Spec axpy(const Spec& a, const Spec& b, float s) {
+    Spec out;
+    out.idx.reserve(a.nnz() + b.nnz());
+    out.val.reserve(a.nnz() + b.nnz());
+    std::size_t i = 0, j = 0;
+    while (i < a.nnz() || j < b.nnz()) {
+        int k;
+        float v;
+        if (j == b.nnz() || (i < a.nnz() && a.idx[i] < b.idx[j])) {
+            k = a.idx[i];
+            v = a.val[i++];
+        } else if (i == a.nnz() || b.idx[j] < a.idx[i]) {
+            k = b.idx[j];
+            v = s * b.val[j++];
+        } else {
+            k = a.idx[i];
+            v = a.val[i++] + s * b.val[j++];
+        }
+        if (v != 0.0f) out.push(k, v);
+    }
+    return out;
+}
+
+uint64_t hash_spec(const Spec& a) {
+    uint64_t h = 0x9d2c5680a1b2c3d4ULL ^ a.nnz();
+    for (std::size_t i = 0; i < a.nnz(); ++i) {
+        uint32_t bits;
+        std::memcpy(&bits, &a.val[i], sizeof bits);
+        h = hash_mix(h, (static_cast<uint64_t>(static_cast<uint32_t>(a.idx[i])) << 32) | bits);
+    }
+    return h;
+}
+
+void SpecAccum::resize(int n) {
+    clear();
+    val_.assign(n, 0.0f);
+    mark_.assign(n, 0);
+}
+
+void SpecAccum::add(const Spec& s, float scale, int offset) {
+    for (std::size_t i = 0; i < s.nnz(); ++i) add(s.idx[i] + offset, scale * s.val[i]);
+}
+
+Spec SpecAccum::take() {
+    Spec out;
+    out.idx.reserve(touched_.size());
+    out.val.reserve(touched_.size());
+    if (touched_.size() * 16 > val_.size()) {
+        // Dense enough that one pass over the scratch beats sorting what was touched.
+        const int n = size();
+        for (int i = 0; i < n; ++i) {
+            if (!mark_[i]) continue;
+            if (val_[i] != 0.0f) out.push(i, val_[i]);
+            val_[i] = 0.0f;
+            mark_[i] = 0;
+        }
+        touched_.clear();
+        return out;
+    }
+    std::sort(touched_.begin(), touched_.end());
+    for (int i : touched_) {
+        if (val_[i] != 0.0f) out.push(i, val_[i]);
+        val_[i] = 0.0f;
+        mark_[i] = 0;
+    }
+    touched_.clear();
+    return out;
+}
+
+void SpecAccum::clear() {
+    for (int i : touched_) {
+        val_[i] = 0.0f;
+        mark_[i] = 0;
+    }
+    touched_.clear();
+}
+
+void fwht(float* x, int n) {
+    for (int h = 1; h < n; h <<= 1) {
+        for (int i = 0; i < n; i += h << 1) {
+            float* a = x + i;
+            float* b = x + i + h;
+            for (int j = 0; j < h; ++j) {
+                const float u = a[j], v = b[j];
+                a[j] = u + v;
+                b[j] = u - v;
+            }
+        }
+    }
+}
+
+Basis::Basis(int n, int blocks, std::vector<float> signs) : n_(n), blocks_(blocks), d_(std::move(signs)) {
+    if (n <= 0 || blocks <= 0 || n % blocks != 0)
+        throw ValueError("a spectral basis needs a positive number of blocks dividing its " + std::to_string(n) +
+                         " units");
+    block_ = n / blocks;
+    if ((block_ & (block_ - 1)) != 0)
+        throw ValueError("a spectral basis needs blocks whose size is a power of two, not " + std::to_string(block_));
+    while ((1 << shift_) < block_) ++shift_;
+    if (!d_.empty() && static_cast<int>(d_.size()) != n) throw ShapeError("basis signs have the wrong size");
+}
+
+void Basis::analyse_block(int b, const float* x, Spec& out) const {
+    std::vector<float> t(x, x + block_);
+    if (!d_.empty())
+        for (int j = 0; j < block_; ++j) t[j] *= d_[static_cast<std::size_t>(b) * block_ + j];
+    fwht(t.data(), block_);
+    const int base = b * block_;
+    for (int q = 0; q < block_; ++q)
+        if (t[q] != 0.0f) out.push(base + q, t[q]);
+}
+
+Spec Basis::analyse(const VecRef& x) const {
+    check_size(x.size(), n_, "vector for a spectral basis");
+    Spec out;
+    for (int b = 0; b < blocks_; ++b) {
+        const float* p = x.data() + static_cast<std::size_t>(b) * block_;
+        bool any = false;
+        for (int j = 0; j < block_ && !any; ++j) any = p[j] != 0.0f;
+        if (any) analyse_block(b, p, out);
+    }
+    return out;
+}
+
+void Basis::synthesise_block(int b, const Spec& s, std::size_t lo, std::size_t hi, float* out) const {
+    std::fill(out, out + block_, 0.0f);
+    const int base = b * block_;
+    const float inv = 1.0f / static_cast<float>(block_);
+    if (hi - lo == 1) {
+        // One row: its units are +-v/B, so no transform is needed.
+        const int q = s.idx[lo] - base;
+        const float v = s.val[lo] * inv;
+        for (int j = 0; j < block_; ++j) out[j] = (__builtin_popcount(static_cast<unsigned>(q & j)) & 1) ? -v : v;
+    } else {
+        for (std::size_t k = lo; k < hi; ++k) out[s.idx[k] - base] = s.val[k];
+        fwht(out, block_);
+        for (int j = 0; j < block_; ++j) out[j] *= inv;
+    }
+    if (!d_.empty())
+        for (int j = 0; j < block_; ++j) out[j] *= d_[static_cast<std::size_t>(base) + j];
+}
+
+Vec Basis::synthesise(const Spec& s) const {
+    Vec x = Vec::Zero(n_);
+    for (const BlockRange& r : block_ranges(s, shift_))
+        synthesise_block(r.block, s, r.lo, r.hi, x.data() + static_cast<std::size_t>(r.block) * block_);
+    return x;
+}
+
+Spec Basis::row(int q, const std::vector<int>& blocks) const {
+    if (q < 0 || q >= block_) throw ValueError("row " + std::to_string(q) + " outside a block of " + std::to_string(block_));
+    Spec out;
+    const float v = static_cast<float>(block_);
+    if (blocks.empty()) {
+        for (int b = 0; b < blocks_; ++b) out.push(b * block_ + q, v);
+    } else {
+        for (int b : blocks) out.push(b * block_ + q, v);
+    }
+    return out;
+}
+
+void Basis::ones_block(int b, Spec& out) const {
+    if (d_.empty()) {
+        out.push(b * block_, static_cast<float>(block_));
+        return;
+    }
+    std::vector<float> t(block_, 1.0f);
+    analyse_block(b, t.data(), out);
+}
+
+std::vector<BlockRange> block_ranges(const Spec& s, int shift) {
+    std::vector<BlockRange> out;
+    std::size_t i = 0;
+    while (i < s.nnz()) {
+        const int b = s.idx[i] >> shift;
+        std::size_t j = i + 1;
+        while (j < s.nnz() && (s.idx[j] >> shift) == b) ++j;
+        out.push_back({b, i, j});
+        i = j;
+    }
+    return out;
+}
+
+}  // namespace nc

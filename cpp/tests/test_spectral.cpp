@@ -1,0 +1,305 @@
+// The spectral route must compute what the dense route computes on the same codes.
+#include "neuroceril/lockstep.hpp"
+#include "neuroceril/network.hpp"
+
+#include <gtest/gtest.h>
+
+#include <cmath>
+
+using namespace nc;
+
+namespace {
+
+Basis random_basis(int n, int blocks, uint64_t seed) {
+    Rng rng(seed);
+    std::vector<float> d(n);
+    for (float& v : d) v = (rng.next() & 1) ? 1.0f : -1.0f;
+    return Basis(n, blocks, d);
+}
+
+Spec random_spec(Rng& rng, int n, int nnz) {
+    SpecAccum acc(n);
+    for (int k = 0; k < nnz; ++k) acc.add(static_cast<int>(rng.next() % n), static_cast<float>(rng.uniform() * 8 - 4));
+    return acc.take();
+}
+
+// Two networks with the same orthogonal codes (same seed) whose connection `c` from
+// space "a" (2 blocks) to space "b" uses `rep`; "ctx" holds block masks of "a".
+struct Twin {
+    Network net;
+    Twin(Representation rep, bool autoassoc) : net(21) {
+        RegionSpec a{"a", 256};
+        a.code = CodeKind::Orthogonal;
+        a.blocks = 2;
+        a.space = "A";
+        net.add_region(a);
+        RegionSpec b = a;
+        b.name = "b";
+        b.space = "B";
+        b.blocks = 4;
+        net.add_region(b);
+        RegionSpec m{"ctx", 256, Activation::Heaviside};
+        m.code = CodeKind::Orthogonal;
+        m.blocks = 2;
+        m.space = "M";
+        net.add_region(m);
+        ConnectionSpec c;
+        c.name = "c";
+        c.sources = {"a"};
+        c.target = autoassoc ? "a" : "b";
+        c.kind = autoassoc ? ConnKind::Auto : ConnKind::Hetero;
+        c.representation = rep;
+        net.add_connection(c);
+        for (int k = 0; k < 40; ++k) net.region("a").codebook().add("p" + std::to_string(k), net.rng());
+        for (int k = 0; k < 40; ++k) net.region("b").codebook().add("q" + std::to_string(k), net.rng());
+        net.region("ctx").codebook().add("car", net.rng());
+        net.region("ctx").codebook().add("cdr", net.rng());
+    }
+};
+
+}  // namespace
+
+TEST(Spectrum, AnalyseAndSynthesiseAreInverseAndKeepInnerProducts) {
+    const Basis b = random_basis(512, 4, 3);
+    Rng rng(5);
+    for (int t = 0; t < 20; ++t) {
+        const Vec x = rng.pattern(512, Activation::Sign, 0, 1);
+        const Vec y = rng.pattern(512, Activation::Sign, 0, 1);
+        const Spec sx = b.analyse(x), sy = b.analyse(y);
+        EXPECT_LT((b.synthesise(sx) - x).cwiseAbs().maxCoeff(), 1e-5f);
+        EXPECT_NEAR(b.dot(sx, sy), x.dot(y), 1e-3);
+        EXPECT_NEAR(b.norm2(sx), 512.0, 1e-3);
+    }
+    // A code row is +-1 on every unit and one coefficient (B) per block.
+    const Spec row = b.row(7);
+    EXPECT_EQ(row.nnz(), 4u);
+    const Vec units = b.synthesise(row);
+    EXPECT_EQ(units.cwiseAbs().minCoeff(), 1.0f);
+    EXPECT_EQ(b.analyse(units), row);
+}
+
+TEST(Spectrum, BlockwiseActivationEqualsTheDenseActivation) {
+    // Every activation, from spectra with a clear leading row (the exact shortcut) and
+    // from mixtures (the dense fallback), must give the units the dense route gives.
+    Network net(4);
+    RegionSpec s{"s", 256, Activation::Sign};
+    s.code = CodeKind::Orthogonal;
+    s.blocks = 4;
+    Region& sign = net.region(net.add_region(s));
+    RegionSpec t = s;
+    t.name = "t";
+    t.activation = Activation::Tanh;
+    Region& tanh = net.region(net.add_region(t));
+    RegionSpec h{"h", 256, Activation::Heaviside};
+    h.code = CodeKind::Orthogonal;
+    h.blocks = 4;
+    Region& heav = net.region(net.add_region(h));
+    Rng rng(9);
+    for (int trial = 0; trial < 200; ++trial) {
+        for (Region* r : {&sign, &tanh, &heav}) {
+            Spec in = random_spec(rng, 256, 1 + static_cast<int>(rng.next() % 6));
+            if (trial % 3 == 0 && !in.empty()) in.val[0] *= 100.0f;  // one leading row
+            const Vec dense_in = r->basis()->synthesise(in);
+            Vec want;
+            r->activate_into(dense_in, want);
+            const Vec got = r->basis()->synthesise(r->activate_spec(in));
+            if (r->activation() == Activation::Tanh) {
+                EXPECT_LT((got - want).cwiseAbs().maxCoeff(), 1e-4f);
+            } else {
+                ASSERT_EQ(got, want) << r->name() << " trial " << trial;
+            }
+        }
+    }
+}
+
+TEST(Spectral, WeightsAgreeWithLowRankOnTheSameCodesUnderBlockMasks) {
+    for (bool autoassoc : {false, true}) {
+        Twin spec(Representation::Spectral, autoassoc), low(Representation::LowRank, autoassoc);
+        ASSERT_TRUE(spec.net.connection("c").spectral());
+        ASSERT_FALSE(low.net.connection("c").spectral());
+        Rng pick(13);
+        for (int k = 0; k < 60; ++k) {
+            const std::string p = "p" + std::to_string(pick.next() % 40);
+            const std::string q = (autoassoc ? "p" : "q") + std::to_string(pick.next() % 40);
+            const int ctx = static_cast<int>(pick.next() % 3);  // none, car, cdr
+            for (Twin* tw : {&spec, &low}) {
+                Network& n = tw->net;
+                n.region("a").set_output(n.region("a").codebook().pattern(p));
+                Region& tgt = n.region(autoassoc ? "a" : "b");
+                if (!autoassoc) tgt.set_output(tgt.codebook().pattern(q));
+                Mask m;
+                if (ctx) {
+                    n.region("ctx").set_output(n.region("ctx").codebook().pattern(ctx == 1 ? "car" : "cdr"));
+                    m = n.mask_of(n.region_index("ctx"));
+                }
+                n.connection("c").learn(ctx ? &m : nullptr, nullptr, false, false);
+            }
+        }
+        const Mat Ws = spec.net.connection("c").weight_matrix(), Wl = low.net.connection("c").weight_matrix();
+        EXPECT_LT((Ws - Wl).cwiseAbs().maxCoeff(), 1e-5f) << "auto=" << autoassoc;
+        for (int k = 0; k < 40; ++k) {
+            for (Twin* tw : {&spec, &low}) tw->net.region("a").set_output(tw->net.region("a").codebook().pattern("p" + std::to_string(k)));
+            const Vec ys = spec.net.connection("c").compute(nullptr, nullptr);
+            const Vec yl = low.net.connection("c").compute(nullptr, nullptr);
+            EXPECT_LT((ys - yl).cwiseAbs().maxCoeff(), 1e-4f);
+            for (Twin* tw : {&spec, &low}) {
+                tw->net.connection("c").activate(nullptr, nullptr);
+                tw->net.region(autoassoc ? "a" : "b").cycle();
+            }
+            EXPECT_EQ(spec.net.region(autoassoc ? "a" : "b").output(), low.net.region(autoassoc ? "a" : "b").output());
+        }
+    }
+}
+
+TEST(Spectral, ConvergeThatCyclesEndsWhereIteratingEnds) {
+    // A recurring state ends the spectral converge early; its result must be the state
+    // after all max_iters iterations, as the dense route computes them one by one.
+    int cycled = 0;
+    for (int iters : {7, 8, 50}) {
+        Twin spec(Representation::Spectral, true), low(Representation::LowRank, true);
+        Rng rng(17);
+        for (int k = 0; k < 30; ++k) {
+            for (Twin* tw : {&spec, &low}) {
+                Region& a = tw->net.region("a");
+                a.set_output(a.codebook().pattern("p" + std::to_string(k)));
+                tw->net.connection("c").learn(nullptr, nullptr, false, false);
+            }
+        }
+        for (int trial = 0; trial < 10; ++trial) {
+            const Vec start = rng.pattern(256, Activation::Sign, 0, 1);  // a mixture: no attractor
+            for (Twin* tw : {&spec, &low}) {
+                tw->net.region("a").set_output(start);
+                tw->net.connection("c").converge(iters);
+            }
+            EXPECT_EQ(spec.net.region("a").output(), low.net.region("a").output()) << iters << "/" << trial;
+            EXPECT_EQ(spec.net.connection("c").converged(), low.net.connection("c").converged());
+            cycled += !low.net.connection("c").converged();
+        }
+    }
+    EXPECT_GT(cycled, 0) << "no start fell into a cycle: the shortcut went untested";
+}
+
+TEST(Spectral, AFullSpaceRaisesCapacityErrorNamingIt) {
+    Network net(1);
+    RegionSpec a{"a", 16};
+    a.code = CodeKind::Orthogonal;
+    a.blocks = 2;  // 8 rows per block: 7 patterns (row 0 is never used)
+    a.space = "tiny";
+    net.add_region(a);
+    for (int k = 0; k < 7; ++k) net.region("a").codebook().add("s" + std::to_string(k), net.rng());
+    EXPECT_EQ(net.region("a").codebook().free_patterns(), 0);
+    try {
+        net.region("a").codebook().add("one-more", net.rng());
+        FAIL() << "no CapacityError";
+    } catch (const CapacityError& e) {
+        EXPECT_NE(std::string(e.what()).find("pattern space 'tiny' is full"), std::string::npos);
+    }
+}
+
+TEST(Spectral, RegionsOfOneSpaceShareTheirCodeBook) {
+    Network net(2);
+    RegionSpec a{"a", 64};
+    a.code = CodeKind::Orthogonal;
+    a.blocks = 2;
+    a.space = "m";
+    net.add_region(a);
+    a.name = "b";
+    net.add_region(a);
+    net.region("a").codebook().add("x", net.rng());
+    EXPECT_TRUE(net.region("b").codebook().contains("x"));
+    a.name = "c";
+    a.blocks = 4;
+    EXPECT_THROW(net.add_region(a), ValueError);  // differs from its space
+}
+
+TEST(Lockstep, CatchesTheFirstRegionThatDecodesWrong) {
+    // A neural printer whose memory of "world" is overwritten by "hello": the emulator
+    // prints world where the network prints hello, and check mode stops right there.
+    auto make = [](bool symbolic) {
+        Network net(9, symbolic);
+        RegionSpec c{"ctrl", 64, Activation::Sign};
+        c.code = CodeKind::Hadamard;
+        net.add_region(c);
+        RegionSpec l{"lex", 64, Activation::Sign};
+        l.code = CodeKind::Hadamard;
+        net.add_region(l);
+        net.add_region(RegionSpec{"gates", 4});
+        for (const char* s : {"s0", "s1", "s2"}) net.region("ctrl").codebook().add(s, net.rng());
+        for (const char* s : {"hello", "world"}) net.region("lex").codebook().add(s, net.rng());
+        net.add_connection(ConnectionSpec{"next", {"ctrl"}, "ctrl"});
+        net.add_connection(ConnectionSpec{"readout", {"ctrl"}, "gates"});
+        net.add_connection(ConnectionSpec{"word", {"ctrl"}, "lex"});
+        GateSpec g;
+        g.name = "advance"; g.kind = GateKind::Activate; g.connection = "next"; g.always_open = true;
+        net.add_gate(g);
+        g.name = "say"; g.connection = "word"; g.always_open = false;
+        net.add_gate(g);
+        g = GateSpec{}; g.name = "print"; g.kind = GateKind::Print; g.region = "lex";
+        net.add_gate(g);
+        g = GateSpec{}; g.name = "halt"; g.kind = GateKind::Halt;
+        net.add_gate(g);
+        for (int i = 0; i < 4; ++i) {
+            Vec p = -Vec::Ones(4);
+            if (i == 0) p[1] = 1;
+            if (i == 1) { p[1] = 1; p[2] = 1; }
+            if (i == 2) { p[2] = 1; p[3] = 1; }
+            net.region("gates").codebook().add("G" + std::to_string(i), p);
+        }
+        auto flash = [&](const std::string& conn, std::vector<std::string> keys, std::vector<std::string> tgts) {
+            Connection& cn = net.connection(conn);
+            std::vector<std::vector<int>> ids;
+            std::vector<int> t;
+            std::vector<Spec> X, Y;
+            for (std::size_t k = 0; k < keys.size(); ++k) {
+                const int kid = cn.sources()[0]->codebook().index(keys[k]);
+                const int tid = cn.target().codebook().index(tgts[k]);
+                ids.push_back({kid});
+                t.push_back(tid);
+                if (!symbolic) {
+                    X.push_back(cn.sources()[0]->codebook().spec(kid));
+                    if (cn.target().spectral()) {
+                        Y.push_back(cn.target().codebook().spec(tid));
+                    } else {
+                        Spec y;
+                        const Vec v = cn.target().codebook().pattern(tid);
+                        for (int u = 0; u < v.size(); ++u) y.push(u, v[u]);
+                        Y.push_back(y);
+                    }
+                }
+            }
+            if (symbolic) cn.sym_flash(ids, t, {});
+            else cn.flash_spec(X, Y);
+        };
+        flash("next", {"s0", "s1"}, {"s1", "s2"});
+        flash("readout", {"s0", "s1", "s2"}, {"G0", "G1", "G2"});
+        flash("word", {"s0", "s1"}, {"hello", "world"});
+        net.set_controller("gates", {"readout"});
+        net.region("ctrl").set_state_id(0);
+        if (!symbolic) net.region("ctrl").set_output_spec(net.region("ctrl").codebook().spec(0));
+        return net;
+    };
+    {
+        Network neural = make(false), emul = make(true);
+        Lockstep clean(neural, emul, {"gates"});
+        const LockstepResult r = clean.run(10);
+        EXPECT_FALSE(r.mismatch.has_value());
+        EXPECT_EQ(r.reason, StopReason::Halted);
+        ASSERT_EQ(r.outputs.size(), 2u);
+        EXPECT_EQ(r.outputs[1].symbol, "world");
+    }
+    Network neural = make(false), emul = make(true);
+    // Corrupt the neural memory: s1 now says hello.
+    Region& ctrl = neural.region("ctrl");
+    Region& lex = neural.region("lex");
+    ctrl.set_output_spec(ctrl.codebook().spec(1));
+    lex.set_output_spec(lex.codebook().spec(lex.codebook().index("hello")));
+    neural.connection("word").learn(nullptr, nullptr, false, false);
+    ctrl.set_output_spec(ctrl.codebook().spec(0));
+    Lockstep check(neural, emul, {"gates"});
+    const LockstepResult r = check.run(10);
+    ASSERT_TRUE(r.mismatch.has_value());
+    EXPECT_EQ(r.mismatch->timestep, 2);
+    EXPECT_EQ(r.mismatch->region, "lex");
+    EXPECT_EQ(r.mismatch->neural, "hello");
+    EXPECT_EQ(r.mismatch->emulated, "world");
+}
