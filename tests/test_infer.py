@@ -205,4 +205,41 @@ def test_the_inference_program_runs_clean_on_the_neural_machine():
     assert checked.run.mismatch is None and checked.ok
     assert checked.trees == reference.trees
     assert [t.label() for t in checked.trees] == ["grab_from_empty(b)"]
+    # The neural network's own events give the emulator's counts.
     assert checked.run.metrics == reference.run.metrics
+    # Alone, with its self-check on, the network gives the same explanation and counts.
+    alone = explain(demo, kb, "neural")
+    assert alone.ok and alone.trees == reference.trees
+    assert alone.run.metrics == reference.run.metrics
+
+
+def test_the_sizing_rule_covers_what_every_battery_run_learns(kb):
+    # The rule sizes the neural machine with no rehearsal. Counted from the first
+    # timestep (the program's own setup included), no battery run may learn more
+    # attractors or namespaces than the rule expects, before its headroom.
+    from neuroceril.data import list_demos
+    from neuroceril.infer import (
+        EXPLAIN,
+        demo_facts,
+        expected_learning,
+        program_source,
+        sizes_for,
+        step_exprs,
+        world_exprs,
+    )
+    from neuroceril.reader import read_all
+    from neuroceril.vm.machine import Machine, _metrics
+
+    for name in list_demos():
+        demo = load_demo(demo_path(name))
+        program = read_all(program_source(kb, len(demo.actions)))
+        machine = Machine(program, "emulated")
+        steps = [x for a in demo.actions for x in step_exprs(a)]
+        machine.feed([*world_exprs(demo.objects), *steps, EXPLAIN])
+        learned, _ = _metrics(machine.built, 0)
+        need = expected_learning(program, len(demo.actions), demo_facts(demo))
+        for k in ("attractors", "namespaces"):
+            assert learned[k] <= need[k], (name, k, learned[k], need[k])
+            assert need[k] <= 2 * learned[k], (name, k, "the rule is far too generous")
+        sizes = sizes_for(program, len(demo.actions), demo_facts(demo))
+        assert sizes.codes == "orthogonal" and sizes.mem >= 2 * need["attractors"]

@@ -123,6 +123,26 @@ def test_orthogonal_network_too_small_for_its_run_stops_on_its_own():
     )
 
 
+def test_random_code_network_too_small_stops_on_its_own():
+    # Without an emulator to compare against, the neural backend notices that a 256-unit
+    # random-code memory is too small: its binding check is neither a match nor not.
+    from neuroceril.vm.machine import Machine, MachineError
+    from neuroceril_cpp import SelfCheckError
+
+    source, expected = BY_NAME["reverse"]
+    small = Sizes(mem=256, ns=256, codes="random")
+    with pytest.raises(MachineError) as err:
+        run_source(source, backend="neural", sizes=small)
+    cause = err.value.__cause__
+    assert isinstance(cause, SelfCheckError)
+    assert cause.region and cause.timestep > 0
+    assert f"timestep {cause.timestep}" in str(err.value)
+    # Unchecked, the same network computes garbage: the check is what stops it.
+    unchecked = Machine(read_all(source), "neural", sizes=small, self_check=False).feed([])
+    assert unchecked.output != expected
+    assert run_source(source, backend="neural", sizes=RANDOM).output == expected
+
+
 def test_sizes_follow_the_program_unless_given():
     small = run_source("(print 'a)", backend="emulated")
     big_src = "(print '(" + " ".join(f"s{i}" for i in range(400)) + "))"

@@ -186,6 +186,7 @@ Vec Connection::compute(const Mask* src_mask, const Mask* tgt_mask, bool from_st
             } else {
                 s = stored_norm2_ > 0 ? stored_.dot(x) / stored_norm2_ : 0.0f;
             }
+            last_similarity_ = s;
             // Similarity 1 gives the true pattern, 0 the false one; the sign splits at 1/2.
             y = target_->target_preactivation(b) +
                 s * (target_->target_preactivation(a) - target_->target_preactivation(b));
@@ -511,6 +512,7 @@ Spec Connection::spectral_compare(const Mask* src_mask, bool from_stash) const {
         const Spec x = source_spec(src_mask, from_stash);
         s = stored_norm2_ > 0 ? sources_[0]->basis()->dot(stored_spec_, x) / stored_norm2_ : 0.0;
     }
+    last_similarity_ = static_cast<float>(s);
     const Codebook& cb = target_->codebook();
     const Spec a = target_->target_preactivation(cb.spec(cb.index(spec_.true_symbol)));
     const Spec b = target_->target_preactivation(cb.spec(cb.index(spec_.false_symbol)));

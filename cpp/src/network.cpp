@@ -329,6 +329,14 @@ bool Network::run_step(const std::vector<int>& open_gates) {
         if (self_check && c.spec().decision)
             for (const Region* r : c.sources()) check_symbol(*r, "a source of a decision", true);
         c.activate(context(g.src_ctx, ms), context(g.tgt_ctx, mt));
+        if (self_check && c.kind() == ConnKind::Compare) {
+            // A match is a decision too: a similarity far from both 1 and 0 is crosstalk.
+            const float sim = c.last_similarity();
+            if (sim > compare_low && sim < compare_high)
+                fail("compare '" + c.name() + "' found similarity " + std::to_string(sim) +
+                         ", neither a match nor a mismatch",
+                     &c.target());
+        }
     });
     run_phase(GateKind::Noise, [&](const Gate& g) {
         Region& r = *regions_[g.region];
@@ -378,11 +386,21 @@ bool Network::run_step(const std::vector<int>& open_gates) {
     }
     run_phase(GateKind::Converge, [&](const Gate& g) {
         Connection& c = *connections_[g.connection];
+        // A converge from a stored pattern must stay there: its attractor is lost
+        // otherwise. One from junk (a lookup that found nothing, a mixture) may wander:
+        // the machine retrieves speculatively, next to the check that decides.
+        Spec start;
+        const bool watch = !sym && self_check && c.target().spectral();
+        if (watch) start = c.target().output_spec();
         const int iters = sym ? c.sym_converge() : c.converge(converge_iters);
-        if (!sym && self_check && !c.converged())
-            fail("converge through '" + c.name() + "' reached no fixed point in " + std::to_string(iters) +
-                     " iterations",
-                 &c.target());
+        if (watch && !c.converged() &&
+            start.nnz() <= 4 * static_cast<std::size_t>(c.target().basis()->blocks())) {
+            const auto [k, sim] = c.target().codebook().decode(start);
+            if (sim >= check_high)
+                fail("converge through '" + c.name() + "' from '" + c.target().codebook().symbol(k) +
+                         "' reached no fixed point in " + std::to_string(iters) + " iterations",
+                     &c.target());
+        }
         if (record_events && c.spec().record) {
             const int pid = sym ? c.sym_pattern_id(c.target().state_id()) : c.target_pattern_id();
             events_.push_back({t_, EventKind::Retrieve, g.connection, pid, iters});

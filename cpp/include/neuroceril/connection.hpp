@@ -99,6 +99,8 @@ public:
     // point or max_iters; returns the iterations used (converged() says which).
     int converge(int max_iters);
     bool converged() const { return converged_; }
+    // The similarity the last compare computed (Compare connections).
+    float last_similarity() const { return last_similarity_; }
     // Id of a learned source pattern, or -1.
     int pattern_id(const VecRef& x) const;
     int pattern_id(const Spec& x) const;
@@ -143,6 +145,7 @@ private:
     ConnectionStats stats_;
     std::unordered_map<uint64_t, int> ids_;
     bool converged_ = true;
+    mutable float last_similarity_ = 0.0f;
     mutable SpecAccum acc_;
     // The last converges' results: the same start under the same weights ends the same
     // way (the dynamics are deterministic), as failed lookups do many times over.

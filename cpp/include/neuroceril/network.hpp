@@ -102,10 +102,14 @@ public:
     // The neural network's own check (no emulator needed): every timestep the controller
     // state, every printed symbol and every source of a decision connection must decode
     // to a symbol with similarity >= check_high (decision sources may instead be junk,
-    // <= check_low), and every converge must reach a fixed point; a failure raises
-    // SelfCheckError naming the timestep and region.
+    // <= check_low), every compare must be decisive (see compare_low), and a converge
+    // that starts at a stored pattern must reach a fixed
+    // point (spectral regions); a failure raises SelfCheckError naming the timestep and
+    // region. A pattern space with no free pattern raises CapacityError either way.
     bool self_check = false;
     float check_high = 0.9f, check_low = 0.1f;
+    // A compare (a match) must find a similarity outside (compare_low, compare_high).
+    float compare_low = 0.35f, compare_high = 0.65f;
     // The mask a context region's state stands for (block form for spectral regions).
     Mask mask_of(int region) const;
 

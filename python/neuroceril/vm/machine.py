@@ -211,7 +211,13 @@ class Machine:
     expressions that its `(read)` calls consume. Each `feed` runs until the program
     halts or waits for input it does not have yet, and returns what it printed.
 
-    With no program it starts in its own read-eval-print loop (a REPL session)."""
+    With no program it starts in its own read-eval-print loop (a REPL session).
+
+    On the neural backend the network checks itself as it runs (`self_check`, on by
+    default): a controller state, printed symbol or branch input that decodes to no
+    symbol, a converge with no fixed point, or a pattern space with no free pattern
+    stops the run with MachineError naming the timestep and region (its __cause__ is
+    neuroceril_cpp.SelfCheckError, with .timestep and .region)."""
 
     def __init__(
         self,
@@ -221,6 +227,7 @@ class Machine:
         seed: int = 0,
         sizes: Sizes | None = None,
         max_steps: int = 50_000_000,
+        self_check: bool = True,
     ) -> None:
         if backend not in BACKENDS:
             raise ValueError(f"unknown backend {backend!r}; expected one of {', '.join(BACKENDS)}")
@@ -239,6 +246,7 @@ class Machine:
             self.built = build(
                 image, program, symbolic=backend == "emulated", seed=seed, sizes=sizes, start=start
             )
+            self.built.net.self_check = self_check and backend == "neural"
         self.timesteps = 0
         self.halted = False
 
