@@ -121,6 +121,27 @@ def _row(paper: Table1Row, inf: Inference, act_labels: list[str], wall: float) -
     )
 
 
+def _battery_task(task: tuple[str, str, str, int]) -> Row:
+    """One battery run, as a task for neuroceril.runner: take (demo, KB file, backend,
+    seed); return its Row. A machine that stops (a self-check, a capacity error) gives
+    a Row whose error says where, not an exception."""
+    from .vm.machine import MachineError
+
+    name, kb_file, backend, seed = task
+    paper = next(r for r in TABLE1 if r.demo == name)
+    demo = load_demo(demo_path(name))
+    labels = [str(a) for a in demo.actions]
+    start = time.perf_counter()
+    try:
+        inf = explain(demo, load_kb(Path(kb_file)), backend=backend, seed=seed)
+    except MachineError as err:
+        wall = time.perf_counter() - start
+        row = Row(paper.demo, paper.task, len(labels), 0, 0, 0, 0, 0, paper, wall=wall)
+        row.reason, row.error, row.covers = "stopped", str(err), False
+        return row
+    return _row(paper, inf, labels, time.perf_counter() - start)
+
+
 def run_battery(
     backend: str = "emulated",
     out: Path | str | None = None,
@@ -128,26 +149,29 @@ def run_battery(
     progress: bool = True,
     figure8_demo: str = DEFAULT_FIGURE8_DEMO,
     kb: str | Path = "il",
+    workers: int = 1,
+    cluster: str | None = None,
 ) -> list[Row]:
     """Take a backend, an optional output directory, a seed, whether to show a progress
-    bar, the demo for Figures 6 and 8 and the KB (name or path); run the Table 1 demos in
-    the paper's order and return their Rows, writing the tables and figures into out."""
-    from tqdm import tqdm
+    bar, the demo for Figures 6 and 8 and the KB (name or path); run the Table 1 demos
+    and return their Rows in the paper's order, writing the tables and figures into out.
+    With `workers` > 1 or a `cluster` address the demos run as tasks on Dask workers
+    (neuroceril.runner); the Rows are the same."""
+    from .runner import run_tasks
 
     if figure8_demo not in {r.demo for r in TABLE1}:
         raise ValueError(f"unknown Figure 8 demo {figure8_demo!r}")
     kb_file = Path(kb) if Path(kb).suffix == ".kb" else kb_path(str(kb))
-    knowledge = load_kb(kb_file)
-    rows: list[Row] = []
-    bar = tqdm(TABLE1, desc=f"battery ({backend})", unit="demo", disable=not progress)
-    for paper in bar:
-        bar.set_postfix_str(paper.demo)
-        demo = load_demo(demo_path(paper.demo))
-        start = time.perf_counter()
-        inf = explain(demo, knowledge, backend=backend, seed=seed)
-        wall = time.perf_counter() - start
-        rows.append(_row(paper, inf, [str(a) for a in demo.actions], wall))
-    bar.close()
+    load_kb(kb_file)  # a broken KB fails here, with its file and line, not in a worker
+    tasks = [(paper.demo, str(kb_file), backend, seed) for paper in TABLE1]
+    rows = run_tasks(
+        _battery_task,
+        tasks,
+        workers=workers,
+        cluster=cluster,
+        desc=f"battery ({backend})",
+        progress=progress,
+    )
     if out is not None:
         write_outputs(rows, Path(out), figure8_demo=figure8_demo, backend=backend, seed=seed)
     return rows

@@ -114,7 +114,86 @@ def _parser() -> argparse.ArgumentParser:
         "replace_red_with_spare_1)",
     )
     bat.add_argument("--no-progress", action="store_true", help="hide the progress bar")
+    _worker_options(bat)
+
+    swp = sub.add_parser(
+        "sweep",
+        help="capacity and seed sweeps of the battery on the network",
+        description="Run each demo on the network at sizes scaled from the sizing rule "
+        "(infer.sizes_for) and over seeds, as tasks; write sweep.csv, sweep.md and "
+        "sweep.png (demo x size -> clean, or where the run stopped) into the output "
+        "directory and print the markdown table.",
+    )
+    swp.add_argument(
+        "--demos", nargs="+", default=None, metavar="NAME", help="demos (default: all 11)"
+    )
+    swp.add_argument(
+        "--factors",
+        type=_float_list,
+        default=None,
+        metavar="F,F,...",
+        help="size factors: multiples of the rule's estimate of what a run learns "
+        "(default 0.25,0.5,0.75,1,1.5)",
+    )
+    swp.add_argument(
+        "--seeds", type=_int_list, default=[0], metavar="S,S,...", help="seeds (default 0)"
+    )
+    swp.add_argument("--backend", choices=("neural", "check"), default="neural")
+    swp.add_argument("--codes", choices=("orthogonal", "random"), default="orthogonal")
+    swp.add_argument(
+        "--out", default="out/sweep", metavar="DIR", help="output directory (default out/sweep)"
+    )
+    swp.add_argument("--no-progress", action="store_true", help="hide the progress bar")
+    _worker_options(swp)
     return parser
+
+
+def _float_list(text: str) -> list[float]:
+    try:
+        values = [float(t) for t in text.split(",") if t.strip()]
+    except ValueError:
+        msg = f"expected numbers separated by commas: {text!r}"
+        raise argparse.ArgumentTypeError(msg) from None
+    if not values or any(v <= 0 for v in values):
+        raise argparse.ArgumentTypeError(f"expected positive numbers: {text!r}")
+    return values
+
+
+def _int_list(text: str) -> list[int]:
+    try:
+        return [int(t) for t in text.split(",") if t.strip()]
+    except ValueError:
+        msg = f"expected whole numbers separated by commas: {text!r}"
+        raise argparse.ArgumentTypeError(msg) from None
+
+
+def _worker_options(p: argparse.ArgumentParser) -> None:
+    """Add --workers and --cluster to parser p (runs as Dask tasks: neuroceril.runner)."""
+    p.add_argument(
+        "--workers",
+        type=_positive_int,
+        default=1,
+        metavar="N",
+        help="run the demos as tasks on a local Dask cluster of N worker processes "
+        "(default 1: one after another in this process)",
+    )
+    p.add_argument(
+        "--cluster",
+        default=None,
+        metavar="ADDRESS",
+        help="run the tasks on the Dask scheduler at ADDRESS (e.g. tcp://host:8786) "
+        "instead of a local cluster",
+    )
+
+
+def _positive_int(text: str) -> int:
+    try:
+        n = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"not a whole number: {text!r}") from None
+    if n < 1:
+        raise argparse.ArgumentTypeError(f"must be at least 1, not {n}")
+    return n
 
 
 def _backend_options(p: argparse.ArgumentParser) -> None:
@@ -217,6 +296,8 @@ def _battery(args: argparse.Namespace) -> int:
         seed=args.seed,
         progress=not args.no_progress,
         figure8_demo=args.figure8_demo,
+        workers=args.workers,
+        cluster=args.cluster,
     )
     sys.stdout.write(
         markdown_table(rows, figure8_demo=args.figure8_demo, backend=args.backend, seed=args.seed)
@@ -226,6 +307,34 @@ def _battery(args: argparse.Namespace) -> int:
         f"figure8_{args.figure8_demo}.png figure6_{args.figure8_demo}.png"
     )
     return 0 if all(r.ok for r in rows) else 1
+
+
+def _sweep(args: argparse.Namespace) -> int:
+    """Run `neuroceril sweep` with parsed args; return the exit status."""
+    from .data import list_demos
+    from .sweep import DEFAULT_FACTORS, run_sweep, sweep_markdown, write_sweep
+
+    known = list_demos()
+    demos = args.demos or known
+    for d in demos:
+        if d not in known:
+            names = ", ".join(known)
+            print(f"neuroceril sweep: unknown demo {d!r} (one of {names})", file=sys.stderr)
+            return 2
+    runs = run_sweep(
+        demos,
+        args.factors or DEFAULT_FACTORS,
+        args.seeds,
+        backend=args.backend,
+        codes=args.codes,
+        workers=args.workers,
+        cluster=args.cluster,
+        progress=not args.no_progress,
+    )
+    write_sweep(runs, Path(args.out))
+    sys.stdout.write(sweep_markdown(runs))
+    print(f"\nwrote {args.out}/: sweep.csv sweep.md sweep.png")
+    return 0
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -240,6 +349,8 @@ def main(argv: list[str] | None = None) -> int:
         return _explain(args)
     if args.command == "battery":
         return _battery(args)
+    if args.command == "sweep":
+        return _sweep(args)
     # The machine modules import the C++ engine; load them only for these subcommands.
     from .vm.cli_run import make_sizes, run_file
 
