@@ -182,6 +182,11 @@ PYBIND11_MODULE(neuroceril_cpp, m) {
         }
     });
 
+    m.def("bytes_read", []() { return Traffic::bytes(); },
+          "Bytes the engine's kernels have read from weights, code books and states in this thread "
+          "(an account kept by the kernels, not a hardware counter).");
+    m.def("reset_bytes_read", []() { Traffic::bytes() = 0; });
+
     py::class_<Region>(m, "Region", "A population of units with a code book; owned by its Network.")
         .def_property_readonly("name", &Region::name)
         .def_property_readonly("size", &Region::size)

@@ -206,6 +206,7 @@ std::pair<int, float> Codebook::decode(const Spec& x) const {
             if (std::find(seen.begin(), seen.end(), i) != seen.end()) continue;
             seen.push_back(i);
             if (spec_norms_[i] == 0.0) continue;
+            Traffic::add((specs_[i].nnz() + x.nnz()) * 8);
             const double c = basis_->dot(specs_[i], x) / (spec_norms_[i] * xn);
             if (c > best_sim) {
                 best_sim = c;
@@ -223,6 +224,7 @@ std::pair<int, float> Codebook::decode(const VecRef& x) const {
     if (basis_) return decode(basis_->analyse(x));
     const float xn = x.norm();
     if (xn == 0.0f) return {-1, 0.0f};
+    Traffic::add(static_cast<std::size_t>(n_) * s * 4);
     Vec sims = patterns_.leftCols(s).transpose() * x;
     int best = 0;
     float best_sim = -2.0f;

@@ -143,6 +143,7 @@ Mat Connection::weight_matrix() const {
 // -- dense and low-rank route ----------------------------------------------------------
 
 Vec Connection::source_state(const Mask* src_mask, bool from_stash) const {
+    Traffic::add(static_cast<std::size_t>(source_size_) * (src_mask ? 8 : 4));
     Vec x(source_size_);
     Eigen::Index off = 0;
     for (const Region* r : sources_) {
@@ -227,6 +228,8 @@ int Connection::pattern_id(const VecRef& x) const {
 }
 
 int Connection::pattern_id(const Spec& x) const {
+    // No learned pattern has this many coefficients: no need to hash it.
+    if (!learned_nnz_.count(x.nnz())) return -1;
     auto it = ids_.find(hash_spec(x));
     return it == ids_.end() ? -1 : it->second;
 }
@@ -539,6 +542,7 @@ std::pair<int, bool> Connection::learn_spectral(const Mask* src_mask, const Mask
     if (spec_.kind == ConnKind::Compare) {
         stored_spec_ = x;
         stored_norm2_ = static_cast<float>(sources_[0]->basis()->norm2(x));
+        learned_nnz_.insert(x.nnz());
         return note_key(hash_spec(x));
     }
     const double denom = sweights_->layout().norm2(x);
@@ -565,6 +569,7 @@ std::pair<int, bool> Connection::learn_spectral(const Mask* src_mask, const Mask
         }
     }
     sweights_->add(x, u);
+    learned_nnz_.insert(x.nnz());
     return note_key(hash_spec(x));
 }
 
@@ -587,7 +592,10 @@ void Connection::flash_spec(const std::vector<Spec>& X, const std::vector<Spec>&
     } else {
         sweights_->flash(X, T, acc_);
     }
-    for (const Spec& x : X) note_key(hash_spec(x));
+    for (const Spec& x : X) {
+        learned_nnz_.insert(x.nnz());
+        note_key(hash_spec(x));
+    }
     stats_.learnings += static_cast<long long>(X.size());
 }
 

@@ -247,6 +247,7 @@ Spec Region::map_odd(const Spec& h, float (*f)(float, float), float arg) const {
 }
 
 Spec Region::activate_spec(const Spec& h) const {
+    Traffic::add(h.nnz() * 8);
     const int B = basis_->block();
     const int shift = basis_->shift();
     Spec out;
@@ -335,6 +336,7 @@ bool Region::cycle_dense() {
         // A discrete state under positive recurrent gain maps to itself.
         return false;
     }
+    Traffic::add(static_cast<std::size_t>(size()) * 12);  // input, output, next
     const float g = static_cast<float>(spec_.gain);
     const Vec& out = output();
     if (!all_driven_) {

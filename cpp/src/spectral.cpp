@@ -92,9 +92,11 @@ void SpectralWeights::apply(const Spec& x, SpecAccum& y) const {
         z_.resize(terms_.size(), 0.0f);
         zmark_.resize(terms_.size(), 0);
     }
+    std::size_t links = 0, uvals = 0;
     for (std::size_t k = 0; k < x.nnz(); ++k) {
         const float xv = x.val[k];
         for (int l = head_[x.idx[k]]; l >= 0; l = links_[l].next) {
+            ++links;
             const Link& e = links_[l];
             if (!zmark_[e.term]) {
                 zmark_[e.term] = 1;
@@ -104,12 +106,21 @@ void SpectralWeights::apply(const Spec& x, SpecAccum& y) const {
         }
     }
     for (int t : touched_) {
-        if (z_[t] != 0.0f) y.add(terms_[t].u, scale_ * z_[t]);
+        if (z_[t] != 0.0f) {
+            y.add(terms_[t].u, scale_ * z_[t]);
+            uvals += terms_[t].u.nnz();
+        }
         z_[t] = 0.0f;
         zmark_[t] = 0;
     }
+    // The source's coefficients and their index heads, the links followed, and each
+    // overlapping term's target coefficients (read, then added into the accumulator).
+    Traffic::add(x.nnz() * 12 + links * sizeof(Link) + touched_.size() * 8 + uvals * 13);
     touched_.clear();
-    if (zero_diag_ && !diag_.empty()) xor_convolve(diag_, x, target_block_, target_shift_, -scale_, y);
+    if (zero_diag_ && !diag_.empty()) {
+        Traffic::add(diag_.nnz() * 8 + x.nnz() * 8);
+        xor_convolve(diag_, x, target_block_, target_shift_, -scale_, y);
+    }
 }
 
 void SpectralWeights::add(const Spec& x, const Spec& u) {

@@ -58,12 +58,21 @@ Spec axpy(const Spec& a, const Spec& b, float s) {
 }
 
 uint64_t hash_spec(const Spec& a) {
-    uint64_t h = 0x9d2c5680a1b2c3d4ULL ^ a.nnz();
-    for (std::size_t i = 0; i < a.nnz(); ++i) {
+    // Four independent lanes of one multiply each, folded at the end: junk states can
+    // hold every coefficient of a region, and they are hashed for every retrieval.
+    uint64_t lane[4] = {0x9d2c5680a1b2c3d4ULL, 0x6a09e667f3bcc909ULL, 0xbb67ae8584caa73bULL,
+                        0x3c6ef372fe94f82bULL ^ a.nnz()};
+    const std::size_t n = a.nnz();
+    for (std::size_t i = 0; i < n; ++i) {
         uint32_t bits;
         std::memcpy(&bits, &a.val[i], sizeof bits);
-        h = hash_mix(h, (static_cast<uint64_t>(static_cast<uint32_t>(a.idx[i])) << 32) | bits);
+        uint64_t& h = lane[i & 3];
+        h ^= (static_cast<uint64_t>(static_cast<uint32_t>(a.idx[i])) << 32) | bits;
+        h *= 0x9e3779b97f4a7c15ULL;
+        h ^= h >> 29;
     }
+    uint64_t h = 0;
+    for (uint64_t l : lane) h = hash_mix(h, l);
     return h;
 }
 
@@ -78,6 +87,7 @@ void SpecAccum::add(const Spec& s, float scale, int offset) {
 }
 
 Spec SpecAccum::take() {
+    Traffic::add(touched_.size() * 9);
     Spec out;
     out.idx.reserve(touched_.size());
     out.val.reserve(touched_.size());
@@ -112,6 +122,9 @@ void SpecAccum::clear() {
 }
 
 void fwht(float* x, int n) {
+    int passes = 0;
+    for (int h = 1; h < n; h <<= 1) ++passes;
+    Traffic::add(static_cast<std::size_t>(n) * 4 * passes);
     for (int h = 1; h < n; h <<= 1) {
         for (int i = 0; i < n; i += h << 1) {
             float* a = x + i;
@@ -200,8 +213,15 @@ void Basis::ones_block(int b, Spec& out) const {
         out.push(b * block_, static_cast<float>(block_));
         return;
     }
-    std::vector<float> t(block_, 1.0f);
-    analyse_block(b, t.data(), out);
+    if (ones_.empty()) ones_.resize(blocks_);
+    Spec& cached = ones_[b];
+    if (cached.empty()) {
+        std::vector<float> t(block_, 1.0f);
+        analyse_block(b, t.data(), cached);
+    }
+    Traffic::add(cached.nnz() * 8);
+    out.idx.insert(out.idx.end(), cached.idx.begin(), cached.idx.end());
+    out.val.insert(out.val.end(), cached.val.begin(), cached.val.end());
 }
 
 std::vector<BlockRange> block_ranges(const Spec& s, int shift) {

@@ -47,6 +47,7 @@ inline float unpack(const uint64_t* nz, const uint64_t* neg, int i) {
 }  // namespace
 
 Mask Mask::from_state(const VecRef& state) {
+    Traffic::add(static_cast<std::size_t>(state.size()) * 4);
     Mask m;
     m.n = static_cast<int>(state.size());
     m.dense = Vec::Zero(m.n);
@@ -132,9 +133,12 @@ void Weights::apply(const VecRef& x, const Bits* xb, Vec& y) const {
         std::vector<int> live;
         for (int j = 0; j < cols_; ++j)
             if (x[j] != 0.0f) live.push_back(j);
+        Traffic::add(static_cast<std::size_t>(cols_) * 4);
         if (static_cast<int>(live.size()) * 2 < cols_) {
+            Traffic::add(live.size() * static_cast<std::size_t>(rows_) * 4);
             for (int j : live) y.noalias() += (scale_ * x[j]) * W_.col(j);
         } else {
+            Traffic::add(static_cast<std::size_t>(rows_) * cols_ * 4);
             Vec tmp = Vec::Zero(rows_);
             gemv_add(W_, x, tmp);
             y += scale_ * tmp;
@@ -145,6 +149,7 @@ void Weights::apply(const VecRef& x, const Bits* xb, Vec& y) const {
     for (const auto& bp : blocks_) {
         const Block& b = *bp;
         if (b.k == 0) continue;
+        Traffic::add(static_cast<std::size_t>(b.k) * words_ * 16);  // both bit planes of every v
         Vec z(b.k);
         const int threads = thread_count(static_cast<long long>(b.k) * words_ * 16);
 #pragma omp parallel for num_threads(threads) schedule(static)
@@ -157,6 +162,7 @@ void Weights::apply(const VecRef& x, const Bits* xb, Vec& y) const {
         // the live columns is the same sum without the zero terms.
         int live = 0;
         for (int c = 0; c < b.k; ++c) live += z[c] != 0.0f;
+        Traffic::add(static_cast<std::size_t>(live * 8 < b.k ? live : b.k) * U.rows() * 4);
         if (live * 8 < b.k) {
             for (int c = 0; c < b.k; ++c) {
                 if (z[c] == 0.0f) continue;

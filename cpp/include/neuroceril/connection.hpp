@@ -144,6 +144,7 @@ private:
     std::optional<SpectralWeights> sweights_;
     ConnectionStats stats_;
     std::unordered_map<uint64_t, int> ids_;
+    std::unordered_set<std::size_t> learned_nnz_;  // sizes of learned source spectra
     bool converged_ = true;
     mutable float last_similarity_ = 0.0f;
     mutable SpecAccum acc_;

@@ -83,6 +83,17 @@ inline uint64_t hash_mix(uint64_t h, uint64_t v) {
     return h;
 }
 
+// Bytes the engine's kernels read from their operands (weights, code books, states),
+// counted where each kernel reads them: the benchmarks' measure of memory traffic per
+// timestep (hardware counters are not available everywhere). Per thread.
+struct Traffic {
+    static uint64_t& bytes() {
+        static thread_local uint64_t b = 0;
+        return b;
+    }
+    static void add(std::size_t n) { bytes() += n; }
+};
+
 // Throws ValueError naming `what` if x holds a NaN or an infinity.
 void check_finite(const VecRef& x, const std::string& what);
 // Throws ShapeError naming `what` if x.size() != n.

@@ -109,7 +109,7 @@ public:
     bool self_check = false;
     float check_high = 0.9f, check_low = 0.1f;
     // A compare (a match) must find a similarity outside (compare_low, compare_high).
-    float compare_low = 0.35f, compare_high = 0.65f;
+    float compare_low = 0.4f, compare_high = 0.6f;
     // The mask a context region's state stands for (block form for spectral regions).
     Mask mask_of(int region) const;
 

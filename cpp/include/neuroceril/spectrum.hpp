@@ -107,6 +107,9 @@ public:
 private:
     int n_ = 0, blocks_ = 0, block_ = 1, shift_ = 0;
     std::vector<float> d_;
+    // The spectra of the all-ones vector, per block (sign(0) = +1 on an undriven block):
+    // with sign flips they are dense, so each is transformed once.
+    mutable std::vector<Spec> ones_;
 };
 
 // Where one entry of a spectrum lives: the range [lo, hi) of block b's coefficients.
