@@ -20,23 +20,10 @@ any movable object  ``at`` (object), ``offset``     where it rests; absent: at i
 anything            ``fixed`` (true)                never grasped (tables, bins, dock parts)
 ==================  ==============================  ===========================================
 
-The four primitives are CERIL's Baxter actions, with the demonstrations' argument order:
-
-* ``move_arm_and_grasp(gripper, obj)`` -- the gripper must be empty and its arm available;
-  ``obj`` must not be fixed, held by the other gripper, under another object (something
-  resting on it with offset false), inside a closed drawer, or locked in a slot (its
-  switch set to a value other than 2.0).
-* ``move_grasped_object(gripper, place, offset)`` -- the gripper must hold something;
-  ``offset`` is true or false.  A drawer only moves in its housing (offset true = open,
-  false = closed; a drawer cannot close on an object that a gripper still holds inside
-  it); anything else moves onto ``place`` (not itself, a gripper, a switch or a held
-  object), never into a closed drawer.
-* ``release(gripper)`` -- the gripper must hold something.
-* ``press_dock_toggle(gripper, switch, value)`` -- an empty gripper of an available arm
-  presses a switch of an open drawer; the switch's state becomes ``value``.
-
-:meth:`World.apply` checks these preconditions and raises :class:`Rejected` with the
-reason; the simulator and the planner share them.
+The four primitives (``move_arm_and_grasp``, ``move_grasped_object``, ``release``,
+``press_dock_toggle``), their preconditions and effects are in :mod:`neuroceril.primitives`;
+:meth:`World.apply` runs one and raises :class:`Rejected` with the reason.  The simulator
+and the planner share them.
 
 **A world for a demonstration** (:func:`world_for_demo`): the demo's objects, plus what can
 be deduced -- grippers get their arm from the name (``left_gripper`` -> ``left``); a drawer's
@@ -64,6 +51,8 @@ from typing import Any
 
 from .demo import Action, Demo, Value
 from .errors import FormatError, error_at
+from .primitives import BOOLEANS, NONE, PRIMITIVES, RELEASED, Rejected, format_value
+from .primitives import run as run_primitive
 from .reader import Float, Int, Pos, ReaderError, Symbol, pos_of, read_all, to_source
 
 __all__ = [
@@ -84,32 +73,10 @@ __all__ = [
     "format_value",
 ]
 
-#: primitive -> the kind of each argument
-PRIMITIVES: dict[str, tuple[str, ...]] = {
-    "move_arm_and_grasp": ("gripper", "object"),
-    "move_grasped_object": ("gripper", "place", "offset"),
-    "release": ("gripper",),
-    "press_dock_toggle": ("gripper", "switch", "value"),
-}
-#: the switch value that releases a slot (CERIL's demonstrations press 2.0 before taking a
-#: drive out and 1.0 after putting one in)
-RELEASED = 2.0
 FIXED_IDENTITIES = frozenset({"DockCase", "DockSlot", "DockSwitch"})
-NONE = "none"
-_BOOL = ("true", "false")
+_BOOL = BOOLEANS
 _SWITCH_NAME = re.compile(r"(.+)_(\d+)_2\Z")
 _SLOT_NAME = re.compile(r"(.+)_(\d+)_1\Z")
-
-
-class Rejected(ValueError):
-    """A primitive whose preconditions do not hold; ``str`` names it and the reason."""
-
-    def __init__(self, primitive: str, args: Sequence[Value], reason: str) -> None:
-        self.primitive = primitive
-        self.args = tuple(args)
-        self.reason = reason
-        shown = ", ".join(format_value(a) for a in args)
-        super().__init__(f"{primitive}({shown}): {reason}")
 
 
 def parse_value(text: str) -> Value:
@@ -125,11 +92,6 @@ def parse_value(text: str) -> Value:
     if len(forms) == 1 and isinstance(forms[0], Int):
         return int(forms[0])
     return text
-
-
-def format_value(v: Value) -> str:
-    """Take a Value; return its text (floats keep their point: ``2.0``)."""
-    return repr(v) if isinstance(v, float) else str(v)
 
 
 def _same(a: Any, b: Any) -> bool:
@@ -253,7 +215,7 @@ class World:
     # ---------------------------------------------------------------- acting
     def check(self, primitive: str, args: Sequence[Value]) -> None:
         """Take a primitive and its arguments; raise Rejected unless it can run now."""
-        self._run(primitive, tuple(args), dry=True)
+        run_primitive(self, primitive, tuple(args), dry=True)
 
     def apply(self, primitive: str, args: Sequence[Value]) -> World:
         """Take a primitive and its arguments; return the world after it (self unchanged).
@@ -261,125 +223,8 @@ class World:
         Raises Rejected (with the reason) when a precondition fails.
         """
         new = self.copy()
-        new._run(primitive, tuple(args), dry=False)
+        run_primitive(new, primitive, tuple(args), dry=False)
         return new
-
-    def _run(self, primitive: str, args: tuple[Value, ...], dry: bool) -> None:
-        def no(reason: str) -> Rejected:
-            return Rejected(primitive, args, reason)
-
-        if primitive not in PRIMITIVES:
-            raise no(f"unknown primitive (known: {', '.join(PRIMITIVES)})")
-        kinds = PRIMITIVES[primitive]
-        if len(args) != len(kinds):
-            raise no(
-                f"takes {len(kinds)} argument(s) ({', '.join(kinds)}), got {len(args)}"
-            )
-        g = args[0]
-        if not self.is_gripper(g):
-            grippers = ", ".join(self.grippers())
-            raise no(f"'{format_value(g)}' is not a gripper (grippers: {grippers})")
-        assert isinstance(g, str)
-        if not self.available(g):
-            raise no(f"the {self.arm_of(g)} arm is busy")
-        held = self.holding(g)
-        objs = self.objects
-
-        if primitive == "move_arm_and_grasp":
-            obj = args[1]
-            if not isinstance(obj, str) or obj not in objs:
-                raise no(f"unknown object '{format_value(obj)}'")
-            if held is not None:
-                raise no(f"{g} already holds {held}")
-            if self.is_gripper(obj):
-                raise no(f"{obj} is a gripper")
-            other = self.holder_of(obj)
-            if other is not None:
-                raise no(f"{obj} is held by {other}")
-            if self.is_fixed(obj):
-                raise no(f"{obj} is fixed and cannot be grasped")
-            for o in objs:
-                if o != obj and self.get(o, "at") == obj and self.get(o, "offset") == "false":
-                    raise no(f"{o} rests on {obj}")
-            if not self.is_drawer(obj):
-                d = self.drawer_containing(obj)
-                if d is not None and not self.drawer_open(d):
-                    raise no(f"{obj} is inside the closed drawer {d}")
-                lock = self.slot_lock(obj)
-                if lock is not None:
-                    slot, switch, state = lock
-                    raise no(
-                        f"{obj} is locked in {slot} (switch {switch} is {format_value(state)}; "
-                        f"it releases at {format_value(RELEASED)})"
-                    )
-            if not dry:
-                objs[g]["gripping"] = obj
-            return
-
-        if primitive == "move_grasped_object":
-            place, offset = args[1], args[2]
-            if held is None:
-                raise no(f"{g} holds nothing")
-            if offset not in _BOOL:
-                raise no(f"offset must be true or false, got '{format_value(offset)}'")
-            if not isinstance(place, str) or place not in objs:
-                raise no(f"unknown place '{format_value(place)}'")
-            if self.is_drawer(held):
-                housing = self.get(held, "housing")
-                if housing is not None and place != housing:
-                    raise no(f"the drawer {held} only moves in its housing {housing}")
-                if offset == "false":
-                    for other in self.grippers():
-                        h = self.holding(other)
-                        if h is not None and h != held and self.drawer_containing(h) == held:
-                            raise no(f"cannot close {held}: {other} holds {h} inside it")
-                if not dry:
-                    objs[held]["open"] = offset
-                return
-            if place == held:
-                raise no(f"cannot move {held} onto itself")
-            if self.is_gripper(place) or self.is_switch(place):
-                raise no(f"{place} is not a place to put things")
-            if self.holder_of(place) is not None:
-                raise no(f"{place} is held by {self.holder_of(place)}")
-            d = self.drawer_containing(place)
-            if d is not None and not self.drawer_open(d):
-                raise no(f"cannot move {held} into the closed drawer {d}")
-            # a place resting (transitively) on the held object would make a cycle
-            cur: Any = place
-            seen: set[Any] = set()
-            while isinstance(cur, str) and cur not in seen:
-                if cur == held:
-                    raise no(f"{place} rests on {held}")
-                seen.add(cur)
-                cur = self.get(cur, "at")
-            if not dry:
-                objs[held]["at"] = place
-                objs[held]["offset"] = offset
-            return
-
-        if primitive == "release":
-            if held is None:
-                raise no(f"{g} holds nothing")
-            if not dry:
-                objs[g]["gripping"] = NONE
-            return
-
-        # press_dock_toggle
-        switch, value = args[1], args[2]
-        if held is not None:
-            raise no(f"{g} holds {held}; press with an empty gripper")
-        if not self.is_switch(switch):
-            raise no(f"'{format_value(switch)}' is not a switch")
-        if isinstance(value, str):
-            raise no(f"the switch value must be a number, got '{value}'")
-        assert isinstance(switch, str)
-        slot = self.get(switch, "slot")
-        d = self.drawer_containing(str(slot)) if slot is not None else None
-        if d is not None and not self.drawer_open(d):
-            raise no(f"{switch} is inside the closed drawer {d}")
-        if not dry:
-            objs[switch]["state"] = value
 
 
 # ---------------------------------------------------------------------------- deduction
