@@ -30,8 +30,20 @@ busy, its gripper full) another one is taken.
 ``press_dock_toggle(right_gripper, dock-body_8_2, 2.0)``) are treated as free, with the
 demonstrated gripper preferred.
 
-**Already achieved.**  A top-level intention whose refinement would leave the world
-unchanged (the drawer is already open, the switch already at that value) is skipped.
+**Already achieved.**  A top-level intention is skipped when what its demonstrated
+actions set already holds, with none of those objects in a hand (the drawer is already
+open, the switch already at that value, the drive already in the bin), or when its
+refinement would leave the world unchanged.  Inside a refinement, a grasp of what the
+gripper already holds is no step, and neither is a primitive that changes nothing.
+
+**From any state** (a plan interrupted half-way, a hand still holding a drive, the goal
+already reached).  The goal is what the demonstration set, intention by intention, the
+later value winning (:func:`intention_goals`; hands excluded).  If the world already
+satisfies it, the plan is empty.  Otherwise the plan is the shortest suffix of the
+intentions, refined from the current world, that reaches it: after an interruption the
+robot carries on inside the intention it was in, instead of redoing earlier ones (which
+may no longer be possible: a drive already locked in its new slot cannot be taken out
+again to put it back).  When no suffix reaches the goal, the whole sequence is planned.
 
 No refinement for an intention raises :class:`PlanError`, which names the intention and
 the preconditions that failed.  There is no randomness: choices are deterministic.
@@ -47,9 +59,20 @@ from .baseline import ConstraintError, ConstraintLookupError, evaluate_constrain
 from .demo import Value
 from .explanation import Tree
 from .kb import KB, Schema, constraint_variables
+from .primitives import effects
 from .world import PRIMITIVES, RELEASED, Rejected, World, format_value, parse_value
 
-__all__ = ["Step", "Command", "Plan", "PlanError", "param_kinds", "plan", "to_command"]
+__all__ = [
+    "Step",
+    "Command",
+    "Plan",
+    "PlanError",
+    "param_kinds",
+    "intention_goals",
+    "goal_reached",
+    "plan",
+    "to_command",
+]
 
 
 @dataclass(frozen=True)
@@ -88,14 +111,17 @@ def to_command(step: Step, world: World) -> Command:
 
 @dataclass
 class Plan:
-    """The refinement of some intentions: the steps in order, the intentions skipped as
-    already achieved, the start world and the predicted final world."""
+    """The refinement of some intentions: the steps in order, the intentions skipped
+    (already achieved, or before ``resumed_at``), the start world, the predicted final
+    world, and the first intention planned (0: from the start; ``len(intentions)``:
+    the goal was already reached)."""
 
     intentions: list[Tree]
     steps: list[Step]
     skipped: list[int]
     start: World
     world: World
+    resumed_at: int = 0
 
     def commands(self) -> list[Command]:
         """Return the steps as robot commands (the arm taken from the start world)."""
@@ -290,27 +316,91 @@ class _Search:
             options.append(_candidates(kind, world, pref))
         for values in itertools.product(*options):
             self.tick()
+            if typ == "move_arm_and_grasp" and world.holding(str(values[0])) == values[1]:
+                # already in this hand (a plan interrupted after its grasp): nothing to do
+                yield [], world
+                continue
             try:
                 after = world.apply(typ, values)
             except Rejected as r:
                 self.note(str(r))
                 continue
-            yield [Step(typ, tuple(values), top, path)], after
+            # a primitive that changes nothing (pulling an open drawer open) is no step
+            yield ([] if after.objects == world.objects else
+                   [Step(typ, tuple(values), top, path)]), after
+
+
+def intention_goals(intentions: Sequence[Tree], world: World) -> list[dict[tuple[str, str], Value]]:
+    """Take top-level intentions (with the demonstration's actions as their leaves) and a
+    world (for what is a drawer); return, per intention, what its demonstrated actions
+    set: (object, property) -> value, hands excluded (see primitives.effects)."""
+    hands: dict[str, str] = {}
+    out = []
+    for node in intentions:
+        leaves = [(t.type, tuple(parse_value(a) for a in t.args)) for t in _leaves(node)]
+        out.append(effects(world, leaves, hands))
+    return out
+
+
+def _leaves(node: Tree) -> Iterator[Tree]:
+    if not node.children:
+        yield node
+    for c in node.children:
+        yield from _leaves(c)
+
+
+def goal_reached(goal: dict[tuple[str, str], Value], world: World) -> bool:
+    """Take a goal ((object, property) -> value) and a world; return whether every value
+    holds and no object of the goal is in a hand (an object held over the bin is not yet
+    in it). An empty goal is never reached: it says nothing."""
+    if not goal:
+        return False
+    held = {world.holding(g) for g in world.grippers()}
+    return all(world.get(o, p) == v and o not in held for (o, p), v in goal.items())
 
 
 def plan(intentions: Sequence[Tree], kb: KB, world: World, *, max_nodes: int = 200_000) -> Plan:
     """Take top-level intentions (explanation Trees, with the demonstration's hierarchy
-    as their children), a KB and the robot's current World; return the Plan.
+    as their children), a KB and the robot's current World, in any state; return the
+    Plan (empty when the demonstration's goal already holds; after an interruption, the
+    shortest suffix of the intentions that reaches it -- see the module docstring).
 
     Raises PlanError naming the first intention that has no valid refinement.
     """
-    search = _Search(kb, max_nodes)
-    steps: list[Step] = []
-    skipped: list[int] = []
-    cur = world
     for t, node in enumerate(intentions):
         if not isinstance(node, Tree):
             raise PlanError(f"intentions[{t}]: expected a Tree, got {type(node).__name__}", t)
+    search = _Search(kb, max_nodes)
+    goals = intention_goals(intentions, world)
+    goal: dict[tuple[str, str], Value] = {}
+    for g in goals:
+        goal.update(g)
+    n = len(intentions)
+    if goal_reached(goal, world):
+        return Plan(list(intentions), [], list(range(n)), world, world, n)
+    for start in range(n - 1, 0, -1):
+        try:
+            p = _refine(search, intentions, goals, world, start, max_nodes)
+        except PlanError:
+            continue
+        if p.steps and goal_reached(goal, p.world):
+            return p
+    return _refine(search, intentions, goals, world, 0, max_nodes)
+
+
+def _refine(search: _Search, intentions: Sequence[Tree],
+            goals: list[dict[tuple[str, str], Value]], world: World, start: int,
+            max_nodes: int) -> Plan:
+    """Refine intentions[start:] in order from ``world``; return the Plan (PlanError for
+    the first one with no refinement)."""
+    steps: list[Step] = []
+    skipped: list[int] = list(range(start))
+    cur = world
+    for t in range(start, len(intentions)):
+        node = intentions[t]
+        if goal_reached(goals[t], cur):
+            skipped.append(t)
+            continue
         args: list[Value | None] = [parse_value(a) for a in node.args]
         for pos, kind in enumerate(search.cause_kinds(node.type)):
             if kind == "gripper" and pos < len(args):
@@ -335,5 +425,4 @@ def plan(intentions: Sequence[Tree], kb: KB, world: World, *, max_nodes: int = 2
             continue
         steps.extend(sub)
         cur = after
-    return Plan(list(intentions), steps, skipped, world, cur)
-
+    return Plan(list(intentions), steps, skipped, world, cur, start)
