@@ -24,6 +24,7 @@ if str(ROS_PKG) not in neuroceril.__path__:
     neuroceril.__path__.append(str(ROS_PKG))  # what the catkin namespace does
 
 from neuroceril.ros.convert import (  # noqa: E402
+    Limits,
     action_from_msg,
     action_to_msg,
     command_from_msg,
@@ -32,6 +33,7 @@ from neuroceril.ros.convert import (  # noqa: E402
     explanation_nodes,
     objects_from_msgs,
     objects_to_msgs,
+    shorten,
 )
 from neuroceril.ros.sender import CommandSender, Reply, call_with_timeout  # noqa: E402
 from neuroceril.world import World  # noqa: E402
@@ -99,6 +101,66 @@ def test_actions_are_checked_against_the_environment_and_the_primitives(kb):
         with pytest.raises(InputError) as err:
             action_from_msg(m, objects, kb)
         assert err.value.field == field and text in err.value.message, (field, err.value)
+
+
+def test_arguments_of_the_wrong_kind_are_refused_with_the_field(kb):
+    objects = load_demo(demo_path("swap_red_with_green_1")).objects
+    for m, field, text in [
+        (act("move_arm_and_grasp", "c1", "right_gripper"), "args[0]",
+         "'c1' is a Cartridge, not a gripper"),
+        (act("move_arm_and_grasp", "right_gripper", "true"), "args[1]",
+         "'true' is a flag, not an object"),
+        (act("move_grasped_object", "right_gripper", "dock-case", "2.0"), "args[2]",
+         "not a flag"),
+    ]:
+        with pytest.raises(InputError) as err:
+            action_from_msg(m, objects, kb)
+        assert err.value.field == field and text in err.value.message, err.value
+
+
+def test_sizes_are_bounded_before_anything_is_parsed(kb):
+    lim = Limits(objects=10, properties=20, args=4, changes=2, string=50, quote=8)
+    many = [obj(f"o{i}") for i in range(20_000)]
+    t0 = time.perf_counter()
+    with pytest.raises(InputError) as err:
+        objects_from_msgs(many, limits=lim)
+    assert time.perf_counter() - t0 < 0.05
+    assert err.value.field == "objects"
+    assert err.value.message == "20000 objects, more than the limit of 10 (~max_objects)"
+    with pytest.raises(InputError, match="21 property records.*~max_properties"):
+        objects_from_msgs([obj("a", **{f"p{i}": "1" for i in range(21)})], limits=lim)
+    objects = load_demo(demo_path("remove_red_drive_1")).objects
+    with pytest.raises(InputError, match=r"5 arguments, more than the limit of 4 \(~max_args\)"):
+        action_from_msg(act("release", *["right_gripper"] * 5), objects, kb, lim)
+    with pytest.raises(InputError, match="3 change records"):
+        action_from_msg(act("release", "right_gripper", changes=[("c4", "p", "1")] * 3),
+                        objects, kb, lim)
+    with pytest.raises(ValueError, match="Limits.args"):
+        Limits(args=0)
+
+
+@pytest.mark.parametrize("where", ["id", "name", "value", "type", "arg"])
+def test_a_huge_string_is_refused_and_quoted_by_a_short_prefix(kb, where):
+    huge = "x" * 1_000_000
+    objects = load_demo(demo_path("remove_red_drive_1")).objects
+    with pytest.raises(InputError) as err:
+        if where in ("id", "name", "value"):
+            props = {"name": NS(name=huge, value="1"), "value": NS(name="p", value=huge)}
+            o = NS(id=huge if where == "id" else "a",
+                   properties=[props[where]] if where != "id" else [])
+            objects_from_msgs([o])
+        elif where == "type":
+            action_from_msg(act(huge), objects, kb)
+        else:
+            action_from_msg(act("release", huge), objects, kb)
+    text = f"{err.value.field}: {err.value.message}"
+    assert len(text) < 160 and "1000000 characters" in text and "~max_string" in text, text
+
+
+def test_shorten_quotes_a_prefix_and_the_length():
+    assert shorten("c4") == "'c4'"
+    assert shorten("a" * 100, 5) == "'aaaaa'... (100 characters)"
+    assert shorten(None) == "'None'"
 
 
 def test_a_demonstration_from_messages_equals_the_file(kb):
