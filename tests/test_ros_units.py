@@ -1,9 +1,11 @@
 """The ROS-free parts of the bridge (ros/src/neuroceril/ros): message conversion with its
-input checks, and command sending with acknowledgement, timeout, retry and abort.
+input checks and limits, command sending with acknowledgement, timeout, retry, backoff,
+abort and cancel, parameter validation and the journal.
 Messages are stand-ins (SimpleNamespace), so these run without ROS."""
 
 from __future__ import annotations
 
+import re
 import threading
 import time
 from pathlib import Path
@@ -35,6 +37,8 @@ from neuroceril.ros.convert import (  # noqa: E402
     objects_to_msgs,
     shorten,
 )
+from neuroceril.ros.journal import Journal, default_path  # noqa: E402
+from neuroceril.ros.params import ParamError, bridge_settings, sim_settings  # noqa: E402
 from neuroceril.ros.sender import CommandSender, Reply, call_with_timeout  # noqa: E402
 from neuroceril.world import World  # noqa: E402
 
@@ -289,3 +293,186 @@ def test_call_with_timeout():
         call_with_timeout(lambda: {}["x"], 1.0)
     with pytest.raises(TimeoutError, match="0.05 s"):
         call_with_timeout(lambda: time.sleep(0.5), 0.05)
+
+
+def test_cancel_stops_before_the_next_command_never_inside_one():
+    robot = FakeRobot()
+    cancelled = threading.Event()
+    seen = []
+
+    def attempted(i, cmd, outcome, attempt, message):
+        seen.append((i, outcome, attempt))
+        cancelled.set()  # the client cancels while command 0 is in flight
+
+    out = sender(robot, attempted=attempted, cancel=cancelled.is_set).send_all(["a", "b", "c"])
+    assert out.state == "preempted" and out.done == 1 and out.failed == -1
+    assert out.message == "cancelled after command 0 was acknowledged; 2 command(s) not sent"
+    assert robot.executed == ["a"] and seen == [(0, "accepted", 1)]
+    out = sender(FakeRobot(), cancel=lambda: True).send_all(["a"])
+    assert out.state == "preempted" and out.done == 0 and "before command 0" in out.message
+
+
+def test_every_attempt_is_reported_with_its_outcome():
+    robot = FakeRobot(slow=1, delay=0.5, reject={"c"})
+    seen = []
+    s = sender(robot, retries=2, attempted=lambda i, c, o, n, m: seen.append((i, c, o, n)))
+    out = s.send_all(["a", "b", "c", "d"])
+    assert out.state == "aborted"
+    assert seen == [(0, "a", "lost", 1), (0, "a", "duplicate", 2), (1, "b", "accepted", 1),
+                    (2, "c", "rejected", 1)]
+    seen.clear()
+    sender(FakeRobot(away=9), retries=1, attempted=lambda i, c, o, n, m: seen.append(
+        (o, n))).send_all(["a"])
+    assert seen == [("lost", 1), ("failed", 2)]
+
+
+class Clock:
+    """Virtual time: sleep() advances it (the backoff tests take no real time)."""
+
+    def __init__(self):
+        self.now = 0.0
+        self.waits: list[float] = []
+
+    def sleep(self, s):
+        self.waits.append(s)
+        self.now += s
+
+
+def test_retries_back_off_exponentially_up_to_the_maximum():
+    clock = Clock()
+    s = CommandSender(FakeRobot(away=99), timeout=0.2, retries=6, backoff=0.5, backoff_max=4.0,
+                      sleep=clock.sleep)
+    assert s.send_all(["a"]).state == "failed"
+    assert clock.waits == [0.5, 1.0, 2.0, 4.0, 4.0, 4.0]
+    with pytest.raises(ValueError, match="backoff"):
+        CommandSender(FakeRobot(), backoff=2.0, backoff_max=1.0)
+
+
+def test_the_default_backoff_waits_for_a_driver_restarting_within_a_few_seconds():
+    clock = Clock()
+
+    def driver(cid):  # down (connection refused at once) for its first 5 s
+        if clock.now < 5.0:
+            raise ConnectionError("service unavailable")
+        return Reply(True)
+
+    assert CommandSender(driver, sleep=clock.sleep).send_all(["a"]).state == "succeeded"
+    # the old setting (2 retries, 0.2 s apart) gave up after 0.4 s
+    clock.now = 0.0
+    old = CommandSender(driver, retries=2, backoff=0.2, backoff_max=0.2, sleep=clock.sleep)
+    assert old.send_all(["a"]).state == "failed"
+
+
+# ---------------------------------------------------------------------------- parameters
+
+
+def params(**values):
+    return lambda name, default: values.get(name, default)
+
+
+def test_default_parameters_are_valid(tmp_path, monkeypatch):
+    monkeypatch.setenv("ROS_HOME", str(tmp_path))
+    s = bridge_settings(params(), "/neuroceril/bridge")
+    assert s.backend == "emulated" and s.sizes is None and s.kb_file.name == "il.kb"
+    assert (s.command_timeout, s.command_retries, s.retry_backoff, s.retry_backoff_max) == (
+        5.0, 4, 0.5, 4.0)
+    assert s.journal == tmp_path / "neuroceril" / "neuroceril.bridge.journal"
+    assert s.limits == Limits()
+    assert bridge_settings(params(journal="off")).journal is None
+    got = bridge_settings(params(sizes="mem=4096,ns=2048", max_objects=7, journal=str(
+        tmp_path / "j" / "x.journal")))
+    assert (got.sizes.mem, got.sizes.ns, got.limits.objects) == (4096, 2048, 7)
+    assert got.journal == tmp_path / "j" / "x.journal"
+
+
+@pytest.mark.parametrize(("values", "text"), [
+    ({"command_timeout": -1}, "~command_timeout: must be a number > 0, got -1"),
+    ({"command_timeout": 0}, "~command_timeout: must be a number > 0, got 0"),
+    ({"command_timeout": "abc"}, "~command_timeout: must be a number > 0, got 'abc'"),
+    ({"command_timeout": float("nan")}, "~command_timeout: must be a number > 0"),
+    ({"command_retries": -1}, "~command_retries: must be an integer >= 0, got -1"),
+    ({"command_retries": 1.5}, "~command_retries: must be an integer >= 0, got 1.5"),
+    ({"command_retries": True}, "~command_retries: must be an integer >= 0, got True"),
+    ({"retry_backoff": -0.1}, "~retry_backoff: must be a number >= 0"),
+    ({"retry_backoff": 5.0}, "~retry_backoff_max: must be >= ~retry_backoff (5)"),
+    ({"backend": "gpu"}, "~backend: unknown backend 'gpu'"),
+    ({"kb": "nope"}, "~kb: neither a .kb file nor a bundled KB (il): 'nope'"),
+    ({"kb": "/nonexistent/x.kb"}, "~kb: no such file"),
+    ({"sizes": "mem=lots"}, "~sizes.mem: not a number: 'lots'"),
+    ({"sizes": "memory=1"}, "~sizes.memory: unknown size"),
+    ({"sizes": "mem=-5"}, "~sizes.mem: must be > 0"),
+    ({"seed": -2}, "~seed: must be an integer >= 0"),
+    ({"command_service": "bad name!"}, "~command_service: must be a ROS name"),
+    ({"state_topic": ""}, "~state_topic: must be a ROS name"),
+    ({"max_objects": 0}, "~max_objects: must be an integer >= 1, got 0"),
+    ({"max_string": "long"}, "~max_string: must be an integer >= 1"),
+    ({"master_check_period": 0}, "~master_check_period: must be a number > 0"),
+    ({"diagnostic_period": -1}, "~diagnostic_period: must be a number > 0"),
+    ({"journal": "/proc/nope/x.journal"}, "~journal: cannot"),
+])
+def test_a_bad_parameter_is_named(values, text):
+    with pytest.raises(ParamError) as err:
+        bridge_settings(params(**values))
+    assert str(err.value).startswith(text), str(err.value)
+
+
+def test_simulator_parameters_are_validated():
+    s = sim_settings(params(reject=["#3", "release"], reply_delay=0.5))
+    assert s.reject == ("#3", "release") and s.reply_delay == 0.5 and s.world == ""
+    for values, text in [({"reject": "release"}, "~reject: must be a list"),
+                         ({"reject": ["fly"]}, "~reject: 'fly' is neither a primitive"),
+                         ({"reply_delay": -1}, "~reply_delay: must be a number >= 0"),
+                         ({"delayed_replies": -1}, "~delayed_replies: must be an integer")]:
+        with pytest.raises(ParamError, match=re.escape(text)):
+            sim_settings(params(**values))
+
+
+# ---------------------------------------------------------------------------- journal
+
+
+def test_the_journal_gives_back_what_was_acknowledged(tmp_path):
+    demo = load_demo(demo_path("replace_red_with_spare_1"))
+    j = Journal(tmp_path / "sub" / "b.journal")
+    assert j.load() is None
+    j.start(demo.name, "s-1", demo.objects)
+    for i, a in enumerate(demo.actions[:5]):
+        j.append(i, a)
+    back = j.load()
+    assert (back.demo, back.stream_id, back.objects) == (demo.name, "s-1", demo.objects)
+    assert back.actions == demo.actions[:5] and not back.ended and back.problem is None
+    assert isinstance(back.actions[3].args[2], float)  # press_dock_toggle's 2.0 stays a float
+    j.end()
+    assert j.load().ended
+    # a new environment replaces the journal
+    j.start("other", "s-2", {"a": {"n": 1}})
+    assert j.load().actions == [] and j.load().objects == {"a": {"n": 1}}
+    assert not (tmp_path / "sub" / "b.journal.tmp").exists()
+
+
+def test_a_torn_last_line_is_dropped_and_said(tmp_path):
+    demo = load_demo(demo_path("remove_red_drive_1"))
+    j = Journal(tmp_path / "b.journal")
+    j.start(demo.name, "", demo.objects)
+    for i, a in enumerate(demo.actions[:3]):
+        j.append(i, a)
+    text = j.path.read_text()
+    j.path.write_text(text[:-15])  # killed while writing action 2
+    back = j.load()
+    assert back.actions == demo.actions[:2]
+    assert "b.journal:4: a torn last line (never acknowledged)" in back.problem
+    j.path.write_text(text.replace('"index":1', '"index":7'))
+    back = j.load()
+    assert back.actions == demo.actions[:1] and "bad record (expected action 1)" in back.problem
+    j.path.write_text("{not json\n")
+    with pytest.raises(ValueError, match="b.journal:1: bad environment record"):
+        j.load()
+    bad = j.set_aside("unreadable")
+    assert bad.name == "b.journal.bad" and not j.path.exists() and j.load() is None
+
+
+def test_the_default_journal_is_under_ros_home(monkeypatch, tmp_path):
+    monkeypatch.setenv("ROS_HOME", str(tmp_path))
+    assert default_path("/neuroceril/bridge") == tmp_path / "neuroceril" / (
+        "neuroceril.bridge.journal")
+    monkeypatch.delenv("ROS_HOME")
+    assert default_path("/b").parent == Path.home() / ".ros" / "neuroceril"
