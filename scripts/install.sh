@@ -23,11 +23,15 @@ echo "neuroceril installed for $("$PY" -c 'import sys; print(sys.executable)')"
 # that sees them and the neuroceril package with its C++ module: a venv on /usr/bin/python3
 # with --system-site-packages (build/ros/venv).  The catkin workspace build/ros/ws
 # (src/neuroceril -> ros/) is built with it, so messages are generated the catkin way and
-# rosrun starts the nodes with it.  NEUROCERIL_ROS=0 skips this section (ros/README.md).
+# rosrun starts the nodes with it.  actionlib (the execute action) and diagnostic_msgs
+# (/diagnostics) are Debian packages too.  NEUROCERIL_ROS=0 skips this section
+# (ros/README.md).
 if [ "${NEUROCERIL_ROS:-1}" != "0" ]; then
   $SUDO apt-get install -y -qq --no-install-recommends \
     ros-core rosbash catkin ros-message-generation ros-message-runtime ros-std-msgs \
     libstd-msgs-dev python3-std-msgs python3-rospy python3-roslaunch \
+    python3-actionlib python3-actionlib-msgs ros-actionlib-msgs libactionlib-msgs-dev \
+    python3-diagnostic-msgs ros-diagnostic-msgs \
     python3-dev python3-venv cmake make g++ >/dev/null
   ROS_VENV=build/ros/venv
   if ! "$ROS_VENV/bin/python" -c "import rospy" >/dev/null 2>&1; then
