@@ -1,5 +1,7 @@
 """ROS 1 integration tests: a real roscore on loopback (a free port), the simulated Baxter
-and the bridge started with rosrun, battery demonstrations streamed to the bridge.
+and the bridge started with rosrun in the /neuroceril namespace, battery demonstrations
+streamed to the bridge, plans executed through the execute action with a real
+actionlib SimpleActionClient.
 
 Needs ROS 1 (Debian's packages), the catkin workspace build/ros/ws and an interpreter that
 imports rospy, neuroceril and neuroceril_cpp: scripts/install.sh sets all of it up and
@@ -45,8 +47,11 @@ for _p in reversed(sourced_env(SETUP).get("PYTHONPATH", "").split(os.pathsep)):
         sys.path.insert(1, _p)
 neuroceril.__path__ = pkgutil.extend_path(neuroceril.__path__, "neuroceril")
 
+import actionlib  # noqa: E402
 import rosgraph  # noqa: E402
 import rospy  # noqa: E402, F811
+from actionlib_msgs.msg import GoalStatus  # noqa: E402
+from diagnostic_msgs.msg import DiagnosticArray  # noqa: E402
 from neuroceril import msg as types  # noqa: E402
 from neuroceril import srv  # noqa: E402
 from neuroceril.data import demo_path, kb_path, list_demos  # noqa: E402
@@ -58,14 +63,16 @@ from neuroceril.ros.convert import (  # noqa: E402
     action_to_msg,
     objects_from_msgs,
     objects_to_msgs,
+    shorten,
 )
 from neuroceril.ros.master import MasterWatch  # noqa: E402
-from neuroceril.ros.streamer import DemoStreamer  # noqa: E402
+from neuroceril.ros.streamer import DemoStreamer, ExecuteClient  # noqa: E402
 from neuroceril.world import World, goal_of, load_world, unmet_goals, world_for_demo  # noqa: E402
 
 BATTERY = list_demos()
 DOCK = [n for n in BATTERY if (REPO / "ros" / "worlds" / f"{n}.world").is_file()]
 TIMEOUT = 1.0  # the bridge's command timeout in these tests (seconds)
+NS = "/neuroceril"
 
 
 def demo_world(name: str) -> World:
@@ -88,6 +95,17 @@ def labels(commands) -> list[str]:
     return [f"{c.primitive}[{c.arm}]({', '.join(c.args)})" for c in commands]
 
 
+class Result:
+    """An ExecutePlanResult with its goal's actionlib status (messages have __slots__)."""
+
+    def __init__(self, status: int, result) -> None:
+        self.status = status
+        self.result = result
+
+    def __getattr__(self, name: str):
+        return getattr(self.result, name)
+
+
 class Ros:
     """A roscore, the simulator and the bridge, as processes; the test process is a node."""
 
@@ -95,28 +113,32 @@ class Ros:
         self.graph = RosGraph(SETUP, logdir)
         self.logdir = logdir
         self.graph.start_master()
-        self.graph.node("sim", "baxter_sim.py")
-        self.graph.node("bridge", "bridge.py", command_timeout=TIMEOUT, command_retries=2,
-                        retry_backoff=0.1, master_check_period=0.3)
+        self.graph.node("sim", "baxter_sim.py", ns=NS)
+        self.graph.node("bridge", "bridge.py", ns=NS, command_timeout=TIMEOUT,
+                        command_retries=2, retry_backoff=0.1, retry_backoff_max=0.1,
+                        master_check_period=0.3, diagnostic_period=0.2)
         rospy.init_node("neuroceril_test", anonymous=True, disable_signals=True)
         self.watch = MasterWatch(0.3)
         self.watch.start()
         self.wait_services()
-        self.streamer = DemoStreamer(timeout=60.0)
+        self.streamer = DemoStreamer(NS, timeout=60.0)
         self.streamer.wait_connected()
+        self.client = ExecuteClient(NS)
+        assert self.client.wait_server(30.0), "the execute action server did not appear"
         self.executions: list = []
-        rospy.Subscriber("execution", types.Execution, self.executions.append)
+        rospy.Subscriber(f"{NS}/execution", types.Execution, self.executions.append)
+        self.diagnostics: list = []
+        rospy.Subscriber("/diagnostics", DiagnosticArray, self.diagnostics.append)
 
     def restart_master(self) -> None:
         self.graph.restart_master()
 
     def wait_services(self, timeout: float = 60.0) -> None:
-        for name in ("/baxter/command", "/baxter/get_state", "/baxter/reset", "/execute",
-                     "/explain_demo"):
+        for name in ("baxter/command", "baxter/get_state", "baxter/reset", "explain_demo"):
             try:
-                rospy.wait_for_service(name, timeout)
+                rospy.wait_for_service(f"{NS}/{name}", timeout)
             except rospy.ROSException:
-                raise RuntimeError(f"service {name} did not appear; logs in {self.logdir}"
+                raise RuntimeError(f"service {NS}/{name} did not appear; logs in {self.logdir}"
                                    ) from None
 
     def alive(self) -> bool:
@@ -128,18 +150,22 @@ class Ros:
 
     # ------------------------------------------------------------------ helpers
     def reset(self, world: World | None = None, reject=(), reply_delay: float = 0.0,
-              delayed_replies: int = 0) -> None:
-        res = rospy.ServiceProxy("/baxter/reset", srv.ResetWorld)(
+              delayed_replies: int = 0, delay_from: int = 0) -> None:
+        res = rospy.ServiceProxy(f"{NS}/baxter/reset", srv.ResetWorld)(
             objects=objects_to_msgs(world.objects, types) if world is not None else [],
-            reject=list(reject), reply_delay=reply_delay, delayed_replies=delayed_replies)
+            reject=list(reject), reply_delay=reply_delay, delayed_replies=delayed_replies,
+            delay_from=delay_from)
         assert res.ok, res.message
 
     def world(self) -> tuple[World, int]:
-        state = rospy.ServiceProxy("/baxter/get_state", srv.GetWorld)().state
+        state = rospy.ServiceProxy(f"{NS}/baxter/get_state", srv.GetWorld)().state
         return World(objects_from_msgs(state.objects)), state.executed
 
-    def execute(self, dry_run: bool = False):
-        return rospy.ServiceProxy("/execute", srv.Execute)(dry_run=dry_run)
+    def execute(self, dry_run: bool = False, **goal):
+        """Run an execute goal to its end; return the ExecutePlanResult (its actionlib
+        status as .status)."""
+        status, result = self.client.run(dry_run=dry_run, timeout=120.0, **goal)
+        return Result(status, result)
 
     def stream(self, name: str, **kw):
         return self.streamer.stream(load_demo(demo_path(name)), **kw)
@@ -183,7 +209,7 @@ def test_streamed_explanation_after_the_last_action_equals_the_offline_one(ros, 
     assert leaves == [f"{a.type}({', '.join(map(str, a.args))})" for a in demo.actions]
     assert all(n.parent < i for i, n in enumerate(last.nodes))
     # the whole-demonstration service gives the same explanation
-    whole = rospy.ServiceProxy("/explain_demo", srv.ExplainDemo)(path=str(demo_path(name)))
+    whole = rospy.ServiceProxy(f"{NS}/explain_demo", srv.ExplainDemo)(path=str(demo_path(name)))
     assert whole.ok and whole.explanation.text == last.text
 
 
@@ -191,7 +217,7 @@ def test_explain_demo_service_takes_a_message_and_reports_errors(ros, kb):
     demo = load_demo(demo_path("remove_red_drive_1"))
     env = types.Environment(demo="msg", objects=objects_to_msgs(demo.objects, types))
     actions = [action_to_msg(a, "msg", i, types) for i, a in enumerate(demo.actions)]
-    call = rospy.ServiceProxy("/explain_demo", srv.ExplainDemo)
+    call = rospy.ServiceProxy(f"{NS}/explain_demo", srv.ExplainDemo)
     res = call(environment=env, actions=actions)
     assert res.ok and res.explanation.text == format_explanation(explain(demo, kb).trees)
     bad = call(path="/nonexistent/x.demo")
@@ -210,8 +236,9 @@ def test_plan_in_the_demonstrated_world_imitates_and_reaches_the_goal(ros, name)
     ros.reset(world)
     ros.stream(name)
     res = ros.execute()
-    assert res.ok and res.state == "succeeded", res.message
+    assert res.state == "succeeded" and res.status == GoalStatus.SUCCEEDED, res.message
     assert labels(res.commands) == demo_labels(name)
+    assert res.done == len(res.commands) and res.failed == -1
     final, executed = ros.world()
     assert executed == len(res.commands)
     assert unmet_goals(final, goal_of(load_demo(demo_path(name)), world)) == []
@@ -249,7 +276,7 @@ def test_from_a_changed_initial_state_the_plan_differs_and_reaches_the_goal(ros,
     ros.reset(CHANGES[change](demo_world(name)))
     ros.stream(name)
     res = ros.execute()
-    assert res.ok, res.message
+    assert res.state == "succeeded", res.message
     got = labels(res.commands)
     assert got != demo_labels(name)
     if change != "drawer_open":
@@ -291,7 +318,7 @@ def test_an_impossible_plan_is_reported_and_nothing_is_sent(ros):
     ros.reset(w)
     ros.stream("remove_red_drive_1")
     res = ros.execute()
-    assert not res.ok and res.state == "failed"
+    assert res.state == "failed" and res.status == GoalStatus.ABORTED
     assert "intentions[0] open_dock_drawer(dock-body)" in res.message and "busy" in res.message
     assert ros.world()[1] == 0
 
@@ -305,15 +332,16 @@ def test_a_rejected_command_aborts_and_a_new_execution_resumes(ros):
     ros.reset(world, reject=["#3"])
     ros.stream(name)
     res = ros.execute()
-    assert not res.ok and res.state == "aborted"
+    assert res.state == "aborted" and res.status == GoalStatus.ABORTED
+    assert res.failed == 3 and res.done == 3
     assert "command 3" in res.message and "rejected" in res.message
     assert "fault injection" in res.message
     _, executed = ros.world()
     assert executed == 3  # the three before it; nothing after it was sent
     # executing again replans from where the robot stopped and reaches the goal
     again = ros.execute()
-    assert again.ok, again.message
-    assert len(again.commands) == len(demo_labels(name)) - 3
+    assert again.state == "succeeded", again.message
+    assert labels(again.commands) == demo_labels(name)[3:]
     final, _ = ros.world()
     assert unmet_goals(final, goal_of(load_demo(demo_path(name)), world)) == []
 
@@ -324,7 +352,9 @@ def test_a_lost_acknowledgement_is_retried_and_nothing_runs_twice(ros):
     ros.reset(world, reply_delay=TIMEOUT * 1.6, delayed_replies=2)
     ros.stream(name)
     res = ros.execute()
-    assert res.ok, res.message
+    assert res.state == "succeeded", res.message
+    first = [f.outcome for _, f in ros.client.feedback if f.index == 0]
+    assert first == ["lost", "lost", "duplicate"]  # two replies late, the third a repeat
     final, executed = ros.world()
     assert executed == len(res.commands) == 7
     assert unmet_goals(final, goal_of(load_demo(demo_path(name)), world)) == []
@@ -334,7 +364,7 @@ def test_too_many_lost_acknowledgements_fail_the_plan(ros):
     ros.reset(demo_world("remove_red_drive_1"), reply_delay=TIMEOUT * 1.3, delayed_replies=3)
     ros.stream("remove_red_drive_1")
     res = ros.execute()
-    assert not res.ok and res.state == "failed"
+    assert res.state == "failed" and res.status == GoalStatus.ABORTED
     assert "command 0" in res.message and "no acknowledgement after 3 attempt" in res.message
     assert ros.world()[1] == 1  # executed once, in spite of three sends
     time.sleep(TIMEOUT * 1.5)
@@ -387,6 +417,207 @@ def test_bad_input_gets_an_error_reply_and_the_bridge_keeps_running(ros):
     assert res.last.top_level[-1] == "discard_object(c4)"
 
 
+# ---------------------------------------------------------------------------- the action
+
+
+def test_the_action_reports_every_command_and_its_outcome(ros):
+    name = "remove_red_drive_1"
+    ros.reset(demo_world(name))
+    ros.stream(name)
+    res = ros.execute()
+    assert res.status == GoalStatus.SUCCEEDED and res.state == "succeeded"
+    fb = [f for _, f in ros.client.feedback]
+    assert [(f.index, f.total, f.outcome, f.attempt) for f in fb] == [
+        (i, 7, "accepted", 1) for i in range(7)]
+    assert labels([f.command for f in fb]) == labels(res.commands) == demo_labels(name)
+    assert all(f.message.startswith("executed ") for f in fb)
+    assert res.demo == name and res.skipped == []
+
+
+def test_a_dry_run_plans_and_sends_nothing(ros):
+    name = "remove_red_drive_2"
+    ros.reset(demo_world(name))
+    ros.stream(name)
+    res = ros.execute(dry_run=True)
+    assert res.status == GoalStatus.SUCCEEDED and res.state == "planned"
+    assert labels(res.commands) == demo_labels(name)
+    assert ros.world()[1] == 0 and ros.client.feedback == []
+
+
+def test_cancel_stops_within_100_ms_of_the_ack_of_the_command_in_flight(ros):
+    name = "replace_red_with_spare_1"
+    ros.reset(demo_world(name), reply_delay=0.6, delayed_replies=99)  # each ack 0.6 s late
+    ros.stream(name)
+    acked = []
+    ros.client.send(lambda fb: acked.append((time.perf_counter(), fb)), command_timeout=3.0)
+    end = time.monotonic() + 30
+    while not acked and time.monotonic() < end:
+        time.sleep(0.01)
+    assert acked and acked[0][1].index == 0
+    # command 1 is in flight (its ack 0.6 s away): cancel, twice (idempotent)
+    ros.client.client.cancel_goal()
+    ros.client.client.cancel_goal()
+    status, res = ros.client.result(30.0)
+    t_result = time.perf_counter()
+    assert status == GoalStatus.PREEMPTED and res.state == "preempted"
+    assert res.done == 2 and res.failed == -1 and "cancelled after command 1" in res.message
+    t_ack = acked[-1][0]
+    assert acked[-1][1].index == 1 and acked[-1][1].outcome == "accepted"
+    assert t_result - t_ack < 0.1, f"result {1000 * (t_result - t_ack):.0f} ms after the ack"
+    time.sleep(1.0)
+    assert ros.world()[1] == 2  # command 1 finished, nothing after it was sent
+    # cancelling a finished goal changes nothing; the next goal resumes from there
+    ros.client.client.cancel_all_goals()
+    here, _ = ros.world()
+    ros.reset(here)
+    again = ros.execute()
+    assert again.state == "succeeded" and len(again.commands) <= len(demo_labels(name)) - 2
+    final, _ = ros.world()
+    assert unmet_goals(final, goal_of(load_demo(demo_path(name)), demo_world(name))) == []
+
+
+def test_a_goal_while_one_runs_is_rejected_and_the_first_goes_on(ros):
+    name = "remove_red_drive_1"
+    ros.reset(demo_world(name), reply_delay=0.3, delayed_replies=99)
+    ros.stream(name)
+    ros.client.send(command_timeout=3.0)
+    second = actionlib.SimpleActionClient(f"{NS}/execute", types.ExecutePlanAction)
+    assert second.wait_for_server(rospy.Duration(10))
+    time.sleep(0.5)
+    second.send_goal(types.ExecutePlanGoal(command_retries=-1))
+    assert second.wait_for_result(rospy.Duration(10))
+    assert second.get_state() == GoalStatus.REJECTED
+    assert "already running" in second.get_result().message
+    status, res = ros.client.result(60.0)
+    assert status == GoalStatus.SUCCEEDED and res.done == 7
+
+
+@pytest.mark.parametrize(("goal", "text"), [
+    ({"demo": "some_other_demo"}, "goal.demo: 'some_other_demo' is not the current"),
+    ({"command_timeout": -1.0}, "goal.command_timeout: must be >= 0"),
+    ({"command_retries": -2}, "goal.command_retries: must be >= -1"),
+])
+def test_a_bad_goal_is_rejected_with_the_field(ros, goal, text):
+    ros.stream("remove_red_drive_1")
+    res = ros.execute(**goal)
+    assert res.status == GoalStatus.REJECTED and res.state == "rejected"
+    assert res.message.startswith(text), res.message
+
+
+# ---------------------------------------------------------------------------- any state
+
+
+def test_at_the_goal_a_second_execution_succeeds_with_no_command(ros):
+    name = "replace_red_with_spare_1"
+    ros.reset(demo_world(name))
+    ros.stream(name)
+    assert ros.execute().state == "succeeded"
+    done = ros.world()[1]
+    again = ros.execute()
+    assert again.status == GoalStatus.SUCCEEDED and again.state == "succeeded"
+    assert again.commands == [] and "0 commands" in again.message
+    assert ros.world()[1] == done
+    assert len(again.skipped) == 6
+
+
+def test_after_a_hung_simulator_the_robot_holding_c1_finishes_the_job(ros):
+    name = "swap_red_with_green_1"
+    world = demo_world(name)
+    k = next(i for i, c in enumerate(demo_labels(name)) if c.endswith("grasp[right](c1)"))
+    # from command k on the replies hang past every retry: the grasp runs, no ack comes
+    ros.reset(world, reply_delay=TIMEOUT * 1.5, delayed_replies=3, delay_from=k)
+    ros.stream(name)
+    res = ros.execute()
+    assert res.state == "failed" and res.failed == k and res.done == k
+    here, _ = ros.world()
+    assert here.holding("right_gripper") == "c1"
+    time.sleep(TIMEOUT * 1.5)
+    again = ros.execute()
+    assert again.state == "succeeded", again.message
+    assert labels(again.commands) == demo_labels(name)[k + 1:]
+    final, _ = ros.world()
+    assert unmet_goals(final, goal_of(load_demo(demo_path(name)), world)) == []
+
+
+# ---------------------------------------------------------------------------- input checks
+
+
+def test_an_action_of_the_wrong_kinds_is_refused_and_changes_nothing(ros, kb):
+    name = "swap_red_with_green_1"
+    demo = load_demo(demo_path(name))
+    s = ros.streamer
+    assert s.environment(name, demo.objects).ok
+    for i, a in enumerate(demo.actions[:3]):
+        assert s.action_msg(action_to_msg(a, name, i, types))[0].ok
+    for args, field, text in [(["c1", "right_gripper"], "args[0]", "'c1' is a Cartridge, not a "
+                                                                  "gripper"),
+                              (["right_gripper", "true"], "args[1]", "'true' is a flag, not an "
+                                                                     "object")]:
+        ack, expl, _ = s.action_msg(_action(name, 3, "move_arm_and_grasp", *args))
+        assert not ack.ok and expl is None and ack.field == field and text in ack.error
+        assert ack.next_index == 3
+    res = s.stream(demo, name, start=3, environment=False)
+    assert res.last.text == format_explanation(explain(demo, kb).trees)
+
+
+def test_a_resent_action_is_a_duplicate_and_changes_nothing(ros, kb):
+    name = "remove_red_drive_1"
+    demo = load_demo(demo_path(name))
+    s = ros.streamer
+    assert s.environment(name, demo.objects).ok
+    msgs = [action_to_msg(a, name, i, types) for i, a in enumerate(demo.actions)]
+    for m in msgs[:4]:
+        assert s.action_msg(m)[0].ok
+    ack, expl, _ = s.action_msg(msgs[3])
+    assert ack.ok and ack.duplicate and ack.next_index == 4 and expl.actions == 4
+    ack, expl, _ = s.action_msg(msgs[1])
+    assert ack.ok and ack.duplicate and expl is None
+    other = action_to_msg(demo.actions[2], name, 1, types)
+    ack, _, _ = s.action_msg(other)
+    assert not ack.ok and ack.field == "index"
+    assert "action 1 was already acknowledged as 'move_grasped_object(" in ack.error
+    res = s.stream(demo, name, start=4, environment=False)
+    assert res.last.text == format_explanation(explain(demo, kb).trees)
+
+
+def test_huge_messages_are_refused_at_once_and_quoted_short(ros):
+    s = ros.streamer
+    big = types.Environment(demo="big", stream_id="b", objects=[
+        types.Object(id=f"o{i}") for i in range(20_000)])
+    t0 = time.perf_counter()
+    ack = s.send(s.env_pub, big, "environment", "big", -1, False)[0]
+    assert time.perf_counter() - t0 < 3.0
+    assert not ack.ok and ack.field == "objects" and "~max_objects" in ack.error
+    name = "n" * 1_000_000
+    long = types.Environment(demo=name, stream_id="l", objects=[])
+    # the Ack carries the name shortened, as the error quotes it
+    ack = s.send(s.env_pub, long, "environment", shorten(name), -1, False)[0]
+    assert not ack.ok and ack.field == "demo" and len(ack.error) < 150
+    assert "1000000 characters" in ack.error
+    assert ros.alive()
+
+
+def test_diagnostics_report_backend_actions_latency_and_execution(ros):
+    name = "remove_red_drive_1"
+    ros.reset(demo_world(name))
+    ros.stream(name)
+    ros.execute()
+    since = len(ros.diagnostics)
+    end = time.monotonic() + 10
+    while len(ros.diagnostics) < since + 2 and time.monotonic() < end:
+        time.sleep(0.05)
+    names = [x.name for x in ros.diagnostics[-1].status]
+    found = [x for x in ros.diagnostics[-1].status if x.name == "neuroceril/bridge: bridge"]
+    assert len(found) == 1, names
+    st = found[0]
+    values = {kv.key: kv.value for kv in st.values}
+    assert st.level == 0 and st.hardware_id == "neuroceril"
+    assert values["backend"] == "emulated" and values["demo"] == name
+    assert values["actions explained"] == "7" and values["execution state"] == "succeeded"
+    assert float(values["last latency (ms)"]) > 0
+    assert int(values["executions"]) >= 1 and int(values["refused messages"]) >= 0
+
+
 # ---------------------------------------------------------------------------- master restart
 
 
@@ -403,7 +634,8 @@ def test_a_restarted_master_is_rejoined_by_the_bridge_and_the_simulator(ros):
         pubs, subs, _ = master.getSystemState()
         pub = dict((t, n) for t, n in pubs)
         sub = dict((t, n) for t, n in subs)
-        if "/explanation" in pub and "/demo/action" in sub and "/baxter/state" in pub:
+        if (f"{NS}/explanation" in pub and f"{NS}/demo/action" in sub
+                and f"{NS}/baxter/state" in pub and f"{NS}/execute/goal" in sub):
             break
         time.sleep(0.1)
     else:
@@ -415,6 +647,6 @@ def test_a_restarted_master_is_rejoined_by_the_bridge_and_the_simulator(ros):
     assert res.last.text == format_explanation(
         explain(load_demo(demo_path(name)), load_kb(kb_path("il"))).trees)
     out = ros.execute()
-    assert out.ok, out.message
+    assert out.state == "succeeded", out.message
     final, _ = ros.world()
     assert unmet_goals(final, goal_of(load_demo(demo_path(name)), world)) == []

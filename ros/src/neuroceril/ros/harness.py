@@ -2,8 +2,10 @@
 rosrun, as processes (used by the integration tests and benchmarks/ros_bench.py).
 
 ``ROS_MASTER_URI`` is ``http://localhost:PORT`` and ``ROS_HOSTNAME`` ``localhost``, so
-nothing leaves the machine; logs go to ``logdir``.  The calling process's environment is
-updated to match, so it can then be a node of the same graph (``rospy.init_node``).
+nothing leaves the machine; logs go to ``logdir``, and ``ROS_HOME`` (where the bridge
+keeps its journal) is ``logdir/ros_home``, so runs never see each other's journals.
+The calling process's environment is updated to match, so it can then be a node of the
+same graph (``rospy.init_node``).
 Imports no ROS module.
 """
 
@@ -42,11 +44,13 @@ class RosGraph:
         self.logdir = Path(logdir)
         self.logdir.mkdir(parents=True, exist_ok=True)
         self.env = dict(sourced_env(setup), ROS_MASTER_URI=f"http://localhost:{self.port}",
-                        ROS_HOSTNAME="localhost", ROS_LOG_DIR=str(self.logdir / "ros"))
+                        ROS_HOSTNAME="localhost", ROS_LOG_DIR=str(self.logdir / "ros"),
+                        ROS_HOME=str(self.logdir / "ros_home"))
         self.env.setdefault("OMP_NUM_THREADS", os.environ.get("OMP_NUM_THREADS", "1"))
         self.env.pop("ROS_IP", None)
         os.environ.pop("ROS_IP", None)
-        for key in ("ROS_MASTER_URI", "ROS_HOSTNAME", "ROS_LOG_DIR", "ROS_PACKAGE_PATH"):
+        for key in ("ROS_MASTER_URI", "ROS_HOSTNAME", "ROS_LOG_DIR", "ROS_PACKAGE_PATH",
+                    "ROS_HOME"):
             if key in self.env:
                 os.environ[key] = self.env[key]
         self.procs: dict[str, subprocess.Popen] = {}
@@ -66,9 +70,14 @@ class RosGraph:
         self.procs[name] = p
         return p
 
-    def node(self, name: str, script: str, **params: object) -> subprocess.Popen:
-        """rosrun neuroceril SCRIPT _param:=value ..."""
+    def node(self, name: str, script: str, ns: str = "", node_name: str = "",
+             **params: object) -> subprocess.Popen:
+        """rosrun neuroceril SCRIPT [__ns:=NS] [__name:=NODE_NAME] _param:=value ..."""
         args = [f"_{k}:={v}" for k, v in params.items()]
+        if ns:
+            args.append(f"__ns:={ns}")
+        if node_name:
+            args.append(f"__name:={node_name}")
         return self.start(name, ["rosrun", "neuroceril", script, *args])
 
     def master_pid(self) -> int | None:
@@ -106,6 +115,14 @@ class RosGraph:
         except subprocess.TimeoutExpired:
             os.killpg(p.pid, signal.SIGKILL)
             p.wait(5)
+
+    def kill(self, name: str) -> None:
+        """Kill a process group at once (SIGKILL: no clean-up, as a crash)."""
+        p = self.procs.pop(name, None)
+        if p is None or p.poll() is not None:
+            return
+        os.killpg(p.pid, signal.SIGKILL)
+        p.wait(5)
 
     def close(self) -> None:
         """Stop every node, then the master."""

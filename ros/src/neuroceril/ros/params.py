@@ -183,7 +183,7 @@ class BridgeSettings:
     limits: Limits
 
 
-def bridge_settings(get: Getter, node_name: str = "/neuroceril_bridge") -> BridgeSettings:
+def bridge_settings(get: Getter, node_name: str = "/neuroceril/bridge") -> BridgeSettings:
     """Take the parameter getter and the node's name (for the journal's default path);
     return the validated BridgeSettings (ParamError at the first bad parameter)."""
     backend = text(get, "backend", "emulated")

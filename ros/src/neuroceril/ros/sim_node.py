@@ -11,10 +11,12 @@ Services (names relative to the node's namespace):
 
 Topic ``baxter/state`` (neuroceril/WorldState, latched): the world after every change.
 
-Parameters: ``~world`` a .world file, ``~demo`` a .demo file or a bundled demo name (the
-world deduced from it, with ``~world`` laid over it); neither: a bare world with a left
-and a right gripper. ``~reject`` (list), ``~reply_delay``, ``~delayed_replies``: fault
-injection as in ResetWorld.
+Parameters (validated at start; a bad one is FATAL, exit status 2): ``~world`` a .world
+file (``auto``: ``worlds/<demo>.world`` when it exists), ``~demo`` a .demo file or a
+bundled demo name (the world deduced from it, with the world file laid over it); neither:
+a bare world with a left and a right gripper. ``~reject`` (list), ``~reply_delay``,
+``~delayed_replies``: fault injection as in ResetWorld.  Every command is logged with its
+outcome.
 """
 
 from __future__ import annotations
@@ -28,13 +30,13 @@ import rospy
 
 from neuroceril import msg as types
 from neuroceril import srv
-from neuroceril.data import demo_path
-from neuroceril.demo import load_demo
 from neuroceril.errors import FormatError, InputError
 from neuroceril.world import Rejected, World, load_world, world_for_demo
 
 from .convert import command_from_msg, objects_from_msgs, objects_to_msgs
+from .demos import load_named_demo
 from .master import MasterWatch
+from .params import ParamError, sim_settings
 
 __all__ = ["BaxterSim", "initial_world", "main"]
 
@@ -51,10 +53,10 @@ def worlds_dir() -> Path:
 
 def initial_world(world_file: str, demo: str) -> World:
     """Take the ~world and ~demo parameters; return the starting world. With only a demo,
-    ``worlds/<demo name>.world`` is used when it exists."""
+    ``worlds/<demo name>.world`` is used when it exists. Raises ValueError (a bad demo),
+    OSError or FormatError (a bad world file)."""
     if demo:
-        path = Path(demo) if demo.endswith(".demo") or "/" in demo else demo_path(demo)
-        loaded = load_demo(path)
+        loaded = load_named_demo(demo)
         if not world_file and (worlds_dir() / f"{loaded.name}.world").is_file():
             world_file = str(worlds_dir() / f"{loaded.name}.world")
         desc = load_world(world_file)[1] if world_file else None
@@ -80,6 +82,7 @@ class BaxterSim:
         self.reject = list(reject or [])
         self.reply_delay = reply_delay
         self.delayed_replies = delayed_replies
+        self.delay_from = 0
         self.state_pub = rospy.Publisher("baxter/state", types.WorldState, queue_size=10,
                                          latch=True)
         rospy.Service("baxter/command", srv.BaxterCommand, self.on_command)
@@ -101,7 +104,7 @@ class BaxterSim:
         c = req.command
         with self.lock:
             delay = 0.0
-            if self.delayed_replies > 0:
+            if self.delayed_replies > 0 and self.received >= self.delay_from:
                 self.delayed_replies -= 1
                 delay = self.reply_delay
             if c.id and c.id in self.outcomes:
@@ -119,6 +122,7 @@ class BaxterSim:
                     self.world = self.world.apply(prim, args)
                     self.executed += 1
                     ok, message = True, f"executed {prim}[{c.arm}]({', '.join(c.args)})"
+                    rospy.loginfo("command %s: %s", c.id, message)
                 except (Rejected, InputError) as err:
                     ok, message = False, str(err)
                     rospy.logwarn("command %s rejected: %s", c.id, message)
@@ -146,6 +150,7 @@ class BaxterSim:
             self.reject = list(req.reject)
             self.reply_delay = req.reply_delay
             self.delayed_replies = req.delayed_replies
+            self.delay_from = req.delay_from
             self.publish()
         return srv.ResetWorldResponse(ok=True, message=f"{len(self.world.objects)} objects")
 
@@ -153,14 +158,16 @@ class BaxterSim:
 def main() -> None:
     rospy.init_node("baxter_sim")
     try:
-        world = initial_world(rospy.get_param("~world", ""), rospy.get_param("~demo", ""))
-    except (OSError, FormatError) as err:
-        rospy.logfatal("cannot load the simulator's world: %s", err)
+        settings = sim_settings(lambda name, default: rospy.get_param("~" + name, default))
+        world = initial_world(settings.world, settings.demo)
+    except ParamError as err:
+        rospy.logfatal("baxter_sim: bad parameter %s", err)
         raise SystemExit(2) from None
-    BaxterSim(world, list(rospy.get_param("~reject", [])),
-              float(rospy.get_param("~reply_delay", 0.0)),
-              int(rospy.get_param("~delayed_replies", 0)))
-    MasterWatch(float(rospy.get_param("~master_check_period", 0.5))).start()
+    except (OSError, FormatError, ValueError) as err:
+        rospy.logfatal("baxter_sim: cannot load the world: %s", err)
+        raise SystemExit(2) from None
+    BaxterSim(world, list(settings.reject), settings.reply_delay, settings.delayed_replies)
+    MasterWatch(settings.master_check_period).start()
     rospy.loginfo("simulated Baxter ready: %d objects, arms %s", len(world.objects),
                   ", ".join(world.arms()))
     rospy.spin()

@@ -1,0 +1,98 @@
+"""The bridge's status on ``/diagnostics`` (diagnostic_msgs/DiagnosticArray), as ROS tools
+(rqt_robot_monitor, diagnostic_aggregator) expect: one DiagnosticStatus named
+``<node>: bridge``, hardware id ``neuroceril``, published every ``~diagnostic_period``
+seconds and whenever an execution changes state.
+
+Level: ERROR when the inference machine of the current demonstration stopped; WARN when
+the last execution was aborted or failed; OK otherwise.  Values (all strings, as the
+message type wants): backend, kb, demo, actions explained, last latency (ms, from
+receiving an action to publishing its explanation), last inference (ms), execution
+state, executions, command attempts, refused messages, duplicates, journal, resumed.
+
+:func:`status_fields` builds the content without ROS (it is unit-tested).
+"""
+
+from __future__ import annotations
+
+import threading
+from typing import TYPE_CHECKING, Any
+
+import rospy
+from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
+
+if TYPE_CHECKING:
+    from .bridge_node import Bridge
+
+__all__ = ["status_fields", "Diagnostics"]
+
+OK, WARN, ERROR = 0, 1, 2
+
+
+def _ms(seconds: float | None) -> str:
+    return "-" if seconds is None else f"{seconds * 1000:.1f}"
+
+
+def status_fields(info: dict[str, Any]) -> tuple[int, str, list[tuple[str, str]]]:
+    """Take the bridge's figures (backend, kb, demo, actions, broken, last_latency,
+    last_inference, execution, executions, commands_sent, refused, duplicates, journal,
+    restored); return (level, message, [(key, value), ...])."""
+    demo = info.get("demo") or ""
+    execution = info.get("execution", "idle")
+    if info.get("broken"):
+        level, message = ERROR, f"inference machine stopped: {info['broken']}"
+    elif execution in ("aborted", "failed"):
+        level, message = WARN, f"last execution {execution}"
+    else:
+        level = OK
+        message = (f"{info.get('actions', 0)} actions of {demo} explained; execution {execution}"
+                   if demo else f"waiting for a demonstration; execution {execution}")
+    values = [
+        ("backend", str(info.get("backend", ""))),
+        ("kb", str(info.get("kb", ""))),
+        ("demo", demo or "-"),
+        ("actions explained", str(info.get("actions", 0))),
+        ("last latency (ms)", _ms(info.get("last_latency"))),
+        ("last inference (ms)", _ms(info.get("last_inference"))),
+        ("execution state", execution),
+        ("executions", str(info.get("executions", 0))),
+        ("command attempts", str(info.get("commands_sent", 0))),
+        ("refused messages", str(info.get("refused", 0))),
+        ("duplicates", str(info.get("duplicates", 0))),
+        ("journal", str(info.get("journal") or "off")),
+        ("resumed", info.get("restored") or "-"),
+    ]
+    return level, message, values
+
+
+class Diagnostics:
+    """Publishes the bridge's status (see the module docstring)."""
+
+    def __init__(self, bridge: Bridge, period: float) -> None:
+        self.bridge = bridge
+        self.name = f"{rospy.get_name().lstrip('/')}: bridge"
+        self.pub = rospy.Publisher("/diagnostics", DiagnosticArray, queue_size=10)
+        self.lock = threading.Lock()
+        self.timer = rospy.Timer(rospy.Duration(period), lambda _event: self.publish())
+
+    def info(self) -> dict[str, Any]:
+        b, ex = self.bridge, self.bridge.executor
+        s = b.session
+        return {"backend": b.settings.backend, "kb": b.settings.kb_file.stem,
+                "demo": s.demo if s is not None else "",
+                "actions": len(s.actions) if s is not None else 0,
+                "broken": s.broken if s is not None else None,
+                "last_latency": b.stats.last_latency, "last_inference": b.stats.last_inference,
+                "execution": ex.state, "executions": ex.executions,
+                "commands_sent": ex.commands_sent, "refused": b.stats.refused,
+                "duplicates": b.stats.duplicates, "journal": b.settings.journal,
+                "restored": b.stats.restored}
+
+    def publish(self) -> None:
+        level, message, values = status_fields(self.info())
+        st = DiagnosticStatus(level=level, name=self.name, message=message,
+                              hardware_id="neuroceril",
+                              values=[KeyValue(key=k, value=v) for k, v in values])
+        m = DiagnosticArray(status=[st])
+        m.header.stamp = rospy.Time.now()
+        with self.lock:
+            self.pub.publish(m)
