@@ -1,195 +1,49 @@
-"""ROS 1 integration tests: a real roscore on loopback (a free port), the simulated Baxter
-and the bridge started with rosrun in the /neuroceril namespace, battery demonstrations
-streamed to the bridge, plans executed through the execute action with a real
-actionlib SimpleActionClient.
-
-Needs ROS 1 (Debian's packages), the catkin workspace build/ros/ws and an interpreter that
-imports rospy, neuroceril and neuroceril_cpp: scripts/install.sh sets all of it up and
-scripts/test.sh runs this file with build/ros/venv/bin/python.  Anywhere else it skips.
+"""ROS 1 integration tests: battery demonstrations streamed to the bridge (in /neuroceril,
+on a private roscore), explanations, plans executed through the execute action with a
+real actionlib SimpleActionClient, faults, bad input, and a master restart.  The graph
+and the helpers are in ros_support.py; restarts of the bridge, parameters and launch
+files are in test_ros_recovery.py.
 """
+
+# The fixtures ros and kb come from ros_support and are test parameters by name.
+# ruff: noqa: F811
 
 from __future__ import annotations
 
-import os
-import pkgutil
-import shutil
-import sys
 import time
-from pathlib import Path
 
 import pytest
-
-REPO = Path(__file__).resolve().parents[1]
-WS = REPO / "build" / "ros" / "ws"
-SETUP = WS / "devel" / "setup.bash"
-
-if shutil.which("roscore") is None or shutil.which("rosrun") is None:
-    pytest.skip("ROS 1 is not installed (scripts/install.sh installs it)", allow_module_level=True)
-if not SETUP.is_file():
-    pytest.skip(f"catkin workspace not built ({SETUP} missing; run scripts/install.sh)",
-                allow_module_level=True)
-try:
-    import rospy  # noqa: F401
-except ImportError:
-    pytest.skip(f"rospy is not importable by {sys.executable}; scripts/test.sh runs this file "
-                "with build/ros/venv/bin/python", allow_module_level=True)
-pytest.importorskip("neuroceril_cpp")
-
-import neuroceril  # noqa: E402
-
-# The catkin way: `neuroceril` is one namespace of the library, the ROS nodes (ros/src) and
-# the generated messages (the workspace's devel space).
-neuroceril.__path__.append(str(REPO / "ros" / "src" / "neuroceril"))
-from neuroceril.ros.harness import RosGraph, sourced_env  # noqa: E402
-
-for _p in reversed(sourced_env(SETUP).get("PYTHONPATH", "").split(os.pathsep)):
-    if _p and _p not in sys.path:
-        sys.path.insert(1, _p)
-neuroceril.__path__ = pkgutil.extend_path(neuroceril.__path__, "neuroceril")
-
-import actionlib  # noqa: E402
-import rosgraph  # noqa: E402
-import rospy  # noqa: E402, F811
-from actionlib_msgs.msg import GoalStatus  # noqa: E402
-from diagnostic_msgs.msg import DiagnosticArray  # noqa: E402
-from neuroceril import msg as types  # noqa: E402
-from neuroceril import srv  # noqa: E402
-from neuroceril.data import demo_path, kb_path, list_demos  # noqa: E402
-from neuroceril.demo import load_demo  # noqa: E402
-from neuroceril.explanation import format_explanation  # noqa: E402
-from neuroceril.infer import explain  # noqa: E402
-from neuroceril.kb import load_kb  # noqa: E402
-from neuroceril.ros.convert import (  # noqa: E402
+from ros_support import (  # noqa: F401 - fixtures ros, kb, nodes_alive are used by name
+    BATTERY,
+    DOCK,
+    NS,
+    TIMEOUT,
+    GoalStatus,
+    World,
+    action,
     action_to_msg,
-    objects_from_msgs,
+    actionlib,
+    demo_labels,
+    demo_path,
+    demo_world,
+    explain,
+    format_explanation,
+    goal_of,
+    kb,
+    kb_path,
+    labels,
+    load_demo,
+    load_kb,
+    nodes_alive,
     objects_to_msgs,
+    ros,
+    rosgraph,
+    rospy,
     shorten,
+    srv,
+    types,
+    unmet_goals,
 )
-from neuroceril.ros.master import MasterWatch  # noqa: E402
-from neuroceril.ros.streamer import DemoStreamer, ExecuteClient  # noqa: E402
-from neuroceril.world import World, goal_of, load_world, unmet_goals, world_for_demo  # noqa: E402
-
-BATTERY = list_demos()
-DOCK = [n for n in BATTERY if (REPO / "ros" / "worlds" / f"{n}.world").is_file()]
-TIMEOUT = 1.0  # the bridge's command timeout in these tests (seconds)
-NS = "/neuroceril"
-
-
-def demo_world(name: str) -> World:
-    demo = load_demo(demo_path(name))
-    wf = REPO / "ros" / "worlds" / f"{name}.world"
-    return world_for_demo(demo, load_world(wf)[1] if wf.is_file() else None)
-
-
-def demo_labels(name: str) -> list[str]:
-    """The demonstration's actions as the commands the same world should produce."""
-    world = demo_world(name)
-    out = []
-    for a in load_demo(demo_path(name)).actions:
-        args = ", ".join(str(x) for x in a.args[1:])
-        out.append(f"{a.type}[{world.arm_of(str(a.args[0]))}]({args})")
-    return out
-
-
-def labels(commands) -> list[str]:
-    return [f"{c.primitive}[{c.arm}]({', '.join(c.args)})" for c in commands]
-
-
-class Result:
-    """An ExecutePlanResult with its goal's actionlib status (messages have __slots__)."""
-
-    def __init__(self, status: int, result) -> None:
-        self.status = status
-        self.result = result
-
-    def __getattr__(self, name: str):
-        return getattr(self.result, name)
-
-
-class Ros:
-    """A roscore, the simulator and the bridge, as processes; the test process is a node."""
-
-    def __init__(self, logdir: Path) -> None:
-        self.graph = RosGraph(SETUP, logdir)
-        self.logdir = logdir
-        self.graph.start_master()
-        self.graph.node("sim", "baxter_sim.py", ns=NS)
-        self.graph.node("bridge", "bridge.py", ns=NS, command_timeout=TIMEOUT,
-                        command_retries=2, retry_backoff=0.1, retry_backoff_max=0.1,
-                        master_check_period=0.3, diagnostic_period=0.2)
-        rospy.init_node("neuroceril_test", anonymous=True, disable_signals=True)
-        self.watch = MasterWatch(0.3)
-        self.watch.start()
-        self.wait_services()
-        self.streamer = DemoStreamer(NS, timeout=60.0)
-        self.streamer.wait_connected()
-        self.client = ExecuteClient(NS)
-        assert self.client.wait_server(30.0), "the execute action server did not appear"
-        self.executions: list = []
-        rospy.Subscriber(f"{NS}/execution", types.Execution, self.executions.append)
-        self.diagnostics: list = []
-        rospy.Subscriber("/diagnostics", DiagnosticArray, self.diagnostics.append)
-
-    def restart_master(self) -> None:
-        self.graph.restart_master()
-
-    def wait_services(self, timeout: float = 60.0) -> None:
-        for name in ("baxter/command", "baxter/get_state", "baxter/reset", "explain_demo"):
-            try:
-                rospy.wait_for_service(f"{NS}/{name}", timeout)
-            except rospy.ROSException:
-                raise RuntimeError(f"service {NS}/{name} did not appear; logs in {self.logdir}"
-                                   ) from None
-
-    def alive(self) -> bool:
-        return self.graph.alive("sim", "bridge")
-
-    def close(self) -> None:
-        rospy.signal_shutdown("tests done")
-        self.graph.close()
-
-    # ------------------------------------------------------------------ helpers
-    def reset(self, world: World | None = None, reject=(), reply_delay: float = 0.0,
-              delayed_replies: int = 0, delay_from: int = 0) -> None:
-        res = rospy.ServiceProxy(f"{NS}/baxter/reset", srv.ResetWorld)(
-            objects=objects_to_msgs(world.objects, types) if world is not None else [],
-            reject=list(reject), reply_delay=reply_delay, delayed_replies=delayed_replies,
-            delay_from=delay_from)
-        assert res.ok, res.message
-
-    def world(self) -> tuple[World, int]:
-        state = rospy.ServiceProxy(f"{NS}/baxter/get_state", srv.GetWorld)().state
-        return World(objects_from_msgs(state.objects)), state.executed
-
-    def execute(self, dry_run: bool = False, **goal):
-        """Run an execute goal to its end; return the ExecutePlanResult (its actionlib
-        status as .status)."""
-        status, result = self.client.run(dry_run=dry_run, timeout=120.0, **goal)
-        return Result(status, result)
-
-    def stream(self, name: str, **kw):
-        return self.streamer.stream(load_demo(demo_path(name)), **kw)
-
-
-@pytest.fixture(scope="module")
-def ros(tmp_path_factory):
-    r = Ros(tmp_path_factory.mktemp("ros"))
-    yield r
-    r.close()
-
-
-@pytest.fixture(scope="module")
-def kb():
-    return load_kb(kb_path("il"))
-
-
-@pytest.fixture(autouse=True)
-def _nodes_alive(request):
-    yield
-    if "ros" in request.fixturenames:
-        r = request.getfixturevalue("ros")
-        assert r.alive(), f"a node died; logs in {r.logdir}"
-
 
 # ---------------------------------------------------------------------------- explanation
 
@@ -373,33 +227,27 @@ def test_too_many_lost_acknowledgements_fail_the_plan(ros):
 # ---------------------------------------------------------------------------- bad input
 
 
-def _action(demo: str, index: int, type_: str, *args: str, changes=()) -> object:
-    return types.Action(demo=demo, index=index, type=type_, args=list(args),
-                        changes=[types.Change(object=o, property=p, value=v)
-                                 for o, p, v in changes])
-
-
 def test_bad_input_gets_an_error_reply_and_the_bridge_keeps_running(ros):
     s = ros.streamer
-    ack, _, _ = s.action_msg(_action("never_started", 0, "release", "right_gripper"))
+    ack, _, _ = s.action_msg(action("never_started", 0, "release", "right_gripper"))
     assert not ack.ok and ack.field == "demo" and "before the initial environment" in ack.error
     demo = load_demo(demo_path("remove_red_drive_1"))
     assert s.environment("bad", demo.objects).ok
     cases = [
-        (_action("bad", 0, "teleport", "right_gripper"), "type", "unknown action 'teleport'"),
-        (_action("bad", 0, "move_arm_and_grasp", "right_gripper"), "args", "takes 2 arguments"),
-        (_action("bad", 0, "move_arm_and_grasp"), "args", "got 0"),
-        (_action("bad", 0, "move_arm_and_grasp", "right_gripper", "c 4"), "args[1]",
+        (action("bad", 0, "teleport", "right_gripper"), "type", "unknown action 'teleport'"),
+        (action("bad", 0, "move_arm_and_grasp", "right_gripper"), "args", "takes 2 arguments"),
+        (action("bad", 0, "move_arm_and_grasp"), "args", "got 0"),
+        (action("bad", 0, "move_arm_and_grasp", "right_gripper", "c 4"), "args[1]",
          "malformed"),
-        (_action("bad", 0, "move_arm_and_grasp", "right_gripper", ""), "args[1]", "empty"),
-        (_action("bad", 0, "move_arm_and_grasp", "right_gripper", "c9"), "args[1]",
+        (action("bad", 0, "move_arm_and_grasp", "right_gripper", ""), "args[1]", "empty"),
+        (action("bad", 0, "move_arm_and_grasp", "right_gripper", "c9"), "args[1]",
          "unknown object 'c9'"),
-        (_action("bad", 0, "release", "right_gripper", changes=[("ghost", "gripping", "none")]),
+        (action("bad", 0, "release", "right_gripper", changes=[("ghost", "gripping", "none")]),
          "changes[0].object", "ghost"),
-        (_action("bad", 0, "release", "right_gripper", changes=[("c4", "", "x")]),
+        (action("bad", 0, "release", "right_gripper", changes=[("c4", "", "x")]),
          "changes[0].property", "empty property name"),
-        (_action("bad", 3, "release", "right_gripper"), "index", "expected action 0"),
-        (_action("", 0, "release", "right_gripper"), "demo", "before the initial environment"),
+        (action("bad", 3, "release", "right_gripper"), "index", "expected action 0"),
+        (action("", 0, "release", "right_gripper"), "demo", "before the initial environment"),
     ]
     for m, field, text in cases:
         ack, expl, _ = s.action_msg(m)
@@ -454,7 +302,10 @@ def test_cancel_stops_within_100_ms_of_the_ack_of_the_command_in_flight(ros):
     while not acked and time.monotonic() < end:
         time.sleep(0.01)
     assert acked and acked[0][1].index == 0
-    # command 1 is in flight (its ack 0.6 s away): cancel, twice (idempotent)
+    end = time.monotonic() + 10
+    while ros.world()[1] < 2 and time.monotonic() < end:  # the robot has command 1
+        time.sleep(0.01)
+    # command 1 is in flight (its ack up to 0.6 s away): cancel, twice (idempotent)
     ros.client.client.cancel_goal()
     ros.client.client.cancel_goal()
     status, res = ros.client.result(30.0)
@@ -553,7 +404,7 @@ def test_an_action_of_the_wrong_kinds_is_refused_and_changes_nothing(ros, kb):
                                                                   "gripper"),
                               (["right_gripper", "true"], "args[1]", "'true' is a flag, not an "
                                                                      "object")]:
-        ack, expl, _ = s.action_msg(_action(name, 3, "move_arm_and_grasp", *args))
+        ack, expl, _ = s.action_msg(action(name, 3, "move_arm_and_grasp", *args))
         assert not ack.ok and expl is None and ack.field == field and text in ack.error
         assert ack.next_index == 3
     res = s.stream(demo, name, start=3, environment=False)
