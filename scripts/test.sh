@@ -20,7 +20,7 @@ if [ -x build/ros/venv/bin/python ] && [ -f build/ros/ws/devel/setup.bash ] \
     source build/ros/ws/devel/setup.bash
     set -u
     OMP_NUM_THREADS=${OMP_NUM_THREADS:-1} build/ros/venv/bin/python -m pytest -q \
-      tests/test_ros_bridge.py
+      tests/test_ros_bridge.py tests/test_ros_recovery.py
   )
 elif [ "${CI:-}" = "true" ]; then
   echo "ROS bridge integration tests cannot run: ROS 1 or build/ros missing" >&2

@@ -379,6 +379,7 @@ def test_default_parameters_are_valid(tmp_path, monkeypatch):
     assert s.journal == tmp_path / "neuroceril" / "neuroceril.bridge.journal"
     assert s.limits == Limits()
     assert bridge_settings(params(journal="off")).journal is None
+    assert bridge_settings(params(journal=False)).journal is None  # _journal:=off, as YAML
     got = bridge_settings(params(sizes="mem=4096,ns=2048", max_objects=7, journal=str(
         tmp_path / "j" / "x.journal")))
     assert (got.sizes.mem, got.sizes.ns, got.limits.objects) == (4096, 2048, 7)

@@ -148,6 +148,8 @@ def resolve_kb(value: str) -> Path:
 def journal_path(get: Getter, node_name: str) -> Path | None:
     """Return where the journal goes: ``auto`` -> ROS_HOME/neuroceril/<node>.journal,
     ``off`` -> None (no journal), else the path; ParamError when it cannot be written."""
+    if get("journal", "auto") is False:
+        return None  # _journal:=off on the command line: YAML reads off as false
     v = text(get, "journal", "auto")
     if v == "off":
         return None

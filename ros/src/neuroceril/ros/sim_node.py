@@ -122,7 +122,7 @@ class BaxterSim:
                     self.world = self.world.apply(prim, args)
                     self.executed += 1
                     ok, message = True, f"executed {prim}[{c.arm}]({', '.join(c.args)})"
-                    rospy.loginfo("command %s: %s", c.id, message)
+                    rospy.logdebug("command %s: %s", c.id, message)
                 except (Rejected, InputError) as err:
                     ok, message = False, str(err)
                     rospy.logwarn("command %s rejected: %s", c.id, message)
