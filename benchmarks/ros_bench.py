@@ -1,7 +1,8 @@
 """Publish latency of the ROS bridge: for each streamed action, the time from publishing it
 to receiving the updated explanation (a private roscore on loopback, the bridge started
-with rosrun, this process streaming the battery).  The emulated backend runs the whole
-battery, the neural backend the demos given with --neural.
+with rosrun in /neuroceril with its journal on -- each acknowledged action is fsync'd to
+disk first -- and this process streaming the battery).  The emulated backend runs the
+whole battery; the neural backend only the demos given with --neural (none by default).
 
     build/ros/venv/bin/python benchmarks/ros_bench.py --out out/ros_bench
 
@@ -24,6 +25,7 @@ from pathlib import Path
 REPO = Path(__file__).resolve().parents[1]
 SETUP = REPO / "build" / "ros" / "ws" / "devel" / "setup.bash"
 BUDGET_MS = 100.0
+NS = "/neuroceril"
 
 try:
     import rospy
@@ -50,13 +52,15 @@ from neuroceril.ros.streamer import DemoStreamer, StreamError  # noqa: E402
 
 
 def run_backend(graph: RosGraph, streamer: DemoStreamer, backend: str, demos: list[str],
-                repeats: int, sizes: str) -> dict[str, dict]:
+                repeats: int, sizes: str, journal: bool = True) -> dict[str, dict]:
     """Start a bridge with this backend; stream each demo `repeats` times; stop it."""
     name = f"bridge_{backend}"
     params: dict[str, object] = {"backend": backend}
+    if not journal:
+        params["journal"] = "off"
     if sizes:
         params["sizes"] = sizes
-    graph.node(name, "bridge.py", **params)
+    graph.node(name, "bridge.py", ns=NS, node_name=name, **params)
     try:
         streamer.wait_connected(120.0)
         out: dict[str, dict] = {}
@@ -96,10 +100,11 @@ def main() -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("--out", default="out/ros_bench")
     ap.add_argument("--demos", nargs="*", default=None, help="emulated: these (default all)")
-    ap.add_argument("--neural", nargs="*", default=["remove_red_drive_1"],
-                    help="demos for the neural backend (none: skip it)")
+    ap.add_argument("--neural", nargs="*", default=[],
+                    help="demos for the neural backend (default none: skip it)")
     ap.add_argument("--repeats", type=int, default=3, help="streams of each demo (emulated)")
     ap.add_argument("--neural-sizes", default="", help="~sizes for the neural bridge")
+    ap.add_argument("--no-journal", action="store_true", help="run the bridge with ~journal off")
     args = ap.parse_args()
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
@@ -111,9 +116,10 @@ def main() -> int:
     try:
         graph.start_master()
         rospy.init_node("ros_bench", anonymous=True, disable_signals=True)
-        streamer = DemoStreamer(timeout=1800.0)
+        streamer = DemoStreamer(NS, timeout=1800.0, resend_after=60.0)
         emulated = run_backend(graph, streamer, "emulated", args.demos or list_demos(),
-                               args.repeats, "")
+                               args.repeats, "", journal=not args.no_journal)
+        results["journal"] = not args.no_journal
         results["backends"]["emulated"] = {"demos": emulated, "summary": summary(emulated)}
         if args.neural:
             neural = run_backend(graph, streamer, "neural", args.neural, 1, args.neural_sizes)

@@ -477,3 +477,26 @@ def test_the_default_journal_is_under_ros_home(monkeypatch, tmp_path):
         "neuroceril.bridge.journal")
     monkeypatch.delenv("ROS_HOME")
     assert default_path("/b").parent == Path.home() / ".ros" / "neuroceril"
+
+
+# ---------------------------------------------------------------------------- diagnostics
+
+
+def test_the_diagnostic_status_levels_and_values():
+    from neuroceril.ros.diagnostics import status_fields
+
+    info = {"backend": "emulated", "kb": "il", "demo": "d", "actions": 5, "broken": None,
+            "last_latency": 0.0123, "last_inference": None, "execution": "succeeded",
+            "executions": 2, "commands_sent": 9, "refused": 1, "duplicates": 0,
+            "journal": "/tmp/j", "restored": ""}
+    level, message, values = status_fields(info)
+    assert level == 0 and message == "5 actions of d explained; execution succeeded"
+    got = dict(values)
+    assert got["last latency (ms)"] == "12.3" and got["last inference (ms)"] == "-"
+    assert got["actions explained"] == "5" and got["execution state"] == "succeeded"
+    assert got["journal"] == "/tmp/j" and got["resumed"] == "-"
+    assert status_fields({**info, "execution": "aborted"})[:2] == (1, "last execution aborted")
+    assert status_fields({**info, "broken": "out of memory"})[:2] == (
+        2, "inference machine stopped: out of memory")
+    assert status_fields({"execution": "idle"})[1] == (
+        "waiting for a demonstration; execution idle")

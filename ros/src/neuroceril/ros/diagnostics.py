@@ -9,16 +9,13 @@ message type wants): backend, kb, demo, actions explained, last latency (ms, fro
 receiving an action to publishing its explanation), last inference (ms), execution
 state, executions, command attempts, refused messages, duplicates, journal, resumed.
 
-:func:`status_fields` builds the content without ROS (it is unit-tested).
+:func:`status_fields` builds the content; it imports no ROS module (it is unit-tested).
 """
 
 from __future__ import annotations
 
 import threading
 from typing import TYPE_CHECKING, Any
-
-import rospy
-from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 
 if TYPE_CHECKING:
     from .bridge_node import Bridge
@@ -68,6 +65,10 @@ class Diagnostics:
     """Publishes the bridge's status (see the module docstring)."""
 
     def __init__(self, bridge: Bridge, period: float) -> None:
+        import rospy
+        from diagnostic_msgs.msg import DiagnosticArray
+
+        self.rospy = rospy
         self.bridge = bridge
         self.name = f"{rospy.get_name().lstrip('/')}: bridge"
         self.pub = rospy.Publisher("/diagnostics", DiagnosticArray, queue_size=10)
@@ -88,11 +89,13 @@ class Diagnostics:
                 "restored": b.stats.restored}
 
     def publish(self) -> None:
+        from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
+
         level, message, values = status_fields(self.info())
         st = DiagnosticStatus(level=level, name=self.name, message=message,
                               hardware_id="neuroceril",
                               values=[KeyValue(key=k, value=v) for k, v in values])
         m = DiagnosticArray(status=[st])
-        m.header.stamp = rospy.Time.now()
+        m.header.stamp = self.rospy.Time.now()
         with self.lock:
             self.pub.publish(m)

@@ -13,7 +13,7 @@ demonstration ended::
      "changes": [["right_gripper", "gripping", "dock-body"]]}
     {"kind": "end"}
 
-**Durability.**  A line is written and flushed to the disk (``fsync``) *before* the
+**Durability.**  A line is written and flushed to the disk (``fdatasync``) *before* the
 bridge acknowledges the message, so whatever a client saw acknowledged is in the file.
 A new environment replaces the file atomically (written beside it, then renamed).  A
 bridge killed in the middle of writing leaves at most one torn last line, which was
@@ -75,7 +75,8 @@ class Journal:
         with open(self.path, "a", encoding="utf-8") as fh:
             fh.write(json.dumps(record, separators=(",", ":")) + "\n")
             fh.flush()
-            os.fsync(fh.fileno())
+            # the data, not the file's times: the part of fsync an append needs
+            os.fdatasync(fh.fileno())
 
     def start(self, demo: str, stream_id: str, objects: dict[str, dict[str, Value]]) -> None:
         """Take a new demonstration's name, stream id and objects; replace the journal
