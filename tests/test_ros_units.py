@@ -383,6 +383,8 @@ def test_default_parameters_are_valid(tmp_path, monkeypatch):
     got = bridge_settings(params(sizes="mem=4096,ns=2048", max_objects=7, journal=str(
         tmp_path / "j" / "x.journal")))
     assert (got.sizes.mem, got.sizes.ns, got.limits.objects) == (4096, 2048, 7)
+    sized = bridge_settings(params(sizes={"mem": "8192", "bctx_lambda": "0.2", "codes": "random"}))
+    assert (sized.sizes.mem, sized.sizes.bctx_lambda, sized.sizes.codes) == (8192, 0.2, "random")
     assert got.journal == tmp_path / "j" / "x.journal"
 
 

@@ -113,18 +113,25 @@ def parse_sizes(value: Any) -> Sizes | None:
         value = pairs
     if not isinstance(value, dict):
         raise ParamError("sizes", f"expected a dict or 'mem=N,ns=N', got {_show(value)}")
-    known = {f.name: f.type for f in fields(Sizes)}
+    # each field converts like its default: int sizes, float factors, str choices
+    known = {f.name: type(f.default) for f in fields(Sizes)}
     out: dict[str, Any] = {}
     for key, num in value.items():
         if key not in known:
             raise ParamError(f"sizes.{key}", f"unknown size (known: {', '.join(known)})")
+        if known[key] is str:
+            out[key] = str(num)
+            continue
         try:
-            out[key] = float(num) if key == "bctx_lambda" else int(num)
+            out[key] = known[key](num)
         except (TypeError, ValueError):
             raise ParamError(f"sizes.{key}", f"not a number: {_show(num)}") from None
         if out[key] <= 0:
             raise ParamError(f"sizes.{key}", f"must be > 0, got {_show(num)}")
-    return Sizes(**out)
+    try:
+        return Sizes(**out)
+    except (TypeError, ValueError) as err:
+        raise ParamError("sizes", str(err)) from None
 
 
 def resolve_kb(value: str) -> Path:
