@@ -160,8 +160,9 @@ class Executor:
                 gh.set_canceled(res, rep.message)
             else:
                 gh.set_aborted(res, rep.message)
-        except Exception as err:  # noqa: BLE001 - never leave a goal active
+        except Exception as err:  # noqa: BLE001 - never leave a goal (or the topic) running
             rospy.logerr("execute: %s: %s", type(err).__name__, err)
+            self.report(self.bridge.snapshot()[0], "failed", [], 0, -1, f"internal error: {err}")
             gh.set_aborted(self.result(Report("failed", f"internal error: {err}")), str(err))
         finally:
             self.active = None
