@@ -219,7 +219,8 @@ def test_demo_launch_shows_the_commands_and_ends_cleanly():
         assert f"command {i + 1}/7 {cmd}: accepted" in text, text
     assert "execution succeeded: 7 command(s) executed" in text
     assert "REQUIRED process" not in text and "has died" not in text
-    assert "Traceback" not in text
+    tb = text.find("Traceback")
+    assert tb < 0, text[max(0, tb - 300):tb + 1500]
 
 
 def test_demo_launch_with_a_bad_demo_name_fails_at_once_with_one_line():

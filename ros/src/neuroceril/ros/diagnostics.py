@@ -74,6 +74,7 @@ class Diagnostics:
         self.pub = rospy.Publisher("/diagnostics", DiagnosticArray, queue_size=10)
         self.lock = threading.Lock()
         self.timer = rospy.Timer(rospy.Duration(period), lambda _event: self.publish())
+        rospy.on_shutdown(self.timer.shutdown)
 
     def info(self) -> dict[str, Any]:
         b, ex = self.bridge, self.bridge.executor
@@ -98,4 +99,11 @@ class Diagnostics:
         m = DiagnosticArray(status=[st])
         m.header.stamp = self.rospy.Time.now()
         with self.lock:
-            self.pub.publish(m)
+            if self.rospy.is_shutdown():
+                return
+            try:
+                self.pub.publish(m)
+            except self.rospy.ROSException:
+                # the timer fired while the node shut down: its topics are closed
+                if not self.rospy.is_shutdown():
+                    raise

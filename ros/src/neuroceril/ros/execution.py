@@ -215,6 +215,8 @@ class Executor:
                message: str) -> None:
         """Publish progress on ``execution`` (and remember the state for diagnostics)."""
         self.state = state
+        if rospy.is_shutdown():
+            return  # the topics are closing; nobody is listening any more
         m = types.Execution(demo=demo, state=state, commands=commands, done=done,
                             failed=failed, message=message)
         m.header.stamp = rospy.Time.now()
