@@ -75,13 +75,16 @@ def _load(before: tuple[float, float], after: tuple[float, float], wall: float) 
 
 
 def streaming_bandwidth() -> float:
-    """This core's streaming read bandwidth, bytes/s: a 512 MB float32 sum, best of 5."""
+    """This core's streaming read bandwidth, bytes/s: the fastest of three reading
+    kernels over 512 MB (float sum, dot product, integer sum), best of 5 each."""
     a = np.ones(128 * 2**20, np.float32)
+    kernels = (lambda: a.sum(), lambda: np.dot(a, a), lambda: a.view(np.int64).sum())
     best = float("inf")
-    for _ in range(5):
-        t0 = time.perf_counter()
-        a.sum()
-        best = min(best, time.perf_counter() - t0)
+    for kernel in kernels:
+        for _ in range(5):
+            t0 = time.perf_counter()
+            kernel()
+            best = min(best, time.perf_counter() - t0)
     return a.nbytes / best
 
 

@@ -61,7 +61,9 @@ NUMPY_ANCHOR = 330.0  # authors' numpy neural backend, timesteps/s ...
 NUMPY_ANCHOR_UNITS = 15_000  # ... at this many units in all
 EMULATED_TARGET = 1_000_000.0
 NEURAL_FACTOR = 20.0
-SMALL = Sizes(mem=1024, ns=1024)
+# Random codes: the anchors are the authors' numpy backend on random patterns, at a
+# number of units; orthogonal codes are measured by benchmarks/neural_battery.py.
+SMALL = Sizes(mem=1024, ns=1024, codes="random")
 MAX_STEPS = 50_000_000
 
 
@@ -507,7 +509,7 @@ def main(argv: list[str] | None = None) -> int:
             emulated_expect.get(long_names[0]) or run_once(long_all, "emulated", SMALL)["output"]
         )
         for n in tqdm(sizes, desc="neural sizes", dynamic_ncols=True):
-            r = run_once(long_all, "neural", Sizes(mem=n, ns=n))
+            r = run_once(long_all, "neural", Sizes(mem=n, ns=n, codes="random"))
             r.update(mem=n, correct=r["output"] == expect and r["reason"] == "halted")
             R["sizes"].append(r)
 
