@@ -71,11 +71,11 @@ def test_run_on_the_check_backend_with_small_memories(tmp_path, capsys):
 
 
 def test_reader_error_is_reported_with_its_location(tmp_path, capsys):
-    path = write(tmp_path, "(print 'a)\n\n(foo#bar)\n")
+    path = write(tmp_path, "(print 'a)\n\n(foo@bar)\n")
     assert main(["run", path]) == 2
     cap = capsys.readouterr()
     assert cap.out == ""
-    assert cap.err.startswith(f"{path}:3:5: unexpected character '#'")
+    assert cap.err.startswith(f"{path}:3:5: unexpected character '@'")
     assert "Traceback" not in cap.err
 
 
@@ -145,8 +145,8 @@ def test_repl_multi_line_input_and_continuation_prompt():
 
 
 def test_repl_reports_locations_in_session_lines():
-    out = session("'a", "(print", "  'b #)")
-    assert out == "a\n<repl>:3:6: unexpected character '#'\n"
+    out = session("'a", "(print", "  'b @)")
+    assert out == "a\n<repl>:3:6: unexpected character '@'\n"
 
 
 def test_repl_uncaught_error_is_reported_and_the_machine_goes_on():

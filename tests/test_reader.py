@@ -56,6 +56,29 @@ def test_comments_and_whitespace() -> None:
     assert read_all(text) == [[sym("a"), sym("b")]]
 
 
+def test_hash_comments_anywhere_as_the_authors_write_them() -> None:
+    text = "# header\n(a # trailing ( comment\n  b)\n    #(quote (x y)))\n(c)"
+    assert read_all(text) == [[sym("a"), sym("b")], [sym("c")]]
+    # Inside a string '#' and ';' are characters.
+    assert read_one('"a # b ; c"') == "a # b ; c"
+
+
+def test_the_authors_symbol_characters() -> None:
+    exprs = read_all("~~~~ , $ 100% a,b +--> =====-PROCESS_ACTION-=====")
+    names = ["~~~~", ",", "$", "100%", "a,b", "+-->", "=====-PROCESS_ACTION-====="]
+    assert exprs == [sym(n) for n in names]
+    assert all(isinstance(x, Symbol) for x in exprs)
+    assert read_all(" ".join(to_source(e) for e in exprs)) == exprs
+
+
+def test_numbers_keep_their_source_text() -> None:
+    a, b, c, d = read_all("2.0 007 1e3 -5")
+    assert (a, b, c, d) == (2.0, 7, 1000.0, -5)
+    assert [x.text for x in (a, b, c, d)] == ["2.0", "007", "1e3", "-5"]
+    # Built by hand, a number has no text.
+    assert Int(3).text is None and Float(1.5).text is None
+
+
 def test_positions_are_recorded() -> None:
     text = '(a\n  (bb 12)\n\t"s" \'q)'
     top = read_one(text, "f.lisp")
@@ -131,9 +154,10 @@ def _err(text: str) -> ReaderError:
         ("(a '  ; comment\n)", 1, 4, "quote with nothing to quote"),
         ('(a "abc', 1, 4, "unterminated string"),
         ('"a\\n"', 1, 3, "unknown string escape"),
-        ("(a #t)", 1, 4, "unexpected character '#'"),
+        ("(a #t)", 1, 1, "unclosed '('"),  # '#' starts a comment, as ';' does
         ("`(a ,b)", 1, 1, "unexpected character '`'"),
-        ("(a ,b)", 1, 4, "unexpected character ','"),
+        ("(a @b)", 1, 4, "unexpected character '@'"),
+        ("(a ^self)", 1, 4, "unexpected character '^'"),  # the machine's own names
         ("(a [b])", 1, 4, "unexpected character '['"),
         ("(a\n b:c)", 2, 3, "unexpected character ':'"),
     ],

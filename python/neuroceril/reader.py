@@ -1,9 +1,12 @@
 """LISP reader shared by the virtual machine and the data formats.
 
-Dialect: ``(`` ``)`` lists, ``'x`` for ``(quote x)``, ``;`` comments to end of line,
-integers, floats, double-quoted strings (escapes ``\\"`` and ``\\\\`` only) and symbols
-made of ASCII letters, digits and ``- _ ? * . ! < > = + /``.  ``NIL``, ``true`` and
-``false`` are ordinary symbols; the machine gives them meaning.
+Dialect: ``(`` ``)`` lists, ``'x`` for ``(quote x)``, comments from ``;`` or ``#`` to the
+end of the line (``;`` is ours, ``#`` NeuroLISP's and NeuroCERIL's), integers, floats,
+double-quoted strings (escapes ``\\"`` and ``\\\\`` only) and symbols made of ASCII letters,
+digits and ``- _ ? * . ! < > = + / ~ , $ %``.  ``NIL``, ``true`` and ``false`` are
+ordinary symbols; the machine gives them meaning.  A number keeps its source text
+(``text``): the machine's lexicon names it by what was written, as the authors'
+machines, where numbers are symbols, do.
 
 Representation (positions never take part in equality or hashing):
 
@@ -40,11 +43,13 @@ __all__ = [
     "sym",
     "is_symbol",
     "SYMBOL_CHARS",
+    "COMMENT_CHARS",
 ]
 
 SYMBOL_CHARS = frozenset(
-    "abcdefghijklmnopqrstuvwxyzABCDEFGHIJKLMNOPQRSTUVWXYZ0123456789-_?*.!<>=+/"
+    "abcdefghijklmnopqrstuvwxyzABCDEFGHIJKLMNOPQRSTUVWXYZ0123456789-_?*.!<>=+/~,$%"
 )
+COMMENT_CHARS = frozenset(";#")
 _NUMBER = re.compile(r"[+-]?(?:\d+\.?\d*(?:[eE][+-]?\d+)?|\.\d+(?:[eE][+-]?\d+)?)\Z")
 _INTEGER = re.compile(r"[+-]?\d+\Z")
 
@@ -107,15 +112,19 @@ class String(str):
 
 
 class Int(int):
-    """An integer literal read from source (equal to the plain ``int``)."""
+    """An integer literal read from source (equal to the plain ``int``); ``text`` is
+    how it was written."""
 
     pos: Pos | None = None
+    text: str | None = None
 
 
 class Float(float):
-    """A float literal read from source (equal to the plain ``float``)."""
+    """A float literal read from source (equal to the plain ``float``); ``text`` is
+    how it was written."""
 
     pos: Pos | None = None
+    text: str | None = None
 
 
 class SList(list):
@@ -157,7 +166,7 @@ def _tokens(text: str, filename: str) -> Iterator[tuple[str, Any, Pos]]:
             i, line, col = i + 1, line + 1, 1
         elif c in " \t\r\f\v":
             i, col = i + 1, col + 1
-        elif c == ";":
+        elif c in COMMENT_CHARS:
             while i < n and text[i] != "\n":
                 i += 1
         elif c in "()'":
@@ -207,9 +216,9 @@ def _tokens(text: str, filename: str) -> Iterator[tuple[str, Any, Pos]]:
 
 def _atom(tok: str, pos: Pos) -> Any:
     if _NUMBER.match(tok):
-        if _INTEGER.match(tok):
-            return _located(Int(int(tok)), pos)
-        return _located(Float(float(tok)), pos)
+        number: Int | Float = Int(int(tok)) if _INTEGER.match(tok) else Float(float(tok))
+        number.text = tok
+        return _located(number, pos)
     return Symbol(tok, pos)
 
 

@@ -19,14 +19,17 @@ SELF_EVALUATING = {"NIL": "nil", "true": "true", "false": "false"}
 
 
 def symbol_text(x: Any) -> str:
-    """The lexicon symbol for an atom (numbers and strings keep their source text)."""
+    """Take an atom; return its lexicon symbol. Numbers and strings keep their source
+    text, so ``2.0`` prints as written (the authors' machines read numbers as symbols)."""
     if isinstance(x, Symbol):
         return x.name
     if isinstance(x, String):
         return '"' + str(x) + '"'
     if isinstance(x, bool):
         return "true" if x else "false"
-    if isinstance(x, (int, float, Int, Float)):
+    if isinstance(x, (Int, Float)) and x.text is not None:
+        return x.text
+    if isinstance(x, (int, float)):
         return repr(x) if isinstance(x, float) else str(int(x))
     if isinstance(x, str):
         return x
