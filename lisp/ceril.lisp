@@ -66,11 +66,11 @@
 
 (defun prop (obj p)          ; raises when the property or the object is unknown
   (let ((h (get_attr (get_attr WORLD p) obj)))
-    (cond ((not (eq (type h) 'cons)) h)
+    (cond ((not (eq (type-of h) 'cons)) h)
           ((eq *tp* *now*) (cdar h))
           (true (state-at h)))))
 (defun state-at (h)          ; *tp* is before *now*
-  (cond ((not (eq (type h) 'cons)) h)
+  (cond ((not (eq (type-of h) 'cons)) h)
         ((after (caar h) (cdr *tp*)) (state-at (cdr h)))
         (true (cdar h))))
 (defun after (at cur)        ; is `at` later than *tp*? walk on from *tp* to *now*
@@ -122,7 +122,7 @@
     (print '<in>) (show rec) (print head) (dolist (k kids) (show k)) (print '<out>)
     rec))
 (defun show (rec)            ; an observation as its index, an intention as <i> index k
-  (if (eq (type (car rec)) 'cons)
+  (if (eq (type-of (car rec)) 'cons)
       (progn (print '<i>) (print (caar rec)) (print (cadr rec)))
       (print (car rec))))
 

@@ -182,7 +182,7 @@ def test_session_is_one_machine_whose_definitions_persist(backend):
     from neuroceril.vm.machine import Session
 
     s = Session(backend, sizes=SMALL)
-    assert s.feed(read_all("(defun twice (x) (list x x))")).output == "<closure>\n"
+    assert s.feed(read_all("(defun twice (x) (list x x))")).output == "#FUNCTION\n"
     assert s.feed(read_all("(var z 'brand-new)")).output == "brand-new\n"
     res = s.feed(read_all("(twice z)"))
     assert res.output == "(brand-new brand-new)\n"

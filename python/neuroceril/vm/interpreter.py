@@ -51,6 +51,8 @@ TYPES = (
     "object",
     "class",
     "marker",
+    "ctor",  # an init written (defun init (self ...) ...): its parameters become attributes
+    "hash",  # NeuroLISP's hash tables
 )
 REPL_MARKER = "<repl>"  # the "try form" of the REPL's own handler
 SPECIAL_FORMS = (
@@ -73,6 +75,8 @@ SPECIAL_FORMS = (
     "new",
     "send",
     "super",
+    "label",
+    "repl",
 )
 PRIMITIVES = (
     "car",
@@ -99,16 +103,34 @@ PRIMITIVES = (
     "type",
     "instance_of",
     "read",
+    "type-of",
+    "chain",
+    "makehash",
+    "sethash",
+    "gethash",
+    "checkhash",
+    "remhash",
+    "halt",
 )
+# Kinds of value that can name an attribute, a hash key or a binding.
+NAME_TYPES = ("symbol", "number", "string", "nil", "true", "false")
 # Names the class system binds in namespaces (never written by programs).
-CLASS_NAMES = ("self", "init", "^self", "^name", "^method")
+CLASS_NAMES = ("self", "init", "^self", "^name", "^method", "^class")
 MEM_SPACE = ("mem", "ex", "val", "tmp")
 NS_SPACE = ("ns", "env", "nns")
 # nschk holds a binding's key -- the namespace pattern masked by the variable's context
 # -- with zeros off the mask, so it is a graded (tanh) register of namespace size.
 FRAME_SLOTS = ("ret", "ex", "val", "tmp", "env", "nns", "lex")
 PARENT = "^parent"
-PUNCTUATION = ("(", ")", ".", "<closure>", "<prim>", "<nl>", "<repl>", "<begin>")
+# What the printer writes for values that have no text (the authors' printer's names).
+OPAQUE = {
+    "closure": "#FUNCTION",
+    "ctor": "#FUNCTION",
+    "object": "#OBJECT",
+    "class": "#CLASS",
+    "hash": "#HASH",
+}
+PUNCTUATION = ("(", ")", ".", "<nl>", "<repl>", "<begin>", *sorted(set(OPAQUE.values())))
 # A program prints <begin> to start the measured part of its run (after its setup).
 BEGIN = "<begin>"
 ERRORS = (
@@ -121,6 +143,11 @@ ERRORS = (
     "error:no-super",
     "error:unexpected-close",
     "error:reserved-name",
+    "error:not-an-object",
+    "error:not-a-hash",
+    "error:bad-defclass",
+    "error:bad-name",
+    "error:too-many-arguments",
 )
 EXCEPTION_SLOTS = ("stk", "env", "ex")
 
@@ -139,6 +166,7 @@ COPIES = (
     ("nns", "ns"),
     ("nns", "nschk"),
     ("nns", "env"),
+    ("ns", "nns"),
 )
 
 
@@ -329,6 +357,8 @@ def microcode() -> Microcode:
     _find(m, k)
     _classes(m, k)
     _attributes(m, k)
+    _hashes(m, k)
+    _other_forms(m, k)
     _reader(m, k)
     return m
 
@@ -400,6 +430,32 @@ def _body(m: Microcode, k: Coder) -> None:
     r.jump("loop", *DEREF)
 
 
+def _pairs_first(k: Coder, r: Routine, one: str, none: str, path: str = "d") -> None:
+    """Start a loop over the (name expr ...) pairs at `path` in the form in ex: continue
+    at `one` with mem = the first name and ex = the pairs, or at `none` if there are
+    none."""
+    k.walk(r, path, cp("ex", "mem"))
+    r.step(act("mem_type"), cp("mem", "ex"), bias("mctx", "car"))
+    r.branch("type", {"nil": none}, one, *DEREF)
+
+
+def _pair_value(k: Coder, r: Routine) -> None:
+    """mem = a name, ex = the pairs from it on -> lex = the name, mem = its expression
+    (NIL when the pair has none). 3 steps."""
+    r.step(act("mem_lex"), cp("ex", "mem"), bias("mctx", "cdr"))
+    r.step(*DEREF, conv("lex_auto"), bias("mctx", "car"))
+    r.step(*DEREF)
+
+
+def _pairs_next(k: Coder, r: Routine, one: str, done: str) -> None:
+    """mem = the pairs from the one just done on (mctx = cdr, set by the step before):
+    continue at `one` with the next pair as _pairs_first does, or at `done`."""
+    r.step(*DEREF)
+    r.step(*DEREF)
+    r.step(act("mem_type"), cp("mem", "ex"), bias("mctx", "car"))
+    r.branch("type", {"nil": done}, one, *DEREF)
+
+
 def _special_forms(m: Microcode, k: Coder) -> None:
     # Each starts with ex = the whole form, env = the environment.
     r = m.routine("form_quote")
@@ -436,19 +492,21 @@ def _special_forms(m: Microcode, k: Coder) -> None:
     r.label("start")
     k.walk(r, "d", cp("ex", "mem"))
     r.jump("make_closure.start")
-    c = m.routine("make_closure")
-    c.label("start")  # mem = (params . body)
-    c.step(
-        stash("mem"), noise("mem"), bias("type", "closure"), bias("mctx", "car"), cp("env", "ns")
-    )
-    c.step(
-        learn("mem_auto"),
-        learn("mem_type"),
-        learn("mem_mem", "mctx", tgt_stash=True),
-        learn("mem_ns"),
-        act("stk_ret"),
-    )
-    c.ret()
+    # make_closure / make_ctor: mem = (params . body) -> a function cell of that type.
+    for name, kind in (("make_closure", "closure"), ("make_ctor", "ctor")):
+        c = m.routine(name)
+        c.label("start")
+        c.step(
+            stash("mem"), noise("mem"), bias("type", kind), bias("mctx", "car"), cp("env", "ns")
+        )
+        c.step(
+            learn("mem_auto"),
+            learn("mem_type"),
+            learn("mem_mem", "mctx", tgt_stash=True),
+            learn("mem_ns"),
+            act("stk_ret"),
+        )
+        c.ret()
 
     # (defun name params body...) binds name to a closure in env
     r = m.routine("form_defun")
@@ -467,32 +525,44 @@ def _special_forms(m: Microcode, k: Coder) -> None:
     k.define(r)
     k.give_back(r)
 
-    # (var name expr) defines name in the current namespace
+    # (var name expr name expr ...) defines each name in the current namespace, in
+    # turn; (var name) binds NIL. The value is the last one.
     r = m.routine("form_var")
     r.label("start")
-    k.walk(r, "dda", cp("ex", "mem"))
-    k.call(r, "eval", ("ex",))
-    k.walk(r, "da", cp("ex", "mem"), cp("mem", "tmp"))
-    r.step(act("mem_lex"), conv("lex_auto"), cp("tmp", "mem"))
-    k.define(r)
-    k.give_back(r)
+    _pairs_first(k, r, "pair", "none")
+    r.label("pair")  # mem = a name, ex = the pairs from it on
+    _pair_value(k, r)
+    k.call(r, "eval", ("ex", "lex"))
+    k.define(r, "env", last=(cp("mem", "tmp"), cp("ex", "mem"), bias("mctx", "cdr")))
+    _pairs_next(k, r, "pair", "done")
+    r.label("done")
+    k.give_back(r, cp("tmp", "mem"))
+    r.label("none")
+    k.constant(r, "NIL", last=(act("stk_ret"),))
+    r.ret()
 
-    # (setq name expr) rebinds the nearest binding of name (defines it here if none)
+    # (setq name expr ...) rebinds the nearest binding of each name; a name bound
+    # nowhere is bound in the global namespace (the root of the chain), as the authors'
+    # machines do. The value is the last one.
     r = m.routine("form_setq")
     r.label("start")
-    k.walk(r, "dda", cp("ex", "mem"))
-    k.call(r, "eval", ("ex",))
-    k.walk(r, "da", cp("ex", "mem"), cp("mem", "tmp"))
-    r.step(act("mem_lex"), conv("lex_auto"))
-    r.step(act("lex_bctx"), cp("env", "ns"))
+    _pairs_first(k, r, "pair", "none")
+    r.label("pair")
+    _pair_value(k, r)
+    k.call(r, "eval", ("ex", "lex"))
+    r.step(act("lex_bctx"), cp("env", "ns"), cp("mem", "tmp"))
     k.chain_search(r, "here", "nowhere", retrieve=False)
     r.label("here")
-    r.step(cp("tmp", "mem"))
-    k.give_back(r, learn("ns_val", "bctx"))
-    r.label("nowhere")
-    r.step(cp("tmp", "mem"))
-    k.define(r)
-    k.give_back(r)
+    r.jump("next", learn("ns_val", "bctx"), cp("ex", "mem"), bias("mctx", "cdr"))
+    r.label("nowhere")  # ns = the root: the search climbed as far as it could
+    k.define(r, None, last=(cp("ex", "mem"), bias("mctx", "cdr")))
+    r.label("next")
+    _pairs_next(k, r, "pair", "done")
+    r.label("done")
+    k.give_back(r, cp("tmp", "mem"))
+    r.label("none")
+    k.constant(r, "NIL", last=(act("stk_ret"),))
+    r.ret()
 
     # (let ((v e) ...) body...): sequential bindings in a new namespace (like let*)
     r = m.routine("form_let")
@@ -519,39 +589,28 @@ def _special_forms(m: Microcode, k: Coder) -> None:
     k.walk(r, "dd", cp("ex", "mem"))
     r.jump("body")
 
-    # (and a b ...) / (or a b ...): short-circuit; value of the last evaluated form
+    # (and a b ...) / (or a b ...): short-circuit, and the value is true or false, as
+    # in the authors' machines (and of nothing is true, or of nothing false).
     for name, stop_on_false in (("and", True), ("or", False)):
         r = m.routine(f"form_{name}")
         r.label("start")
         k.walk(r, "d", cp("ex", "mem"))
-        r.step(act("mem_type"))
-        r.branch("type", {"nil": "empty"}, "loop")
-        r.label("empty")
-        if stop_on_false:
-            k.constant(r, "true", last=(act("stk_ret"),))
-        else:
-            r.step(act("stk_ret"))  # mem = NIL
-        r.ret()
-        r.label("loop")  # mem = remaining forms (non-empty)
-        r.step(cp("mem", "ex"), bias("mctx", "cdr"))
-        r.step(*DEREF)
-        r.step(act("mem_type"))
-        r.branch("type", {"nil": "last"}, "notlast")
-        r.label("last")
-        k.walk(r, "a", cp("ex", "mem"))
-        r.jump("eval")
-        r.label("notlast")
-        k.walk(r, "a", cp("ex", "mem"))
+        r.label("test")  # mem = the forms left
+        r.step(act("mem_type"), cp("mem", "ex"), bias("mctx", "car"))
+        r.branch("type", {"nil": "done"}, "one", *DEREF)
+        r.label("one")  # mem = a form, ex = the forms from it on
         k.call(r, "eval", ("ex",), act("mem_type"))
-        falsy = (
-            {"nil": "stop", "false": "stop"} if stop_on_false else {"nil": "next", "false": "next"}
-        )
-        r.branch("type", falsy, "next" if stop_on_false else "stop")
-        r.label("stop")
-        k.give_back(r)
+        on_false, on_true = ("stop", "next") if stop_on_false else ("next", "stop")
+        falsy = {"nil": on_false, "false": on_false}
+        r.branch("type", falsy, on_true, cp("ex", "mem"), bias("mctx", "cdr"))
         r.label("next")
-        k.walk(r, "d", cp("ex", "mem"))
-        r.jump("loop")
+        r.jump("test", *DEREF)
+        r.label("stop")
+        k.constant(r, "false" if stop_on_false else "true", last=(act("stk_ret"),))
+        r.ret()
+        r.label("done")
+        k.constant(r, "true" if stop_on_false else "false", last=(act("stk_ret"),))
+        r.ret()
 
     # (cond (test form...) ...): the first clause whose test is true
     r = m.routine("form_cond")
@@ -580,15 +639,19 @@ def _apply(m: Microcode, k: Coder) -> None:
     r = m.routine("apply")
     r.label("start")
     k.call(r, "eval", ("ex",), act("mem_type"))
-    r.branch("type", {"closure": "closure", "prim": "prim", "object": "object"}, "bad")
+    r.branch(
+        "type",
+        {"closure": "closure", "ctor": "closure", "prim": "prim", "object": "object"},
+        "bad",
+    )
     r.label("bad")
     k.error(r, "error:not-a-function")
     r.label("prim")
     r.step(act("mem_lex"), conv("lex_auto"))
     r.branch("lex", {p: f"prim_{p}.start" for p in PRIMITIVES}, "bad")
-    r.label("object")  # (obj 'name) reads an attribute
+    r.label("object")  # (obj 'name) reads an attribute; (obj expr) evaluates expr in it
     k.walk(r, "da", cp("mem", "val"), cp("ex", "mem"))
-    k.call(r, "eval", ("val",))
+    k.call(r, "eval", ("val",), act("mem_type"))
     r.jump("prim_get_attr.have")
     r.label("closure")
     k.walk(r, "d", cp("mem", "tmp"), cp("ex", "mem"))
@@ -628,13 +691,68 @@ def _apply(m: Microcode, k: Coder) -> None:
 
     # bind_args: val = parameters, ex = argument expressions, tmp = (params . body),
     # nns = the callee's namespace: bind each evaluated argument, then run the body.
+    # A parameter left without an argument is NIL; an argument left without a parameter
+    # is an error (it would otherwise be dropped unevaluated).
     r = m.routine("bind_args")
     r.label("start")
-    r.label("loop")  # val = params left, ex = args left, nns = callee namespace
+    _bind_params(k, r, "run")
+    r.label("run")  # ex = the arguments left over
+    r.step(cp("ex", "mem"), cp("nns", "env"))
+    r.step(act("mem_type"), cp("tmp", "mem"), bias("mctx", "cdr"))
+    r.branch("type", {"nil": "body"}, "extra", *DEREF)
+    r.label("extra")
+    k.error(r, "error:too-many-arguments")
+
+    # invoke_ctor: an init written (defun init (self p ...) body...), called by new or
+    # super. mem = the init, val = the object, ex = argument list, env = the caller's.
+    # Its first parameter is the object and every parameter becomes an attribute (is
+    # bound in the object's namespace), as in the authors' machines; the body runs in a
+    # namespace of its own under the object's that binds ^method, so that super finds
+    # the parent of the right class at any depth.
+    r = m.routine("invoke_ctor")
+    r.step(cp("mem", "tmp"))
+    k.call(r, "ctor_bind", ("tmp",))  # leaves nns = the object's namespace
+    k.new_namespace(r, "nns", bias("lex", "^method"))
+    k.define(r, "nns", cp("tmp", "mem"), last=(bias("mctx", "car"),))
+    r.step(*DEREF, bias("mctx", "cdr"))  # mem = (params . body)
+    r.step(*DEREF, cp("nns", "env"))  # mem = body
+    r.jump("body")
+
+    r = m.routine("ctor_bind")  # tmp = the init, val = the object, ex = the arguments
+    r.step(cp("val", "mem"))
+    r.step(act("mem_ns"), conv("ns_auto"), cp("tmp", "mem"), bias("mctx", "car"))
+    r.step(cp("ns", "nns"), *DEREF)  # nns = the object's namespace; mem = (params . body)
+    r.step(*DEREF)  # mem = params
+    r.step(act("mem_type"), cp("mem", "tmp"), bias("mctx", "car"))
+    r.branch("type", {"cons": "self"}, "params", *DEREF)
+    r.label("self")  # mem = the first parameter: it names the object
+    r.step(act("mem_lex"), conv("lex_auto"), cp("val", "mem"))
+    k.define(r, "nns", last=(cp("tmp", "mem"), bias("mctx", "cdr")))
+    r.step(*DEREF)
+    r.label("params")  # mem = the parameters left
+    r.step(cp("mem", "val"))
+    _bind_params(k, r, "bound")
+    r.label("bound")
+    r.step(cp("ex", "mem"))
+    r.step(act("mem_type"))
+    r.branch("type", {"nil": "done"}, "extra")
+    r.label("done")
+    k.give_back(r)
+    r.label("extra")
+    k.error(r, "error:too-many-arguments")
+
+
+def _bind_params(k: Coder, r: Routine, done: str) -> None:
+    """The parameter loop: val = the parameters left, ex = the argument expressions
+    left, nns = the callee's namespace, env = the caller's. Binds each evaluated argument
+    (NIL when the arguments run out) and continues at `done` when the parameters run
+    out, with ex = the arguments left over."""
+    loop, one = k.fresh("params"), k.fresh("param")
+    r.label(loop)
     r.step(cp("val", "mem"))
     r.step(act("mem_type"), bias("mctx", "car"))
-    r.branch("type", {"nil": "run"}, "one")
-    r.label("one")
+    r.branch("type", {"nil": done}, one)
+    r.label(one)
     r.step(*DEREF)  # mem = parameter
     r.step(act("mem_lex"), cp("ex", "mem"))
     r.step(*DEREF, conv("lex_auto"))  # mem = argument expression
@@ -644,22 +762,25 @@ def _apply(m: Microcode, k: Coder) -> None:
     r.step(*DEREF)
     r.step(cp("mem", "val"), cp("ex", "mem"))
     r.step(*DEREF)
-    r.jump("loop", cp("mem", "ex"))
-    r.label("run")
-    k.walk(r, "d", cp("tmp", "mem"), cp("nns", "env"))
-    r.jump("body")
+    r.jump(loop, cp("mem", "ex"))
 
 
 def _eval_args(k: Coder, r: Routine, n: int) -> None:
-    """Evaluate the first n arguments of the form in ex: with n = 2 the first value ends
-    in val and the second in mem; with n = 1 the value is in mem."""
+    """Evaluate the first n arguments of the form in ex: with n = 1 the value is in mem;
+    with n = 2 the first value ends in val and the second in mem; with n = 3 they end in
+    val, tmp and mem."""
     k.walk(r, "da", cp("ex", "mem"))
     if n == 1:
         k.call(r, "eval")
         return
     k.call(r, "eval", ("ex",))
     k.walk(r, "dda", cp("ex", "mem"), cp("mem", "val"))
+    if n == 2:
+        k.call(r, "eval", ("val", "ex"))
+        return
     k.call(r, "eval", ("val", "ex"))
+    k.walk(r, "ddda", cp("ex", "mem"), cp("mem", "tmp"))
+    k.call(r, "eval", ("val", "tmp", "ex"))
 
 
 def _truth(k: Coder, r: Routine, true_label: str, false_label: str) -> None:
@@ -720,19 +841,37 @@ def _primitives(m: Microcode, k: Coder) -> None:
         r.branch("type", {t: "yes" for t in true_types}, "no")
         _truth(k, r, "yes", "no")
 
+    # (print a b ...): each value in turn on one line; the value is the last one.
     r = m.routine("prim_print")
     r.label("start")
-    _eval_args(k, r, 1)
-    r.step(cp("mem", "tmp"))
-    k.call(r, "print_value", ("tmp",))
+    k.walk(r, "d", cp("ex", "mem"))
+    r.step(act("mem_type"), cp("mem", "ex"), bias("mctx", "car"))
+    r.branch("type", {"nil": "none"}, "one", *DEREF)
+    r.label("one")  # mem = an argument, ex = the arguments from it on
+    k.call(r, "eval", ("ex",), cp("mem", "tmp"))
+    k.call(r, "print_value", ("ex", "tmp"), bias("mctx", "cdr"))
+    r.step(cp("ex", "mem"))
+    r.step(*DEREF)
+    r.step(act("mem_type"), cp("mem", "ex"), bias("mctx", "car"))
+    r.branch("type", {"nil": "end"}, "one", *DEREF)
+    r.label("end")
     k.give_back(r, cp("tmp", "mem"), bias("lex", "<nl>"), prt("lex"))
+    r.label("none")  # (print): an empty line
+    r.step(bias("lex", "<nl>"), prt("lex"))
+    k.constant(r, "NIL", last=(act("stk_ret"),))
+    r.ret()
+
+    r = m.routine("prim_halt")
+    r.label("start")
+    r.halt()
 
     r = m.routine("prim_eval")
     r.label("start")
     _eval_args(k, r, 1)
     r.jump("eval")
 
-    # (longer? a b): is list a longer than list b?
+    # (longer? a b): is list a longer than list b? False if a is not a list, or b is
+    # neither a list nor NIL (the authors' meaning; walking an atom's cdr is junk).
     r = m.routine("prim_longer?")
     r.label("start")
     _eval_args(k, r, 2)
@@ -740,10 +879,10 @@ def _primitives(m: Microcode, k: Coder) -> None:
     r.label("loop")
     r.step(cp("val", "mem"))
     r.step(act("mem_type"), cp("tmp", "mem"))
-    r.branch("type", {"nil": "no"}, "a_left")
+    r.branch("type", {"cons": "a_left"}, "no")
     r.label("a_left")
     r.step(act("mem_type"))
-    r.branch("type", {"nil": "yes"}, "both")
+    r.branch("type", {"nil": "yes", "cons": "both"}, "no")
     r.label("both")
     k.walk(r, "d", cp("val", "mem"))
     r.step(cp("mem", "val"), cp("tmp", "mem"))
@@ -785,17 +924,19 @@ def _cons(m: Microcode, k: Coder) -> None:
 
 
 def _printer(m: Microcode, k: Coder) -> None:
-    # print_value: mem = value; prints it as tokens on lex.
+    # print_value: mem = value; prints it as tokens on lex. A primitive prints as its
+    # name; functions, objects, classes and hash tables as the authors' printer names
+    # them (#FUNCTION ...). A dotted pair keeps its dot: the authors' printer drops it,
+    # which prints (a . b) and (a b) alike.
     r = m.routine("print_value")
     r.step(act("mem_type"))
-    r.branch("type", {"cons": "list", "closure": "closure", "prim": "prim"}, "atom")
+    r.branch("type", {"cons": "list", **{t: f"opaque_{t}" for t in OPAQUE}}, "atom")
     r.label("atom")
     r.step(act("mem_lex"), conv("lex_auto"))
     k.give_back(r, prt("lex"))
-    r.label("closure")
-    k.give_back(r, bias("lex", "<closure>"), prt("lex"))
-    r.label("prim")
-    k.give_back(r, bias("lex", "<prim>"), prt("lex"))
+    for t, token in OPAQUE.items():
+        r.label(f"opaque_{t}")
+        k.give_back(r, bias("lex", token), prt("lex"))
     r.label("list")
     r.step(bias("lex", "("), prt("lex"), cp("mem", "val"))
     r.label("item")
@@ -876,7 +1017,9 @@ def _loops(m: Microcode, k: Coder) -> None:
     k.call(r, "body", ("ex",))
     r.jump("start")
 
-    # (dolist (x list) body...): x bound to each element in turn in a new namespace.
+    # (dolist (x list [result]) body...): x bound to each element in turn in a new
+    # namespace; then the value of result (NIL without one), evaluated with x still
+    # bound to the last element, as in the authors' machines.
     r = m.routine("form_dolist")
     r.label("start")
     k.call(r, "dolist_inner", ("env",))
@@ -891,6 +1034,10 @@ def _loops(m: Microcode, k: Coder) -> None:
     r.step(act("mem_type"), bias("mctx", "car"))
     r.branch("type", {"nil": "done"}, "one")
     r.label("done")
+    k.walk(r, "dadd", cp("ex", "mem"))  # mem = (result) or NIL
+    r.step(act("mem_type"), bias("mctx", "car"))
+    r.branch("type", {"nil": "no_result"}, "eval", *DEREF)
+    r.label("no_result")
     k.give_back(r)  # mem = NIL
     r.label("one")
     r.step(*DEREF)  # mem = element
@@ -920,9 +1067,41 @@ def _object_ns(r: Routine, *first: Op) -> None:
     r.step(*first, act("mem_ns"), conv("ns_auto"))
 
 
+def _class_ns(k: Coder, r: Routine, *first: Op) -> None:
+    """ns <- the namespace of the class of the object in mem: the one above the object's,
+    or, once `chain` has put another namespace there, the one it kept under ^class.
+    3 or 5 steps; the caller's next step follows."""
+    via, parent, have = k.fresh("via_class"), k.fresh("via_parent"), k.fresh("have_class")
+    r.step(*first, act("mem_ns"), conv("ns_auto"), bias("bctx", "^class"))
+    r.step(act("ns_chk", "bctx"))
+    r.step(act("ns_match", "bctx"))
+    r.branch("cmp", {"true": via}, parent)
+    r.label(via)
+    r.jump(have, act("ns_up", "bctx"), conv("ns_auto"))
+    r.label(parent)
+    r.step(bias("bctx", PARENT))
+    r.step(act("ns_up", "bctx"), conv("ns_auto"))
+    r.label(have)
+
+
+def _check_kind(k: Coder, r: Routine, kinds: tuple[str, ...], error: str, *ops: Op) -> None:
+    """Branch on the type (set by the step before): go on if it is one of `kinds`, else
+    raise `error`. 1 step, which also runs `ops`."""
+    ok, bad = k.fresh("kind_ok"), k.fresh("kind_bad")
+    r.branch("type", {t: ok for t in kinds}, bad, *ops)
+    r.label(bad)
+    k.error(r, error)
+    r.label(ok)
+
+
 def _classes(m: Microcode, k: Coder) -> None:
-    # (defclass Name Parent (method (params) body...) ...): a class is a cell whose
-    # namespace holds its methods, ^self (the cell) and ^name, under its parent's.
+    # (defclass Name Parent item...): a class is a cell whose namespace holds its
+    # methods, ^self (the cell) and ^name, under its parent's (or, for a root class, the
+    # namespace it is defined in). An item is a method, in either dialect:
+    #   (name (params) body...)         ours: self is implicit
+    #   (defun name (params) body...)   the authors': (defun init (self p ...) ...) is an
+    #                                   init whose parameters become attributes (ctor)
+    # The value is the class.
     r = m.routine("form_defclass")
     r.label("start")
     k.call(r, "defclass_inner", ("env",))
@@ -954,21 +1133,43 @@ def _classes(m: Microcode, k: Coder) -> None:
     r.step(cp("tmp", "mem"), bias("lex", "^name"))
     k.define(r, "nns")  # C.^name = the name
     k.walk(r, "ddd", cp("ex", "mem"), cp("nns", "env"))  # methods close over C
-    r.label("method")
+    r.label("method")  # mem = the items left
     r.step(act("mem_type"), cp("mem", "val"), bias("mctx", "car"))
-    r.branch("type", {"nil": "done"}, "one")
-    r.label("done")
-    k.give_back(r)  # mem = NIL
-    r.label("one")
-    r.step(*DEREF)  # mem = (name params . body)
-    r.step(cp("mem", "tmp"), bias("mctx", "cdr"))
-    r.step(*DEREF)  # mem = (params . body)
+    r.branch("type", {"nil": "done"}, "one", *DEREF)
+    r.label("one")  # mem = an item
+    r.step(act("mem_type"), cp("mem", "tmp"), bias("mctx", "car"))
+    r.branch("type", {"cons": "item"}, "bad", *DEREF)
+    r.label("bad")
+    k.error(r, "error:bad-defclass")
+    r.label("item")  # mem = the item's head, tmp = the item
+    r.step(act("mem_lex"), conv("lex_auto"))
+    reserved = {f: "reserved" for f in SPECIAL_FORMS if f != "defun"}
+    r.branch("lex", {"defun": "defun", **reserved}, "ours")
+    r.label("reserved")  # (var x 1) in a class body would be a method named var
+    k.error(r, "error:reserved-name")
+    r.label("defun")
+    k.walk(r, "d", cp("tmp", "mem"))
+    r.step(cp("mem", "tmp"), bias("mctx", "car"))  # tmp = (name params . body)
+    r.step(*DEREF)
+    r.step(act("mem_lex"), conv("lex_auto"))
+    r.branch("lex", {"init": "ctor", **reserved}, "ours")
+    r.label("ours")  # tmp = (name params . body)
+    k.walk(r, "d", cp("tmp", "mem"))
     k.call(r, "make_closure.start", ("val", "tmp", "nns"))
-    k.walk(r, "a", cp("mem", "ex"), cp("tmp", "mem"))  # ex = closure; mem = method name
+    r.jump("bind")
+    r.label("ctor")
+    k.walk(r, "d", cp("tmp", "mem"))
+    k.call(r, "make_ctor.start", ("val", "tmp", "nns"))
+    r.label("bind")  # mem = the method, tmp = (name params . body)
+    k.walk(r, "a", cp("mem", "ex"), cp("tmp", "mem"))  # ex = the method; mem = its name
     r.step(act("mem_lex"), cp("ex", "mem"))
     k.define(r, "nns", conv("lex_auto"))
     k.walk(r, "d", cp("val", "mem"))
     r.jump("method")
+    r.label("done")
+    r.step(cp("nns", "ns"), bias("bctx", "^self"))
+    r.step(act("ns_val", "bctx"), conv("mem_auto"))
+    k.give_back(r)
 
     # (new Class args...): an object cell whose namespace (self, attributes) sits under
     # the class's; init, if the class chain has one, runs on it.
@@ -992,22 +1193,70 @@ def _classes(m: Microcode, k: Coder) -> None:
     r.label("built")
     k.give_back(r, cp("val", "mem"))
     r.label("init")
+    r.step(act("mem_type"))
+    r.branch("type", {"ctor": "ctor", "closure": "method"}, "not_fn")
+    r.label("not_fn")
+    k.error(r, "error:not-a-function")
+    r.label("method")
     k.walk(r, "dd", cp("mem", "tmp"), cp("ex", "mem"))
     r.step(cp("mem", "ex"), cp("tmp", "mem"))
     k.call(r, "invoke", ("val", "env"))
-    r.step(cp("val", "mem"))
+    k.give_back(r, cp("val", "mem"))
+    r.label("ctor")
+    k.walk(r, "dd", cp("mem", "tmp"), cp("ex", "mem"))
+    r.step(cp("mem", "ex"), cp("tmp", "mem"))
+    k.call(r, "invoke_ctor", ("val", "env"))
+    k.give_back(r, cp("val", "mem"))
+
+    # method_search: lex = a method's name, ns = a class's namespace -> cmp = true and
+    # mem = the method, from the class or the nearest ancestor that defines it; cmp =
+    # false if none does. Only class namespaces are searched: an attribute, or a
+    # function defined outside the classes, is not a method.
+    r = m.routine("method_search")
+    r.label("start")
+    r.step(act("lex_bctx"))
+    r.label("again")
+    r.step(act("ns_val", "bctx"), conv("mem_auto"), act("ns_chk", "bctx"))
+    r.step(act("ns_match", "bctx"))
+    r.branch("cmp", {"true": "found"}, "up")
+    r.label("up")
+    r.step(bias("bctx", PARENT))
+    r.step(act("ns_chk", "bctx"))
+    r.step(act("ns_match", "bctx"))
+    r.branch("cmp", {"true": "climb"}, "missing")
+    r.label("climb")
+    r.step(act("ns_up", "bctx"), conv("ns_auto"), bias("bctx", "^self"))
+    r.step(act("ns_chk", "bctx"))
+    r.step(act("ns_match", "bctx"))
+    r.branch("cmp", {"true": "class"}, "missing")
+    r.label("class")
+    r.jump("again", act("lex_bctx"))
+    r.label("found")
+    k.give_back(r)
+    r.label("missing")
     k.give_back(r)
 
-    # (send obj 'method args...)
+    # (send obj method args...): method is a name, as the authors write it, or any
+    # other expression (ours: 'name), whose value is the name.
     r = m.routine("form_send")
     r.label("start")
     k.walk(r, "da", cp("ex", "mem"))
-    k.call(r, "eval", ("ex",))
-    k.walk(r, "dda", cp("ex", "mem"), cp("mem", "val"))
-    k.call(r, "eval", ("ex", "val"))
-    r.step(act("mem_lex"), cp("val", "mem"))
-    _object_ns(r, conv("lex_auto"))
-    k.call(r, "find.start", ("val", "ex"))
+    k.call(r, "eval", ("ex",), act("mem_type"), cp("mem", "val"))
+    _check_kind(k, r, ("object",), "error:not-an-object", cp("ex", "mem"), bias("mctx", "cdr"))
+    r.step(*DEREF)
+    r.step(*DEREF, bias("mctx", "car"))
+    r.step(*DEREF)  # mem = the method expression
+    r.step(act("mem_type"))
+    r.branch("type", {"symbol": "named", "cons": "computed"}, "bad_name", act("mem_lex"))
+    r.label("computed")
+    k.call(r, "eval", ("ex", "val"), act("mem_type"))
+    r.branch("type", {"symbol": "named"}, "bad_name", act("mem_lex"))
+    r.label("bad_name")
+    k.error(r, "error:bad-name")
+    r.label("named")  # lex = the name (converging), val = the object
+    r.step(cp("val", "mem"), conv("lex_auto"))
+    _class_ns(k, r)
+    k.call(r, "method_search.start", ("val", "ex"))
     r.branch("cmp", {"true": "found"}, "missing")
     r.label("missing")
     k.error(r, "error:unknown-method")
@@ -1017,15 +1266,26 @@ def _classes(m: Microcode, k: Coder) -> None:
     k.call(r, "invoke", ("env",))
     k.give_back(r)
 
-    # (super 'method args...): the method as the parent of the current method's class
-    # defines it, on the same self.
+    # (super 'method args...): the method as the parent of the running method's class
+    # defines it, on the same self (ours). (super obj args...): that parent's init, on
+    # obj (the authors'; theirs takes the parent of obj's class, which recurses forever
+    # from the third level of a class chain).
     r = m.routine("form_super")
     r.label("start")
     k.walk(r, "da", cp("ex", "mem"))
-    k.call(r, "eval", ("ex",))  # mem = the method's name
-    r.step(cp("mem", "tmp"), bias("lex", "self"), cp("env", "ns"))
+    k.call(r, "eval", ("ex",), act("mem_type"))
+    r.branch("type", {"symbol": "named", "object": "theirs"}, "bad", cp("mem", "tmp"))
+    r.label("bad")
+    k.error(r, "error:bad-name")
+    r.label("theirs")  # tmp = the object
+    r.step(cp("tmp", "val"))
+    k.constant(r, "init")
+    r.jump("method", cp("mem", "tmp"), bias("lex", "^method"), cp("env", "ns"))
+    r.label("named")  # tmp = the method's name
+    r.step(bias("lex", "self"), cp("env", "ns"))
     k.call(r, "find.start", ("ex", "tmp"))  # mem = self
     r.step(cp("mem", "val"), bias("lex", "^method"), cp("env", "ns"))
+    r.label("method")  # val = the object, tmp = the name, lex = ^method, ns = env
     k.call(r, "find.start", ("ex", "tmp", "val"))  # mem = the running method
     r.branch("cmp", {"true": "have"}, "none")
     r.label("none")
@@ -1036,91 +1296,277 @@ def _classes(m: Microcode, k: Coder) -> None:
     r.step(act("ns_match", "bctx"))
     r.branch("cmp", {"true": "up"}, "none")
     r.label("up")
-    r.step(act("ns_up", "bctx"), conv("ns_auto"), cp("tmp", "mem"))
-    r.step(act("mem_lex"))
-    k.call(r, "find.start", ("ex", "val"), conv("lex_auto"))
+    r.step(act("ns_up", "bctx"), conv("ns_auto"), bias("bctx", "^self"))
+    r.step(act("ns_chk", "bctx"))
+    r.step(act("ns_match", "bctx"))
+    r.branch("cmp", {"true": "parent"}, "none", cp("tmp", "mem"))
+    r.label("parent")  # ns = the parent class, mem = the name
+    r.step(act("mem_lex"), conv("lex_auto"))
+    k.call(r, "method_search.start", ("ex", "val"))
     r.branch("cmp", {"true": "call"}, "none")
     r.label("call")
+    r.step(act("mem_type"))
+    r.branch("type", {"ctor": "ctor", "closure": "plain"}, "not_fn")
+    r.label("not_fn")
+    k.error(r, "error:not-a-function")
+    r.label("plain")
     k.walk(r, "dd", cp("mem", "tmp"), cp("ex", "mem"))
     r.step(cp("mem", "ex"), cp("tmp", "mem"))
     k.call(r, "invoke", ("env",))
     k.give_back(r)
+    r.label("ctor")
+    k.walk(r, "dd", cp("mem", "tmp"), cp("ex", "mem"))
+    r.step(cp("mem", "ex"), cp("tmp", "mem"))
+    k.call(r, "invoke_ctor", ("env",))
+    k.give_back(r)
 
 
 def _attributes(m: Microcode, k: Coder) -> None:
-    # (get_attr obj 'name), (obj 'name): the attribute through the object's chain.
+    # (get_attr obj key), (obj key): key's value names the attribute, found through the
+    # object's chain; a list is an expression, evaluated inside the object (the authors'
+    # (subs (cons 'list args)) and (env '(list a b))).
     r = m.routine("prim_get_attr")
     r.label("start")
-    _eval_args(k, r, 2)
-    r.label("have")  # val = object, mem = name
-    r.step(act("mem_lex"), cp("val", "mem"))
-    _object_ns(r, conv("lex_auto"))
+    k.walk(r, "da", cp("ex", "mem"))
+    k.call(r, "eval", ("ex",), act("mem_type"), cp("mem", "val"))
+    _check_kind(k, r, ("object", "class"), "error:not-an-object", cp("ex", "mem"))
+    k.walk(r, "dda")
+    k.call(r, "eval", ("val",), act("mem_type"))
+    r.label("have")  # val = object, mem = the key, type = its type
+    names = {t: "name" for t in NAME_TYPES}
+    r.branch("type", {"cons": "expr", **names}, "bad_key", act("mem_lex"), cp("mem", "tmp"))
+    r.label("bad_key")
+    k.error(r, "error:bad-name")
+    r.label("name")
+    r.step(cp("val", "mem"), conv("lex_auto"))
+    _object_ns(r)
     k.call(r, "find.start")
     r.branch("cmp", {"true": "found"}, "missing")
     r.label("found")
     k.give_back(r)
     r.label("missing")
     k.error(r, "error:unknown-attribute")
+    r.label("expr")  # tmp = the expression
+    r.step(cp("val", "mem"))
+    _object_ns(r, cp("tmp", "mem"))
+    k.call(r, "eval_in_ns", ("env",))
+    k.give_back(r)
+    r = m.routine("eval_in_ns")  # mem = an expression, ns = where to evaluate it
+    r.jump("eval", cp("ns", "env"))
 
+    # (has_attr obj key): does the object's own namespace bind key? (Not its class's:
+    # a method or a global of that name is not an attribute.)
     r = m.routine("prim_has_attr")
     r.label("start")
-    _eval_args(k, r, 2)
-    r.step(act("mem_lex"), cp("val", "mem"))
+    k.walk(r, "da", cp("ex", "mem"))
+    k.call(r, "eval", ("ex",), act("mem_type"), cp("mem", "val"))
+    _check_kind(k, r, ("object", "class"), "error:not-an-object", cp("ex", "mem"))
+    k.walk(r, "dda")
+    k.call(r, "eval", ("val",), act("mem_type"))
+    _check_kind(k, r, NAME_TYPES, "error:bad-name", act("mem_lex"), cp("val", "mem"))
     _object_ns(r, conv("lex_auto"))
-    k.call(r, "find.start")
-    r.branch("cmp", {"true": "yes"}, "no")
+    _own(k, r, "yes", "no")
     _truth(k, r, "yes", "no")
 
-    # (set_attr obj 'name value): binds the attribute in the object's own namespace.
+    # (set_attr obj key value key value ...): binds each attribute in the object's own
+    # namespace; the value is the last one.
     r = m.routine("prim_set_attr")
     r.label("start")
-    _eval_args(k, r, 2)  # val = object, mem = name
-    r.step(cp("mem", "tmp"))
-    k.walk(r, "ddda", cp("ex", "mem"))
-    k.call(r, "eval", ("val", "tmp"))
-    r.step(cp("mem", "ex"), cp("tmp", "mem"))
-    r.step(act("mem_lex"), cp("val", "mem"))
-    _object_ns(r, conv("lex_auto"), cp("ex", "mem"))
-    k.define(r, None)
-    k.give_back(r)
+    k.walk(r, "da", cp("ex", "mem"))
+    k.call(r, "eval", ("ex",), act("mem_type"), cp("mem", "val"))
+    _check_kind(k, r, ("object", "class"), "error:not-an-object")
+    _pairs_first(k, r, "pair", "none", path="dd")
+    r.label("pair")  # mem = a key expression, ex = the pairs from it on, val = the object
+    k.call(r, "eval", ("ex", "val"), act("mem_type"))
+    _check_kind(k, r, NAME_TYPES, "error:bad-name", act("mem_lex"))
+    r.step(conv("lex_auto"), cp("ex", "mem"), bias("mctx", "cdr"))
+    r.step(*DEREF, bias("mctx", "car"))
+    r.step(*DEREF)  # mem = the value expression
+    k.call(r, "eval", ("ex", "val", "lex"), cp("mem", "tmp"))
+    r.step(cp("val", "mem"))
+    _object_ns(r, cp("tmp", "mem"))
+    k.define(r, None, last=(cp("ex", "mem"), bias("mctx", "cdr")))
+    _pairs_next(k, r, "pair", "done")
+    r.label("done")
+    k.give_back(r, cp("tmp", "mem"))
+    r.label("none")
+    k.constant(r, "NIL", last=(act("stk_ret"),))
+    r.ret()
 
-    # (type x): an object's or class's class name, else the machine type as a symbol.
+    # (type x): an object's class, as the authors' machines answer; NIL for anything
+    # else. (type-of x): our reading: an object's or class's class name, else the
+    # machine type as a symbol.
     r = m.routine("prim_type")
+    r.label("start")
+    k.walk(r, "da", cp("ex", "mem"))
+    k.call(r, "eval", (), act("mem_type"))
+    r.branch("type", {"object": "object"}, "other")
+    r.label("object")
+    _class_ns(k, r)
+    r.step(bias("bctx", "^self"))
+    r.step(act("ns_val", "bctx"), conv("mem_auto"))
+    k.give_back(r)
+    r.label("other")
+    k.constant(r, "NIL", last=(act("stk_ret"),))
+    r.ret()
+
+    r = m.routine("prim_type-of")
     r.label("start")
     _eval_args(k, r, 1)
     r.step(act("mem_type"))
-    plain = [t for t in TYPES if t not in ("object", "class")]
-    r.branch("type", {"object": "named", "class": "named", **{t: f"is_{t}" for t in plain}}, None)
-    r.label("named")
-    _object_ns(r, bias("lex", "^name"))
-    k.call(r, "find.start")
+    plain = {t: t for t in TYPES if t not in ("object", "class")}
+    plain["ctor"] = "closure"  # an init is a function like any other
+    cases = {"object": "object", "class": "class", **{t: f"is_{t}" for t in plain}}
+    r.branch("type", cases, None)
+    r.label("object")
+    _class_ns(k, r)
+    r.jump("named", bias("bctx", "^name"))
+    r.label("class")
+    _object_ns(r, bias("bctx", "^name"))
+    r.label("named")  # ns = the class's namespace, bctx = ^name
+    r.step(act("ns_val", "bctx"), conv("mem_auto"))
     k.give_back(r)
-    for t in plain:
+    for t, shown in plain.items():
         r.label(f"is_{t}")
-        k.constant(r, t, last=(act("stk_ret"),))
+        k.constant(r, shown, last=(act("stk_ret"),))
         r.ret()
 
-    # (instance_of obj Class): is Class on the object's class chain?
+    # (instance_of obj Class) (ours) or (instance_of Class obj) (the authors'): is the
+    # class on the object's class chain? The order is told by which one is a class; a
+    # value that is not an object is an instance of nothing.
     r = m.routine("prim_instance_of")
     r.label("start")
-    _eval_args(k, r, 2)  # val = object, mem = class
-    r.step(cp("mem", "tmp"), cp("val", "mem"))
-    _object_ns(r, cp("tmp", "val"))  # ns = the object's namespace, val = the class
-    r.label("climb")
-    r.step(bias("bctx", PARENT))
+    _eval_args(k, r, 2)  # val = the first, mem = the second
+    r.step(act("mem_type"), cp("mem", "tmp"))
+    r.branch("type", {"class": "second_class"}, "second_other", cp("val", "mem"))
+    r.label("second_class")  # mem = the first = the candidate, tmp = the class
+    r.step(act("mem_type"), cp("tmp", "val"))
+    r.branch("type", {"object": "climb_from"}, "no")
+    r.label("second_other")  # the authors' order: mem = val = the first, tmp = the second
+    r.step(act("mem_type"))
+    r.branch("type", {"class": "first_class"}, "not_class", cp("tmp", "mem"))
+    r.label("not_class")
+    k.error(r, "error:not-a-class")
+    r.label("first_class")  # val = the class, mem = the candidate
+    r.step(act("mem_type"))
+    r.branch("type", {"object": "climb_from"}, "no")
+    r.label("climb_from")  # mem = the object, val = the class
+    _class_ns(k, r)
+    r.step(bias("bctx", "^self"))
+    r.label("compare")  # ns = a class's namespace, bctx = ^self
+    r.step(act("ns_val", "bctx"), conv("mem_auto"))
+    r.step(act("mem_match"), bias("bctx", PARENT))
+    r.branch("cmp", {"true": "yes"}, "up")
+    r.label("up")
     r.step(act("ns_chk", "bctx"))
     r.step(act("ns_match", "bctx"))
-    r.branch("cmp", {"true": "up"}, "no")
-    r.label("up")
-    r.step(act("ns_up", "bctx"), bias("lex", "^self"))
-    r.step(conv("ns_auto"), act("lex_bctx"))
-    r.step(act("ns_val", "bctx"), act("ns_chk", "bctx"), conv("mem_auto"))
+    r.branch("cmp", {"true": "climb"}, "no")
+    r.label("climb")
+    r.step(act("ns_up", "bctx"), conv("ns_auto"), bias("bctx", "^self"))
+    r.step(act("ns_chk", "bctx"))
     r.step(act("ns_match", "bctx"))
     r.branch("cmp", {"true": "compare"}, "no")
-    r.label("compare")
-    r.step(act("mem_match"))
-    r.branch("cmp", {"true": "yes"}, "climb")
     _truth(k, r, "yes", "no")
+
+    # (chain obj other): the authors' namespace link. Names that obj's own namespace
+    # does not bind are looked up in other's from then on; obj's class is kept under
+    # ^class, so its methods and type do not change. The value is obj.
+    r = m.routine("prim_chain")
+    r.label("start")
+    k.walk(r, "da", cp("ex", "mem"))
+    k.call(r, "eval", ("ex",), act("mem_type"), cp("mem", "val"))
+    _check_kind(k, r, ("object",), "error:not-an-object")
+    k.walk(r, "dda", cp("ex", "mem"))
+    k.call(r, "eval", ("val",), act("mem_type"))
+    _check_kind(k, r, ("object", "class"), "error:not-an-object")
+    r.step(act("mem_ns"), conv("ns_auto"), cp("val", "mem"))  # ns = other's, mem = obj
+    r.step(cp("ns", "nns"))
+    _class_ns(k, r)
+    r.step(stash("ns"), act("mem_ns"), conv("ns_auto"), bias("bctx", "^class"))
+    r.step(act("ns>nschk", "bctx"), learn("ns_up", "bctx", tgt_stash=True))
+    r.step(learn("ns_chk", "bctx"), cp("nns", "ns"))  # obj.^class = its class
+    r.step(stash("ns"), act("mem_ns"), conv("ns_auto"), bias("bctx", PARENT))
+    k.give_back(r, learn("ns_up", "bctx", tgt_stash=True))  # obj.^parent = other's
+
+
+def _own(k: Coder, r: Routine, yes: str, no: str) -> None:
+    """Does the namespace in ns itself bind the name in lex? Continue at `yes` (mem =
+    the value) or `no`. 4 steps."""
+    r.step(act("lex_bctx"))
+    r.step(act("ns_val", "bctx"), conv("mem_auto"), act("ns_chk", "bctx"))
+    r.step(act("ns_match", "bctx"))
+    r.branch("cmp", {"true": yes}, no)
+
+
+def _hashes(m: Microcode, k: Coder) -> None:
+    # NeuroLISP's hash tables: a hash is a cell with a namespace of its own (no parent),
+    # whose bindings are its entries. (makehash); (sethash key value hash) -> hash;
+    # (gethash key hash) -> value or NIL; (checkhash key hash) -> true/false;
+    # (remhash key hash) -> hash.
+    r = m.routine("prim_makehash")
+    r.label("start")
+    # A fresh namespace is made in nns, as everywhere: noise draws a region's own new
+    # ids, and nns is where namespaces are born, so two never share one.
+    r.step(noise("mem"), bias("type", "hash"), noise("nns"))
+    r.step(learn("mem_auto"), learn("mem_type"), cp("nns", "ns"))
+    k.give_back(r, learn("ns_auto"), learn("mem_ns"))
+
+    r = m.routine("prim_sethash")
+    r.label("start")
+    _eval_args(k, r, 3)  # val = key, tmp = value, mem = hash
+    r.step(act("mem_type"), cp("mem", "ex"))
+    _check_kind(k, r, ("hash",), "error:not-a-hash", act("mem_ns"), cp("val", "mem"))
+    r.step(conv("ns_auto"), act("mem_type"))
+    _check_kind(k, r, NAME_TYPES, "error:bad-name", act("mem_lex"), cp("tmp", "mem"))
+    k.define(r, None, conv("lex_auto"))
+    k.give_back(r, cp("ex", "mem"))
+
+    for name in ("gethash", "checkhash", "remhash"):
+        r = m.routine(f"prim_{name}")
+        r.label("start")
+        _eval_args(k, r, 2)  # val = key, mem = hash
+        r.step(act("mem_type"), cp("mem", "ex"))
+        _check_kind(k, r, ("hash",), "error:not-a-hash", act("mem_ns"), cp("val", "mem"))
+        r.step(conv("ns_auto"), act("mem_type"))
+        _check_kind(k, r, NAME_TYPES, "error:bad-name", act("mem_lex"))
+        r.step(conv("lex_auto"))
+        if name == "remhash":
+            # The entry's key no longer maps to itself: the existence match fails.
+            r.step(act("lex_bctx"), noise("nns"))
+            r.step(act("nns>nschk", "bctx"))
+            k.give_back(r, learn("ns_chk", "bctx"), cp("ex", "mem"))
+            continue
+        _own(k, r, "yes", "no")
+        if name == "gethash":
+            r.label("yes")
+            k.give_back(r)
+            r.label("no")
+            k.constant(r, "NIL", last=(act("stk_ret"),))
+            r.ret()
+        else:
+            _truth(k, r, "yes", "no")
+
+
+def _other_forms(m: Microcode, k: Coder) -> None:
+    # (label f (lambda ...)): the function, closed over a new namespace that binds f to
+    # it, so that it can call itself (NeuroLISP).
+    r = m.routine("form_label")
+    r.label("start")
+    k.walk(r, "dda", cp("ex", "mem"))
+    k.call(r, "eval", ("ex",), act("mem_type"))
+    _check_kind(k, r, ("closure",), "error:not-a-function")
+    r.step(act("mem_ns"), conv("ns_auto"), cp("mem", "val"))
+    k.new_namespace(r, "ns")
+    r.step(learn("mem_ns"))  # the function now closes over the new namespace
+    k.walk(r, "da", cp("ex", "mem"))
+    r.step(act("mem_lex"), conv("lex_auto"), cp("val", "mem"))
+    k.define(r, "nns")
+    k.give_back(r)
+
+    # (repl): the machine's read-eval-print loop, on the rest of the input.
+    r = m.routine("form_repl")
+    r.label("start")
+    r.jump("repl.loop")
 
 
 def _reader(m: Microcode, k: Coder) -> None:

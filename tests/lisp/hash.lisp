@@ -1,0 +1,16 @@
+; NeuroLISP's hash tables: an entry per key, checked, replaced and removed
+(var h (makehash))
+(print (eq (sethash 'k1 'v1 h) h))
+(sethash 'k2 'v2 h)
+(print (gethash 'k1 h) (gethash 'k2 h) (gethash 'k3 h))
+(print (checkhash 'k1 h) (checkhash 'k3 h))
+(sethash 'k1 'v4 h)
+(print (gethash 'k1 h))
+(remhash 'k1 h)
+(print (checkhash 'k1 h) (gethash 'k1 h) (checkhash 'k2 h))
+(sethash 'k1 'v5 h)
+(print (checkhash 'k1 h) (gethash 'k1 h))
+(print h (type-of h))
+; two tables do not share entries, and a table sees no variables
+(var g (makehash))
+(print (checkhash 'k2 g) (checkhash 'h g))
