@@ -126,7 +126,7 @@ def test_engine_demo_subcommand_is_kept():
 # -- repl -------------------------------------------------------------------------------
 # The REPL is the machine's own: it prints each input's value after what it printed.
 def test_repl_definitions_persist_across_inputs():
-    assert session("(defun f (x) (cons x x))", "(f 'a)") == "<closure>\n(a . a)\n"
+    assert session("(defun f (x) (cons x x))", "(f 'a)") == "#FUNCTION\n(a . a)\n"
 
 
 def test_repl_prints_output_then_the_value():
@@ -141,7 +141,7 @@ def test_repl_reader_error_is_reported_and_the_session_goes_on():
 
 def test_repl_multi_line_input_and_continuation_prompt():
     out = session("(defun f (x)", "  (list x", "        x))", "(f 'b)", prompts=True)
-    assert out == "> . . <closure>\n> (b b)\n> \n"
+    assert out == "> . . #FUNCTION\n> (b b)\n> \n"
 
 
 def test_repl_reports_locations_in_session_lines():

@@ -51,11 +51,23 @@ def _parser() -> argparse.ArgumentParser:
         "run",
         help="run a LISP file on the machine",
         description="Run a LISP file; its output goes to stdout. Exit status: 0 ok, "
-        "1 uncaught machine error or step limit, 2 unreadable file or syntax error, "
-        "3 check-backend mismatch.",
+        "1 uncaught machine error or step limit, 2 unreadable file, syntax error or a "
+        "form used against the language's rules (file:line:col), 3 check-backend mismatch.",
     )
     run.add_argument("file", help="LISP source file")
     _machine_options(run)
+    run.add_argument(
+        "--input",
+        metavar="FILE2",
+        default=None,
+        help="serve FILE2's expressions to (read), one per call; NIL after the last",
+    )
+    run.add_argument(
+        "--repl",
+        action="store_true",
+        help="run FILE as a REPL session: evaluate each top-level form and print its value "
+        "after what it prints; (read) takes the next form of FILE",
+    )
     run.add_argument(
         "--stats-json",
         metavar="PATH",
@@ -363,6 +375,8 @@ def main(argv: list[str] | None = None) -> int:
             sizes=sizes,
             max_steps=args.max_steps,
             stats_json=args.stats_json,
+            input_path=args.input,
+            repl=args.repl,
         )
     from .vm.repl import interactive, repl
 

@@ -1,11 +1,22 @@
 """`neuroceril run FILE`: read a LISP file, run it on a backend, report the outcome.
 
+Two ways to run a file, as the authors' harnesses do:
+
+* as a program (the default): the file's expressions are evaluated in turn and the run
+  prints only what they print; `(read)` takes the expressions of ``--input FILE2`` one
+  by one, and NIL once they are used up;
+* as a REPL session (``--repl``): the machine's own read-eval-print loop reads the file,
+  evaluates each top-level form and prints its value after what the form printed; a
+  `(read)` inside a form takes the next expression of the file. The session ends at the
+  end of the file or at `(halt)`.
+
 Takes the parsed command-line options; prints the program's output on stdout and
 diagnostics on stderr, optionally writes a stats JSON file, and returns the exit status:
 
-* 0 -- the program ran to its end (halted) with no uncaught error;
+* 0 -- the program ran to its end with no uncaught error;
 * 1 -- an uncaught machine error (``error:...``), a backend failure, or the step limit;
-* 2 -- the file cannot be read or does not parse (``file:line:col: message``);
+* 2 -- a file cannot be read, does not parse, or breaks a rule of the language
+  (``file:line:col: message``);
 * 3 -- the check backend found the network disagreeing with the emulator.
 """
 
@@ -14,26 +25,90 @@ from __future__ import annotations
 import json
 import sys
 import time
+from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, TextIO
 
-from ..reader import ReaderError, read_all
+from ..reader import ReaderError, SList, Symbol, read_all
 from .build import Sizes
-from .machine import BACKENDS, MachineError, RunResult, render, run_program
+from .machine import BACKENDS, Machine, MachineError, RunResult, _metrics, render
+from .syntax import SyntaxProblem, check_program
 
 __all__ = [
     "EXIT_OK",
     "EXIT_ERROR",
     "EXIT_USAGE",
     "EXIT_MISMATCH",
+    "MODES",
+    "Outcome",
     "make_sizes",
+    "run_exprs",
     "run_file",
     "split_error",
+    "error_message",
     "stats",
 ]
 
 EXIT_OK, EXIT_ERROR, EXIT_USAGE, EXIT_MISMATCH = 0, 1, 2, 3
 DEFAULT_MAX_STEPS = 50_000_000
+MODES = ("prog", "repl")
+NIL = Symbol("NIL")
+
+
+@dataclass
+class Outcome:
+    """A whole run: what it printed (with the timestep of each token where the backend
+    tells it), why it stopped, and the machine, for its metrics."""
+
+    tokens: list[str]
+    reason: str
+    timesteps: int
+    machine: Machine
+    times: list[int | None] = field(default_factory=list)
+    mismatch: Any = None
+    sizes: Sizes | None = None
+
+    @property
+    def output(self) -> str:
+        """Return the printed tokens as text (see machine.render)."""
+        return render(self.tokens)
+
+    @property
+    def error(self) -> str | None:
+        """Return the first uncaught error token printed, or None."""
+        return next((t for t in self.tokens if t.startswith("error:")), None)
+
+    @property
+    def printed(self) -> list[str]:
+        """Return the printed tokens without line breaks and markers, one per value
+        token: what the authors' expected outputs list, one per line."""
+        return [t for t in self.tokens if not t.startswith("<")]
+
+    def metrics(self, since_token: str | None = None) -> dict[str, int]:
+        """Return the run's memory metrics (attractors, transitions, bindings,
+        namespaces, timesteps), counted from the first print of `since_token` on (from
+        the start if None or never printed). Needs a backend that times its output."""
+        since = 0
+        if since_token is not None and since_token in self.tokens:
+            at = self.times[self.tokens.index(since_token)]
+            if at is None:
+                raise ValueError("this backend does not time its output")
+            since = at
+        counts, _ = _metrics(self.machine.built, since)
+        counts["timesteps"] = self.timesteps - since
+        return counts
+
+    def result(self) -> RunResult:
+        """Return the outcome as a RunResult (tokens, reason, timesteps, metrics)."""
+        return RunResult(
+            self.output,
+            self.tokens,
+            self.reason,
+            self.timesteps,
+            self.metrics() if self.mismatch is None else {},
+            self.error,
+            self.mismatch,
+        )
 
 
 def make_sizes(mem: int | None, ns: int | None) -> Sizes | None:
@@ -44,8 +119,113 @@ def make_sizes(mem: int | None, ns: int | None) -> Sizes | None:
     return Sizes(mem=mem or base.mem, ns=ns or base.ns)
 
 
-def split_error(result: RunResult) -> tuple[str, str | None]:
-    """Take a RunResult; return (text printed before any uncaught error, the error token).
+def _atoms(exprs: list[Any]) -> list[Any]:
+    """The distinct atoms of some expressions, in order of appearance."""
+    seen: dict[tuple[type, str], Any] = {}
+    stack = list(reversed(exprs))
+    while stack:
+        x = stack.pop()
+        if isinstance(x, list):
+            stack.extend(reversed(x))
+        else:
+            seen.setdefault((type(x), str(x)), x)
+    return list(seen.values())
+
+
+def _program(exprs: list[Any], mode: str) -> list[Any]:
+    """The program the machine is built with. A REPL session is the program (repl),
+    preceded by a quoted list of the session's atoms, so that the lexicon and the
+    memories are sized for what the session reads."""
+    if mode == "prog":
+        return exprs
+    return [SList([Symbol("quote"), SList(_atoms(exprs))]), SList([Symbol("repl")])]
+
+
+def _machine(
+    exprs: list[Any], mode: str, backend: str, seed: int, sizes: Sizes | None, max_steps: int
+) -> Machine:
+    return Machine(_program(exprs, mode), backend, seed=seed, sizes=sizes, max_steps=max_steps)
+
+
+def run_exprs(
+    exprs: list[Any],
+    *,
+    mode: str = "prog",
+    inputs: list[Any] | None = None,
+    backend: str = "emulated",
+    seed: int = 0,
+    sizes: Sizes | None = None,
+    max_steps: int = DEFAULT_MAX_STEPS,
+    capacity: float = 1.0,
+) -> Outcome:
+    """Run expressions as a program (`inputs` served to (read), then NIL) or as a REPL
+    session (the expressions are its input); returns the Outcome.
+
+    On the neural and check backends without `sizes`, the memories are sized from an
+    emulated rehearsal of the same run (Sizes.for_run with `capacity`), since a REPL
+    session learns every expression it reads."""
+    if mode not in MODES:
+        raise ValueError(f"unknown mode {mode!r}; expected one of {', '.join(MODES)}")
+    if backend not in BACKENDS:
+        raise ValueError(f"unknown backend {backend!r}; expected one of {', '.join(BACKENDS)}")
+    if backend != "emulated" and sizes is None:
+        rehearsal = run_exprs(exprs, mode=mode, inputs=inputs, max_steps=max_steps, seed=seed)
+        sizes = Sizes.for_run(rehearsal.machine.built.image, rehearsal.metrics(), capacity)
+    machine = _machine(exprs, mode, backend, seed, sizes, max_steps)
+    feed = list(inputs or []) if mode == "prog" else [*exprs, *(inputs or [])]
+    tokens: list[str] = []
+    times: list[int | None] = []
+    while True:
+        machine.max_steps = max_steps - machine.timesteps
+        reason, printed, mismatch = _feed(machine, feed)
+        tokens += [s for _, s in printed]
+        times += [t for t, _ in printed]
+        # A program that reads past its input gets NIL, like an end-of-file value; a
+        # REPL session ends when its input does.
+        if reason != "input_exhausted" or mode == "repl" or machine.max_steps <= 0:
+            break
+        feed = [NIL]
+    return Outcome(tokens, reason, machine.timesteps, machine, times, mismatch, sizes)
+
+
+def _feed(machine: Machine, exprs: list[Any]) -> tuple[str, list[tuple[int | None, str]], Any]:
+    """Give the machine expressions to read and run it; returns (stop reason, printed
+    (timestep, token) pairs, mismatch). The check backend does not time its output."""
+    if machine.lock is not None:
+        res = machine.feed(exprs)
+        return res.reason, [(None, t) for t in res.tokens], res.mismatch
+    from .machine import _offer, tokens_of
+
+    tokens = tokens_of(exprs)
+    _offer(machine.built, tokens)
+    reason, printed = machine._run(tokens, None)
+    return reason, printed, None
+
+
+def error_message(outcome: Outcome, path: str, error: str) -> str:
+    """Take the outcome of a run that stopped on an uncaught error; return the message
+    ``file:line:col: uncaught error:... <what>``, with the place in the source where it
+    happened (just the file when the machine cannot tell).
+
+    Every error leaves the expression it concerns in the ex register (the form, the
+    arguments left over, or the unbound symbol); its cell's source positions are known
+    from the program image (identical expressions share a cell, so there may be
+    several)."""
+    built = outcome.machine.built
+    region = built.net.region("ex")
+    name = region.symbol if built.symbolic else region.decode_output()[0]
+    cell = built.image.cells.get(name) if name else None
+    places = built.image.where.get(name, []) if cell is not None else []
+    what = f" {cell.symbol}" if cell is not None and cell.symbol else ""
+    if not places:
+        return f"{path}: uncaught {error}{what}"
+    also = ", ".join(f"{p.line}:{p.column}" for p in places[1:])
+    more = f" (the same expression is also at {also})" if also else ""
+    return f"{places[0]}: uncaught {error}{what}{more}"
+
+
+def split_error(result: RunResult | Outcome) -> tuple[str, str | None]:
+    """Take a run's result; return (text printed before any uncaught error, the error).
 
     The machine prints an uncaught error as an ordinary output token and halts, so the
     token is cut off here to send it to stderr rather than mix it into stdout.
@@ -73,6 +253,23 @@ def stats(
     }
 
 
+def _read_file(path: str, err: TextIO, what: str = "") -> list[Any] | None:
+    """Read and parse a LISP file; print why not and return None if it cannot be."""
+    try:
+        text = Path(path).read_text(encoding="utf-8")
+    except FileNotFoundError:
+        print(f"neuroceril run: {what}{path}: no such file", file=err)
+        return None
+    except (OSError, UnicodeDecodeError) as exc:
+        print(f"neuroceril run: cannot read {what}{path}: {exc}", file=err)
+        return None
+    try:
+        return read_all(text, path)
+    except ReaderError as exc:
+        print(exc, file=err)  # str(exc) is already "file:line:col: message"
+        return None
+
+
 def run_file(
     path: str,
     *,
@@ -81,52 +278,82 @@ def run_file(
     sizes: Sizes | None = None,
     max_steps: int = DEFAULT_MAX_STEPS,
     stats_json: str | None = None,
+    input_path: str | None = None,
+    repl: bool = False,
     stdout: TextIO | None = None,
     stderr: TextIO | None = None,
 ) -> int:
-    """Take a LISP file path and run options; print the output, return the exit status."""
+    """Take a LISP file path and run options; print the output, return the exit status.
+
+    `input_path` names a file whose expressions (read) returns; `repl` runs the file as
+    a REPL session (see the module docstring)."""
     out = stdout or sys.stdout
     err = stderr or sys.stderr
     if backend not in BACKENDS:
         print(f"neuroceril run: unknown backend {backend!r}", file=err)
         return EXIT_USAGE
-    try:
-        text = Path(path).read_text(encoding="utf-8")
-    except FileNotFoundError:
-        print(f"neuroceril run: {path}: no such file", file=err)
+    exprs = _read_file(path, err)
+    if exprs is None:
         return EXIT_USAGE
-    except (OSError, UnicodeDecodeError) as exc:
-        print(f"neuroceril run: cannot read {path}: {exc}", file=err)
-        return EXIT_USAGE
-    try:
-        exprs = read_all(text, path)
-    except ReaderError as exc:
-        print(exc, file=err)  # str(exc) is already "file:line:col: message"
+    inputs: list[Any] = []
+    if input_path is not None:
+        read = _read_file(input_path, err, "input ")
+        if read is None:
+            return EXIT_USAGE
+        inputs = read
+    problems = check_program(exprs, session=repl)
+    if problems:
+        for p in problems:
+            print(p, file=err)
         return EXIT_USAGE
 
+    mode = "repl" if repl else "prog"
     start = time.perf_counter()
     try:
-        result = run_program(exprs, backend, seed=seed, sizes=sizes, max_steps=max_steps)
+        outcome = run_exprs(
+            exprs,
+            mode=mode,
+            inputs=inputs,
+            backend=backend,
+            seed=seed,
+            sizes=sizes,
+            max_steps=max_steps,
+        )
     except MachineError as exc:
         print(f"neuroceril run: {exc}", file=err)
         return EXIT_ERROR
     wall = time.perf_counter() - start
+    result = outcome.result()
 
-    printed, error = split_error(result)
+    if repl:
+        # The session reports an uncaught error and goes on, as the REPL does.
+        printed = render([t for t in outcome.tokens if not t.startswith("error:")])
+        errors = [t for t in outcome.tokens if t.startswith("error:")]
+    else:
+        printed, error = split_error(outcome)
+        errors = [error] if error else []
     out.write(printed)
     out.flush()
     if stats_json is not None:
         Path(stats_json).write_text(
-            json.dumps(stats(result, backend, seed, wall, sizes), indent=2) + "\n",
+            json.dumps(stats(result, backend, seed, wall, outcome.sizes or sizes), indent=2)
+            + "\n",
             encoding="utf-8",
         )
-    if result.mismatch is not None:
-        print(f"{path}: check backend mismatch at {result.mismatch}", file=err)
+    if outcome.mismatch is not None:
+        print(f"{path}: check backend mismatch at {outcome.mismatch}", file=err)
         return EXIT_MISMATCH
-    if error is not None:
-        print(f"{path}: uncaught {error}", file=err)
+    if errors and not repl:
+        print(error_message(outcome, path, errors[0]), file=err)
+    for e in errors if repl else []:
+        print(f"{path}: uncaught {e}", file=err)
+    if errors:
         return EXIT_ERROR
-    if result.reason != "halted":
-        print(f"{path}: stopped after {result.timesteps} timesteps ({result.reason})", file=err)
+    finished = ("halted", "input_exhausted") if repl else ("halted",)
+    if outcome.reason not in finished:
+        print(f"{path}: stopped after {outcome.timesteps} timesteps ({outcome.reason})", file=err)
         return EXIT_ERROR
     return EXIT_OK
+
+
+__all__ += ["SyntaxProblem"]

@@ -10,7 +10,7 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 from typing import Any
 
-from ..reader import Float, Int, SList, String, Symbol
+from ..reader import Float, Int, Pos, SList, String, Symbol, pos_of
 
 __all__ = ["Image", "Cell", "NIL", "atom_type", "symbol_text"]
 
@@ -62,6 +62,10 @@ class Image:
 
     cells: dict[str, Cell] = field(default_factory=dict)
     atoms: dict[str, str] = field(default_factory=dict)
+    # Where each cell was written: a list's cell, the position of its '('; a tail's, the
+    # position of its first element; an atom's, each occurrence. Identical expressions
+    # share a cell, so a cell may have several.
+    where: dict[str, list[Pos]] = field(default_factory=dict)
     _conses: dict[tuple[str, str], str] = field(default_factory=dict)
 
     def __post_init__(self) -> None:
@@ -91,13 +95,22 @@ class Image:
         return name
 
     def add(self, expr: Any) -> str:
-        """Stores an expression; returns the name of its cell."""
+        """Take an expression; store it and return the name of its cell."""
         if isinstance(expr, (list, SList)):
             tail = NIL
-            for item in reversed(expr):
-                tail = self.cons(self.add(item), tail)
+            for i in range(len(expr) - 1, -1, -1):
+                tail = self.cons(self.add(expr[i]), tail)
+                self._note(tail, pos_of(expr) if i == 0 else pos_of(expr[i]))
             return tail
-        return self.atom(symbol_text(expr), atom_type(expr))
+        name = self.atom(symbol_text(expr), atom_type(expr))
+        self._note(name, pos_of(expr))
+        return name
+
+    def _note(self, cell: str, pos: Pos | None) -> None:
+        if pos is not None and cell != NIL:
+            seen = self.where.setdefault(cell, [])
+            if pos not in seen:
+                seen.append(pos)
 
     def add_list(self, names: list[str]) -> str:
         """A list whose elements are already cells."""
