@@ -39,6 +39,7 @@ def write(tmp_path, text: str, name: str = "prog.lisp") -> str:
         ("(if)", "t.lisp:1:1: if takes 2 to 3 arguments, given 0"),
         ("(cons 'a)", "t.lisp:1:1: cons takes 2 arguments, given 1"),
         ("(read 'x)", "t.lisp:1:7: read takes 0 arguments, given 1"),
+        ("(print)", "t.lisp:1:1: print takes at least 1 argument, given 0"),
         ("(try a b c)", "t.lisp:1:10: try takes 1 to 2 arguments, given 3"),
         ("(set_attr o 'a 1 'b)", "t.lisp:1:18: set_attr takes an object, then key value"),
         ("(car 'a)", "t.lisp:1:6: car of an atom: it needs a list"),
@@ -109,7 +110,7 @@ def test_both_dialects_pass_the_checker():
     (defclass P NIL (init (x) (set_attr self 'x x)) (get () x))
     (var o (new Double 1 2) q (new P 3))
     (print (send o foo 'z) (send q 'get) (super 'get) (instance_of Double o))
-    (print (dolist (x '(a b) x)) (setq a 1 b 2) (print))
+    (print (dolist (x '(a b) x)) (setq a 1 b 2))
     (var h (makehash)) (sethash 'k 'v h) (print (gethash 'k h) (checkhash 'k h))
     ((label f (lambda (x) (if x (f (cdr x))))) '(1 2))
     (chain o q) (type-of o) (halt)

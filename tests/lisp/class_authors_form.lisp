@@ -18,3 +18,7 @@
 (print (try (instance_of 'x 'y) 'neither-is-a-class))
 (var m 'swap)
 (print (send t 'all) (send t (car '(swap))) (try (send t m) 'm-is-the-name))
+; an init is the class's own: a global function of that name is not one
+(defun init (x) (print 'global-init))
+(defclass Bare NIL)
+(print (type-of (new Bare)))

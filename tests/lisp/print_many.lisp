@@ -1,5 +1,4 @@
 ; print takes several arguments, one line; its value is the last
 (print 'a '(b c) 'd)
 (print (print 'x 'y))
-(print)
 (print car cons)

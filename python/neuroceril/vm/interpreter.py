@@ -430,11 +430,11 @@ def _body(m: Microcode, k: Coder) -> None:
     r.jump("loop", *DEREF)
 
 
-def _pairs_first(k: Coder, r: Routine, one: str, none: str, path: str = "d") -> None:
-    """Start a loop over the (name expr ...) pairs at `path` in the form in ex: continue
-    at `one` with mem = the first name and ex = the pairs, or at `none` if there are
-    none."""
-    k.walk(r, path, cp("ex", "mem"))
+def _pairs_first(k: Coder, r: Routine, one: str, none: str) -> None:
+    """Start a loop over the (name expr ...) pairs after the head of the form in ex:
+    continue at `one` with mem = the first name and ex = the pairs, or at `none` if
+    there are none."""
+    k.walk(r, "d", cp("ex", "mem"))
     r.step(act("mem_type"), cp("mem", "ex"), bias("mctx", "car"))
     r.branch("type", {"nil": none}, one, *DEREF)
 
@@ -844,9 +844,15 @@ def _primitives(m: Microcode, k: Coder) -> None:
     # (print a b ...): each value in turn on one line; the value is the last one.
     r = m.routine("prim_print")
     r.label("start")
-    k.walk(r, "d", cp("ex", "mem"))
-    r.step(act("mem_type"), cp("mem", "ex"), bias("mctx", "car"))
-    r.branch("type", {"nil": "none"}, "one", *DEREF)
+    r.step(cp("ex", "mem"), bias("mctx", "cdr"))
+    r.step(*DEREF)  # mem = the arguments
+    r.step(*DEREF, cp("mem", "ex"))  # mem = the arguments after the first
+    r.step(act("mem_type"), cp("ex", "mem"), bias("mctx", "car"))
+    r.branch("type", {"nil": "single"}, "one", *DEREF)
+    r.label("single")  # (print a), as often as not: one value
+    k.call(r, "eval", (), cp("mem", "tmp"))
+    k.call(r, "print_value", ("tmp",))
+    k.give_back(r, cp("tmp", "mem"), bias("lex", "<nl>"), prt("lex"))
     r.label("one")  # mem = an argument, ex = the arguments from it on
     k.call(r, "eval", ("ex",), cp("mem", "tmp"))
     k.call(r, "print_value", ("ex", "tmp"), bias("mctx", "cdr"))
@@ -856,10 +862,6 @@ def _primitives(m: Microcode, k: Coder) -> None:
     r.branch("type", {"nil": "end"}, "one", *DEREF)
     r.label("end")
     k.give_back(r, cp("tmp", "mem"), bias("lex", "<nl>"), prt("lex"))
-    r.label("none")  # (print): an empty line
-    r.step(bias("lex", "<nl>"), prt("lex"))
-    k.constant(r, "NIL", last=(act("stk_ret"),))
-    r.ret()
 
     r = m.routine("prim_halt")
     r.label("start")
@@ -1025,27 +1027,32 @@ def _loops(m: Microcode, k: Coder) -> None:
     k.call(r, "dolist_inner", ("env",))
     k.give_back(r)
     r = m.routine("dolist_inner")
-    k.walk(r, "dada", cp("ex", "mem"))
-    k.call(r, "eval", ("ex",))
+    # The walk to the list passes (list [result]): tmp keeps it for the end.
+    r.step(cp("ex", "mem"), bias("mctx", "cdr"))
+    r.step(*DEREF, bias("mctx", "car"))
+    r.step(*DEREF, bias("mctx", "cdr"))  # mem = (x list [result])
+    r.step(*DEREF, bias("mctx", "car"))
+    r.step(*DEREF, cp("mem", "tmp"))  # mem = the list's expression
+    k.call(r, "eval", ("ex", "tmp"))
     k.new_namespace(r, "env", cp("mem", "val"))
     r.step(cp("nns", "env"))
     r.label("loop")  # val = elements left
     r.step(cp("val", "mem"))
-    r.step(act("mem_type"), bias("mctx", "car"))
-    r.branch("type", {"nil": "done"}, "one")
+    r.step(act("mem_type"))
+    r.branch("type", {"nil": "done"}, "one", cp("tmp", "mem"), bias("mctx", "cdr"))
     r.label("done")
-    k.walk(r, "dadd", cp("ex", "mem"))  # mem = (result) or NIL
+    r.step(*DEREF)  # mem = (result) or NIL
     r.step(act("mem_type"), bias("mctx", "car"))
     r.branch("type", {"nil": "no_result"}, "eval", *DEREF)
     r.label("no_result")
     k.give_back(r)  # mem = NIL
     r.label("one")
+    k.walk(r, "daa", cp("ex", "mem"))  # (dolist (x ...) ...) -> x
+    r.step(act("mem_lex"), conv("lex_auto"), cp("val", "mem"), bias("mctx", "car"))
     r.step(*DEREF)  # mem = element
-    k.walk(r, "daa", cp("mem", "tmp"), cp("ex", "mem"))  # (dolist (x ...) ...) -> x
-    r.step(act("mem_lex"), cp("tmp", "mem"))
-    k.define(r, "env", conv("lex_auto"))
+    k.define(r, "env")
     k.walk(r, "dd", cp("ex", "mem"))
-    k.call(r, "body", ("ex", "val"))
+    k.call(r, "body", ("ex", "val", "tmp"))
     k.walk(r, "d", cp("val", "mem"))
     r.jump("loop", cp("mem", "val"))
 
@@ -1082,6 +1089,16 @@ def _class_ns(k: Coder, r: Routine, *first: Op) -> None:
     r.step(bias("bctx", PARENT))
     r.step(act("ns_up", "bctx"), conv("ns_auto"))
     r.label(have)
+
+
+def _make_object(k: Coder, r: Routine, *last: Op) -> None:
+    """val = a class -> a new object: mem = val = its cell, nns = ns = its namespace,
+    under the class's. 8 steps; the last also runs `last`."""
+    r.step(cp("val", "mem"))
+    _object_ns(r)
+    k.new_namespace(r, "ns")
+    r.step(noise("mem"), bias("type", "object"))
+    r.step(learn("mem_auto"), learn("mem_type"), learn("mem_ns"), cp("mem", "val"), *last)
 
 
 def _check_kind(k: Coder, r: Routine, kinds: tuple[str, ...], error: str, *ops: Op) -> None:
@@ -1172,38 +1189,39 @@ def _classes(m: Microcode, k: Coder) -> None:
     k.give_back(r)
 
     # (new Class args...): an object cell whose namespace (self, attributes) sits under
-    # the class's; init, if the class chain has one, runs on it.
+    # the class's; init, if the class chain has one, runs on it. An init written
+    # (defun init (self ...)) binds the object to its first parameter itself, so new
+    # binds self only for the others.
     r = m.routine("form_new")
     r.label("start")
     k.walk(r, "da", cp("ex", "mem"))
     k.call(r, "eval", ("ex",), act("mem_type"))
-    r.branch("type", {"class": "ok"}, "bad")
+    r.branch("type", {"class": "ok"}, "bad", cp("mem", "val"))
     r.label("bad")
     k.error(r, "error:not-a-class")
-    r.label("ok")
-    _object_ns(r)
-    k.new_namespace(r, "ns")
-    r.step(noise("mem"), bias("type", "object"))
-    r.step(
-        learn("mem_auto"), learn("mem_type"), learn("mem_ns"), cp("mem", "val"), bias("lex", "self")
-    )
-    k.define(r, "nns", last=(bias("lex", "init"),))  # O.self = the object
-    k.call(r, "find.start", ("val", "ex"))
-    r.branch("cmp", {"true": "init"}, "built")
-    r.label("built")
-    k.give_back(r, cp("val", "mem"))
-    r.label("init")
+    r.label("ok")  # val = the class
+    _object_ns(r, bias("lex", "init"))
+    k.call(r, "method_search.start", ("val", "ex"))  # a global init is not the class's
+    r.branch("cmp", {"true": "init"}, "plain", cp("mem", "tmp"))
+    r.label("plain")
+    _make_object(k, r, bias("lex", "self"))
+    k.define(r, "nns")  # O.self = the object
+    k.give_back(r)
+    r.label("init")  # tmp = the init
     r.step(act("mem_type"))
     r.branch("type", {"ctor": "ctor", "closure": "method"}, "not_fn")
     r.label("not_fn")
     k.error(r, "error:not-a-function")
     r.label("method")
-    k.walk(r, "dd", cp("mem", "tmp"), cp("ex", "mem"))
+    _make_object(k, r, bias("lex", "self"))
+    k.define(r, "nns")
+    k.walk(r, "dd", cp("ex", "mem"))
     r.step(cp("mem", "ex"), cp("tmp", "mem"))
     k.call(r, "invoke", ("val", "env"))
     k.give_back(r, cp("val", "mem"))
     r.label("ctor")
-    k.walk(r, "dd", cp("mem", "tmp"), cp("ex", "mem"))
+    _make_object(k, r)
+    k.walk(r, "dd", cp("ex", "mem"))
     r.step(cp("mem", "ex"), cp("tmp", "mem"))
     k.call(r, "invoke_ctor", ("val", "env"))
     k.give_back(r, cp("val", "mem"))
@@ -1329,25 +1347,27 @@ def _attributes(m: Microcode, k: Coder) -> None:
     r.label("start")
     k.walk(r, "da", cp("ex", "mem"))
     k.call(r, "eval", ("ex",), act("mem_type"), cp("mem", "val"))
-    _check_kind(k, r, ("object", "class"), "error:not-an-object", cp("ex", "mem"))
-    k.walk(r, "dda")
+    fold = (cp("ex", "mem"), bias("mctx", "cdr"))
+    _check_kind(k, r, ("object", "class"), "error:not-an-object", *fold)
+    r.step(*DEREF)
+    r.step(*DEREF, bias("mctx", "car"))
+    r.step(*DEREF)
     k.call(r, "eval", ("val",), act("mem_type"))
     r.label("have")  # val = object, mem = the key, type = its type
     names = {t: "name" for t in NAME_TYPES}
-    r.branch("type", {"cons": "expr", **names}, "bad_key", act("mem_lex"), cp("mem", "tmp"))
+    key = (act("mem_lex"), cp("mem", "tmp"), cp("val", "mem"))
+    r.branch("type", {"cons": "expr", **names}, "bad_key", *key)
     r.label("bad_key")
     k.error(r, "error:bad-name")
-    r.label("name")
-    r.step(cp("val", "mem"), conv("lex_auto"))
-    _object_ns(r)
+    r.label("name")  # mem = the object, lex = the name (converging)
+    _object_ns(r, conv("lex_auto"))
     k.call(r, "find.start")
     r.branch("cmp", {"true": "found"}, "missing")
     r.label("found")
     k.give_back(r)
     r.label("missing")
     k.error(r, "error:unknown-attribute")
-    r.label("expr")  # tmp = the expression
-    r.step(cp("val", "mem"))
+    r.label("expr")  # tmp = the expression, mem = the object
     _object_ns(r, cp("tmp", "mem"))
     k.call(r, "eval_in_ns", ("env",))
     k.give_back(r)
@@ -1360,8 +1380,10 @@ def _attributes(m: Microcode, k: Coder) -> None:
     r.label("start")
     k.walk(r, "da", cp("ex", "mem"))
     k.call(r, "eval", ("ex",), act("mem_type"), cp("mem", "val"))
-    _check_kind(k, r, ("object", "class"), "error:not-an-object", cp("ex", "mem"))
-    k.walk(r, "dda")
+    _check_kind(k, r, ("object", "class"), "error:not-an-object", *fold)
+    r.step(*DEREF)
+    r.step(*DEREF, bias("mctx", "car"))
+    r.step(*DEREF)
     k.call(r, "eval", ("val",), act("mem_type"))
     _check_kind(k, r, NAME_TYPES, "error:bad-name", act("mem_lex"), cp("val", "mem"))
     _object_ns(r, conv("lex_auto"))
@@ -1374,8 +1396,11 @@ def _attributes(m: Microcode, k: Coder) -> None:
     r.label("start")
     k.walk(r, "da", cp("ex", "mem"))
     k.call(r, "eval", ("ex",), act("mem_type"), cp("mem", "val"))
-    _check_kind(k, r, ("object", "class"), "error:not-an-object")
-    _pairs_first(k, r, "pair", "none", path="dd")
+    _check_kind(k, r, ("object", "class"), "error:not-an-object", *fold)
+    r.step(*DEREF)
+    r.step(*DEREF)  # mem = the pairs
+    r.step(act("mem_type"), cp("mem", "ex"), bias("mctx", "car"))
+    r.branch("type", {"nil": "none"}, "pair", *DEREF)
     r.label("pair")  # mem = a key expression, ex = the pairs from it on, val = the object
     k.call(r, "eval", ("ex", "val"), act("mem_type"))
     _check_kind(k, r, NAME_TYPES, "error:bad-name", act("mem_lex"))

@@ -69,7 +69,7 @@ ARITY: dict[str, tuple[int, int | None]] = {
     "atom": (1, 1),
     "listp": (1, 1),
     "not": (1, 1),
-    "print": (0, None),
+    "print": (1, None),
     "eval": (1, 1),
     "longer?": (2, 2),
     "get_attr": (2, 2),
@@ -208,7 +208,7 @@ class _Checker:
                 want = str(least)
             else:
                 want = f"{least} to {most}"
-            s = "" if want == "1" else "s"
+            s = "" if want in ("1", "at least 1") else "s"
             where = x[most + 1] if most is not None and n > most else x
             self.problem(where, x, f"{head} takes {want} argument{s}, given {n}")
 
