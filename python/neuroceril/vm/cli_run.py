@@ -32,7 +32,7 @@ from typing import Any, TextIO
 from ..reader import ReaderError, SList, Symbol, read_all
 from .build import Sizes
 from .machine import BACKENDS, Machine, MachineError, RunResult, _metrics, render
-from .syntax import SyntaxProblem, check_program
+from .syntax import check_program
 
 __all__ = [
     "EXIT_OK",
@@ -355,5 +355,3 @@ def run_file(
         return EXIT_ERROR
     return EXIT_OK
 
-
-__all__ += ["SyntaxProblem"]

@@ -17,6 +17,15 @@ routines. Conventions (registers are regions):
 Calls: ``call(r, target, save)`` pushes a frame holding the continuation and the saved
 registers, jumps, and on return restores them and pops. The callee returns with
 ``give_back(r)``. A jump to `eval` is a tail call: it reuses the current frame.
+
+The language is one dialect for our programs and the authors' NeuroLISP and NeuroCERIL
+programs (the README's table lists where they differed and what this machine does).
+Namespaces are born in ``nns`` only: noise draws a region's own new ids, so a namespace
+made in another register could share an id with one made in nns.
+Objects: an object's namespace sits under its class's, which sits under its parent
+class's (a root class's under the namespace it is defined in); ``^self`` and ``^name``
+name a class in its namespace, ``^method`` the running method in a call's, ``^class`` an
+object's class once `chain` has given its namespace another parent.
 """
 
 from __future__ import annotations
@@ -114,7 +123,8 @@ PRIMITIVES = (
 )
 # Kinds of value that can name an attribute, a hash key or a binding.
 NAME_TYPES = ("symbol", "number", "string", "nil", "true", "false")
-# Names the class system binds in namespaces (never written by programs).
+# Names the class system binds in namespaces (self and init are also written by
+# programs; the ^ names cannot be read, so programs never meet them).
 CLASS_NAMES = ("self", "init", "^self", "^name", "^method", "^class")
 MEM_SPACE = ("mem", "ex", "val", "tmp")
 NS_SPACE = ("ns", "env", "nns")
