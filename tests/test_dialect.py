@@ -13,6 +13,7 @@ pytest.importorskip("neuroceril_cpp")
 
 from neuroceril.cli import main  # noqa: E402
 from neuroceril.reader import Pos, read_all  # noqa: E402
+from neuroceril.vm.build import Sizes  # noqa: E402
 from neuroceril.vm.cli_run import run_exprs  # noqa: E402
 from neuroceril.vm.image import Image  # noqa: E402
 from neuroceril.vm.machine import run_source  # noqa: E402
@@ -263,6 +264,8 @@ def test_run_exprs_counts_from_a_printed_marker():
 
 
 def test_run_exprs_sizes_the_neural_machine_from_a_rehearsal():
-    out = run_exprs(read_all("(print (read)) A"), mode="repl", backend="check")
+    exprs = read_all("(print (read)) A")
+    out = run_exprs(exprs, mode="repl", backend="check")
     assert out.mismatch is None and out.printed == ["A", "A"]
-    assert out.sizes is not None and out.sizes.mem >= 1024
+    rehearsal = run_exprs(exprs, mode="repl")
+    assert out.sizes == Sizes.for_run(rehearsal.machine.built.image, rehearsal.metrics())

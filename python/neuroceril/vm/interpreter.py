@@ -1566,9 +1566,11 @@ def _hashes(m: Microcode, k: Coder) -> None:
         _check_kind(k, r, NAME_TYPES, "error:bad-name", act("mem_lex"))
         r.step(conv("lex_auto"))
         if name == "remhash":
-            # The entry's key no longer maps to itself: the existence match fails.
-            r.step(act("lex_bctx"), noise("nns"))
-            r.step(act("nns>nschk", "bctx"))
+            # The entry's key no longer maps to itself but to the same key in env, a
+            # namespace that is never a hash's: the existence match fails. (A fresh
+            # pattern would do as well but would use up one of the namespace space's.)
+            r.step(act("lex_bctx"))
+            r.step(act("env>nschk", "bctx"))
             k.give_back(r, learn("ns_chk", "bctx"), cp("ex", "mem"))
             continue
         _own(k, r, "yes", "no")
