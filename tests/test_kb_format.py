@@ -118,7 +118,7 @@ def _replace(old: str, new: str) -> str:
     "text, line, col, field, fragment",
     [
         (_replace("(effect (put g loc)))", "(effect (put g loc))"), 1, 1, "syntax", "unclosed '('"),
-        (_replace("'Drawer", "#Drawer"), 3, 14, "syntax", "unexpected character '#'"),
+        (_replace("'Drawer", "@Drawer"), 3, 14, "syntax", "unexpected character '@'"),
         ("(schema (c x))", 1, 1, "schemas[0].effects", "schema 'c' has no effects"),
         ("(schema)", 1, 1, "schemas[0].cause", "missing cause"),
         ("(recipe (c x) (effect (a x)))", 1, 1, "schemas[0]", "expected (schema"),
