@@ -1,14 +1,16 @@
 """The authors' 81 programs, unmodified, on our machine; and their inference program's
 Table 1 counts on our machine beside the paper's (the same program on two machines).
 
-    python3 benchmarks/authors_programs.py [--network] [--check-demo remove_red_drive_1]
-        [--only NAME ...] [--capacity 1.0] [--programs DIR] [--out out/authors]
+    python3 benchmarks/authors_programs.py [--network [--small]]
+        [--check-demo remove_red_drive_1] [--only NAME ...] [--capacity 1.0]
+        [--programs DIR] [--out out/authors]
 
 Reads the programs where they are (default ../shared/reference/authors-programs). For
 each it reports pass/fail against what the authors' interpreter printed: on the
-emulated backend always, and with --network on the neural and check backends too (the
-small programs: all but imitA_*, imitB_* and nc_imitate). Then Table 1: the authors'
-program (imitA_demo_*) on each battery demo, emulated, counted from its BEGIN_DEMO on
+emulated backend always, and with --network on the neural and check backends too (with
+--small only the small programs there: all but imitA_*, imitB_* and nc_imitate). Then
+Table 1: the authors' program (imitA_demo_*) on each battery demo, emulated, counted
+from its BEGIN_DEMO on
 (the paper counts inference only, not the program or the knowledge base), beside the
 paper's counts and beside our own inference program's (lisp/ceril.lisp). --check-demo
 runs one demo of the authors' program on the check backend. Writes DIR/authors.json and
@@ -244,7 +246,10 @@ def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("--programs", type=Path, default=DEFAULT_PROGRAMS)
     ap.add_argument("--only", nargs="*", default=None, help="these programs only")
-    ap.add_argument("--network", action="store_true", help="small programs on neural, check")
+    ap.add_argument("--network", action="store_true", help="also on the neural and check backends")
+    ap.add_argument(
+        "--small", action="store_true", help="with --network: only the small programs there"
+    )
     ap.add_argument("--no-table", action="store_true", help="skip Table 1")
     ap.add_argument("--check-demo", default=None, metavar="DEMO")
     ap.add_argument("--capacity", type=float, default=1.0, help="Sizes.for_run capacity")
@@ -258,7 +263,7 @@ def main(argv: list[str] | None = None) -> int:
     for backend in ("emulated", "neural", "check"):
         for name in names:
             program = authors.load(args.programs, name)
-            if backend != "emulated" and (not args.network or program.large):
+            if backend != "emulated" and (not args.network or (args.small and program.large)):
                 continue
             row = run_one(program, backend, args.capacity)
             print(json.dumps(row), flush=True)
