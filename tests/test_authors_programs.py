@@ -1,8 +1,9 @@
 """The authors' programs, unmodified, on our machine: each prints what the authors'
 interpreter printed (../shared/reference/authors-programs, read where it is; the tests
-skip without it). `benchmarks/authors_programs.py` runs every program on every backend;
-here all run on the emulated backend and a few small ones on the neural and check
-backends, to keep the suite short.
+skip without it). All run on the emulated backend, the small ones (all but the whole
+inference program) on the neural and check backends too, and the inference program on
+one demo on check. `benchmarks/authors_programs.py --network` runs every program on
+every backend.
 """
 
 from __future__ import annotations
@@ -17,9 +18,7 @@ from neuroceril.vm.syntax import check_program  # noqa: E402
 
 DIRECTORY = SHARED / "reference" / "authors-programs"
 NAMES = authors.names(DIRECTORY) if (DIRECTORY / "manifest.json").exists() else ["(absent)"]
-# Small programs that exercise the class system, closures, hash tables, label, reading
-# and the REPL, each within a few thousand timesteps.
-ON_THE_NETWORK = ["nc_class", "nc_y", "nl_stack", "suite_25", "suite_35"]
+SMALL = [n for n in NAMES if not n.startswith(authors.LARGE)]
 
 
 @pytest.fixture
@@ -60,15 +59,23 @@ def test_each_program_keeps_the_rules(programs, name):
 
 
 @pytest.mark.parametrize("backend", ["check", "neural"])
-@pytest.mark.parametrize("name", ON_THE_NETWORK)
+@pytest.mark.parametrize("name", SMALL)
 def test_small_programs_on_the_network(programs, name, backend):
     program = authors.load(programs, name)
     outcome = authors.run(program, backend)
-    assert authors.verdict(program, outcome) == "pass"
+    verdict = authors.verdict(program, outcome)
+    assert verdict == ("neuroceril-cond" if name in authors.NEUROLISP_COND else "pass")
     emulated = authors.run(program, sizes=outcome.sizes)
     assert outcome.timesteps == emulated.timesteps
     if backend == "check":
         assert outcome.mismatch is None
+
+
+def test_the_inference_program_on_the_check_backend(programs):
+    program = authors.load(programs, "imitA_demo_remove_red_drive_1")
+    outcome = authors.run(program, "check")
+    assert outcome.mismatch is None
+    assert authors.verdict(program, outcome) == "pass"
 
 
 def test_the_inference_program_explains_a_demo(programs):
