@@ -279,10 +279,11 @@ PYBIND11_MODULE(neuroceril_cpp, m) {
         .def_readwrite("check_low", &Network::check_low)
         .def("add_region", [](Network& n, const std::string& name, int size, const std::string& activation, double lam,
                               double threshold, double pad, double gain, const std::string& code,
-                              const std::string& space, int blocks) -> Region& {
+                              const std::string& space, int blocks, bool flips) -> Region& {
                  RegionSpec s;
                  s.space = space;
                  s.blocks = blocks;
+                 s.flips = flips;
                  s.name = name;
                  s.size = size;
                  s.activation = parse_enum("activation", activation, kActivations);
@@ -294,9 +295,11 @@ PYBIND11_MODULE(neuroceril_cpp, m) {
                  return n.region(n.add_region(s));
              }, py::arg("name"), py::arg("size"), py::arg("activation") = "sign", py::arg("lam") = 0.1,
              py::arg("threshold") = 0.5, py::arg("pad") = 0.9999, py::arg("gain") = 1.0, py::arg("code") = "random",
-             py::arg("space") = "", py::arg("blocks") = 1, py::return_value_policy::reference_internal,
+             py::arg("space") = "", py::arg("blocks") = 1, py::arg("flips") = false,
+             py::return_value_policy::reference_internal,
              "Adds a region. code: random (dense), hadamard or orthogonal (spectral; `blocks` blocks, "
-             "a power of two units each); regions of one `space` share their code book.")
+             "a power of two units each; `flips`: a seeded random sign flip per unit); regions of one "
+             "`space` share their code book.")
         .def("add_connection", [](Network& n, const std::string& name, py::object sources, const std::string& target,
                                   const std::string& kind, const std::string& rule, const std::string& representation,
                                   double decay, double rate, const std::string& t, const std::string& f, bool record,

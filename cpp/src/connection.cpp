@@ -55,7 +55,6 @@ Connection::Connection(const ConnectionSpec& spec, std::vector<Region*> sources,
         if (sources_.size() == 2 && sources_[0]->size() != sources_[1]->size())
             throw ShapeError(where + ": the two regions a compare connection matches must have one size");
         if (sources_.size() > 2) throw ValueError(where + ": a compare connection has one or two sources");
-        stored_ = Vec::Zero(sources_[0]->size());
         spectral_path_ = all_spectral(sources_) && target_->spectral() &&
                          (sources_.size() == 1 || sources_[0]->basis() == sources_[1]->basis());
         return;

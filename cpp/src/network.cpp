@@ -41,16 +41,18 @@ int Network::add_region(const RegionSpec& spec) {
         }
         const int blocks = spec.code == CodeKind::Hadamard ? 1 : spec.blocks;
         const int block = spec.size / blocks;
-        std::vector<float> signs;
+        std::vector<uint64_t> signs;
         std::vector<int> order;
         if (spec.code == CodeKind::Orthogonal && spec.activation != Activation::Heaviside) {
-            // Random sign flips make the rows look like random patterns; the order in
-            // which rows are handed out is a seeded shuffle. Row 0 (all ones) is kept
-            // out, as in the Hadamard code.
-            signs.resize(spec.size);
-            for (int i = 0; i < spec.size; i += 64) {
-                const uint64_t r = rng_.next();
-                for (int j = 0; j < 64 && i + j < spec.size; ++j) signs[i + j] = ((r >> j) & 1) ? -1.0f : 1.0f;
+            // The order in which rows are handed out is a seeded shuffle. Row 0 (all
+            // ones) is kept out, as in the Hadamard code: without sign flips it is the
+            // state of a region given no input (sign(0) = +1), which so stays one
+            // coefficient per block. Flips make the rows look like random patterns, but
+            // then that state has every coefficient.
+            if (spec.flips) {
+                signs.resize((static_cast<std::size_t>(spec.size) + 63) / 64);
+                for (uint64_t& w : signs) w = rng_.next();
+                if (spec.size % 64) signs.back() &= (1ULL << (spec.size % 64)) - 1;
             }
             for (int q = 1; q < block; ++q) order.push_back(q);
             for (std::size_t i = order.size(); i > 1; --i) std::swap(order[i - 1], order[rng_.next() % i]);
@@ -59,7 +61,8 @@ int Network::add_region(const RegionSpec& spec) {
         } else {
             for (int q = 1; q < block; ++q) order.push_back(q);
         }
-        auto basis = std::make_shared<Basis>(spec.size, blocks, std::move(signs));
+        auto basis = signs.empty() ? std::make_shared<Basis>(spec.size, blocks, std::vector<float>{})
+                                   : std::make_shared<Basis>(spec.size, blocks, std::move(signs));
         return std::make_shared<Codebook>(std::move(basis), spec.activation, spec.code, spec.pad, std::move(order),
                                           space);
     };
@@ -69,9 +72,10 @@ int Network::add_region(const RegionSpec& spec) {
         if (it != spaces_.end()) {
             cb = it->second;
             const Region& first = *regions_[region_of_.at(first_of_space(spec.space))];
-            if (first.size() != spec.size || first.spec().code != spec.code || first.spec().blocks != spec.blocks)
+            if (first.size() != spec.size || first.spec().code != spec.code || first.spec().blocks != spec.blocks ||
+                first.spec().flips != spec.flips)
                 throw ValueError(where + " joins pattern space '" + spec.space + "' of region '" + first.name() +
-                                 "' but differs from it in size, code or blocks");
+                                 "' but differs from it in size, code, blocks or flips");
         } else {
             cb = make();
             spaces_.emplace(spec.space, cb);

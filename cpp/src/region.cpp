@@ -13,6 +13,12 @@ namespace {
 constexpr float kMargin = 1e-4f;
 
 float tanh_of(float x, float) { return std::tanh(x); }
+
+// A block of unit values for the dense route, allocated when a block first needs it.
+float* block_scratch(std::vector<float>& v, int block) {
+    if (static_cast<int>(v.size()) < block) v.resize(block);
+    return v.data();
+}
 float atanh_clip(float x, float pad) {
     const float c = std::max(-pad, std::min(pad, x));
     return std::atanh(c);
@@ -31,19 +37,36 @@ Region::Region(const RegionSpec& spec, std::shared_ptr<Codebook> codebook)
     if (!codebook_) throw ValueError("region '" + spec.name + "' needs a code book");
     basis_ = codebook_->names_only() ? nullptr : codebook_->basis();
     const int n = spec.size;
+    if (!basis_) {
+        input_ = Vec::Zero(n);
+        stash_ = Vec::Zero(n);
+        // A discrete region starts in a valid state of its activation (all -1, or all 0).
+        output_ = Vec::Constant(n, spec.activation == Activation::Sign ? -1.0f : 0.0f);
+        driven_.assign(n, 0);
+        return;
+    }
+    // A spectral region keeps nothing per unit until its units are asked for, so that a
+    // namespace space of millions of units costs what it holds. It starts in a valid
+    // state that is no symbol: row 0 of every block (codes never hand it out) for a sign
+    // region, zero for a threshold or tanh region.
+    in_acc_.resize(n);
+    if (spec.activation == Activation::Sign) out_s_ = basis_->row(0);
+    out_units_ok_ = false;
+    stash_units_ok_ = false;
+}
+
+void Region::alloc_units() const {
+    if (output_.size() == size()) return;
+    // Allocated once: Python may hold views of this storage from now on.
+    const int n = size();
     input_ = Vec::Zero(n);
     stash_ = Vec::Zero(n);
-    // A discrete region starts in a valid state of its activation (all -1, or all 0).
-    output_ = Vec::Constant(n, spec.activation == Activation::Sign ? -1.0f : 0.0f);
+    output_ = Vec::Zero(n);
     driven_.assign(n, 0);
-    if (basis_) {
-        in_acc_.resize(n);
-        out_spec_ok_ = false;  // analysed when first read
-        stash_spec_ok_ = true;  // zero
-    }
 }
 
 const Vec& Region::input() const {
+    alloc_units();
     if (basis_ && !dense_in_) {
         // A read-only look at the pending coefficients (rare: tests and Python).
         SpecAccum& acc = const_cast<SpecAccum&>(in_acc_);
@@ -56,6 +79,7 @@ const Vec& Region::input() const {
 }
 
 const Vec& Region::output() const {
+    alloc_units();
     if (basis_ && !out_units_ok_) {
         const Vec x = basis_->synthesise(out_s_);
         output_ = x;  // copy into the existing storage: Python may hold a view
@@ -65,6 +89,7 @@ const Vec& Region::output() const {
 }
 
 const Vec& Region::stash() const {
+    alloc_units();
     if (basis_ && !stash_units_ok_) {
         const Vec x = basis_->synthesise(stash_s_);
         stash_ = x;
@@ -93,6 +118,7 @@ const Spec& Region::stash_spec() const {
 
 void Region::to_dense_input() {
     if (dense_in_) return;
+    alloc_units();
     Spec s = in_acc_.take();
     const Vec x = s.empty() ? Vec::Zero(size()) : basis_->synthesise(s);
     input_ = x;
@@ -134,6 +160,7 @@ void Region::drive_spec(const Spec& s, float scale) {
 
 void Region::clamp(const VecRef& x) {
     check_size(x.size(), size(), "input to region '" + name() + "'");
+    alloc_units();
     if (basis_) {
         in_acc_.clear();
         dense_in_ = true;
@@ -167,6 +194,7 @@ void Region::set_output(const VecRef& x) {
 }
 
 void Region::assign_output(const VecRef& x) {
+    alloc_units();
     output_ = x;  // assign, never swap: Python may hold a view of this storage
     out_units_ok_ = true;
     out_spec_ok_ = basis_ == nullptr;
@@ -184,6 +212,7 @@ void Region::set_output_spec(const Spec& s) {
 void Region::set_stash(const VecRef& x) {
     check_size(x.size(), size(), "stash of region '" + name() + "'");
     check_finite(x, "stash of region '" + name() + "'");
+    alloc_units();
     stash_ = x;
     stash_units_ok_ = true;
     stash_spec_ok_ = basis_ == nullptr;
@@ -229,8 +258,7 @@ void Region::activate_into(const VecRef& h, Vec& out) const {
 Spec Region::map_odd(const Spec& h, float (*f)(float, float), float arg) const {
     const int B = basis_->block();
     Spec out;
-    std::vector<float> units(B);
-    Vec tmp;
+    std::vector<float> scratch;
     for (const BlockRange& r : block_ranges(h, basis_->shift())) {
         if (r.hi - r.lo == 1) {
             // One coefficient: the block's units are +-v/B, so f(+-v/B) = +-f(v/B).
@@ -238,10 +266,10 @@ Spec Region::map_odd(const Spec& h, float (*f)(float, float), float arg) const {
             if (v != 0.0f) out.push(h.idx[r.lo], v);
             continue;
         }
-        basis_->synthesise_block(r.block, h, r.lo, r.hi, units.data());
+        float* units = block_scratch(scratch, B);
+        basis_->synthesise_block(r.block, h, r.lo, r.hi, units);
         for (int j = 0; j < B; ++j) units[j] = f(units[j], arg);
-        // Analyse expects unit values before the sign flip is undone: it applies d itself.
-        basis_->analyse_block(r.block, units.data(), out);
+        basis_->analyse_block(r.block, units, out);
     }
     return out;
 }
@@ -251,7 +279,7 @@ Spec Region::activate_spec(const Spec& h) const {
     const int B = basis_->block();
     const int shift = basis_->shift();
     Spec out;
-    std::vector<float> units(B);
+    std::vector<float> scratch;
     switch (spec_.activation) {
         case Activation::Tanh:
             return map_odd(h, tanh_of, 0.0f);
@@ -274,13 +302,14 @@ Spec Region::activate_spec(const Spec& h) const {
                     }
                     if (hi < th - slack) continue;
                 }
-                basis_->synthesise_block(r.block, h, r.lo, r.hi, units.data());
+                float* units = block_scratch(scratch, B);
+                basis_->synthesise_block(r.block, h, r.lo, r.hi, units);
                 bool any = false;
                 for (int j = 0; j < B; ++j) {
                     units[j] = units[j] > th ? 1.0f : 0.0f;
                     any = any || units[j] != 0.0f;
                 }
-                if (any) basis_->analyse_block(r.block, units.data(), out);
+                if (any) basis_->analyse_block(r.block, units, out);
             }
             return out;
         }
@@ -306,9 +335,10 @@ Spec Region::activate_spec(const Spec& h) const {
                     out.push(h.idx[lead], h.val[lead] > 0 ? static_cast<float>(B) : -static_cast<float>(B));
                     continue;
                 }
-                basis_->synthesise_block(r.block, h, r.lo, r.hi, units.data());
+                float* units = block_scratch(scratch, B);
+                basis_->synthesise_block(r.block, h, r.lo, r.hi, units);
                 for (int j = 0; j < B; ++j) units[j] = units[j] >= 0.0f ? 1.0f : -1.0f;
-                basis_->analyse_block(r.block, units.data(), out);
+                basis_->analyse_block(r.block, units, out);
             }
             return out;
         }

@@ -69,11 +69,13 @@ SpectralWeights::SpectralWeights(SourceLayout src, int target_size, int target_b
                                  bool zero_diagonal)
     : src_(std::move(src)), target_size_(target_size), target_block_(target_block), target_shift_(target_shift),
       zero_diag_(zero_diagonal) {
-    head_.assign(src_.size, -1);
+    head_map_ = src_.size > SpecAccum::kDenseLimit;
+    if (!head_map_) head_.assign(src_.size, -1);
 }
 
 std::size_t SpectralWeights::bytes() const {
-    std::size_t b = head_.size() * sizeof(int) + links_.size() * sizeof(Link) + diag_.nnz() * 8;
+    std::size_t b = head_.size() * sizeof(int) + head_sparse_.size() * 16 + links_.size() * sizeof(Link) +
+                    diag_.nnz() * 8;
     for (const Term& t : terms_) b += (t.x.nnz() + t.u.nnz()) * (sizeof(int) + sizeof(float)) + sizeof(Term);
     return b;
 }
@@ -82,8 +84,10 @@ void SpectralWeights::index(int t) {
     const Spec& x = terms_[t].x;
     for (std::size_t k = 0; k < x.nnz(); ++k) {
         const int i = x.idx[k];
-        links_.push_back({head_[i], t, x.val[k] * src_.inv_block(i)});
-        head_[i] = static_cast<int>(links_.size()) - 1;
+        links_.push_back({head(i), t, x.val[k] * src_.inv_block(i)});
+        const int l = static_cast<int>(links_.size()) - 1;
+        if (head_map_) head_sparse_[i] = l;
+        else head_[i] = l;
     }
 }
 
@@ -95,7 +99,7 @@ void SpectralWeights::apply(const Spec& x, SpecAccum& y) const {
     std::size_t links = 0, uvals = 0;
     for (std::size_t k = 0; k < x.nnz(); ++k) {
         const float xv = x.val[k];
-        for (int l = head_[x.idx[k]]; l >= 0; l = links_[l].next) {
+        for (int l = head(x.idx[k]); l >= 0; l = links_[l].next) {
             ++links;
             const Link& e = links_[l];
             if (!zmark_[e.term]) {

@@ -78,8 +78,17 @@ uint64_t hash_spec(const Spec& a) {
 
 void SpecAccum::resize(int n) {
     clear();
-    val_.assign(n, 0.0f);
-    mark_.assign(n, 0);
+    n_ = n;
+    hashed_ = n > kDenseLimit;
+    if (hashed_) {
+        val_.clear();
+        mark_.clear();
+        val_.shrink_to_fit();
+        mark_.shrink_to_fit();
+    } else {
+        val_.assign(n, 0.0f);
+        mark_.assign(n, 0);
+    }
 }
 
 void SpecAccum::add(const Spec& s, float scale, int offset) {
@@ -87,14 +96,24 @@ void SpecAccum::add(const Spec& s, float scale, int offset) {
 }
 
 Spec SpecAccum::take() {
-    Traffic::add(touched_.size() * 9);
     Spec out;
+    if (hashed_) {
+        Traffic::add(map_.size() * 16);
+        std::vector<std::pair<int, float>> kv(map_.begin(), map_.end());
+        std::sort(kv.begin(), kv.end());
+        out.idx.reserve(kv.size());
+        out.val.reserve(kv.size());
+        for (const auto& [i, v] : kv)
+            if (v != 0.0f) out.push(i, v);
+        map_.clear();
+        return out;
+    }
+    Traffic::add(touched_.size() * 9);
     out.idx.reserve(touched_.size());
     out.val.reserve(touched_.size());
     if (touched_.size() * 16 > val_.size()) {
         // Dense enough that one pass over the scratch beats sorting what was touched.
-        const int n = size();
-        for (int i = 0; i < n; ++i) {
+        for (int i = 0; i < n_; ++i) {
             if (!mark_[i]) continue;
             if (val_[i] != 0.0f) out.push(i, val_[i]);
             val_[i] = 0.0f;
@@ -114,6 +133,7 @@ Spec SpecAccum::take() {
 }
 
 void SpecAccum::clear() {
+    map_.clear();
     for (int i : touched_) {
         val_[i] = 0.0f;
         mark_[i] = 0;
@@ -138,7 +158,7 @@ void fwht(float* x, int n) {
     }
 }
 
-Basis::Basis(int n, int blocks, std::vector<float> signs) : n_(n), blocks_(blocks), d_(std::move(signs)) {
+Basis::Basis(int n, int blocks, std::vector<float> signs) : n_(n), blocks_(blocks) {
     if (n <= 0 || blocks <= 0 || n % blocks != 0)
         throw ValueError("a spectral basis needs a positive number of blocks dividing its " + std::to_string(n) +
                          " units");
@@ -146,13 +166,31 @@ Basis::Basis(int n, int blocks, std::vector<float> signs) : n_(n), blocks_(block
     if ((block_ & (block_ - 1)) != 0)
         throw ValueError("a spectral basis needs blocks whose size is a power of two, not " + std::to_string(block_));
     while ((1 << shift_) < block_) ++shift_;
-    if (!d_.empty() && static_cast<int>(d_.size()) != n) throw ShapeError("basis signs have the wrong size");
+    if (signs.empty()) return;
+    if (static_cast<int>(signs.size()) != n) throw ShapeError("basis signs have the wrong size");
+    neg_.assign((static_cast<std::size_t>(n) + 63) / 64, 0);
+    for (int i = 0; i < n; ++i)
+        if (signs[i] < 0) neg_[static_cast<std::size_t>(i) >> 6] |= 1ULL << (i & 63);
+}
+
+Basis::Basis(int n, int blocks, std::vector<uint64_t> negative_bits) : Basis(n, blocks, std::vector<float>{}) {
+    if (negative_bits.size() != (static_cast<std::size_t>(n) + 63) / 64)
+        throw ShapeError("basis sign bits have the wrong size");
+    neg_ = std::move(negative_bits);
+}
+
+void Basis::flip(int b, float* x) const {
+    if (neg_.empty()) return;
+    const std::size_t base = static_cast<std::size_t>(b) * block_;
+    for (int j = 0; j < block_; ++j) {
+        const std::size_t u = base + j;
+        if (neg_[u >> 6] >> (u & 63) & 1) x[j] = -x[j];
+    }
 }
 
 void Basis::analyse_block(int b, const float* x, Spec& out) const {
     std::vector<float> t(x, x + block_);
-    if (!d_.empty())
-        for (int j = 0; j < block_; ++j) t[j] *= d_[static_cast<std::size_t>(b) * block_ + j];
+    flip(b, t.data());
     fwht(t.data(), block_);
     const int base = b * block_;
     for (int q = 0; q < block_; ++q)
@@ -185,8 +223,7 @@ void Basis::synthesise_block(int b, const Spec& s, std::size_t lo, std::size_t h
         fwht(out, block_);
         for (int j = 0; j < block_; ++j) out[j] *= inv;
     }
-    if (!d_.empty())
-        for (int j = 0; j < block_; ++j) out[j] *= d_[static_cast<std::size_t>(base) + j];
+    flip(b, out);
 }
 
 Vec Basis::synthesise(const Spec& s) const {
@@ -209,7 +246,7 @@ Spec Basis::row(int q, const std::vector<int>& blocks) const {
 }
 
 void Basis::ones_block(int b, Spec& out) const {
-    if (d_.empty()) {
+    if (neg_.empty()) {
         out.push(b * block_, static_cast<float>(block_));
         return;
     }

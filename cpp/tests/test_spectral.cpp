@@ -27,10 +27,11 @@ Spec random_spec(Rng& rng, int n, int nnz) {
 // space "a" (2 blocks) to space "b" uses `rep`; "ctx" holds block masks of "a".
 struct Twin {
     Network net;
-    Twin(Representation rep, bool autoassoc) : net(21) {
+    Twin(Representation rep, bool autoassoc, bool flips = true) : net(21) {
         RegionSpec a{"a", 256};
         a.code = CodeKind::Orthogonal;
         a.blocks = 2;
+        a.flips = flips;
         a.space = "A";
         net.add_region(a);
         RegionSpec b = a;
@@ -85,6 +86,7 @@ TEST(Spectrum, BlockwiseActivationEqualsTheDenseActivation) {
     RegionSpec s{"s", 256, Activation::Sign};
     s.code = CodeKind::Orthogonal;
     s.blocks = 4;
+    s.flips = true;  // with flips every shortcut and fallback is exercised
     Region& sign = net.region(net.add_region(s));
     RegionSpec t = s;
     t.name = "t";
@@ -113,8 +115,9 @@ TEST(Spectrum, BlockwiseActivationEqualsTheDenseActivation) {
 }
 
 TEST(Spectral, WeightsAgreeWithLowRankOnTheSameCodesUnderBlockMasks) {
-    for (bool autoassoc : {false, true}) {
-        Twin spec(Representation::Spectral, autoassoc), low(Representation::LowRank, autoassoc);
+    for (int variant = 0; variant < 4; ++variant) {
+        const bool autoassoc = variant & 1, flips = variant & 2;
+        Twin spec(Representation::Spectral, autoassoc, flips), low(Representation::LowRank, autoassoc, flips);
         ASSERT_TRUE(spec.net.connection("c").spectral());
         ASSERT_FALSE(low.net.connection("c").spectral());
         Rng pick(13);
@@ -177,6 +180,21 @@ TEST(Spectral, ConvergeThatCyclesEndsWhereIteratingEnds) {
         }
     }
     EXPECT_GT(cycled, 0) << "no start fell into a cycle: the shortcut went untested";
+}
+
+TEST(Spectral, WithoutFlipsNoInputIsOneCoefficientPerBlock) {
+    // sign(0) = +1 on every unit: row 0 of each block, which no code hands out.
+    Network net(3);
+    RegionSpec a{"a", 1 << 16, Activation::Sign};
+    a.code = CodeKind::Orthogonal;
+    a.blocks = 4;
+    Region& r = net.region(net.add_region(a));
+    r.codebook().add("x", net.rng());
+    r.drive_spec(Spec{});
+    r.cycle();
+    EXPECT_EQ(r.output_spec(), r.basis()->row(0));
+    EXPECT_EQ(r.codebook().decode(r.output_spec()).first, -1);  // no symbol
+    EXPECT_EQ(r.output(), Vec::Ones(1 << 16));
 }
 
 TEST(Spectral, AFullSpaceRaisesCapacityErrorNamingIt) {

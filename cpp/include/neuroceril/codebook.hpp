@@ -22,9 +22,10 @@ enum class Activation { Sign, Heaviside, Tanh };
 // How a code book makes patterns for new symbols.
 //   Random: independent random patterns, stored densely (any size).
 //   Hadamard: Sylvester-Hadamard rows 1, 2, ... in order (one block, a power of two).
-//   Orthogonal: Walsh-Hadamard rows inside M blocks after a random sign flip per unit,
-//     handed out in a seeded random order; every register of a pattern space shares
-//     them. Heaviside regions get one whole block per symbol (block masks).
+//   Orthogonal: Walsh-Hadamard rows inside M blocks (optionally after a seeded random
+//     sign flip per unit, which makes them look random), handed out in a seeded random
+//     order; every register of a pattern space shares them. Heaviside regions get one
+//     whole block per symbol (block masks).
 // Hadamard and Orthogonal regions keep their states as spectra (spectrum.hpp).
 enum class CodeKind { Random, Hadamard, Orthogonal };
 

@@ -23,6 +23,7 @@ struct RegionSpec {
     CodeKind code = CodeKind::Random;
     std::string space;        // regions of one space share their code book (and basis)
     int blocks = 1;           // Orthogonal codes: blocks of the spectral basis
+    bool flips = false;       // Orthogonal sign codes: a seeded random sign flip per unit
 };
 
 // Symbolic ids: a state in symbolic (emulated) mode is a code book index, a runtime id
@@ -104,6 +105,8 @@ public:
 
 private:
     bool cycle_dense();
+    // A spectral region's unit vectors, allocated on first use.
+    void alloc_units() const;
     bool cycle_spectral();
     // Spectral region driven through dense vectors: continue in unit space this step.
     void to_dense_input();
@@ -116,12 +119,13 @@ private:
     // Dense state (every region); for a spectral region these are caches of the spectra
     // unless `dense_in_` says the input arrived as units.
     mutable Vec input_, output_, stash_;
-    std::vector<uint8_t> driven_;
+    mutable std::vector<uint8_t> driven_;
     bool any_driven_ = false;
     bool all_driven_ = false;
     // Spectral state
     mutable Spec out_s_, stash_s_;
     mutable bool out_units_ok_ = true, out_spec_ok_ = true, stash_units_ok_ = true, stash_spec_ok_ = true;
+    // Invariant for a spectral region: out_spec_ok_ || out_units_ok_ (likewise the stash).
     SpecAccum in_acc_;
     bool dense_in_ = false;
     uint64_t version_ = 0;

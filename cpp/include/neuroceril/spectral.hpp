@@ -72,7 +72,16 @@ private:
     uint64_t version_ = 0;
     std::vector<Term> terms_;
     std::unordered_map<uint64_t, std::vector<int>> by_hash_;
+    // First link of each source coefficient (-1: none): a vector, or for a huge source a
+    // hash map holding only the coefficients some term has.
+    int head(int i) const {
+        if (!head_map_) return head_[i];
+        auto it = head_sparse_.find(i);
+        return it == head_sparse_.end() ? -1 : it->second;
+    }
+    bool head_map_ = false;
     std::vector<int> head_;
+    std::unordered_map<int, int> head_sparse_;
     std::vector<Link> links_;
     Spec diag_;
     SpecAccum diag_acc_;

@@ -10,6 +10,7 @@
 #include "neuroceril/core.hpp"
 
 #include <cstdint>
+#include <unordered_map>
 #include <vector>
 
 namespace nc {
@@ -44,13 +45,20 @@ Spec axpy(const Spec& a, const Spec& b, float s);
 uint64_t hash_spec(const Spec& a);
 
 // Sums many sparse vectors into one: a dense scratch of n values plus the list of
-// entries touched, so that clearing costs only what was added.
+// entries touched, so that clearing costs only what was added. Above kDenseLimit
+// entries the scratch is a hash map instead, so a huge region costs what it holds.
 class SpecAccum {
 public:
+    static constexpr int kDenseLimit = 1 << 22;
+
     explicit SpecAccum(int n = 0) { resize(n); }
     void resize(int n);
-    int size() const { return static_cast<int>(val_.size()); }
+    int size() const { return n_; }
     void add(int i, float v) {
+        if (hashed_) {
+            map_[i] += v;
+            return;
+        }
         if (!mark_[i]) {
             mark_[i] = 1;
             touched_.push_back(i);
@@ -58,15 +66,18 @@ public:
         val_[i] += v;
     }
     void add(const Spec& s, float scale, int offset = 0);
-    bool empty() const { return touched_.empty(); }
+    bool empty() const { return hashed_ ? map_.empty() : touched_.empty(); }
     // The sum as a Spec (zeros dropped); the accumulator is left empty.
     Spec take();
     void clear();
 
 private:
+    int n_ = 0;
+    bool hashed_ = false;
     std::vector<float> val_;
     std::vector<char> mark_;
     std::vector<int> touched_;
+    std::unordered_map<int, float> map_;
 };
 
 // In-place unnormalised Walsh-Hadamard transform of n = 2^k values.
@@ -79,13 +90,17 @@ public:
     // n units as `blocks` blocks of n / blocks units (a power of two); `signs`, if not
     // empty, are the per-unit flips d (+-1).
     Basis(int n, int blocks, std::vector<float> signs);
+    // The same with the flips as bits, one per unit (set: -1), n / 64 words rounded up.
+    Basis(int n, int blocks, std::vector<uint64_t> negative_bits);
 
     int size() const { return n_; }
     int blocks() const { return blocks_; }
     int block() const { return block_; }
     int shift() const { return shift_; }
-    bool has_signs() const { return !d_.empty(); }
-    float sign(int unit) const { return d_.empty() ? 1.0f : d_[unit]; }
+    bool has_signs() const { return !neg_.empty(); }
+    float sign(int unit) const {
+        return (!neg_.empty() && (neg_[static_cast<std::size_t>(unit) >> 6] >> (unit & 63) & 1)) ? -1.0f : 1.0f;
+    }
 
     // Coefficients of a unit vector: per block H (d . x). Exact zeros are dropped.
     Spec analyse(const VecRef& x) const;
@@ -106,7 +121,9 @@ public:
 
 private:
     int n_ = 0, blocks_ = 0, block_ = 1, shift_ = 0;
-    std::vector<float> d_;
+    std::vector<uint64_t> neg_;  // the sign flips d, one bit per unit (set: -1)
+    // Multiplies B values of block b by their sign flips.
+    void flip(int b, float* x) const;
     // The spectra of the all-ones vector, per block (sign(0) = +1 on an undriven block):
     // with sign flips they are dense, so each is transformed once.
     mutable std::vector<Spec> ones_;
