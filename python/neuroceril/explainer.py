@@ -117,6 +117,39 @@ def _box_text(t: Tree, width: int) -> str:
     return f"{t.type}\n{body}"
 
 
+@dataclass(frozen=True)
+class _Sheet:
+    """Where Figure 6 puts things, in inches (data units, y growing downwards so that
+    t0 is at the top)."""
+
+    n_points: int
+    n_cols: int
+    title: bool
+    col_w: float = 3.1  # box width
+    gap: float = 0.25  # between columns
+    left: float = 1.5  # the timeline's margin
+    row_h: float = 0.62  # per action
+    cx: float = 0.95  # the timeline's circles
+
+    @property
+    def width(self) -> float:
+        return self.left + self.n_cols * (self.col_w + self.gap) + 0.2
+
+    @property
+    def height(self) -> float:
+        return max(2.0, (self.n_points - 1) * self.row_h + 1.0 + (0.4 if self.title else 0.0))
+
+    @property
+    def top(self) -> float:
+        return 0.5 + (0.4 if self.title else 0.0)
+
+    def y(self, tp: int) -> float:
+        return self.top + tp * self.row_h
+
+    def x(self, column: int) -> float:
+        return self.left + column * (self.col_w + self.gap)
+
+
 def explanation_picture(
     explanation: Inference | list[Tree], path: str | Path, title: str | None = None
 ) -> Path:
@@ -130,37 +163,38 @@ def explanation_picture(
     """
     from matplotlib.backends.backend_agg import FigureCanvasAgg
     from matplotlib.figure import Figure
-    from matplotlib.patches import FancyArrowPatch, FancyBboxPatch
 
     trees = explanation.trees if isinstance(explanation, Inference) else list(explanation)
     nodes = place(trees)
-    n_points = (max((p.end for p in nodes), default=0)) + 1
-    n_cols = max((p.column for p in nodes), default=0) + 1
-
-    col_w, gap, left = 3.1, 0.25, 1.5  # inches: box width, gap between columns, timeline
-    row_h = 0.62  # inches per action
-    fig_w = left + n_cols * (col_w + gap) + 0.2
-    fig_h = max(2.0, (n_points - 1) * row_h + 1.0 + (0.4 if title else 0.0))
-    fig = Figure(figsize=(fig_w, fig_h), dpi=110)
+    sheet = _Sheet(
+        n_points=max((p.end for p in nodes), default=0) + 1,
+        n_cols=max((p.column for p in nodes), default=0) + 1,
+        title=bool(title),
+    )
+    fig = Figure(figsize=(sheet.width, sheet.height), dpi=110)
     FigureCanvasAgg(fig)
     ax = fig.add_axes((0, 0, 1, 1))
-    # Data units are inches, with y growing downwards so t0 is at the top.
-    top_margin = 0.5 + (0.4 if title else 0.0)
-    ax.set_xlim(0, fig_w)
-    ax.set_ylim(fig_h, 0)
+    ax.set_xlim(0, sheet.width)
+    ax.set_ylim(sheet.height, 0)
     ax.axis("off")
-
-    def y_of(tp: int) -> float:
-        return top_margin + tp * row_h
-
     if title:
-        ax.text(fig_w / 2, 0.3, title, ha="center", va="center", fontsize=12, weight="bold")
-    for k, label in enumerate(
-        ["Observed actions"] + [f"Intentions ({c})" for c in range(1, n_cols)]
-    ):
+        ax.text(sheet.width / 2, 0.3, title, ha="center", va="center", fontsize=12, weight="bold")
+    _column_headers(ax, sheet)
+    _timeline(ax, sheet)
+    _parsimony_arrows(ax, sheet, nodes)
+    _boxes(ax, sheet, nodes)
+    out = Path(path)
+    out.parent.mkdir(parents=True, exist_ok=True)
+    fig.savefig(out, format="png")
+    return out
+
+
+def _column_headers(ax: Any, sheet: _Sheet) -> None:
+    labels = ["Observed actions"] + [f"Intentions ({c})" for c in range(1, sheet.n_cols)]
+    for k, label in enumerate(labels):
         ax.text(
-            left + k * (col_w + gap) + col_w / 2,
-            top_margin - 0.28,
+            sheet.x(k) + sheet.col_w / 2,
+            sheet.top - 0.28,
             label,
             ha="center",
             va="center",
@@ -169,11 +203,15 @@ def explanation_picture(
             color="0.35",
         )
 
-    # The timeline: circles joined by arrows, with faint guides across the columns.
-    cx = 0.95
-    for tp in range(n_points):
-        y = y_of(tp)
-        ax.plot([cx + 0.2, fig_w - 0.1], [y, y], color="0.88", lw=0.6, zorder=0)
+
+def _timeline(ax: Any, sheet: _Sheet) -> None:
+    """Circles joined by arrows, with faint guides across the columns."""
+    from matplotlib.patches import FancyBboxPatch
+
+    cx = sheet.cx
+    for tp in range(sheet.n_points):
+        y = sheet.y(tp)
+        ax.plot([cx + 0.2, sheet.width - 0.1], [y, y], color="0.88", lw=0.6, zorder=0)
         ax.add_patch(
             FancyBboxPatch(
                 (cx - 0.17, y - 0.17),
@@ -187,40 +225,50 @@ def explanation_picture(
             )
         )
         ax.text(cx, y, f"t{tp}", ha="center", va="center", fontsize=7, zorder=4)
-        if tp + 1 < n_points:
+        if tp + 1 < sheet.n_points:
             ax.annotate(
                 "",
-                xy=(cx, y_of(tp + 1) - 0.18),
+                xy=(cx, sheet.y(tp + 1) - 0.18),
                 xytext=(cx, y + 0.18),
                 arrowprops=dict(arrowstyle="-|>", lw=0.8, color="black"),
             )
 
-    # Parsimony pointers: from each top-level span's end back to its start.
-    for p in nodes:
-        if p.top:
-            ax.add_patch(
-                FancyArrowPatch(
-                    (cx - 0.18, y_of(p.end)),
-                    (cx - 0.18, y_of(p.start)),
-                    # a constant bulge (rad is relative to the arrow's length) keeps long
-                    # arcs inside the margin
-                    connectionstyle=f"arc3,rad={-0.55 / ((p.end - p.start) * row_h):.3f}",
-                    arrowstyle="-|>",
-                    mutation_scale=8,
-                    lw=1.8,
-                    color="black",
-                    zorder=2,
-                )
-            )
 
-    chars = int(col_w * 15)  # characters per line at fontsize 7
+def _parsimony_arrows(ax: Any, sheet: _Sheet, nodes: list[Placed]) -> None:
+    """From each top-level span's end back to its start."""
+    from matplotlib.patches import FancyArrowPatch
+
     for p in nodes:
-        x0 = left + p.column * (col_w + gap)
-        y0, y1 = y_of(p.start) + 0.05, y_of(p.end) - 0.05
+        if not p.top:
+            continue
+        ax.add_patch(
+            FancyArrowPatch(
+                (sheet.cx - 0.18, sheet.y(p.end)),
+                (sheet.cx - 0.18, sheet.y(p.start)),
+                # a constant bulge (rad is relative to the arrow's length) keeps long arcs
+                # inside the margin
+                connectionstyle=f"arc3,rad={-0.55 / ((p.end - p.start) * sheet.row_h):.3f}",
+                arrowstyle="-|>",
+                mutation_scale=8,
+                lw=1.8,
+                color="black",
+                zorder=2,
+            )
+        )
+
+
+def _boxes(ax: Any, sheet: _Sheet, nodes: list[Placed]) -> None:
+    """A box per action and intention over the timepoints it spans; top level in bold."""
+    from matplotlib.patches import FancyBboxPatch
+
+    chars = int(sheet.col_w * 15)  # characters per line at fontsize 7
+    for p in nodes:
+        x0 = sheet.x(p.column)
+        y0, y1 = sheet.y(p.start) + 0.05, sheet.y(p.end) - 0.05
         ax.add_patch(
             FancyBboxPatch(
                 (x0, y0),
-                col_w,
+                sheet.col_w,
                 y1 - y0,
                 boxstyle="round,pad=0,rounding_size=0.05",
                 fc="#eef3fb" if p.column else "#f5f5f5",
@@ -230,7 +278,7 @@ def explanation_picture(
             )
         )
         ax.text(
-            x0 + col_w / 2,
+            x0 + sheet.col_w / 2,
             (y0 + y1) / 2,
             _box_text(p.tree, chars),
             ha="center",
@@ -240,7 +288,3 @@ def explanation_picture(
             linespacing=1.1,
             zorder=3,
         )
-    out = Path(path)
-    out.parent.mkdir(parents=True, exist_ok=True)
-    fig.savefig(out, format="png")
-    return out
