@@ -467,6 +467,15 @@ def _pairs_next(k: Coder, r: Routine, one: str, done: str) -> None:
 
 
 def _special_forms(m: Microcode, k: Coder) -> None:
+    """The special forms, in groups."""
+    _quote_if_progn(m, k)
+    _closures(m, k)
+    _bindings(m, k)
+    _logic(m, k)
+
+
+def _quote_if_progn(m: Microcode, k: Coder) -> None:
+    """Forms quote, if and progn: choosing what to evaluate next."""
     # Each starts with ex = the whole form, env = the environment.
     r = m.routine("form_quote")
     r.label("start")
@@ -497,6 +506,9 @@ def _special_forms(m: Microcode, k: Coder) -> None:
     k.walk(r, "d", cp("ex", "mem"))
     r.jump("body")
 
+
+def _closures(m: Microcode, k: Coder) -> None:
+    """Forms lambda and defun, and the cells that hold a function (closure or ctor)."""
     # (lambda params body...) -> a closure: car -> (params . body), ns -> env
     r = m.routine("form_lambda")
     r.label("start")
@@ -535,6 +547,9 @@ def _special_forms(m: Microcode, k: Coder) -> None:
     k.define(r)
     k.give_back(r)
 
+
+def _bindings(m: Microcode, k: Coder) -> None:
+    """Forms var, setq and let: binding names in namespaces."""
     # (var name expr name expr ...) defines each name in the current namespace, in
     # turn; (var name) binds NIL. The value is the last one.
     r = m.routine("form_var")
@@ -599,6 +614,9 @@ def _special_forms(m: Microcode, k: Coder) -> None:
     k.walk(r, "dd", cp("ex", "mem"))
     r.jump("body")
 
+
+def _logic(m: Microcode, k: Coder) -> None:
+    """Forms and, or and cond: short-circuit tests."""
     # (and a b ...) / (or a b ...): short-circuit, and the value is true or false, as
     # in the authors' machines (and of nothing is true, or of nothing false).
     for name, stop_on_false in (("and", True), ("or", False)):
@@ -645,6 +663,14 @@ def _special_forms(m: Microcode, k: Coder) -> None:
 
 
 def _apply(m: Microcode, k: Coder) -> None:
+    """Applying a function: closures, methods and inits."""
+    _apply_head(m, k)
+    _calls(m, k)
+    _inits(m, k)
+
+
+def _apply_head(m: Microcode, k: Coder) -> None:
+    """Routine apply: evaluate a form's head and dispatch on what it is."""
     # mem = head expression, ex = the whole form.
     r = m.routine("apply")
     r.label("start")
@@ -669,6 +695,9 @@ def _apply(m: Microcode, k: Coder) -> None:
     k.call(r, "apply_closure", ("env",))
     k.give_back(r)
 
+
+def _calls(m: Microcode, k: Coder) -> None:
+    """Calls of closures and methods, and the binding of their arguments."""
     # mem = closure, ex = argument list, env = caller's environment (the caller saved
     # it). The callee's namespace sits under the closure's defining one.
     r = m.routine("apply_closure")
@@ -713,6 +742,9 @@ def _apply(m: Microcode, k: Coder) -> None:
     r.label("extra")
     k.error(r, "error:too-many-arguments")
 
+
+def _inits(m: Microcode, k: Coder) -> None:
+    """Calls of an init written the authors' way, whose parameters become attributes."""
     # invoke_ctor: an init written (defun init (self p ...) body...), called by new or
     # super. mem = the init, val = the object, ex = argument list, env = the caller's.
     # Its first parameter is the object and every parameter becomes an attribute (is
@@ -803,6 +835,14 @@ def _truth(k: Coder, r: Routine, true_label: str, false_label: str) -> None:
 
 
 def _primitives(m: Microcode, k: Coder) -> None:
+    """The primitives on lists and atoms, print, halt, eval, and evlis."""
+    _list_prims(m, k)
+    _io_prims(m, k)
+    _longer(m, k)
+
+
+def _list_prims(m: Microcode, k: Coder) -> None:
+    """Primitives c[ad]+r, cons, list, eq and the type predicates."""
     # Each starts with ex = the whole form.
     # c[ad]+r: the path read right to left, as in Common LISP.
     for name, path in (
@@ -851,6 +891,9 @@ def _primitives(m: Microcode, k: Coder) -> None:
         r.branch("type", {t: "yes" for t in true_types}, "no")
         _truth(k, r, "yes", "no")
 
+
+def _io_prims(m: Microcode, k: Coder) -> None:
+    """Primitives print, halt and eval."""
     # (print a b ...): each value in turn on one line; the value is the last one.
     r = m.routine("prim_print")
     r.label("start")
@@ -882,6 +925,9 @@ def _primitives(m: Microcode, k: Coder) -> None:
     _eval_args(k, r, 1)
     r.jump("eval")
 
+
+def _longer(m: Microcode, k: Coder) -> None:
+    """Primitive longer?, and evlis (a list of values)."""
     # (longer? a b): is list a longer than list b? False if a is not a list, or b is
     # neither a list nor NIL (the authors' meaning; walking an atom's cdr is junk).
     r = m.routine("prim_longer?")
@@ -1122,6 +1168,15 @@ def _check_kind(k: Coder, r: Routine, kinds: tuple[str, ...], error: str, *ops: 
 
 
 def _classes(m: Microcode, k: Coder) -> None:
+    """The class system, in groups."""
+    _defclass(m, k)
+    _new(m, k)
+    _send(m, k)
+    _super(m, k)
+
+
+def _defclass(m: Microcode, k: Coder) -> None:
+    """Form defclass: a class cell and its namespace of methods."""
     # (defclass Name Parent item...): a class is a cell whose namespace holds its
     # methods, ^self (the cell) and ^name, under its parent's (or, for a root class, the
     # namespace it is defined in). An item is a method, in either dialect:
@@ -1198,6 +1253,9 @@ def _classes(m: Microcode, k: Coder) -> None:
     r.step(act("ns_val", "bctx"), conv("mem_auto"))
     k.give_back(r)
 
+
+def _new(m: Microcode, k: Coder) -> None:
+    """Form new: an object under its class, initialised by init."""
     # (new Class args...): an object cell whose namespace (self, attributes) sits under
     # the class's; init, if the class chain has one, runs on it. An init written
     # (defun init (self ...)) binds the object to its first parameter itself, so new
@@ -1236,6 +1294,9 @@ def _classes(m: Microcode, k: Coder) -> None:
     k.call(r, "invoke_ctor", ("val", "env"))
     k.give_back(r, cp("val", "mem"))
 
+
+def _send(m: Microcode, k: Coder) -> None:
+    """Method search and the form send: calling a method through the class chain."""
     # method_search: lex = a method's name, ns = a class's namespace -> cmp = true and
     # mem = the method, from the class or the nearest ancestor that defines it; cmp =
     # false if none does. Only class namespaces are searched: an attribute, or a
@@ -1294,6 +1355,9 @@ def _classes(m: Microcode, k: Coder) -> None:
     k.call(r, "invoke", ("env",))
     k.give_back(r)
 
+
+def _super(m: Microcode, k: Coder) -> None:
+    """Form super: a parent class's method or init on the same object."""
     # (super 'method args...): the method as the parent of the running method's class
     # defines it, on the same self (ours). (super obj args...): that parent's init, on
     # obj (the authors'; theirs takes the parent of obj's class, which recurses forever
@@ -1349,7 +1413,20 @@ def _classes(m: Microcode, k: Coder) -> None:
     k.give_back(r)
 
 
+# Moves ex to mem and mem to its cdr: from a form to its arguments, in the error path too.
+_FOLD = (cp("ex", "mem"), bias("mctx", "cdr"))
+
+
 def _attributes(m: Microcode, k: Coder) -> None:
+    """Objects: attributes and types, in groups."""
+    _get_attr(m, k)
+    _set_attr(m, k)
+    _types(m, k)
+    _chain(m, k)
+
+
+def _get_attr(m: Microcode, k: Coder) -> None:
+    """Primitives get_attr and has_attr: reading an object's attributes."""
     # (get_attr obj key), (obj key): key's value names the attribute, found through the
     # object's chain; a list is an expression, evaluated inside the object (the authors'
     # (subs (cons 'list args)) and (env '(list a b))).
@@ -1357,8 +1434,7 @@ def _attributes(m: Microcode, k: Coder) -> None:
     r.label("start")
     k.walk(r, "da", cp("ex", "mem"))
     k.call(r, "eval", ("ex",), act("mem_type"), cp("mem", "val"))
-    fold = (cp("ex", "mem"), bias("mctx", "cdr"))
-    _check_kind(k, r, ("object", "class"), "error:not-an-object", *fold)
+    _check_kind(k, r, ("object", "class"), "error:not-an-object", *_FOLD)
     r.step(*DEREF)
     r.step(*DEREF, bias("mctx", "car"))
     r.step(*DEREF)
@@ -1390,7 +1466,7 @@ def _attributes(m: Microcode, k: Coder) -> None:
     r.label("start")
     k.walk(r, "da", cp("ex", "mem"))
     k.call(r, "eval", ("ex",), act("mem_type"), cp("mem", "val"))
-    _check_kind(k, r, ("object", "class"), "error:not-an-object", *fold)
+    _check_kind(k, r, ("object", "class"), "error:not-an-object", *_FOLD)
     r.step(*DEREF)
     r.step(*DEREF, bias("mctx", "car"))
     r.step(*DEREF)
@@ -1400,13 +1476,16 @@ def _attributes(m: Microcode, k: Coder) -> None:
     _own(k, r, "yes", "no")
     _truth(k, r, "yes", "no")
 
+
+def _set_attr(m: Microcode, k: Coder) -> None:
+    """Primitive set_attr: binding attributes in the object's own namespace."""
     # (set_attr obj key value key value ...): binds each attribute in the object's own
     # namespace; the value is the last one.
     r = m.routine("prim_set_attr")
     r.label("start")
     k.walk(r, "da", cp("ex", "mem"))
     k.call(r, "eval", ("ex",), act("mem_type"), cp("mem", "val"))
-    _check_kind(k, r, ("object", "class"), "error:not-an-object", *fold)
+    _check_kind(k, r, ("object", "class"), "error:not-an-object", *_FOLD)
     r.step(*DEREF)
     r.step(*DEREF)  # mem = the pairs
     r.step(act("mem_type"), cp("mem", "ex"), bias("mctx", "car"))
@@ -1428,6 +1507,9 @@ def _attributes(m: Microcode, k: Coder) -> None:
     k.constant(r, "NIL", last=(act("stk_ret"),))
     r.ret()
 
+
+def _types(m: Microcode, k: Coder) -> None:
+    """Primitives type, type-of and instance_of: what a value is."""
     # (type x): an object's class, as the authors' machines answer; NIL for anything
     # else. (type-of x): our reading: an object's or class's class name, else the
     # machine type as a symbol.
@@ -1503,6 +1585,9 @@ def _attributes(m: Microcode, k: Coder) -> None:
     r.branch("cmp", {"true": "compare"}, "no")
     _truth(k, r, "yes", "no")
 
+
+def _chain(m: Microcode, k: Coder) -> None:
+    """Primitive chain: the authors' namespace link from one object to another."""
     # (chain obj other): the authors' namespace link. Names that obj's own namespace
     # does not bind are looked up in other's from then on; obj's class is kept under
     # ^class, so its methods and type do not change. The value is obj.
