@@ -162,20 +162,7 @@ def parse_demo(text: str, filename: str = "<string>") -> Demo:
 
     Raises FormatError naming file:line:col and the field for any problem.
     """
-    try:
-        forms = read_all(text, filename)
-    except ReaderError as err:
-        raise FormatError.from_reader(err) from err
-    if len(forms) != 1:
-        where = forms[1] if len(forms) > 1 else None
-        raise error_at(
-            where,
-            Pos(filename, 1, 1),
-            filename,
-            "demo",
-            f"expected exactly one (demo ...) form, found {len(forms)}",
-        )
-    top = forms[0]
+    top = _top_form(text, filename)
     ctx = _Ctx(filename, top)
     if (
         not isinstance(top, list)
@@ -195,18 +182,44 @@ def parse_demo(text: str, filename: str = "<string>") -> Demo:
         top,
         "demo",
     )
+    title = _title(ctx, fields["title"])
+    objects = _objects(ctx, fields["objects"])
+    actions = [
+        _step(ctx, step, f"actions[{i}]", objects)
+        for i, step in enumerate(fields["actions"][1:])
+    ]
+    return Demo(name, title, objects, actions, filename=filename)
 
-    title_form = fields["title"]
-    if (
-        len(title_form) != 2
-        or not isinstance(title_form[1], str)
-        or isinstance(title_form[1], Symbol)
-    ):
-        raise ctx.err(title_form, "title", 'expected (title "text")')
-    title = str(title_form[1])
 
+def _top_form(text: str, filename: str) -> Any:
+    """The one form of a demo file (reader errors become FormatErrors)."""
+    try:
+        forms = read_all(text, filename)
+    except ReaderError as err:
+        raise FormatError.from_reader(err) from err
+    if len(forms) != 1:
+        where = forms[1] if len(forms) > 1 else None
+        raise error_at(
+            where,
+            Pos(filename, 1, 1),
+            filename,
+            "demo",
+            f"expected exactly one (demo ...) form, found {len(forms)}",
+        )
+    return forms[0]
+
+
+def _title(ctx: _Ctx, form: SList) -> str:
+    """``(title "text")`` -> the text."""
+    if len(form) != 2 or not isinstance(form[1], str) or isinstance(form[1], Symbol):
+        raise ctx.err(form, "title", 'expected (title "text")')
+    return str(form[1])
+
+
+def _objects(ctx: _Ctx, form: SList) -> dict[str, dict[str, Value]]:
+    """``(objects (OBJECT (PROPERTY VALUE) ...) ...)`` -> object -> property -> value."""
     objects: dict[str, dict[str, Value]] = {}
-    for i, entry in enumerate(fields["objects"][1:]):
+    for i, entry in enumerate(form[1:]):
         fld = f"objects[{i}]"
         if not isinstance(entry, list) or not entry:
             raise ctx.err(entry, fld, "expected (OBJECT (PROPERTY VALUE) ...)")
@@ -223,44 +236,45 @@ def parse_demo(text: str, filename: str = "<string>") -> Demo:
                 raise ctx.err(pv[0], pfld, f"duplicate property '{prop}' of '{obj}'")
             props[prop] = ctx.value(pv[1], f"objects.{obj}.{prop}")
         objects[obj] = props
+    return objects
 
-    actions: list[Action] = []
-    for i, step in enumerate(fields["actions"][1:]):
-        fld = f"actions[{i}]"
+
+def _step(ctx: _Ctx, step: Any, fld: str, objects: dict[str, dict[str, Value]]) -> Action:
+    """``(step (ACTION ARG ...) (change OBJECT PROPERTY VALUE) ...)`` -> an Action whose
+    arguments and changed objects are all declared in `objects`."""
+    if (
+        not isinstance(step, list)
+        or len(step) < 2
+        or not isinstance(step[0], Symbol)
+        or step[0].name != "step"
+    ):
+        raise ctx.err(step, fld, "expected (step (ACTION ARG ...) (change ...) ...)")
+    act = step[1]
+    if not isinstance(act, list) or not act:
+        raise ctx.err(act, f"{fld}.action", "expected (ACTION ARG ...)")
+    atype = ctx.symbol(act[0], f"{fld}.action", "an action type")
+    args: list[Value] = []
+    for j, a in enumerate(act[1:]):
+        v = ctx.value(a, f"{fld}.args[{j}]")
+        if isinstance(v, str) and v not in LITERALS and v not in objects:
+            raise ctx.err(a, f"{fld}.args[{j}]", f"unknown object '{v}' (not in objects)")
+        args.append(v)
+    changes: list[Change] = []
+    for k, ch in enumerate(step[2:]):
+        cfld = f"{fld}.changes[{k}]"
         if (
-            not isinstance(step, list)
-            or len(step) < 2
-            or not isinstance(step[0], Symbol)
-            or step[0].name != "step"
+            not isinstance(ch, list)
+            or len(ch) != 4
+            or not isinstance(ch[0], Symbol)
+            or ch[0].name != "change"
         ):
-            raise ctx.err(step, fld, "expected (step (ACTION ARG ...) (change ...) ...)")
-        act = step[1]
-        if not isinstance(act, list) or not act:
-            raise ctx.err(act, f"{fld}.action", "expected (ACTION ARG ...)")
-        atype = ctx.symbol(act[0], f"{fld}.action", "an action type")
-        args: list[Value] = []
-        for j, a in enumerate(act[1:]):
-            v = ctx.value(a, f"{fld}.args[{j}]")
-            if isinstance(v, str) and v not in LITERALS and v not in objects:
-                raise ctx.err(a, f"{fld}.args[{j}]", f"unknown object '{v}' (not in objects)")
-            args.append(v)
-        changes: list[Change] = []
-        for k, ch in enumerate(step[2:]):
-            cfld = f"{fld}.changes[{k}]"
-            if (
-                not isinstance(ch, list)
-                or len(ch) != 4
-                or not isinstance(ch[0], Symbol)
-                or ch[0].name != "change"
-            ):
-                raise ctx.err(ch, cfld, "expected (change OBJECT PROPERTY VALUE)")
-            obj = ctx.symbol(ch[1], f"{cfld}.object", "an object id")
-            if obj not in objects:
-                raise ctx.err(ch[1], f"{cfld}.object", f"unknown object '{obj}' (not in objects)")
-            prop = ctx.symbol(ch[2], f"{cfld}.property", "a property name")
-            changes.append(Change(obj, prop, ctx.value(ch[3], f"{cfld}.value")))
-        actions.append(Action(atype, tuple(args), changes, pos=pos_of(step)))
-    return Demo(name, title, objects, actions, filename=filename)
+            raise ctx.err(ch, cfld, "expected (change OBJECT PROPERTY VALUE)")
+        obj = ctx.symbol(ch[1], f"{cfld}.object", "an object id")
+        if obj not in objects:
+            raise ctx.err(ch[1], f"{cfld}.object", f"unknown object '{obj}' (not in objects)")
+        prop = ctx.symbol(ch[2], f"{cfld}.property", "a property name")
+        changes.append(Change(obj, prop, ctx.value(ch[3], f"{cfld}.value")))
+    return Action(atype, tuple(args), changes, pos=pos_of(step))
 
 
 def load_demo(path: str | Path) -> Demo:
