@@ -41,6 +41,38 @@ Vec units_of(const Spec& s, int n) {
     return x;
 }
 
+// The dynamics are deterministic: once a state recurs, the rest of a converge's budget
+// only goes round the cycle, so the state after max_iters iterations is read off it.
+template <class State>
+class CycleSkip {
+public:
+    void remember(const State& x, uint64_t hash, int it) {
+        at_[hash].push_back(it);
+        seen_.push_back(x);
+    }
+    // x is the state after `it` iterations. If it occurred before, x becomes the state
+    // after max_iters, the skipped iterations are counted, it = max_iters and the result
+    // is true; otherwise x is remembered.
+    bool skip(State& x, uint64_t hash, int& it, int max_iters, long long& activations) {
+        auto& same = at_[hash];
+        for (int k : same) {
+            if (seen_[k] == x) {
+                x = seen_[k + (max_iters - it) % (it - k)];
+                activations += max_iters - it;
+                it = max_iters;
+                return true;
+            }
+        }
+        same.push_back(it);
+        seen_.push_back(x);
+        return false;
+    }
+
+private:
+    std::vector<State> seen_;
+    std::unordered_map<uint64_t, std::vector<int>> at_;
+};
+
 }  // namespace
 
 Connection::Connection(const ConnectionSpec& spec, std::vector<Region*> sources, Region* target)
@@ -394,8 +426,8 @@ int Connection::converge(int max_iters) {
     Bits xb;
     int it = 0;
     converged_ = false;
-    std::vector<Vec> seen{x};
-    std::unordered_map<uint64_t, std::vector<int>> at{{hash_pattern(x), {0}}};
+    CycleSkip<Vec> cycle;
+    cycle.remember(x, hash_pattern(x), 0);
     while (it < max_iters) {
         h.setZero();
         if (weights_->is_dense()) {
@@ -412,20 +444,7 @@ int Connection::converge(int max_iters) {
             break;
         }
         x.swap(next);
-        // A recurring state: the rest of the budget goes round the cycle (see above).
-        int first = -1;
-        auto& same = at[hash_pattern(x)];
-        for (int k : same)
-            if (seen[k] == x) first = k;
-        if (first >= 0) {
-            const int period = it - first;
-            x = seen[first + (max_iters - it) % period];
-            stats_.activations += max_iters - it;
-            it = max_iters;
-            break;
-        }
-        same.push_back(it);
-        seen.push_back(x);
+        if (cycle.skip(x, hash_pattern(x), it, max_iters, stats_.activations)) break;
     }
     target_->assign_output(x);
     return it;
@@ -613,13 +632,10 @@ int Connection::converge_spectral(int max_iters) {
     int it = 0;
     converged_ = false;
     if (acc_.size() != target_->size()) acc_.resize(target_->size());
-    // The dynamics are deterministic: once a state recurs the rest of the budget only
-    // goes round the cycle, so the state after max_iters iterations is read off it.
-    // Most converges end after one iteration; only a state still moving after two
-    // pays for the bookkeeping.
+    // Most converges end after one iteration; only a state still moving after two pays
+    // for the cycle bookkeeping.
     const Spec x0 = x;
-    std::vector<Spec> seen;
-    std::unordered_map<uint64_t, std::vector<int>> at;
+    CycleSkip<Spec> cycle;
     while (it < max_iters) {
         sweights_->apply(x, acc_);
         Spec next = target_->activate_spec(acc_.take());
@@ -630,25 +646,12 @@ int Connection::converge_spectral(int max_iters) {
             break;
         }
         if (it == 2) {
-            seen = {x0, x};  // the states after 0 and 1 iterations
-            at[hash_spec(x0)].push_back(0);
-            at[hash_spec(x)].push_back(1);
+            cycle.remember(x0, hash_spec(x0), 0);
+            cycle.remember(x, hash_spec(x), 1);
         }
         x = std::move(next);
         if (it < 2) continue;
-        int first = -1;
-        auto& same = at[hash_spec(x)];
-        for (int k : same)
-            if (seen[k] == x) first = k;
-        if (first >= 0) {
-            const int period = it - first;
-            x = seen[first + (max_iters - it) % period];
-            stats_.activations += max_iters - it;
-            it = max_iters;
-            break;
-        }
-        same.push_back(it);
-        seen.push_back(x);
+        if (cycle.skip(x, hash_spec(x), it, max_iters, stats_.activations)) break;
     }
     if (it > 1) {
         // Only converges that moved are worth remembering; keep the few latest.
