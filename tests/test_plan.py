@@ -3,11 +3,8 @@ explanations come from the symbolic baseline, which gives the machine's trees)."
 
 from __future__ import annotations
 
-from pathlib import Path
-
 import pytest
-from neuroceril.baseline import explain as baseline_explain
-from neuroceril.data import demo_path, kb_path, list_demos
+from neuroceril.data import demo_path, kb_path
 from neuroceril.demo import load_demo
 from neuroceril.errors import FormatError
 from neuroceril.explanation import Tree, parse_explanation
@@ -23,34 +20,14 @@ from neuroceril.world import (
     parse_world,
     simulate,
     unmet_goals,
-    world_for_demo,
     world_from_demo,
 )
-
-REPO = Path(__file__).resolve().parents[1]
-WORLDS = REPO / "ros" / "worlds"
-BATTERY = list_demos()
-DOCK = sorted(p.stem for p in WORLDS.glob("*.world"))
+from plan_support import BATTERY, DOCK, WORLDS, trees_of, world_of
 
 
 @pytest.fixture(scope="module")
 def kb():
     return load_kb(kb_path("il"))
-
-
-def world_of(name: str) -> World:
-    demo = load_demo(demo_path(name))
-    wf = WORLDS / f"{name}.world"
-    return world_for_demo(demo, load_world(wf)[1] if wf.is_file() else None)
-
-
-_TREES: dict[str, list[Tree]] = {}
-
-
-def trees_of(name: str, kb) -> list[Tree]:
-    if name not in _TREES:
-        _TREES[name] = list(baseline_explain(load_demo(demo_path(name)), kb).trees(0))
-    return _TREES[name]
 
 
 def demo_steps(name: str) -> list[str]:

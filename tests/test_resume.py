@@ -4,41 +4,20 @@ symbolic baseline, which gives the machine's trees)."""
 
 from __future__ import annotations
 
-from pathlib import Path
-
 import pytest
-from neuroceril.baseline import explain as baseline_explain
-from neuroceril.data import demo_path, kb_path, list_demos
+from neuroceril.data import demo_path, kb_path
 from neuroceril.demo import load_demo
 from neuroceril.explanation import Tree
 from neuroceril.kb import load_kb
 from neuroceril.plan import PlanError, goal_reached, intention_goals, plan
 from neuroceril.primitives import effects
-from neuroceril.world import World, goal_of, load_world, simulate, unmet_goals, world_for_demo
-
-REPO = Path(__file__).resolve().parents[1]
-WORLDS = REPO / "ros" / "worlds"
-BATTERY = list_demos()
+from neuroceril.world import World, goal_of, simulate, unmet_goals
+from plan_support import BATTERY, trees_of, world_of
 
 
 @pytest.fixture(scope="module")
 def kb():
     return load_kb(kb_path("il"))
-
-
-def world_of(name: str) -> World:
-    demo = load_demo(demo_path(name))
-    wf = WORLDS / f"{name}.world"
-    return world_for_demo(demo, load_world(wf)[1] if wf.is_file() else None)
-
-
-_TREES: dict[str, list[Tree]] = {}
-
-
-def trees_of(name: str, kb) -> list[Tree]:
-    if name not in _TREES:
-        _TREES[name] = list(baseline_explain(load_demo(demo_path(name)), kb).trees(0))
-    return _TREES[name]
 
 
 def run(world: World, steps) -> World:
