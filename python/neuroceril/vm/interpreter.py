@@ -1167,6 +1167,19 @@ def _check_kind(k: Coder, r: Routine, kinds: tuple[str, ...], error: str, *ops: 
     r.label(ok)
 
 
+def _parent_class(r: Routine, found: str, missing: str) -> None:
+    """ns = a class's namespace, bctx = ^parent: climb to the namespace it links to and
+    continue at `found` (bctx = ^self) if that is a class's, else at `missing`. 3 or 7 steps."""
+    r.step(act("ns_chk", "bctx"))
+    r.step(act("ns_match", "bctx"))
+    r.branch("cmp", {"true": "climb"}, missing)
+    r.label("climb")
+    r.step(act("ns_up", "bctx"), conv("ns_auto"), bias("bctx", "^self"))
+    r.step(act("ns_chk", "bctx"))
+    r.step(act("ns_match", "bctx"))
+    r.branch("cmp", {"true": found}, missing)
+
+
 def _classes(m: Microcode, k: Coder) -> None:
     """The class system, in groups."""
     _defclass(m, k)
@@ -1310,14 +1323,7 @@ def _send(m: Microcode, k: Coder) -> None:
     r.branch("cmp", {"true": "found"}, "up")
     r.label("up")
     r.step(bias("bctx", PARENT))
-    r.step(act("ns_chk", "bctx"))
-    r.step(act("ns_match", "bctx"))
-    r.branch("cmp", {"true": "climb"}, "missing")
-    r.label("climb")
-    r.step(act("ns_up", "bctx"), conv("ns_auto"), bias("bctx", "^self"))
-    r.step(act("ns_chk", "bctx"))
-    r.step(act("ns_match", "bctx"))
-    r.branch("cmp", {"true": "class"}, "missing")
+    _parent_class(r, "class", "missing")
     r.label("class")
     r.jump("again", act("lex_bctx"))
     r.label("found")
@@ -1575,14 +1581,7 @@ def _types(m: Microcode, k: Coder) -> None:
     r.step(act("mem_match"), bias("bctx", PARENT))
     r.branch("cmp", {"true": "yes"}, "up")
     r.label("up")
-    r.step(act("ns_chk", "bctx"))
-    r.step(act("ns_match", "bctx"))
-    r.branch("cmp", {"true": "climb"}, "no")
-    r.label("climb")
-    r.step(act("ns_up", "bctx"), conv("ns_auto"), bias("bctx", "^self"))
-    r.step(act("ns_chk", "bctx"))
-    r.step(act("ns_match", "bctx"))
-    r.branch("cmp", {"true": "compare"}, "no")
+    _parent_class(r, "compare", "no")
     _truth(k, r, "yes", "no")
 
 
