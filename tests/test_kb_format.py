@@ -229,3 +229,36 @@ def test_errors_name_file_line_column_and_field(
 def test_variables_bound_by_any_effect_may_be_used() -> None:
     kb = parse_kb("(schema (c a) (effect (x a) (eq b 'v)) (effect (y b)))")
     assert isinstance(kb.schemas[0].effects[0].constraint[1], Symbol)
+
+
+def test_a_constraint_of_any_depth_gives_a_named_error_not_a_recursion_error() -> None:
+    from neuroceril.kb import MAX_CONSTRAINT_DEPTH
+
+    for n in (MAX_CONSTRAINT_DEPTH + 1, 5_000, 200_000):
+        c = "(not " * n + "offset" + ")" * n
+        with pytest.raises(FormatError) as err:
+            parse_kb(f"(schema (a x)\n  (effect (b x offset) {c}))", "deep.kb")
+        assert str(err.value).startswith("deep.kb:2:24: schemas[0].effects[0].constraint: ")
+        assert f"constraint nested {n} deep; at most {MAX_CONSTRAINT_DEPTH}" in str(err.value)
+    ok = "(not " * (MAX_CONSTRAINT_DEPTH - 1) + "offset" + ")" * (MAX_CONSTRAINT_DEPTH - 1)
+    kb = parse_kb(f"(schema (a x) (effect (b x offset) {ok}))")
+    assert constraint_variables(kb.schemas[0].effects[0].constraint) == {"offset"}
+    assert parse_kb(format_kb(kb)) == kb
+
+
+def test_the_inference_programs_own_names_are_no_types() -> None:
+    with pytest.raises(FormatError, match=r"x\.kb:1:10: schemas\[0\]\.cause: '<best>' is a name"):
+        parse_kb("(schema (<best> x) (effect (b x)))", "x.kb")
+    with pytest.raises(FormatError, match=r"schemas\[0\]\.effects\[0\]: '<next>' is a name"):
+        parse_kb("(schema (a x) (effect (<next> x)))", "x.kb")
+
+
+def test_schema_cycles_names_the_one_effect_cycles() -> None:
+    from neuroceril.kb import schema_cycles
+
+    kb = parse_kb(
+        "(schema (A x) (effect (B x))) (schema (B x) (effect (A x))) "
+        "(schema (C x) (effect (C x))) (schema (D x) (effect (A x)) (effect (D x)))"
+    )
+    assert sorted(map(sorted, schema_cycles(kb))) == [["A", "B"], ["C"]]
+    assert schema_cycles(load_kb(kb_path("il"))) == []

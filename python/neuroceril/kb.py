@@ -45,6 +45,10 @@ __all__ = [
     "format_kb",
     "write_kb",
     "constraint_variables",
+    "constraint_depth",
+    "MAX_CONSTRAINT_DEPTH",
+    "RESERVED_TYPES",
+    "schema_cycles",
 ]
 
 # operator -> (min args, max args or None)
@@ -58,6 +62,14 @@ OPERATORS: dict[str, tuple[int, int | None]] = {
     "prop": (2, 2),
 }
 CONSTANTS = frozenset({"NIL", "nil", "true", "false"})
+# The deepest nesting of lists a constraint may have. The machine evaluates a nested
+# expression on its stack (lisp/ceril.lisp's tests run some frames deep already); the
+# parser and the baseline walk it iteratively or within this depth, so a deeper
+# constraint is a load-time error, never a RecursionError or a stack overflow.
+MAX_CONSTRAINT_DEPTH = 256
+# Names the inference program keeps in a timepoint's table next to the hypotheses it
+# keeps there by type (lisp/ceril.lisp, paper section): no type may take one.
+RESERVED_TYPES = frozenset({"<next>", "<best>", "<from>", "<len>", "<shown>"})
 
 
 @dataclass
@@ -110,19 +122,57 @@ class KB:
 def constraint_variables(expr: Any) -> set[str]:
     """Take a constraint expression; return the variable names it reads (not quoted)."""
     out: set[str] = set()
-
-    def walk(x: Any) -> None:
+    todo = [expr]
+    while todo:  # iterative: a constraint may nest deeply
+        x = todo.pop()
         if isinstance(x, Symbol):
             if x.name not in CONSTANTS:
                 out.add(x.name)
         elif isinstance(x, list) and x:
             if is_symbol(x[0], "quote"):
-                return
-            for y in x[1:]:
-                walk(y)
-
-    walk(expr)
+                continue
+            todo.extend(x[1:])
     return out
+
+
+def constraint_depth(expr: Any) -> int:
+    """Take a constraint expression; return how deep its lists nest (an atom 0, ``(eq a
+    b)`` 1). Iterative, so any depth is measured."""
+    deepest = 0
+    todo = [(expr, 1)]
+    while todo:
+        x, d = todo.pop()
+        if isinstance(x, list) and x:
+            deepest = max(deepest, d)
+            todo.extend((y, d + 1) for y in x)
+    return deepest
+
+
+def schema_cycles(kb: KB) -> list[list[str]]:
+    """Take a KB; return its cycles of one-effect schemas (each a list of types, A
+    explained by B ... explained by A), in which an intention may explain an intention
+    of its own type over the same actions. The inference program and the baseline both
+    end on such a KB (an intention already on the chain below is not inferred again);
+    this names them, e.g. for a warning."""
+    graph: dict[str, set[str]] = {}
+    for s in kb.schemas:
+        if len(s.effects) == 1:
+            graph.setdefault(s.effects[0].type, set()).add(s.type)
+    cycles: list[list[str]] = []
+    seen: set[frozenset[str]] = set()
+    for root in sorted(graph):
+        stack = [(root, [root])]
+        while stack:
+            node, path = stack.pop()
+            for nxt in sorted(graph.get(node, ())):
+                if nxt == root:
+                    key = frozenset(path)
+                    if key not in seen:
+                        seen.add(key)
+                        cycles.append(path[::-1])
+                elif nxt not in path and nxt > root:
+                    stack.append((nxt, path + [nxt]))
+    return cycles
 
 
 class _Ctx:
@@ -177,6 +227,10 @@ def _params(ctx: _Ctx, form: Any, owner: Any, fld: str, what: str) -> tuple[str,
         raise ctx.err(form, owner, fld, f"expected ({what} PARAM ...)")
     if not isinstance(form[0], Symbol):
         raise ctx.err(form[0], form, fld, f"expected a {what} name (a symbol)")
+    if form[0].name in RESERVED_TYPES:
+        raise ctx.err(
+            form[0], form, fld, f"'{form[0].name}' is a name the inference program reserves"
+        )
     params = []
     for j, p in enumerate(form[1:]):
         if not isinstance(p, Symbol):
@@ -237,6 +291,14 @@ def parse_kb(text: str, filename: str = "<string>") -> KB:
         effects = []
         for k, (etype, eparams, cons, ef) in enumerate(raw):
             if cons is not None:
+                depth = constraint_depth(cons)
+                if depth > MAX_CONSTRAINT_DEPTH:
+                    raise ctx.err(
+                        cons,
+                        ef,
+                        f"{fld}.effects[{k}].constraint",
+                        f"constraint nested {depth} deep; at most {MAX_CONSTRAINT_DEPTH}",
+                    )
                 _check_constraint(ctx, cons, bound, f"{fld}.effects[{k}].constraint", ef)
             effects.append(Effect(etype, eparams, cons, pos=pos_of(ef)))
         schemas.append(Schema(ctype, cparams, tuple(effects), pos=pos_of(form)))
