@@ -1,118 +1,160 @@
 ; Hypothetico-deductive causal inference (Davis et al., Algorithm 1), in the machine's
-; LISP. COUNTER must be defined first (see below). The knowledge base arrives compiled
-; (python/neuroceril/infer.py): a trie of effect nodes whose roots are registered with
-; `evokes`, and `expects` for each type a hypothesis may wait for. `observe` takes one
-; demonstration step; `explanation` prints the most parsimonious explanation so far.
+; LISP. The knowledge base arrives compiled (python/neuroceril/infer.py): a trie of
+; effect nodes whose roots are registered with `evokes`, and `expects` for each type a
+; hypothesis may wait for. The program serves its input (infer.py's loop): `begin`
+; starts the inference, a fact (object property value) holds from the latest timepoint
+; on, `step` and an action (type arg ...) observes it, `explain` prints the explanation
+; (TRACE), `trees` prints its trees, `update` prints what changed in the explanation
+; since the last `update`, its trees whole.
 ;
-; Data:  timepoint     a tail of COUNTER     its car is its index; the next timepoint
-;                                            is its cdr
-;        effect node   (type test . groups)  test: (lambda (args bs) ...) -> the
+; The file has three sections; infer.py takes the first and one of the other two, by the
+; accounting asked for (see the README, "Causal inference"):
+;
+;   common  the environment, the knowledge base's tables, the unary-cycle rule
+;   lean    the timeline is the tails of a constant list COUNTER (0 1 2 ...) that comes
+;           with the program (infer.py defines it first) and what is known at a
+;           timepoint sits in tables keyed by its index, so the timeline learns nothing;
+;           an intention is printed once, when inferred, and Python rebuilds the trees
+;   paper   as Algorithm 1: the timeline is a chain of timepoints learned at run time,
+;           each its own table (parsimony pointer, path length, waiting hypotheses);
+;           an intention is a structure in memory, (head . children), kept until the
+;           end, when TRACE follows the parsimony pointers and prints the top-level
+;           cover; `trees` then reads the whole trees back from memory
+;
+; Data:  effect node   (type test . groups)  test: (lambda (args bs) ...) -> the
 ;                                            extended bindings, or for a last effect
 ;                                            the intention's head; 'fail if refuted.
 ;                                            groups: the nodes that may come next,
 ;                                            one list per type (NIL: last effect)
 ;        head          (type arg ...)        an observed action or inferred intention
-;        record        timepoint | (timepoint . k)   an observation: the timepoint it
-;                                            ends at | an intention: the k-th one
-;                                            inferred there (k a tail of COUNTER too)
 ;        hypothesis    (group bs start . kids)   group: the next effects it may meet,
 ;                                                 of one type; kids: records, newest first
 ;        bindings      values, newest first; the compiler knows each variable's place
 ;        history       the initial value, or ((timepoint . value) ... . initial) of
-;                      one property of one object, newest first
+;                      one property of one object, newest first; <absent> as the
+;                      initial value of a property that a change introduced
+;        below         the heads under a head along a chain of one-effect schemas
 ;
-; Records are names, not structures. An intention is printed once, when it is inferred,
-; as <in> its record, its head, its children's records <out>; the explanation then
-; prints only the records of the top-level cover, and the explainer (Python) rebuilds
-; the trees from what was printed. So an observed action's cells and an intention's
-; head die once they are processed.
-;
-; Timepoints are tails of a constant list, so the timeline learns nothing at run time:
-; what is known at a timepoint sits in Tables keyed by its index. Path lengths are
-; tails of COUNTER too: the next length is the cdr, a shorter length a longer tail.
+; Tables are NeuroLISP's hashes: a hash has a namespace of its own, with no parent, so a
+; key that is not there is NIL and never a global of the program that shares its name.
+; Path lengths are compared by walking both forward until one meets the other, so a
+; comparison costs the difference of the lengths, not the length of the demonstration.
+; A walk as long as the demonstration (TRACE, an update) recurses only in tail position,
+; where the interpreter keeps no frame: the machine's stack holds 255.
 
-(defclass Table NIL)         ; a bare namespace
+;;;; common
 
-(var EVOKES (new Table))     ; action type -> the root effect nodes of that type
-(var WAITING (new Table))    ; type -> Table: index -> hypotheses waiting there for it
-(var BEST (new Table))       ; index -> the record on the most parsimonious path there
-(var FROM (new Table))       ; index -> the timepoint where that record starts
-(var LEN (new Table))        ; index -> the length of that path
-(defun effect (type test groups) (cons type (cons test groups)))
-(defun evokes (type node)
-  (set_attr EVOKES type (append (try (get_attr EVOKES type) NIL) (list node))))
-(defun expects (type) (if (has_attr WAITING type) NIL (set_attr WAITING type (new Table))))
-(defun append (a b) (if a (cons (car a) (append (cdr a) b)) b))
-
-(var *now* COUNTER)          ; the latest timepoint: the facts read hold from it on
-(set_attr LEN 0 COUNTER)
+(var EVOKES (makehash))      ; action type -> the root effect nodes of that type
+(var WORLD (makehash))       ; property -> hash: object -> that property's history
 (var *end* NIL)              ; the end of the action being explained
 (var *tp* NIL)               ; where the constraint being tested looks at the world
-(var *made* NIL)             ; the serials left for intentions inferred at *end*
+(defun effect (type test groups) (cons type (cons test groups)))
+(defun evokes (type node) (sethash type (cons node (gethash type EVOKES)) EVOKES))
 
-; The environment (Figure 5): WORLD maps a property to a Table from an object to that
-; property's history. A change is recorded once, at the timepoint where it holds; a
-; query at a timepoint takes the newest record not after it. Nothing is copied from
-; timepoint to timepoint, and an initial value costs no cell.
-(var WORLD (new Table))
-
+; The environment (Figure 5): a change is recorded once, at the timepoint where it
+; holds; a query at a timepoint takes the newest record not after it. Nothing is copied
+; from timepoint to timepoint, and an initial value costs no cell.
 (defun note (c)              ; a fact c = (object property value), true from *now* on
-  (let ((tbl (try (get_attr WORLD (cadr c))
-                  (let ((fresh (new Table))) (set_attr WORLD (cadr c) fresh) fresh))))
-    (set_attr tbl (car c)
-              (if (eq *now* COUNTER)
-                  (caddr c)
-                  (cons (cons *now* (caddr c)) (try (get_attr tbl (car c)) NIL))))))
+  (let ((tbl (gethash (cadr c) WORLD)))
+    (if tbl NIL (progn (setq tbl (makehash)) (sethash (cadr c) tbl WORLD)))
+    (sethash (car c)
+             (if (eq *now* *zero*)
+                 (caddr c)
+                 (cons (cons *now* (caddr c)) (known (car c) tbl)))
+             tbl)))
+(defun known (obj tbl)       ; obj's history in tbl, or <absent>
+  (let ((h (gethash obj tbl)))
+    (if (or h (checkhash obj tbl)) h '<absent>)))
 
 (defun prop (obj p)          ; raises when the property or the object is unknown
-  (let ((h (get_attr (get_attr WORLD p) obj)))
-    (cond ((not (eq (type-of h) 'cons)) h)
-          ((eq *tp* *now*) (cdar h))
-          (true (state-at h)))))
+  (let ((h (gethash obj (gethash p WORLD))))
+    (cond ((eq (type-of h) 'cons) (if (eq *tp* *now*) (cdar h) (state-at h)))
+          (h h)
+          ((checkhash obj (gethash p WORLD)) h)
+          (true (raise)))))
+
+; The unary-cycle rule (as the baseline's): an intention inferred from one child is
+; dropped when the chain of one-effect schemas below it already has its head, so a
+; knowledge base whose schemas explain each other (A from B, B from A) ends.
+(defun in-chain (r head below)
+  (cond ((same r head) true) ((not below) false) (true (in-chain r (car below) (cdr below)))))
+(defun same (a b)            ; equal heads: the same type and arguments
+  (cond ((eq a b) true)
+        ((not a) false)
+        ((not b) false)
+        ((eq (car a) (car b)) (same (cdr a) (cdr b)))
+        (true false)))
+
+;;;; lean
+
+(var *zero* COUNTER)         ; the first timepoint
+(var *now* COUNTER)          ; the latest timepoint: the facts read hold from it on
+(var *shown* COUNTER)        ; where the last update's cover began
+(var *made* NIL)             ; the serials left for intentions inferred at *end*
+(var WAITING (makehash))     ; type -> hash: index -> hypotheses waiting there for it
+(var BEST (makehash))        ; index -> the record on the most parsimonious path there
+(var FROM (makehash))        ; index -> the timepoint where that record starts
+(var LEN (makehash))         ; index -> the length of that path (a tail of COUNTER)
+(var SHOWN (makehash))       ; index -> true while its record is in the shown cover
+(defun expects (type) (if (checkhash type WAITING) NIL (sethash type (makehash) WAITING)))
+(defun start () (print '<begin>) (sethash (car COUNTER) COUNTER LEN))
+
+; Records: an observation is named by the timepoint it ends at, an intention by
+; (timepoint . k), the k-th inferred there (k a tail of COUNTER too).
 (defun state-at (h)          ; *tp* is before *now*
-  (cond ((not (eq (type-of h) 'cons)) h)
+  (cond ((not (eq (type-of h) 'cons)) (if (eq h '<absent>) (raise) h))
         ((after (caar h) (cdr *tp*)) (state-at (cdr h)))
         (true (cdar h))))
 (defun after (at cur)        ; is `at` later than *tp*? walk on from *tp* to *now*
   (cond ((eq cur at) true)
         ((eq cur *now*) false)
         (true (after at (cdr cur)))))
+(defun before (a b)          ; is length a shorter than length b (tails of COUNTER)?
+  (if (eq a b) false (ahead (cdr a) (cdr b) a b)))
+(defun ahead (x y a b)
+  (cond ((eq x b) true) ((eq y a) false) ((not x) false) ((not y) true)
+        (true (ahead (cdr x) (cdr y) a b))))
 
 ; An observation or an inferred intention, with head `head` and record `rec`, from
 ; `start` to *end*.
-(defun process (head rec start)
+(defun process (head rec start below)
   ; Parsimony: keep the record with the shortest path back to the start (on a tie the
   ; later, more abstract one).
-  (let ((ls (get_attr LEN (car start))))
-    (if (or (not (has_attr LEN (car *end*))) (longer? ls (get_attr LEN (car *end*))))
-        (progn (set_attr BEST (car *end*) rec)
-               (set_attr FROM (car *end*) start)
-               (set_attr LEN (car *end*) (cdr ls)))
+  (let ((ls (gethash (car start) LEN)) (le (gethash (car *end*) LEN)))
+    (if (or (not le) (before ls le))
+        (progn (sethash (car *end*) rec BEST)
+               (sethash (car *end*) start FROM)
+               (sethash (car *end*) (cdr ls) LEN))
         NIL))
   ; Evocation: schemas whose first effect this could be.
-  (dolist (e (try (get_attr EVOKES (car head)) NIL))
-    (verify e NIL start NIL head rec))
+  (dolist (e (gethash (car head) EVOKES))
+    (verify e NIL start NIL head rec below))
   ; Prediction: the hypotheses waiting at the start for this type.
   ; A hypothesis is read once, so that its cells can die before its successors are made.
-  (dolist (h (try (get_attr (get_attr WAITING (car head)) (car start)) NIL))
-    (let ((group (car h)) (bs (cadr h)) (hstart (caddr h)) (kids (cdddr h)))
-      (dolist (e group) (verify e bs hstart kids head rec)))))
+  (let ((w (gethash (car head) WAITING)))
+    (if w
+        (dolist (h (gethash (car start) w))
+          (let ((group (car h)) (bs (cadr h)) (hstart (caddr h)) (kids (cdddr h)))
+            (dolist (e group) (verify e bs hstart kids head rec below))))
+        NIL)))
 
 ; Does `rec` fulfil effect node `e` of a hypothesis (bindings bs, started at hstart,
 ; children so far kids)? If so, wait at *end* for its next effects, one hypothesis per
 ; type, or, when it was the last, explain the new intention in turn.
-(defun verify (e bs hstart kids head rec)
+(defun verify (e bs hstart kids head rec below)
   (setq *tp* hstart)
   (let ((r ((cadr e) (cdr head) bs)))
     (cond ((eq r 'fail) NIL)
           ((cddr e)
            (let ((kids (cons rec kids)))
              (dolist (g (cddr e))
-               (let ((w (get_attr WAITING (caar g))))
-                 (set_attr w (car *end*)
-                           (cons (cons g (cons r (cons hstart kids)))
-                                 (try (get_attr w (car *end*)) NIL)))))))
-          (true (process r (intention r (cons rec kids)) hstart)))))
+               (let ((w (gethash (caar g) WAITING)))
+                 (sethash (car *end*)
+                          (cons (cons g (cons r (cons hstart kids))) (gethash (car *end*) w))
+                          w)))))
+          (kids (process r (intention r (cons rec kids)) hstart NIL))
+          ((in-chain r head below) NIL)
+          (true (process r (intention r (cons rec NIL)) hstart (cons head below))))))
 
 ; A new intention's record, printed at once with its head and its children's records.
 (defun intention (head kids)
@@ -131,13 +173,146 @@
   (if (cdr *now*) NIL (progn (print 'more-steps-than-the-program-counts) (raise)))
   (setq *end* (cdr *now*))
   (setq *made* COUNTER)
-  (process head *end* *now*)
+  (process head *end* *now* NIL)
   (setq *now* *end*))
 
 ; The explanation at the latest timepoint: the records of the top-level cover, newest
 ; first.
 (defun explanation () (print '<explanation>) (trace *now*) (print '<end>))
+(defun trees () (explanation))
 (defun trace (tp)
-  (if (has_attr BEST (car tp))
-      (progn (show (get_attr BEST (car tp))) (trace (get_attr FROM (car tp))))
+  (if (gethash (car tp) BEST)
+      (progn (show (gethash (car tp) BEST)) (trace (gethash (car tp) FROM)))
       NIL))
+
+; What changed in the cover since the last update: its new records, newest first, down
+; to the first timepoint of the cover shown before, then one <drop> per record of that
+; cover that is no longer in it. Each costs the change, not the cover.
+(defun update ()
+  (print '<update>)
+  (drop *shown* (fresh *now*))
+  (setq *shown* *now*)
+  (print '<end>))
+(defun fresh (tp)
+  (cond ((not (gethash (car tp) BEST)) tp)
+        ((gethash (car tp) SHOWN) tp)
+        (true (show (gethash (car tp) BEST))
+              (sethash (car tp) true SHOWN)
+              (fresh (gethash (car tp) FROM)))))
+(defun drop (tp m)
+  (if (eq tp m)
+      NIL
+      (progn (print '<drop>) (sethash (car tp) NIL SHOWN) (drop (gethash (car tp) FROM) m))))
+
+;;;; paper
+
+(var *zero* NIL)             ; the first timepoint
+(var *now* NIL)              ; the latest timepoint: the facts read hold from it on
+(var *shown* NIL)            ; where the last update's cover began
+(defun expects (type) NIL)   ; a timepoint keeps its hypotheses by type itself
+
+; A timepoint is a hash: <next> the timepoint after it, <best> the record on the most
+; parsimonious path there, <from> the timepoint where that record starts, <len> the
+; path's length (a timepoint: the len-th), <shown> true while in the shown cover, and
+; under each type the hypotheses waiting there for it.
+(defun start ()
+  (print '<begin>)
+  (setq *zero* (makehash))
+  (sethash '<len> *zero* *zero*)
+  (setq *now* *zero*)
+  (setq *shown* *zero*))
+
+; Records: an observation is its head, an intention (head . children), children newest
+; first; both stay in memory for TRACE.
+(defun state-at (h)          ; *tp* is before *now*
+  (cond ((not (eq (type-of h) 'cons)) (if (eq h '<absent>) (raise) h))
+        ((after (caar h) (gethash '<next> *tp*)) (state-at (cdr h)))
+        (true (cdar h))))
+(defun after (at cur)        ; is `at` later than *tp*? walk on from *tp* to *now*
+  (cond ((eq cur at) true)
+        ((eq cur *now*) false)
+        (true (after at (gethash '<next> cur)))))
+(defun before (a b)          ; is length a shorter than length b (timepoints)?
+  (if (eq a b) false (ahead (gethash '<next> a) (gethash '<next> b) a b)))
+(defun ahead (x y a b)
+  (cond ((eq x b) true) ((eq y a) false) ((not x) false) ((not y) true)
+        (true (ahead (gethash '<next> x) (gethash '<next> y) a b))))
+
+; An observation or an inferred intention, with head `head` and record `rec`, from
+; `start` to *end*.
+(defun process (head rec start below)
+  ; Parsimony: keep the record with the shortest path back to the start (on a tie the
+  ; later, more abstract one).
+  (let ((ls (gethash '<len> start)) (le (gethash '<len> *end*)))
+    (if (or (not le) (before ls le))
+        (progn (sethash '<best> rec *end*)
+               (sethash '<from> start *end*)
+               (sethash '<len> (gethash '<next> ls) *end*))
+        NIL))
+  ; Evocation: schemas whose first effect this could be.
+  (dolist (e (gethash (car head) EVOKES))
+    (verify e NIL start NIL head rec below))
+  ; Prediction: the hypotheses waiting at the start for this type.
+  (dolist (h (gethash (car head) start))
+    (let ((group (car h)) (bs (cadr h)) (hstart (caddr h)) (kids (cdddr h)))
+      (dolist (e group) (verify e bs hstart kids head rec below)))))
+
+; Does `rec` fulfil effect node `e` of a hypothesis (bindings bs, started at hstart,
+; children so far kids)? If so, wait at *end* for its next effects, one hypothesis per
+; type, or, when it was the last, explain the new intention in turn.
+(defun verify (e bs hstart kids head rec below)
+  (setq *tp* hstart)
+  (let ((r ((cadr e) (cdr head) bs)))
+    (cond ((eq r 'fail) NIL)
+          ((cddr e)
+           (let ((kids (cons rec kids)))
+             (dolist (g (cddr e))
+               (sethash (caar g)
+                        (cons (cons g (cons r (cons hstart kids))) (gethash (caar g) *end*))
+                        *end*))))
+          (kids (process r (cons r (cons rec kids)) hstart NIL))
+          ((in-chain r head below) NIL)
+          (true (process r (cons r (cons rec NIL)) hstart (cons head below))))))
+
+; One observed action, head = (type arg ...). Its changes follow as facts.
+(defun observe (head)
+  (setq *end* (makehash))
+  (sethash '<next> *end* *now*)
+  (process head head *now* NIL)
+  (setq *now* *end*))
+
+; TRACE: the explanation at the latest timepoint, read back from memory by following
+; the parsimony pointers: the heads of the top-level cover, newest first (as the
+; authors' program printed the top-level intentions' identities and arguments).
+(defun explanation () (print '<explanation>) (trace *now*) (print '<end>))
+(defun trace (tp)
+  (if (gethash '<best> tp)
+      (progn (print (head-of (gethash '<best> tp))) (trace (gethash '<from> tp)))
+      NIL))
+(defun head-of (rec) (if (eq (type-of (car rec)) 'cons) (car rec) rec))
+
+; The trees of that cover, read back from memory: each top-level record printed whole
+; (head and children, recursively). infer.py asks for them after the inference, as the
+; authors' published logs came from a trace run after theirs.
+(defun trees () (print '<trees>) (whole *now*) (print '<end>))
+(defun whole (tp)
+  (if (gethash '<best> tp)
+      (progn (print (gethash '<best> tp)) (whole (gethash '<from> tp)))
+      NIL))
+
+; What changed in the cover since the last update (see the lean section's).
+(defun update ()
+  (print '<update>)
+  (drop *shown* (fresh *now*))
+  (setq *shown* *now*)
+  (print '<end>))
+(defun fresh (tp)
+  (cond ((not (gethash '<best> tp)) tp)
+        ((gethash '<shown> tp) tp)
+        (true (print (gethash '<best> tp))
+              (sethash '<shown> true tp)
+              (fresh (gethash '<from> tp)))))
+(defun drop (tp m)
+  (if (eq tp m)
+      NIL
+      (progn (print '<drop>) (sethash '<shown> NIL tp) (drop (gethash '<from> tp) m))))

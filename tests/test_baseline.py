@@ -193,3 +193,32 @@ def test_explanation_parser_rejects_bad_indentation() -> None:
 
 def test_change_tuple_shape() -> None:
     assert Change("o", "p", "v") == ("o", "p", "v")
+
+
+def test_counts_are_exact_and_the_best_cover_survives_the_cap(il_kb) -> None:
+    # 40 discards: 2**40 minimum covers (discard_object or the move_object it wraps,
+    # each time) among 4**40 covers in all; listing stops at the cap, the counts do not,
+    # and the most elaborate cover still comes first.
+    import sys
+
+    sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "benchmarks"))
+    import scaling
+
+    demo = scaling.make("discards", 120)
+    result = explain(demo, il_kb, max_covers=5)
+    assert (result.min_covers, result.total_covers) == (2**40, 4**40)
+    assert len(result.covers) == 5 and result.capped
+    assert _labels(result.covers[0]) == [f"discard_object(c{i % 16})" for i in range(40)]
+
+
+def test_covers_of_a_long_demonstration_are_listed_without_recursion(il_kb) -> None:
+    import sys
+
+    sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "benchmarks"))
+    import scaling
+
+    demo = scaling.make("towers", 4500)  # 1,500 top-level intentions: deeper than Python's stack
+    result = explain(demo, il_kb, max_covers=2)
+    assert result.min_cardinality == 1500 and len(result.covers[0]) == 1500
+    first = next(result.iter_all_covers())  # the chart's first: every action by itself
+    assert len(first) == 4500

@@ -3,18 +3,22 @@
 from __future__ import annotations
 
 import csv
+import sys
 from pathlib import Path
 
 import numpy as np
 import pytest
-from neuroceril.battery import (
+
+if __name__ == "__main__":  # run as a script (--pin): the repository's sources
+    sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "python"))
+from neuroceril.battery import (  # noqa: E402
     CSV_COLUMNS,
     linear_fit,
     memory_load,
     peak_living_ratio,
     peak_working_set,
 )
-from neuroceril.paper import TABLE1
+from neuroceril.paper import TABLE1  # noqa: E402
 
 PNG = b"\x89PNG\r\n\x1a\n"
 
@@ -69,6 +73,39 @@ def test_linear_fit_recovers_a_line_and_its_r2():
 
 
 # -- the battery on the emulated backend -------------------------------------------------
+# Per demo and accounting, the counts a run must give, exactly: a change to the program,
+# the machine or the accounting that moves any of them shows as a diff of this file
+# (regenerate it with `python3 tests/test_battery.py --pin` and explain the diff).
+PINNED = Path(__file__).parent / "data" / "table1_counts.csv"
+PINNED_COLUMNS = (
+    "demo", "accounting", "act", "interp", "timesteps", "setup_timesteps", "attractors",
+    "transitions", "bindings", "namespaces", "peak_alive",
+)  # fmt: skip
+
+
+def pinned_record(r) -> dict[str, object]:
+    """A battery Row as a line of the pinned table."""
+    m = r.inference.run.metrics
+    return {
+        "demo": r.demo,
+        "accounting": r.accounting,
+        "act": r.act,
+        "interp": r.interp,
+        "timesteps": r.timesteps,
+        "setup_timesteps": r.setup_timesteps,
+        "attractors": r.attr,
+        "transitions": r.transit,
+        "bindings": r.bindings,
+        "namespaces": int(m["namespaces"]),
+        "peak_alive": peak_working_set(r.lifespans).living,
+    }
+
+
+def read_pinned() -> dict[tuple[str, str], dict[str, str]]:
+    with open(PINNED, newline="") as f:
+        return {(rec["demo"], rec["accounting"]): rec for rec in csv.DictReader(f)}
+
+
 @pytest.fixture(scope="module")
 def battery(tmp_path_factory):
     pytest.importorskip("neuroceril_cpp")
@@ -78,50 +115,104 @@ def battery(tmp_path_factory):
     return run_battery("emulated", out=out, progress=False), out
 
 
-def test_rows_follow_table1_and_every_run_succeeds(battery):
+def test_rows_follow_table1_in_both_accountings_and_every_run_succeeds(battery):
     rows, _ = battery
-    assert [r.demo for r in rows] == [p.demo for p in TABLE1]
+    assert [(r.accounting, r.demo) for r in rows] == [
+        (a, p.demo) for a in ("paper", "lean") for p in TABLE1
+    ]
     assert all(r.ok for r in rows)
     for r in rows:
         assert (r.act, r.interp) == (r.paper.act, r.paper.interp)
-        assert min(r.timesteps, r.attr, r.transit, r.bindings) > 0
         assert len(r.lifespans) == r.attr  # one lifespan per attractor learned
 
 
-def test_csv_has_the_exact_columns_and_the_papers_act_and_interp(battery):
-    _, out = battery
+def test_every_count_equals_the_pinned_table(battery):
+    rows, _ = battery
+    pinned = read_pinned()
+    assert set(pinned) == {(r.demo, r.accounting) for r in rows}
+    for r in rows:
+        want = {
+            k: int(v) if k not in ("demo", "accounting") else v
+            for k, v in pinned[(r.demo, r.accounting)].items()
+        }
+        assert pinned_record(r) == want, (r.demo, r.accounting)
+
+
+def test_the_timesteps_count_the_window_of_the_memories(battery):
+    # The table's timesteps start where the memory counts start (the inference's
+    # `begin`); the setup before it is apart, and together they are the whole run.
+    rows, _ = battery
+    for r in rows:
+        run = r.inference.run
+        assert r.timesteps + r.setup_timesteps == run.timesteps
+        assert r.setup_timesteps == run.metrics["setup_timesteps"] > 0
+        assert min(b for b, _ in r.lifespans) >= r.setup_timesteps
+        assert max(d for _, d in r.lifespans) <= run.timesteps
+
+
+def test_the_accountings_differ_where_they_should(battery):
+    # The paper accounting learns its timeline, one table (an attractor) per timepoint,
+    # and keeps the explanation for its TRACE, so more memories are alive at once. Its
+    # records are structures as large as the lean program's names: the same
+    # transitions. The explanations are the same.
+    rows, _ = battery
+    paper = {r.demo: r for r in rows if r.accounting == "paper"}
+    lean = {r.demo: r for r in rows if r.accounting == "lean"}
+    for name, p in paper.items():
+        q = lean[name]
+        assert p.inference.trees == q.inference.trees
+        assert p.attr == q.attr + p.act + 1, name  # timepoints t0 .. t_act
+        assert p.transit == q.transit, name
+        assert peak_working_set(p.lifespans).living > peak_working_set(q.lifespans).living
+
+
+def test_csv_has_both_accountings_side_by_side_and_the_published_row(battery):
+    rows, out = battery
     with open(out / "table1.csv", newline="") as f:
         reader = csv.DictReader(f)
         assert tuple(reader.fieldnames or ()) == CSV_COLUMNS
         records = list(reader)
-    assert CSV_COLUMNS == (
-        "demo", "act", "interp", "timesteps", "attr", "transit", "bindings",
-        "paper_act", "paper_interp", "paper_timesteps", "paper_attr", "paper_transit",
-        "paper_bindings",
-    )  # fmt: skip
+    assert CSV_COLUMNS[:3] == ("demo", "act", "paper_interp")
+    assert "lean_setup_timesteps" in CSV_COLUMNS and CSV_COLUMNS[-1] == "published_bindings"
     assert len(records) == 11
+    pinned = read_pinned()
     for rec, paper in zip(records, TABLE1):
         assert rec["demo"] == paper.demo
-        assert int(rec["act"]) == int(rec["paper_act"]) == paper.act
-        assert int(rec["interp"]) == int(rec["paper_interp"]) == paper.interp
-        assert int(rec["paper_timesteps"]) == paper.timesteps
-        assert int(rec["paper_bindings"]) == paper.bindings
+        assert int(rec["act"]) == int(rec["published_act"]) == paper.act
+        assert int(rec["published_timesteps"]) == paper.timesteps
+        assert int(rec["published_bindings"]) == paper.bindings
+        for acc in ("paper", "lean"):
+            pin = pinned[(paper.demo, acc)]
+            assert int(rec[f"{acc}_interp"]) == paper.interp
+            for col, key in (("timesteps", "timesteps"), ("attr", "attractors"),
+                             ("transit", "transitions"), ("bindings", "bindings"),
+                             ("setup_timesteps", "setup_timesteps")):  # fmt: skip
+                assert rec[f"{acc}_{col}"] == pin[key], (paper.demo, acc, col)
 
 
-def test_markdown_reports_the_table_ratios_r2_and_memory_load(battery):
+def test_markdown_reports_both_accountings_with_values(battery):
     rows, out = battery
     md = (out / "table1.md").read_text()
+    pinned = read_pinned()
     for paper in TABLE1:
-        act, interp = f"{paper.act} / {paper.act}", f"{paper.interp} / {paper.interp}"
-        assert f"| {paper.task} | {act} | {interp} |" in md
+        p, q = pinned[(paper.demo, "paper")], pinned[(paper.demo, "lean")]
+        side = (
+            f"| {paper.task} | {paper.act} / {paper.act} | {paper.interp} / {paper.interp} / "
+            f"{paper.interp} | {int(p['timesteps']):,} / {int(q['timesteps']):,} / "
+            f"{paper.timesteps:,} | {int(p['attractors']):,} / {int(q['attractors']):,} / "
+            f"{paper.attr:,} |"
+        )
+        assert side in md, side
+    assert "## paper: paper accounting (like for like" in md and "## lean: lean accounting" in md
     r = rows[0]
-    assert f"| {r.timesteps} | {r.paper.timesteps} | {r.timesteps / r.paper.timesteps:.2f} |" in md
-    assert "R² (ours)" in md and "R² (paper)" in md
-    assert "(5% of the inference)" in md
+    ratio = f"| {r.timesteps} | {r.paper.timesteps} | {r.timesteps / r.paper.timesteps:.2f} |"
+    assert ratio in md
+    assert md.count("R² (ours)") == 2 and "(5% of the inference)" in md
     # The memory-load table: each demo's peak of living memories against its total.
     for r in rows:
         pk = peak_working_set(r.lifespans)
         assert 0 < pk.living < pk.total == r.attr
+        assert pk.living == int(pinned[(r.demo, r.accounting)]["peak_alive"])
         assert f"| {r.title} | {pk.total} | {pk.living} | {pk.ratio:.1%} |" in md
 
 
@@ -143,18 +234,36 @@ def test_figures_are_non_empty_pngs(battery, name):
     assert data.startswith(PNG) and len(data) > 10_000
 
 
+def test_figure8_has_a_column_per_accounting(battery, tmp_path):
+    from neuroceril.battery import figure8
+
+    rows, out = battery
+    chosen = [r for r in rows if r.demo == "replace_red_with_spare_1"]
+    one = figure8(chosen[:1], tmp_path / "one.png")
+    two = out / "figure8_replace_red_with_spare_1.png"
+
+    def width(path: Path) -> int:
+        return int.from_bytes(path.read_bytes()[16:20], "big")  # the PNG's IHDR width
+
+    assert width(two) == 2 * width(one)
+
+
 def test_battery_subcommand_prints_the_table_and_takes_a_figure8_demo(tmp_path, capsys):
     pytest.importorskip("neuroceril_cpp")
     from neuroceril.cli import main
 
     out = tmp_path / "b"
     args = ["battery", "--out", str(out), "--figure8-demo", "remove_red_drive_1", "--no-progress"]
-    assert main(args) == 0
+    assert main([*args, "--accounting", "lean"]) == 0
     cap = capsys.readouterr()
     assert cap.out.startswith("# Table 1")
-    assert "| Remove red drive (1) | 7 / 7 | 3 / 3 |" in cap.out
-    assert "Remove red drive (1) (Figure 8's demo): at most " in cap.out
+    pin = read_pinned()[("remove_red_drive_1", "lean")]
+    assert f"| Remove red drive (1) | 7 / 7 | 3 / 3 | {pin['timesteps']} | 353825 |" in cap.out
+    assert "Remove red drive (1) (Figure 8's demo), lean: at most " in cap.out
+    assert "## paper:" not in cap.out
     assert (out / "table1.md").read_text() in cap.out
+    with open(out / "table1.csv", newline="") as f:
+        assert next(csv.reader(f))[:3] == ["demo", "act", "lean_interp"]
     for name in ("table1.csv", "figure7.png", "figure8_remove_red_drive_1.png"):
         assert Path(out / name).stat().st_size > 0
 
@@ -164,3 +273,15 @@ def test_battery_subcommand_rejects_an_unknown_figure8_demo(tmp_path, capsys):
 
     assert main(["battery", "--out", str(tmp_path), "--figure8-demo", "nope"]) == 2
     assert "unknown demo 'nope'" in capsys.readouterr().err
+
+
+if __name__ == "__main__" and "--pin" in sys.argv:
+    from neuroceril.battery import run_battery
+
+    rows = run_battery("emulated", progress=False)
+    PINNED.parent.mkdir(exist_ok=True)
+    with open(PINNED, "w", newline="") as f:
+        w = csv.DictWriter(f, fieldnames=list(PINNED_COLUMNS))
+        w.writeheader()
+        w.writerows(pinned_record(r) for r in rows)
+    print(f"wrote {PINNED}: {len(rows)} rows")

@@ -39,6 +39,7 @@ __all__ = [
     "Chart",
     "build_chart",
     "explain",
+    "baseline_text",
     "node_to_tree",
 ]
 
@@ -291,32 +292,44 @@ def _in_unary_chain(node: Node, type_: str, args: tuple[Value, ...]) -> bool:
 
 @dataclass
 class Explanation:
-    """The baseline's result for one demo."""
+    """The baseline's result for one demo. Counts are exact (dynamic programming over
+    the chart); `covers` holds at most `max_covers` of the minimum covers, the most
+    elaborate first."""
 
     demo: str
     act: int
     min_cardinality: int
-    covers: list[tuple[Node, ...]]  # every minimum-cardinality cover, most elaborate first
+    covers: list[tuple[Node, ...]]  # minimum-cardinality covers, most elaborate first
     total_covers: int  # number of covers of any cardinality
     chart: Chart = field(repr=False)
+    min_covers: int = 0  # number of minimum-cardinality covers
 
     @property
     def interp(self) -> int:
         """Return the number of top-level intentions (= min_cardinality)."""
         return self.min_cardinality
 
+    @property
+    def capped(self) -> bool:
+        """True if `covers` holds fewer than all the minimum covers."""
+        return len(self.covers) < self.min_covers
+
     def trees(self, i: int = 0) -> list[Tree]:
         """Take a cover index; return that cover's explanation trees."""
         return [node_to_tree(n) for n in self.covers[i]]
 
     def iter_all_covers(self) -> Iterator[tuple[Node, ...]]:
-        """Yield every cover (any cardinality); there may be very many."""
-        yield from _iter_covers(self.chart, 0, None)
+        """Yield every cover (any cardinality), in the chart's order; there may be very
+        many (`total_covers`), which is CERIL's cost."""
+        yield from _iter_covers(self.chart, None)
 
 
-def _min_table(chart: Chart) -> tuple[dict[int, int], dict[int, int]]:
+def _tables(chart: Chart) -> tuple[dict[int, int], dict[int, int], dict[int, int]]:
+    """From each timepoint to the end: the fewest nodes that cover it (best), the number
+    of covers that do (count_min), and of all covers (count)."""
     inf = float("inf")
     best: dict[int, Any] = {chart.n: 0}
+    count_min: dict[int, int] = {chart.n: 1}
     count: dict[int, int] = {chart.n: 1}
     for t in range(chart.n - 1, -1, -1):
         b, c = inf, 0
@@ -324,36 +337,116 @@ def _min_table(chart: Chart) -> tuple[dict[int, int], dict[int, int]]:
             c += count.get(node.end, 0)
             if node.end in best:
                 b = min(b, best[node.end] + 1)
+        count[t] = c
         if b != inf:
             best[t] = b
-        count[t] = c
-    return best, count
+            count_min[t] = sum(
+                count_min[node.end]
+                for node in chart.by_start.get(t, [])
+                if node.end in best and best[node.end] + 1 == b
+            )
+    return best, count_min, count
 
 
-def _iter_covers(chart: Chart, t: int, best: dict[int, int] | None) -> Iterator[tuple[Node, ...]]:
-    if t == chart.n:
+def _iter_covers(chart: Chart, best: dict[int, int] | None) -> Iterator[tuple[Node, ...]]:
+    """Every cover from timepoint 0 (with `best`, only the minimum ones), depth first in
+    the chart's order. Iterative: a cover may be as long as the demonstration."""
+    if chart.n == 0:
         yield ()
         return
-    for node in chart.by_start.get(t, []):
-        if best is not None and (node.end not in best or best[node.end] + 1 != best[t]):
+
+    def options(t: int) -> list[Node]:
+        return [
+            node
+            for node in chart.by_start.get(t, [])
+            if best is None or (node.end in best and best[node.end] + 1 == best[t])
+        ]
+
+    path: list[Node] = []
+    stack: list[tuple[list[Node], int]] = [(options(0), 0)]
+    while stack:
+        nodes, i = stack[-1]
+        if i == len(nodes):
+            stack.pop()
+            if path:
+                path.pop()
             continue
-        for rest in _iter_covers(chart, node.end, best):
-            yield (node,) + rest
+        stack[-1] = (nodes, i + 1)
+        node = nodes[i]
+        if node.end == chart.n:
+            yield (*path, node)
+            continue
+        path.append(node)
+        stack.append((options(node.end), 0))
+
+
+def _most_elaborate(chart: Chart, best: dict[int, int]) -> tuple[Node, ...]:
+    """The minimum cover with the most nodes in its trees (the tie-break), found by
+    dynamic programming rather than by enumerating the covers."""
+    size: dict[int, int] = {chart.n: 0}
+    choice: dict[int, Node] = {}
+    for t in range(chart.n - 1, -1, -1):
+        if t not in best:
+            continue
+        for node in chart.by_start.get(t, []):
+            if node.end in best and best[node.end] + 1 == best[t]:
+                total = _size(node) + size[node.end]
+                if t not in size or total > size[t]:
+                    size[t], choice[t] = total, node
+    out: list[Node] = []
+    t = 0
+    while t < chart.n:
+        out.append(choice[t])
+        t = choice[t].end
+    return tuple(out)
 
 
 def explain(demo: Demo, kb: KB, max_covers: int = 10000) -> Explanation:
-    """Take a Demo and a KB; return the minimum-cardinality covers (at most max_covers)
-    and the total number of covers."""
+    """Take a Demo and a KB; return the minimum-cardinality covers (at most max_covers,
+    the most elaborate first) and the exact numbers of minimum and of all covers."""
     chart = build_chart(demo, kb)
-    best, count = _min_table(chart)
+    best, count_min, count = _tables(chart)
     if 0 not in best:  # unreachable: every action covers itself
         raise RuntimeError("no cover found")
     covers: list[tuple[Node, ...]] = []
-    for cover in _iter_covers(chart, 0, best):
+    for cover in _iter_covers(chart, best):
         covers.append(cover)
         if len(covers) >= max_covers:
             break
     # tie-break: among equally short covers, the most elaborate explanation (most
     # inferred intentions, e.g. discard_object over a bare move_object) comes first
     covers.sort(key=lambda c: -sum(_size(n) for n in c))
-    return Explanation(demo.name, len(demo.actions), best[0], covers, count[0], chart)
+    top = _most_elaborate(chart, best) if chart.n else ()
+    if covers and sum(map(_size, top)) > sum(map(_size, covers[0])):
+        covers.insert(0, top)  # beyond the cap: the best one still comes first
+        covers.pop()
+    return Explanation(demo.name, len(demo.actions), best[0], covers, count[0], chart, count_min[0])
+
+
+def baseline_text(result: Explanation, every: bool = False, limit: int = 10000) -> str:
+    """Take a baseline Explanation; return it as text: a summary line, then each minimum
+    cover (with `every`, each cover of any cardinality, up to `limit`) as indented
+    explanation trees."""
+    from .explanation import format_explanation
+
+    lines = [
+        f"# {result.demo}: {result.act} actions; {result.total_covers:,} covers, "
+        f"{result.min_covers:,} of the minimum cardinality {result.min_cardinality}"
+    ]
+    if every:
+        shown = 0
+        for cover in result.iter_all_covers():
+            if shown == limit:
+                break
+            shown += 1
+            lines += ["", f"## cover {shown} (cardinality {len(cover)})"]
+            lines.append(format_explanation([node_to_tree(n) for n in cover]).rstrip("\n"))
+        total = result.total_covers
+    else:
+        for i, cover in enumerate(result.covers, 1):
+            lines += ["", f"## minimum cover {i} of {result.min_covers:,}"]
+            lines.append(format_explanation([node_to_tree(n) for n in cover]).rstrip("\n"))
+        shown, total = len(result.covers), result.min_covers
+    if shown < total:
+        lines += ["", f"(shown: {shown:,} of {total:,}; see --max-covers)"]
+    return "\n".join(lines) + "\n"

@@ -1,14 +1,21 @@
 """The Table 1 battery: run every demonstration, compare with the paper, draw Figures 6-8.
 
-:func:`run_battery` explains the 11 Table 1 demonstrations on one backend and returns one
-:class:`Row` per demonstration (our counts next to the paper's).  Given an output
-directory it also writes
+:func:`run_battery` explains the 11 Table 1 demonstrations on one backend, in each
+accounting asked for (``infer.ACCOUNTINGS``: ``paper``, like for like with the paper,
+and ``lean``), and returns one :class:`Row` per demonstration and accounting (our counts
+next to the paper's). Timesteps count the same window as the memories: from the
+inference's start (``begin``) to the end of its TRACE; the program's setup before it is
+reported apart (``setup_timesteps``). Given an output directory it also writes
 
-* ``table1.csv`` -- our columns, then the paper's (``paper_*``);
-* ``table1.md`` -- both side by side, ours/paper ratios, the R² of the linear fits and
-  the memory-load maxima;
-* ``figure7.png`` -- memory usage and runtime against demonstration length, with fits;
-* ``figure8_<demo>.png`` -- attractor lifespans and memory load for one demonstration;
+* ``table1.csv`` -- per demo: act, then per accounting interp, timesteps, attr, transit,
+  bindings and setup_timesteps (``paper_timesteps``, ``lean_attr`` ...), then the
+  published row (``published_*``);
+* ``table1.md`` -- both accountings side by side with the published counts, ours/paper
+  ratios, the R² of the linear fits and the memory-load maxima;
+* ``figure7.png`` -- memory usage and runtime against demonstration length, with fits,
+  one row per accounting;
+* ``figure8_<demo>.png`` -- attractor lifespans and memory load for one demonstration,
+  one column per accounting;
 * ``figure6_<demo>.png`` -- that demonstration's explanation (see neuroceril.explainer).
 """
 
@@ -26,7 +33,7 @@ import numpy as np
 from .data import demo_path, kb_path
 from .demo import load_demo
 from .explainer import explanation_picture
-from .infer import Inference, explain
+from .infer import ACCOUNTINGS, Inference, explain
 from .kb import load_kb
 from .paper import TABLE1, Table1Row
 
@@ -34,8 +41,12 @@ if TYPE_CHECKING:
     from matplotlib.figure import Figure
 
 __all__ = [
+    "ACCOUNTING_ORDER",
+    "ACCOUNTING_TITLES",
     "COUNTS",
     "CSV_COLUMNS",
+    "csv_columns",
+    "by_accounting",
     "DEFAULT_FIGURE8_DEMO",
     "Row",
     "Fit",
@@ -53,8 +64,24 @@ __all__ = [
 ]
 
 OURS = ("demo", "act", "interp", "timesteps", "attr", "transit", "bindings")
-CSV_COLUMNS = OURS + tuple(f"paper_{c}" for c in OURS[1:])
 COUNTS = ("timesteps", "attr", "transit", "bindings")  # the counts compared by ratio
+PER_ACCOUNTING = ("interp", *COUNTS, "setup_timesteps")
+# The paper accounting first: it is the one like for like with the paper.
+ACCOUNTING_ORDER = ("paper", "lean")
+ACCOUNTING_TITLES = {
+    "paper": "paper accounting (like for like: timeline learned, explanation kept and traced)",
+    "lean": "lean accounting (timeline a constant list, explanation printed as inferred)",
+}
+
+
+def csv_columns(accountings: Sequence[str] = ACCOUNTING_ORDER) -> tuple[str, ...]:
+    """Take the accountings run; return table1.csv's columns: demo, act, each
+    accounting's counts, then the published row's."""
+    ours = tuple(f"{a}_{c}" for a in accountings for c in PER_ACCOUNTING)
+    return ("demo", "act", *ours, *(f"published_{c}" for c in OURS[1:]))
+
+
+CSV_COLUMNS = csv_columns()
 DEFAULT_FIGURE8_DEMO = "replace_red_with_spare_1"
 # The memory-load maximum is also reported after this fraction of the run, because in
 # the first few hundred timesteps nearly every memory is still alive (1 of 1, 3 of 4...).
@@ -69,11 +96,13 @@ class Row:
     title: str
     act: int
     interp: int
-    timesteps: int
+    timesteps: int  # from the inference's start (`begin`), as the memory counts
     attr: int
     transit: int
     bindings: int
     paper: Table1Row
+    accounting: str = "paper"
+    setup_timesteps: int = 0  # the program's own, before `begin`
     reason: str = "done"
     error: str | None = None
     covers: bool = True  # the explanation's leaves are the demo's actions, in order
@@ -88,15 +117,26 @@ class Row:
         return self.reason == "done" and self.error is None and self.covers
 
     def csv_record(self) -> dict[str, object]:
-        """Return the row as a dict keyed by CSV_COLUMNS."""
-        rec: dict[str, object] = {c: getattr(self, c) for c in OURS}
-        rec.update({f"paper_{c}": getattr(self.paper, c) for c in OURS[1:]})
-        return rec
+        """Return this accounting's columns of table1.csv (``<accounting>_<count>``)."""
+        return {f"{self.accounting}_{c}": getattr(self, c) for c in PER_ACCOUNTING}
 
 
-def _row(paper: Table1Row, inf: Inference, act_labels: list[str], wall: float) -> Row:
-    """Take the paper's row, our Inference, the demo's action labels and the wall time;
-    return the Row."""
+def by_accounting(rows: Sequence[Row]) -> dict[str, list[Row]]:
+    """Take battery Rows; return accounting -> its Rows (in ACCOUNTING_ORDER, then any
+    other), each list in the order given."""
+    out: dict[str, list[Row]] = {}
+    for a in (*ACCOUNTING_ORDER, *sorted({r.accounting for r in rows})):
+        mine = [r for r in rows if r.accounting == a]
+        if mine and a not in out:
+            out[a] = mine
+    return out
+
+
+def _row(
+    paper: Table1Row, inf: Inference, act_labels: list[str], wall: float, accounting: str
+) -> Row:
+    """Take the paper's row, our Inference, the demo's action labels, the wall time and
+    the accounting; return the Row."""
     run = inf.run
     leaves = [leaf.label() for t in inf.trees for leaf in t.leaves()]
     reason = "done" if inf.ok else run.reason
@@ -107,11 +147,13 @@ def _row(paper: Table1Row, inf: Inference, act_labels: list[str], wall: float) -
         title=paper.task,
         act=len(act_labels),
         interp=len(inf.trees),
-        timesteps=run.timesteps,
+        timesteps=int(run.metrics.get("timesteps", run.timesteps)),
         attr=int(run.metrics.get("attractors", 0)),
         transit=int(run.metrics.get("transitions", 0)),
         bindings=int(run.metrics.get("bindings", 0)),
         paper=paper,
+        accounting=accounting,
+        setup_timesteps=int(run.metrics.get("setup_timesteps", 0)),
         reason=reason,
         error=run.error,
         covers=leaves == act_labels,
@@ -121,25 +163,29 @@ def _row(paper: Table1Row, inf: Inference, act_labels: list[str], wall: float) -
     )
 
 
-def _battery_task(task: tuple[str, str, str, int]) -> Row:
+def _battery_task(task: tuple[str, ...]) -> Row:
     """One battery run, as a task for neuroceril.runner: take (demo, KB file, backend,
-    seed); return its Row. A machine that stops (a self-check, a capacity error) gives
-    a Row whose error says where, not an exception."""
+    seed[, accounting]); return its Row. A machine that stops (a self-check, a capacity
+    error) gives a Row whose error says where, not an exception."""
     from .vm.machine import MachineError
 
-    name, kb_file, backend, seed = task
+    name, kb_file, backend, seed = task[:4]
+    accounting = str(task[4]) if len(task) > 4 else "paper"
     paper = next(r for r in TABLE1 if r.demo == name)
     demo = load_demo(demo_path(name))
     labels = [str(a) for a in demo.actions]
     start = time.perf_counter()
     try:
-        inf = explain(demo, load_kb(Path(kb_file)), backend=backend, seed=seed)
+        inf = explain(
+            demo, load_kb(Path(kb_file)), backend=backend, seed=int(seed), accounting=accounting
+        )
     except MachineError as err:
         wall = time.perf_counter() - start
-        row = Row(paper.demo, paper.task, len(labels), 0, 0, 0, 0, 0, paper, wall=wall)
+        row = Row(paper.demo, paper.task, len(labels), 0, 0, 0, 0, 0, paper, accounting)
+        row.wall = wall
         row.reason, row.error, row.covers = "stopped", str(err), False
         return row
-    return _row(paper, inf, labels, time.perf_counter() - start)
+    return _row(paper, inf, labels, time.perf_counter() - start, accounting)
 
 
 def run_battery(
@@ -151,19 +197,28 @@ def run_battery(
     kb: str | Path = "il",
     workers: int = 1,
     cluster: str | None = None,
+    accountings: Sequence[str] = ACCOUNTING_ORDER,
 ) -> list[Row]:
     """Take a backend, an optional output directory, a seed, whether to show a progress
-    bar, the demo for Figures 6 and 8 and the KB (name or path); run the Table 1 demos
-    and return their Rows in the paper's order, writing the tables and figures into out.
-    With `workers` > 1 or a `cluster` address the demos run as tasks on Dask workers
+    bar, the demo for Figures 6 and 8, the KB (name or path) and the accountings; run
+    the Table 1 demos in each and return their Rows, accounting by accounting (as
+    given), each in the paper's order, writing the tables and figures into out. With
+    `workers` > 1 or a `cluster` address the demos run as tasks on Dask workers
     (neuroceril.runner); the Rows are the same."""
     from .runner import run_tasks
 
     if figure8_demo not in {r.demo for r in TABLE1}:
         raise ValueError(f"unknown Figure 8 demo {figure8_demo!r}")
+    unknown = [a for a in accountings if a not in ACCOUNTINGS]
+    if unknown or not accountings:
+        raise ValueError(f"unknown accounting(s) {unknown}; expected some of {ACCOUNTINGS}")
     kb_file = Path(kb) if Path(kb).suffix == ".kb" else kb_path(str(kb))
     load_kb(kb_file)  # a broken KB fails here, with its file and line, not in a worker
-    tasks = [(paper.demo, str(kb_file), backend, seed) for paper in TABLE1]
+    tasks = [
+        (paper.demo, str(kb_file), backend, seed, accounting)
+        for accounting in dict.fromkeys(accountings)
+        for paper in TABLE1
+    ]
     rows = run_tasks(
         _battery_task,
         tasks,
@@ -180,18 +235,19 @@ def run_battery(
 def write_outputs(
     rows: list[Row], out: Path, *, figure8_demo: str, backend: str, seed: int
 ) -> dict[str, Path]:
-    """Take battery Rows, a directory, the Figure 6/8 demo and the run settings; write the
-    CSV, markdown and figures; return name -> path of each file written."""
+    """Take battery Rows (any accountings), a directory, the Figure 6/8 demo and the run
+    settings; write the CSV, markdown and figures; return name -> path of each file."""
     out.mkdir(parents=True, exist_ok=True)
     paths = {
         "csv": write_csv(rows, out / "table1.csv"),
         "figure7": figure7(rows, out / "figure7.png"),
     }
-    chosen = next(r for r in rows if r.demo == figure8_demo)
-    paths["figure8"] = figure8(chosen, out / f"figure8_{chosen.demo}.png")
-    if chosen.inference is not None:
+    chosen = [r for r in rows if r.demo == figure8_demo]
+    paths["figure8"] = figure8(chosen, out / f"figure8_{figure8_demo}.png")
+    shown = next((r for r in chosen if r.inference is not None and r.inference.trees), None)
+    if shown is not None and shown.inference is not None:
         paths["figure6"] = explanation_picture(
-            chosen.inference, out / f"figure6_{chosen.demo}.png", title=chosen.title
+            shown.inference, out / f"figure6_{figure8_demo}.png", title=shown.title
         )
     md = out / "table1.md"
     md.write_text(markdown_table(rows, figure8_demo=figure8_demo, backend=backend, seed=seed))
@@ -292,20 +348,36 @@ def window_start(row: Row, frac: float) -> int:
     """The timestep `frac` of the way through the inference (from its first learning, so
     the program's setup does not count, to the end of the run)."""
     t0 = min((b for b, _ in row.lifespans), default=0)
-    return int(t0 + frac * (row.timesteps - t0))
+    end = row.setup_timesteps + row.timesteps  # the run's last timestep
+    return int(t0 + frac * (end - t0))
 
 
 # ----------------------------------------------------------------------------- tables
 
 
 def write_csv(rows: Sequence[Row], path: Path) -> Path:
-    """Take Rows and a path; write table1.csv (CSV_COLUMNS) and return the path."""
+    """Take Rows (any accountings) and a path; write table1.csv, one line per demo with
+    each accounting's columns side by side (csv_columns); return the path."""
+    groups = by_accounting(rows)
+    demos = list(dict.fromkeys(r.demo for r in rows))
     with open(path, "w", newline="") as f:
-        w = csv.DictWriter(f, fieldnames=list(CSV_COLUMNS))
+        w = csv.DictWriter(f, fieldnames=list(csv_columns(list(groups))))
         w.writeheader()
-        for r in rows:
-            w.writerow(r.csv_record())
+        for name in demos:
+            mine = [r for r in rows if r.demo == name]
+            rec: dict[str, object] = {"demo": name, "act": mine[0].act}
+            for r in mine:
+                rec.update(r.csv_record())
+            rec.update({f"published_{c}": getattr(mine[0].paper, c) for c in OURS[1:]})
+            w.writerow(rec)
     return path
+
+
+_NAMES = {"timesteps": "Timesteps", "attr": "Attr", "transit": "Transit", "bindings": "Bindings"}
+
+
+def _n(v: float) -> str:
+    return f"{v:,}"
 
 
 def markdown_table(
@@ -315,21 +387,78 @@ def markdown_table(
     backend: str = "emulated",
     seed: int = 0,
 ) -> str:
-    """Take Rows and the run settings; return the markdown report: Table 1 ours vs the
-    paper's, the fits' R², the memory-load maxima and any failed runs."""
-    head = ["Task", "Act", "Interp"]
-    for c in COUNTS:
-        name = {
-            "timesteps": "Timesteps",
-            "attr": "Attr",
-            "transit": "Transit",
-            "bindings": "Bindings",
-        }[c]
-        head += [name, f"{name} (paper)", "ratio"]
+    """Take Rows (any accountings) and the run settings; return the markdown report:
+    Table 1 with each accounting beside the paper's counts, ours/paper ratios, the
+    fits' R², the memory-load maxima and any failed runs."""
+    groups = by_accounting(rows)
+    names = list(groups)
     lines = [
         f"# Table 1 — NeuroCERIL on the battery ({backend} backend, seed {seed})",
         "",
-        "Act and Interp are shown as ours / paper's; ratio = ours / paper's.",
+        "Accountings:",
+        "",
+        *(f"- **{a}**: {ACCOUNTING_TITLES.get(a, a)}" for a in names),
+        "",
+        "Every count is taken over one window: from the start of the inference (`begin`, "
+        "before the demonstration's world is read) to the end of its TRACE. The program's "
+        "own setup before it (defining the program, compiling the knowledge base) is "
+        "excluded, as in the paper, and given apart. Act and Interp are shown as ours / "
+        "the paper's.",
+        "",
+        "## Side by side",
+        "",
+    ]
+    head = ["Task", "Act", "Interp"]
+    for c in COUNTS:
+        head.append(f"{_NAMES[c]}: " + " / ".join([*names, "paper's"]))
+    head.append("Setup: " + " / ".join(names))
+    lines += [
+        "| " + " | ".join(head) + " |",
+        "|" + "|".join([":---"] + ["---:"] * (len(head) - 1)) + "|",
+    ]
+    demos = list(dict.fromkeys(r.demo for r in rows))
+    for name in demos:
+        mine = {r.accounting: r for r in rows if r.demo == name}
+        first = next(iter(mine.values()))
+        interp = " / ".join(str(mine[a].interp) for a in names if a in mine)
+        cells = [
+            first.title,
+            f"{first.act} / {first.paper.act}",
+            f"{interp} / {first.paper.interp}",
+        ]
+        for c in COUNTS:
+            vals = [_n(getattr(mine[a], c)) if a in mine else "—" for a in names]
+            cells.append(" / ".join([*vals, _n(getattr(first.paper, c))]))
+        cells.append(" / ".join(_n(mine[a].setup_timesteps) if a in mine else "—" for a in names))
+        lines.append("| " + " | ".join(cells) + " |")
+    for a, mine in groups.items():
+        lines += _accounting_section(a, mine, figure8_demo)
+    bad = [r for r in rows if not r.ok]
+    lines += ["", "## Runs", ""]
+    if bad:
+        for r in bad:
+            why = r.error or (
+                "explanation does not cover the demo" if r.reason == "done" else r.reason
+            )
+            lines.append(f"- {r.title} ({r.accounting}): FAILED ({why})")
+    else:
+        lines.append(
+            f"All {len(rows)} runs finished without error and every explanation's leaves are "
+            "the demonstration's actions in order."
+        )
+    lines.append(f"Wall time: {sum(r.wall for r in rows):.1f} s.")
+    return "\n".join(lines) + "\n"
+
+
+def _accounting_section(accounting: str, rows: list[Row], figure8_demo: str) -> list[str]:
+    """The markdown for one accounting: Table 1 with ratios, fits, memory load."""
+    head = ["Task", "Act", "Interp"]
+    for c in COUNTS:
+        head += [_NAMES[c], f"{_NAMES[c]} (paper)", "ratio"]
+    head.append("Setup")
+    lines = [
+        "",
+        f"## {accounting}: {ACCOUNTING_TITLES.get(accounting, accounting)}",
         "",
         "| " + " | ".join(head) + " |",
         "|" + "|".join([":---"] + ["---:"] * (len(head) - 1)) + "|",
@@ -339,11 +468,19 @@ def markdown_table(
         for c in COUNTS:
             ours, theirs = getattr(r, c), getattr(r.paper, c)
             cells += [str(ours), str(theirs), f"{ours / theirs:.2f}"]
+        cells.append(str(r.setup_timesteps))
         lines.append("| " + " | ".join(cells) + " |")
+    ratios = {c: [getattr(r, c) / getattr(r.paper, c) for r in rows] for c in COUNTS}
+    lines += [
+        "",
+        "Ours / the paper's over the demos: "
+        + ", ".join(f"{c} {min(v):.2f}-{max(v):.2f}" for c, v in ratios.items())
+        + ".",
+    ]
     ours_fit, paper_fit = fits(rows), fits([r.paper for r in rows])
     lines += [
         "",
-        "## Linear fits against demonstration length (Figure 7)",
+        f"### {accounting}: linear fits against demonstration length (Figure 7)",
         "",
         "| Count | slope (ours) | intercept (ours) | R² (ours) | slope (paper) | R² (paper) |",
         "|:---|---:|---:|---:|---:|---:|",
@@ -355,7 +492,7 @@ def markdown_table(
         )
     lines += [
         "",
-        "## Memory load (Figure 8)",
+        f"### {accounting}: memory load (Figure 8)",
         "",
         "Attractors learned during the run, and the most of them alive at once (learned, "
         "and to be retrieved later). The paper: the living memories never exceed 20% of "
@@ -375,10 +512,10 @@ def markdown_table(
         pk = peak_working_set(chosen.lifespans)
         lines += [
             "",
-            f"{chosen.title} (Figure 8's demo): at most {pk.living} alive, against the "
-            f"paper's bound of 20% of its {paper.attr}, {0.2 * paper.attr:.0f}. Counted "
-            "against the memories learned so far instead, the share is high at the start "
-            "(the first memory is 1 of 1) and falls as the run goes on:",
+            f"{chosen.title} (Figure 8's demo), {accounting}: at most {pk.living} alive, "
+            f"against the paper's bound of 20% of its {paper.attr}, {0.2 * paper.attr:.0f}. "
+            "Counted against the memories learned so far instead, the share is high at the "
+            "start (the first memory is 1 of 1) and falls as the run goes on:",
             "",
             "| window | max living / learned so far | at timestep | living | learned |",
             "|:---|---:|---:|---:|---:|",
@@ -389,21 +526,7 @@ def markdown_table(
                 f"| t ≥ {lp.start} ({frac:.0%} of the inference) | {lp.ratio:.1%} | {lp.t} | "
                 f"{lp.living} | {lp.total} |"
             )
-    bad = [r for r in rows if not r.ok]
-    lines += ["", "## Runs", ""]
-    if bad:
-        for r in bad:
-            why = r.error or (
-                "explanation does not cover the demo" if r.reason == "done" else r.reason
-            )
-            lines.append(f"- {r.title}: FAILED ({why})")
-    else:
-        lines.append(
-            f"All {len(rows)} runs finished without error and every explanation's leaves are "
-            "the demonstration's actions in order."
-        )
-    lines.append(f"Wall time: {sum(r.wall for r in rows):.1f} s.")
-    return "\n".join(lines) + "\n"
+    return lines
 
 
 # ---------------------------------------------------------------------------- figures
@@ -427,12 +550,23 @@ def _short(v: float, _pos: int) -> str:
 
 
 def figure7(rows: Sequence[Row], path: Path) -> Path:
-    """Take Rows and a path; draw memory usage and runtime against demonstration length
-    with dashed least-squares lines (R² in the legend); save as PNG and return the path."""
+    """Take Rows (any accountings) and a path; draw memory usage and runtime against
+    demonstration length with dashed least-squares lines (R² in the legend), one row of
+    panels per accounting, the paper's counts faint beside ours; save as PNG and return
+    the path."""
     from matplotlib.ticker import FuncFormatter
 
-    fig = _figure(11, 4.6)
-    ax_m, ax_t = fig.subplots(1, 2)
+    groups = by_accounting(rows)
+    fig = _figure(11, 4.6 * len(groups))
+    axes = np.asarray(fig.subplots(len(groups), 2)).reshape(len(groups), 2)
+    for (accounting, mine), (ax_m, ax_t) in zip(groups.items(), axes):
+        _figure7_row(mine, accounting, ax_m, ax_t, FuncFormatter(_short))
+    fig.tight_layout()
+    fig.savefig(path)
+    return path
+
+
+def _figure7_row(rows: list[Row], accounting: str, ax_m, ax_t, formatter) -> None:  # noqa: ANN001
     x = np.array([r.act for r in rows], float)
     # Like the paper, start the axis just left of the shortest demonstration.
     xs = np.linspace(max(0.0, x.min() - 2), x.max() + 3, 50)
@@ -469,7 +603,7 @@ def figure7(rows: Sequence[Row], path: Path) -> Path:
         [], [], marker="o", color="0.6", s=14, facecolors="none", label="faint: the paper's"
     )
     ax_m.set(
-        title="(a) Memory usage",
+        title=f"(a) Memory usage — {accounting} accounting",
         xlabel="Demonstration length (actions)",
         ylabel="Count",
         xlim=(xs[0], xs[-1]),
@@ -490,64 +624,68 @@ def figure7(rows: Sequence[Row], path: Path) -> Path:
     )
     ax_t.plot(xs, f.slope * xs + f.intercept, "--", color="C3", lw=1)
     ax_t.set(
-        title="(b) Runtime",
+        title=f"(b) Runtime — {accounting} accounting",
         xlabel="Demonstration length (actions)",
-        ylabel="Timesteps",
+        ylabel="Timesteps (from the inference's start)",
         xlim=(xs[0], xs[-1]),
         ylim=(0, None),
     )
-    ax_t.yaxis.set_major_formatter(FuncFormatter(_short))
+    ax_t.yaxis.set_major_formatter(formatter)
     ax_t.legend(loc="upper left", fontsize=8)
     for ax in (ax_m, ax_t):
         ax.grid(alpha=0.3)
-    fig.tight_layout()
-    fig.savefig(path)
-    return path
 
 
-def figure8(row: Row, path: Path) -> Path:
-    """Take a Row and a path; draw (a) one line per attractor from first learned to last
+def figure8(rows: Row | Sequence[Row], path: Path) -> Path:
+    """Take one demo's Row, or its Rows in several accountings, and a path; draw, one
+    column per accounting, (a) one line per attractor from first learned to last
     retrieved and (b) total vs living memories over time; save as PNG, return the path."""
     from matplotlib.collections import LineCollection
 
-    spans = sorted(row.lifespans)  # memory index = order of learning
-    fig = _figure(7, 8.5)
-    ax_a, ax_b = fig.subplots(2, 1, sharex=True)
-    segs = [((a, i), (b, i)) for i, (a, b) in enumerate(spans)]
-    ax_a.add_collection(LineCollection(segs, colors="C0", linewidths=0.35))
-    # Memories never retrieved after learning would be invisible as zero-length lines.
-    flat = [(a, i) for i, (a, b) in enumerate(spans) if a == b]
-    if flat:
-        ax_a.scatter(*zip(*flat), s=1.5, color="C0")
-    ax_a.set(
-        title=f"(a) Memory lifespans — {row.title}",
-        ylabel="Memory index",
-        xlim=(min((a for a, _ in spans), default=0), max((b for _, b in spans), default=1)),
-        ylim=(0, max(len(spans), 1)),
-    )
-    t, total, living = memory_load(spans)
-    ax_b.step(t, total, where="post", color="k", label="Total")
-    ax_b.step(t, living, where="post", color="C1", label="“Alive”")
-    pk = peak_working_set(spans)
-    # The paper's claim, for reference: alive stays below 20% of the total learned.
-    ax_b.axhline(0.2 * len(spans), color="0.5", ls=":", lw=1, label="20% of the total")
-    ax_b.plot(
-        [pk.t],
-        [pk.living],
-        "o",
-        color="C3",
-        ms=4,
-        label=f"peak alive: {pk.living} ({pk.ratio:.1%} of {pk.total})",
-    )
-    ax_b.set(
-        title="(b) Memory load",
-        xlabel="Time (timesteps)",
-        ylabel="Count",
-        ylim=(0, max(len(spans), 1) * 1.05),
-    )
-    ax_b.legend(loc="upper left", fontsize=8)
-    for ax in (ax_a, ax_b):
-        ax.grid(alpha=0.3)
+    rows = [rows] if isinstance(rows, Row) else list(rows)
+    groups = by_accounting(rows)
+    fig = _figure(7 * len(groups), 8.5)
+    axes = np.asarray(fig.subplots(2, len(groups), sharex="col")).reshape(2, len(groups))
+    top = max((len(r.lifespans) for r in rows), default=1)
+    for k, (accounting, mine) in enumerate(groups.items()):
+        row = mine[0]
+        ax_a, ax_b = axes[0, k], axes[1, k]
+        spans = sorted(row.lifespans)  # memory index = order of learning
+        segs = [((a, i), (b, i)) for i, (a, b) in enumerate(spans)]
+        ax_a.add_collection(LineCollection(segs, colors="C0", linewidths=0.35))
+        # Memories never retrieved after learning would be invisible as zero-length lines.
+        flat = [(a, i) for i, (a, b) in enumerate(spans) if a == b]
+        if flat:
+            ax_a.scatter(*zip(*flat), s=1.5, color="C0")
+        ax_a.set(
+            title=f"(a) Memory lifespans — {row.title}, {accounting} accounting",
+            ylabel="Memory index",
+            xlim=(min((a for a, _ in spans), default=0), max((b for _, b in spans), default=1)),
+            ylim=(0, max(top, 1)),
+        )
+        t, total, living = memory_load(spans)
+        ax_b.step(t, total, where="post", color="k", label="Total")
+        ax_b.step(t, living, where="post", color="C1", label="“Alive”")
+        pk = peak_working_set(spans)
+        # The paper's claim, for reference: alive stays below 20% of the total learned.
+        ax_b.axhline(0.2 * len(spans), color="0.5", ls=":", lw=1, label="20% of the total")
+        ax_b.plot(
+            [pk.t],
+            [pk.living],
+            "o",
+            color="C3",
+            ms=4,
+            label=f"peak alive: {pk.living} ({pk.ratio:.1%} of {pk.total})",
+        )
+        ax_b.set(
+            title=f"(b) Memory load — {accounting} accounting",
+            xlabel="Time (timesteps)",
+            ylabel="Count",
+            ylim=(0, max(top, 1) * 1.05),
+        )
+        ax_b.legend(loc="upper left", fontsize=8)
+        for ax in (ax_a, ax_b):
+            ax.grid(alpha=0.3)
     fig.tight_layout()
     fig.savefig(path)
     return path

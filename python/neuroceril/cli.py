@@ -106,6 +106,7 @@ def _parser() -> argparse.ArgumentParser:
     exp.add_argument(
         "--picture", metavar="PATH", default=None, help="also draw the explanation as a PNG"
     )
+    _accounting_option(exp, ("paper", "lean"), "lean")
 
     bat = sub.add_parser(
         "battery",
@@ -126,6 +127,7 @@ def _parser() -> argparse.ArgumentParser:
         "replace_red_with_spare_1)",
     )
     bat.add_argument("--no-progress", action="store_true", help="hide the progress bar")
+    _accounting_option(bat, ("paper", "lean", "both"), "both")
     _worker_options(bat)
 
     swp = sub.add_parser(
@@ -158,6 +160,19 @@ def _parser() -> argparse.ArgumentParser:
     swp.add_argument("--no-progress", action="store_true", help="hide the progress bar")
     _worker_options(swp)
     return parser
+
+
+def _accounting_option(p: argparse.ArgumentParser, choices: tuple[str, ...], default: str) -> None:
+    """Add --accounting to parser p (`explain`, `battery`)."""
+    p.add_argument(
+        "--accounting",
+        choices=choices,
+        default=default,
+        help="paper: the timeline learned at run time and the explanation kept in memory "
+        "and read back by the machine's TRACE (like for like with the paper); lean: the "
+        "timeline a constant list of the program and each intention printed when inferred"
+        f"{'; both: side by side' if 'both' in choices else ''} (default {default})",
+    )
 
 
 def _float_list(text: str) -> list[float]:
@@ -267,7 +282,7 @@ def _explain(args: argparse.Namespace) -> int:
     from .vm.machine import MachineError
 
     try:
-        inf = explain(demo, kb, backend=args.backend, seed=args.seed)
+        inf = explain(demo, kb, backend=args.backend, seed=args.seed, accounting=args.accounting)
     except FormatError as exc:  # an action the KB cannot take
         print(exc, file=sys.stderr)
         return 2
@@ -310,6 +325,7 @@ def _battery(args: argparse.Namespace) -> int:
         figure8_demo=args.figure8_demo,
         workers=args.workers,
         cluster=args.cluster,
+        accountings=("paper", "lean") if args.accounting == "both" else (args.accounting,),
     )
     sys.stdout.write(
         markdown_table(rows, figure8_demo=args.figure8_demo, backend=args.backend, seed=args.seed)

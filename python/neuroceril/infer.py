@@ -2,16 +2,25 @@
 parsimonious explanation out.
 
 Takes a :class:`~neuroceril.demo.Demo` and a :class:`~neuroceril.kb.KB`. The KB is
-compiled into LISP and put after the inference program (``lisp/ceril.lisp``). The
-machine runs that program on a backend and reads the demonstration as its input.
-It prints each intention when it infers it, and on `explain` the records of the best
-cover; :class:`Log` (the explainer) rebuilds the explanation trees from that output.
-Returns those trees with the run's result. :class:`OnlineInference` does the same one
-action at a time.
+compiled into LISP and put after the inference program (``lisp/ceril.lisp``, its common
+section and the section of the chosen accounting). The machine runs that program on a
+backend and reads the demonstration as its input. Two accountings (``ACCOUNTINGS``):
+
+* ``lean``: the timeline is the tails of a constant list that comes with the program,
+  and the machine prints each intention when it infers it; :class:`Log` rebuilds the
+  trees from what it printed;
+* ``paper``: as Algorithm 1, the timeline is learned at run time and every intention
+  stays in the machine's memory until its TRACE reads the explanation back and prints
+  it whole; :class:`PaperLog` only parses what it printed.
+
+Both give the same explanation. :func:`explain` runs a whole demonstration;
+:class:`OnlineInference` keeps one machine up and feeds it one action at a time.
 """
 
 from __future__ import annotations
 
+import re
+import time
 from collections.abc import Callable, Iterator
 from dataclasses import dataclass, field
 from typing import Any
@@ -20,15 +29,19 @@ from .data import data_dir
 from .demo import LITERALS, Action, Demo
 from .errors import FormatError, InputError
 from .explanation import Tree
-from .kb import KB, Schema
+from .kb import KB, MAX_CONSTRAINT_DEPTH, Schema, constraint_depth
 from .reader import SList, Symbol, read_all, to_source
 from .vm.build import Sizes
-from .vm.interpreter import BEGIN
-from .vm.machine import Machine, MachineError, RunResult, load, run_source
+from .vm.machine import Machine, MachineError, RunResult, load
 
 __all__ = [
+    "ACCOUNTINGS",
+    "DEFAULT_ACCOUNTING",
     "Inference",
     "Log",
+    "PaperLog",
+    "log_for",
+    "demo_inputs",
     "OnlineInference",
     "online_sizes",
     "sizes_for",
@@ -44,10 +57,25 @@ __all__ = [
 ]
 
 
-# The fewest intentions the program can name at one timepoint (COUNTER's serials: one
-# more than this, or than the steps); past them the run stops with
-# too-many-intentions-at-one-timepoint.
+# lean: the timeline is COUNTER's tails, the explanation printed as it is inferred;
+# paper: the timeline learned at run time, the explanation kept in memory and traced.
+ACCOUNTINGS = ("lean", "paper")
+DEFAULT_ACCOUNTING = "lean"
+
+# The fewest intentions the lean program can name at one timepoint (COUNTER's serials:
+# one more than this, or than the steps); past them the run stops with
+# too-many-intentions-at-one-timepoint. The paper program names none: it has no limit.
 MAX_INTENTIONS_PER_STEP = 32
+# The longest demonstration a lean OnlineInference is built for when not told (its
+# timeline is COUNTER, part of the program); the paper accounting's timeline grows.
+LEAN_ONLINE_ACTIONS = 1024
+
+
+def _check_accounting(accounting: str) -> None:
+    if accounting not in ACCOUNTINGS:
+        raise ValueError(
+            f"unknown accounting {accounting!r}; expected one of {', '.join(ACCOUNTINGS)}"
+        )
 
 
 def _atom(v: Any) -> str:
@@ -77,6 +105,23 @@ def _substitute(expr: Any, where: dict[str, str]) -> str:
     return walk(expr)
 
 
+def _may_raise(expr: Any) -> bool:
+    """Can a constraint raise: does it read the world (`prop`) outside a `try` (whose
+    default may raise again)? Iterative, as constraints may nest deeply."""
+    todo = [expr]
+    while todo:
+        x = todo.pop()
+        if not isinstance(x, (list, SList)) or not x:
+            continue
+        op = x[0].name if isinstance(x[0], Symbol) else None
+        if op == "quote":
+            continue
+        if op == "prop":
+            return True
+        todo += x[2:3] if op == "try" else x[1:]
+    return False
+
+
 def _effect_test(schema: Schema, i: int, bound: list[str]) -> tuple[str, list[str]]:
     """Effect i's test, compiled: unification against the values bound so far (`bound`,
     newest first, as the bindings list holds them) and the effect's constraint.
@@ -100,7 +145,10 @@ def _effect_test(schema: Schema, i: int, bound: list[str]) -> tuple[str, list[st
             where[name] = arg
             fresh.append(name)
     if effect.constraint is not None:
-        tests.append(_substitute(effect.constraint, where))
+        test = _substitute(effect.constraint, where)
+        # A lookup of a missing object or property outside any try raises; the
+        # constraint then does not hold (as in the baseline), it does not stop the run.
+        tests.append(f"(try {test} NIL)" if _may_raise(effect.constraint) else test)
     if i + 1 < len(schema.effects):
         value = "bs"
         for name in fresh:
@@ -138,6 +186,25 @@ class _Node:
         return f"\n{indent}(effect '{self.type} {self.test} {tail})"
 
 
+def _check_depths(kb: KB) -> None:
+    """Raise FormatError for a constraint nested deeper than the machine evaluates (a KB
+    made in Python; parse_kb refuses such a file itself)."""
+    for i, s in enumerate(kb.schemas):
+        for k, e in enumerate(s.effects):
+            if e.constraint is None:
+                continue
+            depth = constraint_depth(e.constraint)
+            if depth > MAX_CONSTRAINT_DEPTH:
+                line, col = (e.pos.line, e.pos.column) if e.pos else (1, 1)
+                raise FormatError(
+                    f"constraint nested {depth} deep; at most {MAX_CONSTRAINT_DEPTH}",
+                    kb.filename,
+                    line,
+                    col,
+                    f"schemas[{i}].effects[{k}].constraint",
+                )
+
+
 def kb_source(kb: KB) -> str:
     """The knowledge base compiled into the program, as a trie of effect nodes whose
     roots are registered under their types with `evokes`; `expects` makes the table of
@@ -147,6 +214,7 @@ def kb_source(kb: KB) -> str:
     nodes of their common conditions in a Rete network: a test is the same when its
     compiled source is (it names places in the bindings, not variables). So one
     hypothesis stands for all the schemas that agree so far, and it is tested once."""
+    _check_depths(kb)
     roots: list[_Node] = []
     for s in kb.schemas:
         bound: list[str] = []
@@ -159,7 +227,8 @@ def kb_source(kb: KB) -> str:
                 level.append(node)
             level = node.children
     out = [f"; {s}" for s in kb.schemas]
-    out += [f"(evokes '{n.type} {n.source('  ')})" for n in roots]
+    # `evokes` puts a node in front of its type's list: register them last to first.
+    out += [f"(evokes '{n.type} {n.source('  ')})" for n in reversed(roots)]
     waited: list[str] = []  # the types of effects that follow another
     stack = list(roots)
     while stack:
@@ -170,10 +239,11 @@ def kb_source(kb: KB) -> str:
     return "\n".join(out)
 
 
-def world_exprs(objects: dict[str, dict[str, Any]]) -> list[SList]:
-    """The initial environment as the machine reads it: one (object property value)
+def world_exprs(objects: dict[str, dict[str, Any]]) -> list[Any]:
+    """The start of the machine's input: the symbol `begin` (the inference, and its
+    metrics, start here), then the initial environment, one (object property value)
     fact per read, so that each fact's cells die once it is noted."""
-    return [
+    return [BEGIN_INPUT] + [
         _data([obj, prop, val]) for obj, props in objects.items() for prop, val in props.items()
     ]
 
@@ -184,84 +254,255 @@ def step_exprs(a: Action) -> list[Any]:
     return [STEP, _data([a.type, *a.args]), *(_data([c.obj, c.prop, c.value]) for c in a.changes)]
 
 
+def demo_inputs(demo: Demo) -> list[Any]:
+    """A whole demonstration as the machine reads it: `begin`, the world, every step and
+    `explain`."""
+    return [
+        *world_exprs(demo.objects),
+        *(x for a in demo.actions for x in step_exprs(a)),
+        EXPLAIN,
+    ]
+
+
 def _data(x: Any) -> Any:
     if isinstance(x, list):
         return SList(_data(y) for y in x)
     return x if not isinstance(x, str) else Symbol(x)
 
 
-def program_source(kb: KB, max_actions: int) -> str:
-    """The program the machine runs: the inference program and the compiled KB, then a
-    loop that serves its input (see `world_exprs` and `step_exprs`): a fact, which holds
-    from the latest timepoint on; the symbol `step` and an action, which it observes; or
-    the symbol `explain`, on which it prints the explanation so far.
-    The demonstration is data of the run, not of the program: its memories count."""
-    return "\n".join([counter_source(max_actions), _ceril(), kb_source(kb), _SERVE])
+def program_source(
+    kb: KB, max_actions: int | None = None, accounting: str = DEFAULT_ACCOUNTING
+) -> str:
+    """The program the machine runs: the inference program (its common section and the
+    accounting's) and the compiled KB, then a loop that serves its input (see
+    `world_exprs` and `step_exprs`): `begin`, on which the inference starts; a fact,
+    which holds from the latest timepoint on; the symbol `step` and an action, which it
+    observes; `explain`, on which it prints the explanation so far, or `update`, on
+    which it prints what changed in it since the last update.
+
+    The lean program's timeline, COUNTER, counts `max_actions` steps (required); the
+    paper program has no such limit and ignores it. The demonstration is data of the
+    run, not of the program: its memories count."""
+    _check_accounting(accounting)
+    parts = [_ceril(accounting), kb_source(kb), _SERVE]
+    if accounting == "lean":
+        if max_actions is None:
+            raise ValueError("the lean program needs max_actions: its timeline is COUNTER")
+        parts.insert(0, counter_source(max_actions))
+    return "\n".join(parts)
 
 
-_SERVE = f"""(print '{BEGIN})  ; the run's metrics start here
-(loop (let ((s (read)))
+_SERVE = """(loop (let ((s (read)))
         (cond ((eq s 'step) (observe (read)))
+              ((listp s) (note s))
+              ((eq s 'update) (update))
               ((eq s 'explain) (explanation))
-              (true (note s)))))
+              ((eq s 'trees) (trees))
+              ((eq s 'begin) (start)))))
 """
+BEGIN_INPUT = Symbol("begin")
 EXPLAIN = Symbol("explain")
+TREES = Symbol("trees")
+UPDATE = Symbol("update")
 STEP = Symbol("step")
 
 
 def counter_source(steps: int) -> str:
-    """COUNTER, the program's indices, lengths and serials: the numbers 0 .. n, with n
-    the number of steps or, if more, the most intentions one step may yield."""
+    """COUNTER, the lean program's timeline, lengths and serials: the numbers 0 .. n,
+    with n the number of steps or, if more, the most intentions one step may yield."""
     n = max(steps, MAX_INTENTIONS_PER_STEP)
     return f"(var COUNTER '({' '.join(map(str, range(n + 1)))}))"
 
 
-def _ceril() -> str:
-    return (data_dir("lisp") / "ceril.lisp").read_text()
+_SECTION = re.compile(r"^;;;; (\w+)[ \t]*$", re.M)
+
+
+def ceril_sections() -> dict[str, str]:
+    """lisp/ceril.lisp by section: its header comment ("header"), "common", "lean" and
+    "paper"."""
+    text = (data_dir("lisp") / "ceril.lisp").read_text()
+    parts = _SECTION.split(text)
+    out = {"header": parts[0]}
+    out.update(zip(parts[1::2], parts[2::2]))
+    missing = {"common", *ACCOUNTINGS} - set(out)
+    if missing:
+        raise ValueError(f"lisp/ceril.lisp lacks the section(s) {', '.join(sorted(missing))}")
+    return out
+
+
+def _ceril(accounting: str = DEFAULT_ACCOUNTING) -> str:
+    sections = ceril_sections()
+    return sections["common"] + sections[accounting]
 
 
 Record = tuple[int, ...]  # (i,): the i-th observation; (i, k): the k-th intention at i
+_IN, _OUT, _I = Symbol("<in>"), Symbol("<out>"), Symbol("<i>")
+_EXPLANATION, _UPDATE, _TREES, _END, _DROP = (
+    Symbol("<explanation>"),
+    Symbol("<update>"),
+    Symbol("<trees>"),
+    Symbol("<end>"),
+    Symbol("<drop>"),
+)
 
 
-class Log:
-    """What the machine printed about intentions, read as it comes: each intention's
-    head and children when it was inferred, and the latest explanation's records.
+class _Cover:
+    """The top-level cover as a machine last printed it: a full explanation, or an
+    update (the new records, newest first, then one <drop> per record of the previous
+    cover that left it). Keeps the cover's trees, oldest first."""
+
+    def __init__(self) -> None:
+        self.records: list[Any] | None = None
+        self.cover_trees: list[Tree] = []
+
+    def _tree_of(self, rec: Any) -> Tree:
+        raise NotImplementedError
+
+    def _one(self, x: Any, items: Iterator[Any]) -> Any:
+        raise NotImplementedError
+
+    def _full(self, items: Iterator[Any]) -> None:
+        recs = []
+        for x in items:
+            if x == _END:
+                break
+            recs.append(self._one(x, items))
+        self.records = recs[::-1]
+        self.cover_trees = [self._tree_of(r) for r in self.records]
+
+    def _update(self, items: Iterator[Any]) -> None:
+        new, drops = [], 0
+        for x in items:
+            if x == _END:
+                break
+            if x == _DROP:
+                drops += 1
+            else:
+                new.append(self._one(x, items))
+        old = self.records or []
+        keep = len(old) - drops
+        if keep < 0:
+            raise ValueError(f"the machine dropped {drops} records of a cover of {len(old)}")
+        self.records = old[:keep] + new[::-1]
+        del self.cover_trees[keep:]
+        self.cover_trees += [self._tree_of(r) for r in new[::-1]]
+
+    def trees(self) -> list[Tree]:
+        """The latest explanation's top-level trees, oldest first ([] if none yet)."""
+        return list(self.cover_trees)
+
+    @property
+    def cover(self) -> list[Any] | None:
+        return self.records
+
+
+class Log(_Cover):
+    """What the lean machine printed about intentions, read as it comes: each
+    intention's head and children when it was inferred, and the latest explanation's
+    records (a full one, or the updates since).
 
     `actions` are the demonstration's actions: the record of an observation is its index.
     """
 
     def __init__(self, actions: list[Action]) -> None:
+        super().__init__()
         self.actions = actions
         self.intentions: dict[Record, tuple[Any, list[Record]]] = {}
-        self.cover: list[Record] | None = None
+        self._made: dict[Record, Tree] = {}
 
     def read(self, printed: list[Any]) -> None:
         """Take the expressions of one run's output; note its intentions and explanation."""
         items = iter(printed)
         for x in items:
-            if x == Symbol("<in>"):
+            if x == _IN:
                 rec = _record(next(items), items)
                 head = next(items)
                 self.intentions[rec] = (head, _records(items, "<out>"))
-            elif x == Symbol("<explanation>"):
-                self.cover = _records(items, "<end>")[::-1]
+            elif x == _EXPLANATION:
+                self._full(items)
+            elif x == _UPDATE:
+                self._update(items)
 
-    def trees(self) -> list[Tree]:
-        """The latest explanation's top-level trees, oldest first ([] if none yet)."""
-        return [self.tree(r) for r in self.cover or []]
+    def _one(self, x: Any, items: Iterator[Any]) -> Record:
+        return _record(x, items)
+
+    def _tree_of(self, rec: Record) -> Tree:
+        return self.tree(rec)
 
     def tree(self, rec: Record) -> Tree:
         if len(rec) == 1:
             a = self.actions[rec[0] - 1]
             return Tree(a.type, tuple(_atom(v) for v in a.args))
-        head, kids = self.intentions[rec]
-        return Tree(
-            _atom(head[0]), tuple(_atom(a) for a in head[1:]), tuple(map(self.tree, kids[::-1]))
-        )
+        made = self._made.get(rec)
+        if made is None:
+            head, kids = self.intentions[rec]
+            made = Tree(
+                _atom(head[0]),
+                tuple(_atom(a) for a in head[1:]),
+                tuple(map(self.tree, kids[::-1])),
+            )
+            self._made[rec] = made
+        return made
+
+
+class PaperLog(_Cover):
+    """What the paper machine read back from its memory: on `explain` (its TRACE) the
+    heads of the top-level cover; on `trees` and `update` each top-level record whole
+    -- an observation as its head (type arg ...), an intention as (head child ...),
+    children newest first."""
+
+    def __init__(self) -> None:
+        super().__init__()
+        self.heads: list[str] | None = None  # the last TRACE's, oldest first
+
+    def read(self, printed: list[Any]) -> None:
+        """Take the expressions of one run's output; note its explanation."""
+        items = iter(printed)
+        for x in items:
+            if x == _EXPLANATION:
+                heads = []
+                for h in items:
+                    if h == _END:
+                        break
+                    heads.append(_head_label(h))
+                self.heads = heads[::-1]
+            elif x == _TREES:
+                self._full(items)
+            elif x == _UPDATE:
+                self._update(items)
+
+    def _one(self, x: Any, items: Iterator[Any]) -> Any:
+        if not isinstance(x, (list, SList)) or not x:
+            raise ValueError(f"the machine printed {to_source(x)!r} for a record")
+        return x
+
+    def _tree_of(self, rec: Any) -> Tree:
+        return paper_tree(rec)
+
+
+def paper_tree(rec: Any) -> Tree:
+    """A record as the paper machine prints it, as a Tree: (type arg ...) an observed
+    action, ((type arg ...) child ...) an intention with its children newest first."""
+    head = rec[0]
+    if isinstance(head, (list, SList)):
+        kids = tuple(paper_tree(k) for k in reversed(rec[1:]))
+        return Tree(_atom(head[0]), tuple(_atom(a) for a in head[1:]), kids)
+    return Tree(_atom(head), tuple(_atom(a) for a in rec[1:]))
+
+
+def _head_label(head: Any) -> str:
+    """A head (type arg ...) as the label of its tree."""
+    return Tree(_atom(head[0]), tuple(_atom(a) for a in head[1:])).label()
+
+
+def log_for(accounting: str, actions: list[Action]) -> Log | PaperLog:
+    """The reader of what a machine of that accounting prints."""
+    _check_accounting(accounting)
+    return Log(actions) if accounting == "lean" else PaperLog()
 
 
 def _record(x: Any, items: Iterator[Any]) -> Record:
-    return (int(next(items)), int(next(items))) if x == Symbol("<i>") else (int(x),)
+    return (int(next(items)), int(next(items))) if x == _I else (int(x),)
 
 
 def _records(items: Iterator[Any], stop: str) -> list[Record]:
@@ -274,9 +515,11 @@ def _records(items: Iterator[Any], stop: str) -> list[Record]:
     return out
 
 
-def parse_explanation(printed: list[Any], actions: list[Action]) -> list[Tree]:
+def parse_explanation(
+    printed: list[Any], actions: list[Action], accounting: str = DEFAULT_ACCOUNTING
+) -> list[Tree]:
     """The top-level trees of the last explanation in a run's printed output."""
-    log = Log(actions)
+    log = log_for(accounting, actions)
     log.read(printed)
     return log.trees()
 
@@ -310,25 +553,38 @@ def check_demo(demo: Demo, kb: KB) -> None:
 
 @dataclass
 class Inference:
-    """An explanation and the run that produced it."""
+    """An explanation and the run that produced it. `run` is the inference, counted from
+    `begin` to its TRACE; on the paper accounting `presentation` is the machine reading
+    the explanation's trees back from memory afterwards (not counted)."""
 
     trees: list[Tree]
     run: RunResult
+    accounting: str = DEFAULT_ACCOUNTING
+    presentation: RunResult | None = None
+    # Wall seconds: "build" (the network), "setup" (the program, up to its first read),
+    # "inference" (the counted window), "presentation" (the trees read back); and the
+    # same in this process's CPU seconds.
+    seconds: dict[str, float] = field(default_factory=dict)
+    cpu_seconds: dict[str, float] = field(default_factory=dict)
 
     @property
     def error(self) -> str | None:
         """Why the run stopped, if it failed: the inference program's own reason when it
         gave one (see STOPS), else the machine's error."""
-        if self.run.error is None:
-            return None
-        return next((t for t in self.run.tokens if t in STOPS), self.run.error)
+        for r in (self.run, self.presentation):
+            if r is not None and r.error is not None:
+                return next((t for t in r.tokens if t in STOPS), r.error)
+        return None
 
     @property
     def ok(self) -> bool:
         """The machine observed the whole demonstration and explained it: it waits for
         more input, with no error and (on check) no mismatch."""
-        r = self.run
-        return r.error is None and r.mismatch is None and r.reason == "input_exhausted"
+        return all(
+            r.error is None and r.mismatch is None and r.reason == "input_exhausted"
+            for r in (self.run, self.presentation)
+            if r is not None
+        )
 
 
 def explain(
@@ -336,61 +592,95 @@ def explain(
     kb: KB,
     backend: str = "emulated",
     *,
+    accounting: str = DEFAULT_ACCOUNTING,
     seed: int = 0,
     sizes: Sizes | None = None,
     progress: Callable[[int], object] | None = None,
 ) -> Inference:
-    """Run the inference program on the demonstration; return its explanation.
-    Raises FormatError for an action the KB cannot take (see `problems`); `progress`
-    is called with each batch of timesteps done. On the neural and check backends,
-    memories without given `sizes` follow the sizing rule (`sizes_for`)."""
+    """Run the inference program of an accounting (`ACCOUNTINGS`) on the demonstration;
+    return its explanation. Raises FormatError for an action the KB cannot take (see
+    `problems`) or a KB the program cannot compile; `progress` is called with each batch
+    of timesteps done. On the neural and check backends, memories without given `sizes`
+    follow the sizing rule (`sizes_for`). The run's metrics count from `begin` on (the
+    demonstration's world included) to the end of the TRACE; its setup is
+    `metrics["setup_timesteps"]`."""
+    _check_accounting(accounting)
     check_demo(demo, kb)
-    inputs = [
-        *world_exprs(demo.objects),
-        *(x for a in demo.actions for x in step_exprs(a)),
-        EXPLAIN,
-    ]
-    source = program_source(kb, len(demo.actions))
+    program = read_all(program_source(kb, len(demo.actions), accounting), f"<{demo.name}>")
     if sizes is None and backend != "emulated":
-        sizes = sizes_for(read_all(source), len(demo.actions), demo_facts(demo))
-    res = run_source(
-        source,
-        f"<{demo.name}>",
-        backend=backend,
-        seed=seed,
-        sizes=sizes,
-        inputs=inputs,
-        progress=progress,
-    )
-    inf = Inference([], res)
-    if inf.ok:
-        inf.trees = parse_explanation(read_all(res.output), demo.actions)
+        sizes = sizes_for(program, len(demo.actions), demo_facts(demo), accounting=accounting)
+    # The budget grows with the demonstration (about 15,000 timesteps an action).
+    budget = max(50_000_000, 200_000 * len(demo.actions))
+    seconds: dict[str, float] = {}
+    cpu: dict[str, float] = {}
+    clock = (time.perf_counter(), time.process_time())
+
+    def lap(name: str) -> None:
+        nonlocal clock
+        now = (time.perf_counter(), time.process_time())
+        seconds[name], cpu[name] = now[0] - clock[0], now[1] - clock[1]
+        clock = now
+
+    machine = Machine(program, backend, seed=seed, sizes=sizes, max_steps=budget)
+    lap("build")
+    setup = machine.feed([], progress=progress)  # the program, up to its first (read)
+    lap("setup")
+    if setup.reason != "input_exhausted" or setup.error or setup.mismatch:
+        return Inference([], setup, accounting, seconds=seconds, cpu_seconds=cpu)
+    inf = Inference([], machine.feed(demo_inputs(demo), progress=progress), accounting)
+    lap("inference")
+    inf.seconds, inf.cpu_seconds = seconds, cpu
+    if not inf.ok:
+        return inf
+    log = log_for(accounting, demo.actions)
+    log.read(read_all(inf.run.output))
+    if isinstance(log, PaperLog):
+        inf.presentation = machine.feed([TREES])
+        lap("presentation")
+        if not inf.ok:
+            return inf
+        log.read(read_all(inf.presentation.output))
+        labels = [t.label() for t in log.trees()]
+        if labels != log.heads:
+            raise MachineError(
+                f"the trees read back ({labels}) are not the cover TRACE printed ({log.heads})"
+            )
+    inf.trees = log.trees()
     return inf
 
 
-# What the inference program prints before it raises on a limit of its counters.
+# What the lean program prints before it raises on a limit of its counters.
 STOPS = ("too-many-intentions-at-one-timepoint", "more-steps-than-the-program-counts")
 
-# The sizing rule: what the inference program learns, at most, measured over the
-# battery from its first timestep (setup included), with a margin. Per observed action
-# 17-18 attractors and 29-34 namespaces; per fact of the world or of its changes a few
-# more; and the program's own setup, 71 attractors and 33 namespaces for ceril.lisp with
-# the il KB (6% and 3% of its 1130 cells). `sizes_for` multiplies the sum by HEADROOM.
-PER_ACTION = {"attractors": 20, "namespaces": 32}
+# The sizing rule: what the inference program learns, at most, measured from its first
+# timestep (setup included), with a margin: per observed action, per fact of the world
+# or of its changes, and per program cell for its setup. `sizes_for` multiplies the sum
+# by HEADROOM. tests/test_infer.py checks it, and that it is not twice too generous, for
+# every battery demo and for the synthetic ones of benchmarks/scaling.py up to 1,000
+# actions (what they learn is 0.54-0.70 of the rule's attractors and 0.60-0.90 of its
+# namespaces); online, an update per action adds about 7 namespaces (`online_sizes`).
+PER_ACTION = {
+    "lean": {"attractors": 20, "namespaces": 36},
+    "paper": {"attractors": 22, "namespaces": 30},
+}
 PER_FACT = {"attractors": 6, "namespaces": 6}
 SETUP_PER_CELL = {"attractors": 0.1, "namespaces": 0.05}
 HEADROOM = 1.5
 
 
-def expected_learning(program: list[Any], actions: int, facts: int) -> dict[str, int]:
+def expected_learning(
+    program: list[Any], actions: int, facts: int, accounting: str = DEFAULT_ACCOUNTING
+) -> dict[str, int]:
     """What a run of the inference program over `actions` actions and `facts` facts (the
     world's initial properties and the actions' changes) learns at most, by the rule
     above: {"attractors": ..., "namespaces": ...}."""
+    _check_accounting(accounting)
     image, _ = load(program)
     cells = len(image.cells)
+    per_action = PER_ACTION[accounting]
     return {
-        k: int(SETUP_PER_CELL[k] * cells + PER_ACTION[k] * actions + PER_FACT[k] * facts)
-        for k in PER_ACTION
+        k: int(SETUP_PER_CELL[k] * cells + per_action[k] * actions + PER_FACT[k] * facts)
+        for k in per_action
     }
 
 
@@ -400,11 +690,12 @@ def sizes_for(
     facts: int,
     headroom: float = HEADROOM,
     codes: str = "orthogonal",
+    accounting: str = DEFAULT_ACCOUNTING,
 ) -> Sizes:
     """Memory sizes for the inference program over `actions` actions and `facts` facts,
     with no rehearsal: the rule's counts (`expected_learning`) times `headroom`."""
     image, _ = load(program)
-    need = expected_learning(program, actions, facts)
+    need = expected_learning(program, actions, facts, accounting)
     return Sizes.for_counts(
         image, need["attractors"], need["namespaces"], codes=codes, headroom=headroom
     )
@@ -415,23 +706,37 @@ def demo_facts(demo: Demo) -> int:
     return sum(len(p) for p in demo.objects.values()) + sum(len(a.changes) for a in demo.actions)
 
 
-def online_sizes(program: list[Any], objects: dict[str, dict[str, Any]], actions: int) -> Sizes:
+def online_sizes(
+    program: list[Any],
+    objects: dict[str, dict[str, Any]],
+    actions: int,
+    accounting: str = DEFAULT_ACCOUNTING,
+) -> Sizes:
     """Memory sizes for a machine that will observe about `actions` actions in a world of
-    `objects` (the sizing rule, with two changes per action)."""
+    `objects` (the sizing rule, with two changes per action, which also covers an
+    update per action)."""
     facts = sum(len(p) for p in objects.values()) + 2 * actions
-    return sizes_for(program, actions, facts)
+    return sizes_for(program, actions, facts, accounting=accounting)
+
+
+_COUNTED = ("attractors", "transitions", "bindings", "namespaces")
 
 
 class OnlineInference:
     """Explanation as the demonstration happens: one machine runs the inference program,
-    which reads each step when it is given and prints the current best explanation.
+    which reads each step when it is given and prints what changed in the best
+    explanation (an `update`: the new part of the cover and how much of the old one it
+    replaced), so an action costs the same whether it is the 10th or the 1,000th.
 
-    The initial environment and the longest demonstration (`max_actions`) are fixed when
-    the machine is built. On the neural and check backends, memories without given
-    `sizes` are sized for `expected_actions` (see `online_sizes`). `observe` takes one
-    action, checks it (InputError naming the field), and returns the explanation of the
-    demonstration so far. `run` is the latest RunResult (metrics count from the first
-    action on)."""
+    The initial environment is fixed when the machine is built. The paper accounting's
+    timeline grows as the demonstration goes on: there is no limit on its length unless
+    `max_actions` sets one. The lean accounting's timeline is part of the program: it is
+    built for `max_actions` actions (LEAN_ONLINE_ACTIONS if not given). On the neural
+    and check backends, memories without given `sizes` are sized for `expected_actions`
+    (see `online_sizes`). `observe` takes one action, checks it (InputError naming the
+    field), and returns the explanation of the demonstration so far. `run` is the
+    latest RunResult, its metrics summed from `begin` on; `step_metrics` are the latest
+    action's alone (its timesteps included)."""
 
     def __init__(
         self,
@@ -441,22 +746,33 @@ class OnlineInference:
         *,
         seed: int = 0,
         sizes: Sizes | None = None,
-        max_actions: int = 256,
+        max_actions: int | None = None,
         expected_actions: int = 16,
+        accounting: str = DEFAULT_ACCOUNTING,
     ) -> None:
+        _check_accounting(accounting)
         self.kb = kb
+        self.accounting = accounting
         self.objects = {o: dict(p) for o, p in objects.items()}
+        if max_actions is None and accounting == "lean":
+            max_actions = LEAN_ONLINE_ACTIONS
         self.max_actions = max_actions
-        program = read_all(program_source(kb, max_actions), "<online>")
+        program = read_all(program_source(kb, max_actions, accounting), "<online>")
         if sizes is None and backend != "emulated":
-            sizes = online_sizes(program, self.objects, expected_actions)
+            sizes = online_sizes(program, self.objects, expected_actions, accounting)
         self.machine = Machine(program, backend, seed=seed, sizes=sizes)
         self.actions: list[Action] = []
-        self.log = Log(self.actions)
+        self.log = log_for(accounting, self.actions)
         self.trees: list[Tree] = []
+        self.totals = dict.fromkeys((*_COUNTED, "timesteps"), 0)
+        self.step_metrics: dict[str, int] = {}
         self.run: RunResult = self._feed(world_exprs(self.objects))
 
     def _feed(self, exprs: list[Any]) -> RunResult:
+        # The machine's events are cleared before each feed, so that its metrics cost
+        # the feed, not the run so far; they are summed here.
+        before = self.machine.timesteps
+        self.machine.built.net.clear_events()
         res = self.machine.feed(exprs)
         if res.error or res.mismatch or res.reason != "input_exhausted":
             stop = next((t for t in res.tokens if t in STOPS), None)
@@ -466,16 +782,25 @@ class OnlineInference:
             if self.machine.backend == "neural" and res.error:
                 hint = " (on the neural backend: likely memories too small for the run; check)"
             raise MachineError(f"the inference machine stopped: {what}{hint}")
+        step = {k: int(res.metrics.get(k, 0)) for k in _COUNTED}
+        begun = "setup_timesteps" in self.totals
+        step["timesteps"] = res.timesteps - (before if begun else res.metrics["setup_timesteps"])
+        if not begun:
+            self.totals["setup_timesteps"] = int(res.metrics["setup_timesteps"])
+        for k, v in step.items():
+            self.totals[k] += v
+        self.step_metrics = step
+        res.metrics = dict(self.totals)
         return res
 
     def observe(self, action: Action) -> list[Tree]:
         """Take the next action; return the best explanation of all actions so far."""
         n = len(self.actions)
-        if n == self.max_actions:
+        if self.max_actions is not None and n == self.max_actions:
             raise InputError(f"this machine was built for {n} actions", f"action {n}")
         for fld, msg in problems(self.kb, self.objects, action):
             raise InputError(msg, f"action {n}: {fld}")
-        self.run = self._feed([*step_exprs(action), EXPLAIN])
+        self.run = self._feed([*step_exprs(action), UPDATE])
         self.actions.append(action)
         self.log.read(read_all(self.run.output))
         self.trees = self.log.trees()
