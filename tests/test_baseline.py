@@ -222,3 +222,34 @@ def test_covers_of_a_long_demonstration_are_listed_without_recursion(il_kb) -> N
     assert result.min_cardinality == 1500 and len(result.covers[0]) == 1500
     first = next(result.iter_all_covers())  # the chart's first: every action by itself
     assert len(first) == 4500
+
+
+def test_baseline_subcommand_prints_the_minimum_covers_and_with_all_every_cover(capsys) -> None:
+    from neuroceril.cli import main
+
+    assert main(["baseline", "remove_red_drive_1"]) == 0
+    out = capsys.readouterr().out
+    assert out.startswith("# remove_red_drive_1: 7 actions; 8 covers, 2 of the minimum")
+    assert out.count("## minimum cover") == 2 and "discard_object(c4)" in out
+    assert main(["baseline", "remove_red_drive_1", "--all", "--max-covers", "3"]) == 0
+    out = capsys.readouterr().out
+    assert out.count("## cover ") == 3 and "(shown: 3 of 8; see --max-covers)" in out
+
+
+def test_baseline_subcommand_reports_bad_files_as_explain_does(tmp_path, capsys) -> None:
+    from neuroceril.cli import main
+
+    bad = tmp_path / "bad.kb"
+    bad.write_text("(schema (a x) (effect (b x) (equal x 'y)))")
+    assert main(["baseline", "remove_red_drive_1", "--kb", str(bad)]) == 2
+    assert capsys.readouterr().err.startswith(f"{bad}:1:30: schemas[0].effects[0].constraint: ")
+    assert main(["baseline", "nope"]) == 2
+    assert "no such file (bundled: ai, il" in capsys.readouterr().err
+    odd = tmp_path / "odd.demo"  # an arity the KB does not use: refused, as explain does
+    odd.write_text(
+        '(demo d (title "t") (objects (g (gripping none)))\n'
+        "  (actions (step (move_arm_and_grasp g))))"
+    )
+    assert main(["baseline", str(odd)]) == 2
+    err = capsys.readouterr().err
+    assert err.startswith(f"{odd}:2:") and "actions[0].args: move_arm_and_grasp takes 2" in err

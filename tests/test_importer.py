@@ -205,11 +205,78 @@ def test_top_level_must_be_an_object() -> None:
         parse_transcript([1, 2], "bad.json")
 
 
-def test_invalid_json_names_the_file(tmp_path: Path) -> None:
+def test_invalid_json_names_the_file_line_and_column(tmp_path: Path) -> None:
     p = tmp_path / "broken.json"
     p.write_text('{"steps": [')
-    with pytest.raises(TranscriptError, match=r"broken\.json: \$: invalid JSON"):
+    with pytest.raises(TranscriptError, match=r"broken\.json:1:12: \$: invalid JSON"):
         load_transcript(p)
+    p.write_text("[" * 100_000)  # deeper than the JSON decoder goes: still a named error
+    with pytest.raises(TranscriptError, match=r"broken\.json:1:1: \$: invalid JSON: nested"):
+        load_transcript(p)
+
+
+@pytest.mark.parametrize(
+    "mutate, path",
+    [
+        (lambda d: d["steps"][3]["args"].__setitem__(1, "switch9"), "steps[3].args[1]"),
+        (lambda d: d["steps"][2].pop("args"), "steps[2]"),
+        (lambda d: d["steps"][1]["state"].__setitem__("box", 5), "steps[1].state.box"),
+        (lambda d: d.__setitem__("kind", "ground_truth"), "kind"),
+    ],
+)
+def test_a_file_error_is_placed_at_its_json_value(tmp_path: Path, mutate: Any, path: str) -> None:
+    from neuroceril.importer import json_positions
+
+    data = copy.deepcopy(SMALL)
+    mutate(data)
+    text = json.dumps(data, indent=2)
+    (tmp_path / "bad.json").write_text(text)
+    with pytest.raises(TranscriptError) as info:
+        load_transcript(tmp_path / "bad.json")
+    err = info.value
+    line, col = json_positions(text)[path]
+    assert (err.line, err.column) == (line, col) and err.path == path
+    assert str(err) == f"{tmp_path / 'bad.json'}:{line}:{col}: {path}: {err.message}"
+    # The place is the value's: the text there starts the JSON of that value.
+    offset = sum(len(x) + 1 for x in text.splitlines()[: line - 1]) + col - 1
+    assert text[offset] in '{["0123456789-tfn'
+
+
+def test_json_positions_name_every_value_by_its_path() -> None:
+    from neuroceril.importer import json_positions
+
+    text = '{"a": [1, {"b": "x"}],\n "c": {"d": [true, null]}}'
+    pos = json_positions(text)
+    assert pos["$"] == (1, 1) and pos["a"] == (1, 7) and pos["a[1].b"] == (1, 17)
+    assert pos["c"] == (2, 7) and pos["c.d[1]"] == (2, 20)
+
+
+def test_import_subcommand_writes_a_demo_that_explains_as_the_bundled_one(
+    shared: Path, tmp_path: Path, capsys: Any
+) -> None:
+    from neuroceril.cli import main
+    from neuroceril.demo import load_demo as read_demo
+
+    out = tmp_path / "rrd1.demo"
+    assert main(["import", str(_corpus(shared, "remove_red_drive_1")), "-o", str(out)]) == 0
+    assert "wrote" in capsys.readouterr().out
+    imported, bundled = read_demo(out), load_demo(demo_path("remove_red_drive_1"))
+    assert imported.actions == bundled.actions and imported.objects == bundled.objects
+
+
+def test_import_subcommand_reports_file_line_col_and_exits_2(tmp_path: Path, capsys: Any) -> None:
+    from neuroceril.cli import main
+
+    data = copy.deepcopy(SMALL)
+    data["steps"][2]["args"][0] = 3.0
+    bad = tmp_path / "bad.json"
+    bad.write_text(json.dumps(data, indent=1))
+    assert main(["import", str(bad), "-o", str(tmp_path / "x.demo")]) == 2
+    err = capsys.readouterr().err
+    assert err.startswith(f"{bad}:") and ": steps[2].args[0]: arm must be 1" in err
+    assert not (tmp_path / "x.demo").exists()
+    assert main(["import", str(tmp_path / "none.json"), "-o", str(tmp_path / "x.demo")]) == 2
+    assert "no such file" in capsys.readouterr().err
 
 
 def test_ground_truth_files_are_refused(shared: Path) -> None:

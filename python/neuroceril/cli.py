@@ -2,7 +2,9 @@
 
 Subcommands: `engine-demo` (a short demonstration of the attractor engine), `run` (run a
 LISP file on the neural machine), `repl` (an interactive session on it), `explain` (infer
-the explanation of a demonstration) and `battery` (the paper's Table 1 and Figures 6-8).
+the explanation of a demonstration), `battery` (the paper's Table 1 and Figures 6-8),
+`import` (a CERIL/SMILE transcript as a demo file) and `baseline` (the exhaustive,
+non-neural CERIL covering of a demonstration).
 """
 
 from __future__ import annotations
@@ -10,6 +12,11 @@ from __future__ import annotations
 import argparse
 import sys
 from pathlib import Path
+from typing import TYPE_CHECKING
+
+if TYPE_CHECKING:
+    from .demo import Demo
+    from .kb import KB
 
 BACKENDS = ("neural", "emulated", "check")
 
@@ -159,6 +166,8 @@ def _parser() -> argparse.ArgumentParser:
     )
     swp.add_argument("--no-progress", action="store_true", help="hide the progress bar")
     _worker_options(swp)
+    _import_parser(sub)
+    _baseline_parser(sub)
     return parser
 
 
@@ -172,6 +181,49 @@ def _accounting_option(p: argparse.ArgumentParser, choices: tuple[str, ...], def
         "and read back by the machine's TRACE (like for like with the paper); lean: the "
         "timeline a constant list of the program and each intention printed when inferred"
         f"{'; both: side by side' if 'both' in choices else ''} (default {default})",
+    )
+
+
+def _import_parser(sub: argparse._SubParsersAction) -> None:
+    """Add the `import` subcommand."""
+    imp = sub.add_parser(
+        "import",
+        help="convert a CERIL/SMILE transcript (JSON) into a demo file",
+        description="Read a CERIL/SMILE demonstration transcript and write it as a .demo "
+        "file (neuroceril.importer). Exit status: 0 ok, 2 unreadable or malformed transcript "
+        "(file:line:col: path: message) or an output that cannot be written.",
+    )
+    imp.add_argument("transcript", help="the transcript, e.g. demo_il.json")
+    imp.add_argument("-o", "--output", required=True, metavar="DEMO", help="the .demo file")
+    imp.add_argument("--name", default=None, help="the demo's name (default: the transcript's)")
+    imp.add_argument(
+        "--no-serialize",
+        action="store_true",
+        help="keep interleaved two-handed work in the transcript's order",
+    )
+
+
+def _baseline_parser(sub: argparse._SubParsersAction) -> None:
+    """Add the `baseline` subcommand."""
+    base = sub.add_parser(
+        "baseline",
+        help="explain a demonstration with the exhaustive CERIL covering (no machine)",
+        description="Derive every intention that explains a contiguous span of the "
+        "demonstration and print its minimum covers (neuroceril.baseline); with --all, "
+        "every cover. Exit status: 0 ok, 2 unreadable or malformed demo/KB file "
+        "(file:line:col: field: message).",
+    )
+    base.add_argument("demo", help="a demo name in demos/ (e.g. il) or a path to a .demo file")
+    base.add_argument(
+        "--kb", default="il", help="a KB name in kb/ or a path to a .kb file (default il)"
+    )
+    base.add_argument("--all", action="store_true", help="print every cover, not only the minimum")
+    base.add_argument(
+        "--max-covers",
+        type=_positive_int,
+        default=10_000,
+        metavar="N",
+        help="print at most N covers (default 10000); the counts are always exact",
     )
 
 
@@ -250,31 +302,11 @@ def _explain(args: argparse.Namespace) -> int:
     """Run `neuroceril explain` with parsed args; return the exit status."""
     import json
 
-    from .demo import load_demo
     from .errors import FormatError
-    from .kb import load_kb
 
-    loaded = []
-    for arg, kind, suffix, loader in (
-        (args.demo, "demos", ".demo", load_demo),
-        (args.kb, "kb", ".kb", load_kb),
-    ):
-        path = _data_file(arg, kind, suffix)
-        try:
-            loaded.append(loader(path))
-        except FormatError as exc:
-            print(exc, file=sys.stderr)  # already "file:line:col: field: message"
-            return 2
-        except FileNotFoundError:
-            hint = ""
-            if path.parent.is_dir() and str(path) != arg:  # a name, not a path: list names
-                names = sorted(f.stem for f in path.parent.glob(f"*{suffix}"))
-                hint = f" (bundled: {', '.join(names)})"
-            print(f"neuroceril explain: {path}: no such file{hint}", file=sys.stderr)
-            return 2
-        except (OSError, UnicodeDecodeError) as exc:
-            print(f"neuroceril explain: cannot read {path}: {exc}", file=sys.stderr)
-            return 2
+    loaded = _load_demo_and_kb(args, "explain")
+    if isinstance(loaded, int):
+        return loaded
     demo, kb = loaded
 
     from .explainer import explanation_json, explanation_picture, explanation_text
@@ -302,6 +334,83 @@ def _explain(args: argparse.Namespace) -> int:
     if not inf.ok:
         print(f"neuroceril explain: run stopped: {inf.error or run.reason}", file=sys.stderr)
         return 1
+    return 0
+
+
+def _load_demo_and_kb(args: argparse.Namespace, command: str) -> tuple[Demo, KB] | int:
+    """Load args.demo and args.kb; return (demo, kb), or the exit status 2 after
+    printing why (file:line:col: field: message, or a missing or unreadable file)."""
+    from .demo import load_demo
+    from .errors import FormatError
+    from .kb import load_kb
+
+    loaded = []
+    for arg, kind, suffix, loader in (
+        (args.demo, "demos", ".demo", load_demo),
+        (args.kb, "kb", ".kb", load_kb),
+    ):
+        path = _data_file(arg, kind, suffix)
+        try:
+            loaded.append(loader(path))
+        except FormatError as exc:
+            print(exc, file=sys.stderr)  # already "file:line:col: field: message"
+            return 2
+        except FileNotFoundError:
+            hint = ""
+            if path.parent.is_dir() and str(path) != arg:  # a name, not a path: list names
+                names = sorted(f.stem for f in path.parent.glob(f"*{suffix}"))
+                hint = f" (bundled: {', '.join(names)})"
+            print(f"neuroceril {command}: {path}: no such file{hint}", file=sys.stderr)
+            return 2
+        except (OSError, UnicodeDecodeError) as exc:
+            print(f"neuroceril {command}: cannot read {path}: {exc}", file=sys.stderr)
+            return 2
+    return loaded[0], loaded[1]
+
+
+def _import(args: argparse.Namespace) -> int:
+    """Run `neuroceril import` with parsed args; return the exit status."""
+    from .demo import format_demo
+    from .importer import TranscriptError, load_transcript
+
+    try:
+        demo = load_transcript(args.transcript, serialize=not args.no_serialize, name=args.name)
+    except TranscriptError as exc:
+        print(exc, file=sys.stderr)  # already "file:line:col: path: message"
+        return 2
+    except FileNotFoundError:
+        print(f"neuroceril import: {args.transcript}: no such file", file=sys.stderr)
+        return 2
+    except (OSError, UnicodeDecodeError) as exc:
+        print(f"neuroceril import: cannot read {args.transcript}: {exc}", file=sys.stderr)
+        return 2
+    header = [demo.title, f"Imported from {Path(args.transcript).name} by neuroceril import."]
+    try:
+        Path(args.output).write_text(format_demo(demo, header=header), encoding="utf-8")
+    except OSError as exc:
+        print(f"neuroceril import: cannot write {args.output}: {exc}", file=sys.stderr)
+        return 2
+    print(f"wrote {args.output}: {len(demo.actions)} actions, {len(demo.objects)} objects")
+    return 0
+
+
+def _baseline(args: argparse.Namespace) -> int:
+    """Run `neuroceril baseline` with parsed args; return the exit status."""
+    loaded = _load_demo_and_kb(args, "baseline")
+    if isinstance(loaded, int):
+        return loaded
+    demo, kb = loaded
+    from .baseline import baseline_text, explain
+    from .errors import FormatError
+    from .infer import check_demo
+
+    try:  # the actions explain refuses (unknown objects, an arity the KB lacks)
+        check_demo(demo, kb)
+    except FormatError as exc:
+        print(exc, file=sys.stderr)
+        return 2
+    result = explain(demo, kb, max_covers=args.max_covers)
+    sys.stdout.write(baseline_text(result, every=args.all, limit=args.max_covers))
     return 0
 
 
@@ -379,6 +488,10 @@ def main(argv: list[str] | None = None) -> int:
         return _battery(args)
     if args.command == "sweep":
         return _sweep(args)
+    if args.command == "import":
+        return _import(args)
+    if args.command == "baseline":
+        return _baseline(args)
     # The machine modules import the C++ engine; load them only for these subcommands.
     from .vm.cli_run import make_sizes, run_file
 

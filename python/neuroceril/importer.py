@@ -43,6 +43,7 @@ from .paper import table1_by_demo
 
 __all__ = [
     "TranscriptError",
+    "json_positions",
     "OFFSET_THRESHOLD",
     "ARMS",
     "import_transcript",
@@ -62,13 +63,97 @@ _ACTIONS = {
 
 
 class TranscriptError(ValueError):
-    """A bad transcript; str is ``file: path: message`` (path like ``steps[3].args[1]``)."""
+    """A bad transcript; str is ``file:line:col: path: message`` when read from a file
+    (the place of the offending JSON value), ``file: path: message`` for decoded JSON
+    (path like ``steps[3].args[1]``)."""
 
-    def __init__(self, message: str, filename: str, path: str) -> None:
-        super().__init__(f"{filename}: {path}: {message}")
+    def __init__(
+        self,
+        message: str,
+        filename: str,
+        path: str,
+        line: int | None = None,
+        column: int | None = None,
+    ) -> None:
+        where = f"{filename}:{line}:{column}" if line is not None else filename
+        super().__init__(f"{where}: {path}: {message}")
         self.message = message
         self.filename = filename
         self.path = path
+        self.line = line
+        self.column = column
+
+    def at(self, positions: dict[str, tuple[int, int]]) -> TranscriptError:
+        """The same error placed at its path's JSON value, or the nearest enclosing one
+        that `positions` (path -> line, column) knows."""
+        path = self.path
+        while path not in positions and path not in ("", "$"):
+            cut = max(path.rfind("."), path.rfind("["))
+            path = path[:cut] if cut > 0 else ""
+        line, col = positions.get(path, positions.get("$", (1, 1)))
+        return TranscriptError(self.message, self.filename, self.path, line, col)
+
+
+def json_positions(text: str) -> dict[str, tuple[int, int]]:
+    """Take JSON text (already known to be valid); return the (line, column) where each
+    value starts, keyed by its path as the importer names it: ``$`` the whole document,
+    ``steps[3].args[1]``, ``steps[0].state.gripping``. Iterative: any depth."""
+    out: dict[str, tuple[int, int]] = {}
+    line_starts = [0] + [i + 1 for i, c in enumerate(text) if c == "\n"]
+
+    def place(i: int) -> tuple[int, int]:
+        import bisect
+
+        k = bisect.bisect_right(line_starts, i) - 1
+        return k + 1, i - line_starts[k] + 1
+
+    decoder = json.JSONDecoder()
+    ws = " \t\r\n"
+    i = 0
+    # A stack of open containers: [kind, path, next index (arrays) or pending key].
+    stack: list[list[Any]] = []
+
+    def skip(j: int) -> int:
+        while j < len(text) and text[j] in ws:
+            j += 1
+        return j
+
+    def child_path() -> str:
+        if not stack:
+            return "$"
+        kind, path, extra = stack[-1]
+        if kind == "[":
+            stack[-1][2] += 1
+            return f"{path}[{extra}]"
+        return f"{path}.{extra}".lstrip(".") if path != "$" else str(extra)
+
+    i = skip(i)
+    while i < len(text):
+        c = text[i]
+        if c in ",:":
+            i = skip(i + 1)
+            continue
+        if c in "]}":
+            stack.pop()
+            i = skip(i + 1)
+            continue
+        if stack and stack[-1][0] == "{" and stack[-1][2] is None:
+            key, i = decoder.raw_decode(text, i)  # a member's name
+            stack[-1][2] = key
+            i = skip(i)
+            continue
+        path = child_path()
+        out[path] = place(i)
+        if stack and stack[-1][0] == "{":
+            stack[-1][2] = None
+        if c in "[{":
+            stack.append([c, path, 0 if c == "[" else None])
+            i = skip(i + 1)
+        else:
+            _, end = decoder.raw_decode(text, i)
+            i = skip(end)
+    out.setdefault("", out.get("$", (1, 1)))
+    return out
 
 
 class _Ctx:
@@ -301,13 +386,19 @@ def parse_transcript(
 def load_transcript(path: str | Path, **options: Any) -> Demo:
     """Take a path to a transcript JSON file (and parse_transcript options); return a Demo."""
     p = Path(path)
+    text = p.read_text(encoding="utf-8")
     try:
-        data = json.loads(p.read_text(encoding="utf-8"))
+        data = json.loads(text)
     except json.JSONDecodeError as err:
         raise TranscriptError(
-            f"invalid JSON: {err.msg} (line {err.lineno}, column {err.colno})", str(p), "$"
+            f"invalid JSON: {err.msg}", str(p), "$", err.lineno, err.colno
         ) from err
-    return parse_transcript(data, str(p), **options)
+    except RecursionError:
+        raise TranscriptError("invalid JSON: nested too deeply", str(p), "$", 1, 1) from None
+    try:
+        return parse_transcript(data, str(p), **options)
+    except TranscriptError as err:
+        raise err.at(json_positions(text)) from None
 
 
 import_transcript = load_transcript
