@@ -1,5 +1,6 @@
-"""The whole Table 1 battery on the network: alone (with its self-check) and compared with
-the emulator step by step, sized by the rule (no rehearsal). About a minute on 2 cores."""
+"""The whole Table 1 battery, in both accountings, on the network: alone (with its
+self-check) and compared with the emulator step by step, sized by the rule (no
+rehearsal). About two minutes on 2 cores."""
 
 from __future__ import annotations
 
@@ -9,24 +10,32 @@ from neuroceril.battery import run_battery
 
 @pytest.fixture(scope="module")
 def emulated():
-    return {r.demo: r for r in run_battery(progress=False)}
+    return {(r.demo, r.accounting): r for r in run_battery(progress=False)}
 
 
 @pytest.mark.parametrize("backend", ["neural", "check"])
 def test_every_demo_runs_on_the_network_and_counts_what_the_emulator_counts(backend, emulated):
     rows = run_battery(backend, progress=False, workers=2)
-    assert len(rows) == 11
+    assert len(rows) == 22  # 11 demos, paper and lean accountings
     for r in rows:
-        ref = emulated[r.demo]
+        ref = emulated[(r.demo, r.accounting)]
         # Sized by the rule, no self-check fires and no region decodes wrong...
         assert r.ok and r.error is None, (r.demo, r.reason, r.error)
         # ...the explanation is the emulator's, and the network's own events count what
-        # the emulator counts (timesteps, attractors, transitions, bindings).
+        # the emulator counts (timesteps, attractors, transitions, bindings, setup).
         assert r.inference.trees == ref.inference.trees, r.demo
-        assert (r.timesteps, r.attr, r.transit, r.bindings) == (
+        assert (r.timesteps, r.attr, r.transit, r.bindings, r.setup_timesteps) == (
             ref.timesteps,
             ref.attr,
             ref.transit,
             ref.bindings,
-        ), r.demo
+            ref.setup_timesteps,
+        ), (r.demo, r.accounting)
+        # All of its metrics (namespaces too), its gate counts and its lifespans as well.
+        run, want = r.inference.run, ref.inference.run
+        assert (run.metrics, run.gates, run.lifespans) == (
+            want.metrics,
+            want.gates,
+            want.lifespans,
+        ), (r.demo, r.accounting)
         assert r.inference.run.sizes["mem"] <= 8192  # the rule's sizes, not a rehearsal's
