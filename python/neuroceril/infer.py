@@ -635,6 +635,9 @@ def explain(
     log = log_for(accounting, demo.actions)
     log.read(read_all(inf.run.output))
     if isinstance(log, PaperLog):
+        # The presentation is not counted: its metrics are its own, and they need not
+        # go over the inference's events again.
+        machine.built.net.clear_events()
         inf.presentation = machine.feed([TREES])
         lap("presentation")
         if not inf.ok:

@@ -100,17 +100,20 @@ def _metrics(built: Built, since: int = 0) -> tuple[dict[str, int], list[tuple[i
     net = built.net
     ev = net.events()
     names = net.connections
-    keep = np.asarray(ev["t"]) >= since
-    ev = {k: np.asarray(v)[keep] for k, v in ev.items()}
-    conn = np.asarray(ev["connection"])
-    kind = np.asarray(ev["kind"])
-    detail = np.asarray(ev["detail"])
+    # The network appends events in time order (its clock only goes back to 0 when the
+    # events are cleared too), so the window is a slice: views, no copies of a long run's
+    # millions of events.
+    start = int(np.searchsorted(ev["t"], since))
+    t, conn, kind, detail, pattern = (
+        ev[k][start:] for k in ("t", "connection", "kind", "detail", "pattern")
+    )
+    learn = kind == 0
 
     def count(name: str, new_only: bool) -> int:
-        sel = (kind == 0) & (conn == names.index(name))
+        sel = learn & (conn == names.index(name))
         if new_only:
             sel &= detail == 1
-        return int(sel.sum())
+        return int(np.count_nonzero(sel))
 
     metrics = {
         "attractors": count("mem_auto", True),
@@ -119,16 +122,18 @@ def _metrics(built: Built, since: int = 0) -> tuple[dict[str, int], list[tuple[i
         "namespaces": count("ns_auto", True),
     }
     # Lifespans of the attractors learned during the run: first learned -> last retrieved.
-    t = np.asarray(ev["t"], dtype=np.int64)
-    pattern = np.asarray(ev["pattern"], dtype=np.int64)
+    # Patterns are renumbered over the events at hand, so that the cost follows those
+    # events, not the number of patterns the machine holds (a feed of an online run).
     mine = (conn == names.index("mem_auto")) & (pattern >= 0)
-    fresh = mine & (kind == 0) & (detail == 1)
-    born_t = np.full(int(pattern.max(initial=0)) + 1, -1, dtype=np.int64)
-    born_t[pattern[fresh][::-1]] = t[fresh][::-1]  # the first learning wins
-    seen = mine & ((kind == 1) | fresh) & (born_t[np.where(mine, pattern, 0)] >= 0)
-    seen &= t >= born_t[np.where(mine, pattern, 0)]
+    t = t[mine].astype(np.int64)
+    pattern, kind, detail = pattern[mine], kind[mine], detail[mine]
+    _, pid = np.unique(pattern, return_inverse=True)  # ascending pattern ids
+    fresh = (kind == 0) & (detail == 1)
+    born_t = np.full(int(pid.max(initial=-1)) + 1, -1, dtype=np.int64)
+    born_t[pid[fresh][::-1]] = t[fresh][::-1]  # the first learning wins
+    seen = ((kind == 1) | fresh) & (born_t[pid] >= 0) & (t >= born_t[pid])
     last_t = born_t.copy()
-    np.maximum.at(last_t, pattern[seen], t[seen])
+    np.maximum.at(last_t, pid[seen], t[seen])
     ids = np.flatnonzero(born_t >= 0)
     lifespans = list(zip(born_t[ids].tolist(), last_t[ids].tolist()))
     return metrics, lifespans
