@@ -113,7 +113,7 @@ def _parser() -> argparse.ArgumentParser:
     exp.add_argument(
         "--picture", metavar="PATH", default=None, help="also draw the explanation as a PNG"
     )
-    _accounting_option(exp, ("paper", "lean"), "lean")
+    _accounting_option(exp, ("paper", "lean"), "paper")
 
     bat = sub.add_parser(
         "battery",

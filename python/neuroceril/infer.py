@@ -59,15 +59,24 @@ __all__ = [
 
 # lean: the timeline is COUNTER's tails, the explanation printed as it is inferred;
 # paper: the timeline learned at run time, the explanation kept in memory and traced.
+# The paper accounting is the default: it is the one like for like with the paper, its
+# online machine has no action cap, and on the network its action costs the same at
+# any length (the lean program's COUNTER puts a symbol per action in the lexicon, and
+# so a namespace block per action: 5 times the neural cost of an action at 1,024).
 ACCOUNTINGS = ("lean", "paper")
-DEFAULT_ACCOUNTING = "lean"
+DEFAULT_ACCOUNTING = "paper"
 
 # The fewest intentions the lean program can name at one timepoint (COUNTER's serials:
 # one more than this, or than the steps); past them the run stops with
 # too-many-intentions-at-one-timepoint. The paper program names none: it has no limit.
 MAX_INTENTIONS_PER_STEP = 32
-# The longest demonstration a lean OnlineInference is built for when not told (its
-# timeline is COUNTER, part of the program); the paper accounting's timeline grows.
+# What an OnlineInference is built for when not told, far above any demonstration
+# (the battery's longest has 39 actions). The neural and check backends' memories are
+# sized for ONLINE_ACTIONS: a paper machine sized for 4,096 actions builds in about
+# 0.5 s and 0.1 GB, and an action costs what it costs on one sized for 100 (the
+# engine's storage follows use, not units). The paper accounting's timeline grows as it
+# goes; the lean one's, COUNTER, is part of the program and counts LEAN_ONLINE_ACTIONS.
+ONLINE_ACTIONS = 4096
 LEAN_ONLINE_ACTIONS = 1024
 
 
@@ -736,7 +745,9 @@ class OnlineInference:
     `max_actions` sets one. The lean accounting's timeline is part of the program: it is
     built for `max_actions` actions (LEAN_ONLINE_ACTIONS if not given). On the neural
     and check backends, memories without given `sizes` are sized for `expected_actions`
-    (see `online_sizes`). `observe` takes one action, checks it (InputError naming the
+    (if not given ONLINE_ACTIONS, or the lean machine's `max_actions`; see
+    `online_sizes`), and a run past what they hold stops with a MachineError that says
+    so. `observe` takes one action, checks it (InputError naming the
     field), and returns the explanation of the demonstration so far. `run` is the
     latest RunResult, its metrics summed from `begin` on; `step_metrics` are the latest
     action's alone (its timesteps included)."""
@@ -750,7 +761,7 @@ class OnlineInference:
         seed: int = 0,
         sizes: Sizes | None = None,
         max_actions: int | None = None,
-        expected_actions: int = 16,
+        expected_actions: int | None = None,
         accounting: str = DEFAULT_ACCOUNTING,
     ) -> None:
         _check_accounting(accounting)
@@ -760,6 +771,9 @@ class OnlineInference:
         if max_actions is None and accounting == "lean":
             max_actions = LEAN_ONLINE_ACTIONS
         self.max_actions = max_actions
+        if expected_actions is None:
+            expected_actions = min(ONLINE_ACTIONS, max_actions or ONLINE_ACTIONS)
+        self.expected_actions = expected_actions
         program = read_all(program_source(kb, max_actions, accounting), "<online>")
         if sizes is None and backend != "emulated":
             sizes = online_sizes(program, self.objects, expected_actions, accounting)
@@ -776,7 +790,15 @@ class OnlineInference:
         # the feed, not the run so far; they are summed here.
         before = self.machine.timesteps
         self.machine.built.net.clear_events()
-        res = self.machine.feed(exprs)
+        sized = ""
+        if self.machine.backend != "emulated":
+            sized = f"; its memories were sized for {self.expected_actions} actions"
+        try:
+            res = self.machine.feed(exprs)
+        except MachineError as err:  # a self-check or a full pattern space
+            raise MachineError(
+                f"the inference machine stopped at action {len(self.actions)}: {err}{sized}"
+            ) from err
         if res.error or res.mismatch or res.reason != "input_exhausted":
             stop = next((t for t in res.tokens if t in STOPS), None)
             what = stop or res.error or (res.mismatch and f"check mismatch: {res.mismatch}")
@@ -784,7 +806,7 @@ class OnlineInference:
             hint = ""
             if self.machine.backend == "neural" and res.error:
                 hint = " (on the neural backend: likely memories too small for the run; check)"
-            raise MachineError(f"the inference machine stopped: {what}{hint}")
+            raise MachineError(f"the inference machine stopped: {what}{hint}{sized}")
         step = {k: int(res.metrics.get(k, 0)) for k in _COUNTED}
         begun = "setup_timesteps" in self.totals
         step["timesteps"] = res.timesteps - (before if begun else res.metrics["setup_timesteps"])
