@@ -30,3 +30,24 @@ def test_the_networks_own_counts_equal_the_emulators(name, source, expected, bac
     assert run.gates == emulated.gates
     assert sum(run.gates.values()) >= run.timesteps > 0
     assert run.lifespans == emulated.lifespans
+
+
+def test_the_check_backend_counts_on_the_network_not_on_the_emulator():
+    # Check steps two networks together: its result must be the neural one's record,
+    # not the emulator's. Both records are there, apart; the result is the first.
+    from neuroceril.reader import read_all
+    from neuroceril.vm.machine import Machine, _metrics
+
+    source = dict((p[0], p[1]) for p in PROGRAMS)["closure"]
+    machine = Machine(read_all(source), "check")
+    res = machine.feed([])
+    neural, emulated = machine.lock.neural, machine.lock.emul
+    assert machine.built is neural and not neural.net.symbolic and emulated.net.symbolic
+    counted, spans = _metrics(neural)
+    assert {k: res.metrics[k] for k in counted} == counted and res.lifespans == spans
+    assert _metrics(emulated) == (counted, spans)  # ...which the emulator's equals
+    # A record cleared on the network alone shows in the next result: it is the
+    # network's that is read.
+    neural.net.clear_events()
+    again = machine.feed([])
+    assert again.metrics["attractors"] == 0 and _metrics(emulated)[0] == counted
