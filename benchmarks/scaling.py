@@ -144,7 +144,11 @@ MAKERS = {"discards": discards, "towers": towers, "drawers": drawers}
 
 
 def make(shape: str, length: int) -> Demo:
-    """A demonstration of a shape and about `length` actions."""
+    """A demonstration of a shape and about `length` actions; length 0 gives the shape's
+    world with no action at all (what a run costs before its first action)."""
+    if length == 0:
+        demo = MAKERS[shape](1)
+        return Demo(f"{shape}_0", f"{shape} (no action)", demo.objects, [])
     return MAKERS[shape](length)
 
 
@@ -225,16 +229,20 @@ def batch_task(task: tuple[str, int, str, str, int]) -> dict[str, Any]:
     }
 
 
-def online_task(task: tuple[str, int, str, tuple[int, ...]]) -> list[dict[str, Any]]:
-    """One online run to the longest length: each action's latency and timesteps,
-    summarised at each length (the median over the last tenth of the actions)."""
-    shape, length, accounting, lengths = task
+def online_task(task: tuple[str, int, str, tuple[int, ...], str]) -> list[dict[str, Any]]:
+    """One online run to the longest length, on a backend (shape, length, accounting,
+    lengths, backend): the machine's build time and RSS, then at each length the mean
+    cost of an action so far (CPU, wall, timesteps), and the latency of the last tenth
+    of the actions before it (median and worst)."""
+    shape, length, accounting, lengths, backend = task
     from neuroceril.infer import OnlineInference, explain
 
     kb, demo = _kb(), make(shape, length)
+    w0 = time.perf_counter()
     online = OnlineInference(
-        kb, demo.objects, accounting=accounting, max_actions=len(demo.actions) + 1
+        kb, demo.objects, backend, accounting=accounting, max_actions=len(demo.actions) + 1
     )
+    build_s, build_rss = time.perf_counter() - w0, _rss_mb()
     cpu, wall, steps = [], [], []
     for a in demo.actions:
         c0, w0 = time.process_time(), time.perf_counter()
@@ -251,15 +259,21 @@ def online_task(task: tuple[str, int, str, tuple[int, ...]]) -> list[dict[str, A
             {
                 "kind": "online",
                 "shape": shape,
-                "backend": "emulated",
+                "backend": backend,
                 "accounting": accounting,
                 "act": n,
                 "ok": True,
                 "agrees_with_batch": agrees,
+                "mean_cpu_ms": 1e3 * sum(cpu[:n]) / n,
+                "mean_wall_ms": 1e3 * sum(wall[:n]) / n,
+                "mean_timesteps": sum(steps[:n]) / n,
                 "latency_cpu_ms": 1e3 * statistics.median(cpu[lo:n]),
                 "latency_wall_ms": 1e3 * statistics.median(wall[lo:n]),
                 "latency_max_ms": 1e3 * max(wall[lo:n]),
                 "step_timesteps": statistics.mean(steps[lo:n]),
+                "build_s": build_s,
+                "build_rss_mb": build_rss,
+                "ns_units": online.run.sizes.get("ns", 0),
                 "rss_mb": _rss_mb(),
                 "load": os.getloadavg()[0],
             }
@@ -303,60 +317,130 @@ def baseline_task(task: tuple[str, int, int]) -> dict[str, Any]:
     }
 
 
-def _fresh(fn: Any, tasks: list[Any]) -> list[Any]:
+def _fresh(fn: Any, tasks: list[Any], desc: str) -> list[Any]:
     """Run each task in a fresh process, one at a time (so that each peak RSS is its
-    own and runs do not share the CPU)."""
+    own and runs do not share the CPU), under a progress bar."""
+    from tqdm import tqdm
+
     ctx = mp.get_context("spawn")
     out = []
-    for t in tasks:
-        with ctx.Pool(1, maxtasksperchild=1) as pool:
-            out.append(pool.apply(fn, (t,)))
-        print(f"  {fn.__name__} {t[:4]}: done", flush=True)
+    with tqdm(tasks, desc=desc, unit="run", file=sys.stderr) as bar:
+        for t in bar:
+            bar.set_postfix_str(" ".join(map(str, t[:4])))
+            with ctx.Pool(1, maxtasksperchild=1) as pool:
+                out.append(pool.apply(fn, (t,)))
     return out
 
 
 # ------------------------------------------------------------------------ report
-def _flat(rows: list[dict[str, Any]], key: str, per_action: bool = True) -> str:
-    """The spread of key (per action) over the lengths: min-max and last/first."""
-    vals = [(r["act"], r[key] / (r["act"] if per_action else 1)) for r in rows]
-    vals.sort()
-    ys = [v for _, v in vals]
-    if not ys or min(ys) <= 0:
+FLAT = 0.10  # the issue's bound: per-action costs within 10% from 10 to 1,000 actions
+
+
+def _spread(vals: list[float]) -> float:
+    """max / min - 1 of positive values (0 for fewer than two)."""
+    vals = [v for v in vals if v > 0]
+    return max(vals) / min(vals) - 1 if len(vals) > 1 else 0.0
+
+
+def flatness(results: list[dict[str, Any]]) -> list[dict[str, Any]]:
+    """Per shape, backend, accounting and mode (batch, online): each per-action cost at
+    each length, and its spread over the lengths. Batch costs are given whole (a run's
+    count over its actions) and net of the same world with no action (the run's fixed
+    part: reading the world, `begin`, TRACE of nothing), which is what an action adds;
+    online ones are the mean over the actions so far. Memory: attractors net of the
+    empty run per action, and the peak RSS's growth per action."""
+    out = []
+    batch = [r for r in results if r["kind"] == "batch" and r["ok"]]
+    for key in sorted({(r["shape"], r["backend"], r["accounting"]) for r in batch}):
+        mine = sorted(
+            (r for r in batch if (r["shape"], r["backend"], r["accounting"]) == key),
+            key=lambda r: r["act"],
+        )
+        zero = next((r for r in mine if r["act"] == 0), None)
+        rows = [r for r in mine if r["act"] > 0]
+        if not rows:
+            continue
+
+        def per(k: str, net: bool, rows: list[dict[str, Any]] = rows, zero: Any = zero):
+            base = zero[k] if (net and zero is not None) else 0
+            return [(r[k] - base) / r["act"] for r in rows]
+
+        entry = {"shape": key[0], "backend": key[1], "accounting": key[2], "mode": "batch"}
+        entry["lengths"] = [r["act"] for r in rows]
+        for k in ("timesteps", "cpu_s", "wall_s", "attractors"):
+            entry[f"{k}_whole"] = per(k, False)
+            entry[f"{k}_net"] = per(k, True)
+        rss = [r["rss_mb"] for r in rows]
+        entry["rss_mb"] = rss
+        entry["rss_mb_per_action"] = (rss[-1] - rss[0]) / max(1, rows[-1]["act"] - rows[0]["act"])
+        out.append(entry)
+    online = [r for r in results if r["kind"] == "online"]
+    for key in sorted({(r["shape"], r["backend"], r["accounting"]) for r in online}):
+        rows = sorted(
+            (r for r in online if (r["shape"], r["backend"], r["accounting"]) == key),
+            key=lambda r: r["act"],
+        )
+        entry = {"shape": key[0], "backend": key[1], "accounting": key[2], "mode": "online"}
+        entry["lengths"] = [r["act"] for r in rows]
+        entry["timesteps_net"] = [r["mean_timesteps"] for r in rows]
+        entry["cpu_s_net"] = [r["mean_cpu_ms"] / 1e3 for r in rows]
+        entry["wall_s_net"] = [r["mean_wall_ms"] / 1e3 for r in rows]
+        entry["latency_ms"] = [r["latency_wall_ms"] for r in rows]
+        entry["rss_mb"] = [r["rss_mb"] for r in rows]
+        entry["build_s"] = rows[0]["build_s"]
+        entry["build_rss_mb"] = rows[0]["build_rss_mb"]
+        out.append(entry)
+    return out
+
+
+def _range(vals: list[float], scale: float = 1.0, fmt: str = "{:,.0f}") -> str:
+    if not vals:
         return "-"
-    change = ys[-1] / ys[0] - 1
-    return f"{min(ys):,.4g}-{max(ys):,.4g} ({change:+.1%} from {vals[0][0]} to {vals[-1][0]})"
+    lo, hi = min(vals) * scale, max(vals) * scale
+    return f"{fmt.format(lo)}-{fmt.format(hi)} ({_spread(vals):.1%})"
 
 
 def markdown(results: list[dict[str, Any]], settings: dict[str, Any]) -> str:
+    """The report: flatness per action (with a verdict against FLAT), then every run."""
     lines = [
         "# Cost against demonstration length",
         "",
         f"Lengths {settings['lengths']}, shapes {settings['shapes']}, accountings "
-        f"{settings['accountings']}; {settings['machine']}. Times are the fastest of "
-        f"{settings['repeat']} runs (batch) in a fresh process each; the machine's load "
-        "average is given per run, as other work shares it.",
+        f"{settings['accountings']}; {settings['machine']}. Batch times are the fastest of "
+        f"{settings['repeat']} runs (emulated; 1 on the network) in a fresh process each, "
+        "the inference window only (the build and setup apart). The machine is shared: "
+        "each run's 1-minute load average is in its row (2 cores).",
         "",
-        "## Flatness: per action, over the lengths",
+        "## Flatness: the cost of an action, from the shortest to the longest",
         "",
-        "| shape | backend | accounting | timesteps/action | attractors/action | "
-        "CPU ms/action | wall ms/action | RSS MB (total) |",
-        "|:---|:---|:---|---:|---:|---:|---:|---:|",
+        "Each cell: the smallest-largest value over the lengths, and the spread (largest / "
+        f"smallest - 1; flat if at most {FLAT:.0%}). Batch, net: the run's count less that "
+        "of the same world with no action (reading the world, `begin`, an empty TRACE), "
+        "per action; whole: the run's count per action. Online: the mean over the actions "
+        "so far. Attractors net per action stand for memory: flat means linear.",
+        "",
+        "| mode | shape | backend | accounting | timesteps/action net | whole | "
+        "CPU ms/action net | wall ms/action net | attractors/action net | flat |",
+        "|:---|:---|:---|:---|---:|---:|---:|---:|---:|:---|",
     ]
-    failed = [r for r in results if r["kind"] == "batch" and not r["ok"]]
-    batch = [r for r in results if r["kind"] == "batch" and r["ok"]]
-    keys = sorted({(r["shape"], r["backend"], r["accounting"]) for r in batch})
-    for shape, backend, acc in keys:
-        rows = [
-            r for r in batch if (r["shape"], r["backend"], r["accounting"]) == (shape, backend, acc)
-        ]
-        cpu = [dict(r, cpu_ms=1e3 * r["cpu_s"], wall_ms=1e3 * r["wall_s"]) for r in rows]
+    verdicts = []
+    for e in flatness(results):
+        flat_keys = ["timesteps_net", "cpu_s_net", "wall_s_net"]
+        if e["mode"] == "batch":
+            flat_keys.append("attractors_net")
+        worst = max(_spread(e[k]) for k in flat_keys)
+        ok = worst <= FLAT
+        verdicts.append(ok)
         lines.append(
-            f"| {shape} | {backend} | {acc} | {_flat(rows, 'timesteps')} | "
-            f"{_flat(rows, 'attractors')} | {_flat(cpu, 'cpu_ms')} | {_flat(cpu, 'wall_ms')} | "
-            f"{_flat(rows, 'rss_mb', per_action=False)} |"
+            f"| {e['mode']} | {e['shape']} | {e['backend']} | {e['accounting']} | "
+            f"{_range(e['timesteps_net'])} | {_range(e.get('timesteps_whole', []))} | "
+            f"{_range(e['cpu_s_net'], 1e3, '{:.2f}')} | "
+            f"{_range(e['wall_s_net'], 1e3, '{:.2f}')} | "
+            f"{_range(e.get('attractors_net', []), 1.0, '{:.2f}')} | "
+            f"{'yes' if ok else f'no ({worst:.0%})'} |"
         )
+    lines += ["", f"Flat in {sum(verdicts)} of {len(verdicts)} series.", ""]
     lines += [
-        "",
         "## Batch runs",
         "",
         "| shape | backend | accounting | act | ok | = baseline | timesteps | setup | attr | "
@@ -364,13 +448,16 @@ def markdown(results: list[dict[str, Any]], settings: dict[str, Any]) -> str:
         "ns units | RSS MB | load |",
         "|:---|:---|:---|---:|:---|:---|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|",
     ]
+    failed = [r for r in results if r["kind"] == "batch" and not r["ok"]]
+    batch = [r for r in results if r["kind"] == "batch" and r["ok"]]
     for r in sorted(batch, key=lambda r: (r["shape"], r["backend"], r["accounting"], r["act"])):
+        n = max(1, r["act"])
         lines.append(
             f"| {r['shape']} | {r['backend']} | {r['accounting']} | {r['act']} | {r['ok']} | "
             f"{r['agrees_with_baseline']} | {r['timesteps']:,} | {r['setup_timesteps']:,} | "
             f"{r['attractors']:,} | {r['transitions']:,} | {r['bindings']:,} | "
-            f"{r['namespaces']:,} | {r['timesteps'] / r['act']:,.0f} | "
-            f"{1e3 * r['cpu_s'] / r['act']:.2f} | {1e3 * r['wall_s'] / r['act']:.2f} | "
+            f"{r['namespaces']:,} | {r['timesteps'] / n:,.0f} | "
+            f"{1e3 * r['cpu_s'] / n:.2f} | {1e3 * r['wall_s'] / n:.2f} | "
             f"{r['ns_units']:,} | {r['rss_mb']:.0f} | {r['load']:.1f} |"
         )
     if failed:
@@ -384,19 +471,25 @@ def markdown(results: list[dict[str, Any]], settings: dict[str, Any]) -> str:
     if online:
         lines += [
             "",
-            "## Online (emulated): the latency of an action, at each length",
+            "## Online: the cost of an action, at each length",
             "",
-            "Median over the last tenth of the actions before the length; the worst one too.",
+            "Mean over the actions so far; latency: the median and the worst wall time of "
+            "the last tenth of the actions before the length. Build: the machine's (sized "
+            "by the rule for 4,096 actions on the network).",
             "",
-            "| shape | accounting | act | = batch | timesteps/action | CPU ms | wall ms "
-            "| worst wall ms |",
-            "|:---|:---|---:|:---|---:|---:|---:|---:|",
+            "| shape | backend | accounting | act | = batch | timesteps/action | CPU ms "
+            "| wall ms | latency ms | worst ms | build s | RSS MB | load |",
+            "|:---|:---|:---|---:|:---|---:|---:|---:|---:|---:|---:|---:|---:|",
         ]
-        for r in sorted(online, key=lambda r: (r["shape"], r["accounting"], r["act"])):
+        for r in sorted(
+            online, key=lambda r: (r["shape"], r["backend"], r["accounting"], r["act"])
+        ):
             lines.append(
-                f"| {r['shape']} | {r['accounting']} | {r['act']} | {r['agrees_with_batch']} | "
-                f"{r['step_timesteps']:,.0f} | {r['latency_cpu_ms']:.2f} | "
-                f"{r['latency_wall_ms']:.2f} | {r['latency_max_ms']:.1f} |"
+                f"| {r['shape']} | {r['backend']} | {r['accounting']} | {r['act']} | "
+                f"{r['agrees_with_batch']} | {r['mean_timesteps']:,.0f} | "
+                f"{r['mean_cpu_ms']:.2f} | {r['mean_wall_ms']:.2f} | "
+                f"{r['latency_wall_ms']:.2f} | {r['latency_max_ms']:.1f} | "
+                f"{r['build_s']:.2f} | {r['rss_mb']:.0f} | {r['load']:.1f} |"
             )
     base = [r for r in results if r["kind"] == "baseline"]
     if base:
@@ -404,7 +497,10 @@ def markdown(results: list[dict[str, Any]], settings: dict[str, Any]) -> str:
             "",
             "## The exhaustive baseline on the same demonstrations",
             "",
-            f"Enumerating every cover stops at {settings['max_covers']:,} (`capped`).",
+            "Its chart (every intention over every span) and exact counts come by dynamic "
+            "programming; CERIL enumerates the covers, whose number grows exponentially "
+            f"with the length: the enumeration here stops at {settings['max_covers']:,} "
+            "(`capped`).",
             "",
             "| shape | act | chart nodes | covers | minimum covers | chart + counts CPU s | "
             "covers enumerated | capped | enumeration CPU s |",
@@ -413,8 +509,11 @@ def markdown(results: list[dict[str, Any]], settings: dict[str, Any]) -> str:
         for r in sorted(base, key=lambda r: (r["shape"], r["act"])):
             covers = r["total_covers"]
             shown = covers if len(covers) < 16 else f"~1e{r['log10_covers']}"
+            mins = (
+                r["min_covers"] if len(r["min_covers"]) < 16 else f"~1e{len(r['min_covers']) - 1}"
+            )
             lines.append(
-                f"| {r['shape']} | {r['act']} | {r['chart_nodes']:,} | {shown} | {r['min_covers']} "
+                f"| {r['shape']} | {r['act']} | {r['chart_nodes']:,} | {shown} | {mins} "
                 f"| {r['chart_cpu_s']:.3f} | {r['enumerated']:,} | {r['capped']} | "
                 f"{r['enumerate_cpu_s']:.2f} |"
             )
@@ -422,77 +521,152 @@ def markdown(results: list[dict[str, Any]], settings: dict[str, Any]) -> str:
 
 
 def plot(results: list[dict[str, Any]], path: Path) -> Path:
+    """Six panels against length: timesteps per action, attractors, CPU time per action
+    (batch), online wall time per action, the baseline's covers and time, peak RSS."""
     from matplotlib.backends.backend_agg import FigureCanvasAgg
     from matplotlib.figure import Figure
 
-    fig = Figure(figsize=(13, 9), dpi=110)
+    fig = Figure(figsize=(15, 9.5), dpi=110)
     FigureCanvasAgg(fig)
     ax = fig.subplots(2, 3).ravel()
-    batch = [r for r in results if r["kind"] == "batch" and r["ok"]]
     styles = {"paper": "-", "lean": "--"}
     colors = {s: f"C{i}" for i, s in enumerate(SHAPES)}
     marks = {"emulated": "o", "neural": "s"}
-
-    def series(rows: list[dict[str, Any]], key: Any) -> tuple[list[int], list[float]]:
-        rows = sorted(rows, key=lambda r: r["act"])
-        return [r["act"] for r in rows], [key(r) for r in rows]
-
-    groups = sorted({(r["shape"], r["backend"], r["accounting"]) for r in batch})
-    for shape, backend, acc in groups:
-        rows = [
-            r for r in batch if (r["shape"], r["backend"], r["accounting"]) == (shape, backend, acc)
-        ]
+    for e in flatness(results):
         kw = dict(
-            color=colors.get(shape, "k"), ls=styles.get(acc, "-"), marker=marks[backend], ms=4
+            color=colors.get(e["shape"], "k"),
+            ls=styles.get(e["accounting"], "-") if e["mode"] == "batch" else ":",
+            marker=marks.get(e["backend"], "x"),
+            ms=4,
         )
-        label = f"{shape}, {acc}, {backend}"
-        if backend == "emulated":
-            ax[0].plot(*series(rows, lambda r: r["timesteps"] / r["act"]), label=label, **kw)
-            ax[1].plot(*series(rows, lambda r: r["attractors"]), label=label, **kw)
-            ax[2].plot(*series(rows, lambda r: 1e3 * r["cpu_s"] / r["act"]), label=label, **kw)
-            ax[5].plot(*series(rows, lambda r: r["rss_mb"]), label=label, **kw)
+        label = f"{e['shape']}, {e['accounting']}, {e['backend']}"
+        x = e["lengths"]
+        if e["mode"] == "batch":
+            ax[0].plot(x, e["timesteps_net"], label=label, **kw)
+            ax[2].plot(x, [1e3 * v for v in e["cpu_s_net"]], label=label, **kw)
+            ax[5].plot(x, e["rss_mb"], label=label, **kw)
+            if e["backend"] == "emulated":
+                att = [v * n for v, n in zip(e["attractors_whole"], x)]
+                ax[1].plot(x, att, label=label, **kw)
         else:
-            ax[2].plot(
-                *series(rows, lambda r: 1e3 * r["cpu_s"] / r["act"] / 10),
-                label=label + " (/10)",
-                **kw,
-            )
-    online = [r for r in results if r["kind"] == "online"]
-    for shape, acc in sorted({(r["shape"], r["accounting"]) for r in online}):
-        rows = [r for r in online if (r["shape"], r["accounting"]) == (shape, acc)]
-        kw = dict(color=colors.get(shape, "k"), ls=styles.get(acc, "-"), marker="o", ms=4)
-        ax[3].plot(*series(rows, lambda r: r["latency_cpu_ms"]), label=f"{shape}, {acc}", **kw)
+            ax[0].plot(x, e["timesteps_net"], label=label + ", online", **kw)
+            ax[3].plot(x, [1e3 * v for v in e["wall_s_net"]], label=label, **kw)
     base = [r for r in results if r["kind"] == "baseline"]
+    ax4b = ax[4].twinx()
     for shape in sorted({r["shape"] for r in base}):
-        rows = [r for r in base if r["shape"] == shape]
+        rows = sorted((r for r in base if r["shape"] == shape), key=lambda r: r["act"])
+        x = [r["act"] for r in rows]
         kw = dict(color=colors.get(shape, "k"), marker="^", ms=4)
-        ax[4].plot(
-            *series(rows, lambda r: max(r["log10_covers"], 0)), label=f"{shape}: log10 covers", **kw
-        )
-        ax4b = ax[4]
+        ax[4].plot(x, [r["log10_covers"] for r in rows], label=f"{shape}: log10 covers", **kw)
         ax4b.plot(
-            *series(rows, lambda r: r["chart_cpu_s"] * 1e3 / r["act"]),
+            x,
+            [1e3 * r["chart_cpu_s"] / r["act"] for r in rows],
             ls=":",
             label=f"{shape}: chart ms/action",
             **kw,
         )
     titles = [
-        ("Timesteps per action (batch, emulated)", "timesteps / action"),
+        ("Timesteps per action (net of the empty run; online: mean)", "timesteps / action"),
         ("Attractors learned (batch, emulated)", "attractors"),
-        ("CPU time per action (batch)", "ms / action"),
-        ("Online: latency of an action (emulated)", "ms (median, CPU)"),
-        ("Exhaustive baseline", "log10 covers; chart ms / action"),
-        ("Peak RSS of the run (batch, emulated)", "MB"),
+        ("CPU time per action, batch (net)", "ms / action"),
+        ("Online: wall time per action (mean so far)", "ms / action"),
+        ("Exhaustive baseline: covers (left), chart time (right, dotted)", "log10 covers"),
+        ("Peak RSS of the batch run", "MB"),
     ]
     for a, (t, y) in zip(ax, titles):
         a.set(title=t, xlabel="demonstration length (actions)", ylabel=y, xscale="log")
         a.grid(alpha=0.3)
         a.legend(fontsize=6)
-    ax[1].set(yscale="log")
-    ax[5].set(yscale="log")
+    ax4b.set(ylabel="chart CPU ms / action")
+    ax4b.legend(fontsize=6, loc="center right")
+    for k in (1, 2, 3, 5):
+        ax[k].set(yscale="log")
+    ax[0].set(ylim=(0, None))
     fig.tight_layout()
     fig.savefig(path)
     return path
+
+
+def _phases(args: argparse.Namespace, lengths: tuple[int, ...]) -> list[tuple[str, Any, list]]:
+    """The runs to make, phase by phase: (name, task function, tasks)."""
+    shapes = tuple(args.shapes.split(","))
+    accountings = tuple(args.accountings.split(","))
+    # Length 0: the same world with no action, the fixed part of a batch run.
+    batch_lengths = (0, *lengths)
+    phases: list[tuple[str, Any, list]] = [
+        (
+            "batch, emulated",
+            batch_task,
+            [
+                (s, n, a, "emulated", args.repeat)
+                for s in shapes
+                for a in accountings
+                for n in batch_lengths
+            ],
+        )
+    ]
+    if not args.no_online:
+        phases.append(
+            (
+                "online, emulated",
+                online_task,
+                [(s, max(lengths), a, lengths, "emulated") for s in shapes for a in accountings],
+            )
+        )
+    phases.append(
+        (
+            "baseline",
+            baseline_task,
+            [(s, n, args.max_covers) for s in shapes for n in lengths],
+        )
+    )
+    neural = {a: int(m) for a, m in (x.split(":") for x in args.neural.split(",") if x)}
+    if neural:
+        phases.append(
+            (
+                "batch, neural",
+                batch_task,
+                [
+                    (s, n, a, "neural", 1)
+                    for s in shapes
+                    for a, top in neural.items()
+                    for n in batch_lengths
+                    if n <= top
+                ],
+            )
+        )
+    online_neural = {
+        a: int(m) for a, m in (x.split(":") for x in args.online_neural.split(",") if x)
+    }
+    if online_neural and not args.no_online:
+        phases.append(
+            (
+                "online, neural",
+                online_task,
+                [
+                    (s, top, a, tuple(n for n in lengths if n <= top), "neural")
+                    for s in shapes
+                    for a, top in online_neural.items()
+                ],
+            )
+        )
+    return phases
+
+
+def write_report(results: list[dict[str, Any]], settings: dict[str, Any], out: Path) -> None:
+    """Write scaling.json, .csv, .md and .png into out."""
+    import csv
+
+    (out / "scaling.json").write_text(
+        json.dumps({"settings": settings, "results": results}, indent=1)
+    )
+    fields = sorted({k for r in results for k in r})
+    with open(out / "scaling.csv", "w", newline="") as f:
+        w = csv.DictWriter(f, fieldnames=fields)
+        w.writeheader()
+        w.writerows(results)
+    (out / "scaling.md").write_text(markdown(results, settings))
+    plot(results, out / "scaling.png")
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -503,21 +677,35 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--repeat", type=int, default=3)
     p.add_argument(
         "--neural",
-        default="paper:300,lean:100",
+        default="paper:1000,lean:100",
         metavar="ACCOUNTING:MAX,...",
-        help="neural runs of each accounting up to a length ('' for none; default "
-        "paper:300,lean:100)",
+        help="batch runs on the network, of each accounting up to a length ('' for none; "
+        "default paper:1000,lean:100)",
+    )
+    p.add_argument(
+        "--online-neural",
+        default="paper:1000",
+        metavar="ACCOUNTING:MAX,...",
+        help="online runs on the network, up to a length ('' for none; default paper:1000)",
     )
     p.add_argument("--no-online", action="store_true")
     p.add_argument("--max-covers", type=int, default=100_000)
     p.add_argument("--out", default="out/scaling")
+    p.add_argument(
+        "--report-only",
+        action="store_true",
+        help="redraw the report from OUT/scaling.json (e.g. of a run that was stopped)",
+    )
     args = p.parse_args(argv)
     lengths = tuple(int(x) for x in args.lengths.split(","))
-    shapes = tuple(args.shapes.split(","))
-    accountings = tuple(args.accountings.split(","))
     out = Path(args.out)
+    if args.report_only:
+        data = json.loads((out / "scaling.json").read_text())
+        write_report(data["results"], data["settings"], out)
+        print((out / "scaling.md").read_text())
+        return 0
     (out / "demos").mkdir(parents=True, exist_ok=True)
-    for shape in shapes:
+    for shape in args.shapes.split(","):
         for n in lengths:
             d = make(shape, n)
             write_demo(
@@ -525,61 +713,20 @@ def main(argv: list[str] | None = None) -> int:
             )
     settings = {
         "lengths": list(lengths),
-        "shapes": list(shapes),
-        "accountings": list(accountings),
+        "shapes": args.shapes.split(","),
+        "accountings": args.accountings.split(","),
         "repeat": args.repeat,
         "max_covers": args.max_covers,
         "machine": f"{platform.node()}, {os.cpu_count()} cores, Python {platform.python_version()}",
     }
     results: list[dict[str, Any]] = []
     t0 = time.perf_counter()
-
-    def save() -> None:  # after each phase, so that a stopped run keeps what it measured
-        data = {"settings": settings, "results": results}
-        (out / "scaling.json").write_text(json.dumps(data, indent=1))
-
-    print("batch, emulated", flush=True)
-    results += _fresh(
-        batch_task,
-        [(s, n, a, "emulated", args.repeat) for s in shapes for a in accountings for n in lengths],
-    )
-    save()
-    if not args.no_online:
-        print("online, emulated", flush=True)
-        for rows in _fresh(
-            online_task, [(s, max(lengths), a, lengths) for s in shapes for a in accountings]
-        ):
-            results += rows
-    save()
-    print("baseline", flush=True)
-    results += _fresh(baseline_task, [(s, n, args.max_covers) for s in shapes for n in lengths])
-    save()
-    neural = {a: int(m) for a, m in (x.split(":") for x in args.neural.split(",") if x)}
-    if neural:
-        print("batch, neural", flush=True)
-        results += _fresh(
-            batch_task,
-            [
-                (s, n, a, "neural", 1)
-                for s in shapes
-                for a, top in neural.items()
-                for n in lengths
-                if n <= top
-            ],
-        )
-    settings["wall_s"] = time.perf_counter() - t0
-    (out / "scaling.json").write_text(
-        json.dumps({"settings": settings, "results": results}, indent=1)
-    )
-    import csv
-
-    fields = sorted({k for r in results for k in r})
-    with open(out / "scaling.csv", "w", newline="") as f:
-        w = csv.DictWriter(f, fieldnames=fields)
-        w.writeheader()
-        w.writerows(results)
-    (out / "scaling.md").write_text(markdown(results, settings))
-    plot(results, out / "scaling.png")
+    for name, fn, tasks in _phases(args, lengths):
+        for res in _fresh(fn, tasks, name):
+            results += res if isinstance(res, list) else [res]
+        settings["wall_s"] = time.perf_counter() - t0
+        # After each phase, so that a stopped run keeps what it measured.
+        write_report(results, settings, out)
     print((out / "scaling.md").read_text())
     print(
         f"wrote {out}/: scaling.csv scaling.json scaling.md scaling.png demos/ "
