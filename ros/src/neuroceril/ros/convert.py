@@ -49,7 +49,7 @@ class Limits:
     properties: int = 1000
     args: int = 8
     changes: int = 16
-    actions: int = 256
+    actions: int = 4096  # infer.ONLINE_ACTIONS: what an online machine is sized for
     string: int = 128
     quote: int = 32
 
