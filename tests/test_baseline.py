@@ -193,3 +193,63 @@ def test_explanation_parser_rejects_bad_indentation() -> None:
 
 def test_change_tuple_shape() -> None:
     assert Change("o", "p", "v") == ("o", "p", "v")
+
+
+def test_counts_are_exact_and_the_best_cover_survives_the_cap(il_kb) -> None:
+    # 40 discards: 2**40 minimum covers (discard_object or the move_object it wraps,
+    # each time) among 4**40 covers in all; listing stops at the cap, the counts do not,
+    # and the most elaborate cover still comes first.
+    import sys
+
+    sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "benchmarks"))
+    import scaling
+
+    demo = scaling.make("discards", 120)
+    result = explain(demo, il_kb, max_covers=5)
+    assert (result.min_covers, result.total_covers) == (2**40, 4**40)
+    assert len(result.covers) == 5 and result.capped
+    assert _labels(result.covers[0]) == [f"discard_object(c{i % 16})" for i in range(40)]
+
+
+def test_covers_of_a_long_demonstration_are_listed_without_recursion(il_kb) -> None:
+    import sys
+
+    sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "benchmarks"))
+    import scaling
+
+    demo = scaling.make("towers", 4500)  # 1,500 top-level intentions: deeper than Python's stack
+    result = explain(demo, il_kb, max_covers=2)
+    assert result.min_cardinality == 1500 and len(result.covers[0]) == 1500
+    first = next(result.iter_all_covers())  # the chart's first: every action by itself
+    assert len(first) == 4500
+
+
+def test_baseline_subcommand_prints_the_minimum_covers_and_with_all_every_cover(capsys) -> None:
+    from neuroceril.cli import main
+
+    assert main(["baseline", "remove_red_drive_1"]) == 0
+    out = capsys.readouterr().out
+    assert out.startswith("# remove_red_drive_1: 7 actions; 8 covers, 2 of the minimum")
+    assert out.count("## minimum cover") == 2 and "discard_object(c4)" in out
+    assert main(["baseline", "remove_red_drive_1", "--all", "--max-covers", "3"]) == 0
+    out = capsys.readouterr().out
+    assert out.count("## cover ") == 3 and "(shown: 3 of 8; see --max-covers)" in out
+
+
+def test_baseline_subcommand_reports_bad_files_as_explain_does(tmp_path, capsys) -> None:
+    from neuroceril.cli import main
+
+    bad = tmp_path / "bad.kb"
+    bad.write_text("(schema (a x) (effect (b x) (equal x 'y)))")
+    assert main(["baseline", "remove_red_drive_1", "--kb", str(bad)]) == 2
+    assert capsys.readouterr().err.startswith(f"{bad}:1:30: schemas[0].effects[0].constraint: ")
+    assert main(["baseline", "nope"]) == 2
+    assert "no such file (bundled: ai, il" in capsys.readouterr().err
+    odd = tmp_path / "odd.demo"  # an arity the KB does not use: refused, as explain does
+    odd.write_text(
+        '(demo d (title "t") (objects (g (gripping none)))\n'
+        "  (actions (step (move_arm_and_grasp g))))"
+    )
+    assert main(["baseline", str(odd)]) == 2
+    err = capsys.readouterr().err
+    assert err.startswith(f"{odd}:2:") and "actions[0].args: move_arm_and_grasp takes 2" in err

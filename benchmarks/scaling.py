@@ -1,0 +1,746 @@
+#!/usr/bin/env python3
+"""Cost against demonstration length, from 10 to 1,000 actions and past.
+
+    python3 benchmarks/scaling.py [--lengths 10,30,100,300,1000] [--shapes discards,towers,drawers]
+        [--accountings paper,lean] [--repeat 3] [--neural paper:300,lean:100] [--no-online]
+        [--max-covers 100000] [--out out/scaling]
+
+Long synthetic demonstrations of three shapes, made with the actions and change records
+of the battery (demos/, explained by kb/il.kb), written to OUT/demos/:
+
+* ``discards``: cartridges taken one after another and dropped in the discard bin
+  (3 actions each: discard_object);
+* ``towers``: a tower of six toy blocks built on the table and taken down again, over
+  and over (3 actions per block moved: move_object);
+* ``drawers``: two dock tasks in turn, replacing the cartridge in a drawer's slot (14
+  actions) and removing it (10): open_dock_drawer, press_dock_toggle, discard_object,
+  move_object, close_dock_drawer.
+
+The objects come from a fixed pool (16 cartridges, 6 blocks, 8 cartridges), cycled: the
+KB tracks no locations, so this changes no explanation, and a long run's lexicon stays
+that of a short one (the neural machine's lexicon has room for 64 symbols first seen in
+its input).
+
+For each shape, length and accounting (infer.ACCOUNTINGS) it measures, each in a fresh
+process (its peak RSS is the run's):
+
+* batch, emulated: timesteps of the inference window (from `begin`), setup apart,
+  attractors, transitions, bindings, namespaces, CPU and wall time (the fastest of
+  --repeat runs; the machine is shared, so the load is recorded) and peak RSS; the
+  explanation is checked against the baseline's;
+* online, emulated (OnlineInference, no action cap on the paper accounting): each
+  action's latency (CPU and wall) and timesteps, summarised at each length as the
+  median over the last tenth of the actions before it;
+* batch, neural, up to the lengths --neural gives each accounting: the same counts
+  (which must equal the emulator's), CPU time per action and the namespace space's
+  size (sized by infer.sizes_for: it grows with the run, about 30-36 namespaces an
+  action, times the names a binding can be made under);
+* the exhaustive CERIL-style baseline (neuroceril.baseline) on the same demonstrations:
+  the time to derive every intention and count the covers (exact, by dynamic
+  programming), and the time to enumerate every cover, as CERIL does, stopped at
+  --max-covers covers (the number of covers grows exponentially with the length: the
+  cap is where the enumeration stops, and the table says where it was reached).
+
+Writes OUT/scaling.csv, OUT/scaling.json, OUT/scaling.md and OUT/scaling.png (timesteps,
+attractors, time per action, online latency and the baseline, against length).
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import multiprocessing as mp
+import os
+import platform
+import resource
+import statistics
+import sys
+import time
+from pathlib import Path
+from typing import Any
+
+ROOT = Path(__file__).resolve().parent.parent
+sys.path.insert(0, str(ROOT / "python"))
+
+from neuroceril.demo import Action, Change, Demo, write_demo  # noqa: E402
+
+DEFAULT_LENGTHS = (10, 30, 100, 300, 1000)
+SHAPES = ("discards", "towers", "drawers")
+RG = "right_gripper"
+
+
+def _grippers() -> dict[str, dict[str, Any]]:
+    return {"left_gripper": {"gripping": "none"}, RG: {"gripping": "none"}}
+
+
+def _move(obj: str, dest: str, offset: str) -> list[Action]:
+    """move_object(obj, dest, offset) done with the right gripper: 3 actions."""
+    return [
+        Action("move_arm_and_grasp", (RG, obj), [Change(RG, "gripping", obj)]),
+        Action("move_grasped_object", (RG, dest, offset)),
+        Action("release", (RG,), [Change(RG, "gripping", "none")]),
+    ]
+
+
+def discards(length: int, pool: int = 16) -> Demo:
+    """About `length` actions of discard_object: cartridges into the discard bin."""
+    objects = {**_grippers(), "discard-bin": {"identity": "Block"}}
+    for i in range(pool):
+        objects[f"c{i}"] = {"identity": "Cartridge"}
+    actions: list[Action] = []
+    for i in range(max(1, round(length / 3))):
+        actions += _move(f"c{i % pool}", "discard-bin", "true")
+    return Demo(f"discards_{len(actions)}", f"Discards ({len(actions)})", objects, actions)
+
+
+def towers(length: int, blocks: int = 6) -> Demo:
+    """About `length` actions of move_object: a tower built on the table, then taken
+    down block by block onto the table, again and again."""
+    names = [f"blk{i}" for i in range(blocks)]
+    objects = {**_grippers(), "table": {"identity": "Block"}}
+    objects.update({b: {"identity": "Block"} for b in names})
+    cycle = [(names[0], "table", "true")]
+    cycle += [(names[i], names[i - 1], "false") for i in range(1, blocks)]
+    cycle += [(names[i], "table", "true") for i in range(blocks - 1, 0, -1)]
+    actions: list[Action] = []
+    for i in range(max(1, round(length / 3))):
+        actions += _move(*cycle[i % len(cycle)])
+    return Demo(f"towers_{len(actions)}", f"Towers ({len(actions)})", objects, actions)
+
+
+def drawers(length: int, cartridges: int = 8) -> Demo:
+    """About `length` actions of two dock tasks in turn: replace the cartridge in the
+    drawer's slot (14 actions), remove it (10)."""
+    objects = {
+        **_grippers(),
+        "dock-case": {"identity": "DockCase"},
+        "dock-body": {"identity": "DockDrawer"},
+        "dock-slot": {"identity": "DockSlot"},
+        "dock-switch": {"identity": "DockSwitch"},
+        "discard-bin": {"identity": "Block"},
+    }
+    for i in range(cartridges):
+        objects[f"k{i}"] = {"identity": "Cartridge"}
+
+    def drawer(offset: str) -> list[Action]:
+        return _move("dock-body", "dock-case", offset)
+
+    def toggle(v: float) -> Action:
+        return Action("press_dock_toggle", (RG, "dock-switch", v))
+
+    actions: list[Action] = []
+    k = 0
+    while len(actions) < max(1, length - 5):
+        old, new = f"k{k % cartridges}", f"k{(k + 1) % cartridges}"
+        task = [*drawer("true"), toggle(2.0), *_move(old, "discard-bin", "true")]
+        if k % 2 == 0:  # replace: a fresh cartridge into the slot
+            task += [*_move(new, "dock-slot", "false"), toggle(1.0)]
+        actions += [*task, *drawer("false")]
+        k += 1
+    return Demo(f"drawers_{len(actions)}", f"Drawers ({len(actions)})", objects, actions)
+
+
+MAKERS = {"discards": discards, "towers": towers, "drawers": drawers}
+
+
+def make(shape: str, length: int) -> Demo:
+    """A demonstration of a shape and about `length` actions; length 0 gives the shape's
+    world with no action at all (what a run costs before its first action)."""
+    if length == 0:
+        demo = MAKERS[shape](1)
+        return Demo(f"{shape}_0", f"{shape} (no action)", demo.objects, [])
+    return MAKERS[shape](length)
+
+
+# ------------------------------------------------------------------ measurements
+def _rss_mb() -> float:
+    return resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024
+
+
+def _kb():
+    from neuroceril.data import kb_path
+    from neuroceril.kb import load_kb
+
+    return load_kb(kb_path("il"))
+
+
+def batch_task(task: tuple[str, int, str, str, int]) -> dict[str, Any]:
+    """One batch run in this (fresh) process: (shape, length, accounting, backend,
+    repeats) -> its counts, times and peak RSS."""
+    shape, length, accounting, backend, repeats = task
+    from neuroceril.baseline import explain as baseline
+    from neuroceril.infer import explain
+    from neuroceril.vm.machine import MachineError
+
+    kb, demo = _kb(), make(shape, length)
+    best: dict[str, Any] | None = None
+    for _ in range(repeats):
+        c0, w0 = time.process_time(), time.perf_counter()
+        try:
+            inf = explain(demo, kb, backend, accounting=accounting)
+        except MachineError as err:  # e.g. a pattern space full on the network
+            return {
+                "kind": "batch",
+                "shape": shape,
+                "backend": backend,
+                "accounting": accounting,
+                "act": len(demo.actions),
+                "ok": False,
+                "error": str(err),
+                "cpu_s": time.process_time() - c0,
+                "wall_s": time.perf_counter() - w0,
+                "rss_mb": _rss_mb(),
+                "load": os.getloadavg()[0],
+            }
+        cpu, wall = time.process_time() - c0, time.perf_counter() - w0
+        # The inference's own time (the counted window) is the per-action cost; the
+        # build, the program's setup and the trees read back after it are apart.
+        run = {
+            "cpu_s": inf.cpu_seconds.get("inference", cpu),
+            "wall_s": inf.seconds.get("inference", wall),
+            "total_cpu_s": cpu,
+            "total_wall_s": wall,
+            "build_s": inf.seconds.get("build", 0.0),
+            "setup_s": inf.seconds.get("setup", 0.0),
+        }
+        if best is None or run["cpu_s"] < best["cpu_s"]:
+            best = {**run, "inf": inf}
+    assert best is not None
+    inf = best.pop("inf")
+    m = inf.run.metrics
+    agrees = inf.ok and inf.trees == baseline(demo, kb, max_covers=1).trees()
+    return {
+        "kind": "batch",
+        "shape": shape,
+        "backend": backend,
+        "accounting": accounting,
+        "act": len(demo.actions),
+        "ok": inf.ok,
+        "error": inf.error,
+        "agrees_with_baseline": agrees,
+        "interp": len(inf.trees),
+        **{k: int(m.get(k, 0)) for k in ("timesteps", "setup_timesteps")},
+        **{k: int(m.get(k, 0)) for k in ("attractors", "transitions", "bindings", "namespaces")},
+        **best,
+        "ns_units": inf.run.sizes.get("ns", 0),
+        "mem_units": inf.run.sizes.get("mem", 0),
+        "rss_mb": _rss_mb(),
+        "load": os.getloadavg()[0],
+    }
+
+
+def online_task(task: tuple[str, int, str, tuple[int, ...], str]) -> list[dict[str, Any]]:
+    """One online run to the longest length, on a backend (shape, length, accounting,
+    lengths, backend): the machine's build time and RSS, then at each length the mean
+    cost of an action so far (CPU, wall, timesteps), and the latency of the last tenth
+    of the actions before it (median and worst)."""
+    shape, length, accounting, lengths, backend = task
+    from neuroceril.infer import OnlineInference, explain
+
+    kb, demo = _kb(), make(shape, length)
+    w0 = time.perf_counter()
+    online = OnlineInference(
+        kb, demo.objects, backend, accounting=accounting, max_actions=len(demo.actions) + 1
+    )
+    build_s, build_rss = time.perf_counter() - w0, _rss_mb()
+    cpu, wall, steps = [], [], []
+    for a in demo.actions:
+        c0, w0 = time.process_time(), time.perf_counter()
+        online.observe(a)
+        cpu.append(time.process_time() - c0)
+        wall.append(time.perf_counter() - w0)
+        steps.append(online.step_metrics["timesteps"])
+    agrees = online.trees == explain(demo, kb, accounting=accounting).trees
+    out = []
+    for n in lengths:
+        n = min(n, len(demo.actions))
+        lo = max(0, n - max(1, n // 10))
+        out.append(
+            {
+                "kind": "online",
+                "shape": shape,
+                "backend": backend,
+                "accounting": accounting,
+                "act": n,
+                "ok": True,
+                "agrees_with_batch": agrees,
+                "mean_cpu_ms": 1e3 * sum(cpu[:n]) / n,
+                "mean_wall_ms": 1e3 * sum(wall[:n]) / n,
+                "mean_timesteps": sum(steps[:n]) / n,
+                "latency_cpu_ms": 1e3 * statistics.median(cpu[lo:n]),
+                "latency_wall_ms": 1e3 * statistics.median(wall[lo:n]),
+                "latency_max_ms": 1e3 * max(wall[lo:n]),
+                "step_timesteps": statistics.mean(steps[lo:n]),
+                "build_s": build_s,
+                "build_rss_mb": build_rss,
+                "ns_units": online.run.sizes.get("ns", 0),
+                "rss_mb": _rss_mb(),
+                "load": os.getloadavg()[0],
+            }
+        )
+    return out
+
+
+def baseline_task(task: tuple[str, int, int]) -> dict[str, Any]:
+    """The exhaustive baseline on one demonstration: the chart and exact counts, then
+    every cover enumerated up to `max_covers`."""
+    shape, length, max_covers = task
+    from neuroceril.baseline import build_chart, explain
+
+    kb, demo = _kb(), make(shape, length)
+    c0 = time.process_time()
+    result = explain(demo, kb, max_covers=1)
+    chart_s = time.process_time() - c0
+    c0 = time.process_time()
+    enumerated = 0
+    for _ in result.iter_all_covers():
+        enumerated += 1
+        if enumerated >= max_covers:
+            break
+    enum_s = time.process_time() - c0
+    return {
+        "kind": "baseline",
+        "shape": shape,
+        "backend": "python",
+        "accounting": "",
+        "act": len(demo.actions),
+        "ok": True,
+        "chart_nodes": sum(1 for _ in build_chart(demo, kb).nodes()),
+        "total_covers": str(result.total_covers),
+        "log10_covers": len(str(result.total_covers)) - 1,
+        "min_covers": str(result.min_covers),
+        "chart_cpu_s": chart_s,
+        "enumerated": enumerated,
+        "capped": enumerated < result.total_covers,
+        "enumerate_cpu_s": enum_s,
+        "rss_mb": _rss_mb(),
+    }
+
+
+def _fresh(fn: Any, tasks: list[Any], desc: str) -> list[Any]:
+    """Run each task in a fresh process, one at a time (so that each peak RSS is its
+    own and runs do not share the CPU), under a progress bar."""
+    from tqdm import tqdm
+
+    ctx = mp.get_context("spawn")
+    out = []
+    with tqdm(tasks, desc=desc, unit="run", file=sys.stderr) as bar:
+        for t in bar:
+            bar.set_postfix_str(" ".join(map(str, t[:4])))
+            with ctx.Pool(1, maxtasksperchild=1) as pool:
+                out.append(pool.apply(fn, (t,)))
+    return out
+
+
+# ------------------------------------------------------------------------ report
+FLAT = 0.10  # the issue's bound: per-action costs within 10% from 10 to 1,000 actions
+
+
+def _spread(vals: list[float]) -> float:
+    """max / min - 1 of positive values (0 for fewer than two)."""
+    vals = [v for v in vals if v > 0]
+    return max(vals) / min(vals) - 1 if len(vals) > 1 else 0.0
+
+
+def flatness(results: list[dict[str, Any]]) -> list[dict[str, Any]]:
+    """Per shape, backend, accounting and mode (batch, online): each per-action cost at
+    each length, and its spread over the lengths. Batch costs are given whole (a run's
+    count over its actions) and net of the same world with no action (the run's fixed
+    part: reading the world, `begin`, TRACE of nothing), which is what an action adds;
+    online ones are the mean over the actions so far. Memory: attractors net of the
+    empty run per action, and the peak RSS's growth per action."""
+    out = []
+    batch = [r for r in results if r["kind"] == "batch" and r["ok"]]
+    for key in sorted({(r["shape"], r["backend"], r["accounting"]) for r in batch}):
+        mine = sorted(
+            (r for r in batch if (r["shape"], r["backend"], r["accounting"]) == key),
+            key=lambda r: r["act"],
+        )
+        zero = next((r for r in mine if r["act"] == 0), None)
+        rows = [r for r in mine if r["act"] > 0]
+        if not rows:
+            continue
+
+        def per(k: str, net: bool, rows: list[dict[str, Any]] = rows, zero: Any = zero):
+            base = zero[k] if (net and zero is not None) else 0
+            return [(r[k] - base) / r["act"] for r in rows]
+
+        entry = {"shape": key[0], "backend": key[1], "accounting": key[2], "mode": "batch"}
+        entry["lengths"] = [r["act"] for r in rows]
+        for k in ("timesteps", "cpu_s", "wall_s", "attractors"):
+            entry[f"{k}_whole"] = per(k, False)
+            entry[f"{k}_net"] = per(k, True)
+        rss = [r["rss_mb"] for r in rows]
+        entry["rss_mb"] = rss
+        entry["rss_mb_per_action"] = (rss[-1] - rss[0]) / max(1, rows[-1]["act"] - rows[0]["act"])
+        out.append(entry)
+    online = [r for r in results if r["kind"] == "online"]
+    for key in sorted({(r["shape"], r["backend"], r["accounting"]) for r in online}):
+        rows = sorted(
+            (r for r in online if (r["shape"], r["backend"], r["accounting"]) == key),
+            key=lambda r: r["act"],
+        )
+        entry = {"shape": key[0], "backend": key[1], "accounting": key[2], "mode": "online"}
+        entry["lengths"] = [r["act"] for r in rows]
+        entry["timesteps_net"] = [r["mean_timesteps"] for r in rows]
+        entry["cpu_s_net"] = [r["mean_cpu_ms"] / 1e3 for r in rows]
+        entry["wall_s_net"] = [r["mean_wall_ms"] / 1e3 for r in rows]
+        entry["latency_ms"] = [r["latency_wall_ms"] for r in rows]
+        entry["rss_mb"] = [r["rss_mb"] for r in rows]
+        entry["build_s"] = rows[0]["build_s"]
+        entry["build_rss_mb"] = rows[0]["build_rss_mb"]
+        out.append(entry)
+    return out
+
+
+def _range(vals: list[float], scale: float = 1.0, fmt: str = "{:,.0f}") -> str:
+    if not vals:
+        return "-"
+    lo, hi = min(vals) * scale, max(vals) * scale
+    return f"{fmt.format(lo)}-{fmt.format(hi)} ({_spread(vals):.1%})"
+
+
+def markdown(results: list[dict[str, Any]], settings: dict[str, Any]) -> str:
+    """The report: flatness per action (with a verdict against FLAT), then every run."""
+    lines = [
+        "# Cost against demonstration length",
+        "",
+        f"Lengths {settings['lengths']}, shapes {settings['shapes']}, accountings "
+        f"{settings['accountings']}; {settings['machine']}. Batch times are the fastest of "
+        f"{settings['repeat']} runs (emulated; 1 on the network) in a fresh process each, "
+        "the inference window only (the build and setup apart). The machine is shared: "
+        "each run's 1-minute load average is in its row (2 cores).",
+        "",
+        "## Flatness: the cost of an action, from the shortest to the longest",
+        "",
+        "Each cell: the smallest-largest value over the lengths, and the spread (largest / "
+        f"smallest - 1; flat if at most {FLAT:.0%}). Batch, net: the run's count less that "
+        "of the same world with no action (reading the world, `begin`, an empty TRACE), "
+        "per action; whole: the run's count per action. Online: the mean over the actions "
+        "so far. Attractors net per action stand for memory: flat means linear.",
+        "",
+        "| mode | shape | backend | accounting | timesteps/action net | whole | "
+        "CPU ms/action net | wall ms/action net | attractors/action net | flat |",
+        "|:---|:---|:---|:---|---:|---:|---:|---:|---:|:---|",
+    ]
+    verdicts = []
+    for e in flatness(results):
+        flat_keys = ["timesteps_net", "cpu_s_net", "wall_s_net"]
+        if e["mode"] == "batch":
+            flat_keys.append("attractors_net")
+        worst = max(_spread(e[k]) for k in flat_keys)
+        ok = worst <= FLAT
+        verdicts.append(ok)
+        lines.append(
+            f"| {e['mode']} | {e['shape']} | {e['backend']} | {e['accounting']} | "
+            f"{_range(e['timesteps_net'])} | {_range(e.get('timesteps_whole', []))} | "
+            f"{_range(e['cpu_s_net'], 1e3, '{:.2f}')} | "
+            f"{_range(e['wall_s_net'], 1e3, '{:.2f}')} | "
+            f"{_range(e.get('attractors_net', []), 1.0, '{:.2f}')} | "
+            f"{'yes' if ok else f'no ({worst:.0%})'} |"
+        )
+    lines += ["", f"Flat in {sum(verdicts)} of {len(verdicts)} series.", ""]
+    lines += [
+        "## Batch runs",
+        "",
+        "| shape | backend | accounting | act | ok | = baseline | timesteps | setup | attr | "
+        "transit | bindings | namespaces | ts/action | CPU ms/action | wall ms/action | "
+        "ns units | RSS MB | load |",
+        "|:---|:---|:---|---:|:---|:---|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|",
+    ]
+    failed = [r for r in results if r["kind"] == "batch" and not r["ok"]]
+    batch = [r for r in results if r["kind"] == "batch" and r["ok"]]
+    for r in sorted(batch, key=lambda r: (r["shape"], r["backend"], r["accounting"], r["act"])):
+        n = max(1, r["act"])
+        lines.append(
+            f"| {r['shape']} | {r['backend']} | {r['accounting']} | {r['act']} | {r['ok']} | "
+            f"{r['agrees_with_baseline']} | {r['timesteps']:,} | {r['setup_timesteps']:,} | "
+            f"{r['attractors']:,} | {r['transitions']:,} | {r['bindings']:,} | "
+            f"{r['namespaces']:,} | {r['timesteps'] / n:,.0f} | "
+            f"{1e3 * r['cpu_s'] / n:.2f} | {1e3 * r['wall_s'] / n:.2f} | "
+            f"{r['ns_units']:,} | {r['rss_mb']:.0f} | {r['load']:.1f} |"
+        )
+    if failed:
+        lines += ["", "Runs that stopped:", ""]
+        for r in failed:
+            lines.append(
+                f"- {r['shape']}, {r['backend']}, {r['accounting']}, {r['act']} actions: "
+                f"{r['error']} (after {r['wall_s']:.0f} s)"
+            )
+    online = [r for r in results if r["kind"] == "online"]
+    if online:
+        lines += [
+            "",
+            "## Online: the cost of an action, at each length",
+            "",
+            "Mean over the actions so far; latency: the median and the worst wall time of "
+            "the last tenth of the actions before the length. Build: the machine's (sized "
+            "by the rule for 4,096 actions on the network).",
+            "",
+            "| shape | backend | accounting | act | = batch | timesteps/action | CPU ms "
+            "| wall ms | latency ms | worst ms | build s | RSS MB | load |",
+            "|:---|:---|:---|---:|:---|---:|---:|---:|---:|---:|---:|---:|---:|",
+        ]
+        for r in sorted(
+            online, key=lambda r: (r["shape"], r["backend"], r["accounting"], r["act"])
+        ):
+            lines.append(
+                f"| {r['shape']} | {r['backend']} | {r['accounting']} | {r['act']} | "
+                f"{r['agrees_with_batch']} | {r['mean_timesteps']:,.0f} | "
+                f"{r['mean_cpu_ms']:.2f} | {r['mean_wall_ms']:.2f} | "
+                f"{r['latency_wall_ms']:.2f} | {r['latency_max_ms']:.1f} | "
+                f"{r['build_s']:.2f} | {r['rss_mb']:.0f} | {r['load']:.1f} |"
+            )
+    base = [r for r in results if r["kind"] == "baseline"]
+    if base:
+        lines += [
+            "",
+            "## The exhaustive baseline on the same demonstrations",
+            "",
+            "Its chart (every intention over every span) and exact counts come by dynamic "
+            "programming; CERIL enumerates the covers, whose number grows exponentially "
+            f"with the length: the enumeration here stops at {settings['max_covers']:,} "
+            "(`capped`).",
+            "",
+            "| shape | act | chart nodes | covers | minimum covers | chart + counts CPU s | "
+            "covers enumerated | capped | enumeration CPU s |",
+            "|:---|---:|---:|---:|---:|---:|---:|:---|---:|",
+        ]
+        for r in sorted(base, key=lambda r: (r["shape"], r["act"])):
+            covers = r["total_covers"]
+            shown = covers if len(covers) < 16 else f"~1e{r['log10_covers']}"
+            mins = (
+                r["min_covers"] if len(r["min_covers"]) < 16 else f"~1e{len(r['min_covers']) - 1}"
+            )
+            lines.append(
+                f"| {r['shape']} | {r['act']} | {r['chart_nodes']:,} | {shown} | {mins} "
+                f"| {r['chart_cpu_s']:.3f} | {r['enumerated']:,} | {r['capped']} | "
+                f"{r['enumerate_cpu_s']:.2f} |"
+            )
+    return "\n".join(lines) + "\n"
+
+
+def plot(results: list[dict[str, Any]], path: Path) -> Path:
+    """Six panels against length: timesteps per action, attractors, CPU time per action
+    (batch), online wall time per action, the baseline's covers and time, peak RSS."""
+    from matplotlib.backends.backend_agg import FigureCanvasAgg
+    from matplotlib.figure import Figure
+
+    fig = Figure(figsize=(15, 9.5), dpi=110)
+    FigureCanvasAgg(fig)
+    ax = fig.subplots(2, 3).ravel()
+    styles = {"paper": "-", "lean": "--"}
+    colors = {s: f"C{i}" for i, s in enumerate(SHAPES)}
+    marks = {"emulated": "o", "neural": "s"}
+    for e in flatness(results):
+        kw = dict(
+            color=colors.get(e["shape"], "k"),
+            ls=styles.get(e["accounting"], "-") if e["mode"] == "batch" else ":",
+            marker=marks.get(e["backend"], "x"),
+            ms=4,
+        )
+        label = f"{e['shape']}, {e['accounting']}, {e['backend']}"
+        x = e["lengths"]
+        if e["mode"] == "batch":
+            ax[0].plot(x, e["timesteps_net"], label=label, **kw)
+            ax[2].plot(x, [1e3 * v for v in e["cpu_s_net"]], label=label, **kw)
+            ax[5].plot(x, e["rss_mb"], label=label, **kw)
+            if e["backend"] == "emulated":
+                att = [v * n for v, n in zip(e["attractors_whole"], x)]
+                ax[1].plot(x, att, label=label, **kw)
+        else:
+            ax[0].plot(x, e["timesteps_net"], label=label + ", online", **kw)
+            ax[3].plot(x, [1e3 * v for v in e["wall_s_net"]], label=label, **kw)
+    base = [r for r in results if r["kind"] == "baseline"]
+    ax4b = ax[4].twinx()
+    for shape in sorted({r["shape"] for r in base}):
+        rows = sorted((r for r in base if r["shape"] == shape), key=lambda r: r["act"])
+        x = [r["act"] for r in rows]
+        kw = dict(color=colors.get(shape, "k"), marker="^", ms=4)
+        ax[4].plot(x, [r["log10_covers"] for r in rows], label=f"{shape}: log10 covers", **kw)
+        ax4b.plot(
+            x,
+            [1e3 * r["chart_cpu_s"] / r["act"] for r in rows],
+            ls=":",
+            label=f"{shape}: chart ms/action",
+            **kw,
+        )
+    titles = [
+        ("Timesteps per action (net of the empty run; online: mean)", "timesteps / action"),
+        ("Attractors learned (batch, emulated)", "attractors"),
+        ("CPU time per action, batch (net)", "ms / action"),
+        ("Online: wall time per action (mean so far)", "ms / action"),
+        ("Exhaustive baseline: covers (left), chart time (right, dotted)", "log10 covers"),
+        ("Peak RSS of the batch run", "MB"),
+    ]
+    for a, (t, y) in zip(ax, titles):
+        a.set(title=t, xlabel="demonstration length (actions)", ylabel=y, xscale="log")
+        a.grid(alpha=0.3)
+        a.legend(fontsize=6)
+    ax4b.set(ylabel="chart CPU ms / action")
+    ax4b.legend(fontsize=6, loc="center right")
+    for k in (1, 2, 3, 5):
+        ax[k].set(yscale="log")
+    ax[0].set(ylim=(0, None))
+    fig.tight_layout()
+    fig.savefig(path)
+    return path
+
+
+def _phases(args: argparse.Namespace, lengths: tuple[int, ...]) -> list[tuple[str, Any, list]]:
+    """The runs to make, phase by phase: (name, task function, tasks)."""
+    shapes = tuple(args.shapes.split(","))
+    accountings = tuple(args.accountings.split(","))
+    # Length 0: the same world with no action, the fixed part of a batch run.
+    batch_lengths = (0, *lengths)
+    phases: list[tuple[str, Any, list]] = [
+        (
+            "batch, emulated",
+            batch_task,
+            [
+                (s, n, a, "emulated", args.repeat)
+                for s in shapes
+                for a in accountings
+                for n in batch_lengths
+            ],
+        )
+    ]
+    if not args.no_online:
+        phases.append(
+            (
+                "online, emulated",
+                online_task,
+                [(s, max(lengths), a, lengths, "emulated") for s in shapes for a in accountings],
+            )
+        )
+    phases.append(
+        (
+            "baseline",
+            baseline_task,
+            [(s, n, args.max_covers) for s in shapes for n in lengths],
+        )
+    )
+    neural = {a: int(m) for a, m in (x.split(":") for x in args.neural.split(",") if x)}
+    if neural:
+        phases.append(
+            (
+                "batch, neural",
+                batch_task,
+                [
+                    (s, n, a, "neural", 1)
+                    for s in shapes
+                    for a, top in neural.items()
+                    for n in batch_lengths
+                    if n <= top
+                ],
+            )
+        )
+    online_neural = {
+        a: int(m) for a, m in (x.split(":") for x in args.online_neural.split(",") if x)
+    }
+    if online_neural and not args.no_online:
+        phases.append(
+            (
+                "online, neural",
+                online_task,
+                [
+                    (s, top, a, tuple(n for n in lengths if n <= top), "neural")
+                    for s in shapes
+                    for a, top in online_neural.items()
+                ],
+            )
+        )
+    return phases
+
+
+def write_report(results: list[dict[str, Any]], settings: dict[str, Any], out: Path) -> None:
+    """Write scaling.json, .csv, .md and .png into out."""
+    import csv
+
+    (out / "scaling.json").write_text(
+        json.dumps({"settings": settings, "results": results}, indent=1)
+    )
+    fields = sorted({k for r in results for k in r})
+    with open(out / "scaling.csv", "w", newline="") as f:
+        w = csv.DictWriter(f, fieldnames=fields)
+        w.writeheader()
+        w.writerows(results)
+    (out / "scaling.md").write_text(markdown(results, settings))
+    plot(results, out / "scaling.png")
+
+
+def main(argv: list[str] | None = None) -> int:
+    p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    p.add_argument("--lengths", default=",".join(map(str, DEFAULT_LENGTHS)))
+    p.add_argument("--shapes", default=",".join(SHAPES))
+    p.add_argument("--accountings", default="paper,lean")
+    p.add_argument("--repeat", type=int, default=3)
+    p.add_argument(
+        "--neural",
+        default="paper:1000,lean:100",
+        metavar="ACCOUNTING:MAX,...",
+        help="batch runs on the network, of each accounting up to a length ('' for none; "
+        "default paper:1000,lean:100)",
+    )
+    p.add_argument(
+        "--online-neural",
+        default="paper:1000",
+        metavar="ACCOUNTING:MAX,...",
+        help="online runs on the network, up to a length ('' for none; default paper:1000)",
+    )
+    p.add_argument("--no-online", action="store_true")
+    p.add_argument("--max-covers", type=int, default=100_000)
+    p.add_argument("--out", default="out/scaling")
+    p.add_argument(
+        "--report-only",
+        action="store_true",
+        help="redraw the report from OUT/scaling.json (e.g. of a run that was stopped)",
+    )
+    args = p.parse_args(argv)
+    lengths = tuple(int(x) for x in args.lengths.split(","))
+    out = Path(args.out)
+    if args.report_only:
+        data = json.loads((out / "scaling.json").read_text())
+        write_report(data["results"], data["settings"], out)
+        print((out / "scaling.md").read_text())
+        return 0
+    (out / "demos").mkdir(parents=True, exist_ok=True)
+    for shape in args.shapes.split(","):
+        for n in lengths:
+            d = make(shape, n)
+            write_demo(
+                d, out / "demos" / f"{d.name}.demo", header=[d.title, "benchmarks/scaling.py"]
+            )
+    settings = {
+        "lengths": list(lengths),
+        "shapes": args.shapes.split(","),
+        "accountings": args.accountings.split(","),
+        "repeat": args.repeat,
+        "max_covers": args.max_covers,
+        "machine": f"{platform.node()}, {os.cpu_count()} cores, Python {platform.python_version()}",
+    }
+    results: list[dict[str, Any]] = []
+    t0 = time.perf_counter()
+    for name, fn, tasks in _phases(args, lengths):
+        for res in _fresh(fn, tasks, name):
+            results += res if isinstance(res, list) else [res]
+        settings["wall_s"] = time.perf_counter() - t0
+        # After each phase, so that a stopped run keeps what it measured.
+        write_report(results, settings, out)
+    print((out / "scaling.md").read_text())
+    print(
+        f"wrote {out}/: scaling.csv scaling.json scaling.md scaling.png demos/ "
+        f"({settings['wall_s']:.0f} s)"
+    )
+    bad = [
+        r
+        for r in results
+        if not r.get("ok", True)
+        or r.get("agrees_with_baseline") is False
+        or r.get("agrees_with_batch") is False
+    ]
+    return 1 if bad else 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
