@@ -69,7 +69,7 @@ SpectralWeights::SpectralWeights(SourceLayout src, int target_size, int target_b
                                  bool zero_diagonal)
     : src_(std::move(src)), target_size_(target_size), target_block_(target_block), target_shift_(target_shift),
       zero_diag_(zero_diagonal) {
-    head_map_ = src_.size > SpecAccum::kDenseLimit;
+    head_map_ = src_.size > kDenseHeads;
     if (!head_map_) head_.assign(src_.size, -1);
 }
 

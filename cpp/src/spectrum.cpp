@@ -81,14 +81,37 @@ void SpecAccum::resize(int n) {
     n_ = n;
     hashed_ = n > kDenseLimit;
     if (hashed_) {
-        val_.clear();
         mark_.clear();
-        val_.shrink_to_fit();
         mark_.shrink_to_fit();
+        keys_.assign(256, -1);
+        val_.assign(256, 0.0f);
+        slot_mask_ = 255;
+        slot_shift_ = 32 - 8;
     } else {
+        keys_.clear();
+        keys_.shrink_to_fit();
         val_.assign(n, 0.0f);
         mark_.assign(n, 0);
     }
+}
+
+void SpecAccum::grow() {
+    std::vector<int> keys(keys_.size() * 2, -1);
+    std::vector<float> val(keys.size(), 0.0f);
+    std::vector<int> touched;
+    touched.reserve(touched_.size());
+    --slot_shift_;
+    slot_mask_ = static_cast<uint32_t>(keys.size() - 1);
+    for (int old : touched_) {
+        uint32_t h = slot_of(keys_[old]);
+        while (keys[h] >= 0) h = (h + 1) & slot_mask_;
+        keys[h] = keys_[old];
+        val[h] = val_[old];
+        touched.push_back(static_cast<int>(h));
+    }
+    keys_.swap(keys);
+    val_.swap(val);
+    touched_.swap(touched);
 }
 
 void SpecAccum::add(const Spec& s, float scale, int offset) {
@@ -97,20 +120,20 @@ void SpecAccum::add(const Spec& s, float scale, int offset) {
 
 Spec SpecAccum::take() {
     Spec out;
-    if (hashed_) {
-        Traffic::add(map_.size() * 16);
-        std::vector<std::pair<int, float>> kv(map_.begin(), map_.end());
-        std::sort(kv.begin(), kv.end());
-        out.idx.reserve(kv.size());
-        out.val.reserve(kv.size());
-        for (const auto& [i, v] : kv)
-            if (v != 0.0f) out.push(i, v);
-        map_.clear();
-        return out;
-    }
     Traffic::add(touched_.size() * 9);
     out.idx.reserve(touched_.size());
     out.val.reserve(touched_.size());
+    if (hashed_) {
+        // Slots in order of their entries; each slot is freed as it is read.
+        std::sort(touched_.begin(), touched_.end(), [this](int a, int b) { return keys_[a] < keys_[b]; });
+        for (int h : touched_) {
+            if (val_[h] != 0.0f) out.push(keys_[h], val_[h]);
+            keys_[h] = -1;
+            val_[h] = 0.0f;
+        }
+        touched_.clear();
+        return out;
+    }
     if (touched_.size() * 16 > val_.size()) {
         // Dense enough that one pass over the scratch beats sorting what was touched.
         for (int i = 0; i < n_; ++i) {
@@ -133,10 +156,10 @@ Spec SpecAccum::take() {
 }
 
 void SpecAccum::clear() {
-    map_.clear();
     for (int i : touched_) {
         val_[i] = 0.0f;
-        mark_[i] = 0;
+        if (hashed_) keys_[i] = -1;
+        else mark_[i] = 0;
     }
     touched_.clear();
 }

@@ -5,6 +5,7 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <map>
 
 using namespace nc;
 
@@ -320,4 +321,38 @@ TEST(Lockstep, CatchesTheFirstRegionThatDecodesWrong) {
     EXPECT_EQ(r.mismatch->region, "lex");
     EXPECT_EQ(r.mismatch->neural, "hello");
     EXPECT_EQ(r.mismatch->emulated, "world");
+}
+
+// Both kinds of accumulator (the dense scratch, and the table of a region above
+// kDenseLimit entries, which grows as a sum touches more) give the exact sum, in order,
+// zeros dropped, and are empty after take.
+TEST(SpecAccum, DenseAndHashedSumsAreExactAndOrdered) {
+    for (int n : {1 << 12, SpecAccum::kDenseLimit * 16}) {
+        SpecAccum acc(n);
+        Rng rng(5);
+        for (int round = 0; round < 3; ++round) {
+            std::map<int, float> want;
+            const int distinct = round == 0 ? 5 : 3000;  // 3000: past several grows
+            std::vector<int> keys;
+            for (int k = 0; k < distinct; ++k) keys.push_back(static_cast<int>(rng.next() % n));
+            for (int k = 0; k < 4 * distinct; ++k) {
+                const int i = keys[rng.next() % keys.size()];
+                const float v = static_cast<float>(static_cast<int>(rng.next() % 9) - 4);
+                acc.add(i, v);
+                want[i] += v;
+            }
+            acc.add(keys[0], -want[keys[0]]);  // one entry cancels exactly
+            want[keys[0]] = 0.0f;
+            const Spec got = acc.take();
+            std::vector<std::pair<int, float>> expect;
+            for (const auto& [i, v] : want)
+                if (v != 0.0f) expect.emplace_back(i, v);
+            ASSERT_EQ(got.nnz(), expect.size()) << "n=" << n << " round " << round;
+            for (std::size_t k = 0; k < expect.size(); ++k) {
+                EXPECT_EQ(got.idx[k], expect[k].first);
+                EXPECT_EQ(got.val[k], expect[k].second);
+            }
+            EXPECT_TRUE(acc.empty());
+        }
+    }
 }

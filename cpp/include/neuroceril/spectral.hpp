@@ -72,8 +72,9 @@ private:
     uint64_t version_ = 0;
     std::vector<Term> terms_;
     std::unordered_map<uint64_t, std::vector<int>> by_hash_;
-    // First link of each source coefficient (-1: none): a vector, or for a huge source a
-    // hash map holding only the coefficients some term has.
+    // First link of each source coefficient (-1: none): a vector, or for a source of
+    // more than kDenseHeads coefficients a hash map holding only those some term has.
+    static constexpr int kDenseHeads = 1 << 22;
     int head(int i) const {
         if (!head_map_) return head_[i];
         auto it = head_sparse_.find(i);

@@ -44,19 +44,20 @@ Spec axpy(const Spec& a, const Spec& b, float s);
 // A 64-bit fingerprint of the exact coefficients: equal vectors give equal hashes.
 uint64_t hash_spec(const Spec& a);
 
-// Sums many sparse vectors into one: a dense scratch of n values plus the list of
-// entries touched, so that clearing costs only what was added. Above kDenseLimit
-// entries the scratch is a hash map instead, so a huge region costs what it holds.
+// Sums many sparse vectors into one. Up to kDenseLimit entries: a dense scratch of n
+// values plus the list of entries touched, so that clearing costs only what was added.
+// Above it, an open-addressing table that grows with what one sum touches (a few
+// hundred entries), so a huge region costs what it holds and its scratch stays in cache.
 class SpecAccum {
 public:
-    static constexpr int kDenseLimit = 1 << 22;
+    static constexpr int kDenseLimit = 1 << 16;
 
     explicit SpecAccum(int n = 0) { resize(n); }
     void resize(int n);
     int size() const { return n_; }
     void add(int i, float v) {
         if (hashed_) {
-            map_[i] += v;
+            add_hashed(i, v);
             return;
         }
         if (!mark_[i]) {
@@ -66,18 +67,43 @@ public:
         val_[i] += v;
     }
     void add(const Spec& s, float scale, int offset = 0);
-    bool empty() const { return hashed_ ? map_.empty() : touched_.empty(); }
+    bool empty() const { return touched_.empty(); }
     // The sum as a Spec (zeros dropped); the accumulator is left empty.
     Spec take();
     void clear();
 
 private:
+    void add_hashed(int i, float v) {
+        uint32_t h = slot_of(i);
+        for (;;) {
+            const int k = keys_[h];
+            if (k == i) {
+                val_[h] += v;
+                return;
+            }
+            if (k < 0) break;
+            h = (h + 1) & slot_mask_;
+        }
+        keys_[h] = i;
+        val_[h] = v;
+        touched_.push_back(static_cast<int>(h));
+        if (touched_.size() * 2 > keys_.size()) grow();
+    }
+    uint32_t slot_of(int i) const {
+        return (static_cast<uint32_t>(i) * 2654435761u) >> slot_shift_;  // Fibonacci hashing
+    }
+    void grow();
+
     int n_ = 0;
     bool hashed_ = false;
+    // Dense: val_[i] and mark_[i] per entry, touched_ the entries. Hashed: keys_ (-1:
+    // free) and val_ per slot, touched_ the slots in use.
     std::vector<float> val_;
     std::vector<char> mark_;
     std::vector<int> touched_;
-    std::unordered_map<int, float> map_;
+    std::vector<int> keys_;
+    uint32_t slot_mask_ = 0;
+    int slot_shift_ = 32;
 };
 
 // In-place unnormalised Walsh-Hadamard transform of n = 2^k values.
