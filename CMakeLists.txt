@@ -60,7 +60,8 @@ if(NEUROCERIL_BUILD_TESTS)
     cpp/tests/test_core.cpp
     cpp/tests/test_weights.cpp
     cpp/tests/test_network.cpp
-    cpp/tests/test_spectral.cpp)
+    cpp/tests/test_spectral.cpp
+    cpp/tests/test_memory.cpp)
   target_link_libraries(engine_tests PRIVATE nc_engine GTest::gtest GTest::gtest_main)
   include(GoogleTest)
   gtest_discover_tests(engine_tests)

@@ -267,7 +267,32 @@ PYBIND11_MODULE(neuroceril_cpp, m) {
                      throw ValueError("connection '" + c.name() + "' has spectral weights, which stay spectral");
                  if (c.kind() != ConnKind::Compare && c.kind() != ConnKind::Copy) c.weights().densify();
              })
-        .def("pattern_id", [](const Connection& c, const FArray& a) { return c.pattern_id(to_vec(a, c.source_size(), "pattern")); });
+        .def("pattern_id", [](const Connection& c, const FArray& a) { return c.pattern_id(to_vec(a, c.source_size(), "pattern")); })
+        .def_property_readonly("frozen", &Connection::frozen,
+                               "True once freeze_long_term() made its weights long-term memory (separated layout).")
+        .def_property_readonly("long_term_keys", &Connection::long_term_keys,
+                               "Distinct source patterns its long-term memory holds.")
+        .def("set_lesion", &Connection::set_lesion, py::arg("fraction"), py::arg("seed") = 0, py::arg("colours") = 16,
+             "Removes that fraction of its synapses at random, in colour classes (0 restores them).")
+        .def_property_readonly("lesioned", [](const Connection& c) { return c.lesion().fraction(); },
+                               "The fraction of its synapses removed.")
+        .def("recall_probe", [](const Connection& c, const std::vector<std::string>& symbols, double flip, uint64_t seed,
+                                int max_iters, bool long_term_only) {
+                 std::vector<int> ids;
+                 for (const auto& s : symbols) ids.push_back(c.target().codebook().index(s));
+                 std::vector<int> ok;
+                 {
+                     py::gil_scoped_release release;
+                     ok = c.recall_probe(ids, flip, seed, max_iters, long_term_only);
+                 }
+                 py::array_t<bool> a(static_cast<py::ssize_t>(ok.size()));
+                 auto m = a.mutable_unchecked<1>();
+                 for (std::size_t i = 0; i < ok.size(); ++i) m(static_cast<py::ssize_t>(i)) = ok[i] != 0;
+                 return a;
+             }, py::arg("symbols"), py::arg("flip") = 0.1, py::arg("seed") = 0, py::arg("max_iters") = 50,
+             py::arg("long_term_only") = false,
+             "For each symbol, a cue with that fraction of units flipped (seeded) is iterated through this auto "
+             "connection; True where it ends exactly at the symbol's pattern. Changes nothing.");
 
     py::class_<Network>(m, "Network", "Regions, connections and gates, stepped in timesteps.")
         .def(py::init<uint64_t, bool>(), py::arg("seed") = 0, py::arg("symbolic") = false)
@@ -579,6 +604,16 @@ PYBIND11_MODULE(neuroceril_cpp, m) {
                  return d;
              }, py::arg("max_steps"), py::arg("inputs") = std::vector<std::string>{}, py::arg("chunk") = 20000,
              "Steps under the controller until a halt gate, max_steps, or a read with no input left.")
+        .def("freeze_long_term", &Network::freeze_long_term,
+             "Separated layout: what every connection holds becomes long-term memory; learning from now on "
+             "writes short-term memory only.")
+        .def("clear_short_term", &Network::clear_short_term,
+             "Forgets everything learned since freeze_long_term() and frees the patterns handed out since.")
+        .def_property_readonly("separated", &Network::separated)
+        .def("set_unit_noise", &Network::set_unit_noise, py::arg("regions"), py::arg("rate"), py::arg("seed") = 0,
+             "After each cycle every unit of these sign regions flips with probability `rate` (own generator).")
+        .def_property_readonly("unit_noise_rate", &Network::unit_noise_rate)
+        .def_property_readonly("unit_flips", &Network::unit_flips, "Units flipped by unit noise so far.")
         .def_property_readonly("time", &Network::time)
         .def("reset_counts", &Network::reset_counts)
         .def("stats", [](Network& n) {

@@ -65,10 +65,27 @@ int Codebook::add_name(const std::string& s) {
 
 int Codebook::free_patterns() const {
     if (!basis_) return -1;
-    return static_cast<int>(order_.size() - next_slot_);
+    return static_cast<int>(order_.size() - next_slot_ + recycled_.size() - recycled_pos_);
+}
+
+void Codebook::mark_long_term() {
+    fresh_since_mark_.clear();
+    recycled_.clear();
+    recycled_pos_ = 0;
+    mark_runtime_ = next_runtime_;
+}
+
+void Codebook::forget_short_term() {
+    std::vector<int> free = std::move(fresh_since_mark_);
+    free.insert(free.end(), recycled_.begin() + static_cast<std::ptrdiff_t>(recycled_pos_), recycled_.end());
+    recycled_ = std::move(free);
+    recycled_pos_ = 0;
+    fresh_since_mark_.clear();
+    next_runtime_ = mark_runtime_;
 }
 
 int Codebook::take_slot() {
+    if (recycled_pos_ < recycled_.size()) return recycled_[recycled_pos_++];
     if (next_slot_ >= order_.size()) {
         const bool masks = act_ == Activation::Heaviside;
         throw CapacityError("pattern space '" + space_ + "' is full: its " + std::to_string(n_) + " units (" +
@@ -82,6 +99,11 @@ int Codebook::take_slot() {
 Spec Codebook::fresh_spec() {
     if (!basis_) throw Error("fresh_spec needs a spectral code book");
     const int slot = take_slot();
+    fresh_since_mark_.push_back(slot);  // a memory made at run time, not a symbol's pattern
+    return slot_spec(slot);
+}
+
+Spec Codebook::slot_spec(int slot) const {
     if (act_ == Activation::Heaviside) {
         Spec s;
         s.push(slot * basis_->block(), static_cast<float>(basis_->block()));
@@ -110,7 +132,7 @@ int Codebook::add(const std::string& s, Rng& rng) {
     auto it = index_.find(s);
     if (it != index_.end()) return it->second;
     if (names_only_) return add_name(s);
-    if (basis_) return add(s, fresh_spec());
+    if (basis_) return add(s, slot_spec(take_slot()));
     if (kind_ == CodeKind::Hadamard) {
         // Row 0 is all ones; skip it so that no symbol looks like a uniform bias.
         const int row = size() + 1;

@@ -6,6 +6,7 @@
 #include <algorithm>
 #include <cmath>
 #include <optional>
+#include <unordered_set>
 
 #ifdef _OPENMP
 #include <omp.h>
@@ -223,13 +224,13 @@ Vec Connection::compute(const Mask* src_mask, const Mask* tgt_mask, bool from_st
             y = target_->target_preactivation(b) +
                 s * (target_->target_preactivation(a) - target_->target_preactivation(b));
         } else if (weights_->is_dense()) {
-            weights_->apply(x, nullptr, y);
+            apply_units(x, nullptr, y);
         } else {
             if (!is_ternary(x))
                 throw ValueError("connection '" + name() + "': source state is not a discrete pattern");
             Bits xb;
             pack_unchecked(x, xb);
-            weights_->apply(x, &xb, y);
+            apply_units(x, &xb, y);
         }
     }
     if (tgt_mask) {
@@ -297,12 +298,16 @@ std::pair<int, bool> Connection::learn(const Mask* src_mask, const Mask* tgt_mas
         check_size(tgt_mask->n, target_->size(), "target context mask of '" + name() + "'");
         u.array() *= tgt_mask->units().array();
     }
-    if (weights_->is_dense()) {
-        weights_->add_outer(u, tgt_mask, x, nullptr);
+    Bits xb;
+    const bool packed = !weights_->is_dense() || lt_ || is_ternary(x);
+    if (packed) pack_unchecked(x, xb);
+    if (lt_) {
+        if (!is_ternary(x))
+            throw ValueError("connection '" + name() + "': short-term learning needs a discrete source pattern");
+        short_term_update(u * denom, tgt_mask, x, xb, denom);  // u * denom: the residual r
     } else {
-        Bits xb;
-        pack_unchecked(x, xb);
-        weights_->add_outer(u, tgt_mask, x, &xb);
+        weights_->add_outer(u, tgt_mask, x, weights_->is_dense() ? nullptr : &xb);
+        if (packed) record_key(xb);
     }
     return note_pattern(x);
 }
@@ -315,6 +320,7 @@ void Connection::flash(const Mat& X, const Mat& Y) {
     if (!X.allFinite() || !Y.allFinite()) throw ValueError(where + ": patterns contain NaN or infinity");
     if (spec_.kind == ConnKind::Compare || spec_.kind == ConnKind::Copy)
         throw ValueError(where + ": only hetero and auto connections learn in batches");
+    if (lt_) throw ValueError(where + ": long-term memory is frozen (flash builds it before freeze_long_term)");
     if (X.cols() == 0) return;
     if (spectral_path_) {
         std::vector<Spec> xs(X.cols()), ys(X.cols());
@@ -415,6 +421,13 @@ void Connection::flash(const Mat& X, const Mat& Y) {
     }
     weights_->add_batch(U, Xk);
     for (Eigen::Index i = 0; i < P; ++i) note_pattern(Xk.col(i));
+    if (packed) {
+        Bits xb;
+        for (Eigen::Index i = 0; i < P; ++i) {
+            pack_unchecked(Xk.col(i), xb);
+            record_key(xb);
+        }
+    }
     stats_.learnings += P;
 }
 
@@ -431,10 +444,10 @@ int Connection::converge(int max_iters) {
     while (it < max_iters) {
         h.setZero();
         if (weights_->is_dense()) {
-            weights_->apply(x, nullptr, h);
+            apply_units(x, nullptr, h);
         } else {
             pack_unchecked(x, xb);
-            weights_->apply(x, &xb, h);
+            apply_units(x, &xb, h);
         }
         target_->activate_into(h, next);
         ++it;
@@ -545,9 +558,7 @@ Spec Connection::compute_spec(const Mask* src_mask, bool from_stash) const {
     if (!spectral_path_) throw Error("connection '" + name() + "' does not run on coefficients");
     if (spec_.kind == ConnKind::Copy) return target_->target_preactivation(source_spec(src_mask, from_stash));
     if (spec_.kind == ConnKind::Compare) return spectral_compare(src_mask, from_stash);
-    if (acc_.size() != target_->size()) acc_.resize(target_->size());
-    sweights_->apply(source_spec(src_mask, from_stash), acc_);
-    return acc_.take();
+    return apply_coeffs(source_spec(src_mask, from_stash));
 }
 
 std::pair<int, bool> Connection::learn_spectral(const Mask* src_mask, const Mask* tgt_mask, bool src_stash,
@@ -568,14 +579,9 @@ std::pair<int, bool> Connection::learn_spectral(const Mask* src_mask, const Mask
     Spec t = target_spec(*target_, tgt_stash);
     if (target_->spectral()) t = target_->target_preactivation(t);
     else if (!target_->discrete()) t = unit_spec(target_->target_preactivation(units_of(t, target_->size())));
-    Spec u;
-    if (spec_.rule == Rule::StoreErase) {
-        if (acc_.size() != target_->size()) acc_.resize(target_->size());
-        sweights_->apply(x, acc_);
-        u = scaled(axpy(t, acc_.take(), -1.0f), static_cast<float>(1.0 / denom));
-    } else {
-        u = scaled(t, static_cast<float>(spec_.rate / denom));
-    }
+    // r: the residual (store-erase) or the Hebbian target; the update is r k^T.
+    Spec u = spec_.rule == Rule::StoreErase ? axpy(t, apply_coeffs(x), -1.0f)
+                                            : scaled(t, static_cast<float>(spec_.rate));
     if (tgt_mask) {
         check_size(tgt_mask->n, target_->size(), "target context mask of '" + name() + "'");
         if (target_->spectral()) {
@@ -586,7 +592,8 @@ std::pair<int, bool> Connection::learn_spectral(const Mask* src_mask, const Mask
             u = unit_spec(uv);
         }
     }
-    sweights_->add(x, u);
+    if (lt_) short_term_update_spec(u, x, denom);
+    else sweights_->add(x, scaled(u, static_cast<float>(1.0 / denom)));
     learned_nnz_.insert(x.nnz());
     return note_key(hash_spec(x));
 }
@@ -594,6 +601,7 @@ std::pair<int, bool> Connection::learn_spectral(const Mask* src_mask, const Mask
 void Connection::flash_spec(const std::vector<Spec>& X, const std::vector<Spec>& Y) {
     const std::string where = "flash into '" + name() + "'";
     if (!sweights_) throw ValueError(where + ": spectral flash needs spectral weights");
+    if (lt_) throw ValueError(where + ": long-term memory is frozen (flash builds it before freeze_long_term)");
     if (X.size() != Y.size()) throw ShapeError(where + ": sources and targets differ in number");
     std::vector<Spec> T(Y.size());
     for (std::size_t p = 0; p < X.size(); ++p) {
@@ -637,8 +645,7 @@ int Connection::converge_spectral(int max_iters) {
     const Spec x0 = x;
     CycleSkip<Spec> cycle;
     while (it < max_iters) {
-        sweights_->apply(x, acc_);
-        Spec next = target_->activate_spec(acc_.take());
+        Spec next = target_->activate_spec(apply_coeffs(x));
         ++it;
         ++stats_.activations;
         if (next == x) {
@@ -660,6 +667,337 @@ int Connection::converge_spectral(int max_iters) {
     }
     if (x != target_->output_spec()) target_->set_output_spec(x);
     return it;
+}
+
+// -- long- and short-term memory ----------------------------------------------------------
+
+namespace {
+
+// A source is new to long-term memory when at least this fraction of its squared norm
+// lies outside the span of the long-term keys; otherwise it is one of them (relearned).
+constexpr double kNovel = 1e-3;
+
+// Solves G c = a for the Gram matrix of a set of keys (factored once).
+struct GramSolver {
+    Eigen::LDLT<Eigen::MatrixXd> ldlt;
+    Eigen::MatrixXd pinv;  // when G is singular (keys that depend on each other)
+    bool positive = false;
+
+    void factor(const Eigen::MatrixXd& G) {
+        ldlt.compute(G);
+        positive = ldlt.info() == Eigen::Success && ldlt.isPositive() && ldlt.rcond() > 1e-12;
+        if (!positive) pinv = Eigen::CompleteOrthogonalDecomposition<Eigen::MatrixXd>(G).pseudoInverse();
+    }
+    Eigen::VectorXd solve(const Eigen::VectorXd& a) const { return positive ? Eigen::VectorXd(ldlt.solve(a)) : Eigen::VectorXd(pinv * a); }
+};
+
+}  // namespace
+
+struct Connection::LongTerm {
+    // What the connection held when it was frozen.
+    std::optional<Weights> weights;
+    std::optional<SpectralWeights> sweights;
+    // Dense and low-rank route: the distinct long-term keys and their Gram matrix.
+    std::vector<Bits> keys;
+    GramSolver gram;
+    // Spectral route: long-term terms in groups that share coefficients (orthogonal codes
+    // make nearly every group a single term); a group's Gram matrix for the others.
+    std::vector<int> group_of;
+    std::vector<std::vector<int>> groups;
+    std::vector<GramSolver> group_gram;
+    std::vector<double> norm2;  // per term: |key|^2
+    // Symbolic tables, pattern ids and a compare's stored pattern.
+    std::unordered_map<uint64_t, int> table;
+    std::vector<std::unordered_set<int>> seen;
+    std::unordered_set<int> attractors;
+    std::unordered_map<uint64_t, int> ids;
+    int sym_stored = kJunk;
+    Vec stored;
+    float stored_norm2 = 0.0f;
+    Spec stored_spec;
+};
+
+Connection::~Connection() = default;
+
+void Connection::record_key(const Bits& xb) {
+    if (lt_) return;
+    const uint64_t h = hash_bits(xb);
+    auto& same = key_index_[h];
+    for (int k : same)
+        if (keys_[k] == xb) return;
+    same.push_back(static_cast<int>(keys_.size()));
+    keys_.push_back(xb);
+}
+
+int Connection::long_term_keys() const {
+    if (!lt_) return 0;
+    if (lt_->sweights) return lt_->sweights->rank();
+    return static_cast<int>(lt_->keys.size());
+}
+
+void Connection::freeze_long_term() {
+    if (lt_) return;
+    auto lt = std::make_unique<LongTerm>();
+    if (weights_) {
+        lt->weights = weights_->clone();
+        lt->keys = std::move(keys_);
+        const Eigen::Index K = static_cast<Eigen::Index>(lt->keys.size());
+        if (K > 0) {
+            Eigen::MatrixXd G(K, K);
+#pragma omp parallel for schedule(dynamic, 16)
+            for (Eigen::Index i = 0; i < K; ++i)
+                for (Eigen::Index j = 0; j <= i; ++j) G(i, j) = G(j, i) = dot(lt->keys[i], lt->keys[j]);
+            lt->gram.factor(G);
+        }
+    }
+    keys_.clear();
+    key_index_.clear();
+    if (sweights_) {
+        lt->sweights = *sweights_;
+        const SpectralWeights& w = *lt->sweights;
+        const int T = w.rank();
+        std::vector<int> parent(T);
+        for (int t = 0; t < T; ++t) parent[t] = t;
+        auto find = [&](int a) {
+            while (parent[a] != a) a = parent[a] = parent[parent[a]];
+            return a;
+        };
+        std::vector<int> near;
+        lt->norm2.resize(T);
+        for (int t = 0; t < T; ++t) {
+            lt->norm2[t] = w.layout().norm2(w.term_source(t));
+            w.overlapping(w.term_source(t), near);
+            for (int o : near) parent[find(o)] = find(t);
+        }
+        lt->group_of.assign(T, -1);
+        for (int t = 0; t < T; ++t) {
+            const int root = find(t);
+            if (lt->group_of[root] < 0) {
+                lt->group_of[root] = static_cast<int>(lt->groups.size());
+                lt->groups.emplace_back();
+            }
+            lt->group_of[t] = lt->group_of[root];
+            lt->groups[lt->group_of[t]].push_back(t);
+        }
+        lt->group_gram.resize(lt->groups.size());
+        for (std::size_t g = 0; g < lt->groups.size(); ++g) {
+            const auto& m = lt->groups[g];
+            if (m.size() < 2) continue;
+            const Eigen::Index n = static_cast<Eigen::Index>(m.size());
+            Eigen::MatrixXd G(n, n);
+            for (Eigen::Index a = 0; a < n; ++a)
+                for (Eigen::Index b = 0; b <= a; ++b)
+                    G(a, b) = G(b, a) = w.layout().dot(w.term_source(m[a]), w.term_source(m[b]));
+            lt->group_gram[g].factor(G);
+        }
+    }
+    lt->table = table_;
+    lt->seen = seen_;
+    lt->attractors = attractors_;
+    lt->ids = ids_;
+    lt->sym_stored = sym_stored_;
+    lt->stored = stored_;
+    lt->stored_norm2 = stored_norm2_;
+    lt->stored_spec = stored_spec_;
+    lt_ = std::move(lt);
+}
+
+void Connection::clear_short_term() {
+    if (!lt_) throw Error("connection '" + name() + "' has no short-term memory: freeze_long_term() first");
+    if (lt_->weights) weights_ = lt_->weights->clone();
+    if (lt_->sweights) sweights_ = *lt_->sweights;
+    table_ = lt_->table;
+    seen_ = lt_->seen;
+    attractors_ = lt_->attractors;
+    ids_ = lt_->ids;
+    sym_stored_ = lt_->sym_stored;
+    stored_ = lt_->stored;
+    stored_norm2_ = lt_->stored_norm2;
+    stored_spec_ = lt_->stored_spec;
+    memo_.clear();
+    converged_ = true;
+}
+
+void Connection::short_term_update(const Vec& r, const Mask* tgt_mask, const Vec& x, const Bits& xb, double denom) {
+    const LongTerm& L = *lt_;
+    Weights& w = *weights_;
+    const Eigen::Index K = static_cast<Eigen::Index>(L.keys.size());
+    if (K == 0) {
+        w.add_outer(r / static_cast<float>(denom), tgt_mask, x, w.is_dense() ? nullptr : &xb);
+        return;
+    }
+    // a: the source's overlaps with the long-term keys; c: its coordinates in their span.
+    Eigen::VectorXd a(K);
+#pragma omp parallel for schedule(static) if (K * xb.words() > (1 << 16))
+    for (Eigen::Index l = 0; l < K; ++l) a[l] = dot(L.keys[l], xb);
+    const Eigen::VectorXd c = L.gram.solve(a);
+    const double novel = denom - a.dot(c);
+    double self;
+    Eigen::VectorXd coef;
+    if (novel > kNovel * denom) {
+        // k = (x - X c) / |n|^2: orthogonal to every long-term key, k . x = 1.
+        self = 1.0 / novel;
+        coef = -c / novel;
+    } else {
+        // x is (a combination of) long-term keys: k = X G^-1 c / |c|^2, its dual vector.
+        self = 0.0;
+        coef = L.gram.solve(c) / c.squaredNorm();
+    }
+    if (w.is_dense()) {
+        Vec k = static_cast<float>(self) * x;
+        for (Eigen::Index l = 0; l < K; ++l)
+            if (coef[l] != 0.0) k += static_cast<float>(coef[l]) * unpack(L.keys[l]);
+        w.add_outer(r, tgt_mask, k, nullptr);
+        return;
+    }
+    if (self != 0.0) w.add_outer(r * static_cast<float>(self), tgt_mask, x, &xb);
+    for (Eigen::Index l = 0; l < K; ++l) {
+        if (coef[l] == 0.0) continue;
+        const Vec kl = unpack(L.keys[l]);
+        w.add_outer(r * static_cast<float>(coef[l]), tgt_mask, kl, &L.keys[l]);
+        if (w.is_dense()) {
+            // The store turned dense on the way: finish with one dense update.
+            Vec rest = Vec::Zero(x.size());
+            for (Eigen::Index m = l + 1; m < K; ++m)
+                if (coef[m] != 0.0) rest += static_cast<float>(coef[m]) * unpack(L.keys[m]);
+            w.add_outer(r, tgt_mask, rest, nullptr);
+            return;
+        }
+    }
+}
+
+void Connection::short_term_update_spec(const Spec& r, const Spec& x, double denom) {
+    const LongTerm& L = *lt_;
+    std::vector<int> near;
+    if (L.sweights && L.sweights->rank() > 0) L.sweights->overlapping(x, near);
+    if (near.empty()) {
+        sweights_->add(x, scaled(r, static_cast<float>(1.0 / denom)));
+        return;
+    }
+    // The groups of long-term keys the source touches; groups share no coefficients, so
+    // the projection onto the long-term span is the sum of the groups' projections.
+    std::vector<int> touched;
+    for (int t : near)
+        if (std::find(touched.begin(), touched.end(), L.group_of[t]) == touched.end()) touched.push_back(L.group_of[t]);
+    const SpectralWeights& w = *L.sweights;
+    std::vector<std::pair<int, double>> cs;  // (term, coordinate c)
+    std::vector<Eigen::VectorXd> cg(touched.size());
+    double proj = 0.0;
+    for (std::size_t i = 0; i < touched.size(); ++i) {
+        const auto& m = L.groups[touched[i]];
+        Eigen::VectorXd a(static_cast<Eigen::Index>(m.size()));
+        for (std::size_t j = 0; j < m.size(); ++j) a[static_cast<Eigen::Index>(j)] = w.layout().dot(x, w.term_source(m[j]));
+        cg[i] = m.size() == 1 ? Eigen::VectorXd(a / L.norm2[m[0]]) : L.group_gram[touched[i]].solve(a);
+        proj += a.dot(cg[i]);
+    }
+    const double novel = denom - proj;
+    if (novel > kNovel * denom) {
+        sweights_->add(x, scaled(r, static_cast<float>(1.0 / novel)));
+        for (std::size_t i = 0; i < touched.size(); ++i) {
+            const auto& m = L.groups[touched[i]];
+            for (std::size_t j = 0; j < m.size(); ++j)
+                if (cg[i][static_cast<Eigen::Index>(j)] != 0.0)
+                    sweights_->add(w.term_source(m[j]), scaled(r, static_cast<float>(-cg[i][static_cast<Eigen::Index>(j)] / novel)));
+        }
+        return;
+    }
+    double cc = 0.0;
+    for (const auto& v : cg) cc += v.squaredNorm();
+    for (std::size_t i = 0; i < touched.size(); ++i) {
+        const auto& m = L.groups[touched[i]];
+        const Eigen::VectorXd g = m.size() == 1 ? Eigen::VectorXd(cg[i] / L.norm2[m[0]]) : L.group_gram[touched[i]].solve(cg[i]);
+        for (std::size_t j = 0; j < m.size(); ++j)
+            if (g[static_cast<Eigen::Index>(j)] != 0.0)
+                sweights_->add(w.term_source(m[j]), scaled(r, static_cast<float>(g[static_cast<Eigen::Index>(j)] / cc)));
+    }
+}
+
+// -- weights as the machine reads them: both stores, through the lesion ------------------
+
+void Connection::apply_units(const Vec& x, const Bits* xb, Vec& y, bool long_term_only) const {
+    const Weights& w = long_term_only && lt_ && lt_->weights ? *lt_->weights : *weights_;
+    if (lesion_.active()) w.apply_lesioned(x, xb, lesion_, y);
+    else w.apply(x, xb, y);
+}
+
+Spec Connection::apply_coeffs(const Spec& x, bool long_term_only) const {
+    const SpectralWeights& w = long_term_only && lt_ && lt_->sweights ? *lt_->sweights : *sweights_;
+    if (acc_.size() != target_->size()) acc_.resize(target_->size());
+    if (!lesion_.active()) {
+        w.apply(x, acc_);
+        return acc_.take();
+    }
+    // Through unit space, one target colour at a time: the source masked by what that
+    // colour keeps, the result read on that colour's units.
+    const Basis& sb = *sources_[0]->basis();
+    const Vec xu = sb.synthesise(x);
+    Vec y = Vec::Zero(target_->size());
+    for (int c = 0; c < lesion_.colours; ++c) {
+        const auto& rows = lesion_.rows[c];
+        if (rows.empty()) continue;
+        w.apply(sb.analyse(xu.cwiseProduct(lesion_.keep_units[c])), acc_);
+        const Spec yc = acc_.take();
+        const Vec yu = target_->spectral() ? target_->basis()->synthesise(yc) : units_of(yc, target_->size());
+        for (int i : rows) y[i] = yu[i];
+    }
+    return target_->spectral() ? target_->basis()->analyse(y) : unit_spec(y);
+}
+
+void Connection::set_lesion(double fraction, uint64_t seed, int colours) {
+    if (!has_weights()) throw ValueError("connection '" + name() + "' has no weights to remove");
+    if (sources_.size() != 1) throw ValueError("connection '" + name() + "': a lesion needs a single source region");
+    lesion_ = Lesion::make(target_->size(), source_size_, fraction, colours, seed);
+    memo_.clear();
+}
+
+std::vector<int> Connection::recall_probe(const std::vector<int>& symbols, double flip, uint64_t seed, int max_iters,
+                                          bool long_term_only) const {
+    const std::string where = "recall probe of '" + name() + "'";
+    if (symbolic_) throw ValueError(where + ": the emulator stores symbols, not patterns to recall");
+    if (spec_.kind != ConnKind::Auto) throw ValueError(where + ": needs an auto-associative connection");
+    if (target_->activation() != Activation::Sign) throw ValueError(where + ": needs a sign region");
+    if (!(flip >= 0.0 && flip <= 1.0)) throw ValueError(where + ": the flipped fraction must be in [0, 1]");
+    const Region& r = *target_;
+    const int n = r.size();
+    const int flips = static_cast<int>(std::lround(flip * n));
+    Rng rng(seed);
+    std::vector<int> order(n);
+    std::vector<int> out;
+    out.reserve(symbols.size());
+    Vec h, next;
+    Bits xb;
+    for (int s : symbols) {
+        if (s < 0 || s >= r.codebook().size()) throw UnknownName(where + ": no symbol " + std::to_string(s));
+        const Vec p = r.codebook().pattern(s);
+        Vec cue = p;
+        for (int i = 0; i < n; ++i) order[i] = i;
+        for (int i = 0; i < flips; ++i) {
+            const int j = i + static_cast<int>(rng.next() % static_cast<uint64_t>(n - i));
+            std::swap(order[i], order[j]);
+            cue[order[i]] = -cue[order[i]];
+        }
+        if (spectral_path_) {
+            Spec x = r.basis()->analyse(cue);
+            for (int it = 0; it < max_iters; ++it) {
+                Spec nx = r.activate_spec(apply_coeffs(x, long_term_only));
+                if (nx == x) break;
+                x = std::move(nx);
+            }
+            out.push_back(r.basis()->synthesise(x) == p ? 1 : 0);
+            continue;
+        }
+        Vec x = cue;
+        for (int it = 0; it < max_iters; ++it) {
+            h = Vec::Zero(n);
+            if (!weights_->is_dense()) pack_unchecked(x, xb);
+            apply_units(x, weights_->is_dense() ? nullptr : &xb, h, long_term_only);
+            r.activate_into(h, next);
+            if (next == x) break;
+            x.swap(next);
+        }
+        out.push_back(x == p ? 1 : 0);
+    }
+    return out;
 }
 
 }  // namespace nc

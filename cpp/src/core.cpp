@@ -47,6 +47,15 @@ int dot(const uint64_t* a_nz, const uint64_t* a_neg, const Bits& b) {
 
 int dot(const Bits& a, const Bits& b) { return dot(a.nz.data(), a.neg.data(), b); }
 
+Vec unpack(const Bits& b) {
+    Vec x = Vec::Zero(b.n);
+    for (int i = 0; i < b.n; ++i) {
+        const uint64_t bit = 1ULL << (i & 63);
+        if (b.nz[i >> 6] & bit) x[i] = (b.neg[i >> 6] & bit) ? -1.0f : 1.0f;
+    }
+    return x;
+}
+
 int count_nonzero(const Bits& a) {
     int c = 0;
     for (uint64_t w : a.nz) c += __builtin_popcountll(w);

@@ -2,6 +2,8 @@
 
 #include <algorithm>
 #include <array>
+#include <cmath>
+#include <unordered_set>
 
 namespace nc {
 
@@ -388,6 +390,7 @@ bool Network::run_step(const std::vector<int>& open_gates) {
         if (sym) r->cycle_id();
         else r->cycle();
     }
+    if (!sym && noise_rate_ > 0.0) flip_units();
     run_phase(GateKind::Converge, [&](const Gate& g) {
         Connection& c = *connections_[g.connection];
         // A converge from a stored pattern must stay there: its attractor is lost
@@ -429,6 +432,59 @@ bool Network::run_step(const std::vector<int>& open_gates) {
     run_phase(GateKind::Halt, [&](const Gate&) { halted = true; });
     ++t_;
     return halted;
+}
+
+void Network::freeze_long_term() {
+    for (auto& c : connections_) c->freeze_long_term();
+    std::unordered_set<Codebook*> books;
+    for (auto& r : regions_) books.insert(&r->codebook());
+    for (Codebook* b : books) b->mark_long_term();
+    separated_ = true;
+}
+
+void Network::clear_short_term() {
+    if (!separated_) throw Error("the network has one memory (unified layout): there is no short-term memory to clear");
+    for (auto& c : connections_) c->clear_short_term();
+    std::unordered_set<Codebook*> books;
+    for (auto& r : regions_) books.insert(&r->codebook());
+    for (Codebook* b : books) b->forget_short_term();
+}
+
+void Network::set_unit_noise(const std::vector<std::string>& regions, double rate, uint64_t seed) {
+    if (!(rate >= 0.0 && rate <= 1.0)) throw ValueError("unit noise: the flip probability must be in [0, 1]");
+    std::vector<int> ids;
+    for (const auto& name : regions) {
+        const int i = region_index(name);
+        if (regions_[i]->activation() != Activation::Sign)
+            throw ValueError("unit noise flips bipolar units: region '" + name + "' is not a sign region");
+        ids.push_back(i);
+    }
+    noise_regions_ = std::move(ids);
+    noise_rate_ = rate;
+    noise_rng_ = Rng(seed);
+}
+
+void Network::flip_units() {
+    // Geometric gaps between flipped units: the cost is the flips, not the units.
+    const double log_keep = noise_rate_ < 1.0 ? std::log1p(-noise_rate_) : 0.0;
+    auto gap = [&]() -> long long {
+        if (noise_rate_ >= 1.0) return 0;
+        const double u = 1.0 - noise_rng_.uniform();  // in (0, 1]
+        return static_cast<long long>(std::floor(std::log(u) / log_keep));
+    };
+    for (int i : noise_regions_) {
+        Region& r = *regions_[i];
+        const long long n = r.size();
+        long long pos = gap();
+        if (pos >= n) continue;
+        Vec x = r.output();
+        while (pos < n) {
+            x[pos] = -x[pos];
+            ++noise_flips_;
+            pos += 1 + gap();
+        }
+        r.assign_output(x);
+    }
 }
 
 void Network::feed(const std::vector<std::string>& inputs) {

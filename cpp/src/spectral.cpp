@@ -127,6 +127,22 @@ void SpectralWeights::apply(const Spec& x, SpecAccum& y) const {
     }
 }
 
+void SpectralWeights::overlapping(const Spec& x, std::vector<int>& out) const {
+    out.clear();
+    if (zmark_.size() < terms_.size()) {
+        z_.resize(terms_.size(), 0.0f);
+        zmark_.resize(terms_.size(), 0);
+    }
+    for (std::size_t k = 0; k < x.nnz(); ++k)
+        for (int l = head_[x.idx[k]]; l >= 0; l = links_[l].next)
+            if (!zmark_[links_[l].term]) {
+                zmark_[links_[l].term] = 1;
+                out.push_back(links_[l].term);
+            }
+    for (int t : out) zmark_[t] = 0;
+    std::sort(out.begin(), out.end());
+}
+
 void SpectralWeights::add(const Spec& x, const Spec& u) {
     if (x.empty() || u.empty()) return;
     ++version_;

@@ -1,6 +1,9 @@
 #include "neuroceril/weights.hpp"
 
+#include "neuroceril/codebook.hpp"
+
 #include <algorithm>
+#include <cmath>
 
 #ifdef _OPENMP
 #include <omp.h>
@@ -95,6 +98,32 @@ const Vec& Mask::units() const {
     return dense;
 }
 
+Lesion Lesion::make(int target_size, int source_size, double fraction, int colours, uint64_t seed) {
+    if (!(fraction >= 0.0 && fraction <= 1.0)) throw ValueError("a lesion removes a fraction of synapses in [0, 1]");
+    if (colours < 1) throw ValueError("a lesion needs at least one colour class");
+    Lesion l;
+    l.colours = colours;
+    l.removed = static_cast<int>(std::lround(fraction * colours));
+    if (!l.active()) return l;
+    Rng rng(seed);
+    l.target_colour.resize(target_size);
+    l.rows.assign(colours, {});
+    for (int i = 0; i < target_size; ++i) {
+        l.target_colour[i] = static_cast<int>(rng.next() % static_cast<uint64_t>(colours));
+        l.rows[l.target_colour[i]].push_back(i);
+    }
+    std::vector<int> source_colour(source_size);
+    for (int j = 0; j < source_size; ++j) source_colour[j] = static_cast<int>(rng.next() % static_cast<uint64_t>(colours));
+    l.keep.resize(colours);
+    l.keep_units.assign(colours, Vec::Zero(source_size));
+    for (int c = 0; c < colours; ++c) {
+        Vec& k = l.keep_units[c];
+        for (int j = 0; j < source_size; ++j) k[j] = (c + source_colour[j]) % colours < l.removed ? 0.0f : 1.0f;
+        pack_unchecked(k, l.keep[c]);
+    }
+    return l;
+}
+
 Weights::Weights(int rows, int cols, Representation rep, bool zero_diagonal)
     : rows_(rows), cols_(cols), words_((cols + 63) / 64), requested_(rep), zero_diag_(zero_diagonal) {
     if (rows <= 0 || cols <= 0) throw ValueError("a weight matrix needs at least one row and column");
@@ -183,6 +212,101 @@ void Weights::apply(const VecRef& x, const Bits* xb, Vec& y) const {
         }
     }
     if (zero_diag_) y.array() -= scale_ * diag_.array() * x.array();
+}
+
+void Weights::apply_lesioned(const VecRef& x, const Bits* xb, const Lesion& les, Vec& y) const {
+    check_size(x.size(), cols_, "source pattern");
+    check_size(y.size(), rows_, "target vector");
+    if (!les.active()) {
+        apply(x, xb, y);
+        return;
+    }
+    check_size(static_cast<Eigen::Index>(les.target_colour.size()), rows_, "lesion (target units)");
+    check_size(les.keep_units[0].size(), cols_, "lesion (source units)");
+    const int G = les.colours;
+    if (dense_) {
+        // Row by colour: each colour's rows see the source through that colour's mask.
+        Traffic::add(static_cast<std::size_t>(rows_) * cols_ * 4);
+        for (int c = 0; c < G; ++c) {
+            if (les.rows[c].empty()) continue;
+            const Vec xc = x.cwiseProduct(les.keep_units[c]);
+            const Vec part = W_(les.rows[c], Eigen::all) * xc;
+            for (std::size_t r = 0; r < les.rows[c].size(); ++r) y[les.rows[c][r]] += scale_ * part[r];
+        }
+        return;
+    }
+    if (!xb) throw ValueError("low-rank weights need a packed source pattern");
+    // The source as seen by each target colour, packed.
+    std::vector<Bits> seen(G);
+    for (int c = 0; c < G; ++c) {
+        seen[c].n = xb->n;
+        seen[c].nz.resize(words_);
+        seen[c].neg.resize(words_);
+        for (int w = 0; w < words_; ++w) {
+            seen[c].nz[w] = xb->nz[w] & les.keep[c].nz[w];
+            seen[c].neg[w] = xb->neg[w] & les.keep[c].nz[w];
+        }
+    }
+    for (const auto& bp : blocks_) {
+        const Block& b = *bp;
+        if (b.k == 0) continue;
+        Traffic::add(static_cast<std::size_t>(b.k) * words_ * 16 * G + static_cast<std::size_t>(b.k) * b.U.rows() * 4);
+        Mat Z(G, b.k);  // overlap of term k's source with the source as colour c sees it
+        const int threads = thread_count(static_cast<long long>(b.k) * words_ * 16 * G);
+#pragma omp parallel for num_threads(threads) schedule(static)
+        for (int k = 0; k < b.k; ++k) {
+            const std::size_t off = static_cast<std::size_t>(k) * words_;
+            for (int c = 0; c < G; ++c) Z(c, k) = scale_ * static_cast<float>(dot(&b.vnz[off], &b.vneg[off], seen[c]));
+        }
+        // Column by column (U is stored by columns): each row takes its colour's overlap.
+        const Eigen::Index n = b.U.rows();
+        std::vector<int> colour(n);
+        for (Eigen::Index r = 0; r < n; ++r) colour[r] = les.target_colour[b.all_rows ? r : b.rows[r]];
+        Vec acc = Vec::Zero(n);
+        for (int k = 0; k < b.k; ++k) {
+            const float* u = b.U.col(k).data();
+            const float* z = Z.col(k).data();
+            for (Eigen::Index r = 0; r < n; ++r) acc[r] += u[r] * z[colour[r]];
+        }
+        for (Eigen::Index r = 0; r < n; ++r) y[b.all_rows ? static_cast<int>(r) : b.rows[r]] += acc[r];
+    }
+    if (zero_diag_) {
+        // The diagonal correction applies where the self-synapse survives the lesion.
+        for (int i = 0; i < rows_; ++i) y[i] -= scale_ * diag_[i] * x[i] * les.keep_units[les.target_colour[i]][i];
+    }
+}
+
+Weights Weights::clone() const {
+    Weights w(rows_, cols_, requested_, zero_diag_);
+    w.dense_ = dense_;
+    w.scale_ = scale_;
+    w.W_ = W_;
+    w.block_of_ = block_of_;
+    w.diag_ = diag_;
+    for (const auto& b : blocks_) w.blocks_.push_back(std::make_unique<Block>(*b));
+    return w;
+}
+
+std::vector<Bits> Weights::source_patterns() const {
+    std::vector<Bits> out;
+    std::unordered_map<uint64_t, std::vector<int>> seen;
+    for (const auto& bp : blocks_) {
+        const Block& b = *bp;
+        for (int k = 0; k < b.k; ++k) {
+            Bits x;
+            x.n = cols_;
+            const std::size_t off = static_cast<std::size_t>(k) * words_;
+            x.nz.assign(b.vnz.begin() + off, b.vnz.begin() + off + words_);
+            x.neg.assign(b.vneg.begin() + off, b.vneg.begin() + off + words_);
+            auto& same = seen[hash_bits(x)];
+            bool dup = false;
+            for (int o : same) dup = dup || out[o] == x;
+            if (dup) continue;
+            same.push_back(static_cast<int>(out.size()));
+            out.push_back(std::move(x));
+        }
+    }
+    return out;
 }
 
 Weights::Block& Weights::block_for(const Mask* tgt) {

@@ -99,10 +99,17 @@ public:
     bool names_only() const { return names_only_; }
     // Symbolic mode: fresh ids for memories made at run time, shared by the space.
     int next_runtime() { return next_runtime_++; }
+    // The separated layout: from the mark on, the fresh patterns handed out (memories
+    // made at run time) are noted, and forget_short_term() hands them out again, in the
+    // same order, before any unused one; symbols keep their patterns. Symbolic ids
+    // restart at the mark.
+    void mark_long_term();
+    void forget_short_term();
 
 private:
     int add_name(const std::string& s);
     int take_slot();
+    Spec slot_spec(int slot) const;
     void index_spec(int i);
 
     int n_ = 0;
@@ -116,13 +123,15 @@ private:
     Vec norms_;        // |pattern|, for cosine decoding
     bool names_only_ = false;
     std::unordered_map<int, Vec> explicit_;  // names-only mode: patterns given by the caller
-    int next_runtime_ = 0;
+    int next_runtime_ = 0, mark_runtime_ = 0;
     // Spectral
     std::shared_ptr<const Basis> basis_;
     std::vector<Spec> specs_;
     std::vector<double> spec_norms_;
     std::vector<int> order_;
     std::size_t next_slot_ = 0;
+    std::vector<int> fresh_since_mark_, recycled_;  // slots of fresh patterns, to reuse
+    std::size_t recycled_pos_ = 0;
     std::unordered_map<int, std::vector<int>> by_row_;  // coefficient row (or block for masks) -> symbols
 };
 

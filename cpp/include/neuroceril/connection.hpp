@@ -5,6 +5,7 @@
 #include "neuroceril/spectral.hpp"
 #include "neuroceril/weights.hpp"
 
+#include <memory>
 #include <optional>
 #include <string>
 #include <unordered_map>
@@ -60,6 +61,7 @@ public:
     Connection(const ConnectionSpec& spec, std::vector<Region*> sources, Region* target);
     Connection(const Connection&) = delete;
     Connection& operator=(const Connection&) = delete;
+    ~Connection();
 
     const ConnectionSpec& spec() const { return spec_; }
     const std::string& name() const { return spec_.name; }
@@ -124,7 +126,47 @@ public:
     bool symbolic() const { return symbolic_; }
     void set_symbolic(bool s) { symbolic_ = s; }
 
+    // -- Long- and short-term memory (the machine's separated layout) -------------------
+    // freeze_long_term() makes what the connection holds its long-term memory. From then
+    // on every learning event writes a short-term store and leaves the long-term one as
+    // it is; activation, converge and learning read the sum of both. A short-term update
+    // takes its source relative to long-term memory: W_s += r k^T with k = n / |n|^2,
+    // n the part of the source that no long-term source pattern spans (Kohonen's novelty
+    // filter), so k is orthogonal to every long-term key and no long-term association
+    // moves. A source that long-term memory already holds (n = 0: a rebinding) is
+    // relearned through its dual vector instead, which moves no other long-term key.
+    // clear_short_term() forgets every update since freezing: weights, symbolic tables,
+    // pattern ids and a compare's stored pattern. freeze is idempotent.
+    void freeze_long_term();
+    void clear_short_term();
+    bool frozen() const { return lt_ != nullptr; }
+    // Distinct source patterns that long-term memory holds (0 before freezing).
+    int long_term_keys() const;
+
+    // -- Damage and probes ---------------------------------------------------------------
+    // Removes the fraction of this connection's synapses given (colour classes of
+    // `colours`, see Lesion); applies to both stores and to what is learned afterwards
+    // (a removed synapse does not exist). Fraction 0 restores every synapse.
+    void set_lesion(double fraction, uint64_t seed, int colours = 16);
+    const Lesion& lesion() const { return lesion_; }
+    // Cue recall (auto connections of sign regions): for each target symbol, a cue with
+    // round(flip x units) of its units flipped (seeded; without replacement) is iterated
+    // through the weights (both stores, or only the long-term one) until it stops
+    // changing or max_iters; returns 1 where it ends exactly at the symbol's pattern. It
+    // only reads: no state, statistics, events or caches change.
+    std::vector<int> recall_probe(const std::vector<int>& symbols, double flip, uint64_t seed, int max_iters,
+                                  bool long_term_only = false) const;
+
 private:
+    struct LongTerm;
+    // y += W x on the dense / low-rank route (both stores or the long-term one; the
+    // lesion applied), and its spectral counterpart in target coefficients.
+    void apply_units(const Vec& x, const Bits* xb, Vec& y, bool long_term_only = false) const;
+    Spec apply_coeffs(const Spec& x, bool long_term_only = false) const;
+    // One short-term update W_s += r k^T (see freeze_long_term) on each route.
+    void short_term_update(const Vec& r, const Mask* tgt_mask, const Vec& x, const Bits& xb, double denom);
+    void short_term_update_spec(const Spec& r, const Spec& x, double denom);
+    void record_key(const Bits& xb);
     Vec source_state(const Mask* src_mask, bool from_stash) const;
     std::pair<int, bool> note_pattern(const VecRef& x);
     std::pair<int, bool> note_key(uint64_t key);
@@ -167,6 +209,12 @@ private:
     Vec stored_;
     float stored_norm2_ = 0.0f;
     Spec stored_spec_;
+    // The separated layout: what long-term memory holds (null until frozen), and the
+    // distinct source patterns learned before freezing (dense and low-rank routes).
+    std::unique_ptr<LongTerm> lt_;
+    std::vector<Bits> keys_;
+    std::unordered_map<uint64_t, std::vector<int>> key_index_;
+    Lesion lesion_;
 };
 
 }  // namespace nc

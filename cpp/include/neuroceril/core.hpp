@@ -65,6 +65,8 @@ bool is_ternary(const VecRef& x);
 int dot(const Bits& a, const Bits& b);
 // Same, with a's planes given as raw word pointers (columns stored contiguously).
 int dot(const uint64_t* a_nz, const uint64_t* a_neg, const Bits& b);
+// The pattern a packed one stands for.
+Vec unpack(const Bits& b);
 // Number of non-zero entries.
 int count_nonzero(const Bits& a);
 // A 64-bit fingerprint of the sign pattern of x (its ternary image); equal patterns

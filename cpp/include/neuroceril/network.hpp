@@ -126,6 +126,20 @@ public:
     // are queued first; Print gates append to the outputs.
     RunResult run(long long max_steps, const std::vector<std::string>& inputs = {});
 
+    // The separated layout (Connection::freeze_long_term): every connection's present
+    // weights become its long-term memory and every pattern space notes which of its
+    // fresh patterns are taken. clear_short_term() forgets everything learned since and
+    // hands the patterns given out since out again; region states stay as they are.
+    void freeze_long_term();
+    void clear_short_term();
+    bool separated() const { return separated_; }
+    // Unit noise: after each cycle, every unit of the listed (sign) regions flips with
+    // probability `rate`, drawn from a generator of its own (`seed`), so the network's
+    // own random choices stay as they were. The emulator has none. Rate 0 turns it off.
+    void set_unit_noise(const std::vector<std::string>& regions, double rate, uint64_t seed);
+    double unit_noise_rate() const { return noise_rate_; }
+    long long unit_flips() const { return noise_flips_; }
+
     long long time() const { return t_; }
     const std::vector<long long>& gate_counts() const { return gate_counts_; }
     const std::vector<Event>& events() const { return events_; }
@@ -162,6 +176,13 @@ private:
     std::vector<Output> printed_;
     std::vector<Output>* outputs_ = nullptr;  // null: print into printed_
     bool input_exhausted_ = false;
+    bool separated_ = false;
+    // Unit noise
+    void flip_units();
+    std::vector<int> noise_regions_;
+    double noise_rate_ = 0.0;
+    Rng noise_rng_{0};
+    long long noise_flips_ = 0;
 };
 
 }  // namespace nc

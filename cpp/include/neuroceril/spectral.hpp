@@ -46,6 +46,9 @@ public:
     // are target pre-activations; repeated sources keep their last target.
     void flash(const std::vector<Spec>& X, const std::vector<Spec>& T, SpecAccum& scratch);
     const SourceLayout& layout() const { return src_; }
+    // The terms whose source shares a coefficient with x (each once), and a term's source.
+    void overlapping(const Spec& x, std::vector<int>& out) const;
+    const Spec& term_source(int t) const { return terms_.at(t).x; }
     // Terms as (source, target) coefficient pairs, scale applied (tests, to_dense).
     std::vector<std::pair<Spec, Spec>> terms() const;
     // The diagonal correction's spectrum (plain Hadamard basis of the target).

@@ -37,6 +37,25 @@ struct Mask {
     const Vec& units() const;
 };
 
+// Synapses removed at random (a lesion), in colour classes. Every target unit and every
+// source unit has a seeded random colour in [0, colours); the synapse i <- j is removed
+// when (colour(i) + colour(j)) mod colours < removed. So each unit loses the fraction
+// removed / colours of its synapses, at random places, and units of one colour lose the
+// same partners: a lesioned product is then a few masked products of the intact weights
+// (one per colour), where removing synapses one by one would need the dense matrix.
+struct Lesion {
+    int colours = 0, removed = 0;
+    std::vector<int> target_colour;         // per target unit
+    std::vector<std::vector<int>> rows;     // target units of each colour
+    std::vector<Bits> keep;                 // per target colour: the source units it keeps
+    std::vector<Vec> keep_units;            // the same as 0/1 floats
+
+    bool active() const { return removed > 0; }
+    double fraction() const { return colours > 0 ? double(removed) / colours : 0.0; }
+    // Removes round(fraction x colours) of `colours` classes; fraction 0 removes nothing.
+    static Lesion make(int target_size, int source_size, double fraction, int colours, uint64_t seed);
+};
+
 class Weights {
 public:
     Weights(int rows, int cols, Representation rep, bool zero_diagonal);
@@ -55,6 +74,12 @@ public:
 
     // y += W x. `xb` is x packed, required when the representation is low-rank.
     void apply(const VecRef& x, const Bits* xb, Vec& y) const;
+    // y += (W with the lesion's synapses removed) x.
+    void apply_lesioned(const VecRef& x, const Bits* xb, const Lesion& lesion, Vec& y) const;
+    // A deep copy (the separated layout keeps one of what long-term memory held).
+    Weights clone() const;
+    // The distinct source patterns of the stored terms (low-rank), each once.
+    std::vector<Bits> source_patterns() const;
     // W += u x^T, where u is zero outside `tgt` (all rows if null). Terms with the same
     // source pattern and target set are merged, so re-learning an input does not grow W.
     void add_outer(const VecRef& u, const Mask* tgt, const VecRef& x, const Bits* xb);
