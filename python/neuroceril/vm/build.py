@@ -14,6 +14,19 @@ binding can be made under (so every binding key -- a namespace under a name's ma
 is orthogonal to every other key). The engine then runs every connection on code
 coefficients, exactly (``neuroceril_cpp`` docs). ``codes="random"`` is the machine of
 the first releases: independent random patterns, dense or low-rank weights.
+``codes="mixed"`` keeps random patterns for the cells (the memory registers, where the
+program lives) and orthogonal ones for the namespaces: random binding masks overlap, so
+a namespace with more than a few bindings confuses them (the random machine stops at
+timestep 997 of the inference program, in a binding check), whatever its size.
+
+Layouts. ``layout="unified"`` (the default) is the paper's machine: one memory, in which
+what the builder flashes (the program, its knowledge base, the interpreter's tables)
+and what the run learns share every weight. ``layout="separated"`` freezes what the
+builder flashed as long-term memory; every learning event of the run then writes a
+short-term store of the same connection, and activation reads both (neuroceril_cpp's
+``Network.freeze_long_term``). A short-term update is taken relative to long-term
+memory, so that it moves no long-term association, and ``clear_short_term`` forgets the
+run and leaves the program.
 """
 
 from __future__ import annotations
@@ -37,10 +50,21 @@ from .interpreter import (
 )
 from .micro import Assembly, branch_connection
 
-__all__ = ["Sizes", "Built", "build", "assembly", "lexicon_of", "name_blocks"]
+__all__ = [
+    "Sizes",
+    "Built",
+    "build",
+    "assembly",
+    "lexicon_of",
+    "name_blocks",
+    "program_cells",
+    "CODES",
+    "LAYOUTS",
+]
 
 GLOBAL_NS = "G"
-CODES = ("orthogonal", "random")
+CODES = ("orthogonal", "random", "mixed")
+LAYOUTS = ("unified", "separated")
 _ASSEMBLY: Assembly | None = None
 
 # Regions with Hadamard (control) codes; the rest are the machine's memories.
@@ -150,23 +174,19 @@ class Sizes:
         if codes not in CODES:
             raise ValueError(f"unknown codes {codes!r}; expected one of {', '.join(CODES)}")
         cells = _memory_cells(image)
+        names = name_blocks(image)
+        ortho_ns = names * _pow2(headroom * namespaces + 2)
         if codes == "orthogonal":
-            names = name_blocks(image)
-            return cls(
-                mem=2 * _pow2(cells + headroom * attractors + 1),
-                ns=names * _pow2(headroom * namespaces + 2),
-                codes=codes,
-            )
+            return cls(mem=2 * _pow2(cells + headroom * attractors + 1), ns=ortho_ns, codes=codes)
         cells = len(image.cells) + 64
 
         def size(n: float) -> int:
             return max(1024, int(-(-n * headroom // 256) * 256))
 
-        return cls(
-            mem=size(16 * cells + 32 * attractors),
-            ns=size(16 * cells + 32 * namespaces),
-            codes=codes,
-        )
+        mem = size(16 * cells + 32 * attractors)
+        if codes == "mixed":
+            return cls(mem=mem, ns=ortho_ns, codes=codes)
+        return cls(mem=mem, ns=size(16 * cells + 32 * namespaces), codes=codes)
 
 
 @dataclass
@@ -178,6 +198,28 @@ class Built:
     image: Image
     spaces: dict[str, tuple[str, ...]] = field(default_factory=dict)
     connection_ids: dict[str, int] = field(default_factory=dict)
+    layout: str = "unified"
+    program: str = "NIL"
+    start: str = "main/0"
+
+    def restart(self) -> None:
+        """Put the machine back at its start (controller, program, global namespace and
+        both stacks, as the builder left them); what it learned stays."""
+        _initial_state(self.net, self.program, self.start)
+
+
+def program_cells(image: Image) -> list[str]:
+    """The mem symbols the builder flashes for a program: its image's cells and the
+    primitives (after `build`, which adds the interpreter's atoms to the image)."""
+    return [*image.cells, *[f"p:{p}" for p in PRIMITIVES]]
+
+
+def _initial_state(net: Any, program: str, start: str) -> None:
+    net.region("ctrl").set_symbol(start)
+    net.region("mem").set_symbol(program)
+    net.region("env").set_symbol(GLOBAL_NS)
+    net.region("stk").set_symbol("s0")
+    net.region("estk").set_symbol("e0")
 
 
 @dataclass
@@ -206,6 +248,9 @@ def _plan(image: Image, sizes: Sizes, spare_symbols: int) -> _Plan:
     lexicon = lexicon_of(image)
     n_ctrl = _pow2(len(asm.states) + 2)
     mem, ns, names = sizes.mem, sizes.ns, 1
+    if sizes.codes in ("orthogonal", "mixed"):
+        names = name_blocks(image)
+        ns = names * _pow2(max(ns, names) / names)
     if sizes.codes == "orthogonal":
         # Two blocks of rows for mem (car, cdr); one block per binding name for ns.
         names = name_blocks(image)
@@ -231,14 +276,19 @@ def _plan(image: Image, sizes: Sizes, spare_symbols: int) -> _Plan:
     )
 
 
+def _orthogonal(codes: str, space: str) -> bool:
+    """Does pattern space `space` use orthogonal codes? Mixed codes: only the namespaces."""
+    return codes == "orthogonal" or (codes == "mixed" and space in ("ns", "bctx"))
+
+
 def _add_regions(net: Any, plan: _Plan) -> None:
-    orthogonal = plan.sizes.codes == "orthogonal"
     for name in layout().regions:
         n = plan.region_sizes[name]
         space = _SPACE.get(name, "")
         if name in _CONTROL:
             net.add_region(name, n, code="hadamard", space=space)
         elif name in ("mctx", "bctx"):
+            orthogonal = _orthogonal(plan.sizes.codes, space)
             blocks = 2 if name == "mctx" else plan.names_blocks
             if orthogonal:
                 net.add_region(
@@ -252,7 +302,7 @@ def _add_regions(net: Any, plan: _Plan) -> None:
             net.add_region(name, n)
         else:
             activation = "tanh" if name == "nschk" else "sign"
-            if orthogonal:
+            if _orthogonal(plan.sizes.codes, space):
                 blocks = 2 if space == "mem" else plan.names_blocks
                 net.add_region(
                     name, n, activation=activation, code="orthogonal", space=space, blocks=blocks
@@ -406,16 +456,20 @@ def build(
     sizes: Sizes | None = None,
     start: str = "main/0",
     spare_symbols: int = 64,
+    layout: str = "unified",
 ) -> Built:
     """Build the machine for `image`, starting at controller state `start` (main: run
     the program list in mem = program_cell; repl/0: read-eval-print input), with room in
-    the lexicon for `spare_symbols` symbols first seen in the input. A program with more
-    cells than orthogonal `sizes` hold raises neuroceril_cpp.CapacityError."""
+    the lexicon for `spare_symbols` symbols first seen in the input, in `layout`
+    (unified or separated, see the module's docstring). A program with more cells than
+    orthogonal `sizes` hold raises neuroceril_cpp.CapacityError."""
     import neuroceril_cpp as nc
 
     sizes = sizes or Sizes.for_program(image)
     if sizes.codes not in CODES:
         raise ValueError(f"unknown codes {sizes.codes!r}; expected one of {', '.join(CODES)}")
+    if layout not in LAYOUTS:
+        raise ValueError(f"unknown layout {layout!r}; expected one of {', '.join(LAYOUTS)}")
     plan = _plan(image, sizes, spare_symbols)
     net = nc.Network(seed, symbolic=symbolic)
     _add_regions(net, plan)
@@ -426,11 +480,10 @@ def build(
 
     # Initial state: main, with the program in mem and the global namespace.
     net.set_controller("gates", ["readout"])
-    net.region("ctrl").set_symbol(start)
-    net.region("mem").set_symbol(program_cell)
-    net.region("env").set_symbol(GLOBAL_NS)
-    net.region("stk").set_symbol("s0")
-    net.region("estk").set_symbol("e0")
+    _initial_state(net, program_cell, start)
+    if layout == "separated":
+        # Everything flashed so far is long-term memory; the run learns short-term.
+        net.freeze_long_term()
     net.reset_counts()
     return Built(
         net,
@@ -438,4 +491,7 @@ def build(
         image,
         {"mem": MEM_SPACE, "ns": NS_SPACE, "bctx": ("bctx",)},
         {c: i for i, c in enumerate(net.connections)},
+        layout,
+        program_cell,
+        start,
     )

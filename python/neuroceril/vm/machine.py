@@ -197,13 +197,14 @@ def run_program(
     max_steps: int = 50_000_000,
     inputs: list[Any] | None = None,
     progress: Callable[[int], object] | None = None,
+    layout: str = "unified",
 ) -> RunResult:
-    """Run expressions on a backend (neural, emulated or check); `inputs` are the
-    expressions `(read)` returns, in order; `progress` is called with each batch of
-    timesteps done (e.g. a progress bar's update)."""
-    return Machine(exprs, backend, seed=seed, sizes=sizes, max_steps=max_steps).feed(
-        inputs or [], progress=progress
-    )
+    """Run expressions on a backend (neural, emulated or check) in a machine `layout`
+    (unified or separated); `inputs` are the expressions `(read)` returns, in order;
+    `progress` is called with each batch of timesteps done (e.g. a progress bar's
+    update)."""
+    machine = Machine(exprs, backend, seed=seed, sizes=sizes, max_steps=max_steps, layout=layout)
+    return machine.feed(inputs or [], progress=progress)
 
 
 def run_source(text: str, filename: str = "<string>", **kw: Any) -> RunResult:
@@ -222,7 +223,11 @@ class Machine:
     default): a controller state, printed symbol or branch input that decodes to no
     symbol, a converge with no fixed point, or a pattern space with no free pattern
     stops the run with MachineError naming the timestep and region (its __cause__ is
-    neuroceril_cpp.SelfCheckError, with .timestep and .region)."""
+    neuroceril_cpp.SelfCheckError, with .timestep and .region).
+
+    `layout` is the machine's memory layout (neuroceril.vm.build): unified, or separated
+    into the long-term memory the builder flashed and a short-term one for the run,
+    which `restart(clear=True)` empties between demonstrations."""
 
     def __init__(
         self,
@@ -233,6 +238,7 @@ class Machine:
         sizes: Sizes | None = None,
         max_steps: int = 50_000_000,
         self_check: bool = True,
+        layout: str = "unified",
     ) -> None:
         if backend not in BACKENDS:
             raise ValueError(f"unknown backend {backend!r}; expected one of {', '.join(BACKENDS)}")
@@ -242,14 +248,23 @@ class Machine:
         else:
             (image, program), start = load(exprs), "main/0"
         self.backend = backend
+        self.layout = layout
         self.max_steps = max_steps
         if backend == "check":
-            self.lock: Lockstep | None = Lockstep(image, program, seed, sizes, start=start)
+            self.lock: Lockstep | None = Lockstep(
+                image, program, seed, sizes, start=start, layout=layout
+            )
             self.built = self.lock.neural
         else:
             self.lock = None
             self.built = build(
-                image, program, symbolic=backend == "emulated", seed=seed, sizes=sizes, start=start
+                image,
+                program,
+                symbolic=backend == "emulated",
+                seed=seed,
+                sizes=sizes,
+                start=start,
+                layout=layout,
             )
             self.built.net.self_check = self_check and backend == "neural"
         self.timesteps = 0
@@ -269,6 +284,24 @@ class Machine:
             res = _finish(self.built, printed, reason, self.timesteps)
         self.halted = res.reason == "halted"
         return res
+
+    def networks(self) -> list[Any]:
+        """The engine networks this machine steps (two on the check backend)."""
+        return [self.lock.neural.net, self.lock.emul.net] if self.lock else [self.built.net]
+
+    def restart(self, clear: bool = True) -> None:
+        """Start the program again from its first expression, with no input pending.
+        With `clear` a separated machine first forgets its short-term memory (everything
+        learned since it was built), so it starts as built; a unified machine keeps what
+        it learned either way (it has no short-term memory to clear)."""
+        for built in [self.lock.neural, self.lock.emul] if self.lock else [self.built]:
+            if clear and built.layout == "separated":
+                built.net.clear_short_term()
+            built.restart()
+        if self.lock is not None:
+            # Check mode compares from here on; the lockstep holds no learned state.
+            self.lock.restart()
+        self.halted = False
 
     def _run(
         self, tokens: list[str], progress: Callable[[int], object] | None
@@ -319,12 +352,27 @@ class Lockstep:
     THRESHOLD = 0.5
 
     def __init__(
-        self, image: Image, program: str, seed: int, sizes: Sizes | None, start: str = "main/0"
+        self,
+        image: Image,
+        program: str,
+        seed: int,
+        sizes: Sizes | None,
+        start: str = "main/0",
+        layout: str = "unified",
     ) -> None:
+        kw: dict[str, Any] = {"seed": seed, "sizes": sizes, "start": start, "layout": layout}
+        self.neural = build(image, program, symbolic=False, **kw)
+        self.emul = build(image, program, symbolic=True, **kw)
+        self._steps_before = 0
+        self.restart()
+
+    def restart(self) -> None:
+        """A fresh lockstep over the two networks as they are now (after a restart of the
+        machine); steps keep counting from where they were."""
         import neuroceril_cpp as nc
 
-        self.neural = build(image, program, symbolic=False, seed=seed, sizes=sizes, start=start)
-        self.emul = build(image, program, symbolic=True, seed=seed, sizes=sizes, start=start)
+        if hasattr(self, "lock"):
+            self._steps_before += self.lock.steps
         self.lock = nc.Lockstep(
             self.neural.net, self.emul.net, _SKIP, sure=self.SURE, threshold=self.THRESHOLD
         )
@@ -332,7 +380,7 @@ class Lockstep:
 
     @property
     def steps(self) -> int:
-        return self.lock.steps
+        return self._steps_before + self.lock.steps
 
     def feed(self, tokens: list[str]) -> None:
         for built in (self.neural, self.emul):
@@ -354,7 +402,11 @@ class Lockstep:
         mm = out["mismatch"]
         if mm is not None:
             self.mismatch = Mismatch(
-                mm["timestep"], mm["region"], mm["neural"], mm["emulated"], mm["similarity"]
+                mm["timestep"] + self._steps_before,
+                mm["region"],
+                mm["neural"],
+                mm["emulated"],
+                mm["similarity"],
             )
             reason = "mismatch"
         return _finish(self.neural, printed, reason, self.steps, self.mismatch)
