@@ -165,19 +165,25 @@ def _row(
 
 def _battery_task(task: tuple[str, ...]) -> Row:
     """One battery run, as a task for neuroceril.runner: take (demo, KB file, backend,
-    seed[, accounting]); return its Row. A machine that stops (a self-check, a capacity
-    error) gives a Row whose error says where, not an exception."""
+    seed[, accounting[, layout]]); return its Row. A machine that stops (a self-check,
+    a capacity error) gives a Row whose error says where, not an exception."""
     from .vm.machine import MachineError
 
     name, kb_file, backend, seed = task[:4]
     accounting = str(task[4]) if len(task) > 4 else "paper"
+    layout = str(task[5]) if len(task) > 5 else "unified"
     paper = next(r for r in TABLE1 if r.demo == name)
     demo = load_demo(demo_path(name))
     labels = [str(a) for a in demo.actions]
     start = time.perf_counter()
     try:
         inf = explain(
-            demo, load_kb(Path(kb_file)), backend=backend, seed=int(seed), accounting=accounting
+            demo,
+            load_kb(Path(kb_file)),
+            backend=backend,
+            seed=int(seed),
+            accounting=accounting,
+            layout=layout,
         )
     except MachineError as err:
         wall = time.perf_counter() - start
@@ -198,9 +204,11 @@ def run_battery(
     workers: int = 1,
     cluster: str | None = None,
     accountings: Sequence[str] = ACCOUNTING_ORDER,
+    layout: str = "unified",
 ) -> list[Row]:
     """Take a backend, an optional output directory, a seed, whether to show a progress
-    bar, the demo for Figures 6 and 8, the KB (name or path) and the accountings; run
+    bar, the demo for Figures 6 and 8, the KB (name or path), the accountings and the
+    memory layout (unified or separated); run
     the Table 1 demos in each and return their Rows, accounting by accounting (as
     given), each in the paper's order, writing the tables and figures into out. With
     `workers` > 1 or a `cluster` address the demos run as tasks on Dask workers
@@ -215,7 +223,7 @@ def run_battery(
     kb_file = Path(kb) if Path(kb).suffix == ".kb" else kb_path(str(kb))
     load_kb(kb_file)  # a broken KB fails here, with its file and line, not in a worker
     tasks = [
-        (paper.demo, str(kb_file), backend, seed, accounting)
+        (paper.demo, str(kb_file), backend, seed, accounting, layout)
         for accounting in dict.fromkeys(accountings)
         for paper in TABLE1
     ]

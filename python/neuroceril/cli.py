@@ -63,6 +63,7 @@ def _parser() -> argparse.ArgumentParser:
     )
     run.add_argument("file", help="LISP source file")
     _machine_options(run)
+    _layout_option(run)
     run.add_argument(
         "--input",
         metavar="FILE2",
@@ -104,6 +105,7 @@ def _parser() -> argparse.ArgumentParser:
         "--kb", default="il", help="a KB name in kb/ or a path to a .kb file (default il)"
     )
     _backend_options(exp)
+    _layout_option(exp)
     exp.add_argument(
         "--format",
         choices=("text", "json"),
@@ -123,6 +125,7 @@ def _parser() -> argparse.ArgumentParser:
         "and print the markdown table. Exit status 1 if any run failed.",
     )
     _backend_options(bat)
+    _layout_option(bat)
     bat.add_argument(
         "--out", default="out/battery", metavar="DIR", help="output directory (default out/battery)"
     )
@@ -287,6 +290,17 @@ def _backend_options(p: argparse.ArgumentParser) -> None:
     p.add_argument("--seed", type=int, default=0, help="random seed (default 0)")
 
 
+def _layout_option(p: argparse.ArgumentParser) -> None:
+    """Add --layout to parser p (`run`, `explain` and `battery`)."""
+    p.add_argument(
+        "--layout",
+        choices=("unified", "separated"),
+        default="unified",
+        help="memory layout: one memory (the paper's), or long-term memory (the program, "
+        "flashed) separated from short-term memory (what the run learns); default unified",
+    )
+
+
 def _data_file(arg: str, kind: str, suffix: str) -> Path:
     """Take a command-line name or path, its data kind (demos/kb) and file suffix; return
     the file: an existing path or one ending in suffix as given, else the bundled one."""
@@ -314,7 +328,14 @@ def _explain(args: argparse.Namespace) -> int:
     from .vm.machine import MachineError
 
     try:
-        inf = explain(demo, kb, backend=args.backend, seed=args.seed, accounting=args.accounting)
+        inf = explain(
+            demo,
+            kb,
+            backend=args.backend,
+            seed=args.seed,
+            accounting=args.accounting,
+            layout=args.layout,
+        )
     except FormatError as exc:  # an action the KB cannot take
         print(exc, file=sys.stderr)
         return 2
@@ -435,6 +456,7 @@ def _battery(args: argparse.Namespace) -> int:
         workers=args.workers,
         cluster=args.cluster,
         accountings=("paper", "lean") if args.accounting == "both" else (args.accounting,),
+        layout=args.layout,
     )
     sys.stdout.write(
         markdown_table(rows, figure8_demo=args.figure8_demo, backend=args.backend, seed=args.seed)
@@ -506,6 +528,7 @@ def main(argv: list[str] | None = None) -> int:
             stats_json=args.stats_json,
             input_path=args.input,
             repl=args.repl,
+            layout=args.layout,
         )
     from .vm.repl import interactive, repl
 

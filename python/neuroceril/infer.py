@@ -605,6 +605,7 @@ def explain(
     seed: int = 0,
     sizes: Sizes | None = None,
     progress: Callable[[int], object] | None = None,
+    layout: str = "unified",
 ) -> Inference:
     """Run the inference program of an accounting (`ACCOUNTINGS`) on the demonstration;
     return its explanation. Raises FormatError for an action the KB cannot take (see
@@ -612,7 +613,8 @@ def explain(
     of timesteps done. On the neural and check backends, memories without given `sizes`
     follow the sizing rule (`sizes_for`). The run's metrics count from `begin` on (the
     demonstration's world included) to the end of the TRACE; its setup is
-    `metrics["setup_timesteps"]`."""
+    `metrics["setup_timesteps"]`. `layout` is the machine's memory layout (unified, or
+    separated: neuroceril.vm.build)."""
     _check_accounting(accounting)
     check_demo(demo, kb)
     program = read_all(program_source(kb, len(demo.actions), accounting), f"<{demo.name}>")
@@ -630,7 +632,7 @@ def explain(
         seconds[name], cpu[name] = now[0] - clock[0], now[1] - clock[1]
         clock = now
 
-    machine = Machine(program, backend, seed=seed, sizes=sizes, max_steps=budget)
+    machine = Machine(program, backend, seed=seed, sizes=sizes, max_steps=budget, layout=layout)
     lap("build")
     setup = machine.feed([], progress=progress)  # the program, up to its first (read)
     lap("setup")

@@ -142,9 +142,16 @@ def _program(exprs: list[Any], mode: str) -> list[Any]:
 
 
 def _machine(
-    exprs: list[Any], mode: str, backend: str, seed: int, sizes: Sizes | None, max_steps: int
+    exprs: list[Any],
+    mode: str,
+    backend: str,
+    seed: int,
+    sizes: Sizes | None,
+    max_steps: int,
+    layout: str = "unified",
 ) -> Machine:
-    return Machine(_program(exprs, mode), backend, seed=seed, sizes=sizes, max_steps=max_steps)
+    program = _program(exprs, mode)
+    return Machine(program, backend, seed=seed, sizes=sizes, max_steps=max_steps, layout=layout)
 
 
 def run_exprs(
@@ -157,13 +164,15 @@ def run_exprs(
     sizes: Sizes | None = None,
     max_steps: int = DEFAULT_MAX_STEPS,
     capacity: float = 1.0,
+    layout: str = "unified",
 ) -> Outcome:
     """Run expressions as a program (`inputs` served to (read), then NIL) or as a REPL
     session (the expressions are its input); returns the Outcome.
 
     On the neural and check backends without `sizes`, the memories are sized from an
     emulated rehearsal of the same run (Sizes.for_run with `capacity`), since a REPL
-    session learns every expression it reads."""
+    session learns every expression it reads. `layout` is the machine's memory layout
+    (unified or separated)."""
     if mode not in MODES:
         raise ValueError(f"unknown mode {mode!r}; expected one of {', '.join(MODES)}")
     if backend not in BACKENDS:
@@ -171,7 +180,7 @@ def run_exprs(
     if backend != "emulated" and sizes is None:
         rehearsal = run_exprs(exprs, mode=mode, inputs=inputs, max_steps=max_steps, seed=seed)
         sizes = Sizes.for_run(rehearsal.machine.built.image, rehearsal.metrics(), capacity)
-    machine = _machine(exprs, mode, backend, seed, sizes, max_steps)
+    machine = _machine(exprs, mode, backend, seed, sizes, max_steps, layout)
     feed = list(inputs or []) if mode == "prog" else [*exprs, *(inputs or [])]
     tokens: list[str] = []
     times: list[int | None] = []
@@ -282,6 +291,7 @@ def run_file(
     repl: bool = False,
     stdout: TextIO | None = None,
     stderr: TextIO | None = None,
+    layout: str = "unified",
 ) -> int:
     """Take a LISP file path and run options; print the output, return the exit status.
 
@@ -318,6 +328,7 @@ def run_file(
             seed=seed,
             sizes=sizes,
             max_steps=max_steps,
+            layout=layout,
         )
     except MachineError as exc:
         print(f"neuroceril run: {exc}", file=err)
