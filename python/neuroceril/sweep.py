@@ -53,22 +53,28 @@ class SweepRun:
     detail: str = ""
     timesteps: int = 0
     wall: float = 0.0
+    layout: str = "unified"
+    units: int = 0  # all the network's units (every region), 0 if it was never built
 
 
-def _sweep_task(task: tuple[str, str, str, str, float, int]) -> SweepRun:
-    """Take (demo, KB file, backend, codes, factor, seed); run it; return its SweepRun."""
+def _sweep_task(task: tuple[str, str, str, str, float, int, str]) -> SweepRun:
+    """Take (demo, KB file, backend, codes, factor, seed, layout); run it; return its
+    SweepRun."""
+    from .vm.build import total_units
     from .vm.machine import MachineError
 
-    name, kb_file, backend, codes, factor, seed = task
+    name, kb_file, backend, codes, factor, seed, layout = task
     kb = load_kb(Path(kb_file))
     demo = load_demo(demo_path(name))
     program = read_all(program_source(kb, len(demo.actions)))
     sizes = sizes_for(program, len(demo.actions), demo_facts(demo), headroom=factor, codes=codes)
     run = SweepRun(name, factor, seed, backend, codes, sizes.mem, sizes.ns, "clean")
+    run.layout = layout
+    run.units = total_units(program, sizes)
     reference = explain(demo, kb, "emulated")
     start = time.perf_counter()
     try:
-        inf = explain(demo, kb, backend, seed=seed, sizes=sizes)
+        inf = explain(demo, kb, backend, seed=seed, sizes=sizes, layout=layout)
     except MachineError as err:
         cause = err.__cause__
         run.outcome = "stopped"
@@ -104,8 +110,10 @@ def run_sweep(
     workers: int = 1,
     cluster: str | None = None,
     progress: bool = True,
+    layout: str = "unified",
 ) -> list[SweepRun]:
-    """Run every (demo, factor, seed) on `backend`; return the runs in that order."""
+    """Run every (demo, factor, seed) on `backend` in memory `layout`; return the runs in
+    that order."""
     from .runner import run_tasks
 
     if backend not in ("neural", "check"):
@@ -113,7 +121,7 @@ def run_sweep(
     kb_file = Path(kb) if Path(kb).suffix == ".kb" else kb_path(str(kb))
     load_kb(kb_file)
     tasks = [
-        (d, str(kb_file), backend, codes, float(f), int(s))
+        (d, str(kb_file), backend, codes, float(f), int(s), layout)
         for d in demos
         for f in factors
         for s in seeds
@@ -166,7 +174,9 @@ def sweep_markdown(runs: Sequence[SweepRun]) -> str:
     if not runs:
         return "No runs.\n"
     demos, factors, cells = _grid(runs)
-    head = f"# Sweep ({runs[0].backend} backend, {runs[0].codes} codes)\n\n"
+    head = (
+        f"# Sweep ({runs[0].backend} backend, {runs[0].codes} codes, {runs[0].layout} layout)\n\n"
+    )
     lines = [
         "| demo | " + " | ".join(f"x{f:g}" for f in factors) + " |",
         "|---|" + "---|" * len(factors),

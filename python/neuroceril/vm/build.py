@@ -58,6 +58,7 @@ __all__ = [
     "lexicon_of",
     "name_blocks",
     "program_cells",
+    "total_units",
     "CODES",
     "LAYOUTS",
 ]
@@ -212,6 +213,15 @@ def program_cells(image: Image) -> list[str]:
     """The mem symbols the builder flashes for a program: its image's cells and the
     primitives (after `build`, which adds the interpreter's atoms to the image)."""
     return [*image.cells, *[f"p:{p}" for p in PRIMITIVES]]
+
+
+def total_units(program: list[Any], sizes: Sizes, spare_symbols: int = 64) -> int:
+    """The number of units (all regions) of the machine `build` makes for the program
+    expressions `program` at `sizes`, without building it."""
+    from .machine import load  # machine imports this module
+
+    image, _ = load(program)
+    return sum(_plan(image, sizes, spare_symbols).region_sizes.values())
 
 
 def _initial_state(net: Any, program: str, start: str) -> None:

@@ -312,7 +312,9 @@ class Machine:
             batch = budget if progress is None else min(budget, PROGRESS_BATCH)
             try:
                 out = net.run(batch, tokens)
-            except RuntimeError as err:
+            except (RuntimeError, ValueError) as err:
+                # ValueError: a damaged network (unit noise, lesions) can hand a learning
+                # event an all-zero pattern, which the engine refuses (EngineValueError).
                 raise MachineError(
                     f"{self.backend} backend stopped at timestep {net.time}: {err}"
                 ) from err
