@@ -1,0 +1,534 @@
+#!/usr/bin/env python3
+"""Short- and long-term memory, measured: unified vs separated layout (issue #15).
+
+    python3 benchmarks/memory.py [--out out/memory] [--quick] [--workers 2]
+                                 [--parts layouts,interference,capacity,lifetime,degradation]
+
+Five parts, each a table (DIR/<part>.md, DIR/<part>.json) and, but for the first, a
+figure (DIR/<part>.png); DIR/memory.md puts together every part found in DIR, so a part
+can be run again alone (``--parts``) without losing the others.
+
+* layouts -- every battery demo in both layouts on the check backend (the network
+  compared with the emulator at every timestep): same explanation, check clean.
+* interference -- remove_red_drive_1 on machines with random cell codes (``mixed``; on
+  orthogonal codes cells do not interfere until the space is full) of 2,048 and 4,096
+  units per cell register: the fraction of program cells that recall exactly from a
+  cue with 10% of its units flipped, probed every 10,000 timesteps.
+* capacity -- a sweep (neuroceril.sweep, on the distributed runner) of the sizing
+  rule's factor: the smallest network (all units) at which each demo runs clean.
+* lifetime -- 20 demonstrations in a row on one machine (remove_red_drive_1 and the toy
+  demos, in turn), restarted between them, clearing short-term memory when separated.
+* degradation -- remove_red_drive_1 under unit noise (the cell registers' units flip at
+  random after every timestep) and under synapses removed at random from the memory
+  connections: the share of runs with the right explanation, over seeds.
+
+``--quick`` runs each part at its smallest (one demo, a few points, one seed: a few
+minutes) to check that the pipeline works; the numbers in the README come from a full
+run. Every part records its wall time and the load (cores other processes kept busy
+while it ran), since the 2 cores it was measured on are shared.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import sys
+import time
+from collections.abc import Callable
+from dataclasses import asdict
+from pathlib import Path
+from typing import Any
+
+os.environ.setdefault("OMP_NUM_THREADS", "1")
+ROOT = Path(__file__).resolve().parent.parent
+sys.path.insert(0, str(ROOT / "python"))
+
+from neuroceril.data import list_demos  # noqa: E402
+from neuroceril.memory import (  # noqa: E402
+    NOISE_REGIONS,
+    run_degradation,
+    run_interference,
+    run_layouts,
+    run_lifetime,
+)
+from neuroceril.sweep import run_sweep  # noqa: E402
+from neuroceril.vm.build import LAYOUTS  # noqa: E402
+
+PARTS = ("layouts", "interference", "capacity", "lifetime", "degradation")
+SMALL = "remove_red_drive_1"  # the CI demo, and the battery's shortest run
+TOYS = ("il", "ai", "um")
+COLOURS = {"unified": "#d62728", "separated": "#1f77b4"}
+
+FULL: dict[str, Any] = {
+    "layouts": {"demos": None},  # None: all 11
+    "interference": {"mems": (2048, 4096), "cells": 0, "every": 10_000},
+    "capacity": {"demos": None, "factors": (0.125, 0.25, 0.5, 0.75, 1.0, 1.5)},
+    "lifetime": {"demos": tuple((SMALL, *TOYS) * 5)},
+    "degradation": {
+        "noise": (0.0, 1e-5, 3e-5, 1e-4, 3e-4, 1e-3),
+        "lesion": (0.0, 0.005, 0.01, 0.02, 0.05, 0.1),
+        "seeds": (0, 1, 2),
+    },
+}
+QUICK: dict[str, Any] = {
+    "layouts": {"demos": (SMALL,)},
+    "interference": {"mems": (2048,), "cells": 48, "every": 30_000},
+    "capacity": {"demos": (SMALL,), "factors": (0.125, 1.0)},
+    "lifetime": {"demos": (SMALL, SMALL, SMALL)},
+    "degradation": {"noise": (0.0, 1e-4), "lesion": (0.0, 0.05), "seeds": (0,)},
+}
+
+
+def _busy() -> float:
+    """CPU seconds the whole machine has been busy so far (all processes)."""
+    with open("/proc/stat") as f:
+        fields = [float(v) for v in f.readline().split()[1:]]
+    return (sum(fields) - fields[3] - fields[4]) / os.sysconf("SC_CLK_TCK")
+
+
+def timed(fn: Callable[[], Any]) -> tuple[Any, dict[str, float]]:
+    """Call fn; return its result and {wall_s, load}: load is the cores the whole machine
+    kept busy meanwhile, ours included (Dask workers run in other processes, so what is
+    ours cannot be told apart from the rest; ours is at most the worker count)."""
+    before, t0 = _busy(), time.perf_counter()
+    result = fn()
+    wall = time.perf_counter() - t0
+    load = max(0.0, (_busy() - before) / max(wall, 1e-9))
+    return result, {"wall_s": round(wall, 1), "load": round(load, 2)}
+
+
+def _figure(width: float, height: float, cols: int = 1) -> tuple[Any, list[Any]]:
+    from matplotlib.backends.backend_agg import FigureCanvasAgg
+    from matplotlib.figure import Figure
+
+    fig = Figure(figsize=(width, height))
+    FigureCanvasAgg(fig)
+    return fig, [fig.add_subplot(1, cols, i + 1) for i in range(cols)]
+
+
+def _stamp(meta: dict[str, Any]) -> str:
+    return (
+        f"Measured in {meta['wall_s']:,} s wall with {meta['workers']} worker(s); "
+        f"cores busy on the machine meanwhile (ours included, at most {meta['workers']}): "
+        f"{meta['load']} of {os.cpu_count()}.\n\n"
+    )
+
+
+# -- layouts -------------------------------------------------------------------------
+
+
+def part_layouts(cfg: dict[str, Any], workers: int, progress: bool) -> list[dict[str, Any]]:
+    demos = cfg["demos"] or list_demos()
+    return [asdict(r) for r in run_layouts(demos, workers=workers, progress=progress)]
+
+
+def md_layouts(rows: list[dict[str, Any]], meta: dict[str, Any]) -> str:
+    by = {(r["demo"], r["layout"]): r for r in rows}
+    demos = list(dict.fromkeys(r["demo"] for r in rows))
+    lines = [
+        "## Layouts: the battery in both, on the check backend\n",
+        _stamp(meta),
+        "| demo | timesteps | attractors | units | unified | separated | wall u / s (s) |",
+        "|---|---|---|---|---|---|---|",
+    ]
+    for d in demos:
+        u, s = by[(d, "unified")], by[(d, "separated")]
+
+        def cell(r: dict[str, Any]) -> str:
+            if r["outcome"] == "right":
+                return "same explanation, check clean"
+            return f"**{r['outcome']}**: {r['detail'][:80]}"
+
+        lines.append(
+            f"| {d} | {u['timesteps']:,} | {u['attractors']:,} | {u['units']:,} | {cell(u)} | "
+            f"{cell(s)} | {u['wall']:.1f} / {s['wall']:.1f} |"
+        )
+    same = sum(
+        by[(d, "unified")]["outcome"] == by[(d, "separated")]["outcome"] == "right"
+        and by[(d, "unified")]["timesteps"] == by[(d, "separated")]["timesteps"]
+        for d in demos
+    )
+    lines.append(
+        f"\n{same} of {len(demos)} demos: the emulator's explanation in both layouts, no "
+        "mismatch at any timestep, the same timesteps.\n"
+    )
+    return "\n".join(lines)
+
+
+# -- interference --------------------------------------------------------------------
+
+
+def part_interference(cfg: dict[str, Any], workers: int, progress: bool) -> list[dict[str, Any]]:
+    runs = run_interference(
+        SMALL,
+        cfg["mems"],
+        cells=cfg["cells"],
+        every=cfg["every"],
+        workers=workers,
+        progress=progress,
+    )
+    return [asdict(r) for r in runs]
+
+
+def md_interference(rows: list[dict[str, Any]], meta: dict[str, Any]) -> str:
+    lines = [
+        f"## Interference: program cells recalled from a 10%-flipped cue ({SMALL}, mixed codes)\n",
+        _stamp(meta),
+        "One run per row (seed 0); recall probed through mem_auto (both stores, as the "
+        "interpreter reads them) every few thousand timesteps.\n",
+        "| mem units | layout | cells probed | recall at build | lowest | at the end | "
+        "long-term store alone, at the end | memories stored (build -> end) | how the run "
+        "ended |",
+        "|---|---|---|---|---|---|---|---|---|",
+    ]
+    for r in rows:
+        s = r["samples"]
+        o = r["outcome"]
+        lt = f"{100 * s[-1]['long_term']:.1f}%" if r["layout"] == "separated" else "—"
+        end = o["outcome"] + (
+            f" at t={o['timestep']} ({o['region']})" if o["timestep"] >= 0 else ""
+        )
+        lines.append(
+            f"| {r['mem']:,} | {r['layout']} | {r['cells']} | {100 * s[0]['recall']:.1f}% | "
+            f"{100 * min(x['recall'] for x in s):.1f}% | {100 * s[-1]['recall']:.1f}% | "
+            f"{lt} | {s[0]['stored']:,} -> {s[-1]['stored']:,} | {end} |"
+        )
+    return "\n".join(lines) + "\n"
+
+
+def fig_interference(rows: list[dict[str, Any]], path: Path) -> None:
+    fig, (ax,) = _figure(7.5, 4.2)
+    styles = {m: st for m, st in zip(sorted({r["mem"] for r in rows}), ("-", "--", ":", "-."))}
+    for r in rows:
+        t = [x["timestep"] for x in r["samples"]]
+        y = [100 * x["recall"] for x in r["samples"]]
+        ax.plot(
+            t,
+            y,
+            styles[r["mem"]],
+            marker="o",
+            ms=3,
+            color=COLOURS[r["layout"]],
+            label=f"{r['layout']}, mem {r['mem']:,}",
+        )
+        if r["layout"] == "separated":
+            ax.plot(
+                t,
+                [100 * x["long_term"] for x in r["samples"]],
+                styles[r["mem"]],
+                color="#2ca02c",
+                lw=1,
+                label=f"separated, long-term store alone, mem {r['mem']:,}",
+            )
+        if r["outcome"]["outcome"] != "right":
+            ax.plot(t[-1], y[-1], "x", color="black", ms=9, mew=2)
+    ax.set_xlabel("timestep (run-time memories accumulate)")
+    ax.set_ylabel("program cells recalled exactly (%)")
+    ax.set_ylim(-2, 102)
+    ax.set_title(
+        f"{SMALL}, mixed codes: recall from a 10%-flipped cue (x: the run failed)", fontsize=9
+    )
+    ax.legend(fontsize=8)
+    fig.tight_layout()
+    fig.savefig(path, dpi=130)
+
+
+# -- capacity ------------------------------------------------------------------------
+
+
+def part_capacity(cfg: dict[str, Any], workers: int, progress: bool) -> list[dict[str, Any]]:
+    demos = cfg["demos"] or list_demos()
+    rows = []
+    for layout in LAYOUTS:
+        runs = run_sweep(
+            demos, cfg["factors"], (0,), workers=workers, progress=progress, layout=layout
+        )
+        rows += [asdict(r) for r in runs]
+    return rows
+
+
+def _smallest(rows: list[dict[str, Any]]) -> dict[tuple[str, str], dict[str, Any] | None]:
+    out: dict[tuple[str, str], dict[str, Any] | None] = {}
+    for r in rows:
+        key = (r["demo"], r["layout"])
+        best = out.get(key)
+        if r["outcome"] == "clean" and (best is None or r["units"] < best["units"]):
+            out[key] = r
+        else:
+            out.setdefault(key, None)
+    return out
+
+
+def md_capacity(rows: list[dict[str, Any]], meta: dict[str, Any]) -> str:
+    small = _smallest(rows)
+    demos = list(dict.fromkeys(r["demo"] for r in rows))
+    factors = sorted({r["factor"] for r in rows})
+    lines = [
+        "## Capacity: the smallest network at which each demo runs clean (orthogonal codes)\n",
+        _stamp(meta),
+        f"Sizing-rule factors {', '.join(f'x{f:g}' for f in factors)}, seed 0, neural backend "
+        "with its self-check (neuroceril.sweep on neuroceril.runner).\n",
+        "| demo | unified: units (factor) | separated: units (factor) | below it, unified "
+        "stopped at |",
+        "|---|---|---|---|",
+    ]
+    for d in demos:
+        cells = []
+        for lay in LAYOUTS:
+            b = small[(d, lay)]
+            cells.append(f"{b['units']:,} (x{b['factor']:g})" if b else "none clean")
+        fails = [r for r in rows if r["demo"] == d and r["layout"] == "unified"]
+        fails = [r for r in fails if r["outcome"] != "clean"]
+        where = (
+            f"t={fails[-1]['timestep']} ({fails[-1]['region']}), x{fails[-1]['factor']:g}"
+            if fails
+            else "—"
+        )
+        lines.append(f"| {d} | {cells[0]} | {cells[1]} | {where} |")
+    return "\n".join(lines) + "\n"
+
+
+def fig_capacity(rows: list[dict[str, Any]], path: Path) -> None:
+    import numpy as np
+
+    small = _smallest(rows)
+    demos = list(dict.fromkeys(r["demo"] for r in rows))
+    fig, (ax,) = _figure(7.5, 1.2 + 0.35 * len(demos))
+    y = np.arange(len(demos))
+    for k, lay in enumerate(LAYOUTS):
+        vals = [(small[(d, lay)] or {}).get("units", 0) / 1e6 for d in demos]
+        ax.barh(y + (k - 0.5) * 0.38, vals, 0.38, color=COLOURS[lay], label=lay)
+    ax.set_yticks(y, demos, fontsize=8)
+    ax.invert_yaxis()
+    ax.set_xlabel("smallest network that runs clean (million units, all regions)")
+    ax.legend(fontsize=8)
+    fig.tight_layout()
+    fig.savefig(path, dpi=130)
+
+
+# -- lifetime ------------------------------------------------------------------------
+
+
+def part_lifetime(cfg: dict[str, Any], workers: int, progress: bool) -> list[dict[str, Any]]:
+    steps = run_lifetime(cfg["demos"], workers=workers, progress=progress)
+    return [asdict(s) for s in steps]
+
+
+def md_lifetime(rows: list[dict[str, Any]], meta: dict[str, Any]) -> str:
+    n = max(r["index"] for r in rows)
+    lines = [
+        f"## Lifetime: {n} demonstrations in a row on one machine (orthogonal codes)\n",
+        _stamp(meta),
+        "Sized by the rule for the largest single demonstration; restarted between "
+        "demonstrations, clearing short-term memory when separated. Recall: program and "
+        "KB cells recalled exactly from a 10%-flipped cue through both stores / through "
+        "long-term memory alone / still fixed points (their own pattern as the cue). "
+        "#0 is the machine as built.\n",
+        "| # | demo | unified | recall | separated | recall |",
+        "|---|---|---|---|---|---|",
+    ]
+    by = {(r["layout"], r["index"]): r for r in rows}
+    for i in range(0, n + 1):
+        u, s = by[("unified", i)], by[("separated", i)]
+
+        def cell(r: dict[str, Any]) -> str:
+            o = r["outcome"]
+            if o["outcome"] in ("right", "built"):
+                return o["outcome"]
+            where = f" at t={o['timestep']} ({o['region']})" if o["timestep"] >= 0 else ""
+            return f"**{o['outcome']}**{where}"
+
+        def rec(r: dict[str, Any]) -> str:
+            return (
+                f"{100 * r['recall']:.1f}% / {100 * r['long_term']:.1f}% / {100 * r['fixed']:.1f}%"
+            )
+
+        lines.append(f"| {i} | {u['demo']} | {cell(u)} | {rec(u)} | {cell(s)} | {rec(s)} |")
+    for lay in LAYOUTS:
+        mine = [r for r in rows if r["layout"] == lay and r["index"] > 0]
+        right = sum(r["outcome"]["outcome"] == "right" for r in mine)
+        first = next((r for r in mine if r["outcome"]["outcome"] != "right"), None)
+        tail = f"; first failure at #{first['index']} ({first['demo']})" if first else ""
+        lines.append(f"\n{lay}: {right} of {len(mine)} explanations right{tail}.")
+    return "\n".join(lines) + "\n"
+
+
+def fig_lifetime(rows: list[dict[str, Any]], path: Path) -> None:
+    fig, (ax,) = _figure(7.5, 3.8)
+    for lay in LAYOUTS:
+        mine = sorted((r for r in rows if r["layout"] == lay), key=lambda r: r["index"])
+        x = [r["index"] for r in mine]
+        ax.plot(x, [100 * r["recall"] for r in mine], "-", color=COLOURS[lay], label=lay)
+        ax.plot(
+            x,
+            [100 * r["long_term"] for r in mine],
+            ":",
+            color=COLOURS[lay],
+            label=f"{lay}, long-term store alone",
+        )
+        for r in mine:
+            ok = r["outcome"]["outcome"] in ("right", "built")
+            ax.plot(
+                r["index"],
+                100 * r["recall"],
+                "o" if ok else "x",
+                color=COLOURS[lay] if ok else "black",
+                ms=5 if ok else 8,
+            )
+    ax.set_xlabel("demonstration on the same machine (0: as built; o: right, x: not)")
+    ax.set_ylabel("program cells recalled (%)\n(10%-flipped cue)")
+    ax.set_ylim(-2, 102)
+    ax.legend(fontsize=8)
+    fig.tight_layout()
+    fig.savefig(path, dpi=130)
+
+
+# -- degradation ---------------------------------------------------------------------
+
+
+def part_degradation(cfg: dict[str, Any], workers: int, progress: bool) -> list[dict[str, Any]]:
+    runs = run_degradation(
+        SMALL, cfg["noise"], cfg["lesion"], cfg["seeds"], workers=workers, progress=progress
+    )
+    return [asdict(r) for r in runs]
+
+
+def _curves(rows: list[dict[str, Any]], kind: str) -> dict[str, list[tuple[float, int, int]]]:
+    """Per layout: (level, right, runs), by level."""
+    out: dict[str, list[tuple[float, int, int]]] = {}
+    for lay in LAYOUTS:
+        mine = [r for r in rows if r["kind"] == kind and r["layout"] == lay]
+        levels = sorted({r["level"] for r in mine})
+        out[lay] = [
+            (
+                lv,
+                sum(r["outcome"]["outcome"] == "right" for r in mine if r["level"] == lv),
+                sum(r["level"] == lv for r in mine),
+            )
+            for lv in levels
+        ]
+    return out
+
+
+def md_degradation(rows: list[dict[str, Any]], meta: dict[str, Any]) -> str:
+    lines = [
+        f"## Graceful degradation ({SMALL}, orthogonal codes, sized by the rule)\n",
+        _stamp(meta),
+        f"Unit noise: every unit of {', '.join(NOISE_REGIONS)} flips with that probability "
+        "after every timestep. Lesion: that fraction of the synapses of the memory "
+        "connections removed at random. Each cell: runs with the right explanation / runs "
+        "(one per seed); a run stopped by the self-check counts as not right.\n",
+    ]
+    for kind, label in (("noise", "flip probability"), ("lesion", "synapses removed")):
+        curves = _curves(rows, kind)
+        levels = [lv for lv, _, _ in curves["unified"]]
+        lines.append(f"| {label} | " + " | ".join(f"{lv:g}" for lv in levels) + " |")
+        lines.append("|---|" + "---|" * len(levels))
+        for lay in LAYOUTS:
+            lines.append(f"| {lay} | " + " | ".join(f"{ok}/{n}" for _, ok, n in curves[lay]) + " |")
+        lines.append("")
+    return "\n".join(lines)
+
+
+def fig_degradation(rows: list[dict[str, Any]], path: Path) -> None:
+    fig, axes = _figure(9.5, 3.8, cols=2)
+    for ax, kind, label in (
+        (axes[0], "noise", "unit flip probability per timestep"),
+        (axes[1], "lesion", "fraction of memory synapses removed"),
+    ):
+        for k, (lay, pts) in enumerate(_curves(rows, kind).items()):
+            # Level 0 sits at the left edge on the symlog axis.
+            x = [lv for lv, _, _ in pts]
+            y = [100 * ok / n for _, ok, n in pts]
+            ax.plot(x, y, "-o", color=COLOURS[lay], label=lay, ms=4, alpha=0.85)
+            for (lv, _ok, n), yy in zip(pts, y):
+                ax.annotate(
+                    f"n={n}",
+                    (lv, yy),
+                    textcoords="offset points",
+                    xytext=(0, 6 + 9 * k),
+                    fontsize=6,
+                    color=COLOURS[lay],
+                    ha="center",
+                )
+        positive = [lv for lv, _, _ in _curves(rows, kind)["unified"] if lv > 0]
+        ax.set_xscale("symlog", linthresh=min(positive) if positive else 1e-6)
+        ax.set_xlabel(label)
+        ax.set_ylabel("explanations right (%)")
+        ax.set_ylim(-5, 115)
+        ax.legend(fontsize=8)
+    fig.suptitle(f"{SMALL}: explanations right under damage (n = runs per point)", fontsize=9)
+    fig.tight_layout()
+    fig.savefig(path, dpi=130)
+
+
+RUNNERS = {
+    "layouts": (part_layouts, md_layouts, None),
+    "interference": (part_interference, md_interference, fig_interference),
+    "capacity": (part_capacity, md_capacity, fig_capacity),
+    "lifetime": (part_lifetime, md_lifetime, fig_lifetime),
+    "degradation": (part_degradation, md_degradation, fig_degradation),
+}
+
+
+def write_part(out: Path, part: str, rows: list[dict[str, Any]], meta: dict[str, Any]) -> None:
+    """Write DIR/<part>.json, .md and (if the part has one) .png."""
+    _, md, fig = RUNNERS[part]
+    (out / f"{part}.json").write_text(json.dumps({"meta": meta, "rows": rows}, indent=1))
+    (out / f"{part}.md").write_text(md(rows, meta))
+    if fig is not None:
+        fig(rows, out / f"{part}.png")
+
+
+def summary(out: Path) -> str:
+    """DIR/memory.md: every part's table found in DIR, in PARTS order, with its figure."""
+    chunks = ["# Short- and long-term memory: unified vs separated layout\n"]
+    for part in PARTS:
+        md = out / f"{part}.md"
+        if md.exists():
+            chunks.append(md.read_text())
+            if (out / f"{part}.png").exists():
+                chunks.append(f"![{part}]({part}.png)\n")
+    text = "\n".join(chunks)
+    (out / "memory.md").write_text(text)
+    return text
+
+
+def main(argv: list[str] | None = None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    ap.add_argument("--out", default="out/memory", help="output directory (default out/memory)")
+    ap.add_argument("--quick", action="store_true", help="smallest sizes: checks the pipeline")
+    ap.add_argument("--workers", type=int, default=2, help="Dask worker processes (default 2)")
+    ap.add_argument(
+        "--parts",
+        default=",".join(PARTS),
+        help=f"comma-separated parts to run (default all: {','.join(PARTS)})",
+    )
+    ap.add_argument("--no-progress", action="store_true", help="no progress bars")
+    args = ap.parse_args(argv)
+    parts = [p.strip() for p in args.parts.split(",") if p.strip()]
+    unknown = [p for p in parts if p not in PARTS]
+    if unknown:
+        ap.error(f"--parts: unknown part(s) {', '.join(unknown)}; expected some of {PARTS}")
+    if args.workers < 1:
+        ap.error(f"--workers: at least 1, not {args.workers}")
+    out = Path(args.out)
+    out.mkdir(parents=True, exist_ok=True)
+    config = QUICK if args.quick else FULL
+    for part in parts:
+        run = RUNNERS[part][0]
+        print(f"[memory] {part} ...", file=sys.stderr, flush=True)
+        rows, meta = timed(
+            lambda run=run, part=part: run(config[part], args.workers, not args.no_progress)
+        )
+        meta.update(workers=args.workers, quick=args.quick)
+        write_part(out, part, rows, meta)
+        print(f"[memory] {part}: {meta['wall_s']} s, load {meta['load']}", file=sys.stderr)
+    sys.stdout.write(summary(out))
+    print(f"\nwrote {out}/memory.md and the parts' .md/.json/.png", file=sys.stderr)
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

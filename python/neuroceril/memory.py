@@ -1,0 +1,488 @@
+"""Short- and long-term memory on the network: the experiments of issue #15.
+
+The paper's last limitation: in a unified memory, what a run learns shares every weight
+with the program and its knowledge base, so run-time memories may degrade them. The
+separated layout (neuroceril.vm.build, ``layout="separated"``) keeps what the builder
+flashed as long-term memory and writes the run's learning to a short-term store that
+``Machine.restart(clear=True)`` empties. Each function here runs one piece of the
+comparison as tasks (neuroceril.runner) and returns plain records; benchmarks/memory.py
+puts them together into tables and figures.
+
+* :func:`run_layouts` -- every demo in both layouts on the check backend: the
+  explanation against the emulator's, and the lockstep comparison (clean or where not).
+* :func:`run_interference` -- a demo on a machine with random cell codes (``mixed``:
+  orthogonal cells do not interfere until they are full), probing after every batch of
+  timesteps the fraction of program cells that recall exactly from a cue with 10% of its
+  units flipped (``Connection.recall_probe`` through ``mem_auto``, reading the weights
+  as the interpreter does: both stores).
+* :func:`run_lifetime` -- many demonstrations in a row on one machine, restarting it
+  (and, separated, clearing its short-term memory) between them.
+* :func:`run_degradation` -- explanations right vs unit noise during the run and vs
+  synapses removed at random, per layout, over seeds.
+
+Every random choice takes a seed; every run is a task, so ``workers``/``cluster`` spread
+them over processes or machines.
+"""
+
+from __future__ import annotations
+
+import time
+from collections.abc import Sequence
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+from .data import demo_path, kb_path
+from .demo import Demo, load_demo
+from .infer import (
+    EXPLAIN,
+    Inference,
+    demo_facts,
+    explain,
+    parse_explanation,
+    program_source,
+    sizes_for,
+    step_exprs,
+    world_exprs,
+)
+from .kb import load_kb
+from .reader import read_all
+from .runner import run_tasks
+from .vm.build import LAYOUTS, Sizes, program_cells
+
+__all__ = [
+    "MEMORY_CONNECTIONS",
+    "NOISE_REGIONS",
+    "Outcome",
+    "LayoutRun",
+    "Sample",
+    "InterferenceRun",
+    "LifetimeStep",
+    "DegradationRun",
+    "demo_inputs",
+    "observe",
+    "run_layouts",
+    "run_interference",
+    "run_lifetime",
+    "run_degradation",
+]
+
+# The machine's memories: the connections that hold the program, the KB and what the run
+# learns (cells, bindings, the lexicon's meanings). Lesions remove synapses from these.
+MEMORY_CONNECTIONS = ("mem_auto", "mem_mem", "ns_val", "ns_chk", "ns_auto", "lex_mem")
+# Unit noise flips units of the registers that hold cells (mem and its working copies):
+# flipping the namespace registers (up to a million units each) would cost more time
+# than the 2 cores this was measured on have, and the cells are where the program lives.
+NOISE_REGIONS = ("mem", "ex", "val", "tmp")
+OUTCOMES = ("right", "wrong", "stopped", "mismatch")
+
+
+def _kb_file(kb: str | Path) -> Path:
+    return Path(kb) if Path(kb).suffix == ".kb" else kb_path(str(kb))
+
+
+def demo_inputs(demo: Demo) -> list[Any]:
+    """The expressions the inference program reads for a demonstration: its world, its
+    steps and the request to explain."""
+    return [*world_exprs(demo.objects), *(x for a in demo.actions for x in step_exprs(a)), EXPLAIN]
+
+
+@dataclass
+class Outcome:
+    """How one demonstration ended on a machine: ``right`` (the emulator's explanation),
+    ``wrong`` (another one, or none), ``stopped`` (the self-check or a full pattern space
+    stopped it, at `timestep` in `region`) or ``mismatch`` (check backend)."""
+
+    outcome: str
+    timestep: int = -1
+    region: str = ""
+    detail: str = ""
+    timesteps: int = 0
+    wall: float = 0.0
+
+
+def observe(machine: Any, demo: Demo, reference: list[Any], progress: Any = None) -> Outcome:
+    """Feed a demonstration to a built inference machine (neuroceril.vm.machine.Machine,
+    at the start of its program); return its Outcome against the `reference` trees.
+    `progress` is passed to Machine.feed (called with each batch of timesteps)."""
+    from .vm.machine import MachineError
+
+    start = time.perf_counter()
+    before = machine.timesteps
+    try:
+        res = machine.feed(demo_inputs(demo), progress=progress)
+    except MachineError as err:
+        cause = err.__cause__
+        return Outcome(
+            "stopped",
+            int(getattr(cause, "timestep", -1)),
+            str(getattr(cause, "region", "")),
+            str(err),
+            machine.timesteps - before,
+            time.perf_counter() - start,
+        )
+    wall = time.perf_counter() - start
+    steps = res.timesteps - before
+    if res.mismatch is not None:
+        mm = res.mismatch
+        return Outcome("mismatch", mm.timestep, mm.region, str(mm), steps, wall)
+    inf = Inference([], res)
+    if not inf.ok:
+        return Outcome("wrong", detail=inf.error or res.reason, timesteps=steps, wall=wall)
+    trees = parse_explanation(read_all(res.output), demo.actions)
+    if trees != reference:
+        return Outcome("wrong", detail="another explanation", timesteps=steps, wall=wall)
+    return Outcome("right", timesteps=steps, wall=wall)
+
+
+def _setup(name: str, kb_file: str, max_actions: int | None = None) -> tuple[Demo, Any, list]:
+    """(demo, KB, inference program for max_actions or the demo's own count)."""
+    kb = load_kb(Path(kb_file))
+    demo = load_demo(demo_path(name))
+    program = read_all(program_source(kb, max_actions or len(demo.actions)))
+    return demo, kb, program
+
+
+# -- Layouts -------------------------------------------------------------------------
+
+
+@dataclass
+class LayoutRun:
+    """One demo in one layout on one backend."""
+
+    demo: str
+    layout: str
+    backend: str
+    outcome: str
+    same_as_emulator: bool
+    timesteps: int
+    attractors: int
+    units: int
+    wall: float
+    detail: str = ""
+
+
+def _layout_task(task: tuple[str, str, str, str, int]) -> LayoutRun:
+    """Take (demo, KB file, layout, backend, seed); run the demo; return its LayoutRun."""
+    from .vm.machine import MachineError
+
+    name, kb_file, layout, backend, seed = task
+    kb = load_kb(Path(kb_file))
+    demo = load_demo(demo_path(name))
+    reference = explain(demo, kb, "emulated")
+    start = time.perf_counter()
+    try:
+        inf = explain(demo, kb, backend, seed=seed, layout=layout)
+    except MachineError as err:
+        return LayoutRun(name, layout, backend, "stopped", False, 0, 0, 0, 0.0, str(err))
+    wall = time.perf_counter() - start
+    r = inf.run
+    if r.mismatch is not None:
+        outcome, detail = "mismatch", str(r.mismatch)
+    elif not inf.ok:
+        outcome, detail = "wrong", inf.error or r.reason
+    else:
+        outcome = "right" if inf.trees == reference.trees else "wrong"
+        detail = ""
+    return LayoutRun(
+        name,
+        layout,
+        backend,
+        outcome,
+        inf.ok and inf.trees == reference.trees,
+        r.timesteps,
+        int(r.metrics.get("attractors", 0)),
+        sum(r.sizes.values()),
+        wall,
+        detail,
+    )
+
+
+def run_layouts(
+    demos: Sequence[str],
+    *,
+    backend: str = "check",
+    kb: str | Path = "il",
+    seed: int = 0,
+    workers: int = 1,
+    cluster: str | None = None,
+    progress: bool = True,
+) -> list[LayoutRun]:
+    """Run each demo in each layout on `backend` (check: the network compared with the
+    emulator at every timestep); return the runs, demo-major."""
+    tasks = [(d, str(_kb_file(kb)), lay, backend, seed) for d in demos for lay in LAYOUTS]
+    return run_tasks(
+        _layout_task, tasks, workers=workers, cluster=cluster, desc="layouts", progress=progress
+    )
+
+
+# -- Interference --------------------------------------------------------------------
+
+
+@dataclass
+class Sample:
+    """One probe during a run: at `timestep`, with `stored` patterns in mem_auto (its rank:
+    the program's cells plus what the run learned), the fraction of the probed program
+    cells that recalled exactly from a flipped cue through the weights the interpreter
+    reads (`recall`: both stores) and through long-term memory alone (`long_term`: the
+    same as `recall` in the unified layout, which has nothing else)."""
+
+    timestep: int
+    stored: int
+    recall: float
+    long_term: float
+
+
+@dataclass
+class InterferenceRun:
+    """A demo on a machine of `mem` units per cell register (mixed codes unless said
+    otherwise), probed as it ran."""
+
+    demo: str
+    layout: str
+    mem: int
+    flip: float
+    seed: int
+    cells: int
+    outcome: Outcome
+    samples: list[Sample] = field(default_factory=list)
+    units: int = 0
+    codes: str = "mixed"
+
+
+def _interference_task(
+    task: tuple[str, str, str, int, float, int, int, int, str],
+) -> InterferenceRun:
+    """Take (demo, KB file, layout, mem, flip, seed, probe every n timesteps, cells to
+    probe (0: all), codes); run the demo, probing; return its InterferenceRun."""
+    import numpy as np
+
+    from .vm.machine import PROGRESS_BATCH, Machine
+
+    name, kb_file, layout, mem, flip, seed, every, n_cells, codes = task
+    demo, kb, program = _setup(name, kb_file)
+    rule = sizes_for(program, len(demo.actions), demo_facts(demo))
+    sizes = Sizes(mem=mem, ns=rule.ns, codes=codes)
+    reference = explain(demo, kb, "emulated").trees
+    machine = Machine(program, "neural", seed=seed, sizes=sizes, layout=layout)
+    net = machine.built.net
+    conn = net.connection("mem_auto")
+    cells = program_cells(machine.built.image)
+    if n_cells and n_cells < len(cells):
+        pick = np.random.default_rng(seed).choice(len(cells), n_cells, replace=False)
+        cells = [cells[i] for i in sorted(pick)]
+    run = InterferenceRun(name, layout, mem, flip, seed, len(cells), Outcome("right"), codes=codes)
+    run.units = sum(net.region(r).size for r in net.regions)
+
+    def probe() -> None:
+        # The same cue seed at every probe: changes in recall are the weights', not the cue's.
+        both = float(conn.recall_probe(cells, flip, seed).mean())
+        alone = float(conn.recall_probe(cells, flip, seed, long_term_only=True).mean())
+        run.samples.append(Sample(machine.timesteps, conn.rank, both, alone))
+
+    probe()
+    pending = [0]
+
+    def progress(steps: int) -> None:
+        # Machine.feed reports after every PROGRESS_BATCH timesteps; probe every `every`.
+        pending[0] += steps
+        if pending[0] >= every:
+            pending[0] = 0
+            probe()
+
+    if every < PROGRESS_BATCH:
+        raise ValueError(f"probe interval {every} is below the run's batch {PROGRESS_BATCH}")
+    run.outcome = observe(machine, demo, reference, progress)
+    if pending[0]:
+        probe()
+    return run
+
+
+def run_interference(
+    demo: str,
+    mems: Sequence[int],
+    *,
+    kb: str | Path = "il",
+    flip: float = 0.1,
+    seed: int = 0,
+    every: int = 10_000,
+    cells: int = 0,
+    codes: str = "mixed",
+    workers: int = 1,
+    cluster: str | None = None,
+    progress: bool = True,
+) -> list[InterferenceRun]:
+    """Run `demo` on machines (`codes`, mixed by default) with each cell-register size in
+    `mems`, in both layouts, probing recall of program cells (all, or `cells` of them
+    chosen with `seed`) from a `flip`-flipped cue every `every` timesteps; return the
+    runs."""
+    if not 0.0 <= flip <= 1.0:
+        raise ValueError(f"flip must be in [0, 1], not {flip}")
+    tasks = [
+        (demo, str(_kb_file(kb)), lay, int(m), float(flip), seed, every, cells, codes)
+        for m in mems
+        for lay in LAYOUTS
+    ]
+    return run_tasks(
+        _interference_task,
+        tasks,
+        workers=workers,
+        cluster=cluster,
+        desc="interference",
+        progress=progress,
+    )
+
+
+# -- Lifetime ------------------------------------------------------------------------
+
+
+@dataclass
+class LifetimeStep:
+    """Demonstration number `index` (from 1) of a lifetime on one machine: how it ended,
+    and then the fraction of program (and KB) cells that recall exactly from a
+    `flip`-flipped cue through both stores (`recall`) and through long-term memory alone
+    (`long_term`; unified: the same weights), and that are still fixed points (`fixed`:
+    recall from their own pattern)."""
+
+    layout: str
+    index: int
+    demo: str
+    outcome: Outcome
+    recall: float
+    long_term: float
+    fixed: float
+    stored: int
+
+
+def _lifetime_task(task: tuple[str, tuple[str, ...], str, str, int, float]) -> list[LifetimeStep]:
+    """Take (layout, demos in order, KB file, codes, seed, flip); run them one after
+    another on one machine, restarting it between them (clearing short-term memory when
+    separated); return a LifetimeStep for the machine as built (index 0, outcome
+    ``built``) and one per demo."""
+    from .vm.machine import Machine
+
+    layout, names, kb_file, codes, seed, flip = task
+    kb = load_kb(Path(kb_file))
+    demos = {n: load_demo(demo_path(n)) for n in dict.fromkeys(names)}
+    most = max(len(d.actions) for d in demos.values())
+    program = read_all(program_source(kb, most))
+    # Sized by the rule for the largest single demonstration, not for the lifetime: a
+    # separated machine forgets each run; a unified one has to hold all of them.
+    facts = max(demo_facts(d) for d in demos.values())
+    sizes = sizes_for(program, most, facts, codes=codes)
+    references = {}
+    for n, d in demos.items():
+        # The reference machine takes the same program (sized for the most actions).
+        ref = Machine(program, "emulated", seed=seed)
+        res = ref.feed(demo_inputs(d))
+        references[n] = parse_explanation(read_all(res.output), d.actions)
+    machine = Machine(program, "neural", seed=seed, sizes=sizes, layout=layout)
+    net = machine.built.net
+    conn = net.connection("mem_auto")
+    cells = program_cells(machine.built.image)
+    steps = []
+    for i, n in enumerate(["", *names]):
+        if i > 1:
+            machine.restart(clear=True)
+        # Index 0: the machine as built, before any demonstration.
+        out = observe(machine, demos[n], references[n]) if i else Outcome("built")
+        # The same cues after every demonstration: what changes is the weights.
+        recall = float(conn.recall_probe(cells, flip, seed).mean())
+        alone = float(conn.recall_probe(cells, flip, seed, long_term_only=True).mean())
+        fixed = float(conn.recall_probe(cells, 0.0, seed).mean())
+        steps.append(LifetimeStep(layout, i, n, out, recall, alone, fixed, conn.rank))
+    return steps
+
+
+def run_lifetime(
+    demos: Sequence[str],
+    *,
+    kb: str | Path = "il",
+    codes: str = "orthogonal",
+    seed: int = 0,
+    flip: float = 0.1,
+    workers: int = 1,
+    cluster: str | None = None,
+    progress: bool = True,
+) -> list[LifetimeStep]:
+    """Run the demonstrations `demos` in order on one machine per layout; return every
+    LifetimeStep, unified first."""
+    tasks = [(lay, tuple(demos), str(_kb_file(kb)), codes, seed, flip) for lay in LAYOUTS]
+    runs = run_tasks(
+        _lifetime_task, tasks, workers=workers, cluster=cluster, desc="lifetime", progress=progress
+    )
+    return [s for r in runs for s in r]
+
+
+# -- Graceful degradation ------------------------------------------------------------
+
+
+@dataclass
+class DegradationRun:
+    """One run under damage: `kind` noise (each unit of NOISE_REGIONS flips with
+    probability `level` after every timestep) or lesion (a `level` fraction of the
+    synapses of MEMORY_CONNECTIONS removed at random)."""
+
+    demo: str
+    layout: str
+    kind: str
+    level: float
+    seed: int
+    outcome: Outcome
+    flips: int = 0
+
+
+def _degradation_task(task: tuple[str, str, str, str, float, int]) -> DegradationRun:
+    """Take (demo, KB file, layout, kind, level, seed); damage a machine sized by the rule
+    that way, run the demo; return its DegradationRun."""
+    from .vm.machine import Machine
+
+    name, kb_file, layout, kind, level, seed = task
+    demo, kb, program = _setup(name, kb_file)
+    reference = explain(demo, kb, "emulated").trees
+    sizes = sizes_for(program, len(demo.actions), demo_facts(demo))
+    machine = Machine(program, "neural", seed=seed, sizes=sizes, layout=layout)
+    net = machine.built.net
+    if kind == "noise":
+        net.set_unit_noise(list(NOISE_REGIONS), level, seed)
+    elif kind == "lesion":
+        for i, c in enumerate(MEMORY_CONNECTIONS):
+            net.connection(c).set_lesion(level, seed * 101 + i)
+    else:
+        raise ValueError(f"unknown damage {kind!r}; expected noise or lesion")
+    out = observe(machine, demo, reference)
+    return DegradationRun(name, layout, kind, level, seed, out, int(net.unit_flips))
+
+
+def run_degradation(
+    demo: str,
+    noise: Sequence[float],
+    lesion: Sequence[float],
+    seeds: Sequence[int],
+    *,
+    kb: str | Path = "il",
+    workers: int = 1,
+    cluster: str | None = None,
+    progress: bool = True,
+) -> list[DegradationRun]:
+    """Run `demo` in both layouts at every noise rate and lesion fraction, once per seed;
+    return the runs."""
+    for level in (*noise, *lesion):
+        if not 0.0 <= level <= 1.0:
+            raise ValueError(f"a noise rate or lesion fraction must be in [0, 1], not {level}")
+    kb_file = str(_kb_file(kb))
+    tasks = [
+        (demo, kb_file, lay, kind, float(level), int(s))
+        for kind, levels in (("noise", noise), ("lesion", lesion))
+        for level in levels
+        for lay in LAYOUTS
+        for s in seeds
+    ]
+    return run_tasks(
+        _degradation_task,
+        tasks,
+        workers=workers,
+        cluster=cluster,
+        desc="degradation",
+        progress=progress,
+    )
