@@ -11,15 +11,16 @@ can be run again alone (``--parts``) without losing the others.
 * layouts -- every battery demo in both layouts on the check backend (the network
   compared with the emulator at every timestep): same explanation, check clean.
 * interference -- remove_red_drive_1 on machines with random cell codes (``mixed``; on
-  orthogonal codes cells do not interfere until the space is full) of 2,048 and 4,096
-  units per cell register: the fraction of program cells that recall exactly from a
-  cue with 10% of its units flipped, probed every 10,000 timesteps.
+  orthogonal codes cells do not interfere until the space is full) of 4,096 units per
+  cell register (2,048 do not hold the program's 1,155 cells): the fraction of program
+  cells that recall exactly from a cue with 10% of its units flipped, probed every
+  10,000 timesteps, through both stores and through long-term memory alone.
 * capacity -- a sweep (neuroceril.sweep, on the distributed runner) of the sizing
   rule's factor: the smallest network (all units) at which each demo runs clean.
 * lifetime -- 20 demonstrations in a row on one machine (remove_red_drive_1 and the toy
   demos, in turn), restarted between them, clearing short-term memory when separated.
-* degradation -- remove_red_drive_1 under unit noise (the cell registers' units flip at
-  random after every timestep) and under synapses removed at random from the memory
+* degradation -- remove_red_drive_1 under unit noise (mem's units flip at random after
+  every timestep) and under synapses removed at random from the memory
   connections: the share of runs with the right explanation, over seeds.
 
 ``--quick`` runs each part at its smallest (one demo, a few points, one seed: a few
@@ -62,21 +63,22 @@ COLOURS = {"unified": "#d62728", "separated": "#1f77b4"}
 
 FULL: dict[str, Any] = {
     "layouts": {"demos": None},  # None: all 11
-    "interference": {"mems": (2048, 4096), "cells": 0, "every": 10_000},
-    "capacity": {"demos": None, "factors": (0.125, 0.25, 0.5, 0.75, 1.0, 1.5)},
-    "lifetime": {"demos": tuple((SMALL, *TOYS) * 5)},
+    "interference": {"mems": (4096,), "cells": 0, "every": 10_000},
+    "capacity": {"demos": None, "factors": (0.25, 0.5, 1.0)},
+    "lifetime": {"demos": tuple((SMALL, *TOYS) * 5), "cells": 300},
     "degradation": {
-        "noise": (0.0, 1e-5, 3e-5, 1e-4, 3e-4, 1e-3),
-        "lesion": (0.0, 0.005, 0.01, 0.02, 0.05, 0.1),
-        "seeds": (0, 1, 2),
+        "noise": (0.0, 1e-5, 3e-5, 1e-4, 1e-3),
+        "lesion": (0.0, 0.005, 0.01, 0.02, 0.05),
+        "seeds": (0, 1),
+        "budget_s": 60.0,
     },
 }
 QUICK: dict[str, Any] = {
     "layouts": {"demos": (SMALL,)},
     "interference": {"mems": (2048,), "cells": 48, "every": 30_000},
     "capacity": {"demos": (SMALL,), "factors": (0.125, 1.0)},
-    "lifetime": {"demos": (SMALL, SMALL, SMALL)},
-    "degradation": {"noise": (0.0, 1e-4), "lesion": (0.0, 0.05), "seeds": (0,)},
+    "lifetime": {"demos": (SMALL, SMALL, SMALL), "cells": 24},
+    "degradation": {"noise": (0.0, 1e-3), "lesion": (0.0, 0.02), "seeds": (0,), "budget_s": 20.0},
 }
 
 
@@ -311,7 +313,7 @@ def fig_capacity(rows: list[dict[str, Any]], path: Path) -> None:
 
 
 def part_lifetime(cfg: dict[str, Any], workers: int, progress: bool) -> list[dict[str, Any]]:
-    steps = run_lifetime(cfg["demos"], workers=workers, progress=progress)
+    steps = run_lifetime(cfg["demos"], cells=cfg["cells"], workers=workers, progress=progress)
     return [asdict(s) for s in steps]
 
 
@@ -389,7 +391,13 @@ def fig_lifetime(rows: list[dict[str, Any]], path: Path) -> None:
 
 def part_degradation(cfg: dict[str, Any], workers: int, progress: bool) -> list[dict[str, Any]]:
     runs = run_degradation(
-        SMALL, cfg["noise"], cfg["lesion"], cfg["seeds"], workers=workers, progress=progress
+        SMALL,
+        cfg["noise"],
+        cfg["lesion"],
+        cfg["seeds"],
+        budget_s=cfg["budget_s"],
+        workers=workers,
+        progress=progress,
     )
     return [asdict(r) for r in runs]
 
@@ -418,7 +426,8 @@ def md_degradation(rows: list[dict[str, Any]], meta: dict[str, Any]) -> str:
         f"Unit noise: every unit of {', '.join(NOISE_REGIONS)} flips with that probability "
         "after every timestep. Lesion: that fraction of the synapses of the memory "
         "connections removed at random. Each cell: runs with the right explanation / runs "
-        "(one per seed); a run stopped by the self-check counts as not right.\n",
+        "(one per seed); a run stopped by the self-check, or still running after its "
+        "budget (60 s or 3x the undamaged run's timesteps), counts as not right.\n",
     ]
     for kind, label in (("noise", "flip probability"), ("lesion", "synapses removed")):
         curves = _curves(rows, kind)

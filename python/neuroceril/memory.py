@@ -70,11 +70,16 @@ __all__ = [
 # The machine's memories: the connections that hold the program, the KB and what the run
 # learns (cells, bindings, the lexicon's meanings). Lesions remove synapses from these.
 MEMORY_CONNECTIONS = ("mem_auto", "mem_mem", "ns_val", "ns_chk", "ns_auto", "lex_mem")
-# Unit noise flips units of the registers that hold cells (mem and its working copies):
-# flipping the namespace registers (up to a million units each) would cost more time
-# than the 2 cores this was measured on have, and the cells are where the program lives.
-NOISE_REGIONS = ("mem", "ex", "val", "tmp")
-OUTCOMES = ("right", "wrong", "stopped", "mismatch")
+# Unit noise flips units of mem, the register through which every cell of the program is
+# read: a flip on an orthogonal-code region costs a coefficient update (about 1 ms), so
+# the namespace registers (up to a million units each) or all four cell registers would
+# cost more time than the 2 shared cores this was measured on have.
+NOISE_REGIONS = ("mem",)
+OUTCOMES = ("right", "wrong", "stopped", "mismatch", "runaway")
+
+
+class _OverBudget(Exception):
+    """Raised from a progress callback: a damaged run took longer than its wall budget."""
 
 
 def _kb_file(kb: str | Path) -> Path:
@@ -91,7 +96,8 @@ def demo_inputs(demo: Demo) -> list[Any]:
 class Outcome:
     """How one demonstration ended on a machine: ``right`` (the emulator's explanation),
     ``wrong`` (another one, or none), ``stopped`` (the self-check or a full pattern space
-    stopped it, at `timestep` in `region`) or ``mismatch`` (check backend)."""
+    stopped it, at `timestep` in `region`), ``mismatch`` (check backend) or ``runaway``
+    (a damaged machine still running when its budget of time or timesteps ran out)."""
 
     outcome: str
     timestep: int = -1
@@ -101,21 +107,43 @@ class Outcome:
     wall: float = 0.0
 
 
-def observe(machine: Any, demo: Demo, reference: list[Any], progress: Any = None) -> Outcome:
+def observe(
+    machine: Any,
+    demo: Demo,
+    reference: list[Any],
+    progress: Any = None,
+    budget_s: float | None = None,
+) -> Outcome:
     """Feed a demonstration to a built inference machine (neuroceril.vm.machine.Machine,
     at the start of its program); return its Outcome against the `reference` trees.
-    `progress` is passed to Machine.feed (called with each batch of timesteps)."""
+    `progress` is passed to Machine.feed (called with each batch of timesteps); with
+    `budget_s` a run still going after that many seconds ends as ``runaway`` (checked
+    after each batch of timesteps). Machine.max_steps bounds its timesteps."""
     from .vm.machine import MachineError
 
     start = time.perf_counter()
     before = machine.timesteps
+
+    def watch(steps: int) -> None:
+        if progress is not None:
+            progress(steps)
+        if budget_s is not None and time.perf_counter() - start > budget_s:
+            raise _OverBudget
+
     try:
-        res = machine.feed(demo_inputs(demo), progress=progress)
+        res = machine.feed(demo_inputs(demo), progress=watch)
+    except _OverBudget:
+        t = machine.built.net.time
+        wall = time.perf_counter() - start
+        return Outcome("runaway", t, "", f"still running after {wall:.0f} s", t, wall)
     except MachineError as err:
         cause = err.__cause__
+        # A self-check names its timestep; an engine refusal (EngineValueError) does not,
+        # but the network's clock stopped where it happened.
+        when = getattr(cause, "timestep", None)
         return Outcome(
             "stopped",
-            int(getattr(cause, "timestep", -1)),
+            int(when if when is not None else machine.built.net.time),
             str(getattr(cause, "region", "")),
             str(err),
             machine.timesteps - before,
@@ -127,6 +155,8 @@ def observe(machine: Any, demo: Demo, reference: list[Any], progress: Any = None
         mm = res.mismatch
         return Outcome("mismatch", mm.timestep, mm.region, str(mm), steps, wall)
     inf = Inference([], res)
+    if res.reason == "max_steps":
+        return Outcome("runaway", res.timesteps, "", "ran out of timesteps", steps, wall)
     if not inf.ok:
         return Outcome("wrong", detail=inf.error or res.reason, timesteps=steps, wall=wall)
     trees = parse_explanation(read_all(res.output), demo.actions)
@@ -354,14 +384,18 @@ class LifetimeStep:
     stored: int
 
 
-def _lifetime_task(task: tuple[str, tuple[str, ...], str, str, int, float]) -> list[LifetimeStep]:
-    """Take (layout, demos in order, KB file, codes, seed, flip); run them one after
-    another on one machine, restarting it between them (clearing short-term memory when
-    separated); return a LifetimeStep for the machine as built (index 0, outcome
-    ``built``) and one per demo."""
+def _lifetime_task(
+    task: tuple[str, tuple[str, ...], str, str, int, float, int],
+) -> list[LifetimeStep]:
+    """Take (layout, demos in order, KB file, codes, seed, flip, cells to probe (0: all));
+    run them one after another on one machine, restarting it between them (clearing
+    short-term memory when separated); return a LifetimeStep for the machine as built
+    (index 0, outcome ``built``) and one per demo."""
+    import numpy as np
+
     from .vm.machine import Machine
 
-    layout, names, kb_file, codes, seed, flip = task
+    layout, names, kb_file, codes, seed, flip, n_cells = task
     kb = load_kb(Path(kb_file))
     demos = {n: load_demo(demo_path(n)) for n in dict.fromkeys(names)}
     most = max(len(d.actions) for d in demos.values())
@@ -380,6 +414,9 @@ def _lifetime_task(task: tuple[str, tuple[str, ...], str, str, int, float]) -> l
     net = machine.built.net
     conn = net.connection("mem_auto")
     cells = program_cells(machine.built.image)
+    if n_cells and n_cells < len(cells):
+        pick = np.random.default_rng(seed).choice(len(cells), n_cells, replace=False)
+        cells = [cells[i] for i in sorted(pick)]
     steps = []
     for i, n in enumerate(["", *names]):
         if i > 1:
@@ -401,13 +438,16 @@ def run_lifetime(
     codes: str = "orthogonal",
     seed: int = 0,
     flip: float = 0.1,
+    cells: int = 0,
     workers: int = 1,
     cluster: str | None = None,
     progress: bool = True,
 ) -> list[LifetimeStep]:
-    """Run the demonstrations `demos` in order on one machine per layout; return every
+    """Run the demonstrations `demos` in order on one machine per layout, probing the
+    program cells (all, or `cells` of them chosen with `seed`) after each; return every
     LifetimeStep, unified first."""
-    tasks = [(lay, tuple(demos), str(_kb_file(kb)), codes, seed, flip) for lay in LAYOUTS]
+    kb_file = str(_kb_file(kb))
+    tasks = [(lay, tuple(demos), kb_file, codes, seed, flip, cells) for lay in LAYOUTS]
     runs = run_tasks(
         _lifetime_task, tasks, workers=workers, cluster=cluster, desc="lifetime", progress=progress
     )
@@ -432,16 +472,21 @@ class DegradationRun:
     flips: int = 0
 
 
-def _degradation_task(task: tuple[str, str, str, str, float, int]) -> DegradationRun:
-    """Take (demo, KB file, layout, kind, level, seed); damage a machine sized by the rule
-    that way, run the demo; return its DegradationRun."""
+def _degradation_task(
+    task: tuple[str, str, str, str, float, int, float],
+) -> DegradationRun:
+    """Take (demo, KB file, layout, kind, level, seed, wall budget in s); damage a machine
+    sized by the rule that way, run the demo (at most 3x the undamaged run's timesteps);
+    return its DegradationRun."""
     from .vm.machine import Machine
 
-    name, kb_file, layout, kind, level, seed = task
+    name, kb_file, layout, kind, level, seed, budget_s = task
     demo, kb, program = _setup(name, kb_file)
-    reference = explain(demo, kb, "emulated").trees
+    ref = explain(demo, kb, "emulated")
     sizes = sizes_for(program, len(demo.actions), demo_facts(demo))
-    machine = Machine(program, "neural", seed=seed, sizes=sizes, layout=layout)
+    machine = Machine(
+        program, "neural", seed=seed, sizes=sizes, layout=layout, max_steps=3 * ref.run.timesteps
+    )
     net = machine.built.net
     if kind == "noise":
         net.set_unit_noise(list(NOISE_REGIONS), level, seed)
@@ -450,7 +495,7 @@ def _degradation_task(task: tuple[str, str, str, str, float, int]) -> Degradatio
             net.connection(c).set_lesion(level, seed * 101 + i)
     else:
         raise ValueError(f"unknown damage {kind!r}; expected noise or lesion")
-    out = observe(machine, demo, reference)
+    out = observe(machine, demo, ref.trees, budget_s=budget_s)
     return DegradationRun(name, layout, kind, level, seed, out, int(net.unit_flips))
 
 
@@ -461,18 +506,20 @@ def run_degradation(
     seeds: Sequence[int],
     *,
     kb: str | Path = "il",
+    budget_s: float = 60.0,
     workers: int = 1,
     cluster: str | None = None,
     progress: bool = True,
 ) -> list[DegradationRun]:
-    """Run `demo` in both layouts at every noise rate and lesion fraction, once per seed;
-    return the runs."""
+    """Run `demo` in both layouts at every noise rate and lesion fraction, once per seed,
+    each run for at most `budget_s` seconds (then it counts as a runaway); return the
+    runs."""
     for level in (*noise, *lesion):
         if not 0.0 <= level <= 1.0:
             raise ValueError(f"a noise rate or lesion fraction must be in [0, 1], not {level}")
     kb_file = str(_kb_file(kb))
     tasks = [
-        (demo, kb_file, lay, kind, float(level), int(s))
+        (demo, kb_file, lay, kind, float(level), int(s), float(budget_s))
         for kind, levels in (("noise", noise), ("lesion", lesion))
         for level in levels
         for lay in LAYOUTS
