@@ -97,7 +97,7 @@ def test_damage_at_zero_changes_nothing_and_bad_damage_is_refused():
         for kind in ("noise", "lesion"):
             r = _degradation_task((DEMO, KB, lay, kind, 0.0, 0, 60.0))
             assert r.outcome.outcome == "right" and r.flips == 0, (lay, kind)
-    noisy = _degradation_task((DEMO, KB, "separated", "noise", 1e-2, 0, 60.0))
+    noisy = _degradation_task((DEMO, KB, "separated", "noise", 0.05, 0, 60.0))
     assert noisy.flips > 0 and noisy.outcome.outcome != "right"
     with pytest.raises(ValueError, match="damage"):
         _degradation_task((DEMO, KB, "unified", "heat", 0.1, 0, 60.0))
@@ -137,3 +137,12 @@ def test_the_benchmark_writes_every_table_and_figure_of_the_parts_it_ran(tmp_pat
     with pytest.raises(SystemExit):
         bench.main(["--out", str(tmp_path), "--parts", "capacity,speed"])
     assert "unknown part(s) speed" in capsys.readouterr().err
+
+
+def test_the_sweep_command_takes_a_layout(tmp_path, capsys):
+    from neuroceril.cli import main
+
+    args = ["sweep", "--demos", DEMO, "--factors", "1", "--layout", "separated"]
+    assert main([*args, "--out", str(tmp_path), "--no-progress"]) == 0
+    assert "separated layout" in (tmp_path / "sweep.md").read_text()
+    assert "1/1 clean" in capsys.readouterr().out

@@ -164,6 +164,7 @@ def _parser() -> argparse.ArgumentParser:
     )
     swp.add_argument("--backend", choices=("neural", "check"), default="neural")
     swp.add_argument("--codes", choices=("orthogonal", "random"), default="orthogonal")
+    _layout_option(swp)
     swp.add_argument(
         "--out", default="out/sweep", metavar="DIR", help="output directory (default out/sweep)"
     )
@@ -489,6 +490,7 @@ def _sweep(args: argparse.Namespace) -> int:
         workers=args.workers,
         cluster=args.cluster,
         progress=not args.no_progress,
+        layout=args.layout,
     )
     write_sweep(runs, Path(args.out))
     sys.stdout.write(sweep_markdown(runs))
