@@ -119,7 +119,7 @@ def observe(
     `progress` is passed to Machine.feed (called with each batch of timesteps); with
     `budget_s` a run still going after that many seconds ends as ``runaway`` (checked
     after each batch of timesteps). Machine.max_steps bounds its timesteps."""
-    from .vm.machine import MachineError
+    from .vm.machine import PROGRESS_BATCH, MachineError
 
     start = time.perf_counter()
     before = machine.timesteps
@@ -127,7 +127,10 @@ def observe(
     def watch(steps: int) -> None:
         if progress is not None:
             progress(steps)
-        if budget_s is not None and time.perf_counter() - start > budget_s:
+        # A batch shorter than PROGRESS_BATCH is the run's last (it ended for another
+        # reason): only a run still going is cut.
+        over = budget_s is not None and time.perf_counter() - start > budget_s
+        if over and steps >= PROGRESS_BATCH:
             raise _OverBudget
 
     try:
