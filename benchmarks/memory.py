@@ -47,6 +47,7 @@ sys.path.insert(0, str(ROOT / "python"))
 
 from neuroceril.data import list_demos  # noqa: E402
 from neuroceril.memory import (  # noqa: E402
+    ACCOUNTING,
     NOISE_REGIONS,
     run_degradation,
     run_interference,
@@ -244,7 +245,13 @@ def part_capacity(cfg: dict[str, Any], workers: int, progress: bool) -> list[dic
     rows = []
     for layout in LAYOUTS:
         runs = run_sweep(
-            demos, cfg["factors"], (0,), workers=workers, progress=progress, layout=layout
+            demos,
+            cfg["factors"],
+            (0,),
+            workers=workers,
+            progress=progress,
+            layout=layout,
+            accounting=ACCOUNTING,
         )
         rows += [asdict(r) for r in runs]
     return rows

@@ -75,6 +75,11 @@ MEMORY_CONNECTIONS = ("mem_auto", "mem_mem", "ns_val", "ns_chk", "ns_auto", "lex
 # the namespace registers (up to a million units each) or all four cell registers would
 # cost more time than the 2 shared cores this was measured on have.
 NOISE_REGIONS = ("mem",)
+# The accounting the experiments run (infer.ACCOUNTINGS): the lean program, which prints
+# the explanation as it goes, so that one feed of a demonstration is one whole run (and
+# the numbers in the README, measured before the paper accounting became the default,
+# reproduce).
+ACCOUNTING = "lean"
 OUTCOMES = ("right", "wrong", "stopped", "mismatch", "runaway")
 
 
@@ -157,12 +162,12 @@ def observe(
     if res.mismatch is not None:
         mm = res.mismatch
         return Outcome("mismatch", mm.timestep, mm.region, str(mm), steps, wall)
-    inf = Inference([], res)
+    inf = Inference([], res, ACCOUNTING)
     if res.reason == "max_steps":
         return Outcome("runaway", res.timesteps, "", "ran out of timesteps", steps, wall)
     if not inf.ok:
         return Outcome("wrong", detail=inf.error or res.reason, timesteps=steps, wall=wall)
-    trees = parse_explanation(read_all(res.output), demo.actions)
+    trees = parse_explanation(read_all(res.output), demo.actions, ACCOUNTING)
     if trees != reference:
         return Outcome("wrong", detail="another explanation", timesteps=steps, wall=wall)
     return Outcome("right", timesteps=steps, wall=wall)
@@ -172,7 +177,7 @@ def _setup(name: str, kb_file: str, max_actions: int | None = None) -> tuple[Dem
     """(demo, KB, inference program for max_actions or the demo's own count)."""
     kb = load_kb(Path(kb_file))
     demo = load_demo(demo_path(name))
-    program = read_all(program_source(kb, max_actions or len(demo.actions)))
+    program = read_all(program_source(kb, max_actions or len(demo.actions), ACCOUNTING))
     return demo, kb, program
 
 
@@ -202,10 +207,10 @@ def _layout_task(task: tuple[str, str, str, str, int]) -> LayoutRun:
     name, kb_file, layout, backend, seed = task
     kb = load_kb(Path(kb_file))
     demo = load_demo(demo_path(name))
-    reference = explain(demo, kb, "emulated")
+    reference = explain(demo, kb, "emulated", accounting=ACCOUNTING)
     start = time.perf_counter()
     try:
-        inf = explain(demo, kb, backend, seed=seed, layout=layout)
+        inf = explain(demo, kb, backend, seed=seed, layout=layout, accounting=ACCOUNTING)
     except MachineError as err:
         return LayoutRun(name, layout, backend, "stopped", False, 0, 0, 0, 0.0, str(err))
     wall = time.perf_counter() - start
@@ -294,9 +299,9 @@ def _interference_task(
 
     name, kb_file, layout, mem, flip, seed, every, n_cells, codes = task
     demo, kb, program = _setup(name, kb_file)
-    rule = sizes_for(program, len(demo.actions), demo_facts(demo))
+    rule = sizes_for(program, len(demo.actions), demo_facts(demo), accounting=ACCOUNTING)
     sizes = Sizes(mem=mem, ns=rule.ns, codes=codes)
-    reference = explain(demo, kb, "emulated").trees
+    reference = explain(demo, kb, "emulated", accounting=ACCOUNTING).trees
     machine = Machine(program, "neural", seed=seed, sizes=sizes, layout=layout)
     net = machine.built.net
     conn = net.connection("mem_auto")
@@ -402,17 +407,17 @@ def _lifetime_task(
     kb = load_kb(Path(kb_file))
     demos = {n: load_demo(demo_path(n)) for n in dict.fromkeys(names)}
     most = max(len(d.actions) for d in demos.values())
-    program = read_all(program_source(kb, most))
+    program = read_all(program_source(kb, most, ACCOUNTING))
     # Sized by the rule for the largest single demonstration, not for the lifetime: a
     # separated machine forgets each run; a unified one has to hold all of them.
     facts = max(demo_facts(d) for d in demos.values())
-    sizes = sizes_for(program, most, facts, codes=codes)
+    sizes = sizes_for(program, most, facts, codes=codes, accounting=ACCOUNTING)
     references = {}
     for n, d in demos.items():
         # The reference machine takes the same program (sized for the most actions).
         ref = Machine(program, "emulated", seed=seed)
         res = ref.feed(demo_inputs(d))
-        references[n] = parse_explanation(read_all(res.output), d.actions)
+        references[n] = parse_explanation(read_all(res.output), d.actions, ACCOUNTING)
     machine = Machine(program, "neural", seed=seed, sizes=sizes, layout=layout)
     net = machine.built.net
     conn = net.connection("mem_auto")
@@ -485,8 +490,8 @@ def _degradation_task(
 
     name, kb_file, layout, kind, level, seed, budget_s = task
     demo, kb, program = _setup(name, kb_file)
-    ref = explain(demo, kb, "emulated")
-    sizes = sizes_for(program, len(demo.actions), demo_facts(demo))
+    ref = explain(demo, kb, "emulated", accounting=ACCOUNTING)
+    sizes = sizes_for(program, len(demo.actions), demo_facts(demo), accounting=ACCOUNTING)
     machine = Machine(
         program, "neural", seed=seed, sizes=sizes, layout=layout, max_steps=3 * ref.run.timesteps
     )

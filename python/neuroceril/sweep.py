@@ -26,7 +26,7 @@ from pathlib import Path
 
 from .data import demo_path, kb_path
 from .demo import load_demo
-from .infer import demo_facts, explain, program_source, sizes_for
+from .infer import DEFAULT_ACCOUNTING, demo_facts, explain, program_source, sizes_for
 from .kb import load_kb
 from .reader import read_all
 
@@ -58,23 +58,33 @@ class SweepRun:
 
 
 def _sweep_task(task: tuple[str, str, str, str, float, int, str]) -> SweepRun:
-    """Take (demo, KB file, backend, codes, factor, seed, layout); run it; return its
-    SweepRun."""
+    """Take (demo, KB file, backend, codes, factor, seed, layout[, accounting]); run it;
+    return its SweepRun."""
     from .vm.build import total_units
     from .vm.machine import MachineError
 
-    name, kb_file, backend, codes, factor, seed, layout = task
+    name, kb_file, backend, codes, factor, seed, layout = task[:7]
+    accounting = str(task[7]) if len(task) > 7 else DEFAULT_ACCOUNTING
     kb = load_kb(Path(kb_file))
     demo = load_demo(demo_path(name))
-    program = read_all(program_source(kb, len(demo.actions)))
-    sizes = sizes_for(program, len(demo.actions), demo_facts(demo), headroom=factor, codes=codes)
+    program = read_all(program_source(kb, len(demo.actions), accounting))
+    sizes = sizes_for(
+        program,
+        len(demo.actions),
+        demo_facts(demo),
+        headroom=factor,
+        codes=codes,
+        accounting=accounting,
+    )
     run = SweepRun(name, factor, seed, backend, codes, sizes.mem, sizes.ns, "clean")
     run.layout = layout
     run.units = total_units(program, sizes)
-    reference = explain(demo, kb, "emulated")
+    reference = explain(demo, kb, "emulated", accounting=accounting)
     start = time.perf_counter()
     try:
-        inf = explain(demo, kb, backend, seed=seed, sizes=sizes, layout=layout)
+        inf = explain(
+            demo, kb, backend, seed=seed, sizes=sizes, layout=layout, accounting=accounting
+        )
     except MachineError as err:
         cause = err.__cause__
         run.outcome = "stopped"
@@ -111,9 +121,10 @@ def run_sweep(
     cluster: str | None = None,
     progress: bool = True,
     layout: str = "unified",
+    accounting: str = DEFAULT_ACCOUNTING,
 ) -> list[SweepRun]:
-    """Run every (demo, factor, seed) on `backend` in memory `layout`; return the runs in
-    that order."""
+    """Run every (demo, factor, seed) on `backend` in memory `layout` with the inference
+    program of `accounting`; return the runs in that order."""
     from .runner import run_tasks
 
     if backend not in ("neural", "check"):
@@ -121,7 +132,7 @@ def run_sweep(
     kb_file = Path(kb) if Path(kb).suffix == ".kb" else kb_path(str(kb))
     load_kb(kb_file)
     tasks = [
-        (d, str(kb_file), backend, codes, float(f), int(s), layout)
+        (d, str(kb_file), backend, codes, float(f), int(s), layout, accounting)
         for d in demos
         for f in factors
         for s in seeds
