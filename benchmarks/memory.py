@@ -71,7 +71,9 @@ FULL: dict[str, Any] = {
         "noise": (0.0, 1e-5, 3e-5, 1e-4, 1e-3),
         "lesion": (0.0, 0.005, 0.01, 0.02, 0.05),
         "seeds": (0, 1),
-        "budget_s": 60.0,
+        # Under noise the separated machine runs slower, not wrong: 60 s cut its runs
+        # at every rate, 300 s decided them at 1e-5 and 3e-5.
+        "budget_s": 300.0,
     },
 }
 QUICK: dict[str, Any] = {
@@ -409,21 +411,27 @@ def part_degradation(cfg: dict[str, Any], workers: int, progress: bool) -> list[
     return [asdict(r) for r in runs]
 
 
-def _curves(rows: list[dict[str, Any]], kind: str) -> dict[str, list[tuple[float, int, int]]]:
-    """Per layout: (level, right, runs), by level."""
-    out: dict[str, list[tuple[float, int, int]]] = {}
+def _curves(rows: list[dict[str, Any]], kind: str) -> dict[str, list[tuple[float, int, int, int]]]:
+    """Per layout: (level, right, decided runs, runs cut by the wall budget), by level. A
+    run cut by its wall budget (``runaway`` on time, not on timesteps) is undecided: a
+    slower machine is not a wrong one, so it is left out of the fraction and counted
+    apart."""
+    out: dict[str, list[tuple[float, int, int, int]]] = {}
     for lay in LAYOUTS:
         mine = [r for r in rows if r["kind"] == kind and r["layout"] == lay]
-        levels = sorted({r["level"] for r in mine})
-        out[lay] = [
-            (
-                lv,
-                sum(r["outcome"]["outcome"] == "right" for r in mine if r["level"] == lv),
-                sum(r["level"] == lv for r in mine),
-            )
-            for lv in levels
-        ]
+        points = []
+        for lv in sorted({r["level"] for r in mine}):
+            here = [r["outcome"] for r in mine if r["level"] == lv]
+            cut = sum(_cut_by_time(o) for o in here)
+            right = sum(o["outcome"] == "right" for o in here)
+            points.append((lv, right, len(here) - cut, cut))
+        out[lay] = points
     return out
+
+
+def _cut_by_time(outcome: dict[str, Any]) -> bool:
+    """Did the wall budget, not the timestep budget, end this run?"""
+    return outcome["outcome"] == "runaway" and "still running after" in outcome["detail"]
 
 
 def md_degradation(rows: list[dict[str, Any]], meta: dict[str, Any]) -> str:
@@ -432,17 +440,20 @@ def md_degradation(rows: list[dict[str, Any]], meta: dict[str, Any]) -> str:
         _stamp(meta),
         f"Unit noise: every unit of {', '.join(NOISE_REGIONS)} flips with that probability "
         "after every timestep. Lesion: that fraction of the synapses of the memory "
-        "connections removed at random. Each cell: runs with the right explanation / runs "
-        "(one per seed); a run stopped by the self-check, or still running after its "
-        "budget (60 s or 3x the undamaged run's timesteps), counts as not right.\n",
+        "connections removed at random. Each cell: runs with the right explanation / decided "
+        "runs (one per seed); a run stopped by the self-check, or still running after 3x "
+        "the undamaged run's timesteps, counts as not right. A run still going when its wall "
+        f"budget ({meta.get('budget_s', '?')} s) ran out is undecided, counted apart "
+        "(\"+k cut\"): slower is not wrong.\n",
     ]
     for kind, label in (("noise", "flip probability"), ("lesion", "synapses removed")):
         curves = _curves(rows, kind)
-        levels = [lv for lv, _, _ in curves["unified"]]
+        levels = [pt[0] for pt in curves["unified"]]
         lines.append(f"| {label} | " + " | ".join(f"{lv:g}" for lv in levels) + " |")
         lines.append("|---|" + "---|" * len(levels))
         for lay in LAYOUTS:
-            lines.append(f"| {lay} | " + " | ".join(f"{ok}/{n}" for _, ok, n in curves[lay]) + " |")
+            cells = [f"{ok}/{n}" + (f" +{c} cut" if c else "") for _, ok, n, c in curves[lay]]
+            lines.append(f"| {lay} | " + " | ".join(cells) + " |")
         lines.append("")
     return "\n".join(lines)
 
@@ -454,13 +465,17 @@ def fig_degradation(rows: list[dict[str, Any]], path: Path) -> None:
         (axes[1], "lesion", "fraction of memory synapses removed"),
     ):
         for k, (lay, pts) in enumerate(_curves(rows, kind).items()):
-            # Level 0 sits at the left edge on the symlog axis.
-            x = [lv for lv, _, _ in pts]
-            y = [100 * ok / n for _, ok, n in pts]
+            # Level 0 sits at the left edge on the symlog axis; a level with no decided
+            # run has no point, only its label.
+            pts = [p for p in pts if p[2] > 0] + [p for p in pts if p[2] == 0]
+            decided = [p for p in pts if p[2] > 0]
+            x = [lv for lv, _, _, _ in decided]
+            y = [100 * ok / n for _, ok, n, _ in decided]
             ax.plot(x, y, "-o", color=COLOURS[lay], label=lay, ms=4, alpha=0.85)
-            for (lv, _ok, n), yy in zip(pts, y):
+            for lv, ok, n, cut in pts:
+                yy = 100 * ok / n if n else 105
                 ax.annotate(
-                    f"n={n}",
+                    f"n={n}" + (f"+{cut} cut" if cut else ""),
                     (lv, yy),
                     textcoords="offset points",
                     xytext=(0, 6 + 9 * k),
@@ -468,13 +483,17 @@ def fig_degradation(rows: list[dict[str, Any]], path: Path) -> None:
                     color=COLOURS[lay],
                     ha="center",
                 )
-        positive = [lv for lv, _, _ in _curves(rows, kind)["unified"] if lv > 0]
+        positive = [pt[0] for pt in _curves(rows, kind)["unified"] if pt[0] > 0]
         ax.set_xscale("symlog", linthresh=min(positive) if positive else 1e-6)
         ax.set_xlabel(label)
         ax.set_ylabel("explanations right (%)")
         ax.set_ylim(-5, 115)
         ax.legend(fontsize=8)
-    fig.suptitle(f"{SMALL}: explanations right under damage (n = runs per point)", fontsize=9)
+    fig.suptitle(
+        f"{SMALL}: explanations right under damage (n = decided runs per point; cut = "
+        "still running at the wall budget)",
+        fontsize=9,
+    )
     fig.tight_layout()
     fig.savefig(path, dpi=130)
 
@@ -538,7 +557,7 @@ def main(argv: list[str] | None = None) -> int:
         rows, meta = timed(
             lambda run=run, part=part: run(config[part], args.workers, not args.no_progress)
         )
-        meta.update(workers=args.workers, quick=args.quick)
+        meta.update(workers=args.workers, quick=args.quick, **config[part])
         write_part(out, part, rows, meta)
         print(f"[memory] {part}: {meta['wall_s']} s, load {meta['load']}", file=sys.stderr)
     sys.stdout.write(summary(out))

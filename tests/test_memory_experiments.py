@@ -149,3 +149,29 @@ def test_the_sweep_command_takes_a_layout(tmp_path, capsys):
     assert main([*args, "--out", str(tmp_path), "--no-progress"]) == 0
     assert "separated layout" in (tmp_path / "sweep.md").read_text()
     assert "1/1 clean" in capsys.readouterr().out
+
+
+def test_a_run_cut_by_its_wall_budget_is_undecided_not_wrong():
+    """The degradation curve counts a run still going at its wall budget apart (a slower
+    machine is not a wrong one) and one past its timestep budget as not right."""
+    import sys
+    from pathlib import Path
+
+    sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "benchmarks"))
+    import memory as bench
+
+    def row(layout: str, outcome: str, detail: str = "") -> dict:
+        return {"kind": "noise", "layout": layout, "level": 1e-4,
+                "outcome": {"outcome": outcome, "detail": detail}}
+
+    rows = [
+        row("unified", "right"),
+        row("unified", "runaway", "3x the undamaged run's timesteps"),
+        row("separated", "right"),
+        row("separated", "runaway", "still running after 301 s"),
+    ]
+    curves = bench._curves(rows, "noise")
+    assert curves["unified"] == [(1e-4, 1, 2, 0)]
+    assert curves["separated"] == [(1e-4, 1, 1, 1)]
+    md = bench.md_degradation(rows, {"wall_s": 1.0, "workers": 1, "load": 0.0, "budget_s": 300})
+    assert "| separated | 1/1 +1 cut |" in md and "| unified | 1/2 |" in md
