@@ -44,6 +44,7 @@ from neuroceril.data import demo_path, kb_path, list_demos  # noqa: E402
 from neuroceril.demo import load_demo  # noqa: E402
 from neuroceril.infer import (  # noqa: E402
     EXPLAIN,
+    TREES,
     demo_facts,
     explain,
     parse_explanation,
@@ -147,6 +148,11 @@ def measure(name: str, kb: Any, baseline_steps: int, bandwidth: float) -> list[d
         row["fraction_of_bound"] = row["bound_us"] / row["measured_us"]
         if steps is None:
             ok = r["reason"] == "input_exhausted" and "error:" not in printed
+            if ok:
+                # The paper machine prints its trees when asked, after the timed run.
+                shown = machine.feed([TREES])
+                printed += "\n" + shown.output
+                ok = shown.reason == "input_exhausted" and "error:" not in shown.output
             trees = parse_explanation(read_all(printed), demo.actions) if ok else None
             row["same_explanation"] = trees == reference.trees
             row["whole_run"] = True

@@ -513,3 +513,23 @@ def test_explain_subcommand_takes_the_accounting(capsys):
     assert paper["stats"]["attractors"] == lean["stats"]["attractors"] + 8  # t0 .. t7
     with pytest.raises(SystemExit):
         main(["explain", "remove_red_drive_1", "--accounting", "both"])
+
+
+def test_a_paper_run_without_its_trees_is_an_error_not_an_empty_explanation():
+    """The paper machine's TRACE prints the cover's heads only; parse_explanation given
+    that output alone must say so instead of returning no trees."""
+    from neuroceril.infer import TREES, demo_inputs, program_source
+    from neuroceril.infer import parse_explanation as parse_output
+    from neuroceril.reader import read_all
+    from neuroceril.vm.machine import Machine
+
+    kb = load_kb(kb_path("il"))
+    demo = load_demo(demo_path("remove_red_drive_1"))
+    m = Machine(read_all(program_source(kb, len(demo.actions), "paper")), "emulated")
+    m.feed([])
+    run = m.feed(demo_inputs(demo))
+    with pytest.raises(ValueError, match="fed TREES"):
+        parse_output(read_all(run.output), demo.actions, "paper")
+    shown = m.feed([TREES])
+    trees = parse_output(read_all(run.output + "\n" + shown.output), demo.actions, "paper")
+    assert trees == explain(demo, kb, accounting="paper").trees

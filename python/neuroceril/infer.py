@@ -527,10 +527,20 @@ def _records(items: Iterator[Any], stop: str) -> list[Record]:
 def parse_explanation(
     printed: list[Any], actions: list[Action], accounting: str = DEFAULT_ACCOUNTING
 ) -> list[Tree]:
-    """The top-level trees of the last explanation in a run's printed output."""
+    """The top-level trees of the last explanation in a run's printed output. The paper
+    machine's TRACE prints only the cover's heads: its output must include what the
+    machine printed when fed TREES after it (as `explain` does), else ValueError."""
     log = log_for(accounting, actions)
     log.read(printed)
-    return log.trees()
+    trees = log.trees()
+    if isinstance(log, PaperLog) and log.heads is not None:
+        labels = [t.label() for t in trees]
+        if labels != log.heads:
+            raise ValueError(
+                f"the output has the cover {log.heads} but trees {labels}: a paper machine "
+                "prints its trees only when fed TREES after the explanation"
+            )
+    return trees
 
 
 def problems(
