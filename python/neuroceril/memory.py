@@ -288,12 +288,22 @@ class InterferenceRun:
     codes: str = "mixed"
 
 
+def sample_cells(cells: list[Any], n: int, seed: int) -> list[Any]:
+    """`n` of the cells (all if n is 0 or at least their number), chosen by `seed`, in
+    their order."""
+    if not n or n >= len(cells):
+        return cells
+    import numpy as np
+
+    pick = np.random.default_rng(seed).choice(len(cells), n, replace=False)
+    return [cells[i] for i in sorted(pick)]
+
+
 def _interference_task(
     task: tuple[str, str, str, int, float, int, int, int, str],
 ) -> InterferenceRun:
     """Take (demo, KB file, layout, mem, flip, seed, probe every n timesteps, cells to
     probe (0: all), codes); run the demo, probing; return its InterferenceRun."""
-    import numpy as np
 
     from .vm.machine import PROGRESS_BATCH, Machine
 
@@ -305,10 +315,7 @@ def _interference_task(
     machine = Machine(program, "neural", seed=seed, sizes=sizes, layout=layout)
     net = machine.built.net
     conn = net.connection("mem_auto")
-    cells = program_cells(machine.built.image)
-    if n_cells and n_cells < len(cells):
-        pick = np.random.default_rng(seed).choice(len(cells), n_cells, replace=False)
-        cells = [cells[i] for i in sorted(pick)]
+    cells = sample_cells(program_cells(machine.built.image), n_cells, seed)
     run = InterferenceRun(name, layout, mem, flip, seed, len(cells), Outcome("right"), codes=codes)
     run.units = sum(net.region(r).size for r in net.regions)
 
@@ -399,7 +406,6 @@ def _lifetime_task(
     run them one after another on one machine, restarting it between them (clearing
     short-term memory when separated); return a LifetimeStep for the machine as built
     (index 0, outcome ``built``) and one per demo."""
-    import numpy as np
 
     from .vm.machine import Machine
 
@@ -421,10 +427,7 @@ def _lifetime_task(
     machine = Machine(program, "neural", seed=seed, sizes=sizes, layout=layout)
     net = machine.built.net
     conn = net.connection("mem_auto")
-    cells = program_cells(machine.built.image)
-    if n_cells and n_cells < len(cells):
-        pick = np.random.default_rng(seed).choice(len(cells), n_cells, replace=False)
-        cells = [cells[i] for i in sorted(pick)]
+    cells = sample_cells(program_cells(machine.built.image), n_cells, seed)
     steps = []
     for i, n in enumerate(["", *names]):
         if i > 1:
