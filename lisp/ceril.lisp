@@ -316,3 +316,157 @@
   (if (eq tp m)
       NIL
       (progn (print '<drop>) (sethash '<shown> NIL tp) (drop (gethash '<from> tp) m))))
+
+;;;; interleaved
+
+; Beyond the paper (README, "Interleaved and unordered"): an intention's effects may be
+; separated by actions of other intentions, each next effect ending at most W actions
+; after the one before it (WINDOW, a list of W elements that infer.py defines first,
+; with COUNTER). The cover is no longer a path of spans, so it cannot be found by one
+; parsimony pointer per timepoint. Instead the machine keeps a few partial
+; explanations, configurations, each a set of open hypotheses and a cover so far, and
+; extends every one of them by every way an action or an intention can be placed: as
+; the next effect of an open hypothesis, as the first effect of a new one, or at the
+; top level. The cost of a configuration is its cover's size with every open
+; hypothesis abandoned (its children at the top level), so opening a hypothesis costs
+; nothing, and a configuration is dropped when another one has all its open
+; hypotheses and costs no more: whatever follows the dropped one, the other can do as
+; well. A hypothesis nothing can extend any more (WINDOW has passed) is abandoned.
+; This is exact: the explanation is a minimum cover of the interleaved space.
+;
+; Data:  configuration  (cost top open . cover)  cost, top: tails of COUNTER (lengths)
+;        hypothesis     (group bs start last . kids)  last: where its last child ended
+;        record         a tail of COUNTER (the observation ending there), or an
+;                       intention (head . kids), kids newest first
+
+(var *zero* COUNTER)         ; the first timepoint
+(var *now* COUNTER)          ; the latest timepoint: the facts read hold from it on
+(var CONFIGS NIL)            ; the configurations kept after the latest action
+(var NEXT NIL)               ; those being made for the action being explained
+(defun expects (type) NIL)
+(defun start () (print '<begin>) (setq CONFIGS (list (cons COUNTER (cons COUNTER NIL)))))
+
+(defun state-at (h)          ; *tp* is before *now*
+  (cond ((not (eq (type-of h) 'cons)) (if (eq h '<absent>) (raise) h))
+        ((after (caar h) (cdr *tp*)) (state-at (cdr h)))
+        (true (cdar h))))
+(defun after (at cur)        ; is `at` later than *tp*? walk on from *tp* to *now*
+  (cond ((eq cur at) true)
+        ((eq cur *now*) false)
+        (true (after at (cdr cur)))))
+(defun before (a b)          ; is length a shorter than length b (tails of COUNTER)?
+  (if (eq a b) false (ahead (cdr a) (cdr b) a b)))
+(defun ahead (x y a b)
+  (cond ((eq x b) true) ((eq y a) false) ((not x) false) ((not y) true)
+        (true (ahead (cdr x) (cdr y) a b))))
+(defun reaches (x to w)      ; is `to` at most (length w) timepoints after x?
+  (cond ((eq x to) true) ((not w) false) (true (reaches (cdr x) to (cdr w)))))
+(defun follows (x from w)    ; does a record from `from` to *end* follow a child ended at
+  (cond ((eq x from) (reaches x *end* w))   ; x, and end in the window?
+        ((eq x *end*) false)
+        ((not w) false)
+        (true (follows (cdr x) from (cdr w)))))
+(defun plus (n kids)         ; length n plus the number of kids
+  (if kids (plus (cdr n) (cdr kids)) n))
+(defun kids-of (h) (cdr (cdddr h)))
+
+; One observed action, head = (type arg ...). Its changes follow as facts.
+(defun observe (head)
+  (if (cdr *now*) NIL (progn (print 'more-steps-than-the-program-counts) (raise)))
+  (setq *end* (cdr *now*))
+  (setq NEXT NIL)
+  (dolist (c CONFIGS) (place head *end* *now* NIL (expire c)))
+  (setq CONFIGS NEXT)
+  (setq *now* *end*))
+
+; Every way to place a record `rec` with head `head`, from `start` to *end*, in
+; configuration c; `below` as in `verify` (the unary-cycle rule).
+(defun place (head rec start below c)
+  (dolist (h (caddr c))
+    (if (eq (car (caar h)) (car head))
+        (if (follows (cadddr h) start WINDOW)
+            (let ((rest (cons (car c) (cons (cadr c) (cons (without h (caddr c)) (cdddr c))))))
+              (dolist (e (car h))
+                (fulfil e (cadr h) (caddr h) (kids-of h) head rec below rest)))
+            NIL)
+        NIL))
+  (dolist (e (gethash (car head) EVOKES))
+    (fulfil e NIL start NIL head rec below c))
+  (keep (cdr (cadr c)) (caddr c) (cons rec (cdddr c))))
+
+; Does `rec` fulfil effect node `e` of a hypothesis (bindings bs, from hstart, children
+; so far kids)? If so, the hypothesis waits for its next effects, one per type, or, when
+; it was the last, the new intention is placed in turn.
+(defun fulfil (e bs hstart kids head rec below c)
+  (setq *tp* hstart)
+  (let ((r ((cadr e) (cdr head) bs)))
+    (cond ((eq r 'fail) NIL)
+          ((cddr e)
+           (let ((kids (cons rec kids)))
+             (dolist (g (cddr e))
+               (keep (cadr c) (cons (cons g (cons r (cons hstart (cons *end* kids)))) (caddr c))
+                     (cdddr c)))))
+          (kids (place r (cons r (cons rec kids)) hstart NIL c))
+          ((in-chain r head below) NIL)
+          (true (place r (cons r (cons rec NIL)) hstart (cons head below) c)))))
+
+(defun without (h hs)        ; hs less h (hs holds it once)
+  (if (eq (car hs) h) (cdr hs) (cons (car hs) (without h (cdr hs)))))
+
+; A new configuration for NEXT, unless one there has all its open hypotheses and costs
+; no more; those it beats in the same way leave.
+(defun keep (top open cover)
+  (let ((cost top))
+    (dolist (h open) (setq cost (plus cost (kids-of h))))
+    (let ((n (cons cost (cons top (cons open cover)))))
+      (if (beaten n NEXT)
+          NIL
+          (setq NEXT (cons n (if (beats-any n NEXT) (survivors n NEXT) NEXT)))))))
+(defun beats (a b)           ; a has every open hypothesis of b and costs no more
+  (if (before (car b) (car a)) false (subset (caddr b) (caddr a))))
+(defun beaten (n cs)
+  (cond ((not cs) false) ((beats (car cs) n) true) (true (beaten n (cdr cs)))))
+(defun beats-any (n cs)
+  (cond ((not cs) false) ((beats n (car cs)) true) (true (beats-any n (cdr cs)))))
+(defun survivors (n cs)
+  (let ((out NIL))
+    (dolist (c cs) (if (beats n c) NIL (setq out (cons c out))))
+    out))
+(defun subset (hs gs)
+  (cond ((not hs) true) ((member-h (car hs) gs) (subset (cdr hs) gs)) (true false)))
+(defun member-h (h gs)
+  (cond ((not gs) false) ((same-h h (car gs)) true) (true (member-h h (cdr gs)))))
+(defun same-h (a b)          ; the same future: node group, start, last child, bindings
+  (cond ((not (eq (car a) (car b))) false)
+        ((not (eq (caddr a) (caddr b))) false)
+        ((not (eq (cadddr a) (cadddr b))) false)
+        (true (same (cadr a) (cadr b)))))
+
+; Abandon the hypotheses of c that WINDOW has passed: their children go to the top.
+(defun expire (c)
+  (if (stale (caddr c)) (abandon c) c))
+(defun stale (hs)
+  (cond ((not hs) false) ((reaches (cadddr (car hs)) *end* WINDOW) (stale (cdr hs))) (true true)))
+(defun abandon (c)
+  (let ((top (cadr c)) (cover (cdddr c)) (open NIL))
+    (dolist (h (caddr c))
+      (if (reaches (cadddr h) *end* WINDOW)
+          (setq open (cons h open))
+          (dolist (k (kids-of h)) (setq top (cdr top)) (setq cover (cons k cover)))))
+    (cons (car c) (cons top (cons open cover)))))
+
+; The explanation: the cheapest configuration (the first of equals), its open
+; hypotheses abandoned, each top-level record printed whole; `trees` is the same, and
+; so is `update` (online, the whole cover each time).
+(defun explanation () (print '<explanation>) (show-best) (print '<end>))
+(defun trees () (explanation))
+(defun update () (print '<update>) (show-best) (print '<end>))
+(defun show-best ()
+  (let ((b (car CONFIGS)))
+    (dolist (c CONFIGS) (if (before (car c) (car b)) (setq b c) NIL))
+    (dolist (r (cdddr b)) (show r))
+    (dolist (h (caddr b)) (dolist (k (kids-of h)) (show k)))))
+(defun show (rec)            ; an observation as its index, an intention as <in> head kids <out>
+  (if (eq (type-of (car rec)) 'cons)
+      (progn (print '<in>) (print (car rec)) (dolist (k (cdr rec)) (show k)) (print '<out>))
+      (print (car rec))))

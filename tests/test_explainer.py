@@ -67,7 +67,7 @@ def test_json_top_level_tree_and_stats(rrd1):
     assert [n.get("intention", n.get("action")) for n in doc["tree"]] == RRD1_TOP
     assert json_leaves(doc["tree"]) == [str(a) for a in demo.actions]
     assert doc["tree"][0]["span"] == [0, 3] and doc["tree"][2]["span"] == [4, 7]
-    assert doc["tree"][1] == {"action": RRD1_TOP[1], "span": [3, 4]}
+    assert doc["tree"][1] == {"action": RRD1_TOP[1], "span": [3, 4], "steps": [3]}
     assert set(doc["stats"]) == {"timesteps", "attractors", "transitions", "bindings"}
     assert doc["stats"]["timesteps"] == inf.run.timesteps > 0
     assert doc["stats"]["attractors"] == inf.run.metrics["attractors"]

@@ -116,6 +116,7 @@ def _parser() -> argparse.ArgumentParser:
         "--picture", metavar="PATH", default=None, help="also draw the explanation as a PNG"
     )
     _accounting_option(exp, ("paper", "lean"), "paper")
+    _order_options(exp)
 
     bat = sub.add_parser(
         "battery",
@@ -173,6 +174,27 @@ def _parser() -> argparse.ArgumentParser:
     _import_parser(sub)
     _baseline_parser(sub)
     return parser
+
+
+def _order_options(p: argparse.ArgumentParser) -> None:
+    """Add --order and --window to parser p (`explain`)."""
+    p.add_argument(
+        "--order",
+        choices=("fixed", "interleaved"),
+        default="fixed",
+        help="fixed: an intention's effects one after another, as the paper (default); "
+        "interleaved: other intentions' actions may come between them (README, "
+        '"Interleaved and unordered"); its program has one accounting, --accounting is '
+        "ignored",
+    )
+    p.add_argument(
+        "--window",
+        type=_positive_int,
+        default=6,
+        metavar="W",
+        help="interleaved: an intention's next effect ends at most W actions after the one "
+        "before it (default 6)",
+    )
 
 
 def _accounting_option(p: argparse.ArgumentParser, choices: tuple[str, ...], default: str) -> None:
@@ -336,6 +358,8 @@ def _explain(args: argparse.Namespace) -> int:
             seed=args.seed,
             accounting=args.accounting,
             layout=args.layout,
+            order=args.order,
+            window=args.window,
         )
     except FormatError as exc:  # an action the KB cannot take
         print(exc, file=sys.stderr)

@@ -1,9 +1,12 @@
 """Presenting an explanation: indented text, a JSON document, and a Figure 6 style picture.
 
 All three take the :class:`~neuroceril.infer.Inference` that :func:`neuroceril.infer.explain`
-returns (the picture also accepts bare trees).  Each node of an explanation covers a
-contiguous run of observed actions; with timepoints ``t0..tN`` delimiting the N actions,
-a node covering actions i..j-1 spans timepoints ``[t_i, t_j]`` (its *span*).
+returns (the picture also accepts bare trees).  On the fixed order each node of an
+explanation covers a contiguous run of observed actions; with timepoints ``t0..tN``
+delimiting the N actions, a node covering actions i..j-1 spans timepoints ``[t_i, t_j]``
+(its *span*).  On the interleaved order a node's actions need not be consecutive
+(``Inference.steps`` gives them): its span runs from before its first action to after its
+last, and ``steps`` lists the actions it covers.
 """
 
 from __future__ import annotations
@@ -30,33 +33,45 @@ def explanation_text(inf: Inference) -> str:
     return format_explanation(inf.trees)
 
 
-def _node_json(t: Tree, start: int) -> tuple[dict[str, Any], int]:
-    """Take a node and the index of its first action; return its JSON object and the
-    index just past its last action."""
+def _node_json(t: Tree, steps: list[int]) -> dict[str, Any]:
+    """Take a node and the 0-based indices of its actions in leaf order (consumed);
+    return its JSON object: the span from before its first action to after its last, and
+    the actions it covers."""
     if not t.children:
-        return {"action": t.label(), "span": [start, start + 1]}, start + 1
-    children = []
-    end = start
-    for c in t.children:
-        obj, end = _node_json(c, end)
-        children.append(obj)
-    return {"intention": t.label(), "span": [start, end], "children": children}, end
+        i = steps.pop(0)
+        return {"action": t.label(), "span": [i, i + 1], "steps": [i]}
+    children = [_node_json(c, steps) for c in t.children]
+    covered = sorted(i for c in children for i in c["steps"])
+    span = [covered[0], covered[-1] + 1]
+    return {"intention": t.label(), "span": span, "steps": covered, "children": children}
+
+
+def _leaf_steps(inf_or_trees: Any) -> list[list[int]]:
+    """Each top-level tree's actions (0-based) in leaf order: the interleaved Inference's
+    own, else consecutive from 0."""
+    steps = getattr(inf_or_trees, "steps", None)
+    trees = getattr(inf_or_trees, "trees", inf_or_trees)
+    if steps is not None:
+        return [[i - 1 for i in s] for s in steps]
+    out, pos = [], 0
+    for t in trees:
+        n = len(t.leaves())
+        out.append(list(range(pos, pos + n)))
+        pos += n
+    return out
 
 
 def explanation_json(inf: Inference) -> dict[str, Any]:
     """Take an Inference; return a JSON-ready dict.
 
     ``top_level``: the top-level labels, e.g. ``"open_dock_drawer(dock-body)"``;
-    ``tree``: one object per top-level node -- ``{"intention", "span", "children"}`` for an
-    inferred intention and ``{"action", "span"}`` for an observed action (the leaves);
+    ``tree``: one object per top-level node -- ``{"intention", "span", "steps",
+    "children"}`` for an inferred intention and ``{"action", "span", "steps"}`` for an
+    observed action (the leaves); ``steps``: the 0-based actions covered;
     ``stats``: timesteps, attractors, transitions, bindings of the run; ``reason`` and
     ``error``: how the run stopped.
     """
-    tree = []
-    pos = 0
-    for t in inf.trees:
-        obj, pos = _node_json(t, pos)
-        tree.append(obj)
+    tree = [_node_json(t, s) for t, s in zip(inf.trees, _leaf_steps(inf))]
     stats = {"timesteps": inf.run.timesteps}
     for key in ("attractors", "transitions", "bindings"):
         stats[key] = int(inf.run.metrics.get(key, 0))
@@ -81,31 +96,51 @@ class Placed:
     end: int
     column: int
     top: bool
+    level: int = 0  # 0 an observed action, else one more than its highest child's
+    steps: tuple[int, ...] = ()  # the actions it covers (0-based)
 
 
-def place(trees: list[Tree]) -> list[Placed]:
-    """Take top-level trees; return every node with its span and column.
+def place(trees: list[Tree], steps: list[list[int]] | None = None) -> list[Placed]:
+    """Take top-level trees (and, for an interleaved explanation, each tree's 0-based
+    actions in leaf order); return every node with its span and column.
 
     Observed actions are column 0; an intention sits one column right of its highest
-    child, so nodes sharing a column never overlap (same-height nodes are never nested).
+    child, so on the fixed order nodes sharing a column never overlap (same-height nodes
+    are never nested). Interleaved nodes of one column may overlap.
     """
     out: list[Placed] = []
 
-    def walk(t: Tree, start: int, top: bool) -> tuple[int, int]:
-        """Place t (first action at index start); return (end index, column)."""
+    def walk(t: Tree, todo: list[int], top: bool) -> tuple[int, tuple[int, ...]]:
+        """Place t (its actions, in leaf order, taken from todo); return its level and
+        the actions it covers."""
         if not t.children:
-            out.append(Placed(t, start, start + 1, 0, top))
-            return start + 1, 0
-        end, col = start, 0
-        for c in t.children:
-            end, ccol = walk(c, end, False)
-            col = max(col, ccol)
-        out.append(Placed(t, start, end, col + 1, top))
-        return end, col + 1
+            i = todo.pop(0)
+            out.append(Placed(t, i, i + 1, 0, top, 0, (i,)))
+            return 0, (i,)
+        placed = [walk(c, todo, False) for c in t.children]
+        covered = tuple(sorted(i for _, c in placed for i in c))
+        level = max(lv for lv, _ in placed) + 1
+        out.append(Placed(t, covered[0], covered[-1] + 1, level, top, level, covered))
+        return level, covered
 
-    pos = 0
-    for t in trees:
-        pos, _ = walk(t, pos, True)
+    for t, s in zip(trees, steps if steps is not None else _leaf_steps(trees)):
+        walk(t, list(s), True)
+    return _lanes(out)
+
+
+def _lanes(nodes: list[Placed]) -> list[Placed]:
+    """Give overlapping nodes of one level columns of their own (only interleaved
+    explanations have them): a level's nodes fill as few lanes as their spans need."""
+    out, column = [], 0
+    for level in sorted({p.level for p in nodes}):
+        lanes: list[int] = []  # the end of the last span in each lane
+        for p in sorted((p for p in nodes if p.level == level), key=lambda p: p.start):
+            lane = next((k for k, end in enumerate(lanes) if end <= p.start), len(lanes))
+            if lane == len(lanes):
+                lanes.append(p.end)
+            lanes[lane] = p.end
+            out.append(Placed(p.tree, p.start, p.end, column + lane, p.top, p.level, p.steps))
+        column += len(lanes)
     return out
 
 
@@ -165,7 +200,7 @@ def explanation_picture(
     from matplotlib.figure import Figure
 
     trees = explanation.trees if isinstance(explanation, Inference) else list(explanation)
-    nodes = place(trees)
+    nodes = place(trees, _leaf_steps(explanation))
     sheet = _Sheet(
         n_points=max((p.end for p in nodes), default=0) + 1,
         n_cols=max((p.column for p in nodes), default=0) + 1,
@@ -179,7 +214,7 @@ def explanation_picture(
     ax.axis("off")
     if title:
         ax.text(sheet.width / 2, 0.3, title, ha="center", va="center", fontsize=12, weight="bold")
-    _column_headers(ax, sheet)
+    _column_headers(ax, sheet, nodes)
     _timeline(ax, sheet)
     _parsimony_arrows(ax, sheet, nodes)
     _boxes(ax, sheet, nodes)
@@ -189,8 +224,12 @@ def explanation_picture(
     return out
 
 
-def _column_headers(ax: Any, sheet: _Sheet) -> None:
-    labels = ["Observed actions"] + [f"Intentions ({c})" for c in range(1, sheet.n_cols)]
+def _column_headers(ax: Any, sheet: _Sheet, nodes: list[Placed]) -> None:
+    level = {p.column: p.level for p in nodes}
+    labels = [
+        f"Intentions ({level[c]})" if level.get(c) else "Observed actions"
+        for c in range(sheet.n_cols)
+    ]
     for k, label in enumerate(labels):
         ax.text(
             sheet.x(k) + sheet.col_w / 2,
@@ -235,9 +274,13 @@ def _timeline(ax: Any, sheet: _Sheet) -> None:
 
 
 def _parsimony_arrows(ax: Any, sheet: _Sheet, nodes: list[Placed]) -> None:
-    """From each top-level span's end back to its start."""
+    """From each top-level span's end back to its start (none when top-level spans
+    overlap: an interleaved cover is not a path)."""
     from matplotlib.patches import FancyArrowPatch
 
+    tops = sorted((p.start, p.end) for p in nodes if p.top)
+    if any(a[1] > b[0] for a, b in zip(tops, tops[1:])):
+        return
     for p in nodes:
         if not p.top:
             continue
@@ -277,6 +320,10 @@ def _boxes(ax: Any, sheet: _Sheet, nodes: list[Placed]) -> None:
                 zorder=2,
             )
         )
+        if len(p.steps) < p.end - p.start:  # interleaved: mark the actions it covers
+            for i in p.steps:
+                ym = (sheet.y(i) + sheet.y(i + 1)) / 2
+                ax.plot([x0 + 0.04], [ym], marker="o", ms=3, color="black", zorder=3)
         ax.text(
             x0 + sheet.col_w / 2,
             (y0 + y1) / 2,

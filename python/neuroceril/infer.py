@@ -79,6 +79,21 @@ MAX_INTENTIONS_PER_STEP = 32
 ONLINE_ACTIONS = 4096
 LEAN_ONLINE_ACTIONS = 1024
 
+# fixed: Algorithm 1's order, an intention's effects one after another (the paper's);
+# interleaved: its effects may be separated by other intentions' actions, each ending at
+# most `window` actions after the one before (README, "Interleaved and unordered"). The
+# interleaved program has one accounting: COUNTER's timeline, the explanation in memory.
+ORDERS = ("fixed", "interleaved")
+DEFAULT_ORDER = "fixed"
+DEFAULT_WINDOW = 6
+
+
+def _check_order(order: str, window: int) -> None:
+    if order not in ORDERS:
+        raise ValueError(f"unknown order {order!r}; expected one of {', '.join(ORDERS)}")
+    if not isinstance(window, int) or isinstance(window, bool) or window < 1:
+        raise ValueError(f"the window must be a whole number of actions >= 1, got {window!r}")
+
 
 def _check_accounting(accounting: str) -> None:
     if accounting not in ACCOUNTINGS:
@@ -131,9 +146,12 @@ def _may_raise(expr: Any) -> bool:
     return False
 
 
-def _effect_test(schema: Schema, i: int, bound: list[str]) -> tuple[str, list[str]]:
+def _effect_test(
+    schema: Schema, i: int, bound: list[str], last: bool | None = None
+) -> tuple[str, list[str]]:
     """Effect i's test, compiled: unification against the values bound so far (`bound`,
-    newest first, as the bindings list holds them) and the effect's constraint.
+    newest first, as the bindings list holds them) and the effect's constraint. `last`:
+    is it the last effect of the order being compiled (default: of the written order)?
 
     Head unification is compiled, as a Prolog compiler compiles clause heads: each
     parameter already bound becomes an eq test against its known place in the bindings,
@@ -158,7 +176,9 @@ def _effect_test(schema: Schema, i: int, bound: list[str]) -> tuple[str, list[st
         # A lookup of a missing object or property outside any try raises; the
         # constraint then does not hold (as in the baseline), it does not stop the run.
         tests.append(f"(try {test} NIL)" if _may_raise(effect.constraint) else test)
-    if i + 1 < len(schema.effects):
+    if last is None:
+        last = i + 1 == len(schema.effects)
+    if not last:
         value = "bs"
         for name in fresh:
             value = f"(cons {where[name]} {value})"
@@ -214,6 +234,27 @@ def _check_depths(kb: KB) -> None:
                 )
 
 
+def _orders(schema: Schema) -> list[tuple[int, ...]]:
+    """The orders in which a schema's effects may occur (its written order only, for a
+    schema without unordered groups)."""
+    orders = getattr(schema, "orders", None)
+    return list(orders()) if orders is not None else [tuple(range(len(schema.effects)))]
+
+
+def _add_path(roots: list[_Node], schema: Schema, order: tuple[int, ...]) -> None:
+    """Add the schema's effects in `order` to the trie, sharing the nodes it agrees on."""
+    bound: list[str] = []
+    level = roots
+    for k, i in enumerate(order):
+        test, bound = _effect_test(schema, i, bound, last=k + 1 == len(order))
+        e = schema.effects[i]
+        node = next((n for n in level if (n.type, n.test) == (e.type, test)), None)
+        if node is None:
+            node = _Node(e.type, test)
+            level.append(node)
+        level = node.children
+
+
 def kb_source(kb: KB) -> str:
     """The knowledge base compiled into the program, as a trie of effect nodes whose
     roots are registered under their types with `evokes`; `expects` makes the table of
@@ -222,19 +263,14 @@ def kb_source(kb: KB) -> str:
     Schemas that begin with the same effects share those nodes, as rules share the
     nodes of their common conditions in a Rete network: a test is the same when its
     compiled source is (it names places in the bindings, not variables). So one
-    hypothesis stands for all the schemas that agree so far, and it is tested once."""
+    hypothesis stands for all the schemas that agree so far, and it is tested once.
+    A schema with unordered effects is a path per admissible order (`Schema.orders`):
+    orders that agree on their first effects share those nodes too."""
     _check_depths(kb)
     roots: list[_Node] = []
     for s in kb.schemas:
-        bound: list[str] = []
-        level = roots
-        for i, e in enumerate(s.effects):
-            test, bound = _effect_test(s, i, bound)
-            node = next((n for n in level if (n.type, n.test) == (e.type, test)), None)
-            if node is None:
-                node = _Node(e.type, test)
-                level.append(node)
-            level = node.children
+        for order in _orders(s):
+            _add_path(roots, s, order)
     out = [f"; {s}" for s in kb.schemas]
     # `evokes` puts a node in front of its type's list: register them last to first.
     out += [f"(evokes '{n.type} {n.source('  ')})" for n in reversed(roots)]
@@ -280,7 +316,12 @@ def _data(x: Any) -> Any:
 
 
 def program_source(
-    kb: KB, max_actions: int | None = None, accounting: str = DEFAULT_ACCOUNTING
+    kb: KB,
+    max_actions: int | None = None,
+    accounting: str = DEFAULT_ACCOUNTING,
+    *,
+    order: str = DEFAULT_ORDER,
+    window: int = DEFAULT_WINDOW,
 ) -> str:
     """The program the machine runs: the inference program (its common section and the
     accounting's) and the compiled KB, then a loop that serves its input (see
@@ -291,8 +332,22 @@ def program_source(
 
     The lean program's timeline, COUNTER, counts `max_actions` steps (required); the
     paper program has no such limit and ignores it. The demonstration is data of the
-    run, not of the program: its memories count."""
+    run, not of the program: its memories count. On the interleaved `order` the
+    accounting is ignored: its program has one (COUNTER for `max_actions` steps, and
+    WINDOW, the list 1 .. `window`)."""
     _check_accounting(accounting)
+    _check_order(order, window)
+    if order == "interleaved":
+        if max_actions is None:
+            raise ValueError("the interleaved program needs max_actions: its timeline is COUNTER")
+        window_list = " ".join(map(str, range(1, window + 1)))
+        return "\n".join([
+            counter_source(max_actions),
+            f"(var WINDOW '({window_list}))",
+            _ceril("interleaved"),
+            kb_source(kb),
+            _SERVE,
+        ])
     parts = [_ceril(accounting), kb_source(kb), _SERVE]
     if accounting == "lean":
         if max_actions is None:
@@ -333,15 +388,15 @@ def ceril_sections() -> dict[str, str]:
     parts = _SECTION.split(text)
     out = {"header": parts[0]}
     out.update(zip(parts[1::2], parts[2::2]))
-    missing = {"common", *ACCOUNTINGS} - set(out)
+    missing = {"common", "interleaved", *ACCOUNTINGS} - set(out)
     if missing:
         raise ValueError(f"lisp/ceril.lisp lacks the section(s) {', '.join(sorted(missing))}")
     return out
 
 
-def _ceril(accounting: str = DEFAULT_ACCOUNTING) -> str:
+def _ceril(section: str = DEFAULT_ACCOUNTING) -> str:
     sections = ceril_sections()
-    return sections["common"] + sections[accounting]
+    return sections["common"] + sections[section]
 
 
 Record = tuple[int, ...]  # (i,): the i-th observation; (i, k): the k-th intention at i
@@ -489,6 +544,55 @@ class PaperLog(_Cover):
         return paper_tree(rec)
 
 
+class InterleavedLog:
+    """What the interleaved machine read back from its memory: on `explain`, `trees` and
+    `update` the whole cover of its cheapest configuration, each record whole -- an
+    observation as its index, an intention as <in> head child ... <out>, children
+    newest first. The trees are listed in the order of their first actions (the machine
+    keeps its cover in the order its records were made)."""
+
+    def __init__(self, actions: list[Action]) -> None:
+        self.actions = actions
+        self.cover_trees: list[Tree] = []
+        self.cover_steps: list[list[int]] = []  # each tree's actions (1-based), leaf order
+
+    def read(self, printed: list[Any]) -> None:
+        """Take the expressions of one run's output; note its latest explanation."""
+        items = iter(printed)
+        for x in items:
+            if x in (_EXPLANATION, _UPDATE, _TREES):
+                recs = []
+                for y in items:
+                    if y == _END:
+                        break
+                    recs.append(self._record(y, items))
+                recs.sort(key=lambda r: min(r[1]))
+                self.cover_trees = [t for t, _ in recs]
+                self.cover_steps = [steps for _, steps in recs]
+
+    def _record(self, x: Any, items: Iterator[Any]) -> tuple[Tree, list[int]]:
+        """A record as a Tree, and the indices of its actions in leaf order."""
+        if x != _IN:
+            i = int(x)
+            if not 1 <= i <= len(self.actions):
+                raise ValueError(f"the machine printed the record {i} of {len(self.actions)}")
+            a = self.actions[i - 1]
+            return Tree(a.type, tuple(_atom(v) for v in a.args)), [i]
+        head = next(items)
+        kids = []
+        for y in items:
+            if y == _OUT:
+                break
+            kids.append(self._record(y, items))
+        kids.reverse()
+        tree = Tree(_atom(head[0]), tuple(_atom(a) for a in head[1:]), tuple(t for t, _ in kids))
+        return tree, [i for _, steps in kids for i in steps]
+
+    def trees(self) -> list[Tree]:
+        """The latest explanation's top-level trees, in the order of their first actions."""
+        return list(self.cover_trees)
+
+
 def paper_tree(rec: Any) -> Tree:
     """A record as the paper machine prints it, as a Tree: (type arg ...) an observed
     action, ((type arg ...) child ...) an intention with its children newest first."""
@@ -504,9 +608,13 @@ def _head_label(head: Any) -> str:
     return Tree(_atom(head[0]), tuple(_atom(a) for a in head[1:])).label()
 
 
-def log_for(accounting: str, actions: list[Action]) -> Log | PaperLog:
-    """The reader of what a machine of that accounting prints."""
+def log_for(
+    accounting: str, actions: list[Action], order: str = DEFAULT_ORDER
+) -> Log | PaperLog | InterleavedLog:
+    """The reader of what a machine of that accounting (and order) prints."""
     _check_accounting(accounting)
+    if order == "interleaved":
+        return InterleavedLog(actions)
     return Log(actions) if accounting == "lean" else PaperLog()
 
 
@@ -525,12 +633,15 @@ def _records(items: Iterator[Any], stop: str) -> list[Record]:
 
 
 def parse_explanation(
-    printed: list[Any], actions: list[Action], accounting: str = DEFAULT_ACCOUNTING
+    printed: list[Any],
+    actions: list[Action],
+    accounting: str = DEFAULT_ACCOUNTING,
+    order: str = DEFAULT_ORDER,
 ) -> list[Tree]:
     """The top-level trees of the last explanation in a run's printed output. The paper
     machine's TRACE prints only the cover's heads: its output must include what the
     machine printed when fed TREES after it (as `explain` does), else ValueError."""
-    log = log_for(accounting, actions)
+    log = log_for(accounting, actions, order)
     log.read(printed)
     trees = log.trees()
     if isinstance(log, PaperLog) and log.heads is not None:
@@ -580,6 +691,11 @@ class Inference:
     run: RunResult
     accounting: str = DEFAULT_ACCOUNTING
     presentation: RunResult | None = None
+    order: str = DEFAULT_ORDER
+    window: int | None = None
+    # Interleaved: each top-level tree's actions (1-based), in its leaf order; None on
+    # the fixed order, whose trees cover consecutive actions in order.
+    steps: list[list[int]] | None = None
     # Wall seconds: "build" (the network), "setup" (the program, up to its first read),
     # "inference" (the counted window), "presentation" (the trees read back); and the
     # same in this process's CPU seconds.
@@ -616,6 +732,8 @@ def explain(
     sizes: Sizes | None = None,
     progress: Callable[[int], object] | None = None,
     layout: str = "unified",
+    order: str = DEFAULT_ORDER,
+    window: int = DEFAULT_WINDOW,
 ) -> Inference:
     """Run the inference program of an accounting (`ACCOUNTINGS`) on the demonstration;
     return its explanation. Raises FormatError for an action the KB cannot take (see
@@ -624,12 +742,16 @@ def explain(
     follow the sizing rule (`sizes_for`). The run's metrics count from `begin` on (the
     demonstration's world included) to the end of the TRACE; its setup is
     `metrics["setup_timesteps"]`. `layout` is the machine's memory layout (unified, or
-    separated: neuroceril.vm.build)."""
+    separated: neuroceril.vm.build). `order` and `window`: see ORDERS; on the interleaved
+    order the explanation is read back whole, as on the paper accounting, and the
+    accounting is that program's own."""
     _check_accounting(accounting)
+    _check_order(order, window)
     check_demo(demo, kb)
-    program = read_all(program_source(kb, len(demo.actions), accounting), f"<{demo.name}>")
+    source = program_source(kb, len(demo.actions), accounting, order=order, window=window)
+    program = read_all(source, f"<{demo.name}>")
     if sizes is None and backend != "emulated":
-        sizes = sizes_for(program, len(demo.actions), demo_facts(demo), accounting=accounting)
+        sizes = _sizes(program, len(demo.actions), demo_facts(demo), accounting, order, window)
     # The budget grows with the demonstration (about 15,000 timesteps an action).
     budget = max(50_000_000, 200_000 * len(demo.actions))
     seconds: dict[str, float] = {}
@@ -646,14 +768,18 @@ def explain(
     lap("build")
     setup = machine.feed([], progress=progress)  # the program, up to its first (read)
     lap("setup")
+    win = window if order == "interleaved" else None
     if setup.reason != "input_exhausted" or setup.error or setup.mismatch:
-        return Inference([], setup, accounting, seconds=seconds, cpu_seconds=cpu)
-    inf = Inference([], machine.feed(demo_inputs(demo), progress=progress), accounting)
+        return Inference(
+            [], setup, accounting, seconds=seconds, cpu_seconds=cpu, order=order, window=win
+        )
+    run = machine.feed(demo_inputs(demo), progress=progress)
+    inf = Inference([], run, accounting, order=order, window=win)
     lap("inference")
     inf.seconds, inf.cpu_seconds = seconds, cpu
     if not inf.ok:
         return inf
-    log = log_for(accounting, demo.actions)
+    log = log_for(accounting, demo.actions, order)
     log.read(read_all(inf.run.output))
     if isinstance(log, PaperLog):
         # The presentation is not counted: its metrics are its own, and they need not
@@ -670,6 +796,8 @@ def explain(
                 f"the trees read back ({labels}) are not the cover TRACE printed ({log.heads})"
             )
     inf.trees = log.trees()
+    if isinstance(log, InterleavedLog):
+        inf.steps = log.cover_steps
     return inf
 
 
@@ -686,6 +814,8 @@ STOPS = ("too-many-intentions-at-one-timepoint", "more-steps-than-the-program-co
 PER_ACTION = {
     "lean": {"attractors": 20, "namespaces": 36},
     "paper": {"attractors": 22, "namespaces": 30},
+    # at window 6 (DEFAULT_WINDOW); measured at most 216 and 2,036 on the battery's demos
+    "interleaved": {"attractors": 240, "namespaces": 2400},
 }
 PER_FACT = {"attractors": 6, "namespaces": 6}
 SETUP_PER_CELL = {"attractors": 0.1, "namespaces": 0.05}
@@ -697,8 +827,10 @@ def expected_learning(
 ) -> dict[str, int]:
     """What a run of the inference program over `actions` actions and `facts` facts (the
     world's initial properties and the actions' changes) learns at most, by the rule
-    above: {"attractors": ..., "namespaces": ...}."""
-    _check_accounting(accounting)
+    above: {"attractors": ..., "namespaces": ...}. `accounting` may also be
+    "interleaved", the rule for the interleaved order's program."""
+    if accounting not in PER_ACTION:
+        _check_accounting(accounting)
     image, _ = load(program)
     cells = len(image.cells)
     per_action = PER_ACTION[accounting]
@@ -725,6 +857,19 @@ def sizes_for(
     )
 
 
+def _sizes(
+    program: list[Any], actions: int, facts: int, accounting: str, order: str, window: int
+) -> Sizes:
+    """The sizing rule for a run of either order. The interleaved program keeps more
+    configurations the wider its window: past DEFAULT_WINDOW the rule's headroom grows
+    with the window's square (a bound the self-check guards: a space too small raises
+    CapacityError naming its region)."""
+    if order != "interleaved":
+        return sizes_for(program, actions, facts, accounting=accounting)
+    headroom = HEADROOM * max(1.0, (window / DEFAULT_WINDOW) ** 2)
+    return sizes_for(program, actions, facts, headroom, accounting="interleaved")
+
+
 def demo_facts(demo: Demo) -> int:
     """The facts a demonstration gives the machine: its world's properties and changes."""
     return sum(len(p) for p in demo.objects.values()) + sum(len(a.changes) for a in demo.actions)
@@ -735,12 +880,14 @@ def online_sizes(
     objects: dict[str, dict[str, Any]],
     actions: int,
     accounting: str = DEFAULT_ACCOUNTING,
+    order: str = DEFAULT_ORDER,
+    window: int = DEFAULT_WINDOW,
 ) -> Sizes:
     """Memory sizes for a machine that will observe about `actions` actions in a world of
     `objects` (the sizing rule, with two changes per action, which also covers an
     update per action)."""
     facts = sum(len(p) for p in objects.values()) + 2 * actions
-    return sizes_for(program, actions, facts, accounting=accounting)
+    return _sizes(program, actions, facts, accounting, order, window)
 
 
 _COUNTED = ("attractors", "transitions", "bindings", "namespaces")
@@ -755,7 +902,8 @@ class OnlineInference:
     The initial environment is fixed when the machine is built. The paper accounting's
     timeline grows as the demonstration goes on: there is no limit on its length unless
     `max_actions` sets one. The lean accounting's timeline is part of the program: it is
-    built for `max_actions` actions (LEAN_ONLINE_ACTIONS if not given). On the neural
+    built for `max_actions` actions (LEAN_ONLINE_ACTIONS if not given); so is the
+    interleaved order's, whose update prints the whole cover, not its change. On the neural
     and check backends, memories without given `sizes` are sized for `expected_actions`
     (if not given ONLINE_ACTIONS, or the lean machine's `max_actions`; see
     `online_sizes`), and a run past what they hold stops with a MachineError that says
@@ -775,23 +923,29 @@ class OnlineInference:
         max_actions: int | None = None,
         expected_actions: int | None = None,
         accounting: str = DEFAULT_ACCOUNTING,
+        order: str = DEFAULT_ORDER,
+        window: int = DEFAULT_WINDOW,
     ) -> None:
         _check_accounting(accounting)
+        _check_order(order, window)
         self.kb = kb
         self.accounting = accounting
+        self.order = order
+        self.window = window
         self.objects = {o: dict(p) for o, p in objects.items()}
-        if max_actions is None and accounting == "lean":
+        if max_actions is None and (accounting == "lean" or order == "interleaved"):
             max_actions = LEAN_ONLINE_ACTIONS
         self.max_actions = max_actions
         if expected_actions is None:
             expected_actions = min(ONLINE_ACTIONS, max_actions or ONLINE_ACTIONS)
         self.expected_actions = expected_actions
-        program = read_all(program_source(kb, max_actions, accounting), "<online>")
+        source = program_source(kb, max_actions, accounting, order=order, window=window)
+        program = read_all(source, "<online>")
         if sizes is None and backend != "emulated":
-            sizes = online_sizes(program, self.objects, expected_actions, accounting)
+            sizes = online_sizes(program, self.objects, expected_actions, accounting, order, window)
         self.machine = Machine(program, backend, seed=seed, sizes=sizes)
         self.actions: list[Action] = []
-        self.log = log_for(accounting, self.actions)
+        self.log = log_for(accounting, self.actions, order)
         self.trees: list[Tree] = []
         self.totals = dict.fromkeys((*_COUNTED, "timesteps"), 0)
         self.step_metrics: dict[str, int] = {}
