@@ -378,6 +378,9 @@ def test_default_parameters_are_valid(tmp_path, monkeypatch):
         5.0, 4, 0.5, 4.0)
     assert s.journal == tmp_path / "neuroceril" / "neuroceril.bridge.journal"
     assert s.limits == Limits()
+    assert (s.order, s.window) == ("fixed", 6)
+    inter = bridge_settings(params(order="interleaved", window=9))
+    assert (inter.order, inter.window) == ("interleaved", 9)
     assert bridge_settings(params(journal="off")).journal is None
     assert bridge_settings(params(journal=False)).journal is None  # _journal:=off, as YAML
     got = bridge_settings(params(sizes="mem=4096,ns=2048", max_objects=7, journal=str(
@@ -405,6 +408,8 @@ def test_default_parameters_are_valid(tmp_path, monkeypatch):
     ({"sizes": "memory=1"}, "~sizes.memory: unknown size"),
     ({"sizes": "mem=-5"}, "~sizes.mem: must be > 0"),
     ({"seed": -2}, "~seed: must be an integer >= 0"),
+    ({"order": "any"}, "~order: unknown order 'any' (fixed, interleaved)"),
+    ({"window": 0}, "~window: must be an integer >= 1, got 0"),
     ({"command_service": "bad name!"}, "~command_service: must be a ROS name"),
     ({"state_topic": ""}, "~state_topic: must be a ROS name"),
     ({"max_objects": 0}, "~max_objects: must be an integer >= 1, got 0"),

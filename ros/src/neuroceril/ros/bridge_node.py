@@ -140,7 +140,8 @@ class Bridge:
 
     def new_machine(self, objects: dict[str, dict[str, Any]]) -> OnlineInference:
         return OnlineInference(self.kb, objects, self.settings.backend, seed=self.settings.seed,
-                               sizes=self.settings.sizes, max_actions=self.limits.actions)
+                               sizes=self.settings.sizes, max_actions=self.limits.actions,
+                               order=self.settings.order, window=self.settings.window)
 
     # ---------------------------------------------------------------- journal
     def restore(self) -> None:
@@ -302,7 +303,8 @@ class Bridge:
             else:
                 demo = demo_from_msgs(req.environment, req.actions, self.kb, self.limits)
             inf = explain(demo, self.kb, self.settings.backend, seed=self.settings.seed,
-                          sizes=self.settings.sizes)
+                          sizes=self.settings.sizes, order=self.settings.order,
+                          window=self.settings.window)
             run = inf.run
             if run.error or run.mismatch or (demo.actions and not inf.trees):
                 why = run.error or (run.mismatch and f"check mismatch: {run.mismatch}")

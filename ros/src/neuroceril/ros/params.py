@@ -179,6 +179,8 @@ class BridgeSettings:
     backend: str
     sizes: Sizes | None
     seed: int
+    order: str
+    window: int
     command_service: str
     state_service: str
     state_topic: str
@@ -203,6 +205,9 @@ def bridge_settings(get: Getter, node_name: str = "/neuroceril/bridge") -> Bridg
     if backoff_max < backoff:
         raise ParamError("retry_backoff_max", f"must be >= ~retry_backoff ({backoff:g}), "
                                               f"got {backoff_max:g}")
+    order = text(get, "order", "fixed")
+    if order not in ("fixed", "interleaved"):
+        raise ParamError("order", f"unknown order {_show(order)} (fixed, interleaved)")
     defaults = Limits()
     limits = Limits(**{f.name: integer(get, f"max_{f.name}", getattr(defaults, f.name),
                                        minimum=1)
@@ -212,6 +217,8 @@ def bridge_settings(get: Getter, node_name: str = "/neuroceril/bridge") -> Bridg
         backend=backend,
         sizes=parse_sizes(get("sizes", "auto")),
         seed=integer(get, "seed", 0),
+        order=order,
+        window=integer(get, "window", 6, minimum=1),
         command_service=graph_name(get, "command_service", "baxter/command"),
         state_service=graph_name(get, "state_service", "baxter/get_state"),
         state_topic=graph_name(get, "state_topic", "baxter/state"),
