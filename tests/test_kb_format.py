@@ -262,3 +262,166 @@ def test_schema_cycles_names_the_one_effect_cycles() -> None:
     )
     assert sorted(map(sorted, schema_cycles(kb))) == [["A", "B"], ["C"]]
     assert schema_cycles(load_kb(kb_path("il"))) == []
+
+
+# ----------------------------------------------------------------- unordered groups
+
+
+TIDY = """(schema (tidy a b s)
+  (effect (grasp s))
+  (unordered
+    (effect (discard_object a) (not (eq a b)))
+    (effect (discard_object b))
+    (effect (wipe s)))
+  (effect (press_dock_toggle s)))
+"""
+
+
+def test_unordered_groups_are_flattened_in_written_order_with_their_indices() -> None:
+    (s,) = parse_kb(TIDY).schemas
+    assert [e.type for e in s.effects] == [
+        "grasp",
+        "discard_object",
+        "discard_object",
+        "wipe",
+        "press_dock_toggle",
+    ]
+    assert s.groups == ((1, 2, 3),)
+    assert s.effects[1].constraint == read_one("(not (eq a b))")
+    assert s.order_count() == 6
+
+
+def test_orders_are_the_written_one_then_lexicographic() -> None:
+    (s,) = parse_kb(TIDY).schemas
+    orders = s.orders()
+    assert orders[0] == (0, 1, 2, 3, 4)
+    assert orders == sorted(orders) and len(set(orders)) == 6
+    assert all(o[0] == 0 and o[4] == 4 and sorted(o[1:4]) == [1, 2, 3] for o in orders)
+    two = parse_kb(
+        "(schema (t a b c d) (unordered (effect (a a)) (effect (b b))) (effect (m c))"
+        " (unordered (effect (c c)) (effect (d d))))"
+    ).schemas[0]
+    assert two.orders() == [(0, 1, 2, 3, 4), (0, 1, 2, 4, 3), (1, 0, 2, 3, 4), (1, 0, 2, 4, 3)]
+    plain = parse_kb("(schema (p x) (effect (a x)) (effect (b x)))").schemas[0]
+    assert plain.groups == () and plain.orders() == [(0, 1)]
+
+
+def test_the_index_names_every_possible_first_effect() -> None:
+    kb = parse_kb(
+        "(schema (u x y) (unordered (effect (a x)) (effect (b y)) (effect (a y))))"
+        "(schema (v x) (effect (a x)) (unordered (effect (b x)) (effect (c x))))"
+    )
+    idx = {t: [s.type for s in ss] for t, ss in kb.index.items()}
+    assert idx == {"a": ["u", "v"], "b": ["u"]}
+
+
+def test_unordered_groups_round_trip(tmp_path: Path) -> None:
+    kb = parse_kb(TIDY + "\n(schema (p x) (effect (a x)) (effect (b x)))")
+    text = format_kb(kb)
+    assert "  (unordered\n    (effect (discard_object a)\n      (not (eq a b)))" in text
+    again = parse_kb(text)
+    assert again == kb and again.schemas[0].groups == ((1, 2, 3),)
+    write_kb(kb, tmp_path / "t.kb")
+    assert load_kb(tmp_path / "t.kb").schemas[0].orders() == kb.schemas[0].orders()
+    # the groups are part of a schema's identity: flattening one changes the KB
+    flat = parse_kb(
+        TIDY.replace("(unordered", "(effect (nop s))").replace("(wipe s)))", "(wipe s))")
+    )
+    assert flat != kb
+
+
+def test_the_readme_examples_parse_and_the_tidy_one_has_a_group(repo: Path) -> None:
+    readme = (repo / "kb" / "README.md").read_text()
+    blocks = re.findall(r"```lisp\n(.*?)```", readme, re.S)
+    kbs = [parse_kb(b, "README") for b in blocks]
+    tidy = [s for kb in kbs for s in kb.schemas if s.type == "tidy"]
+    assert len(tidy) == 1 and tidy[0].groups == ((0, 1),)
+    assert tidy[0].orders() == [(0, 1, 2), (1, 0, 2)]
+
+
+def _seven(k: int) -> str:
+    return " ".join(f"(effect (e{j}))" for j in range(k))
+
+
+@pytest.mark.parametrize(
+    "text, line, col, field, fragment",
+    [
+        (
+            "(schema (a x)\n  (unordered (effect (b x))))",
+            2,
+            3,
+            "schemas[0].effects",
+            "an unordered group needs at least 2 effects, got 1",
+        ),
+        ("(schema (a)\n  (unordered))", 2, 3, "schemas[0].effects", "got 0"),
+        (
+            "(schema (a x) (effect (c x))\n"
+            "  (unordered (effect (b x)) (unordered (effect (c x)) (effect (d x)))))",
+            2,
+            29,
+            "schemas[0].effects",
+            "unordered groups cannot be nested",
+        ),
+        (
+            f"(schema (a)\n  (unordered {_seven(7)}))",
+            2,
+            3,
+            "schemas[0].effects",
+            "schema 'a' has 5,040 admissible orders of its effects with this group (of 7); "
+            "at most 720",
+        ),
+        (
+            f"(schema (a) (unordered {_seven(6)})\n  (effect (m)) (unordered {_seven(2)}))",
+            2,
+            16,
+            "schemas[0].effects",
+            "1,440 admissible orders",
+        ),
+        (
+            "(schema (a x) (effect (c x))\n  (unordered (effect (b x)) (efect (d x))))",
+            2,
+            29,
+            "schemas[0].effects[2]",
+            "expected (effect",
+        ),
+        (
+            "(schema (a x) (unordered (effect (b x)) (effect (d x)))\n  (effect (e x) (eq y x)))",
+            2,
+            21,
+            "schemas[0].effects[2].constraint",
+            "unbound variable 'y'",
+        ),
+        (
+            "(schema (a x y) (unordered (effect (b x)) (effect (d x))))",
+            1,
+            14,
+            "schemas[0].cause.params[1]",
+            "cause parameter 'y' does not occur",
+        ),
+    ],
+)
+def test_unordered_errors_name_file_line_column_and_field(
+    text: str, line: int, col: int, field: str, fragment: str
+) -> None:
+    with pytest.raises(FormatError) as info:
+        parse_kb(text, "bad.kb")
+    err = info.value
+    assert fragment in err.message, err
+    assert (err.filename, err.line, err.column, err.field) == ("bad.kb", line, col, field), err
+
+
+def test_six_in_a_group_is_the_most_orders_allowed() -> None:
+    from neuroceril.kb import MAX_ORDERS
+
+    (s,) = parse_kb(f"(schema (a) (unordered {_seven(6)}))").schemas
+    assert s.order_count() == MAX_ORDERS == len(s.orders()) == len(set(s.orders()))
+
+
+def test_a_programmatic_schema_must_have_well_formed_groups() -> None:
+    from neuroceril.kb import Effect, Schema
+
+    effs = tuple(Effect(t, ()) for t in "abc")
+    assert Schema("s", (), effs, ((1, 2),)).orders() == [(0, 1, 2), (0, 2, 1)]
+    for bad in (((0,),), ((0, 2),), ((1, 2), (0, 1)), ((2, 3),)):
+        with pytest.raises(ValueError, match="schema 's'"):
+            Schema("s", (), effs, bad)

@@ -4,7 +4,14 @@ A KB file is a sequence of schema forms (see ``kb/README.md``)::
 
     (schema (CAUSE PARAM ...)
       (effect (TYPE PARAM ...) [CONSTRAINT])
+      (unordered (effect ...) (effect ...) ...)   ; effects that may occur in any order
       ...)
+
+An ``(unordered EFFECT ...)`` group (at least two effects, anywhere in the effect list,
+not nested) lets its effects occur in any order; ungrouped effects keep their place.
+``Schema.effects`` lists every effect in written order (the groups flattened),
+``Schema.groups`` the effect indices of each group and ``Schema.orders()`` every
+admissible order (at most :data:`MAX_ORDERS` per schema, checked when the KB loads).
 
 Parameters are variables (symbols); a name repeated anywhere in a schema must unify with
 a single value.  Every cause parameter must occur in some effect, otherwise the inferred
@@ -27,6 +34,8 @@ environment at the start time of the hypothesis, after all effects have been mat
 
 from __future__ import annotations
 
+import itertools
+import math
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -47,6 +56,7 @@ __all__ = [
     "constraint_variables",
     "constraint_depth",
     "MAX_CONSTRAINT_DEPTH",
+    "MAX_ORDERS",
     "RESERVED_TYPES",
     "schema_cycles",
 ]
@@ -70,6 +80,10 @@ MAX_CONSTRAINT_DEPTH = 256
 # Names the inference program keeps in a timepoint's table next to the hypotheses it
 # keeps there by type (lisp/ceril.lisp, paper section): no type may take one.
 RESERVED_TYPES = frozenset({"<next>", "<best>", "<from>", "<len>", "<shown>"})
+# The most admissible orders of its effects a schema may have (6! = one group of six).
+# Every order is a path the inference program and the baseline may follow, so a schema
+# with more is refused when the KB loads rather than making inference slow without limit.
+MAX_ORDERS = 720
 
 
 @dataclass
@@ -87,16 +101,66 @@ class Effect:
 
 @dataclass
 class Schema:
-    """A cause-effect schema: the cause (intention type and params) and ordered effects."""
+    """A cause-effect schema: the cause (intention type and params) and its effects.
+
+    ``effects`` are in written order (unordered groups flattened in place); ``groups``
+    holds, for each ``(unordered ...)`` group, the tuple of its effect indices (contiguous,
+    at least two). A schema without groups has one order, the written one.
+    """
 
     type: str
     params: tuple[str, ...]
     effects: tuple[Effect, ...]
+    groups: tuple[tuple[int, ...], ...] = ()
     pos: Pos | None = field(default=None, compare=False, repr=False)
 
+    def __post_init__(self) -> None:
+        # a programmatic Schema must obey what parse_kb enforces: orders() relies on it
+        last = -1
+        for g in self.groups:
+            if len(g) < 2 or list(g) != list(range(g[0], g[0] + len(g))) or g[0] <= last:
+                raise ValueError(
+                    f"schema '{self.type}': groups must be ascending runs of >= 2 "
+                    f"consecutive effect indices, in order and disjoint; got {self.groups}"
+                )
+            last = g[-1]
+        if self.groups and last >= len(self.effects):
+            raise ValueError(f"schema '{self.type}': group index {last} out of range")
+
+    def order_count(self) -> int:
+        """Return the number of admissible orders (the product of the groups' factorials)."""
+        return math.prod(math.factorial(len(g)) for g in self.groups)
+
+    def orders(self) -> list[tuple[int, ...]]:
+        """Return every admissible order of the effect indices: the written order first,
+        then the others in lexicographic order of the index tuples. Each unordered group
+        may be permuted within its places; ungrouped effects keep theirs."""
+        base = tuple(range(len(self.effects)))
+        if not self.groups:
+            return [base]
+        out = []
+        for perms in itertools.product(*(itertools.permutations(g) for g in self.groups)):
+            order = list(base)
+            for g, perm in zip(self.groups, perms):
+                order[g[0] : g[-1] + 1] = perm
+            out.append(tuple(order))
+        out.sort()  # the written order is the smallest tuple, so it comes first
+        return out
+
     def __str__(self) -> str:
-        effs = ", ".join(f"{e.type}({', '.join(e.params)})" for e in self.effects)
-        return f"{self.type}({', '.join(self.params)}) -> {effs}"
+        starts = {g[0]: g for g in self.groups}
+        parts: list[str] = []
+        k = 0
+        while k < len(self.effects):
+            g = starts.get(k, (k,))
+            text = ", ".join(_effect_label(self.effects[j]) for j in g)
+            parts.append(f"{{{text}}}" if len(g) > 1 else text)
+            k = g[-1] + 1
+        return f"{self.type}({', '.join(self.params)}) -> {', '.join(parts)}"
+
+
+def _effect_label(e: Effect) -> str:
+    return f"{e.type}({', '.join(e.params)})"
 
 
 @dataclass
@@ -108,10 +172,14 @@ class KB:
 
     @property
     def index(self) -> dict[str, list[Schema]]:
-        """Return type -> schemas whose FIRST effect has that type (file order)."""
+        """Return type -> schemas that can begin with an effect of that type, i.e. whose
+        first effect in some admissible order has it (file order, each schema once per
+        type). Without unordered groups: the schemas whose FIRST effect has that type."""
         idx: dict[str, list[Schema]] = {}
         for s in self.schemas:
-            idx.setdefault(s.effects[0].type, []).append(s)
+            first = s.groups[0] if s.groups and s.groups[0][0] == 0 else (0,)
+            for t in dict.fromkeys(s.effects[k].type for k in first):
+                idx.setdefault(t, []).append(s)
         return idx
 
     def cause_types(self) -> set[str]:
@@ -243,6 +311,28 @@ def _params(ctx: _Ctx, form: Any, owner: Any, fld: str, what: str) -> tuple[str,
     return form[0].name, tuple(params)
 
 
+def _effect(ctx: _Ctx, ef: Any, form: Any, efld: str) -> tuple[str, tuple[str, ...], Any, Any]:
+    """Check one ``(effect (TYPE PARAM ...) [CONSTRAINT])`` form; return (type, params,
+    constraint or None, the form)."""
+    if not isinstance(ef, list) or not ef or not is_symbol(ef[0], "effect"):
+        raise ctx.err(
+            ef,
+            form,
+            efld,
+            "expected (effect (TYPE PARAM ...) [CONSTRAINT]) or (unordered EFFECT EFFECT ...)",
+        )
+    if len(ef) not in (2, 3):
+        raise ctx.err(
+            ef,
+            form,
+            efld,
+            "an effect is (effect (TYPE PARAM ...)) plus at most one "
+            "constraint (combine several with 'and')",
+        )
+    etype, eparams = _params(ctx, ef[1], ef, efld, "effect")
+    return etype, eparams, ef[2] if len(ef) == 3 else None, ef
+
+
 def parse_kb(text: str, filename: str = "<string>") -> KB:
     """Take KB source text and a file name; return the validated KB.
 
@@ -261,24 +351,41 @@ def parse_kb(text: str, filename: str = "<string>") -> KB:
         if len(form) < 2:
             raise ctx.err(form, None, f"{fld}.cause", "missing cause (CAUSE PARAM ...)")
         ctype, cparams = _params(ctx, form[1], form, f"{fld}.cause", "cause")
-        effect_forms = form[2:]
-        if not effect_forms:
+        items = form[2:]
+        if not items:
             raise ctx.err(form, None, f"{fld}.effects", f"schema '{ctype}' has no effects")
         raw: list[tuple[str, tuple[str, ...], Any, Any]] = []
-        for k, ef in enumerate(effect_forms):
-            efld = f"{fld}.effects[{k}]"
-            if not isinstance(ef, list) or not ef or not is_symbol(ef[0], "effect"):
-                raise ctx.err(ef, form, efld, "expected (effect (TYPE PARAM ...) [CONSTRAINT])")
-            if len(ef) not in (2, 3):
-                raise ctx.err(
-                    ef,
-                    form,
-                    efld,
-                    "an effect is (effect (TYPE PARAM ...)) plus at most one "
-                    "constraint (combine several with 'and')",
-                )
-            etype, eparams = _params(ctx, ef[1], ef, efld, "effect")
-            raw.append((etype, eparams, ef[2] if len(ef) == 3 else None, ef))
+        groups: list[tuple[int, ...]] = []
+        orders = 1
+        for item in items:
+            if isinstance(item, list) and item and is_symbol(item[0], "unordered"):
+                members = item[1:]
+                for m in members:
+                    if isinstance(m, list) and m and is_symbol(m[0], "unordered"):
+                        raise ctx.err(
+                            m, item, f"{fld}.effects", "unordered groups cannot be nested"
+                        )
+                if len(members) < 2:
+                    raise ctx.err(
+                        item,
+                        form,
+                        f"{fld}.effects",
+                        f"an unordered group needs at least 2 effects, got {len(members)}",
+                    )
+                orders *= math.factorial(len(members))
+                if orders > MAX_ORDERS:
+                    raise ctx.err(
+                        item,
+                        form,
+                        f"{fld}.effects",
+                        f"schema '{ctype}' has {orders:,} admissible orders of its effects "
+                        f"with this group (of {len(members)}); at most {MAX_ORDERS}",
+                    )
+                groups.append(tuple(range(len(raw), len(raw) + len(members))))
+                for m in members:
+                    raw.append(_effect(ctx, m, form, f"{fld}.effects[{len(raw)}]"))
+            else:
+                raw.append(_effect(ctx, item, form, f"{fld}.effects[{len(raw)}]"))
         bound = {p for _, ps, _, _ in raw for p in ps}
         for j, p in enumerate(cparams):
             if p not in bound:
@@ -301,7 +408,7 @@ def parse_kb(text: str, filename: str = "<string>") -> KB:
                     )
                 _check_constraint(ctx, cons, bound, f"{fld}.effects[{k}].constraint", ef)
             effects.append(Effect(etype, eparams, cons, pos=pos_of(ef)))
-        schemas.append(Schema(ctype, cparams, tuple(effects), pos=pos_of(form)))
+        schemas.append(Schema(ctype, cparams, tuple(effects), tuple(groups), pos=pos_of(form)))
     return KB(schemas, filename=filename)
 
 
@@ -323,13 +430,27 @@ def format_kb(
         for c in (comments or {}).get(i, []):
             out.append(f"; {c}".rstrip())
         out.append(f"(schema ({' '.join((s.type, *s.params))})")
-        for e in s.effects:
-            line = f"  (effect ({' '.join((e.type, *e.params))})"
-            if e.constraint is not None:
-                line += "\n    " + to_source(e.constraint)
-            out.append(line + ")")
+        starts = {g[0]: g for g in s.groups}
+        k = 0
+        while k < len(s.effects):
+            if k in starts:
+                out.append("  (unordered")
+                for j in starts[k]:
+                    out.append(_effect_text(s.effects[j], "    "))
+                out[-1] += ")"
+                k = starts[k][-1] + 1
+            else:
+                out.append(_effect_text(s.effects[k], "  "))
+                k += 1
         out[-1] += ")"
     return "\n".join(out) + "\n"
+
+
+def _effect_text(e: Effect, indent: str) -> str:
+    line = f"{indent}(effect ({' '.join((e.type, *e.params))})"
+    if e.constraint is not None:
+        line += f"\n{indent}  " + to_source(e.constraint)
+    return line + ")"
 
 
 def write_kb(kb: KB, path: str | Path, **kwargs: Any) -> None:
