@@ -1,15 +1,34 @@
 """Non-neural CERIL-style baseline: exhaustive parsimonious covering (Katz et al. 2017).
 
-Given a Demo and a KB, every intention that can explain a contiguous span of the
-observed actions is derived bottom-up (schemas applied recursively to actions and to
-already-derived intentions, with unification of repeated parameter names and constraint
-checks against the environment at the start of the span).  A *cover* is a sequence of
-actions/intentions whose spans tile the whole demo without gaps or overlaps; the
-explanation is the set of covers of minimum cardinality, each with its full tree.
+Given a Demo and a KB, every intention that can explain the observed actions is derived
+bottom-up (schemas applied recursively to actions and to already-derived intentions, in
+each of a schema's admissible orders, with unification of repeated parameter names and
+constraint checks against the environment at the start of the intention).  An
+explanation is a forest whose leaves are the actions, each once; its cost is the number
+of top-level nodes, and the baseline gives every minimum-cost one, with exact counts.
+
+Two orders (the contract of issue #13, kept with the lead as ``interleave-spec.md`` and
+summarised in ``kb/README.md``):
+
+* ``order="fixed"`` (the paper's): an intention's children tile a contiguous span, so a
+  forest (a *cover*) tiles the demonstration; minimum covers come from a dynamic
+  programme over the timepoints (:func:`build_chart`, :func:`explain`).
+* ``order="interleaved"``, window W: an intention's children are sequential but may be
+  separated by actions of other intentions; the next child must end at most W actions
+  after the previous one ended.  Every intention record (head, set of actions, start,
+  end, children) is derived bottom-up as above, then the minimum forests are found by an
+  exact-cover search over sets of actions, memoised on the set of actions covered (a
+  bitmask): always cover the lowest uncovered action next, so each forest is counted
+  once.  This is independent of the machine's DP (it keeps every record, not pointers);
+  its cost grows with the number of records and of reachable sets, which is small for
+  the demos of this project (up to ~40 actions) but exponential in the worst case, so
+  both are capped (:data:`MAX_RECORDS`, :data:`MAX_STATES`; :class:`BaselineLimitError`).
 
 Derivation follows Algorithm 1's evocation/prediction scheme (hypotheses wait at the
-timepoint where they predict their next effect) but keeps *every* plausible intention
-instead of only parsimony pointers, so all covers can be counted and enumerated.
+timepoint where their last child ended) but keeps *every* plausible intention instead of
+only parsimony pointers, so all explanations can be counted and enumerated.
+:func:`verify` checks a given forest (e.g. the machine's) against this: valid and of
+minimum cost; :func:`interleaving_degree` measures a forest's interleaving.
 
 Constraint language semantics (see :mod:`neuroceril.kb`): values are symbols (``str``)
 and numbers; ``NIL`` and ``false`` are false, everything else is true; ``eq``/``not``
@@ -20,6 +39,7 @@ constraint, the constraint counts as not satisfied (the hypothesis is abandoned)
 
 from __future__ import annotations
 
+from collections import Counter
 from collections.abc import Iterator, Mapping, Sequence
 from dataclasses import dataclass, field
 from typing import Any
@@ -41,7 +61,23 @@ __all__ = [
     "explain",
     "baseline_text",
     "node_to_tree",
+    "ORDERS",
+    "DEFAULT_WINDOW",
+    "MAX_RECORDS",
+    "MAX_STATES",
+    "BaselineLimitError",
+    "interleaving_degree",
+    "place_forest",
+    "verify",
 ]
+
+ORDERS = ("fixed", "interleaved")
+DEFAULT_WINDOW = 12
+# The exhaustive search keeps every record and every reachable set of covered actions;
+# both can grow exponentially with interleaving, so they are capped with a clear error
+# instead of exhausting memory (a Node is ~0.3 kB, a state ~0.2 kB).
+MAX_RECORDS = 500_000
+MAX_STATES = 2_000_000
 
 Env = Mapping[str, Mapping[str, Value]]
 TRUE, NIL = "true", "NIL"
@@ -54,6 +90,20 @@ class ConstraintLookupError(LookupError):
 
 class ConstraintError(RuntimeError):
     """A constraint is malformed at evaluation time (unbound variable, bad operator)."""
+
+
+class BaselineLimitError(RuntimeError):
+    """The exhaustive search outgrew a cap (records, states or placement steps)."""
+
+
+def _check_order(order: str, window: int | None) -> None:
+    """Refuse an unknown order or a window that is not a positive integer."""
+    if order not in ORDERS:
+        raise ValueError(f"order must be one of {', '.join(ORDERS)}, got {order!r}")
+    if order == "interleaved" and (
+        not isinstance(window, int) or isinstance(window, bool) or window < 1
+    ):
+        raise ValueError(f"window must be a positive integer, got {window!r}")
 
 
 def truthy(v: Any) -> bool:
@@ -138,7 +188,13 @@ def _satisfied(expr: Any, bindings: Mapping[str, Value], env: Env) -> bool:
 
 @dataclass(frozen=True, eq=False)
 class Node:
-    """An observed action (no children) or an inferred intention over [start, end)."""
+    """An observed action (no children) or an inferred intention.
+
+    ``start`` and ``end`` are the contract's timepoints: ``start`` is the 0-based index
+    of its first action (the state before it), ``end`` one past its last action's index
+    (the state after it). ``mask`` has bit i set for each action i under the node; in
+    the fixed order it is the contiguous span [start, end), and it defaults to that.
+    """
 
     type: str
     args: tuple[Value, ...]
@@ -146,11 +202,26 @@ class Node:
     end: int
     children: tuple[Node, ...] = ()
     schema: Schema | None = field(default=None, repr=False)
+    mask: int = field(default=0, repr=False)
+
+    def __post_init__(self) -> None:
+        if not self.mask:  # a contiguous span unless told otherwise
+            object.__setattr__(self, "mask", ((1 << (self.end - self.start)) - 1) << self.start)
 
     @property
     def key(self) -> tuple[Any, ...]:
         """Return an identity key: label, span and the children's identities."""
         return (self.type, self.args, self.start, self.end, tuple(id(c) for c in self.children))
+
+    def actions(self) -> tuple[int, ...]:
+        """Return the 0-based indices of the actions under the node, ascending."""
+        m, out, i = self.mask, [], 0
+        while m:
+            if m & 1:
+                out.append(i)
+            m >>= 1
+            i += 1
+        return tuple(out)
 
     def label(self) -> str:
         """Return ``type(arg, ...)`` with arguments printed as in demo files."""
@@ -173,11 +244,13 @@ def node_to_tree(node: Node) -> Tree:
 @dataclass
 class _Hyp:
     schema: Schema
-    k: int  # index of the next predicted effect
+    order: tuple[int, ...]  # the admissible order of effect indices being matched
+    k: int  # position in `order` of the next predicted effect
     bindings: dict[str, Value]
     start: int
     children: tuple[Node, ...]
     deferred: tuple[int, ...]  # effects whose constraints await later bindings
+    mask: int = 0  # actions under the children so far
 
 
 def _unify(
@@ -197,22 +270,46 @@ def _unify(
 
 @dataclass
 class Chart:
-    """All derivable nodes of a demo, indexed by start timepoint."""
+    """All derivable nodes of a demo, indexed by start timepoint (the first action)."""
 
     n: int
     by_start: dict[int, list[Node]]
+    order: str = "fixed"
+    window: int | None = None
 
     def nodes(self) -> Iterator[Node]:
         """Yield every node (actions and intentions)."""
         for t in sorted(self.by_start):
             yield from self.by_start[t]
 
+    def __len__(self) -> int:
+        return sum(len(v) for v in self.by_start.values())
 
-def build_chart(demo: Demo, kb: KB) -> Chart:
-    """Take a Demo and a KB; return the Chart of every plausible action/intention."""
+
+def build_chart(
+    demo: Demo,
+    kb: KB,
+    order: str = "fixed",
+    window: int = DEFAULT_WINDOW,
+    max_records: int = MAX_RECORDS,
+) -> Chart:
+    """Take a Demo, a KB, an order (``fixed`` or ``interleaved``) and, for interleaved,
+    a window W; return the Chart of every plausible action/intention under that order.
+
+    Fixed: a hypothesis whose last child ended at timepoint e takes a next child that
+    starts at e. Interleaved: one that starts at or after e and ends at most W actions
+    after e. Actions arrive in order and an intention is complete when its last action
+    arrives, so every hypothesis exists before any record that could extend it.
+    Raises BaselineLimitError past `max_records` records.
+    """
+    _check_order(order, window)
+    gaps = order == "interleaved"
     states = environment_states(demo)
-    index = kb.index
-    waiting: dict[int, list[_Hyp]] = {}
+    starts: dict[str, list[tuple[Schema, tuple[int, ...]]]] = {}
+    for s in kb.schemas:
+        for o in s.orders():
+            starts.setdefault(s.effects[o[0]].type, []).append((s, o))
+    waiting: dict[int, list[_Hyp]] = {}  # by the end timepoint of the last child
     by_start: dict[int, list[Node]] = {}
     seen: set[tuple[Any, ...]] = set()
     cvars = {
@@ -226,7 +323,8 @@ def build_chart(demo: Demo, kb: KB) -> Chart:
         return cvars[id(eff)] <= b.keys()
 
     def advance(hyp: _Hyp, node: Node) -> None:
-        eff = hyp.schema.effects[hyp.k]
+        ki = hyp.order[hyp.k]
+        eff = hyp.schema.effects[ki]
         b = _unify(eff.params, node.args, hyp.bindings)
         if b is None:
             return
@@ -238,7 +336,7 @@ def build_chart(demo: Demo, kb: KB) -> Chart:
                 if not _satisfied(eff.constraint, b, env):
                     return
             else:
-                deferred = deferred + (hyp.k,)
+                deferred = deferred + (ki,)
         still = []
         for k in deferred:
             e = hyp.schema.effects[k]
@@ -248,30 +346,41 @@ def build_chart(demo: Demo, kb: KB) -> Chart:
             else:
                 still.append(k)
         children = hyp.children + (node,)
-        if hyp.k + 1 < len(hyp.schema.effects):
-            nxt = _Hyp(hyp.schema, hyp.k + 1, b, hyp.start, children, tuple(still))
+        mask = hyp.mask | node.mask
+        if hyp.k + 1 < len(hyp.order):
+            nxt = _Hyp(hyp.schema, hyp.order, hyp.k + 1, b, hyp.start, children, tuple(still), mask)
             waiting.setdefault(node.end, []).append(nxt)
             return
         assert not still  # every variable is bound once all effects matched
         args = tuple(b[p] for p in hyp.schema.params)
         if len(children) == 1 and _in_unary_chain(children[0], hyp.schema.type, args):
             return  # a cycle of one-effect schemas would otherwise never terminate
-        process(Node(hyp.schema.type, args, hyp.start, node.end, children, hyp.schema))
+        process(Node(hyp.schema.type, args, hyp.start, node.end, children, hyp.schema, mask))
 
     def process(node: Node) -> None:
         if node.key in seen:
             return
         seen.add(node.key)
+        if len(seen) > max_records:
+            raise BaselineLimitError(
+                f"{demo.name}: more than {max_records:,} records under the {order} order"
+                + (f" with window {window}" if gaps else "")
+                + "; the exhaustive baseline cannot enumerate this demonstration"
+            )
         by_start.setdefault(node.start, []).append(node)
-        for schema in index.get(node.type, []):
-            advance(_Hyp(schema, 0, {}, node.start, (), ()), node)
-        for hyp in list(waiting.get(node.start, [])):
-            if hyp.schema.effects[hyp.k].type == node.type:
-                advance(hyp, node)
+        for schema, o in starts.get(node.type, ()):
+            advance(_Hyp(schema, o, 0, {}, node.start, (), (), 0), node)
+        # the hypotheses this node may extend: waiting where it starts (fixed), or at
+        # any earlier timepoint from which it ends within the window (interleaved)
+        ends = range(max(0, node.end - window), node.start + 1) if gaps else (node.start,)
+        for e in ends:
+            for hyp in list(waiting.get(e, ())):
+                if hyp.schema.effects[hyp.order[hyp.k]].type == node.type:
+                    advance(hyp, node)
 
     for t, action in enumerate(demo.actions):
         process(Node(action.type, tuple(action.args), t, t + 1))
-    return Chart(len(demo.actions), by_start)
+    return Chart(len(demo.actions), by_start, order, window if gaps else None)
 
 
 def _size(node: Node) -> int:
@@ -293,8 +402,8 @@ def _in_unary_chain(node: Node, type_: str, args: tuple[Value, ...]) -> bool:
 @dataclass
 class Explanation:
     """The baseline's result for one demo. Counts are exact (dynamic programming over
-    the chart); `covers` holds at most `max_covers` of the minimum covers, the most
-    elaborate first."""
+    the chart, or over sets of covered actions for the interleaved order); `covers` holds
+    at most `max_covers` of the minimum covers (forests), the most elaborate first."""
 
     demo: str
     act: int
@@ -303,6 +412,9 @@ class Explanation:
     total_covers: int  # number of covers of any cardinality
     chart: Chart = field(repr=False)
     min_covers: int = 0  # number of minimum-cardinality covers
+    order: str = "fixed"
+    window: int | None = None  # the interleaved order's window (None: fixed)
+    forests: _Forests | None = field(default=None, repr=False)  # interleaved tables
 
     @property
     def interp(self) -> int:
@@ -321,7 +433,10 @@ class Explanation:
     def iter_all_covers(self) -> Iterator[tuple[Node, ...]]:
         """Yield every cover (any cardinality), in the chart's order; there may be very
         many (`total_covers`), which is CERIL's cost."""
-        yield from _iter_covers(self.chart, None)
+        if self.forests is not None:
+            yield from _iter_forests(self.forests, minimum=False)
+        else:
+            yield from _iter_covers(self.chart, None)
 
 
 def _tables(chart: Chart) -> tuple[dict[int, int], dict[int, int], dict[int, int]]:
@@ -401,10 +516,24 @@ def _most_elaborate(chart: Chart, best: dict[int, int]) -> tuple[Node, ...]:
     return tuple(out)
 
 
-def explain(demo: Demo, kb: KB, max_covers: int = 10000) -> Explanation:
-    """Take a Demo and a KB; return the minimum-cardinality covers (at most max_covers,
-    the most elaborate first) and the exact numbers of minimum and of all covers."""
-    chart = build_chart(demo, kb)
+def explain(
+    demo: Demo,
+    kb: KB,
+    max_covers: int = 10000,
+    order: str = "fixed",
+    window: int = DEFAULT_WINDOW,
+    max_records: int = MAX_RECORDS,
+    max_states: int = MAX_STATES,
+) -> Explanation:
+    """Take a Demo, a KB, the most covers to list, the order (``fixed`` or
+    ``interleaved``) and the interleaved order's window; return the minimum-cardinality
+    covers (at most max_covers, the most elaborate first) and the exact numbers of
+    minimum and of all covers. The window is ignored by the fixed order. Raises
+    ValueError for a bad order or window and BaselineLimitError past the caps."""
+    _check_order(order, window)
+    chart = build_chart(demo, kb, order, window, max_records)
+    if order == "interleaved":
+        return _explain_interleaved(demo, chart, max_covers, max_states)
     best, count_min, count = _tables(chart)
     if 0 not in best:  # unreachable: every action covers itself
         raise RuntimeError("no cover found")
@@ -423,29 +552,410 @@ def explain(demo: Demo, kb: KB, max_covers: int = 10000) -> Explanation:
     return Explanation(demo.name, len(demo.actions), best[0], covers, count[0], chart, count_min[0])
 
 
+# ---------------------------------------------------------------------------- forests
+
+
+@dataclass
+class _Forests:
+    """Exact-cover tables over sets of covered actions (bitmasks), for every set the
+    search reaches from the empty one by always covering the lowest uncovered action:
+    the fewest further top-level nodes (best), the number of forests that reach it
+    (count_min) and of all forests (count), and the most nodes in the trees of a minimum
+    one (elaborate)."""
+
+    n: int
+    by_first: list[list[Node]]
+    sizes: dict[int, int]  # id(node) -> nodes in its tree
+    best: dict[int, int]
+    count_min: dict[int, int]
+    count: dict[int, int]
+    elaborate: dict[int, int]
+
+    def options(self, mask: int) -> list[Node]:
+        """Return the nodes that may cover the lowest action not in `mask`."""
+        i = (~mask & (mask + 1)).bit_length() - 1
+        return [r for r in self.by_first[i] if not r.mask & mask]
+
+
+def _forest_tables(chart: Chart, max_states: int = MAX_STATES) -> _Forests:
+    """Take a Chart (of either order); return its exact-cover tables. Iterative (a
+    forest may have as many trees as there are actions). Raises BaselineLimitError past
+    `max_states` sets of covered actions."""
+    n = chart.n
+    full = (1 << n) - 1
+    by_first = [chart.by_start.get(i, []) for i in range(n)]
+    sizes: dict[int, int] = {}
+
+    def size(node: Node) -> int:  # recursion as deep as a tree is high, not as it is long
+        if id(node) not in sizes:
+            sizes[id(node)] = 1 + sum(size(c) for c in node.children)
+        return sizes[id(node)]
+
+    for node in chart.nodes():
+        size(node)
+    f = _Forests(n, by_first, sizes, {full: 0}, {full: 1}, {full: 1}, {full: 0})
+    stack = [0]
+    while stack:
+        mask = stack[-1]
+        if mask in f.best:
+            stack.pop()
+            continue
+        opts = f.options(mask)
+        nexts = [mask | r.mask for r in opts]
+        todo = [m for m in nexts if m not in f.best]
+        if todo:
+            stack.extend(todo)
+            continue
+        stack.pop()
+        b = 1 + min(f.best[m] for m in nexts)  # the action itself is always an option
+        cmin = count = 0
+        elab = -1
+        for r, m in zip(opts, nexts):
+            count += f.count[m]
+            if f.best[m] + 1 == b:
+                cmin += f.count_min[m]
+                elab = max(elab, sizes[id(r)] + f.elaborate[m])
+        f.best[mask], f.count_min[mask], f.count[mask], f.elaborate[mask] = b, cmin, count, elab
+        if len(f.best) > max_states:
+            raise BaselineLimitError(
+                f"more than {max_states:,} sets of covered actions; the exhaustive "
+                "baseline cannot search this demonstration's forests"
+            )
+    return f
+
+
+def _iter_forests(f: _Forests, minimum: bool) -> Iterator[tuple[Node, ...]]:
+    """Every forest (with `minimum`, every minimum one, the most elaborate first), each
+    as its top-level nodes in the order of their first action. Depth first, iterative."""
+    full = (1 << f.n) - 1
+    if f.n == 0:
+        yield ()
+        return
+
+    def options(mask: int) -> list[Node]:
+        opts = f.options(mask)
+        if not minimum:
+            return opts
+        opts = [r for r in opts if f.best[mask | r.mask] + 1 == f.best[mask]]
+        # the branch that leads to the most elaborate forest first (a stable sort keeps
+        # the chart's order among equals), so the first forest listed is the best one
+        opts.sort(key=lambda r: -(f.sizes[id(r)] + f.elaborate[mask | r.mask]))
+        return opts
+
+    path: list[Node] = []
+    masks = [0]
+    stack: list[tuple[list[Node], int]] = [(options(0), 0)]
+    while stack:
+        nodes, i = stack[-1]
+        if i == len(nodes):
+            stack.pop()
+            masks.pop()
+            if path:
+                path.pop()
+            continue
+        stack[-1] = (nodes, i + 1)
+        node = nodes[i]
+        mask = masks[-1] | node.mask
+        if mask == full:
+            yield (*path, node)
+            continue
+        path.append(node)
+        masks.append(mask)
+        stack.append((options(mask), 0))
+
+
+def _explain_interleaved(demo: Demo, chart: Chart, max_covers: int, max_states: int) -> Explanation:
+    f = _forest_tables(chart, max_states)
+    covers: list[tuple[Node, ...]] = []
+    for forest in _iter_forests(f, minimum=True):
+        covers.append(forest)
+        if len(covers) >= max_covers:
+            break
+    covers.sort(key=lambda c: -sum(f.sizes[id(n)] for n in c))  # the first stays first
+    return Explanation(
+        demo.name,
+        len(demo.actions),
+        f.best[0],
+        covers,
+        f.count[0],
+        chart,
+        f.count_min[0],
+        order="interleaved",
+        window=chart.window,
+        forests=f,
+    )
+
+
+def interleaving_degree(forest: Sequence[Node]) -> int:
+    """Take a forest's top-level nodes; return its interleaving degree: the most of them
+    open at once, i.e. the maximum over timepoints t of the number of nodes n with
+    start(n) < t < end(n). A forest of the fixed order has degree at most 1."""
+    events: Counter[int] = Counter()
+    for node in forest:
+        if node.end - node.start > 1:  # open at timepoints start+1 .. end-1
+            events[node.start + 1] += 1
+            events[node.end] -= 1
+    degree = now = 0
+    for t in sorted(events):
+        now += events[t]
+        degree = max(degree, now)
+    return degree
+
+
+# ---------------------------------------------------------------------------- verify
+
+
+def _tree_index(chart: Chart) -> dict[Tree, list[Node]]:
+    """Every node of a chart by its explanation tree (several nodes may share a tree:
+    the same labels over different actions)."""
+    memo: dict[int, Tree] = {}
+
+    def tree(node: Node) -> Tree:
+        if id(node) not in memo:
+            kids = tuple(tree(c) for c in node.children)
+            memo[id(node)] = Tree(node.type, tuple(_arg_text(a) for a in node.args), kids)
+        return memo[id(node)]
+
+    index: dict[Tree, list[Node]] = {}
+    for node in chart.nodes():
+        index.setdefault(tree(node), []).append(node)
+    return index
+
+
+def _place(
+    trees: Sequence[Tree], index: dict[Tree, list[Node]], n: int, ordered: bool, budget: int
+) -> tuple[Node, ...] | None:
+    """Find nodes, one per tree, whose action sets partition the n actions; with
+    `ordered`, the trees' first actions must ascend in the given order. Returns the
+    nodes in the trees' order, or None. Depth first and iterative; raises
+    BaselineLimitError after `budget` steps. The next tree placed must hold the lowest
+    uncovered action: with the order of first actions, that is the next tree."""
+    full = (1 << n) - 1
+    k = len(trees)
+    cands = [index.get(t, []) for t in trees]
+    chosen: list[tuple[int, Node]] = []
+    used = [False] * k
+
+    def options(mask: int) -> list[tuple[int, Node]]:
+        if mask == full:
+            return []
+        low = (~mask & (mask + 1)).bit_length() - 1
+        if ordered:
+            js = [len(chosen)] if len(chosen) < k else []
+        else:  # any unused tree; of equal trees only the first unused one
+            firsts: dict[Tree, int] = {}
+            for j in range(k):
+                if not used[j]:
+                    firsts.setdefault(trees[j], j)
+            js = list(firsts.values())
+        return [(j, r) for j in js for r in cands[j] if r.start == low and not r.mask & mask]
+
+    if k == 0:
+        return () if n == 0 else None
+    masks = [0]
+    stack = [(options(0), 0)]
+    steps = 0
+    while stack:
+        steps += 1
+        if steps > budget:
+            raise BaselineLimitError(f"placing the trees took more than {budget:,} steps")
+        opts, i = stack[-1]
+        if i == len(opts):
+            stack.pop()
+            masks.pop()
+            if chosen:
+                j, _ = chosen.pop()
+                used[j] = False
+            continue
+        stack[-1] = (opts, i + 1)
+        j, r = opts[i]
+        mask = masks[-1] | r.mask
+        chosen.append((j, r))
+        used[j] = True
+        if len(chosen) == k:
+            if mask == full:
+                placed = dict(chosen)
+                return tuple(placed[j] for j in range(k))
+            chosen.pop()
+            used[j] = False
+            continue
+        masks.append(mask)
+        stack.append((options(mask), 0))
+    return None
+
+
+def place_forest(
+    demo: Demo,
+    kb: KB,
+    trees: Sequence[Tree],
+    order: str = "fixed",
+    window: int = DEFAULT_WINDOW,
+    result: Explanation | None = None,
+    budget: int = 1_000_000,
+) -> tuple[Node, ...] | None:
+    """Take a demo, a KB, explanation trees (e.g. the machine's), the order and window
+    (and optionally the baseline's Explanation for them, to reuse its chart); return
+    nodes of the chart, one per tree and in the trees' order, that explain every action
+    once, with the trees listed in the order of their first action; or None if there
+    are none. When equal labels allow several placements, the first found is returned
+    (e.g. for :func:`interleaving_degree`)."""
+    _check_order(order, window)
+    chart = result.chart if result is not None else build_chart(demo, kb, order, window)
+    return _place(trees, _tree_index(chart), chart.n, True, budget)
+
+
+def _why_not(tree: Tree, kb: KB, order: str, window: int | None) -> str:
+    """Say why a tree with no node in the chart is no intention (its first subtree, in
+    post-order, that has none)."""
+    return f"{tree.label()} {_why(tree, kb, order)} under the {order} order" + (
+        f" with window {window}" if order == "interleaved" else ""
+    )
+
+
+def _why(tree: Tree, kb: KB, order: str) -> str:
+    if not tree.children:
+        return "is not an action of the demonstration"
+    types = tuple(c.type for c in tree.children)
+    kids = ", ".join(c.label() for c in tree.children)
+    fits = [
+        s
+        for s in kb.schemas
+        if s.type == tree.type
+        and any(tuple(s.effects[k].type for k in o) == types for o in s.orders())
+    ]
+    if not fits:
+        return (
+            f"over ({kids}): no schema of '{tree.type}' has effects of types "
+            f"({', '.join(types)}) in an admissible order"
+        )
+    rule = "the window" if order == "interleaved" else "no gap between them"
+    return (
+        f"over ({kids}): a schema of '{tree.type}' has those effect types, but no "
+        "placement of the children on the actions fits its arguments, the constraints at "
+        f"its start, the sequence of its children or {rule}"
+    )
+
+
+def verify(
+    demo: Demo,
+    kb: KB,
+    trees: Sequence[Tree],
+    order: str = "fixed",
+    window: int = DEFAULT_WINDOW,
+    result: Explanation | None = None,
+) -> list[str]:
+    """Take a demo, a KB, explanation trees (the top-level trees, e.g. ``Inference.trees``),
+    the order and window (and optionally the baseline's Explanation of the same demo,
+    KB, order and window, to save deriving it again); return the problems, empty if the
+    trees are a valid minimum-cost forest of the contract: every leaf an action and
+    every action a leaf once, every node an intention of the KB under the order and
+    window, the trees in the order of their first action, and as few as the minimum."""
+    _check_order(order, window)
+    if result is None:
+        result = explain(demo, kb, max_covers=1, order=order, window=window)
+    elif (result.order, result.act) != (order, len(demo.actions)) or (
+        order == "interleaved" and result.window != window
+    ):
+        raise ValueError("result is not the baseline's explanation of this demo, order, window")
+    problems: list[str] = []
+    actions = Counter(str(a) for a in demo.actions)
+    leaves = Counter(leaf.label() for t in trees for leaf in t.leaves())
+    if leaves != actions:
+        missing = ", ".join(f"{a} x{c}" for a, c in (actions - leaves).items())
+        extra = ", ".join(f"{a} x{c}" for a, c in (leaves - actions).items())
+        problems.append(
+            f"the leaves are not the demonstration's {len(demo.actions)} actions, each once"
+            + (f"; missing: {missing}" if missing else "")
+            + (f"; not in the demonstration: {extra}" if extra else "")
+        )
+    index = _tree_index(result.chart)
+    for k, tree in enumerate(trees, 1):
+        todo, post = [tree], []
+        while todo:  # the first subtree in post-order that no node of the chart has
+            t = todo.pop()
+            post.append(t)
+            todo.extend(t.children)
+        bad = next((t for t in reversed(post) if t not in index), None)
+        if bad is not None:
+            where = "" if bad is tree else f" (in {tree.label()})"
+            problems.append(f"tree {k}: {_why_not(bad, kb, order, result.window)}{where}")
+    if not problems:
+        try:
+            if _place(trees, index, result.chart.n, True, 1_000_000) is None:
+                if _place(trees, index, result.chart.n, False, 1_000_000) is not None:
+                    problems.append("the trees are not listed in the order of their first action")
+                else:
+                    problems.append(
+                        "no placement of the trees on the actions explains each action once"
+                    )
+        except BaselineLimitError as exc:
+            problems.append(f"undecided: {exc}")
+    if len(trees) > result.min_cardinality:
+        problems.append(
+            f"cost {len(trees)} (top-level trees): the minimum is {result.min_cardinality}"
+        )
+    return problems
+
+
+# ---------------------------------------------------------------------------- text
+
+
+def _actions_text(node: Node) -> str:
+    """The 1-based action numbers under a node, runs shortened: ``1-3,5``."""
+    runs: list[list[int]] = []
+    for i in node.actions():
+        if runs and runs[-1][1] == i:
+            runs[-1][1] = i + 1
+        else:
+            runs.append([i + 1, i + 1])
+    return ",".join(f"{a}" if a == b else f"{a}-{b}" for a, b in runs)
+
+
 def baseline_text(result: Explanation, every: bool = False, limit: int = 10000) -> str:
     """Take a baseline Explanation; return it as text: a summary line, then each minimum
     cover (with `every`, each cover of any cardinality, up to `limit`) as indented
-    explanation trees."""
+    explanation trees. An interleaved explanation calls covers forests and gives each
+    one's interleaving degree and the actions (1-based) under each of its trees."""
     from .explanation import format_explanation
 
-    lines = [
-        f"# {result.demo}: {result.act} actions; {result.total_covers:,} covers, "
-        f"{result.min_covers:,} of the minimum cardinality {result.min_cardinality}"
-    ]
+    inter = result.order == "interleaved"
+    if inter:
+        lines = [
+            f"# {result.demo}: {result.act} actions; interleaved order, window "
+            f"{result.window}; {result.total_covers:,} forests, {result.min_covers:,} of "
+            f"the minimum cost {result.min_cardinality}"
+        ]
+    else:
+        lines = [
+            f"# {result.demo}: {result.act} actions; {result.total_covers:,} covers, "
+            f"{result.min_covers:,} of the minimum cardinality {result.min_cardinality}"
+        ]
+
+    def body(cover: tuple[Node, ...]) -> list[str]:
+        out = [format_explanation([node_to_tree(n) for n in cover]).rstrip("\n")]
+        if inter:
+            out.append("actions: " + " | ".join(_actions_text(n) for n in cover))
+        return out
+
+    def degree(cover: tuple[Node, ...]) -> str:
+        return f", interleaving degree {interleaving_degree(cover)}" if inter else ""
+
+    what = "forest" if inter else "cover"
     if every:
         shown = 0
         for cover in result.iter_all_covers():
             if shown == limit:
                 break
             shown += 1
-            lines += ["", f"## cover {shown} (cardinality {len(cover)})"]
-            lines.append(format_explanation([node_to_tree(n) for n in cover]).rstrip("\n"))
+            size = "cost" if inter else "cardinality"
+            lines += ["", f"## {what} {shown} ({size} {len(cover)}{degree(cover)})"]
+            lines += body(cover)
         total = result.total_covers
     else:
         for i, cover in enumerate(result.covers, 1):
-            lines += ["", f"## minimum cover {i} of {result.min_covers:,}"]
-            lines.append(format_explanation([node_to_tree(n) for n in cover]).rstrip("\n"))
+            head = f"## minimum {what} {i} of {result.min_covers:,}"
+            lines += ["", head + (f" ({degree(cover)[2:]})" if inter else "")]
+            lines += body(cover)
         shown, total = len(result.covers), result.min_covers
     if shown < total:
         lines += ["", f"(shown: {shown:,} of {total:,}; see --max-covers)"]
