@@ -212,10 +212,12 @@ def _baseline_parser(sub: argparse._SubParsersAction) -> None:
     base = sub.add_parser(
         "baseline",
         help="explain a demonstration with the exhaustive CERIL covering (no machine)",
-        description="Derive every intention that explains a contiguous span of the "
-        "demonstration and print its minimum covers (neuroceril.baseline); with --all, "
-        "every cover. Exit status: 0 ok, 2 unreadable or malformed demo/KB file "
-        "(file:line:col: field: message).",
+        description="Derive every intention that explains the demonstration (a "
+        "contiguous span in the fixed order; with --order interleaved, actions that "
+        "other intentions' actions may separate) and print its minimum covers "
+        "(neuroceril.baseline); with --all, every cover. Exit status: 0 ok, 1 the "
+        "exhaustive search outgrew its caps, 2 unreadable or malformed demo/KB file "
+        "(file:line:col: field: message) or a bad option.",
     )
     base.add_argument("demo", help="a demo name in demos/ (e.g. il) or a path to a .demo file")
     base.add_argument(
@@ -228,6 +230,21 @@ def _baseline_parser(sub: argparse._SubParsersAction) -> None:
         default=10_000,
         metavar="N",
         help="print at most N covers (default 10000); the counts are always exact",
+    )
+    base.add_argument(
+        "--order",
+        choices=("fixed", "interleaved"),
+        default="fixed",
+        help="fixed: an intention's children tile a contiguous span (the paper's); "
+        "interleaved: they may be separated by other intentions' actions (default fixed)",
+    )
+    base.add_argument(
+        "--window",
+        type=_positive_int,
+        default=None,
+        metavar="W",
+        help="interleaved order only: each child of an intention ends at most W actions "
+        "after the previous one (default 12)",
     )
 
 
@@ -422,16 +439,24 @@ def _baseline(args: argparse.Namespace) -> int:
     if isinstance(loaded, int):
         return loaded
     demo, kb = loaded
-    from .baseline import baseline_text, explain
+    from .baseline import DEFAULT_WINDOW, BaselineLimitError, baseline_text, explain
     from .errors import FormatError
     from .infer import check_demo
 
+    if args.window is not None and args.order != "interleaved":
+        print("neuroceril baseline: --window applies to --order interleaved only", file=sys.stderr)
+        return 2
     try:  # the actions explain refuses (unknown objects, an arity the KB lacks)
         check_demo(demo, kb)
     except FormatError as exc:
         print(exc, file=sys.stderr)
         return 2
-    result = explain(demo, kb, max_covers=args.max_covers)
+    window = DEFAULT_WINDOW if args.window is None else args.window
+    try:
+        result = explain(demo, kb, max_covers=args.max_covers, order=args.order, window=window)
+    except BaselineLimitError as exc:
+        print(f"neuroceril baseline: {exc}", file=sys.stderr)
+        return 1
     sys.stdout.write(baseline_text(result, every=args.all, limit=args.max_covers))
     return 0
 
