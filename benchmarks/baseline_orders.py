@@ -1,0 +1,304 @@
+#!/usr/bin/env python3
+"""The exhaustive baseline in the fixed and the interleaved order (issue #13).
+
+Three parts, each timed as CPU seconds of this process (the best of `--repeats`) with
+the machine's load average recorded beside every figure:
+
+* **battery**: the 11 Table 1 demos with ``kb/il.kb``, fixed order against the
+  interleaved order at windows 1, 2, 3, 12 and 50: minimum cost, number of minimum
+  forests, whether the minimum forests are the fixed order's, records, forests of any
+  cost, sets of covered actions searched, CPU time.
+* **hands**: k grippers (k = 1..4) discarding cartridges round robin (every gripper
+  grasps, then every gripper moves, then every one releases), 24 to 192 actions: the
+  interleaving degree of the minimum forest is k; CPU time, records and states per
+  action against the fixed order on the same demonstration (k = 1 only: with k >= 2
+  the fixed order explains nothing above the actions).
+* **worst**: a KB whose schemas have no parameters, ``X = A B`` and ``Z = X X``, on
+  ``(A B)^n``: any A pairs with any later B within the window, so records and states
+  grow exponentially until the window bounds them -- the baseline's limit.
+
+Writes ``orders.md``, ``orders.csv``, ``orders.json`` and ``orders.png`` to `--out`.
+"""
+
+from __future__ import annotations
+
+import argparse
+import csv
+import json
+import os
+import sys
+import time
+from pathlib import Path
+from typing import Any
+
+sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "python"))
+
+from neuroceril.baseline import explain, interleaving_degree, node_to_tree  # noqa: E402
+from neuroceril.data import demo_path, kb_path  # noqa: E402
+from neuroceril.demo import Action, Change, Demo, load_demo  # noqa: E402
+from neuroceril.kb import KB, load_kb, parse_kb  # noqa: E402
+from neuroceril.paper import TABLE1  # noqa: E402
+
+WINDOWS = (1, 2, 3, 12, 50)
+
+
+def _load() -> float:
+    return os.getloadavg()[0]
+
+
+def _timed(fn: Any, repeats: int) -> tuple[Any, float]:
+    """Run fn `repeats` times; return its last result and the least CPU time."""
+    best = float("inf")
+    out = None
+    for _ in range(repeats):
+        t = time.process_time()
+        out = fn()
+        best = min(best, time.process_time() - t)
+    return out, best
+
+
+def _key(cover: tuple[Any, ...]) -> frozenset[Any]:
+    return frozenset((n.actions(), node_to_tree(n)) for n in cover)
+
+
+def hands_demo(k: int, length: int) -> Demo:
+    """k grippers discarding cartridges round robin; about `length` actions."""
+    objs: dict[str, dict[str, Any]] = {f"g{h}": {"gripping": "none"} for h in range(k)}
+    objs["discard-bin"] = {"identity": "Block"}
+    acts: list[Action] = []
+    c = 0
+    while len(acts) < length:
+        cs = [f"c{c + h}" for h in range(k)]
+        c += k
+        for name in cs:
+            objs[name] = {"identity": "Cartridge"}
+        acts += [
+            Action("move_arm_and_grasp", (f"g{h}", cs[h]), [Change(f"g{h}", "gripping", cs[h])])
+            for h in range(k)
+        ]
+        acts += [Action("move_grasped_object", (f"g{h}", "discard-bin", "true")) for h in range(k)]
+        acts += [
+            Action("release", (f"g{h}",), [Change(f"g{h}", "gripping", "none")]) for h in range(k)
+        ]
+    return Demo(f"hands{k}_{len(acts)}", f"{k} hands", objs, acts)
+
+
+def battery(kb: KB, repeats: int, bar: Any) -> list[dict[str, Any]]:
+    rows = []
+    for row in TABLE1:
+        demo = load_demo(demo_path(row.demo))
+        fixed, t_fixed = _timed(lambda d=demo: explain(d, kb), repeats)
+        mine = set(map(_key, fixed.covers))
+        rec: dict[str, Any] = {
+            "demo": row.demo,
+            "act": len(demo.actions),
+            "fixed_cost": fixed.min_cardinality,
+            "fixed_min": fixed.min_covers,
+            "fixed_records": len(fixed.chart),
+            "fixed_forests": fixed.total_covers,
+            "fixed_ms": 1000 * t_fixed,
+        }
+        for w in WINDOWS:
+            r, t = _timed(
+                lambda d=demo, w=w: explain(d, kb, order="interleaved", window=w), repeats
+            )
+            rec[f"W{w}_cost"] = r.min_cardinality
+            rec[f"W{w}_min"] = r.min_covers
+            rec[f"W{w}_same"] = set(map(_key, r.covers)) == mine
+            rec[f"W{w}_records"] = len(r.chart)
+            rec[f"W{w}_forests"] = r.total_covers
+            rec[f"W{w}_states"] = len(r.forests.best)
+            rec[f"W{w}_degree"] = max(interleaving_degree(c) for c in r.covers)
+            rec[f"W{w}_ms"] = 1000 * t
+        rec["load"] = _load()
+        rows.append(rec)
+        bar.update()
+    return rows
+
+
+def hands(kb: KB, repeats: int, lengths: list[int], bar: Any) -> list[dict[str, Any]]:
+    rows = []
+    for k in (1, 2, 3, 4):
+        for n in lengths:
+            demo = hands_demo(k, n)
+            r, t = _timed(lambda d=demo: explain(d, kb, order="interleaved", max_covers=1), repeats)
+            f, tf = _timed(lambda d=demo: explain(d, kb, max_covers=1), repeats)
+            act = len(demo.actions)
+            rows.append(
+                {
+                    "hands": k,
+                    "act": act,
+                    "cost": r.min_cardinality,
+                    "fixed_cost": f.min_cardinality,
+                    "min_forests": r.min_covers,
+                    "degree": interleaving_degree(r.covers[0]),
+                    "records_per_action": len(r.chart) / act,
+                    "states_per_action": len(r.forests.best) / act,
+                    "us_per_action": 1e6 * t / act,
+                    "fixed_us_per_action": 1e6 * tf / act,
+                    "load": _load(),
+                }
+            )
+            bar.update()
+    return rows
+
+
+def worst(repeats: int, sizes: list[int], bar: Any) -> list[dict[str, Any]]:
+    kb = parse_kb("(schema (X) (effect (A)) (effect (B))) (schema (Z) (effect (X)) (effect (X)))")
+    rows = []
+    for n in sizes:
+        demo = Demo("ab", "ab", {}, [Action(c, ()) for c in "AB" * (n // 2)])
+        r, t = _timed(lambda d=demo: explain(d, kb, order="interleaved", max_covers=1), repeats)
+        rows.append(
+            {
+                "act": n,
+                "cost": r.min_cardinality,
+                "min_forests": r.min_covers,
+                "forests": r.total_covers,
+                "records": len(r.chart),
+                "states": len(r.forests.best),
+                "s": t,
+                "load": _load(),
+            }
+        )
+        bar.update()
+    return rows
+
+
+def _markdown(res: dict[str, Any]) -> str:
+    out = ["# The exhaustive baseline: fixed and interleaved orders", ""]
+    out += [f"Run {res['when']}, {res['repeats']} repeat(s), CPU time of one process.", ""]
+    out += ["## Battery (kb/il.kb)", ""]
+    head = "| demo | act | fixed cost/min | " + " | ".join(f"W={w}" for w in WINDOWS)
+    out += [
+        head + " | records fixed→W12→W50 | states W12, W50 | forests fixed→W12 | "
+        "ms fixed / W12 / W50 | load |"
+    ]
+    out += ["|" + "---|" * (len(WINDOWS) + 8)]
+    for r in res["battery"]:
+        cells = [
+            f"{r[f'W{w}_cost']}/{r[f'W{w}_min']}{'' if r[f'W{w}_same'] else ' ≠'}" for w in WINDOWS
+        ]
+        out.append(
+            f"| {r['demo']} | {r['act']} | {r['fixed_cost']}/{r['fixed_min']} | "
+            + " | ".join(cells)
+            + f" | {r['fixed_records']}→{r['W12_records']}→{r['W50_records']} | "
+            f"{r['W12_states']:,}, {r['W50_states']:,} | "
+            f"{r['fixed_forests']:,}→{r['W12_forests']:,} | "
+            f"{r['fixed_ms']:.2f} / {r['W12_ms']:.2f} / {r['W50_ms']:.1f} | {r['load']:.2f} |"
+        )
+    out += [
+        "",
+        "cost/min: minimum cost / number of minimum forests; ≠: the minimum forests differ",
+        "from the fixed order's.",
+        "",
+        "## k hands, round robin (interleaved, W=12)",
+        "",
+        "| hands | act | cost (fixed) | degree | min forests | records/act | states/act | "
+        "µs/act (fixed) | load |",
+        "|---|---|---|---|---|---|---|---|---|",
+    ]
+    for r in res["hands"]:
+        out.append(
+            f"| {r['hands']} | {r['act']} | {r['cost']} ({r['fixed_cost']}) | {r['degree']} | "
+            f"{r['min_forests']:.3g} | {r['records_per_action']:.2f} | "
+            f"{r['states_per_action']:.1f} | {r['us_per_action']:.0f} "
+            f"({r['fixed_us_per_action']:.0f}) | {r['load']:.2f} |"
+        )
+    out += [
+        "",
+        "## Worst case: X = A B, Z = X X (no parameters) on (A B)^n, W=12",
+        "",
+        "| act | cost | min forests | forests | records | states | s | load |",
+        "|---|---|---|---|---|---|---|---|",
+    ]
+    for r in res["worst"]:
+        out.append(
+            f"| {r['act']} | {r['cost']} | {r['min_forests']:,} | {r['forests']:.3g} | "
+            f"{r['records']:,} | {r['states']:,} | {r['s']:.2f} | {r['load']:.2f} |"
+        )
+    return "\n".join(out) + "\n"
+
+
+def _figure(res: dict[str, Any], path: Path) -> None:
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    fig, axes = plt.subplots(1, 3, figsize=(15, 4.2))
+    ax = axes[0]
+    names = [r["demo"] for r in res["battery"]]
+    x = range(len(names))
+    ax.bar([i - 0.2 for i in x], [r["fixed_records"] for r in res["battery"]], 0.4, label="fixed")
+    ax.bar([i + 0.2 for i in x], [r["W12_records"] for r in res["battery"]], 0.4, label="W=12")
+    ax.set_xticks(list(x), names, rotation=60, ha="right", fontsize=7)
+    ax.set_ylabel("records (actions and intentions)")
+    ax.set_title("battery: same minimum forests, more records")
+    ax.legend()
+    ax = axes[1]
+    for k in (1, 2, 3, 4):
+        rows = [r for r in res["hands"] if r["hands"] == k]
+        ax.plot([r["act"] for r in rows], [r["us_per_action"] for r in rows], "o-", label=f"{k}")
+    rows = [r for r in res["hands"] if r["hands"] == 1]
+    ax.plot(
+        [r["act"] for r in rows], [r["fixed_us_per_action"] for r in rows], "k--", label="fixed"
+    )
+    ax.set_xscale("log")
+    ax.set_xlabel("actions")
+    ax.set_ylabel("CPU µs per action")
+    ax.set_title("k hands round robin (degree k), W=12")
+    ax.legend(title="hands", fontsize=8)
+    ax = axes[2]
+    rows = res["worst"]
+    ax.semilogy([r["act"] for r in rows], [r["states"] for r in rows], "o-", label="states")
+    ax.semilogy([r["act"] for r in rows], [r["records"] for r in rows], "s-", label="records")
+    ax.set_xlabel("actions")
+    ax.set_title("worst case: (A B)^n, no parameters")
+    ax.legend()
+    fig.suptitle(f"exhaustive baseline, fixed vs interleaved ({res['when']})", fontsize=10)
+    fig.tight_layout()
+    fig.savefig(path, dpi=120)
+
+
+def main(argv: list[str] | None = None) -> int:
+    p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    p.add_argument("--out", default="out/baseline_orders", help="output directory")
+    p.add_argument("--repeats", type=int, default=3, help="timings: the best of N (default 3)")
+    p.add_argument(
+        "--quick", action="store_true", help="small sizes only (~20 s: the battery at W=50 stays)"
+    )
+    args = p.parse_args(argv)
+    from tqdm import tqdm
+
+    lengths = [24, 48] if args.quick else [24, 48, 96, 192]
+    sizes = [8, 16] if args.quick else [8, 16, 24, 32]
+    kb = load_kb(kb_path("il"))
+    res: dict[str, Any] = {
+        "when": time.strftime("%Y-%m-%d %H:%M UTC", time.gmtime()),
+        "repeats": args.repeats,
+    }
+    total = len(TABLE1) + 4 * len(lengths) + len(sizes)
+    with tqdm(total=total, desc="baseline orders", unit="case", file=sys.stderr) as bar:
+        res["battery"] = battery(kb, args.repeats, bar)
+        res["hands"] = hands(kb, args.repeats, lengths, bar)
+        res["worst"] = worst(1, sizes, bar)  # seconds each: one run is enough
+    out = Path(args.out)
+    out.mkdir(parents=True, exist_ok=True)
+    (out / "orders.json").write_text(json.dumps(res, indent=1, default=str))
+    with (out / "orders.csv").open("w", newline="") as fh:
+        w = csv.writer(fh)
+        for part in ("battery", "hands", "worst"):
+            keys = list(res[part][0])
+            w.writerow(["part", *keys])
+            for r in res[part]:
+                w.writerow([part, *(r[k] for k in keys)])
+    md = _markdown(res)
+    (out / "orders.md").write_text(md)
+    _figure(res, out / "orders.png")
+    print(md)
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
