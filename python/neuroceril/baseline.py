@@ -7,8 +7,7 @@ constraint checks against the environment at the start of the intention).  An
 explanation is a forest whose leaves are the actions, each once; its cost is the number
 of top-level nodes, and the baseline gives every minimum-cost one, with exact counts.
 
-Two orders (the contract of issue #13, kept with the lead as ``interleave-spec.md`` and
-summarised in ``kb/README.md``):
+Two orders (the contract of issue #13; ``kb/README.md``, "Explanations", states it):
 
 * ``order="fixed"`` (the paper's): an intention's children tile a contiguous span, so a
   forest (a *cover*) tiles the demonstration; minimum covers come from a dynamic
