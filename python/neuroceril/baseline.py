@@ -22,6 +22,9 @@ Two orders (the contract of issue #13; ``kb/README.md``, "Explanations", states 
   its cost grows with the number of records and of reachable sets, which is small for
   the demos of this project (up to ~40 actions) but exponential in the worst case, so
   both are capped (:data:`MAX_RECORDS`, :data:`MAX_STATES`; :class:`BaselineLimitError`).
+  Measured (``benchmarks/baseline_orders.py``, load 3-5): the battery at W = 12 takes
+  0.2-10 ms a demo (at most 1,257 sets); ``um`` at W = 50 takes 12 s (658,508 sets);
+  parameterless schemas on ``(A B)^16`` take 10 s (488,252 sets, ~0.25 kB each).
 
 Derivation follows Algorithm 1's evocation/prediction scheme (hypotheses wait at the
 timepoint where their last child ended) but keeps *every* plausible intention instead of
