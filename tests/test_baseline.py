@@ -516,16 +516,19 @@ def _random_case(rng):
     lines = []
     for _ in range(rng.randint(3, 5)):
         k = rng.choice((1, 2, 2, 3))
+        pats = [(rng.choice(types + heads), rng.choice("vw")) for _ in range(k)]
+        bound = sorted({v for _, v in pats})
         effs = []
-        for _ in range(k):
-            v = rng.choice("vw")
-            hue = f" (not (eq (try (prop {v} 'hue)) 'red))" if rng.random() < 0.3 else ""
-            effs.append(f"(effect ({rng.choice(types + heads)} {v}){hue})")
+        for t, v in pats:
+            # a constraint on any variable of the schema: one bound only by a later effect
+            # (in the order that matched) is checked once it is bound
+            u = rng.choice(bound)
+            hue = f" (not (eq (try (prop {u} 'hue)) 'red))" if rng.random() < 0.3 else ""
+            effs.append(f"(effect ({t} {v}){hue})")
         if k >= 2 and rng.random() < 0.4:
             effs = [f"(unordered {effs[0]} {effs[1]})"] + effs[2:]
         text = " ".join(effs)
-        params = sorted({p for p in "vw" if f" {p})" in text})
-        cause = " ".join([rng.choice(heads)] + params[: rng.randint(0, len(params))])
+        cause = " ".join([rng.choice(heads)] + bound[: rng.randint(0, len(bound))])
         lines.append(f"(schema ({cause}) {text})")
     kb = parse_kb("\n".join(lines))
     objs = {"x": {"hue": "red"}, "y": {"hue": "blue"}}
@@ -637,6 +640,17 @@ def test_orders_and_windows_are_checked() -> None:
             explain(demo, PAIRS, order="interleaved", window=w)
     with pytest.raises(ValueError, match="not the baseline's explanation"):
         verify(demo, PAIRS, [], "interleaved", 3, explain(demo, PAIRS, order="interleaved"))
+
+
+def test_an_empty_demonstration_and_nodes_for_trees() -> None:
+    empty = explain(_demo(), PAIRS, order="interleaved")
+    assert (empty.min_cardinality, empty.min_covers, empty.covers) == (0, 1, [()])
+    assert verify(_demo(), PAIRS, [], "interleaved", 12, empty) == []
+    assert interleaving_degree(()) == 0
+    # verify takes the baseline's own nodes as well as trees
+    demo = _demo("A", "C", "B", "D")
+    result = explain(demo, PAIRS, order="interleaved")
+    assert verify(demo, PAIRS, list(result.covers[0]), "interleaved", 12, result) == []
 
 
 def test_the_caps_stop_with_a_named_error_not_a_crash() -> None:

@@ -841,18 +841,20 @@ def _why(tree: Tree, kb: KB, order: str) -> str:
 def verify(
     demo: Demo,
     kb: KB,
-    trees: Sequence[Tree],
+    trees: Sequence[Tree | Node],
     order: str = "fixed",
     window: int = DEFAULT_WINDOW,
     result: Explanation | None = None,
 ) -> list[str]:
-    """Take a demo, a KB, explanation trees (the top-level trees, e.g. ``Inference.trees``),
+    """Take a demo, a KB, explanation trees (the top-level trees, e.g. ``Inference.trees``,
+    or the baseline's Nodes),
     the order and window (and optionally the baseline's Explanation of the same demo,
     KB, order and window, to save deriving it again); return the problems, empty if the
     trees are a valid minimum-cost forest of the contract: every leaf an action and
     every action a leaf once, every node an intention of the KB under the order and
     window, the trees in the order of their first action, and as few as the minimum."""
     _check_order(order, window)
+    trees = [node_to_tree(t) if isinstance(t, Node) else t for t in trees]
     if result is None:
         result = explain(demo, kb, max_covers=1, order=order, window=window)
     elif (result.order, result.act) != (order, len(demo.actions)) or (
