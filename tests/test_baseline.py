@@ -703,3 +703,17 @@ def test_baseline_subcommand_with_the_interleaved_order(capsys, tmp_path) -> Non
     with pytest.raises(SystemExit):
         main(["baseline", str(demo), "--order", "interleaved", "--window", "0"])
     assert "--window" in capsys.readouterr().err
+
+
+def test_baseline_subcommand_reports_a_search_past_its_caps(capsys, monkeypatch) -> None:
+    import neuroceril.baseline as baseline
+    from neuroceril.cli import main
+
+    def too_big(*args, **kwargs):
+        raise BaselineLimitError("t: more than 2,000,000 sets of covered actions")
+
+    monkeypatch.setattr(baseline, "explain", too_big)
+    assert main(["baseline", "il", "--order", "interleaved"]) == 1
+    assert capsys.readouterr().err == (
+        "neuroceril baseline: t: more than 2,000,000 sets of covered actions\n"
+    )
