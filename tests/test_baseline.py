@@ -433,6 +433,8 @@ def test_interleaving_leaves_the_battery_explained_as_before(name: str, il_kb) -
     assert set(map(key, inter.covers)) == set(map(key, fixed.covers))
     assert inter.trees(0) == fixed.trees(0)
     assert {interleaving_degree(c) for c in inter.covers} == {1}
+    # the only ties are discard_object against the move_object it wraps: one most elaborate
+    assert inter.elaborate_covers == fixed.elaborate_covers == 1
 
 
 # ----------------------------------------------------------------- a brute-force reference
@@ -511,6 +513,10 @@ def _brute(demo: Demo, kb, order: str, window: int):
     return best, {f for f in forests if len(f) == best}, len(forests)
 
 
+def _tree_size(t: Tree) -> int:
+    return 1 + sum(_tree_size(c) for c in t.children)
+
+
 def _random_case(rng):
     types, heads = ["A", "B", "C"], ["P", "Q"]
     lines = []
@@ -551,6 +557,10 @@ def test_the_baseline_agrees_with_a_brute_force_reading_of_the_contract(seed: in
         assert (result.min_cardinality, result.total_covers) == (best, total), (order, window)
         got = {frozenset((node_to_tree(n), n.actions()) for n in c) for c in result.covers}
         assert got == minimum and result.min_covers == len(minimum), (order, window)
+        sizes = [sum(_tree_size(t) for t, _ in f) for f in minimum]
+        assert result.elaborate_covers == sizes.count(max(sizes)), (order, window)
+        first = sum(_tree_size(node_to_tree(n)) for n in result.covers[0])
+        assert first == max(sizes)  # the most elaborate comes first
         for c in result.covers:  # listed by first action, each a valid minimum forest
             assert [n.start for n in c] == sorted(n.start for n in c)
             assert verify(demo, kb, [node_to_tree(n) for n in c], order, window, result) == []
@@ -690,6 +700,7 @@ def test_baseline_subcommand_with_the_interleaved_order(capsys, tmp_path) -> Non
     assert main(["baseline", str(demo), "--order", "interleaved", "--window", "4"]) == 0
     out = capsys.readouterr().out
     assert out.startswith("# x: 6 actions; interleaved order, window 4; ")
+    assert "16 forests, 4 of the minimum cost 2 (1 with the most nodes)" in out
     assert "## minimum forest 1 of 4 (interleaving degree 2)" in out
     assert "discard_object(c1)\n  move_object(c1, discard-bin, true)" in out
     assert "actions: 1,3,5 | 2,4,6" in out

@@ -417,6 +417,9 @@ class Explanation:
     order: str = "fixed"
     window: int | None = None  # the interleaved order's window (None: fixed)
     forests: _Forests | None = field(default=None, repr=False)  # interleaved tables
+    # minimum covers with the most nodes (the first listed and its equals): a demo whose
+    # only ambiguity is a one-child wrapper (discard_object over move_object) has 1
+    elaborate_covers: int = 0
 
     @property
     def interp(self) -> int:
@@ -497,10 +500,12 @@ def _iter_covers(chart: Chart, best: dict[int, int] | None) -> Iterator[tuple[No
         stack.append((options(node.end), 0))
 
 
-def _most_elaborate(chart: Chart, best: dict[int, int]) -> tuple[Node, ...]:
+def _most_elaborate(chart: Chart, best: dict[int, int]) -> tuple[tuple[Node, ...], int]:
     """The minimum cover with the most nodes in its trees (the tie-break), found by
-    dynamic programming rather than by enumerating the covers."""
+    dynamic programming rather than by enumerating the covers, and the number of
+    minimum covers with that many nodes."""
     size: dict[int, int] = {chart.n: 0}
+    ways: dict[int, int] = {chart.n: 1}
     choice: dict[int, Node] = {}
     for t in range(chart.n - 1, -1, -1):
         if t not in best:
@@ -509,13 +514,15 @@ def _most_elaborate(chart: Chart, best: dict[int, int]) -> tuple[Node, ...]:
             if node.end in best and best[node.end] + 1 == best[t]:
                 total = _size(node) + size[node.end]
                 if t not in size or total > size[t]:
-                    size[t], choice[t] = total, node
+                    size[t], choice[t], ways[t] = total, node, ways[node.end]
+                elif total == size[t]:
+                    ways[t] += ways[node.end]
     out: list[Node] = []
     t = 0
     while t < chart.n:
         out.append(choice[t])
         t = choice[t].end
-    return tuple(out)
+    return tuple(out), ways[0]
 
 
 def explain(
@@ -547,11 +554,20 @@ def explain(
     # tie-break: among equally short covers, the most elaborate explanation (most
     # inferred intentions, e.g. discard_object over a bare move_object) comes first
     covers.sort(key=lambda c: -sum(_size(n) for n in c))
-    top = _most_elaborate(chart, best) if chart.n else ()
+    top, elaborate = _most_elaborate(chart, best) if chart.n else ((), 1)
     if covers and sum(map(_size, top)) > sum(map(_size, covers[0])):
         covers.insert(0, top)  # beyond the cap: the best one still comes first
         covers.pop()
-    return Explanation(demo.name, len(demo.actions), best[0], covers, count[0], chart, count_min[0])
+    return Explanation(
+        demo.name,
+        len(demo.actions),
+        best[0],
+        covers,
+        count[0],
+        chart,
+        count_min[0],
+        elaborate_covers=elaborate,
+    )
 
 
 # ---------------------------------------------------------------------------- forests
@@ -572,6 +588,7 @@ class _Forests:
     count_min: dict[int, int]
     count: dict[int, int]
     elaborate: dict[int, int]
+    count_elaborate: dict[int, int]
 
     def options(self, mask: int) -> list[Node]:
         """Return the nodes that may cover the lowest action not in `mask`."""
@@ -595,7 +612,7 @@ def _forest_tables(chart: Chart, max_states: int = MAX_STATES) -> _Forests:
 
     for node in chart.nodes():
         size(node)
-    f = _Forests(n, by_first, sizes, {full: 0}, {full: 1}, {full: 1}, {full: 0})
+    f = _Forests(n, by_first, sizes, {full: 0}, {full: 1}, {full: 1}, {full: 0}, {full: 1})
     stack = [0]
     while stack:
         mask = stack[-1]
@@ -610,14 +627,19 @@ def _forest_tables(chart: Chart, max_states: int = MAX_STATES) -> _Forests:
             continue
         stack.pop()
         b = 1 + min(f.best[m] for m in nexts)  # the action itself is always an option
-        cmin = count = 0
+        cmin = count = ways = 0
         elab = -1
         for r, m in zip(opts, nexts):
             count += f.count[m]
             if f.best[m] + 1 == b:
                 cmin += f.count_min[m]
-                elab = max(elab, sizes[id(r)] + f.elaborate[m])
-        f.best[mask], f.count_min[mask], f.count[mask], f.elaborate[mask] = b, cmin, count, elab
+                total = sizes[id(r)] + f.elaborate[m]
+                if total > elab:
+                    elab, ways = total, f.count_elaborate[m]
+                elif total == elab:
+                    ways += f.count_elaborate[m]
+        f.best[mask], f.count_min[mask], f.count[mask] = b, cmin, count
+        f.elaborate[mask], f.count_elaborate[mask] = elab, ways
         if len(f.best) > max_states:
             raise BaselineLimitError(
                 f"more than {max_states:,} sets of covered actions; the exhaustive "
@@ -685,6 +707,7 @@ def _explain_interleaved(demo: Demo, chart: Chart, max_covers: int, max_states: 
         order="interleaved",
         window=chart.window,
         forests=f,
+        elaborate_covers=f.count_elaborate[0],
     )
 
 
@@ -927,12 +950,14 @@ def baseline_text(result: Explanation, every: bool = False, limit: int = 10000) 
         lines = [
             f"# {result.demo}: {result.act} actions; interleaved order, window "
             f"{result.window}; {result.total_covers:,} forests, {result.min_covers:,} of "
-            f"the minimum cost {result.min_cardinality}"
+            f"the minimum cost {result.min_cardinality} ({result.elaborate_covers:,} with "
+            "the most nodes)"
         ]
     else:
         lines = [
             f"# {result.demo}: {result.act} actions; {result.total_covers:,} covers, "
-            f"{result.min_covers:,} of the minimum cardinality {result.min_cardinality}"
+            f"{result.min_covers:,} of the minimum cardinality {result.min_cardinality} "
+            f"({result.elaborate_covers:,} with the most nodes)"
         ]
 
     def body(cover: tuple[Node, ...]) -> list[str]:
