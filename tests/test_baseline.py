@@ -653,13 +653,13 @@ def test_orders_and_windows_are_checked() -> None:
 
 
 def test_an_empty_demonstration_and_nodes_for_trees() -> None:
-    empty = explain(_demo(), PAIRS, order="interleaved")
+    empty = explain(_demo(), PAIRS, order="interleaved", window=12)
     assert (empty.min_cardinality, empty.min_covers, empty.covers) == (0, 1, [()])
     assert verify(_demo(), PAIRS, [], "interleaved", 12, empty) == []
     assert interleaving_degree(()) == 0
     # verify takes the baseline's own nodes as well as trees
     demo = _demo("A", "C", "B", "D")
-    result = explain(demo, PAIRS, order="interleaved")
+    result = explain(demo, PAIRS, order="interleaved", window=12)
     assert verify(demo, PAIRS, list(result.covers[0]), "interleaved", 12, result) == []
 
 

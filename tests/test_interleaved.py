@@ -126,3 +126,57 @@ def test_bad_order_or_window_is_refused():
         explain(demo, IL, order="any")
     with pytest.raises(ValueError, match="window"):
         explain(demo, IL, order="interleaved", window=0)
+
+
+def test_the_machine_and_the_baseline_share_the_default_window():
+    from neuroceril import baseline, infer
+
+    assert infer.DEFAULT_WINDOW == baseline.DEFAULT_WINDOW
+
+
+@pytest.mark.parametrize("seed", range(60))
+def test_the_machine_finds_a_minimum_forest_on_random_kbs(seed):
+    # the baseline's random cases (tests/test_baseline.py): small KBs with unordered
+    # groups, constraints and changes; the baseline is an independent exact cover
+    import random
+
+    from test_baseline import _random_case
+
+    from neuroceril.baseline import explain as baseline_explain
+    from neuroceril.baseline import verify
+
+    # Windows 2 and 3: these KBs bind few variables (some none), so every record fits
+    # many hypotheses and the configurations grow exponentially with the window (at 6,
+    # 4 of the 60 pass the run's 50 M timestep budget; README, "Interleaved and unordered").
+    kb, demo = _random_case(random.Random(seed))
+    for order, window in (("fixed", 6), ("interleaved", 2), ("interleaved", 3)):
+        inf = explain(demo, kb, order=order, window=window)
+        assert inf.ok, (order, window, inf.error)
+        best = baseline_explain(demo, kb, max_covers=1, order=order, window=window)
+        assert len(inf.trees) == best.min_cardinality, (order, window)
+        assert verify(demo, kb, inf.trees, order=order, window=window, result=best) == [], (
+            order,
+            window,
+        )
+
+
+@pytest.mark.parametrize("seed", range(12))
+def test_random_two_handed_interleavings_are_explained_minimally(seed):
+    # the hands' rounds of two_hands, their steps shuffled at random (each hand's own
+    # steps stay in order, as a hand does one thing at a time)
+    import random
+
+    from neuroceril.baseline import verify
+
+    rng = random.Random(seed)
+    base = interleaving.two_hands(2)
+    left = [a for a in base.actions if a.args[0] == "left_gripper"]
+    right = [a for a in base.actions if a.args[0] == "right_gripper"]
+    mixed = []
+    while left or right:
+        hand = left if (left and (not right or rng.random() < 0.5)) else right
+        mixed.append(hand.pop(0))
+    demo = type(base)(base.name, base.title, base.objects, mixed)
+    inf = explain(demo, IL, order="interleaved")
+    assert inf.ok
+    assert verify(demo, IL, inf.trees, order="interleaved", window=6) == []

@@ -74,7 +74,7 @@ __all__ = [
 ]
 
 ORDERS = ("fixed", "interleaved")
-DEFAULT_WINDOW = 12
+DEFAULT_WINDOW = 6  # the machine's (infer.DEFAULT_WINDOW; tests check they agree)
 # The exhaustive search keeps every record and every reachable set of covered actions;
 # both can grow exponentially with interleaving, so they are capped with a clear error
 # instead of exhausting memory (a Node is ~0.3 kB, a state ~0.2 kB).

@@ -266,7 +266,7 @@ def _baseline_parser(sub: argparse._SubParsersAction) -> None:
         default=None,
         metavar="W",
         help="interleaved order only: each child of an intention ends at most W actions "
-        "after the previous one (default 12)",
+        "after the previous one (default 6, the machine's)",
     )
 
 

@@ -29,7 +29,7 @@ from .data import data_dir
 from .demo import LITERALS, Action, Demo
 from .errors import FormatError, InputError
 from .explanation import Tree
-from .kb import KB, MAX_CONSTRAINT_DEPTH, Schema, constraint_depth
+from .kb import KB, MAX_CONSTRAINT_DEPTH, Schema, constraint_depth, constraint_variables
 from .reader import SList, Symbol, read_all, to_source
 from .vm.build import Sizes
 from .vm.machine import Machine, MachineError, RunResult, load
@@ -146,12 +146,39 @@ def _may_raise(expr: Any) -> bool:
     return False
 
 
+def _arity_test(n: int) -> str:
+    """A test that `args` has exactly n elements."""
+    rest = "args"
+    for _ in range(n):
+        rest = f"(cdr {rest})"
+    if n == 0:
+        return "(not args)"
+    return f"(and (eq (type-of {rest[5:-1]}) 'cons) (not {rest}))"
+
+
+def _mixed_arities(kb: KB) -> set[str]:
+    """The types that occur with more than one number of arguments in the KB (as a cause
+    or an effect): their effects test the arity, as unification does."""
+    arities: dict[str, set[int]] = {}
+    for s in kb.schemas:
+        arities.setdefault(s.type, set()).add(len(s.params))
+        for e in s.effects:
+            arities.setdefault(e.type, set()).add(len(e.params))
+    return {t for t, n in arities.items() if len(n) > 1}
+
+
 def _effect_test(
-    schema: Schema, i: int, bound: list[str], last: bool | None = None
+    schema: Schema,
+    i: int,
+    bound: list[str],
+    last: bool | None = None,
+    arity_check: bool = False,
+    constraints: list[Any] | None = None,
 ) -> tuple[str, list[str]]:
     """Effect i's test, compiled: unification against the values bound so far (`bound`,
-    newest first, as the bindings list holds them) and the effect's constraint. `last`:
-    is it the last effect of the order being compiled (default: of the written order)?
+    newest first, as the bindings list holds them) and the constraints tested here
+    (default: the effect's own). `last`: is it the last effect of the order being
+    compiled (default: of the written order)?
 
     Head unification is compiled, as a Prolog compiler compiles clause heads: each
     parameter already bound becomes an eq test against its known place in the bindings,
@@ -161,6 +188,8 @@ def _effect_test(
     where: dict[str, str] = {}
     tests: list[str] = []
     fresh: list[str] = []
+    if arity_check:  # the KB has heads of this type with other numbers of arguments
+        tests.append(_arity_test(len(effect.params)))
     for j, name in enumerate(effect.params):
         arg = _nth(j, "args")
         if name in where:  # repeated here or bound before: the same value
@@ -171,11 +200,14 @@ def _effect_test(
         else:
             where[name] = arg
             fresh.append(name)
-    if effect.constraint is not None:
-        test = _substitute(effect.constraint, where)
+    if constraints is None:
+        constraints = [] if effect.constraint is None else [effect.constraint]
+    known = {name: _nth(k, "bs") for k, name in enumerate(bound)} | where
+    for c in constraints:
+        test = _substitute(c, known)
         # A lookup of a missing object or property outside any try raises; the
         # constraint then does not hold (as in the baseline), it does not stop the run.
-        tests.append(f"(try {test} NIL)" if _may_raise(effect.constraint) else test)
+        tests.append(f"(try {test} NIL)" if _may_raise(c) else test)
     if last is None:
         last = i + 1 == len(schema.effects)
     if not last:
@@ -241,13 +273,28 @@ def _orders(schema: Schema) -> list[tuple[int, ...]]:
     return list(orders()) if orders is not None else [tuple(range(len(schema.effects)))]
 
 
-def _add_path(roots: list[_Node], schema: Schema, order: tuple[int, ...]) -> None:
-    """Add the schema's effects in `order` to the trie, sharing the nodes it agrees on."""
+def _add_path(
+    roots: list[_Node], schema: Schema, order: tuple[int, ...], mixed: set[str]
+) -> None:
+    """Add the schema's effects in `order` to the trie, sharing the nodes it agrees on;
+    effects of a type in `mixed` test their arity."""
     bound: list[str] = []
     level = roots
+    # A constraint is tested at the first effect of the order after which all its
+    # variables are bound (any later effect would read the same world: the intention's
+    # start); in the written order of a KB that binds them first, at its own effect.
+    waiting: list[Any] = []
     for k, i in enumerate(order):
-        test, bound = _effect_test(schema, i, bound, last=k + 1 == len(order))
         e = schema.effects[i]
+        last = k + 1 == len(order)
+        if e.constraint is not None:
+            waiting.append(e.constraint)
+        ready = {*bound, *e.params}
+        now = [c for c in waiting if constraint_variables(c) <= ready]
+        waiting = [c for c in waiting if not constraint_variables(c) <= ready]
+        test, bound = _effect_test(
+            schema, i, bound, last, arity_check=e.type in mixed, constraints=now
+        )
         node = next((n for n in level if (n.type, n.test) == (e.type, test)), None)
         if node is None:
             node = _Node(e.type, test)
@@ -268,9 +315,10 @@ def kb_source(kb: KB) -> str:
     orders that agree on their first effects share those nodes too."""
     _check_depths(kb)
     roots: list[_Node] = []
+    mixed = _mixed_arities(kb)
     for s in kb.schemas:
         for order in _orders(s):
-            _add_path(roots, s, order)
+            _add_path(roots, s, order, mixed)
     out = [f"; {s}" for s in kb.schemas]
     # `evokes` puts a node in front of its type's list: register them last to first.
     out += [f"(evokes '{n.type} {n.source('  ')})" for n in reversed(roots)]
