@@ -140,10 +140,9 @@ def test_the_machine_finds_a_minimum_forest_on_random_kbs(seed):
     # groups, constraints and changes; the baseline is an independent exact cover
     import random
 
-    from test_baseline import _random_case
-
     from neuroceril.baseline import explain as baseline_explain
     from neuroceril.baseline import verify
+    from test_baseline import _random_case
 
     # Windows 2 and 3: these KBs bind few variables (some none), so every record fits
     # many hypotheses and the configurations grow exponentially with the window (at 6,

@@ -273,9 +273,7 @@ def _orders(schema: Schema) -> list[tuple[int, ...]]:
     return list(orders()) if orders is not None else [tuple(range(len(schema.effects)))]
 
 
-def _add_path(
-    roots: list[_Node], schema: Schema, order: tuple[int, ...], mixed: set[str]
-) -> None:
+def _add_path(roots: list[_Node], schema: Schema, order: tuple[int, ...], mixed: set[str]) -> None:
     """Add the schema's effects in `order` to the trie, sharing the nodes it agrees on;
     effects of a type in `mixed` test their arity."""
     bound: list[str] = []
@@ -389,13 +387,15 @@ def program_source(
         if max_actions is None:
             raise ValueError("the interleaved program needs max_actions: its timeline is COUNTER")
         window_list = " ".join(map(str, range(1, window + 1)))
-        return "\n".join([
-            counter_source(max_actions),
-            f"(var WINDOW '({window_list}))",
-            _ceril("interleaved"),
-            kb_source(kb),
-            _SERVE,
-        ])
+        return "\n".join(
+            [
+                counter_source(max_actions),
+                f"(var WINDOW '({window_list}))",
+                _ceril("interleaved"),
+                kb_source(kb),
+                _SERVE,
+            ]
+        )
     parts = [_ceril(accounting), kb_source(kb), _SERVE]
     if accounting == "lean":
         if max_actions is None:
