@@ -14,7 +14,8 @@ from neuroceril.world import World, load_world, world_for_demo
 REPO = Path(__file__).resolve().parents[1]
 WORLDS = REPO / "ros" / "worlds"
 BATTERY = list_demos()
-DOCK = sorted(p.stem for p in WORLDS.glob("*.world"))
+# the battery's dock demos (ros/worlds also holds the worlds of demos/beyond/)
+DOCK = sorted(p.stem for p in WORLDS.glob("*.world") if p.stem in BATTERY)
 
 
 def world_of(name: str) -> World:

@@ -53,7 +53,7 @@ from __future__ import annotations
 
 import itertools
 from collections.abc import Iterator, Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 from .baseline import ConstraintError, ConstraintLookupError, evaluate_constraint, truthy
 from .demo import Value
@@ -122,6 +122,8 @@ class Plan:
     start: World
     world: World
     resumed_at: int = 0
+    #: the intentions planned, in the order their steps run (serialised: one after another)
+    order: list[int] = field(default_factory=list)
 
     def commands(self) -> list[Command]:
         """Return the steps as robot commands (the arm taken from the start world)."""
@@ -137,6 +139,10 @@ class PlanError(ValueError):
         self.intention = intention
         self.label = label
         self.reasons = list(reasons)
+
+
+#: how many intention refinements one plan may try while looking for an order
+MAX_ORDERS = 2_000
 
 
 class _Budget(Exception):
@@ -251,18 +257,18 @@ class _Search:
                 bs[p] = a
             if not ok:
                 continue
-            kids = list(demo.children) if demo is not None and [
-                c.type for c in demo.children] == [e.type for e in s.effects] else None
-            yield from self.effects(i, s, 0, bs, kids, world, world.env(), (*path, label), [],
-                                    top)
+            for effect_order, kids in _effect_orders(s, demo):
+                yield from self.effects(i, s, effect_order, 0, bs, kids, world, world.env(),
+                                        (*path, label), [], top)
 
-    def effects(self, i: int, s: Schema, k: int, bs: dict[str, Value], kids: list[Tree] | None,
-                world: World, env: dict, path: tuple[str, ...], steps: list[Step],
+    def effects(self, i: int, s: Schema, effect_order: tuple[int, ...], k: int,
+                bs: dict[str, Value], kids: list[Tree] | None, world: World, env: dict,
+                path: tuple[str, ...], steps: list[Step],
                 top: int) -> Iterator[tuple[list[Step], World]]:
-        if k == len(s.effects):
+        if k == len(effect_order):
             yield steps, world
             return
-        e = s.effects[k]
+        e = s.effects[effect_order[k]]
         kid = kids[k] if kids is not None else None
         free = list(dict.fromkeys(p for p in e.params if p not in bs))
         options = []
@@ -280,7 +286,7 @@ class _Search:
                 continue
             args = tuple(bs2[p] for p in e.params)
             for sub, after in self.expand(e.type, args, kid, world, path, top):
-                yield from self.effects(i, s, k + 1, bs2, kids, after, env, path,
+                yield from self.effects(i, s, effect_order, k + 1, bs2, kids, after, env, path,
                                         steps + sub, top)
 
     def constraints_hold(self, s: Schema, bs: dict[str, Value], env: dict,
@@ -330,6 +336,26 @@ class _Search:
                    [Step(typ, tuple(values), top, path)]), after
 
 
+def _effect_orders(s: Schema, demo: Tree | None) -> list[tuple[tuple[int, ...], list[Tree] | None]]:
+    """Take a schema and the demonstrated node (or None); return the orders of its effects
+    to refine, each with the demonstrated children that go with it (None: no preference).
+    The order whose effect types match the demonstrated children comes first (an
+    unordered group refines as it was demonstrated), then the schema's other admissible
+    orders (``Schema.orders()``: written order first), so a world in which the
+    demonstrated order cannot run may take another."""
+    orders = list(s.orders()) if hasattr(s, "orders") else [tuple(range(len(s.effects)))]
+    kids = list(demo.children) if demo is not None and demo.children else None
+    out: list[tuple[tuple[int, ...], list[Tree] | None]] = []
+    if kids is not None:
+        types = [c.type for c in kids]
+        for o in orders:
+            if [s.effects[k].type for k in o] == types:
+                out.append((o, kids))
+                break
+    out += [(o, None) for o in orders if not out or o != out[0][0]]
+    return out
+
+
 def intention_goals(intentions: Sequence[Tree], world: World) -> list[dict[tuple[str, str], Value]]:
     """Take top-level intentions (with the demonstration's actions as their leaves) and a
     world (for what is a drawer); return, per intention, what its demonstrated actions
@@ -359,7 +385,8 @@ def goal_reached(goal: dict[tuple[str, str], Value], world: World) -> bool:
     return all(world.get(o, p) == v and o not in held for (o, p), v in goal.items())
 
 
-def plan(intentions: Sequence[Tree], kb: KB, world: World, *, max_nodes: int = 200_000) -> Plan:
+def plan(intentions: Sequence[Tree], kb: KB, world: World, *, max_nodes: int = 200_000,
+         max_orders: int = MAX_ORDERS) -> Plan:
     """Take top-level intentions (explanation Trees, with the demonstration's hierarchy
     as their children), a KB and the robot's current World, in any state; return the
     Plan (empty when the demonstration's goal already holds; after an interruption, the
@@ -380,49 +407,108 @@ def plan(intentions: Sequence[Tree], kb: KB, world: World, *, max_nodes: int = 2
         return Plan(list(intentions), [], list(range(n)), world, world, n)
     for start in range(n - 1, 0, -1):
         try:
-            p = _refine(search, intentions, goals, world, start, max_nodes)
+            # a suffix is only worth a short look for an order (n * n refinements, a
+            # greedy pass and a little backtracking); the whole plan gets the full search
+            p = _refine(search, intentions, goals, world, start, max_nodes,
+                        max_orders=min(max_orders, (n - start) ** 2))
         except PlanError:
             continue
         if p.steps and goal_reached(goal, p.world):
             return p
-    return _refine(search, intentions, goals, world, 0, max_nodes)
+    return _refine(search, intentions, goals, world, 0, max_nodes, max_orders)
+
+
+def _world_key(world: World) -> frozenset:
+    """Take a World; return a hashable key equal for equal worlds."""
+    return frozenset((o, frozenset(p.items())) for o, p in world.objects.items())
 
 
 def _refine(search: _Search, intentions: Sequence[Tree],
             goals: list[dict[tuple[str, str], Value]], world: World, start: int,
-            max_nodes: int) -> Plan:
-    """Refine intentions[start:] in order from ``world``; return the Plan (PlanError for
-    the first one with no refinement)."""
-    steps: list[Step] = []
-    skipped: list[int] = list(range(start))
-    cur = world
-    for t in range(start, len(intentions)):
+            max_nodes: int, max_orders: int = MAX_ORDERS) -> Plan:
+    """Refine intentions[start:] one after another from ``world``; return the Plan
+    (PlanError for the intention that has no refinement).
+
+    The intentions are serialised: each runs whole before the next one starts.  They go
+    in their given order (the order of their first action) when that works; an
+    interleaved demonstration may need another (a spare put into a drawer that the
+    other hand opened after the spare was picked up), so when an intention has no
+    refinement where it is, the next ones are tried in its place, depth first, at most
+    ``max_orders`` refinements in all.  Serialising is always possible where the
+    demonstration was: each intention of a valid explanation holds one gripper from its
+    first action to its last (il.kb) or is a sequence of such intentions, so running it
+    whole never needs the other hand in the middle.
+    """
+    n = len(intentions)
+    tries = 0
+    dead: set[tuple[object, tuple[int, ...]]] = set()
+    # the failure that got furthest: (how many intentions were placed, index, reasons)
+    worst: tuple[int, int, list[str], str | None] | None = None
+
+    def refine_one(t: int, cur: World) -> tuple[list[Step], World] | None:
+        nonlocal worst, tries
         node = intentions[t]
-        if goal_reached(goals[t], cur):
-            skipped.append(t)
-            continue
         args: list[Value | None] = [parse_value(a) for a in node.args]
         for pos, kind in enumerate(search.cause_kinds(node.type)):
             if kind == "gripper" and pos < len(args):
                 args[pos] = None
         search.reasons, search.filtered = [], []
         search.nodes = 0
+        tries += 1
         try:
-            found = next(search.expand(node.type, args, node, cur, (), t), None)
+            return next(search.expand(node.type, args, node, cur, (), t), None)
         except _Budget:
             raise PlanError(
                 f"intentions[{t}] {node.label()}: search budget of {max_nodes} nodes exhausted",
                 t, node.label(), search.reasons) from None
-        if found is None:
-            reasons = search.reasons or search.filtered
-            why = "; ".join(reasons[:8]) or "no schema applies"
-            raise PlanError(
-                f"intentions[{t}] {node.label()}: no valid refinement in the current world: "
-                f"{why}", t, node.label(), reasons)
-        sub, after = found
-        if after.objects == cur.objects:
-            skipped.append(t)
-            continue
-        steps.extend(sub)
-        cur = after
-    return Plan(list(intentions), steps, skipped, world, cur, start)
+
+    def place(cur: World, todo: list[int], done: int) -> tuple[list[Step], list[int],
+                                                                World, list[int]] | None:
+        """Serialise ``todo`` from ``cur``; return (steps, skipped, world, order) or None."""
+        nonlocal worst
+        if not todo:
+            return [], [], cur, []
+        # intentions that commute reach the same world by different orders: a dead end
+        # is remembered by the world and what is left, so each is explored once
+        key = (_world_key(cur), tuple(todo))
+        if key in dead:
+            return None
+        for j, t in enumerate(todo):
+            rest = todo[:j] + todo[j + 1:]
+            if goal_reached(goals[t], cur):
+                found: tuple[list[Step], World] | None = ([], cur)
+            elif tries >= max_orders:
+                break
+            else:
+                found = refine_one(t, cur)
+            if found is None:
+                reasons = search.reasons or search.filtered
+                if worst is None or done > worst[0]:
+                    worst = (done, t, list(reasons), None)
+                continue
+            sub, after = found
+            tail = place(after, rest, done + 1)
+            if tail is None:
+                continue
+            steps, skipped, end, order = tail
+            if not sub or after.objects == cur.objects:
+                return steps, sorted([t, *skipped]), end, order
+            return sub + steps, skipped, end, [t, *order]
+        dead.add(key)
+        return None
+
+    result = place(world, list(range(start, n)), 0)
+    if result is None:
+        if worst is None:  # only when max_orders stopped the search before any try
+            worst = (0, start, [], None)
+        _, t, reasons, _ = worst
+        node = intentions[t]
+        why = "; ".join(reasons[:8]) or "no schema applies"
+        more = (f" (no order of the intentions found in {max_orders} refinements)"
+                if tries >= max_orders else "")
+        raise PlanError(
+            f"intentions[{t}] {node.label()}: no valid refinement in the current world: "
+            f"{why}{more}", t, node.label(), reasons)
+    steps, skipped, end, order = result
+    return Plan(list(intentions), steps, sorted(list(range(start)) + skipped), world, end,
+                start, order)
