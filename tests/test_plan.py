@@ -7,7 +7,7 @@ import pytest
 from neuroceril.data import demo_path, kb_path
 from neuroceril.demo import load_demo
 from neuroceril.errors import FormatError
-from neuroceril.explanation import Tree, parse_explanation
+from neuroceril.explanation import Tree, format_explanation, parse_explanation
 from neuroceril.kb import load_kb, parse_kb
 from neuroceril.plan import PlanError, Step, param_kinds, plan, to_command
 from neuroceril.world import (
@@ -289,3 +289,138 @@ def test_a_kb_with_alternative_schemas_backtracks():
     assert [s.label() for s in p.steps] == [
         "move_arm_and_grasp(left_gripper, cup)", "move_grasped_object(left_gripper, bin, true)",
         "release(left_gripper)"]
+
+
+# ---------------------------------------------------------------------------- two hands
+# The demonstrations beyond the battery (demos/beyond/, issue #13), planned from their
+# written trees (tests/test_beyond_demos.py checks those with the baseline).
+
+BEYOND = sorted(p.stem for p in (WORLDS.parents[1] / "demos" / "beyond").glob("*.demo"))
+# no serial order of their intentions runs: the plan interleaves them (in the swap both
+# hands must hold a drive at once; in clear_and_refill the spares go in between the
+# discards and the closing of one intention)
+NOT_SERIAL = {"hands_swap_drives", "hands_clear_and_refill"}
+
+
+def _beyond(name: str):
+    from test_beyond_demos import BEYOND as DIR
+    from test_beyond_demos import _kb, _trees, _world
+    return load_demo(DIR / f"{name}.demo"), _kb(name), _trees(name), _world(name)
+
+
+def _holding_both(world: World, steps) -> bool:
+    for s in steps:
+        world = world.apply(s.primitive, s.args)
+        if all(world.holding(g) is not None for g in world.grippers()):
+            return True
+    return False
+
+
+def test_the_beyond_demos_are_all_planned():
+    assert len(BEYOND) == 8 and NOT_SERIAL <= set(BEYOND)
+
+
+@pytest.mark.parametrize("name", BEYOND)
+def test_an_interleaved_explanation_plans_a_run_that_reaches_the_goal(name):
+    demo, kb, trees, world = _beyond(name)
+    p = plan(trees, kb, world)
+    end = simulate(world, [(s.primitive, s.args) for s in p.steps])  # every step is valid
+    assert end.objects == p.world.objects
+    assert unmet_goals(end, goal_of(demo, world)) == []
+    assert all(end.holding(g) is None for g in end.grippers())
+    # in the demonstrated world the plan does what the demonstration did, in another order
+    assert sorted(s.label() for s in p.steps) == sorted(str(a) for a in demo.actions)
+    assert sorted(p.order) == list(range(len(trees))) and p.skipped == []
+    blocks = [s.intention for k, s in enumerate(p.steps)
+              if k == 0 or s.intention != p.steps[k - 1].intention]
+    if name in NOT_SERIAL:
+        # interleaved: some intention's steps are split by another's
+        assert len(blocks) > len(set(blocks))
+        assert _holding_both(world, p.steps) == (name == "hands_swap_drives")
+    else:
+        # serialised: each intention's steps run together, in the order p.order says
+        assert blocks == p.order
+
+
+def test_the_serial_interleaving_is_chosen_over_the_demonstrated_one():
+    # the left hand picked the spare up before the right opened the drawer: run one after
+    # the other, the spare's move cannot go first, so the opening does
+    demo, kb, trees, world = _beyond("hands_fetch_while_opening")
+    p = plan(trees, kb, world)
+    assert [trees[t].label() for t in p.order[:2]] == [
+        "open_dock_drawer(dock-body)", "move_object(c5, dock-body_6_1, false)"]
+    with pytest.raises(Rejected, match="closed drawer"):
+        simulate(world, [(s.primitive, s.args) for t in range(len(trees))
+                         for s in p.steps if s.intention == t])
+
+
+def test_a_swap_with_one_drive_per_slot_needs_both_hands():
+    demo, kb, trees, world = _beyond("hands_swap_drives")
+    p = plan(trees, kb, world)
+    serial = [s for t in p.order for s in p.steps if s.intention == t]
+    with pytest.raises(Rejected, match="is full: it holds"):
+        simulate(world, [(s.primitive, s.args) for s in serial])
+    # with one arm out of use it cannot be done at all, and the error says why
+    world.objects["right_gripper"]["available"] = "false"
+    with pytest.raises(PlanError, match=r"intentions\[3\] move_object\(c1, dock-body_7_1, "
+                                        r"false\).*dock-body_7_1 is full: it holds c3"):
+        plan(trees, kb, world)
+
+
+@pytest.mark.parametrize("change", [_busy_right, _full_right])
+@pytest.mark.parametrize("name", [n for n in BEYOND if n != "hands_swap_drives"])
+def test_one_arm_does_the_two_handed_work_in_turn(name, change):
+    demo, kb, trees, world = _beyond(name)
+    start = change(world.copy())
+    p = plan(trees, kb, start)
+    assert {c.arm for c in p.commands()} == {"left"}
+    end = simulate(start, [(s.primitive, s.args) for s in p.steps])
+    assert unmet_goals(end, goal_of(demo, world)) == []
+
+
+@pytest.mark.parametrize("name", BEYOND)
+def test_interrupted_after_any_command_the_two_handed_plan_finishes(name):
+    demo, kb, trees, world = _beyond(name)
+    goal = goal_of(demo, world)
+    full = plan(trees, kb, world).steps
+    for k in range(len(full) + 1):
+        here = simulate(world, [(s.primitive, s.args) for s in full[:k]])
+        p = plan(trees, kb, here)
+        end = simulate(here, [(s.primitive, s.args) for s in p.steps])
+        assert unmet_goals(end, goal) == [], (k, [s.label() for s in p.steps])
+        assert all(end.holding(g) is None for g in end.grippers())
+        assert len(p.steps) <= len(full) - k, (k, [s.label() for s in p.steps])
+
+
+def test_an_unordered_group_is_refined_in_the_demonstrated_order_then_another():
+    demo, kb, trees, world = _beyond("any_order_replace")
+    p = plan(trees, kb, world)
+    # demonstrated: the spare into slot 8 before the red drive into the bin
+    assert [s.label() for s in p.steps[:2]] == [
+        "move_arm_and_grasp(left_gripper, c5)",
+        "move_grasped_object(left_gripper, dock-body_8_1, false)"]
+    # slot 8 taken: the spare goes into slot 6 once the red drive has left it -- only the
+    # other order of the group runs, with the demonstrated hands and values
+    world.objects["c7"] = {"identity": "Cartridge", "at": "dock-body_8_1", "offset": "false"}
+    text = format_explanation(trees[:1]).replace("dock-body_8_", "dock-body_6_")
+    p = plan(parse_explanation(text), kb, world)
+    assert [s.label() for s in p.steps] == [
+        "move_arm_and_grasp(right_gripper, c2)",
+        "move_grasped_object(right_gripper, discard-bin, true)", "release(right_gripper)",
+        "move_arm_and_grasp(left_gripper, c5)",
+        "move_grasped_object(left_gripper, dock-body_6_1, false)", "release(left_gripper)",
+        "press_dock_toggle(left_gripper, dock-body_6_2, 1.0)"]
+
+
+def test_a_slot_holds_one_drive_unless_its_capacity_says_more():
+    w = World({"g": {"arm": "left", "gripping": "none"}, "h": {"arm": "right", "gripping": "none"},
+               "s": {"identity": "DockSlot", "fixed": "true"},
+               "a": {"at": "s", "offset": "false"}, "b": {"identity": "Cartridge"}})
+    with pytest.raises(Rejected, match="s is full: it holds a"):
+        simulate(w, [("move_arm_and_grasp", ("g", "b")),
+                     ("move_grasped_object", ("g", "s", "false"))])
+    # the drive in it lifted out by the other hand: there is room
+    simulate(w, [("move_arm_and_grasp", ("h", "a")), ("move_arm_and_grasp", ("g", "b")),
+                 ("move_grasped_object", ("g", "s", "false"))])
+    w.objects["s"]["capacity"] = 2
+    simulate(w, [("move_arm_and_grasp", ("g", "b")), ("move_grasped_object", ("g", "s", "false"))])

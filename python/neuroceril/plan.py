@@ -4,7 +4,7 @@ replay).  Pure Python; the ROS bridge (``ros/``) sends the result to a robot.
 
 :func:`plan` takes the top-level :class:`~neuroceril.explanation.Tree` s of an explanation,
 the :class:`~neuroceril.kb.KB` and a :class:`~neuroceril.world.World`, and refines each
-intention in order, each starting from the world the previous ones leave:
+intention, each starting from the world the previous ones leave:
 
 * A primitive (``move_arm_and_grasp``, ``move_grasped_object``, ``release``,
   ``press_dock_toggle``) is checked against the world's preconditions
@@ -26,6 +26,21 @@ children) is preferred, then the world's order.  So in the demonstrated world th
 reproduces the demonstration, and where the demonstrated choice is not valid (the arm
 busy, its gripper full) another one is taken.
 
+**Interleaved explanations: serialised where possible, both hands where needed.**  The
+trees of an interleaved explanation (issue #13) are in the order of their first action,
+and two hands may have worked on two of them at once.  The plan runs the intentions one
+after another, each whole (one arm at a time, as the bridge sends one command at a time):
+in their given order when that runs, else in another (depth first: a blocked intention
+gives its place to the next ones; dead ends are remembered).  A spare put into a drawer
+that the other hand opened after the spare was picked up is planned as: open, then put.
+When no serial order runs -- two drives swapped between two slots that hold one drive
+each need both hands holding at once -- the intentions are interleaved effect by effect
+(:func:`_interleave`: the intention advanced last goes on while it can, then the others
+begun, then a new one), so both arms are busy exactly where the world requires it.
+``Plan.order`` gives the intentions in the order their steps begin.  A schema with
+unordered groups is refined in the order the demonstration used (its children's order),
+then in its other admissible orders.
+
 **Grippers are means, not ends.**  A top-level intention's gripper arguments (the hand in
 ``press_dock_toggle(right_gripper, dock-body_8_2, 2.0)``) are treated as free, with the
 demonstrated gripper preferred.
@@ -33,8 +48,10 @@ demonstrated gripper preferred.
 **Already achieved.**  A top-level intention is skipped when what its demonstrated
 actions set already holds, with none of those objects in a hand (the drawer is already
 open, the switch already at that value, the drive already in the bin), or when its
-refinement would leave the world unchanged.  Inside a refinement, a grasp of what the
-gripper already holds is no step, and neither is a primitive that changes nothing.
+refinement would leave the world unchanged; so is a demonstrated sub-intention inside a
+refinement (the red drive of ``clear_and_close`` already discarded).  Inside a
+refinement, a grasp of what the gripper already holds is no step, and neither is a
+primitive that changes nothing.
 
 **From any state** (a plan interrupted half-way, a hand still holding a drive, the goal
 already reached).  The goal is what the demonstration set, intention by intention, the
@@ -51,6 +68,7 @@ the preconditions that failed.  There is no randomness: choices are deterministi
 
 from __future__ import annotations
 
+import dataclasses
 import itertools
 from collections.abc import Iterator, Sequence
 from dataclasses import dataclass, field
@@ -139,6 +157,29 @@ class PlanError(ValueError):
         self.intention = intention
         self.label = label
         self.reasons = list(reasons)
+
+
+@dataclass(frozen=True)
+class _Unit:
+    """A top-level intention being refined one effect at a time (the interleaving
+    search): its index, schema (None: a primitive), effect order, effects done,
+    bindings so far, demonstrated children (None: no preference), cause arguments (None:
+    free) and the environment at its start (where its constraints are evaluated)."""
+
+    t: int
+    schema: int | None
+    order: tuple[int, ...]
+    k: int
+    bs: tuple[tuple[str, Value], ...]
+    kids: tuple[Tree, ...] | None
+    args: tuple[Value | None, ...]
+    env: dict = field(compare=False, hash=False, repr=False)
+
+    def done(self) -> bool:
+        return self.k >= (1 if self.schema is None else len(self.order))
+
+    def key(self) -> tuple:
+        return (self.t, self.schema, self.order, self.k, self.bs)
 
 
 #: how many intention refinements one plan may try while looking for an order
@@ -236,6 +277,12 @@ class _Search:
         if typ not in self.by_type:
             self.note(f"'{typ}' is neither a primitive nor the cause of a schema")
             return
+        if path and demo is not None and demo.children and goal_reached(
+                _demo_goal(demo, world), world):
+            # a demonstrated sub-intention whose changes already hold (a plan resumed
+            # after it): no step, as for a top-level one
+            yield [], world
+            return
         order = list(self.by_type[typ])
         if demo is not None and demo.children:
             kids = [c.type for c in demo.children]
@@ -257,7 +304,7 @@ class _Search:
                 bs[p] = a
             if not ok:
                 continue
-            for effect_order, kids in _effect_orders(s, demo):
+            for effect_order, kids in _effect_orders(s, demo, bs):
                 yield from self.effects(i, s, effect_order, 0, bs, kids, world, world.env(),
                                         (*path, label), [], top)
 
@@ -268,6 +315,17 @@ class _Search:
         if k == len(effect_order):
             yield steps, world
             return
+        for bs2, sub, after in self.effect(i, s, effect_order, k, bs, kids, world, env, path,
+                                           top):
+            yield from self.effects(i, s, effect_order, k + 1, bs2, kids, after, env, path,
+                                    steps + sub, top)
+
+    def effect(self, i: int, s: Schema, effect_order: tuple[int, ...], k: int,
+               bs: dict[str, Value], kids: list[Tree] | None, world: World, env: dict,
+               path: tuple[str, ...],
+               top: int) -> Iterator[tuple[dict[str, Value], list[Step], World]]:
+        """Yield (bindings after, steps, world after) for each refinement of the k-th
+        effect (in ``effect_order``) of schema s from ``world``, preferred first."""
         e = s.effects[effect_order[k]]
         kid = kids[k] if kids is not None else None
         free = list(dict.fromkeys(p for p in e.params if p not in bs))
@@ -286,8 +344,56 @@ class _Search:
                 continue
             args = tuple(bs2[p] for p in e.params)
             for sub, after in self.expand(e.type, args, kid, world, path, top):
-                yield from self.effects(i, s, effect_order, k + 1, bs2, kids, after, env, path,
-                                        steps + sub, top)
+                yield bs2, sub, after
+
+    def starts(self, node: Tree, t: int, world: World) -> Iterator[_Unit]:
+        """Yield the ways to begin refining top-level intention ``t`` (``node``) from
+        ``world``: one _Unit per schema and effect order, preferred first (as expand)."""
+        args: list[Value | None] = [parse_value(a) for a in node.args]
+        for pos, kind in enumerate(self.cause_kinds(node.type)):
+            if kind == "gripper" and pos < len(args):
+                args[pos] = None  # grippers are means, not ends
+        if node.type in PRIMITIVES or node.type not in self.by_type:
+            yield _Unit(t, None, (), 0, (), None, tuple(args), world.env())
+            return
+        order = list(self.by_type[node.type])
+        if node.children:
+            kids = [c.type for c in node.children]
+            order.sort(key=lambda i: [e.type for e in self.kb.schemas[i].effects] != kids)
+        for i in order:
+            sch = self.kb.schemas[i]
+            if len(sch.params) != len(args):
+                continue
+            bs: dict[str, Value] = {}
+            ok = True
+            for p, a in zip(sch.params, args):
+                if a is None:
+                    continue
+                if p in bs and bs[p] != a:
+                    ok = False
+                    break
+                bs[p] = a
+            if not ok:
+                continue
+            for effect_order, kids_ in _effect_orders(sch, node, bs):
+                yield _Unit(t, i, effect_order, 0, tuple(bs.items()),
+                            None if kids_ is None else tuple(kids_), tuple(args), world.env())
+
+    def advance(self, unit: _Unit, node: Tree,
+                world: World) -> Iterator[tuple[_Unit, list[Step], World]]:
+        """Yield (unit after, steps, world after) for each refinement of the unit's next
+        effect from ``world`` (a primitive or unknown top-level node: the whole node)."""
+        if unit.schema is None:
+            for sub, after in self.expand(node.type, unit.args, node, world, (), unit.t):
+                yield dataclasses.replace(unit, k=1), sub, after
+            return
+        sch = self.kb.schemas[unit.schema]
+        shown = ', '.join('?' if a is None else format_value(a) for a in unit.args)
+        label = f"{node.type}({shown})"
+        kids = list(unit.kids) if unit.kids is not None else None
+        for bs2, sub, after in self.effect(unit.schema, sch, unit.order, unit.k, dict(unit.bs),
+                                           kids, world, unit.env, (label,), unit.t):
+            yield dataclasses.replace(unit, k=unit.k + 1, bs=tuple(bs2.items())), sub, after
 
     def constraints_hold(self, s: Schema, bs: dict[str, Value], env: dict,
                          path: tuple[str, ...]) -> bool:
@@ -336,24 +442,43 @@ class _Search:
                    [Step(typ, tuple(values), top, path)]), after
 
 
-def _effect_orders(s: Schema, demo: Tree | None) -> list[tuple[tuple[int, ...], list[Tree] | None]]:
-    """Take a schema and the demonstrated node (or None); return the orders of its effects
-    to refine, each with the demonstrated children that go with it (None: no preference).
-    The order whose effect types match the demonstrated children comes first (an
-    unordered group refines as it was demonstrated), then the schema's other admissible
-    orders (``Schema.orders()``: written order first), so a world in which the
-    demonstrated order cannot run may take another."""
+def _effect_orders(s: Schema, demo: Tree | None, bs: dict[str, Value] | None = None
+                   ) -> list[tuple[tuple[int, ...], list[Tree] | None]]:
+    """Take a schema, the demonstrated node (or None) and the bindings known so far;
+    return the orders of its effects to refine, each with the demonstrated children that
+    go with it (None: no preference).  The order that the demonstrated children match
+    (types, and arguments that unify with the bindings: in an unordered group of two
+    discards, the one of the drive that went first) comes first, so the group refines as
+    it was demonstrated; then the schema's other admissible orders (``Schema.orders()``,
+    written order first), so a world in which that order cannot run may take another."""
     orders = list(s.orders()) if hasattr(s, "orders") else [tuple(range(len(s.effects)))]
     kids = list(demo.children) if demo is not None and demo.children else None
     out: list[tuple[tuple[int, ...], list[Tree] | None]] = []
-    if kids is not None:
-        types = [c.type for c in kids]
+    if kids is not None and len(kids) == len(s.effects):
         for o in orders:
-            if [s.effects[k].type for k in o] == types:
+            if _matches(s, o, kids, dict(bs or {})):
                 out.append((o, kids))
                 break
-    out += [(o, None) for o in orders if not out or o != out[0][0]]
-    return out
+    if not out:
+        return [(o, None) for o in orders]
+    # the other orders keep each effect's demonstrated child (its preferred values)
+    kid_of = {e: kid for e, kid in zip(out[0][0], out[0][1] or [])}
+    return out + [(o, [kid_of[e] for e in o]) for o in orders if o != out[0][0]]
+
+
+def _matches(s: Schema, order: tuple[int, ...], kids: list[Tree], bs: dict[str, Value]) -> bool:
+    """Whether demonstrated children match a schema's effects in ``order``: the same types,
+    and arguments that unify with the bindings and with each other."""
+    for k, kid in zip(order, kids):
+        e = s.effects[k]
+        if e.type != kid.type or len(e.params) != len(kid.args):
+            return False
+        for p, a in zip(e.params, kid.args):
+            v = parse_value(a)
+            if p in bs and bs[p] != v:
+                return False
+            bs[p] = v
+    return True
 
 
 def intention_goals(intentions: Sequence[Tree], world: World) -> list[dict[tuple[str, str], Value]]:
@@ -375,6 +500,13 @@ def _leaves(node: Tree) -> Iterator[Tree]:
         yield from _leaves(c)
 
 
+def _demo_goal(node: Tree, world: World) -> dict[tuple[str, str], Value]:
+    """Take a demonstrated intention and a world; return what its leaves set (hands
+    excluded; empty when that needs a hand it does not grasp itself)."""
+    leaves = [(t.type, tuple(parse_value(a) for a in t.args)) for t in _leaves(node)]
+    return effects(world, leaves, {})
+
+
 def goal_reached(goal: dict[tuple[str, str], Value], world: World) -> bool:
     """Take a goal ((object, property) -> value) and a world; return whether every value
     holds and no object of the goal is in a hand (an object held over the bin is not yet
@@ -392,7 +524,10 @@ def plan(intentions: Sequence[Tree], kb: KB, world: World, *, max_nodes: int = 2
     Plan (empty when the demonstration's goal already holds; after an interruption, the
     shortest suffix of the intentions that reaches it -- see the module docstring).
 
-    Raises PlanError naming the first intention that has no valid refinement.
+    ``max_nodes`` bounds the search for one intention's refinement and ``max_orders`` the
+    refinements tried while looking for an order of the intentions (see the module
+    docstring). Raises PlanError naming the first intention that has no valid
+    refinement.
     """
     for t, node in enumerate(intentions):
         if not isinstance(node, Tree):
@@ -407,15 +542,87 @@ def plan(intentions: Sequence[Tree], kb: KB, world: World, *, max_nodes: int = 2
         return Plan(list(intentions), [], list(range(n)), world, world, n)
     for start in range(n - 1, 0, -1):
         try:
-            # a suffix is only worth a short look for an order (n * n refinements, a
-            # greedy pass and a little backtracking); the whole plan gets the full search
+            # a suffix is only worth a short look for an order (2 refinements per
+            # intention: a blocked one may swap with a later one); the whole plan gets the
+            # full search
             p = _refine(search, intentions, goals, world, start, max_nodes,
-                        max_orders=min(max_orders, (n - start) ** 2))
+                        max_orders=min(max_orders, 2 * (n - start)), interleave=False)
         except PlanError:
             continue
         if p.steps and goal_reached(goal, p.world):
             return p
     return _refine(search, intentions, goals, world, 0, max_nodes, max_orders)
+
+
+def _interleave(search: _Search, intentions: Sequence[Tree],
+                goals: list[dict[tuple[str, str], Value]], world: World, todo: list[int],
+                budget: int, max_nodes: int) -> tuple[list[Step], list[int], World,
+                                                      list[int]] | None:
+    """Refine the intentions ``todo`` from ``world`` with their effects interleaved;
+    return (steps, skipped, world after, intentions in the order they start) or None.
+
+    For when no serial order runs: two drives swapped between two slots of one drive
+    each need both hands holding at once.  The search advances one intention by one
+    effect at a time (an effect is refined whole, as in the serial plan), depth first:
+    the intention it advanced last first (so it stays serial as long as it can), then
+    the others already begun, then a new one, in their given order.  Dead ends are
+    remembered by world and progress; at most ``budget`` effect refinements."""
+    tries = 0
+    dead: set[tuple[object, ...]] = set()
+
+    def attempts(unit: _Unit, cur: World) -> Iterator[tuple[_Unit, list[Step], World]]:
+        nonlocal tries
+        if tries >= budget:
+            return
+        tries += 1
+        search.reasons, search.filtered = [], []
+        search.nodes = 0
+        try:
+            yield from search.advance(unit, intentions[unit.t], cur)
+        except _Budget:
+            raise PlanError(
+                f"intentions[{unit.t}] {intentions[unit.t].label()}: search budget of "
+                f"{max_nodes} nodes exhausted", unit.t, intentions[unit.t].label(),
+                search.reasons) from None
+
+    def dfs(cur: World, active: tuple[_Unit, ...], waiting: tuple[int, ...],
+            last: int | None) -> tuple[list[Step], list[int], World, list[int]] | None:
+        if not active and not waiting:
+            return [], [], cur, []
+        key = (_world_key(cur), tuple(u.key() for u in active), waiting, last)
+        if key in dead or tries >= budget:
+            return None
+        ranked = sorted(active, key=lambda u: (u.t != last, u.t))
+        for u in ranked:
+            others = tuple(x for x in active if x is not u)
+            for u2, sub, after in attempts(u, cur):
+                nxt = others if u2.done() else tuple(sorted((*others, u2), key=lambda x: x.t))
+                res = dfs(after, nxt, waiting, u.t)
+                if res is not None:
+                    return sub + res[0], res[1], res[2], res[3]
+        for j, t in enumerate(waiting):
+            rest = waiting[:j] + waiting[j + 1:]
+            if goal_reached(goals[t], cur):
+                res = dfs(cur, active, rest, last)
+                if res is not None:
+                    return res[0], sorted([t, *res[1]]), res[2], res[3]
+                continue
+            for unit in search.starts(intentions[t], t, cur):
+                for u2, sub, after in attempts(unit, cur):
+                    nxt = active if u2.done() else tuple(sorted((*active, u2), key=lambda x: x.t))
+                    res = dfs(after, nxt, rest, t)
+                    if res is not None:
+                        return sub + res[0], res[1], res[2], [t, *res[3]]
+        dead.add(key)
+        return None
+
+    result = dfs(world, (), tuple(todo), None)
+    if result is None:
+        return None
+    steps, skipped, end, order = result
+    planned = {s.intention for s in steps}
+    skipped = sorted(set(skipped) | {t for t in todo if t not in planned})
+    return steps, skipped, end, [t for t in order if t in planned]
 
 
 def _world_key(world: World) -> frozenset:
@@ -425,7 +632,7 @@ def _world_key(world: World) -> frozenset:
 
 def _refine(search: _Search, intentions: Sequence[Tree],
             goals: list[dict[tuple[str, str], Value]], world: World, start: int,
-            max_nodes: int, max_orders: int = MAX_ORDERS) -> Plan:
+            max_nodes: int, max_orders: int = MAX_ORDERS, interleave: bool = True) -> Plan:
     """Refine intentions[start:] one after another from ``world``; return the Plan
     (PlanError for the intention that has no refinement).
 
@@ -434,10 +641,8 @@ def _refine(search: _Search, intentions: Sequence[Tree],
     interleaved demonstration may need another (a spare put into a drawer that the
     other hand opened after the spare was picked up), so when an intention has no
     refinement where it is, the next ones are tried in its place, depth first, at most
-    ``max_orders`` refinements in all.  Serialising is always possible where the
-    demonstration was: each intention of a valid explanation holds one gripper from its
-    first action to its last (il.kb) or is a sequence of such intentions, so running it
-    whole never needs the other hand in the middle.
+    ``max_orders`` refinements in all.  When no serial order runs and ``interleave``,
+    the intentions are interleaved (:func:`_interleave`) with what is left of the budget.
     """
     n = len(intentions)
     tries = 0
@@ -483,7 +688,9 @@ def _refine(search: _Search, intentions: Sequence[Tree],
                 found = refine_one(t, cur)
             if found is None:
                 reasons = search.reasons or search.filtered
-                if worst is None or done > worst[0]:
+                # the first failure met, on the path closest to the given order: the
+                # one a reader expects (later ones come from odd orders tried after it)
+                if worst is None:
                     worst = (done, t, list(reasons), None)
                 continue
             sub, after = found
@@ -498,6 +705,9 @@ def _refine(search: _Search, intentions: Sequence[Tree],
         return None
 
     result = place(world, list(range(start, n)), 0)
+    if result is None and interleave and tries < max_orders:
+        result = _interleave(search, intentions, goals, world, list(range(start, n)),
+                             max_orders - tries, max_nodes)
     if result is None:
         if worst is None:  # only when max_orders stopped the search before any try
             worst = (0, start, [], None)

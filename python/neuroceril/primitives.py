@@ -15,7 +15,9 @@ demonstrations' argument order:
   ``offset`` is true or false.  A drawer only moves in its housing (offset true = open,
   false = closed; a drawer cannot close on an object that a gripper still holds inside
   it); anything else moves onto ``place`` (not itself, a gripper, a switch or a held
-  object), never into a closed drawer.
+  object), never into a closed drawer, and into a slot only when it has room (a slot
+  holds one drive -- its ``capacity``, default 1 -- and a drive a gripper has lifted
+  out no longer takes up its slot, so two hands can swap two drives).
 * ``release(gripper)`` -- the gripper must hold something.
 * ``press_dock_toggle(gripper, switch, value)`` -- an empty gripper of an available arm
   presses a switch of an open drawer; the switch's state becomes ``value``.
@@ -141,6 +143,13 @@ def _move(world: World, g: str, rest: tuple[Value, ...], no: Any, dry: bool) -> 
     d = world.drawer_containing(place)
     if d is not None and not world.drawer_open(d):
         raise no(f"cannot move {held} into the closed drawer {d}")
+    if world.identity(place) == "DockSlot":
+        # a drive lifted out by a gripper no longer takes up the slot
+        inside = [o for o in world.objects if o != held and world.get(o, "at") == place
+                  and world.holder_of(o) is None]
+        room = world.slot_capacity(place)
+        if len(inside) >= room:
+            raise no(f"{place} is full: it holds {', '.join(inside)} (capacity {room})")
     # a place resting (transitively) on the held object would make a cycle
     cur: Any = place
     seen: set[Any] = set()

@@ -13,6 +13,7 @@ gripper             ``arm`` (left/right)            the arm it belongs to (``*_g
 drawer (DockDrawer) ``housing`` (object)            what it slides in (the dock case)
                     ``open`` (true/false)
 slot (DockSlot)     ``drawer``, ``switch``          the drawer it is in, its release switch
+                    ``capacity`` (number)           how many drives it holds at once (default 1)
 switch (DockSwitch) ``state`` (number)              the toggle value; ``2.0`` releases the slot
                     ``slot``                        the slot it releases
 any movable object  ``at`` (object), ``offset``     where it rests; absent: at its start place,
@@ -182,6 +183,12 @@ class World:
             nxt = self.get(cur, "at")
             cur = str(nxt) if nxt is not None else None
         return None
+
+    def slot_capacity(self, slot: str) -> int:
+        """Take a slot; return how many objects may rest in it at once (its
+        ``capacity``, default 1)."""
+        v = self.get(slot, "capacity", 1)
+        return int(v) if isinstance(v, (int, float)) else 1
 
     def slot_lock(self, obj: str) -> tuple[str, str, Value] | None:
         """Take an object; return (slot, switch, state) if it sits in a locked slot."""
