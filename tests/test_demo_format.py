@@ -243,3 +243,33 @@ def test_load_demo_reports_the_real_path(tmp_path: Path) -> None:
     p.write_text(_replace("(grasp g box)", "(grasp g nope)"))
     with pytest.raises(FormatError, match=re.escape(f"{p}:5:20: actions[0].args[1]")):
         load_demo(p)
+
+
+# ---------------------------------------------------------------------------- two hands
+BEYOND = sorted((REPO / "demos" / "beyond").glob("*.demo"))
+
+
+@pytest.mark.parametrize("path", BEYOND, ids=lambda p: p.stem)
+def test_the_two_handed_demos_round_trip(path: Path) -> None:
+    demo = load_demo(path)
+    assert parse_demo(format_demo(demo), str(path)) == demo
+
+
+def test_both_grippers_busy_at_once_is_representable() -> None:
+    # both hands full from the start, and each changes on its own steps
+    text = """(demo both (title "Both hands full")
+      (objects (left_gripper (gripping c1)) (right_gripper (gripping c2))
+               (c1 (identity Cartridge)) (c2 (identity Cartridge)) (shelf (identity Shelf)))
+      (actions
+        (step (move_grasped_object left_gripper shelf true))
+        (step (move_grasped_object right_gripper shelf true))
+        (step (release right_gripper) (change right_gripper gripping none))
+        (step (release left_gripper) (change left_gripper gripping none))))"""
+    demo = parse_demo(text, "both.demo")
+    held = [(s["left_gripper"]["gripping"], s["right_gripper"]["gripping"])
+            for s in environment_states(demo)]
+    assert held == [("c1", "c2")] * 3 + [("c1", "none"), ("none", "none")]
+    assert parse_demo(format_demo(demo)) == demo
+    from neuroceril.world import simulate, world_from_demo
+    end = simulate(world_from_demo(demo), demo.actions)
+    assert end.get("c1", "at") == "shelf" and end.get("c2", "at") == "shelf"

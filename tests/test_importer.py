@@ -282,3 +282,107 @@ def test_import_subcommand_reports_file_line_col_and_exits_2(tmp_path: Path, cap
 def test_ground_truth_files_are_refused(shared: Path) -> None:
     with pytest.raises(TranscriptError, match="kind"):
         load_transcript(shared / "corpus/ceril_baxter/demo_il_ground_truth.json")
+
+
+# ---------------------------------------------------------------------------- two hands
+
+BEYOND = Path(__file__).resolve().parents[1] / "demos" / "beyond"
+_ARM = {"left_gripper": 1.0, "right_gripper": 2.0}
+_EYE = [[1, 0, 0], [0, 1, 0], [0, 0, 1]]
+
+
+def _transcript(demo: Any) -> dict[str, Any]:
+    """A CERIL/SMILE transcript of a Demo: the state before each step (types and what
+    the grippers hold), the actions with SMILE's arguments."""
+    from neuroceril.demo import environment_states
+
+    states = environment_states(demo)
+    steps = []
+    for a, env in zip(demo.actions, states):
+        state: dict[str, Any] = {o: p["identity"] for o, p in env.items() if "identity" in p}
+        state["gripping"] = [
+            "nothing" if env[g]["gripping"] == "none" else env[g]["gripping"]
+            for g in ("left_gripper", "right_gripper")]
+        arm = _ARM[a.args[0]]
+        if a.type == "move_grasped_object":
+            shift = 0.6 if a.args[2] == "true" else 0.1
+            args: list[Any] = [arm, a.args[1], _EYE, [[shift], [0.0], [0.0]]]
+        else:
+            args = [arm, *a.args[1:]]
+        steps.append({"state": state, "action": a.type.replace("_", " "), "args": args})
+    return {"name": demo.name, "kind": "demo", "steps": steps}
+
+
+@pytest.mark.parametrize("path", sorted(BEYOND.glob("*.demo")), ids=lambda p: p.stem)
+def test_two_handed_work_imports_in_the_transcripts_order(path: Path) -> None:
+    demo = load_demo(path)
+    imported = parse_transcript(_transcript(demo), "t.json", serialize=False)
+    assert [(a.type, a.args) for a in imported.actions] == [(a.type, a.args) for a in demo.actions]
+    assert [a.changes for a in imported.actions] == [a.changes for a in demo.actions]
+    assert all(demo.objects[o].get("identity") == p.get("identity")
+               for o, p in imported.objects.items())
+
+
+def test_serializing_keeps_what_the_other_hand_must_do_first() -> None:
+    # the left hand picks up c5 before the right opens the drawer it goes into: pulling
+    # the left hand's work forward would put c5 into the closed drawer, so it stays
+    demo = load_demo(BEYOND / "hands_fetch_while_opening.demo")
+    data = _transcript(demo)
+    serial = parse_transcript(copy.deepcopy(data), "t.json")
+    assert [str(a) for a in serial.actions[:6]] == [
+        "move_arm_and_grasp(left_gripper, c5)",  # stays open: the drawer is still closed
+        "move_arm_and_grasp(right_gripper, dock-body)",  # the right hand's block, pulled
+        "move_grasped_object(right_gripper, dock-case, true)",  # forward: it runs
+        "release(right_gripper)",
+        "move_grasped_object(left_gripper, dock-body_6_1, false)",
+        "release(left_gripper)"]
+    from neuroceril.world import Rejected, simulate, world_from_demo
+    simulate(world_from_demo(serial), serial.actions)
+    # the old serialisation (every block pulled forward) could not run
+    naive = [serial.actions[i] for i in (0, 4, 5, 1, 2, 3)] + serial.actions[6:]
+    with pytest.raises(Rejected, match="closed drawer"):
+        simulate(world_from_demo(serial), naive)
+    # where nothing depends on the other hand, the blocks are made contiguous
+    towers = parse_transcript(_transcript(load_demo(BEYOND / "hands_two_towers.demo")), "t.json")
+    arms = [a.args[0] for a in towers.actions]
+    assert arms == [arm for arm in arms[::3] for _ in range(3)]
+    simulate(world_from_demo(towers), towers.actions)  # still runs
+
+
+def test_a_transcript_may_start_with_both_hands_full() -> None:
+    data = {"name": "full", "kind": "demo", "steps": [
+        {"state": {"c1": "Cartridge", "c2": "Cartridge", "shelf": "Shelf",
+                   "gripping": ["c1", "c2"]},
+         "action": "move grasped object", "args": [1.0, "shelf", _EYE, [[0.6], [0], [0]]]},
+        {"state": {"c1": "Cartridge", "c2": "Cartridge", "shelf": "Shelf",
+                   "gripping": ["c1", "c2"]},
+         "action": "release", "args": [1.0]}]}
+    demo = parse_transcript(data, "full.json")
+    assert demo.objects["left_gripper"] == {"gripping": "c1"}
+    assert demo.objects["right_gripper"] == {"gripping": "c2"}
+    assert demo.objects["c1"] == {"identity": "Cartridge"} == demo.objects["c2"]
+    from neuroceril.world import simulate, world_from_demo
+    assert simulate(world_from_demo(demo), demo.actions).get("c1", "at") == "shelf"
+    data["steps"][1]["state"]["gripping"] = ["c1", "c9"]
+    with pytest.raises(TranscriptError, match=r"steps\[1\]\.state\.gripping\[1\]: the right "
+                                              r"gripper holds 'c9', which is not an object"):
+        parse_transcript(data, "full.json")
+
+
+@pytest.mark.parametrize("name", sorted(INTERLEAVED))
+def test_the_authors_two_handed_transcripts_explain_interleaved(name: str, shared: Path) -> None:
+    from neuroceril import baseline
+    from neuroceril.data import kb_path
+    from neuroceril.kb import load_kb
+
+    kb = load_kb(kb_path("il"))
+    raw = load_transcript(_corpus(shared, name), serialize=False)
+    battery = baseline.explain(load_demo(demo_path(name)), kb, order="fixed")
+    fixed = baseline.explain(raw, kb, order="fixed")
+    inter = baseline.explain(raw, kb, order="interleaved", window=12)
+    # as recorded, the fixed order needs one intention more; interleaved, the transcript
+    # has the battery's intentions (unique), two of them open at once
+    assert fixed.min_cardinality == battery.min_cardinality + 1
+    assert inter.min_cardinality == battery.min_cardinality and inter.min_covers == 1
+    assert [t.label() for t in inter.trees(0)] == [t.label() for t in battery.trees(0)]
+    assert baseline.interleaving_degree(inter.covers[0]) == 2

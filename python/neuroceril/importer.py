@@ -25,10 +25,20 @@ Mapping to our symbolic demos:
   ``false`` is 0.487 and the smallest ``true`` 0.535;
 * ``objects`` holds both grippers (``gripping``) and every object named by an action
   argument, in the transcript's order, with ``identity`` = its type;
+* ``objects`` also holds what a gripper holds in the first state (a transcript may start
+  with both hands full), with its type;
 * with ``serialize`` (default), interleaved two-handed work is made sequential: after
   a grasp, that arm's following actions up to its release are pulled forward, so each
-  grasp..release block is contiguous (the authors' battery demos are written this way;
-  the KB's schemas need contiguous effects).
+  grasp..release block is contiguous.  The authors' battery demos are written this way,
+  because the fixed order (the paper's program) needs contiguous effects.  It assumes
+  one busy gripper at a time, and it changes what happened: the authors' two-handed
+  swap transcripts, serialised, put a drive into a slot the other drive has not left
+  yet.  A block is therefore only pulled forward when the demonstration still runs in
+  its deduced world (:func:`neuroceril.world.world_from_demo`: no drive put into a
+  drawer before the other hand has opened it, ...); otherwise it stays where it was.
+  The interleaved order (issue #13) explains two-handed work as it happened:
+  ``serialize=False`` (``neuroceril import --no-serialize``) keeps the transcript's
+  order, and both grippers may be busy at once.
 """
 
 from __future__ import annotations
@@ -203,6 +213,11 @@ def _state(ctx: _Ctx, step: Any, path: str) -> dict[str, Any]:
             raise ctx.err(f"{path}.state.{k}", f"expected a type name, found {_json_type(v)}")
     if "gripping" not in state:
         raise ctx.err(f"{path}.state", "missing field 'gripping'")
+    for i, held in enumerate(state["gripping"]):
+        if held != "nothing" and (held not in state or held == "gripping"):
+            raise ctx.err(f"{path}.state.gripping[{i}]",
+                          f"the {('left', 'right')[i]} gripper holds '{held}', which is not "
+                          "an object of this state")
     return state
 
 
@@ -294,7 +309,21 @@ def _diff(before: dict[str, Any], after: dict[str, Any]) -> list[Change]:
     return changes
 
 
-def _serialize(actions: list[Action]) -> list[Action]:
+def _runs(objects: dict[str, dict[str, Value]], actions: list[Action]) -> bool:
+    """Whether the actions run, one after another, in the world deduced from them."""
+    from .world import Rejected, simulate, world_from_demo
+
+    try:
+        simulate(world_from_demo(Demo("check", "check", objects, actions)), actions)
+    except Rejected:
+        return False
+    return True
+
+
+def _serialize(actions: list[Action], objects: dict[str, dict[str, Value]]) -> list[Action]:
+    """Take the actions (and the objects); return them with each arm's grasp..release
+    block made contiguous where that keeps the demonstration runnable (module doc)."""
+    checked = _runs(objects, actions)  # a transcript our world cannot run: no check
     remaining = list(actions)
     out: list[Action] = []
     while remaining:
@@ -310,9 +339,11 @@ def _serialize(actions: list[Action]) -> list[Action]:
                     break
         else:
             continue  # never released: leave the order alone
-        for b in block:
-            remaining.remove(b)
+        rest = [b for b in remaining if not any(b is x for x in block)]
+        if checked and not _runs(objects, out + block + rest):
+            continue  # the other hand's work in between is needed first: keep the order
         out.extend(block)
+        remaining = rest
     return out
 
 
@@ -360,14 +391,13 @@ def parse_transcript(
         held = states[-1]["gripping"][_GRIPPING_SLOTS.index(str(gripper))]
         if held != "nothing":
             actions[-1].changes.append(Change(str(gripper), "gripping", "none"))
-    if serialize:
-        actions = _serialize(actions)
-
     objects: dict[str, dict[str, Value]] = {}
     if states:
         first = states[0]
         for slot, held in zip(_GRIPPING_SLOTS, first["gripping"]):
             objects[slot] = {"gripping": _held(held)}
+            if held != "nothing":
+                referenced.insert(0, held)  # in hand from the start: an object too
         wanted = set(referenced)
         for obj, typ in first.items():
             if obj in wanted:
@@ -378,6 +408,8 @@ def parse_transcript(
                     if obj in st:
                         objects[obj] = {"identity": st[obj]}
                         break
+    if serialize:
+        actions = _serialize(actions, objects)
     row = table1_by_demo().get(demo_name)
     title = row.task if row else demo_name
     return Demo(demo_name, title, objects, actions, filename=filename)
