@@ -402,7 +402,7 @@ def test_default_parameters_are_valid(tmp_path, monkeypatch):
     ({"retry_backoff": -0.1}, "~retry_backoff: must be a number >= 0"),
     ({"retry_backoff": 5.0}, "~retry_backoff_max: must be >= ~retry_backoff (5)"),
     ({"backend": "gpu"}, "~backend: unknown backend 'gpu'"),
-    ({"kb": "nope"}, "~kb: neither a .kb file nor a bundled KB (il): 'nope'"),
+    ({"kb": "nope"}, "~kb: neither a .kb file nor a bundled KB (il, unordered): 'nope'"),
     ({"kb": "/nonexistent/x.kb"}, "~kb: no such file"),
     ({"sizes": "mem=lots"}, "~sizes.mem: not a number: 'lots'"),
     ({"sizes": "memory=1"}, "~sizes.memory: unknown size"),
