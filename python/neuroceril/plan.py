@@ -542,11 +542,10 @@ def plan(intentions: Sequence[Tree], kb: KB, world: World, *, max_nodes: int = 2
         return Plan(list(intentions), [], list(range(n)), world, world, n)
     for start in range(n - 1, 0, -1):
         try:
-            # a suffix is only worth a short look for an order (2 refinements per
-            # intention: a blocked one may swap with a later one); the whole plan gets the
-            # full search
-            p = _refine(search, intentions, goals, world, start, max_nodes,
-                        max_orders=min(max_orders, 2 * (n - start)), interleave=False)
+            # a suffix is tried in its given order only (one refinement per intention:
+            # most suffixes fail, and fast); the whole plan gets the search for an order
+            p = _refine(search, intentions, goals, world, start, max_nodes, max_orders,
+                        reorder=False)
         except PlanError:
             continue
         if p.steps and goal_reached(goal, p.world):
@@ -632,7 +631,7 @@ def _world_key(world: World) -> frozenset:
 
 def _refine(search: _Search, intentions: Sequence[Tree],
             goals: list[dict[tuple[str, str], Value]], world: World, start: int,
-            max_nodes: int, max_orders: int = MAX_ORDERS, interleave: bool = True) -> Plan:
+            max_nodes: int, max_orders: int = MAX_ORDERS, reorder: bool = True) -> Plan:
     """Refine intentions[start:] one after another from ``world``; return the Plan
     (PlanError for the intention that has no refinement).
 
@@ -641,8 +640,9 @@ def _refine(search: _Search, intentions: Sequence[Tree],
     interleaved demonstration may need another (a spare put into a drawer that the
     other hand opened after the spare was picked up), so when an intention has no
     refinement where it is, the next ones are tried in its place, depth first, at most
-    ``max_orders`` refinements in all.  When no serial order runs and ``interleave``,
-    the intentions are interleaved (:func:`_interleave`) with what is left of the budget.
+    ``max_orders`` refinements in all.  When no serial order runs, the intentions are
+    interleaved (:func:`_interleave`) with what is left of the budget.  Without
+    ``reorder``, only the given order is tried (serially).
     """
     n = len(intentions)
     tries = 0
@@ -678,7 +678,7 @@ def _refine(search: _Search, intentions: Sequence[Tree],
         key = (_world_key(cur), tuple(todo))
         if key in dead:
             return None
-        for j, t in enumerate(todo):
+        for j, t in enumerate(todo if reorder else todo[:1]):
             rest = todo[:j] + todo[j + 1:]
             if goal_reached(goals[t], cur):
                 found: tuple[list[Step], World] | None = ([], cur)
@@ -705,7 +705,7 @@ def _refine(search: _Search, intentions: Sequence[Tree],
         return None
 
     result = place(world, list(range(start, n)), 0)
-    if result is None and interleave and tries < max_orders:
+    if result is None and reorder and tries < max_orders:
         result = _interleave(search, intentions, goals, world, list(range(start, n)),
                              max_orders - tries, max_nodes)
     if result is None:
