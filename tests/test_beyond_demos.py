@@ -41,6 +41,7 @@ SPECS: dict[str, Spec] = {
     "hands_two_towers": Spec("il", 18, 2, 4),
     "hands_unstack": Spec("il", 12, 2, 5),
     "hands_clear_and_refill": Spec("unordered", 15, 3, 7, True),
+    "hands_three_at_once": Spec("unordered", 15, 3, 6, True),
     "any_order_clear_close": Spec("unordered", 12, 2, 5, True),
     "any_order_replace": Spec("unordered", 10, 1, 3, True),
 }
@@ -181,3 +182,25 @@ def test_the_readme_table_lists_every_demo_as_the_specs_say():
         if m and m.group(1) in SPECS:
             rows[m.group(1)] = (m.group(2), *map(int, m.group(3, 4, 5)))
     assert rows == {n: (s.kb, s.actions, s.degree, s.window) for n, s in SPECS.items()}
+
+
+def _machine_has_the_interleaved_order() -> bool:
+    import inspect
+
+    from neuroceril import infer
+    return "order" in inspect.signature(infer.explain).parameters
+
+
+@pytest.mark.skipif(not _machine_has_the_interleaved_order(),
+                    reason="the machine's interleaved order (infer.explain(order=...)) is "
+                           "not on this branch yet")
+@pytest.mark.parametrize("name", NAMES)
+def test_the_machine_explains_each_demo_as_written(name):
+    # the machine side, on the emulated backend: the written tree, at the window the demo
+    # needs (the machine's cost grows with the window)
+    from neuroceril.infer import explain
+
+    inference = explain(load_demo(BEYOND / f"{name}.demo"), _kb(name), order="interleaved",
+                        window=SPECS[name].window)
+    assert inference.ok, inference.error
+    assert inference.trees == _trees(name)

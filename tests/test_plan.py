@@ -297,9 +297,9 @@ def test_a_kb_with_alternative_schemas_backtracks():
 
 BEYOND = sorted(p.stem for p in (WORLDS.parents[1] / "demos" / "beyond").glob("*.demo"))
 # no serial order of their intentions runs: the plan interleaves them (in the swap both
-# hands must hold a drive at once; in clear_and_refill the spares go in between the
-# discards and the closing of one intention)
-NOT_SERIAL = {"hands_swap_drives", "hands_clear_and_refill"}
+# hands must hold a drive at once; in clear_and_refill and three_at_once a spare goes in
+# between the discards and the closing of one intention)
+NOT_SERIAL = {"hands_swap_drives", "hands_clear_and_refill", "hands_three_at_once"}
 
 
 def _beyond(name: str):
@@ -317,7 +317,7 @@ def _holding_both(world: World, steps) -> bool:
 
 
 def test_the_beyond_demos_are_all_planned():
-    assert len(BEYOND) == 8 and NOT_SERIAL <= set(BEYOND)
+    assert len(BEYOND) == 9 and NOT_SERIAL <= set(BEYOND)
 
 
 @pytest.mark.parametrize("name", BEYOND)
