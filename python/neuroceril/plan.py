@@ -140,7 +140,8 @@ class Plan:
     start: World
     world: World
     resumed_at: int = 0
-    #: the intentions planned, in the order their steps run (serialised: one after another)
+    #: the intentions planned, in the order of their first steps (serialised: the order
+    #: they run in; interleaved, see the module docstring)
     order: list[int] = field(default_factory=list)
 
     def commands(self) -> list[Command]:
