@@ -255,15 +255,15 @@ std::pair<int, bool> Connection::note_pattern(const VecRef& x) { return note_key
 int Connection::pattern_id(const VecRef& x) const {
     if (x.size() != source_size_) return -1;
     if (spectral_path_ && sources_.size() == 1) return pattern_id(sources_[0]->basis()->analyse(x));
-    auto it = ids_.find(hash_pattern(x));
-    return it == ids_.end() ? -1 : it->second;
+    const int* id = ids_.find(hash_pattern(x));
+    return id ? *id : -1;
 }
 
 int Connection::pattern_id(const Spec& x) const {
     // No learned pattern has this many coefficients: no need to hash it.
     if (!learned_nnz_.count(x.nnz())) return -1;
-    auto it = ids_.find(hash_spec(x));
-    return it == ids_.end() ? -1 : it->second;
+    const int* id = ids_.find(hash_spec(x));
+    return id ? *id : -1;
 }
 
 int Connection::target_pattern_id() const {
@@ -707,10 +707,10 @@ struct Connection::LongTerm {
     std::vector<GramSolver> group_gram;
     std::vector<double> norm2;  // per term: |key|^2
     // Symbolic tables, pattern ids and a compare's stored pattern.
-    std::unordered_map<uint64_t, int> table;
-    std::vector<std::unordered_set<int>> seen;
-    std::unordered_set<int> attractors;
-    std::unordered_map<uint64_t, int> ids;
+    FlatMap<int> table;
+    std::vector<FlatIntSet> seen;
+    FlatIntSet attractors;
+    FlatMap<int> ids;
     int sym_stored = kJunk;
     Vec stored;
     float stored_norm2 = 0.0f;

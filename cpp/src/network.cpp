@@ -185,6 +185,7 @@ int Network::add_gate(const GateSpec& spec) {
     gates_.push_back(g);
     gate_counts_.push_back(0);
     open_of_state_.clear();
+    open_known_.clear();
     const int i = static_cast<int>(gates_.size()) - 1;
     gate_of_.emplace(spec.name, i);
     return i;
@@ -208,8 +209,7 @@ void Network::set_controller(const std::string& gate_region, const std::vector<s
 }
 
 const std::vector<int>& Network::gates_of_state(int id) {
-    auto it = open_of_state_.find(id);
-    if (it != open_of_state_.end()) return it->second;
+    if (id >= 0 && static_cast<std::size_t>(id) < open_known_.size() && open_known_[id]) return open_of_state_[id];
     const Region& g = *regions_[gate_region_];
     if (id < 0 || id >= g.codebook().size())
         throw Error("the controller reached a state with no learned gate pattern (" + g.id_name(id) +
@@ -218,7 +218,12 @@ const std::vector<int>& Network::gates_of_state(int id) {
     const auto p = g.codebook().pattern(id);
     for (int i = 0; i < num_gates(); ++i)
         if (p[i] > 0.0f || gates_[i].spec.always_open) open.push_back(i);
-    return open_of_state_.emplace(id, std::move(open)).first->second;
+    if (static_cast<std::size_t>(id) >= open_known_.size()) {
+        open_known_.resize(g.codebook().size(), 0);
+        open_of_state_.resize(g.codebook().size());
+    }
+    open_known_[id] = 1;
+    return open_of_state_[id] = std::move(open);
 }
 
 const std::vector<int>& Network::controller_gates() {

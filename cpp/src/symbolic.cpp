@@ -36,12 +36,9 @@ std::string Region::id_name(int id) const {
 }
 
 std::pair<int, bool> Connection::note_key(uint64_t key) {
-    auto it = ids_.find(key);
-    if (it != ids_.end()) return {it->second, false};
-    const int id = static_cast<int>(ids_.size());
-    ids_.emplace(key, id);
-    ++stats_.patterns;
-    return {id, true};
+    const auto [id, fresh] = ids_.emplace(key, static_cast<int>(ids_.size()));
+    if (fresh) ++stats_.patterns;
+    return {*id, fresh};
 }
 
 int Connection::sym_compute(int ctx_id, bool from_stash) const {
@@ -62,19 +59,17 @@ int Connection::sym_compute(int ctx_id, bool from_stash) const {
         return target_->codebook().index(same ? spec_.true_symbol : spec_.false_symbol);
     }
     if (seen_.size() != n) return kJunk;  // nothing learned yet
-    auto it = table_.find(make_key(v, n, ctx_id));
-    if (it != table_.end()) return it->second;
+    if (const int* t = table_.find(make_key(v, n, ctx_id))) return *t;
     bool replaced = false;
     // Junk, like an id never seen, is (nearly) orthogonal to every learned key.
     for (std::size_t i = 0; i < n; ++i) {
-        if (v[i] == kJunk || !seen_[i].count(v[i])) {
+        if (v[i] == kJunk || !seen_[i].contains(v[i])) {
             v[i] = kAbsent;
             replaced = true;
         }
     }
     if (replaced) {
-        it = table_.find(make_key(v, n, ctx_id));
-        if (it != table_.end()) return it->second;
+        if (const int* t = table_.find(make_key(v, n, ctx_id))) return *t;
     }
     return kJunk;
 }
@@ -87,11 +82,18 @@ void Connection::sym_activate(int ctx_id) {
 std::pair<int, bool> Connection::sym_learn(int ctx_id, bool src_stash, bool tgt_stash) {
     ++stats_.learnings;
     const std::size_t n = sources_.size();
-    std::vector<int> v(n);
+    // On the stack for the usual few sources: a learning event allocates nothing.
+    int ids[8];
+    std::vector<int> big;
+    int* v = ids;
+    if (n > 8) {
+        big.resize(n);
+        v = big.data();
+    }
     for (std::size_t i = 0; i < n; ++i) v[i] = src_stash ? sources_[i]->stash_id() : sources_[i]->state_id();
     if (spec_.kind == ConnKind::Copy || (spec_.kind == ConnKind::Compare && n == 2))
         throw ValueError("connection '" + name() + "' is fixed and does not learn");
-    const uint64_t key = make_key(v.data(), n, ctx_id);
+    const uint64_t key = make_key(v, n, ctx_id);
     if (spec_.kind == ConnKind::Compare) {
         sym_stored_ = v[0];
         return note_key(key);
@@ -110,13 +112,13 @@ int Connection::sym_converge() {
     if (spec_.kind != ConnKind::Auto) throw ValueError("converge needs an auto-associative connection, not '" + name() + "'");
     ++stats_.activations;
     const int id = target_->state_id();
-    target_->set_state_id(attractors_.count(id) ? id : kJunk);
+    target_->set_state_id(attractors_.contains(id) ? id : kJunk);
     return 1;
 }
 
 int Connection::sym_pattern_id(int state) const {
-    auto it = ids_.find(make_key(&state, 1, -1));
-    return it == ids_.end() ? -1 : it->second;
+    const int* id = ids_.find(make_key(&state, 1, -1));
+    return id ? *id : -1;
 }
 
 void Connection::sym_flash(const std::vector<std::vector<int>>& keys, const std::vector<int>& targets,

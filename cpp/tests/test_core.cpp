@@ -1,8 +1,12 @@
 #include <cmath>
 #include "neuroceril/core.hpp"
+#include "neuroceril/flat_map.hpp"
 #include "neuroceril/network.hpp"
 
 #include <gtest/gtest.h>
+
+#include <unordered_map>
+#include <unordered_set>
 
 using namespace nc;
 
@@ -32,6 +36,53 @@ TEST(Bits, HashSeparatesPatterns) {
     b[17] = -b[17];
     EXPECT_EQ(hash_pattern(a), hash_pattern(Vec(a)));
     EXPECT_NE(hash_pattern(a), hash_pattern(b));
+}
+
+TEST(FlatMap, AgreesWithUnorderedMap) {
+    // Random 64-bit keys (as the symbolic tables' hashed keys), small dense ones (as
+    // symbol ids) and the free-slot marker 0 itself, through many doublings.
+    Rng rng(11);
+    FlatMap<int> flat;
+    std::unordered_map<uint64_t, int> ref;
+    std::vector<uint64_t> keys = {0, 1, 2, 3, ~0ULL};
+    for (int i = 0; i < 20000; ++i) keys.push_back(rng.next());
+    for (int i = 0; i < 3000; ++i) keys.push_back(static_cast<uint64_t>(i) << 40);
+    for (std::size_t i = 0; i < keys.size(); ++i) {
+        const int v = static_cast<int>(i);
+        const auto [p, fresh] = flat.emplace(keys[i], v);
+        const auto [it, rfresh] = ref.emplace(keys[i], v);
+        ASSERT_EQ(fresh, rfresh) << i;
+        ASSERT_EQ(*p, it->second) << i;
+        if (i % 7 == 0) flat[keys[i]] = ref[keys[i]] = -v;  // overwrite through []
+        ASSERT_EQ(flat.size(), ref.size());
+    }
+    for (const auto& [k, v] : ref) {
+        const int* f = flat.find(k);
+        ASSERT_NE(f, nullptr) << k;
+        EXPECT_EQ(*f, v) << k;
+    }
+    for (int i = 0; i < 1000; ++i) {
+        const uint64_t k = rng.next();
+        EXPECT_EQ(flat.contains(k), ref.count(k) == 1);
+    }
+    FlatMap<int> copy = flat;  // restoring a frozen copy (clear_short_term)
+    copy.emplace(12345, 1);
+    EXPECT_EQ(copy.size(), flat.size() + (ref.count(12345) ? 0 : 1));
+    flat.clear();
+    EXPECT_EQ(flat.size(), 0u);
+    EXPECT_FALSE(flat.contains(0));
+    EXPECT_FALSE(flat.contains(keys[7]));
+}
+
+TEST(FlatMap, IntSetHoldsNegativeIds) {
+    FlatIntSet s;
+    std::unordered_set<int> ref;
+    for (int v : {-4, -3, -1, 0, 1, 5, 1 << 24, (1 << 24) + 7, -1, 0, 5}) {
+        EXPECT_EQ(s.insert(v), ref.insert(v).second) << v;
+    }
+    EXPECT_EQ(s.size(), ref.size());
+    for (int v = -10; v < 10; ++v) EXPECT_EQ(s.contains(v), ref.count(v) == 1) << v;
+    EXPECT_TRUE(s.contains((1 << 24) + 7));
 }
 
 TEST(Rng, SameSeedSamePatterns) {

@@ -1,6 +1,7 @@
 // Connections: learned pathways from one or more source regions into a target region.
 #pragma once
 
+#include "neuroceril/flat_map.hpp"
 #include "neuroceril/region.hpp"
 #include "neuroceril/spectral.hpp"
 #include "neuroceril/weights.hpp"
@@ -185,8 +186,8 @@ private:
     std::optional<Weights> weights_;
     std::optional<SpectralWeights> sweights_;
     ConnectionStats stats_;
-    std::unordered_map<uint64_t, int> ids_;
-    std::unordered_set<std::size_t> learned_nnz_;  // sizes of learned source spectra
+    FlatMap<int> ids_;
+    FlatIntSet learned_nnz_;  // sizes of learned source spectra
     bool converged_ = true;
     mutable float last_similarity_ = 0.0f;
     mutable SpecAccum acc_;
@@ -201,9 +202,9 @@ private:
     std::vector<Converged> memo_;
     // Symbolic tables
     bool symbolic_ = false;
-    std::unordered_map<uint64_t, int> table_;
-    std::vector<std::unordered_set<int>> seen_;
-    std::unordered_set<int> attractors_;
+    FlatMap<int> table_;
+    std::vector<FlatIntSet> seen_;
+    FlatIntSet attractors_;
     int sym_stored_ = kJunk;
     // Compare
     Vec stored_;

@@ -158,7 +158,10 @@ private:
 
     Rng rng_;
     bool symbolic_ = false;
-    std::unordered_map<int, std::vector<int>> open_of_state_;
+    // Open gates per controller state id (ids are dense code-book indices), filled on
+    // first use: a flat array, not a hash map, since it is read every timestep.
+    std::vector<std::vector<int>> open_of_state_;
+    std::vector<char> open_known_;
     long long t_ = 0;
     std::vector<std::unique_ptr<Region>> regions_;
     std::vector<std::unique_ptr<Connection>> connections_;
