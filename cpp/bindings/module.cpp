@@ -652,7 +652,30 @@ PYBIND11_MODULE(neuroceril_cpp, m) {
             d["detail"] = detail;
             return d;
         }, "Learning (kind 0) and retrieval (kind 1) events as numpy arrays.")
-        .def("clear_events", &Network::clear_events);
+        .def("clear_events", &Network::clear_events)
+        .def("event_counts", [](Network& n, long long since) {
+            const auto counts = n.event_counts(since);
+            py::dict d;
+            for (int i = 0; i < n.num_connections(); ++i)
+                d[py::str(n.connection(i).name())] =
+                    py::make_tuple(counts[i].learnings, counts[i].fresh, counts[i].retrievals);
+            return d;
+        }, py::arg("since") = 0,
+             "Per connection (learnings, new patterns learned, retrievals) over the events at or after "
+             "timestep `since`.")
+        .def("lifespans", [](Network& n, const std::string& connection, long long since) {
+            const auto spans = n.lifespans(n.connection_index(connection), since);
+            py::array_t<long long> out({static_cast<py::ssize_t>(spans.size()), static_cast<py::ssize_t>(3)});
+            auto o = out.mutable_unchecked<2>();
+            for (py::ssize_t i = 0; i < static_cast<py::ssize_t>(spans.size()); ++i) {
+                o(i, 0) = spans[i].pattern;
+                o(i, 1) = spans[i].born;
+                o(i, 2) = spans[i].last;
+            }
+            return out;
+        }, py::arg("connection"), py::arg("since") = 0,
+             "Lifespans of the connection's patterns first learned at or after `since`: rows (pattern, "
+             "first learned, last learned or retrieved), in ascending pattern id.");
 
     py::class_<Lockstep>(m, "Lockstep",
                          "Check mode: a neural network and its symbolic emulation stepped together; stops at "

@@ -288,6 +288,55 @@ void Network::reset_counts() {
     t_ = 0;
 }
 
+namespace {
+
+// The first event at or after timestep `since` (events are appended in time order).
+std::vector<Event>::const_iterator window_start(const std::vector<Event>& ev, long long since) {
+    return std::lower_bound(ev.begin(), ev.end(), since, [](const Event& e, long long t) { return e.t < t; });
+}
+
+}  // namespace
+
+std::vector<EventCounts> Network::event_counts(long long since) const {
+    std::vector<EventCounts> out(connections_.size());
+    for (auto it = window_start(events_, since); it != events_.end(); ++it) {
+        EventCounts& c = out[it->connection];
+        if (it->kind == EventKind::Learn) {
+            ++c.learnings;
+            if (it->detail == 1) ++c.fresh;
+        } else {
+            ++c.retrievals;
+        }
+    }
+    return out;
+}
+
+std::vector<Lifespan> Network::lifespans(int connection, long long since) const {
+    if (connection < 0 || connection >= num_connections())
+        throw UnknownName("no connection with index " + std::to_string(connection));
+    // Slots in first-seen order; a flat map from pattern id to slot, so the cost follows
+    // the window's events, not the number of patterns the connection holds.
+    FlatMap<int> slot_of;
+    std::vector<Lifespan> spans;
+    for (auto it = window_start(events_, since); it != events_.end(); ++it) {
+        if (it->connection != connection || it->pattern < 0) continue;
+        const bool fresh = it->kind == EventKind::Learn && it->detail == 1;
+        if (!fresh && it->kind != EventKind::Retrieve) continue;  // a relearning is no use
+        const auto [slot, added] = slot_of.emplace(static_cast<uint64_t>(it->pattern), static_cast<int>(spans.size()));
+        if (added) spans.push_back({it->pattern, -1, -1});
+        Lifespan& s = spans[*slot];
+        if (s.born < 0) {
+            if (!fresh) continue;  // retrieved before it was learned in the window
+            s.born = it->t;
+        }
+        s.last = std::max(s.last, it->t);
+    }
+    spans.erase(std::remove_if(spans.begin(), spans.end(), [](const Lifespan& s) { return s.born < 0; }),
+                spans.end());
+    std::sort(spans.begin(), spans.end(), [](const Lifespan& a, const Lifespan& b) { return a.pattern < b.pattern; });
+    return spans;
+}
+
 bool Network::step(const std::vector<int>* open_in) {
     if (!open_in) return run_step(controller_gates());
     std::vector<int> open = *open_in;

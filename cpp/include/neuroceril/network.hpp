@@ -48,6 +48,20 @@ struct Event {
     int detail;    // Learn: 1 if the pattern is new; Retrieve: converge iterations
 };
 
+// What one connection's events at or after a timestep add up to (Network::event_counts).
+struct EventCounts {
+    long long learnings = 0;   // learning events
+    long long fresh = 0;       // of them, the ones that learned a new pattern
+    long long retrievals = 0;  // converge events
+};
+
+// One attractor's lifespan: the timestep it was first learned and the last one at which
+// it was learned or retrieved again (Network::lifespans).
+struct Lifespan {
+    int pattern;
+    long long born, last;
+};
+
 struct Output {
     long long t;
     std::string symbol;
@@ -144,6 +158,13 @@ public:
     const std::vector<long long>& gate_counts() const { return gate_counts_; }
     const std::vector<Event>& events() const { return events_; }
     void clear_events() { events_.clear(); }
+    // Summaries of the events at or after timestep `since`, in one pass over them and
+    // without handing millions of events to the caller: the counts per connection (by
+    // index), and the lifespans of the patterns of `connection` first learned in that
+    // window (a pattern's retrievals before it was learned there do not count), in
+    // ascending pattern id. The events are in time order, so the window is a suffix.
+    std::vector<EventCounts> event_counts(long long since) const;
+    std::vector<Lifespan> lifespans(int connection, long long since) const;
     void reset_counts();
     // Symbols printed outside run() (by step()), oldest first; taking them clears the list.
     std::vector<Output> take_printed() { return std::exchange(printed_, {}); }

@@ -96,7 +96,29 @@ def load(exprs: list[Any]) -> tuple[Image, str]:
 
 
 def _metrics(built: Built, since: int = 0) -> tuple[dict[str, int], list[tuple[int, int]]]:
-    """Memory metrics and attractor lifespans from the events at or after `since`."""
+    """Memory metrics and attractor lifespans from the events at or after `since`:
+    ({attractors, transitions, bindings, namespaces}, [(first learned, last used)] in
+    ascending pattern id). The engine sums them in one pass over its events (the cost of
+    a long run's millions of events stays linear and out of Python); an engine module
+    without that falls back to `_metrics_from_events`, the reference."""
+    net = built.net
+    if not hasattr(net, "lifespans"):
+        return _metrics_from_events(built, since)
+    counts = net.event_counts(since)  # name -> (learnings, new patterns, retrievals)
+    metrics = {
+        "attractors": int(counts["mem_auto"][1]),
+        "transitions": int(counts["mem_mem"][0]),
+        "bindings": int(counts["ns_val"][0]),
+        "namespaces": int(counts["ns_auto"][1]),
+    }
+    spans = net.lifespans("mem_auto", since)  # rows (pattern, born, last)
+    return metrics, list(zip(spans[:, 1].tolist(), spans[:, 2].tolist()))
+
+
+def _metrics_from_events(
+    built: Built, since: int = 0
+) -> tuple[dict[str, int], list[tuple[int, int]]]:
+    """`_metrics` computed in numpy from the whole event arrays (the reference)."""
     net = built.net
     ev = net.events()
     names = net.connections
