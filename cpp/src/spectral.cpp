@@ -86,7 +86,7 @@ void SpectralWeights::index(int t) {
         const int i = x.idx[k];
         links_.push_back({head(i), t, x.val[k] * src_.inv_block(i)});
         const int l = static_cast<int>(links_.size()) - 1;
-        if (head_map_) head_sparse_[i] = l;
+        if (head_map_) head_sparse_[static_cast<uint64_t>(i)] = l;
         else head_[i] = l;
     }
 }

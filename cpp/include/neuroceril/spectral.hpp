@@ -8,6 +8,7 @@
 // arithmetic is the dense product's, reordered: same values up to float rounding.
 #pragma once
 
+#include "neuroceril/flat_map.hpp"
 #include "neuroceril/spectrum.hpp"
 
 #include <unordered_map>
@@ -80,12 +81,12 @@ private:
     static constexpr int kDenseHeads = 1 << 22;
     int head(int i) const {
         if (!head_map_) return head_[i];
-        auto it = head_sparse_.find(i);
-        return it == head_sparse_.end() ? -1 : it->second;
+        const int* l = head_sparse_.find(static_cast<uint64_t>(i));
+        return l ? *l : -1;
     }
     bool head_map_ = false;
     std::vector<int> head_;
-    std::unordered_map<int, int> head_sparse_;
+    FlatMap<int> head_sparse_;  // read for every source coefficient of an activation
     std::vector<Link> links_;
     Spec diag_;
     SpecAccum diag_acc_;
