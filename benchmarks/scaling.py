@@ -3,7 +3,11 @@
 
     python3 benchmarks/scaling.py [--lengths 10,30,100,300,1000] [--shapes discards,towers,drawers]
         [--accountings paper,lean] [--repeat 3] [--neural paper:300,lean:100] [--no-online]
-        [--max-covers 100000] [--out out/scaling]
+        [--max-covers 100000] [--out out/scaling] [--quick]
+
+``--quick`` is the flatness check alone (10, 100 and 1,000 actions of discards, the paper
+accounting). The report opens with a verdict per series: the CPU time per action at
+1,000 actions over that at 10 and at 100, and the worst spread against the 10% bound.
 
 Long synthetic demonstrations of three shapes, made with the actions and change records
 of the battery (demos/, explained by kb/il.kb), written to OUT/demos/:
@@ -393,6 +397,22 @@ def flatness(results: list[dict[str, Any]]) -> list[dict[str, Any]]:
     return out
 
 
+def _ratio(e: dict[str, Any], key: str, base: int | None = None) -> float | None:
+    """The per-action cost at the longest length over that at `base` actions (the
+    shortest if None or absent) in a flatness entry; None without two lengths."""
+    lengths, vals = e["lengths"], e.get(key, [])
+    if len(vals) < 2:
+        return None
+    i = lengths.index(base) if base in lengths else 0
+    if i == len(vals) - 1 or vals[i] <= 0:
+        return None
+    return vals[-1] / vals[i]
+
+
+def _fmt_ratio(r: float | None) -> str:
+    return "-" if r is None else f"{r:.2f}"
+
+
 def _range(vals: list[float], scale: float = 1.0, fmt: str = "{:,.0f}") -> str:
     if not vals:
         return "-"
@@ -419,11 +439,17 @@ def markdown(results: list[dict[str, Any]], settings: dict[str, Any]) -> str:
         "per action; whole: the run's count per action. Online: the mean over the actions "
         "so far. Attractors net per action stand for memory: flat means linear.",
         "",
+        "CPU longest/shortest and longest/100: the CPU time per action (net) at the "
+        "longest length over that at the shortest and at 100 actions (CPU time, not wall: "
+        "the machine is shared). Flat: every spread at most the bound.",
+        "",
         "| mode | shape | backend | accounting | timesteps/action net | whole | "
-        "CPU ms/action net | wall ms/action net | attractors/action net | flat |",
-        "|:---|:---|:---|:---|---:|---:|---:|---:|---:|:---|",
+        "CPU ms/action net | CPU longest/shortest | CPU longest/100 | wall ms/action net | "
+        "attractors/action net | flat |",
+        "|:---|:---|:---|:---|---:|---:|---:|---:|---:|---:|---:|:---|",
     ]
-    verdicts = []
+    verdicts: list[bool] = []
+    verdict_lines: list[str] = []
     for e in flatness(results):
         flat_keys = ["timesteps_net", "cpu_s_net", "wall_s_net"]
         if e["mode"] == "batch":
@@ -431,15 +457,24 @@ def markdown(results: list[dict[str, Any]], settings: dict[str, Any]) -> str:
         worst = max(_spread(e[k]) for k in flat_keys)
         ok = worst <= FLAT
         verdicts.append(ok)
+        worst_key = max(flat_keys, key=lambda k: _spread(e[k]))
+        verdict_lines.append(
+            f"{'FLAT    ' if ok else 'NOT FLAT'} {e['mode']:6} {e['shape']:8} {e['backend']:8} "
+            f"{e['accounting']:5}  CPU/action {_fmt_ratio(_ratio(e, 'cpu_s_net'))}x longest/"
+            f"shortest, {_fmt_ratio(_ratio(e, 'cpu_s_net', 100))}x longest/100; worst spread "
+            f"{worst:.1%} ({worst_key}; bound {FLAT:.0%})"
+        )
         lines.append(
             f"| {e['mode']} | {e['shape']} | {e['backend']} | {e['accounting']} | "
             f"{_range(e['timesteps_net'])} | {_range(e.get('timesteps_whole', []))} | "
             f"{_range(e['cpu_s_net'], 1e3, '{:.2f}')} | "
+            f"{_fmt_ratio(_ratio(e, 'cpu_s_net'))} | {_fmt_ratio(_ratio(e, 'cpu_s_net', 100))} | "
             f"{_range(e['wall_s_net'], 1e3, '{:.2f}')} | "
             f"{_range(e.get('attractors_net', []), 1.0, '{:.2f}')} | "
             f"{'yes' if ok else f'no ({worst:.0%})'} |"
         )
     lines += ["", f"Flat in {sum(verdicts)} of {len(verdicts)} series.", ""]
+    lines += ["```", *verdict_lines, "```", ""]
     lines += [
         "## Batch runs",
         "",
@@ -689,6 +724,13 @@ def main(argv: list[str] | None = None) -> int:
         help="online runs on the network, up to a length ('' for none; default paper:1000)",
     )
     p.add_argument("--no-online", action="store_true")
+    p.add_argument(
+        "--quick",
+        action="store_true",
+        help="the flatness check alone: lengths 10,100,1000, discards, the paper accounting, "
+        "1 repeat, batch on the network to 1,000, online on the emulator only (overrides "
+        "--lengths, --shapes, --accountings, --repeat, --neural and --online-neural)",
+    )
     p.add_argument("--max-covers", type=int, default=100_000)
     p.add_argument("--out", default="out/scaling")
     p.add_argument(
@@ -697,6 +739,9 @@ def main(argv: list[str] | None = None) -> int:
         help="redraw the report from OUT/scaling.json (e.g. of a run that was stopped)",
     )
     args = p.parse_args(argv)
+    if args.quick:
+        args.lengths, args.shapes, args.accountings = "10,100,1000", "discards", "paper"
+        args.repeat, args.neural, args.online_neural = 1, "paper:1000", ""
     lengths = tuple(int(x) for x in args.lengths.split(","))
     out = Path(args.out)
     if args.report_only:
