@@ -398,19 +398,21 @@ def flatness(results: list[dict[str, Any]]) -> list[dict[str, Any]]:
 
 
 def _ratio(e: dict[str, Any], key: str, base: int | None = None) -> float | None:
-    """The per-action cost at the longest length over that at `base` actions (the
-    shortest if None or absent) in a flatness entry; None without two lengths."""
+    """The per-action cost at the longest length over that at the length nearest
+    `base` actions (the demonstrations come out at about the length asked: 99 for 100),
+    or at the shortest if `base` is None, in a flatness entry; None if that is the
+    longest itself."""
     lengths, vals = e["lengths"], e.get(key, [])
     if len(vals) < 2:
         return None
-    i = lengths.index(base) if base in lengths else 0
+    i = 0 if base is None else min(range(len(lengths)), key=lambda j: abs(lengths[j] - base))
     if i == len(vals) - 1 or vals[i] <= 0:
         return None
     return vals[-1] / vals[i]
 
 
 def _fmt_ratio(r: float | None) -> str:
-    return "-" if r is None else f"{r:.2f}"
+    return "-" if r is None else f"{r:.2f}x"
 
 
 def _range(vals: list[float], scale: float = 1.0, fmt: str = "{:,.0f}") -> str:
@@ -455,13 +457,15 @@ def markdown(results: list[dict[str, Any]], settings: dict[str, Any]) -> str:
         if e["mode"] == "batch":
             flat_keys.append("attractors_net")
         worst = max(_spread(e[k]) for k in flat_keys)
-        ok = worst <= FLAT
+        # One length shows no trend: it is no evidence of flatness.
+        ok = worst <= FLAT and len(e["lengths"]) > 1
         verdicts.append(ok)
         worst_key = max(flat_keys, key=lambda k: _spread(e[k]))
         verdict_lines.append(
-            f"{'FLAT    ' if ok else 'NOT FLAT'} {e['mode']:6} {e['shape']:8} {e['backend']:8} "
-            f"{e['accounting']:5}  CPU/action {_fmt_ratio(_ratio(e, 'cpu_s_net'))}x longest/"
-            f"shortest, {_fmt_ratio(_ratio(e, 'cpu_s_net', 100))}x longest/100; worst spread "
+            f"{'FLAT    ' if ok else 'NOT FLAT' if len(e['lengths']) > 1 else 'ONE LEN '} "
+            f"{e['mode']:6} {e['shape']:8} {e['backend']:8} "
+            f"{e['accounting']:5}  CPU/action {_fmt_ratio(_ratio(e, 'cpu_s_net'))} longest/"
+            f"shortest, {_fmt_ratio(_ratio(e, 'cpu_s_net', 100))} longest/100; worst spread "
             f"{worst:.1%} ({worst_key}; bound {FLAT:.0%})"
         )
         lines.append(
@@ -471,7 +475,7 @@ def markdown(results: list[dict[str, Any]], settings: dict[str, Any]) -> str:
             f"{_fmt_ratio(_ratio(e, 'cpu_s_net'))} | {_fmt_ratio(_ratio(e, 'cpu_s_net', 100))} | "
             f"{_range(e['wall_s_net'], 1e3, '{:.2f}')} | "
             f"{_range(e.get('attractors_net', []), 1.0, '{:.2f}')} | "
-            f"{'yes' if ok else f'no ({worst:.0%})'} |"
+            f"{'yes' if ok else f'no ({worst:.0%})' if len(e['lengths']) > 1 else 'one length'} |"
         )
     lines += ["", f"Flat in {sum(verdicts)} of {len(verdicts)} series.", ""]
     lines += ["```", *verdict_lines, "```", ""]
