@@ -241,7 +241,15 @@ Vec Connection::compute(const Mask* src_mask, const Mask* tgt_mask, bool from_st
 }
 
 void Connection::activate(const Mask* src_mask, const Mask* tgt_mask) {
-    if (spectral_path_ && !tgt_mask) {
+    if (spectral_path_ && !tgt_mask && !src_mask && sources_.size() == 1 && !lesion_.active() &&
+        (spec_.kind == ConnKind::Hetero || spec_.kind == ConnKind::Auto)) {
+        // compute_spec's own route (apply_coeffs on the source's state), without copying
+        // the state or allocating the sum: the controller's readout runs this every step.
+        if (acc_.size() != target_->size()) acc_.resize(target_->size());
+        sweights_->apply(sources_[0]->output_spec(), acc_);
+        acc_.take_into(out_buf_);
+        target_->drive_spec(out_buf_);
+    } else if (spectral_path_ && !tgt_mask) {
         target_->drive_spec(compute_spec(src_mask));
     } else {
         const Vec y = compute(src_mask, tgt_mask);

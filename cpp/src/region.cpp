@@ -394,7 +394,8 @@ bool Region::cycle_spectral() {
         if (changed) set_output_spec(next);
         return changed;
     }
-    Spec next = activate_spec(in_acc_.take());
+    in_acc_.take_into(in_buf_);  // reused storage: a cycle allocates only its new state
+    Spec next = activate_spec(in_buf_);
     any_driven_ = all_driven_ = false;
     const bool changed = !out_spec_ok_ || next != out_s_;
     if (changed) set_output_spec(next);

@@ -120,6 +120,12 @@ void SpecAccum::add(const Spec& s, float scale, int offset) {
 
 Spec SpecAccum::take() {
     Spec out;
+    take_into(out);
+    return out;
+}
+
+void SpecAccum::take_into(Spec& out) {
+    out.clear();
     Traffic::add(touched_.size() * 9);
     out.idx.reserve(touched_.size());
     out.val.reserve(touched_.size());
@@ -132,7 +138,7 @@ Spec SpecAccum::take() {
             val_[h] = 0.0f;
         }
         touched_.clear();
-        return out;
+        return;
     }
     if (touched_.size() * 16 > val_.size()) {
         // Dense enough that one pass over the scratch beats sorting what was touched.
@@ -143,7 +149,7 @@ Spec SpecAccum::take() {
             mark_[i] = 0;
         }
         touched_.clear();
-        return out;
+        return;
     }
     std::sort(touched_.begin(), touched_.end());
     for (int i : touched_) {
@@ -152,7 +158,6 @@ Spec SpecAccum::take() {
         mark_[i] = 0;
     }
     touched_.clear();
-    return out;
 }
 
 void SpecAccum::clear() {

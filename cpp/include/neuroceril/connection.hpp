@@ -191,6 +191,7 @@ private:
     bool converged_ = true;
     mutable float last_similarity_ = 0.0f;
     mutable SpecAccum acc_;
+    Spec out_buf_;  // activate's sum, reused from step to step
     // The last converges' results: the same start under the same weights ends the same
     // way (the dynamics are deterministic), as failed lookups do many times over.
     struct Converged {

@@ -127,6 +127,7 @@ private:
     mutable bool out_units_ok_ = true, out_spec_ok_ = true, stash_units_ok_ = true, stash_spec_ok_ = true;
     // Invariant for a spectral region: out_spec_ok_ || out_units_ok_ (likewise the stash).
     SpecAccum in_acc_;
+    Spec in_buf_;  // the pending input taken out of in_acc_ by a cycle (reused storage)
     bool dense_in_ = false;
     uint64_t version_ = 0;
     int sym_id_ = kJunk, sym_stash_ = kJunk, sym_pending_ = kNoInput;

@@ -70,6 +70,9 @@ public:
     bool empty() const { return touched_.empty(); }
     // The sum as a Spec (zeros dropped); the accumulator is left empty.
     Spec take();
+    // The same into `out` (its contents replaced), reusing its storage: the hot loop's
+    // per-timestep sums allocate nothing once their buffers have grown.
+    void take_into(Spec& out);
     void clear();
 
 private:
