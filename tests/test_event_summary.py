@@ -1,7 +1,8 @@
 """The engine's one-pass event summaries (Network.event_counts, Network.lifespans), which
 the machine's metrics use, equal the numpy reference computed from the whole event
 arrays (machine._metrics_from_events): on both backends, from every window start, and
-on an online run whose events are cleared between feeds."""
+on an online run whose events are cleared between feeds. Likewise the light gate_counts
+and region_sizes that a run's result reads instead of stats()."""
 
 from __future__ import annotations
 
@@ -66,3 +67,12 @@ def test_lifespans_rejects_an_unknown_connection():
     machine = Machine(read_all(SOURCES["closure"]), "emulated")
     with pytest.raises(KeyError):
         machine.built.net.lifespans("no_such_connection", 0)
+
+
+def test_gate_counts_and_region_sizes_equal_what_stats_and_regions_give():
+    machine = Machine(read_all(SOURCES["reverse"]), "neural")
+    machine.feed([])
+    net = machine.built.net
+    assert net.gate_counts() == net.stats()["gates"]
+    assert sum(net.gate_counts().values()) > 0
+    assert net.region_sizes() == {r: net.region(r).size for r in net.regions}

@@ -616,6 +616,17 @@ PYBIND11_MODULE(neuroceril_cpp, m) {
         .def_property_readonly("unit_flips", &Network::unit_flips, "Units flipped by unit noise so far.")
         .def_property_readonly("time", &Network::time)
         .def("reset_counts", &Network::reset_counts)
+        .def("gate_counts", [](Network& n) {
+            py::dict gates;
+            for (int i = 0; i < n.num_gates(); ++i) gates[py::str(n.gate(i).spec.name)] = n.gate_counts()[i];
+            return gates;
+        }, "How many times each gate opened: stats()['gates'] alone, without the per-connection "
+           "sizes stats() adds up (whose cost grows with what the network learned).")
+        .def("region_sizes", [](Network& n) {
+            py::dict d;
+            for (int i = 0; i < n.num_regions(); ++i) d[py::str(n.region(i).name())] = n.region(i).size();
+            return d;
+        }, "Each region's number of units, by name.")
         .def("stats", [](Network& n) {
             py::dict gates, conns;
             for (int i = 0; i < n.num_gates(); ++i) gates[py::str(n.gate(i).spec.name)] = n.gate_counts()[i];

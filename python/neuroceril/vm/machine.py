@@ -177,8 +177,13 @@ def _finish(
     metrics["timesteps"] = steps - since
     metrics["setup_timesteps"] = since
     net = built.net
-    gates = {g: n for g, n in net.stats()["gates"].items() if n}
-    sizes = {r: net.region(r).size for r in net.regions}
+    # gate_counts/region_sizes: one call each, whose cost does not grow with the run
+    # (stats() sums every connection's weights); older engine modules lack them.
+    if hasattr(net, "gate_counts"):
+        counted, sizes = net.gate_counts(), net.region_sizes()
+    else:
+        counted, sizes = net.stats()["gates"], {r: net.region(r).size for r in net.regions}
+    gates = {g: n for g, n in counted.items() if n}
     return RunResult(
         render(tokens), tokens, reason, steps, metrics, error, mismatch, lifespans, gates, sizes
     )
