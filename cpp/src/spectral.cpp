@@ -134,7 +134,7 @@ void SpectralWeights::overlapping(const Spec& x, std::vector<int>& out) const {
         zmark_.resize(terms_.size(), 0);
     }
     for (std::size_t k = 0; k < x.nnz(); ++k)
-        for (int l = head_[x.idx[k]]; l >= 0; l = links_[l].next)
+        for (int l = head(x.idx[k]); l >= 0; l = links_[l].next)
             if (!zmark_[links_[l].term]) {
                 zmark_[links_[l].term] = 1;
                 out.push_back(links_[l].term);

@@ -43,7 +43,7 @@ std::pair<int, bool> Connection::note_key(uint64_t key) {
 
 int Connection::sym_compute(int ctx_id, bool from_stash) const {
     const std::size_t n = sources_.size();
-    int ids[8];
+    int ids[8] = {};
     std::vector<int> big;
     int* v = ids;
     if (n > 8) {
@@ -83,7 +83,7 @@ std::pair<int, bool> Connection::sym_learn(int ctx_id, bool src_stash, bool tgt_
     ++stats_.learnings;
     const std::size_t n = sources_.size();
     // On the stack for the usual few sources: a learning event allocates nothing.
-    int ids[8];
+    int ids[8] = {};
     std::vector<int> big;
     int* v = ids;
     if (n > 8) {

@@ -4,6 +4,7 @@
 
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cmath>
 #include <map>
 
@@ -355,4 +356,40 @@ TEST(SpecAccum, DenseAndHashedSumsAreExactAndOrdered) {
             EXPECT_TRUE(acc.empty());
         }
     }
+}
+
+TEST(SpectralWeights, HugeSourcesIndexTheirTermsSparsely) {
+    // Past kDenseHeads source coefficients (a namespace space of millions of units) the
+    // index heads live in a hash map: activation and the overlap query (which the
+    // separated layout's short-term updates use) must find the same terms through it.
+    const int n = (1 << 22) + 64;
+    SourceLayout src;
+    src.parts.push_back({0, n, 1});
+    src.size = n;
+    SpectralWeights w(src, 8, 1, 0, false);
+    Spec x1, x2, u1, u2;
+    x1.push(3, 1.0f);
+    x1.push(n - 5, 1.0f);
+    x2.push(n - 5, 1.0f);
+    x2.push(n - 1, 2.0f);
+    u1.push(1, 1.0f);
+    u2.push(2, 1.0f);
+    w.add(x1, u1);
+    w.add(x2, u2);
+    std::vector<int> near;
+    Spec q;
+    q.push(n - 5, 1.0f);
+    w.overlapping(q, near);
+    std::sort(near.begin(), near.end());
+    EXPECT_EQ(near, (std::vector<int>{0, 1}));
+    Spec only_first;
+    only_first.push(3, 1.0f);
+    w.overlapping(only_first, near);
+    EXPECT_EQ(near, (std::vector<int>{0}));
+    SpecAccum y(8);
+    w.apply(only_first, y);
+    const Spec out = y.take();
+    ASSERT_EQ(out.nnz(), 1u);
+    EXPECT_EQ(out.idx[0], 1);
+    EXPECT_FLOAT_EQ(out.val[0], 1.0f);
 }
