@@ -616,6 +616,17 @@ PYBIND11_MODULE(neuroceril_cpp, m) {
         .def_property_readonly("unit_flips", &Network::unit_flips, "Units flipped by unit noise so far.")
         .def_property_readonly("time", &Network::time)
         .def("reset_counts", &Network::reset_counts)
+        .def("gate_counts", [](Network& n) {
+            py::dict gates;
+            for (int i = 0; i < n.num_gates(); ++i) gates[py::str(n.gate(i).spec.name)] = n.gate_counts()[i];
+            return gates;
+        }, "How many times each gate opened: stats()['gates'] alone, without the per-connection "
+           "sizes stats() adds up (whose cost grows with what the network learned).")
+        .def("region_sizes", [](Network& n) {
+            py::dict d;
+            for (int i = 0; i < n.num_regions(); ++i) d[py::str(n.region(i).name())] = n.region(i).size();
+            return d;
+        }, "Each region's number of units, by name.")
         .def("stats", [](Network& n) {
             py::dict gates, conns;
             for (int i = 0; i < n.num_gates(); ++i) gates[py::str(n.gate(i).spec.name)] = n.gate_counts()[i];
@@ -652,7 +663,30 @@ PYBIND11_MODULE(neuroceril_cpp, m) {
             d["detail"] = detail;
             return d;
         }, "Learning (kind 0) and retrieval (kind 1) events as numpy arrays.")
-        .def("clear_events", &Network::clear_events);
+        .def("clear_events", &Network::clear_events)
+        .def("event_counts", [](Network& n, long long since) {
+            const auto counts = n.event_counts(since);
+            py::dict d;
+            for (int i = 0; i < n.num_connections(); ++i)
+                d[py::str(n.connection(i).name())] =
+                    py::make_tuple(counts[i].learnings, counts[i].fresh, counts[i].retrievals);
+            return d;
+        }, py::arg("since") = 0,
+             "Per connection (learnings, new patterns learned, retrievals) over the events at or after "
+             "timestep `since`.")
+        .def("lifespans", [](Network& n, const std::string& connection, long long since) {
+            const auto spans = n.lifespans(n.connection_index(connection), since);
+            py::array_t<long long> out({static_cast<py::ssize_t>(spans.size()), static_cast<py::ssize_t>(3)});
+            auto o = out.mutable_unchecked<2>();
+            for (py::ssize_t i = 0; i < static_cast<py::ssize_t>(spans.size()); ++i) {
+                o(i, 0) = spans[i].pattern;
+                o(i, 1) = spans[i].born;
+                o(i, 2) = spans[i].last;
+            }
+            return out;
+        }, py::arg("connection"), py::arg("since") = 0,
+             "Lifespans of the connection's patterns first learned at or after `since`: rows (pattern, "
+             "first learned, last learned or retrieved), in ascending pattern id.");
 
     py::class_<Lockstep>(m, "Lockstep",
                          "Check mode: a neural network and its symbolic emulation stepped together; stops at "

@@ -185,6 +185,7 @@ int Network::add_gate(const GateSpec& spec) {
     gates_.push_back(g);
     gate_counts_.push_back(0);
     open_of_state_.clear();
+    open_known_.clear();
     const int i = static_cast<int>(gates_.size()) - 1;
     gate_of_.emplace(spec.name, i);
     return i;
@@ -208,8 +209,7 @@ void Network::set_controller(const std::string& gate_region, const std::vector<s
 }
 
 const std::vector<int>& Network::gates_of_state(int id) {
-    auto it = open_of_state_.find(id);
-    if (it != open_of_state_.end()) return it->second;
+    if (id >= 0 && static_cast<std::size_t>(id) < open_known_.size() && open_known_[id]) return open_of_state_[id];
     const Region& g = *regions_[gate_region_];
     if (id < 0 || id >= g.codebook().size())
         throw Error("the controller reached a state with no learned gate pattern (" + g.id_name(id) +
@@ -218,7 +218,12 @@ const std::vector<int>& Network::gates_of_state(int id) {
     const auto p = g.codebook().pattern(id);
     for (int i = 0; i < num_gates(); ++i)
         if (p[i] > 0.0f || gates_[i].spec.always_open) open.push_back(i);
-    return open_of_state_.emplace(id, std::move(open)).first->second;
+    if (static_cast<std::size_t>(id) >= open_known_.size()) {
+        open_known_.resize(g.codebook().size(), 0);
+        open_of_state_.resize(g.codebook().size());
+    }
+    open_known_[id] = 1;
+    return open_of_state_[id] = std::move(open);
 }
 
 const std::vector<int>& Network::controller_gates() {
@@ -281,6 +286,55 @@ void Network::reset_counts() {
     std::fill(gate_counts_.begin(), gate_counts_.end(), 0);
     events_.clear();
     t_ = 0;
+}
+
+namespace {
+
+// The first event at or after timestep `since` (events are appended in time order).
+std::vector<Event>::const_iterator window_start(const std::vector<Event>& ev, long long since) {
+    return std::lower_bound(ev.begin(), ev.end(), since, [](const Event& e, long long t) { return e.t < t; });
+}
+
+}  // namespace
+
+std::vector<EventCounts> Network::event_counts(long long since) const {
+    std::vector<EventCounts> out(connections_.size());
+    for (auto it = window_start(events_, since); it != events_.end(); ++it) {
+        EventCounts& c = out[it->connection];
+        if (it->kind == EventKind::Learn) {
+            ++c.learnings;
+            if (it->detail == 1) ++c.fresh;
+        } else {
+            ++c.retrievals;
+        }
+    }
+    return out;
+}
+
+std::vector<Lifespan> Network::lifespans(int connection, long long since) const {
+    if (connection < 0 || connection >= num_connections())
+        throw UnknownName("no connection with index " + std::to_string(connection));
+    // Slots in first-seen order; a flat map from pattern id to slot, so the cost follows
+    // the window's events, not the number of patterns the connection holds.
+    FlatMap<int> slot_of;
+    std::vector<Lifespan> spans;
+    for (auto it = window_start(events_, since); it != events_.end(); ++it) {
+        if (it->connection != connection || it->pattern < 0) continue;
+        const bool fresh = it->kind == EventKind::Learn && it->detail == 1;
+        if (!fresh && it->kind != EventKind::Retrieve) continue;  // a relearning is no use
+        const auto [slot, added] = slot_of.emplace(static_cast<uint64_t>(it->pattern), static_cast<int>(spans.size()));
+        if (added) spans.push_back({it->pattern, -1, -1});
+        Lifespan& s = spans[*slot];
+        if (s.born < 0) {
+            if (!fresh) continue;  // retrieved before it was learned in the window
+            s.born = it->t;
+        }
+        s.last = std::max(s.last, it->t);
+    }
+    spans.erase(std::remove_if(spans.begin(), spans.end(), [](const Lifespan& s) { return s.born < 0; }),
+                spans.end());
+    std::sort(spans.begin(), spans.end(), [](const Lifespan& a, const Lifespan& b) { return a.pattern < b.pattern; });
+    return spans;
 }
 
 bool Network::step(const std::vector<int>* open_in) {

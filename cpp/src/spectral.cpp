@@ -86,7 +86,7 @@ void SpectralWeights::index(int t) {
         const int i = x.idx[k];
         links_.push_back({head(i), t, x.val[k] * src_.inv_block(i)});
         const int l = static_cast<int>(links_.size()) - 1;
-        if (head_map_) head_sparse_[i] = l;
+        if (head_map_) head_sparse_[static_cast<uint64_t>(i)] = l;
         else head_[i] = l;
     }
 }
@@ -134,7 +134,7 @@ void SpectralWeights::overlapping(const Spec& x, std::vector<int>& out) const {
         zmark_.resize(terms_.size(), 0);
     }
     for (std::size_t k = 0; k < x.nnz(); ++k)
-        for (int l = head_[x.idx[k]]; l >= 0; l = links_[l].next)
+        for (int l = head(x.idx[k]); l >= 0; l = links_[l].next)
             if (!zmark_[links_[l].term]) {
                 zmark_[links_[l].term] = 1;
                 out.push_back(links_[l].term);

@@ -96,7 +96,29 @@ def load(exprs: list[Any]) -> tuple[Image, str]:
 
 
 def _metrics(built: Built, since: int = 0) -> tuple[dict[str, int], list[tuple[int, int]]]:
-    """Memory metrics and attractor lifespans from the events at or after `since`."""
+    """Memory metrics and attractor lifespans from the events at or after `since`:
+    ({attractors, transitions, bindings, namespaces}, [(first learned, last used)] in
+    ascending pattern id). The engine sums them in one pass over its events (the cost of
+    a long run's millions of events stays linear and out of Python); an engine module
+    without that falls back to `_metrics_from_events`, the reference."""
+    net = built.net
+    if not hasattr(net, "lifespans"):
+        return _metrics_from_events(built, since)
+    counts = net.event_counts(since)  # name -> (learnings, new patterns, retrievals)
+    metrics = {
+        "attractors": int(counts["mem_auto"][1]),
+        "transitions": int(counts["mem_mem"][0]),
+        "bindings": int(counts["ns_val"][0]),
+        "namespaces": int(counts["ns_auto"][1]),
+    }
+    spans = net.lifespans("mem_auto", since)  # rows (pattern, born, last)
+    return metrics, list(zip(spans[:, 1].tolist(), spans[:, 2].tolist()))
+
+
+def _metrics_from_events(
+    built: Built, since: int = 0
+) -> tuple[dict[str, int], list[tuple[int, int]]]:
+    """`_metrics` computed in numpy from the whole event arrays (the reference)."""
     net = built.net
     ev = net.events()
     names = net.connections
@@ -155,8 +177,13 @@ def _finish(
     metrics["timesteps"] = steps - since
     metrics["setup_timesteps"] = since
     net = built.net
-    gates = {g: n for g, n in net.stats()["gates"].items() if n}
-    sizes = {r: net.region(r).size for r in net.regions}
+    # gate_counts/region_sizes: one call each, whose cost does not grow with the run
+    # (stats() sums every connection's weights); older engine modules lack them.
+    if hasattr(net, "gate_counts"):
+        counted, sizes = net.gate_counts(), net.region_sizes()
+    else:
+        counted, sizes = net.stats()["gates"], {r: net.region(r).size for r in net.regions}
+    gates = {g: n for g, n in counted.items() if n}
     return RunResult(
         render(tokens), tokens, reason, steps, metrics, error, mismatch, lifespans, gates, sizes
     )
