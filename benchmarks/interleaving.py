@@ -11,6 +11,9 @@ Two families of synthetic demonstrations, built here:
   `degree` intentions are open at once and each next effect ends `degree` actions after
   the one before it (the window is set to max(6, degree)).
 
+and ``two_hands(8)`` at windows 4 to 12: the window, more than the degree, sets how
+many configurations the machine keeps.
+
 Each demonstration runs on the emulator in the interleaved order (and the fixed order,
 as a baseline measured in the same run: it cannot group interleaved steps, so it leaves
 every action at the top level). Reported: timesteps, CPU seconds and learned attractors
@@ -124,6 +127,8 @@ def main(argv: list[str] | None = None) -> int:
     ]
     tasks = 12 if args.quick else 60
     jobs += [("degree", braided(d, tasks), braid_kb, max(6, d), tasks, d) for d in degrees]
+    windows = (4, 6, 8) if args.quick else (4, 6, 8, 10, 12)
+    jobs += [("window", two_hands(8), il, w, 16, 2) for w in windows]
     results = []
     for family, demo, kb, window, top, degree in tqdm(jobs, desc="interleaving", unit="demo"):
         r = run(demo, kb, window, top)
@@ -166,15 +171,16 @@ def plot(results: list[dict[str, Any]], path: Path) -> Path:
     from matplotlib.backends.backend_agg import FigureCanvasAgg
     from matplotlib.figure import Figure
 
-    fig = Figure(figsize=(10, 4))
+    fig = Figure(figsize=(14, 4))
     FigureCanvasAgg(fig)
     for k, (family, xkey, xlabel) in enumerate(
         (
             ("length", "actions", "actions (two hands, degree 2)"),
             ("degree", "degree", "interleaving degree (braided)"),
+            ("window", "window", "window W (two hands, 48 actions)"),
         )
     ):
-        ax = fig.add_subplot(1, 2, k + 1)
+        ax = fig.add_subplot(1, 3, k + 1)
         rs = [r for r in results if r["family"] == family]
         for order, style in (("interleaved", "o-"), ("fixed", "s--")):
             ax.plot(

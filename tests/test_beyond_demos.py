@@ -184,16 +184,7 @@ def test_the_readme_table_lists_every_demo_as_the_specs_say():
     assert rows == {n: (s.kb, s.actions, s.degree, s.window) for n, s in SPECS.items()}
 
 
-# On main 42160e2 the machine's run of hands_clear_and_refill at window 7 stops at its step
-# budget (infer.explain: 4,000,000 timesteps an action below window 12; reason max_steps
-# at 60,012,005); at its default window 6 it explains the demo with 5 intentions, since
-# clear_and_close needs 7.  Strict: the test says when that is fixed.
-_MACHINE_KNOWN = {"hands_clear_and_refill": "the machine's step budget at window 7"}
-
-
-@pytest.mark.parametrize("name", [
-    pytest.param(n, marks=pytest.mark.xfail(reason=_MACHINE_KNOWN[n], strict=True))
-    if n in _MACHINE_KNOWN else n for n in NAMES])
+@pytest.mark.parametrize("name", NAMES)
 def test_the_machine_explains_each_demo_as_written(name):
     # the machine side, on the emulated backend: the written tree, at the window the demo
     # needs (the machine's cost grows with the window)

@@ -242,3 +242,43 @@ def test_every_launch_argument_is_documented_and_optional(launch):
     assert "undocumented" not in out.stdout and "Required Arguments" not in out.stdout
     assert len(re.findall(r"^  \w+ \(default ", out.stdout, re.M)) >= (
         5 if launch == "demo.launch" else 15)
+
+
+# ---------------------------------------------------------------------------- interleaved
+
+
+def test_a_bridge_on_the_interleaved_order_explains_two_hands_online_and_executes(ros, kb):
+    # issue #13: a two-handed demonstration (demos/beyond/), streamed to a bridge started
+    # with ~order interleaved; the streamed explanation is the offline interleaved one (the
+    # written tree), and its plan runs in the simulator to the demonstration's goal
+    from pathlib import Path
+
+    from neuroceril.explanation import parse_explanation
+    from neuroceril.world import load_world, world_for_demo
+    from ros_support import BRIDGE_PARAMS
+
+    name = "hands_fetch_while_opening"
+    beyond = Path(__file__).resolve().parents[1] / "demos" / "beyond"
+    demo = load_demo(beyond / f"{name}.demo")
+    world = world_for_demo(
+        demo,
+        load_world(Path(__file__).resolve().parents[1] / "ros" / "worlds" / f"{name}.world")[1],
+    )
+    written = parse_explanation((beyond / f"{name}.tree").read_text())
+    ros.graph.kill("bridge")
+    try:
+        ros.graph.node("bridge", "bridge.py", ns=NS, **BRIDGE_PARAMS, order="interleaved")
+        rospy.wait_for_service(f"{NS}/explain_demo", 60)
+        assert ros.client.wait_server(30.0)
+        ros.reset(world)
+        res = ros.streamer.stream(demo, name)
+        assert all(a.ok for a in res.acks)
+        assert res.last.text == format_explanation(written)
+        assert res.last.text == format_explanation(explain(demo, kb, order="interleaved").trees)
+        out = ros.execute()
+        assert out.state == "succeeded", out.message
+        final, _ = ros.world()
+        assert unmet_goals(final, goal_of(demo, world)) == []
+    finally:
+        ros.graph.kill("bridge")
+        restart_bridge(ros)

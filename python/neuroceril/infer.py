@@ -800,9 +800,11 @@ def explain(
     program = read_all(source, f"<{demo.name}>")
     if sizes is None and backend != "emulated":
         sizes = _sizes(program, len(demo.actions), demo_facts(demo), accounting, order, window)
-    # The budget grows with the demonstration (about 15,000 timesteps an action on the
-    # fixed order, up to about 700,000 on the interleaved one at window 6).
-    per_action = 200_000 if order == "fixed" else 4_000_000 * max(1, window // DEFAULT_WINDOW) ** 2
+    # The budget grows with the demonstration: about 15,000 timesteps an action on the
+    # fixed order; on the interleaved one up to about 700,000 at window 6 with il.kb and
+    # 5,000,000 at window 7 with kb/unordered.kb (hands_clear_and_refill), growing with
+    # the window's square.
+    per_action = 200_000 if order == "fixed" else int(10_000_000 * (window / DEFAULT_WINDOW) ** 2)
     budget = max(50_000_000, per_action * len(demo.actions))
     seconds: dict[str, float] = {}
     cpu: dict[str, float] = {}
