@@ -127,7 +127,7 @@ def main(argv: list[str] | None = None) -> int:
     ]
     tasks = 12 if args.quick else 60
     jobs += [("degree", braided(d, tasks), braid_kb, max(6, d), tasks, d) for d in degrees]
-    windows = (4, 6, 8) if args.quick else (4, 6, 8, 10, 12)
+    windows = (4, 6) if args.quick else (4, 6, 8)  # past 8 the cost explodes (README)
     jobs += [("window", two_hands(8), il, w, 16, 2) for w in windows]
     results = []
     for family, demo, kb, window, top, degree in tqdm(jobs, desc="interleaving", unit="demo"):
