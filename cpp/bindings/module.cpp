@@ -370,6 +370,11 @@ PYBIND11_MODULE(neuroceril_cpp, m) {
              py::arg("src_context") = "", py::arg("tgt_context") = "", py::arg("src_stash") = false,
              py::arg("tgt_stash") = false, py::arg("symbol") = "", py::arg("always_open") = false)
         .def("set_controller", &Network::set_controller, py::arg("gate_region"), py::arg("readout"))
+        .def("guard", &Network::guard, py::arg("region"), py::arg("message"),
+             "After every timestep that changes it, the region must hold a symbol of its code book "
+             "(neural: decode similarity >= guard_threshold; symbolic: no junk), or the step raises "
+             "CapacityError(.timestep, .region) with the message. Always on.")
+        .def_readwrite("guard_threshold", &Network::guard_threshold)
         .def("region", py::overload_cast<const std::string&>(&Network::region), py::return_value_policy::reference_internal)
         .def("connection", py::overload_cast<const std::string&>(&Network::connection),
              py::return_value_policy::reference_internal)

@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <array>
 #include <cmath>
+#include <cstdio>
 #include <unordered_set>
 
 namespace nc {
@@ -282,6 +283,29 @@ void Network::check_symbol(const Region& r, const char* what, bool junk_ok) cons
          &r);
 }
 
+void Network::guard(const std::string& region, const std::string& message) {
+    const int i = region_index(region);
+    if (message.empty()) throw ValueError("the guard of region '" + region + "' needs a message");
+    if (guard_of_.size() <= static_cast<std::size_t>(i)) guard_of_.resize(i + 1);
+    guard_of_[i] = message;
+}
+
+void Network::check_guard(const Region& r, const std::string& message) const {
+    float sim = 1.0f;
+    if (r.codebook().names_only()) {
+        if (r.state_id() != kJunk) return;
+        sim = 0.0f;
+    } else {
+        sim = (r.spectral() ? r.codebook().decode(r.output_spec()) : r.codebook().decode(r.output())).second;
+        if (sim >= guard_threshold) return;
+    }
+    char similarity[32];
+    std::snprintf(similarity, sizeof similarity, "%.2f", sim);
+    throw CapacityError("at timestep " + std::to_string(t_) + ", region '" + r.name() +
+                            "' holds no symbol of its code book (similarity " + similarity + "): " + message,
+                        t_, r.name());
+}
+
 void Network::reset_counts() {
     std::fill(gate_counts_.begin(), gate_counts_.end(), 0);
     events_.clear();
@@ -439,10 +463,12 @@ bool Network::run_step(const std::vector<int>& open_gates) {
         else if (r.spectral()) r.clamp_spec(r.target_preactivation(r.codebook().spec(id)));
         else r.clamp(r.target_preactivation(r.codebook().pattern(id)));
     });
-    for (auto& r : regions_) {
-        if (gate_region_ >= 0 && r.get() == regions_[gate_region_].get()) continue;
-        if (sym) r->cycle_id();
-        else r->cycle();
+    for (std::size_t i = 0; i < regions_.size(); ++i) {
+        if (static_cast<int>(i) == gate_region_) continue;
+        Region& r = *regions_[i];
+        const bool changed = sym ? r.cycle_id() : r.cycle();
+        // Only a change can leave the code book: an unchanged state was checked before.
+        if (changed && i < guard_of_.size() && !guard_of_[i].empty()) check_guard(r, guard_of_[i]);
     }
     if (!sym && noise_rate_ > 0.0) flip_units();
     run_phase(GateKind::Converge, [&](const Gate& g) {

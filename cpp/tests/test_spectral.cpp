@@ -393,3 +393,44 @@ TEST(SpectralWeights, HugeSourcesIndexTheirTermsSparsely) {
     EXPECT_EQ(out.idx[0], 1);
     EXPECT_FLOAT_EQ(out.val[0], 1.0f);
 }
+
+TEST(Network, AGuardedRegionThatLeavesItsCodeBookStopsTheStep) {
+    // A stack pointer as the machine keeps it: a chain s0 -> s1 -> s2 of a Hadamard
+    // region, pushed every timestep. The third push has no successor to reach; the guard
+    // names that timestep and the region, in both modes, where unguarded the network
+    // would go on with a state that is no symbol.
+    for (const bool symbolic : {false, true}) {
+        Network net(3, symbolic);
+        RegionSpec s{"stk", 8, Activation::Sign};
+        s.code = CodeKind::Hadamard;
+        net.add_region(s);
+        for (const char* name : {"s0", "s1", "s2"}) net.region("stk").codebook().add(name, net.rng());
+        net.add_connection(ConnectionSpec{"push", {"stk"}, "stk"});
+        GateSpec g;
+        g.name = "push"; g.kind = GateKind::Activate; g.connection = "push"; g.always_open = true;
+        net.add_gate(g);
+        Connection& push = net.connection("push");
+        const Codebook& cb = net.region("stk").codebook();
+        if (symbolic) {
+            push.sym_flash({{0}, {1}}, {1, 2}, {});
+            net.region("stk").set_state_id(0);
+        } else {
+            push.flash_spec({cb.spec(0), cb.spec(1)}, {cb.spec(1), cb.spec(2)});
+            net.region("stk").set_output_spec(cb.spec(0));
+        }
+        EXPECT_THROW(net.guard("nowhere", "x"), UnknownName);
+        EXPECT_THROW(net.guard("stk", ""), ValueError);
+        net.guard("stk", "stack overflow: 2 frames");
+        EXPECT_FALSE(net.step());
+        EXPECT_FALSE(net.step());
+        try {
+            net.step();
+            ADD_FAILURE() << "a push from the top went on (symbolic " << symbolic << ")";
+        } catch (const CapacityError& e) {
+            EXPECT_EQ(e.timestep, 2);
+            EXPECT_EQ(e.region, "stk");
+            EXPECT_NE(std::string(e.what()).find("stack overflow: 2 frames"), std::string::npos) << e.what();
+            EXPECT_NE(std::string(e.what()).find("timestep 2"), std::string::npos) << e.what();
+        }
+    }
+}

@@ -124,6 +124,14 @@ public:
     float check_high = 0.9f, check_low = 0.1f;
     // A compare (a match) must find a similarity outside (compare_low, compare_high).
     float compare_low = 0.4f, compare_high = 0.6f;
+    // A guarded region must hold a symbol of its code book after every timestep that
+    // changes it: in neural mode its state decodes with similarity >= guard_threshold, in
+    // symbolic mode its id is not junk. Otherwise the step throws CapacityError naming
+    // the timestep and the region, with `message` (what ran out). Always on, with or
+    // without the self-check: the machine guards its stacks so, whose chain of symbols
+    // has no successor of its top one (a push from there reaches no symbol).
+    void guard(const std::string& region, const std::string& message);
+    float guard_threshold = 0.5f;
     // The mask a context region's state stands for (block form for spectral regions).
     Mask mask_of(int region) const;
 
@@ -172,6 +180,7 @@ public:
 private:
     Mask* context(int region, Mask& storage);
     void check_symbol(const Region& r, const char* what, bool junk_ok) const;
+    void check_guard(const Region& r, const std::string& message) const;
     std::string first_of_space(const std::string& space) const;
     [[noreturn]] void fail(const std::string& what, const Region* r) const;
     bool run_step(const std::vector<int>& open);
@@ -189,6 +198,7 @@ private:
     std::vector<Gate> gates_;
     std::unordered_map<std::string, int> region_of_, conn_of_, gate_of_;
     std::unordered_map<std::string, std::shared_ptr<Codebook>> spaces_;
+    std::vector<std::string> guard_of_;  // per region index: its guard's message ("" none)
     std::vector<int> controller_regions_;  // sources of the readout: the controller state
     int gate_region_ = -1;
     std::vector<int> readout_;
