@@ -131,7 +131,13 @@ class Sizes:
     mem: int = 4096
     ns: int = 4096
     codes: str = "orthogonal"
-    stack_depth: int = 255
+    # Frames the call stack holds. A closure call keeps one for as long as it runs (tail
+    # calls too), and each pending evaluation of a subexpression one more. The stack
+    # region has the power of two above depth + 1 patterns (row 0 is never handed out):
+    # 510 fills 512 units. A push past the top stops the run with a CapacityError.
+    stack_depth: int = 510
+    # try handlers the exception stack holds, nested; 62 fills its 64 units.
+    handler_depth: int = 62
     bctx_lambda: float = 0.1
 
     @classmethod
@@ -274,7 +280,7 @@ def _plan(image: Image, sizes: Sizes, spare_symbols: int) -> _Plan:
         "type": 16,
         "cmp": 4,
         "stk": _pow2(sizes.stack_depth + 2),
-        "estk": 64,
+        "estk": _pow2(sizes.handler_depth + 2),
         "mctx": mem,
         "bctx": ns,
         "nschk": ns,
@@ -331,9 +337,9 @@ def _add_code_books(net: Any, plan: _Plan, symbolic: bool, rng: np.random.Genera
         net.add_symbol("type", t)
     for s in ("true", "false"):
         net.add_symbol("cmp", s)
-    for i in range(plan.region_sizes["stk"] - 1):
+    for i in range(plan.sizes.stack_depth + 1):  # s0 is the empty stack
         net.add_symbol("stk", f"s{i}")
-    for i in range(63):
+    for i in range(plan.sizes.handler_depth + 1):  # e0: no handler
         net.add_symbol("estk", f"e{i}")
     n_mem = plan.region_sizes["mem"]
     if plan.sizes.codes == "orthogonal" or symbolic:
@@ -449,12 +455,34 @@ def _flash_memory(net: Any, plan: _Plan, image: Image) -> None:
         mask_targets=True,
         target_scale=0.9999,
     )
-    stack = [f"s{i}" for i in range(plan.region_sizes["stk"] - 1)]
+    stack = [f"s{i}" for i in range(plan.sizes.stack_depth + 1)]
     net.flash_symbols("stk_push", stack[:-1], stack[1:])
     net.flash_symbols("stk_pop", stack[1:], stack[:-1])
-    handlers = [f"e{i}" for i in range(63)]
+    handlers = [f"e{i}" for i in range(plan.sizes.handler_depth + 1)]
     net.flash_symbols("estk_push", handlers[:-1], handlers[1:])
     net.flash_symbols("estk_pop", handlers[1:], handlers[:-1])
+
+
+def _guard_stacks(net: Any, sizes: Sizes) -> None:
+    """Make a push past the top of either stack stop the run. The top pattern has no
+    learned successor, so such a push leaves the stack region holding no symbol, which
+    the engine's guard reports (CapacityError naming the timestep and region) instead
+    of the run going on with no frame to return to."""
+    if not hasattr(net, "guard"):
+        raise RuntimeError(
+            "neuroceril_cpp is older than this package (no Network.guard): rebuild and "
+            "reinstall the C++ module (scripts/install.sh, or pip install . from the repo)"
+        )
+    net.guard(
+        "stk",
+        f"stack overflow: the machine's call stack holds {sizes.stack_depth} frames "
+        "(Sizes.stack_depth); every closure call keeps one until it returns, tail calls too",
+    )
+    net.guard(
+        "estk",
+        f"exception stack overflow: the machine holds {sizes.handler_depth} nested try "
+        "handlers (Sizes.handler_depth)",
+    )
 
 
 def build(
@@ -480,6 +508,9 @@ def build(
         raise ValueError(f"unknown codes {sizes.codes!r}; expected one of {', '.join(CODES)}")
     if layout not in LAYOUTS:
         raise ValueError(f"unknown layout {layout!r}; expected one of {', '.join(LAYOUTS)}")
+    for name in ("stack_depth", "handler_depth"):
+        if getattr(sizes, name) < 1:
+            raise ValueError(f"Sizes.{name} must be at least 1, not {getattr(sizes, name)}")
     plan = _plan(image, sizes, spare_symbols)
     net = nc.Network(seed, symbolic=symbolic)
     _add_regions(net, plan)
@@ -487,6 +518,7 @@ def build(
     _add_connections_and_gates(net)
     _flash_controller(net)
     _flash_memory(net, plan, image)
+    _guard_stacks(net, plan.sizes)
 
     # Initial state: main, with the program in mem and the global namespace.
     net.set_controller("gates", ["readout"])

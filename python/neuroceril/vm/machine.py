@@ -420,7 +420,14 @@ class Lockstep:
         budget, printed = max_steps, []
         while budget > 0:
             batch = budget if progress is None else min(budget, PROGRESS_BATCH)
-            out = self.lock.run(batch)
+            try:
+                out = self.lock.run(batch)
+            except (RuntimeError, ValueError) as err:
+                # Either network stopped itself (a full pattern space, a stack overflow,
+                # the neural self-check): the same error as the other backends give.
+                raise MachineError(
+                    f"check backend stopped at timestep {self.steps}: {err}"
+                ) from err
             budget -= out["steps"]
             printed += [(t, sym) for t, sym, _ in out["outputs"]]
             if progress is not None:
