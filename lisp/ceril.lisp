@@ -40,7 +40,7 @@
 ; Path lengths are compared by walking both forward until one meets the other, so a
 ; comparison costs the difference of the lengths, not the length of the demonstration.
 ; A walk as long as the demonstration (TRACE, an update) recurses only in tail position,
-; where the interpreter keeps no frame: the machine's stack holds 255.
+; where the interpreter keeps no frame: the machine's stack holds 510 (Sizes.stack_depth).
 
 ;;;; common
 

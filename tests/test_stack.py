@@ -14,14 +14,22 @@ from neuroceril.vm.build import Sizes
 from neuroceril.vm.machine import MachineError, run_program
 
 READ_FIRST = "(var KEYS (read)) (print (car KEYS))"
-# Tail-recursive in the source, yet every closure call keeps its frame (it restores
-# the caller's environment on return), so a walk over n elements needs n + 4 frames.
+# A recursion that is not a tail call keeps a frame per level: n elements need n + 5.
+DEEP = (
+    "(defun deep (xs) (if xs (cons (car xs) (deep (cdr xs))) NIL)) "
+    "(print (car (deep '({})))) (print 'done)"
+)
+# A tail call keeps none: the walk runs over any length.
 WALK = "(defun walk (xs) (if xs (progn (car xs) (walk (cdr xs))) NIL)) (walk '({})) (print 'done)"
 NEST = "(defun nest (l) (try (if l (nest (cdr l)) 'bottom) 'caught)) (print (nest '({})))"
 
 
 def _walk(n: int) -> list:
     return read_all(WALK.format(" ".join("a" for _ in range(n))))
+
+
+def _deep(n: int) -> list:
+    return read_all(DEEP.format(" ".join("a" for _ in range(n))))
 
 
 def _overflow(err: pytest.ExceptionInfo, region: str) -> None:
@@ -52,21 +60,29 @@ def test_reading_a_list_deeper_than_the_stack_stops_with_an_overflow(backend):
 
 @pytest.mark.parametrize("depth", [510, 40])
 def test_the_stack_holds_exactly_stack_depth_frames(depth):
-    # A walk over n elements needs n + 4 frames, whatever the depth: the last walk that
-    # fits uses every frame, one more element overflows.
+    # A recursion over n elements needs n + 5 frames, whatever the depth: the last one
+    # that fits uses every frame, one more element overflows.
     sizes = Sizes(mem=8192, stack_depth=depth)
-    res = run_program(_walk(depth - 4), "emulated", sizes=sizes)
-    assert (res.reason, res.output) == ("halted", "done\n")
+    res = run_program(_deep(depth - 5), "emulated", sizes=sizes)
+    assert (res.reason, res.output) == ("halted", "a\ndone\n")
     with pytest.raises(MachineError, match=f"call stack holds {depth} frames") as err:
-        run_program(_walk(depth - 3), "emulated", sizes=sizes, max_steps=10**7)
+        run_program(_deep(depth - 4), "emulated", sizes=sizes, max_steps=10**7)
     _overflow(err, "stk")
+
+
+@pytest.mark.parametrize(("backend", "n"), [("emulated", 3000), ("check", 300)])
+def test_a_tail_call_keeps_no_frame(backend, n):
+    # n tail calls on a stack of 40 frames (each call still makes a namespace)
+    sizes = Sizes(mem=16384, ns=1 << 17, stack_depth=40)
+    res = run_program(_walk(n), backend, sizes=sizes, max_steps=10**8)
+    assert (res.reason, res.output, res.mismatch) == ("halted", "done\n", None)
 
 
 def test_the_guard_stops_the_neural_network_without_its_self_check():
     from neuroceril.vm.machine import Machine
 
     sizes = Sizes(mem=8192, ns=1 << 16, stack_depth=40)
-    machine = Machine(_walk(37), "neural", sizes=sizes, self_check=False)
+    machine = Machine(_deep(37), "neural", sizes=sizes, self_check=False)
     with pytest.raises(MachineError) as err:
         machine.feed([])
     _overflow(err, "stk")

@@ -476,7 +476,7 @@ def _guard_stacks(net: Any, sizes: Sizes) -> None:
     net.guard(
         "stk",
         f"stack overflow: the machine's call stack holds {sizes.stack_depth} frames "
-        "(Sizes.stack_depth); every closure call keeps one until it returns, tail calls too",
+        "(Sizes.stack_depth); every call that is not in tail position keeps one until it returns",
     )
     net.guard(
         "estk",

@@ -289,6 +289,8 @@ class Coder:
         """Call `target` (it returns with give_back); restore `save` and pop in the
         continuation step, which also runs `after`."""
         cont = self.fresh("k")
+        if "env" not in save:
+            save = (*save, "env")
         r.step(act("stk_push"), bias("ret", f"->{r.name}.{cont}"))
         r.jump(target, learn("stk_ret"), *[learn(f"stk_{s}") for s in save])
         r.label(cont)
@@ -691,9 +693,8 @@ def _apply_head(m: Microcode, k: Coder) -> None:
     r.jump("prim_get_attr.have")
     r.label("closure")
     k.walk(r, "d", cp("mem", "tmp"), cp("ex", "mem"))
-    r.step(cp("mem", "ex"), cp("tmp", "mem"))
-    k.call(r, "apply_closure", ("env",))
-    k.give_back(r)
+    # Tail call: no frame. Whoever called eval restores its own environment.
+    r.jump("apply_closure", cp("mem", "ex"), cp("tmp", "mem"))
 
 
 def _calls(m: Microcode, k: Coder) -> None:
