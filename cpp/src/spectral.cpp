@@ -69,12 +69,13 @@ SpectralWeights::SpectralWeights(SourceLayout src, int target_size, int target_b
                                  bool zero_diagonal)
     : src_(std::move(src)), target_size_(target_size), target_block_(target_block), target_shift_(target_shift),
       zero_diag_(zero_diagonal) {
-    head_map_ = src_.size > kDenseHeads;
-    if (!head_map_) head_.assign(src_.size, -1);
+    head_paged_ = src_.size > kDenseHeads;
+    if (head_paged_) head_pages_.reset(src_.size);
+    else head_.assign(src_.size, -1);
 }
 
 std::size_t SpectralWeights::bytes() const {
-    std::size_t b = head_.size() * sizeof(int) + head_sparse_.size() * 16 + links_.size() * sizeof(Link) +
+    std::size_t b = head_.size() * sizeof(int) + head_pages_.bytes() + links_.size() * sizeof(Link) +
                     diag_.nnz() * 8;
     for (const Term& t : terms_) b += (t.x.nnz() + t.u.nnz()) * (sizeof(int) + sizeof(float)) + sizeof(Term);
     return b;
@@ -85,9 +86,7 @@ void SpectralWeights::index(int t) {
     for (std::size_t k = 0; k < x.nnz(); ++k) {
         const int i = x.idx[k];
         links_.push_back({head(i), t, x.val[k] * src_.inv_block(i)});
-        const int l = static_cast<int>(links_.size()) - 1;
-        if (head_map_) head_sparse_[static_cast<uint64_t>(i)] = l;
-        else head_[i] = l;
+        set_head(i, static_cast<int>(links_.size()) - 1);
     }
 }
 

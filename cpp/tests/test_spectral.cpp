@@ -6,6 +6,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstring>
 #include <map>
 
 using namespace nc;
@@ -433,4 +434,97 @@ TEST(Network, AGuardedRegionThatLeavesItsCodeBookStopsTheStep) {
             EXPECT_NE(std::string(e.what()).find("timestep 2"), std::string::npos) << e.what();
         }
     }
+}
+
+TEST(PagedIndex, AgreesWithAMapAndAllocatesOnlyThePagesWritten) {
+    // Keys at page edges, the last key of a range that is not a whole number of pages,
+    // and runs of low rows in a few far-apart blocks (what a namespace space writes).
+    const int n = 37 * PagedIndex::kPage + 5;
+    PagedIndex p(n);
+    EXPECT_EQ(p.pages(), 0);
+    const std::size_t empty_bytes = p.bytes();
+    std::map<int, int> want;
+    Rng rng(12);
+    std::vector<int> keys = {0, PagedIndex::kPage - 1, PagedIndex::kPage, n - 1};
+    for (int b = 0; b < 3; ++b)
+        for (int q = 0; q < 40; ++q) keys.push_back(b * 12 * PagedIndex::kPage + q);
+    for (int r = 0; r < 2000; ++r) {
+        const int i = keys[rng.next() % keys.size()];
+        const int v = static_cast<int>(rng.next() % 100000);
+        p.set(i, v);
+        want[i] = v;
+    }
+    std::map<int, int> pages;
+    for (const auto& [i, v] : want) pages[i / PagedIndex::kPage] = 1;
+    EXPECT_EQ(p.pages(), static_cast<int>(pages.size()));
+    EXPECT_EQ(p.bytes(), empty_bytes + pages.size() * PagedIndex::kPage * sizeof(int));
+    for (int i = 0; i < n; ++i) {
+        const auto it = want.find(i);
+        ASSERT_EQ(p.get(i), it == want.end() ? -1 : it->second) << "key " << i;
+    }
+    PagedIndex copy = p;  // weights are copied when a connection freezes its long term
+    const int fresh = 30 * PagedIndex::kPage + 3;  // in a page nothing wrote
+    p.set(fresh, 7);
+    EXPECT_EQ(copy.get(fresh), -1);
+    EXPECT_EQ(p.get(fresh), 7);
+    EXPECT_EQ(copy.pages() + 1, p.pages());
+    p.reset(n);
+    EXPECT_EQ(p.pages(), 0);
+    EXPECT_EQ(p.get(n - 1), -1);
+}
+
+TEST(SpectralWeights, PagedHeadsGiveTheDenseHeadsResultsBitForBit) {
+    // The same terms over a source of kDenseHeads coefficients (dense heads) and over
+    // a larger one (paged heads): same links in the same order, so activation must
+    // add up the same floats in the same order and agree exactly, not just closely.
+    const int n_dense = 1 << 22, n_paged = (1 << 22) + (1 << 20), block = 1 << 19, target = 64;
+    SourceLayout sd, sp;
+    sd.parts.push_back({0, n_dense, block});
+    sd.size = n_dense;
+    sp.parts.push_back({0, n_paged, block});
+    sp.size = n_paged;
+    SpectralWeights wd(sd, target, 8, 3, false), wp(sp, target, 8, 3, false);
+    Rng rng(31);
+    auto source = [&]() {
+        SpecAccum acc(n_dense);
+        const int k = 1 + static_cast<int>(rng.next() % 6);
+        for (int j = 0; j < k; ++j) {
+            // Mostly low rows of a block (across the first page edge), sometimes anywhere.
+            const int i = rng.next() % 5 == 0 ? static_cast<int>(rng.next() % n_dense)
+                                              : static_cast<int>(rng.next() % 8) * block +
+                                                    static_cast<int>(rng.next() % 700);
+            acc.add(i, static_cast<float>(rng.uniform() * 4 - 2));
+        }
+        return acc.take();
+    };
+    std::vector<Spec> xs;
+    for (int t = 0; t < 400; ++t) {
+        // Every fourth update repeats an earlier source, so terms merge as well.
+        const Spec x = (t % 4 == 3) ? xs[rng.next() % xs.size()] : source();
+        const Spec u = random_spec(rng, target, 1 + static_cast<int>(rng.next() % 5));
+        xs.push_back(x);
+        wd.add(x, u);
+        wp.add(x, u);
+        if (t % 100 == 50) {
+            wd.scale(0.75f);
+            wp.scale(0.75f);
+        }
+    }
+    ASSERT_EQ(wd.rank(), wp.rank());
+    SpecAccum yd(target), yp(target);
+    std::vector<int> od, op;
+    for (int q = 0; q < 300; ++q) {
+        const Spec x = q % 2 ? xs[rng.next() % xs.size()] : source();
+        wd.apply(x, yd);
+        wp.apply(x, yp);
+        const Spec a = yd.take(), b = yp.take();
+        ASSERT_EQ(a.idx, b.idx) << "query " << q;
+        for (std::size_t k = 0; k < a.nnz(); ++k)
+            ASSERT_EQ(std::memcmp(&a.val[k], &b.val[k], sizeof(float)), 0) << "query " << q << " coefficient " << k;
+        wd.overlapping(x, od);
+        wp.overlapping(x, op);
+        ASSERT_EQ(od, op);
+    }
+    // The paged heads hold the pages written, far less than a dense vector of n_paged.
+    EXPECT_LT(wp.bytes(), wd.bytes() / 4);
 }

@@ -8,13 +8,56 @@
 // arithmetic is the dense product's, reordered: same values up to float rounding.
 #pragma once
 
-#include "neuroceril/flat_map.hpp"
 #include "neuroceril/spectrum.hpp"
 
+#include <cstddef>
 #include <unordered_map>
 #include <vector>
 
 namespace nc {
+
+// A map from int keys in [0, n) to ints, -1 where none was written: a directory of
+// pages, each page of kPage values allocated (all -1) on its first write. A read is
+// two dependent loads, the directory's small enough to stay in cache, and memory
+// grows with the pages written, not with n. The engine's huge sources (namespace
+// spaces of millions of units) write only the low rows of each of a few blocks, so
+// their pages are nearly full while most of the space has none.
+class PagedIndex {
+public:
+    static constexpr int kPageBits = 9;
+    static constexpr int kPage = 1 << kPageBits;
+
+    explicit PagedIndex(int n = 0) { reset(n); }
+    // Empties the map and sets its key range to [0, n).
+    void reset(int n) {
+        n_ = n;
+        dir_.assign((static_cast<std::size_t>(n) + kPage - 1) >> kPageBits, -1);
+        pool_.clear();
+    }
+    int size() const { return n_; }
+    // The value at i (-1: none). i in [0, size()), unchecked: it is on the hot path.
+    int get(int i) const {
+        const int p = dir_[static_cast<std::size_t>(i) >> kPageBits];
+        return p < 0 ? -1 : pool_[(static_cast<std::size_t>(p) << kPageBits) | (i & (kPage - 1))];
+    }
+    // Writes v at i, allocating i's page first if it has none.
+    void set(int i, int v) {
+        int& p = dir_[static_cast<std::size_t>(i) >> kPageBits];
+        if (p < 0) {
+            p = static_cast<int>(pool_.size() >> kPageBits);
+            pool_.resize(pool_.size() + kPage, -1);
+        }
+        pool_[(static_cast<std::size_t>(p) << kPageBits) | (i & (kPage - 1))] = v;
+    }
+    int pages() const { return static_cast<int>(pool_.size() >> kPageBits); }
+    // Bytes held: the directory and the pages written.
+    std::size_t bytes() const { return (dir_.size() + pool_.size()) * sizeof(int); }
+
+private:
+    int n_ = 0;
+    std::vector<int> dir_;   // per page of keys: its page number in pool_, or -1
+    std::vector<int> pool_;  // the pages written, kPage values each
+};
 
 // The concatenated source of a connection: each source region's coefficients at an
 // offset, with its block size (the inner product weighs a coefficient by 1 / B).
@@ -76,17 +119,20 @@ private:
     uint64_t version_ = 0;
     std::vector<Term> terms_;
     std::unordered_map<uint64_t, std::vector<int>> by_hash_;
-    // First link of each source coefficient (-1: none): a vector, or for a source of
-    // more than kDenseHeads coefficients a hash map holding only those some term has.
+    // First link of each source coefficient (-1: none), read for every source
+    // coefficient of an activation: a vector, or for a source of more than kDenseHeads
+    // coefficients a paged table holding only the pages some term writes (a dense
+    // vector there would be 64 MB a connection; a hash map cost a hashed probe, a
+    // cache miss, per coefficient: issue #12).
     static constexpr int kDenseHeads = 1 << 22;
-    int head(int i) const {
-        if (!head_map_) return head_[i];
-        const int* l = head_sparse_.find(static_cast<uint64_t>(i));
-        return l ? *l : -1;
+    int head(int i) const { return head_paged_ ? head_pages_.get(i) : head_[i]; }
+    void set_head(int i, int l) {
+        if (head_paged_) head_pages_.set(i, l);
+        else head_[i] = l;
     }
-    bool head_map_ = false;
+    bool head_paged_ = false;
     std::vector<int> head_;
-    FlatMap<int> head_sparse_;  // read for every source coefficient of an activation
+    PagedIndex head_pages_;
     std::vector<Link> links_;
     Spec diag_;
     SpecAccum diag_acc_;
