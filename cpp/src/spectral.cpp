@@ -69,13 +69,12 @@ SpectralWeights::SpectralWeights(SourceLayout src, int target_size, int target_b
                                  bool zero_diagonal)
     : src_(std::move(src)), target_size_(target_size), target_block_(target_block), target_shift_(target_shift),
       zero_diag_(zero_diagonal) {
-    head_paged_ = src_.size > kDenseHeads;
-    if (head_paged_) head_pages_.reset(src_.size);
-    else head_.assign(src_.size, -1);
+    head_hashed_ = src_.size > kDenseHeads;
+    if (!head_hashed_) head_.assign(src_.size, -1);
 }
 
 std::size_t SpectralWeights::bytes() const {
-    std::size_t b = head_.size() * sizeof(int) + head_pages_.bytes() + links_.size() * sizeof(Link) +
+    std::size_t b = head_.size() * sizeof(int) + head_table_.bytes() + links_.size() * sizeof(Link) +
                     diag_.nnz() * 8;
     for (const Term& t : terms_) b += (t.x.nnz() + t.u.nnz()) * (sizeof(int) + sizeof(float)) + sizeof(Term);
     return b;

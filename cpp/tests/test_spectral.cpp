@@ -436,53 +436,61 @@ TEST(Network, AGuardedRegionThatLeavesItsCodeBookStopsTheStep) {
     }
 }
 
-TEST(PagedIndex, AgreesWithAMapAndAllocatesOnlyThePagesWritten) {
-    // Keys at page edges, the last key of a range that is not a whole number of pages,
-    // and runs of low rows in a few far-apart blocks (what a namespace space writes).
-    const int n = 37 * PagedIndex::kPage + 5;
-    PagedIndex p(n);
-    EXPECT_EQ(p.pages(), 0);
-    const std::size_t empty_bytes = p.bytes();
+TEST(HeadTable, AgreesWithAMapAndGrowsWithWhatItHolds) {
+    // Keys as a namespace space has them (shuffled rows q in each of 8 blocks of 2^21,
+    // so neighbours hash apart), key 0, the largest, and rewrites of existing keys.
+    const int block = 1 << 21;
+    HeadTable t;
+    EXPECT_EQ(t.get(0), -1);
+    EXPECT_EQ(t.get(8 * block - 1), -1);
     std::map<int, int> want;
     Rng rng(12);
-    std::vector<int> keys = {0, PagedIndex::kPage - 1, PagedIndex::kPage, n - 1};
-    for (int b = 0; b < 3; ++b)
-        for (int q = 0; q < 40; ++q) keys.push_back(b * 12 * PagedIndex::kPage + q);
-    for (int r = 0; r < 2000; ++r) {
-        const int i = keys[rng.next() % keys.size()];
+    std::vector<int> keys = {0, 8 * block - 1, block, block - 1};
+    for (int r = 0; r < 3000; ++r) {
+        const int q = 1 + static_cast<int>(rng.next() % (block - 1));
+        for (int b = 0; b < 8; ++b) keys.push_back(b * block + q);
+    }
+    for (int r = 0; r < 40000; ++r) {
+        const int k = keys[rng.next() % keys.size()];
         const int v = static_cast<int>(rng.next() % 100000);
-        p.set(i, v);
-        want[i] = v;
+        t.set(k, v);
+        want[k] = v;
+        if (r % 997 == 0) ASSERT_EQ(t.get(k), v);
     }
-    std::map<int, int> pages;
-    for (const auto& [i, v] : want) pages[i / PagedIndex::kPage] = 1;
-    EXPECT_EQ(p.pages(), static_cast<int>(pages.size()));
-    EXPECT_EQ(p.bytes(), empty_bytes + pages.size() * PagedIndex::kPage * sizeof(int));
-    for (int i = 0; i < n; ++i) {
-        const auto it = want.find(i);
-        ASSERT_EQ(p.get(i), it == want.end() ? -1 : it->second) << "key " << i;
+    EXPECT_EQ(t.size(), want.size());
+    for (const auto& [k, v] : want) ASSERT_EQ(t.get(k), v) << "key " << k;
+    int absent = 0;
+    for (int r = 0; r < 20000; ++r) {
+        const int k = static_cast<int>(rng.next() % (8 * block));
+        if (!want.count(k)) {
+            ++absent;
+            ASSERT_EQ(t.get(k), -1) << "key " << k;
+        }
     }
-    PagedIndex copy = p;  // weights are copied when a connection freezes its long term
-    const int fresh = 30 * PagedIndex::kPage + 3;  // in a page nothing wrote
-    p.set(fresh, 7);
-    EXPECT_EQ(copy.get(fresh), -1);
-    EXPECT_EQ(p.get(fresh), 7);
-    EXPECT_EQ(copy.pages() + 1, p.pages());
-    p.reset(n);
-    EXPECT_EQ(p.pages(), 0);
-    EXPECT_EQ(p.get(n - 1), -1);
+    EXPECT_GT(absent, 19000);
+    // At most half full, at least a quarter: 8-byte slots, growing with the keys.
+    EXPECT_LE(t.bytes(), want.size() * 4 * 8);
+    EXPECT_GE(t.bytes(), want.size() * 2 * 8);
+    HeadTable copy = t;  // weights are copied when a connection freezes its long term
+    const auto [k0, v0] = *want.rbegin();
+    t.set(k0, v0 + 1);
+    EXPECT_EQ(t.get(k0), v0 + 1);
+    EXPECT_EQ(copy.get(k0), v0);
+    t.clear();
+    EXPECT_EQ(t.size(), 0u);
+    EXPECT_EQ(t.get(k0), -1);
 }
 
-TEST(SpectralWeights, PagedHeadsGiveTheDenseHeadsResultsBitForBit) {
+TEST(SpectralWeights, HashedHeadsGiveTheDenseHeadsResultsBitForBit) {
     // The same terms over a source of kDenseHeads coefficients (dense heads) and over
-    // a larger one (paged heads): same links in the same order, so activation must
+    // a larger one (hashed heads): same links in the same order, so activation must
     // add up the same floats in the same order and agree exactly, not just closely.
-    const int n_dense = 1 << 22, n_paged = (1 << 22) + (1 << 20), block = 1 << 19, target = 64;
+    const int n_dense = 1 << 22, n_hashed = (1 << 22) + (1 << 20), block = 1 << 19, target = 64;
     SourceLayout sd, sp;
     sd.parts.push_back({0, n_dense, block});
     sd.size = n_dense;
-    sp.parts.push_back({0, n_paged, block});
-    sp.size = n_paged;
+    sp.parts.push_back({0, n_hashed, block});
+    sp.size = n_hashed;
     SpectralWeights wd(sd, target, 8, 3, false), wp(sp, target, 8, 3, false);
     Rng rng(31);
     auto source = [&]() {
@@ -525,6 +533,6 @@ TEST(SpectralWeights, PagedHeadsGiveTheDenseHeadsResultsBitForBit) {
         wp.overlapping(x, op);
         ASSERT_EQ(od, op);
     }
-    // The paged heads hold the pages written, far less than a dense vector of n_paged.
+    // The hashed heads hold what was written, far less than a dense vector of n_hashed.
     EXPECT_LT(wp.bytes(), wd.bytes() / 4);
 }

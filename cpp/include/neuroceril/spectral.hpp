@@ -11,52 +11,79 @@
 #include "neuroceril/spectrum.hpp"
 
 #include <cstddef>
+#include <cstdint>
 #include <unordered_map>
 #include <vector>
 
 namespace nc {
 
-// A map from int keys in [0, n) to ints, -1 where none was written: a directory of
-// pages, each page of kPage values allocated (all -1) on its first write. A read is
-// two dependent loads, the directory's small enough to stay in cache, and memory
-// grows with the pages written, not with n. The engine's huge sources (namespace
-// spaces of millions of units) write only the low rows of each of a few blocks, so
-// their pages are nearly full while most of the space has none.
-class PagedIndex {
+// A map from non-negative int keys to ints (-1 where none was written) for the index
+// heads of a huge source: open addressing on 8-byte (key, value) slots, at most half
+// full, so a lookup is one cache miss and usually ends in that line, and memory grows
+// with the keys written, not with the source. (A dense vector is one miss into 64 MB
+// a connection; a paged table gets one key a page, since code rows are handed out in
+// a shuffled order; FlatMap's 16-byte slots at 5/8 load probe further. Measured in
+// issue #12.)
+class HeadTable {
 public:
-    static constexpr int kPageBits = 9;
-    static constexpr int kPage = 1 << kPageBits;
-
-    explicit PagedIndex(int n = 0) { reset(n); }
-    // Empties the map and sets its key range to [0, n).
-    void reset(int n) {
-        n_ = n;
-        dir_.assign((static_cast<std::size_t>(n) + kPage - 1) >> kPageBits, -1);
-        pool_.clear();
-    }
-    int size() const { return n_; }
-    // The value at i (-1: none). i in [0, size()), unchecked: it is on the hot path.
-    int get(int i) const {
-        const int p = dir_[static_cast<std::size_t>(i) >> kPageBits];
-        return p < 0 ? -1 : pool_[(static_cast<std::size_t>(p) << kPageBits) | (i & (kPage - 1))];
-    }
-    // Writes v at i, allocating i's page first if it has none.
-    void set(int i, int v) {
-        int& p = dir_[static_cast<std::size_t>(i) >> kPageBits];
-        if (p < 0) {
-            p = static_cast<int>(pool_.size() >> kPageBits);
-            pool_.resize(pool_.size() + kPage, -1);
+    HeadTable() { clear(); }
+    std::size_t size() const { return size_; }
+    // The value at key (>= 0), or -1.
+    int get(int key) const {
+        for (uint32_t h = slot_of(key);; h = (h + 1) & mask_) {
+            const Slot& s = slots_[h];
+            if (s.key == key) return s.value;
+            if (s.key < 0) return -1;
         }
-        pool_[(static_cast<std::size_t>(p) << kPageBits) | (i & (kPage - 1))] = v;
     }
-    int pages() const { return static_cast<int>(pool_.size() >> kPageBits); }
-    // Bytes held: the directory and the pages written.
-    std::size_t bytes() const { return (dir_.size() + pool_.size()) * sizeof(int); }
+    // Writes v at key (>= 0), replacing what was there.
+    void set(int key, int v) {
+        if ((size_ + 1) * 2 > slots_.size()) grow();
+        for (uint32_t h = slot_of(key);; h = (h + 1) & mask_) {
+            Slot& s = slots_[h];
+            if (s.key == key) {
+                s.value = v;
+                return;
+            }
+            if (s.key < 0) {
+                s = {key, v};
+                ++size_;
+                return;
+            }
+        }
+    }
+    void clear() {
+        slots_.assign(16, Slot{});
+        mask_ = 15;
+        shift_ = 28;
+        size_ = 0;
+    }
+    // Bytes held (the slot array).
+    std::size_t bytes() const { return slots_.capacity() * sizeof(Slot); }
 
 private:
-    int n_ = 0;
-    std::vector<int> dir_;   // per page of keys: its page number in pool_, or -1
-    std::vector<int> pool_;  // the pages written, kPage values each
+    struct Slot {
+        int key = -1, value = -1;
+    };
+    // Fibonacci hashing: keys b * B + q of power-of-two blocks spread over the top bits.
+    uint32_t slot_of(int key) const { return (static_cast<uint32_t>(key) * 2654435761u) >> shift_; }
+    void grow() {
+        std::vector<Slot> old = std::move(slots_);
+        slots_.assign(old.size() * 2, Slot{});
+        mask_ = static_cast<uint32_t>(slots_.size() - 1);
+        --shift_;
+        for (const Slot& s : old) {
+            if (s.key < 0) continue;
+            uint32_t h = slot_of(s.key);
+            while (slots_[h].key >= 0) h = (h + 1) & mask_;
+            slots_[h] = s;
+        }
+    }
+
+    std::vector<Slot> slots_;
+    uint32_t mask_ = 0;
+    int shift_ = 32;
+    std::size_t size_ = 0;
 };
 
 // The concatenated source of a connection: each source region's coefficients at an
@@ -121,18 +148,17 @@ private:
     std::unordered_map<uint64_t, std::vector<int>> by_hash_;
     // First link of each source coefficient (-1: none), read for every source
     // coefficient of an activation: a vector, or for a source of more than kDenseHeads
-    // coefficients a paged table holding only the pages some term writes (a dense
-    // vector there would be 64 MB a connection; a hash map cost a hashed probe, a
-    // cache miss, per coefficient: issue #12).
+    // coefficients a HeadTable holding only the coefficients some term has (a vector
+    // of a 16.8-million-unit namespace space is 64 MB a connection, and slower).
     static constexpr int kDenseHeads = 1 << 22;
-    int head(int i) const { return head_paged_ ? head_pages_.get(i) : head_[i]; }
+    int head(int i) const { return head_hashed_ ? head_table_.get(i) : head_[i]; }
     void set_head(int i, int l) {
-        if (head_paged_) head_pages_.set(i, l);
+        if (head_hashed_) head_table_.set(i, l);
         else head_[i] = l;
     }
-    bool head_paged_ = false;
+    bool head_hashed_ = false;
     std::vector<int> head_;
-    PagedIndex head_pages_;
+    HeadTable head_table_;
     std::vector<Link> links_;
     Spec diag_;
     SpecAccum diag_acc_;
