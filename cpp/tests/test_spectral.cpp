@@ -361,7 +361,7 @@ TEST(SpecAccum, DenseAndHashedSumsAreExactAndOrdered) {
 
 TEST(SpectralWeights, HugeSourcesIndexTheirTermsSparsely) {
     // Past kDenseHeads source coefficients (a namespace space of millions of units) the
-    // index heads live in a hash table: activation and the overlap query (which the
+    // index heads live in a hash map: activation and the overlap query (which the
     // separated layout's short-term updates use) must find the same terms through it.
     const int n = (1 << 22) + 64;
     SourceLayout src;
@@ -485,8 +485,7 @@ TEST(SpectralWeights, HashedHeadsGiveTheDenseHeadsResultsBitForBit) {
     // The same terms over a source of kDenseHeads coefficients (dense heads) and over
     // a larger one (hashed heads): same links in the same order, so activation must
     // add up the same floats in the same order and agree exactly, not just closely.
-    const int n_dense = SpectralWeights::kDenseHeads, n_hashed = n_dense + (1 << 20), block = n_dense / 8,
-              target = 64;
+    const int n_dense = 1 << 22, n_hashed = (1 << 22) + (1 << 20), block = 1 << 19, target = 64;
     SourceLayout sd, sp;
     sd.parts.push_back({0, n_dense, block});
     sd.size = n_dense;
@@ -502,7 +501,6 @@ TEST(SpectralWeights, HashedHeadsGiveTheDenseHeadsResultsBitForBit) {
             const int i = rng.next() % 5 == 0 ? static_cast<int>(rng.next() % n_dense)
                                               : static_cast<int>(rng.next() % 8) * block +
                                                     static_cast<int>(rng.next() % 700);
-            static_assert(SpectralWeights::kDenseHeads / 8 > 700, "rows stay inside a block");
             acc.add(i, static_cast<float>(rng.uniform() * 4 - 2));
         }
         return acc.take();

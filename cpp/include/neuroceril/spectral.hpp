@@ -105,9 +105,6 @@ public:
     // unit coordinates); an auto connection (`zero_diagonal`) has no self-connections.
     SpectralWeights(SourceLayout src, int target_size, int target_block, int target_shift, bool zero_diagonal);
 
-    // Sources of more coefficients than this keep their index heads hashed (HeadTable).
-    static constexpr int kDenseHeads = 1 << 18;
-
     int rank() const { return static_cast<int>(terms_.size()); }
     std::size_t bytes() const;
     // y += W x (x in source coefficients, y in target coefficients).
@@ -151,10 +148,9 @@ private:
     std::unordered_map<uint64_t, std::vector<int>> by_hash_;
     // First link of each source coefficient (-1: none), read for every source
     // coefficient of an activation: a vector, or for a source of more than kDenseHeads
-    // coefficients a HeadTable holding only the coefficients some term has. Past 2^18
-    // (1 MB of heads) a vector is slower as well as larger: its reads miss the cache,
-    // the table's fit in it (a 2-million-unit namespace space ran 2-4% faster and 16 MB
-    // smaller hashed, a 16.8-million one 5-7% faster and 132 MB smaller: issue #12).
+    // coefficients a HeadTable holding only the coefficients some term has (a vector
+    // of a 16.8-million-unit namespace space is 64 MB a connection, and slower).
+    static constexpr int kDenseHeads = 1 << 22;
     int head(int i) const { return head_hashed_ ? head_table_.get(i) : head_[i]; }
     void set_head(int i, int l) {
         if (head_hashed_) head_table_.set(i, l);
