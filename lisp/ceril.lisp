@@ -7,10 +7,13 @@
 ; (TRACE), `trees` prints its trees, `update` prints what changed in the explanation
 ; since the last `update`, its trees whole.
 ;
-; The file has three sections; infer.py takes the first and one of the other two, by the
-; accounting asked for (see the README, "Causal inference"):
+; The file has five sections; infer.py takes common, then counter for the lean and
+; interleaved programs, then lean or paper by the accounting asked for on the fixed order,
+; or interleaved on that order (see the README, "Causal inference", "Interleaved and
+; unordered"):
 ;
 ;   common  the environment, the knowledge base's tables, the unary-cycle rule
+;   counter the timeline as the tails of COUNTER (lean and interleaved take it too)
 ;   lean    the timeline is the tails of a constant list COUNTER (0 1 2 ...) that comes
 ;           with the program (infer.py defines it first) and what is known at a
 ;           timepoint sits in tables keyed by its index, so the timeline learns nothing;
@@ -20,6 +23,8 @@
 ;           an intention is a structure in memory, (head . children), kept until the
 ;           end, when TRACE follows the parsimony pointers and prints the top-level
 ;           cover; `trees` then reads the whole trees back from memory
+;   interleaved  an intention's effects may be separated by other intentions' actions:
+;           configurations of open hypotheses, the cheapest cover kept in memory
 ;
 ; Data:  effect node   (type test . groups)  test: (lambda (args bs) ...) -> the
 ;                                            extended bindings, or for a last effect
@@ -85,6 +90,24 @@
         ((eq (car a) (car b)) (same (cdr a) (cdr b)))
         (true false)))
 
+;;;; counter
+
+; The timeline of the lean and interleaved programs: the tails of COUNTER, a constant list
+; (0 1 2 ...) that comes with the program; a length is a tail too.
+(defun state-at (h)          ; *tp* is before *now*
+  (cond ((not (eq (type-of h) 'cons)) (if (eq h '<absent>) (raise) h))
+        ((after (caar h) (cdr *tp*)) (state-at (cdr h)))
+        (true (cdar h))))
+(defun after (at cur)        ; is `at` later than *tp*? walk on from *tp* to *now*
+  (cond ((eq cur at) true)
+        ((eq cur *now*) false)
+        (true (after at (cdr cur)))))
+(defun before (a b)          ; is length a shorter than length b (tails of COUNTER)?
+  (if (eq a b) false (ahead (cdr a) (cdr b) a b)))
+(defun ahead (x y a b)
+  (cond ((eq x b) true) ((eq y a) false) ((not x) false) ((not y) true)
+        (true (ahead (cdr x) (cdr y) a b))))
+
 ;;;; lean
 
 (var *zero* COUNTER)         ; the first timepoint
@@ -101,19 +124,6 @@
 
 ; Records: an observation is named by the timepoint it ends at, an intention by
 ; (timepoint . k), the k-th inferred there (k a tail of COUNTER too).
-(defun state-at (h)          ; *tp* is before *now*
-  (cond ((not (eq (type-of h) 'cons)) (if (eq h '<absent>) (raise) h))
-        ((after (caar h) (cdr *tp*)) (state-at (cdr h)))
-        (true (cdar h))))
-(defun after (at cur)        ; is `at` later than *tp*? walk on from *tp* to *now*
-  (cond ((eq cur at) true)
-        ((eq cur *now*) false)
-        (true (after at (cdr cur)))))
-(defun before (a b)          ; is length a shorter than length b (tails of COUNTER)?
-  (if (eq a b) false (ahead (cdr a) (cdr b) a b)))
-(defun ahead (x y a b)
-  (cond ((eq x b) true) ((eq y a) false) ((not x) false) ((not y) true)
-        (true (ahead (cdr x) (cdr y) a b))))
 
 ; An observation or an inferred intention, with head `head` and record `rec`, from
 ; `start` to *end*.
@@ -346,19 +356,6 @@
 (defun expects (type) NIL)
 (defun start () (print '<begin>) (setq CONFIGS (list (cons COUNTER (cons COUNTER NIL)))))
 
-(defun state-at (h)          ; *tp* is before *now*
-  (cond ((not (eq (type-of h) 'cons)) (if (eq h '<absent>) (raise) h))
-        ((after (caar h) (cdr *tp*)) (state-at (cdr h)))
-        (true (cdar h))))
-(defun after (at cur)        ; is `at` later than *tp*? walk on from *tp* to *now*
-  (cond ((eq cur at) true)
-        ((eq cur *now*) false)
-        (true (after at (cdr cur)))))
-(defun before (a b)          ; is length a shorter than length b (tails of COUNTER)?
-  (if (eq a b) false (ahead (cdr a) (cdr b) a b)))
-(defun ahead (x y a b)
-  (cond ((eq x b) true) ((eq y a) false) ((not x) false) ((not y) true)
-        (true (ahead (cdr x) (cdr y) a b))))
 (defun reaches (x to w)      ; is `to` at most (length w) timepoints after x?
   (cond ((eq x to) true) ((not w) false) (true (reaches (cdr x) to (cdr w)))))
 (defun follows (x from w)    ; does a record from `from` to *end* follow a child ended at

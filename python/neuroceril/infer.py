@@ -430,13 +430,13 @@ _SECTION = re.compile(r"^;;;; (\w+)[ \t]*$", re.M)
 
 
 def ceril_sections() -> dict[str, str]:
-    """lisp/ceril.lisp by section: its header comment ("header"), "common", "lean" and
-    "paper"."""
+    """lisp/ceril.lisp by section: its header comment ("header"), "common", "counter"
+    (the lean and interleaved programs' timeline), "lean", "paper" and "interleaved"."""
     text = (data_dir("lisp") / "ceril.lisp").read_text()
     parts = _SECTION.split(text)
     out = {"header": parts[0]}
     out.update(zip(parts[1::2], parts[2::2]))
-    missing = {"common", "interleaved", *ACCOUNTINGS} - set(out)
+    missing = {"common", "counter", "interleaved", *ACCOUNTINGS} - set(out)
     if missing:
         raise ValueError(f"lisp/ceril.lisp lacks the section(s) {', '.join(sorted(missing))}")
     return out
@@ -444,7 +444,8 @@ def ceril_sections() -> dict[str, str]:
 
 def _ceril(section: str = DEFAULT_ACCOUNTING) -> str:
     sections = ceril_sections()
-    return sections["common"] + sections[section]
+    counter = sections["counter"] if section in ("lean", "interleaved") else ""
+    return sections["common"] + counter + sections[section]
 
 
 Record = tuple[int, ...]  # (i,): the i-th observation; (i, k): the k-th intention at i
