@@ -237,6 +237,19 @@ def _candidates(kind: str | None, world: World, preferred: Value | None) -> list
     return [preferred, *[v for v in dom if v != preferred]]
 
 
+def _bind(params: Sequence[str], args: Sequence[Value | None]) -> dict[str, Value] | None:
+    """A cause's parameters bound to the known arguments (None: unknown), or None when a
+    repeated parameter would take two values."""
+    bs: dict[str, Value] = {}
+    for p, a in zip(params, args):
+        if a is None:
+            continue
+        if p in bs and bs[p] != a:
+            return None
+        bs[p] = a
+    return bs
+
+
 class _Search:
     def __init__(self, kb: KB, max_nodes: int) -> None:
         self.kb = kb
@@ -294,16 +307,8 @@ class _Search:
             if len(s.params) != len(args):
                 self.note(f"{label}: schema {s} takes {len(s.params)} arguments")
                 continue
-            bs: dict[str, Value] = {}
-            ok = True
-            for p, a in zip(s.params, args):
-                if a is None:
-                    continue
-                if p in bs and bs[p] != a:
-                    ok = False
-                    break
-                bs[p] = a
-            if not ok:
+            bs = _bind(s.params, args)
+            if bs is None:
                 continue
             for effect_order, kids in _effect_orders(s, demo, bs):
                 yield from self.effects(i, s, effect_order, 0, bs, kids, world, world.env(),
@@ -365,16 +370,8 @@ class _Search:
             sch = self.kb.schemas[i]
             if len(sch.params) != len(args):
                 continue
-            bs: dict[str, Value] = {}
-            ok = True
-            for p, a in zip(sch.params, args):
-                if a is None:
-                    continue
-                if p in bs and bs[p] != a:
-                    ok = False
-                    break
-                bs[p] = a
-            if not ok:
+            bs = _bind(sch.params, args)
+            if bs is None:
                 continue
             for effect_order, kids_ in _effect_orders(sch, node, bs):
                 yield _Unit(t, i, effect_order, 0, tuple(bs.items()),
