@@ -2,7 +2,8 @@
 """Cost against demonstration length, from 10 to 1,000 actions and past.
 
     python3 benchmarks/scaling.py [--lengths 10,30,100,300,1000] [--shapes discards,towers,drawers]
-        [--accountings paper,lean] [--repeat 3] [--neural paper:300,lean:100] [--no-online]
+        [--accountings paper,lean] [--repeat 3] [--neural paper:1000,lean:100]
+        [--online-neural paper:1000] [--neural-repeat 1] [--no-online]
         [--max-covers 100000] [--out out/scaling] [--quick]
 
 ``--quick`` is the flatness check alone (10, 100 and 1,000 actions of discards, the paper
@@ -33,8 +34,9 @@ process (its peak RSS is the run's):
   --repeat runs; the machine is shared, so the load is recorded) and peak RSS; the
   explanation is checked against the baseline's;
 * online, emulated (OnlineInference, no action cap on the paper accounting): each
-  action's latency (CPU and wall) and timesteps, summarised at each length as the
-  median over the last tenth of the actions before it;
+  action's latency (CPU and wall) and timesteps, summarised at each length as the mean
+  over the actions so far (of the fastest of --repeat runs) and the median over the
+  last tenth of the actions before it; on the network too, up to --online-neural;
 * batch, neural, up to the lengths --neural gives each accounting: the same counts
   (which must equal the emulator's), CPU time per action and the namespace space's
   size (sized by infer.sizes_for: it grows with the run, about 30-36 namespaces an
@@ -233,32 +235,49 @@ def batch_task(task: tuple[str, int, str, str, int]) -> dict[str, Any]:
     }
 
 
-def online_task(task: tuple[str, int, str, tuple[int, ...], str]) -> list[dict[str, Any]]:
-    """One online run to the longest length, on a backend (shape, length, accounting,
-    lengths, backend): the machine's build time and RSS, then at each length the mean
-    cost of an action so far (CPU, wall, timesteps), and the latency of the last tenth
-    of the actions before it (median and worst)."""
-    shape, length, accounting, lengths, backend = task
-    from neuroceril.infer import OnlineInference, explain
+def _online_run(kb: Any, demo: Demo, accounting: str, backend: str, keep: bool) -> dict[str, Any]:
+    """One OnlineInference over the whole demonstration: its build time and RSS, each
+    action's CPU time, wall time and timesteps, and (if `keep`) the inference itself."""
+    from neuroceril.infer import OnlineInference
 
-    kb, demo = _kb(), make(shape, length)
     w0 = time.perf_counter()
-    online = OnlineInference(
-        kb, demo.objects, backend, accounting=accounting, max_actions=len(demo.actions) + 1
-    )
-    build_s, build_rss = time.perf_counter() - w0, _rss_mb()
-    cpu, wall, steps = [], [], []
+    # The bridge's machine: no cap on the paper accounting, memories for 4,096 actions.
+    online = OnlineInference(kb, demo.objects, backend, accounting=accounting)
+    run: dict[str, Any] = {"build_s": time.perf_counter() - w0, "build_rss_mb": _rss_mb()}
+    run["cpu"], run["wall"], run["steps"] = [], [], []
     for a in demo.actions:
         c0, w0 = time.process_time(), time.perf_counter()
         online.observe(a)
-        cpu.append(time.process_time() - c0)
-        wall.append(time.perf_counter() - w0)
-        steps.append(online.step_metrics["timesteps"])
+        run["cpu"].append(time.process_time() - c0)
+        run["wall"].append(time.perf_counter() - w0)
+        run["steps"].append(online.step_metrics["timesteps"])
+    if keep:
+        run["online"] = online
+    return run
+
+
+def online_task(task: tuple[str, int, str, tuple[int, ...], str, int]) -> list[dict[str, Any]]:
+    """Online runs to the longest length, on a backend (shape, length, accounting,
+    lengths, backend, repeats): the machine's build time and RSS, then at each length the
+    mean cost of an action so far (CPU, wall, timesteps), and the latency of the last
+    tenth of the actions before it (median and worst). Each length takes the run whose
+    mean CPU time so far is the least of `repeats` (as batch takes the fastest run): 10
+    emulated actions last about 20 ms, so one scheduler tick moves their mean by 10%."""
+    shape, length, accounting, lengths, backend, repeats = task
+    from neuroceril.infer import explain
+
+    kb, demo = _kb(), make(shape, length)
+    runs = [_online_run(kb, demo, accounting, backend, i == 0) for i in range(max(1, repeats))]
+    if any(r["steps"] != runs[0]["steps"] for r in runs):
+        raise RuntimeError(f"online {shape} on {backend}: repeats differ in timesteps")
+    online = runs[0]["online"]
     agrees = online.trees == explain(demo, kb, accounting=accounting).trees
     out = []
     for n in lengths:
         n = min(n, len(demo.actions))
         lo = max(0, n - max(1, n // 10))
+        best = min(runs, key=lambda r: sum(r["cpu"][:n]))
+        cpu, wall, steps = best["cpu"], best["wall"], best["steps"]
         out.append(
             {
                 "kind": "online",
@@ -268,6 +287,7 @@ def online_task(task: tuple[str, int, str, tuple[int, ...], str]) -> list[dict[s
                 "act": n,
                 "ok": True,
                 "agrees_with_batch": agrees,
+                "repeats": len(runs),
                 "mean_cpu_ms": 1e3 * sum(cpu[:n]) / n,
                 "mean_wall_ms": 1e3 * sum(wall[:n]) / n,
                 "mean_timesteps": sum(steps[:n]) / n,
@@ -275,8 +295,8 @@ def online_task(task: tuple[str, int, str, tuple[int, ...], str]) -> list[dict[s
                 "latency_wall_ms": 1e3 * statistics.median(wall[lo:n]),
                 "latency_max_ms": 1e3 * max(wall[lo:n]),
                 "step_timesteps": statistics.mean(steps[lo:n]),
-                "build_s": build_s,
-                "build_rss_mb": build_rss,
+                "build_s": min(r["build_s"] for r in runs),
+                "build_rss_mb": runs[0]["build_rss_mb"],
                 "ns_units": online.run.sizes.get("ns", 0),
                 "rss_mb": _rss_mb(),
                 "load": os.getloadavg()[0],
@@ -429,7 +449,8 @@ def markdown(results: list[dict[str, Any]], settings: dict[str, Any]) -> str:
         "",
         f"Lengths {settings['lengths']}, shapes {settings['shapes']}, accountings "
         f"{settings['accountings']}; {settings['machine']}. Batch times are the fastest of "
-        f"{settings['repeat']} runs (emulated; 1 on the network) in a fresh process each, "
+        f"{settings['repeat']} runs (emulated; {settings.get('neural_repeat', 1)} on the network) "
+        "in a fresh process each, "
         "the inference window only (the build and setup apart). The machine is shared: "
         "each run's 1-minute load average is in its row (2 cores).",
         "",
@@ -512,8 +533,9 @@ def markdown(results: list[dict[str, Any]], settings: dict[str, Any]) -> str:
             "",
             "## Online: the cost of an action, at each length",
             "",
-            "Mean over the actions so far; latency: the median and the worst wall time of "
-            "the last tenth of the actions before the length. Build: the machine's (sized "
+            "Mean over the actions so far, in the run (of `repeats`) where it is least; "
+            "latency: the median and the worst wall time of the last tenth of the actions "
+            "before the length, in that run. Build: the machine's (sized "
             "by the rule for 4,096 actions on the network).",
             "",
             "| shape | backend | accounting | act | = batch | timesteps/action | CPU ms "
@@ -649,7 +671,11 @@ def _phases(args: argparse.Namespace, lengths: tuple[int, ...]) -> list[tuple[st
             (
                 "online, emulated",
                 online_task,
-                [(s, max(lengths), a, lengths, "emulated") for s in shapes for a in accountings],
+                [
+                    (s, max(lengths), a, lengths, "emulated", args.repeat)
+                    for s in shapes
+                    for a in accountings
+                ],
             )
         )
     phases.append(
@@ -666,7 +692,7 @@ def _phases(args: argparse.Namespace, lengths: tuple[int, ...]) -> list[tuple[st
                 "batch, neural",
                 batch_task,
                 [
-                    (s, n, a, "neural", 1)
+                    (s, n, a, "neural", args.neural_repeat)
                     for s in shapes
                     for a, top in neural.items()
                     for n in batch_lengths
@@ -683,7 +709,7 @@ def _phases(args: argparse.Namespace, lengths: tuple[int, ...]) -> list[tuple[st
                 "online, neural",
                 online_task,
                 [
-                    (s, top, a, tuple(n for n in lengths if n <= top), "neural")
+                    (s, top, a, tuple(n for n in lengths if n <= top), "neural", args.neural_repeat)
                     for s in shapes
                     for a, top in online_neural.items()
                 ],
@@ -727,12 +753,19 @@ def main(argv: list[str] | None = None) -> int:
         metavar="ACCOUNTING:MAX,...",
         help="online runs on the network, up to a length ('' for none; default paper:1000)",
     )
+    p.add_argument(
+        "--neural-repeat",
+        type=int,
+        default=1,
+        help="runs of each length on the network, the fastest kept (default 1: they last "
+        "long enough for one to be steady)",
+    )
     p.add_argument("--no-online", action="store_true")
     p.add_argument(
         "--quick",
         action="store_true",
         help="the flatness check alone: lengths 10,100,1000, discards, the paper accounting, "
-        "1 repeat, batch on the network to 1,000, online on the emulator only (overrides "
+        "3 repeats, batch on the network to 1,000, online on the emulator only (overrides "
         "--lengths, --shapes, --accountings, --repeat, --neural and --online-neural)",
     )
     p.add_argument("--max-covers", type=int, default=100_000)
@@ -745,7 +778,7 @@ def main(argv: list[str] | None = None) -> int:
     args = p.parse_args(argv)
     if args.quick:
         args.lengths, args.shapes, args.accountings = "10,100,1000", "discards", "paper"
-        args.repeat, args.neural, args.online_neural = 1, "paper:1000", ""
+        args.repeat, args.neural, args.online_neural = 3, "paper:1000", ""
     lengths = tuple(int(x) for x in args.lengths.split(","))
     out = Path(args.out)
     if args.report_only:
@@ -765,6 +798,7 @@ def main(argv: list[str] | None = None) -> int:
         "shapes": args.shapes.split(","),
         "accountings": args.accountings.split(","),
         "repeat": args.repeat,
+        "neural_repeat": args.neural_repeat,
         "max_covers": args.max_covers,
         "machine": f"{platform.node()}, {os.cpu_count()} cores, Python {platform.python_version()}",
     }
