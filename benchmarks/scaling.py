@@ -31,12 +31,13 @@ process (its peak RSS is the run's):
 
 * batch, emulated: timesteps of the inference window (from `begin`), setup apart,
   attractors, transitions, bindings, namespaces, CPU and wall time (the fastest of
-  --repeat runs; the machine is shared, so the load is recorded) and peak RSS; the
-  explanation is checked against the baseline's;
+  --repeat runs or more, see MIN_MEASURED_S; the machine is shared, so the load is
+  recorded) and peak RSS; the explanation is checked against the baseline's;
 * online, emulated (OnlineInference, no action cap on the paper accounting): each
   action's latency (CPU and wall) and timesteps, summarised at each length as the mean
-  over the actions so far (of the fastest of --repeat runs) and the median over the
-  last tenth of the actions before it; on the network too, up to --online-neural;
+  over the actions so far (of the fastest of --repeat runs or more) and the median
+  over the last tenth of the actions before it; on the network too, up to
+  --online-neural;
 * batch, neural, up to the lengths --neural gives each accounting: the same counts
   (which must equal the emulator's), CPU time per action and the namespace space's
   size (sized by infer.sizes_for: it grows with the run, about 30-36 namespaces an
@@ -71,6 +72,11 @@ sys.path.insert(0, str(ROOT / "python"))
 from neuroceril.demo import Action, Change, Demo, write_demo  # noqa: E402
 
 DEFAULT_LENGTHS = (10, 30, 100, 300, 1000)
+# A length's runs are repeated until their measured windows add up to this much CPU
+# time (at most MAX_RUNS runs), the fastest kept: one run of 10 emulated actions lasts
+# about 20 ms, where a scheduler tick or a slow moment of the host is 10% or more.
+MIN_MEASURED_S = 1.0
+MAX_RUNS = 200
 SHAPES = ("discards", "towers", "drawers")
 RG = "right_gripper"
 
@@ -171,8 +177,10 @@ def _kb():
 
 
 def batch_task(task: tuple[str, int, str, str, int]) -> dict[str, Any]:
-    """One batch run in this (fresh) process: (shape, length, accounting, backend,
-    repeats) -> its counts, times and peak RSS."""
+    """Batch runs in this (fresh) process: (shape, length, accounting, backend, repeats)
+    -> the counts, the fastest run's times, the number of runs and the peak RSS. It makes
+    `repeats` runs, and more while their inference windows add up to less than
+    MIN_MEASURED_S of CPU time."""
     shape, length, accounting, backend, repeats = task
     from neuroceril.baseline import explain as baseline
     from neuroceril.infer import explain
@@ -180,7 +188,9 @@ def batch_task(task: tuple[str, int, str, str, int]) -> dict[str, Any]:
 
     kb, demo = _kb(), make(shape, length)
     best: dict[str, Any] | None = None
-    for _ in range(repeats):
+    runs, measured = 0, 0.0
+    while runs < repeats or (measured < MIN_MEASURED_S and runs < MAX_RUNS):
+        runs += 1
         c0, w0 = time.process_time(), time.perf_counter()
         try:
             inf = explain(demo, kb, backend, accounting=accounting)
@@ -209,9 +219,11 @@ def batch_task(task: tuple[str, int, str, str, int]) -> dict[str, Any]:
             "build_s": inf.seconds.get("build", 0.0),
             "setup_s": inf.seconds.get("setup", 0.0),
         }
+        measured += run["cpu_s"]
         if best is None or run["cpu_s"] < best["cpu_s"]:
             best = {**run, "inf": inf}
     assert best is not None
+    best["runs"] = runs
     inf = best.pop("inf")
     m = inf.run.metrics
     agrees = inf.ok and inf.trees == baseline(demo, kb, max_covers=1).trees()
@@ -235,9 +247,12 @@ def batch_task(task: tuple[str, int, str, str, int]) -> dict[str, Any]:
     }
 
 
-def _online_run(kb: Any, demo: Demo, accounting: str, backend: str, keep: bool) -> dict[str, Any]:
-    """One OnlineInference over the whole demonstration: its build time and RSS, each
-    action's CPU time, wall time and timesteps, and (if `keep`) the inference itself."""
+def _online_run(
+    kb: Any, demo: Demo, accounting: str, backend: str, keep: bool, upto: int | None = None
+) -> dict[str, Any]:
+    """One OnlineInference over the demonstration's first `upto` actions (all if None):
+    its build time and RSS, each action's CPU time, wall time and timesteps, and (if
+    `keep`) the inference itself."""
     from neuroceril.infer import OnlineInference
 
     w0 = time.perf_counter()
@@ -245,7 +260,7 @@ def _online_run(kb: Any, demo: Demo, accounting: str, backend: str, keep: bool) 
     online = OnlineInference(kb, demo.objects, backend, accounting=accounting)
     run: dict[str, Any] = {"build_s": time.perf_counter() - w0, "build_rss_mb": _rss_mb()}
     run["cpu"], run["wall"], run["steps"] = [], [], []
-    for a in demo.actions:
+    for a in demo.actions[:upto]:
         c0, w0 = time.process_time(), time.perf_counter()
         online.observe(a)
         run["cpu"].append(time.process_time() - c0)
@@ -261,22 +276,27 @@ def online_task(task: tuple[str, int, str, tuple[int, ...], str, int]) -> list[d
     lengths, backend, repeats): the machine's build time and RSS, then at each length the
     mean cost of an action so far (CPU, wall, timesteps), and the latency of the last
     tenth of the actions before it (median and worst). Each length takes the run whose
-    mean CPU time so far is the least of `repeats` (as batch takes the fastest run): 10
-    emulated actions last about 20 ms, so one scheduler tick moves their mean by 10%."""
+    mean CPU time so far is the least (as batch takes the fastest run), of `repeats` runs
+    to the longest length and of more to that length alone while they add up to less than
+    MIN_MEASURED_S: 10 emulated actions last about 20 ms, so one scheduler tick moves
+    their mean by 10%."""
     shape, length, accounting, lengths, backend, repeats = task
     from neuroceril.infer import explain
 
     kb, demo = _kb(), make(shape, length)
     runs = [_online_run(kb, demo, accounting, backend, i == 0) for i in range(max(1, repeats))]
-    if any(r["steps"] != runs[0]["steps"] for r in runs):
-        raise RuntimeError(f"online {shape} on {backend}: repeats differ in timesteps")
     online = runs[0]["online"]
     agrees = online.trees == explain(demo, kb, accounting=accounting).trees
     out = []
     for n in lengths:
         n = min(n, len(demo.actions))
         lo = max(0, n - max(1, n // 10))
-        best = min(runs, key=lambda r: sum(r["cpu"][:n]))
+        mine = list(runs)
+        while sum(sum(r["cpu"][:n]) for r in mine) < MIN_MEASURED_S and len(mine) < MAX_RUNS:
+            mine.append(_online_run(kb, demo, accounting, backend, False, upto=n))
+        if any(r["steps"][:n] != runs[0]["steps"][:n] for r in mine):
+            raise RuntimeError(f"online {shape} on {backend}: repeats differ in timesteps")
+        best = min(mine, key=lambda r: sum(r["cpu"][:n]))
         cpu, wall, steps = best["cpu"], best["wall"], best["steps"]
         out.append(
             {
@@ -287,7 +307,7 @@ def online_task(task: tuple[str, int, str, tuple[int, ...], str, int]) -> list[d
                 "act": n,
                 "ok": True,
                 "agrees_with_batch": agrees,
-                "repeats": len(runs),
+                "repeats": len(mine),
                 "mean_cpu_ms": 1e3 * sum(cpu[:n]) / n,
                 "mean_wall_ms": 1e3 * sum(wall[:n]) / n,
                 "mean_timesteps": sum(steps[:n]) / n,
@@ -449,10 +469,11 @@ def markdown(results: list[dict[str, Any]], settings: dict[str, Any]) -> str:
         "",
         f"Lengths {settings['lengths']}, shapes {settings['shapes']}, accountings "
         f"{settings['accountings']}; {settings['machine']}. Batch times are the fastest of "
-        f"{settings['repeat']} runs (emulated; {settings.get('neural_repeat', 1)} on the network) "
-        "in a fresh process each, "
-        "the inference window only (the build and setup apart). The machine is shared: "
-        "each run's 1-minute load average is in its row (2 cores).",
+        f"{settings['repeat']} runs or more (emulated; {settings.get('neural_repeat', 1)} or more "
+        "on the network), in a fresh process per length: more while their windows add up to "
+        f"less than {settings.get('min_measured_s', MIN_MEASURED_S):g} s of CPU time (`runs`). "
+        "Times are of the inference window only (the build and setup apart). "
+        "The machine is shared: each run's 1-minute load average is in its row (2 cores).",
         "",
         "## Flatness: the cost of an action, from the shortest to the longest",
         "",
@@ -505,8 +526,8 @@ def markdown(results: list[dict[str, Any]], settings: dict[str, Any]) -> str:
         "",
         "| shape | backend | accounting | act | ok | = baseline | timesteps | setup | attr | "
         "transit | bindings | namespaces | ts/action | CPU ms/action | wall ms/action | "
-        "ns units | RSS MB | load |",
-        "|:---|:---|:---|---:|:---|:---|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|",
+        "ns units | runs | RSS MB | load |",
+        "|:---|:---|:---|---:|:---|:---|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|",
     ]
     failed = [r for r in results if r["kind"] == "batch" and not r["ok"]]
     batch = [r for r in results if r["kind"] == "batch" and r["ok"]]
@@ -518,7 +539,7 @@ def markdown(results: list[dict[str, Any]], settings: dict[str, Any]) -> str:
             f"{r['attractors']:,} | {r['transitions']:,} | {r['bindings']:,} | "
             f"{r['namespaces']:,} | {r['timesteps'] / n:,.0f} | "
             f"{1e3 * r['cpu_s'] / n:.2f} | {1e3 * r['wall_s'] / n:.2f} | "
-            f"{r['ns_units']:,} | {r['rss_mb']:.0f} | {r['load']:.1f} |"
+            f"{r['ns_units']:,} | {r.get('runs', '')} | {r['rss_mb']:.0f} | {r['load']:.1f} |"
         )
     if failed:
         lines += ["", "Runs that stopped:", ""]
@@ -533,14 +554,14 @@ def markdown(results: list[dict[str, Any]], settings: dict[str, Any]) -> str:
             "",
             "## Online: the cost of an action, at each length",
             "",
-            "Mean over the actions so far, in the run (of `repeats`) where it is least; "
+            "Mean over the actions so far, in the run (of `runs`) where it is least; "
             "latency: the median and the worst wall time of the last tenth of the actions "
             "before the length, in that run. Build: the machine's (sized "
             "by the rule for 4,096 actions on the network).",
             "",
             "| shape | backend | accounting | act | = batch | timesteps/action | CPU ms "
-            "| wall ms | latency ms | worst ms | build s | RSS MB | load |",
-            "|:---|:---|:---|---:|:---|---:|---:|---:|---:|---:|---:|---:|---:|",
+            "| wall ms | latency ms | worst ms | runs | build s | RSS MB | load |",
+            "|:---|:---|:---|---:|:---|---:|---:|---:|---:|---:|---:|---:|---:|---:|",
         ]
         for r in sorted(
             online, key=lambda r: (r["shape"], r["backend"], r["accounting"], r["act"])
@@ -550,7 +571,8 @@ def markdown(results: list[dict[str, Any]], settings: dict[str, Any]) -> str:
                 f"{r['agrees_with_batch']} | {r['mean_timesteps']:,.0f} | "
                 f"{r['mean_cpu_ms']:.2f} | {r['mean_wall_ms']:.2f} | "
                 f"{r['latency_wall_ms']:.2f} | {r['latency_max_ms']:.1f} | "
-                f"{r['build_s']:.2f} | {r['rss_mb']:.0f} | {r['load']:.1f} |"
+                f"{r.get('repeats', 1)} | {r['build_s']:.2f} | {r['rss_mb']:.0f} | "
+                f"{r['load']:.1f} |"
             )
     base = [r for r in results if r["kind"] == "baseline"]
     if base:
@@ -799,6 +821,7 @@ def main(argv: list[str] | None = None) -> int:
         "accountings": args.accountings.split(","),
         "repeat": args.repeat,
         "neural_repeat": args.neural_repeat,
+        "min_measured_s": MIN_MEASURED_S,
         "max_covers": args.max_covers,
         "machine": f"{platform.node()}, {os.cpu_count()} cores, Python {platform.python_version()}",
     }
