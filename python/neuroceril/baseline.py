@@ -42,13 +42,13 @@ constraint, the constraint counts as not satisfied (the hypothesis is abandoned)
 from __future__ import annotations
 
 from collections import Counter
-from collections.abc import Iterator, Mapping, Sequence
+from collections.abc import Iterable, Iterator, Mapping, Sequence
 from dataclasses import dataclass, field
 from typing import Any
 
 from .demo import Demo, Value, environment_states
 from .explanation import Tree
-from .kb import KB, Effect, Schema, constraint_variables
+from .kb import KB, Schema, constraint_variables
 from .reader import Symbol, to_source
 
 __all__ = [
@@ -305,84 +305,99 @@ def build_chart(
     Raises BaselineLimitError past `max_records` records.
     """
     _check_order(order, window)
-    gaps = order == "interleaved"
-    states = environment_states(demo)
-    starts: dict[str, list[tuple[Schema, tuple[int, ...]]]] = {}
-    for s in kb.schemas:
-        for o in s.orders():
-            starts.setdefault(s.effects[o[0]].type, []).append((s, o))
-    waiting: dict[int, list[_Hyp]] = {}  # by the end timepoint of the last child
-    by_start: dict[int, list[Node]] = {}
-    seen: set[tuple[Any, ...]] = set()
-    cvars = {
-        id(e): constraint_variables(e.constraint)
-        for s in kb.schemas
-        for e in s.effects
-        if e.constraint is not None
-    }
+    builder = _ChartBuilder(demo, kb, order, window, max_records)
+    for t, action in enumerate(demo.actions):
+        builder.process(Node(action.type, tuple(action.args), t, t + 1))
+    return Chart(len(demo.actions), builder.by_start, order, window if builder.gaps else None)
 
-    def ready(b: Mapping[str, Value], eff: Effect) -> bool:
-        return cvars[id(eff)] <= b.keys()
 
-    def advance(hyp: _Hyp, node: Node) -> None:
+class _ChartBuilder:
+    """The chart as records arrive: each record starts the hypotheses of the schemas
+    whose first effect it can be, and extends the hypotheses waiting for it."""
+
+    def __init__(self, demo: Demo, kb: KB, order: str, window: int, max_records: int) -> None:
+        self.demo, self.order, self.window, self.max_records = demo, order, window, max_records
+        self.gaps = order == "interleaved"
+        self.states = environment_states(demo)
+        self.starts: dict[str, list[tuple[Schema, tuple[int, ...]]]] = {}
+        for s in kb.schemas:
+            for o in s.orders():
+                self.starts.setdefault(s.effects[o[0]].type, []).append((s, o))
+        self.waiting: dict[int, list[_Hyp]] = {}  # by the end timepoint of the last child
+        self.by_start: dict[int, list[Node]] = {}
+        self.seen: set[tuple[Any, ...]] = set()
+        self.cvars = {
+            id(e): constraint_variables(e.constraint)
+            for s in kb.schemas
+            for e in s.effects
+            if e.constraint is not None
+        }
+
+    def process(self, node: Node) -> None:
+        """Add a record (an action or a complete intention) and all it leads to."""
+        if node.key in self.seen:
+            return
+        self.seen.add(node.key)
+        if len(self.seen) > self.max_records:
+            raise BaselineLimitError(
+                f"{self.demo.name}: more than {self.max_records:,} records under the "
+                f"{self.order} order"
+                + (f" with window {self.window}" if self.gaps else "")
+                + "; the exhaustive baseline cannot enumerate this demonstration"
+            )
+        self.by_start.setdefault(node.start, []).append(node)
+        for schema, o in self.starts.get(node.type, ()):
+            self.advance(_Hyp(schema, o, 0, {}, node.start, (), (), 0), node)
+        # the hypotheses this node may extend: waiting where it starts (fixed), or at
+        # any earlier timepoint from which it ends within the window (interleaved)
+        if self.gaps:
+            ends: Iterable[int] = range(max(0, node.end - self.window), node.start + 1)
+        else:
+            ends = (node.start,)
+        for e in ends:
+            for hyp in list(self.waiting.get(e, ())):
+                if hyp.schema.effects[hyp.order[hyp.k]].type == node.type:
+                    self.advance(hyp, node)
+
+    def advance(self, hyp: _Hyp, node: Node) -> None:
+        """Extend a hypothesis by a record as its next effect: wait for the effect after
+        it, or complete the intention and process it."""
         ki = hyp.order[hyp.k]
-        eff = hyp.schema.effects[ki]
-        b = _unify(eff.params, node.args, hyp.bindings)
+        b = _unify(hyp.schema.effects[ki].params, node.args, hyp.bindings)
         if b is None:
             return
-        deferred = hyp.deferred
-        env = states[hyp.start]
-        # check constraints as soon as their variables are bound (prunes early)
-        if eff.constraint is not None:
-            if ready(b, eff):
-                if not _satisfied(eff.constraint, b, env):
-                    return
-            else:
-                deferred = deferred + (ki,)
-        still = []
-        for k in deferred:
-            e = hyp.schema.effects[k]
-            if ready(b, e):
-                if not _satisfied(e.constraint, b, env):
-                    return
-            else:
-                still.append(k)
+        deferred = self._constraints(hyp, ki, b)
+        if deferred is None:
+            return
         children = hyp.children + (node,)
         mask = hyp.mask | node.mask
         if hyp.k + 1 < len(hyp.order):
-            nxt = _Hyp(hyp.schema, hyp.order, hyp.k + 1, b, hyp.start, children, tuple(still), mask)
-            waiting.setdefault(node.end, []).append(nxt)
+            nxt = _Hyp(hyp.schema, hyp.order, hyp.k + 1, b, hyp.start, children, deferred, mask)
+            self.waiting.setdefault(node.end, []).append(nxt)
             return
-        assert not still  # every variable is bound once all effects matched
+        assert not deferred  # every variable is bound once all effects matched
         args = tuple(b[p] for p in hyp.schema.params)
         if len(children) == 1 and _in_unary_chain(children[0], hyp.schema.type, args):
             return  # a cycle of one-effect schemas would otherwise never terminate
-        process(Node(hyp.schema.type, args, hyp.start, node.end, children, hyp.schema, mask))
+        self.process(Node(hyp.schema.type, args, hyp.start, node.end, children, hyp.schema, mask))
 
-    def process(node: Node) -> None:
-        if node.key in seen:
-            return
-        seen.add(node.key)
-        if len(seen) > max_records:
-            raise BaselineLimitError(
-                f"{demo.name}: more than {max_records:,} records under the {order} order"
-                + (f" with window {window}" if gaps else "")
-                + "; the exhaustive baseline cannot enumerate this demonstration"
-            )
-        by_start.setdefault(node.start, []).append(node)
-        for schema, o in starts.get(node.type, ()):
-            advance(_Hyp(schema, o, 0, {}, node.start, (), (), 0), node)
-        # the hypotheses this node may extend: waiting where it starts (fixed), or at
-        # any earlier timepoint from which it ends within the window (interleaved)
-        ends = range(max(0, node.end - window), node.start + 1) if gaps else (node.start,)
-        for e in ends:
-            for hyp in list(waiting.get(e, ())):
-                if hyp.schema.effects[hyp.order[hyp.k]].type == node.type:
-                    advance(hyp, node)
-
-    for t, action in enumerate(demo.actions):
-        process(Node(action.type, tuple(action.args), t, t + 1))
-    return Chart(len(demo.actions), by_start, order, window if gaps else None)
+    def _constraints(self, hyp: _Hyp, ki: int, b: Mapping[str, Value]) -> tuple[int, ...] | None:
+        """Test, on the bindings `b` after effect `ki`, every constraint whose variables
+        are all bound (which prunes early); return the effects whose constraints must
+        wait for more bindings, or None if one fails."""
+        env = self.states[hyp.start]
+        pending = hyp.deferred
+        if hyp.schema.effects[ki].constraint is not None:
+            pending = pending + (ki,)
+        still = []
+        for k in pending:
+            e = hyp.schema.effects[k]
+            if self.cvars[id(e)] <= b.keys():
+                if not _satisfied(e.constraint, b, env):
+                    return None
+            else:
+                still.append(k)
+        return tuple(still)
 
 
 def _size(node: Node) -> int:

@@ -460,6 +460,15 @@ def markdown_table(
 
 def _accounting_section(accounting: str, rows: list[Row], figure8_demo: str) -> list[str]:
     """The markdown for one accounting: Table 1 with ratios, fits, memory load."""
+    return [
+        *_table1_lines(accounting, rows),
+        *_fit_lines(accounting, rows),
+        *_memory_lines(accounting, rows, figure8_demo),
+    ]
+
+
+def _table1_lines(accounting: str, rows: list[Row]) -> list[str]:
+    """Table 1 of an accounting, ours beside the paper's, with their ratios."""
     head = ["Task", "Act", "Interp"]
     for c in COUNTS:
         head += [_NAMES[c], f"{_NAMES[c]} (paper)", "ratio"]
@@ -485,8 +494,13 @@ def _accounting_section(accounting: str, rows: list[Row], figure8_demo: str) -> 
         + ", ".join(f"{c} {min(v):.2f}-{max(v):.2f}" for c, v in ratios.items())
         + ".",
     ]
+    return lines
+
+
+def _fit_lines(accounting: str, rows: list[Row]) -> list[str]:
+    """Figure 7's linear fits of each count against length, ours and the paper's."""
     ours_fit, paper_fit = fits(rows), fits([r.paper for r in rows])
-    lines += [
+    lines = [
         "",
         f"### {accounting}: linear fits against demonstration length (Figure 7)",
         "",
@@ -498,7 +512,13 @@ def _accounting_section(accounting: str, rows: list[Row], figure8_demo: str) -> 
         lines.append(
             f"| {c} | {o.slope:.1f} | {o.intercept:.1f} | {o.r2:.4f} | {p.slope:.1f} | {p.r2:.4f} |"
         )
-    lines += [
+    return lines
+
+
+def _memory_lines(accounting: str, rows: list[Row], figure8_demo: str) -> list[str]:
+    """Figure 8's memory load: the peak of living attractors per demo, and for its demo
+    the share of those learned so far, from several points of the run."""
+    lines = [
         "",
         f"### {accounting}: memory load (Figure 8)",
         "",

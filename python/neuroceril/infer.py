@@ -801,12 +801,7 @@ def explain(
     program = read_all(source, f"<{demo.name}>")
     if sizes is None and backend != "emulated":
         sizes = _sizes(program, len(demo.actions), demo_facts(demo), accounting, order, window)
-    # The budget grows with the demonstration: about 15,000 timesteps an action on the
-    # fixed order; on the interleaved one up to about 700,000 at window 6 with il.kb and
-    # 5,000,000 at window 7 with kb/unordered.kb (hands_clear_and_refill), growing with
-    # the window's square.
-    per_action = 200_000 if order == "fixed" else int(10_000_000 * (window / DEFAULT_WINDOW) ** 2)
-    budget = max(50_000_000, per_action * len(demo.actions))
+    budget = _budget(len(demo.actions), order, window)
     seconds: dict[str, float] = {}
     cpu: dict[str, float] = {}
     clock = (time.perf_counter(), time.process_time())
@@ -835,23 +830,40 @@ def explain(
     log = log_for(accounting, demo.actions, order)
     log.read(read_all(inf.run.output))
     if isinstance(log, PaperLog):
-        # The presentation is not counted: its metrics are its own, and they need not
-        # go over the inference's events again.
-        machine.built.net.clear_events()
-        inf.presentation = machine.feed([TREES])
+        _present(machine, log, inf)
         lap("presentation")
         if not inf.ok:
             return inf
-        log.read(read_all(inf.presentation.output))
-        labels = [t.label() for t in log.trees()]
-        if labels != log.heads:
-            raise MachineError(
-                f"the trees read back ({labels}) are not the cover TRACE printed ({log.heads})"
-            )
     inf.trees = log.trees()
     if isinstance(log, InterleavedLog):
         inf.steps = log.cover_steps
     return inf
+
+
+def _budget(actions: int, order: str, window: int) -> int:
+    """The timesteps a run of `actions` actions may take before it is stopped."""
+    # About 15,000 timesteps an action on the fixed order; on the interleaved one up to
+    # about 700,000 at window 6 with il.kb and 5,000,000 at window 7 with
+    # kb/unordered.kb (hands_clear_and_refill), growing with the window's square.
+    per_action = 200_000 if order == "fixed" else int(10_000_000 * (window / DEFAULT_WINDOW) ** 2)
+    return max(50_000_000, per_action * actions)
+
+
+def _present(machine: Machine, log: PaperLog, inf: Inference) -> None:
+    """Have the machine print the trees it keeps in memory (the paper accounting's
+    presentation, uncounted: its metrics are its own, and need not go over the
+    inference's events again) into `log`, and check them against the cover TRACE
+    printed. Sets `inf.presentation`; leaves `log` as it was if that run failed."""
+    machine.built.net.clear_events()
+    inf.presentation = machine.feed([TREES])
+    if not inf.ok:
+        return
+    log.read(read_all(inf.presentation.output))
+    labels = [t.label() for t in log.trees()]
+    if labels != log.heads:
+        raise MachineError(
+            f"the trees read back ({labels}) are not the cover TRACE printed ({log.heads})"
+        )
 
 
 # What the lean program prints before it raises on a limit of its counters.

@@ -311,7 +311,7 @@ def _params(ctx: _Ctx, form: Any, owner: Any, fld: str, what: str) -> tuple[str,
     return form[0].name, tuple(params)
 
 
-def _effect(ctx: _Ctx, ef: Any, form: Any, efld: str) -> tuple[str, tuple[str, ...], Any, Any]:
+def _effect(ctx: _Ctx, ef: Any, form: Any, efld: str) -> _RawEffect:
     """Check one ``(effect (TYPE PARAM ...) [CONSTRAINT])`` form; return (type, params,
     constraint or None, the form)."""
     if not isinstance(ef, list) or not ef or not is_symbol(ef[0], "effect"):
@@ -343,73 +343,85 @@ def parse_kb(text: str, filename: str = "<string>") -> KB:
     except ReaderError as err:
         raise FormatError.from_reader(err) from err
     ctx = _Ctx(filename)
-    schemas: list[Schema] = []
-    for i, form in enumerate(forms):
-        fld = f"schemas[{i}]"
-        if not isinstance(form, list) or not form or not is_symbol(form[0], "schema"):
-            raise ctx.err(form, None, fld, "expected (schema (CAUSE PARAM ...) (effect ...) ...)")
-        if len(form) < 2:
-            raise ctx.err(form, None, f"{fld}.cause", "missing cause (CAUSE PARAM ...)")
-        ctype, cparams = _params(ctx, form[1], form, f"{fld}.cause", "cause")
-        items = form[2:]
-        if not items:
-            raise ctx.err(form, None, f"{fld}.effects", f"schema '{ctype}' has no effects")
-        raw: list[tuple[str, tuple[str, ...], Any, Any]] = []
-        groups: list[tuple[int, ...]] = []
-        orders = 1
-        for item in items:
-            if isinstance(item, list) and item and is_symbol(item[0], "unordered"):
-                members = item[1:]
-                for m in members:
-                    if isinstance(m, list) and m and is_symbol(m[0], "unordered"):
-                        raise ctx.err(
-                            m, item, f"{fld}.effects", "unordered groups cannot be nested"
-                        )
-                if len(members) < 2:
-                    raise ctx.err(
-                        item,
-                        form,
-                        f"{fld}.effects",
-                        f"an unordered group needs at least 2 effects, got {len(members)}",
-                    )
-                orders *= math.factorial(len(members))
-                if orders > MAX_ORDERS:
-                    raise ctx.err(
-                        item,
-                        form,
-                        f"{fld}.effects",
-                        f"schema '{ctype}' has {orders:,} admissible orders of its effects "
-                        f"with this group (of {len(members)}); at most {MAX_ORDERS}",
-                    )
-                groups.append(tuple(range(len(raw), len(raw) + len(members))))
-                for m in members:
-                    raw.append(_effect(ctx, m, form, f"{fld}.effects[{len(raw)}]"))
-            else:
-                raw.append(_effect(ctx, item, form, f"{fld}.effects[{len(raw)}]"))
-        bound = {p for _, ps, _, _ in raw for p in ps}
-        for j, p in enumerate(cparams):
-            if p not in bound:
-                raise ctx.err(
-                    form[1][j + 1],
-                    form,
-                    f"{fld}.cause.params[{j}]",
-                    f"cause parameter '{p}' does not occur in any effect",
-                )
-        effects = []
-        for k, (etype, eparams, cons, ef) in enumerate(raw):
-            if cons is not None:
-                depth = constraint_depth(cons)
-                if depth > MAX_CONSTRAINT_DEPTH:
-                    raise ctx.err(
-                        cons,
-                        ef,
-                        f"{fld}.effects[{k}].constraint",
-                        f"constraint nested {depth} deep; at most {MAX_CONSTRAINT_DEPTH}",
-                    )
-                _check_constraint(ctx, cons, bound, f"{fld}.effects[{k}].constraint", ef)
-            effects.append(Effect(etype, eparams, cons, pos=pos_of(ef)))
-        schemas.append(Schema(ctype, cparams, tuple(effects), tuple(groups), pos=pos_of(form)))
+    schemas = [_schema(ctx, form, f"schemas[{i}]") for i, form in enumerate(forms)]
     return KB(schemas, filename=filename)
+
+
+_RawEffect = tuple[str, tuple[str, ...], Any, Any]  # type, params, constraint, its form
+
+
+def _schema(ctx: _Ctx, form: Any, fld: str) -> Schema:
+    """One (schema (CAUSE PARAM ...) EFFECT-OR-GROUP ...) form, validated."""
+    if not isinstance(form, list) or not form or not is_symbol(form[0], "schema"):
+        raise ctx.err(form, None, fld, "expected (schema (CAUSE PARAM ...) (effect ...) ...)")
+    if len(form) < 2:
+        raise ctx.err(form, None, f"{fld}.cause", "missing cause (CAUSE PARAM ...)")
+    ctype, cparams = _params(ctx, form[1], form, f"{fld}.cause", "cause")
+    if not form[2:]:
+        raise ctx.err(form, None, f"{fld}.effects", f"schema '{ctype}' has no effects")
+    raw, groups = _effect_items(ctx, form, fld, ctype)
+    bound = {p for _, ps, _, _ in raw for p in ps}
+    for j, p in enumerate(cparams):
+        if p not in bound:
+            raise ctx.err(
+                form[1][j + 1],
+                form,
+                f"{fld}.cause.params[{j}]",
+                f"cause parameter '{p}' does not occur in any effect",
+            )
+    effects = []
+    for k, (etype, eparams, cons, ef) in enumerate(raw):
+        if cons is not None:
+            depth = constraint_depth(cons)
+            if depth > MAX_CONSTRAINT_DEPTH:
+                raise ctx.err(
+                    cons,
+                    ef,
+                    f"{fld}.effects[{k}].constraint",
+                    f"constraint nested {depth} deep; at most {MAX_CONSTRAINT_DEPTH}",
+                )
+            _check_constraint(ctx, cons, bound, f"{fld}.effects[{k}].constraint", ef)
+        effects.append(Effect(etype, eparams, cons, pos=pos_of(ef)))
+    return Schema(ctype, cparams, tuple(effects), tuple(groups), pos=pos_of(form))
+
+
+def _effect_items(
+    ctx: _Ctx, form: list[Any], fld: str, ctype: str
+) -> tuple[list[_RawEffect], list[tuple[int, ...]]]:
+    """A schema's effects, in the order written, and its unordered groups (the indices
+    of their effects). Raises FormatError for a group nested, of fewer than 2 effects,
+    or giving the schema more than MAX_ORDERS orders."""
+    raw: list[_RawEffect] = []
+    groups: list[tuple[int, ...]] = []
+    orders = 1
+    for item in form[2:]:
+        if not (isinstance(item, list) and item and is_symbol(item[0], "unordered")):
+            raw.append(_effect(ctx, item, form, f"{fld}.effects[{len(raw)}]"))
+            continue
+        members = item[1:]
+        for m in members:
+            if isinstance(m, list) and m and is_symbol(m[0], "unordered"):
+                raise ctx.err(m, item, f"{fld}.effects", "unordered groups cannot be nested")
+        if len(members) < 2:
+            raise ctx.err(
+                item,
+                form,
+                f"{fld}.effects",
+                f"an unordered group needs at least 2 effects, got {len(members)}",
+            )
+        orders *= math.factorial(len(members))
+        if orders > MAX_ORDERS:
+            raise ctx.err(
+                item,
+                form,
+                f"{fld}.effects",
+                f"schema '{ctype}' has {orders:,} admissible orders of its effects "
+                f"with this group (of {len(members)}); at most {MAX_ORDERS}",
+            )
+        groups.append(tuple(range(len(raw), len(raw) + len(members))))
+        for m in members:
+            raw.append(_effect(ctx, m, form, f"{fld}.effects[{len(raw)}]"))
+    return raw, groups
 
 
 def load_kb(path: str | Path) -> KB:

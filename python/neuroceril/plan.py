@@ -627,6 +627,74 @@ def _world_key(world: World) -> frozenset:
     return frozenset((o, frozenset(p.items())) for o, p in world.objects.items())
 
 
+class _Serialiser:
+    """The serial orders of _refine: each intention refined whole in turn, the given
+    order first, depth first over the others while `max_orders` refinements last."""
+
+    def __init__(self, search: _Search, intentions: Sequence[Tree],
+                 goals: list[dict[tuple[str, str], Value]], max_nodes: int,
+                 max_orders: int, reorder: bool) -> None:
+        self.search, self.intentions, self.goals = search, intentions, goals
+        self.max_nodes, self.max_orders, self.reorder = max_nodes, max_orders, reorder
+        self.tries = 0
+        # intentions that commute reach the same world by different orders: a dead end
+        # is remembered by the world and what is left, so each is explored once
+        self.dead: set[tuple[object, tuple[int, ...]]] = set()
+        # the first failure met, on the path closest to the given order: the one a
+        # reader expects (later ones come from odd orders tried after it): (how many
+        # intentions were placed, index, reasons)
+        self.worst: tuple[int, int, list[str]] | None = None
+
+    def refine_one(self, t: int, cur: World) -> tuple[list[Step], World] | None:
+        """The first refinement of intentions[t] from ``cur``: its steps and the world
+        after them, or None."""
+        search, node = self.search, self.intentions[t]
+        args: list[Value | None] = [parse_value(a) for a in node.args]
+        for pos, kind in enumerate(search.cause_kinds(node.type)):
+            if kind == "gripper" and pos < len(args):
+                args[pos] = None
+        search.reasons, search.filtered = [], []
+        search.nodes = 0
+        self.tries += 1
+        try:
+            return next(search.expand(node.type, args, node, cur, (), t), None)
+        except _Budget:
+            raise PlanError(
+                f"intentions[{t}] {node.label()}: search budget of {self.max_nodes} nodes "
+                "exhausted", t, node.label(), search.reasons) from None
+
+    def place(self, cur: World, todo: list[int], done: int) -> tuple[list[Step], list[int],
+                                                                      World, list[int]] | None:
+        """Serialise ``todo`` from ``cur``; return (steps, skipped, world, order) or None."""
+        if not todo:
+            return [], [], cur, []
+        key = (_world_key(cur), tuple(todo))
+        if key in self.dead:
+            return None
+        for j, t in enumerate(todo if self.reorder else todo[:1]):
+            rest = todo[:j] + todo[j + 1:]
+            if goal_reached(self.goals[t], cur):
+                found: tuple[list[Step], World] | None = ([], cur)
+            elif self.tries >= self.max_orders:
+                break
+            else:
+                found = self.refine_one(t, cur)
+            if found is None:
+                if self.worst is None:
+                    self.worst = (done, t, list(self.search.reasons or self.search.filtered))
+                continue
+            sub, after = found
+            tail = self.place(after, rest, done + 1)
+            if tail is None:
+                continue
+            steps, skipped, end, order = tail
+            if not sub or after.objects == cur.objects:
+                return steps, sorted([t, *skipped]), end, order
+            return sub + steps, skipped, end, [t, *order]
+        self.dead.add(key)
+        return None
+
+
 def _refine(search: _Search, intentions: Sequence[Tree],
             goals: list[dict[tuple[str, str], Value]], world: World, start: int,
             max_nodes: int, max_orders: int = MAX_ORDERS, reorder: bool = True) -> Plan:
@@ -643,77 +711,18 @@ def _refine(search: _Search, intentions: Sequence[Tree],
     ``reorder``, only the given order is tried (serially).
     """
     n = len(intentions)
-    tries = 0
-    dead: set[tuple[object, tuple[int, ...]]] = set()
-    # the failure that got furthest: (how many intentions were placed, index, reasons)
-    worst: tuple[int, int, list[str], str | None] | None = None
-
-    def refine_one(t: int, cur: World) -> tuple[list[Step], World] | None:
-        nonlocal worst, tries
-        node = intentions[t]
-        args: list[Value | None] = [parse_value(a) for a in node.args]
-        for pos, kind in enumerate(search.cause_kinds(node.type)):
-            if kind == "gripper" and pos < len(args):
-                args[pos] = None
-        search.reasons, search.filtered = [], []
-        search.nodes = 0
-        tries += 1
-        try:
-            return next(search.expand(node.type, args, node, cur, (), t), None)
-        except _Budget:
-            raise PlanError(
-                f"intentions[{t}] {node.label()}: search budget of {max_nodes} nodes exhausted",
-                t, node.label(), search.reasons) from None
-
-    def place(cur: World, todo: list[int], done: int) -> tuple[list[Step], list[int],
-                                                                World, list[int]] | None:
-        """Serialise ``todo`` from ``cur``; return (steps, skipped, world, order) or None."""
-        nonlocal worst
-        if not todo:
-            return [], [], cur, []
-        # intentions that commute reach the same world by different orders: a dead end
-        # is remembered by the world and what is left, so each is explored once
-        key = (_world_key(cur), tuple(todo))
-        if key in dead:
-            return None
-        for j, t in enumerate(todo if reorder else todo[:1]):
-            rest = todo[:j] + todo[j + 1:]
-            if goal_reached(goals[t], cur):
-                found: tuple[list[Step], World] | None = ([], cur)
-            elif tries >= max_orders:
-                break
-            else:
-                found = refine_one(t, cur)
-            if found is None:
-                reasons = search.reasons or search.filtered
-                # the first failure met, on the path closest to the given order: the
-                # one a reader expects (later ones come from odd orders tried after it)
-                if worst is None:
-                    worst = (done, t, list(reasons), None)
-                continue
-            sub, after = found
-            tail = place(after, rest, done + 1)
-            if tail is None:
-                continue
-            steps, skipped, end, order = tail
-            if not sub or after.objects == cur.objects:
-                return steps, sorted([t, *skipped]), end, order
-            return sub + steps, skipped, end, [t, *order]
-        dead.add(key)
-        return None
-
-    result = place(world, list(range(start, n)), 0)
-    if result is None and reorder and tries < max_orders:
+    serial = _Serialiser(search, intentions, goals, max_nodes, max_orders, reorder)
+    result = serial.place(world, list(range(start, n)), 0)
+    if result is None and reorder and serial.tries < max_orders:
         result = _interleave(search, intentions, goals, world, list(range(start, n)),
-                             max_orders - tries, max_nodes)
+                             max_orders - serial.tries, max_nodes)
     if result is None:
-        if worst is None:  # only when max_orders stopped the search before any try
-            worst = (0, start, [], None)
-        _, t, reasons, _ = worst
+        # only None when max_orders stopped the search before any try
+        _, t, reasons = serial.worst or (0, start, [])
         node = intentions[t]
         why = "; ".join(reasons[:8]) or "no schema applies"
         more = (f" (no order of the intentions found in {max_orders} refinements)"
-                if tries >= max_orders else "")
+                if serial.tries >= max_orders else "")
         raise PlanError(
             f"intentions[{t}] {node.label()}: no valid refinement in the current world: "
             f"{why}{more}", t, node.label(), reasons)
