@@ -23,6 +23,7 @@ add_library(nc_engine STATIC
   cpp/src/region.cpp
   cpp/src/weights.cpp
   cpp/src/connection.cpp
+  cpp/src/events.cpp
   cpp/src/network.cpp
   cpp/src/lockstep.cpp
   cpp/src/symbolic.cpp)
@@ -61,7 +62,8 @@ if(NEUROCERIL_BUILD_TESTS)
     cpp/tests/test_weights.cpp
     cpp/tests/test_network.cpp
     cpp/tests/test_spectral.cpp
-    cpp/tests/test_memory.cpp)
+    cpp/tests/test_memory.cpp
+    cpp/tests/test_events.cpp)
   target_link_libraries(engine_tests PRIVATE nc_engine GTest::gtest GTest::gtest_main)
   include(GoogleTest)
   gtest_discover_tests(engine_tests)

@@ -667,8 +667,18 @@ PYBIND11_MODULE(neuroceril_cpp, m) {
             d["pattern"] = pat;
             d["detail"] = detail;
             return d;
-        }, "Learning (kind 0) and retrieval (kind 1) events as numpy arrays.")
-        .def("clear_events", &Network::clear_events)
+        }, "The event log: learning (kind 0) and retrieval (kind 1) events as numpy arrays (empty unless "
+           "record_events was on).")
+        .def("clear_events", &Network::clear_events,
+             "Forget the events so far: the log, and the summaries, whose windows start again.")
+        .def("track_lifespans", &Network::track_lifespans, py::arg("connection"),
+             "Keep the lifespans of the connection's patterns in the summaries, so that lifespans() "
+             "needs no event log for it.")
+        .def("set_window_marker", &Network::set_window_marker, py::arg("symbol"),
+             "The symbol whose print opens a second summary window, at the step that prints it, and "
+             "again at each print ('' for none).")
+        .def_property_readonly("marked_since", &Network::marked_since,
+                               "The timestep the marked summary window starts at (-1: not yet).")
         .def("event_counts", [](Network& n, long long since) {
             const auto counts = n.event_counts(since);
             py::dict d;
@@ -678,7 +688,9 @@ PYBIND11_MODULE(neuroceril_cpp, m) {
             return d;
         }, py::arg("since") = 0,
              "Per connection (learnings, new patterns learned, retrievals) over the events at or after "
-             "timestep `since`.")
+             "timestep `since` (since the last clear). Kept as the events happen from the last clear and "
+             "from the window marker's print; any other `since` needs the event log (record_events), "
+             "else EngineValueError.")
         .def("lifespans", [](Network& n, const std::string& connection, long long since) {
             const auto spans = n.lifespans(n.connection_index(connection), since);
             py::array_t<long long> out({static_cast<py::ssize_t>(spans.size()), static_cast<py::ssize_t>(3)});

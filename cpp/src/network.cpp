@@ -130,6 +130,9 @@ int Network::add_connection(const ConnectionSpec& spec) {
     connections_.back()->set_symbolic(symbolic_);
     const int i = static_cast<int>(connections_.size()) - 1;
     conn_of_.emplace(spec.name, i);
+    tracked_.push_back(0);
+    cleared_.add_connection();
+    if (marked_) marked_->add_connection();
     return i;
 }
 
@@ -308,8 +311,31 @@ void Network::check_guard(const Region& r, const std::string& message) const {
 
 void Network::reset_counts() {
     std::fill(gate_counts_.begin(), gate_counts_.end(), 0);
-    events_.clear();
     t_ = 0;
+    clear_events();
+}
+
+void Network::clear_events() {
+    events_.clear();
+    cleared_ = EventSummary(t_, tracked_);
+    marked_.reset();
+    step_events_.clear();
+    log_complete_ = true;
+}
+
+void Network::track_lifespans(const std::string& connection) {
+    const int i = connection_index(connection);
+    tracked_[i] = 1;
+    cleared_.track(i);
+    if (marked_) marked_->track(i);
+}
+
+void Network::record(const Event& e) {
+    step_events_.push_back(e);
+    cleared_.add(e);
+    if (marked_) marked_->add(e);
+    if (record_events) events_.push_back(e);
+    else log_complete_ = false;
 }
 
 namespace {
@@ -321,44 +347,37 @@ std::vector<Event>::const_iterator window_start(const std::vector<Event>& ev, lo
 
 }  // namespace
 
+const EventSummary* Network::summary_for(long long since) const {
+    if (since <= cleared_.since()) return &cleared_;
+    if (marked_ && since == marked_->since()) return marked_.get();
+    return nullptr;
+}
+
 std::vector<EventCounts> Network::event_counts(long long since) const {
-    std::vector<EventCounts> out(connections_.size());
-    for (auto it = window_start(events_, since); it != events_.end(); ++it) {
-        EventCounts& c = out[it->connection];
-        if (it->kind == EventKind::Learn) {
-            ++c.learnings;
-            if (it->detail == 1) ++c.fresh;
-        } else {
-            ++c.retrievals;
-        }
-    }
-    return out;
+    if (const EventSummary* s = summary_for(since)) return s->counts();
+    if (!log_complete_)
+        throw ValueError("no event summary starts at timestep " + std::to_string(since) +
+                                    " and the network kept no event log (record_events)");
+    EventSummary fold(since, std::vector<char>(connections_.size(), 0));
+    for (auto it = window_start(events_, since); it != events_.end(); ++it) fold.add(*it);
+    return fold.counts();
 }
 
 std::vector<Lifespan> Network::lifespans(int connection, long long since) const {
     if (connection < 0 || connection >= num_connections())
         throw UnknownName("no connection with index " + std::to_string(connection));
-    // Slots in first-seen order; a flat map from pattern id to slot, so the cost follows
-    // the window's events, not the number of patterns the connection holds.
-    FlatMap<int> slot_of;
-    std::vector<Lifespan> spans;
-    for (auto it = window_start(events_, since); it != events_.end(); ++it) {
-        if (it->connection != connection || it->pattern < 0) continue;
-        const bool fresh = it->kind == EventKind::Learn && it->detail == 1;
-        if (!fresh && it->kind != EventKind::Retrieve) continue;  // a relearning is no use
-        const auto [slot, added] = slot_of.emplace(static_cast<uint64_t>(it->pattern), static_cast<int>(spans.size()));
-        if (added) spans.push_back({it->pattern, -1, -1});
-        Lifespan& s = spans[*slot];
-        if (s.born < 0) {
-            if (!fresh) continue;  // retrieved before it was learned in the window
-            s.born = it->t;
-        }
-        s.last = std::max(s.last, it->t);
-    }
-    spans.erase(std::remove_if(spans.begin(), spans.end(), [](const Lifespan& s) { return s.born < 0; }),
-                spans.end());
-    std::sort(spans.begin(), spans.end(), [](const Lifespan& a, const Lifespan& b) { return a.pattern < b.pattern; });
-    return spans;
+    const EventSummary* s = summary_for(since);
+    if (s && s->tracks(connection)) return s->lifespans(connection);
+    if (!log_complete_)
+        throw ValueError("the lifespans of '" + connections_[connection]->name() + "' from timestep " +
+                                    std::to_string(since) +
+                                    " are not tracked and the network kept no event log (record_events)");
+    std::vector<char> only(connections_.size(), 0);
+    only[connection] = 1;
+    EventSummary fold(since, only);
+    for (auto it = window_start(events_, since); it != events_.end(); ++it)
+        if (it->connection == connection) fold.add(*it);
+    return fold.lifespans(connection);
 }
 
 bool Network::step(const std::vector<int>* open_in) {
@@ -377,6 +396,7 @@ bool Network::run_step(const std::vector<int>& open_gates) {
     // free of allocations.
     std::vector<int>& open = order_;
     open.assign(open_gates.begin(), open_gates.end());
+    step_events_.clear();
     std::sort(open.begin(), open.end(), [this](int a, int b) {
         const int ka = static_cast<int>(gates_[a].kind), kb = static_cast<int>(gates_[b].kind);
         return ka != kb ? ka < kb : a < b;
@@ -398,7 +418,7 @@ bool Network::run_step(const std::vector<int>& open_gates) {
         auto [id, fresh] = sym ? c.sym_learn(ctx_id(g.src_ctx), g.spec.src_stash, g.spec.tgt_stash)
                                : c.learn(context(g.src_ctx, ms), context(g.tgt_ctx, mt), g.spec.src_stash,
                                          g.spec.tgt_stash);
-        if (record_events && c.spec().record) events_.push_back({t_, EventKind::Learn, g.connection, id, fresh ? 1 : 0});
+        if (c.spec().record) record({t_, EventKind::Learn, g.connection, id, fresh ? 1 : 0});
     });
     run_phase(GateKind::Stash, [&](const Gate& g) {
         if (sym) regions_[g.region]->stash_state_id();
@@ -488,9 +508,11 @@ bool Network::run_step(const std::vector<int>& open_gates) {
                          "' reached no fixed point in " + std::to_string(iters) + " iterations",
                      &c.target());
         }
-        if (record_events && c.spec().record) {
-            const int pid = sym ? c.sym_pattern_id(c.target().state_id()) : c.target_pattern_id();
-            events_.push_back({t_, EventKind::Retrieve, g.connection, pid, iters});
+        if (c.spec().record) {
+            // The retrieved pattern's id costs a lookup: only lifespans and the log need it.
+            const bool need_id = record_events || tracked_[g.connection];
+            const int pid = !need_id ? -1 : sym ? c.sym_pattern_id(c.target().state_id()) : c.target_pattern_id();
+            record({t_, EventKind::Retrieve, g.connection, pid, iters});
         }
     });
     run_phase(GateKind::Print, [&](const Gate& g) {
@@ -498,15 +520,20 @@ bool Network::run_step(const std::vector<int>& open_gates) {
         auto* out = outputs_ ? outputs_ : &printed_;
         if (sym) {
             out->push_back({t_, r.id_name(r.state_id()), r.state_id() == kJunk ? 0.0f : 1.0f, g.region});
-            return;
+        } else {
+            auto [i, sim] = r.spectral() ? r.codebook().decode(r.output_spec()) : r.codebook().decode(r.output());
+            if (self_check && sim < check_high)
+                fail("the printed state is no symbol of its code book (nearest " +
+                         (i >= 0 ? "'" + r.codebook().symbol(i) + "'" : std::string("none")) + ", similarity " +
+                         std::to_string(sim) + ")",
+                     &r);
+            out->push_back({t_, i >= 0 ? r.codebook().symbol(i) : std::string(), sim, g.region});
         }
-        auto [i, sim] = r.spectral() ? r.codebook().decode(r.output_spec()) : r.codebook().decode(r.output());
-        if (self_check && sim < check_high)
-            fail("the printed state is no symbol of its code book (nearest " +
-                     (i >= 0 ? "'" + r.codebook().symbol(i) + "'" : std::string("none")) + ", similarity " +
-                     std::to_string(sim) + ")",
-                 &r);
-        out->push_back({t_, i >= 0 ? r.codebook().symbol(i) : std::string(), sim, g.region});
+        if (!window_marker_.empty() && out->back().symbol == window_marker_) {
+            // The marked window starts again with this step: its events so far count.
+            marked_ = std::make_unique<EventSummary>(t_, tracked_);
+            for (const Event& e : step_events_) marked_->add(e);
+        }
     });
     bool halted = false;
     run_phase(GateKind::Halt, [&](const Gate&) { halted = true; });

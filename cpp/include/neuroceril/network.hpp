@@ -2,6 +2,7 @@
 #pragma once
 
 #include "neuroceril/connection.hpp"
+#include "neuroceril/events.hpp"
 #include "neuroceril/region.hpp"
 
 #include <memory>
@@ -36,30 +37,6 @@ struct Gate {
     GateSpec spec;
     GateKind kind;
     int connection = -1, region = -1, src_ctx = -1, tgt_ctx = -1, symbol = -1;
-};
-
-// One recorded event: a learning event or an attractor retrieval.
-enum class EventKind { Learn = 0, Retrieve = 1 };
-struct Event {
-    long long t;
-    EventKind kind;
-    int connection;
-    int pattern;   // id within the connection; -1 if the state is no stored pattern
-    int detail;    // Learn: 1 if the pattern is new; Retrieve: converge iterations
-};
-
-// What one connection's events at or after a timestep add up to (Network::event_counts).
-struct EventCounts {
-    long long learnings = 0;   // learning events
-    long long fresh = 0;       // of them, the ones that learned a new pattern
-    long long retrievals = 0;  // converge events
-};
-
-// One attractor's lifespan: the timestep it was first learned and the last one at which
-// it was learned or retrieved again (Network::lifespans).
-struct Lifespan {
-    int pattern;
-    long long born, last;
 };
 
 struct Output {
@@ -112,6 +89,9 @@ public:
     // The open gates for a symbolic gate-region state (cached per state).
     const std::vector<int>& gates_of_state(int id);
     int converge_iters = 50;
+    // Keep every event in a log (events()), besides the summaries every run keeps. A
+    // long run's log holds millions of events (24 bytes each); without it the summaries
+    // answer only for their windows (see event_counts).
     bool record_events = true;
     // The neural network's own check (no emulator needed): every timestep the controller
     // state, every printed symbol and every source of a decision connection must decode
@@ -165,14 +145,27 @@ public:
     long long time() const { return t_; }
     const std::vector<long long>& gate_counts() const { return gate_counts_; }
     const std::vector<Event>& events() const { return events_; }
-    void clear_events() { events_.clear(); }
-    // Summaries of the events at or after timestep `since`, in one pass over them and
-    // without handing millions of events to the caller: the counts per connection (by
-    // index), and the lifespans of the patterns of `connection` first learned in that
-    // window (a pattern's retrievals before it was learned there do not count), in
-    // ascending pattern id. The events are in time order, so the window is a suffix.
+    // Forgets the events so far: the log, and the summaries, whose windows start again.
+    void clear_events();
+    // Summaries of the events since the last clear_events() at or after timestep
+    // `since`: the counts per connection (by index), and the lifespans of the patterns
+    // of `connection` first learned in that window (a pattern's retrievals before it
+    // was learned there do not count), in ascending pattern id. They are kept as the
+    // events happen for two windows: from the last clear (any `since` at or before
+    // it), and from the step that last printed the window marker since; any other
+    // `since` is read from the log, and without a complete one throws ValueError.
+    // Lifespans are kept for the tracked connections only
+    // (others: from the log).
     std::vector<EventCounts> event_counts(long long since) const;
     std::vector<Lifespan> lifespans(int connection, long long since) const;
+    // Keep the lifespans of this connection's patterns in the summaries (from the next
+    // clear_events(), or now if no event has happened yet).
+    void track_lifespans(const std::string& connection);
+    // The symbol whose print opens the second summary window, again at each print ("" for
+    // none): a program marks where what it counts begins (a restarted one, again).
+    void set_window_marker(const std::string& symbol) { window_marker_ = symbol; }
+    // The timestep the marked window starts at, or -1 while the marker is not printed.
+    long long marked_since() const { return marked_ ? marked_->since() : -1; }
     void reset_counts();
     // Symbols printed outside run() (by step()), oldest first; taking them clears the list.
     std::vector<Output> take_printed() { return std::exchange(printed_, {}); }
@@ -204,6 +197,17 @@ private:
     std::vector<int> readout_;
     std::vector<long long> gate_counts_;
     std::vector<Event> events_;
+    // The summaries (see event_counts): from the last clear, and from the marker's
+    // latest print since (none until then); this step's events, which the marked window
+    // starts with; whether the log holds every event since the last clear.
+    void record(const Event& e);
+    const EventSummary* summary_for(long long since) const;
+    std::vector<char> tracked_;
+    EventSummary cleared_;
+    std::unique_ptr<EventSummary> marked_;
+    std::vector<Event> step_events_;
+    std::string window_marker_;
+    bool log_complete_ = true;
     // Input symbols not yet read, and where run() collects printed symbols.
     std::vector<std::string> input_queue_;
     std::size_t input_pos_ = 0;

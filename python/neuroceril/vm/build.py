@@ -38,6 +38,7 @@ import numpy as np
 
 from .image import Image
 from .interpreter import (
+    BEGIN,
     MEM_SPACE,
     NS_SPACE,
     PARENT,
@@ -495,12 +496,18 @@ def build(
     start: str = "main/0",
     spare_symbols: int = 64,
     layout: str = "unified",
+    record_events: bool = False,
 ) -> Built:
     """Build the machine for `image`, starting at controller state `start` (main: run
     the program list in mem = program_cell; repl/0: read-eval-print input), with room in
     the lexicon for `spare_symbols` symbols first seen in the input, in `layout`
     (unified or separated, see the module's docstring). A program with more cells than
-    orthogonal `sizes` hold raises neuroceril_cpp.CapacityError."""
+    orthogonal `sizes` hold raises neuroceril_cpp.CapacityError.
+
+    The network summarises its events as they happen, from each clear and from the
+    program's print of BEGIN (the window the metrics count), with the lifespans of
+    mem's attractors; `record_events` also keeps every event in a log (Network.events,
+    and summaries from any timestep), which a long run fills with millions."""
     import neuroceril_cpp as nc
 
     sizes = sizes or Sizes.for_program(image)
@@ -526,6 +533,9 @@ def build(
     if layout == "separated":
         # Everything flashed so far is long-term memory; the run learns short-term.
         net.freeze_long_term()
+    net.track_lifespans("mem_auto")
+    net.set_window_marker(BEGIN)
+    net.record_events = record_events
     net.reset_counts()
     return Built(
         net,

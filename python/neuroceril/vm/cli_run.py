@@ -151,7 +151,16 @@ def _machine(
     layout: str = "unified",
 ) -> Machine:
     program = _program(exprs, mode)
-    return Machine(program, backend, seed=seed, sizes=sizes, max_steps=max_steps, layout=layout)
+    # The log of events: Outcome.metrics counts from any token's print.
+    return Machine(
+        program,
+        backend,
+        seed=seed,
+        sizes=sizes,
+        max_steps=max_steps,
+        layout=layout,
+        record_events=True,
+    )
 
 
 def run_exprs(
@@ -302,21 +311,10 @@ def run_file(
     if backend not in BACKENDS:
         print(f"neuroceril run: unknown backend {backend!r}", file=err)
         return EXIT_USAGE
-    exprs = _read_file(path, err)
-    if exprs is None:
+    loaded = _load(path, input_path, repl, err)
+    if loaded is None:
         return EXIT_USAGE
-    inputs: list[Any] = []
-    if input_path is not None:
-        read = _read_file(input_path, err, "input ")
-        if read is None:
-            return EXIT_USAGE
-        inputs = read
-    problems = check_program(exprs, session=repl)
-    if problems:
-        for p in problems:
-            print(p, file=err)
-        return EXIT_USAGE
-
+    exprs, inputs = loaded
     mode = "repl" if repl else "prog"
     start = time.perf_counter()
     try:
@@ -347,10 +345,34 @@ def run_file(
     out.flush()
     if stats_json is not None:
         Path(stats_json).write_text(
-            json.dumps(stats(result, backend, seed, wall, outcome.sizes or sizes), indent=2)
-            + "\n",
+            json.dumps(stats(result, backend, seed, wall, outcome.sizes or sizes), indent=2) + "\n",
             encoding="utf-8",
         )
+    return _status(outcome, path, repl, errors, err)
+
+
+def _load(
+    path: str, input_path: str | None, repl: bool, err: TextIO
+) -> tuple[list[Any], list[Any]] | None:
+    """The program's expressions and its input's, checked; None (the problems printed
+    to `err`) if a file cannot be read or the program is not well formed."""
+    exprs = _read_file(path, err)
+    if exprs is None:
+        return None
+    inputs: list[Any] = []
+    if input_path is not None:
+        read = _read_file(input_path, err, "input ")
+        if read is None:
+            return None
+        inputs = read
+    problems = check_program(exprs, session=repl)
+    for p in problems:
+        print(p, file=err)
+    return None if problems else (exprs, inputs)
+
+
+def _status(outcome: Outcome, path: str, repl: bool, errors: list[str], err: TextIO) -> int:
+    """How a run ended, as the exit status, with what went wrong printed to `err`."""
     if outcome.mismatch is not None:
         print(f"{path}: check backend mismatch at {outcome.mismatch}", file=err)
         return EXIT_MISMATCH
@@ -365,4 +387,3 @@ def run_file(
         print(f"{path}: stopped after {outcome.timesteps} timesteps ({outcome.reason})", file=err)
         return EXIT_ERROR
     return EXIT_OK
-

@@ -254,7 +254,12 @@ class Machine:
 
     `layout` is the machine's memory layout (neuroceril.vm.build): unified, or separated
     into the long-term memory the builder flashed and a short-term one for the run,
-    which `restart(clear=True)` empties between demonstrations."""
+    which `restart(clear=True)` empties between demonstrations.
+
+    A run's metrics count from the program's print of BEGIN (or the last clear of the
+    events); `record_events` also keeps every learning and retrieval event (the
+    network's `events()`, and metrics from any timestep), which costs memory that grows
+    with the run."""
 
     def __init__(
         self,
@@ -266,6 +271,7 @@ class Machine:
         max_steps: int = 50_000_000,
         self_check: bool = True,
         layout: str = "unified",
+        record_events: bool = False,
     ) -> None:
         if backend not in BACKENDS:
             raise ValueError(f"unknown backend {backend!r}; expected one of {', '.join(BACKENDS)}")
@@ -279,7 +285,7 @@ class Machine:
         self.max_steps = max_steps
         if backend == "check":
             self.lock: Lockstep | None = Lockstep(
-                image, program, seed, sizes, start=start, layout=layout
+                image, program, seed, sizes, start=start, layout=layout, record_events=record_events
             )
             self.built = self.lock.neural
         else:
@@ -292,6 +298,7 @@ class Machine:
                 sizes=sizes,
                 start=start,
                 layout=layout,
+                record_events=record_events,
             )
             self.built.net.self_check = self_check and backend == "neural"
         self.timesteps = 0
@@ -388,8 +395,15 @@ class Lockstep:
         sizes: Sizes | None,
         start: str = "main/0",
         layout: str = "unified",
+        record_events: bool = False,
     ) -> None:
-        kw: dict[str, Any] = {"seed": seed, "sizes": sizes, "start": start, "layout": layout}
+        kw: dict[str, Any] = {
+            "seed": seed,
+            "sizes": sizes,
+            "start": start,
+            "layout": layout,
+            "record_events": record_events,
+        }
         self.neural = build(image, program, symbolic=False, **kw)
         self.emul = build(image, program, symbolic=True, **kw)
         self._steps_before = 0
