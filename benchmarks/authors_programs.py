@@ -209,9 +209,7 @@ def markdown(results: list[dict], rows: list[dict], checked: dict | None) -> str
         for k, v in ratios.items():
             out.append(f"- {k}: ours / the paper's {min(v):.2f}-{max(v):.2f}")
         first = rows[0]
-        plain = [
-            (r["new_bindings"] - r["method_bindings"]) / r["paper"]["bindings"] for r in rows
-        ]
+        plain = [(r["new_bindings"] - r["method_bindings"]) / r["paper"]["bindings"] for r in rows]
         out += [
             f"- bindings, counting only names not bound before and leaving out the ^method "
             f"binding each method call and init makes for super (which the authors' machine "
@@ -219,9 +217,7 @@ def markdown(results: list[dict], rows: list[dict], checked: dict | None) -> str
             f"({first['task']}: {first['new_bindings']:,} new, of which "
             f"{first['method_bindings']} ^method; the paper's {first['paper']['bindings']:,})",
         ]
-        plain = [
-            (r["transitions"] + 2 * r["objects"]) / r["paper"]["transitions"] for r in rows
-        ]
+        plain = [(r["transitions"] + 2 * r["objects"]) / r["paper"]["transitions"] for r in rows]
         out += [
             f"- transitions, adding the two the authors' machine learns per object (an "
             f"object is a cons of its class there; ours links it to its namespace): "

@@ -444,7 +444,7 @@ def md_degradation(rows: list[dict[str, Any]], meta: dict[str, Any]) -> str:
         "runs (one per seed); a run stopped by the self-check, or still running after 3x "
         "the undamaged run's timesteps, counts as not right. A run still going when its wall "
         f"budget ({meta.get('budget_s', '?')} s) ran out is undecided, counted apart "
-        "(\"+k cut\"): slower is not wrong.\n",
+        '("+k cut"): slower is not wrong.\n',
     ]
     for kind, label in (("noise", "flip probability"), ("lesion", "synapses removed")):
         curves = _curves(rows, kind)

@@ -30,8 +30,10 @@ NS = "/neuroceril"
 try:
     import rospy
 except ImportError:
-    sys.exit(f"rospy is not importable by {sys.executable}: run this with "
-             "build/ros/venv/bin/python (scripts/install.sh sets it up)")
+    sys.exit(
+        f"rospy is not importable by {sys.executable}: run this with "
+        "build/ros/venv/bin/python (scripts/install.sh sets it up)"
+    )
 if not SETUP.is_file():
     sys.exit(f"{SETUP} missing: run scripts/install.sh")
 
@@ -51,8 +53,15 @@ from neuroceril.demo import load_demo  # noqa: E402
 from neuroceril.ros.streamer import DemoStreamer, StreamError  # noqa: E402
 
 
-def run_backend(graph: RosGraph, streamer: DemoStreamer, backend: str, demos: list[str],
-                repeats: int, sizes: str, journal: bool = True) -> dict[str, dict]:
+def run_backend(
+    graph: RosGraph,
+    streamer: DemoStreamer,
+    backend: str,
+    demos: list[str],
+    repeats: int,
+    sizes: str,
+    journal: bool = True,
+) -> dict[str, dict]:
     """Start a bridge with this backend; stream each demo `repeats` times; stop it."""
     name = f"bridge_{backend}"
     params: dict[str, object] = {"backend": backend}
@@ -78,12 +87,21 @@ def run_backend(graph: RosGraph, streamer: DemoStreamer, backend: str, demos: li
                 inf += [e.inference_time * 1000 for e in res.explanations]
                 if error:
                     break
-            out[demo_name] = {"actions": len(demo.actions), "latency_ms": lat,
-                              "inference_ms": inf, "error": error}
-            shown = (f"median {statistics.median(lat):8.1f} ms  worst {max(lat):8.1f} ms"
-                     if lat else "no explanation")
-            print(f"{backend:8s} {demo_name:26s} {shown}" + (f"  ERROR {error}" if error else ""),
-                  flush=True)
+            out[demo_name] = {
+                "actions": len(demo.actions),
+                "latency_ms": lat,
+                "inference_ms": inf,
+                "error": error,
+            }
+            shown = (
+                f"median {statistics.median(lat):8.1f} ms  worst {max(lat):8.1f} ms"
+                if lat
+                else "no explanation"
+            )
+            print(
+                f"{backend:8s} {demo_name:26s} {shown}" + (f"  ERROR {error}" if error else ""),
+                flush=True,
+            )
         return out
     finally:
         graph.stop(name)
@@ -91,17 +109,25 @@ def run_backend(graph: RosGraph, streamer: DemoStreamer, backend: str, demos: li
 
 def summary(rows: dict[str, dict]) -> dict[str, float]:
     allv = [v for r in rows.values() for v in r["latency_ms"]] or [float("nan")]
-    return {"actions": len(allv), "median_ms": statistics.median(allv), "worst_ms": max(allv),
-            "p95_ms": sorted(allv)[int(0.95 * (len(allv) - 1))],
-            "errors": sum(1 for r in rows.values() if r.get("error"))}
+    return {
+        "actions": len(allv),
+        "median_ms": statistics.median(allv),
+        "worst_ms": max(allv),
+        "p95_ms": sorted(allv)[int(0.95 * (len(allv) - 1))],
+        "errors": sum(1 for r in rows.values() if r.get("error")),
+    }
 
 
 def main() -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("--out", default="out/ros_bench")
     ap.add_argument("--demos", nargs="*", default=None, help="emulated: these (default all)")
-    ap.add_argument("--neural", nargs="*", default=[],
-                    help="demos for the neural backend (default none: skip it)")
+    ap.add_argument(
+        "--neural",
+        nargs="*",
+        default=[],
+        help="demos for the neural backend (default none: skip it)",
+    )
     ap.add_argument("--repeats", type=int, default=3, help="streams of each demo (emulated)")
     ap.add_argument("--neural-sizes", default="", help="~sizes for the neural bridge")
     ap.add_argument("--no-journal", action="store_true", help="run the bridge with ~journal off")
@@ -109,16 +135,28 @@ def main() -> int:
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
     graph = RosGraph(SETUP, out / "logs")
-    results: dict = {"machine": platform.processor() or platform.machine(),
-                     "cores": os.cpu_count(), "python": sys.version.split()[0],
-                     "date": time.strftime("%Y-%m-%d %H:%M"), "budget_ms": BUDGET_MS,
-                     "omp_num_threads": os.environ.get("OMP_NUM_THREADS"), "backends": {}}
+    results: dict = {
+        "machine": platform.processor() or platform.machine(),
+        "cores": os.cpu_count(),
+        "python": sys.version.split()[0],
+        "date": time.strftime("%Y-%m-%d %H:%M"),
+        "budget_ms": BUDGET_MS,
+        "omp_num_threads": os.environ.get("OMP_NUM_THREADS"),
+        "backends": {},
+    }
     try:
         graph.start_master()
         rospy.init_node("ros_bench", anonymous=True, disable_signals=True)
         streamer = DemoStreamer(NS, timeout=1800.0, resend_after=60.0)
-        emulated = run_backend(graph, streamer, "emulated", args.demos or list_demos(),
-                               args.repeats, "", journal=not args.no_journal)
+        emulated = run_backend(
+            graph,
+            streamer,
+            "emulated",
+            args.demos or list_demos(),
+            args.repeats,
+            "",
+            journal=not args.no_journal,
+        )
         results["journal"] = not args.no_journal
         results["backends"]["emulated"] = {"demos": emulated, "summary": summary(emulated)}
         if args.neural:
@@ -128,26 +166,34 @@ def main() -> int:
         rospy.signal_shutdown("benchmark done")
         graph.close()
     (out / "results.json").write_text(json.dumps(results, indent=1))
-    lines = ["| backend | demo | actions | median (ms) | worst (ms) | machine time, median (ms) |",
-             "|---|---|---|---|---|---|"]
+    lines = [
+        "| backend | demo | actions | median (ms) | worst (ms) | machine time, median (ms) |",
+        "|---|---|---|---|---|---|",
+    ]
     for backend, b in results["backends"].items():
         for name, r in b["demos"].items():
             if not r["latency_ms"]:
                 lines.append(f"| {backend} | {name} | {r['actions']} | - | - | {r['error']} |")
                 continue
             note = f" (then: {r['error']})" if r.get("error") else ""
-            lines.append(f"| {backend} | {name} | {r['actions']} | "
-                         f"{statistics.median(r['latency_ms']):.1f} | {max(r['latency_ms']):.1f} "
-                         f"| {statistics.median(r['inference_ms']):.1f}{note} |")
+            lines.append(
+                f"| {backend} | {name} | {r['actions']} | "
+                f"{statistics.median(r['latency_ms']):.1f} | {max(r['latency_ms']):.1f} "
+                f"| {statistics.median(r['inference_ms']):.1f}{note} |"
+            )
         s = b["summary"]
-        lines.append(f"| {backend} | **all** | {s['actions']} | **{s['median_ms']:.1f}** | "
-                     f"**{s['worst_ms']:.1f}** | (p95 {s['p95_ms']:.1f}) |")
+        lines.append(
+            f"| {backend} | **all** | {s['actions']} | **{s['median_ms']:.1f}** | "
+            f"**{s['worst_ms']:.1f}** | (p95 {s['p95_ms']:.1f}) |"
+        )
     (out / "results.md").write_text("\n".join(lines) + "\n")
     print("\n".join(lines))
     em = results["backends"]["emulated"]["summary"]
     ok = em["worst_ms"] <= BUDGET_MS and not em["errors"]
-    print(f"emulated: median {em['median_ms']:.1f} ms, worst {em['worst_ms']:.1f} ms "
-          f"({'within' if ok else 'OVER'} the {BUDGET_MS:.0f} ms budget)")
+    print(
+        f"emulated: median {em['median_ms']:.1f} ms, worst {em['worst_ms']:.1f} ms "
+        f"({'within' if ok else 'OVER'} the {BUDGET_MS:.0f} ms budget)"
+    )
     return 0 if ok else 1
 
 

@@ -2,5 +2,6 @@
 from catkin_pkg.python_setup import generate_distutils_setup
 from setuptools import setup
 
-setup(**generate_distutils_setup(packages=["neuroceril", "neuroceril.ros"],
-                                 package_dir={"": "src"}))
+setup(
+    **generate_distutils_setup(packages=["neuroceril", "neuroceril.ros"], package_dir={"": "src"})
+)

@@ -1,5 +1,6 @@
 #!/usr/bin/env bash
-# Runs every test: the C++ engine's unit tests (ctest) and the Python suite (pytest).
+# Runs every test: the C++ engine's unit tests (ctest), the Python style checks (ruff) and
+# the Python suite (pytest).
 set -euo pipefail
 cd "$(dirname "$0")/.."
 PY=${PYTHON:-python3}
@@ -7,6 +8,10 @@ PY=${PYTHON:-python3}
 cmake -S . -B build/ctest -G Ninja -DNEUROCERIL_PYTHON=OFF -DNEUROCERIL_BUILD_TESTS=ON >/dev/null
 cmake --build build/ctest
 ctest --test-dir build/ctest --output-on-failure
+
+# Style: PEP 8 and the lint rules of pyproject.toml, and ruff's formatting.
+"$PY" -m ruff check .
+"$PY" -m ruff format --check .
 
 "$PY" -m pytest -q
 

@@ -28,13 +28,18 @@ SETUP = WS / "devel" / "setup.bash"
 if shutil.which("roscore") is None or shutil.which("rosrun") is None:
     pytest.skip("ROS 1 is not installed (scripts/install.sh installs it)", allow_module_level=True)
 if not SETUP.is_file():
-    pytest.skip(f"catkin workspace not built ({SETUP} missing; run scripts/install.sh)",
-                allow_module_level=True)
+    pytest.skip(
+        f"catkin workspace not built ({SETUP} missing; run scripts/install.sh)",
+        allow_module_level=True,
+    )
 try:
     import rospy  # noqa: F401
 except ImportError:
-    pytest.skip(f"rospy is not importable by {sys.executable}; scripts/test.sh runs this file "
-                "with build/ros/venv/bin/python", allow_module_level=True)
+    pytest.skip(
+        f"rospy is not importable by {sys.executable}; scripts/test.sh runs this file "
+        "with build/ros/venv/bin/python",
+        allow_module_level=True,
+    )
 pytest.importorskip("neuroceril_cpp")
 
 import neuroceril  # noqa: E402
@@ -73,20 +78,56 @@ from neuroceril.world import World, goal_of, load_world, unmet_goals, world_for_
 
 # what the test modules take from here (besides the fixtures)
 __all__ = [
-    "BATTERY", "DOCK", "NS", "SETUP", "TIMEOUT", "DemoStreamer", "ExecuteClient",
-    "GoalStatus", "StreamError", "World", "action", "action_to_msg", "actionlib",
-    "demo_labels", "demo_path", "demo_world", "explain", "format_explanation", "free_port",
-    "goal_of", "kb", "kb_path", "labels", "load_demo", "load_kb", "nodes_alive",
-    "objects_from_msgs", "objects_to_msgs", "ros", "rosgraph", "rospy", "shorten",
-    "sourced_env", "srv", "types", "unmet_goals",
+    "BATTERY",
+    "DOCK",
+    "NS",
+    "SETUP",
+    "TIMEOUT",
+    "DemoStreamer",
+    "ExecuteClient",
+    "GoalStatus",
+    "StreamError",
+    "World",
+    "action",
+    "action_to_msg",
+    "actionlib",
+    "demo_labels",
+    "demo_path",
+    "demo_world",
+    "explain",
+    "format_explanation",
+    "free_port",
+    "goal_of",
+    "kb",
+    "kb_path",
+    "labels",
+    "load_demo",
+    "load_kb",
+    "nodes_alive",
+    "objects_from_msgs",
+    "objects_to_msgs",
+    "ros",
+    "rosgraph",
+    "rospy",
+    "shorten",
+    "sourced_env",
+    "srv",
+    "types",
+    "unmet_goals",
 ]
 
 BATTERY = list_demos()
 DOCK = [n for n in BATTERY if (REPO / "ros" / "worlds" / f"{n}.world").is_file()]
 TIMEOUT = 1.0  # the bridge's command timeout in these tests (seconds)
 NS = "/neuroceril"
-BRIDGE_PARAMS = {"command_timeout": TIMEOUT, "command_retries": 2, "retry_backoff": 0.1,
-                 "retry_backoff_max": 0.1, "master_check_period": 0.3, "diagnostic_period": 0.2}
+BRIDGE_PARAMS = {
+    "command_timeout": TIMEOUT,
+    "command_retries": 2,
+    "retry_backoff": 0.1,
+    "retry_backoff_max": 0.1,
+    "master_check_period": 0.3,
+    "diagnostic_period": 0.2,
+}
 
 
 def demo_world(name: str) -> World:
@@ -158,8 +199,9 @@ class Ros:
             try:
                 rospy.wait_for_service(f"{NS}/{name}", timeout)
             except rospy.ROSException:
-                raise RuntimeError(f"service {NS}/{name} did not appear; logs in {self.logdir}"
-                                   ) from None
+                raise RuntimeError(
+                    f"service {NS}/{name} did not appear; logs in {self.logdir}"
+                ) from None
 
     def alive(self) -> bool:
         return self.graph.alive("sim", "bridge")
@@ -169,12 +211,21 @@ class Ros:
         self.graph.close()
 
     # ------------------------------------------------------------------ helpers
-    def reset(self, world: World | None = None, reject=(), reply_delay: float = 0.0,
-              delayed_replies: int = 0, delay_from: int = 0) -> None:
+    def reset(
+        self,
+        world: World | None = None,
+        reject=(),
+        reply_delay: float = 0.0,
+        delayed_replies: int = 0,
+        delay_from: int = 0,
+    ) -> None:
         res = rospy.ServiceProxy(f"{NS}/baxter/reset", srv.ResetWorld)(
             objects=objects_to_msgs(world.objects, types) if world is not None else [],
-            reject=list(reject), reply_delay=reply_delay, delayed_replies=delayed_replies,
-            delay_from=delay_from)
+            reject=list(reject),
+            reply_delay=reply_delay,
+            delayed_replies=delayed_replies,
+            delay_from=delay_from,
+        )
         assert res.ok, res.message
 
     def world(self) -> tuple[World, int]:
@@ -219,6 +270,10 @@ def nodes_alive(request):
 
 
 def action(demo: str, index: int, type_: str, *args: str, changes=()) -> object:
-    return types.Action(demo=demo, index=index, type=type_, args=list(args),
-                        changes=[types.Change(object=o, property=p, value=v)
-                                 for o, p, v in changes])
+    return types.Action(
+        demo=demo,
+        index=index,
+        type=type_,
+        args=list(args),
+        changes=[types.Change(object=o, property=p, value=v) for o, p, v in changes],
+    )

@@ -71,7 +71,8 @@ def _interleaved(name: str, window: int) -> baseline.Explanation:
     if (name, window) not in _RESULTS:
         demo = load_demo(BEYOND / f"{name}.demo")
         _RESULTS[name, window] = baseline.explain(
-            demo, _kb(name), max_covers=10, order="interleaved", window=window)
+            demo, _kb(name), max_covers=10, order="interleaved", window=window
+        )
     return _RESULTS[name, window]
 
 
@@ -87,8 +88,8 @@ def test_the_demo_and_its_tree_load_and_agree(name):
     demo, trees, spec = load_demo(BEYOND / f"{name}.demo"), _trees(name), SPECS[name]
     assert len(demo.actions) == spec.actions and 8 <= spec.actions <= 40
     assert [leaf.label() for t in trees for leaf in t.leaves()] != [] and sorted(
-        leaf.label() for t in trees for leaf in t.leaves()) == sorted(
-        str(a) for a in demo.actions)
+        leaf.label() for t in trees for leaf in t.leaves()
+    ) == sorted(str(a) for a in demo.actions)
     # the header comment states the counts the test checks
     head = demo_header(name)
     assert f"{spec.actions} actions" in head and f"{len(trees)} top-level" in head
@@ -125,8 +126,7 @@ def test_the_written_tree_is_the_unique_minimum_forest(name, window_kind):
 def test_one_less_window_loses_the_tree(name):
     spec = SPECS[name]
     demo, kb, trees = load_demo(BEYOND / f"{name}.demo"), _kb(name), _trees(name)
-    narrower = baseline.explain(demo, kb, max_covers=1, order="interleaved",
-                                window=spec.window - 1)
+    narrower = baseline.explain(demo, kb, max_covers=1, order="interleaved", window=spec.window - 1)
     assert baseline.verify(demo, kb, trees, "interleaved", spec.window - 1, narrower) != []
     assert narrower.min_cardinality > len(trees)
 
@@ -141,16 +141,16 @@ def test_the_fixed_order_explains_the_interleaved_demos_worse(name):
 
 def _written_order_only(kb: KB) -> KB:
     """The same KB with every unordered group dropped: effects in written order only."""
-    return dataclasses.replace(kb, schemas=[dataclasses.replace(s, groups=())
-                                            for s in kb.schemas])
+    return dataclasses.replace(kb, schemas=[dataclasses.replace(s, groups=()) for s in kb.schemas])
 
 
 @pytest.mark.parametrize("name", [n for n in NAMES if SPECS[n].unordered])
 def test_the_unordered_demos_need_their_groups(name):
     demo, kb, trees = load_demo(BEYOND / f"{name}.demo"), _kb(name), _trees(name)
     assert any(s.groups for s in kb.schemas)
-    ordered = baseline.explain(demo, _written_order_only(kb), max_covers=1,
-                               order="interleaved", window=DEFAULT_WINDOW)
+    ordered = baseline.explain(
+        demo, _written_order_only(kb), max_covers=1, order="interleaved", window=DEFAULT_WINDOW
+    )
     assert ordered.min_cardinality > len(trees)
 
 
@@ -190,7 +190,11 @@ def test_the_machine_explains_each_demo_as_written(name):
     # needs (the machine's cost grows with the window)
     from neuroceril.infer import explain
 
-    inference = explain(load_demo(BEYOND / f"{name}.demo"), _kb(name), order="interleaved",
-                        window=SPECS[name].window)
+    inference = explain(
+        load_demo(BEYOND / f"{name}.demo"),
+        _kb(name),
+        order="interleaved",
+        window=SPECS[name].window,
+    )
     assert inference.ok, inference.error
     assert inference.trees == _trees(name)

@@ -266,10 +266,13 @@ def test_both_grippers_busy_at_once_is_representable() -> None:
         (step (release right_gripper) (change right_gripper gripping none))
         (step (release left_gripper) (change left_gripper gripping none))))"""
     demo = parse_demo(text, "both.demo")
-    held = [(s["left_gripper"]["gripping"], s["right_gripper"]["gripping"])
-            for s in environment_states(demo)]
+    held = [
+        (s["left_gripper"]["gripping"], s["right_gripper"]["gripping"])
+        for s in environment_states(demo)
+    ]
     assert held == [("c1", "c2")] * 3 + [("c1", "none"), ("none", "none")]
     assert parse_demo(format_demo(demo)) == demo
     from neuroceril.world import simulate, world_from_demo
+
     end = simulate(world_from_demo(demo), demo.actions)
     assert end.get("c1", "at") == "shelf" and end.get("c2", "at") == "shelf"

@@ -214,15 +214,13 @@ def test_a_broken_rule_stops_the_run_before_it_starts(tmp_path, capsys):
 # -- run --input and run --repl ---------------------------------------------------------
 def test_run_input_serves_each_expression_then_nil(tmp_path, capsys):
     prog = write(tmp_path, "(print (read)) (print (read) (read)) (print (read))")
-    data = write(tmp_path, "(a 'b)  # a comment\n  2.0 \"s\"\n", "data.lisp")
+    data = write(tmp_path, '(a \'b)  # a comment\n  2.0 "s"\n', "data.lisp")
     assert main(["run", prog, "--input", data]) == 0
-    assert capsys.readouterr().out == "(a (quote b))\n2.0 \"s\"\nNIL\n"
+    assert capsys.readouterr().out == '(a (quote b))\n2.0 "s"\nNIL\n'
 
 
 def test_run_input_until_nil_ends_a_reading_loop(tmp_path, capsys):
-    prog = write(
-        tmp_path, "(defun all (x) (if x (cons x (all (read))) NIL))\n(print (all (read)))"
-    )
+    prog = write(tmp_path, "(defun all (x) (if x (cons x (all (read))) NIL))\n(print (all (read)))")
     data = write(tmp_path, "p q r", "data.lisp")
     assert main(["run", prog, "--input", data]) == 0
     assert capsys.readouterr().out == "(p q r)\n"

@@ -302,7 +302,8 @@ def _transcript(demo: Any) -> dict[str, Any]:
         state: dict[str, Any] = {o: p["identity"] for o, p in env.items() if "identity" in p}
         state["gripping"] = [
             "nothing" if env[g]["gripping"] == "none" else env[g]["gripping"]
-            for g in ("left_gripper", "right_gripper")]
+            for g in ("left_gripper", "right_gripper")
+        ]
         arm = _ARM[a.args[0]]
         if a.type == "move_grasped_object":
             shift = 0.6 if a.args[2] == "true" else 0.1
@@ -319,8 +320,9 @@ def test_two_handed_work_imports_in_the_transcripts_order(path: Path) -> None:
     imported = parse_transcript(_transcript(demo), "t.json", serialize=False)
     assert [(a.type, a.args) for a in imported.actions] == [(a.type, a.args) for a in demo.actions]
     assert [a.changes for a in imported.actions] == [a.changes for a in demo.actions]
-    assert all(demo.objects[o].get("identity") == p.get("identity")
-               for o, p in imported.objects.items())
+    assert all(
+        demo.objects[o].get("identity") == p.get("identity") for o, p in imported.objects.items()
+    )
 
 
 def test_serializing_keeps_what_the_other_hand_must_do_first() -> None:
@@ -335,8 +337,10 @@ def test_serializing_keeps_what_the_other_hand_must_do_first() -> None:
         "move_grasped_object(right_gripper, dock-case, true)",  # forward: it runs
         "release(right_gripper)",
         "move_grasped_object(left_gripper, dock-body_6_1, false)",
-        "release(left_gripper)"]
+        "release(left_gripper)",
+    ]
     from neuroceril.world import Rejected, simulate, world_from_demo
+
     simulate(world_from_demo(serial), serial.actions)
     # the old serialisation (every block pulled forward) could not run
     naive = [serial.actions[i] for i in (0, 4, 5, 1, 2, 3)] + serial.actions[6:]
@@ -350,22 +354,45 @@ def test_serializing_keeps_what_the_other_hand_must_do_first() -> None:
 
 
 def test_a_transcript_may_start_with_both_hands_full() -> None:
-    data = {"name": "full", "kind": "demo", "steps": [
-        {"state": {"c1": "Cartridge", "c2": "Cartridge", "shelf": "Shelf",
-                   "gripping": ["c1", "c2"]},
-         "action": "move grasped object", "args": [1.0, "shelf", _EYE, [[0.6], [0], [0]]]},
-        {"state": {"c1": "Cartridge", "c2": "Cartridge", "shelf": "Shelf",
-                   "gripping": ["c1", "c2"]},
-         "action": "release", "args": [1.0]}]}
+    data = {
+        "name": "full",
+        "kind": "demo",
+        "steps": [
+            {
+                "state": {
+                    "c1": "Cartridge",
+                    "c2": "Cartridge",
+                    "shelf": "Shelf",
+                    "gripping": ["c1", "c2"],
+                },
+                "action": "move grasped object",
+                "args": [1.0, "shelf", _EYE, [[0.6], [0], [0]]],
+            },
+            {
+                "state": {
+                    "c1": "Cartridge",
+                    "c2": "Cartridge",
+                    "shelf": "Shelf",
+                    "gripping": ["c1", "c2"],
+                },
+                "action": "release",
+                "args": [1.0],
+            },
+        ],
+    }
     demo = parse_transcript(data, "full.json")
     assert demo.objects["left_gripper"] == {"gripping": "c1"}
     assert demo.objects["right_gripper"] == {"gripping": "c2"}
     assert demo.objects["c1"] == {"identity": "Cartridge"} == demo.objects["c2"]
     from neuroceril.world import simulate, world_from_demo
+
     assert simulate(world_from_demo(demo), demo.actions).get("c1", "at") == "shelf"
     data["steps"][1]["state"]["gripping"] = ["c1", "c9"]
-    with pytest.raises(TranscriptError, match=r"steps\[1\]\.state\.gripping\[1\]: the right "
-                                              r"gripper holds 'c9', which is not an object"):
+    with pytest.raises(
+        TranscriptError,
+        match=r"steps\[1\]\.state\.gripping\[1\]: the right "
+        r"gripper holds 'c9', which is not an object",
+    ):
         parse_transcript(data, "full.json")
 
 

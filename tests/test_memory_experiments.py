@@ -161,8 +161,12 @@ def test_a_run_cut_by_its_wall_budget_is_undecided_not_wrong():
     import memory as bench
 
     def row(layout: str, outcome: str, detail: str = "") -> dict:
-        return {"kind": "noise", "layout": layout, "level": 1e-4,
-                "outcome": {"outcome": outcome, "detail": detail}}
+        return {
+            "kind": "noise",
+            "layout": layout,
+            "level": 1e-4,
+            "outcome": {"outcome": outcome, "detail": detail},
+        }
 
     rows = [
         row("unified", "right"),

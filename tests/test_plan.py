@@ -63,11 +63,12 @@ def test_deduced_world_conventions():
 
 
 def test_goals_of_the_dock_demonstrations(kb):
-    goal = goal_of(load_demo(demo_path("replace_red_with_spare_1")), world_of(
-        "replace_red_with_spare_1"))
-    assert goal[("c2", "at")] == "discard-bin"          # the red drive discarded
-    assert goal[("c5", "at")] == "dock-body_6_1"        # the spare in its slot
-    assert goal[("dock-body", "open")] == "false"       # the drawer closed (again)
+    goal = goal_of(
+        load_demo(demo_path("replace_red_with_spare_1")), world_of("replace_red_with_spare_1")
+    )
+    assert goal[("c2", "at")] == "discard-bin"  # the red drive discarded
+    assert goal[("c5", "at")] == "dock-body_6_1"  # the spare in its slot
+    assert goal[("dock-body", "open")] == "false"  # the drawer closed (again)
     assert goal[("dock-body_6_2", "state")] == 1.0
     assert not any(p == "gripping" for _, p in goal)
 
@@ -75,31 +76,68 @@ def test_goals_of_the_dock_demonstrations(kb):
 @pytest.mark.parametrize(
     ("prim", "args", "setup", "reason"),
     [
-        ("move_arm_and_grasp", ("right_gripper", "c4"), {"right_gripper": {"gripping": "c4"}},
-         "already holds"),
+        (
+            "move_arm_and_grasp",
+            ("right_gripper", "c4"),
+            {"right_gripper": {"gripping": "c4"}},
+            "already holds",
+        ),
         ("release", ("right_gripper",), {}, "holds nothing"),
         ("move_grasped_object", ("right_gripper", "discard-bin", "true"), {}, "holds nothing"),
         ("move_arm_and_grasp", ("right_gripper", "c4"), {}, "inside the closed drawer"),
-        ("move_arm_and_grasp", ("right_gripper", "c4"), {"dock-body": {"open": "true"}},
-         "locked in dock-body_8_1"),
+        (
+            "move_arm_and_grasp",
+            ("right_gripper", "c4"),
+            {"dock-body": {"open": "true"}},
+            "locked in dock-body_8_1",
+        ),
         ("move_arm_and_grasp", ("right_gripper", "discard-bin"), {}, "fixed"),
-        ("move_arm_and_grasp", ("right_gripper", "c4"), {"right_gripper": {"available": "false"}},
-         "right arm is busy"),
-        ("press_dock_toggle", ("right_gripper", "dock-body_8_2", 2.0), {},
-         "inside the closed drawer"),
-        ("press_dock_toggle", ("left_gripper", "dock-body_8_2", 2.0),
-         {"dock-body": {"open": "true"}, "left_gripper": {"gripping": "dock-body"}},
-         "empty gripper"),
-        ("move_grasped_object", ("right_gripper", "dock-body_8_1", "false"),
-         {"right_gripper": {"gripping": "c4"}, "c4": {"at": "discard-bin"}},
-         "into the closed drawer"),
-        ("move_grasped_object", ("right_gripper", "discard-bin", "true"),
-         {"right_gripper": {"gripping": "dock-body"}}, "only moves in its housing"),
-        ("move_grasped_object", ("left_gripper", "dock-case", "false"),
-         {"dock-body": {"open": "true"}, "left_gripper": {"gripping": "dock-body"},
-          "right_gripper": {"gripping": "c4"}}, "holds c4 inside it"),
-        ("move_grasped_object", ("right_gripper", "discard-bin", "maybe"),
-         {"right_gripper": {"gripping": "c4"}}, "offset must be true or false"),
+        (
+            "move_arm_and_grasp",
+            ("right_gripper", "c4"),
+            {"right_gripper": {"available": "false"}},
+            "right arm is busy",
+        ),
+        (
+            "press_dock_toggle",
+            ("right_gripper", "dock-body_8_2", 2.0),
+            {},
+            "inside the closed drawer",
+        ),
+        (
+            "press_dock_toggle",
+            ("left_gripper", "dock-body_8_2", 2.0),
+            {"dock-body": {"open": "true"}, "left_gripper": {"gripping": "dock-body"}},
+            "empty gripper",
+        ),
+        (
+            "move_grasped_object",
+            ("right_gripper", "dock-body_8_1", "false"),
+            {"right_gripper": {"gripping": "c4"}, "c4": {"at": "discard-bin"}},
+            "into the closed drawer",
+        ),
+        (
+            "move_grasped_object",
+            ("right_gripper", "discard-bin", "true"),
+            {"right_gripper": {"gripping": "dock-body"}},
+            "only moves in its housing",
+        ),
+        (
+            "move_grasped_object",
+            ("left_gripper", "dock-case", "false"),
+            {
+                "dock-body": {"open": "true"},
+                "left_gripper": {"gripping": "dock-body"},
+                "right_gripper": {"gripping": "c4"},
+            },
+            "holds c4 inside it",
+        ),
+        (
+            "move_grasped_object",
+            ("right_gripper", "discard-bin", "maybe"),
+            {"right_gripper": {"gripping": "c4"}},
+            "offset must be true or false",
+        ),
         ("fly", ("right_gripper",), {}, "unknown primitive"),
         ("release", ("c4",), {}, "not a gripper"),
     ],
@@ -113,12 +151,24 @@ def test_preconditions_reject_with_a_reason(prim, args, setup, reason):
 
 
 def test_a_grasped_block_under_another_is_refused():
-    w = World({"g": {"arm": "left", "gripping": "none"}, "table": {"fixed": "true"},
-               "a": {"at": "table", "offset": "true"}, "b": {"at": "a", "offset": "false"}})
+    w = World(
+        {
+            "g": {"arm": "left", "gripping": "none"},
+            "table": {"fixed": "true"},
+            "a": {"at": "table", "offset": "true"},
+            "b": {"at": "a", "offset": "false"},
+        }
+    )
     with pytest.raises(Rejected, match="b rests on a"):
         w.apply("move_arm_and_grasp", ("g", "a"))
-    w2 = simulate(w, [("move_arm_and_grasp", ("g", "b")),
-                      ("move_grasped_object", ("g", "table", "true")), ("release", ("g",))])
+    w2 = simulate(
+        w,
+        [
+            ("move_arm_and_grasp", ("g", "b")),
+            ("move_grasped_object", ("g", "table", "true")),
+            ("release", ("g",)),
+        ],
+    )
     assert w2.get("b", "at") == "table"
     w2.apply("move_arm_and_grasp", ("g", "a"))
 
@@ -145,8 +195,12 @@ def test_values_parse_like_the_demo_reader():
 
 def test_parameter_kinds_follow_the_primitives(kb):
     kinds = {s.type: k for s, k in zip(kb.schemas, param_kinds(kb))}
-    assert kinds["move_object"] == {"gripper": "gripper", "obj": "object", "loc": "place",
-                                    "offset": "offset"}
+    assert kinds["move_object"] == {
+        "gripper": "gripper",
+        "obj": "object",
+        "loc": "place",
+        "offset": "offset",
+    }
     assert kinds["open_dock_drawer"]["loc"] == "place"
     assert kinds["discard_object"]["obj"] == "object"
 
@@ -206,7 +260,9 @@ def test_achieved_intentions_are_skipped(kb):
     w.objects["dock-body_6_2"]["state"] = 2.0
     p = plan(trees_of(name, kb), kb, w)
     assert [trees_of(name, kb)[i].label() for i in p.skipped] == [
-        "open_dock_drawer(dock-body)", "press_dock_toggle(right_gripper, dock-body_6_2, 2.0)"]
+        "open_dock_drawer(dock-body)",
+        "press_dock_toggle(right_gripper, dock-body_6_2, 2.0)",
+    ]
     assert len(p.steps) == len(demo_steps(name)) - 4
     assert unmet_goals(p.world, goal_of(load_demo(demo_path(name)), world_of(name))) == []
 
@@ -227,7 +283,8 @@ def test_free_parameters_are_solved_from_the_world(kb):
     assert [s.label() for s in p.steps] == [
         "move_arm_and_grasp(left_gripper, dock-body)",
         "move_grasped_object(left_gripper, dock-case, true)",
-        "release(left_gripper)"]
+        "release(left_gripper)",
+    ]
     assert p.world.drawer_open("dock-body")
 
 
@@ -259,8 +316,12 @@ def test_the_later_intentions_start_from_where_the_earlier_ones_left(kb):
     w.objects["dock-body"]["open"] = "true"
     w.objects["dock-body_8_2"]["state"] = 2.0
     p = plan([Tree("discard_object", ("c4",)), Tree("close_dock_drawer", ("dock-body",))], kb, w)
-    assert p.steps[0] == Step("move_arm_and_grasp", ("left_gripper", "c4"), 0,
-                              ("discard_object(c4)", "move_object(c4, discard-bin, true)"))
+    assert p.steps[0] == Step(
+        "move_arm_and_grasp",
+        ("left_gripper", "c4"),
+        0,
+        ("discard_object(c4)", "move_object(c4, discard-bin, true)"),
+    )
     assert p.steps[-1].intention == 1
     assert p.world.get("c4", "at") == "discard-bin" and not p.world.drawer_open("dock-body")
     assert to_command(p.steps[0], w).arm == "left"
@@ -282,13 +343,20 @@ def test_a_kb_with_alternative_schemas_backtracks():
           (effect (move_grasped_object gripper loc offset))
           (effect (release gripper)))
     """)
-    w = World({"left_gripper": {"arm": "left", "gripping": "none"},
-               "right_gripper": {"arm": "right", "gripping": "none", "available": "false"},
-               "bin": {"fixed": "true"}, "cup": {"identity": "Cup"}})
+    w = World(
+        {
+            "left_gripper": {"arm": "left", "gripping": "none"},
+            "right_gripper": {"arm": "right", "gripping": "none", "available": "false"},
+            "bin": {"fixed": "true"},
+            "cup": {"identity": "Cup"},
+        }
+    )
     p = plan(parse_explanation("tidy(cup)\n"), kb, w)
     assert [s.label() for s in p.steps] == [
-        "move_arm_and_grasp(left_gripper, cup)", "move_grasped_object(left_gripper, bin, true)",
-        "release(left_gripper)"]
+        "move_arm_and_grasp(left_gripper, cup)",
+        "move_grasped_object(left_gripper, bin, true)",
+        "release(left_gripper)",
+    ]
 
 
 # ---------------------------------------------------------------------------- two hands
@@ -305,6 +373,7 @@ NOT_SERIAL = {"hands_swap_drives", "hands_clear_and_refill", "hands_three_at_onc
 def _beyond(name: str):
     from test_beyond_demos import BEYOND as DIR
     from test_beyond_demos import _kb, _trees, _world
+
     return load_demo(DIR / f"{name}.demo"), _kb(name), _trees(name), _world(name)
 
 
@@ -331,8 +400,11 @@ def test_an_interleaved_explanation_plans_a_run_that_reaches_the_goal(name):
     # in the demonstrated world the plan does what the demonstration did, in another order
     assert sorted(s.label() for s in p.steps) == sorted(str(a) for a in demo.actions)
     assert sorted(p.order) == list(range(len(trees))) and p.skipped == []
-    blocks = [s.intention for k, s in enumerate(p.steps)
-              if k == 0 or s.intention != p.steps[k - 1].intention]
+    blocks = [
+        s.intention
+        for k, s in enumerate(p.steps)
+        if k == 0 or s.intention != p.steps[k - 1].intention
+    ]
     if name in NOT_SERIAL:
         # interleaved: some intention's steps are split by another's
         assert len(blocks) > len(set(blocks))
@@ -348,10 +420,14 @@ def test_the_serial_interleaving_is_chosen_over_the_demonstrated_one():
     demo, kb, trees, world = _beyond("hands_fetch_while_opening")
     p = plan(trees, kb, world)
     assert [trees[t].label() for t in p.order[:2]] == [
-        "open_dock_drawer(dock-body)", "move_object(c5, dock-body_6_1, false)"]
+        "open_dock_drawer(dock-body)",
+        "move_object(c5, dock-body_6_1, false)",
+    ]
     with pytest.raises(Rejected, match="closed drawer"):
-        simulate(world, [(s.primitive, s.args) for t in range(len(trees))
-                         for s in p.steps if s.intention == t])
+        simulate(
+            world,
+            [(s.primitive, s.args) for t in range(len(trees)) for s in p.steps if s.intention == t],
+        )
 
 
 def test_a_swap_with_one_drive_per_slot_needs_both_hands():
@@ -362,8 +438,11 @@ def test_a_swap_with_one_drive_per_slot_needs_both_hands():
         simulate(world, [(s.primitive, s.args) for s in serial])
     # with one arm out of use it cannot be done at all, and the error says why
     world.objects["right_gripper"]["available"] = "false"
-    with pytest.raises(PlanError, match=r"intentions\[3\] move_object\(c1, dock-body_7_1, "
-                                        r"false\).*dock-body_7_1 is full: it holds c3"):
+    with pytest.raises(
+        PlanError,
+        match=r"intentions\[3\] move_object\(c1, dock-body_7_1, "
+        r"false\).*dock-body_7_1 is full: it holds c3",
+    ):
         plan(trees, kb, world)
 
 
@@ -398,7 +477,8 @@ def test_an_unordered_group_is_refined_in_the_demonstrated_order_then_another():
     # demonstrated: the spare into slot 8 before the red drive into the bin
     assert [s.label() for s in p.steps[:2]] == [
         "move_arm_and_grasp(left_gripper, c5)",
-        "move_grasped_object(left_gripper, dock-body_8_1, false)"]
+        "move_grasped_object(left_gripper, dock-body_8_1, false)",
+    ]
     # slot 8 taken: the spare goes into slot 6 once the red drive has left it -- only the
     # other order of the group runs, with the demonstrated hands and values
     world.objects["c7"] = {"identity": "Cartridge", "at": "dock-body_8_1", "offset": "false"}
@@ -406,21 +486,37 @@ def test_an_unordered_group_is_refined_in_the_demonstrated_order_then_another():
     p = plan(parse_explanation(text), kb, world)
     assert [s.label() for s in p.steps] == [
         "move_arm_and_grasp(right_gripper, c2)",
-        "move_grasped_object(right_gripper, discard-bin, true)", "release(right_gripper)",
+        "move_grasped_object(right_gripper, discard-bin, true)",
+        "release(right_gripper)",
         "move_arm_and_grasp(left_gripper, c5)",
-        "move_grasped_object(left_gripper, dock-body_6_1, false)", "release(left_gripper)",
-        "press_dock_toggle(left_gripper, dock-body_6_2, 1.0)"]
+        "move_grasped_object(left_gripper, dock-body_6_1, false)",
+        "release(left_gripper)",
+        "press_dock_toggle(left_gripper, dock-body_6_2, 1.0)",
+    ]
 
 
 def test_a_slot_holds_one_drive_unless_its_capacity_says_more():
-    w = World({"g": {"arm": "left", "gripping": "none"}, "h": {"arm": "right", "gripping": "none"},
-               "s": {"identity": "DockSlot", "fixed": "true"},
-               "a": {"at": "s", "offset": "false"}, "b": {"identity": "Cartridge"}})
+    w = World(
+        {
+            "g": {"arm": "left", "gripping": "none"},
+            "h": {"arm": "right", "gripping": "none"},
+            "s": {"identity": "DockSlot", "fixed": "true"},
+            "a": {"at": "s", "offset": "false"},
+            "b": {"identity": "Cartridge"},
+        }
+    )
     with pytest.raises(Rejected, match="s is full: it holds a"):
-        simulate(w, [("move_arm_and_grasp", ("g", "b")),
-                     ("move_grasped_object", ("g", "s", "false"))])
+        simulate(
+            w, [("move_arm_and_grasp", ("g", "b")), ("move_grasped_object", ("g", "s", "false"))]
+        )
     # the drive in it lifted out by the other hand: there is room
-    simulate(w, [("move_arm_and_grasp", ("h", "a")), ("move_arm_and_grasp", ("g", "b")),
-                 ("move_grasped_object", ("g", "s", "false"))])
+    simulate(
+        w,
+        [
+            ("move_arm_and_grasp", ("h", "a")),
+            ("move_arm_and_grasp", ("g", "b")),
+            ("move_grasped_object", ("g", "s", "false")),
+        ],
+    )
     w.objects["s"]["capacity"] = 2
     simulate(w, [("move_arm_and_grasp", ("g", "b")), ("move_grasped_object", ("g", "s", "false"))])

@@ -66,7 +66,7 @@ def test_a_hand_still_holding_the_drive_carries_on_with_it(kb):
     here = run(start, full[: k + 1])
     assert here.holding("right_gripper") == "c1"
     p = plan(trees_of(name, kb), kb, here)
-    assert labels(p.steps) == labels(full[k + 1:])
+    assert labels(p.steps) == labels(full[k + 1 :])
     assert p.steps[0].primitive == "move_grasped_object"
     assert trees_of(name, kb)[p.resumed_at].label() == p.steps[0].path[0]
 
@@ -77,8 +77,10 @@ def test_a_grasp_of_what_the_hand_holds_is_no_step(kb):
     w.objects["dock-body_8_2"]["state"] = 2.0
     w.objects["right_gripper"]["gripping"] = "c4"
     p = plan([Tree("discard_object", ("c4",))], kb, w)
-    assert labels(p.steps) == ["move_grasped_object(right_gripper, discard-bin, true)",
-                               "release(right_gripper)"]
+    assert labels(p.steps) == [
+        "move_grasped_object(right_gripper, discard-bin, true)",
+        "release(right_gripper)",
+    ]
 
 
 def test_an_achieved_intention_is_skipped_even_when_no_hand_could_redo_it(kb):
@@ -98,8 +100,11 @@ def test_an_achieved_intention_is_skipped_even_when_no_hand_could_redo_it(kb):
 def test_intention_goals_are_what_the_demonstrated_actions_set(kb):
     name = "remove_red_drive_1"
     goals = intention_goals(trees_of(name, kb), world_of(name))
-    assert goals == [{("dock-body", "open"): "true"}, {("dock-body_8_2", "state"): 2.0},
-                     {("c4", "at"): "discard-bin", ("c4", "offset"): "true"}]
+    assert goals == [
+        {("dock-body", "open"): "true"},
+        {("dock-body_8_2", "state"): 2.0},
+        {("c4", "at"): "discard-bin", ("c4", "offset"): "true"},
+    ]
     w = world_of(name)
     assert not goal_reached(goals[2], w)
     w.objects["c4"].update(at="discard-bin", offset="true")
@@ -113,8 +118,16 @@ def test_effects_follow_the_hands_and_ignore_unknown_moves():
     w = World({"g": {"arm": "left"}, "d": {"identity": "DockDrawer"}, "x": {}, "t": {}})
     hands: dict[str, str] = {}
     assert effects(w, [("move_grasped_object", ("g", "t", "true"))], hands) == {}
-    got = effects(w, [("move_arm_and_grasp", ("g", "d")), ("move_grasped_object", ("g", "t",
-                  "true")), ("release", ("g",)), ("move_arm_and_grasp", ("g", "x")),
-                  ("move_grasped_object", ("g", "t", "false"))], hands)
+    got = effects(
+        w,
+        [
+            ("move_arm_and_grasp", ("g", "d")),
+            ("move_grasped_object", ("g", "t", "true")),
+            ("release", ("g",)),
+            ("move_arm_and_grasp", ("g", "x")),
+            ("move_grasped_object", ("g", "t", "false")),
+        ],
+        hands,
+    )
     assert got == {("d", "open"): "true", ("x", "at"): "t", ("x", "offset"): "false"}
     assert hands == {"g": "x"}

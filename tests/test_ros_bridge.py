@@ -116,11 +116,17 @@ def _drawer_open_slot_released(w: World) -> World:
     return w
 
 
-CHANGES = {"right_arm_busy": _right_arm_busy, "right_hand_full": _right_hand_full,
-           "drawer_open": _drawer_open_slot_released}
-CASES = [(n, c) for n in ("remove_red_drive_1", "replace_red_with_spare_1",
-                          "swap_red_with_green_1", "il")
-         for c in CHANGES if c != "drawer_open" or n in DOCK]
+CHANGES = {
+    "right_arm_busy": _right_arm_busy,
+    "right_hand_full": _right_hand_full,
+    "drawer_open": _drawer_open_slot_released,
+}
+CASES = [
+    (n, c)
+    for n in ("remove_red_drive_1", "replace_red_with_spare_1", "swap_red_with_green_1", "il")
+    for c in CHANGES
+    if c != "drawer_open" or n in DOCK
+]
 
 
 @pytest.mark.parametrize(("name", "change"), CASES)
@@ -151,8 +157,9 @@ def test_end_of_demonstration_with_execute_publishes_the_outcome(ros):
 
     def finished():
         # An earlier test's execution may still be arriving: keep this demo's only.
-        return [e for e in ros.executions[n:]
-                if e.demo == "remove_red_drive_2" and e.state != "running"]
+        return [
+            e for e in ros.executions[n:] if e.demo == "remove_red_drive_2" and e.state != "running"
+        ]
 
     end = time.monotonic() + 30
     while time.monotonic() < end and not finished():
@@ -161,8 +168,13 @@ def test_end_of_demonstration_with_execute_publishes_the_outcome(ros):
     assert final and final[-1].state == "succeeded", final
     assert final[-1].done == len(final[-1].commands) == 10
     world, _ = ros.world()
-    assert unmet_goals(world, goal_of(load_demo(demo_path("remove_red_drive_2")),
-                                      demo_world("remove_red_drive_2"))) == []
+    assert (
+        unmet_goals(
+            world,
+            goal_of(load_demo(demo_path("remove_red_drive_2")), demo_world("remove_red_drive_2")),
+        )
+        == []
+    )
 
 
 def test_an_impossible_plan_is_reported_and_nothing_is_sent(ros):
@@ -237,15 +249,23 @@ def test_bad_input_gets_an_error_reply_and_the_bridge_keeps_running(ros):
         (action("bad", 0, "teleport", "right_gripper"), "type", "unknown action 'teleport'"),
         (action("bad", 0, "move_arm_and_grasp", "right_gripper"), "args", "takes 2 arguments"),
         (action("bad", 0, "move_arm_and_grasp"), "args", "got 0"),
-        (action("bad", 0, "move_arm_and_grasp", "right_gripper", "c 4"), "args[1]",
-         "malformed"),
+        (action("bad", 0, "move_arm_and_grasp", "right_gripper", "c 4"), "args[1]", "malformed"),
         (action("bad", 0, "move_arm_and_grasp", "right_gripper", ""), "args[1]", "empty"),
-        (action("bad", 0, "move_arm_and_grasp", "right_gripper", "c9"), "args[1]",
-         "unknown object 'c9'"),
-        (action("bad", 0, "release", "right_gripper", changes=[("ghost", "gripping", "none")]),
-         "changes[0].object", "ghost"),
-        (action("bad", 0, "release", "right_gripper", changes=[("c4", "", "x")]),
-         "changes[0].property", "empty property name"),
+        (
+            action("bad", 0, "move_arm_and_grasp", "right_gripper", "c9"),
+            "args[1]",
+            "unknown object 'c9'",
+        ),
+        (
+            action("bad", 0, "release", "right_gripper", changes=[("ghost", "gripping", "none")]),
+            "changes[0].object",
+            "ghost",
+        ),
+        (
+            action("bad", 0, "release", "right_gripper", changes=[("c4", "", "x")]),
+            "changes[0].property",
+            "empty property name",
+        ),
         (action("bad", 3, "release", "right_gripper"), "index", "expected action 0"),
         (action("", 0, "release", "right_gripper"), "demo", "before the initial environment"),
     ]
@@ -276,7 +296,8 @@ def test_the_action_reports_every_command_and_its_outcome(ros):
     assert res.status == GoalStatus.SUCCEEDED and res.state == "succeeded"
     fb = [f for _, f in ros.client.feedback]
     assert [(f.index, f.total, f.outcome, f.attempt) for f in fb] == [
-        (i, 7, "accepted", 1) for i in range(7)]
+        (i, 7, "accepted", 1) for i in range(7)
+    ]
     assert labels([f.command for f in fb]) == labels(res.commands) == demo_labels(name)
     assert all(f.message.startswith("executed ") for f in fb)
     assert res.demo == name and res.skipped == []
@@ -343,11 +364,14 @@ def test_a_goal_while_one_runs_is_rejected_and_the_first_goes_on(ros):
     assert status == GoalStatus.SUCCEEDED and res.done == 7
 
 
-@pytest.mark.parametrize(("goal", "text"), [
-    ({"demo": "some_other_demo"}, "goal.demo: 'some_other_demo' is not the current"),
-    ({"command_timeout": -1.0}, "goal.command_timeout: must be >= 0"),
-    ({"command_retries": -2}, "goal.command_retries: must be >= -1"),
-])
+@pytest.mark.parametrize(
+    ("goal", "text"),
+    [
+        ({"demo": "some_other_demo"}, "goal.demo: 'some_other_demo' is not the current"),
+        ({"command_timeout": -1.0}, "goal.command_timeout: must be >= 0"),
+        ({"command_retries": -2}, "goal.command_retries: must be >= -1"),
+    ],
+)
 def test_a_bad_goal_is_rejected_with_the_field(ros, goal, text):
     ros.stream("remove_red_drive_1")
     res = ros.execute(**goal)
@@ -385,7 +409,7 @@ def test_after_a_hung_simulator_the_robot_holding_c1_finishes_the_job(ros):
     time.sleep(TIMEOUT * 1.5)
     again = ros.execute()
     assert again.state == "succeeded", again.message
-    assert labels(again.commands) == demo_labels(name)[k + 1:]
+    assert labels(again.commands) == demo_labels(name)[k + 1 :]
     final, _ = ros.world()
     assert unmet_goals(final, goal_of(load_demo(demo_path(name)), world)) == []
 
@@ -400,10 +424,10 @@ def test_an_action_of_the_wrong_kinds_is_refused_and_changes_nothing(ros, kb):
     assert s.environment(name, demo.objects).ok
     for i, a in enumerate(demo.actions[:3]):
         assert s.action_msg(action_to_msg(a, name, i, types))[0].ok
-    for args, field, text in [(["c1", "right_gripper"], "args[0]", "'c1' is a Cartridge, not a "
-                                                                  "gripper"),
-                              (["right_gripper", "true"], "args[1]", "'true' is a flag, not an "
-                                                                     "object")]:
+    for args, field, text in [
+        (["c1", "right_gripper"], "args[0]", "'c1' is a Cartridge, not a gripper"),
+        (["right_gripper", "true"], "args[1]", "'true' is a flag, not an object"),
+    ]:
         ack, expl, _ = s.action_msg(action(name, 3, "move_arm_and_grasp", *args))
         assert not ack.ok and expl is None and ack.field == field and text in ack.error
         assert ack.next_index == 3
@@ -433,8 +457,9 @@ def test_a_resent_action_is_a_duplicate_and_changes_nothing(ros, kb):
 
 def test_huge_messages_are_refused_at_once_and_quoted_short(ros):
     s = ros.streamer
-    big = types.Environment(demo="big", stream_id="b", objects=[
-        types.Object(id=f"o{i}") for i in range(20_000)])
+    big = types.Environment(
+        demo="big", stream_id="b", objects=[types.Object(id=f"o{i}") for i in range(20_000)]
+    )
     t0 = time.perf_counter()
     ack = s.send(s.env_pub, big, "environment", "big", -1, False)[0]
     assert time.perf_counter() - t0 < 3.0
@@ -485,8 +510,12 @@ def test_a_restarted_master_is_rejoined_by_the_bridge_and_the_simulator(ros):
         pubs, subs, _ = master.getSystemState()
         pub = dict((t, n) for t, n in pubs)
         sub = dict((t, n) for t, n in subs)
-        if (f"{NS}/explanation" in pub and f"{NS}/demo/action" in sub
-                and f"{NS}/baxter/state" in pub and f"{NS}/execute/goal" in sub):
+        if (
+            f"{NS}/explanation" in pub
+            and f"{NS}/demo/action" in sub
+            and f"{NS}/baxter/state" in pub
+            and f"{NS}/execute/goal" in sub
+        ):
             break
         time.sleep(0.1)
     else:
@@ -496,7 +525,8 @@ def test_a_restarted_master_is_rejoined_by_the_bridge_and_the_simulator(ros):
     ros.reset(world)
     res = ros.stream(name)
     assert res.last.text == format_explanation(
-        explain(load_demo(demo_path(name)), load_kb(kb_path("il"))).trees)
+        explain(load_demo(demo_path(name)), load_kb(kb_path("il"))).trees
+    )
     out = ros.execute()
     assert out.state == "succeeded", out.message
     final, _ = ros.world()

@@ -72,8 +72,9 @@ def test_killed_mid_demo_the_bridge_resumes_and_an_action_sent_meanwhile_is_deli
     assert len(lines) == 7 and '"kind":"environment"' in lines[0]
     # action 6 is published while the bridge is down; the streamer keeps it until acked
     got: dict = {}
-    sender = threading.Thread(target=lambda: got.update(
-        r=s.action_msg(action_to_msg(demo.actions[6], name, 6, types))))
+    sender = threading.Thread(
+        target=lambda: got.update(r=s.action_msg(action_to_msg(demo.actions[6], name, 6, types)))
+    )
     sender.start()
     time.sleep(1.0)
     assert sender.is_alive()  # no acknowledgement while the bridge is down
@@ -103,8 +104,11 @@ def test_an_action_sent_while_the_bridge_stays_down_is_reported_lost(ros):
         time.sleep(0.5)  # let it connect to nothing
         with pytest.raises(StreamError) as err:
             short.stream(demo, name, environment=False)
-        assert re.search(r"no ack of action 0 from the bridge within 3 s \(sent \d+ times; "
-                         r"lost\)", str(err.value)), str(err.value)
+        assert re.search(
+            r"no ack of action 0 from the bridge within 3 s \(sent \d+ times; "
+            r"lost\)",
+            str(err.value),
+        ), str(err.value)
         assert err.value.streamed.acks == []
     finally:
         restart_bridge(ros)
@@ -137,9 +141,15 @@ def test_the_default_backoff_waits_for_a_restarting_driver(ros):
     doubling to 4 s) executes while the simulator restarts under it."""
     name = "remove_red_drive_1"
     ns2 = "/neuroceril_defaults"
-    ros.graph.node("bridge2", "bridge.py", ns=ns2, journal="off",
-                   command_service=f"{NS}/baxter/command", state_service=f"{NS}/baxter/get_state",
-                   state_topic=f"{NS}/baxter/state")
+    ros.graph.node(
+        "bridge2",
+        "bridge.py",
+        ns=ns2,
+        journal="off",
+        command_service=f"{NS}/baxter/command",
+        state_service=f"{NS}/baxter/get_state",
+        state_topic=f"{NS}/baxter/state",
+    )
     try:
         streamer = DemoStreamer(ns2, timeout=60.0)
         streamer.wait_connected(60.0)
@@ -171,16 +181,19 @@ def test_the_default_backoff_waits_for_a_restarting_driver(ros):
 # ---------------------------------------------------------------------------- parameters
 
 
-@pytest.mark.parametrize(("script", "params", "text"), [
-    ("bridge.py", {"command_timeout": -1}, "~command_timeout: must be a number > 0, got -1"),
-    ("bridge.py", {"command_retries": -1}, "~command_retries: must be an integer >= 0, got -1"),
-    ("bridge.py", {"retry_backoff": "soon"}, "~retry_backoff: must be a number >= 0"),
-    ("bridge.py", {"backend": "gpu"}, "~backend: unknown backend 'gpu'"),
-    ("bridge.py", {"kb": "nope"}, "~kb: neither a .kb file nor a bundled KB"),
-    ("bridge.py", {"max_objects": 0}, "~max_objects: must be an integer >= 1, got 0"),
-    ("baxter_sim.py", {"reply_delay": -2}, "~reply_delay: must be a number >= 0"),
-    ("baxter_sim.py", {"demo": "nope"}, "unknown demonstration 'nope'"),
-])
+@pytest.mark.parametrize(
+    ("script", "params", "text"),
+    [
+        ("bridge.py", {"command_timeout": -1}, "~command_timeout: must be a number > 0, got -1"),
+        ("bridge.py", {"command_retries": -1}, "~command_retries: must be an integer >= 0, got -1"),
+        ("bridge.py", {"retry_backoff": "soon"}, "~retry_backoff: must be a number >= 0"),
+        ("bridge.py", {"backend": "gpu"}, "~backend: unknown backend 'gpu'"),
+        ("bridge.py", {"kb": "nope"}, "~kb: neither a .kb file nor a bundled KB"),
+        ("bridge.py", {"max_objects": 0}, "~max_objects: must be an integer >= 1, got 0"),
+        ("baxter_sim.py", {"reply_delay": -2}, "~reply_delay: must be a number >= 0"),
+        ("baxter_sim.py", {"demo": "nope"}, "unknown demonstration 'nope'"),
+    ],
+)
 def test_a_bad_parameter_is_fatal_names_the_parameter_and_exits_2(ros, script, params, text):
     name = f"bad_{script.split('.')[0]}_{'_'.join(params)}"
     p = ros.graph.node(name, script, ns="/neuroceril_bad", node_name=name, **params)
@@ -196,12 +209,21 @@ def test_a_bad_parameter_is_fatal_names_the_parameter_and_exits_2(ros, script, p
 
 def roslaunch(*args: str, timeout: float = 120.0) -> subprocess.CompletedProcess:
     """Run roslaunch with its own master on a free port (it starts a roscore)."""
-    env = dict(sourced_env(SETUP), ROS_MASTER_URI=f"http://localhost:{free_port()}",
-               ROS_HOSTNAME="localhost")
+    env = dict(
+        sourced_env(SETUP),
+        ROS_MASTER_URI=f"http://localhost:{free_port()}",
+        ROS_HOSTNAME="localhost",
+    )
     env["ROS_LOG_DIR"] = os.environ.get("ROS_LOG_DIR", "/tmp")
     env["ROS_HOME"] = os.environ.get("ROS_HOME", "/tmp")
-    out = subprocess.run(["roslaunch", *args], env=env, capture_output=True, text=True,
-                         timeout=timeout, stdin=subprocess.DEVNULL)
+    out = subprocess.run(
+        ["roslaunch", *args],
+        env=env,
+        capture_output=True,
+        text=True,
+        timeout=timeout,
+        stdin=subprocess.DEVNULL,
+    )
     out.stdout = re.sub(r"\x1b\[[0-9;]*m|\x1b\][^\x07]*\x07", "", out.stdout)
     out.stderr = re.sub(r"\x1b\[[0-9;]*m|\x1b\][^\x07]*\x07", "", out.stderr)
     return out
@@ -211,16 +233,22 @@ def test_demo_launch_shows_the_commands_and_ends_cleanly():
     out = roslaunch("neuroceril", "demo.launch", "demo:=remove_red_drive_1")
     text = out.stdout + out.stderr
     assert out.returncode == 0, text
-    for i, cmd in enumerate(["move_arm_and_grasp[right](dock-body)",
-                             "move_grasped_object[right](dock-case, true)", "release[right]()",
-                             "press_dock_toggle[right](dock-body_8_2, 2.0)",
-                             "move_arm_and_grasp[right](c4)",
-                             "move_grasped_object[right](discard-bin, true)", "release[right]()"]):
+    for i, cmd in enumerate(
+        [
+            "move_arm_and_grasp[right](dock-body)",
+            "move_grasped_object[right](dock-case, true)",
+            "release[right]()",
+            "press_dock_toggle[right](dock-body_8_2, 2.0)",
+            "move_arm_and_grasp[right](c4)",
+            "move_grasped_object[right](discard-bin, true)",
+            "release[right]()",
+        ]
+    ):
         assert f"command {i + 1}/7 {cmd}: accepted" in text, text
     assert "execution succeeded: 7 command(s) executed" in text
     assert "REQUIRED process" not in text and "has died" not in text
     tb = text.find("Traceback")
-    assert tb < 0, text[max(0, tb - 300):tb + 1500]
+    assert tb < 0, text[max(0, tb - 300) : tb + 1500]
 
 
 def test_demo_launch_with_a_bad_demo_name_fails_at_once_with_one_line():
@@ -241,7 +269,8 @@ def test_every_launch_argument_is_documented_and_optional(launch):
     assert "Optional Arguments:" in out.stdout
     assert "undocumented" not in out.stdout and "Required Arguments" not in out.stdout
     assert len(re.findall(r"^  \w+ \(default ", out.stdout, re.M)) >= (
-        5 if launch == "demo.launch" else 15)
+        5 if launch == "demo.launch" else 15
+    )
 
 
 # ---------------------------------------------------------------------------- interleaved

@@ -55,8 +55,11 @@ def obj(id_, **props):
 
 
 def act(type_, *args, changes=()):
-    return NS(type=type_, args=list(args),
-              changes=[NS(object=o, property=p, value=v) for o, p, v in changes])
+    return NS(
+        type=type_,
+        args=list(args),
+        changes=[NS(object=o, property=p, value=v) for o, p, v in changes],
+    )
 
 
 # ---------------------------------------------------------------------------- conversion
@@ -70,16 +73,25 @@ def test_objects_round_trip_with_typed_values():
     assert {k: v for k, v in back.items() if k != "s"} == demo.objects
 
 
-@pytest.mark.parametrize(("objects", "field", "text"), [
-    ([obj("a"), obj("a")], "objects[1].id", "duplicate object 'a'"),
-    ([obj("")], "objects[0].id", "bad object id"),
-    ([NS(id="a", properties=[NS(name="", value="x")])], "objects[0].properties[0].name",
-     "empty property name"),
-    ([obj("a", colour="")], "objects[0].properties[0].value", "empty value"),
-    ([obj("a", colour="dark red")], "objects[0].properties[0].value", "malformed"),
-    ([NS(id="a", properties=[NS(name="p", value="1"), NS(name="p", value="2")])],
-     "objects[0].properties[1].name", "duplicate property 'p'"),
-])
+@pytest.mark.parametrize(
+    ("objects", "field", "text"),
+    [
+        ([obj("a"), obj("a")], "objects[1].id", "duplicate object 'a'"),
+        ([obj("")], "objects[0].id", "bad object id"),
+        (
+            [NS(id="a", properties=[NS(name="", value="x")])],
+            "objects[0].properties[0].name",
+            "empty property name",
+        ),
+        ([obj("a", colour="")], "objects[0].properties[0].value", "empty value"),
+        ([obj("a", colour="dark red")], "objects[0].properties[0].value", "malformed"),
+        (
+            [NS(id="a", properties=[NS(name="p", value="1"), NS(name="p", value="2")])],
+            "objects[0].properties[1].name",
+            "duplicate property 'p'",
+        ),
+    ],
+)
 def test_bad_objects_name_the_field(objects, field, text):
     with pytest.raises(InputError) as err:
         objects_from_msgs(objects)
@@ -88,8 +100,9 @@ def test_bad_objects_name_the_field(objects, field, text):
 
 def test_actions_are_checked_against_the_environment_and_the_primitives(kb):
     objects = load_demo(demo_path("remove_red_drive_1")).objects
-    a = action_from_msg(act("press_dock_toggle", "right_gripper", "dock-body_8_2", "2.0"),
-                        objects, kb)
+    a = action_from_msg(
+        act("press_dock_toggle", "right_gripper", "dock-body_8_2", "2.0"), objects, kb
+    )
     assert a.args == ("right_gripper", "dock-body_8_2", 2.0)
     cases = [
         (act("teleport", "right_gripper"), "type", "unknown action"),
@@ -98,8 +111,11 @@ def test_actions_are_checked_against_the_environment_and_the_primitives(kb):
         (act("release", "right_gripper", "c4"), "args", "got 2"),
         (act("move_arm_and_grasp", "right_gripper", "c44"), "args[1]", "unknown object 'c44'"),
         (act("move_arm_and_grasp", "right_gripper", "(c4)"), "args[1]", "malformed"),
-        (act("release", "right_gripper", changes=[("c4", "gripping", "")]), "changes[0].value",
-         "empty value"),
+        (
+            act("release", "right_gripper", changes=[("c4", "gripping", "")]),
+            "changes[0].value",
+            "empty value",
+        ),
     ]
     for m, field, text in cases:
         with pytest.raises(InputError) as err:
@@ -110,12 +126,17 @@ def test_actions_are_checked_against_the_environment_and_the_primitives(kb):
 def test_arguments_of_the_wrong_kind_are_refused_with_the_field(kb):
     objects = load_demo(demo_path("swap_red_with_green_1")).objects
     for m, field, text in [
-        (act("move_arm_and_grasp", "c1", "right_gripper"), "args[0]",
-         "'c1' is a Cartridge, not a gripper"),
-        (act("move_arm_and_grasp", "right_gripper", "true"), "args[1]",
-         "'true' is a flag, not an object"),
-        (act("move_grasped_object", "right_gripper", "dock-case", "2.0"), "args[2]",
-         "not a flag"),
+        (
+            act("move_arm_and_grasp", "c1", "right_gripper"),
+            "args[0]",
+            "'c1' is a Cartridge, not a gripper",
+        ),
+        (
+            act("move_arm_and_grasp", "right_gripper", "true"),
+            "args[1]",
+            "'true' is a flag, not an object",
+        ),
+        (act("move_grasped_object", "right_gripper", "dock-case", "2.0"), "args[2]", "not a flag"),
     ]:
         with pytest.raises(InputError) as err:
             action_from_msg(m, objects, kb)
@@ -137,8 +158,9 @@ def test_sizes_are_bounded_before_anything_is_parsed(kb):
     with pytest.raises(InputError, match=r"5 arguments, more than the limit of 4 \(~max_args\)"):
         action_from_msg(act("release", *["right_gripper"] * 5), objects, kb, lim)
     with pytest.raises(InputError, match="3 change records"):
-        action_from_msg(act("release", "right_gripper", changes=[("c4", "p", "1")] * 3),
-                        objects, kb, lim)
+        action_from_msg(
+            act("release", "right_gripper", changes=[("c4", "p", "1")] * 3), objects, kb, lim
+        )
     with pytest.raises(ValueError, match="Limits.args"):
         Limits(args=0)
 
@@ -150,8 +172,10 @@ def test_a_huge_string_is_refused_and_quoted_by_a_short_prefix(kb, where):
     with pytest.raises(InputError) as err:
         if where in ("id", "name", "value"):
             props = {"name": NS(name=huge, value="1"), "value": NS(name="p", value=huge)}
-            o = NS(id=huge if where == "id" else "a",
-                   properties=[props[where]] if where != "id" else [])
+            o = NS(
+                id=huge if where == "id" else "a",
+                properties=[props[where]] if where != "id" else [],
+            )
             objects_from_msgs([o])
         elif where == "type":
             action_from_msg(act(huge), objects, kb)
@@ -181,18 +205,28 @@ def test_a_demonstration_from_messages_equals_the_file(kb):
 def test_explanation_nodes_give_the_hierarchy_with_spans():
     trees = parse_explanation("a(x)\n  p(1)\n  b(y)\n    p(2)\n    p(3)\nq(4)\n")
     nodes = explanation_nodes(trees)
-    assert [(n["label"], n["parent"], n["depth"], n["start"], n["end"], n["observed"])
-            for n in nodes] == [
-        ("a(x)", -1, 0, 0, 3, False), ("p(1)", 0, 1, 0, 1, True), ("b(y)", 0, 1, 1, 3, False),
-        ("p(2)", 2, 2, 1, 2, True), ("p(3)", 2, 2, 2, 3, True), ("q(4)", -1, 0, 3, 4, True)]
+    assert [
+        (n["label"], n["parent"], n["depth"], n["start"], n["end"], n["observed"]) for n in nodes
+    ] == [
+        ("a(x)", -1, 0, 0, 3, False),
+        ("p(1)", 0, 1, 0, 1, True),
+        ("b(y)", 0, 1, 1, 3, False),
+        ("p(2)", 2, 2, 1, 2, True),
+        ("p(3)", 2, 2, 2, 3, True),
+        ("q(4)", -1, 0, 3, 4, True),
+    ]
 
 
 def test_commands_convert_both_ways():
     w = World({"left_gripper": {"arm": "left", "gripping": "none"}})
     m = command_to_msg("id-1", Command("press_dock_toggle", "left", ("s", "2.0")), TYPES)
     assert command_from_msg(m, w) == ("press_dock_toggle", ("left_gripper", "s", 2.0))
-    for change, field in [({"id": ""}, "command.id"), ({"primitive": "fly"}, "command.primitive"),
-                          ({"arm": "middle"}, "command.arm"), ({"args": ["s"]}, "command.args")]:
+    for change, field in [
+        ({"id": ""}, "command.id"),
+        ({"primitive": "fly"}, "command.primitive"),
+        ({"arm": "middle"}, "command.arm"),
+        ({"args": ["s"]}, "command.args"),
+    ]:
         bad = NS(**{**vars(m), **change})
         with pytest.raises(InputError) as err:
             command_from_msg(bad, w)
@@ -318,11 +352,16 @@ def test_every_attempt_is_reported_with_its_outcome():
     s = sender(robot, retries=2, attempted=lambda i, c, o, n, m: seen.append((i, c, o, n)))
     out = s.send_all(["a", "b", "c", "d"])
     assert out.state == "aborted"
-    assert seen == [(0, "a", "lost", 1), (0, "a", "duplicate", 2), (1, "b", "accepted", 1),
-                    (2, "c", "rejected", 1)]
+    assert seen == [
+        (0, "a", "lost", 1),
+        (0, "a", "duplicate", 2),
+        (1, "b", "accepted", 1),
+        (2, "c", "rejected", 1),
+    ]
     seen.clear()
-    sender(FakeRobot(away=9), retries=1, attempted=lambda i, c, o, n, m: seen.append(
-        (o, n))).send_all(["a"])
+    sender(
+        FakeRobot(away=9), retries=1, attempted=lambda i, c, o, n, m: seen.append((o, n))
+    ).send_all(["a"])
     assert seen == [("lost", 1), ("failed", 2)]
 
 
@@ -340,8 +379,9 @@ class Clock:
 
 def test_retries_back_off_exponentially_up_to_the_maximum():
     clock = Clock()
-    s = CommandSender(FakeRobot(away=99), timeout=0.2, retries=6, backoff=0.5, backoff_max=4.0,
-                      sleep=clock.sleep)
+    s = CommandSender(
+        FakeRobot(away=99), timeout=0.2, retries=6, backoff=0.5, backoff_max=4.0, sleep=clock.sleep
+    )
     assert s.send_all(["a"]).state == "failed"
     assert clock.waits == [0.5, 1.0, 2.0, 4.0, 4.0, 4.0]
     with pytest.raises(ValueError, match="backoff"):
@@ -375,7 +415,11 @@ def test_default_parameters_are_valid(tmp_path, monkeypatch):
     s = bridge_settings(params(), "/neuroceril/bridge")
     assert s.backend == "emulated" and s.sizes is None and s.kb_file.name == "il.kb"
     assert (s.command_timeout, s.command_retries, s.retry_backoff, s.retry_backoff_max) == (
-        5.0, 4, 0.5, 4.0)
+        5.0,
+        4,
+        0.5,
+        4.0,
+    )
     assert s.journal == tmp_path / "neuroceril" / "neuroceril.bridge.journal"
     assert s.limits == Limits()
     assert (s.order, s.window) == ("fixed", 6)
@@ -383,41 +427,45 @@ def test_default_parameters_are_valid(tmp_path, monkeypatch):
     assert (inter.order, inter.window) == ("interleaved", 9)
     assert bridge_settings(params(journal="off")).journal is None
     assert bridge_settings(params(journal=False)).journal is None  # _journal:=off, as YAML
-    got = bridge_settings(params(sizes="mem=4096,ns=2048", max_objects=7, journal=str(
-        tmp_path / "j" / "x.journal")))
+    got = bridge_settings(
+        params(sizes="mem=4096,ns=2048", max_objects=7, journal=str(tmp_path / "j" / "x.journal"))
+    )
     assert (got.sizes.mem, got.sizes.ns, got.limits.objects) == (4096, 2048, 7)
     sized = bridge_settings(params(sizes={"mem": "8192", "bctx_lambda": "0.2", "codes": "random"}))
     assert (sized.sizes.mem, sized.sizes.bctx_lambda, sized.sizes.codes) == (8192, 0.2, "random")
     assert got.journal == tmp_path / "j" / "x.journal"
 
 
-@pytest.mark.parametrize(("values", "text"), [
-    ({"command_timeout": -1}, "~command_timeout: must be a number > 0, got -1"),
-    ({"command_timeout": 0}, "~command_timeout: must be a number > 0, got 0"),
-    ({"command_timeout": "abc"}, "~command_timeout: must be a number > 0, got 'abc'"),
-    ({"command_timeout": float("nan")}, "~command_timeout: must be a number > 0"),
-    ({"command_retries": -1}, "~command_retries: must be an integer >= 0, got -1"),
-    ({"command_retries": 1.5}, "~command_retries: must be an integer >= 0, got 1.5"),
-    ({"command_retries": True}, "~command_retries: must be an integer >= 0, got True"),
-    ({"retry_backoff": -0.1}, "~retry_backoff: must be a number >= 0"),
-    ({"retry_backoff": 5.0}, "~retry_backoff_max: must be >= ~retry_backoff (5)"),
-    ({"backend": "gpu"}, "~backend: unknown backend 'gpu'"),
-    ({"kb": "nope"}, "~kb: neither a .kb file nor a bundled KB (il, unordered): 'nope'"),
-    ({"kb": "/nonexistent/x.kb"}, "~kb: no such file"),
-    ({"sizes": "mem=lots"}, "~sizes.mem: not a number: 'lots'"),
-    ({"sizes": "memory=1"}, "~sizes.memory: unknown size"),
-    ({"sizes": "mem=-5"}, "~sizes.mem: must be > 0"),
-    ({"seed": -2}, "~seed: must be an integer >= 0"),
-    ({"order": "any"}, "~order: unknown order 'any' (fixed, interleaved)"),
-    ({"window": 0}, "~window: must be an integer >= 1, got 0"),
-    ({"command_service": "bad name!"}, "~command_service: must be a ROS name"),
-    ({"state_topic": ""}, "~state_topic: must be a ROS name"),
-    ({"max_objects": 0}, "~max_objects: must be an integer >= 1, got 0"),
-    ({"max_string": "long"}, "~max_string: must be an integer >= 1"),
-    ({"master_check_period": 0}, "~master_check_period: must be a number > 0"),
-    ({"diagnostic_period": -1}, "~diagnostic_period: must be a number > 0"),
-    ({"journal": "/proc/nope/x.journal"}, "~journal: cannot"),
-])
+@pytest.mark.parametrize(
+    ("values", "text"),
+    [
+        ({"command_timeout": -1}, "~command_timeout: must be a number > 0, got -1"),
+        ({"command_timeout": 0}, "~command_timeout: must be a number > 0, got 0"),
+        ({"command_timeout": "abc"}, "~command_timeout: must be a number > 0, got 'abc'"),
+        ({"command_timeout": float("nan")}, "~command_timeout: must be a number > 0"),
+        ({"command_retries": -1}, "~command_retries: must be an integer >= 0, got -1"),
+        ({"command_retries": 1.5}, "~command_retries: must be an integer >= 0, got 1.5"),
+        ({"command_retries": True}, "~command_retries: must be an integer >= 0, got True"),
+        ({"retry_backoff": -0.1}, "~retry_backoff: must be a number >= 0"),
+        ({"retry_backoff": 5.0}, "~retry_backoff_max: must be >= ~retry_backoff (5)"),
+        ({"backend": "gpu"}, "~backend: unknown backend 'gpu'"),
+        ({"kb": "nope"}, "~kb: neither a .kb file nor a bundled KB (il, unordered): 'nope'"),
+        ({"kb": "/nonexistent/x.kb"}, "~kb: no such file"),
+        ({"sizes": "mem=lots"}, "~sizes.mem: not a number: 'lots'"),
+        ({"sizes": "memory=1"}, "~sizes.memory: unknown size"),
+        ({"sizes": "mem=-5"}, "~sizes.mem: must be > 0"),
+        ({"seed": -2}, "~seed: must be an integer >= 0"),
+        ({"order": "any"}, "~order: unknown order 'any' (fixed, interleaved)"),
+        ({"window": 0}, "~window: must be an integer >= 1, got 0"),
+        ({"command_service": "bad name!"}, "~command_service: must be a ROS name"),
+        ({"state_topic": ""}, "~state_topic: must be a ROS name"),
+        ({"max_objects": 0}, "~max_objects: must be an integer >= 1, got 0"),
+        ({"max_string": "long"}, "~max_string: must be an integer >= 1"),
+        ({"master_check_period": 0}, "~master_check_period: must be a number > 0"),
+        ({"diagnostic_period": -1}, "~diagnostic_period: must be a number > 0"),
+        ({"journal": "/proc/nope/x.journal"}, "~journal: cannot"),
+    ],
+)
 def test_a_bad_parameter_is_named(values, text):
     with pytest.raises(ParamError) as err:
         bridge_settings(params(**values))
@@ -427,10 +475,12 @@ def test_a_bad_parameter_is_named(values, text):
 def test_simulator_parameters_are_validated():
     s = sim_settings(params(reject=["#3", "release"], reply_delay=0.5))
     assert s.reject == ("#3", "release") and s.reply_delay == 0.5 and s.world == ""
-    for values, text in [({"reject": "release"}, "~reject: must be a list"),
-                         ({"reject": ["fly"]}, "~reject: 'fly' is neither a primitive"),
-                         ({"reply_delay": -1}, "~reply_delay: must be a number >= 0"),
-                         ({"delayed_replies": -1}, "~delayed_replies: must be an integer")]:
+    for values, text in [
+        ({"reject": "release"}, "~reject: must be a list"),
+        ({"reject": ["fly"]}, "~reject: 'fly' is neither a primitive"),
+        ({"reply_delay": -1}, "~reply_delay: must be a number >= 0"),
+        ({"delayed_replies": -1}, "~delayed_replies: must be an integer"),
+    ]:
         with pytest.raises(ParamError, match=re.escape(text)):
             sim_settings(params(**values))
 
@@ -481,7 +531,8 @@ def test_a_torn_last_line_is_dropped_and_said(tmp_path):
 def test_the_default_journal_is_under_ros_home(monkeypatch, tmp_path):
     monkeypatch.setenv("ROS_HOME", str(tmp_path))
     assert default_path("/neuroceril/bridge") == tmp_path / "neuroceril" / (
-        "neuroceril.bridge.journal")
+        "neuroceril.bridge.journal"
+    )
     monkeypatch.delenv("ROS_HOME")
     assert default_path("/b").parent == Path.home() / ".ros" / "neuroceril"
 
@@ -492,10 +543,22 @@ def test_the_default_journal_is_under_ros_home(monkeypatch, tmp_path):
 def test_the_diagnostic_status_levels_and_values():
     from neuroceril.ros.diagnostics import status_fields
 
-    info = {"backend": "emulated", "kb": "il", "demo": "d", "actions": 5, "broken": None,
-            "last_latency": 0.0123, "last_inference": None, "execution": "succeeded",
-            "executions": 2, "commands_sent": 9, "refused": 1, "duplicates": 0,
-            "journal": "/tmp/j", "restored": ""}
+    info = {
+        "backend": "emulated",
+        "kb": "il",
+        "demo": "d",
+        "actions": 5,
+        "broken": None,
+        "last_latency": 0.0123,
+        "last_inference": None,
+        "execution": "succeeded",
+        "executions": 2,
+        "commands_sent": 9,
+        "refused": 1,
+        "duplicates": 0,
+        "journal": "/tmp/j",
+        "restored": "",
+    }
     level, message, values = status_fields(info)
     assert level == 0 and message == "5 actions of d explained; execution succeeded"
     got = dict(values)
@@ -504,6 +567,9 @@ def test_the_diagnostic_status_levels_and_values():
     assert got["journal"] == "/tmp/j" and got["resumed"] == "-"
     assert status_fields({**info, "execution": "aborted"})[:2] == (1, "last execution aborted")
     assert status_fields({**info, "broken": "out of memory"})[:2] == (
-        2, "inference machine stopped: out of memory")
+        2,
+        "inference machine stopped: out of memory",
+    )
     assert status_fields({"execution": "idle"})[1] == (
-        "waiting for a demonstration; execution idle")
+        "waiting for a demonstration; execution idle"
+    )

@@ -57,10 +57,18 @@ def main(argv: list[str] | None = None) -> int:
         own = owners(trees, len(labels), labels)
         for i, (a, k) in enumerate(zip(demo.actions, own)):
             lane = 1 if a.args[0] == "left_gripper" else 0
-            ax.add_patch(plt.Rectangle((i + 0.05, lane + 0.1), 0.9, 0.8,
-                                       color=colours[k % len(colours)]))
-            ax.text(i + 0.5, lane + 0.5, chr(ord("A") + k), ha="center", va="center",
-                    fontsize=7, color="white")
+            ax.add_patch(
+                plt.Rectangle((i + 0.05, lane + 0.1), 0.9, 0.8, color=colours[k % len(colours)])
+            )
+            ax.text(
+                i + 0.5,
+                lane + 0.5,
+                chr(ord("A") + k),
+                ha="center",
+                va="center",
+                fontsize=7,
+                color="white",
+            )
         ax.set_xlim(0, longest)
         ax.set_ylim(0, 2)
         ax.set_yticks([0.5, 1.5], ["right", "left"], fontsize=7)

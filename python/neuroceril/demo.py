@@ -185,8 +185,7 @@ def parse_demo(text: str, filename: str = "<string>") -> Demo:
     title = _title(ctx, fields["title"])
     objects = _objects(ctx, fields["objects"])
     actions = [
-        _step(ctx, step, f"actions[{i}]", objects)
-        for i, step in enumerate(fields["actions"][1:])
+        _step(ctx, step, f"actions[{i}]", objects) for i, step in enumerate(fields["actions"][1:])
     ]
     return Demo(name, title, objects, actions, filename=filename)
 

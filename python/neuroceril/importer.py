@@ -215,9 +215,11 @@ def _state(ctx: _Ctx, step: Any, path: str) -> dict[str, Any]:
         raise ctx.err(f"{path}.state", "missing field 'gripping'")
     for i, held in enumerate(state["gripping"]):
         if held != "nothing" and (held not in state or held == "gripping"):
-            raise ctx.err(f"{path}.state.gripping[{i}]",
-                          f"the {('left', 'right')[i]} gripper holds '{held}', which is not "
-                          "an object of this state")
+            raise ctx.err(
+                f"{path}.state.gripping[{i}]",
+                f"the {('left', 'right')[i]} gripper holds '{held}', which is not "
+                "an object of this state",
+            )
     return state
 
 

@@ -36,8 +36,14 @@ from .primitives import BOOLEANS, PRIMITIVES, format_value
 __all__ = ["KIND_NAMES", "is_gripper", "signature", "kind_problems"]
 
 #: internal kind -> the name used in messages
-KIND_NAMES = {"gripper": "gripper", "object": "object", "place": "location", "offset": "flag",
-              "switch": "switch", "value": "number"}
+KIND_NAMES = {
+    "gripper": "gripper",
+    "object": "object",
+    "place": "location",
+    "offset": "flag",
+    "switch": "switch",
+    "value": "number",
+}
 
 
 def is_gripper(objects: Mapping[str, Mapping[str, Any]], obj: Any) -> bool:
@@ -79,9 +85,13 @@ def _a(noun: str) -> str:
     return f"{'an' if noun[:1].lower() in 'aeiou' else 'a'} {noun}"
 
 
-def kind_problems(action_type: str, args: Sequence[Value],
-                  objects: Mapping[str, Mapping[str, Any]], kb: KB,
-                  short: Any = repr) -> Iterator[tuple[str, str]]:
+def kind_problems(
+    action_type: str,
+    args: Sequence[Value],
+    objects: Mapping[str, Mapping[str, Any]],
+    kb: KB,
+    short: Any = repr,
+) -> Iterator[tuple[str, str]]:
     """Take an action's type and arguments, the environment (object -> properties) and the
     KB; yield (field, message) for each argument of the wrong kind, e.g.
     ``("args[0]", "'c1' is a Cartridge, not a gripper (grippers: left_gripper, ...)")``.

@@ -123,8 +123,9 @@ class Command:
 def to_command(step: Step, world: World) -> Command:
     """Take a Step and the world (for the gripper's arm); return its Command."""
     gripper = step.args[0]
-    return Command(step.primitive, world.arm_of(str(gripper)),
-                   tuple(format_value(a) for a in step.args[1:]))
+    return Command(
+        step.primitive, world.arm_of(str(gripper)), tuple(format_value(a) for a in step.args[1:])
+    )
 
 
 @dataclass
@@ -152,8 +153,13 @@ class Plan:
 class PlanError(ValueError):
     """No valid refinement; ``intention`` is the top-level index (None: bad input)."""
 
-    def __init__(self, message: str, intention: int | None = None,
-                 label: str | None = None, reasons: Sequence[str] = ()) -> None:
+    def __init__(
+        self,
+        message: str,
+        intention: int | None = None,
+        label: str | None = None,
+        reasons: Sequence[str] = (),
+    ) -> None:
         super().__init__(message)
         self.intention = intention
         self.label = label
@@ -259,7 +265,7 @@ class _Search:
             self.by_type.setdefault(s.type, []).append(i)
         self.max_nodes = max_nodes
         self.nodes = 0
-        self.reasons: list[str] = []   # failed preconditions, missing schemas
+        self.reasons: list[str] = []  # failed preconditions, missing schemas
         self.filtered: list[str] = []  # candidates that a constraint excluded
 
     def note(self, reason: str, constraint: bool = False) -> None:
@@ -280,8 +286,15 @@ class _Search:
         return []
 
     # ------------------------------------------------------------------ expansion
-    def expand(self, typ: str, args: Sequence[Value | None], demo: Tree | None, world: World,
-               path: tuple[str, ...], top: int) -> Iterator[tuple[list[Step], World]]:
+    def expand(
+        self,
+        typ: str,
+        args: Sequence[Value | None],
+        demo: Tree | None,
+        world: World,
+        path: tuple[str, ...],
+        top: int,
+    ) -> Iterator[tuple[list[Step], World]]:
         """Yield (steps, world after) for each refinement of typ(args), preferred first;
         a None argument is free (the demo's value at that position is preferred)."""
         self.tick()
@@ -291,8 +304,12 @@ class _Search:
         if typ not in self.by_type:
             self.note(f"'{typ}' is neither a primitive nor the cause of a schema")
             return
-        if path and demo is not None and demo.children and goal_reached(
-                _demo_goal(demo, world), world):
+        if (
+            path
+            and demo is not None
+            and demo.children
+            and goal_reached(_demo_goal(demo, world), world)
+        ):
             # a demonstrated sub-intention whose changes already hold (a plan resumed
             # after it): no step, as for a top-level one
             yield [], world
@@ -311,25 +328,45 @@ class _Search:
             if bs is None:
                 continue
             for effect_order, kids in _effect_orders(s, demo, bs):
-                yield from self.effects(i, s, effect_order, 0, bs, kids, world, world.env(),
-                                        (*path, label), [], top)
+                yield from self.effects(
+                    i, s, effect_order, 0, bs, kids, world, world.env(), (*path, label), [], top
+                )
 
-    def effects(self, i: int, s: Schema, effect_order: tuple[int, ...], k: int,
-                bs: dict[str, Value], kids: list[Tree] | None, world: World, env: dict,
-                path: tuple[str, ...], steps: list[Step],
-                top: int) -> Iterator[tuple[list[Step], World]]:
+    def effects(
+        self,
+        i: int,
+        s: Schema,
+        effect_order: tuple[int, ...],
+        k: int,
+        bs: dict[str, Value],
+        kids: list[Tree] | None,
+        world: World,
+        env: dict,
+        path: tuple[str, ...],
+        steps: list[Step],
+        top: int,
+    ) -> Iterator[tuple[list[Step], World]]:
         if k == len(effect_order):
             yield steps, world
             return
-        for bs2, sub, after in self.effect(i, s, effect_order, k, bs, kids, world, env, path,
-                                           top):
-            yield from self.effects(i, s, effect_order, k + 1, bs2, kids, after, env, path,
-                                    steps + sub, top)
+        for bs2, sub, after in self.effect(i, s, effect_order, k, bs, kids, world, env, path, top):
+            yield from self.effects(
+                i, s, effect_order, k + 1, bs2, kids, after, env, path, steps + sub, top
+            )
 
-    def effect(self, i: int, s: Schema, effect_order: tuple[int, ...], k: int,
-               bs: dict[str, Value], kids: list[Tree] | None, world: World, env: dict,
-               path: tuple[str, ...],
-               top: int) -> Iterator[tuple[dict[str, Value], list[Step], World]]:
+    def effect(
+        self,
+        i: int,
+        s: Schema,
+        effect_order: tuple[int, ...],
+        k: int,
+        bs: dict[str, Value],
+        kids: list[Tree] | None,
+        world: World,
+        env: dict,
+        path: tuple[str, ...],
+        top: int,
+    ) -> Iterator[tuple[dict[str, Value], list[Step], World]]:
         """Yield (bindings after, steps, world after) for each refinement of the k-th
         effect (in ``effect_order``) of schema s from ``world``, preferred first."""
         e = s.effects[effect_order[k]]
@@ -374,11 +411,20 @@ class _Search:
             if bs is None:
                 continue
             for effect_order, kids_ in _effect_orders(sch, node, bs):
-                yield _Unit(t, i, effect_order, 0, tuple(bs.items()),
-                            None if kids_ is None else tuple(kids_), tuple(args), world.env())
+                yield _Unit(
+                    t,
+                    i,
+                    effect_order,
+                    0,
+                    tuple(bs.items()),
+                    None if kids_ is None else tuple(kids_),
+                    tuple(args),
+                    world.env(),
+                )
 
-    def advance(self, unit: _Unit, node: Tree,
-                world: World) -> Iterator[tuple[_Unit, list[Step], World]]:
+    def advance(
+        self, unit: _Unit, node: Tree, world: World
+    ) -> Iterator[tuple[_Unit, list[Step], World]]:
         """Yield (unit after, steps, world after) for each refinement of the unit's next
         effect from ``world`` (a primitive or unknown top-level node: the whole node)."""
         if unit.schema is None:
@@ -386,15 +432,26 @@ class _Search:
                 yield dataclasses.replace(unit, k=1), sub, after
             return
         sch = self.kb.schemas[unit.schema]
-        shown = ', '.join('?' if a is None else format_value(a) for a in unit.args)
+        shown = ", ".join("?" if a is None else format_value(a) for a in unit.args)
         label = f"{node.type}({shown})"
         kids = list(unit.kids) if unit.kids is not None else None
-        for bs2, sub, after in self.effect(unit.schema, sch, unit.order, unit.k, dict(unit.bs),
-                                           kids, world, unit.env, (label,), unit.t):
+        for bs2, sub, after in self.effect(
+            unit.schema,
+            sch,
+            unit.order,
+            unit.k,
+            dict(unit.bs),
+            kids,
+            world,
+            unit.env,
+            (label,),
+            unit.t,
+        ):
             yield dataclasses.replace(unit, k=unit.k + 1, bs=tuple(bs2.items())), sub, after
 
-    def constraints_hold(self, s: Schema, bs: dict[str, Value], env: dict,
-                         path: tuple[str, ...]) -> bool:
+    def constraints_hold(
+        self, s: Schema, bs: dict[str, Value], env: dict, path: tuple[str, ...]
+    ) -> bool:
         for e in s.effects:
             if e.constraint is None or not constraint_variables(e.constraint) <= set(bs):
                 continue
@@ -409,9 +466,15 @@ class _Search:
                 return False
         return True
 
-    def primitive(self, typ: str, args: Sequence[Value | None], demo: Tree | None,
-                  world: World, path: tuple[str, ...],
-                  top: int) -> Iterator[tuple[list[Step], World]]:
+    def primitive(
+        self,
+        typ: str,
+        args: Sequence[Value | None],
+        demo: Tree | None,
+        world: World,
+        path: tuple[str, ...],
+        top: int,
+    ) -> Iterator[tuple[list[Step], World]]:
         kinds = PRIMITIVES[typ]
         if len(args) != len(kinds):
             self.note(f"{typ} takes {len(kinds)} arguments, got {len(args)}")
@@ -421,8 +484,9 @@ class _Search:
             if a is not None:
                 options.append([a])
                 continue
-            pref = parse_value(demo.args[pos]) if demo is not None and pos < len(
-                demo.args) else None
+            pref = (
+                parse_value(demo.args[pos]) if demo is not None and pos < len(demo.args) else None
+            )
             options.append(_candidates(kind, world, pref))
         for values in itertools.product(*options):
             self.tick()
@@ -436,12 +500,15 @@ class _Search:
                 self.note(str(r))
                 continue
             # a primitive that changes nothing (pulling an open drawer open) is no step
-            yield ([] if after.objects == world.objects else
-                   [Step(typ, tuple(values), top, path)]), after
+            yield (
+                ([] if after.objects == world.objects else [Step(typ, tuple(values), top, path)]),
+                after,
+            )
 
 
-def _effect_orders(s: Schema, demo: Tree | None, bs: dict[str, Value] | None = None
-                   ) -> list[tuple[tuple[int, ...], list[Tree] | None]]:
+def _effect_orders(
+    s: Schema, demo: Tree | None, bs: dict[str, Value] | None = None
+) -> list[tuple[tuple[int, ...], list[Tree] | None]]:
     """Take a schema, the demonstrated node (or None) and the bindings known so far;
     return the orders of its effects to refine, each with the demonstrated children that
     go with it (None: no preference).  The order that the demonstrated children match
@@ -515,8 +582,14 @@ def goal_reached(goal: dict[tuple[str, str], Value], world: World) -> bool:
     return all(world.get(o, p) == v and o not in held for (o, p), v in goal.items())
 
 
-def plan(intentions: Sequence[Tree], kb: KB, world: World, *, max_nodes: int = 200_000,
-         max_orders: int = MAX_ORDERS) -> Plan:
+def plan(
+    intentions: Sequence[Tree],
+    kb: KB,
+    world: World,
+    *,
+    max_nodes: int = 200_000,
+    max_orders: int = MAX_ORDERS,
+) -> Plan:
     """Take top-level intentions (explanation Trees, with the demonstration's hierarchy
     as their children), a KB and the robot's current World, in any state; return the
     Plan (empty when the demonstration's goal already holds; after an interruption, the
@@ -542,8 +615,9 @@ def plan(intentions: Sequence[Tree], kb: KB, world: World, *, max_nodes: int = 2
         try:
             # a suffix is tried in its given order only (one refinement per intention:
             # most suffixes fail, and fast); the whole plan gets the search for an order
-            p = _refine(search, intentions, goals, world, start, max_nodes, max_orders,
-                        reorder=False)
+            p = _refine(
+                search, intentions, goals, world, start, max_nodes, max_orders, reorder=False
+            )
         except PlanError:
             continue
         if p.steps and goal_reached(goal, p.world):
@@ -551,10 +625,15 @@ def plan(intentions: Sequence[Tree], kb: KB, world: World, *, max_nodes: int = 2
     return _refine(search, intentions, goals, world, 0, max_nodes, max_orders)
 
 
-def _interleave(search: _Search, intentions: Sequence[Tree],
-                goals: list[dict[tuple[str, str], Value]], world: World, todo: list[int],
-                budget: int, max_nodes: int) -> tuple[list[Step], list[int], World,
-                                                      list[int]] | None:
+def _interleave(
+    search: _Search,
+    intentions: Sequence[Tree],
+    goals: list[dict[tuple[str, str], Value]],
+    world: World,
+    todo: list[int],
+    budget: int,
+    max_nodes: int,
+) -> tuple[list[Step], list[int], World, list[int]] | None:
     """Refine the intentions ``todo`` from ``world`` with their effects interleaved;
     return (steps, skipped, world after, intentions in the order they start) or None.
 
@@ -579,11 +658,15 @@ def _interleave(search: _Search, intentions: Sequence[Tree],
         except _Budget:
             raise PlanError(
                 f"intentions[{unit.t}] {intentions[unit.t].label()}: search budget of "
-                f"{max_nodes} nodes exhausted", unit.t, intentions[unit.t].label(),
-                search.reasons) from None
+                f"{max_nodes} nodes exhausted",
+                unit.t,
+                intentions[unit.t].label(),
+                search.reasons,
+            ) from None
 
-    def dfs(cur: World, active: tuple[_Unit, ...], waiting: tuple[int, ...],
-            last: int | None) -> tuple[list[Step], list[int], World, list[int]] | None:
+    def dfs(
+        cur: World, active: tuple[_Unit, ...], waiting: tuple[int, ...], last: int | None
+    ) -> tuple[list[Step], list[int], World, list[int]] | None:
         if not active and not waiting:
             return [], [], cur, []
         key = (_world_key(cur), tuple(u.key() for u in active), waiting, last)
@@ -598,7 +681,7 @@ def _interleave(search: _Search, intentions: Sequence[Tree],
                 if res is not None:
                     return sub + res[0], res[1], res[2], res[3]
         for j, t in enumerate(waiting):
-            rest = waiting[:j] + waiting[j + 1:]
+            rest = waiting[:j] + waiting[j + 1 :]
             if goal_reached(goals[t], cur):
                 res = dfs(cur, active, rest, last)
                 if res is not None:
@@ -631,9 +714,15 @@ class _Serialiser:
     """The serial orders of _refine: each intention refined whole in turn, the given
     order first, depth first over the others while `max_orders` refinements last."""
 
-    def __init__(self, search: _Search, intentions: Sequence[Tree],
-                 goals: list[dict[tuple[str, str], Value]], max_nodes: int,
-                 max_orders: int, reorder: bool) -> None:
+    def __init__(
+        self,
+        search: _Search,
+        intentions: Sequence[Tree],
+        goals: list[dict[tuple[str, str], Value]],
+        max_nodes: int,
+        max_orders: int,
+        reorder: bool,
+    ) -> None:
         self.search, self.intentions, self.goals = search, intentions, goals
         self.max_nodes, self.max_orders, self.reorder = max_nodes, max_orders, reorder
         self.tries = 0
@@ -661,10 +750,15 @@ class _Serialiser:
         except _Budget:
             raise PlanError(
                 f"intentions[{t}] {node.label()}: search budget of {self.max_nodes} nodes "
-                "exhausted", t, node.label(), search.reasons) from None
+                "exhausted",
+                t,
+                node.label(),
+                search.reasons,
+            ) from None
 
-    def place(self, cur: World, todo: list[int], done: int) -> tuple[list[Step], list[int],
-                                                                      World, list[int]] | None:
+    def place(
+        self, cur: World, todo: list[int], done: int
+    ) -> tuple[list[Step], list[int], World, list[int]] | None:
         """Serialise ``todo`` from ``cur``; return (steps, skipped, world, order) or None."""
         if not todo:
             return [], [], cur, []
@@ -672,7 +766,7 @@ class _Serialiser:
         if key in self.dead:
             return None
         for j, t in enumerate(todo if self.reorder else todo[:1]):
-            rest = todo[:j] + todo[j + 1:]
+            rest = todo[:j] + todo[j + 1 :]
             if goal_reached(self.goals[t], cur):
                 found: tuple[list[Step], World] | None = ([], cur)
             elif self.tries >= self.max_orders:
@@ -695,9 +789,16 @@ class _Serialiser:
         return None
 
 
-def _refine(search: _Search, intentions: Sequence[Tree],
-            goals: list[dict[tuple[str, str], Value]], world: World, start: int,
-            max_nodes: int, max_orders: int = MAX_ORDERS, reorder: bool = True) -> Plan:
+def _refine(
+    search: _Search,
+    intentions: Sequence[Tree],
+    goals: list[dict[tuple[str, str], Value]],
+    world: World,
+    start: int,
+    max_nodes: int,
+    max_orders: int = MAX_ORDERS,
+    reorder: bool = True,
+) -> Plan:
     """Refine intentions[start:] one after another from ``world``; return the Plan
     (PlanError for the intention that has no refinement).
 
@@ -714,18 +815,33 @@ def _refine(search: _Search, intentions: Sequence[Tree],
     serial = _Serialiser(search, intentions, goals, max_nodes, max_orders, reorder)
     result = serial.place(world, list(range(start, n)), 0)
     if result is None and reorder and serial.tries < max_orders:
-        result = _interleave(search, intentions, goals, world, list(range(start, n)),
-                             max_orders - serial.tries, max_nodes)
+        result = _interleave(
+            search,
+            intentions,
+            goals,
+            world,
+            list(range(start, n)),
+            max_orders - serial.tries,
+            max_nodes,
+        )
     if result is None:
         # only None when max_orders stopped the search before any try
         _, t, reasons = serial.worst or (0, start, [])
         node = intentions[t]
         why = "; ".join(reasons[:8]) or "no schema applies"
-        more = (f" (no order of the intentions found in {max_orders} refinements)"
-                if serial.tries >= max_orders else "")
+        more = (
+            f" (no order of the intentions found in {max_orders} refinements)"
+            if serial.tries >= max_orders
+            else ""
+        )
         raise PlanError(
             f"intentions[{t}] {node.label()}: no valid refinement in the current world: "
-            f"{why}{more}", t, node.label(), reasons)
+            f"{why}{more}",
+            t,
+            node.label(),
+            reasons,
+        )
     steps, skipped, end, order = result
-    return Plan(list(intentions), steps, sorted(list(range(start)) + skipped), world, end,
-                start, order)
+    return Plan(
+        list(intentions), steps, sorted(list(range(start)) + skipped), world, end, start, order
+    )

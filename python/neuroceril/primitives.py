@@ -115,8 +115,10 @@ def _grasp(world: World, g: str, rest: tuple[Value, ...], no: Any, dry: bool) ->
         lock = world.slot_lock(obj)
         if lock is not None:
             slot, switch, state = lock
-            raise no(f"{obj} is locked in {slot} (switch {switch} is {format_value(state)}; "
-                     f"it releases at {format_value(RELEASED)})")
+            raise no(
+                f"{obj} is locked in {slot} (switch {switch} is {format_value(state)}; "
+                f"it releases at {format_value(RELEASED)})"
+            )
     if not dry:
         objs[g]["gripping"] = obj
 
@@ -145,8 +147,11 @@ def _move(world: World, g: str, rest: tuple[Value, ...], no: Any, dry: bool) -> 
         raise no(f"cannot move {held} into the closed drawer {d}")
     if world.identity(place) == "DockSlot":
         # a drive lifted out by a gripper no longer takes up the slot
-        inside = [o for o in world.objects if o != held and world.get(o, "at") == place
-                  and world.holder_of(o) is None]
+        inside = [
+            o
+            for o in world.objects
+            if o != held and world.get(o, "at") == place and world.holder_of(o) is None
+        ]
         room = world.slot_capacity(place)
         if len(inside) >= room:
             raise no(f"{place} is full: it holds {', '.join(inside)} (capacity {room})")
@@ -163,8 +168,7 @@ def _move(world: World, g: str, rest: tuple[Value, ...], no: Any, dry: bool) -> 
         objs[held]["offset"] = offset
 
 
-def _move_drawer(world: World, drawer: str, place: str, offset: Value, no: Any,
-                 dry: bool) -> None:
+def _move_drawer(world: World, drawer: str, place: str, offset: Value, no: Any, dry: bool) -> None:
     housing = world.get(drawer, "housing")
     if housing is not None and place != housing:
         raise no(f"the drawer {drawer} only moves in its housing {housing}")
@@ -202,12 +206,19 @@ def _press(world: World, g: str, rest: tuple[Value, ...], no: Any, dry: bool) ->
         world.objects[switch]["state"] = value
 
 
-_RULES = {"move_arm_and_grasp": _grasp, "move_grasped_object": _move, "release": _release,
-          "press_dock_toggle": _press}
+_RULES = {
+    "move_arm_and_grasp": _grasp,
+    "move_grasped_object": _move,
+    "release": _release,
+    "press_dock_toggle": _press,
+}
 
 
-def effects(world: World, actions: Iterable[tuple[str, Sequence[Value]]],
-            holding: dict[str, str] | None = None) -> dict[tuple[str, str], Value]:
+def effects(
+    world: World,
+    actions: Iterable[tuple[str, Sequence[Value]]],
+    holding: dict[str, str] | None = None,
+) -> dict[tuple[str, str], Value]:
     """Take a world (for what is a drawer), primitives with their arguments and what each
     gripper holds before them; return (object, property) -> the last value they set,
     apart from what grippers hold.  Nothing is checked: these are the changes the

@@ -323,8 +323,13 @@ def parse_world(text: str, filename: str = "<string>") -> tuple[str, World]:
         raise FormatError.from_reader(err) from err
     start = Pos(filename, 1, 1)
     if len(forms) != 1:
-        raise error_at(forms[1] if len(forms) > 1 else None, start, filename, "world",
-                       f"expected exactly one (world ...) form, found {len(forms)}")
+        raise error_at(
+            forms[1] if len(forms) > 1 else None,
+            start,
+            filename,
+            "world",
+            f"expected exactly one (world ...) form, found {len(forms)}",
+        )
     top = forms[0]
     fallback = pos_of(top) or start
 
@@ -336,8 +341,11 @@ def parse_world(text: str, filename: str = "<string>") -> tuple[str, World]:
     if not isinstance(top[1], Symbol):
         raise err(top[1], "name", "expected the world name (a symbol)")
     name = top[1].name
-    if len(top) != 3 or not isinstance(top[2], list) or not top[2] or top[2][0] != Symbol(
-        "objects"
+    if (
+        len(top) != 3
+        or not isinstance(top[2], list)
+        or not top[2]
+        or top[2][0] != Symbol("objects")
     ):
         raise err(top, "objects", "expected exactly one field (objects ...)")
     objects: dict[str, dict[str, Value]] = {}
@@ -436,9 +444,7 @@ def goal_of(demo: Demo, world: World | None = None) -> dict[tuple[str, str], Val
         if p == "at" and (o, "offset") not in touched and cur.get(o, "offset") is not None:
             touched.append((o, "offset"))
     return {
-        (o, p): cur.objects[o][p]
-        for o, p in touched
-        if not (p == "gripping" and cur.is_gripper(o))
+        (o, p): cur.objects[o][p] for o, p in touched if not (p == "gripping" and cur.is_gripper(o))
     }
 
 

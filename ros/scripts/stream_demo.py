@@ -54,8 +54,12 @@ def run() -> int:
         return 1
     say(f"streaming {demo.name}: {len(demo.actions)} actions")
     try:
-        res = streamer.stream(demo, on_action=lambda i, e, dt: say(
-            f"after action {i:2d} ({dt * 1000:6.1f} ms): {', '.join(e.top_level)}"))
+        res = streamer.stream(
+            demo,
+            on_action=lambda i, e, dt: say(
+                f"after action {i:2d} ({dt * 1000:6.1f} ms): {', '.join(e.top_level)}"
+            ),
+        )
     except StreamError as err:
         say(f"stream_demo: {err}")
         return 1
@@ -68,11 +72,14 @@ def run() -> int:
         return 1
     say("executing the plan on the robot:")
     try:
-        _, result = client.run(lambda fb: say(
-            f"  command {fb.index + 1}/{fb.total} {fb.command.primitive}[{fb.command.arm}]"
-            f"({', '.join(fb.command.args)}): {fb.outcome}"
-            f"{' (' + fb.message + ')' if fb.message and fb.outcome != 'accepted' else ''}"),
-            timeout=timeout)
+        _, result = client.run(
+            lambda fb: say(
+                f"  command {fb.index + 1}/{fb.total} {fb.command.primitive}[{fb.command.arm}]"
+                f"({', '.join(fb.command.args)}): {fb.outcome}"
+                f"{' (' + fb.message + ')' if fb.message and fb.outcome != 'accepted' else ''}"
+            ),
+            timeout=timeout,
+        )
     except TimeoutError as err:
         say(f"stream_demo: {err}")
         return 1

@@ -520,9 +520,7 @@ def _closures(m: Microcode, k: Coder) -> None:
     for name, kind in (("make_closure", "closure"), ("make_ctor", "ctor")):
         c = m.routine(name)
         c.label("start")
-        c.step(
-            stash("mem"), noise("mem"), bias("type", kind), bias("mctx", "car"), cp("env", "ns")
-        )
+        c.step(stash("mem"), noise("mem"), bias("type", kind), bias("mctx", "car"), cp("env", "ns"))
         c.step(
             learn("mem_auto"),
             learn("mem_type"),

@@ -76,9 +76,9 @@ class Stats:
 
     refused: int = 0
     duplicates: int = 0
-    last_latency: float | None = None   # seconds from receiving an action to its explanation
+    last_latency: float | None = None  # seconds from receiving an action to its explanation
     last_inference: float | None = None  # seconds the machine took for it
-    restored: str = ""                   # what was resumed from the journal at start
+    restored: str = ""  # what was resumed from the journal at start
 
 
 class Bridge:
@@ -94,12 +94,14 @@ class Bridge:
         self.journal = Journal(settings.journal) if settings.journal is not None else None
 
         self.ack_pub = rospy.Publisher("demo/ack", types.Ack, queue_size=100)
-        self.expl_pub = rospy.Publisher("explanation", types.Explanation, queue_size=100,
-                                        latch=True)
+        self.expl_pub = rospy.Publisher(
+            "explanation", types.Explanation, queue_size=100, latch=True
+        )
         self.executor = Executor(self)
         self.restore()
-        rospy.Subscriber("demo/environment", types.Environment, self.on_environment,
-                         queue_size=None)
+        rospy.Subscriber(
+            "demo/environment", types.Environment, self.on_environment, queue_size=None
+        )
         rospy.Subscriber("demo/action", types.Action, self.on_action, queue_size=None)
         rospy.Subscriber("demo/end", types.DemoEnd, self.on_end, queue_size=None)
         rospy.Service("explain_demo", srv.ExplainDemo, self.on_explain_demo)
@@ -113,13 +115,25 @@ class Bridge:
             d.publish()
 
     # -------------------------------------------------------------------- replies
-    def ack(self, demo: str, kind: str, index: int, error: InputError | str | None = None,
-            duplicate: bool = False) -> None:
+    def ack(
+        self,
+        demo: str,
+        kind: str,
+        index: int,
+        error: InputError | str | None = None,
+        duplicate: bool = False,
+    ) -> None:
         """Publish the Ack of one input message (error None: accepted)."""
         name = demo if len(demo) <= self.limits.string else shorten(demo, self.limits.quote)
         s = self.session
-        a = types.Ack(demo=name, kind=kind, index=index, ok=error is None, duplicate=duplicate,
-                      next_index=len(s.actions) if s is not None and s.demo == demo else 0)
+        a = types.Ack(
+            demo=name,
+            kind=kind,
+            index=index,
+            ok=error is None,
+            duplicate=duplicate,
+            next_index=len(s.actions) if s is not None and s.demo == demo else 0,
+        )
         a.header.stamp = rospy.Time.now()
         if isinstance(error, InputError):
             a.field, a.error = error.field, error.message
@@ -127,8 +141,13 @@ class Bridge:
             a.field, a.error = kind, str(error)
         if error is not None:
             self.stats.refused += 1
-            rospy.logerr("bad %s message (demo %s, index %d): %s", kind,
-                         shorten(demo, self.limits.quote), index, f"{a.field}: {a.error}")
+            rospy.logerr(
+                "bad %s message (demo %s, index %d): %s",
+                kind,
+                shorten(demo, self.limits.quote),
+                index,
+                f"{a.field}: {a.error}",
+            )
         self.ack_pub.publish(a)
 
     def publish_explanation(self, s: Session, stamp: Any, seconds: float) -> None:
@@ -139,9 +158,16 @@ class Bridge:
         self.expl_pub.publish(m)
 
     def new_machine(self, objects: dict[str, dict[str, Any]]) -> OnlineInference:
-        return OnlineInference(self.kb, objects, self.settings.backend, seed=self.settings.seed,
-                               sizes=self.settings.sizes, max_actions=self.limits.actions,
-                               order=self.settings.order, window=self.settings.window)
+        return OnlineInference(
+            self.kb,
+            objects,
+            self.settings.backend,
+            seed=self.settings.seed,
+            sizes=self.settings.sizes,
+            max_actions=self.limits.actions,
+            order=self.settings.order,
+            window=self.settings.window,
+        )
 
     # ---------------------------------------------------------------- journal
     def restore(self) -> None:
@@ -165,17 +191,27 @@ class Bridge:
                 s.actions.append(a)
         except (InputError, MachineError, ValueError) as err:
             bad = self.journal.set_aside(str(err))
-            rospy.logerr("cannot resume the journal's demonstration %s (%s); set aside as %s",
-                         shorten(saved.demo), err, bad)
+            rospy.logerr(
+                "cannot resume the journal's demonstration %s (%s); set aside as %s",
+                shorten(saved.demo),
+                err,
+                bad,
+            )
             return
         self.session = s
         self.publish_explanation(s, rospy.Time.now(), 0.0)
-        self.stats.restored = (f"{s.demo}: {len(s.actions)} actions in "
-                               f"{time.perf_counter() - t0:.2f} s")
+        self.stats.restored = (
+            f"{s.demo}: {len(s.actions)} actions in {time.perf_counter() - t0:.2f} s"
+        )
         if saved.problem:
             rospy.logwarn("journal: %s", saved.problem)
-        rospy.loginfo("resumed demonstration %r from the journal %s: %d actions, next index %d",
-                      s.demo, self.journal.path, len(s.actions), len(s.actions))
+        rospy.loginfo(
+            "resumed demonstration %r from the journal %s: %d actions, next index %d",
+            s.demo,
+            self.journal.path,
+            len(s.actions),
+            len(s.actions),
+        )
 
     # ---------------------------------------------------------------- streaming
     def on_environment(self, msg: Any) -> None:
@@ -192,9 +228,11 @@ class Bridge:
                 s = self.session
                 if stream_id and s is not None and (s.demo, s.stream_id) == (demo, stream_id):
                     if objects != s.objects:
-                        raise InputError(f"stream_id {shorten(stream_id)} of demonstration "
-                                         f"{shorten(demo)} was sent before with other objects",
-                                         "objects")
+                        raise InputError(
+                            f"stream_id {shorten(stream_id)} of demonstration "
+                            f"{shorten(demo)} was sent before with other objects",
+                            "objects",
+                        )
                     self.stats.duplicates += 1
                     self.ack(demo, "environment", -1, duplicate=True)
                     return
@@ -202,8 +240,12 @@ class Bridge:
                 if self.journal is not None:
                     self.journal.start(demo, stream_id, objects)
             except (InputError, MachineError, ValueError, OSError) as err:
-                self.ack(msg.demo, "environment", -1, err if isinstance(err, InputError) else
-                         f"{type(err).__name__}: {err}")
+                self.ack(
+                    msg.demo,
+                    "environment",
+                    -1,
+                    err if isinstance(err, InputError) else f"{type(err).__name__}: {err}",
+                )
                 return
             self.session = Session(demo, stream_id, objects, online)
             self.publish_explanation(self.session, stamp, 0.0)
@@ -218,18 +260,24 @@ class Bridge:
             try:
                 if s is None or s.demo != msg.demo:
                     current = f" (the current one is {shorten(s.demo)})" if s is not None else ""
-                    raise InputError(f"action before the initial environment of demonstration "
-                                     f"{shorten(msg.demo, self.limits.quote)}{current}", "demo")
+                    raise InputError(
+                        f"action before the initial environment of demonstration "
+                        f"{shorten(msg.demo, self.limits.quote)}{current}",
+                        "demo",
+                    )
                 if s.broken:
-                    raise InputError(f"the inference machine stopped ({s.broken}); send a new "
-                                     "environment", "demo")
+                    raise InputError(
+                        f"the inference machine stopped ({s.broken}); send a new environment",
+                        "demo",
+                    )
                 action = action_from_msg(msg, s.objects, self.kb, self.limits)
                 if msg.index < len(s.actions):
                     self.duplicate_action(s, msg.index, action, stamp)
                     return
                 if msg.index != len(s.actions):
-                    raise InputError(f"expected action {len(s.actions)} next, got {msg.index}",
-                                     "index")
+                    raise InputError(
+                        f"expected action {len(s.actions)} next, got {msg.index}", "index"
+                    )
                 t0 = time.perf_counter()
                 try:
                     trees = s.online.observe(action)
@@ -258,9 +306,11 @@ class Bridge:
         """An action already acknowledged, sent again: the same one is a duplicate (Ack ok,
         and the explanation again if it was the last); another one is an error."""
         if s.actions[index] != action:
-            raise InputError(f"action {index} was already acknowledged as "
-                             f"{shorten(str(s.actions[index]), 60)}; next is {len(s.actions)}",
-                             "index")
+            raise InputError(
+                f"action {index} was already acknowledged as "
+                f"{shorten(str(s.actions[index]), 60)}; next is {len(s.actions)}",
+                "index",
+            )
         self.stats.duplicates += 1
         if index + 1 == len(s.actions):
             self.publish_explanation(s, stamp, 0.0)
@@ -270,9 +320,16 @@ class Bridge:
         with self.lock:
             s = self.session
             if s is None or s.demo != msg.demo:
-                self.ack(msg.demo, "end", -1, InputError(
-                    f"end of demonstration {shorten(msg.demo, self.limits.quote)}, which was "
-                    "not started", "demo"))
+                self.ack(
+                    msg.demo,
+                    "end",
+                    -1,
+                    InputError(
+                        f"end of demonstration {shorten(msg.demo, self.limits.quote)}, which was "
+                        "not started",
+                        "demo",
+                    ),
+                )
                 return
             repeat = s.ended
             if not repeat:
@@ -283,11 +340,14 @@ class Bridge:
                     rospy.logwarn("journal: cannot record the end: %s", err)
                 s.ended = True
             self.ack(msg.demo, "end", -1, duplicate=repeat)
-        rospy.loginfo("demonstration %r ended after %d actions: %s", s.demo, len(s.actions),
-                      ", ".join(t.label() for t in s.trees) or "(nothing)")
+        rospy.loginfo(
+            "demonstration %r ended after %d actions: %s",
+            s.demo,
+            len(s.actions),
+            ", ".join(t.label() for t in s.trees) or "(nothing)",
+        )
         if msg.execute and not repeat:
-            threading.Thread(target=self.executor.run_internal, daemon=True,
-                             name="execute").start()
+            threading.Thread(target=self.executor.run_internal, daemon=True, name="execute").start()
 
     def snapshot(self) -> tuple[str, list[Tree], int]:
         """Return the current demonstration's name, its explanation and its action count."""
@@ -302,9 +362,15 @@ class Bridge:
                 demo = load_demo(check_text(req.path, "path", self.limits))
             else:
                 demo = demo_from_msgs(req.environment, req.actions, self.kb, self.limits)
-            inf = explain(demo, self.kb, self.settings.backend, seed=self.settings.seed,
-                          sizes=self.settings.sizes, order=self.settings.order,
-                          window=self.settings.window)
+            inf = explain(
+                demo,
+                self.kb,
+                self.settings.backend,
+                seed=self.settings.seed,
+                sizes=self.settings.sizes,
+                order=self.settings.order,
+                window=self.settings.window,
+            )
             run = inf.run
             if run.error or run.mismatch or (demo.actions and not inf.trees):
                 why = run.error or (run.mismatch and f"check mismatch: {run.mismatch}")
@@ -321,8 +387,9 @@ class Bridge:
 def main() -> None:
     rospy.init_node("bridge")
     try:
-        settings = bridge_settings(lambda name, default: rospy.get_param("~" + name, default),
-                                   rospy.get_name())
+        settings = bridge_settings(
+            lambda name, default: rospy.get_param("~" + name, default), rospy.get_name()
+        )
         kb = load_kb(settings.kb_file)
     except (ParamError, FormatError, OSError) as err:
         text = str(err) if isinstance(err, ParamError) else f"~kb: {err}"
@@ -330,7 +397,11 @@ def main() -> None:
         raise SystemExit(2) from None
     Bridge(settings, kb)
     MasterWatch(settings.master_check_period).start()
-    rospy.loginfo("NeuroCERIL bridge ready: KB %s, backend %s, commands to %s, journal %s",
-                  settings.kb_file, settings.backend, rospy.resolve_name(settings.command_service),
-                  settings.journal or "off")
+    rospy.loginfo(
+        "NeuroCERIL bridge ready: KB %s, backend %s, commands to %s, journal %s",
+        settings.kb_file,
+        settings.backend,
+        rospy.resolve_name(settings.command_service),
+        settings.journal or "off",
+    )
     rospy.spin()

@@ -79,8 +79,11 @@ def check_text(text: Any, fld: str, limits: Limits = DEFAULT_LIMITS) -> str:
     if not isinstance(text, str):
         raise InputError(f"expected text, got {type(text).__name__}", fld)
     if len(text) > limits.string:
-        raise InputError(f"{len(text)} characters, more than the limit of {limits.string} "
-                         f"(~max_string): {shorten(text, limits.quote)}", fld)
+        raise InputError(
+            f"{len(text)} characters, more than the limit of {limits.string} "
+            f"(~max_string): {shorten(text, limits.quote)}",
+            fld,
+        )
     return text
 
 
@@ -95,13 +98,15 @@ def _value(text: Any, fld: str, limits: Limits = DEFAULT_LIMITS) -> Value:
         raise InputError("empty value", fld)
     v = parse_value(text)
     if isinstance(v, str) and any(c.isspace() or c in "()'\";" for c in v):
-        raise InputError(f"malformed value {shorten(text, limits.quote)} (a symbol or a number)",
-                         fld)
+        raise InputError(
+            f"malformed value {shorten(text, limits.quote)} (a symbol or a number)", fld
+        )
     return v
 
 
-def objects_from_msgs(objects: Sequence[Any], fld: str = "objects",
-                      limits: Limits = DEFAULT_LIMITS) -> dict[str, dict[str, Value]]:
+def objects_from_msgs(
+    objects: Sequence[Any], fld: str = "objects", limits: Limits = DEFAULT_LIMITS
+) -> dict[str, dict[str, Value]]:
     """Take Object messages; return obj -> prop -> value (ids and names checked, sizes
     within ``limits``)."""
     _count(objects, limits.objects, "objects", "~max_objects", fld)
@@ -115,8 +120,9 @@ def objects_from_msgs(objects: Sequence[Any], fld: str = "objects",
         if not isinstance(oid, str) or not oid.strip():
             raise InputError(f"bad object id {shorten(oid, q)}", f"{ofld}.id")
         if not isinstance(_value(oid, f"{ofld}.id", limits), str):
-            raise InputError(f"bad object id {shorten(oid, q)}: a symbol, not a number",
-                             f"{ofld}.id")
+            raise InputError(
+                f"bad object id {shorten(oid, q)}: a symbol, not a number", f"{ofld}.id"
+            )
         if oid in out:
             raise InputError(f"duplicate object {shorten(oid, q)}", f"{ofld}.id")
         props: dict[str, Value] = {}
@@ -126,8 +132,9 @@ def objects_from_msgs(objects: Sequence[Any], fld: str = "objects",
             if not name.strip():
                 raise InputError("empty property name", f"{pfld}.name")
             if name in props:
-                raise InputError(f"duplicate property {shorten(name, q)} of {shorten(oid, q)}",
-                                 f"{pfld}.name")
+                raise InputError(
+                    f"duplicate property {shorten(name, q)} of {shorten(oid, q)}", f"{pfld}.name"
+                )
             props[name] = _value(getattr(p, "value", None), f"{pfld}.value", limits)
         out[oid] = props
     return out
@@ -136,14 +143,17 @@ def objects_from_msgs(objects: Sequence[Any], fld: str = "objects",
 def objects_to_msgs(objects: dict[str, dict[str, Value]], types: Any) -> list[Any]:
     """Take obj -> prop -> value and a namespace with Object and Property; return messages."""
     return [
-        types.Object(id=o, properties=[types.Property(name=k, value=format_value(v))
-                                       for k, v in props.items()])
+        types.Object(
+            id=o,
+            properties=[types.Property(name=k, value=format_value(v)) for k, v in props.items()],
+        )
         for o, props in objects.items()
     ]
 
 
-def action_from_msg(msg: Any, objects: dict[str, dict[str, Value]], kb: KB,
-                    limits: Limits = DEFAULT_LIMITS) -> Action:
+def action_from_msg(
+    msg: Any, objects: dict[str, dict[str, Value]], kb: KB, limits: Limits = DEFAULT_LIMITS
+) -> Action:
     """Take an Action message, the demonstration's objects and the KB; return the Action.
 
     Checks: sizes within ``limits``; the type is a robot primitive or a type the KB
@@ -162,45 +172,59 @@ def action_from_msg(msg: Any, objects: dict[str, dict[str, Value]], kb: KB,
         raise InputError("missing action type", "type")
     known = set(PRIMITIVES) | {e.type for s in kb.schemas for e in s.effects}
     if atype not in known:
-        raise InputError(f"unknown action {shorten(atype, q)} (known: {', '.join(sorted(known))})",
-                         "type")
+        raise InputError(
+            f"unknown action {shorten(atype, q)} (known: {', '.join(sorted(known))})", "type"
+        )
     args = [_value(a, f"args[{j}]", limits) for j, a in enumerate(raw_args)]
-    want = {len(PRIMITIVES[atype])} if atype in PRIMITIVES else {
-        len(e.params) for s in kb.schemas for e in s.effects if e.type == atype}
+    want = (
+        {len(PRIMITIVES[atype])}
+        if atype in PRIMITIVES
+        else {len(e.params) for s in kb.schemas for e in s.effects if e.type == atype}
+    )
     if len(args) not in want:
         shown = " or ".join(str(n) for n in sorted(want))
         kinds = f" ({', '.join(PRIMITIVES[atype])})" if atype in PRIMITIVES else ""
         raise InputError(f"{atype} takes {shown} arguments{kinds}, got {len(args)}", "args")
     for j, a in enumerate(args):
         if isinstance(a, str) and a not in objects and a not in LITERALS:
-            raise InputError(f"unknown object {shorten(a, q)} (not in the environment)",
-                             f"args[{j}]")
+            raise InputError(
+                f"unknown object {shorten(a, q)} (not in the environment)", f"args[{j}]"
+            )
     for fld, message in kind_problems(atype, args, objects, kb, lambda t: shorten(t, q)):
         raise InputError(message, fld)
     changes = []
     for k, c in enumerate(raw_changes):
         obj = check_text(getattr(c, "object", ""), f"changes[{k}].object", limits)
         if obj not in objects:
-            raise InputError(f"unknown object {shorten(obj, q)} (not in the environment)",
-                             f"changes[{k}].object")
+            raise InputError(
+                f"unknown object {shorten(obj, q)} (not in the environment)", f"changes[{k}].object"
+            )
         prop = check_text(getattr(c, "property", ""), f"changes[{k}].property", limits)
         if not prop.strip():
             raise InputError("empty property name", f"changes[{k}].property")
-        changes.append(Change(obj, prop, _value(getattr(c, "value", None),
-                                                f"changes[{k}].value", limits)))
+        changes.append(
+            Change(obj, prop, _value(getattr(c, "value", None), f"changes[{k}].value", limits))
+        )
     return Action(atype, tuple(args), changes)
 
 
 def action_to_msg(action: Action, demo: str, index: int, types: Any) -> Any:
     """Take an Action, the demo name and its index; return an Action message."""
     return types.Action(
-        demo=demo, index=index, type=action.type, args=[format_value(a) for a in action.args],
-        changes=[types.Change(object=c.obj, property=c.prop, value=format_value(c.value))
-                 for c in action.changes])
+        demo=demo,
+        index=index,
+        type=action.type,
+        args=[format_value(a) for a in action.args],
+        changes=[
+            types.Change(object=c.obj, property=c.prop, value=format_value(c.value))
+            for c in action.changes
+        ],
+    )
 
 
-def demo_from_msgs(env: Any, actions: Sequence[Any], kb: KB,
-                   limits: Limits = DEFAULT_LIMITS) -> Demo:
+def demo_from_msgs(
+    env: Any, actions: Sequence[Any], kb: KB, limits: Limits = DEFAULT_LIMITS
+) -> Demo:
     """Take an Environment message and Action messages; return the checked Demo."""
     _count(actions, limits.actions, "actions", "~max_actions", "actions")
     objects = objects_from_msgs(getattr(env, "objects", []), "environment.objects", limits)
@@ -221,8 +245,18 @@ def explanation_nodes(trees: Sequence[Tree]) -> list[dict[str, Any]]:
 
     def walk(t: Tree, parent: int, depth: int, start: int) -> int:
         me = len(out)
-        out.append({"type": t.type, "args": list(t.args), "label": t.label(), "parent": parent,
-                    "depth": depth, "start": start, "end": start, "observed": not t.children})
+        out.append(
+            {
+                "type": t.type,
+                "args": list(t.args),
+                "label": t.label(),
+                "parent": parent,
+                "depth": depth,
+                "start": start,
+                "end": start,
+                "observed": not t.children,
+            }
+        )
         end = start + 1 if not t.children else start
         for c in t.children:
             end = walk(c, me, depth + 1, end)
@@ -235,8 +269,14 @@ def explanation_nodes(trees: Sequence[Tree]) -> list[dict[str, Any]]:
     return out
 
 
-def fill_explanation(msg: Any, demo: str, actions: int, trees: Sequence[Tree], types: Any,
-                     inference_time: float = 0.0) -> Any:
+def fill_explanation(
+    msg: Any,
+    demo: str,
+    actions: int,
+    trees: Sequence[Tree],
+    types: Any,
+    inference_time: float = 0.0,
+) -> Any:
     """Take an Explanation message (header already set) and the trees; fill it in."""
     msg.demo = demo
     msg.actions = actions
@@ -249,20 +289,24 @@ def fill_explanation(msg: Any, demo: str, actions: int, trees: Sequence[Tree], t
 
 def command_to_msg(cid: str, command: Command, types: Any) -> Any:
     """Take a command id and a plan Command; return a Command message."""
-    return types.Command(id=cid, primitive=command.primitive, arm=command.arm,
-                         args=list(command.args))
+    return types.Command(
+        id=cid, primitive=command.primitive, arm=command.arm, args=list(command.args)
+    )
 
 
-def command_from_msg(msg: Any, world: World,
-                     limits: Limits = DEFAULT_LIMITS) -> tuple[str, tuple[Value, ...]]:
+def command_from_msg(
+    msg: Any, world: World, limits: Limits = DEFAULT_LIMITS
+) -> tuple[str, tuple[Value, ...]]:
     """Take a Command message and the world; return (primitive, args with the gripper
     first), ready for World.apply. Raises InputError naming the field."""
     if not check_text(getattr(msg, "id", ""), "command.id", limits):
         raise InputError("missing command id", "command.id")
     prim = check_text(getattr(msg, "primitive", ""), "command.primitive", limits)
     if prim not in PRIMITIVES:
-        raise InputError(f"unknown primitive {shorten(prim, limits.quote)} "
-                         f"(known: {', '.join(PRIMITIVES)})", "command.primitive")
+        raise InputError(
+            f"unknown primitive {shorten(prim, limits.quote)} (known: {', '.join(PRIMITIVES)})",
+            "command.primitive",
+        )
     arm = check_text(getattr(msg, "arm", ""), "command.arm", limits)
     try:
         gripper = world.gripper_of_arm(arm)
@@ -273,6 +317,7 @@ def command_from_msg(msg: Any, world: World,
     args = [_value(a, f"command.args[{j}]", limits) for j, a in enumerate(raw)]
     want = len(PRIMITIVES[prim]) - 1
     if len(args) != want:
-        raise InputError(f"{prim} takes {want} arguments after the arm, got {len(args)}",
-                         "command.args")
+        raise InputError(
+            f"{prim} takes {want} arguments after the arm, got {len(args)}", "command.args"
+        )
     return prim, (gripper, *args)

@@ -26,8 +26,10 @@ def find_demo(name: str) -> Path:
         return as_path
     path = demo_path(name)
     if not path.is_file():
-        raise ValueError(f"unknown demonstration {name!r} (bundled: {', '.join(list_demos())}; "
-                         "or a path to a .demo file)")
+        raise ValueError(
+            f"unknown demonstration {name!r} (bundled: {', '.join(list_demos())}; "
+            "or a path to a .demo file)"
+        )
     return path
 
 

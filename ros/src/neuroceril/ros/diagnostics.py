@@ -41,8 +41,11 @@ def status_fields(info: dict[str, Any]) -> tuple[int, str, list[tuple[str, str]]
         level, message = WARN, f"last execution {execution}"
     else:
         level = OK
-        message = (f"{info.get('actions', 0)} actions of {demo} explained; execution {execution}"
-                   if demo else f"waiting for a demonstration; execution {execution}")
+        message = (
+            f"{info.get('actions', 0)} actions of {demo} explained; execution {execution}"
+            if demo
+            else f"waiting for a demonstration; execution {execution}"
+        )
     values = [
         ("backend", str(info.get("backend", ""))),
         ("kb", str(info.get("kb", ""))),
@@ -79,23 +82,34 @@ class Diagnostics:
     def info(self) -> dict[str, Any]:
         b, ex = self.bridge, self.bridge.executor
         s = b.session
-        return {"backend": b.settings.backend, "kb": b.settings.kb_file.stem,
-                "demo": s.demo if s is not None else "",
-                "actions": len(s.actions) if s is not None else 0,
-                "broken": s.broken if s is not None else None,
-                "last_latency": b.stats.last_latency, "last_inference": b.stats.last_inference,
-                "execution": ex.state, "executions": ex.executions,
-                "commands_sent": ex.commands_sent, "refused": b.stats.refused,
-                "duplicates": b.stats.duplicates, "journal": b.settings.journal,
-                "restored": b.stats.restored}
+        return {
+            "backend": b.settings.backend,
+            "kb": b.settings.kb_file.stem,
+            "demo": s.demo if s is not None else "",
+            "actions": len(s.actions) if s is not None else 0,
+            "broken": s.broken if s is not None else None,
+            "last_latency": b.stats.last_latency,
+            "last_inference": b.stats.last_inference,
+            "execution": ex.state,
+            "executions": ex.executions,
+            "commands_sent": ex.commands_sent,
+            "refused": b.stats.refused,
+            "duplicates": b.stats.duplicates,
+            "journal": b.settings.journal,
+            "restored": b.stats.restored,
+        }
 
     def publish(self) -> None:
         from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 
         level, message, values = status_fields(self.info())
-        st = DiagnosticStatus(level=level, name=self.name, message=message,
-                              hardware_id="neuroceril",
-                              values=[KeyValue(key=k, value=v) for k, v in values])
+        st = DiagnosticStatus(
+            level=level,
+            name=self.name,
+            message=message,
+            hardware_id="neuroceril",
+            values=[KeyValue(key=k, value=v) for k, v in values],
+        )
         m = DiagnosticArray(status=[st])
         m.header.stamp = self.rospy.Time.now()
         with self.lock:

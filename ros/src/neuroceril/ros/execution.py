@@ -79,9 +79,9 @@ class Executor:
         self.bridge = bridge
         self.settings = bridge.settings
         self.busy = threading.Lock()
-        self.active: Any = None          # the running goal's handle (None: none, or internal)
+        self.active: Any = None  # the running goal's handle (None: none, or internal)
         self.cancelled = threading.Event()
-        self.state = "idle"              # for /diagnostics: idle | running | the last outcome
+        self.state = "idle"  # for /diagnostics: idle | running | the last outcome
         self.executions = 0
         self.commands_sent = 0
         self.last_state: Any = None
@@ -90,8 +90,9 @@ class Executor:
         self.run_id = f"{node}-{time.time_ns():x}"
         self.exec_pub = rospy.Publisher("execution", types.Execution, queue_size=10, latch=True)
         rospy.Subscriber(self.settings.state_topic, types.WorldState, self.on_state, queue_size=1)
-        self.server = actionlib.ActionServer("execute", types.ExecutePlanAction, self.on_goal,
-                                             self.on_cancel, auto_start=False)
+        self.server = actionlib.ActionServer(
+            "execute", types.ExecutePlanAction, self.on_goal, self.on_cancel, auto_start=False
+        )
 
     def start(self) -> None:
         self.server.start()
@@ -110,47 +111,71 @@ class Executor:
             return
         if not self.busy.acquire(blocking=False):
             running = self.active.get_goal_id().id if self.active is not None else "demo/end"
-            text = (f"an execution is already running (goal {running}); cancel it first "
-                    "or wait for its result")
+            text = (
+                f"an execution is already running (goal {running}); cancel it first "
+                "or wait for its result"
+            )
             gh.set_rejected(self.result(Report("rejected", text)), text)
             return
         self.active = gh
         self.cancelled.clear()
         gh.set_accepted("planning")
-        threading.Thread(target=self.run_goal, args=(gh, req), daemon=True,
-                         name="execute-goal").start()
+        threading.Thread(
+            target=self.run_goal, args=(gh, req), daemon=True, name="execute-goal"
+        ).start()
 
     def request(self, goal: Any) -> Request:
         """Take an ExecutePlanGoal; return the Request (InputError naming the field)."""
         demo = str(goal.demo)
         current = self.bridge.snapshot()[0]
         if demo and demo != current:
-            raise InputError(f"{shorten(demo)} is not the current demonstration "
-                             f"({shorten(current) if current else 'none'})", "goal.demo")
+            raise InputError(
+                f"{shorten(demo)} is not the current demonstration "
+                f"({shorten(current) if current else 'none'})",
+                "goal.demo",
+            )
         t = float(goal.command_timeout)
         if not math.isfinite(t) or t < 0:
-            raise InputError(f"must be >= 0 seconds (0: the bridge's), got {t}",
-                             "goal.command_timeout")
+            raise InputError(
+                f"must be >= 0 seconds (0: the bridge's), got {t}", "goal.command_timeout"
+            )
         if goal.command_retries < -1:
-            raise InputError(f"must be >= -1 (-1: the bridge's), got {goal.command_retries}",
-                             "goal.command_retries")
-        return Request(bool(goal.dry_run), demo, t or None,
-                       None if goal.command_retries == -1 else int(goal.command_retries))
+            raise InputError(
+                f"must be >= -1 (-1: the bridge's), got {goal.command_retries}",
+                "goal.command_retries",
+            )
+        return Request(
+            bool(goal.dry_run),
+            demo,
+            t or None,
+            None if goal.command_retries == -1 else int(goal.command_retries),
+        )
 
     def on_cancel(self, gh: Any) -> None:
         # actionlib calls this once per goal (it ignores repeats and finished goals)
         if self.active is not None and gh.get_goal_id().id == self.active.get_goal_id().id:
             self.cancelled.set()
-            rospy.loginfo("execute: goal %s cancelled; stopping after the command in flight",
-                          gh.get_goal_id().id)
+            rospy.loginfo(
+                "execute: goal %s cancelled; stopping after the command in flight",
+                gh.get_goal_id().id,
+            )
 
     def run_goal(self, gh: Any, req: Request) -> None:
         try:
-            def feedback(i: int, total: int, cmd: Any, outcome: str, attempt: int,
-                         message: str) -> None:
-                gh.publish_feedback(types.ExecutePlanFeedback(
-                    index=i, total=total, command=cmd, outcome=outcome, attempt=attempt,
-                    message=message))
+
+            def feedback(
+                i: int, total: int, cmd: Any, outcome: str, attempt: int, message: str
+            ) -> None:
+                gh.publish_feedback(
+                    types.ExecutePlanFeedback(
+                        index=i,
+                        total=total,
+                        command=cmd,
+                        outcome=outcome,
+                        attempt=attempt,
+                        message=message,
+                    )
+                )
 
             rep = self.execute(req, feedback)
             res = self.result(rep)
@@ -184,9 +209,15 @@ class Executor:
 
     @staticmethod
     def result(rep: Report) -> Any:
-        return types.ExecutePlanResult(state=rep.state, message=rep.message, demo=rep.demo,
-                                       commands=rep.commands or [], done=rep.done,
-                                       failed=rep.failed, skipped=rep.skipped or [])
+        return types.ExecutePlanResult(
+            state=rep.state,
+            message=rep.message,
+            demo=rep.demo,
+            commands=rep.commands or [],
+            done=rep.done,
+            failed=rep.failed,
+            skipped=rep.skipped or [],
+        )
 
     # ------------------------------------------------------------------ planning, sending
     def fetch_world(self, timeout: float) -> World:
@@ -196,9 +227,10 @@ class Executor:
             state = call_with_timeout(proxy, timeout).state
         except Exception as err:  # noqa: BLE001 - unreachable service: use the topic
             if self.last_state is None:
-                raise PlanError(f"no world state: {self.settings.state_service} failed ({err}) "
-                                f"and nothing was received on {self.settings.state_topic}"
-                                ) from None
+                raise PlanError(
+                    f"no world state: {self.settings.state_service} failed ({err}) "
+                    f"and nothing was received on {self.settings.state_topic}"
+                ) from None
             rospy.logwarn("world from %s (service failed: %s)", self.settings.state_topic, err)
             state = self.last_state
         try:
@@ -211,14 +243,16 @@ class Executor:
         r = proxy(command=command)
         return Reply(bool(r.accepted), bool(r.duplicate), str(r.message))
 
-    def report(self, demo: str, state: str, commands: list[Any], done: int, failed: int,
-               message: str) -> None:
+    def report(
+        self, demo: str, state: str, commands: list[Any], done: int, failed: int, message: str
+    ) -> None:
         """Publish progress on ``execution`` (and remember the state for diagnostics)."""
         self.state = state
         if rospy.is_shutdown():
             return  # the topics are closing; nobody is listening any more
-        m = types.Execution(demo=demo, state=state, commands=commands, done=done,
-                            failed=failed, message=message)
+        m = types.Execution(
+            demo=demo, state=state, commands=commands, done=done, failed=failed, message=message
+        )
         m.header.stamp = rospy.Time.now()
         self.exec_pub.publish(m)
         self.bridge.diagnostics_changed()
@@ -243,11 +277,17 @@ class Executor:
             self.report(demo, "failed", [], 0, -1, str(err))
             return Report("failed", str(err), demo)
         self.executions += 1
-        cmds = [command_to_msg(f"{self.run_id}-{self.executions}-{k}", c, types)
-                for k, c in enumerate(p.commands())]
+        cmds = [
+            command_to_msg(f"{self.run_id}-{self.executions}-{k}", c, types)
+            for k, c in enumerate(p.commands())
+        ]
         skipped = [trees[i].label() for i in p.skipped]
-        rospy.loginfo("plan for %r: %d commands%s", demo, len(cmds),
-                      f"; not planned (achieved or done): {skipped}" if skipped else "")
+        rospy.loginfo(
+            "plan for %r: %d commands%s",
+            demo,
+            len(cmds),
+            f"; not planned (achieved or done): {skipped}" if skipped else "",
+        )
         if req.dry_run:
             msg = f"{len(cmds)} command(s) planned"
             self.report(demo, "planned", cmds, 0, -1, msg)
@@ -263,19 +303,34 @@ class Executor:
 
         def attempted(i: int, cmd: Any, outcome: str, attempt: int, message: str) -> None:
             self.commands_sent += 1
-            rospy.loginfo("command %d/%d %s: %s%s", i + 1, len(cmds), label(cmd), outcome,
-                          f" ({message})" if message and outcome != "accepted" else "")
+            rospy.loginfo(
+                "command %d/%d %s: %s%s",
+                i + 1,
+                len(cmds),
+                label(cmd),
+                outcome,
+                f" ({message})" if message and outcome != "accepted" else "",
+            )
             feedback(i, len(cmds), cmd, outcome, attempt, message)
 
         sender = CommandSender(
-            self.send, timeout=timeout, retries=retries, backoff=self.settings.retry_backoff,
-            backoff_max=self.settings.retry_backoff_max, label=label, log=log,
-            attempted=attempted, cancel=self.cancelled.is_set, stop=rospy.is_shutdown,
-            progress=lambda d: self.report(demo, "running", cmds, d, -1, "running"))
+            self.send,
+            timeout=timeout,
+            retries=retries,
+            backoff=self.settings.retry_backoff,
+            backoff_max=self.settings.retry_backoff_max,
+            label=label,
+            log=log,
+            attempted=attempted,
+            cancel=self.cancelled.is_set,
+            stop=rospy.is_shutdown,
+            progress=lambda d: self.report(demo, "running", cmds, d, -1, "running"),
+        )
         out: Outcome = sender.send_all(cmds)
         self.report(demo, out.state, cmds, out.done, out.failed, out.message)
         (rospy.loginfo if out.state in ("succeeded", "preempted") else rospy.logerr)(
-            "execution of %r %s: %s", demo, out.state, out.message)
+            "execution of %r %s: %s", demo, out.state, out.message
+        )
         return Report(out.state, out.message, demo, cmds, out.done, out.failed, skipped)
 
 

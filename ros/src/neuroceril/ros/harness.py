@@ -31,8 +31,9 @@ def free_port() -> int:
 
 def sourced_env(setup: Path) -> dict[str, str]:
     """Take a catkin setup.bash; return the environment after sourcing it."""
-    out = subprocess.run(["bash", "-c", f"source '{setup}' && env -0"], check=True,
-                         capture_output=True).stdout.decode()
+    out = subprocess.run(
+        ["bash", "-c", f"source '{setup}' && env -0"], check=True, capture_output=True
+    ).stdout.decode()
     return dict(item.split("=", 1) for item in out.split("\0") if "=" in item)
 
 
@@ -43,14 +44,23 @@ class RosGraph:
         self.port = free_port()
         self.logdir = Path(logdir)
         self.logdir.mkdir(parents=True, exist_ok=True)
-        self.env = dict(sourced_env(setup), ROS_MASTER_URI=f"http://localhost:{self.port}",
-                        ROS_HOSTNAME="localhost", ROS_LOG_DIR=str(self.logdir / "ros"),
-                        ROS_HOME=str(self.logdir / "ros_home"))
+        self.env = dict(
+            sourced_env(setup),
+            ROS_MASTER_URI=f"http://localhost:{self.port}",
+            ROS_HOSTNAME="localhost",
+            ROS_LOG_DIR=str(self.logdir / "ros"),
+            ROS_HOME=str(self.logdir / "ros_home"),
+        )
         self.env.setdefault("OMP_NUM_THREADS", os.environ.get("OMP_NUM_THREADS", "1"))
         self.env.pop("ROS_IP", None)
         os.environ.pop("ROS_IP", None)
-        for key in ("ROS_MASTER_URI", "ROS_HOSTNAME", "ROS_LOG_DIR", "ROS_PACKAGE_PATH",
-                    "ROS_HOME"):
+        for key in (
+            "ROS_MASTER_URI",
+            "ROS_HOSTNAME",
+            "ROS_LOG_DIR",
+            "ROS_PACKAGE_PATH",
+            "ROS_HOME",
+        ):
             if key in self.env:
                 os.environ[key] = self.env[key]
         self.procs: dict[str, subprocess.Popen] = {}
@@ -65,13 +75,20 @@ class RosGraph:
     def start(self, name: str, cmd: list[str]) -> subprocess.Popen:
         """Start a process (its own session, output to logdir/NAME.log)."""
         with open(self.log(name), "ab") as fh:
-            p = subprocess.Popen(cmd, env=self.env, stdout=fh, stderr=subprocess.STDOUT,
-                                 stdin=subprocess.DEVNULL, start_new_session=True)
+            p = subprocess.Popen(
+                cmd,
+                env=self.env,
+                stdout=fh,
+                stderr=subprocess.STDOUT,
+                stdin=subprocess.DEVNULL,
+                start_new_session=True,
+            )
         self.procs[name] = p
         return p
 
-    def node(self, name: str, script: str, ns: str = "", node_name: str = "",
-             **params: object) -> subprocess.Popen:
+    def node(
+        self, name: str, script: str, ns: str = "", node_name: str = "", **params: object
+    ) -> subprocess.Popen:
         """rosrun neuroceril SCRIPT [__ns:=NS] [__name:=NODE_NAME] _param:=value ..."""
         args = [f"_{k}:={v}" for k, v in params.items()]
         if ns:

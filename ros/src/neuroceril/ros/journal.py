@@ -36,8 +36,7 @@ __all__ = ["Journal", "Restored", "default_path"]
 def default_path(node_name: str, ros_home: str | None = None) -> Path:
     """Take the node's name (``/neuroceril/bridge``) and ROS_HOME (default: the
     environment's, else ``~/.ros``); return ``ROS_HOME/neuroceril/<node>.journal``."""
-    home = ros_home or os.environ.get("ROS_HOME") or os.path.join(os.path.expanduser("~"),
-                                                                  ".ros")
+    home = ros_home or os.environ.get("ROS_HOME") or os.path.join(os.path.expanduser("~"), ".ros")
     stem = node_name.strip("/").replace("/", ".") or "bridge"
     return Path(home) / "neuroceril" / f"{stem}.journal"
 
@@ -83,8 +82,18 @@ class Journal:
         with it (atomically)."""
         tmp = self.path.with_name(self.path.name + ".tmp")
         with open(tmp, "w", encoding="utf-8") as fh:
-            fh.write(json.dumps({"kind": "environment", "demo": demo, "stream_id": stream_id,
-                                 "objects": objects}, separators=(",", ":")) + "\n")
+            fh.write(
+                json.dumps(
+                    {
+                        "kind": "environment",
+                        "demo": demo,
+                        "stream_id": stream_id,
+                        "objects": objects,
+                    },
+                    separators=(",", ":"),
+                )
+                + "\n"
+            )
             fh.flush()
             os.fsync(fh.fileno())
         os.replace(tmp, self.path)
@@ -92,9 +101,15 @@ class Journal:
 
     def append(self, index: int, action: Action) -> None:
         """Take an action's index and the action; append it (durable on return)."""
-        self._write_line({"kind": "action", "index": index, "type": action.type,
-                          "args": list(action.args),
-                          "changes": [[c.obj, c.prop, c.value] for c in action.changes]})
+        self._write_line(
+            {
+                "kind": "action",
+                "index": index,
+                "type": action.type,
+                "args": list(action.args),
+                "changes": [[c.obj, c.prop, c.value] for c in action.changes],
+            }
+        )
 
     def end(self) -> None:
         """Record that the demonstration ended."""
@@ -128,8 +143,10 @@ class Journal:
             head = json.loads(lines[0])
             if head.get("kind") != "environment":
                 raise ValueError("the first record is not an environment")
-            objects = {str(o): {str(k): _value(v) for k, v in props.items()}
-                       for o, props in head["objects"].items()}
+            objects = {
+                str(o): {str(k): _value(v) for k, v in props.items()}
+                for o, props in head["objects"].items()
+            }
             out = Restored(str(head["demo"]), str(head.get("stream_id", "")), objects)
         except (ValueError, KeyError, TypeError, AttributeError) as err:
             raise ValueError(f"{self.path}:1: bad environment record ({err})") from None
@@ -143,9 +160,13 @@ class Journal:
                     continue
                 if rec.get("kind") != "action" or rec.get("index") != len(out.actions):
                     raise ValueError(f"expected action {len(out.actions)}")
-                out.actions.append(Action(
-                    str(rec["type"]), tuple(_value(a) for a in rec["args"]),
-                    [Change(str(o), str(p), _value(v)) for o, p, v in rec["changes"]]))
+                out.actions.append(
+                    Action(
+                        str(rec["type"]),
+                        tuple(_value(a) for a in rec["args"]),
+                        [Change(str(o), str(p), _value(v)) for o, p, v in rec["changes"]],
+                    )
+                )
             except (ValueError, KeyError, TypeError, AttributeError) as err:
                 torn = n == len(lines)  # the last line, without its newline
                 what = "a torn last line (never acknowledged)" if torn else f"a bad record ({err})"

@@ -65,9 +65,11 @@ class MasterWatch(threading.Thread):
                 master.getPid()
             except Exception:  # noqa: BLE001 - unreachable: socket errors of all kinds
                 if not down:
-                    rospy.logwarn("ROS master %s unreachable; existing connections keep "
-                                  "working; will re-register when it is back",
-                                  rosgraph.get_master_uri())
+                    rospy.logwarn(
+                        "ROS master %s unreachable; existing connections keep "
+                        "working; will re-register when it is back",
+                        rosgraph.get_master_uri(),
+                    )
                     down = True
                 continue
             try:

@@ -54,14 +54,20 @@ def _show(v: Any) -> str:
     return text if len(text) <= 60 else text[:60] + "..."
 
 
-def number(get: Getter, name: str, default: float, *, minimum: float = 0.0,
-           strict: bool = False) -> float:
+def number(
+    get: Getter, name: str, default: float, *, minimum: float = 0.0, strict: bool = False
+) -> float:
     """Return the parameter as a finite number >= minimum (> minimum when strict)."""
     v = get(name, default)
-    if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v) or (
-            v <= minimum if strict else v < minimum):
-        raise ParamError(name, f"must be a number {'>' if strict else '>='} {minimum:g}, "
-                               f"got {_show(v)}")
+    if (
+        isinstance(v, bool)
+        or not isinstance(v, (int, float))
+        or not math.isfinite(v)
+        or (v <= minimum if strict else v < minimum)
+    ):
+        raise ParamError(
+            name, f"must be a number {'>' if strict else '>='} {minimum:g}, got {_show(v)}"
+        )
     return float(v)
 
 
@@ -165,8 +171,11 @@ def journal_path(get: Getter, node_name: str) -> Path | None:
         path.parent.mkdir(parents=True, exist_ok=True)
     except OSError as err:
         raise ParamError("journal", f"cannot create {path.parent}: {err.strerror}") from None
-    if path.is_dir() or not os.access(path.parent, os.W_OK) or (
-            path.exists() and not os.access(path, os.W_OK)):
+    if (
+        path.is_dir()
+        or not os.access(path.parent, os.W_OK)
+        or (path.exists() and not os.access(path, os.W_OK))
+    ):
         raise ParamError("journal", f"cannot write {path}")
     return path
 
@@ -203,15 +212,20 @@ def bridge_settings(get: Getter, node_name: str = "/neuroceril/bridge") -> Bridg
     backoff = number(get, "retry_backoff", 0.5)
     backoff_max = number(get, "retry_backoff_max", 4.0)
     if backoff_max < backoff:
-        raise ParamError("retry_backoff_max", f"must be >= ~retry_backoff ({backoff:g}), "
-                                              f"got {backoff_max:g}")
+        raise ParamError(
+            "retry_backoff_max", f"must be >= ~retry_backoff ({backoff:g}), got {backoff_max:g}"
+        )
     order = text(get, "order", "fixed")
     if order not in ("fixed", "interleaved"):
         raise ParamError("order", f"unknown order {_show(order)} (fixed, interleaved)")
     defaults = Limits()
-    limits = Limits(**{f.name: integer(get, f"max_{f.name}", getattr(defaults, f.name),
-                                       minimum=1)
-                       for f in fields(Limits) if f.name != "quote"})
+    limits = Limits(
+        **{
+            f.name: integer(get, f"max_{f.name}", getattr(defaults, f.name), minimum=1)
+            for f in fields(Limits)
+            if f.name != "quote"
+        }
+    )
     return BridgeSettings(
         kb_file=resolve_kb(text(get, "kb", "il")),
         backend=backend,
@@ -249,12 +263,14 @@ def sim_settings(get: Getter) -> SimSettings:
     """Take the parameter getter; return the simulator's validated settings."""
     reject = get("reject", [])
     if not isinstance(reject, list) or not all(isinstance(r, str) for r in reject):
-        raise ParamError("reject", f"must be a list of primitive names or '#N', got "
-                                   f"{_show(reject)}")
+        raise ParamError(
+            "reject", f"must be a list of primitive names or '#N', got {_show(reject)}"
+        )
     for r in reject:
         if r not in PRIMITIVES and not re.fullmatch(r"#\d+", r):
-            raise ParamError("reject", f"{_show(r)} is neither a primitive "
-                                       f"({', '.join(PRIMITIVES)}) nor '#N'")
+            raise ParamError(
+                "reject", f"{_show(r)} is neither a primitive ({', '.join(PRIMITIVES)}) nor '#N'"
+            )
     world = text(get, "world", "auto")
     return SimSettings(
         world="" if world in ("auto", "none") else world,

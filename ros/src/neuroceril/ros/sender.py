@@ -130,8 +130,12 @@ class CommandSender:
             name = f"command {i} {self.label(cmd)}"
             if self.cancel():
                 after = f"after command {i - 1} was acknowledged" if i else "before command 0"
-                return Outcome("preempted", i, -1, f"cancelled {after}; {len(commands) - i} "
-                                                   "command(s) not sent")
+                return Outcome(
+                    "preempted",
+                    i,
+                    -1,
+                    f"cancelled {after}; {len(commands) - i} command(s) not sent",
+                )
             last = ""
             for attempt in range(self.retries + 1):
                 if self.stop():
@@ -153,16 +157,23 @@ class CommandSender:
                         return Outcome("aborted", i, i, msg)
                     if reply.duplicate:
                         self.log("warn", f"{name}: acknowledged as a duplicate (executed once)")
-                    self.attempted(i, cmd, "duplicate" if reply.duplicate else "accepted",
-                                   attempt + 1, reply.message)
+                    self.attempted(
+                        i,
+                        cmd,
+                        "duplicate" if reply.duplicate else "accepted",
+                        attempt + 1,
+                        reply.message,
+                    )
                     self.progress(i + 1)
                     break
                 final = attempt == self.retries
                 self.attempted(i, cmd, "failed" if final else "lost", attempt + 1, last)
                 self.log("warn", f"{name}: attempt {attempt + 1}/{self.retries + 1}: {last}")
             else:
-                msg = (f"{name}: no acknowledgement after {self.retries + 1} attempt(s) "
-                       f"({last}); aborting, later commands not sent")
+                msg = (
+                    f"{name}: no acknowledgement after {self.retries + 1} attempt(s) "
+                    f"({last}); aborting, later commands not sent"
+                )
                 self.log("error", msg)
                 return Outcome("failed", i, i, msg)
         return Outcome("succeeded", len(commands), -1, f"{len(commands)} command(s) executed")

@@ -64,15 +64,24 @@ def initial_world(world_file: str, demo: str) -> World:
     desc = load_world(world_file)[1] if world_file else None
     if desc is not None:
         return desc
-    return World({"left_gripper": {"arm": "left", "gripping": "none"},
-                  "right_gripper": {"arm": "right", "gripping": "none"}})
+    return World(
+        {
+            "left_gripper": {"arm": "left", "gripping": "none"},
+            "right_gripper": {"arm": "right", "gripping": "none"},
+        }
+    )
 
 
 class BaxterSim:
     """The simulator node's state and handlers (see the module docstring)."""
 
-    def __init__(self, world: World, reject: list[str] | None = None, reply_delay: float = 0.0,
-                 delayed_replies: int = 0) -> None:
+    def __init__(
+        self,
+        world: World,
+        reject: list[str] | None = None,
+        reply_delay: float = 0.0,
+        delayed_replies: int = 0,
+    ) -> None:
         self.lock = threading.Lock()
         self.initial = world.copy()
         self.world = world.copy()
@@ -83,8 +92,9 @@ class BaxterSim:
         self.reply_delay = reply_delay
         self.delayed_replies = delayed_replies
         self.delay_from = 0
-        self.state_pub = rospy.Publisher("baxter/state", types.WorldState, queue_size=10,
-                                         latch=True)
+        self.state_pub = rospy.Publisher(
+            "baxter/state", types.WorldState, queue_size=10, latch=True
+        )
         rospy.Service("baxter/command", srv.BaxterCommand, self.on_command)
         rospy.Service("baxter/get_state", srv.GetWorld, self.on_get_state)
         rospy.Service("baxter/reset", srv.ResetWorld, self.on_reset)
@@ -168,6 +178,7 @@ def main() -> None:
         raise SystemExit(2) from None
     BaxterSim(world, list(settings.reject), settings.reply_delay, settings.delayed_replies)
     MasterWatch(settings.master_check_period).start()
-    rospy.loginfo("simulated Baxter ready: %d objects, arms %s", len(world.objects),
-                  ", ".join(world.arms()))
+    rospy.loginfo(
+        "simulated Baxter ready: %d objects, arms %s", len(world.objects), ", ".join(world.arms())
+    )
     rospy.spin()

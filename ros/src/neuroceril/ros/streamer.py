@@ -59,8 +59,13 @@ class DemoStreamer:
     """Publishes demo/environment, demo/action and demo/end; listens to demo/ack and
     explanation (names relative to ``ns``)."""
 
-    def __init__(self, ns: str = "", timeout: float = 60.0, resend_after: float = 1.0,
-                 resend_max: float = 8.0) -> None:
+    def __init__(
+        self,
+        ns: str = "",
+        timeout: float = 60.0,
+        resend_after: float = 1.0,
+        resend_max: float = 8.0,
+    ) -> None:
         p = ns.rstrip("/") + "/" if ns else ""
         self.timeout = timeout
         self.resend_after = resend_after
@@ -72,16 +77,19 @@ class DemoStreamer:
         self.env_pub = rospy.Publisher(p + "demo/environment", types.Environment, queue_size=10)
         self.action_pub = rospy.Publisher(p + "demo/action", types.Action, queue_size=100)
         self.end_pub = rospy.Publisher(p + "demo/end", types.DemoEnd, queue_size=10)
-        self.ack_sub = rospy.Subscriber(p + "demo/ack", types.Ack, self._on(self.acks),
-                                        queue_size=None)
-        self.expl_sub = rospy.Subscriber(p + "explanation", types.Explanation,
-                                         self._on(self.explanations), queue_size=None)
+        self.ack_sub = rospy.Subscriber(
+            p + "demo/ack", types.Ack, self._on(self.acks), queue_size=None
+        )
+        self.expl_sub = rospy.Subscriber(
+            p + "explanation", types.Explanation, self._on(self.explanations), queue_size=None
+        )
 
     def _on(self, box: list[Any]) -> Callable[[Any], None]:
         def cb(msg: Any) -> None:
             with self.cond:
                 box.append((time.perf_counter(), msg))
                 self.cond.notify_all()
+
         return cb
 
     def wait_connected(self, timeout: float = 30.0) -> None:
@@ -94,9 +102,15 @@ class DemoStreamer:
                 raise TimeoutError("the bridge did not connect to demo/* and its replies in time")
             time.sleep(0.05)
 
-    def _wait(self, box: list[Any], pred: Callable[[Any], bool], since: int,
-              what: str, resend: Callable[[], None] | None = None,
-              pub: Any = None) -> tuple[float, Any]:
+    def _wait(
+        self,
+        box: list[Any],
+        pred: Callable[[Any], bool],
+        since: int,
+        what: str,
+        resend: Callable[[], None] | None = None,
+        pub: Any = None,
+    ) -> tuple[float, Any]:
         """Wait for a message in box[since:] that satisfies pred; return (time, message).
         With ``resend``, publish again when the subscription comes back or after the
         resend interval. Raises TimeoutError after ``timeout`` seconds."""
@@ -114,8 +128,7 @@ class DemoStreamer:
                 now = time.monotonic()
                 if now >= end:
                     lost = f" (sent {sends} times; lost)" if resend is not None else ""
-                    raise TimeoutError(f"no {what} from the bridge within {self.timeout:g} s"
-                                       f"{lost}")
+                    raise TimeoutError(f"no {what} from the bridge within {self.timeout:g} s{lost}")
                 if resend is not None:
                     back = pub.get_num_connections() > 0
                     if (back and not connected) or now >= next_resend:
@@ -129,27 +142,38 @@ class DemoStreamer:
                 else:
                     self.cond.wait(end - now)
 
-    def send(self, pub: Any, msg: Any, kind: str, demo: str, index: int,
-             explanation: bool) -> tuple[Any, Any, float]:
+    def send(
+        self, pub: Any, msg: Any, kind: str, demo: str, index: int, explanation: bool
+    ) -> tuple[Any, Any, float]:
         """Publish msg (again until acknowledged); return (ack, explanation or None,
         seconds to the explanation)."""
         with self.cond:
             na, ne = len(self.acks), len(self.explanations)
         t0 = time.perf_counter()
         pub.publish(msg)
-        _, ack = self._wait(self.acks, lambda a: a.demo == demo and a.kind == kind and
-                            a.index == index, na, f"ack of {kind} {index}",
-                            resend=lambda: pub.publish(msg), pub=pub)
+        _, ack = self._wait(
+            self.acks,
+            lambda a: a.demo == demo and a.kind == kind and a.index == index,
+            na,
+            f"ack of {kind} {index}",
+            resend=lambda: pub.publish(msg),
+            pub=pub,
+        )
         if not (explanation and ack.ok):
             return ack, None, 0.0
         if ack.duplicate and ack.next_index != index + 1:
             return ack, None, 0.0  # an old action: its explanation has been superseded
-        t, expl = self._wait(self.explanations, lambda e: e.demo == demo and
-                             e.actions == index + 1, ne, f"explanation after action {index}")
+        t, expl = self._wait(
+            self.explanations,
+            lambda e: e.demo == demo and e.actions == index + 1,
+            ne,
+            f"explanation after action {index}",
+        )
         return ack, expl, t - t0
 
-    def environment(self, demo: str, objects: dict[str, dict[str, Any]],
-                    stream_id: str | None = None) -> Any:
+    def environment(
+        self, demo: str, objects: dict[str, dict[str, Any]], stream_id: str | None = None
+    ) -> Any:
         """Publish an environment (a new stream id unless given); return its Ack."""
         sid = stream_id if stream_id is not None else f"{demo[:40]}-{uuid.uuid4().hex[:12]}"
         m = types.Environment(demo=demo, stream_id=sid, objects=objects_to_msgs(objects, types))
@@ -161,12 +185,20 @@ class DemoStreamer:
         return self.send(self.action_pub, msg, "action", msg.demo, msg.index, True)
 
     def end(self, demo: str, execute: bool = False) -> Any:
-        return self.send(self.end_pub, types.DemoEnd(demo=demo, execute=execute), "end", demo,
-                         -1, False)[0]
+        return self.send(
+            self.end_pub, types.DemoEnd(demo=demo, execute=execute), "end", demo, -1, False
+        )[0]
 
-    def stream(self, demo: Demo, name: str | None = None, execute: bool = False,
-               end: bool = True, start: int = 0, environment: bool = True,
-               on_action: Callable[[int, Any, float], None] | None = None) -> Streamed:
+    def stream(
+        self,
+        demo: Demo,
+        name: str | None = None,
+        execute: bool = False,
+        end: bool = True,
+        start: int = 0,
+        environment: bool = True,
+        on_action: Callable[[int, Any, float], None] | None = None,
+    ) -> Streamed:
         """Stream the demonstration (environment unless ``environment`` is false, actions
         from ``start``, end); return Streamed. ``on_action(index, explanation, seconds)``
         hears each explained action. Raises StreamError (with what was streamed so far)
@@ -178,9 +210,17 @@ class DemoStreamer:
         except TimeoutError as err:
             raise StreamError(str(err), out) from None
 
-    def _stream(self, demo: Demo, name: str, execute: bool, end: bool, start: int,
-                environment: bool, on_action: Callable[[int, Any, float], None] | None,
-                out: Streamed) -> Streamed:
+    def _stream(
+        self,
+        demo: Demo,
+        name: str,
+        execute: bool,
+        end: bool,
+        start: int,
+        environment: bool,
+        on_action: Callable[[int, Any, float], None] | None,
+        out: Streamed,
+    ) -> Streamed:
         if environment:
             ack = self.environment(name, demo.objects)
             out.acks.append(ack)
@@ -239,8 +279,9 @@ class ExecuteClient:
             raise TimeoutError(f"no result of the execute goal within {timeout:g} s")
         return self.client.get_state(), self.client.get_result()
 
-    def run(self, on_feedback: Callable[[Any], None] | None = None, timeout: float = 120.0,
-            **goal: Any) -> tuple[int, Any]:
+    def run(
+        self, on_feedback: Callable[[Any], None] | None = None, timeout: float = 120.0, **goal: Any
+    ) -> tuple[int, Any]:
         """Send a goal and wait for its result; return (GoalStatus, result)."""
         self.send(on_feedback, **goal)
         return self.result(timeout)
