@@ -533,3 +533,26 @@ def test_a_paper_run_without_its_trees_is_an_error_not_an_empty_explanation():
     shown = m.feed([TREES])
     trees = parse_output(read_all(run.output + "\n" + shown.output), demo.actions, "paper")
     assert trees == explain(demo, kb, accounting="paper").trees
+
+
+def test_the_sizing_rule_leaves_names_for_the_symbols_a_demonstration_brings(kb):
+    # Lean's timeline puts its numbers in the lexicon: at 60 discards it holds 254
+    # symbols, and the world's 21 new ones (objects, values) can be bound too (keys of
+    # its tables). The rule once left names for the lexicon alone (256 blocks), and the
+    # neural run stopped on a full 'bctx' at its 288th timestep.
+    from neuroceril.infer import _sizes, demo_facts, demo_inputs, program_source
+    from neuroceril.reader import read_all
+    from neuroceril.vm.build import lexicon_of, name_blocks
+    from neuroceril.vm.machine import load
+
+    demo = scaling.make("discards", 60)
+    program = read_all(program_source(kb, len(demo.actions), "lean"), "<t>")
+    sizes = _sizes(
+        program, len(demo.actions), demo_facts(demo), "lean", "fixed", 6, demo_inputs(demo)
+    )
+    image, _ = load(program)
+    lexicon = len(lexicon_of(image))
+    assert sizes.input_names == 21 and lexicon + 1 + sizes.input_names > 256
+    assert name_blocks(image, sizes.input_names) == 512
+    inf = explain(demo, kb, "neural", accounting="lean")
+    assert inf.ok and inf.trees == baseline.explain(demo, kb, max_covers=1).trees()

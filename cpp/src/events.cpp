@@ -44,6 +44,17 @@ void EventSummary::add(const Event& e) {
     span.last = std::max(span.last, e.t);
 }
 
+void EventSummary::restart(long long since) {
+    since_ = since;
+    added_ = 0;
+    std::fill(counts_.begin(), counts_.end(), EventCounts{});
+    for (Spans& s : spans_) {
+        for (const Lifespan& l : s.spans) s.slot_of[static_cast<std::size_t>(l.pattern)] = -1;
+        s.spans.clear();
+        s.whole = s.tracked;
+    }
+}
+
 std::vector<Lifespan> EventSummary::lifespans(int connection) const {
     std::vector<Lifespan> out;
     for (const Lifespan& s : spans_[connection].spans)

@@ -132,7 +132,7 @@ int Network::add_connection(const ConnectionSpec& spec) {
     conn_of_.emplace(spec.name, i);
     tracked_.push_back(0);
     cleared_.add_connection();
-    if (marked_) marked_->add_connection();
+    marked_.add_connection();
     return i;
 }
 
@@ -317,8 +317,8 @@ void Network::reset_counts() {
 
 void Network::clear_events() {
     events_.clear();
-    cleared_ = EventSummary(t_, tracked_);
-    marked_.reset();
+    cleared_.restart(t_);
+    marked_on_ = false;
     step_events_.clear();
     log_complete_ = true;
 }
@@ -327,13 +327,13 @@ void Network::track_lifespans(const std::string& connection) {
     const int i = connection_index(connection);
     tracked_[i] = 1;
     cleared_.track(i);
-    if (marked_) marked_->track(i);
+    marked_.track(i);
 }
 
 void Network::record(const Event& e) {
     step_events_.push_back(e);
     cleared_.add(e);
-    if (marked_) marked_->add(e);
+    if (marked_on_) marked_.add(e);
     if (record_events) events_.push_back(e);
     else log_complete_ = false;
 }
@@ -349,7 +349,7 @@ std::vector<Event>::const_iterator window_start(const std::vector<Event>& ev, lo
 
 const EventSummary* Network::summary_for(long long since) const {
     if (since <= cleared_.since()) return &cleared_;
-    if (marked_ && since == marked_->since()) return marked_.get();
+    if (marked_on_ && since == marked_.since()) return &marked_;
     return nullptr;
 }
 
@@ -531,8 +531,9 @@ bool Network::run_step(const std::vector<int>& open_gates) {
         }
         if (!window_marker_.empty() && out->back().symbol == window_marker_) {
             // The marked window starts again with this step: its events so far count.
-            marked_ = std::make_unique<EventSummary>(t_, tracked_);
-            for (const Event& e : step_events_) marked_->add(e);
+            marked_.restart(t_);
+            marked_on_ = true;
+            for (const Event& e : step_events_) marked_.add(e);
         }
     });
     bool halted = false;

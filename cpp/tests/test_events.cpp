@@ -56,3 +56,23 @@ TEST(EventSummary, TrackingAfterTheFirstEventIsNotWhole) {
     EXPECT_EQ(s.counts().size(), 3u);
     EXPECT_EQ(s.lifespans(0).size(), 1u);
 }
+
+TEST(EventSummary, RestartEmptiesTheWindowAndKeepsTracking) {
+    EventSummary s(0, {1});
+    s.add(learn(1, 0, 40, true));
+    s.add(retrieve(2, 0, 3));
+    s.restart(10);
+    EXPECT_EQ(s.since(), 10);
+    EXPECT_EQ(s.counts()[0].learnings, 0);
+    EXPECT_EQ(s.counts()[0].retrievals, 0);
+    EXPECT_TRUE(s.lifespans(0).empty());
+    EXPECT_TRUE(s.tracks(0));
+    s.add(retrieve(11, 0, 40));  // learned before the window: no lifespan in it
+    s.add(learn(12, 0, 3, true));
+    s.add(retrieve(13, 0, 3));
+    const auto spans = s.lifespans(0);
+    ASSERT_EQ(spans.size(), 1u);
+    EXPECT_EQ(spans[0].pattern, 3);
+    EXPECT_EQ(spans[0].born, 12);
+    EXPECT_EQ(spans[0].last, 13);
+}

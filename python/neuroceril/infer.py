@@ -31,7 +31,7 @@ from .errors import FormatError, InputError
 from .explanation import Tree
 from .kb import KB, MAX_CONSTRAINT_DEPTH, Schema, constraint_depth, constraint_variables
 from .reader import SList, Symbol, read_all, to_source
-from .vm.build import Sizes
+from .vm.build import Sizes, lexicon_of
 from .vm.machine import Machine, MachineError, RunResult, load
 
 __all__ = [
@@ -800,7 +800,15 @@ def explain(
     source = program_source(kb, len(demo.actions), accounting, order=order, window=window)
     program = read_all(source, f"<{demo.name}>")
     if sizes is None and backend != "emulated":
-        sizes = _sizes(program, len(demo.actions), demo_facts(demo), accounting, order, window)
+        sizes = _sizes(
+            program,
+            len(demo.actions),
+            demo_facts(demo),
+            accounting,
+            order,
+            window,
+            demo_inputs(demo),
+        )
     budget = _budget(len(demo.actions), order, window)
     seconds: dict[str, float] = {}
     cpu: dict[str, float] = {}
@@ -912,27 +920,53 @@ def sizes_for(
     headroom: float = HEADROOM,
     codes: str = "orthogonal",
     accounting: str = DEFAULT_ACCOUNTING,
+    inputs: list[Any] | None = None,
 ) -> Sizes:
     """Memory sizes for the inference program over `actions` actions and `facts` facts,
-    with no rehearsal: the rule's counts (`expected_learning`) times `headroom`."""
+    with no rehearsal: the rule's counts (`expected_learning`) times `headroom`, and
+    names for the symbols of `inputs` (the expressions the machine will read) that the
+    program does not have (if not given, the lexicon's room for new symbols)."""
     image, _ = load(program)
     need = expected_learning(program, actions, facts, accounting)
+    fresh = None
+    if inputs is not None:
+        fresh = len(_symbols(inputs) - set(lexicon_of(image)))
     return Sizes.for_counts(
-        image, need["attractors"], need["namespaces"], codes=codes, headroom=headroom
+        image,
+        need["attractors"],
+        need["namespaces"],
+        codes=codes,
+        headroom=headroom,
+        input_names=fresh,
     )
 
 
+def _symbols(exprs: Any) -> set[str]:
+    """The names of the symbols in expressions."""
+    if isinstance(exprs, Symbol):
+        return {exprs.name}
+    if isinstance(exprs, (list, SList)):
+        return set().union(*map(_symbols, exprs)) if exprs else set()
+    return set()
+
+
 def _sizes(
-    program: list[Any], actions: int, facts: int, accounting: str, order: str, window: int
+    program: list[Any],
+    actions: int,
+    facts: int,
+    accounting: str,
+    order: str,
+    window: int,
+    inputs: list[Any] | None = None,
 ) -> Sizes:
-    """The sizing rule for a run of either order. The interleaved program keeps more
-    configurations the wider its window: past DEFAULT_WINDOW the rule's headroom grows
-    with the window's square (a bound the self-check guards: a space too small raises
-    CapacityError naming its region)."""
+    """The sizing rule for a run of either order (see sizes_for). The interleaved
+    program keeps more configurations the wider its window: past DEFAULT_WINDOW the
+    rule's headroom grows with the window's square (a bound the self-check guards: a
+    space too small raises CapacityError naming its region)."""
     if order != "interleaved":
-        return sizes_for(program, actions, facts, accounting=accounting)
+        return sizes_for(program, actions, facts, accounting=accounting, inputs=inputs)
     headroom = HEADROOM * max(1.0, (window / DEFAULT_WINDOW) ** 2)
-    return sizes_for(program, actions, facts, headroom, accounting="interleaved")
+    return sizes_for(program, actions, facts, headroom, accounting="interleaved", inputs=inputs)
 
 
 def demo_facts(demo: Demo) -> int:

@@ -41,6 +41,9 @@ public:
     EventSummary(long long since, const std::vector<char>& tracked);
 
     void add(const Event& e);
+    // Empty again, from timestep `since`: in time proportional to the patterns the
+    // window had, not to the ids the connections have given out.
+    void restart(long long since);
     // One more connection (the network's connections are numbered in the order added).
     void add_connection() { counts_.emplace_back(); spans_.emplace_back(); }
     // Keep this connection's lifespans from now on; they are whole only if no event

@@ -165,7 +165,7 @@ public:
     // none): a program marks where what it counts begins (a restarted one, again).
     void set_window_marker(const std::string& symbol) { window_marker_ = symbol; }
     // The timestep the marked window starts at, or -1 while the marker is not printed.
-    long long marked_since() const { return marked_ ? marked_->since() : -1; }
+    long long marked_since() const { return marked_on_ ? marked_.since() : -1; }
     void reset_counts();
     // Symbols printed outside run() (by step()), oldest first; taking them clears the list.
     std::vector<Output> take_printed() { return std::exchange(printed_, {}); }
@@ -203,8 +203,8 @@ private:
     void record(const Event& e);
     const EventSummary* summary_for(long long since) const;
     std::vector<char> tracked_;
-    EventSummary cleared_;
-    std::unique_ptr<EventSummary> marked_;
+    EventSummary cleared_, marked_;
+    bool marked_on_ = false;
     std::vector<Event> step_events_;
     std::string window_marker_;
     bool log_complete_ = true;

@@ -104,10 +104,16 @@ def lexicon_of(image: Image) -> list[str]:
     return list(dict.fromkeys([*vocabulary(), *image.symbols()]))
 
 
-def name_blocks(image: Image) -> int:
+# The symbols first seen in the input that a sizing rule leaves names for, unless it
+# knows the input: the lexicon's room for them (build's spare_symbols).
+INPUT_NAMES = 64
+
+
+def name_blocks(image: Image, input_names: int = 0) -> int:
     """Blocks of the namespace registers under orthogonal codes: one per symbol a
-    binding can be made under (the lexicon and the parent link), a power of two."""
-    return _pow2(len(lexicon_of(image)) + 1)
+    binding can be made under (the lexicon, the parent link and `input_names` symbols
+    first seen in the input), a power of two."""
+    return _pow2(len(lexicon_of(image)) + 1 + input_names)
 
 
 def _memory_cells(image: Image) -> int:
@@ -125,7 +131,8 @@ class Sizes:
     With orthogonal codes a memory's size is its capacity, exactly: the mem registers
     hold ``mem / 2 - 1`` patterns (cells, program and run-time) and the namespace
     registers ``ns / names - 1`` namespaces, where ``names`` is the number of blocks,
-    one per symbol a binding can be made under (a power of two fixed by the lexicon).
+    one per symbol a binding can be made under (a power of two fixed by the lexicon and
+    `input_names`).
     The builder rounds both up to those layouts. With random codes, recall degrades
     gradually with load instead (about 32 units per stored pattern keep it exact)."""
 
@@ -140,6 +147,13 @@ class Sizes:
     # try handlers the exception stack holds, nested; 62 fills its 64 units.
     handler_depth: int = 62
     bctx_lambda: float = 0.1
+    # Symbols first seen in the input that bindings may be made under (a world's objects
+    # as keys of tables, a REPL's new variables): each needs a block of the namespace
+    # registers besides the program's own names, so that `ns` holds its namespaces for
+    # them too. Sizes given by hand leave none (`ns` as given holds the most namespaces);
+    # the sizing rules (for_counts and what calls it) leave the lexicon's room for new
+    # symbols, INPUT_NAMES, or what the input is known to bring.
+    input_names: int = 0
 
     @classmethod
     def for_program(cls, image: Image, capacity: float = 1.0, codes: str = "orthogonal") -> Sizes:
@@ -171,9 +185,11 @@ class Sizes:
         *,
         codes: str = "orthogonal",
         headroom: float = 1.5,
+        input_names: int | None = None,
     ) -> Sizes:
         """Sizes for a program whose run learns about `attractors` memories and
-        `namespaces` namespaces, times `headroom`.
+        `namespaces` namespaces, times `headroom`, with names for `input_names` symbols
+        first seen in the input (INPUT_NAMES if None).
 
         Orthogonal codes: mem = 2 x the power of two above (program cells + headroom x
         attractors + 1), ns = names x the power of two above (headroom x namespaces + 2).
@@ -181,11 +197,14 @@ class Sizes:
         (the store-erase rule's exact range), times `headroom`, in multiples of 256."""
         if codes not in CODES:
             raise ValueError(f"unknown codes {codes!r}; expected one of {', '.join(CODES)}")
+        if input_names is None:
+            input_names = INPUT_NAMES
         cells = _memory_cells(image)
-        names = name_blocks(image)
+        names = name_blocks(image, input_names)
         ortho_ns = names * _pow2(headroom * namespaces + 2)
         if codes == "orthogonal":
-            return cls(mem=2 * _pow2(cells + headroom * attractors + 1), ns=ortho_ns, codes=codes)
+            mem = 2 * _pow2(cells + headroom * attractors + 1)
+            return cls(mem=mem, ns=ortho_ns, codes=codes, input_names=input_names)
         cells = len(image.cells) + 64
 
         def size(n: float) -> int:
@@ -193,7 +212,7 @@ class Sizes:
 
         mem = size(16 * cells + 32 * attractors)
         if codes == "mixed":
-            return cls(mem=mem, ns=ortho_ns, codes=codes)
+            return cls(mem=mem, ns=ortho_ns, codes=codes, input_names=input_names)
         return cls(mem=mem, ns=size(16 * cells + 32 * namespaces), codes=codes)
 
 
@@ -266,13 +285,12 @@ def _plan(image: Image, sizes: Sizes, spare_symbols: int) -> _Plan:
     n_ctrl = _pow2(len(asm.states) + 2)
     mem, ns, names = sizes.mem, sizes.ns, 1
     if sizes.codes in ("orthogonal", "mixed"):
-        names = name_blocks(image)
+        # One block per binding name for ns (the program's, and the input's new ones).
+        names = name_blocks(image, min(sizes.input_names, spare_symbols))
         ns = names * _pow2(max(ns, names) / names)
     if sizes.codes == "orthogonal":
-        # Two blocks of rows for mem (car, cdr); one block per binding name for ns.
-        names = name_blocks(image)
+        # Two blocks of rows for mem (car, cdr).
         mem = 2 * _pow2(max(mem, 2) / 2)
-        ns = names * _pow2(max(ns, names) / names)
     region_sizes = {
         "ctrl": n_ctrl,
         "ret": n_ctrl,
