@@ -12,6 +12,28 @@ uint64_t make_key(const int* ids, std::size_t n, int ctx) {
     return hash_mix(h, static_cast<uint64_t>(static_cast<int64_t>(ctx)) + 7);
 }
 
+// The sources' ids (their states or their stashes), on the stack for the usual few
+// sources: a lookup or a learning event allocates nothing.
+class SourceIds {
+public:
+    SourceIds(const std::vector<Region*>& sources, bool stash) : n_(sources.size()) {
+        if (n_ > 8) {
+            big_.resize(n_);
+            v_ = big_.data();
+        }
+        for (std::size_t i = 0; i < n_; ++i) v_[i] = stash ? sources[i]->stash_id() : sources[i]->state_id();
+    }
+    SourceIds(const SourceIds&) = delete;
+    SourceIds& operator=(const SourceIds&) = delete;
+    int* data() { return v_; }
+
+private:
+    std::size_t n_;
+    int small_[8] = {};
+    std::vector<int> big_;
+    int* v_ = small_;
+};
+
 }  // namespace
 
 void Region::drive_id(int id) {
@@ -43,14 +65,8 @@ std::pair<int, bool> Connection::note_key(uint64_t key) {
 
 int Connection::sym_compute(int ctx_id, bool from_stash) const {
     const std::size_t n = sources_.size();
-    int ids[8] = {};
-    std::vector<int> big;
-    int* v = ids;
-    if (n > 8) {
-        big.resize(n);
-        v = big.data();
-    }
-    for (std::size_t i = 0; i < n; ++i) v[i] = from_stash ? sources_[i]->stash_id() : sources_[i]->state_id();
+    SourceIds ids(sources_, from_stash);
+    int* v = ids.data();
     if (spec_.kind == ConnKind::Copy) return v[0];
     if (spec_.kind == ConnKind::Compare) {
         // Junk matches nothing: a random pattern is far from any stored one.
@@ -82,15 +98,8 @@ void Connection::sym_activate(int ctx_id) {
 std::pair<int, bool> Connection::sym_learn(int ctx_id, bool src_stash, bool tgt_stash) {
     ++stats_.learnings;
     const std::size_t n = sources_.size();
-    // On the stack for the usual few sources: a learning event allocates nothing.
-    int ids[8] = {};
-    std::vector<int> big;
-    int* v = ids;
-    if (n > 8) {
-        big.resize(n);
-        v = big.data();
-    }
-    for (std::size_t i = 0; i < n; ++i) v[i] = src_stash ? sources_[i]->stash_id() : sources_[i]->state_id();
+    SourceIds ids(sources_, src_stash);
+    int* v = ids.data();
     if (spec_.kind == ConnKind::Copy || (spec_.kind == ConnKind::Compare && n == 2))
         throw ValueError("connection '" + name() + "' is fixed and does not learn");
     const uint64_t key = make_key(v, n, ctx_id);
