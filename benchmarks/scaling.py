@@ -3,7 +3,7 @@
 
     python3 benchmarks/scaling.py [--lengths 10,30,100,300,1000] [--shapes discards,towers,drawers]
         [--accountings paper,lean] [--repeat 3] [--neural paper:1000,lean:100]
-        [--online-neural paper:1000] [--neural-repeat 1] [--no-online]
+        [--online-neural paper:1000] [--neural-repeat 3] [--no-online]
         [--max-covers 100000] [--out out/scaling] [--quick]
 
 ``--quick`` is the flatness check alone (10, 100 and 1,000 actions of discards, the paper
@@ -778,9 +778,9 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument(
         "--neural-repeat",
         type=int,
-        default=1,
-        help="runs of each length on the network, the fastest kept (default 1: they last "
-        "long enough for one to be steady)",
+        default=3,
+        help="runs of each length on the network, the fastest kept (default 3: single runs "
+        "of 30 actions differ by up to 12%% on a shared host, more than the bound)",
     )
     p.add_argument("--no-online", action="store_true")
     p.add_argument(
