@@ -245,9 +245,12 @@ void Connection::activate(const Mask* src_mask, const Mask* tgt_mask) {
         (spec_.kind == ConnKind::Hetero || spec_.kind == ConnKind::Auto)) {
         // compute_spec's own route (apply_coeffs on the source's state), without copying
         // the state or allocating the sum: the controller's readout runs this every step.
-        if (acc_.size() != target_->size()) acc_.resize(target_->size());
-        sweights_->apply(sources_[0]->output_spec(), acc_);
-        acc_.take_into(out_buf_);
+        const Spec& x = sources_[0]->output_spec();
+        if (!sweights_->apply_one_term(x, out_buf_)) {
+            if (acc_.size() != target_->size()) acc_.resize(target_->size());
+            sweights_->apply(x, acc_);
+            acc_.take_into(out_buf_);
+        }
         target_->drive_spec(out_buf_);
     } else if (spectral_path_ && !tgt_mask) {
         target_->drive_spec(compute_spec(src_mask));
@@ -932,6 +935,8 @@ Spec Connection::apply_coeffs(const Spec& x, bool long_term_only) const {
     const SpectralWeights& w = long_term_only && lt_ && lt_->sweights ? *lt_->sweights : *sweights_;
     if (acc_.size() != target_->size()) acc_.resize(target_->size());
     if (!lesion_.active()) {
+        Spec out;
+        if (w.apply_one_term(x, out)) return out;
         w.apply(x, acc_);
         return acc_.take();
     }

@@ -247,8 +247,9 @@ const std::vector<int>& Network::controller_gates() {
                              " units for " + std::to_string(num_gates()) + " gates");
         for (int c : readout_) connections_[c]->activate(nullptr, nullptr);
         g.cycle();
+        const Vec& out = g.output();
         for (int i = 0; i < num_gates(); ++i)
-            if (g.output()[i] > 0.0f || gates_[i].spec.always_open) open.push_back(i);
+            if (out[i] > 0.0f || gates_[i].spec.always_open) open.push_back(i);
     } else {
         for (int i = 0; i < num_gates(); ++i)
             if (gates_[i].spec.always_open) open.push_back(i);

@@ -125,6 +125,50 @@ void SpectralWeights::apply(const Spec& x, SpecAccum& y) const {
     }
 }
 
+bool SpectralWeights::apply_one_term(const Spec& x, Spec& out) const {
+    if (zero_diag_ && !diag_.empty()) return false;
+    int term = -1;
+    float z = 0.0f;
+    std::size_t links = 0;
+    for (std::size_t k = 0; k < x.nnz(); ++k) {
+        const float xv = x.val[k];
+        for (int l = head(x.idx[k]); l >= 0; l = links_[l].next) {
+            ++links;
+            const Link& e = links_[l];
+            if (term >= 0 && e.term != term) return false;
+            term = e.term;
+            z += xv * e.w;
+        }
+    }
+    out.clear();
+    Traffic::add(x.nnz() * 12 + links * sizeof(Link));
+    if (term < 0 || z == 0.0f) return true;
+    // As apply: each value is (scale z) u_i, added once to a zero (which leaves it as it
+    // is, a -0 becoming +0), zeros dropped.
+    const float a = scale_ * z;
+    const Spec& u = terms_[term].u;
+    Traffic::add(u.nnz() * 13);
+    const std::size_t n = u.nnz();
+    out.idx.assign(u.idx.begin(), u.idx.end());
+    out.val.resize(n);
+    bool zeros = false;
+    for (std::size_t i = 0; i < n; ++i) {  // one pass the compiler vectorises
+        out.val[i] = 0.0f + a * u.val[i];
+        zeros |= out.val[i] == 0.0f;
+    }
+    if (zeros) {  // an underflow: drop the zeros, as the accumulator does
+        std::size_t k = 0;
+        for (std::size_t i = 0; i < n; ++i)
+            if (out.val[i] != 0.0f) {
+                out.idx[k] = out.idx[i];
+                out.val[k++] = out.val[i];
+            }
+        out.idx.resize(k);
+        out.val.resize(k);
+    }
+    return true;
+}
+
 void SpectralWeights::overlapping(const Spec& x, std::vector<int>& out) const {
     out.clear();
     if (zmark_.size() < terms_.size()) {

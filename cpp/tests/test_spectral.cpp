@@ -536,3 +536,65 @@ TEST(SpectralWeights, HashedHeadsGiveTheDenseHeadsResultsBitForBit) {
     // The hashed heads hold what was written, far less than a dense vector of n_hashed.
     EXPECT_LT(wp.bytes(), wd.bytes() / 4);
 }
+
+TEST(SpectralWeights, OneTermShortcutGivesTheAccumulatedSumExactly) {
+    // apply_one_term skips the accumulator when x overlaps a single term; its output must
+    // be the very floats that apply followed by take_into gives, and it must refuse
+    // (leaving its output alone) whenever x overlaps several terms or a diagonal applies.
+    for (bool hashed_target : {false, true}) {
+        const int n = 256, target = hashed_target ? SpecAccum::kDenseLimit * 2 : 128;
+        SourceLayout src;
+        src.parts.push_back({0, n, 16});
+        src.size = n;
+        SpectralWeights w(src, target, 8, 3, false);
+        Rng rng(hashed_target ? 5 : 4);
+        std::vector<Spec> keys;
+        for (int k = 0; k < 24; ++k) {
+            // Disjoint keys, and a few that share a coefficient with another.
+            Spec x;
+            x.push(10 * k, 16.0f);
+            if (k % 6 == 5) x.push(10 * (k - 1) + 1, -16.0f);
+            keys.push_back(x);
+            w.add(x, random_spec(rng, target, 1 + static_cast<int>(rng.next() % 40)));
+            if (k % 7 == 3) w.scale(0.75f);  // weight decay changes scale_, not the terms
+        }
+        w.add(keys[0], random_spec(rng, target, 30));  // merged into term 0
+        int shortcuts = 0, refusals = 0;
+        std::vector<Spec> queries = keys;
+        for (int k = 0; k < 40; ++k) queries.push_back(random_spec(rng, n, 1 + static_cast<int>(rng.next() % 3)));
+        Spec overlapping;  // two terms at once
+        overlapping.push(10, 16.0f);
+        overlapping.push(20, 16.0f);
+        queries.push_back(overlapping);
+        for (const Spec& x : queries) {
+            SpecAccum acc(target);
+            w.apply(x, acc);
+            Spec want;
+            acc.take_into(want);
+            Spec got;
+            got.push(7, 7.0f);  // must be replaced, or left alone on a refusal
+            if (w.apply_one_term(x, got)) {
+                ++shortcuts;
+                EXPECT_EQ(got.idx, want.idx);
+                ASSERT_EQ(got.val.size(), want.val.size());
+                for (std::size_t i = 0; i < want.nnz(); ++i)
+                    EXPECT_EQ(std::memcmp(&got.val[i], &want.val[i], sizeof(float)), 0) << i;
+            } else {
+                ++refusals;
+                EXPECT_EQ(got.idx, std::vector<int>{7});
+            }
+        }
+        EXPECT_GT(shortcuts, 20);
+        EXPECT_GT(refusals, 0);
+    }
+    // An auto connection's diagonal correction is a second sum: always refused.
+    SourceLayout src;
+    src.parts.push_back({0, 64, 64});
+    src.size = 64;
+    SpectralWeights a(src, 64, 64, 6, true);
+    Spec x;
+    x.push(3, 64.0f);
+    a.add(x, x);
+    Spec out;
+    EXPECT_FALSE(a.apply_one_term(x, out));
+}

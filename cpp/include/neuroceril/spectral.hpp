@@ -109,6 +109,11 @@ public:
     std::size_t bytes() const;
     // y += W x (x in source coefficients, y in target coefficients).
     void apply(const Spec& x, SpecAccum& y) const;
+    // out = W x, when x overlaps one term and there is no diagonal correction (a
+    // controller state read out to its gate pattern, a stored key to its target): that
+    // term's target, scaled, is already the sorted sum, so nothing is accumulated. The
+    // same floats as apply then SpecAccum::take_into. False (out untouched) otherwise.
+    bool apply_one_term(const Spec& x, Spec& out) const;
     // W += u x^T, merging with the term of an equal x.
     void add(const Spec& x, const Spec& u);
     // Multiplies every weight by factor (weight decay), lazily in O(1).

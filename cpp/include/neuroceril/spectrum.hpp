@@ -48,9 +48,12 @@ uint64_t hash_spec(const Spec& a);
 // values plus the list of entries touched, so that clearing costs only what was added.
 // Above it, an open-addressing table that grows with what one sum touches (a few
 // hundred entries), so a huge region costs what it holds and its scratch stays in cache.
+// The limit is low: a dense scratch for a memory of 32k units (5 bytes a unit) already
+// falls out of the core's cache as the memory grows, and made a timestep of a 300-action
+// run 10% dearer than one of a 30-action run; the table keeps it within 3%.
 class SpecAccum {
 public:
-    static constexpr int kDenseLimit = 1 << 16;
+    static constexpr int kDenseLimit = 1 << 12;
 
     explicit SpecAccum(int n = 0) { resize(n); }
     void resize(int n);
