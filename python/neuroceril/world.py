@@ -45,7 +45,7 @@ not ends).
 from __future__ import annotations
 
 import re
-from collections.abc import Iterable, Mapping, Sequence
+from collections.abc import Callable, Iterable, Mapping, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -348,9 +348,20 @@ def parse_world(text: str, filename: str = "<string>") -> tuple[str, World]:
         or top[2][0] != Symbol("objects")
     ):
         raise err(top, "objects", "expected exactly one field (objects ...)")
+    objects, where = _objects(top[2][1:], err)
+    _check_values(objects, where, err)
+    return name, World(objects)
+
+
+def _objects(
+    entries: list[Any], err: Callable[[Any, str, str], FormatError]
+) -> tuple[dict[str, dict[str, Value]], dict[tuple[str, str], Any]]:
+    """The (OBJECT (PROPERTY VALUE) ...) entries of a world file -> each object's
+    properties, and the expression each (object, property) value was read from (for
+    errors)."""
     objects: dict[str, dict[str, Value]] = {}
     where: dict[tuple[str, str], Any] = {}
-    for i, entry in enumerate(top[2][1:]):
+    for i, entry in enumerate(entries):
         fld = f"objects[{i}]"
         if not isinstance(entry, list) or not entry or not isinstance(entry[0], Symbol):
             raise err(entry, fld, "expected (OBJECT (PROPERTY VALUE) ...)")
@@ -374,6 +385,16 @@ def parse_world(text: str, filename: str = "<string>") -> tuple[str, World]:
                 raise err(v, f"objects.{obj}.{prop}", "expected a symbol or a number")
             where[(obj, prop)] = pv[1]
         objects[obj] = props
+    return objects, where
+
+
+def _check_values(
+    objects: dict[str, dict[str, Value]],
+    where: dict[tuple[str, str], Any],
+    err: Callable[[Any, str, str], FormatError],
+) -> None:
+    """Properties that name objects must name objects of the file; flags must be true
+    or false."""
     for (obj, prop), expr in where.items():
         v = objects[obj][prop]
         if prop in ("at", "housing", "drawer", "switch", "slot", "gripping"):
@@ -383,7 +404,6 @@ def parse_world(text: str, filename: str = "<string>") -> tuple[str, World]:
                 raise err(expr, f"objects.{obj}.{prop}", f"unknown object '{format_value(v)}'")
         if prop in ("open", "offset", "available", "fixed") and v not in _BOOL:
             raise err(expr, f"objects.{obj}.{prop}", f"expected true or false, got '{v}'")
-    return name, World(objects)
 
 
 def load_world(path: str | Path) -> tuple[str, World]:
