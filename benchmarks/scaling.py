@@ -2,8 +2,8 @@
 """Cost against demonstration length, from 10 to 1,000 actions and past.
 
     python3 benchmarks/scaling.py [--lengths 10,30,100,300,1000] [--shapes discards,towers,drawers]
-        [--accountings paper,lean] [--repeat 3] [--neural paper:1000,lean:100]
-        [--online-neural paper:1000] [--neural-repeat 3] [--no-online]
+        [--accountings paper,lean] [--rounds 3] [--repeat 1] [--neural paper:1000,lean:100]
+        [--online-neural paper:1000] [--neural-repeat 1] [--no-online]
         [--max-covers 100000] [--out out/scaling] [--quick]
 
 ``--quick`` is the flatness check alone (10, 100 and 1,000 actions of discards, the paper
@@ -30,12 +30,12 @@ For each shape, length and accounting (infer.ACCOUNTINGS) it measures, each in a
 process (its peak RSS is the run's):
 
 * batch, emulated: timesteps of the inference window (from `begin`), setup apart,
-  attractors, transitions, bindings, namespaces, CPU and wall time (the fastest of
-  --repeat runs or more, see MIN_MEASURED_S; the machine is shared, so the load is
-  recorded) and peak RSS; the explanation is checked against the baseline's;
+  attractors, transitions, bindings, namespaces, CPU and wall time (the fastest run of
+  --rounds rounds, see `fastest` and MIN_MEASURED_S; the machine is shared, so the load
+  is recorded) and peak RSS; the explanation is checked against the baseline's;
 * online, emulated (OnlineInference, no action cap on the paper accounting): each
   action's latency (CPU and wall) and timesteps, summarised at each length as the mean
-  over the actions so far (of the fastest of --repeat runs or more) and the median
+  over the actions so far (of the fastest run of the rounds) and the median
   over the last tenth of the actions before it; on the network too, up to
   --online-neural;
 * batch, neural, up to the lengths --neural gives each accounting: the same counts
@@ -376,6 +376,34 @@ def _fresh(fn: Any, tasks: list[Any], desc: str) -> list[Any]:
     return out
 
 
+def fastest(rows: list[dict[str, Any]]) -> list[dict[str, Any]]:
+    """One row per measurement (kind, shape, backend, accounting, length) from the
+    rounds' rows: the fastest (least CPU time: a batch run's window, an online run's
+    mean action), with the runs of every round counted and a failure or a disagreement
+    in any round kept."""
+    groups: dict[tuple, list[dict[str, Any]]] = {}
+    for r in rows:
+        key = (r["kind"], r["shape"], r.get("backend"), r.get("accounting"), r["act"])
+        groups.setdefault(key, []).append(r)
+    out = []
+    for group in groups.values():
+        failed = [r for r in group if not r.get("ok", True)]
+        if failed:
+            out.append(failed[0])
+            continue
+        time_key = "mean_cpu_ms" if group[0]["kind"] == "online" else "cpu_s"
+        best = dict(min(group, key=lambda r: r.get(time_key, 0.0)))
+        for count in ("runs", "repeats"):
+            if count in best:
+                best[count] = sum(r[count] for r in group)
+        for agree in ("agrees_with_baseline", "agrees_with_batch"):
+            if agree in best:
+                best[agree] = all(r[agree] for r in group)
+        best["rounds"] = len(group)
+        out.append(best)
+    return out
+
+
 # ------------------------------------------------------------------------ report
 FLAT = 0.10  # the issue's bound: per-action costs within 10% from 10 to 1,000 actions
 
@@ -468,10 +496,13 @@ def markdown(results: list[dict[str, Any]], settings: dict[str, Any]) -> str:
         "# Cost against demonstration length",
         "",
         f"Lengths {settings['lengths']}, shapes {settings['shapes']}, accountings "
-        f"{settings['accountings']}; {settings['machine']}. Batch times are the fastest of "
-        f"{settings['repeat']} runs or more (emulated; {settings.get('neural_repeat', 1)} or more "
-        "on the network), in a fresh process per length: more while their windows add up to "
-        f"less than {settings.get('min_measured_s', MIN_MEASURED_S):g} s of CPU time (`runs`). "
+        f"{settings['accountings']}; {settings['machine']}. Times are the fastest of "
+        f"{settings.get('rounds', 1)} rounds, each running every length once in a fresh process, "
+        "one round after the other (so that a slow spell of the host spoils one round, not "
+        f"every run of a length), with {settings['repeat']} run or more per round (emulated; "
+        f"{settings.get('neural_repeat', 1)} or more on the network): more while their windows "
+        f"add up to less than {settings.get('min_measured_s', MIN_MEASURED_S):g} s of CPU time "
+        "(`runs`: all rounds'). "
         "Times are of the inference window only (the build and setup apart). "
         "The machine is shared: each run's 1-minute load average is in its row (2 cores).",
         "",
@@ -761,7 +792,21 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--lengths", default=",".join(map(str, DEFAULT_LENGTHS)))
     p.add_argument("--shapes", default=",".join(SHAPES))
     p.add_argument("--accountings", default="paper,lean")
-    p.add_argument("--repeat", type=int, default=3)
+    p.add_argument(
+        "--rounds",
+        type=int,
+        default=3,
+        help="rounds of every run, each in a fresh process, one round after the other, the "
+        "fastest kept (default 3: a slow minute of the host then spoils one round, not "
+        "every run of a length)",
+    )
+    p.add_argument(
+        "--repeat",
+        type=int,
+        default=1,
+        help="runs of each length in each round's process on the emulator (default 1; "
+        "more while they add up to less than 1 s of CPU)",
+    )
     p.add_argument(
         "--neural",
         default="paper:1000,lean:100",
@@ -778,17 +823,16 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument(
         "--neural-repeat",
         type=int,
-        default=3,
-        help="runs of each length on the network, the fastest kept (default 3: single runs "
-        "of 30 actions differ by up to 12%% on a shared host, more than the bound)",
+        default=1,
+        help="runs of each length in each round's process on the network (default 1)",
     )
     p.add_argument("--no-online", action="store_true")
     p.add_argument(
         "--quick",
         action="store_true",
         help="the flatness check alone: lengths 10,100,1000, discards, the paper accounting, "
-        "3 repeats, batch on the network to 1,000, online on the emulator only (overrides "
-        "--lengths, --shapes, --accountings, --repeat, --neural and --online-neural)",
+        "3 rounds, batch on the network to 1,000, online on the emulator only (overrides "
+        "--lengths, --shapes, --accountings, --rounds, --neural and --online-neural)",
     )
     p.add_argument("--max-covers", type=int, default=100_000)
     p.add_argument("--out", default="out/scaling")
@@ -800,7 +844,7 @@ def main(argv: list[str] | None = None) -> int:
     args = p.parse_args(argv)
     if args.quick:
         args.lengths, args.shapes, args.accountings = "10,100,1000", "discards", "paper"
-        args.repeat, args.neural, args.online_neural = 3, "paper:1000", ""
+        args.rounds, args.neural, args.online_neural = 3, "paper:1000", ""
     lengths = tuple(int(x) for x in args.lengths.split(","))
     out = Path(args.out)
     if args.report_only:
@@ -819,6 +863,7 @@ def main(argv: list[str] | None = None) -> int:
         "lengths": list(lengths),
         "shapes": args.shapes.split(","),
         "accountings": args.accountings.split(","),
+        "rounds": args.rounds,
         "repeat": args.repeat,
         "neural_repeat": args.neural_repeat,
         "min_measured_s": MIN_MEASURED_S,
@@ -828,8 +873,14 @@ def main(argv: list[str] | None = None) -> int:
     results: list[dict[str, Any]] = []
     t0 = time.perf_counter()
     for name, fn, tasks in _phases(args, lengths):
-        for res in _fresh(fn, tasks, name):
-            results += res if isinstance(res, list) else [res]
+        # The baseline's counts are exact and its times are not compared: one round.
+        rounds = 1 if fn is baseline_task else args.rounds
+        found: list[dict[str, Any]] = []
+        for k in range(rounds):
+            label = name if rounds == 1 else f"{name} ({k + 1}/{rounds})"
+            for res in _fresh(fn, tasks, label):
+                found += res if isinstance(res, list) else [res]
+        results += fastest(found)
         settings["wall_s"] = time.perf_counter() - t0
         # After each phase, so that a stopped run keeps what it measured.
         write_report(results, settings, out)

@@ -49,3 +49,42 @@ def test_online_repeats_that_disagree_are_an_error(monkeypatch):
     monkeypatch.setattr(scaling, "_online_run", fake)
     with pytest.raises(RuntimeError, match="repeats differ"):
         scaling.online_task(("discards", 3, "paper", (3,), "emulated", 2))
+
+
+def _row(kind, act, t, ok=True, agrees=True, runs=1):
+    row = {"kind": kind, "shape": "towers", "backend": "neural", "accounting": "paper"}
+    row.update({"act": act, "ok": ok})
+    if kind == "online":
+        row.update({"mean_cpu_ms": t, "repeats": runs, "agrees_with_batch": agrees})
+    else:
+        row.update({"cpu_s": t, "runs": runs, "agrees_with_baseline": agrees})
+    return row
+
+
+def test_rounds_keep_the_fastest_run_and_count_every_run():
+    rounds = [
+        [_row("batch", 10, 0.5, runs=2), _row("batch", 100, 4.0), _row("online", 10, 40.0)],
+        [_row("batch", 10, 0.4, runs=3), _row("batch", 100, 5.0), _row("online", 10, 38.0)],
+        [_row("batch", 10, 0.6, runs=2), _row("batch", 100, 4.5), _row("online", 10, 44.0)],
+    ]
+    rows = {(r["kind"], r["act"]): r for r in scaling.fastest([r for rs in rounds for r in rs])}
+    assert rows["batch", 10]["cpu_s"] == 0.4 and rows["batch", 10]["runs"] == 7
+    assert rows["batch", 100]["cpu_s"] == 4.0 and rows["batch", 100]["rounds"] == 3
+    assert rows["online", 10]["mean_cpu_ms"] == 38.0 and rows["online", 10]["repeats"] == 3
+
+
+def test_a_failure_or_a_disagreement_in_any_round_is_kept():
+    rows = scaling.fastest(
+        [
+            _row("batch", 10, 0.4),
+            _row("batch", 10, 0.3, agrees=False),
+            _row("batch", 30, 1.0),
+            _row("batch", 30, 9.0, ok=False),
+            _row("online", 10, 30.0, agrees=False),
+            _row("online", 10, 20.0),
+        ]
+    )
+    by = {(r["kind"], r["act"]): r for r in rows}
+    assert by["batch", 10]["agrees_with_baseline"] is False
+    assert by["batch", 30]["ok"] is False
+    assert by["online", 10]["agrees_with_batch"] is False
