@@ -189,6 +189,22 @@ class _Unit:
         return (self.t, self.schema, self.order, self.k, self.bs)
 
 
+@dataclass(frozen=True)
+class _Refining:
+    """What stays fixed while a schema's effects are refined one by one: the schema
+    (its index i and itself), the order of its effects, the demonstrated children (None:
+    no preference), the environment its constraints are evaluated in, the path of
+    labels for messages and the top-level intention it serves."""
+
+    i: int
+    s: Schema
+    order: tuple[int, ...]
+    kids: list[Tree] | None
+    env: dict
+    path: tuple[str, ...]
+    top: int
+
+
 #: how many intention refinements one plan may try while looking for an order
 MAX_ORDERS = 2_000
 
@@ -328,49 +344,28 @@ class _Search:
             if bs is None:
                 continue
             for effect_order, kids in _effect_orders(s, demo, bs):
-                yield from self.effects(
-                    i, s, effect_order, 0, bs, kids, world, world.env(), (*path, label), [], top
-                )
+                ref = _Refining(i, s, effect_order, kids, world.env(), (*path, label), top)
+                yield from self.effects(ref, 0, bs, world, [])
 
     def effects(
-        self,
-        i: int,
-        s: Schema,
-        effect_order: tuple[int, ...],
-        k: int,
-        bs: dict[str, Value],
-        kids: list[Tree] | None,
-        world: World,
-        env: dict,
-        path: tuple[str, ...],
-        steps: list[Step],
-        top: int,
+        self, ref: _Refining, k: int, bs: dict[str, Value], world: World, steps: list[Step]
     ) -> Iterator[tuple[list[Step], World]]:
-        if k == len(effect_order):
+        """Yield (steps, world after) for each refinement of the effects of ``ref`` from
+        its k-th on, after ``steps``, preferred first."""
+        if k == len(ref.order):
             yield steps, world
             return
-        for bs2, sub, after in self.effect(i, s, effect_order, k, bs, kids, world, env, path, top):
-            yield from self.effects(
-                i, s, effect_order, k + 1, bs2, kids, after, env, path, steps + sub, top
-            )
+        for bs2, sub, after in self.effect(ref, k, bs, world):
+            yield from self.effects(ref, k + 1, bs2, after, steps + sub)
 
     def effect(
-        self,
-        i: int,
-        s: Schema,
-        effect_order: tuple[int, ...],
-        k: int,
-        bs: dict[str, Value],
-        kids: list[Tree] | None,
-        world: World,
-        env: dict,
-        path: tuple[str, ...],
-        top: int,
+        self, ref: _Refining, k: int, bs: dict[str, Value], world: World
     ) -> Iterator[tuple[dict[str, Value], list[Step], World]]:
         """Yield (bindings after, steps, world after) for each refinement of the k-th
-        effect (in ``effect_order``) of schema s from ``world``, preferred first."""
-        e = s.effects[effect_order[k]]
-        kid = kids[k] if kids is not None else None
+        effect (in ``ref.order``) of schema ``ref.s`` from ``world``, preferred first."""
+        i, s, env, path, top = ref.i, ref.s, ref.env, ref.path, ref.top
+        e = s.effects[ref.order[k]]
+        kid = ref.kids[k] if ref.kids is not None else None
         free = list(dict.fromkeys(p for p in e.params if p not in bs))
         options = []
         for p in free:
@@ -435,18 +430,8 @@ class _Search:
         shown = ", ".join("?" if a is None else format_value(a) for a in unit.args)
         label = f"{node.type}({shown})"
         kids = list(unit.kids) if unit.kids is not None else None
-        for bs2, sub, after in self.effect(
-            unit.schema,
-            sch,
-            unit.order,
-            unit.k,
-            dict(unit.bs),
-            kids,
-            world,
-            unit.env,
-            (label,),
-            unit.t,
-        ):
+        ref = _Refining(unit.schema, sch, unit.order, kids, unit.env, (label,), unit.t)
+        for bs2, sub, after in self.effect(ref, unit.k, dict(unit.bs), world):
             yield dataclasses.replace(unit, k=unit.k + 1, bs=tuple(bs2.items())), sub, after
 
     def constraints_hold(
