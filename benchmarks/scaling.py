@@ -30,12 +30,15 @@ For each shape, length and accounting (infer.ACCOUNTINGS) it measures, each in a
 process (its peak RSS is the run's):
 
 * batch, emulated: timesteps of the inference window (from `begin`), setup apart,
-  attractors, transitions, bindings, namespaces, CPU and wall time (the fastest run of
-  --rounds rounds, see `fastest` and MIN_MEASURED_S; the machine is shared, so the load
-  is recorded) and peak RSS; the explanation is checked against the baseline's;
+  attractors, transitions, bindings, namespaces, CPU and wall time (each batch of the
+  window at its fastest of every run of --rounds rounds, summed: `_segment_minima`;
+  and the fastest whole run, see `fastest` and MIN_MEASURED_S; the machine is shared,
+  so the load is recorded) and peak RSS; the explanation is checked against the
+  baseline's;
 * online, emulated (OnlineInference, no action cap on the paper accounting): each
   action's latency (CPU and wall) and timesteps, summarised at each length as the mean
-  over the actions so far (of the fastest run of the rounds) and the median
+  over the actions so far (each action at its fastest run of the rounds, and the
+  fastest whole run) and the median
   over the last tenth of the actions before it; on the network too, up to
   --online-neural;
 * batch, neural, up to the lengths --neural gives each accounting: the same counts
@@ -176,6 +179,38 @@ def _kb():
     return load_kb(kb_path("il"))
 
 
+class _Clock:
+    """A progress callback that reads the clocks after each batch of timesteps the
+    machine runs (PROGRESS_BATCH, the last of a feed shorter), so that a run's window
+    can be cut into segments of the same timesteps in every round (see `fastest`)."""
+
+    def __init__(self) -> None:
+        self.marks: list[tuple[int, float, float]] = [(0, time.process_time(), time.perf_counter())]
+
+    def __call__(self, steps: int) -> None:
+        self.marks.append((steps, time.process_time(), time.perf_counter()))
+
+    def window(self, cpu_s: float, wall_s: float) -> dict[str, list] | None:
+        """The inference window's segments: each batch after the setup's feed (which ends
+        at the program's first read, in a batch shorter than PROGRESS_BATCH), then what
+        the window's CPU time `cpu_s` (wall `wall_s`) holds besides (the machine's own
+        Python before and after its engine calls) as one more segment. None if no batch
+        ends the setup."""
+        from neuroceril.vm.machine import PROGRESS_BATCH
+
+        ends = [i for i, m in enumerate(self.marks) if i and m[0] < PROGRESS_BATCH]
+        if not ends:
+            return None
+        start = ends[0]
+        marks = self.marks[start:]
+        steps = [b[0] for b in marks[1:]]
+        cpu = [b[1] - a[1] for a, b in zip(marks, marks[1:])]
+        wall = [b[2] - a[2] for a, b in zip(marks, marks[1:])]
+        cpu.append(max(0.0, cpu_s - sum(cpu)))
+        wall.append(max(0.0, wall_s - sum(wall)))
+        return {"seg_steps": [*steps, 0], "seg_cpu": cpu, "seg_wall": wall}
+
+
 def batch_task(task: tuple[str, int, str, str, int]) -> dict[str, Any]:
     """Batch runs in this (fresh) process: (shape, length, accounting, backend, repeats)
     -> the counts, the fastest run's times, the number of runs and the peak RSS. It makes
@@ -187,13 +222,18 @@ def batch_task(task: tuple[str, int, str, str, int]) -> dict[str, Any]:
     from neuroceril.vm.machine import MachineError
 
     kb, demo = _kb(), make(shape, length)
+    # Untimed, so that no timed run is a fresh process's first (its first calls, warming
+    # Python's and the engine's caches, cost a short run a tenth).
+    explain(make(shape, 0), kb, backend, accounting=accounting)
     best: dict[str, Any] | None = None
     runs, measured = 0, 0.0
+    segments: dict[str, list] | None = None
     while runs < repeats or (measured < MIN_MEASURED_S and runs < MAX_RUNS):
         runs += 1
         c0, w0 = time.process_time(), time.perf_counter()
+        clock = _Clock()
         try:
-            inf = explain(demo, kb, backend, accounting=accounting)
+            inf = explain(demo, kb, backend, accounting=accounting, progress=clock)
         except MachineError as err:  # e.g. a pattern space full on the network
             return {
                 "kind": "batch",
@@ -219,6 +259,7 @@ def batch_task(task: tuple[str, int, str, str, int]) -> dict[str, Any]:
             "build_s": inf.seconds.get("build", 0.0),
             "setup_s": inf.seconds.get("setup", 0.0),
         }
+        segments = _least_segments([segments, clock.window(run["cpu_s"], run["wall_s"])])
         measured += run["cpu_s"]
         if best is None or run["cpu_s"] < best["cpu_s"]:
             best = {**run, "inf": inf}
@@ -240,6 +281,7 @@ def batch_task(task: tuple[str, int, str, str, int]) -> dict[str, Any]:
         **{k: int(m.get(k, 0)) for k in ("timesteps", "setup_timesteps")},
         **{k: int(m.get(k, 0)) for k in ("attractors", "transitions", "bindings", "namespaces")},
         **best,
+        **(segments or {}),
         "ns_units": inf.run.sizes.get("ns", 0),
         "mem_units": inf.run.sizes.get("mem", 0),
         "rss_mb": _rss_mb(),
@@ -284,6 +326,7 @@ def online_task(task: tuple[str, int, str, tuple[int, ...], str, int]) -> list[d
     from neuroceril.infer import explain
 
     kb, demo = _kb(), make(shape, length)
+    _online_run(kb, demo, accounting, backend, False, upto=2)  # untimed, as batch_task's
     runs = [_online_run(kb, demo, accounting, backend, i == 0) for i in range(max(1, repeats))]
     online = runs[0]["online"]
     agrees = online.trees == explain(demo, kb, accounting=accounting).trees
@@ -315,6 +358,20 @@ def online_task(task: tuple[str, int, str, tuple[int, ...], str, int]) -> list[d
                 "latency_wall_ms": 1e3 * statistics.median(wall[lo:n]),
                 "latency_max_ms": 1e3 * max(wall[lo:n]),
                 "step_timesteps": statistics.mean(steps[lo:n]),
+                # Each action a segment (see `fastest`), at its fastest run.
+                **(
+                    _least_segments(
+                        [
+                            {
+                                "seg_steps": r["steps"][:n],
+                                "seg_cpu": r["cpu"][:n],
+                                "seg_wall": r["wall"][:n],
+                            }
+                            for r in mine
+                        ]
+                    )
+                    or {}
+                ),
                 "build_s": min(r["build_s"] for r in runs),
                 "build_rss_mb": runs[0]["build_rss_mb"],
                 "ns_units": online.run.sizes.get("ns", 0),
@@ -393,6 +450,9 @@ def fastest(rows: list[dict[str, Any]]) -> list[dict[str, Any]]:
             continue
         time_key = "mean_cpu_ms" if group[0]["kind"] == "online" else "cpu_s"
         best = dict(min(group, key=lambda r: r.get(time_key, 0.0)))
+        best.update(_segment_minima(group))
+        for k in ("seg_steps", "seg_cpu", "seg_wall"):
+            best.pop(k, None)
         for count in ("runs", "repeats"):
             if count in best:
                 best[count] = sum(r[count] for r in group)
@@ -402,6 +462,47 @@ def fastest(rows: list[dict[str, Any]]) -> list[dict[str, Any]]:
         best["rounds"] = len(group)
         out.append(best)
     return out
+
+
+def _least_segments(runs: list[dict[str, Any] | None]) -> dict[str, Any] | None:
+    """Runs cut into the same segments (None: not cut, skipped) -> each segment at its
+    least CPU and wall time over them; None if none is cut or their cuts differ."""
+    cut = [r for r in runs if r is not None]
+    if not cut or any(r["seg_steps"] != cut[0]["seg_steps"] for r in cut):
+        return None
+    return {
+        "seg_steps": cut[0]["seg_steps"],
+        "seg_cpu": [min(v) for v in zip(*(r["seg_cpu"] for r in cut))],
+        "seg_wall": [min(v) for v in zip(*(r["seg_wall"] for r in cut))],
+    }
+
+
+def _segment_minima(group: list[dict[str, Any]]) -> dict[str, Any]:
+    """The rounds' runs of one measurement cut into the same segments (a batch run's
+    batches of timesteps, an online run's actions: the run is deterministic, so segment
+    k is the same work in every run), each timed at its fastest run of every round and
+    summed: `cpu_s_seg` and `wall_s_seg` (batch) or `mean_cpu_ms_seg` and
+    `mean_wall_ms_seg` (online, per action). A slow spell of the host then spoils the
+    segments it overlaps in one round, not a whole run: on this host they come every
+    few tens of seconds, last some seconds and slow a core by 1.6-1.8x, so that every
+    long run has some, and a whole run of 1,000 actions is never clear of them. Each
+    segment gets a draw a round; a short length's get more (its runs repeated while
+    they add up to less than MIN_MEASURED_S), which can only make it look cheaper than
+    a long one. Nothing if some round has no segments or they differ (then the
+    fastest run stands alone)."""
+    if any("seg_steps" not in r for r in group):
+        return {}
+    least = _least_segments(group)
+    if least is None:
+        return {}
+    cpu, wall = sum(least["seg_cpu"]), sum(least["seg_wall"])
+    merged: dict[str, Any] = {"seg_rounds": len(group)}
+    if group[0]["kind"] == "online":
+        n = max(1, len(least["seg_steps"]))
+        merged.update(mean_cpu_ms_seg=1e3 * cpu / n, mean_wall_ms_seg=1e3 * wall / n)
+    else:
+        merged.update(cpu_s_seg=cpu, wall_s_seg=wall)
+    return merged
 
 
 # ------------------------------------------------------------------------ report
@@ -439,7 +540,10 @@ def flatness(results: list[dict[str, Any]]) -> list[dict[str, Any]]:
 
         entry = {"shape": key[0], "backend": key[1], "accounting": key[2], "mode": "batch"}
         entry["lengths"] = [r["act"] for r in rows]
-        for k in ("timesteps", "cpu_s", "wall_s", "attractors"):
+        timed = ["timesteps", "cpu_s", "wall_s", "attractors"]
+        if all("cpu_s_seg" in r for r in mine):
+            timed += ["cpu_s_seg", "wall_s_seg"]
+        for k in timed:
             entry[f"{k}_whole"] = per(k, False)
             entry[f"{k}_net"] = per(k, True)
         rss = [r["rss_mb"] for r in rows]
@@ -457,6 +561,9 @@ def flatness(results: list[dict[str, Any]]) -> list[dict[str, Any]]:
         entry["timesteps_net"] = [r["mean_timesteps"] for r in rows]
         entry["cpu_s_net"] = [r["mean_cpu_ms"] / 1e3 for r in rows]
         entry["wall_s_net"] = [r["mean_wall_ms"] / 1e3 for r in rows]
+        if all("mean_cpu_ms_seg" in r for r in rows):
+            entry["cpu_s_seg_net"] = [r["mean_cpu_ms_seg"] / 1e3 for r in rows]
+            entry["wall_s_seg_net"] = [r["mean_wall_ms_seg"] / 1e3 for r in rows]
         entry["latency_ms"] = [r["latency_wall_ms"] for r in rows]
         entry["rss_mb"] = [r["rss_mb"] for r in rows]
         entry["build_s"] = rows[0]["build_s"]
@@ -479,6 +586,18 @@ def _ratio(e: dict[str, Any], key: str, base: int | None = None) -> float | None
     return vals[-1] / vals[i]
 
 
+def _timed(e: dict[str, Any], what: str) -> str:
+    """The key of a flatness entry's per-action time `what` (cpu_s, wall_s) that the
+    verdict judges: the rounds' segment minima where every length has them, else the
+    fastest run."""
+    return f"{what}_seg_net" if f"{what}_seg_net" in e else f"{what}_net"
+
+
+def _per_ms(seconds: float | None, n: float) -> str:
+    """seconds over n, in ms ('-' if not measured)."""
+    return "-" if seconds is None else f"{1e3 * seconds / n:.2f}"
+
+
 def _fmt_ratio(r: float | None) -> str:
     return "-" if r is None else f"{r:.2f}x"
 
@@ -496,10 +615,16 @@ def markdown(results: list[dict[str, Any]], settings: dict[str, Any]) -> str:
         "# Cost against demonstration length",
         "",
         f"Lengths {settings['lengths']}, shapes {settings['shapes']}, accountings "
-        f"{settings['accountings']}; {settings['machine']}. Times are the fastest of "
+        f"{settings['accountings']}; {settings['machine']}. Every length runs in "
         f"{settings.get('rounds', 1)} rounds, each running every length once in a fresh process, "
-        "one round after the other (so that a slow spell of the host spoils one round, not "
-        f"every run of a length), with {settings['repeat']} run or more per round (emulated; "
+        "one round after the other. Times judged (`segments`): each run's window is cut "
+        "into the same segments in every round (batch: the machine's batches of 10,000 "
+        "timesteps; online: its actions), each segment timed at its fastest round, summed "
+        "(the host has slow spells of some seconds, at 1.6-1.8x, every few tens of "
+        "seconds, so that every long run has some; every run is cut, and a short "
+        "length's runs are more, which can only favour the short). `fastest run`: the "
+        "least whole window of the rounds, "
+        f"with {settings['repeat']} run or more per round (emulated; "
         f"{settings.get('neural_repeat', 1)} or more on the network): more while their windows "
         f"add up to less than {settings.get('min_measured_s', MIN_MEASURED_S):g} s of CPU time "
         "(`runs`: all rounds'). "
@@ -514,19 +639,22 @@ def markdown(results: list[dict[str, Any]], settings: dict[str, Any]) -> str:
         "per action; whole: the run's count per action. Online: the mean over the actions "
         "so far. Attractors net per action stand for memory: flat means linear.",
         "",
-        "CPU longest/shortest and longest/100: the CPU time per action (net) at the "
-        "longest length over that at the shortest and at 100 actions (CPU time, not wall: "
-        "the machine is shared). Flat: every spread at most the bound.",
+        "CPU longest/shortest and longest/100: the CPU time per action (net, segments) at "
+        "the longest length over that at the shortest and at 100 actions. Flat: every "
+        "spread at most the bound (timesteps, attractors, CPU and wall time of the "
+        "segments); the fastest run's CPU time is shown beside, not judged.",
         "",
         "| mode | shape | backend | accounting | timesteps/action net | whole | "
-        "CPU ms/action net | CPU longest/shortest | CPU longest/100 | wall ms/action net | "
+        "CPU ms/action net, segments | CPU longest/shortest | CPU longest/100 | "
+        "CPU ms/action net, fastest run | wall ms/action net, segments | "
         "attractors/action net | flat |",
-        "|:---|:---|:---|:---|---:|---:|---:|---:|---:|---:|---:|:---|",
+        "|:---|:---|:---|:---|---:|---:|---:|---:|---:|---:|---:|---:|:---|",
     ]
     verdicts: list[bool] = []
     verdict_lines: list[str] = []
     for e in flatness(results):
-        flat_keys = ["timesteps_net", "cpu_s_net", "wall_s_net"]
+        cpu_key = _timed(e, "cpu_s")
+        flat_keys = ["timesteps_net", cpu_key, _timed(e, "wall_s")]
         if e["mode"] == "batch":
             flat_keys.append("attractors_net")
         worst = max(_spread(e[k]) for k in flat_keys)
@@ -537,16 +665,17 @@ def markdown(results: list[dict[str, Any]], settings: dict[str, Any]) -> str:
         verdict_lines.append(
             f"{'FLAT    ' if ok else 'NOT FLAT' if len(e['lengths']) > 1 else 'ONE LEN '} "
             f"{e['mode']:6} {e['shape']:8} {e['backend']:8} "
-            f"{e['accounting']:5}  CPU/action {_fmt_ratio(_ratio(e, 'cpu_s_net'))} longest/"
-            f"shortest, {_fmt_ratio(_ratio(e, 'cpu_s_net', 100))} longest/100; worst spread "
+            f"{e['accounting']:5}  CPU/action {_fmt_ratio(_ratio(e, cpu_key))} longest/"
+            f"shortest, {_fmt_ratio(_ratio(e, cpu_key, 100))} longest/100; worst spread "
             f"{worst:.1%} ({worst_key}; bound {FLAT:.0%})"
         )
         lines.append(
             f"| {e['mode']} | {e['shape']} | {e['backend']} | {e['accounting']} | "
             f"{_range(e['timesteps_net'])} | {_range(e.get('timesteps_whole', []))} | "
+            f"{_range(e[cpu_key], 1e3, '{:.2f}')} | "
+            f"{_fmt_ratio(_ratio(e, cpu_key))} | {_fmt_ratio(_ratio(e, cpu_key, 100))} | "
             f"{_range(e['cpu_s_net'], 1e3, '{:.2f}')} | "
-            f"{_fmt_ratio(_ratio(e, 'cpu_s_net'))} | {_fmt_ratio(_ratio(e, 'cpu_s_net', 100))} | "
-            f"{_range(e['wall_s_net'], 1e3, '{:.2f}')} | "
+            f"{_range(e[_timed(e, 'wall_s')], 1e3, '{:.2f}')} | "
             f"{_range(e.get('attractors_net', []), 1.0, '{:.2f}')} | "
             f"{'yes' if ok else f'no ({worst:.0%})' if len(e['lengths']) > 1 else 'one length'} |"
         )
@@ -556,9 +685,9 @@ def markdown(results: list[dict[str, Any]], settings: dict[str, Any]) -> str:
         "## Batch runs",
         "",
         "| shape | backend | accounting | act | ok | = baseline | timesteps | setup | attr | "
-        "transit | bindings | namespaces | ts/action | CPU ms/action | wall ms/action | "
-        "ns units | runs | RSS MB | load |",
-        "|:---|:---|:---|---:|:---|:---|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|",
+        "transit | bindings | namespaces | ts/action | CPU ms/action, segments | "
+        "CPU ms/action, fastest run | wall ms/action | ns units | runs | RSS MB | load |",
+        "|:---|:---|:---|---:|:---|:---|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|",
     ]
     failed = [r for r in results if r["kind"] == "batch" and not r["ok"]]
     batch = [r for r in results if r["kind"] == "batch" and r["ok"]]
@@ -569,6 +698,7 @@ def markdown(results: list[dict[str, Any]], settings: dict[str, Any]) -> str:
             f"{r['agrees_with_baseline']} | {r['timesteps']:,} | {r['setup_timesteps']:,} | "
             f"{r['attractors']:,} | {r['transitions']:,} | {r['bindings']:,} | "
             f"{r['namespaces']:,} | {r['timesteps'] / n:,.0f} | "
+            f"{_per_ms(r.get('cpu_s_seg'), n)} | "
             f"{1e3 * r['cpu_s'] / n:.2f} | {1e3 * r['wall_s'] / n:.2f} | "
             f"{r['ns_units']:,} | {r.get('runs', '')} | {r['rss_mb']:.0f} | {r['load']:.1f} |"
         )
@@ -590,9 +720,10 @@ def markdown(results: list[dict[str, Any]], settings: dict[str, Any]) -> str:
             "before the length, in that run. Build: the machine's (sized "
             "by the rule for 4,096 actions on the network).",
             "",
-            "| shape | backend | accounting | act | = batch | timesteps/action | CPU ms "
-            "| wall ms | latency ms | worst ms | runs | build s | RSS MB | load |",
-            "|:---|:---|:---|---:|:---|---:|---:|---:|---:|---:|---:|---:|---:|---:|",
+            "| shape | backend | accounting | act | = batch | timesteps/action | CPU ms, "
+            "segments | CPU ms, fastest run | wall ms | latency ms | worst ms | runs | "
+            "build s | RSS MB | load |",
+            "|:---|:---|:---|---:|:---|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|",
         ]
         for r in sorted(
             online, key=lambda r: (r["shape"], r["backend"], r["accounting"], r["act"])
@@ -600,6 +731,7 @@ def markdown(results: list[dict[str, Any]], settings: dict[str, Any]) -> str:
             lines.append(
                 f"| {r['shape']} | {r['backend']} | {r['accounting']} | {r['act']} | "
                 f"{r['agrees_with_batch']} | {r['mean_timesteps']:,.0f} | "
+                f"{_per_ms(r.get('mean_cpu_ms_seg'), 1e3)} | "
                 f"{r['mean_cpu_ms']:.2f} | {r['mean_wall_ms']:.2f} | "
                 f"{r['latency_wall_ms']:.2f} | {r['latency_max_ms']:.1f} | "
                 f"{r.get('repeats', 1)} | {r['build_s']:.2f} | {r['rss_mb']:.0f} | "
@@ -657,14 +789,14 @@ def plot(results: list[dict[str, Any]], path: Path) -> Path:
         x = e["lengths"]
         if e["mode"] == "batch":
             ax[0].plot(x, e["timesteps_net"], label=label, **kw)
-            ax[2].plot(x, [1e3 * v for v in e["cpu_s_net"]], label=label, **kw)
+            ax[2].plot(x, [1e3 * v for v in e[_timed(e, "cpu_s")]], label=label, **kw)
             ax[5].plot(x, e["rss_mb"], label=label, **kw)
             if e["backend"] == "emulated":
                 att = [v * n for v, n in zip(e["attractors_whole"], x)]
                 ax[1].plot(x, att, label=label, **kw)
         else:
             ax[0].plot(x, e["timesteps_net"], label=label + ", online", **kw)
-            ax[3].plot(x, [1e3 * v for v in e["wall_s_net"]], label=label, **kw)
+            ax[3].plot(x, [1e3 * v for v in e[_timed(e, "wall_s")]], label=label, **kw)
     base = [r for r in results if r["kind"] == "baseline"]
     ax4b = ax[4].twinx()
     for shape in sorted({r["shape"] for r in base}):

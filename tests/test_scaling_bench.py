@@ -38,7 +38,7 @@ def test_short_lengths_get_more_runs_until_they_can_be_timed(monkeypatch):
 
 def test_online_repeats_that_disagree_are_an_error(monkeypatch):
     monkeypatch.setattr(scaling, "MIN_MEASURED_S", 0.0)
-    runs = iter([[1, 2, 3], [1, 2, 4]])
+    runs = iter([[1, 2], [1, 2, 3], [1, 2, 4]])  # the untimed first run, then two
     real = scaling._online_run
 
     def fake(*args, **kwargs):
@@ -88,3 +88,71 @@ def test_a_failure_or_a_disagreement_in_any_round_is_kept():
     assert by["batch", 10]["agrees_with_baseline"] is False
     assert by["batch", 30]["ok"] is False
     assert by["online", 10]["agrees_with_batch"] is False
+
+
+def _cut(row, cpu, steps=None):
+    steps = steps or [10_000] * (len(cpu) - 1) + [0]
+    return {**row, "seg_steps": steps, "seg_cpu": cpu, "seg_wall": cpu}
+
+
+def test_segments_take_each_segment_at_its_fastest_round():
+    # A slow spell (2x) hits a different segment in each round: every whole run is
+    # 4.0 s, the segments' least times add up to 3.0 s.
+    rounds = [[1.0, 1.0, 1.0, 0.0], [2.0, 1.0, 0.0, 0.0], [1.0, 2.0, 1.0, 0.0]]
+    spells = [[2.0, 1.0, 1.0, 0.0], [1.0, 2.0, 1.0, 0.0], [1.0, 1.0, 2.0, 0.0]]
+    rows = scaling.fastest([_cut(_row("batch", 30, sum(c)), c) for c in spells])
+    (row,) = rows
+    assert row["cpu_s"] == 4.0 and row["cpu_s_seg"] == 3.0 and row["wall_s_seg"] == 3.0
+    assert "seg_cpu" not in row  # the merged row keeps the sums, not the segments
+    # Rounds cut differently (another machine's batches) are not merged segment-wise.
+    odd = _cut(_row("batch", 30, 2.0), rounds[1], steps=[10_000, 10_000, 5, 0])
+    (row,) = scaling.fastest([_cut(_row("batch", 30, 4.0), spells[0]), odd])
+    assert row["cpu_s"] == 2.0 and "cpu_s_seg" not in row
+    online = [_cut(_row("online", 2, 1e3 * sum(c) / 2), c, steps=[5, 5]) for c in ([1, 3], [3, 1])]
+    (row,) = scaling.fastest(online)
+    assert row["mean_cpu_ms"] == 2000.0 and row["mean_cpu_ms_seg"] == 1000.0
+
+
+def test_the_verdict_judges_the_segments_and_shows_the_fastest_run():
+    def series(seg):
+        rows = []
+        for act, whole, cut in [(0, 1.0, 1.0), (10, 2.0, 2.0), (100, 16.0, seg)]:
+            r = _row("batch", act, whole)
+            r.update(timesteps=1000 + 100 * act, attractors=10 + act, wall_s=whole)
+            r.update(cpu_s_seg=cut, wall_s_seg=cut, rss_mb=50.0, setup_timesteps=5, ns_units=0)
+            r.update(transitions=0, bindings=0, namespaces=0, load=0.0)
+            rows.append(r)
+        return rows
+
+    # Whole runs: 0.1 s/action at 10 actions, 0.15 at 100 (a slow spell); segments 0.105.
+    flat = scaling.markdown(series(11.5), {**_settings(), "accountings": ["paper"]})
+    assert "Flat in 1 of 1 series." in flat
+    assert "| 100.00-150.00 (50.0%) |" in flat  # the fastest run's, shown beside
+    steep = scaling.markdown(series(16.0), _settings())
+    assert "Flat in 0 of 1 series." in steep and "seg_net; bound 10%" in steep
+
+
+def test_a_batch_run_is_cut_into_the_windows_batches(monkeypatch):
+    from neuroceril.vm.machine import PROGRESS_BATCH
+
+    monkeypatch.setattr(scaling, "MIN_MEASURED_S", 0.0)
+    row = scaling.batch_task(("discards", 3, "paper", "emulated", 1))
+    steps = row["seg_steps"]
+    # The window's batches: whole ones, the last shorter, and the Python around them.
+    assert all(s == PROGRESS_BATCH for s in steps[:-2]) and 0 < steps[-2] <= PROGRESS_BATCH
+    assert steps[-1] == 0
+    # They hold the counted window (from `begin`) and no more than the setup besides.
+    assert row["timesteps"] <= sum(steps) <= row["timesteps"] + row["setup_timesteps"]
+    assert sum(row["seg_cpu"]) == pytest.approx(row["cpu_s"], rel=1e-9)
+    assert min(row["seg_cpu"][:-1]) > 0
+
+
+def _settings():
+    return {
+        "lengths": [10, 100],
+        "shapes": ["towers"],
+        "accountings": ["paper"],
+        "machine": "test",
+        "repeat": 1,
+        "max_covers": 10,
+    }
