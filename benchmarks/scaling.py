@@ -2,8 +2,8 @@
 """Cost against demonstration length, from 10 to 1,000 actions and past.
 
     python3 benchmarks/scaling.py [--lengths 10,30,100,300,1000] [--shapes discards,towers,drawers]
-        [--accountings paper,lean] [--rounds 3] [--repeat 1] [--neural paper:1000,lean:100]
-        [--online-neural paper:1000] [--neural-repeat 1] [--no-online]
+        [--accountings paper,lean] [--rounds 3] [--repeat 1] [--neural paper:1000,lean:1000]
+        [--online-neural paper:1000,lean:1000] [--neural-repeat 1] [--no-online]
         [--max-covers 100000] [--out out/scaling] [--quick]
 
 ``--quick`` is the flatness check alone (10, 100 and 1,000 actions of discards, the paper
@@ -941,16 +941,17 @@ def main(argv: list[str] | None = None) -> int:
     )
     p.add_argument(
         "--neural",
-        default="paper:1000,lean:100",
+        default="paper:1000,lean:1000",
         metavar="ACCOUNTING:MAX,...",
         help="batch runs on the network, of each accounting up to a length ('' for none; "
-        "default paper:1000,lean:100)",
+        "default paper:1000,lean:1000)",
     )
     p.add_argument(
         "--online-neural",
-        default="paper:1000",
+        default="paper:1000,lean:1000",
         metavar="ACCOUNTING:MAX,...",
-        help="online runs on the network, up to a length ('' for none; default paper:1000)",
+        help="online runs on the network, up to a length ('' for none; default "
+        "paper:1000,lean:1000)",
     )
     p.add_argument(
         "--neural-repeat",

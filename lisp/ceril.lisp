@@ -14,9 +14,10 @@
 ;
 ;   common  the environment, the knowledge base's tables, the unary-cycle rule
 ;   counter the timeline as the tails of COUNTER (lean and interleaved take it too)
-;   lean    the timeline is the tails of a constant list COUNTER (0 1 2 ...) that comes
-;           with the program (infer.py defines it first) and what is known at a
-;           timepoint sits in tables keyed by its index, so the timeline learns nothing;
+;   lean    the timeline is the tails of a constant list COUNTER ((0 0) (0 1) ...) of
+;           two-digit indices that comes with the program (infer.py defines it first)
+;           and what is known at a timepoint sits in tables keyed by its index, so the
+;           timeline learns nothing;
 ;           an intention is printed once, when inferred, and Python rebuilds the trees
 ;   paper   as Algorithm 1: the timeline is a chain of timepoints learned at run time,
 ;           each its own table (parsimony pointer, path length, waiting hypotheses);
@@ -93,7 +94,8 @@
 ;;;; counter
 
 ; The timeline of the lean and interleaved programs: the tails of COUNTER, a constant list
-; (0 1 2 ...) that comes with the program; a length is a tail too.
+; that comes with the program (the interleaved program's (0 1 2 ...), the lean one's
+; indices in two digits); a length is a tail too.
 (defun state-at (h)          ; *tp* is before *now*
   (cond ((not (eq (type-of h) 'cons)) (if (eq h '<absent>) (raise) h))
         ((after (caar h) (cdr *tp*)) (state-at (cdr h)))
@@ -114,27 +116,44 @@
 (var *now* COUNTER)          ; the latest timepoint: the facts read hold from it on
 (var *shown* COUNTER)        ; where the last update's cover began
 (var *made* NIL)             ; the serials left for intentions inferred at *end*
-(var WAITING (makehash))     ; type -> hash: index -> hypotheses waiting there for it
-(var BEST (makehash))        ; index -> the record on the most parsimonious path there
-(var FROM (makehash))        ; index -> the timepoint where that record starts
-(var LEN (makehash))         ; index -> the length of that path (a tail of COUNTER)
-(var SHOWN (makehash))       ; index -> true while its record is in the shown cover
-(defun expects (type) (if (checkhash type WAITING) NIL (sethash type (makehash) WAITING)))
-(defun start () (print '<begin>) (sethash (car COUNTER) COUNTER LEN))
+
+; A timepoint's index is two digits, (high low <index>), and a table keyed by indices is
+; a hash of a hash per high digit, all made with the program: (gethash low (gethash high
+; T)). The digits are the same few symbols at any length (infer.py's counter_source),
+; where a number per timepoint would put a symbol per step in the lexicon, and every
+; symbol a binding can be made under costs each namespace operation of the network a
+; coefficient. (Not `table`: the program's cell (table) would be the one a list of the
+; input ending in an object `table` makes, which would then go uncounted.)
+(defun index-table ()
+  (let ((tbl (makehash)))
+    (dolist (h HIGH) (sethash h (makehash) tbl))
+    tbl))
+(var WAITING (makehash))     ; type -> table: index -> hypotheses waiting there for it
+(var BEST (index-table))     ; index -> the record on the most parsimonious path there
+(var FROM (index-table))     ; index -> the timepoint where that record starts
+(var LEN (index-table))      ; index -> the length of that path (a tail of COUNTER)
+(var SHOWN (index-table))    ; index -> true while its record is in the shown cover
+(defun expects (type)
+  (if (checkhash type WAITING) NIL (sethash type (index-table) WAITING)))
+(defun start ()
+  (print '<begin>)
+  (sethash (cadr (car COUNTER)) COUNTER (gethash (caar COUNTER) LEN)))
 
 ; Records: an observation is named by the timepoint it ends at, an intention by
-; (timepoint . k), the k-th inferred there (k a tail of COUNTER too).
+; (timepoint . k), the k-th inferred there (k a tail of COUNTER too); printed, a
+; timepoint and a serial are their indices.
 
 ; An observation or an inferred intention, with head `head` and record `rec`, from
 ; `start` to *end*.
 (defun process (head rec start below)
   ; Parsimony: keep the record with the shortest path back to the start (on a tie the
   ; later, more abstract one).
-  (let ((ls (gethash (car start) LEN)) (le (gethash (car *end*) LEN)))
+  (let ((ls (gethash (cadr (car start)) (gethash (caar start) LEN)))
+        (le (gethash (cadr (car *end*)) (gethash (caar *end*) LEN))))
     (if (or (not le) (before ls le))
-        (progn (sethash (car *end*) rec BEST)
-               (sethash (car *end*) start FROM)
-               (sethash (car *end*) (cdr ls) LEN))
+        (progn (sethash (cadr (car *end*)) rec (gethash (caar *end*) BEST))
+               (sethash (cadr (car *end*)) start (gethash (caar *end*) FROM))
+               (sethash (cadr (car *end*)) (cdr ls) (gethash (caar *end*) LEN)))
         NIL))
   ; Evocation: schemas whose first effect this could be.
   (dolist (e (gethash (car head) EVOKES))
@@ -143,7 +162,7 @@
   ; A hypothesis is read once, so that its cells can die before its successors are made.
   (let ((w (gethash (car head) WAITING)))
     (if w
-        (dolist (h (gethash (car start) w))
+        (dolist (h (gethash (cadr (car start)) (gethash (caar start) w)))
           (let ((group (car h)) (bs (cadr h)) (hstart (caddr h)) (kids (cdddr h)))
             (dolist (e group) (verify e bs hstart kids head rec below))))
         NIL)))
@@ -158,9 +177,10 @@
           ((cddr e)
            (let ((kids (cons rec kids)))
              (dolist (g (cddr e))
-               (let ((w (gethash (caar g) WAITING)))
-                 (sethash (car *end*)
-                          (cons (cons g (cons r (cons hstart kids))) (gethash (car *end*) w))
+               (let ((w (gethash (caar *end*) (gethash (caar g) WAITING))))
+                 (sethash (cadr (car *end*))
+                          (cons (cons g (cons r (cons hstart kids)))
+                                (gethash (cadr (car *end*)) w))
                           w)))))
           (kids (process r (intention r (cons rec kids)) hstart NIL))
           ((in-chain r head below) NIL)
@@ -174,7 +194,7 @@
     (print '<in>) (show rec) (print head) (dolist (k kids) (show k)) (print '<out>)
     rec))
 (defun show (rec)            ; an observation as its index, an intention as <i> index k
-  (if (eq (type-of (car rec)) 'cons)
+  (if (eq (type-of (caar rec)) 'cons)
       (progn (print '<i>) (print (caar rec)) (print (cadr rec)))
       (print (car rec))))
 
@@ -191,8 +211,9 @@
 (defun explanation () (print '<explanation>) (trace *now*) (print '<end>))
 (defun trees () (explanation))
 (defun trace (tp)
-  (if (gethash (car tp) BEST)
-      (progn (show (gethash (car tp) BEST)) (trace (gethash (car tp) FROM)))
+  (if (gethash (cadr (car tp)) (gethash (caar tp) BEST))
+      (progn (show (gethash (cadr (car tp)) (gethash (caar tp) BEST)))
+             (trace (gethash (cadr (car tp)) (gethash (caar tp) FROM))))
       NIL))
 
 ; What changed in the cover since the last update: its new records, newest first, down
@@ -204,15 +225,17 @@
   (setq *shown* *now*)
   (print '<end>))
 (defun fresh (tp)
-  (cond ((not (gethash (car tp) BEST)) tp)
-        ((gethash (car tp) SHOWN) tp)
-        (true (show (gethash (car tp) BEST))
-              (sethash (car tp) true SHOWN)
-              (fresh (gethash (car tp) FROM)))))
+  (cond ((not (gethash (cadr (car tp)) (gethash (caar tp) BEST))) tp)
+        ((gethash (cadr (car tp)) (gethash (caar tp) SHOWN)) tp)
+        (true (show (gethash (cadr (car tp)) (gethash (caar tp) BEST)))
+              (sethash (cadr (car tp)) true (gethash (caar tp) SHOWN))
+              (fresh (gethash (cadr (car tp)) (gethash (caar tp) FROM))))))
 (defun drop (tp m)
   (if (eq tp m)
       NIL
-      (progn (print '<drop>) (sethash (car tp) NIL SHOWN) (drop (gethash (car tp) FROM) m))))
+      (progn (print '<drop>)
+             (sethash (cadr (car tp)) NIL (gethash (caar tp) SHOWN))
+             (drop (gethash (cadr (car tp)) (gethash (caar tp) FROM)) m))))
 
 ;;;; paper
 

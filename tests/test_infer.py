@@ -4,6 +4,7 @@ network's own counts against the emulator's."""
 
 from __future__ import annotations
 
+import re
 import sys
 from pathlib import Path
 
@@ -271,17 +272,28 @@ def test_a_missing_property_is_unknown_as_in_the_baseline(objects, constraint, a
         assert inf.trees == baseline.explain(demo, kb).trees(), (obj, constraint)
 
 
+def _lean_printed(text: str, base: int) -> list:
+    """What the lean machine prints, from a sketch where #i stands for index i: the
+    machine prints it as its two digits in `base`, (high low <index>)."""
+    from neuroceril.reader import read_all
+
+    return read_all(
+        re.sub(r"#(\d+)", lambda m: f"({int(m[1]) // base} {int(m[1]) % base} <index>)", text)
+    )
+
+
 def test_the_explainer_rebuilds_trees_from_what_the_machine_printed():
     from neuroceril.demo import Action
     from neuroceril.infer import Log
-    from neuroceril.reader import read_all
 
     actions = [Action("a", ("x",)), Action("b", ()), Action("c", ("y", 2.0))]
-    log = Log(actions)
+    log = Log(actions, base=2)  # 3 is (1 1 <index>): both digits are read
     # Intentions are printed when inferred (kids newest first), then the cover.
-    log.read(read_all("<in> <i> 2 0 (p x) 2 1 <out> <in> <i> 3 0 (q) 3 <i> 2 0 <out>"))
+    log.read(
+        _lean_printed("<in> <i> #2 #0 (p x) #2 #1 <out> <in> <i> #3 #0 (q) #3 <i> #2 #0 <out>", 2)
+    )
     assert log.trees() == []
-    log.read(read_all("<explanation> <i> 3 0 <end>"))
+    log.read(_lean_printed("<explanation> <i> #3 #0 <end>", 2))
     (q,) = log.trees()
     assert q.label() == "q()"
     assert [k.label() for k in q.children] == ["p(x)", "c(y, 2.0)"]
@@ -294,12 +306,14 @@ def test_an_update_replaces_only_the_end_of_the_cover():
     from neuroceril.reader import read_all
 
     actions = [Action(t, ()) for t in "abcd"]
-    log = Log(actions)
-    log.read(read_all("<update> 2 1 <end>"))  # newest first
+    log = Log(actions, base=3)
+    log.read(_lean_printed("<update> #2 #1 <end>", 3))  # newest first
     assert [t.label() for t in log.trees()] == ["a()", "b()"]
-    log.read(read_all("<in> <i> 3 0 (p) 3 2 <out> <update> <i> 3 0 <drop> <end>"))
+    log.read(_lean_printed("<in> <i> #3 #0 (p) #3 #2 <out> <update> <i> #3 #0 <drop> <end>", 3))
     assert [t.label() for t in log.trees()] == ["a()", "p()"]
-    log.read(read_all("<update> 4 <end>"))
+    with pytest.raises(ValueError, match=r"printed 4 where an index \(high low <index>\)"):
+        log.read(read_all("<update> 4 <end>"))
+    log.read(_lean_printed("<update> #4 <end>", 3))
     assert [t.label() for t in log.trees()] == ["a()", "p()", "d()"]
     paper = PaperLog()
     paper.read(read_all("<update> (b) (a) <end> <update> ((p) (c) (b)) <drop> <end>"))
@@ -536,23 +550,23 @@ def test_a_paper_run_without_its_trees_is_an_error_not_an_empty_explanation():
 
 
 def test_the_sizing_rule_leaves_names_for_the_symbols_a_demonstration_brings(kb):
-    # Lean's timeline puts its numbers in the lexicon: at 60 discards it holds 254
-    # symbols, and the world's 21 new ones (objects, values) can be bound too (keys of
-    # its tables). The rule once left names for the lexicon alone (256 blocks), and the
+    # The world's new symbols (objects, values) can be bound too (keys of the program's
+    # tables): with 40 cartridges, 45 of them, and the lean lexicon's 229 symbols, more
+    # than 256. The rule once left names for the lexicon alone (256 blocks), and the
     # neural run stopped on a full 'bctx' at its 288th timestep.
     from neuroceril.infer import _sizes, demo_facts, demo_inputs, program_source
     from neuroceril.reader import read_all
     from neuroceril.vm.build import lexicon_of, name_blocks
     from neuroceril.vm.machine import load
 
-    demo = scaling.make("discards", 60)
+    demo = scaling.discards(60, pool=40)
     program = read_all(program_source(kb, len(demo.actions), "lean"), "<t>")
     sizes = _sizes(
         program, len(demo.actions), demo_facts(demo), "lean", "fixed", 6, demo_inputs(demo)
     )
     image, _ = load(program)
     lexicon = len(lexicon_of(image))
-    assert sizes.input_names == 21 and lexicon + 1 + sizes.input_names > 256
+    assert sizes.input_names == 45 and lexicon + 1 + sizes.input_names > 256
     assert name_blocks(image, sizes.input_names) == 512
     inf = explain(demo, kb, "neural", accounting="lean")
     assert inf.ok and inf.trees == baseline.explain(demo, kb, max_covers=1).trees()

@@ -19,6 +19,7 @@ Both give the same explanation. :func:`explain` runs a whole demonstration;
 
 from __future__ import annotations
 
+import math
 import re
 import time
 from collections.abc import Callable, Iterator
@@ -400,7 +401,7 @@ def program_source(
     if accounting == "lean":
         if max_actions is None:
             raise ValueError("the lean program needs max_actions: its timeline is COUNTER")
-        parts.insert(0, counter_source(max_actions))
+        parts.insert(0, counter_source(max_actions, digits=True))
     return "\n".join(parts)
 
 
@@ -419,11 +420,31 @@ UPDATE = Symbol("update")
 STEP = Symbol("step")
 
 
-def counter_source(steps: int) -> str:
-    """COUNTER, the lean program's timeline, lengths and serials: the numbers 0 .. n,
-    with n the number of steps or, if more, the most intentions one step may yield."""
+def counter_source(steps: int, digits: bool = False) -> str:
+    """COUNTER, the lean and interleaved programs' timeline, lengths and serials: the
+    numbers 0 .. n, with n the number of steps or, if more, the most intentions one step
+    may yield. With `digits` (the lean program's) each number i is written as its two
+    digits in base B = `counter_base(steps)`, (i // B, i % B, <index>), and HIGH lists
+    the high digits: the lexicon then holds B digits however long the timeline. (The
+    marker ends the list so that no cell of it, e.g. (5), equals one that the input
+    makes, which would then share its attractor and not be counted.)"""
     n = max(steps, MAX_INTENTIONS_PER_STEP)
-    return f"(var COUNTER '({' '.join(map(str, range(n + 1)))}))"
+    if not digits:
+        return f"(var COUNTER '({' '.join(map(str, range(n + 1)))}))"
+    b = counter_base(steps)
+    pairs = " ".join(f"({i // b} {i % b} {INDEX})" for i in range(n + 1))
+    return f"(var COUNTER '({pairs}))\n(var HIGH '({' '.join(map(str, range(n // b + 1)))}))"
+
+
+INDEX = "<index>"  # the end of an index of the lean program's timeline
+
+
+def counter_base(steps: int) -> int:
+    """The base of the lean program's two-digit indices for a timeline of `steps` steps:
+    one more than MAX_INTENTIONS_PER_STEP (its serials' digits are those numbers
+    anyway) up to that number's square of steps, the square root above."""
+    n = max(steps, MAX_INTENTIONS_PER_STEP)
+    return max(MAX_INTENTIONS_PER_STEP + 1, math.isqrt(n) + 1)
 
 
 _SECTION = re.compile(r"^;;;; (\w+)[ \t]*$", re.M)
@@ -515,11 +536,14 @@ class Log(_Cover):
     records (a full one, or the updates since).
 
     `actions` are the demonstration's actions: the record of an observation is its index.
+    The machine prints an index as its two digits, (high low), in base `base` (the
+    program's counter_base).
     """
 
-    def __init__(self, actions: list[Action]) -> None:
+    def __init__(self, actions: list[Action], base: int) -> None:
         super().__init__()
         self.actions = actions
+        self.base = base
         self.intentions: dict[Record, tuple[Any, list[Record]]] = {}
         self._made: dict[Record, Tree] = {}
 
@@ -528,16 +552,16 @@ class Log(_Cover):
         items = iter(printed)
         for x in items:
             if x == _IN:
-                rec = _record(next(items), items)
+                rec = _record(next(items), items, self.base)
                 head = next(items)
-                self.intentions[rec] = (head, _records(items, "<out>"))
+                self.intentions[rec] = (head, _records(items, "<out>", self.base))
             elif x == _EXPLANATION:
                 self._full(items)
             elif x == _UPDATE:
                 self._update(items)
 
     def _one(self, x: Any, items: Iterator[Any]) -> Record:
-        return _record(x, items)
+        return _record(x, items, self.base)
 
     def _tree_of(self, rec: Record) -> Tree:
         return self.tree(rec)
@@ -658,26 +682,38 @@ def _head_label(head: Any) -> str:
 
 
 def log_for(
-    accounting: str, actions: list[Action], order: str = DEFAULT_ORDER
+    accounting: str, actions: list[Action], order: str = DEFAULT_ORDER, steps: int | None = None
 ) -> Log | PaperLog | InterleavedLog:
-    """The reader of what a machine of that accounting (and order) prints."""
+    """The reader of what a machine of that accounting (and order) prints; `steps`: the
+    steps its timeline counts (the lean program's max_actions; len(actions) if None)."""
     _check_accounting(accounting)
     if order == "interleaved":
         return InterleavedLog(actions)
-    return Log(actions) if accounting == "lean" else PaperLog()
+    if accounting == "lean":
+        return Log(actions, counter_base(len(actions) if steps is None else steps))
+    return PaperLog()
 
 
-def _record(x: Any, items: Iterator[Any]) -> Record:
-    return (int(next(items)), int(next(items))) if x == _I else (int(x),)
+def _index(x: Any, base: int) -> int:
+    """An index as the lean machine prints it, (high low <index>), as a number."""
+    if not isinstance(x, (list, SList)) or len(x) != 3 or x[2] != Symbol(INDEX):
+        raise ValueError(f"the machine printed {x!r} where an index (high low {INDEX}) belongs")
+    return int(x[0]) * base + int(x[1])
 
 
-def _records(items: Iterator[Any], stop: str) -> list[Record]:
+def _record(x: Any, items: Iterator[Any], base: int) -> Record:
+    if x == _I:
+        return (_index(next(items), base), _index(next(items), base))
+    return (_index(x, base),)
+
+
+def _records(items: Iterator[Any], stop: str, base: int) -> list[Record]:
     """Records as the machine prints them, up to the symbol `stop`."""
     out: list[Record] = []
     for x in items:
         if x == Symbol(stop):
             break
-        out.append(_record(x, items))
+        out.append(_record(x, items, base))
     return out
 
 
@@ -1044,7 +1080,7 @@ class OnlineInference:
             sizes = online_sizes(program, self.objects, expected_actions, accounting, order, window)
         self.machine = Machine(program, backend, seed=seed, sizes=sizes)
         self.actions: list[Action] = []
-        self.log = log_for(accounting, self.actions, order)
+        self.log = log_for(accounting, self.actions, order, steps=max_actions)
         self.trees: list[Tree] = []
         self.totals = dict.fromkeys((*_COUNTED, "timesteps"), 0)
         self.step_metrics: dict[str, int] = {}
