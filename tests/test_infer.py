@@ -570,3 +570,15 @@ def test_the_sizing_rule_leaves_names_for_the_symbols_a_demonstration_brings(kb)
     assert name_blocks(image, sizes.input_names) == 512
     inf = explain(demo, kb, "neural", accounting="lean")
     assert inf.ok and inf.trees == baseline.explain(demo, kb, max_covers=1).trees()
+
+
+@pytest.mark.parametrize("steps", [0, 7, 32, 33, 1_088, 1_089, 4_096, 100_000])
+def test_the_lean_indices_two_digits_reach_every_step_and_serial(steps):
+    from neuroceril.infer import MAX_INTENTIONS_PER_STEP, counter_base, counter_source
+
+    b = counter_base(steps)
+    n = max(steps, MAX_INTENTIONS_PER_STEP)
+    assert b > MAX_INTENTIONS_PER_STEP and b * b > n
+    assert b == 33 if steps <= 1_088 else b > 33  # the lexicon stays put to 1,088 steps
+    src = counter_source(steps, digits=True)
+    assert src.count("<index>") == n + 1 and f"({n // b} {n % b} <index>)" in src

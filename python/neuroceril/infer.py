@@ -441,8 +441,8 @@ INDEX = "<index>"  # the end of an index of the lean program's timeline
 
 def counter_base(steps: int) -> int:
     """The base of the lean program's two-digit indices for a timeline of `steps` steps:
-    one more than MAX_INTENTIONS_PER_STEP (its serials' digits are those numbers
-    anyway) up to that number's square of steps, the square root above."""
+    more than MAX_INTENTIONS_PER_STEP, so that a serial is one low digit, and more than
+    the square root of the steps, so that two digits reach the last one."""
     n = max(steps, MAX_INTENTIONS_PER_STEP)
     return max(MAX_INTENTIONS_PER_STEP + 1, math.isqrt(n) + 1)
 
