@@ -2,8 +2,9 @@
 """Cost against demonstration length, from 10 to 1,000 actions and past.
 
     python3 benchmarks/scaling.py [--lengths 10,30,100,300,1000] [--shapes discards,towers,drawers]
-        [--accountings paper,lean] [--rounds 3] [--repeat 1] [--neural paper:1000,lean:1000]
-        [--online-neural paper:1000,lean:1000] [--neural-repeat 1] [--no-online]
+        [--accountings paper,lean] [--rounds 3] [--emulated-rounds 5] [--repeat 1]
+        [--neural paper:1000,lean:1000] [--online-neural paper:1000,lean:1000]
+        [--neural-repeat 1] [--no-online]
         [--max-covers 100000] [--out out/scaling] [--quick]
 
 ``--quick`` is the flatness check alone (10, 100 and 1,000 actions of discards, the paper
@@ -616,7 +617,9 @@ def markdown(results: list[dict[str, Any]], settings: dict[str, Any]) -> str:
         "",
         f"Lengths {settings['lengths']}, shapes {settings['shapes']}, accountings "
         f"{settings['accountings']}; {settings['machine']}. Every length runs in "
-        f"{settings.get('rounds', 1)} rounds, each running every length once in a fresh process, "
+        f"{settings.get('rounds', 1)} rounds on the network and "
+        f"{settings.get('emulated_rounds', settings.get('rounds', 1))} on the emulator, each "
+        "running every length once in a fresh process, "
         "one round after the other. Times judged (`segments`): each run's window is cut "
         "into the same segments in every round (batch: the machine's batches of 10,000 "
         "timesteps; online: its actions), each segment timed at its fastest round, summed "
@@ -933,6 +936,13 @@ def main(argv: list[str] | None = None) -> int:
         "every run of a length)",
     )
     p.add_argument(
+        "--emulated-rounds",
+        type=int,
+        default=5,
+        help="rounds of the emulator's runs (default 5: they are short, and a slow minute "
+        "of the host is a larger part of them)",
+    )
+    p.add_argument(
         "--repeat",
         type=int,
         default=1,
@@ -978,6 +988,7 @@ def main(argv: list[str] | None = None) -> int:
     if args.quick:
         args.lengths, args.shapes, args.accountings = "10,100,1000", "discards", "paper"
         args.rounds, args.neural, args.online_neural = 3, "paper:1000", ""
+        args.emulated_rounds = 3
     lengths = tuple(int(x) for x in args.lengths.split(","))
     out = Path(args.out)
     if args.report_only:
@@ -997,6 +1008,7 @@ def main(argv: list[str] | None = None) -> int:
         "shapes": args.shapes.split(","),
         "accountings": args.accountings.split(","),
         "rounds": args.rounds,
+        "emulated_rounds": args.emulated_rounds,
         "repeat": args.repeat,
         "neural_repeat": args.neural_repeat,
         "min_measured_s": MIN_MEASURED_S,
@@ -1008,6 +1020,8 @@ def main(argv: list[str] | None = None) -> int:
     for name, fn, tasks in _phases(args, lengths):
         # The baseline's counts are exact and its times are not compared: one round.
         rounds = 1 if fn is baseline_task else args.rounds
+        if "emulated" in name:
+            rounds = args.emulated_rounds
         found: list[dict[str, Any]] = []
         for k in range(rounds):
             label = name if rounds == 1 else f"{name} ({k + 1}/{rounds})"

@@ -1,0 +1,291 @@
+#!/usr/bin/env python3
+"""Instructions and cache misses per action, from 10 to 1,000 actions: a measure of cost
+against length that the host cannot move.
+
+    python3 benchmarks/instructions.py [--lengths 10,100,1000] [--shapes discards,towers,drawers]
+        [--accountings paper,lean] [--backends emulated,neural] [--neural-max 300]
+        [--jobs 2] [--out out/instructions]
+
+Wall and CPU time on this shared machine swing by up to 2x for seconds to minutes
+(benchmarks/scaling.py's segment minima remove short spells, not long ones). valgrind's
+callgrind counts the instructions a run executes and, with its cache simulator, the
+reads and writes that miss the first-level and the last-level cache: the same counts
+for the same program and input, whatever else the machine is doing. Each run is one
+batch `infer.explain` of a synthetic demonstration (scaling.make: the same shapes as
+scaling.py) in a fresh Python under callgrind, with PYTHONHASHSEED fixed; every count is
+the whole process's, so a length's cost per action is taken net of the same world with
+no action (length 0: the interpreter's start, the build, the setup, reading the world),
+as scaling.py does for timesteps and time. The verdict is the spread of each
+per-action count over the lengths against the 10% bound.
+
+Counted work, not time: a last-level miss costs some hundred cycles, an instruction
+a fraction of one, so a flat count of both is flat cost up to what the simulator
+leaves out (the TLB, prefetching, the real cache's policy). Under callgrind a run is
+about 30-50 times slower: 1,000 actions on the network take an hour, hence
+--neural-max.
+
+Writes OUT/instructions.json, .csv, .md and .png.
+"""
+
+from __future__ import annotations
+
+import argparse
+import csv
+import json
+import os
+import shutil
+import subprocess
+import sys
+import tempfile
+from concurrent.futures import ThreadPoolExecutor, as_completed
+from pathlib import Path
+from typing import Any
+
+ROOT = Path(__file__).resolve().parent.parent
+sys.path.insert(0, str(ROOT / "python"))
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+
+import scaling  # noqa: E402
+
+# callgrind's events with --cache-sim=yes: instruction fetches, data reads and writes,
+# and their first-level (I1, D1) and last-level (IL, DL) misses.
+EVENTS = ("Ir", "Dr", "Dw", "I1mr", "D1mr", "D1mw", "ILmr", "DLmr", "DLmw")
+# What the report judges, per action: instructions, and data misses at each level.
+MEASURES = {
+    "instructions": ("Ir",),
+    "D1 misses": ("D1mr", "D1mw"),
+    "LL misses": ("DLmr", "DLmw"),
+}
+
+
+def parse_callgrind(text: str) -> dict[str, int]:
+    """A callgrind output file's text -> its event totals by name (the `summary:` or
+    `totals:` line, in the order of its `events:` line). ValueError if either is
+    missing or they differ in length."""
+    events = totals = None
+    for line in text.splitlines():
+        if line.startswith("events:"):
+            events = line.split()[1:]
+        elif line.startswith(("summary:", "totals:")) and totals is None:
+            totals = [int(v) for v in line.split()[1:]]
+    if events is None or totals is None:
+        raise ValueError("not a callgrind output: no events: or summary: line")
+    if len(totals) > len(events):
+        raise ValueError(f"callgrind summary has {len(totals)} values for {len(events)} events")
+    # callgrind leaves out trailing zero counts.
+    return {e: (totals[i] if i < len(totals) else 0) for i, e in enumerate(events)}
+
+
+def child(shape: str, length: int, accounting: str, backend: str) -> None:
+    """The measured process: one batch explanation, its counts printed as JSON."""
+    from neuroceril.infer import explain
+
+    demo = scaling.make(shape, length)
+    inf = explain(demo, scaling._kb(), backend, accounting=accounting)
+    m = inf.run.metrics
+    print(
+        json.dumps(
+            {
+                "act": len(demo.actions),
+                "ok": bool(inf.ok),
+                "timesteps": int(m.get("timesteps", 0)),
+                "setup_timesteps": int(m.get("setup_timesteps", 0)),
+                "attractors": int(m.get("attractors", 0)),
+            }
+        )
+    )
+
+
+def measure(task: tuple[str, int, str, str]) -> dict[str, Any]:
+    """Run one (shape, length, accounting, backend) under callgrind -> its counts."""
+    shape, length, accounting, backend = task
+    env = {**os.environ, "PYTHONHASHSEED": "0", "OMP_NUM_THREADS": "1"}
+    with tempfile.TemporaryDirectory() as tmp:
+        out = Path(tmp) / "callgrind.out"
+        cmd = [
+            "valgrind",
+            "--tool=callgrind",
+            "--cache-sim=yes",
+            f"--callgrind-out-file={out}",
+            sys.executable,
+            str(Path(__file__).resolve()),
+            "--child",
+            shape,
+            str(length),
+            accounting,
+            backend,
+        ]
+        proc = subprocess.run(cmd, env=env, capture_output=True, text=True)
+        if proc.returncode != 0 or not out.exists():
+            tail = proc.stderr.strip().splitlines()[-5:]
+            raise RuntimeError(
+                f"{' '.join(map(str, task))}: exit {proc.returncode}: " + " | ".join(tail)
+            )
+        counts = parse_callgrind(out.read_text())
+    run = json.loads(proc.stdout.strip().splitlines()[-1])
+    return {"shape": shape, "accounting": accounting, "backend": backend, **run, **counts}
+
+
+def per_action(rows: list[dict[str, Any]]) -> list[dict[str, Any]]:
+    """Rows of one series (shape, accounting, backend), length 0 among them -> one entry
+    per series: for each measure (and timesteps), the per-action count at each length
+    net of length 0, and its spread. Series without a length-0 row are skipped."""
+    out = []
+    keys = sorted({(r["shape"], r["accounting"], r["backend"]) for r in rows})
+    for key in keys:
+        mine = sorted(
+            (r for r in rows if (r["shape"], r["accounting"], r["backend"]) == key),
+            key=lambda r: r["act"],
+        )
+        zero = next((r for r in mine if r["act"] == 0), None)
+        longer = [r for r in mine if r["act"] > 0]
+        if zero is None or not longer:
+            continue
+        entry: dict[str, Any] = dict(zip(("shape", "accounting", "backend"), key))
+        entry["lengths"] = [r["act"] for r in longer]
+        entry["ok"] = all(r["ok"] for r in mine)
+        for name, events in {"timesteps": ("timesteps",), **MEASURES}.items():
+
+            def total(r: dict[str, Any], events: tuple[str, ...] = events) -> int:
+                return sum(r[e] for e in events)
+
+            vals = [(total(r) - total(zero)) / r["act"] for r in longer]
+            entry[name] = vals
+            entry[f"{name} spread"] = scaling._spread(vals)
+        out.append(entry)
+    return out
+
+
+def markdown(entries: list[dict[str, Any]], settings: dict[str, Any]) -> str:
+    """The report: a verdict per series and measure against the 10% bound."""
+    lines = [
+        "# Instructions and cache misses per action",
+        "",
+        f"callgrind (--cache-sim=yes) on {settings['machine']}; each count is a whole "
+        "process's, per action net of the same world with no action. Lengths: "
+        + ", ".join(map(str, settings["lengths"]))
+        + f" (the network to {settings['neural_max']}).",
+        "",
+        "| shape | accounting | backend | lengths | timesteps | instructions | D1 misses "
+        "| LL misses | flat |",
+        "|---|---|---|---|---|---|---|---|---|",
+    ]
+    for e in entries:
+        cells = []
+        for name in ("timesteps", *MEASURES):
+            v = e[name]
+            cells.append(f"{min(v):,.0f}-{max(v):,.0f} ({e[f'{name} spread']:.1%})")
+        flat = all(e[f"{name} spread"] <= scaling.FLAT for name in ("timesteps", *MEASURES))
+        lines.append(
+            f"| {e['shape']} | {e['accounting']} | {e['backend']} | "
+            f"{', '.join(map(str, e['lengths']))} | "
+            + " | ".join(cells)
+            + f" | {'yes' if flat else 'no'} |"
+        )
+    flat = sum(
+        all(e[f"{n} spread"] <= scaling.FLAT for n in ("timesteps", *MEASURES)) for e in entries
+    )
+    lines += ["", f"{flat} of {len(entries)} series within {scaling.FLAT:.0%} on every count."]
+    return "\n".join(lines) + "\n"
+
+
+def plot(entries: list[dict[str, Any]], path: Path) -> Path:
+    """Per-action instructions and LL misses against length, one line per series."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    fig, axes = plt.subplots(1, 2, figsize=(11, 4.2))
+    for ax, name in zip(axes, ("instructions", "LL misses")):
+        for e in entries:
+            base = e[name][0] or 1.0
+            ax.plot(
+                e["lengths"],
+                [v / base for v in e[name]],
+                marker="o",
+                label=f"{e['shape']} {e['accounting']} {e['backend']}",
+            )
+        ax.axhspan(1 - scaling.FLAT, 1 + scaling.FLAT, color="0.9", zorder=0)
+        ax.set_xscale("log")
+        ax.set_xlabel("actions")
+        ax.set_ylabel(f"{name} per action / at the shortest")
+        ax.set_title(f"{name} per action (net of no action)")
+    axes[1].legend(fontsize=7)
+    fig.tight_layout()
+    fig.savefig(path, dpi=120)
+    plt.close(fig)
+    return path
+
+
+def main(argv: list[str] | None = None) -> int:
+    argv = sys.argv[1:] if argv is None else argv
+    if argv[:1] == ["--child"]:
+        shape, length, accounting, backend = argv[1:5]
+        child(shape, int(length), accounting, backend)
+        return 0
+    p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    p.add_argument("--lengths", default="10,100,1000")
+    p.add_argument("--shapes", default=",".join(scaling.SHAPES))
+    p.add_argument("--accountings", default="paper,lean")
+    p.add_argument("--backends", default="emulated,neural")
+    p.add_argument(
+        "--neural-max",
+        type=int,
+        default=300,
+        help="the longest length run on the network (default 300: 1,000 take an hour each)",
+    )
+    p.add_argument(
+        "--jobs",
+        type=int,
+        default=os.cpu_count() or 1,
+        help="runs at once (the counts do not depend on the load)",
+    )
+    p.add_argument("--out", default="out/instructions")
+    args = p.parse_args(argv)
+    if shutil.which("valgrind") is None:
+        print(
+            "instructions.py: valgrind is not installed (apt-get install valgrind)", file=sys.stderr
+        )
+        return 2
+    lengths = [int(x) for x in args.lengths.split(",")]
+    tasks = [
+        (s, n, a, b)
+        for b in args.backends.split(",")
+        for s in args.shapes.split(",")
+        for a in args.accountings.split(",")
+        for n in [0, *lengths]
+        if b != "neural" or n <= args.neural_max
+    ]
+    # Longest first, so that the pool ends on short runs rather than waiting on one.
+    tasks.sort(key=lambda t: -t[1] * (20 if t[3] == "neural" else 1))
+    from tqdm import tqdm
+
+    rows: list[dict[str, Any]] = []
+    with ThreadPoolExecutor(args.jobs) as pool, tqdm(total=len(tasks), unit="run") as bar:
+        for done in as_completed([pool.submit(measure, t) for t in tasks]):
+            rows.append(done.result())
+            bar.update()
+    entries = per_action(rows)
+    out = Path(args.out)
+    out.mkdir(parents=True, exist_ok=True)
+    settings = {
+        "lengths": lengths,
+        "neural_max": args.neural_max,
+        "machine": scaling.platform.node() + f", {os.cpu_count()} cores",
+    }
+    (out / "instructions.json").write_text(
+        json.dumps({"settings": settings, "rows": rows, "series": entries}, indent=1)
+    )
+    with open(out / "instructions.csv", "w", newline="") as f:
+        w = csv.DictWriter(f, fieldnames=sorted({k for r in rows for k in r}))
+        w.writeheader()
+        w.writerows(rows)
+    (out / "instructions.md").write_text(markdown(entries, settings))
+    plot(entries, out / "instructions.png")
+    print((out / "instructions.md").read_text())
+    return 0 if all(e["ok"] for e in entries) else 1
+
+
+if __name__ == "__main__":
+    sys.exit(main())
