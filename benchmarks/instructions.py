@@ -96,9 +96,27 @@ def child(shape: str, length: int, accounting: str, backend: str) -> None:
     )
 
 
-def measure(task: tuple[str, int, str, str]) -> dict[str, Any]:
-    """Run one (shape, length, accounting, backend) under callgrind -> its counts."""
-    shape, length, accounting, backend = task
+def l2_cache(root: Path = Path("/sys/devices/system/cpu/cpu0/cache")) -> str | None:
+    """The host's second-level cache as callgrind's --LL wants it, "size,assoc,line" in
+    bytes, read from sysfs; None if it does not say."""
+    for d in sorted(root.glob("index*")):
+        try:
+            if (d / "level").read_text().strip() != "2":
+                continue
+            size = (d / "size").read_text().strip()
+            kib = int(size[:-1]) * (1024 if size.endswith("M") else 1) if size[-1] in "KM" else 0
+            ways = int((d / "ways_of_associativity").read_text())
+            line = int((d / "coherency_line_size").read_text())
+        except (OSError, ValueError):
+            return None
+        return f"{kib * 1024},{ways},{line}" if kib else None
+    return None
+
+
+def measure(task: tuple[str, int, str, str, str | None]) -> dict[str, Any]:
+    """Run one (shape, length, accounting, backend, LL cache or None for valgrind's
+    choice) under callgrind -> its counts."""
+    shape, length, accounting, backend, ll = task
     env = {**os.environ, "PYTHONHASHSEED": "0", "OMP_NUM_THREADS": "1"}
     with tempfile.TemporaryDirectory() as tmp:
         out = Path(tmp) / "callgrind.out"
@@ -106,6 +124,7 @@ def measure(task: tuple[str, int, str, str]) -> dict[str, Any]:
             "valgrind",
             "--tool=callgrind",
             "--cache-sim=yes",
+            *([f"--LL={ll}"] if ll else []),
             f"--callgrind-out-file={out}",
             sys.executable,
             str(Path(__file__).resolve()),
@@ -161,7 +180,8 @@ def markdown(entries: list[dict[str, Any]], settings: dict[str, Any]) -> str:
     lines = [
         "# Instructions and cache misses per action",
         "",
-        f"callgrind (--cache-sim=yes) on {settings['machine']}; each count is a whole "
+        f"callgrind (--cache-sim=yes, LL cache {settings.get('ll', '?')}) on "
+        f"{settings['machine']}; each count is a whole "
         "process's, per action net of the same world with no action. Lengths: "
         + ", ".join(map(str, settings["lengths"]))
         + f" (the network to {settings['neural_max']}).",
@@ -241,6 +261,13 @@ def main(argv: list[str] | None = None) -> int:
         default=os.cpu_count() or 1,
         help="runs at once (the counts do not depend on the load)",
     )
+    p.add_argument(
+        "--ll",
+        default="l2",
+        help="the simulated last-level cache: 'l2' (default: the host's second level, where "
+        "a growing working set first misses), 'host' (valgrind's choice: the host's last "
+        "level) or size,assoc,line in bytes",
+    )
     p.add_argument("--out", default="out/instructions")
     args = p.parse_args(argv)
     if shutil.which("valgrind") is None:
@@ -249,8 +276,9 @@ def main(argv: list[str] | None = None) -> int:
         )
         return 2
     lengths = [int(x) for x in args.lengths.split(",")]
+    ll = {"l2": l2_cache(), "host": None}.get(args.ll, args.ll)
     tasks = [
-        (s, n, a, b)
+        (s, n, a, b, ll)
         for b in args.backends.split(",")
         for s in args.shapes.split(",")
         for a in args.accountings.split(",")
@@ -259,6 +287,9 @@ def main(argv: list[str] | None = None) -> int:
     ]
     # Longest first, so that the pool ends on short runs rather than waiting on one.
     tasks.sort(key=lambda t: -t[1] * (20 if t[3] == "neural" else 1))
+    print(
+        f"{len(tasks)} runs under callgrind, LL cache {ll or 'valgrind default'}", file=sys.stderr
+    )
     from tqdm import tqdm
 
     rows: list[dict[str, Any]] = []
@@ -272,6 +303,7 @@ def main(argv: list[str] | None = None) -> int:
     settings = {
         "lengths": lengths,
         "neural_max": args.neural_max,
+        "ll": ll or "valgrind's (the host's last level)",
         "machine": scaling.platform.node() + f", {os.cpu_count()} cores",
     }
     (out / "instructions.json").write_text(

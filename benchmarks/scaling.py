@@ -434,6 +434,20 @@ def _fresh(fn: Any, tasks: list[Any], desc: str) -> list[Any]:
     return out
 
 
+def round_order(tasks: list[Any], k: int) -> list[Any]:
+    """Round k's order of the tasks: the given order first, then a shuffle seeded by k.
+    A run's place in a round can matter on this host (on 2026-12-23 the first runs of the
+    network's batch phase ran 1.4x slower in each of 3 rounds), so each later round puts
+    it elsewhere and its segment minima come from other places."""
+    import random
+
+    if k == 0:
+        return list(tasks)
+    order = list(tasks)
+    random.Random(k).shuffle(order)
+    return order
+
+
 def fastest(rows: list[dict[str, Any]]) -> list[dict[str, Any]]:
     """One row per measurement (kind, shape, backend, accounting, length) from the
     rounds' rows: the fastest (least CPU time: a batch run's window, an online run's
@@ -1025,7 +1039,7 @@ def main(argv: list[str] | None = None) -> int:
         found: list[dict[str, Any]] = []
         for k in range(rounds):
             label = name if rounds == 1 else f"{name} ({k + 1}/{rounds})"
-            for res in _fresh(fn, tasks, label):
+            for res in _fresh(fn, round_order(tasks, k), label):
                 found += res if isinstance(res, list) else [res]
         results += fastest(found)
         settings["wall_s"] = time.perf_counter() - t0

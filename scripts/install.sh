@@ -9,8 +9,9 @@ if [ "$(id -u)" -ne 0 ]; then SUDO="sudo"; fi
 
 export DEBIAN_FRONTEND=noninteractive
 $SUDO apt-get update -qq
+# valgrind: benchmarks/instructions.py counts instructions under callgrind (and a test).
 $SUDO apt-get install -y -qq --no-install-recommends \
-  build-essential libeigen3-dev libgtest-dev >/dev/null
+  build-essential libeigen3-dev libgtest-dev valgrind >/dev/null
 
 PY=${PYTHON:-python3}
 "$PY" -m pip install -q --upgrade pip

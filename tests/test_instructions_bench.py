@@ -86,10 +86,25 @@ def test_a_run_under_callgrind_counts_the_same_run_as_without():
     pytest.importorskip("neuroceril_cpp")
     from neuroceril.infer import explain
 
-    got = instructions.measure(("towers", 0, "paper", "emulated"))
+    got = instructions.measure(("towers", 0, "paper", "emulated", instructions.l2_cache()))
     plain = explain(instructions.scaling.make("towers", 0), instructions.scaling._kb(), "emulated")
     assert got["ok"] and got["act"] == 0
     assert got["timesteps"] == plain.run.metrics["timesteps"] > 0
     # A Python start, a build and a run: well over a hundred million instructions, and
     # misses are a small part of the reads.
     assert got["Ir"] > 1e8 and 0 < got["DLmr"] < got["D1mr"] < got["Dr"]
+
+
+def test_the_l2_cache_is_read_from_sysfs(tmp_path):
+    for i, (level, size) in enumerate([("1", "32K"), ("2", "512K"), ("3", "32M")]):
+        d = tmp_path / f"index{i}"
+        d.mkdir()
+        (d / "level").write_text(level + "\n")
+        (d / "size").write_text(size + "\n")
+        (d / "ways_of_associativity").write_text("8\n")
+        (d / "coherency_line_size").write_text("64\n")
+    assert instructions.l2_cache(tmp_path) == "524288,8,64"
+    (tmp_path / "index1" / "size").write_text("2M\n")
+    assert instructions.l2_cache(tmp_path) == "2097152,8,64"
+    (tmp_path / "index1" / "level").write_text("4\n")
+    assert instructions.l2_cache(tmp_path) is None

@@ -156,3 +156,11 @@ def _settings():
         "repeat": 1,
         "max_covers": 10,
     }
+
+
+def test_each_round_runs_the_tasks_in_another_seeded_order():
+    tasks = [("discards", n, "paper", "neural", 1) for n in range(12)]
+    first, second, third = (scaling.round_order(tasks, k) for k in range(3))
+    assert first == tasks and sorted(second) == sorted(tasks) == sorted(third)
+    assert second != tasks and third != second
+    assert scaling.round_order(tasks, 2) == third  # seeded: the same order every time
