@@ -175,6 +175,33 @@ def test_image_knows_where_each_cell_was_written():
     assert image.where[image.atoms["b"]] == [Pos("w.lisp", 2, 4), Pos("w.lisp", 3, 4)]
 
 
+def test_an_atom_met_many_times_is_noted_once_per_place_in_linear_time(monkeypatch):
+    # A long input names the same object once an action: noting each occurrence must
+    # not compare it with every earlier one.
+    n = 2000
+    exprs = read_all("\n".join("(at cart)" for _ in range(n)), "long.demo")
+    image = Image()
+    for e in exprs:
+        image.add(e)
+    again = [image.add(e) for e in exprs[:3]]  # the same places again add nothing
+    assert len(set(again)) == 1
+    places = image.where[image.atoms["cart"]]
+    assert places == [Pos("long.demo", line, 5) for line in range(1, n + 1)]
+    calls = 0
+    real_eq = Pos.__eq__
+
+    def counting_eq(self, other):
+        nonlocal calls
+        calls += 1
+        return real_eq(self, other)
+
+    monkeypatch.setattr(Pos, "__eq__", counting_eq)
+    image = Image()
+    for e in exprs:
+        image.add(e)
+    assert calls < 4 * n  # a scan of each atom's places would be about n * n / 2
+
+
 @pytest.mark.parametrize(
     "source, message",
     [

@@ -67,6 +67,9 @@ class Image:
     # share a cell, so a cell may have several.
     where: dict[str, list[Pos]] = field(default_factory=dict)
     _conses: dict[tuple[str, str], str] = field(default_factory=dict)
+    # (cell, pos) pairs already in `where`: an atom of a long input occurs once an
+    # action, and scanning its list for each occurrence made building it quadratic.
+    _noted: set[tuple[str, Pos]] = field(default_factory=set)
 
     def __post_init__(self) -> None:
         if NIL not in self.cells:
@@ -107,10 +110,9 @@ class Image:
         return name
 
     def _note(self, cell: str, pos: Pos | None) -> None:
-        if pos is not None and cell != NIL:
-            seen = self.where.setdefault(cell, [])
-            if pos not in seen:
-                seen.append(pos)
+        if pos is not None and cell != NIL and (cell, pos) not in self._noted:
+            self._noted.add((cell, pos))
+            self.where.setdefault(cell, []).append(pos)
 
     def add_list(self, names: list[str]) -> str:
         """A list whose elements are already cells."""
