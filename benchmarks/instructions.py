@@ -191,10 +191,7 @@ def markdown(entries: list[dict[str, Any]], settings: dict[str, Any]) -> str:
         "|---|---|---|---|---|---|---|---|---|",
     ]
     for e in entries:
-        cells = []
-        for name in ("timesteps", *MEASURES):
-            v = e[name]
-            cells.append(f"{min(v):,.0f}-{max(v):,.0f} ({e[f'{name} spread']:.1%})")
+        cells = [scaling._range(e[name]) for name in ("timesteps", *MEASURES)]
         flat = all(e[f"{name} spread"] <= scaling.FLAT for name in ("timesteps", *MEASURES))
         lines.append(
             f"| {e['shape']} | {e['accounting']} | {e['backend']} | "
