@@ -537,6 +537,71 @@ TEST(SpectralWeights, HashedHeadsGiveTheDenseHeadsResultsBitForBit) {
     EXPECT_LT(wp.bytes(), wd.bytes() / 4);
 }
 
+TEST(SpectralWeights, PackedLinksGiveTheUnpackedResultsBitForBit) {
+    // Packing lays each coefficient's chain of links out consecutively, in the order it
+    // is followed, so activation must visit the same terms in the same order and add
+    // up the very same floats, before and after every packing, with dense and hashed
+    // heads, through merges and weight decay.
+    for (const int n : {1 << 12, (1 << 22) + 4096}) {
+        SourceLayout src;
+        src.parts.push_back({0, n, 1 << 10});
+        src.size = n;
+        const int target = 96;
+        const bool diag = n < (1 << 22);  // the shortcut applies only without one
+        SpectralWeights plain(src, target, 8, 3, diag), packed(src, target, 8, 3, diag);
+        plain.set_pack_threshold(std::size_t{1} << 40);
+        packed.set_pack_threshold(64);
+        Rng rng(n);
+        // Few distinct coefficients, so chains grow long and interleave in time.
+        auto source = [&]() {
+            SpecAccum acc(n);
+            const int k = 1 + static_cast<int>(rng.next() % 5);
+            for (int j = 0; j < k; ++j)
+                acc.add(static_cast<int>(rng.next() % 300) * (n / 4096), static_cast<float>(rng.uniform() * 4 - 2));
+            return acc.take();
+        };
+        std::vector<Spec> xs;
+        auto same = [&](const Spec& x, int when) {
+            SpecAccum ya(target), yb(target);
+            plain.apply(x, ya);
+            packed.apply(x, yb);
+            const Spec a = ya.take(), b = yb.take();
+            ASSERT_EQ(a.idx, b.idx) << "after " << when << " updates";
+            for (std::size_t k = 0; k < a.nnz(); ++k)
+                ASSERT_EQ(std::memcmp(&a.val[k], &b.val[k], sizeof(float)), 0) << "after " << when << " updates";
+            std::vector<int> oa, ob;
+            plain.overlapping(x, oa);
+            packed.overlapping(x, ob);
+            ASSERT_EQ(oa, ob);
+            Spec sa, sb;
+            ASSERT_EQ(plain.apply_one_term(x, sa), packed.apply_one_term(x, sb));
+            ASSERT_EQ(sa, sb);
+        };
+        for (int t = 0; t < 2000; ++t) {
+            const Spec x = (t % 5 == 4) ? xs[rng.next() % xs.size()] : source();
+            const Spec u = random_spec(rng, target, 1 + static_cast<int>(rng.next() % 6));
+            xs.push_back(x);
+            plain.add(x, u);
+            packed.add(x, u);
+            if (t % 300 == 150) {
+                plain.scale(0.8f);
+                packed.scale(0.8f);
+            }
+            if (t % 37 == 0) {
+                same(x, t);
+                same(source(), t);
+                if (::testing::Test::HasFatalFailure()) return;
+            }
+        }
+        EXPECT_EQ(plain.packs(), 0);
+        EXPECT_GT(packed.packs(), 3);
+        for (int q = 0; q < 200; ++q) {
+            same(q % 2 ? xs[rng.next() % xs.size()] : source(), 2000);
+            if (::testing::Test::HasFatalFailure()) return;
+        }
+    }
+}
+
 TEST(SpectralWeights, OneTermShortcutGivesTheAccumulatedSumExactly) {
     // apply_one_term skips the accumulator when x overlaps a single term; its output must
     // be the very floats that apply followed by take_into gives, and it must refuse
