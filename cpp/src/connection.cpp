@@ -718,9 +718,9 @@ struct Connection::LongTerm {
     std::vector<GramSolver> group_gram;
     std::vector<double> norm2;  // per term: |key|^2
     // Symbolic tables, pattern ids and a compare's stored pattern.
-    FlatMap<int> table;
-    std::vector<FlatIntSet> seen;
-    FlatIntSet attractors;
+    FlatMap<SymEntry> table;
+    std::vector<IdSet> seen;
+    IdSet attractors;
     FlatMap<int> ids;
     int sym_stored = kJunk;
     Vec stored;

@@ -75,7 +75,7 @@ int Connection::sym_compute(int ctx_id, bool from_stash) const {
         return target_->codebook().index(same ? spec_.true_symbol : spec_.false_symbol);
     }
     if (seen_.size() != n) return kJunk;  // nothing learned yet
-    if (const int* t = table_.find(make_key(v, n, ctx_id))) return *t;
+    if (const SymEntry* e = table_.find(make_key(v, n, ctx_id))) return e->target;
     bool replaced = false;
     // Junk, like an id never seen, is (nearly) orthogonal to every learned key.
     for (std::size_t i = 0; i < n; ++i) {
@@ -85,7 +85,7 @@ int Connection::sym_compute(int ctx_id, bool from_stash) const {
         }
     }
     if (replaced) {
-        if (const int* t = table_.find(make_key(v, n, ctx_id))) return *t;
+        if (const SymEntry* e = table_.find(make_key(v, n, ctx_id))) return e->target;
     }
     return kJunk;
 }
@@ -110,11 +110,17 @@ std::pair<int, bool> Connection::sym_learn(int ctx_id, bool src_stash, bool tgt_
     if (spec_.rule != Rule::StoreErase)
         throw Error("connection '" + name() + "': symbolic mode models store-erase learning only");
     const int target = tgt_stash ? target_->stash_id() : target_->state_id();
-    table_[key] = target;
     if (seen_.size() != n) seen_.resize(n);
     for (std::size_t i = 0; i < n; ++i) seen_[i].insert(v[i]);
     if (spec_.kind == ConnKind::Auto) attractors_.insert(target);
-    return note_key(key);
+    return sym_store(key, target);
+}
+
+std::pair<int, bool> Connection::sym_store(uint64_t key, int target) {
+    const auto [e, fresh] = table_.emplace(key, {target, static_cast<int>(table_.size())});
+    if (fresh) ++stats_.patterns;
+    else e->target = target;
+    return {e->id, fresh};
 }
 
 int Connection::sym_converge() {
@@ -126,8 +132,13 @@ int Connection::sym_converge() {
 }
 
 int Connection::sym_pattern_id(int state) const {
-    const int* id = ids_.find(make_key(&state, 1, -1));
-    return id ? *id : -1;
+    const uint64_t key = make_key(&state, 1, -1);
+    if (spec_.kind == ConnKind::Compare) {
+        const int* id = ids_.find(key);
+        return id ? *id : -1;
+    }
+    const SymEntry* e = table_.find(key);
+    return e ? e->id : -1;
 }
 
 void Connection::sym_flash(const std::vector<std::vector<int>>& keys, const std::vector<int>& targets,
@@ -145,11 +156,10 @@ void Connection::sym_flash(const std::vector<std::vector<int>>& keys, const std:
                              " ids for " + std::to_string(n) + " sources");
         const int c = ctx.empty() ? -1 : ctx[p];
         const uint64_t key = make_key(keys[p].data(), n, c);
-        table_[key] = targets[p];
         for (std::size_t i = 0; i < n; ++i)
             if (keys[p][i] != kAbsent) seen_[i].insert(keys[p][i]);
         if (spec_.kind == ConnKind::Auto) attractors_.insert(targets[p]);
-        note_key(key);
+        sym_store(key, targets[p]);
         ++stats_.learnings;
     }
 }

@@ -85,6 +85,30 @@ TEST(FlatMap, IntSetHoldsNegativeIds) {
     EXPECT_TRUE(s.contains((1 << 24) + 7));
 }
 
+TEST(IdSet, AgreesWithASetOnBothRangesAndTheMarkers) {
+    IdSet s;
+    std::unordered_set<int> ref;
+    Rng rng(3);
+    for (int k = 0; k < 20000; ++k) {
+        const int r = static_cast<int>(rng.next() % 5);
+        const int v = r == 0   ? -1 - static_cast<int>(rng.next() % 4)
+                      : r == 1 ? static_cast<int>(rng.next() % 5000)
+                      : r == 2 ? IdSet::kSplit - 1 - static_cast<int>(rng.next() % 200)
+                               : IdSet::kSplit + static_cast<int>(rng.next() % 9000);
+        ASSERT_EQ(s.insert(v), ref.insert(v).second) << v;
+    }
+    EXPECT_EQ(s.size(), ref.size());
+    for (int v : {-5, -4, -3, -2, -1, 0, 1, 4999, 5000, IdSet::kSplit - 201, IdSet::kSplit - 1, IdSet::kSplit,
+                  IdSet::kSplit + 8999, IdSet::kSplit + 9000, IdSet::kSplit + 100000})
+        EXPECT_EQ(s.contains(v), ref.count(v) == 1) << v;
+    for (int v = IdSet::kSplit; v < IdSet::kSplit + 9100; ++v) ASSERT_EQ(s.contains(v), ref.count(v) == 1) << v;
+    const IdSet copy = s;
+    s.clear();
+    EXPECT_EQ(s.size(), 0u);
+    for (int v : ref) ASSERT_FALSE(s.contains(v)) << v;
+    EXPECT_EQ(copy.size(), ref.size());
+}
+
 TEST(Rng, SameSeedSamePatterns) {
     Rng r1(42), r2(42), r3(43);
     Vec a = r1.pattern(256, Activation::Sign, 0, 1);

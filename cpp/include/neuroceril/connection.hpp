@@ -15,6 +15,8 @@
 
 namespace nc {
 
+static_assert(IdSet::kSplit == kRuntimeBase, "IdSet's second range is the runtime ids");
+
 // Hetero: maps source patterns to target patterns (stack pushes and pops are hetero
 // connections of a stack region onto itself). Auto: a region onto itself without
 // self-connections; its learned patterns are attractors reached by converge.
@@ -171,6 +173,8 @@ private:
     Vec source_state(const Mask* src_mask, bool from_stash) const;
     std::pair<int, bool> note_pattern(const VecRef& x);
     std::pair<int, bool> note_key(uint64_t key);
+    // table_[key] = target, the key counted as a pattern if new (as note_key).
+    std::pair<int, bool> sym_store(uint64_t key, int target);
     // A region's state as target coefficients (unit coordinates for a dense target).
     Spec target_spec(const Region& r, bool from_stash) const;
     Spec mask_spec(const Spec& x, const Region& src, const Mask& m) const;
@@ -201,11 +205,16 @@ private:
         bool fixed;
     };
     std::vector<Converged> memo_;
-    // Symbolic tables
+    // Symbolic tables. A learned key's target and its pattern id (note_key's) share
+    // one slot: a learning event writes one entry of a table that outgrows the caches
+    // in a long run, not one in each of two (ids_ holds only a compare's keys).
+    struct SymEntry {
+        int target, id;
+    };
     bool symbolic_ = false;
-    FlatMap<int> table_;
-    std::vector<FlatIntSet> seen_;
-    FlatIntSet attractors_;
+    FlatMap<SymEntry> table_;
+    std::vector<IdSet> seen_;
+    IdSet attractors_;
     int sym_stored_ = kJunk;
     // Compare
     Vec stored_;

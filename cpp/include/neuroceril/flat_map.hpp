@@ -10,6 +10,7 @@
 // engine only adds to these tables and restores whole copies (freeze / clear).
 #pragma once
 
+#include <algorithm>
 #include <cstddef>
 #include <cstdint>
 #include <utility>
@@ -124,6 +125,49 @@ public:
 private:
     static uint64_t key(long long v) { return static_cast<uint64_t>(v); }
     FlatMap<uint8_t> map_;
+};
+
+// Set of symbolic state ids, one bit per id. The ids a connection sees are dense
+// ranges: code book indices from 0, and runtime ids (memories made during the run)
+// numbered from kSplit in the order they were made, so a bit vector for each range
+// holds the ids a long run adds in consecutive words, where the ids it asks about
+// most, the recent ones, share cache lines; a hash set spreads them over a table that
+// outgrows the caches. Other ids (the negative markers) are kept apart.
+class IdSet {
+public:
+    static constexpr int kSplit = 1 << 24;  // = kRuntimeBase (checked in connection.hpp)
+
+    bool insert(int v) {
+        if (v < 0) {
+            if (contains(v)) return false;
+            other_.push_back(v);
+            ++size_;
+            return true;
+        }
+        std::vector<uint64_t>& bits = v < kSplit ? low_ : high_;
+        const std::size_t i = static_cast<std::size_t>(v < kSplit ? v : v - kSplit);
+        if (i / 64 >= bits.size()) bits.resize(std::max(i / 64 + 1, bits.size() * 2), 0);
+        uint64_t& w = bits[i / 64];
+        const uint64_t bit = uint64_t{1} << (i % 64);
+        if (w & bit) return false;
+        w |= bit;
+        ++size_;
+        return true;
+    }
+    bool contains(int v) const {
+        if (v < 0) return std::find(other_.begin(), other_.end(), v) != other_.end();
+        const std::vector<uint64_t>& bits = v < kSplit ? low_ : high_;
+        const std::size_t i = static_cast<std::size_t>(v < kSplit ? v : v - kSplit);
+        return i / 64 < bits.size() && (bits[i / 64] >> (i % 64) & 1);
+    }
+    std::size_t size() const { return size_; }
+    std::size_t bytes() const { return (low_.capacity() + high_.capacity()) * 8 + other_.capacity() * sizeof(int); }
+    void clear() { *this = IdSet(); }
+
+private:
+    std::vector<uint64_t> low_, high_;
+    std::vector<int> other_;
+    std::size_t size_ = 0;
 };
 
 }  // namespace nc
