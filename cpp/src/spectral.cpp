@@ -87,33 +87,6 @@ void SpectralWeights::index(int t) {
         links_.push_back({head(i), t, x.val[k] * src_.inv_block(i)});
         set_head(i, static_cast<int>(links_.size()) - 1);
     }
-    if (links_.size() - packed_ >= std::max(pack_min_, packed_ / 4)) pack();
-}
-
-void SpectralWeights::pack() {
-    std::vector<Link> out;
-    out.reserve(links_.size() + links_.size() / 4 + 1);
-    auto relay = [&](int first) {
-        const int start = static_cast<int>(out.size());
-        for (int l = first; l >= 0; l = links_[l].next) {
-            const int next = links_[l].next >= 0 ? static_cast<int>(out.size()) + 1 : -1;
-            out.push_back({next, links_[l].term, links_[l].w});
-        }
-        return start;
-    };
-    if (head_hashed_) {
-        std::vector<std::pair<int, int>> heads;
-        head_table_.for_each([&](int i, int l) {
-            if (l >= 0) heads.emplace_back(i, l);
-        });
-        for (const auto& [i, l] : heads) head_table_.set(i, relay(l));
-    } else {
-        for (int& h : head_)
-            if (h >= 0) h = relay(h);
-    }
-    links_ = std::move(out);
-    packed_ = links_.size();
-    ++packs_;
 }
 
 void SpectralWeights::apply(const Spec& x, SpecAccum& y) const {

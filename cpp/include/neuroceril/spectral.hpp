@@ -60,12 +60,6 @@ public:
     }
     // Bytes held (the slot array).
     std::size_t bytes() const { return slots_.capacity() * sizeof(Slot); }
-    // Calls f(key, value) for every key written, in slot order.
-    template <class F>
-    void for_each(F f) const {
-        for (const Slot& s : slots_)
-            if (s.key >= 0) f(s.key, s.value);
-    }
 
 private:
     struct Slot {
@@ -138,10 +132,6 @@ public:
     float current_scale() const { return scale_; }
     // Changes with every change of the weights (caches of their outputs key on it).
     uint64_t version() const { return version_; }
-    // Links are packed (see links_) once at least `min_unpacked` of them, and a quarter
-    // of those already packed, were appended since the last packing; the times it did.
-    void set_pack_threshold(std::size_t min_unpacked) { pack_min_ = min_unpacked; }
-    int packs() const { return packs_; }
 
 private:
     struct Term {
@@ -153,9 +143,6 @@ private:
         float w;
     };
     void index(int t);
-    // Lays links_ out again chain by chain, each chain's links consecutive in the order
-    // they are followed (so every sum visits the same terms in the same order).
-    void pack();
 
     SourceLayout src_;
     int target_size_, target_block_, target_shift_;
@@ -177,18 +164,7 @@ private:
     bool head_hashed_ = false;
     std::vector<int> head_;
     HeadTable head_table_;
-    // Links, appended as terms are learned: a chain runs from a coefficient's newest link
-    // back through older ones, so without packing its links lie as far apart as the
-    // times they were learned, and a long run's activation reads one cache line a link
-    // from an array that outgrows the caches. pack() makes every chain consecutive once
-    // the links appended since the last packing reach a fraction of those packed
-    // (amortised: each link is copied a bounded number of times).
     std::vector<Link> links_;
-    std::size_t packed_ = 0;  // links_.size() at the last pack()
-    // At least what a core's cache holds many times over: a short run, whose links stay
-    // in cache anyway, never packs.
-    std::size_t pack_min_ = std::size_t{1} << 15;
-    int packs_ = 0;
     Spec diag_;
     SpecAccum diag_acc_;
     mutable std::vector<float> z_;
