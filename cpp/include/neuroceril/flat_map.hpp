@@ -161,7 +161,6 @@ public:
         return i / 64 < bits.size() && (bits[i / 64] >> (i % 64) & 1);
     }
     std::size_t size() const { return size_; }
-    std::size_t bytes() const { return (low_.capacity() + high_.capacity()) * 8 + other_.capacity() * sizeof(int); }
     void clear() { *this = IdSet(); }
 
 private:
