@@ -203,6 +203,11 @@ class _Clock:
         if not ends:
             return None
         start = ends[0]
+        # explain reports 0 timesteps where its inference clock starts, after the setup's
+        # bookkeeping: cutting there keeps that out of the first segment (it made the
+        # segments add up to more than the window).
+        if start + 1 < len(self.marks) and self.marks[start + 1][0] == 0:
+            start += 1
         marks = self.marks[start:]
         steps = [b[0] for b in marks[1:]]
         cpu = [b[1] - a[1] for a, b in zip(marks, marks[1:])]

@@ -823,10 +823,11 @@ def explain(
     """Run the inference program of an accounting (`ACCOUNTINGS`) on the demonstration;
     return its explanation. Raises FormatError for an action the KB cannot take (see
     `problems`) or a KB the program cannot compile; `progress` is called with each batch
-    of timesteps done. On the neural and check backends, memories without given `sizes`
-    follow the sizing rule (`sizes_for`). The run's metrics count from `begin` on (the
-    demonstration's world included) to the end of the TRACE; its setup is
-    `metrics["setup_timesteps"]`. `layout` is the machine's memory layout (unified, or
+    of timesteps done, and with 0 as the timed inference begins (after the setup's
+    batches and the setup's own bookkeeping). On the neural and check backends, memories
+    without given `sizes` follow the sizing rule (`sizes_for`). The run's metrics count
+    from `begin` on (the demonstration's world included) to the end of the TRACE; its
+    setup is `metrics["setup_timesteps"]`. `layout` is the machine's memory layout (unified, or
     separated: neuroceril.vm.build). `order` and `window`: see ORDERS; on the interleaved
     order the explanation is read back whole, as on the paper accounting, and the
     accounting is that program's own."""
@@ -860,6 +861,8 @@ def explain(
     lap("build")
     setup = machine.feed([], progress=progress)  # the program, up to its first (read)
     lap("setup")
+    if progress is not None:
+        progress(0)  # the inference's clock starts here: a timer of batches can cut there
     win = window if order == "interleaved" else None
     if setup.reason != "input_exhausted" or setup.error or setup.mismatch:
         return Inference(
