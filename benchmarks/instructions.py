@@ -24,6 +24,16 @@ leaves out (the TLB, prefetching, the real cache's policy). Under callgrind a ru
 about 30-50 times slower: 1,000 actions on the network take an hour, hence
 --neural-max.
 
+With --window N the network's long runs come within reach: each run counts only N
+timesteps starting at WINDOW_AT of its timesteps (the program well into the
+demonstration; the emulator, run first outside valgrind, says where that is, since both
+backends take the same timesteps), instrumentation switched on and off by
+callgrind_control from the progress callback and the process ended at the window's end.
+Counts are then per timestep, not net per action: timesteps per action are flat
+(scaling.py, tests/test_infer.py), so a flat count per timestep is a flat count per
+action. Valgrind runs the rest uninstrumented, about 10 times slower than natively
+(a 1,000-action run on the network: about 10 minutes).
+
 Writes OUT/instructions.json, .csv, .md and .png.
 """
 
@@ -59,15 +69,20 @@ MEASURES = {
 
 
 def parse_callgrind(text: str) -> dict[str, int]:
-    """A callgrind output file's text -> its event totals by name (the `summary:` or
-    `totals:` line, in the order of its `events:` line). ValueError if either is
-    missing or they differ in length."""
-    events = totals = None
+    """A callgrind output file's text -> its event totals by name (the `totals:` line,
+    the sum of the file's costs, else the `summary:` line, in the order of its `events:`
+    line). ValueError if both are missing, or `events:`, or they differ in length. (With
+    instrumentation switched off before the end, callgrind writes `summary: 0` and the
+    window's counts in `totals:`.)"""
+    events = totals = summary = None
     for line in text.splitlines():
         if line.startswith("events:"):
             events = line.split()[1:]
-        elif line.startswith(("summary:", "totals:")) and totals is None:
+        elif line.startswith("totals:") and totals is None:
             totals = [int(v) for v in line.split()[1:]]
+        elif line.startswith("summary:") and summary is None:
+            summary = [int(v) for v in line.split()[1:]]
+    totals = totals if totals is not None else summary
     if events is None or totals is None:
         raise ValueError("not a callgrind output: no events: or summary: line")
     if len(totals) > len(events):
@@ -76,12 +91,49 @@ def parse_callgrind(text: str) -> dict[str, int]:
     return {e: (totals[i] if i < len(totals) else 0) for i, e in enumerate(events)}
 
 
-def child(shape: str, length: int, accounting: str, backend: str) -> None:
-    """The measured process: one batch explanation, its counts printed as JSON."""
+# Where a window starts, as a fraction of the run's timesteps.
+WINDOW_AT = 0.7
+
+
+def child(
+    shape: str, length: int, accounting: str, backend: str, window: tuple[int, int] | None = None
+) -> None:
+    """The measured process: one batch explanation, its counts printed as JSON. With a
+    window (start, stop) in timesteps, instrumentation is on only from the first progress
+    report at or past start to the first at or past stop; then the process ends."""
     from neuroceril.infer import explain
 
     demo = scaling.make(shape, length)
-    inf = explain(demo, scaling._kb(), backend, accounting=accounting)
+    progress = None
+    if window is not None:
+        start, stop = window
+        state = {"steps": 0, "on": -1}
+
+        def progress(steps: int) -> None:
+            state["steps"] += steps
+            now = state["steps"]
+            if state["on"] < 0 and now >= start:
+                subprocess.run(
+                    ["callgrind_control", "-i", "on", str(os.getpid())],
+                    check=True,
+                    capture_output=True,
+                )
+                state["on"] = now
+            elif state["on"] >= 0 and now >= stop:
+                subprocess.run(
+                    ["callgrind_control", "-i", "off", str(os.getpid())],
+                    check=True,
+                    capture_output=True,
+                )
+                print(
+                    json.dumps({"act": len(demo.actions), "ok": True, "window": now - state["on"]})
+                )
+                sys.stdout.flush()
+                os._exit(0)  # callgrind writes its counts at exit; the rest is not measured
+
+    inf = explain(demo, scaling._kb(), backend, accounting=accounting, progress=progress)
+    if window is not None:
+        raise RuntimeError(f"the run ended at timestep {state['steps']}, before its window")
     m = inf.run.metrics
     print(
         json.dumps(
@@ -113,10 +165,27 @@ def l2_cache(root: Path = Path("/sys/devices/system/cpu/cpu0/cache")) -> str | N
     return None
 
 
-def measure(task: tuple[str, int, str, str, str | None]) -> dict[str, Any]:
+def window_of(shape: str, length: int, accounting: str, steps: int) -> tuple[int, int]:
+    """The window (start, stop) of `steps` timesteps at WINDOW_AT of a run, from the
+    emulator's run of the same demonstration (the same timesteps as the network's)."""
+    from neuroceril.infer import explain
+
+    inf = explain(scaling.make(shape, length), scaling._kb(), "emulated", accounting=accounting)
+    m = inf.run.metrics
+    total = int(m["timesteps"]) + int(m["setup_timesteps"])
+    start = int(WINDOW_AT * total)
+    if start + steps > total:
+        raise ValueError(
+            f"{shape} {length} {accounting}: {total:,} timesteps hold no window of "
+            f"{steps:,} at {WINDOW_AT:.0%}"
+        )
+    return start, start + steps
+
+
+def measure(task: tuple[str, int, str, str, str | None, tuple[int, int] | None]) -> dict[str, Any]:
     """Run one (shape, length, accounting, backend, LL cache or None for valgrind's
-    choice) under callgrind -> its counts."""
-    shape, length, accounting, backend, ll = task
+    choice, window or None for the whole run) under callgrind -> its counts."""
+    shape, length, accounting, backend, ll, window = task
     env = {**os.environ, "PYTHONHASHSEED": "0", "OMP_NUM_THREADS": "1"}
     with tempfile.TemporaryDirectory() as tmp:
         out = Path(tmp) / "callgrind.out"
@@ -124,6 +193,7 @@ def measure(task: tuple[str, int, str, str, str | None]) -> dict[str, Any]:
             "valgrind",
             "--tool=callgrind",
             "--cache-sim=yes",
+            *(["--instr-atstart=no"] if window else []),
             *([f"--LL={ll}"] if ll else []),
             f"--callgrind-out-file={out}",
             sys.executable,
@@ -133,16 +203,38 @@ def measure(task: tuple[str, int, str, str, str | None]) -> dict[str, Any]:
             str(length),
             accounting,
             backend,
+            *(map(str, window) if window else []),
         ]
         proc = subprocess.run(cmd, env=env, capture_output=True, text=True)
         if proc.returncode != 0 or not out.exists():
             tail = proc.stderr.strip().splitlines()[-5:]
             raise RuntimeError(
-                f"{' '.join(map(str, task))}: exit {proc.returncode}: " + " | ".join(tail)
+                f"{' '.join(map(str, task[:4]))}: exit {proc.returncode}: " + " | ".join(tail)
             )
         counts = parse_callgrind(out.read_text())
     run = json.loads(proc.stdout.strip().splitlines()[-1])
     return {"shape": shape, "accounting": accounting, "backend": backend, **run, **counts}
+
+
+def per_timestep(rows: list[dict[str, Any]]) -> list[dict[str, Any]]:
+    """Windowed rows -> one entry per series (shape, accounting, backend): for each
+    measure, the count per timestep of the window at each length, and its spread."""
+    out = []
+    for key in sorted({(r["shape"], r["accounting"], r["backend"]) for r in rows}):
+        mine = sorted(
+            (r for r in rows if (r["shape"], r["accounting"], r["backend"]) == key),
+            key=lambda r: r["act"],
+        )
+        entry: dict[str, Any] = dict(zip(("shape", "accounting", "backend"), key))
+        entry["lengths"] = [r["act"] for r in mine]
+        entry["ok"] = all(r["ok"] for r in mine)
+        entry["window"] = [r["window"] for r in mine]
+        for name, events in MEASURES.items():
+            vals = [sum(r[e] for e in events) / r["window"] for r in mine]
+            entry[name] = vals
+            entry[f"{name} spread"] = scaling._spread(vals)
+        out.append(entry)
+    return out
 
 
 def per_action(rows: list[dict[str, Any]]) -> list[dict[str, Any]]:
@@ -177,31 +269,34 @@ def per_action(rows: list[dict[str, Any]]) -> list[dict[str, Any]]:
 
 def markdown(entries: list[dict[str, Any]], settings: dict[str, Any]) -> str:
     """The report: a verdict per series and measure against the 10% bound."""
+    window = settings.get("window")
+    judged = (*MEASURES,) if window else ("timesteps", *MEASURES)
+    what = (
+        f"per timestep of a window of {window:,} timesteps at {WINDOW_AT:.0%} of each run"
+        if window
+        else "each count is a whole process's, per action net of the same world with no action"
+    )
     lines = [
-        "# Instructions and cache misses per action",
+        "# Instructions and cache misses per " + ("timestep" if window else "action"),
         "",
         f"callgrind (--cache-sim=yes, LL cache {settings.get('ll', '?')}) on "
-        f"{settings['machine']}; each count is a whole "
-        "process's, per action net of the same world with no action. Lengths: "
+        f"{settings['machine']}; {what}. Lengths: "
         + ", ".join(map(str, settings["lengths"]))
         + f" (the network to {settings['neural_max']}).",
         "",
-        "| shape | accounting | backend | lengths | timesteps | instructions | D1 misses "
-        "| LL misses | flat |",
-        "|---|---|---|---|---|---|---|---|---|",
+        "| shape | accounting | backend | lengths | " + " | ".join(judged) + " | flat |",
+        "|---|---|---|---|" + "---|" * len(judged) + "---|",
     ]
     for e in entries:
-        cells = [scaling._range(e[name]) for name in ("timesteps", *MEASURES)]
-        flat = all(e[f"{name} spread"] <= scaling.FLAT for name in ("timesteps", *MEASURES))
+        cells = [scaling._range(e[name]) for name in judged]
+        flat = all(e[f"{name} spread"] <= scaling.FLAT for name in judged)
         lines.append(
             f"| {e['shape']} | {e['accounting']} | {e['backend']} | "
             f"{', '.join(map(str, e['lengths']))} | "
             + " | ".join(cells)
             + f" | {'yes' if flat else 'no'} |"
         )
-    flat = sum(
-        all(e[f"{n} spread"] <= scaling.FLAT for n in ("timesteps", *MEASURES)) for e in entries
-    )
+    flat = sum(all(e[f"{n} spread"] <= scaling.FLAT for n in judged) for e in entries)
     lines += ["", f"{flat} of {len(entries)} series within {scaling.FLAT:.0%} on every count."]
     return "\n".join(lines) + "\n"
 
@@ -226,8 +321,9 @@ def plot(entries: list[dict[str, Any]], path: Path) -> Path:
         ax.axhspan(1 - scaling.FLAT, 1 + scaling.FLAT, color="0.9", zorder=0)
         ax.set_xscale("log")
         ax.set_xlabel("actions")
-        ax.set_ylabel(f"{name} per action / at the shortest")
-        ax.set_title(f"{name} per action (net of no action)")
+        unit = "timestep" if "window" in entries[0] else "action"
+        ax.set_ylabel(f"{name} per {unit} / at the shortest")
+        ax.set_title(f"{name} per {unit}" + ("" if unit == "timestep" else " (net of no action)"))
     axes[1].legend(fontsize=7)
     fig.tight_layout()
     fig.savefig(path, dpi=120)
@@ -239,7 +335,8 @@ def main(argv: list[str] | None = None) -> int:
     argv = sys.argv[1:] if argv is None else argv
     if argv[:1] == ["--child"]:
         shape, length, accounting, backend = argv[1:5]
-        child(shape, int(length), accounting, backend)
+        window = (int(argv[5]), int(argv[6])) if len(argv) >= 7 else None
+        child(shape, int(length), accounting, backend, window)
         return 0
     p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     p.add_argument("--lengths", default="10,100,1000")
@@ -265,6 +362,13 @@ def main(argv: list[str] | None = None) -> int:
         "a growing working set first misses), 'host' (valgrind's choice: the host's last "
         "level) or size,assoc,line in bytes",
     )
+    p.add_argument(
+        "--window",
+        type=int,
+        default=0,
+        help="count only this many timesteps of each run, at 70%% of it, per timestep "
+        "(0: whole runs, per action net of length 0)",
+    )
     p.add_argument("--out", default="out/instructions")
     args = p.parse_args(argv)
     if shutil.which("valgrind") is None:
@@ -274,14 +378,19 @@ def main(argv: list[str] | None = None) -> int:
         return 2
     lengths = [int(x) for x in args.lengths.split(",")]
     ll = {"l2": l2_cache(), "host": None}.get(args.ll, args.ll)
-    tasks = [
-        (s, n, a, b, ll)
+    if args.window and shutil.which("callgrind_control") is None:
+        print("instructions.py: --window needs callgrind_control (valgrind)", file=sys.stderr)
+        return 2
+    series = [
+        (s, n, a, b)
         for b in args.backends.split(",")
         for s in args.shapes.split(",")
         for a in args.accountings.split(",")
-        for n in [0, *lengths]
+        for n in (lengths if args.window else [0, *lengths])
         if b != "neural" or n <= args.neural_max
     ]
+    windows = {(s, n, a): window_of(s, n, a, args.window) for s, n, a, _ in series if args.window}
+    tasks = [(s, n, a, b, ll, windows.get((s, n, a))) for s, n, a, b in series]
     # Longest first, so that the pool ends on short runs rather than waiting on one.
     tasks.sort(key=lambda t: -t[1] * (20 if t[3] == "neural" else 1))
     print(
@@ -294,13 +403,14 @@ def main(argv: list[str] | None = None) -> int:
         for done in as_completed([pool.submit(measure, t) for t in tasks]):
             rows.append(done.result())
             bar.update()
-    entries = per_action(rows)
+    entries = per_timestep(rows) if args.window else per_action(rows)
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
     settings = {
         "lengths": lengths,
         "neural_max": args.neural_max,
         "ll": ll or "valgrind's (the host's last level)",
+        "window": args.window,
         "machine": scaling.platform.node() + f", {os.cpu_count()} cores",
     }
     (out / "instructions.json").write_text(

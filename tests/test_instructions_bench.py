@@ -19,13 +19,23 @@ events: Ir Dr Dw I1mr D1mr D1mw ILmr DLmr DLmw
 fl=(1) x.c
 fn=(1) main
 3 5 1
-summary: 1000 400 200 10 30 20 1 7
-totals: 999 1 1 1 1 1 1 1 1
+summary: 0
+totals: 1000 400 200 10 30 20 1 7
 """
 
 
 def test_callgrind_totals_are_read_by_event_with_trailing_zeros():
+    # As callgrind writes a run whose instrumentation was switched off before its end:
+    # the counts are in totals:, and summary: is 0.
     got = instructions.parse_callgrind(CALLGRIND)
+    assert (
+        instructions.parse_callgrind(
+            CALLGRIND.replace("totals: 1000 400 200 10 30 20 1 7\n", "").replace(
+                "summary: 0", "summary: 1000 400 200 10 30 20 1 7"
+            )
+        )
+        == got
+    )
     assert got == {
         "Ir": 1000,
         "Dr": 400,
@@ -41,7 +51,12 @@ def test_callgrind_totals_are_read_by_event_with_trailing_zeros():
 
 @pytest.mark.parametrize(
     "text",
-    ["events: Ir Dr\nfn=(1) main\n", "summary: 1 2\n", "events: Ir\nsummary: 1 2\n"],
+    [
+        "events: Ir Dr\nfn=(1) main\n",
+        "summary: 1 2\n",
+        "events: Ir\nsummary: 1 2\n",
+        "events: Ir\nsummary: 1\ntotals: 1 2\n",
+    ],
 )
 def test_a_file_that_is_not_callgrinds_is_an_error(text):
     with pytest.raises(ValueError, match="callgrind"):
@@ -86,7 +101,7 @@ def test_a_run_under_callgrind_counts_the_same_run_as_without():
     pytest.importorskip("neuroceril_cpp")
     from neuroceril.infer import explain
 
-    got = instructions.measure(("towers", 0, "paper", "emulated", instructions.l2_cache()))
+    got = instructions.measure(("towers", 0, "paper", "emulated", instructions.l2_cache(), None))
     plain = explain(instructions.scaling.make("towers", 0), instructions.scaling._kb(), "emulated")
     assert got["ok"] and got["act"] == 0
     assert got["timesteps"] == plain.run.metrics["timesteps"] > 0
@@ -108,3 +123,39 @@ def test_the_l2_cache_is_read_from_sysfs(tmp_path):
     assert instructions.l2_cache(tmp_path) == "2097152,8,64"
     (tmp_path / "index1" / "level").write_text("4\n")
     assert instructions.l2_cache(tmp_path) is None
+
+
+def test_windowed_counts_are_per_timestep_and_judged_against_the_bound():
+    rows = []
+    for act, ir in ((10, 40_000), (100, 41_000), (1000, 45_000)):
+        r = _row(act, ir * 20_000, 40 * 20_000, 0)
+        rows.append({**r, "window": 20_000})
+    (e,) = instructions.per_timestep(rows)
+    assert e["lengths"] == [10, 100, 1000] and e["window"] == [20_000] * 3
+    assert e["instructions"] == [40_000, 41_000, 45_000]
+    assert e["instructions spread"] == pytest.approx(0.125)
+    assert e["LL misses"] == [40, 40, 40]
+    settings = {"machine": "m", "lengths": [10, 100, 1000], "neural_max": 0, "window": 20_000}
+    md = instructions.markdown([e], settings)
+    assert "per timestep of a window of 20,000" in md and "0 of 1 series" in md
+    assert "| timesteps |" not in md  # a window's timesteps are fixed, not measured
+
+
+@pytest.mark.skipif(
+    shutil.which("valgrind") is None or shutil.which("callgrind_control") is None,
+    reason="valgrind is not installed",
+)
+def test_a_window_counts_its_timesteps_only():
+    pytest.importorskip("neuroceril_cpp")
+    start, stop = instructions.window_of("towers", 9, "paper", 20_000)
+    whole = instructions.measure(("towers", 9, "paper", "emulated", None, None))
+    got = instructions.measure(("towers", 9, "paper", "emulated", None, (start, stop)))
+    assert got["ok"] and got["act"] == 9
+    # Two batches of progress, on from the first report at or past `start`.
+    assert got["window"] == 20_000
+    assert start >= instructions.WINDOW_AT * whole["timesteps"]
+    # The window is a small part of the run (which also holds the Python start and the
+    # build), but the machine's own work: thousands of instructions a timestep.
+    assert 1_000 * got["window"] < got["Ir"] < whole["Ir"] / 5
+    with pytest.raises(ValueError, match="no window"):
+        instructions.window_of("towers", 0, "paper", 10_000_000)
