@@ -8,6 +8,54 @@
 
 namespace nc {
 
+SpecStore::Ref SpecStore::add(const Spec& s, std::size_t room) {
+    if (room < s.nnz()) room = s.nnz();
+    if (chunks_.empty() || chunks_.back().used + room > chunks_.back().idx.size()) {
+        const std::size_t next =
+            chunks_.empty() ? kFirstChunk : std::min(2 * chunks_.back().idx.size(), kMaxChunk);
+        Chunk c;
+        c.idx.resize(std::max(next, room));
+        c.val.resize(c.idx.size());
+        chunks_.push_back(std::move(c));
+    }
+    Chunk& c = chunks_.back();
+    Ref r{static_cast<int>(chunks_.size()) - 1, static_cast<uint32_t>(c.used), static_cast<uint32_t>(s.nnz()),
+          static_cast<uint32_t>(room)};
+    std::copy(s.idx.begin(), s.idx.end(), c.idx.begin() + static_cast<std::ptrdiff_t>(c.used));
+    std::copy(s.val.begin(), s.val.end(), c.val.begin() + static_cast<std::ptrdiff_t>(c.used));
+    c.used += room;
+    return r;
+}
+
+void SpecStore::set(Ref& r, const Spec& s) {
+    if (s.nnz() > r.cap) {
+        r = add(s, 2 * s.nnz());
+        return;
+    }
+    Chunk& c = chunks_[r.chunk];
+    std::copy(s.idx.begin(), s.idx.end(), c.idx.begin() + r.pos);
+    std::copy(s.val.begin(), s.val.end(), c.val.begin() + r.pos);
+    r.n = static_cast<uint32_t>(s.nnz());
+}
+
+Spec SpecStore::get(const Ref& r) const {
+    Spec s;
+    s.idx.assign(idx(r), idx(r) + r.n);
+    s.val.assign(val(r), val(r) + r.n);
+    return s;
+}
+
+bool SpecStore::equals(const Ref& r, const Spec& s) const {
+    return s.nnz() == r.n && std::equal(s.idx.begin(), s.idx.end(), idx(r)) &&
+           std::equal(s.val.begin(), s.val.end(), val(r));
+}
+
+std::size_t SpecStore::bytes() const {
+    std::size_t b = 0;
+    for (const Chunk& c : chunks_) b += c.idx.size() * (sizeof(int) + sizeof(float));
+    return b;
+}
+
 float SourceLayout::inv_block(int i) const {
     for (const Part& p : parts)
         if (i < p.offset + p.size) return 1.0f / static_cast<float>(p.block);
@@ -69,6 +117,13 @@ SpectralWeights::SpectralWeights(SourceLayout src, int target_size, int target_b
                                  bool zero_diagonal)
     : src_(std::move(src)), target_size_(target_size), target_block_(target_block), target_shift_(target_shift),
       zero_diag_(zero_diagonal) {
+    for (const SourceLayout::Part& p : src_.parts) {
+        if (p.block < 1 || (p.block & (p.block - 1)) || p.size % p.block)
+            throw ValueError("a spectral source part needs a power-of-two block dividing its size");
+        int shift = 0;
+        while ((1 << shift) < p.block) ++shift;
+        head_parts_.push_back({p.offset, p.offset + p.size, p.size / p.block, p.block - 1, shift});
+    }
     head_hashed_ = src_.size > kDenseHeads;
     if (!head_hashed_) head_.assign(src_.size, -1);
 }
@@ -76,15 +131,16 @@ SpectralWeights::SpectralWeights(SourceLayout src, int target_size, int target_b
 std::size_t SpectralWeights::bytes() const {
     std::size_t b = head_.size() * sizeof(int) + head_table_.bytes() + links_.size() * sizeof(Link) +
                     diag_.nnz() * 8;
-    for (const Term& t : terms_) b += (t.x.nnz() + t.u.nnz()) * (sizeof(int) + sizeof(float)) + sizeof(Term);
-    return b;
+    return b + store_.bytes() + terms_.size() * sizeof(Term) + by_hash_.bytes();
 }
 
 void SpectralWeights::index(int t) {
-    const Spec& x = terms_[t].x;
-    for (std::size_t k = 0; k < x.nnz(); ++k) {
-        const int i = x.idx[k];
-        links_.push_back({head(i), t, x.val[k] * src_.inv_block(i)});
+    const SpecStore::Ref& x = terms_[t].x;
+    const int* xi = store_.idx(x);
+    const float* xv = store_.val(x);
+    for (std::size_t k = 0; k < x.n; ++k) {
+        const int i = xi[k];
+        links_.push_back({head(i), t, xv[k] * src_.inv_block(i)});
         set_head(i, static_cast<int>(links_.size()) - 1);
     }
 }
@@ -109,8 +165,9 @@ void SpectralWeights::apply(const Spec& x, SpecAccum& y) const {
     }
     for (int t : touched_) {
         if (z_[t] != 0.0f) {
-            y.add(terms_[t].u, scale_ * z_[t]);
-            uvals += terms_[t].u.nnz();
+            const SpecStore::Ref& u = terms_[t].u;
+            y.add(store_.idx(u), store_.val(u), u.n, scale_ * z_[t]);
+            uvals += u.n;
         }
         z_[t] = 0.0f;
         zmark_[t] = 0;
@@ -146,14 +203,15 @@ bool SpectralWeights::apply_one_term(const Spec& x, Spec& out) const {
     // As apply: each value is (scale z) u_i, added once to a zero (which leaves it as it
     // is, a -0 becoming +0), zeros dropped.
     const float a = scale_ * z;
-    const Spec& u = terms_[term].u;
-    Traffic::add(u.nnz() * 13);
-    const std::size_t n = u.nnz();
-    out.idx.assign(u.idx.begin(), u.idx.end());
+    const SpecStore::Ref& u = terms_[term].u;
+    const std::size_t n = u.n;
+    Traffic::add(n * 13);
+    const float* uv = store_.val(u);
+    out.idx.assign(store_.idx(u), store_.idx(u) + n);
     out.val.resize(n);
     bool zeros = false;
     for (std::size_t i = 0; i < n; ++i) {  // one pass the compiler vectorises
-        out.val[i] = 0.0f + a * u.val[i];
+        out.val[i] = 0.0f + a * uv[i];
         zeros |= out.val[i] == 0.0f;
     }
     if (zeros) {  // an underflow: drop the zeros, as the accumulator does
@@ -191,17 +249,16 @@ void SpectralWeights::add(const Spec& x, const Spec& u) {
     const float inv = 1.0f / scale_;
     const uint64_t h = hash_spec(x);
     int t = -1;
-    auto it = by_hash_.find(h);
-    if (it != by_hash_.end()) {
-        for (int c : it->second)
-            if (terms_[c].x == x) t = c;
-    }
+    const int* last = by_hash_.find(h);
+    for (int c = last ? *last : -1; c >= 0 && t < 0; c = terms_[c].same_hash)
+        if (store_.equals(terms_[c].x, x)) t = c;
     if (t >= 0) {
-        terms_[t].u = axpy(terms_[t].u, u, inv);
+        store_.set(terms_[t].u, axpy(store_.get(terms_[t].u), u, inv));
     } else {
-        terms_.push_back({x, scaled(u, inv), h});
+        const Spec su = scaled(u, inv);
+        terms_.push_back({store_.add(x, x.nnz()), store_.add(su, su.nnz()), h, last ? *last : -1});
         t = static_cast<int>(terms_.size()) - 1;
-        by_hash_[h].push_back(t);
+        *by_hash_.emplace(h, t).first = t;
         index(t);
     }
     if (zero_diag_) {
@@ -218,7 +275,7 @@ void SpectralWeights::scale(float factor) {
     ++version_;
     scale_ *= factor;
     if (scale_ < 1e-12f) {
-        for (Term& t : terms_) t.u = scaled(t.u, scale_);
+        for (Term& t : terms_) store_.set(t.u, scaled(store_.get(t.u), scale_));
         diag_ = scaled(diag_, scale_);
         scale_ = 1.0f;
     }
@@ -226,7 +283,7 @@ void SpectralWeights::scale(float factor) {
 
 std::vector<std::pair<Spec, Spec>> SpectralWeights::terms() const {
     std::vector<std::pair<Spec, Spec>> out;
-    for (const Term& t : terms_) out.emplace_back(t.x, scaled(t.u, scale_));
+    for (const Term& t : terms_) out.emplace_back(store_.get(t.x), scaled(store_.get(t.u), scale_));
     return out;
 }
 

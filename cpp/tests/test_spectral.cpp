@@ -481,6 +481,96 @@ TEST(HeadTable, AgreesWithAMapAndGrowsWithWhatItHolds) {
     EXPECT_EQ(t.get(k0), -1);
 }
 
+TEST(HeadTable, KeepsARunOfKeysInFewCacheLines) {
+    // A code pattern's heads are a run of consecutive head keys (row q of each of M
+    // blocks, pattern-major): reading them must cost about one cache line per 8, as
+    // a table that hashed every key apart would spend one line per key.
+    const int blocks = 600, patterns = 3000;
+    HeadTable t;
+    Rng rng(9);
+    std::vector<int> rows;
+    for (int p = 0; p < patterns; ++p) rows.push_back(static_cast<int>(rng.next() % 40000));
+    for (int q : rows)
+        for (int b = 0; b < blocks; ++b) t.set(q * blocks + b, b);
+    std::size_t lines = 0;
+    for (int p = 0; p < 50; ++p) {
+        std::vector<long> seen;
+        for (int b = 0; b < blocks; ++b) {
+            const long s = t.slot(rows[p] * blocks + b);
+            ASSERT_GE(s, 0);
+            seen.push_back(s / 8);  // 8-byte slots, 64-byte lines
+        }
+        std::sort(seen.begin(), seen.end());
+        lines += static_cast<std::size_t>(std::unique(seen.begin(), seen.end()) - seen.begin());
+    }
+    EXPECT_LE(lines, 50u * blocks / 8 * 5 / 4);  // one line per 8 keys, and some probing
+}
+
+TEST(SpecStore, KeepsEveryTermAsWrittenThroughGrowthAndRelocation) {
+    // Terms end to end in doubling chunks; a term that outgrows its room moves, and no
+    // other term may change; a copy (a frozen long term) is independent.
+    SpecStore store;
+    Rng rng(17);
+    std::vector<SpecStore::Ref> refs;
+    std::vector<Spec> want;
+    for (int t = 0; t < 2000; ++t) {
+        // Mostly short terms, now and then one longer than a whole chunk.
+        const int most = t % 97 == 0 ? 70000 : 40;
+        const Spec s = random_spec(rng, 1 << 20, 1 + static_cast<int>(rng.next() % most));
+        refs.push_back(store.add(s, s.nnz()));
+        want.push_back(s);
+        if (t % 3 == 0) {  // a merge: the term's target changes size
+            const int k = static_cast<int>(rng.next() % refs.size());
+            const Spec r = random_spec(rng, 1 << 20, 1 + static_cast<int>(rng.next() % 80));
+            store.set(refs[k], r);
+            want[k] = r;
+        }
+    }
+    const SpecStore copy = store;
+    const std::vector<SpecStore::Ref> copy_refs = refs;
+    for (std::size_t k = 0; k < refs.size(); ++k) {
+        ASSERT_EQ(store.get(refs[k]), want[k]) << "term " << k;
+        ASSERT_TRUE(store.equals(refs[k], want[k]));
+    }
+    Spec other = want[1];
+    other.val[0] += 1.0f;
+    EXPECT_FALSE(store.equals(refs[1], other));
+    store.set(refs[0], other);
+    EXPECT_EQ(copy.get(copy_refs[0]), want[0]);
+    EXPECT_EQ(store.get(refs[0]), other);
+}
+
+TEST(SpectralWeights, SourcesOfSeveralPartsFindTheirTerms) {
+    // Heads are kept in pattern-major order part by part (offsets, block sizes and block
+    // counts differ): activation must equal the sum over terms computed directly.
+    SourceLayout src;
+    src.parts.push_back({0, 64 * 16, 16});
+    src.parts.push_back({64 * 16, 3 * 256, 256});
+    src.parts.push_back({64 * 16 + 3 * 256, 5, 1});
+    src.size = 64 * 16 + 3 * 256 + 5;
+    const int target = 40;
+    SpectralWeights w(src, target, 8, 3, false);
+    Rng rng(23);
+    for (int t = 0; t < 300; ++t) w.add(random_spec(rng, src.size, 1 + static_cast<int>(rng.next() % 6)),
+                                        random_spec(rng, target, 1 + static_cast<int>(rng.next() % 5)));
+    const auto terms = w.terms();
+    for (int q = 0; q < 200; ++q) {
+        const Spec x = random_spec(rng, src.size, 1 + static_cast<int>(rng.next() % 30));
+        std::vector<double> want(target, 0.0);
+        for (const auto& [tx, tu] : terms) {
+            const double z = src.dot(x, tx);
+            for (std::size_t k = 0; k < tu.nnz(); ++k) want[tu.idx[k]] += z * tu.val[k];
+        }
+        SpecAccum y(target);
+        w.apply(x, y);
+        const Spec got = y.take();
+        std::vector<double> dense(target, 0.0);
+        for (std::size_t k = 0; k < got.nnz(); ++k) dense[got.idx[k]] = got.val[k];
+        for (int i = 0; i < target; ++i)
+            ASSERT_NEAR(dense[i], want[i], 1e-3 * (1.0 + std::abs(want[i]))) << "query " << q << " unit " << i;
+    }
+}
+
 TEST(SpectralWeights, HashedHeadsGiveTheDenseHeadsResultsBitForBit) {
     // The same terms over a source of kDenseHeads coefficients (dense heads) and over
     // a larger one (hashed heads): same links in the same order, so activation must

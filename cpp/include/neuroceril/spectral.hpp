@@ -8,6 +8,7 @@
 // arithmetic is the dense product's, reordered: same values up to float rounding.
 #pragma once
 
+#include "neuroceril/flat_map.hpp"
 #include "neuroceril/spectrum.hpp"
 
 #include <cstddef>
@@ -19,11 +20,11 @@ namespace nc {
 
 // A map from non-negative int keys to ints (-1 where none was written) for the index
 // heads of a huge source: open addressing on 8-byte (key, value) slots, at most half
-// full, so a lookup is one cache miss and usually ends in that line, and memory grows
-// with the keys written, not with the source. (A dense vector is one miss into 64 MB
-// a connection; a paged table gets one key a page, since code rows are handed out in
-// a shuffled order; FlatMap's 16-byte slots at 5/8 load probe further. Measured in
-// issue #12.)
+// full, and memory grows with the keys written, not with the source. Keys come in runs
+// (a pattern's coefficients in head-key order, see SpectralWeights::head_key), so the
+// hash spreads groups of 8 keys and keeps each group's keys side by side: reading a
+// pattern's heads costs a miss per 8 of them, not one each. (A dense vector is 64 MB a
+// connection; FlatMap's 16-byte slots at 5/8 load probe further. Measured in issue #12.)
 class HeadTable {
 public:
     HeadTable() { clear(); }
@@ -60,13 +61,24 @@ public:
     }
     // Bytes held (the slot array).
     std::size_t bytes() const { return slots_.capacity() * sizeof(Slot); }
+    // The slot holding key, or -1 (tests of the layout).
+    long slot(int key) const {
+        for (uint32_t h = slot_of(key);; h = (h + 1) & mask_) {
+            if (slots_[h].key == key) return static_cast<long>(h);
+            if (slots_[h].key < 0) return -1;
+        }
+    }
 
 private:
     struct Slot {
         int key = -1, value = -1;
     };
-    // Fibonacci hashing: keys b * B + q of power-of-two blocks spread over the top bits.
-    uint32_t slot_of(int key) const { return (static_cast<uint32_t>(key) * 2654435761u) >> shift_; }
+    // Fibonacci hashing of the key's group of 8 over the top bits, its place in the
+    // group kept (the table has at least 16 slots, so shift_ + 3 < 32).
+    uint32_t slot_of(int key) const {
+        const uint32_t k = static_cast<uint32_t>(key);
+        return (((k >> 3) * 2654435761u) >> (shift_ + 3) << 3) | (k & 7u);
+    }
     void grow() {
         std::vector<Slot> old = std::move(slots_);
         slots_.assign(old.size() * 2, Slot{});
@@ -84,6 +96,37 @@ private:
     uint32_t mask_ = 0;
     int shift_ = 32;
     std::size_t size_ = 0;
+};
+
+// The coefficients of a weight store's terms, end to end in chunks that double in size
+// up to kMaxChunk entries. Terms live as long as the network: in chunks of their own they
+// are not scattered among the blocks the hot loop allocates and frees every timestep, as
+// four heap vectors a term were, and a term's coefficients are one run of memory in the
+// order the terms were learned (callgrind, issue #12: 3-5% fewer L2 misses a timestep).
+class SpecStore {
+public:
+    struct Ref {
+        int chunk = -1;
+        uint32_t pos = 0, n = 0, cap = 0;
+    };
+    // Stores s with room for `room` >= s.nnz() coefficients.
+    Ref add(const Spec& s, std::size_t room);
+    // Replaces what r holds by s: in place when it fits, else in new room (twice s).
+    void set(Ref& r, const Spec& s);
+    const int* idx(const Ref& r) const { return chunks_[r.chunk].idx.data() + r.pos; }
+    const float* val(const Ref& r) const { return chunks_[r.chunk].val.data() + r.pos; }
+    Spec get(const Ref& r) const;
+    bool equals(const Ref& r, const Spec& s) const;
+    std::size_t bytes() const;
+
+private:
+    static constexpr std::size_t kFirstChunk = 64, kMaxChunk = 1 << 16;
+    struct Chunk {
+        std::vector<int> idx;
+        std::vector<float> val;
+        std::size_t used = 0;
+    };
+    std::vector<Chunk> chunks_;
 };
 
 // The concatenated source of a connection: each source region's coefficients at an
@@ -124,7 +167,7 @@ public:
     const SourceLayout& layout() const { return src_; }
     // The terms whose source shares a coefficient with x (each once), and a term's source.
     void overlapping(const Spec& x, std::vector<int>& out) const;
-    const Spec& term_source(int t) const { return terms_.at(t).x; }
+    Spec term_source(int t) const { return store_.get(terms_.at(t).x); }
     // Terms as (source, target) coefficient pairs, scale applied (tests, to_dense).
     std::vector<std::pair<Spec, Spec>> terms() const;
     // The diagonal correction's spectrum (plain Hadamard basis of the target).
@@ -135,8 +178,9 @@ public:
 
 private:
     struct Term {
-        Spec x, u;
+        SpecStore::Ref x, u;
         uint64_t h;
+        int same_hash;  // the previous term whose source has the same hash, or -1
     };
     struct Link {
         int next, term;
@@ -150,17 +194,40 @@ private:
     float scale_ = 1.0f;
     uint64_t version_ = 0;
     std::vector<Term> terms_;
-    std::unordered_map<uint64_t, std::vector<int>> by_hash_;
+    SpecStore store_;
+    FlatMap<int> by_hash_;  // source hash -> the last term with it
     // First link of each source coefficient (-1: none), read for every source
     // coefficient of an activation: a vector, or for a source of more than kDenseHeads
     // coefficients a HeadTable holding only the coefficients some term has (a vector
     // of a 16.8-million-unit namespace space is 64 MB a connection, and slower).
     static constexpr int kDenseHeads = 1 << 22;
-    int head(int i) const { return head_hashed_ ? head_table_.get(i) : head_[i]; }
-    void set_head(int i, int l) {
-        if (head_hashed_) head_table_.set(i, l);
-        else head_[i] = l;
+    // Heads are kept by coefficient in pattern-major order: coefficient b * B + q of a
+    // part of M blocks is head key q * M + b. A code pattern is row q of every block, so
+    // its heads lie side by side (one read of a few cache lines, where the source's own
+    // order puts each in another line: the growing namespace space made those reads the
+    // most of a long run's extra cost per timestep; issue #12).
+    int head_key(int i) const {
+        for (const HeadPart& p : head_parts_) {
+            if (i < p.end) {
+                const int r = i - p.offset;
+                return p.offset + (r & p.mask) * p.blocks + (r >> p.shift);
+            }
+        }
+        return i;
     }
+    int head(int i) const {
+        const int k = head_key(i);
+        return head_hashed_ ? head_table_.get(k) : head_[k];
+    }
+    void set_head(int i, int l) {
+        const int k = head_key(i);
+        if (head_hashed_) head_table_.set(k, l);
+        else head_[k] = l;
+    }
+    struct HeadPart {
+        int offset, end, blocks, mask, shift;
+    };
+    std::vector<HeadPart> head_parts_;
     bool head_hashed_ = false;
     std::vector<int> head_;
     HeadTable head_table_;

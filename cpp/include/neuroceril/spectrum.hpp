@@ -70,6 +70,9 @@ public:
         val_[i] += v;
     }
     void add(const Spec& s, float scale, int offset = 0);
+    void add(const int* idx, const float* val, std::size_t n, float scale) {
+        for (std::size_t i = 0; i < n; ++i) add(idx[i], scale * val[i]);
+    }
     bool empty() const { return touched_.empty(); }
     // The sum as a Spec (zeros dropped); the accumulator is left empty.
     Spec take();
