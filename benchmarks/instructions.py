@@ -25,10 +25,11 @@ about 30-50 times slower: 1,000 actions on the network take an hour, hence
 --neural-max.
 
 With --window N the network's long runs come within reach: each run counts only N
-timesteps starting at WINDOW_AT of its timesteps (the program well into the
-demonstration; the emulator, run first outside valgrind, says where that is, since both
-backends take the same timesteps), instrumentation switched on and off by
-callgrind_control from the progress callback and the process ended at the window's end.
+timesteps starting at WINDOW_AT of its timesteps, or as late as a short run allows (the
+program well into the demonstration; the emulator, run first outside valgrind, says
+where that is, since both backends take the same timesteps), instrumentation switched
+on and off by callgrind_control from the progress callback and the process ended at
+the window's end.
 Counts are then per timestep, not net per action: timesteps per action are flat
 (scaling.py, tests/test_infer.py), so a flat count per timestep is a flat count per
 action. Valgrind runs the rest uninstrumented, about 10 times slower than natively
@@ -166,14 +167,19 @@ def l2_cache(root: Path = Path("/sys/devices/system/cpu/cpu0/cache")) -> str | N
 
 
 def window_of(shape: str, length: int, accounting: str, steps: int) -> tuple[int, int]:
-    """The window (start, stop) of `steps` timesteps at WINDOW_AT of a run, from the
-    emulator's run of the same demonstration (the same timesteps as the network's)."""
+    """The window (start, stop) of `steps` timesteps at WINDOW_AT of a run, or as late as
+    the run allows, from the emulator's run of the same demonstration (the same
+    timesteps as the network's). ValueError if the inference (after the setup) is
+    shorter than the window."""
     from neuroceril.infer import explain
+    from neuroceril.vm.machine import PROGRESS_BATCH
 
     inf = explain(scaling.make(shape, length), scaling._kb(), "emulated", accounting=accounting)
     m = inf.run.metrics
-    total = int(m["timesteps"]) + int(m["setup_timesteps"])
-    start = int(WINDOW_AT * total)
+    setup = int(m["setup_timesteps"])
+    total = int(m["timesteps"]) + setup
+    # Instrumentation switches at progress reports, every PROGRESS_BATCH timesteps.
+    start = max(setup, min(int(WINDOW_AT * total), total - steps - PROGRESS_BATCH))
     if start + steps > total:
         raise ValueError(
             f"{shape} {length} {accounting}: {total:,} timesteps hold no window of "

@@ -159,3 +159,8 @@ def test_a_window_counts_its_timesteps_only():
     assert 1_000 * got["window"] < got["Ir"] < whole["Ir"] / 5
     with pytest.raises(ValueError, match="no window"):
         instructions.window_of("towers", 0, "paper", 10_000_000)
+    # A run too short for a window at 70% has it as late as it can, after the setup.
+    total = whole["timesteps"] + whole["setup_timesteps"]
+    start, stop = instructions.window_of("towers", 9, "paper", 60_000)
+    assert whole["setup_timesteps"] <= start < instructions.WINDOW_AT * total
+    assert stop - start == 60_000 and stop <= total
