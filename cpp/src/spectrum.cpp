@@ -114,10 +114,6 @@ void SpecAccum::grow() {
     touched_.swap(touched);
 }
 
-void SpecAccum::add(const Spec& s, float scale, int offset) {
-    for (std::size_t i = 0; i < s.nnz(); ++i) add(s.idx[i] + offset, scale * s.val[i]);
-}
-
 Spec SpecAccum::take() {
     Spec out;
     take_into(out);

@@ -69,10 +69,12 @@ public:
         }
         val_[i] += v;
     }
-    void add(const Spec& s, float scale, int offset = 0);
-    void add(const int* idx, const float* val, std::size_t n, float scale) {
-        for (std::size_t i = 0; i < n; ++i) add(idx[i], scale * val[i]);
+    // scale * (idx, val)[0, n), shifted by offset: a Spec, or coefficients kept elsewhere
+    // (a SpecStore's terms).
+    void add(const int* idx, const float* val, std::size_t n, float scale, int offset = 0) {
+        for (std::size_t i = 0; i < n; ++i) add(idx[i] + offset, scale * val[i]);
     }
+    void add(const Spec& s, float scale, int offset = 0) { add(s.idx.data(), s.val.data(), s.nnz(), scale, offset); }
     bool empty() const { return touched_.empty(); }
     // The sum as a Spec (zeros dropped); the accumulator is left empty.
     Spec take();
