@@ -287,6 +287,9 @@ void Basis::ones_block(int b, Spec& out) const {
 
 std::vector<BlockRange> block_ranges(const Spec& s, int shift) {
     std::vector<BlockRange> out;
+    // One allocation, not a growth by doubling: this runs several times a timestep, and
+    // 32 ranges (768 bytes) stay within the allocator's per-thread cache.
+    out.reserve(std::min<std::size_t>(s.nnz(), 32));
     std::size_t i = 0;
     while (i < s.nnz()) {
         const int b = s.idx[i] >> shift;

@@ -28,9 +28,16 @@ struct Spec {
         val.clear();
     }
     void push(int i, float v) {
+        if (idx.capacity() == 0) {
+            // Room for a typical pattern at once: growing 1, 2, 4, ... reallocated both
+            // vectors five times on the way to 16 (callgrind: 3% of a network timestep).
+            idx.reserve(kFirstRoom);
+            val.reserve(kFirstRoom);
+        }
         idx.push_back(i);
         val.push_back(v);
     }
+    static constexpr std::size_t kFirstRoom = 16;
     bool operator==(const Spec& o) const { return idx == o.idx && val == o.val; }
     bool operator!=(const Spec& o) const { return !(*this == o); }
 };
