@@ -30,7 +30,8 @@ struct Spec {
     void push(int i, float v) {
         if (idx.capacity() == 0) {
             // Room for a typical pattern at once: growing 1, 2, 4, ... reallocated both
-            // vectors five times on the way to 16 (callgrind: 3% of a network timestep).
+            // vectors five times on the way to 16 (this and block_ranges' reserve took
+            // 2.9% off a network timestep's instructions).
             idx.reserve(kFirstRoom);
             val.reserve(kFirstRoom);
         }
