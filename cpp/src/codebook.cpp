@@ -164,7 +164,7 @@ int Codebook::add(const std::string& s, const Spec& pattern) {
 }
 
 int Codebook::add(const std::string& s, const VecRef& pattern) {
-    check_size(pattern.size(), n_, "pattern for symbol '" + s + "'");
+    check_size(pattern.size(), n_, [&] { return "pattern for symbol '" + s + "'"; });
     check_finite(pattern, "pattern for symbol '" + s + "'");
     if (basis_ && !names_only_) return add(s, basis_->analyse(pattern));
     auto it = index_.find(s);

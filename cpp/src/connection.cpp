@@ -191,7 +191,7 @@ Vec Connection::source_state(const Mask* src_mask, bool from_stash) const {
             x.tail(n).array() *= m.array();
             return x;
         }
-        check_size(src_mask->n, source_size_, "source context mask of '" + name() + "'");
+        check_size(src_mask->n, source_size_, [&] { return "source context mask of '" + name() + "'"; });
         x.array() *= m.array();
     }
     return x;
@@ -234,7 +234,7 @@ Vec Connection::compute(const Mask* src_mask, const Mask* tgt_mask, bool from_st
         }
     }
     if (tgt_mask) {
-        check_size(tgt_mask->n, target_->size(), "target context mask of '" + name() + "'");
+        check_size(tgt_mask->n, target_->size(), [&] { return "target context mask of '" + name() + "'"; });
         y.array() *= tgt_mask->units().array();
     }
     return y;
@@ -306,7 +306,7 @@ std::pair<int, bool> Connection::learn(const Mask* src_mask, const Mask* tgt_mas
         u = (static_cast<float>(spec_.rate) / denom) * t;
     }
     if (tgt_mask) {
-        check_size(tgt_mask->n, target_->size(), "target context mask of '" + name() + "'");
+        check_size(tgt_mask->n, target_->size(), [&] { return "target context mask of '" + name() + "'"; });
         u.array() *= tgt_mask->units().array();
     }
     Bits xb;
@@ -502,7 +502,7 @@ Spec mask_coefficients(const Spec& x, const Basis& b, const Mask& m) {
 }
 
 Spec Connection::mask_spec(const Spec& x, const Region& src, const Mask& m) const {
-    check_size(m.n, src.size(), "source context mask of '" + name() + "'");
+    check_size(m.n, src.size(), [&] { return "source context mask of '" + name() + "'"; });
     return mask_coefficients(x, *src.basis(), m);
 }
 
@@ -516,7 +516,7 @@ Spec Connection::source_spec(const Mask* src_mask, bool from_stash) const {
     const bool paired = spec_.kind == ConnKind::Compare && src_mask && src_mask->n == sources_[0]->size();
     if (src_mask && !paired) {
         // A mask over several sources: apply it in unit space (not used by the machine).
-        check_size(src_mask->n, source_size_, "source context mask of '" + name() + "'");
+        check_size(src_mask->n, source_size_, [&] { return "source context mask of '" + name() + "'"; });
         Vec x = source_state(src_mask, from_stash);
         Spec out;
         Eigen::Index off = 0;
@@ -594,7 +594,7 @@ std::pair<int, bool> Connection::learn_spectral(const Mask* src_mask, const Mask
     Spec u = spec_.rule == Rule::StoreErase ? axpy(t, apply_coeffs(x), -1.0f)
                                             : scaled(t, static_cast<float>(spec_.rate));
     if (tgt_mask) {
-        check_size(tgt_mask->n, target_->size(), "target context mask of '" + name() + "'");
+        check_size(tgt_mask->n, target_->size(), [&] { return "target context mask of '" + name() + "'"; });
         if (target_->spectral()) {
             u = mask_spec(u, *target_, *tgt_mask);
         } else {

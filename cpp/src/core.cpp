@@ -88,11 +88,8 @@ void check_finite(const VecRef& x, const std::string& what) {
     if (!x.allFinite()) throw ValueError(what + " contains NaN or infinite values");
 }
 
-void check_size(Eigen::Index size, Eigen::Index n, const std::string& what) {
-    if (size != n) {
-        throw ShapeError(what + " has size " + std::to_string(size) + ", expected " +
-                         std::to_string(n));
-    }
+void size_error(Eigen::Index size, Eigen::Index n, const std::string& what) {
+    throw ShapeError(what + " has size " + std::to_string(size) + ", expected " + std::to_string(n));
 }
 
 }  // namespace nc

@@ -126,7 +126,7 @@ void Region::to_dense_input() {
 }
 
 void Region::drive(const VecRef& x, const Vec* mask) {
-    check_size(x.size(), size(), "input to region '" + name() + "'");
+    check_size(x.size(), size(), [&] { return "input to region '" + name() + "'"; });
     if (basis_) to_dense_input();
     any_driven_ = true;
     if (!mask) {
@@ -159,7 +159,7 @@ void Region::drive_spec(const Spec& s, float scale) {
 }
 
 void Region::clamp(const VecRef& x) {
-    check_size(x.size(), size(), "input to region '" + name() + "'");
+    check_size(x.size(), size(), [&] { return "input to region '" + name() + "'"; });
     alloc_units();
     if (basis_) {
         in_acc_.clear();
@@ -178,7 +178,7 @@ void Region::clamp_spec(const Spec& s) {
 }
 
 void Region::set_output(const VecRef& x) {
-    check_size(x.size(), size(), "output of region '" + name() + "'");
+    check_size(x.size(), size(), [&] { return "output of region '" + name() + "'"; });
     check_finite(x, "output of region '" + name() + "'");
     for (int i = 0; i < size(); ++i) {
         const float v = x[i];
@@ -210,7 +210,7 @@ void Region::set_output_spec(const Spec& s) {
 }
 
 void Region::set_stash(const VecRef& x) {
-    check_size(x.size(), size(), "stash of region '" + name() + "'");
+    check_size(x.size(), size(), [&] { return "stash of region '" + name() + "'"; });
     check_finite(x, "stash of region '" + name() + "'");
     alloc_units();
     stash_ = x;

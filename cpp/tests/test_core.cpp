@@ -164,6 +164,30 @@ TEST(Region, RejectsBadSpecsAndStates) {
     EXPECT_THROW(r.set_output(nan), ValueError);
 }
 
+// The size checks compose their message only when they fail: it must still name the
+// region and both sizes.
+TEST(Region, SizeErrorsNameTheRegion) {
+    RegionSpec s;
+    s.name = "drawer_state";
+    s.size = 4;
+    Network net;
+    Region& r = net.region(net.add_region(s));
+    r.drive(Vec::Ones(4));  // the right size passes
+    for (int which = 0; which < 2; ++which) {
+        try {
+            if (which == 0) r.drive(Vec::Ones(7));
+            else r.set_output(Vec::Ones(7));
+            FAIL() << "no ShapeError";
+        } catch (const ShapeError& e) {
+            const std::string m = e.what();
+            EXPECT_NE(m.find(which == 0 ? "input to region 'drawer_state'" : "output of region 'drawer_state'"),
+                      std::string::npos)
+                << m;
+            EXPECT_NE(m.find("has size 7, expected 4"), std::string::npos) << m;
+        }
+    }
+}
+
 TEST(Region, UndrivenUnitsHoldTheirState) {
     RegionSpec s;
     s.name = "r";

@@ -6,6 +6,7 @@
 #include <cstdint>
 #include <stdexcept>
 #include <string>
+#include <type_traits>
 #include <vector>
 
 namespace nc {
@@ -98,7 +99,19 @@ struct Traffic {
 
 // Throws ValueError naming `what` if x holds a NaN or an infinity.
 void check_finite(const VecRef& x, const std::string& what);
-// Throws ShapeError naming `what` if x.size() != n.
-void check_size(Eigen::Index size, Eigen::Index n, const std::string& what);
+// Throws ShapeError naming `what` if size != n. `what` is a string or a callable that
+// makes one, so that a message naming a region is composed only when the check fails:
+// these checks run several times a timestep, and composing it was a heap string each.
+[[noreturn]] void size_error(Eigen::Index size, Eigen::Index n, const std::string& what);
+inline void check_size(Eigen::Index size, Eigen::Index n, const char* what) {
+    if (size != n) size_error(size, n, what);
+}
+inline void check_size(Eigen::Index size, Eigen::Index n, const std::string& what) {
+    if (size != n) size_error(size, n, what);
+}
+template <class What, class = std::enable_if_t<std::is_invocable_r_v<std::string, What>>>
+inline void check_size(Eigen::Index size, Eigen::Index n, What&& what) {
+    if (size != n) size_error(size, n, what());
+}
 
 }  // namespace nc
