@@ -5,6 +5,7 @@
 
 #include <gtest/gtest.h>
 
+#include <string>
 #include <unordered_map>
 #include <unordered_set>
 
@@ -164,36 +165,44 @@ TEST(Region, RejectsBadSpecsAndStates) {
     EXPECT_THROW(r.set_output(nan), ValueError);
 }
 
+namespace {
+
+// A region of `size` sign units with the default spec, added to net.
+Region& plain_region(Network& net, const std::string& name, int size) {
+    RegionSpec s;
+    s.name = name;
+    s.size = size;
+    return net.region(net.add_region(s));
+}
+
+// The ShapeError message fn throws ("" if it throws none).
+template <class F>
+std::string shape_error(F&& fn) {
+    try {
+        fn();
+    } catch (const ShapeError& e) {
+        return e.what();
+    }
+    return "";
+}
+
+}  // namespace
+
 // The size checks compose their message only when they fail: it must still name the
 // region and both sizes.
 TEST(Region, SizeErrorsNameTheRegion) {
-    RegionSpec s;
-    s.name = "drawer_state";
-    s.size = 4;
     Network net;
-    Region& r = net.region(net.add_region(s));
-    r.drive(Vec::Ones(4));  // the right size passes
-    for (int which = 0; which < 2; ++which) {
-        try {
-            if (which == 0) r.drive(Vec::Ones(7));
-            else r.set_output(Vec::Ones(7));
-            FAIL() << "no ShapeError";
-        } catch (const ShapeError& e) {
-            const std::string m = e.what();
-            EXPECT_NE(m.find(which == 0 ? "input to region 'drawer_state'" : "output of region 'drawer_state'"),
-                      std::string::npos)
-                << m;
-            EXPECT_NE(m.find("has size 7, expected 4"), std::string::npos) << m;
-        }
-    }
+    Region& r = plain_region(net, "drawer_state", 4);
+    EXPECT_EQ(shape_error([&] { r.drive(Vec::Ones(4)); }), "");
+    const std::string in = shape_error([&] { r.drive(Vec::Ones(7)); });
+    EXPECT_NE(in.find("input to region 'drawer_state' has size 7, expected 4"), std::string::npos) << in;
+    const std::string out = shape_error([&] { r.set_output(Vec::Ones(7)); });
+    EXPECT_NE(out.find("output of region 'drawer_state' has size 7, expected 4"), std::string::npos) << out;
 }
 
 TEST(Region, UndrivenUnitsHoldTheirState) {
-    RegionSpec s;
-    s.name = "r";
-    s.size = 6;
     Network net;
-    Region& r = net.region(net.add_region(s));
+    Region& r = plain_region(net, "r", 6);
     Vec x(6);
     x << 1, -1, 1, -1, 1, -1;
     r.set_output(x);
