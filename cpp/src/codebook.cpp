@@ -213,7 +213,8 @@ std::pair<int, float> Codebook::decode(const Spec& x) const {
     if (!basis_ || names_only_ || size() == 0) return {-1, 0.0f};
     const double xn = std::sqrt(basis_->norm2(x));
     if (xn == 0.0) return {-1, 0.0f};
-    std::vector<int> seen;
+    std::vector<int>& seen = seen_;
+    seen.clear();
     int best = -1;
     double best_sim = 0.0;
     const int shift = basis_->shift();

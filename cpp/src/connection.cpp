@@ -241,19 +241,10 @@ Vec Connection::compute(const Mask* src_mask, const Mask* tgt_mask, bool from_st
 }
 
 void Connection::activate(const Mask* src_mask, const Mask* tgt_mask) {
-    if (spectral_path_ && !tgt_mask && !src_mask && sources_.size() == 1 && !lesion_.active() &&
-        (spec_.kind == ConnKind::Hetero || spec_.kind == ConnKind::Auto)) {
-        // compute_spec's own route (apply_coeffs on the source's state), without copying
-        // the state or allocating the sum: the controller's readout runs this every step.
-        const Spec& x = sources_[0]->output_spec();
-        if (!sweights_->apply_one_term(x, out_buf_)) {
-            if (acc_.size() != target_->size()) acc_.resize(target_->size());
-            sweights_->apply(x, acc_);
-            acc_.take_into(out_buf_);
-        }
+    if (spectral_path_ && !tgt_mask) {
+        // Into reused buffers: every timestep runs several of these.
+        compute_spec_into(src_mask, false, out_buf_);
         target_->drive_spec(out_buf_);
-    } else if (spectral_path_ && !tgt_mask) {
-        target_->drive_spec(compute_spec(src_mask));
     } else {
         const Vec y = compute(src_mask, tgt_mask);
         target_->drive(y, tgt_mask ? &tgt_mask->units() : nullptr);
@@ -489,16 +480,22 @@ Mask mask_of_spec(const Region& r, const Spec& s) {
 }
 
 Spec mask_coefficients(const Spec& x, const Basis& b, const Mask& m) {
+    Spec out;
+    mask_coefficients_into(x, b, m, out);
+    return out;
+}
+
+void mask_coefficients_into(const Spec& x, const Basis& b, const Mask& m, Spec& out) {
     if (m.block == b.block() && static_cast<int>(m.on.size()) == b.blocks()) {
-        Spec out;
+        out.clear();
         for (std::size_t k = 0; k < x.nnz(); ++k)
             if (m.on[x.idx[k] >> b.shift()]) out.push(x.idx[k], x.val[k]);
-        return out;
+        return;
     }
     check_size(m.n, b.size(), "context mask");
     Vec units = b.synthesise(x);
     units.array() *= m.units().array();
-    return b.analyse(units);
+    out = b.analyse(units);
 }
 
 Spec Connection::mask_spec(const Spec& x, const Region& src, const Mask& m) const {
@@ -507,34 +504,43 @@ Spec Connection::mask_spec(const Spec& x, const Region& src, const Mask& m) cons
 }
 
 Spec Connection::source_spec(const Mask* src_mask, bool from_stash) const {
+    Spec buf;
+    const Spec& x = source_spec_ref(src_mask, from_stash, buf);
+    if (&x == &buf) return buf;  // moved out (a local returned by name)
+    return x;
+}
+
+const Spec& Connection::source_spec_ref(const Mask* src_mask, bool from_stash, Spec& buf) const {
     if (!spectral_path_) throw Error("connection '" + name() + "' does not run on coefficients");
     auto state = [&](const Region* r) -> const Spec& { return from_stash ? r->stash_spec() : r->output_spec(); };
     if (sources_.size() == 1) {
         if (!src_mask) return state(sources_[0]);
-        return mask_spec(state(sources_[0]), *sources_[0], *src_mask);
+        check_size(src_mask->n, sources_[0]->size(), [&] { return "source context mask of '" + name() + "'"; });
+        mask_coefficients_into(state(sources_[0]), *sources_[0]->basis(), *src_mask, buf);
+        return buf;
     }
     const bool paired = spec_.kind == ConnKind::Compare && src_mask && src_mask->n == sources_[0]->size();
     if (src_mask && !paired) {
         // A mask over several sources: apply it in unit space (not used by the machine).
         check_size(src_mask->n, source_size_, [&] { return "source context mask of '" + name() + "'"; });
         Vec x = source_state(src_mask, from_stash);
-        Spec out;
+        buf.clear();
         Eigen::Index off = 0;
         for (const Region* r : sources_) {
             const Spec part = r->basis()->analyse(x.segment(off, r->size()));
-            for (std::size_t k = 0; k < part.nnz(); ++k) out.push(part.idx[k] + static_cast<int>(off), part.val[k]);
+            for (std::size_t k = 0; k < part.nnz(); ++k) buf.push(part.idx[k] + static_cast<int>(off), part.val[k]);
             off += r->size();
         }
-        return out;
+        return buf;
     }
-    Spec out;
+    buf.clear();
     int off = 0;
     for (const Region* r : sources_) {
         const Spec part = paired ? mask_spec(state(r), *r, *src_mask) : state(r);
-        for (std::size_t k = 0; k < part.nnz(); ++k) out.push(part.idx[k] + off, part.val[k]);
+        for (std::size_t k = 0; k < part.nnz(); ++k) buf.push(part.idx[k] + off, part.val[k]);
         off += r->size();
     }
-    return out;
+    return buf;
 }
 
 Spec Connection::target_spec(const Region& r, bool from_stash) const {
@@ -566,10 +572,20 @@ Spec Connection::spectral_compare(const Mask* src_mask, bool from_stash) const {
 }
 
 Spec Connection::compute_spec(const Mask* src_mask, bool from_stash) const {
+    Spec out;
+    compute_spec_into(src_mask, from_stash, out);
+    return out;
+}
+
+void Connection::compute_spec_into(const Mask* src_mask, bool from_stash, Spec& out) const {
     if (!spectral_path_) throw Error("connection '" + name() + "' does not run on coefficients");
-    if (spec_.kind == ConnKind::Copy) return target_->target_preactivation(source_spec(src_mask, from_stash));
-    if (spec_.kind == ConnKind::Compare) return spectral_compare(src_mask, from_stash);
-    return apply_coeffs(source_spec(src_mask, from_stash));
+    if (spec_.kind == ConnKind::Compare) {
+        out = spectral_compare(src_mask, from_stash);
+        return;
+    }
+    const Spec& x = source_spec_ref(src_mask, from_stash, src_buf_);
+    if (spec_.kind == ConnKind::Copy) target_->target_preactivation_into(x, out);
+    else apply_coeffs_into(x, out);
 }
 
 std::pair<int, bool> Connection::learn_spectral(const Mask* src_mask, const Mask* tgt_mask, bool src_stash,
@@ -637,7 +653,9 @@ void Connection::flash_spec(const std::vector<Spec>& X, const std::vector<Spec>&
 }
 
 int Connection::converge_spectral(int max_iters) {
-    Spec x = target_->output_spec();
+    // The state, its input and the next state live in buffers kept between converges.
+    Spec& x = conv_x_;
+    x = target_->output_spec();
     const uint64_t start_hash = hash_spec(x);
     const uint64_t version = sweights_->version() * 64 + static_cast<uint64_t>(max_iters);
     for (const Converged& m : memo_) {
@@ -652,11 +670,12 @@ int Connection::converge_spectral(int max_iters) {
     converged_ = false;
     if (acc_.size() != target_->size()) acc_.resize(target_->size());
     // Most converges end after one iteration; only a state still moving after two pays
-    // for the cycle bookkeeping.
-    const Spec x0 = x;
+    // for the cycle bookkeeping. The start is the target's output until the loop ends.
     CycleSkip<Spec> cycle;
+    Spec& next = conv_next_;
     while (it < max_iters) {
-        Spec next = target_->activate_spec(apply_coeffs(x));
+        apply_coeffs_into(x, conv_h_);
+        target_->activate_spec_into(conv_h_, next);
         ++it;
         ++stats_.activations;
         if (next == x) {
@@ -664,10 +683,10 @@ int Connection::converge_spectral(int max_iters) {
             break;
         }
         if (it == 2) {
-            cycle.remember(x0, hash_spec(x0), 0);
+            cycle.remember(target_->output_spec(), start_hash, 0);
             cycle.remember(x, hash_spec(x), 1);
         }
-        x = std::move(next);
+        std::swap(x, next);
         if (it < 2) continue;
         if (cycle.skip(x, hash_spec(x), it, max_iters, stats_.activations)) break;
     }
@@ -932,13 +951,19 @@ void Connection::apply_units(const Vec& x, const Bits* xb, Vec& y, bool long_ter
 }
 
 Spec Connection::apply_coeffs(const Spec& x, bool long_term_only) const {
+    Spec out;
+    apply_coeffs_into(x, out, long_term_only);
+    return out;
+}
+
+void Connection::apply_coeffs_into(const Spec& x, Spec& out, bool long_term_only) const {
     const SpectralWeights& w = long_term_only && lt_ && lt_->sweights ? *lt_->sweights : *sweights_;
     if (acc_.size() != target_->size()) acc_.resize(target_->size());
     if (!lesion_.active()) {
-        Spec out;
-        if (w.apply_one_term(x, out)) return out;
+        if (w.apply_one_term(x, out)) return;
         w.apply(x, acc_);
-        return acc_.take();
+        acc_.take_into(out);
+        return;
     }
     // Through unit space, one target colour at a time: the source masked by what that
     // colour keeps, the result read on that colour's units.
@@ -953,7 +978,7 @@ Spec Connection::apply_coeffs(const Spec& x, bool long_term_only) const {
         const Vec yu = target_->spectral() ? target_->basis()->synthesise(yc) : units_of(yc, target_->size());
         for (int i : rows) y[i] = yu[i];
     }
-    return target_->spectral() ? target_->basis()->analyse(y) : unit_spec(y);
+    out = target_->spectral() ? target_->basis()->analyse(y) : unit_spec(y);
 }
 
 void Connection::set_lesion(double fraction, uint64_t seed, int colours) {

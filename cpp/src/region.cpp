@@ -14,7 +14,8 @@ constexpr float kMargin = 1e-4f;
 
 float tanh_of(float x, float) { return std::tanh(x); }
 
-// A block of unit values for the dense route, allocated when a block first needs it.
+// A block of unit values for the dense route, allocated when a block first needs it
+// (a region's scratch, kept between calls).
 float* block_scratch(std::vector<float>& v, int block) {
     if (static_cast<int>(v.size()) < block) v.resize(block);
     return v.data();
@@ -255,37 +256,43 @@ void Region::activate_into(const VecRef& h, Vec& out) const {
     }
 }
 
-Spec Region::map_odd(const Spec& h, float (*f)(float, float), float arg) const {
+void Region::map_odd_into(const Spec& h, float (*f)(float, float), float arg, Spec& out) const {
     const int B = basis_->block();
-    Spec out;
-    std::vector<float> scratch;
-    for (const BlockRange& r : block_ranges(h, basis_->shift())) {
+    out.clear();
+    block_ranges(h, basis_->shift(), ranges_);
+    for (const BlockRange& r : ranges_) {
         if (r.hi - r.lo == 1) {
             // One coefficient: the block's units are +-v/B, so f(+-v/B) = +-f(v/B).
             const float v = f(h.val[r.lo] / B, arg) * B;
             if (v != 0.0f) out.push(h.idx[r.lo], v);
             continue;
         }
-        float* units = block_scratch(scratch, B);
+        float* units = block_scratch(units_, B);
         basis_->synthesise_block(r.block, h, r.lo, r.hi, units);
         for (int j = 0; j < B; ++j) units[j] = f(units[j], arg);
         basis_->analyse_block(r.block, units, out);
     }
-    return out;
 }
 
 Spec Region::activate_spec(const Spec& h) const {
+    Spec out;
+    activate_spec_into(h, out);
+    return out;
+}
+
+void Region::activate_spec_into(const Spec& h, Spec& out) const {
     Traffic::add(h.nnz() * 8);
     const int B = basis_->block();
     const int shift = basis_->shift();
-    Spec out;
-    std::vector<float> scratch;
     switch (spec_.activation) {
         case Activation::Tanh:
-            return map_odd(h, tanh_of, 0.0f);
+            map_odd_into(h, tanh_of, 0.0f, out);
+            return;
         case Activation::Heaviside: {
             const float th = static_cast<float>(spec_.threshold);
-            for (const BlockRange& r : block_ranges(h, shift)) {
+            out.clear();
+            block_ranges(h, shift, ranges_);
+            for (const BlockRange& r : ranges_) {
                 // Without sign flips a block's units are dc/B plus the other rows, whose
                 // sum is bounded by their L1 norm over B: decide the block from dc if it can.
                 float dc = 0.0f, rest = 0.0f;
@@ -302,7 +309,7 @@ Spec Region::activate_spec(const Spec& h) const {
                     }
                     if (hi < th - slack) continue;
                 }
-                float* units = block_scratch(scratch, B);
+                float* units = block_scratch(units_, B);
                 basis_->synthesise_block(r.block, h, r.lo, r.hi, units);
                 bool any = false;
                 for (int j = 0; j < B; ++j) {
@@ -311,10 +318,12 @@ Spec Region::activate_spec(const Spec& h) const {
                 }
                 if (any) basis_->analyse_block(r.block, units, out);
             }
-            return out;
+            return;
         }
         case Activation::Sign: {
-            const auto ranges = block_ranges(h, shift);
+            out.clear();
+            block_ranges(h, shift, ranges_);
+            const std::vector<BlockRange>& ranges = ranges_;
             std::size_t next = 0;
             for (int b = 0; b < basis_->blocks(); ++b) {
                 if (next == ranges.size() || ranges[next].block != b) {
@@ -335,15 +344,14 @@ Spec Region::activate_spec(const Spec& h) const {
                     out.push(h.idx[lead], h.val[lead] > 0 ? static_cast<float>(B) : -static_cast<float>(B));
                     continue;
                 }
-                float* units = block_scratch(scratch, B);
+                float* units = block_scratch(units_, B);
                 basis_->synthesise_block(r.block, h, r.lo, r.hi, units);
                 for (int j = 0; j < B; ++j) units[j] = units[j] >= 0.0f ? 1.0f : -1.0f;
                 basis_->analyse_block(r.block, units, out);
             }
-            return out;
+            return;
         }
     }
-    return out;
 }
 
 Vec Region::target_preactivation(const VecRef& t) const {
@@ -353,8 +361,14 @@ Vec Region::target_preactivation(const VecRef& t) const {
 }
 
 Spec Region::target_preactivation(const Spec& t) const {
-    if (spec_.activation != Activation::Tanh) return t;
-    return map_odd(t, atanh_clip, static_cast<float>(spec_.pad));
+    Spec out;
+    target_preactivation_into(t, out);
+    return out;
+}
+
+void Region::target_preactivation_into(const Spec& t, Spec& out) const {
+    if (spec_.activation != Activation::Tanh) out = t;
+    else map_odd_into(t, atanh_clip, static_cast<float>(spec_.pad), out);
 }
 
 bool Region::cycle() {
@@ -388,18 +402,27 @@ bool Region::cycle_spectral() {
     if (dense_in_) return cycle_dense();
     if (!any_driven_) {
         if (spec_.gain > 0 && spec_.activation != Activation::Tanh) return false;
-        const Spec h = scaled(output_spec(), static_cast<float>(spec_.gain));
-        Spec next = activate_spec(h);
-        const bool changed = next != out_s_;
-        if (changed) set_output_spec(next);
+        scaled_into(output_spec(), static_cast<float>(spec_.gain), in_buf_);
+        activate_spec_into(in_buf_, next_s_);
+        const bool changed = next_s_ != out_s_;
+        if (changed) adopt_output_spec();
         return changed;
     }
-    in_acc_.take_into(in_buf_);  // reused storage: a cycle allocates only its new state
-    Spec next = activate_spec(in_buf_);
+    // Reused storage: the input, the next state and the old state trade buffers, so a
+    // cycle allocates nothing once they have grown.
+    in_acc_.take_into(in_buf_);
+    activate_spec_into(in_buf_, next_s_);
     any_driven_ = all_driven_ = false;
-    const bool changed = !out_spec_ok_ || next != out_s_;
-    if (changed) set_output_spec(next);
+    const bool changed = !out_spec_ok_ || next_s_ != out_s_;
+    if (changed) adopt_output_spec();
     return changed;
+}
+
+void Region::adopt_output_spec() {
+    std::swap(out_s_, next_s_);
+    out_spec_ok_ = true;
+    out_units_ok_ = false;
+    ++version_;
 }
 
 }  // namespace nc

@@ -24,14 +24,19 @@ double raw_dot(const Spec& a, const Spec& b) {
 
 Spec scaled(const Spec& a, float s) {
     Spec out;
-    if (s == 0.0f) return out;
+    scaled_into(a, s, out);
+    return out;
+}
+
+void scaled_into(const Spec& a, float s, Spec& out) {
+    out.clear();
+    if (s == 0.0f) return;
     out.idx.reserve(a.nnz());
     out.val.reserve(a.nnz());
     for (std::size_t i = 0; i < a.nnz(); ++i) {
         const float v = a.val[i] * s;
         if (v != 0.0f) out.push(a.idx[i], v);
     }
-    return out;
 }
 
 Spec axpy(const Spec& a, const Spec& b, float s) {
@@ -287,9 +292,14 @@ void Basis::ones_block(int b, Spec& out) const {
 
 std::vector<BlockRange> block_ranges(const Spec& s, int shift) {
     std::vector<BlockRange> out;
-    // One allocation, not a growth by doubling: this runs several times a timestep, and
-    // 32 ranges (768 bytes) stay within the allocator's per-thread cache.
+    // One allocation, not a growth by doubling.
     out.reserve(std::min<std::size_t>(s.nnz(), 32));
+    block_ranges(s, shift, out);
+    return out;
+}
+
+void block_ranges(const Spec& s, int shift, std::vector<BlockRange>& out) {
+    out.clear();
     std::size_t i = 0;
     while (i < s.nnz()) {
         const int b = s.idx[i] >> shift;
@@ -298,7 +308,6 @@ std::vector<BlockRange> block_ranges(const Spec& s, int shift) {
         out.push_back({b, i, j});
         i = j;
     }
-    return out;
 }
 
 }  // namespace nc

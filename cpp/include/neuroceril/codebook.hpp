@@ -133,6 +133,9 @@ private:
     std::vector<int> fresh_since_mark_, recycled_;  // slots of fresh patterns, to reuse
     std::size_t recycled_pos_ = 0;
     std::unordered_map<int, std::vector<int>> by_row_;  // coefficient row (or block for masks) -> symbols
+    // decode's list of symbols already compared, kept between calls: the self-check
+    // decodes every decision, and a fresh list allocated on each.
+    mutable std::vector<int> seen_;
 };
 
 }  // namespace nc

@@ -58,6 +58,7 @@ struct ConnectionStats {
 Mask mask_of_spec(const Region& r, const Spec& s);
 // x (coefficients in basis b) restricted to the units of m.
 Spec mask_coefficients(const Spec& x, const Basis& b, const Mask& m);
+void mask_coefficients_into(const Spec& x, const Basis& b, const Mask& m, Spec& out);
 
 class Connection {
 public:
@@ -87,6 +88,8 @@ public:
     Vec compute(const Mask* src_mask, const Mask* tgt_mask, bool from_stash = false) const;
     // The same in target coefficients (spectral connections).
     Spec compute_spec(const Mask* src_mask, bool from_stash = false) const;
+    // The same into `out` (replaced, its storage reused).
+    void compute_spec_into(const Mask* src_mask, bool from_stash, Spec& out) const;
     // Adds that input to the target (restricted to tgt_mask's units).
     void activate(const Mask* src_mask, const Mask* tgt_mask);
     // One learning event: maps the (masked) source state to the target's output (or
@@ -113,6 +116,8 @@ public:
     int target_pattern_id() const;
     // The source pattern as coefficients, masked (spectral connections).
     Spec source_spec(const Mask* src_mask, bool from_stash) const;
+    // The same without a copy: the source's own state, or `buf` filled with the result.
+    const Spec& source_spec_ref(const Mask* src_mask, bool from_stash, Spec& buf) const;
 
     // Symbolic mode: each connection is its table of learned associations. A key is the
     // tuple of source ids (stash ids if asked) and the source context's id; a key never
@@ -166,6 +171,7 @@ private:
     // lesion applied), and its spectral counterpart in target coefficients.
     void apply_units(const Vec& x, const Bits* xb, Vec& y, bool long_term_only = false) const;
     Spec apply_coeffs(const Spec& x, bool long_term_only = false) const;
+    void apply_coeffs_into(const Spec& x, Spec& out, bool long_term_only = false) const;
     // One short-term update W_s += r k^T (see freeze_long_term) on each route.
     void short_term_update(const Vec& r, const Mask* tgt_mask, const Vec& x, const Bits& xb, double denom);
     void short_term_update_spec(const Spec& r, const Spec& x, double denom);
@@ -195,7 +201,11 @@ private:
     bool converged_ = true;
     mutable float last_similarity_ = 0.0f;
     mutable SpecAccum acc_;
-    Spec out_buf_;  // activate's sum, reused from step to step
+    // Reused from step to step so that the hot loop does not allocate: activate's sum,
+    // a masked source, and converge's state, input and next state.
+    Spec out_buf_;
+    mutable Spec src_buf_;
+    Spec conv_x_, conv_h_, conv_next_;
     // The last converges' results: the same start under the same weights ends the same
     // way (the dynamics are deterministic), as failed lookups do many times over.
     struct Converged {

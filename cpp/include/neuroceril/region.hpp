@@ -85,9 +85,13 @@ public:
     void activate_into(const VecRef& h, Vec& out) const;
     // The activation applied to a spectrum, block by block: exact (see region.cpp).
     Spec activate_spec(const Spec& h) const;
+    // The same into `out` (replaced, its storage reused; not h itself).
+    void activate_spec_into(const Spec& h, Spec& out) const;
     // The learning target whose image under f is the pattern t (atanh for Tanh).
     Vec target_preactivation(const VecRef& t) const;
     Spec target_preactivation(const Spec& t) const;
+    // The same into `out` (replaced, its storage reused; not t itself).
+    void target_preactivation_into(const Spec& t, Spec& out) const;
     bool any_driven() const { return any_driven_; }
 
     // Symbolic mode. The state is one id; a second, different drive in one timestep is
@@ -110,8 +114,11 @@ private:
     bool cycle_spectral();
     // Spectral region driven through dense vectors: continue in unit space this step.
     void to_dense_input();
-    // f applied to an odd function per block: exact for blocks holding one coefficient.
-    Spec map_odd(const Spec& h, float (*f)(float, float), float arg) const;
+    // f applied to an odd function per block, into `out` (not h): exact for blocks
+    // holding one coefficient.
+    void map_odd_into(const Spec& h, float (*f)(float, float), float arg, Spec& out) const;
+    // Makes next_s_ the output (the old output's storage goes to next_s_ for reuse).
+    void adopt_output_spec();
 
     RegionSpec spec_;
     std::shared_ptr<Codebook> codebook_;
@@ -128,6 +135,11 @@ private:
     // Invariant for a spectral region: out_spec_ok_ || out_units_ok_ (likewise the stash).
     SpecAccum in_acc_;
     Spec in_buf_;  // the pending input taken out of in_acc_ by a cycle (reused storage)
+    Spec next_s_;  // a cycle's new state, before it becomes out_s_ (reused storage)
+    // Scratch of the activations on spectra, kept so the hot loop does not allocate (a
+    // Region is used by one thread at a time, as its state already requires).
+    mutable std::vector<BlockRange> ranges_;
+    mutable std::vector<float> units_;
     bool dense_in_ = false;
     uint64_t version_ = 0;
     int sym_id_ = kJunk, sym_stash_ = kJunk, sym_pending_ = kNoInput;

@@ -47,6 +47,8 @@ struct Spec {
 double raw_dot(const Spec& a, const Spec& b);
 // a * s (a copy).
 Spec scaled(const Spec& a, float s);
+// The same into `out` (replaced, its storage reused; not a itself).
+void scaled_into(const Spec& a, float s, Spec& out);
 // a + s * b.
 Spec axpy(const Spec& a, const Spec& b, float s);
 // A 64-bit fingerprint of the exact coefficients: equal vectors give equal hashes.
@@ -181,5 +183,7 @@ struct BlockRange {
 };
 // The blocks of s that have coefficients, in order.
 std::vector<BlockRange> block_ranges(const Spec& s, int shift);
+// The same into `out` (replaced), for callers that keep it between calls.
+void block_ranges(const Spec& s, int shift, std::vector<BlockRange>& out);
 
 }  // namespace nc
