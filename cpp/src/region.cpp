@@ -145,8 +145,10 @@ void Region::drive(const VecRef& x, const Vec* mask) {
 
 void Region::drive_spec(const Spec& s, float scale) {
     if (!basis_) {
-        // A dense region driven from coefficients of a unit basis (B = 1).
-        Vec x = Vec::Zero(size());
+        // A dense region driven from coefficients of a unit basis (B = 1). Added as a
+        // whole vector, zeros too, so that a -0 input becomes +0 as in drive().
+        Vec& x = units_in_;
+        x.setZero(size());
         for (std::size_t k = 0; k < s.nnz(); ++k) x[s.idx[k]] = scale * s.val[k];
         drive(x);
         return;
@@ -387,7 +389,7 @@ bool Region::cycle_dense() {
         for (int i = 0; i < size(); ++i)
             if (!driven_[i]) input_[i] = g * out[i];
     }
-    Vec next;
+    Vec& next = next_units_;
     activate_into(input_, next);
     const bool changed = next != out;
     if (changed || basis_) assign_output(next);

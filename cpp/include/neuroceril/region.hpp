@@ -140,6 +140,8 @@ private:
     // Region is used by one thread at a time, as its state already requires).
     mutable std::vector<BlockRange> ranges_;
     mutable std::vector<float> units_;
+    // The same for a dense region: drive_spec's input as units, a cycle's next state.
+    Vec units_in_, next_units_;
     bool dense_in_ = false;
     uint64_t version_ = 0;
     int sym_id_ = kJunk, sym_stash_ = kJunk, sym_pending_ = kNoInput;
