@@ -499,8 +499,14 @@ void mask_coefficients_into(const Spec& x, const Basis& b, const Mask& m, Spec& 
 }
 
 Spec Connection::mask_spec(const Spec& x, const Region& src, const Mask& m) const {
+    Spec out;
+    mask_spec_into(x, src, m, out);
+    return out;
+}
+
+void Connection::mask_spec_into(const Spec& x, const Region& src, const Mask& m, Spec& out) const {
     check_size(m.n, src.size(), [&] { return "source context mask of '" + name() + "'"; });
-    return mask_coefficients(x, *src.basis(), m);
+    mask_coefficients_into(x, *src.basis(), m, out);
 }
 
 Spec Connection::source_spec(const Mask* src_mask, bool from_stash) const {
@@ -515,8 +521,7 @@ const Spec& Connection::source_spec_ref(const Mask* src_mask, bool from_stash, S
     auto state = [&](const Region* r) -> const Spec& { return from_stash ? r->stash_spec() : r->output_spec(); };
     if (sources_.size() == 1) {
         if (!src_mask) return state(sources_[0]);
-        check_size(src_mask->n, sources_[0]->size(), [&] { return "source context mask of '" + name() + "'"; });
-        mask_coefficients_into(state(sources_[0]), *sources_[0]->basis(), *src_mask, buf);
+        mask_spec_into(state(sources_[0]), *sources_[0], *src_mask, buf);
         return buf;
     }
     const bool paired = spec_.kind == ConnKind::Compare && src_mask && src_mask->n == sources_[0]->size();

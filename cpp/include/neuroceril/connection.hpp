@@ -184,6 +184,7 @@ private:
     // A region's state as target coefficients (unit coordinates for a dense target).
     Spec target_spec(const Region& r, bool from_stash) const;
     Spec mask_spec(const Spec& x, const Region& src, const Mask& m) const;
+    void mask_spec_into(const Spec& x, const Region& src, const Mask& m, Spec& out) const;
     Spec spectral_compare(const Mask* src_mask, bool from_stash) const;
     std::pair<int, bool> learn_spectral(const Mask* src_mask, const Mask* tgt_mask, bool src_stash, bool tgt_stash);
     int converge_spectral(int max_iters);
