@@ -5,6 +5,7 @@
 #include <gtest/gtest.h>
 
 #include <algorithm>
+#include <array>
 #include <cmath>
 #include <cstring>
 #include <map>
@@ -61,6 +62,25 @@ struct Twin {
     }
 };
 
+// Spectral regions of 4 blocks of 64 units with each activation: sign and tanh with
+// sign flips (so every shortcut and fallback is exercised), heaviside without.
+std::array<Region*, 3> three_activations(Network& net) {
+    RegionSpec s{"s", 256, Activation::Sign};
+    s.code = CodeKind::Orthogonal;
+    s.blocks = 4;
+    s.flips = true;
+    Region* sign = &net.region(net.add_region(s));
+    RegionSpec t = s;
+    t.name = "t";
+    t.activation = Activation::Tanh;
+    Region* tanh = &net.region(net.add_region(t));
+    RegionSpec h{"h", 256, Activation::Heaviside};
+    h.code = CodeKind::Orthogonal;
+    h.blocks = 4;
+    Region* heav = &net.region(net.add_region(h));
+    return {sign, tanh, heav};
+}
+
 }  // namespace
 
 TEST(Spectrum, AnalyseAndSynthesiseAreInverseAndKeepInnerProducts) {
@@ -86,22 +106,10 @@ TEST(Spectrum, BlockwiseActivationEqualsTheDenseActivation) {
     // Every activation, from spectra with a clear leading row (the exact shortcut) and
     // from mixtures (the dense fallback), must give the units the dense route gives.
     Network net(4);
-    RegionSpec s{"s", 256, Activation::Sign};
-    s.code = CodeKind::Orthogonal;
-    s.blocks = 4;
-    s.flips = true;  // with flips every shortcut and fallback is exercised
-    Region& sign = net.region(net.add_region(s));
-    RegionSpec t = s;
-    t.name = "t";
-    t.activation = Activation::Tanh;
-    Region& tanh = net.region(net.add_region(t));
-    RegionSpec h{"h", 256, Activation::Heaviside};
-    h.code = CodeKind::Orthogonal;
-    h.blocks = 4;
-    Region& heav = net.region(net.add_region(h));
+    const auto [sign, tanh, heav] = three_activations(net);
     Rng rng(9);
     for (int trial = 0; trial < 200; ++trial) {
-        for (Region* r : {&sign, &tanh, &heav}) {
+        for (Region* r : {sign, tanh, heav}) {
             Spec in = random_spec(rng, 256, 1 + static_cast<int>(rng.next() % 6));
             if (trial % 3 == 0 && !in.empty()) in.val[0] *= 100.0f;  // one leading row
             const Vec dense_in = r->basis()->synthesise(in);
@@ -121,33 +129,21 @@ TEST(Spectrum, ActivationIntoAReusedSpecEqualsAFreshOne) {
     // The hot loop writes activations into buffers that still hold an earlier, larger
     // result: nothing of it may survive, for every activation and both shortcuts.
     Network net(4);
-    RegionSpec s{"s", 256, Activation::Sign};
-    s.code = CodeKind::Orthogonal;
-    s.blocks = 4;
-    s.flips = true;
-    Region& sign = net.region(net.add_region(s));
-    RegionSpec t = s;
-    t.name = "t";
-    t.activation = Activation::Tanh;
-    Region& tanh = net.region(net.add_region(t));
-    RegionSpec h{"h", 256, Activation::Heaviside};
-    h.code = CodeKind::Orthogonal;
-    h.blocks = 4;
-    Region& heav = net.region(net.add_region(h));
+    const auto [sign, tanh, heav] = three_activations(net);
     Rng rng(11);
     std::map<const Region*, Spec> kept;
-    for (Region* r : {&sign, &tanh, &heav}) kept[r] = random_spec(rng, 256, 200);  // stale, dense
+    for (Region* r : {sign, tanh, heav}) kept[r] = random_spec(rng, 256, 200);  // stale, dense
     Spec kept_target = random_spec(rng, 256, 200);
     for (int trial = 0; trial < 200; ++trial) {
-        for (Region* r : {&sign, &tanh, &heav}) {
+        for (Region* r : {sign, tanh, heav}) {
             Spec in = random_spec(rng, 256, 1 + static_cast<int>(rng.next() % 6));
             if (trial % 3 == 0 && !in.empty()) in.val[0] *= 100.0f;
             r->activate_spec_into(in, kept[r]);
             ASSERT_EQ(kept[r], r->activate_spec(in)) << r->name() << " trial " << trial;
         }
-        const Spec target = tanh.activate_spec(random_spec(rng, 256, 1 + static_cast<int>(rng.next() % 6)));
-        tanh.target_preactivation_into(target, kept_target);
-        ASSERT_EQ(kept_target, tanh.target_preactivation(target)) << "trial " << trial;
+        const Spec target = tanh->activate_spec(random_spec(rng, 256, 1 + static_cast<int>(rng.next() % 6)));
+        tanh->target_preactivation_into(target, kept_target);
+        ASSERT_EQ(kept_target, tanh->target_preactivation(target)) << "trial " << trial;
     }
 }
 
