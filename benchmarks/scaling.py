@@ -37,7 +37,8 @@ process (its peak RSS is the run's):
   so the load is recorded) and peak RSS; the explanation is checked against the
   baseline's;
 * online, emulated (OnlineInference, no action cap on the paper accounting): each
-  action's latency (CPU and wall) and timesteps, summarised at each length as the mean
+  action's latency (CPU and wall) and timesteps, summarised at each of the batch
+  demonstrations' lengths (whole tasks: `whole_lengths`) as the mean
   over the actions so far (each action at its fastest run of the rounds, and the
   fastest whole run) and the median
   over the last tenth of the actions before it; on the network too, up to
@@ -319,6 +320,24 @@ def _online_run(
     return run
 
 
+def whole_lengths(shape: str, lengths: tuple[int, ...], demo: Demo) -> list[int]:
+    """Where an online run over `demo` is summarised: at each length, after the actions
+    of the batch run's demonstration of that length (make(shape, n)), a whole number of
+    the shape's tasks (discards: 9, 30, 99, 300, 999; drawers: 14, 38, 96, 302, 998).
+    A mean over a task cut short weighs its first actions more: at 10 actions of
+    discards, the grasp that starts a fourth discard (13,000 of a discard's 59,000
+    timesteps) is a tenth of the mean, and a cut drawer task moved the mean by up to 8%.
+    So online is judged at the lengths batch is, each a prefix of `demo` (else
+    ValueError: the makers grow a demonstration by appending tasks)."""
+    stops = []
+    for n in lengths:
+        part = make(shape, min(n, len(demo.actions))).actions
+        if part != demo.actions[: len(part)]:
+            raise ValueError(f"{shape}: the demonstration of {n} actions is not a prefix")
+        stops.append(len(part))
+    return stops
+
+
 def online_task(task: tuple[str, int, str, tuple[int, ...], str, int]) -> list[dict[str, Any]]:
     """Online runs to the longest length, on a backend (shape, length, accounting,
     lengths, backend, repeats): the machine's build time and RSS, then at each length the
@@ -332,13 +351,13 @@ def online_task(task: tuple[str, int, str, tuple[int, ...], str, int]) -> list[d
     from neuroceril.infer import explain
 
     kb, demo = _kb(), make(shape, length)
+    stops = whole_lengths(shape, lengths, demo)
     _online_run(kb, demo, accounting, backend, False, upto=2)  # untimed, as batch_task's
     runs = [_online_run(kb, demo, accounting, backend, i == 0) for i in range(max(1, repeats))]
     online = runs[0]["online"]
     agrees = online.trees == explain(demo, kb, accounting=accounting).trees
     out = []
-    for n in lengths:
-        n = min(n, len(demo.actions))
+    for n in stops:
         lo = max(0, n - max(1, n // 10))
         mine = list(runs)
         while sum(sum(r["cpu"][:n]) for r in mine) < MIN_MEASURED_S and len(mine) < MAX_RUNS:
@@ -737,10 +756,11 @@ def markdown(results: list[dict[str, Any]], settings: dict[str, Any]) -> str:
             "",
             "## Online: the cost of an action, at each length",
             "",
-            "Mean over the actions so far, in the run (of `runs`) where it is least; "
-            "latency: the median and the worst wall time of the last tenth of the actions "
-            "before the length, in that run. Build: the machine's (sized "
-            "by the rule for 4,096 actions on the network).",
+            "Mean over the actions so far, at the batch demonstrations' lengths (whole "
+            "tasks: a task cut short weighs its first actions more), in the run (of "
+            "`runs`) where it is least; latency: the median and the worst wall time of "
+            "the last tenth of the actions before the length, in that run. Build: the "
+            "machine's (sized by the rule for 4,096 actions on the network).",
             "",
             "| shape | backend | accounting | act | = batch | timesteps/action | CPU ms, "
             "segments | CPU ms, fastest run | wall ms | latency ms | worst ms | runs | "

@@ -164,3 +164,20 @@ def test_each_round_runs_the_tasks_in_another_seeded_order():
     assert first == tasks and sorted(second) == sorted(tasks) == sorted(third)
     assert second != tasks and third != second
     assert scaling.round_order(tasks, 2) == third  # seeded: the same order every time
+
+
+def test_online_is_summarised_after_whole_tasks_as_batch_is(monkeypatch):
+    # A drawer task is 14 or 10 actions: at 10 and 30 actions the mean would stop inside
+    # a task and be 6% apart; after whole tasks (14 and 38, the batch demonstrations)
+    # it is the same cost.
+    monkeypatch.setattr(scaling, "MIN_MEASURED_S", 0.0)
+    rows = scaling.online_task(("drawers", 30, "paper", (10, 30), "emulated", 1))
+    assert [r["act"] for r in rows] == [len(scaling.make("drawers", n).actions) for n in (10, 30)]
+    assert [r["act"] for r in rows] == [14, 38]
+    short, whole = (r["mean_timesteps"] for r in rows)
+    assert abs(short / whole - 1) < 0.02
+    demo = scaling.make("drawers", 30)
+    assert scaling.whole_lengths("drawers", (10, 1000), demo) == [14, 38]
+    shuffled = scaling.Demo(demo.name, demo.title, demo.objects, demo.actions[::-1])
+    with pytest.raises(ValueError, match="not a prefix"):
+        scaling.whole_lengths("drawers", (10,), shuffled)
