@@ -513,11 +513,17 @@ class _Cover:
                 drops += 1
             else:
                 new.append(self._one(x, items))
-        old = self.records or []
-        keep = len(old) - drops
+        if self.records is None:
+            self.records = []
+        keep = len(self.records) - drops
         if keep < 0:
-            raise ValueError(f"the machine dropped {drops} records of a cover of {len(old)}")
-        self.records = old[:keep] + new[::-1]
+            raise ValueError(
+                f"the machine dropped {drops} records of a cover of {len(self.records)}"
+            )
+        # In place: an update changes the end of the cover, and copying the rest made
+        # every action cost more the longer the demonstration.
+        del self.records[keep:]
+        self.records += new[::-1]
         del self.cover_trees[keep:]
         self.cover_trees += [self._tree_of(r) for r in new[::-1]]
 
