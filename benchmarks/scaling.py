@@ -325,7 +325,7 @@ def whole_lengths(shape: str, lengths: tuple[int, ...], demo: Demo) -> list[int]
     of the batch run's demonstration of that length (make(shape, n)), a whole number of
     the shape's tasks (discards: 9, 30, 99, 300, 999; drawers: 14, 38, 96, 302, 998).
     A mean over a task cut short weighs its first actions more: at 10 actions of
-    discards, the grasp that starts a fourth discard (13,000 of a discard's 59,000
+    discards, the grasp that starts a fourth discard (lean: 13,000 of a discard's 59,000
     timesteps) is a tenth of the mean, and a cut drawer task moved the mean by up to 8%.
     So online is judged at the lengths batch is, each a prefix of `demo` (else
     ValueError: the makers grow a demonstration by appending tasks)."""
