@@ -8,6 +8,94 @@
 
 namespace nc {
 
+HeadTable::HeadTable(int page_bits) : page_bits_(page_bits), page_mask_((1 << page_bits) - 1) {
+    if (page_bits < 0 || page_bits > kMaxPageBits) throw ValueError("HeadTable: page bits out of range");
+    clear();
+}
+
+void HeadTable::clear() {
+    paged_ = false;
+    slots_.assign(16, Slot{});
+    mask_ = 15;
+    shift_ = 28;
+    size_ = 0;
+    dir_.clear();
+    pages_.clear();
+    npages_ = 0;
+}
+
+std::size_t HeadTable::bytes() const {
+    std::size_t b = slots_.capacity() * sizeof(Slot) + dir_.capacity() * sizeof(int);
+    for (const std::vector<int>& c : pages_) b += c.capacity() * sizeof(int);
+    return b;
+}
+
+void HeadTable::set(int key, int v) {
+    if (paged_) {
+        set_paged(key, v);
+        return;
+    }
+    if ((size_ + 1) * 2 > slots_.size()) grow();
+    for (uint32_t h = slot_of(key);; h = (h + 1) & mask_) {
+        Slot& s = slots_[h];
+        if (s.key == key) {
+            s.value = v;
+            return;
+        }
+        if (s.key < 0) {
+            s = {key, v};
+            ++size_;
+            if (size_ == kDecideAt) maybe_page();
+            return;
+        }
+    }
+}
+
+void HeadTable::grow() {
+    std::vector<Slot> old = std::move(slots_);
+    slots_.assign(old.size() * 2, Slot{});
+    mask_ = static_cast<uint32_t>(slots_.size() - 1);
+    --shift_;
+    for (const Slot& s : old) {
+        if (s.key < 0) continue;
+        uint32_t h = slot_of(s.key);
+        while (slots_[h].key >= 0) h = (h + 1) & mask_;
+        slots_[h] = s;
+    }
+}
+
+void HeadTable::set_paged(int key, int v) {
+    const std::size_t g = static_cast<std::size_t>(key) >> page_bits_;
+    if (g >= dir_.size()) dir_.resize(std::max(g + 1, 2 * dir_.size()), -1);
+    if (dir_[g] < 0) {
+        const std::size_t page = std::size_t{1} << page_bits_;
+        if (npages_ % kChunkPages == 0) pages_.emplace_back(kChunkPages * page, -1);
+        dir_[g] = static_cast<int>(npages_++);
+    }
+    const std::size_t d = static_cast<std::size_t>(dir_[g]);
+    int& h = pages_[d >> kChunkBits][((d & (kChunkPages - 1)) << page_bits_) | (key & page_mask_)];
+    if (h < 0) ++size_;
+    h = v;
+}
+
+void HeadTable::maybe_page() {
+    if (page_bits_ < 4) return;
+    std::vector<int> groups;
+    groups.reserve(size_);
+    for (const Slot& s : slots_)
+        if (s.key >= 0) groups.push_back(s.key >> page_bits_);
+    std::sort(groups.begin(), groups.end());
+    const std::size_t distinct = static_cast<std::size_t>(std::unique(groups.begin(), groups.end()) - groups.begin());
+    // A page per pattern costs 4 bytes a key of its run, the table about 16 a key written.
+    if (size_ * 8 < distinct << page_bits_) return;
+    std::vector<Slot> old = std::move(slots_);
+    slots_ = {};
+    size_ = 0;
+    paged_ = true;
+    for (const Slot& s : old)
+        if (s.key >= 0) set_paged(s.key, s.value);
+}
+
 SpecStore::Ref SpecStore::add(const Spec& s, std::size_t room) {
     if (room < s.nnz()) room = s.nnz();
     if (chunks_.empty() || chunks_.back().used + room > chunks_.back().idx.size()) {
@@ -125,7 +213,19 @@ SpectralWeights::SpectralWeights(SourceLayout src, int target_size, int target_b
         head_parts_.push_back({p.offset, p.offset + p.size, p.size / p.block, p.block - 1, shift});
     }
     head_hashed_ = src_.size > kDenseHeads;
-    if (!head_hashed_) head_.assign(src_.size, -1);
+    if (!head_hashed_) {
+        head_.assign(src_.size, -1);
+        return;
+    }
+    // A page of the hashed heads per code pattern of the largest part (its heads are a
+    // run of `blocks` keys from a multiple of `blocks`), as far as a power of two divides
+    // both, up to 512 heads.
+    const HeadPart* big = &head_parts_.front();
+    for (const HeadPart& p : head_parts_)
+        if (p.end - p.offset > big->end - big->offset) big = &p;
+    int bits = 0;
+    while (bits < HeadTable::kMaxPageBits && big->blocks % (2 << bits) == 0 && big->offset % (2 << bits) == 0) ++bits;
+    head_table_ = HeadTable(bits);
 }
 
 std::size_t SpectralWeights::bytes() const {

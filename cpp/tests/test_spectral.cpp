@@ -536,6 +536,82 @@ TEST(HeadTable, KeepsARunOfKeysInFewCacheLines) {
     EXPECT_LE(lines, 50u * blocks / 8 * 5 / 4);  // one line per 8 keys, and some probing
 }
 
+TEST(HeadTable, TurnsIntoPagesWhenKeysFillWholePatterns) {
+    // Terms whose sources are whole namespace patterns write a run of heads each (here
+    // 200 of a pattern's 512 keys): past kDecideAt keys the table becomes a page per
+    // pattern, and must keep every value, find no others, take rewrites and new
+    // patterns, and copy independently, in less memory than the table held.
+    const int bits = 9, run = 1 << bits;
+    HeadTable t(bits);
+    std::map<int, int> want;
+    Rng rng(21);
+    std::vector<int> rows;
+    for (int p = 0; p < 600; ++p) rows.push_back(static_cast<int>(rng.next() % 32768));
+    std::size_t table_bytes = 0;
+    for (int q : rows) {
+        for (int j = 0; j < 200; ++j) {
+            const int k = q * run + static_cast<int>(rng.next() % run);
+            const int v = static_cast<int>(rng.next() % 1000000);
+            t.set(k, v);
+            want[k] = v;
+        }
+        if (!t.paged()) table_bytes = t.bytes();
+    }
+    ASSERT_TRUE(t.paged());
+    EXPECT_EQ(t.size(), want.size());
+    for (const auto& [k, v] : want) ASSERT_EQ(t.get(k), v) << "key " << k;
+    int absent = 0;
+    for (int r = 0; r < 20000; ++r) {
+        // Other keys of written patterns, keys of others, and past the directory's end.
+        const int k = r % 3 == 0 ? rows[rng.next() % rows.size()] * run + static_cast<int>(rng.next() % run)
+                    : r % 3 == 1 ? static_cast<int>(rng.next() % (32768 * run))
+                                 : 32768 * run + static_cast<int>(rng.next() % 100000);
+        if (!want.count(k)) {
+            ++absent;
+            ASSERT_EQ(t.get(k), -1) << "key " << k;
+        }
+    }
+    EXPECT_GT(absent, 15000);
+    // About 600 pages of 2 KB, where the table at kDecideAt keys already held 32 KB and
+    // would hold about 16 bytes for each of the ~100,000 keys.
+    EXPECT_LT(t.bytes(), want.size() * 16);
+    EXPECT_GT(t.bytes(), table_bytes);
+    HeadTable copy = t;
+    const auto [k0, v0] = *want.begin();
+    t.set(k0, v0 + 1);
+    t.set(7 * run + 3, 5);  // a new pattern after paging
+    EXPECT_EQ(t.get(k0), v0 + 1);
+    EXPECT_EQ(copy.get(k0), v0);
+    EXPECT_EQ(t.get(7 * run + 3), 5);
+    EXPECT_EQ(copy.get(7 * run + 3), want.count(7 * run + 3) ? want[7 * run + 3] : -1);
+    t.clear();
+    EXPECT_FALSE(t.paged());
+    EXPECT_EQ(t.get(k0), -1);
+}
+
+TEST(HeadTable, KeepsSparseKeysInTheTable) {
+    // Bindings write one coefficient of a pattern each: a page per pattern would hold
+    // one head in 512, so these keys must stay in the table.
+    const int bits = 9, run = 1 << bits;
+    HeadTable t(bits), never(0);
+    Rng rng(22);
+    std::map<int, int> want;
+    for (int p = 0; p < 20000; ++p) {
+        const int k = static_cast<int>(rng.next() % 32768) * run + static_cast<int>(rng.next() % 3);
+        t.set(k, p);
+        never.set(k, p);
+        want[k] = p;
+    }
+    EXPECT_FALSE(t.paged());
+    EXPECT_FALSE(never.paged());
+    EXPECT_EQ(t.size(), want.size());
+    for (const auto& [k, v] : want) {
+        ASSERT_EQ(t.get(k), v);
+        ASSERT_EQ(never.get(k), v);
+    }
+    EXPECT_LE(t.bytes(), want.size() * 4 * 8);
+}
+
 TEST(SpecStore, KeepsEveryTermAsWrittenThroughGrowthAndRelocation) {
     // Terms end to end in doubling chunks; a term that outgrows its room moves, and no
     // other term may change; a copy (a frozen long term) is independent.
@@ -655,6 +731,62 @@ TEST(SpectralWeights, HashedHeadsGiveTheDenseHeadsResultsBitForBit) {
     }
     // The hashed heads hold what was written, far less than a dense vector of n_hashed.
     EXPECT_LT(wp.bytes(), wd.bytes() / 4);
+}
+
+TEST(SpectralWeights, PagedHeadsGiveTheDenseHeadsResultsBitForBit) {
+    // A namespace space of 512 blocks (names) whose terms' sources are whole patterns
+    // (row q of most blocks): its hashed heads turn into pages. The same terms over a
+    // source of 128 such blocks (dense heads) must give the same floats in the same
+    // order, for sources within the first 128 blocks.
+    const int block = 1 << 15, target = 64;
+    SourceLayout sd, sp;
+    sd.parts.push_back({0, 128 * block, block});
+    sd.size = 128 * block;
+    sp.parts.push_back({0, 512 * block, block});
+    sp.size = 512 * block;
+    SpectralWeights wd(sd, target, 8, 3, false), wp(sp, target, 8, 3, false);
+    Rng rng(33);
+    auto pattern = [&](int q, int blocks) {
+        SpecAccum acc(sd.size);
+        for (int j = 0; j < blocks; ++j)
+            acc.add(static_cast<int>(rng.next() % 128) * block + q, static_cast<float>(rng.uniform() * 4 - 2));
+        return acc.take();
+    };
+    std::vector<Spec> xs;
+    for (int t = 0; t < 120; ++t) {
+        const Spec x = t % 5 == 4 ? xs[rng.next() % xs.size()] : pattern(static_cast<int>(rng.next() % block), 100);
+        const Spec u = random_spec(rng, target, 1 + static_cast<int>(rng.next() % 5));
+        xs.push_back(x);
+        wd.add(x, u);
+        wp.add(x, u);
+        if (t == 60) {
+            wd.scale(0.5f);
+            wp.scale(0.5f);
+        }
+    }
+    EXPECT_FALSE(wd.heads_paged());
+    ASSERT_TRUE(wp.heads_paged());
+    ASSERT_EQ(wd.rank(), wp.rank());
+    SpecAccum yd(target), yp(target);
+    std::vector<int> od, op;
+    for (int q = 0; q < 300; ++q) {
+        Spec x = q % 3 ? xs[rng.next() % xs.size()] : pattern(static_cast<int>(rng.next() % block), 1 + q % 50);
+        if (q % 7 == 0) x = axpy(x, xs[rng.next() % xs.size()], 0.5f);  // overlaps two terms
+        wd.apply(x, yd);
+        wp.apply(x, yp);
+        const Spec a = yd.take(), b = yp.take();
+        ASSERT_EQ(a.idx, b.idx) << "query " << q;
+        for (std::size_t k = 0; k < a.nnz(); ++k)
+            ASSERT_EQ(std::memcmp(&a.val[k], &b.val[k], sizeof(float)), 0) << "query " << q << " coefficient " << k;
+        Spec oa, ob;
+        const bool one_a = wd.apply_one_term(x, oa), one_b = wp.apply_one_term(x, ob);
+        ASSERT_EQ(one_a, one_b) << "query " << q;
+        ASSERT_EQ(oa.idx, ob.idx);
+        ASSERT_EQ(oa.val, ob.val);
+        wd.overlapping(x, od);
+        wp.overlapping(x, op);
+        ASSERT_EQ(od, op);
+    }
 }
 
 TEST(SpectralWeights, OneTermShortcutGivesTheAccumulatedSumExactly) {

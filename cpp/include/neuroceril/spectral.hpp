@@ -19,50 +19,51 @@
 namespace nc {
 
 // A map from non-negative int keys to ints (-1 where none was written) for the index
-// heads of a huge source: open addressing on 8-byte (key, value) slots, at most half
-// full, and memory grows with the keys written, not with the source. Keys come in runs
-// (a pattern's coefficients in head-key order, see SpectralWeights::head_key), so the
-// hash spreads groups of 8 keys and keeps each group's keys side by side: reading a
-// pattern's heads costs a miss per 8 of them, not one each. (A dense vector is 64 MB a
-// connection; FlatMap's 16-byte slots at 5/8 load probe further. Measured in issue #12.)
+// heads of a huge source, whose memory grows with the keys written, not with the source.
+// Keys come in runs: a code pattern's coefficients are a run of 2^page_bits head keys
+// (row q of every block, pattern-major; see SpectralWeights::head_key).
+//
+// It starts as open addressing on 8-byte (key, value) slots, at most half full, whose
+// hash spreads groups of 8 keys and keeps each group's keys side by side: a pattern's
+// heads cost a miss per 8 of them. When the keys prove to fill whole patterns (at least
+// an eighth of each pattern's run, on average, once kDecideAt keys are in), it turns
+// into pages: a directory by pattern and a page of 2^page_bits heads for each pattern
+// written, so a pattern's heads are one run of memory, read as a stream (a namespace
+// space's whole-pattern terms: 256 heads of a 512-key run, 32 misses a read as a table,
+// about one as a page; issue #12). Sparse keys (one coefficient of a pattern, as
+// bindings write) stay in the table, where a page each would hold one head in 512.
+// (A dense vector is 64 MB a connection; FlatMap's 16-byte slots at 5/8 load probe
+// further. Measured in issue #12.)
 class HeadTable {
 public:
-    HeadTable() { clear(); }
+    static constexpr int kMaxPageBits = 9;  // 512 heads, a 2 KB page
+    static constexpr std::size_t kDecideAt = 4096;
+    // page_bits < 4: never pages (a run too short to be worth a page of its own).
+    explicit HeadTable(int page_bits = 0);
     std::size_t size() const { return size_; }
     // The value at key (>= 0), or -1.
     int get(int key) const {
+        if (paged_) {
+            const std::size_t g = static_cast<std::size_t>(key) >> page_bits_;
+            if (g >= dir_.size() || dir_[g] < 0) return -1;
+            const std::size_t d = static_cast<std::size_t>(dir_[g]);
+            return pages_[d >> kChunkBits][((d & (kChunkPages - 1)) << page_bits_) | (key & page_mask_)];
+        }
         for (uint32_t h = slot_of(key);; h = (h + 1) & mask_) {
             const Slot& s = slots_[h];
             if (s.key == key) return s.value;
             if (s.key < 0) return -1;
         }
     }
-    // Writes v at key (>= 0), replacing what was there.
-    void set(int key, int v) {
-        if ((size_ + 1) * 2 > slots_.size()) grow();
-        for (uint32_t h = slot_of(key);; h = (h + 1) & mask_) {
-            Slot& s = slots_[h];
-            if (s.key == key) {
-                s.value = v;
-                return;
-            }
-            if (s.key < 0) {
-                s = {key, v};
-                ++size_;
-                return;
-            }
-        }
-    }
-    void clear() {
-        slots_.assign(16, Slot{});
-        mask_ = 15;
-        shift_ = 28;
-        size_ = 0;
-    }
-    // Bytes held (the slot array).
-    std::size_t bytes() const { return slots_.capacity() * sizeof(Slot); }
-    // The slot holding key, or -1 (tests of the layout).
+    // Writes v (>= 0) at key (>= 0), replacing what was there.
+    void set(int key, int v);
+    void clear();
+    bool paged() const { return paged_; }
+    // Bytes held (slots, or directory and pages).
+    std::size_t bytes() const;
+    // The slot holding key, or -1 (tests of the table's layout; -1 once paged).
     long slot(int key) const {
+        if (paged_) return -1;
         for (uint32_t h = slot_of(key);; h = (h + 1) & mask_) {
             if (slots_[h].key == key) return static_cast<long>(h);
             if (slots_[h].key < 0) return -1;
@@ -73,29 +74,29 @@ private:
     struct Slot {
         int key = -1, value = -1;
     };
+    // Pages are allocated kChunkPages at a time, so that a page never moves.
+    static constexpr int kChunkBits = 6;
+    static constexpr std::size_t kChunkPages = std::size_t{1} << kChunkBits;
     // Fibonacci hashing of the key's group of 8 over the top bits, its place in the
     // group kept (the table has at least 16 slots, so shift_ + 3 < 32).
     uint32_t slot_of(int key) const {
         const uint32_t k = static_cast<uint32_t>(key);
         return (((k >> 3) * 2654435761u) >> (shift_ + 3) << 3) | (k & 7u);
     }
-    void grow() {
-        std::vector<Slot> old = std::move(slots_);
-        slots_.assign(old.size() * 2, Slot{});
-        mask_ = static_cast<uint32_t>(slots_.size() - 1);
-        --shift_;
-        for (const Slot& s : old) {
-            if (s.key < 0) continue;
-            uint32_t h = slot_of(s.key);
-            while (slots_[h].key >= 0) h = (h + 1) & mask_;
-            slots_[h] = s;
-        }
-    }
+    void grow();
+    void set_paged(int key, int v);
+    void maybe_page();
 
+    int page_bits_;
+    int page_mask_;
+    bool paged_ = false;
     std::vector<Slot> slots_;
     uint32_t mask_ = 0;
     int shift_ = 32;
     std::size_t size_ = 0;
+    std::vector<int> dir_;                  // pattern -> page (-1: none)
+    std::vector<std::vector<int>> pages_;   // chunks of kChunkPages pages
+    std::size_t npages_ = 0;
 };
 
 // The coefficients of a weight store's terms, end to end in chunks that double in size
@@ -173,6 +174,8 @@ public:
     // The diagonal correction's spectrum (plain Hadamard basis of the target).
     const Spec& diagonal() const { return diag_; }
     float current_scale() const { return scale_; }
+    // Whether the hashed heads have turned into pages (HeadTable); false for dense heads.
+    bool heads_paged() const { return head_hashed_ && head_table_.paged(); }
     // Changes with every change of the weights (caches of their outputs key on it).
     uint64_t version() const { return version_; }
 
