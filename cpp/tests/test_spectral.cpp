@@ -27,6 +27,23 @@ Spec random_spec(Rng& rng, int n, int nnz) {
     return acc.take();
 }
 
+// Activation of x through two weight stores that hold the same terms with different
+// index heads: the same coefficients with the same floats (bit for bit, since the links
+// are followed in the same order), and the same overlapping terms.
+void expect_same_activation(const SpectralWeights& a, const SpectralWeights& b, const Spec& x, int target, int q) {
+    SpecAccum ya(target), yb(target);
+    a.apply(x, ya);
+    b.apply(x, yb);
+    const Spec sa = ya.take(), sb = yb.take();
+    ASSERT_EQ(sa.idx, sb.idx) << "query " << q;
+    for (std::size_t k = 0; k < sa.nnz(); ++k)
+        ASSERT_EQ(std::memcmp(&sa.val[k], &sb.val[k], sizeof(float)), 0) << "query " << q << " coefficient " << k;
+    std::vector<int> oa, ob;
+    a.overlapping(x, oa);
+    b.overlapping(x, ob);
+    ASSERT_EQ(oa, ob) << "query " << q;
+}
+
 // Two networks with the same orthogonal codes (same seed) whose connection `c` from
 // space "a" (2 blocks) to space "b" uses `rep`; "ctx" holds block masks of "a".
 struct Twin {
@@ -715,19 +732,10 @@ TEST(SpectralWeights, HashedHeadsGiveTheDenseHeadsResultsBitForBit) {
         }
     }
     ASSERT_EQ(wd.rank(), wp.rank());
-    SpecAccum yd(target), yp(target);
-    std::vector<int> od, op;
     for (int q = 0; q < 300; ++q) {
         const Spec x = q % 2 ? xs[rng.next() % xs.size()] : source();
-        wd.apply(x, yd);
-        wp.apply(x, yp);
-        const Spec a = yd.take(), b = yp.take();
-        ASSERT_EQ(a.idx, b.idx) << "query " << q;
-        for (std::size_t k = 0; k < a.nnz(); ++k)
-            ASSERT_EQ(std::memcmp(&a.val[k], &b.val[k], sizeof(float)), 0) << "query " << q << " coefficient " << k;
-        wd.overlapping(x, od);
-        wp.overlapping(x, op);
-        ASSERT_EQ(od, op);
+        expect_same_activation(wd, wp, x, target, q);
+        if (HasFatalFailure()) return;
     }
     // The hashed heads hold what was written, far less than a dense vector of n_hashed.
     EXPECT_LT(wp.bytes(), wd.bytes() / 4);
@@ -767,25 +775,16 @@ TEST(SpectralWeights, PagedHeadsGiveTheDenseHeadsResultsBitForBit) {
     EXPECT_FALSE(wd.heads_paged());
     ASSERT_TRUE(wp.heads_paged());
     ASSERT_EQ(wd.rank(), wp.rank());
-    SpecAccum yd(target), yp(target);
-    std::vector<int> od, op;
     for (int q = 0; q < 300; ++q) {
         Spec x = q % 3 ? xs[rng.next() % xs.size()] : pattern(static_cast<int>(rng.next() % block), 1 + q % 50);
         if (q % 7 == 0) x = axpy(x, xs[rng.next() % xs.size()], 0.5f);  // overlaps two terms
-        wd.apply(x, yd);
-        wp.apply(x, yp);
-        const Spec a = yd.take(), b = yp.take();
-        ASSERT_EQ(a.idx, b.idx) << "query " << q;
-        for (std::size_t k = 0; k < a.nnz(); ++k)
-            ASSERT_EQ(std::memcmp(&a.val[k], &b.val[k], sizeof(float)), 0) << "query " << q << " coefficient " << k;
+        expect_same_activation(wd, wp, x, target, q);
+        if (HasFatalFailure()) return;
         Spec oa, ob;
         const bool one_a = wd.apply_one_term(x, oa), one_b = wp.apply_one_term(x, ob);
         ASSERT_EQ(one_a, one_b) << "query " << q;
         ASSERT_EQ(oa.idx, ob.idx);
         ASSERT_EQ(oa.val, ob.val);
-        wd.overlapping(x, od);
-        wp.overlapping(x, op);
-        ASSERT_EQ(od, op);
     }
 }
 
