@@ -105,7 +105,7 @@ def test_an_action_sent_while_the_bridge_stays_down_is_reported_lost(ros):
         with pytest.raises(StreamError) as err:
             short.stream(demo, name, environment=False)
         assert re.search(
-            r"no ack of action 0 from the bridge within 3 s \(sent \d+ times; "
+            r"no ack of action 0 from the bridge within 3 s \(sent once; "
             r"lost\)",
             str(err.value),
         ), str(err.value)
@@ -115,6 +115,47 @@ def test_an_action_sent_while_the_bridge_stays_down_is_reported_lost(ros):
     # back up: the journal gave it the environment, so the demonstration continues
     res = ros.streamer.stream(demo, name, environment=False)
     assert res.acks[0].ok and res.last.actions == 7
+
+
+class _End:
+    """A stand-in publisher or subscriber whose connection count the test sets."""
+
+    def __init__(self) -> None:
+        self.n = 0
+
+    def get_num_connections(self) -> int:
+        return self.n
+
+
+def test_a_message_is_resent_only_once_the_bridges_replies_reach_the_streamer():
+    # The race of a restarted bridge, made deterministic: it subscribes to demo/action at
+    # once but its acks reach the streamer only 0.4 s later, and an ack published before
+    # then is lost.  Resending into that gap would leave only a duplicate ack to receive.
+    from neuroceril.ros.streamer import DemoStreamer
+
+    s = DemoStreamer.__new__(DemoStreamer)
+    s.timeout, s.resend_after, s.resend_max, s.resent = 5.0, 0.1, 0.1, 0
+    s.cond, s.acks, s.explanations = threading.Condition(), [], []
+    pub, s.ack_sub, s.expl_sub = _End(), _End(), _End()
+    received: list[float] = []
+
+    def bridge_gets_it() -> None:
+        received.append(time.monotonic())
+        if s.ack_sub.n:
+            ack = types.Ack(demo="d", kind="action", index=0, ok=True)
+            ack.duplicate = len(received) > 1
+            s._on(s.acks)(ack)
+
+    def restart() -> None:
+        pub.n = 1
+        time.sleep(0.4)
+        s.ack_sub.n = s.expl_sub.n = 1
+
+    t0 = time.monotonic()
+    threading.Thread(target=restart).start()
+    _, ack = s._wait(s.acks, lambda a: a.index == 0, 0, "ack", resend=bridge_gets_it, pub=pub)
+    assert ack.ok and not ack.duplicate
+    assert len(received) == 1 and received[0] - t0 >= 0.4, received
 
 
 def test_a_restarted_bridge_with_a_torn_journal_resumes_what_was_acknowledged(ros, kb):

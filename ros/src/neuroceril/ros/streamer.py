@@ -5,8 +5,8 @@ For each message it waits for the bridge's Ack (and, for an action, the Explanat
 follows it), so each latency is the time from publishing an action to receiving the
 updated explanation.
 
-**Nothing lost silently.**  A message with no Ack is published again -- at once when the
-bridge's subscription comes back (a restarted bridge), else after ``resend_after``
+**Nothing lost silently.**  A message with no Ack is published again -- at once when a
+(restarted) bridge subscribes to it and its replies reach us, then every ``resend_after``
 seconds, doubling up to ``resend_max`` -- until ``timeout``; then :class:`StreamError`
 (or TimeoutError) says which message was lost and how often it was sent.  The bridge
 acknowledges a repeat of what it already has as a ``duplicate`` and changes nothing, so
@@ -119,7 +119,7 @@ class DemoStreamer:
         interval = self.resend_after
         next_resend = start + interval
         sends = 1
-        connected = pub.get_num_connections() > 0 if pub is not None else True
+        connected = self._reachable(pub) if pub is not None else True
         with self.cond:
             while True:
                 for t, m in box[since:]:
@@ -127,20 +127,29 @@ class DemoStreamer:
                         return t, m
                 now = time.monotonic()
                 if now >= end:
-                    lost = f" (sent {sends} times; lost)" if resend is not None else ""
+                    times = "once" if sends == 1 else f"{sends} times"
+                    lost = f" (sent {times}; lost)" if resend is not None else ""
                     raise TimeoutError(f"no {what} from the bridge within {self.timeout:g} s{lost}")
                 if resend is not None:
-                    back = pub.get_num_connections() > 0
-                    if (back and not connected) or now >= next_resend:
+                    # Only resend once the replies can reach us as well: a restarted
+                    # bridge subscribes to our topics before we are subscribed to its new
+                    # ack publisher, and an ack sent into that gap is lost, so the next
+                    # resend would be acknowledged only as a duplicate.
+                    back = self._reachable(pub)
+                    if back and (not connected or now >= next_resend):
                         resend()
                         sends += 1
                         self.resent += 1
                         interval = min(interval * 2, self.resend_max)
                         next_resend = now + interval
                     connected = back
-                    self.cond.wait(min(end - now, next_resend - now, 0.05))
+                    self.cond.wait(min(end - now, 0.05))  # the connections are polled
                 else:
                     self.cond.wait(end - now)
+
+    def _reachable(self, pub: Any) -> bool:
+        """The bridge subscribes to ``pub`` and its acks and explanations reach us."""
+        return all(e.get_num_connections() > 0 for e in (pub, self.ack_sub, self.expl_sub))
 
     def send(
         self, pub: Any, msg: Any, kind: str, demo: str, index: int, explanation: bool
