@@ -33,9 +33,10 @@ process (its peak RSS is the run's):
 * batch, emulated: timesteps of the inference window (from `begin`), setup apart,
   attractors, transitions, bindings, namespaces, CPU and wall time (each batch of the
   window at its fastest of every run of --rounds rounds, summed: `_segment_minima`;
-  and the fastest whole run, see `fastest` and MIN_MEASURED_S; the machine is shared,
-  so the load is recorded) and peak RSS; the explanation is checked against the
-  baseline's;
+  judged: the same among the runs a probe found the core at its nominal speed in,
+  `_clean_minima` and host_probe; and the fastest whole run, see `fastest` and
+  MIN_MEASURED_S; the machine is shared, so the load is recorded) and peak RSS; the
+  explanation is checked against the baseline's;
 * online, emulated (OnlineInference, no action cap on the paper accounting): each
   action's latency (CPU and wall) and timesteps, summarised at each of the batch
   demonstrations' lengths (whole tasks: `whole_lengths`) as the mean
@@ -61,6 +62,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import math
 import multiprocessing as mp
 import os
 import platform
@@ -73,7 +75,9 @@ from typing import Any
 
 ROOT = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(ROOT / "python"))
+sys.path.insert(0, str(ROOT / "benchmarks"))
 
+import host_probe  # noqa: E402
 from neuroceril.demo import Action, Change, Demo, write_demo  # noqa: E402
 
 DEFAULT_LENGTHS = (10, 30, 100, 300, 1000)
@@ -184,19 +188,31 @@ def _kb():
 class _Clock:
     """A progress callback that reads the clocks after each batch of timesteps the
     machine runs (PROGRESS_BATCH, the last of a feed shorter), so that a run's window
-    can be cut into segments of the same timesteps in every round (see `fastest`)."""
+    can be cut into segments of the same timesteps in every round (see `fastest`). It
+    probes the core there when a probe is due (host_probe), and keeps the probe out of
+    the segments: a mark is (steps, CPU and wall time at the batch's end, and where the
+    next segment starts)."""
 
     def __init__(self) -> None:
-        self.marks: list[tuple[int, float, float]] = [(0, time.process_time(), time.perf_counter())]
+        c, w = time.process_time(), time.perf_counter()
+        self.marks: list[tuple[int, float, float, float, float]] = [(0, c, w, c, w)]
 
     def __call__(self, steps: int) -> None:
-        self.marks.append((steps, time.process_time(), time.perf_counter()))
+        c, w = time.process_time(), time.perf_counter()
+        host_probe.tick()
+        self.marks.append((steps, c, w, time.process_time(), time.perf_counter()))
+
+    def paused(self, start: int = 0) -> tuple[float, float]:
+        """The CPU and wall time spent probing from mark `start` on."""
+        ms = self.marks[start:]
+        return sum(m[3] - m[1] for m in ms), sum(m[4] - m[2] for m in ms)
 
     def window(self, cpu_s: float, wall_s: float) -> dict[str, list] | None:
         """The inference window's segments: each batch after the setup's feed (which ends
         at the program's first read, in a batch shorter than PROGRESS_BATCH), then what
-        the window's CPU time `cpu_s` (wall `wall_s`) holds besides (the machine's own
-        Python before and after its engine calls) as one more segment. None if no batch
+        the window's CPU time `cpu_s` (wall `wall_s`, the probes out) holds besides
+        (the machine's own Python before and after its engine calls) as one more
+        segment, each with its span of wall time (`seg_t0`, `seg_t1`). None if no batch
         ends the setup."""
         from neuroceril.vm.machine import PROGRESS_BATCH
 
@@ -211,11 +227,42 @@ class _Clock:
             start += 1
         marks = self.marks[start:]
         steps = [b[0] for b in marks[1:]]
-        cpu = [b[1] - a[1] for a, b in zip(marks, marks[1:])]
-        wall = [b[2] - a[2] for a, b in zip(marks, marks[1:])]
+        cpu = [b[1] - a[3] for a, b in zip(marks, marks[1:])]
+        wall = [b[2] - a[4] for a, b in zip(marks, marks[1:])]
+        t0 = [a[4] for a in marks[:-1]] + [marks[0][2]]
+        t1 = [b[2] for b in marks[1:]] + [marks[-1][2]]
         cpu.append(max(0.0, cpu_s - sum(cpu)))
         wall.append(max(0.0, wall_s - sum(wall)))
-        return {"seg_steps": [*steps, 0], "seg_cpu": cpu, "seg_wall": wall}
+        return {
+            "seg_steps": [*steps, 0],
+            "seg_cpu": cpu,
+            "seg_wall": wall,
+            "seg_t0": t0,
+            "seg_t1": t1,
+        }
+
+
+def _probed(w: dict[str, list] | None) -> dict[str, list] | None:
+    """A run's segments with each one's probe (`seg_probe`: host_probe.around) in place
+    of its span of wall time."""
+    if w is None:
+        return None
+    w["seg_probe"] = host_probe.current().around(list(zip(w.pop("seg_t0"), w.pop("seg_t1"))))
+    return w
+
+
+def _runs_record(windows: list[dict[str, list] | None], n: int | None = None) -> dict[str, Any]:
+    """Every run's segments (the first `n` of each), their times and probes, for
+    `fastest` to take each at its fastest clean run; the fastest probe of the task."""
+    cut = [w for w in windows if w is not None]
+    if not cut or any(w["seg_steps"][:n] != cut[0]["seg_steps"][:n] for w in cut):
+        return {}
+    return {
+        "runs_cpu": [w["seg_cpu"][:n] for w in cut],
+        "runs_wall": [w["seg_wall"][:n] for w in cut],
+        "runs_probe": [w["seg_probe"][:n] for w in cut],
+        "probe_nominal_s": host_probe.current().nominal(),
+    }
 
 
 def batch_task(task: tuple[str, int, str, str, int]) -> dict[str, Any]:
@@ -234,7 +281,8 @@ def batch_task(task: tuple[str, int, str, str, int]) -> dict[str, Any]:
     explain(make(shape, 0), kb, backend, accounting=accounting)
     best: dict[str, Any] | None = None
     runs, measured = 0, 0.0
-    segments: dict[str, list] | None = None
+    windows: list[dict[str, list] | None] = []
+    host_probe.reset().take()
     while runs < repeats or (measured < MIN_MEASURED_S and runs < MAX_RUNS):
         runs += 1
         c0, w0 = time.process_time(), time.perf_counter()
@@ -257,21 +305,28 @@ def batch_task(task: tuple[str, int, str, str, int]) -> dict[str, Any]:
             }
         cpu, wall = time.process_time() - c0, time.perf_counter() - w0
         # The inference's own time (the counted window) is the per-action cost; the
-        # build, the program's setup and the trees read back after it are apart.
+        # build, the program's setup and the trees read back after it are apart, and so
+        # are the probes.
+        start = next((i for i, m in enumerate(clock.marks) if i and m[0] == 0), 0)
+        in_cpu, in_wall = clock.paused(start)
+        all_cpu, all_wall = clock.paused()
         run = {
-            "cpu_s": inf.cpu_seconds.get("inference", cpu),
-            "wall_s": inf.seconds.get("inference", wall),
-            "total_cpu_s": cpu,
-            "total_wall_s": wall,
+            "cpu_s": inf.cpu_seconds.get("inference", cpu) - in_cpu,
+            "wall_s": inf.seconds.get("inference", wall) - in_wall,
+            "total_cpu_s": cpu - all_cpu,
+            "total_wall_s": wall - all_wall,
             "build_s": inf.seconds.get("build", 0.0),
             "setup_s": inf.seconds.get("setup", 0.0),
         }
-        segments = _least_segments([segments, clock.window(run["cpu_s"], run["wall_s"])])
+        windows.append(clock.window(run["cpu_s"], run["wall_s"]))
+        host_probe.take()
         measured += run["cpu_s"]
         if best is None or run["cpu_s"] < best["cpu_s"]:
             best = {**run, "inf": inf}
     assert best is not None
     best["runs"] = runs
+    windows = [_probed(w) for w in windows]
+    segments = _least_segments(windows)
     inf = best.pop("inf")
     m = inf.run.metrics
     agrees = inf.ok and inf.trees == baseline(demo, kb, max_covers=1).trees()
@@ -289,6 +344,7 @@ def batch_task(task: tuple[str, int, str, str, int]) -> dict[str, Any]:
         **{k: int(m.get(k, 0)) for k in ("attractors", "transitions", "bindings", "namespaces")},
         **best,
         **(segments or {}),
+        **_runs_record(windows),
         "ns_units": inf.run.sizes.get("ns", 0),
         "mem_units": inf.run.sizes.get("mem", 0),
         "rss_mb": _rss_mb(),
@@ -308,13 +364,15 @@ def _online_run(
     # The bridge's machine: no cap on the paper accounting, memories for 4,096 actions.
     online = OnlineInference(kb, demo.objects, backend, accounting=accounting)
     run: dict[str, Any] = {"build_s": time.perf_counter() - w0, "build_rss_mb": _rss_mb()}
-    run["cpu"], run["wall"], run["steps"] = [], [], []
+    run["cpu"], run["wall"], run["steps"], run["t0"] = [], [], [], []
     for a in demo.actions[:upto]:
         c0, w0 = time.process_time(), time.perf_counter()
         online.observe(a)
         run["cpu"].append(time.process_time() - c0)
         run["wall"].append(time.perf_counter() - w0)
+        run["t0"].append(w0)
         run["steps"].append(online.step_metrics["timesteps"])
+        host_probe.tick()  # between actions, out of their times
     if keep:
         run["online"] = online
     return run
@@ -353,19 +411,41 @@ def online_task(task: tuple[str, int, str, tuple[int, ...], str, int]) -> list[d
     kb, demo = _kb(), make(shape, length)
     stops = whole_lengths(shape, lengths, demo)
     _online_run(kb, demo, accounting, backend, False, upto=2)  # untimed, as batch_task's
+    host_probe.reset().take()
     runs = [_online_run(kb, demo, accounting, backend, i == 0) for i in range(max(1, repeats))]
     online = runs[0]["online"]
     agrees = online.trees == explain(demo, kb, accounting=accounting).trees
-    out = []
+    at: dict[int, list[dict[str, Any]]] = {}
     for n in stops:
-        lo = max(0, n - max(1, n // 10))
         mine = list(runs)
         while sum(sum(r["cpu"][:n]) for r in mine) < MIN_MEASURED_S and len(mine) < MAX_RUNS:
             mine.append(_online_run(kb, demo, accounting, backend, False, upto=n))
         if any(r["steps"][:n] != runs[0]["steps"][:n] for r in mine):
             raise RuntimeError(f"online {shape} on {backend}: repeats differ in timesteps")
+        at[n] = mine
+    host_probe.take()
+    cut = {
+        id(r): _probed(
+            {
+                "seg_steps": r["steps"],
+                "seg_cpu": r["cpu"],
+                "seg_wall": r["wall"],
+                "seg_t0": r["t0"],
+                "seg_t1": [t + w for t, w in zip(r["t0"], r["wall"])],
+            }
+        )
+        for mine in at.values()
+        for r in mine
+    }
+    out = []
+    for n in stops:
+        lo = max(0, n - max(1, n // 10))
+        mine = at[n]
         best = min(mine, key=lambda r: sum(r["cpu"][:n]))
         cpu, wall, steps = best["cpu"], best["wall"], best["steps"]
+        # Each action a segment (see `fastest`), at its fastest run.
+        windows = [cut[id(r)] for r in mine]
+        segments = _least_segments([{k: v[:n] for k, v in w.items()} for w in windows])
         out.append(
             {
                 "kind": "online",
@@ -383,20 +463,8 @@ def online_task(task: tuple[str, int, str, tuple[int, ...], str, int]) -> list[d
                 "latency_wall_ms": 1e3 * statistics.median(wall[lo:n]),
                 "latency_max_ms": 1e3 * max(wall[lo:n]),
                 "step_timesteps": statistics.mean(steps[lo:n]),
-                # Each action a segment (see `fastest`), at its fastest run.
-                **(
-                    _least_segments(
-                        [
-                            {
-                                "seg_steps": r["steps"][:n],
-                                "seg_cpu": r["cpu"][:n],
-                                "seg_wall": r["wall"][:n],
-                            }
-                            for r in mine
-                        ]
-                    )
-                    or {}
-                ),
+                **(segments or {}),
+                **_runs_record(windows, n),
                 "build_s": min(r["build_s"] for r in runs),
                 "build_rss_mb": runs[0]["build_rss_mb"],
                 "ns_units": online.run.sizes.get("ns", 0),
@@ -476,7 +544,9 @@ def fastest(rows: list[dict[str, Any]]) -> list[dict[str, Any]]:
     """One row per measurement (kind, shape, backend, accounting, length) from the
     rounds' rows: the fastest (least CPU time: a batch run's window, an online run's
     mean action), with the runs of every round counted and a failure or a disagreement
-    in any round kept."""
+    in any round kept. The probe's nominal time is the rows' (host_probe.nominal of
+    every measurement's fastest probe): one for all the rows given, a phase's."""
+    nominal = host_probe.nominal([r.get("probe_nominal_s", math.inf) for r in rows])
     groups: dict[tuple, list[dict[str, Any]]] = {}
     for r in rows:
         key = (r["kind"], r["shape"], r.get("backend"), r.get("accounting"), r["act"])
@@ -490,7 +560,8 @@ def fastest(rows: list[dict[str, Any]]) -> list[dict[str, Any]]:
         time_key = "mean_cpu_ms" if group[0]["kind"] == "online" else "cpu_s"
         best = dict(min(group, key=lambda r: r.get(time_key, 0.0)))
         best.update(_segment_minima(group))
-        for k in ("seg_steps", "seg_cpu", "seg_wall"):
+        best.update(_clean_minima(group, nominal))
+        for k in ("seg_steps", "seg_cpu", "seg_wall", "runs_cpu", "runs_wall", "runs_probe"):
             best.pop(k, None)
         for count in ("runs", "repeats"):
             if count in best:
@@ -509,11 +580,8 @@ def _least_segments(runs: list[dict[str, Any] | None]) -> dict[str, Any] | None:
     cut = [r for r in runs if r is not None]
     if not cut or any(r["seg_steps"] != cut[0]["seg_steps"] for r in cut):
         return None
-    return {
-        "seg_steps": cut[0]["seg_steps"],
-        "seg_cpu": [min(v) for v in zip(*(r["seg_cpu"] for r in cut))],
-        "seg_wall": [min(v) for v in zip(*(r["seg_wall"] for r in cut))],
-    }
+    least = {k: [min(v) for v in zip(*(r[k] for r in cut))] for k in ("seg_cpu", "seg_wall")}
+    return {"seg_steps": cut[0]["seg_steps"], **least}
 
 
 def _segment_minima(group: list[dict[str, Any]]) -> dict[str, Any]:
@@ -522,26 +590,66 @@ def _segment_minima(group: list[dict[str, Any]]) -> dict[str, Any]:
     k is the same work in every run), each timed at its fastest run of every round and
     summed: `cpu_s_seg` and `wall_s_seg` (batch) or `mean_cpu_ms_seg` and
     `mean_wall_ms_seg` (online, per action). A slow spell of the host then spoils the
-    segments it overlaps in one round, not a whole run: on this host they come every
-    few tens of seconds, last some seconds and slow a core by 1.6-1.8x, so that every
-    long run has some, and a whole run of 1,000 actions is never clear of them. Each
-    segment gets a draw a round; a short length's get more (its runs repeated while
-    they add up to less than MIN_MEASURED_S), which can only make it look cheaper than
-    a long one. Nothing if some round has no segments or they differ (then the
-    fastest run stands alone)."""
+    segments it overlaps in one round, not a whole run, if it is shorter than the rounds
+    (host_probe: some last minutes). Each segment gets a draw a round; a short length's
+    get more (its runs repeated while they add up to less than MIN_MEASURED_S), which
+    can only make it look cheaper than a long one. Nothing if some round has no segments
+    or they differ (then the fastest run stands alone)."""
     if any("seg_steps" not in r for r in group):
         return {}
     least = _least_segments(group)
     if least is None:
         return {}
-    cpu, wall = sum(least["seg_cpu"]), sum(least["seg_wall"])
-    merged: dict[str, Any] = {"seg_rounds": len(group)}
-    if group[0]["kind"] == "online":
-        n = max(1, len(least["seg_steps"]))
-        merged.update(mean_cpu_ms_seg=1e3 * cpu / n, mean_wall_ms_seg=1e3 * wall / n)
-    else:
-        merged.update(cpu_s_seg=cpu, wall_s_seg=wall)
-    return merged
+    return {"seg_rounds": len(group), **_sums(group[0], least["seg_cpu"], least["seg_wall"], "seg")}
+
+
+def _sums(row: dict[str, Any], cpu: list[float], wall: list[float], tag: str) -> dict[str, float]:
+    """Segment times summed: a batch run's window (`cpu_s_TAG`, `wall_s_TAG`) or an online
+    run's mean per action (`mean_cpu_ms_TAG`, `mean_wall_ms_TAG`)."""
+    if row["kind"] == "online":
+        n = max(1, len(cpu))
+        return {
+            f"mean_cpu_ms_{tag}": 1e3 * sum(cpu) / n,
+            f"mean_wall_ms_{tag}": 1e3 * sum(wall) / n,
+        }
+    return {f"cpu_s_{tag}": sum(cpu), f"wall_s_{tag}": sum(wall)}
+
+
+def _clean_minima(group: list[dict[str, Any]], nominal: float) -> dict[str, Any]:
+    """The rounds' runs of one measurement, each segment at its fastest clean run (run
+    with the core at its nominal speed, by the probes on both sides of it:
+    host_probe.fastest_clean), summed: `cpu_s_clean`, `wall_s_clean` (online
+    `mean_cpu_ms_clean`, `mean_wall_ms_clean`); `unconfirmed`: the share of that time in
+    segments with no clean run (taken at their fastest run); `clean_share`: the share of
+    the runs' segments that were clean; and, over the rounds, the spread of the window
+    (largest / smallest - 1) of each round's fastest runs and of its fastest clean ones
+    (`round_spread_raw`, `round_spread_clean`: the rounds do the same work, so what the
+    probe leaves of the first is what it does not explain). Nothing without probes."""
+    if not math.isfinite(nominal) or any("runs_cpu" not in r for r in group):
+        return {}
+    runs = [
+        (c, w, p) for r in group for c, w, p in zip(r["runs_cpu"], r["runs_wall"], r["runs_probe"])
+    ]
+    if any(len(c) != len(runs[0][0]) for c, _, _ in runs) or not runs[0][0]:
+        return {}
+    cpu, _ = host_probe.fastest_clean([c for c, _, _ in runs], [p for _, _, p in runs], nominal)
+    wall, _ = host_probe.fastest_clean([w for _, w, _ in runs], [p for _, _, p in runs], nominal)
+    ok = [host_probe.clean(p, nominal) for _, _, p in runs]
+    lacking = [k for k in range(len(cpu)) if not any(o[k] for o in ok)]
+    out: dict[str, Any] = _sums(group[0], cpu, wall, "clean")
+    out["unconfirmed"] = sum(cpu[k] for k in lacking) / sum(cpu) if sum(cpu) > 0 else 0.0
+    out["clean_share"] = sum(map(sum, ok)) / sum(map(len, ok))
+    out["probe_nominal_ref_s"] = nominal
+    if len(group) > 1:
+
+        def window(r: dict[str, Any], clean: bool) -> float:
+            if not clean:
+                return sum(min(v) for v in zip(*r["runs_cpu"]))
+            return sum(host_probe.fastest_clean(r["runs_cpu"], r["runs_probe"], nominal)[0])
+
+        out["round_spread_raw"] = _spread([window(r, False) for r in group])
+        out["round_spread_clean"] = _spread([window(r, True) for r in group])
+    return out
 
 
 # ------------------------------------------------------------------------ report
@@ -582,6 +690,8 @@ def flatness(results: list[dict[str, Any]]) -> list[dict[str, Any]]:
         timed = ["timesteps", "cpu_s", "wall_s", "attractors"]
         if all("cpu_s_seg" in r for r in mine):
             timed += ["cpu_s_seg", "wall_s_seg"]
+        if all("cpu_s_clean" in r for r in mine):
+            timed += ["cpu_s_clean", "wall_s_clean"]
         for k in timed:
             entry[f"{k}_whole"] = per(k, False)
             entry[f"{k}_net"] = per(k, True)
@@ -603,6 +713,9 @@ def flatness(results: list[dict[str, Any]]) -> list[dict[str, Any]]:
         if all("mean_cpu_ms_seg" in r for r in rows):
             entry["cpu_s_seg_net"] = [r["mean_cpu_ms_seg"] / 1e3 for r in rows]
             entry["wall_s_seg_net"] = [r["mean_wall_ms_seg"] / 1e3 for r in rows]
+        if all("mean_cpu_ms_clean" in r for r in rows):
+            entry["cpu_s_clean_net"] = [r["mean_cpu_ms_clean"] / 1e3 for r in rows]
+            entry["wall_s_clean_net"] = [r["mean_wall_ms_clean"] / 1e3 for r in rows]
         entry["latency_ms"] = [r["latency_wall_ms"] for r in rows]
         entry["rss_mb"] = [r["rss_mb"] for r in rows]
         entry["build_s"] = rows[0]["build_s"]
@@ -625,11 +738,14 @@ def _ratio(e: dict[str, Any], key: str, base: int | None = None) -> float | None
     return vals[-1] / vals[i]
 
 
-def _timed(e: dict[str, Any], what: str) -> str:
+def _timed(e: dict[str, Any], what: str, clean: bool = True) -> str:
     """The key of a flatness entry's per-action time `what` (cpu_s, wall_s) that the
-    verdict judges: the rounds' segment minima where every length has them, else the
-    fastest run."""
-    return f"{what}_seg_net" if f"{what}_seg_net" in e else f"{what}_net"
+    verdict judges: the rounds' clean segment minima where every length has them (unless
+    not `clean`), else their segment minima, else the fastest run."""
+    for tag in ("_clean", "_seg") if clean else ("_seg",):
+        if f"{what}{tag}_net" in e:
+            return f"{what}{tag}_net"
+    return f"{what}_net"
 
 
 def _per_ms(seconds: float | None, n: float) -> str:
@@ -648,30 +764,21 @@ def _range(vals: list[float], scale: float = 1.0, fmt: str = "{:,.0f}") -> str:
     return f"{fmt.format(lo)}-{fmt.format(hi)} ({_spread(vals):.1%})"
 
 
-def markdown(results: list[dict[str, Any]], settings: dict[str, Any]) -> str:
-    """The report: flatness per action (with a verdict against FLAT), then every run."""
+def _verdict(e: dict[str, Any], clean: bool) -> tuple[bool, float, str]:
+    """A flatness entry's verdict on its clean or raw segment times: (flat, worst
+    spread, the key of the worst). Timesteps, CPU and wall time, and (batch) attractors;
+    one length shows no trend, so it is no evidence of flatness."""
+    keys = ["timesteps_net", _timed(e, "cpu_s", clean), _timed(e, "wall_s", clean)]
+    if e["mode"] == "batch":
+        keys.append("attractors_net")
+    worst_key = max(keys, key=lambda k: _spread(e[k]))
+    worst = _spread(e[worst_key])
+    return worst <= FLAT and len(e["lengths"]) > 1, worst, worst_key
+
+
+def _flatness_section(results: list[dict[str, Any]]) -> list[str]:
+    """The report's flatness table and verdicts: clean times judged, raw beside."""
     lines = [
-        "# Cost against demonstration length",
-        "",
-        f"Lengths {settings['lengths']}, shapes {settings['shapes']}, accountings "
-        f"{settings['accountings']}; {settings['machine']}. Every length runs in "
-        f"{settings.get('rounds', 1)} rounds on the network and "
-        f"{settings.get('emulated_rounds', settings.get('rounds', 1))} on the emulator, each "
-        "running every length once in a fresh process, "
-        "one round after the other. Times judged (`segments`): each run's window is cut "
-        "into the same segments in every round (batch: the machine's batches of 10,000 "
-        "timesteps; online: its actions), each segment timed at its fastest round, summed "
-        "(the host has slow spells of some seconds, at 1.6-1.8x, every few tens of "
-        "seconds, so that every long run has some; every run is cut, and a short "
-        "length's runs are more, which can only favour the short). `fastest run`: the "
-        "least whole window of the rounds, "
-        f"with {settings['repeat']} run or more per round (emulated; "
-        f"{settings.get('neural_repeat', 1)} or more on the network): more while their windows "
-        f"add up to less than {settings.get('min_measured_s', MIN_MEASURED_S):g} s of CPU time "
-        "(`runs`: all rounds'). "
-        "Times are of the inference window only (the build and setup apart). "
-        "The machine is shared: each run's 1-minute load average is in its row (2 cores).",
-        "",
         "## Flatness: the cost of an action, from the shortest to the longest",
         "",
         "Each cell: the smallest-largest value over the lengths, and the spread (largest / "
@@ -680,55 +787,137 @@ def markdown(results: list[dict[str, Any]], settings: dict[str, Any]) -> str:
         "per action; whole: the run's count per action. Online: the mean over the actions "
         "so far. Attractors net per action stand for memory: flat means linear.",
         "",
-        "CPU longest/shortest and longest/100: the CPU time per action (net, segments) at "
-        "the longest length over that at the shortest and at 100 actions. Flat: every "
-        "spread at most the bound (timesteps, attractors, CPU and wall time of the "
-        "segments); the fastest run's CPU time is shown beside, not judged.",
+        "Times judged (`clean`): each segment at its fastest run of every round among those "
+        "with the core at its nominal speed, by the probes on both sides of it (see the "
+        "next section), summed. `raw`: each segment at its fastest run, probes or not, "
+        "judged beside. CPU longest/shortest and longest/100: the clean CPU time per "
+        "action (net) at the longest length over that at the shortest and at 100 actions. "
+        "Flat: every spread at most the bound (timesteps, attractors, CPU and wall time).",
         "",
         "| mode | shape | backend | accounting | timesteps/action net | whole | "
-        "CPU ms/action net, segments | CPU longest/shortest | CPU longest/100 | "
-        "CPU ms/action net, fastest run | wall ms/action net, segments | "
-        "attractors/action net | flat |",
-        "|:---|:---|:---|:---|---:|---:|---:|---:|---:|---:|---:|---:|:---|",
+        "CPU ms/action net, clean | CPU longest/shortest | CPU longest/100 | "
+        "CPU ms/action net, raw | wall ms/action net, clean | "
+        "attractors/action net | flat | flat raw |",
+        "|:---|:---|:---|:---|---:|---:|---:|---:|---:|---:|---:|---:|:---|:---|",
     ]
-    verdicts: list[bool] = []
+    verdicts: list[tuple[bool, bool]] = []
     verdict_lines: list[str] = []
+
+    def said(ok: bool, worst: float, e: dict[str, Any]) -> str:
+        return "yes" if ok else f"no ({worst:.0%})" if len(e["lengths"]) > 1 else "one length"
+
     for e in flatness(results):
         cpu_key = _timed(e, "cpu_s")
-        flat_keys = ["timesteps_net", cpu_key, _timed(e, "wall_s")]
-        if e["mode"] == "batch":
-            flat_keys.append("attractors_net")
-        worst = max(_spread(e[k]) for k in flat_keys)
-        # One length shows no trend: it is no evidence of flatness.
-        ok = worst <= FLAT and len(e["lengths"]) > 1
-        verdicts.append(ok)
-        worst_key = max(flat_keys, key=lambda k: _spread(e[k]))
+        ok, worst, worst_key = _verdict(e, True)
+        raw_ok, raw_worst, raw_key = _verdict(e, False)
+        verdicts.append((ok, raw_ok))
         verdict_lines.append(
             f"{'FLAT    ' if ok else 'NOT FLAT' if len(e['lengths']) > 1 else 'ONE LEN '} "
             f"{e['mode']:6} {e['shape']:8} {e['backend']:8} "
             f"{e['accounting']:5}  CPU/action {_fmt_ratio(_ratio(e, cpu_key))} longest/"
             f"shortest, {_fmt_ratio(_ratio(e, cpu_key, 100))} longest/100; worst spread "
-            f"{worst:.1%} ({worst_key}; bound {FLAT:.0%})"
+            f"{worst:.1%} ({worst_key}; bound {FLAT:.0%}); raw {raw_worst:.1%} ({raw_key})"
         )
         lines.append(
             f"| {e['mode']} | {e['shape']} | {e['backend']} | {e['accounting']} | "
             f"{_range(e['timesteps_net'])} | {_range(e.get('timesteps_whole', []))} | "
             f"{_range(e[cpu_key], 1e3, '{:.2f}')} | "
             f"{_fmt_ratio(_ratio(e, cpu_key))} | {_fmt_ratio(_ratio(e, cpu_key, 100))} | "
-            f"{_range(e['cpu_s_net'], 1e3, '{:.2f}')} | "
+            f"{_range(e[_timed(e, 'cpu_s', False)], 1e3, '{:.2f}')} | "
             f"{_range(e[_timed(e, 'wall_s')], 1e3, '{:.2f}')} | "
             f"{_range(e.get('attractors_net', []), 1.0, '{:.2f}')} | "
-            f"{'yes' if ok else f'no ({worst:.0%})' if len(e['lengths']) > 1 else 'one length'} |"
+            f"{said(ok, worst, e)} | {said(raw_ok, raw_worst, e)} |"
         )
-    lines += ["", f"Flat in {sum(verdicts)} of {len(verdicts)} series.", ""]
-    lines += ["```", *verdict_lines, "```", ""]
+    n = len(verdicts)
+    lines += [
+        "",
+        f"Flat in {sum(v[0] for v in verdicts)} of {n} series (clean times); "
+        f"on the raw segment times, {sum(v[1] for v in verdicts)} of {n}.",
+        "",
+    ]
+    return lines + ["```", *verdict_lines, "```", ""]
+
+
+def _probe_section(results: list[dict[str, Any]]) -> list[str]:
+    """What the probe found: per mode and backend, the share of segments run at the
+    core's nominal speed, the share of judged time with no such run, and the rounds'
+    spread of the same measurement's window, raw and clean."""
+    rows = [r for r in results if "clean_share" in r]
+    if not rows:
+        return []
+    lines = [
+        "## The probe: which segments ran at the core's nominal speed",
+        "",
+        "Every timed run probed its core (benchmarks/host_probe.py) every "
+        f"{host_probe.PROBE_EVERY_S * 1e3:g} ms, between segments: a fixed loop of about "
+        "0.3 ms, whose time is about 1.6-2.1x its nominal in a spell of the host. A segment "
+        f"is clean if the probes on both sides of it are within {host_probe.CLEAN:g}x the "
+        "nominal (the 10th percentile of the measurements' fastest probes, "
+        "`probe nominal`). Clean: the share of all the runs' segments that were; "
+        "unconfirmed: the share of the judged time in segments with no clean run (taken "
+        "at their fastest run). Round spread: a measurement's window (the sum of its "
+        "segments) in its slowest round over its fastest, - 1: the rounds do the same "
+        "work, so this is the host, and what the clean times leave of it is what the probe "
+        "does not explain.",
+        "",
+        "| mode | backend | measurements | probe nominal ms | clean, median | least | "
+        "unconfirmed, median | most | round spread raw, median | max | clean, median | max |",
+        "|:---|:---|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|",
+    ]
+    for mode, backend in sorted({(r["kind"], r["backend"]) for r in rows}):
+        mine = [r for r in rows if (r["kind"], r["backend"]) == (mode, backend)]
+        share = [r["clean_share"] for r in mine]
+        unconf = [r["unconfirmed"] for r in mine]
+        raw = [r["round_spread_raw"] for r in mine if "round_spread_raw" in r] or [0.0]
+        clean = [r["round_spread_clean"] for r in mine if "round_spread_clean" in r] or [0.0]
+        lines.append(
+            f"| {mode} | {backend} | {len(mine)} | {1e3 * mine[0]['probe_nominal_ref_s']:.3f} | "
+            f"{statistics.median(share):.0%} | {min(share):.0%} | "
+            f"{statistics.median(unconf):.1%} | {max(unconf):.1%} | "
+            f"{statistics.median(raw):.1%} | {max(raw):.1%} | "
+            f"{statistics.median(clean):.1%} | {max(clean):.1%} |"
+        )
+    return [*lines, ""]
+
+
+def markdown(results: list[dict[str, Any]], settings: dict[str, Any]) -> str:
+    """The report: flatness per action (with a verdict against FLAT), the probe's
+    account of the host, then every run."""
+    lines = [
+        "# Cost against demonstration length",
+        "",
+        f"Lengths {settings['lengths']}, shapes {settings['shapes']}, accountings "
+        f"{settings['accountings']}; {settings['machine']}. Every length runs in "
+        f"{settings.get('rounds', 1)} rounds on the network and "
+        f"{settings.get('emulated_rounds', settings.get('rounds', 1))} on the emulator, each "
+        "running every length once in a fresh process, "
+        "one round after the other. Each run's window is cut "
+        "into the same segments in every round (batch: the machine's batches of 10,000 "
+        "timesteps; online: its actions), each segment timed at its fastest round, summed "
+        "(`raw`; the host has slow spells of some seconds, at 1.6-1.8x, every few tens of "
+        "seconds, so that every long run has some; every run is cut, and a short "
+        "length's runs are more, which can only favour the short), and the same among the "
+        "runs a probe found the core at its nominal speed in (`clean`, judged: the host's "
+        "spells also last minutes, which a fastest round cannot undo). `fastest run`: the "
+        "least whole window of the rounds, "
+        f"with {settings['repeat']} run or more per round (emulated; "
+        f"{settings.get('neural_repeat', 1)} or more on the network): more while their windows "
+        f"add up to less than {settings.get('min_measured_s', MIN_MEASURED_S):g} s of CPU time "
+        "(`runs`: all rounds'). "
+        "Times are of the inference window only (the build, the setup and the probes "
+        "apart). "
+        "The machine is shared: each run's 1-minute load average is in its row (2 cores).",
+        "",
+        *_flatness_section(results),
+        *_probe_section(results),
+    ]
     lines += [
         "## Batch runs",
         "",
         "| shape | backend | accounting | act | ok | = baseline | timesteps | setup | attr | "
-        "transit | bindings | namespaces | ts/action | CPU ms/action, segments | "
+        "transit | bindings | namespaces | ts/action | CPU ms/action, clean | raw | "
         "CPU ms/action, fastest run | wall ms/action | ns units | runs | RSS MB | load |",
-        "|:---|:---|:---|---:|:---|:---|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|",
+        "|:---|:---|:---|---:|:---|:---|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|",
     ]
     failed = [r for r in results if r["kind"] == "batch" and not r["ok"]]
     batch = [r for r in results if r["kind"] == "batch" and r["ok"]]
@@ -739,7 +928,7 @@ def markdown(results: list[dict[str, Any]], settings: dict[str, Any]) -> str:
             f"{r['agrees_with_baseline']} | {r['timesteps']:,} | {r['setup_timesteps']:,} | "
             f"{r['attractors']:,} | {r['transitions']:,} | {r['bindings']:,} | "
             f"{r['namespaces']:,} | {r['timesteps'] / n:,.0f} | "
-            f"{_per_ms(r.get('cpu_s_seg'), n)} | "
+            f"{_per_ms(r.get('cpu_s_clean'), n)} | {_per_ms(r.get('cpu_s_seg'), n)} | "
             f"{1e3 * r['cpu_s'] / n:.2f} | {1e3 * r['wall_s'] / n:.2f} | "
             f"{r['ns_units']:,} | {r.get('runs', '')} | {r['rss_mb']:.0f} | {r['load']:.1f} |"
         )
@@ -763,9 +952,9 @@ def markdown(results: list[dict[str, Any]], settings: dict[str, Any]) -> str:
             "machine's (sized by the rule for 4,096 actions on the network).",
             "",
             "| shape | backend | accounting | act | = batch | timesteps/action | CPU ms, "
-            "segments | CPU ms, fastest run | wall ms | latency ms | worst ms | runs | "
+            "clean | raw | CPU ms, fastest run | wall ms | latency ms | worst ms | runs | "
             "build s | RSS MB | load |",
-            "|:---|:---|:---|---:|:---|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|",
+            "|:---|:---|:---|---:|:---|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|",
         ]
         for r in sorted(
             online, key=lambda r: (r["shape"], r["backend"], r["accounting"], r["act"])
@@ -773,6 +962,7 @@ def markdown(results: list[dict[str, Any]], settings: dict[str, Any]) -> str:
             lines.append(
                 f"| {r['shape']} | {r['backend']} | {r['accounting']} | {r['act']} | "
                 f"{r['agrees_with_batch']} | {r['mean_timesteps']:,.0f} | "
+                f"{_per_ms(r.get('mean_cpu_ms_clean'), 1e3)} | "
                 f"{_per_ms(r.get('mean_cpu_ms_seg'), 1e3)} | "
                 f"{r['mean_cpu_ms']:.2f} | {r['mean_wall_ms']:.2f} | "
                 f"{r['latency_wall_ms']:.2f} | {r['latency_max_ms']:.1f} | "

@@ -4,6 +4,7 @@ long enough to time, the fastest kept, and online summaries are what the actions
 from __future__ import annotations
 
 import sys
+import time
 from pathlib import Path
 
 import pytest
@@ -113,23 +114,87 @@ def test_segments_take_each_segment_at_its_fastest_round():
     assert row["mean_cpu_ms"] == 2000.0 and row["mean_cpu_ms_seg"] == 1000.0
 
 
-def test_the_verdict_judges_the_segments_and_shows_the_fastest_run():
-    def series(seg):
-        rows = []
-        for act, whole, cut in [(0, 1.0, 1.0), (10, 2.0, 2.0), (100, 16.0, seg)]:
-            r = _row("batch", act, whole)
-            r.update(timesteps=1000 + 100 * act, attractors=10 + act, wall_s=whole)
-            r.update(cpu_s_seg=cut, wall_s_seg=cut, rss_mb=50.0, setup_timesteps=5, ns_units=0)
-            r.update(transitions=0, bindings=0, namespaces=0, load=0.0)
-            rows.append(r)
-        return rows
+def _series(seg, clean=None):
+    rows = []
+    for act, whole, cut in [(0, 1.0, 1.0), (10, 2.0, 2.0), (100, 16.0, seg)]:
+        r = _row("batch", act, whole)
+        r.update(timesteps=1000 + 100 * act, attractors=10 + act, wall_s=whole)
+        r.update(cpu_s_seg=cut, wall_s_seg=cut, rss_mb=50.0, setup_timesteps=5, ns_units=0)
+        r.update(transitions=0, bindings=0, namespaces=0, load=0.0)
+        if clean is not None:
+            c = clean if act == 100 else cut
+            r.update(cpu_s_clean=c, wall_s_clean=c)
+        rows.append(r)
+    return rows
 
+
+def test_the_verdict_judges_the_segments_without_probes():
     # Whole runs: 0.1 s/action at 10 actions, 0.15 at 100 (a slow spell); segments 0.105.
-    flat = scaling.markdown(series(11.5), {**_settings(), "accountings": ["paper"]})
-    assert "Flat in 1 of 1 series." in flat
-    assert "| 100.00-150.00 (50.0%) |" in flat  # the fastest run's, shown beside
-    steep = scaling.markdown(series(16.0), _settings())
-    assert "Flat in 0 of 1 series." in steep and "seg_net; bound 10%" in steep
+    flat = scaling.markdown(_series(11.5), {**_settings(), "accountings": ["paper"]})
+    assert "Flat in 1 of 1 series (clean times); on the raw segment times, 1 of 1." in flat
+    assert "| 100.00-105.00 (5.0%) |" in flat
+    steep = scaling.markdown(_series(16.0), _settings())
+    assert "Flat in 0 of 1 series" in steep and "seg_net; bound 10%" in steep
+
+
+def test_the_verdict_judges_the_clean_times_and_shows_the_raw_beside():
+    # The 100-action run's segments all ran in a spell of every round (raw 0.16 s per
+    # action); its clean runs cost 0.105: flat on the clean times, not on the raw.
+    md = scaling.markdown(_series(16.0, clean=11.5), _settings())
+    assert "Flat in 1 of 1 series (clean times); on the raw segment times, 0 of 1." in md
+    assert "clean_net; bound 10%); raw 50.0% (cpu_s_seg_net)" in md
+    # And a clean time that grows is judged so, whatever the raw one says.
+    md = scaling.markdown(_series(11.5, clean=16.0), _settings())
+    assert "Flat in 0 of 1 series (clean times); on the raw segment times, 1 of 1." in md
+
+
+def test_a_segment_is_timed_at_its_fastest_clean_run():
+    from host_probe import fastest_clean
+
+    nominal = 1.0
+    times = [[1.0, 2.0, 3.0], [0.5, 1.0, 4.0], [2.0, 1.5, 5.0]]
+    # Run 1 was fastest on part 0 but in a spell by its probes; no run of part 2 is clean.
+    probes = [[1.0, 2.0, 1.9], [1.8, 1.1, 2.0], [1.2, 1.0, 1.5]]
+    parts, unconfirmed = fastest_clean(times, probes, nominal)
+    assert parts == [1.0, 1.0, 3.0] and unconfirmed == 1
+
+
+def test_probes_around_a_span_are_the_slower_of_the_neighbours():
+    import math
+
+    from host_probe import Probes
+
+    p = Probes()
+    p.samples = [(0.0, 1.0), (1.0, 2.0), (2.0, 1.1), (3.0, 1.0)]
+    assert p.around([(0.5, 0.9), (1.5, 2.5), (2.2, 2.8), (3.5, 4.0)]) == [2.0, 2.0, 1.1, math.inf]
+    assert p.nominal() == 1.0
+
+
+def _probed_round(cpu, probe):
+    row = _cut(_row("batch", 30, sum(cpu)), cpu)
+    row.update(runs_cpu=[cpu], runs_wall=[cpu], runs_probe=[probe], probe_nominal_s=min(probe))
+    return row
+
+
+def test_rounds_keep_each_segment_at_its_fastest_clean_run_and_say_how_much_was_not():
+    # Round 2 ran in a spell throughout (its probes at 1.8x): its segments are not
+    # taken, though faster on segment 1 (a misreading the probe cannot tell apart).
+    fast, spell = [1.0, 1.0, 1.0, 0.0], [1.8, 0.9, 1.8, 0.0]
+    rows = [
+        _probed_round(fast, [1.0, 1.0, 1.0, 1.0]),
+        _probed_round(spell, [1.8, 1.8, 1.8, 1.8]),
+        _probed_round([1.0, 1.0, 2.0, 0.0], [1.0, 1.0, 2.0, 1.0]),
+    ]
+    (row,) = scaling.fastest(rows)
+    assert row["cpu_s_seg"] == pytest.approx(2.9) and row["cpu_s_clean"] == pytest.approx(3.0)
+    assert row["unconfirmed"] == 0.0 and row["clean_share"] == pytest.approx(7 / 12)
+    assert row["round_spread_raw"] == pytest.approx(4.5 / 3.0 - 1)
+    assert "runs_cpu" not in row  # the merged row keeps the sums, not the runs
+    # With no clean run of segment 2 it is taken at its fastest and counted.
+    rows[0]["runs_probe"] = [[1.0, 1.0, 1.9, 1.0]]
+    (row,) = scaling.fastest(rows)
+    assert row["cpu_s_clean"] == pytest.approx(3.0)
+    assert row["unconfirmed"] == pytest.approx(1.0 / 3.0)
 
 
 def test_a_batch_run_is_cut_into_the_windows_batches(monkeypatch):
@@ -145,6 +210,29 @@ def test_a_batch_run_is_cut_into_the_windows_batches(monkeypatch):
     assert row["timesteps"] <= sum(steps) <= row["timesteps"] + row["setup_timesteps"]
     assert sum(row["seg_cpu"]) == pytest.approx(row["cpu_s"], rel=1e-9)
     assert min(row["seg_cpu"][:-1]) > 0
+    # Every run's segments are kept with their probes, for `fastest` to choose among.
+    assert len(row["runs_cpu"]) == row["runs"] and len(row["runs_probe"][0]) == len(steps)
+    assert all(0 < p < 0.1 for p in row["runs_probe"][0]) and row["probe_nominal_s"] > 0
+
+
+def test_probing_is_kept_out_of_a_batch_runs_window(monkeypatch):
+    import host_probe
+
+    monkeypatch.setattr(scaling, "MIN_MEASURED_S", 0.0)
+    monkeypatch.setattr(host_probe, "PROBE_EVERY_S", 0.0)  # a probe at every batch
+    slow = host_probe.probe
+
+    def probe():
+        time.sleep(0.002)
+        return slow()
+
+    monkeypatch.setattr(host_probe, "probe", probe)
+    row = scaling.batch_task(("discards", 3, "paper", "emulated", 1))
+    probes = len(row["seg_steps"]) * 0.002
+    # The window's wall time holds no probe: less than the run's by their sleeps.
+    assert row["wall_s"] < row["total_wall_s"] - probes
+    assert sum(row["seg_wall"]) == pytest.approx(row["wall_s"], rel=1e-9)
+    assert max(row["seg_wall"]) < 0.5 * probes + max(row["seg_cpu"]) + 0.01
 
 
 def _settings():

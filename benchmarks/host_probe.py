@@ -1,0 +1,140 @@
+"""Which timed parts ran while this core was slow: a probe between them.
+
+    tick()                      between timed parts: probe if PROBE_EVERY_S have passed
+    around(spans) -> [seconds]  each span's probe: the slower of those just before and after
+    clean(probes, nominal)      which probes say the core ran at its nominal speed
+
+This host's cores are slowed one at a time, by 1.6-2.1x, for spells of seconds to
+minutes, and every workload with them (benchmarks/host_drift.py): on 2026-12-24 a
+fixed Python loop ran at 2.1x its best on one core for 74% of 90 s and on the other
+for 30%, the two cores' spells uncorrelated (0.10), and on one core the same 10-action
+run on the network, on the emulator, a matrix product and a memory gather slowed and
+sped up together (their logs correlated at 0.82-0.96). Against a 10% bound, a run of
+1,000 actions timed in such a spell and one of 10 timed outside it measure the host.
+Taking each part of a run at its fastest of several rounds undoes spells of seconds;
+it cannot undo one that lasts as long as the rounds.
+
+So a measurement notes how fast its core was: every PROBE_EVERY_S it runs a fixed,
+short loop (`probe`, about 0.3 ms, outside the timed parts) and keeps its time. A timed
+part is *clean* if the probes on both sides of it ran within CLEAN of the probe's
+nominal time (the fastest mode of the probes: in a spell the probe runs 1.6-2.1x
+slower, so the two modes are far apart). A clean part is timed at the core's nominal
+speed; the judged time of a part is its fastest clean run (`fastest_clean`).
+
+The probe does not look at the timed parts' own times, so it cannot select a part for
+being fast; and it only ever drops runs, so a part is judged on fewer runs, never on a
+time it did not take.
+"""
+
+from __future__ import annotations
+
+import bisect
+import math
+import time
+from collections.abc import Sequence
+
+PROBE_EVERY_S = 0.05  # seconds between probes: spells last seconds, a probe 0.3 ms
+CLEAN = 1.3  # a probe within this of the nominal time ran at the nominal speed
+PROBE_LOOP = 8000  # the probe's iterations (about 0.3 ms on this host)
+
+
+def probe() -> float:
+    """The seconds of a fixed integer loop in the interpreter, the faster of two runs
+    (the first after a timed part may find its code out of the caches)."""
+    best = math.inf
+    for _ in range(2):
+        t0 = time.perf_counter()
+        s = 0
+        for i in range(PROBE_LOOP):
+            s += i * i
+        best = min(best, time.perf_counter() - t0)
+    return best
+
+
+class Probes:
+    """A process's probes: (time, seconds) in time order."""
+
+    def __init__(self) -> None:
+        self.samples: list[tuple[float, float]] = []
+        self._last = -math.inf
+
+    def take(self) -> None:
+        t = time.perf_counter()
+        self.samples.append((t, probe()))
+        self._last = t
+
+    def tick(self) -> None:
+        if time.perf_counter() - self._last >= PROBE_EVERY_S:
+            self.take()
+
+    def around(self, spans: Sequence[tuple[float, float]]) -> list[float]:
+        """Each span's (start, end) probe: the slower of the last probe before it starts
+        and the first after it ends (inf where either is missing)."""
+        times = [t for t, _ in self.samples]
+        out = []
+        for a, b in spans:
+            i = bisect.bisect_right(times, a) - 1
+            j = bisect.bisect_left(times, b)
+            if i < 0 or j >= len(times):
+                out.append(math.inf)
+            else:
+                out.append(max(self.samples[i][1], self.samples[j][1]))
+        return out
+
+    def nominal(self) -> float:
+        """The fastest probe here (inf if none)."""
+        return min((v for _, v in self.samples), default=math.inf)
+
+
+_probes = Probes()
+
+
+def current() -> Probes:
+    """This process's probes."""
+    return _probes
+
+
+def reset() -> Probes:
+    """Forget this process's probes (a new measurement); the fresh Probes."""
+    global _probes
+    _probes = Probes()
+    return _probes
+
+
+def tick() -> None:
+    """Probe if PROBE_EVERY_S have passed since the last probe."""
+    _probes.tick()
+
+
+def take() -> None:
+    """Probe now."""
+    _probes.take()
+
+
+def nominal(values: Sequence[float], quantile: float = 0.1) -> float:
+    """The probe's nominal time among `values` (e.g. every measurement's fastest probe):
+    its `quantile`, the fast mode; inf if there are none."""
+    vals = sorted(v for v in values if math.isfinite(v))
+    if not vals:
+        return math.inf
+    return vals[min(len(vals) - 1, int(quantile * len(vals)))]
+
+
+def clean(probes: Sequence[float], nominal_s: float) -> list[bool]:
+    """Which probes (each a part's, `Probes.around`) ran at the nominal speed."""
+    return [p <= CLEAN * nominal_s for p in probes]
+
+
+def fastest_clean(
+    times: Sequence[Sequence[float]], probes: Sequence[Sequence[float]], nominal_s: float
+) -> tuple[list[float], int]:
+    """Runs of the same parts (times[run][part], their probes alike) -> each part at its
+    fastest clean run, and how many parts had none (those at their fastest run)."""
+    out, unconfirmed = [], 0
+    for k in range(len(times[0])):
+        ok = [run[k] for run, ps in zip(times, probes) if ps[k] <= CLEAN * nominal_s]
+        if not ok:
+            unconfirmed += 1
+            ok = [run[k] for run in times]
+        out.append(min(ok))
+    return out, unconfirmed
