@@ -5,14 +5,17 @@
     clean(probes, nominal)      which probes say the core ran at its nominal speed
 
 This host's cores are slowed one at a time, by 1.6-2.1x, for spells of seconds to
-minutes, and every workload with them (benchmarks/host_drift.py): on 2026-12-24 a
-fixed Python loop ran at 2.1x its best on one core for 74% of 90 s and on the other
-for 30%, the two cores' spells uncorrelated (0.10), and on one core the same 10-action
-run on the network, on the emulator, a matrix product and a memory gather slowed and
-sped up together (their logs correlated at 0.82-0.96). Against a 10% bound, a run of
-1,000 actions timed in such a spell and one of 10 timed outside it measure the host.
-Taking each part of a run at its fastest of several rounds undoes spells of seconds;
-it cannot undo one that lasts as long as the rounds.
+minutes, and every workload with them. On 2026-12-24, in a noisy hour, a fixed Python
+loop ran at 2.1x its best on one core for 74% of 90 s and on the other for 30%, the two
+cores' spells uncorrelated (0.10); and on one core the same 10-action run on the
+network and on the emulator, a matrix product, a Python loop and a memory gather
+slowed and sped up together (the logs of their times correlated at 0.82-0.96). An
+hour later, quiet, each core was slow 4-5% of the time, by 1.9x, the cores again
+uncorrelated (0.04), the workloads' logs correlated at 0.52-0.86
+(benchmarks/host_drift.py, which measures both; benchmarks/results/host-drift.md).
+Against a 10% bound, a run of 1,000 actions timed in a spell and one of 10 timed
+outside it measure the host. Taking each part of a run at its fastest of several
+rounds undoes spells of seconds; it cannot undo one that lasts as long as the rounds.
 
 So a measurement notes how fast its core was: every PROBE_EVERY_S it runs a fixed,
 short loop (`probe`, about 0.3 ms, outside the timed parts) and keeps its time. A timed

@@ -45,6 +45,7 @@ import csv
 import json
 import os
 import shutil
+import signal
 import subprocess
 import sys
 import tempfile
@@ -188,9 +189,14 @@ def window_of(shape: str, length: int, accounting: str, steps: int) -> tuple[int
     return start, start + steps
 
 
+class ValgrindCannotRun(RuntimeError):
+    """valgrind met an instruction it cannot decode (SIGILL) in the engine."""
+
+
 def measure(task: tuple[str, int, str, str, str | None, tuple[int, int] | None]) -> dict[str, Any]:
     """Run one (shape, length, accounting, backend, LL cache or None for valgrind's
-    choice, window or None for the whole run) under callgrind -> its counts."""
+    choice, window or None for the whole run) under callgrind -> its counts. Raises
+    ValgrindCannotRun if valgrind stops on an instruction it cannot decode."""
     shape, length, accounting, backend, ll, window = task
     env = {**os.environ, "PYTHONHASHSEED": "0", "OMP_NUM_THREADS": "1"}
     with tempfile.TemporaryDirectory() as tmp:
@@ -212,6 +218,16 @@ def measure(task: tuple[str, int, str, str, str | None, tuple[int, int] | None])
             *(map(str, window) if window else []),
         ]
         proc = subprocess.run(cmd, env=env, capture_output=True, text=True)
+        if proc.returncode == -signal.SIGILL:
+            # valgrind (3.19 and later alike) decodes no AVX-512, which -march=native
+            # emits on a CPU that has it.
+            raise ValgrindCannotRun(
+                f"{' '.join(map(str, task[:4]))}: valgrind stopped on an instruction it "
+                "cannot decode (SIGILL): the engine is built for this CPU "
+                "(NEUROCERIL_NATIVE=ON, -march=native) and uses AVX-512, which valgrind "
+                "does not support; build it with -DNEUROCERIL_NATIVE=OFF to count "
+                "instructions"
+            )
         if proc.returncode != 0 or not out.exists():
             tail = proc.stderr.strip().splitlines()[-5:]
             raise RuntimeError(

@@ -621,7 +621,8 @@ def _clean_minima(group: list[dict[str, Any]], nominal: float) -> dict[str, Any]
     host_probe.fastest_clean), summed: `cpu_s_clean`, `wall_s_clean` (online
     `mean_cpu_ms_clean`, `mean_wall_ms_clean`); `unconfirmed`: the share of that time in
     segments with no clean run (taken at their fastest run); `clean_share`: the share of
-    the runs' segments that were clean; and, over the rounds, the spread of the window
+    the runs' segments that were clean; `unclean_over_clean`: the median segment's
+    fastest unclean run over its fastest clean one; and, over the rounds, the spread of the window
     (largest / smallest - 1) of each round's fastest runs and of its fastest clean ones
     (`round_spread_raw`, `round_spread_clean`: the rounds do the same work, so what the
     probe leaves of the first is what it does not explain). Nothing without probes."""
@@ -639,6 +640,17 @@ def _clean_minima(group: list[dict[str, Any]], nominal: float) -> dict[str, Any]
     out: dict[str, Any] = _sums(group[0], cpu, wall, "clean")
     out["unconfirmed"] = sum(cpu[k] for k in lacking) / sum(cpu) if sum(cpu) > 0 else 0.0
     out["clean_share"] = sum(map(sum, ok)) / sum(map(len, ok))
+    # The probe's discrimination: a segment's fastest unclean run over its fastest clean
+    # one, where it has both (about 1 if the probe told nothing, the spells' factor if
+    # it told them apart).
+    ratios = [
+        min(c[k] for (c, _, _), o in zip(runs, ok) if not o[k])
+        / min(c[k] for (c, _, _), o in zip(runs, ok) if o[k])
+        for k in range(len(cpu))
+        if any(o[k] for o in ok) and not all(o[k] for o in ok) and cpu[k] > 0
+    ]
+    if ratios:
+        out["unclean_over_clean"] = statistics.median(ratios)
     out["probe_nominal_ref_s"] = nominal
     if len(group) > 1:
 
@@ -855,14 +867,17 @@ def _probe_section(results: list[dict[str, Any]]) -> list[str]:
         "nominal (the 10th percentile of the measurements' fastest probes, "
         "`probe nominal`). Clean: the share of all the runs' segments that were; "
         "unconfirmed: the share of the judged time in segments with no clean run (taken "
-        "at their fastest run). Round spread: a measurement's window (the sum of its "
+        "at their fastest run). Unclean / clean: a segment's fastest run the probe called "
+        "slow over its fastest clean run, the median segment's, where it has both (near 1 "
+        "if the probe tells nothing). Round spread: a measurement's window (the sum of its "
         "segments) in its slowest round over its fastest, - 1: the rounds do the same "
         "work, so this is the host, and what the clean times leave of it is what the probe "
         "does not explain.",
         "",
         "| mode | backend | measurements | probe nominal ms | clean, median | least | "
-        "unconfirmed, median | most | round spread raw, median | max | clean, median | max |",
-        "|:---|:---|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|",
+        "unconfirmed, median | most | unclean / clean, median | "
+        "round spread raw, median | max | clean, median | max |",
+        "|:---|:---|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|",
     ]
     for mode, backend in sorted({(r["kind"], r["backend"]) for r in rows}):
         mine = [r for r in rows if (r["kind"], r["backend"]) == (mode, backend)]
@@ -870,10 +885,12 @@ def _probe_section(results: list[dict[str, Any]]) -> list[str]:
         unconf = [r["unconfirmed"] for r in mine]
         raw = [r["round_spread_raw"] for r in mine if "round_spread_raw" in r] or [0.0]
         clean = [r["round_spread_clean"] for r in mine if "round_spread_clean" in r] or [0.0]
+        told = [r["unclean_over_clean"] for r in mine if "unclean_over_clean" in r]
+        disc = f"{statistics.median(told):.2f}x" if told else "-"
         lines.append(
             f"| {mode} | {backend} | {len(mine)} | {1e3 * mine[0]['probe_nominal_ref_s']:.3f} | "
             f"{statistics.median(share):.0%} | {min(share):.0%} | "
-            f"{statistics.median(unconf):.1%} | {max(unconf):.1%} | "
+            f"{statistics.median(unconf):.1%} | {max(unconf):.1%} | {disc} | "
             f"{statistics.median(raw):.1%} | {max(raw):.1%} | "
             f"{statistics.median(clean):.1%} | {max(clean):.1%} |"
         )

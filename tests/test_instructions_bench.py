@@ -96,12 +96,20 @@ def test_a_series_without_its_empty_world_is_left_out():
     assert instructions.per_action([_row(10, 2000, 150, 110)]) == []
 
 
+def _measure(task):
+    """instructions.measure, skipped where valgrind cannot run this build at all."""
+    try:
+        return instructions.measure(task)
+    except instructions.ValgrindCannotRun as err:
+        pytest.skip(str(err))
+
+
 @pytest.mark.skipif(shutil.which("valgrind") is None, reason="valgrind is not installed")
 def test_a_run_under_callgrind_counts_the_same_run_as_without():
     pytest.importorskip("neuroceril_cpp")
     from neuroceril.infer import explain
 
-    got = instructions.measure(("towers", 0, "paper", "emulated", instructions.l2_cache(), None))
+    got = _measure(("towers", 0, "paper", "emulated", instructions.l2_cache(), None))
     plain = explain(instructions.scaling.make("towers", 0), instructions.scaling._kb(), "emulated")
     assert got["ok"] and got["act"] == 0
     assert got["timesteps"] == plain.run.metrics["timesteps"] > 0
@@ -148,8 +156,8 @@ def test_windowed_counts_are_per_timestep_and_judged_against_the_bound():
 def test_a_window_counts_its_timesteps_only():
     pytest.importorskip("neuroceril_cpp")
     start, stop = instructions.window_of("towers", 9, "paper", 20_000)
-    whole = instructions.measure(("towers", 9, "paper", "emulated", None, None))
-    got = instructions.measure(("towers", 9, "paper", "emulated", None, (start, stop)))
+    whole = _measure(("towers", 9, "paper", "emulated", None, None))
+    got = _measure(("towers", 9, "paper", "emulated", None, (start, stop)))
     assert got["ok"] and got["act"] == 9
     # Two batches of progress, on from the first report at or past `start`.
     assert got["window"] == 20_000

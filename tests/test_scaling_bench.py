@@ -189,6 +189,8 @@ def test_rounds_keep_each_segment_at_its_fastest_clean_run_and_say_how_much_was_
     assert row["cpu_s_seg"] == pytest.approx(2.9) and row["cpu_s_clean"] == pytest.approx(3.0)
     assert row["unconfirmed"] == 0.0 and row["clean_share"] == pytest.approx(7 / 12)
     assert row["round_spread_raw"] == pytest.approx(4.5 / 3.0 - 1)
+    # Segments 0-2 have unclean runs: 1.8/1.0, 0.9/1.0 and 1.8/1.0 at their fastest.
+    assert row["unclean_over_clean"] == pytest.approx(1.8)
     assert "runs_cpu" not in row  # the merged row keeps the sums, not the runs
     # With no clean run of segment 2 it is taken at its fastest and counted.
     rows[0]["runs_probe"] = [[1.0, 1.0, 1.9, 1.0]]
@@ -269,3 +271,14 @@ def test_online_is_summarised_after_whole_tasks_as_batch_is(monkeypatch):
     shuffled = scaling.Demo(demo.name, demo.title, demo.objects, demo.actions[::-1])
     with pytest.raises(ValueError, match="not a prefix"):
         scaling.whole_lengths("drawers", (10,), shuffled)
+
+
+def test_host_drift_finds_a_cores_slow_share_and_factor():
+    import host_drift
+
+    # A quarter of the bins in a spell at 2x, the rest at the nominal with some jitter.
+    times = [0.001 * (1.0 + 0.01 * (k % 3)) for k in range(30)] + [0.002] * 10
+    got = host_drift.summary(times)
+    assert got["nominal_ms"] == pytest.approx(1.0)
+    assert got["slow_share"] == pytest.approx(0.25) and got["slow_factor"] == pytest.approx(2.0)
+    assert host_drift.summary([0.001] * 8)["slow_share"] == 0.0
