@@ -133,9 +133,10 @@ def fastest_clean(
 ) -> tuple[list[float], int]:
     """Runs of the same parts (times[run][part], their probes alike) -> each part at its
     fastest clean run, and how many parts had none (those at their fastest run)."""
+    flags = [clean(ps, nominal_s) for ps in probes]
     out, unconfirmed = [], 0
     for k in range(len(times[0])):
-        ok = [run[k] for run, ps in zip(times, probes) if ps[k] <= CLEAN * nominal_s]
+        ok = [run[k] for run, f in zip(times, flags) if f[k]]
         if not ok:
             unconfirmed += 1
             ok = [run[k] for run in times]
