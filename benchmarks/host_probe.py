@@ -3,6 +3,8 @@
     tick()                      between timed parts: probe if PROBE_EVERY_S have passed
     around(spans) -> [seconds]  each span's probe: the slower of those just before and after
     clean(probes, nominal)      which probes say the core ran at its nominal speed
+    fastest_clean(...)          each part at its fastest clean run of all runs
+    clean_draws(...)            each part's expected fastest clean run of one drawn a round
 
 This host's cores are slowed one at a time, by 1.6-2.1x, for spells of seconds to
 minutes, and every workload with them. On 2026-12-24, in a noisy hour, a fixed Python
@@ -27,6 +29,14 @@ speed; the judged time of a part is its fastest clean run (`fastest_clean`).
 The probe does not look at the timed parts' own times, so it cannot select a part for
 being fast; and it only ever drops runs, so a part is judged on fewer runs, never on a
 time it did not take.
+
+The fastest of n runs is lower the larger n is, and a short length gets many more runs
+than a long one (its runs are repeated until they can be timed): 50 a round against 1.
+So the fastest of all runs favours the short lengths by the host's jitter, which in
+the emulator's online runs was most of the growth with length they showed. `clean_draws`
+judges every length on the same draws: one run from each round, the fastest of them,
+its expectation over the runs each round has (exact, not sampled), which for a length
+with one run a round is the fastest of its rounds, as before.
 """
 
 from __future__ import annotations
@@ -141,4 +151,44 @@ def fastest_clean(
             unconfirmed += 1
             ok = [run[k] for run in times]
         out.append(min(ok))
+    return out, unconfirmed
+
+
+def expected_fastest_draw(rounds: Sequence[Sequence[float]]) -> float:
+    """The expected fastest of one value drawn at random from each round (inf if every
+    round is empty; empty rounds are left out). Exact: going up the values, the chance
+    that every draw is above is the product of each round's share above."""
+    rounds = [r for r in rounds if r]
+    if not rounds:
+        return math.inf
+    above = [len(r) for r in rounds]
+    survive, expected = 1.0, 0.0
+    for v, i in sorted((v, i) for i, r in enumerate(rounds) for v in r):
+        after = survive * (above[i] - 1) / above[i]
+        expected += v * (survive - after)
+        survive, above[i] = after, above[i] - 1
+        if survive == 0.0:
+            break
+    return expected
+
+
+def clean_draws(
+    times: Sequence[Sequence[float]],
+    probes: Sequence[Sequence[float]],
+    rounds: Sequence[int],
+    nominal_s: float,
+) -> tuple[list[float], int]:
+    """Runs of the same parts (times[run][part], their probes alike, rounds[run] the
+    round each ran in) -> each part's expected fastest of one clean run drawn from each
+    round that has one (expected_fastest_draw), and how many parts no round ran clean
+    (those drawn from all the runs)."""
+    flags = [clean(ps, nominal_s) for ps in probes]
+    ids = sorted(set(rounds))
+    out, unconfirmed = [], 0
+    for k in range(len(times[0])):
+        per = [[t[k] for t, f, r in zip(times, flags, rounds) if r == i and f[k]] for i in ids]
+        if not any(per):
+            unconfirmed += 1
+            per = [[t[k] for t, r in zip(times, rounds) if r == i] for i in ids]
+        out.append(expected_fastest_draw(per))
     return out, unconfirmed

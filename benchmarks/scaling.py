@@ -33,8 +33,9 @@ process (its peak RSS is the run's):
 * batch, emulated: timesteps of the inference window (from `begin`), setup apart,
   attractors, transitions, bindings, namespaces, CPU and wall time (each batch of the
   window at its fastest of every run of --rounds rounds, summed: `_segment_minima`;
-  judged: the same among the runs a probe found the core at its nominal speed in,
-  `_clean_minima` and host_probe; and the fastest whole run, see `fastest` and
+  the same among the runs a probe found the core at its nominal speed in, and, judged,
+  at the expected fastest of one such run drawn from each round, the same draws at
+  every length: `_clean_minima` and host_probe; and the fastest whole run, see `fastest` and
   MIN_MEASURED_S; the machine is shared, so the load is recorded) and peak RSS; the
   explanation is checked against the baseline's;
 * online, emulated (OnlineInference, no action cap on the paper accounting): each
@@ -465,6 +466,9 @@ def online_task(task: tuple[str, int, str, tuple[int, ...], str, int]) -> list[d
                 "step_timesteps": statistics.mean(steps[lo:n]),
                 **(segments or {}),
                 **_runs_record(windows, n),
+                # The runs to the longest length come first: judged at every length on
+                # their first n actions, the same runs (`_clean_minima`).
+                "same_runs": len(runs),
                 "build_s": min(r["build_s"] for r in runs),
                 "build_rss_mb": runs[0]["build_rss_mb"],
                 "ns_units": online.run.sizes.get("ns", 0),
@@ -619,33 +623,50 @@ def _clean_minima(group: list[dict[str, Any]], nominal: float) -> dict[str, Any]
     """The rounds' runs of one measurement, each segment at its fastest clean run (run
     with the core at its nominal speed, by the probes on both sides of it:
     host_probe.fastest_clean), summed: `cpu_s_clean`, `wall_s_clean` (online
-    `mean_cpu_ms_clean`, `mean_wall_ms_clean`); `unconfirmed`: the share of that time in
-    segments with no clean run (taken at their fastest run); `clean_share`: the share of
-    the runs' segments that were clean; `unclean_over_clean`: the median segment's
-    fastest unclean run over its fastest clean one; and, over the rounds, the spread of the window
-    (largest / smallest - 1) of each round's fastest runs and of its fastest clean ones
+    `mean_cpu_ms_clean`, `mean_wall_ms_clean`); judged, the same at the expected fastest
+    of one clean run drawn from each round (host_probe.clean_draws: the same draws at
+    every length) among a round's first `same_runs` runs if it says (online: the runs
+    to the longest length, the same runs at every length): `cpu_s_draw`, `wall_s_draw`
+    (`mean_cpu_ms_draw`, ...);
+    `unconfirmed`: the share of the fastest clean time in segments with no clean run
+    (taken at their fastest run); `clean_share`: the share of the runs' segments that
+    were clean; `unclean_over_clean`: the median segment's fastest unclean run over its
+    fastest clean one; and, over the rounds, the spread of the window (largest /
+    smallest - 1) of each round's fastest runs and of its fastest clean ones
     (`round_spread_raw`, `round_spread_clean`: the rounds do the same work, so what the
     probe leaves of the first is what it does not explain). Nothing without probes."""
     if not math.isfinite(nominal) or any("runs_cpu" not in r for r in group):
         return {}
+    # (cpu, wall, probes, round, same): `same` for the runs a round has at every length,
+    # the first `same_runs` (online: those to the longest length; the later, shorter
+    # ones run with the process warm).
     runs = [
-        (c, w, p) for r in group for c, w, p in zip(r["runs_cpu"], r["runs_wall"], r["runs_probe"])
+        (c, w, p, i, k < r.get("same_runs", math.inf))
+        for i, r in enumerate(group)
+        for k, (c, w, p) in enumerate(zip(r["runs_cpu"], r["runs_wall"], r["runs_probe"]))
     ]
-    if any(len(c) != len(runs[0][0]) for c, _, _ in runs) or not runs[0][0]:
+    if any(len(run[0]) != len(runs[0][0]) for run in runs) or not runs[0][0]:
         return {}
-    cpu, _ = host_probe.fastest_clean([c for c, _, _ in runs], [p for _, _, p in runs], nominal)
-    wall, _ = host_probe.fastest_clean([w for _, w, _ in runs], [p for _, _, p in runs], nominal)
-    ok = [host_probe.clean(p, nominal) for _, _, p in runs]
+    probes = [run[2] for run in runs]
+    cpu, _ = host_probe.fastest_clean([run[0] for run in runs], probes, nominal)
+    wall, _ = host_probe.fastest_clean([run[1] for run in runs], probes, nominal)
+    ok = [host_probe.clean(p, nominal) for p in probes]
     lacking = [k for k in range(len(cpu)) if not any(o[k] for o in ok)]
     out: dict[str, Any] = _sums(group[0], cpu, wall, "clean")
+    # Judged: the same draws at every length, one of the same runs a round.
+    same = [run for run in runs if run[4]]
+    rounds, same_probes = [run[3] for run in same], [run[2] for run in same]
+    cpu_d, _ = host_probe.clean_draws([run[0] for run in same], same_probes, rounds, nominal)
+    wall_d, _ = host_probe.clean_draws([run[1] for run in same], same_probes, rounds, nominal)
+    out.update(_sums(group[0], cpu_d, wall_d, "draw"))
     out["unconfirmed"] = sum(cpu[k] for k in lacking) / sum(cpu) if sum(cpu) > 0 else 0.0
     out["clean_share"] = sum(map(sum, ok)) / sum(map(len, ok))
     # The probe's discrimination: a segment's fastest unclean run over its fastest clean
     # one, where it has both (about 1 if the probe told nothing, the spells' factor if
     # it told them apart).
     ratios = [
-        min(c[k] for (c, _, _), o in zip(runs, ok) if not o[k])
-        / min(c[k] for (c, _, _), o in zip(runs, ok) if o[k])
+        min(run[0][k] for run, o in zip(runs, ok) if not o[k])
+        / min(run[0][k] for run, o in zip(runs, ok) if o[k])
         for k in range(len(cpu))
         if any(o[k] for o in ok) and not all(o[k] for o in ok) and cpu[k] > 0
     ]
@@ -702,8 +723,9 @@ def flatness(results: list[dict[str, Any]]) -> list[dict[str, Any]]:
         timed = ["timesteps", "cpu_s", "wall_s", "attractors"]
         if all("cpu_s_seg" in r for r in mine):
             timed += ["cpu_s_seg", "wall_s_seg"]
-        if all("cpu_s_clean" in r for r in mine):
-            timed += ["cpu_s_clean", "wall_s_clean"]
+        for tag in ("clean", "draw"):
+            if all(f"cpu_s_{tag}" in r for r in mine):
+                timed += [f"cpu_s_{tag}", f"wall_s_{tag}"]
         for k in timed:
             entry[f"{k}_whole"] = per(k, False)
             entry[f"{k}_net"] = per(k, True)
@@ -725,9 +747,10 @@ def flatness(results: list[dict[str, Any]]) -> list[dict[str, Any]]:
         if all("mean_cpu_ms_seg" in r for r in rows):
             entry["cpu_s_seg_net"] = [r["mean_cpu_ms_seg"] / 1e3 for r in rows]
             entry["wall_s_seg_net"] = [r["mean_wall_ms_seg"] / 1e3 for r in rows]
-        if all("mean_cpu_ms_clean" in r for r in rows):
-            entry["cpu_s_clean_net"] = [r["mean_cpu_ms_clean"] / 1e3 for r in rows]
-            entry["wall_s_clean_net"] = [r["mean_wall_ms_clean"] / 1e3 for r in rows]
+        for tag in ("clean", "draw"):
+            if all(f"mean_cpu_ms_{tag}" in r for r in rows):
+                entry[f"cpu_s_{tag}_net"] = [r[f"mean_cpu_ms_{tag}"] / 1e3 for r in rows]
+                entry[f"wall_s_{tag}_net"] = [r[f"mean_wall_ms_{tag}"] / 1e3 for r in rows]
         entry["latency_ms"] = [r["latency_wall_ms"] for r in rows]
         entry["rss_mb"] = [r["rss_mb"] for r in rows]
         entry["build_s"] = rows[0]["build_s"]
@@ -750,11 +773,18 @@ def _ratio(e: dict[str, Any], key: str, base: int | None = None) -> float | None
     return vals[-1] / vals[i]
 
 
-def _timed(e: dict[str, Any], what: str, clean: bool = True) -> str:
-    """The key of a flatness entry's per-action time `what` (cpu_s, wall_s) that the
-    verdict judges: the rounds' clean segment minima where every length has them (unless
-    not `clean`), else their segment minima, else the fastest run."""
-    for tag in ("_clean", "_seg") if clean else ("_seg",):
+# The segment times a verdict can judge, most trusted first: `draw`, each segment at
+# the expected fastest of one clean run a round (the same draws at every length); `clean`,
+# at its fastest clean run of all runs; `seg` (raw), at its fastest run.
+JUDGED = ("_draw", "_clean", "_seg")
+ALL_CLEAN = ("_clean", "_seg")
+RAW = ("_seg",)
+
+
+def _timed(e: dict[str, Any], what: str, tags: tuple[str, ...] = JUDGED) -> str:
+    """The key of a flatness entry's per-action time `what` (cpu_s, wall_s): the first
+    of `tags` that every length has, else the fastest run."""
+    for tag in tags:
         if f"{what}{tag}_net" in e:
             return f"{what}{tag}_net"
     return f"{what}_net"
@@ -776,11 +806,11 @@ def _range(vals: list[float], scale: float = 1.0, fmt: str = "{:,.0f}") -> str:
     return f"{fmt.format(lo)}-{fmt.format(hi)} ({_spread(vals):.1%})"
 
 
-def _verdict(e: dict[str, Any], clean: bool) -> tuple[bool, float, str]:
-    """A flatness entry's verdict on its clean or raw segment times: (flat, worst
+def _verdict(e: dict[str, Any], tags: tuple[str, ...] = JUDGED) -> tuple[bool, float, str]:
+    """A flatness entry's verdict on its segment times of `tags` (_timed): (flat, worst
     spread, the key of the worst). Timesteps, CPU and wall time, and (batch) attractors;
     one length shows no trend, so it is no evidence of flatness."""
-    keys = ["timesteps_net", _timed(e, "cpu_s", clean), _timed(e, "wall_s", clean)]
+    keys = ["timesteps_net", _timed(e, "cpu_s", tags), _timed(e, "wall_s", tags)]
     if e["mode"] == "batch":
         keys.append("attractors_net")
     worst_key = max(keys, key=lambda k: _spread(e[k]))
@@ -789,7 +819,7 @@ def _verdict(e: dict[str, Any], clean: bool) -> tuple[bool, float, str]:
 
 
 def _flatness_section(results: list[dict[str, Any]]) -> list[str]:
-    """The report's flatness table and verdicts: clean times judged, raw beside."""
+    """The report's flatness table and verdicts: judged times, fastest clean and raw beside."""
     lines = [
         "## Flatness: the cost of an action, from the shortest to the longest",
         "",
@@ -799,20 +829,25 @@ def _flatness_section(results: list[dict[str, Any]]) -> list[str]:
         "per action; whole: the run's count per action. Online: the mean over the actions "
         "so far. Attractors net per action stand for memory: flat means linear.",
         "",
-        "Times judged (`clean`): each segment at its fastest run of every round among those "
-        "with the core at its nominal speed, by the probes on both sides of it (see the "
-        "next section), summed. `raw`: each segment at its fastest run, probes or not, "
-        "judged beside. CPU longest/shortest and longest/100: the clean CPU time per "
-        "action (net) at the longest length over that at the shortest and at 100 actions. "
-        "Flat: every spread at most the bound (timesteps, attractors, CPU and wall time).",
+        "Times judged: each segment at the expected fastest of one run drawn from each "
+        "round among those with the core at its nominal speed, by the probes on both sides "
+        "of it (see the next section), summed: the same draws at every length, though a "
+        "short length has more runs a round (host_probe.clean_draws). `fastest clean`: each "
+        "segment at its fastest such run of all runs (the judged times before 2026-12-24, "
+        "later), which favours the lengths with more runs. `raw`: each segment at its "
+        "fastest run, probes or not. CPU longest/shortest and longest/100: the judged CPU "
+        "time per action (net) at the longest length over that at the shortest and at 100 "
+        "actions. Flat: every spread at most the bound (timesteps, attractors, CPU and wall "
+        "time).",
         "",
         "| mode | shape | backend | accounting | timesteps/action net | whole | "
-        "CPU ms/action net, clean | CPU longest/shortest | CPU longest/100 | "
-        "CPU ms/action net, raw | wall ms/action net, clean | "
-        "attractors/action net | flat | flat raw |",
-        "|:---|:---|:---|:---|---:|---:|---:|---:|---:|---:|---:|---:|:---|:---|",
+        "CPU ms/action net, judged | CPU longest/shortest | CPU longest/100 | "
+        "CPU ms/action net, fastest clean | CPU ms/action net, raw | "
+        "wall ms/action net, judged | attractors/action net | flat | flat, fastest clean | "
+        "flat raw |",
+        "|:---|:---|:---|:---|---:|---:|---:|---:|---:|---:|---:|---:|---:|:---|:---|:---|",
     ]
-    verdicts: list[tuple[bool, bool]] = []
+    verdicts: list[tuple[bool, ...]] = []
     verdict_lines: list[str] = []
 
     def said(ok: bool, worst: float, e: dict[str, Any]) -> str:
@@ -820,31 +855,36 @@ def _flatness_section(results: list[dict[str, Any]]) -> list[str]:
 
     for e in flatness(results):
         cpu_key = _timed(e, "cpu_s")
-        ok, worst, worst_key = _verdict(e, True)
-        raw_ok, raw_worst, raw_key = _verdict(e, False)
-        verdicts.append((ok, raw_ok))
+        ok, worst, worst_key = _verdict(e, JUDGED)
+        all_ok, all_worst, _ = _verdict(e, ALL_CLEAN)
+        raw_ok, raw_worst, raw_key = _verdict(e, RAW)
+        verdicts.append((ok, all_ok, raw_ok))
         verdict_lines.append(
             f"{'FLAT    ' if ok else 'NOT FLAT' if len(e['lengths']) > 1 else 'ONE LEN '} "
             f"{e['mode']:6} {e['shape']:8} {e['backend']:8} "
             f"{e['accounting']:5}  CPU/action {_fmt_ratio(_ratio(e, cpu_key))} longest/"
             f"shortest, {_fmt_ratio(_ratio(e, cpu_key, 100))} longest/100; worst spread "
-            f"{worst:.1%} ({worst_key}; bound {FLAT:.0%}); raw {raw_worst:.1%} ({raw_key})"
+            f"{worst:.1%} ({worst_key}; bound {FLAT:.0%}); fastest clean {all_worst:.1%}; "
+            f"raw {raw_worst:.1%} ({raw_key})"
         )
         lines.append(
             f"| {e['mode']} | {e['shape']} | {e['backend']} | {e['accounting']} | "
             f"{_range(e['timesteps_net'])} | {_range(e.get('timesteps_whole', []))} | "
             f"{_range(e[cpu_key], 1e3, '{:.2f}')} | "
             f"{_fmt_ratio(_ratio(e, cpu_key))} | {_fmt_ratio(_ratio(e, cpu_key, 100))} | "
-            f"{_range(e[_timed(e, 'cpu_s', False)], 1e3, '{:.2f}')} | "
+            f"{_range(e[_timed(e, 'cpu_s', ALL_CLEAN)], 1e3, '{:.2f}')} | "
+            f"{_range(e[_timed(e, 'cpu_s', RAW)], 1e3, '{:.2f}')} | "
             f"{_range(e[_timed(e, 'wall_s')], 1e3, '{:.2f}')} | "
             f"{_range(e.get('attractors_net', []), 1.0, '{:.2f}')} | "
-            f"{said(ok, worst, e)} | {said(raw_ok, raw_worst, e)} |"
+            f"{said(ok, worst, e)} | {said(all_ok, all_worst, e)} | "
+            f"{said(raw_ok, raw_worst, e)} |"
         )
     n = len(verdicts)
     lines += [
         "",
-        f"Flat in {sum(v[0] for v in verdicts)} of {n} series (clean times); "
-        f"on the raw segment times, {sum(v[1] for v in verdicts)} of {n}.",
+        f"Flat in {sum(v[0] for v in verdicts)} of {n} series (judged); at the fastest "
+        f"clean run of all runs, {sum(v[1] for v in verdicts)} of {n}; on the raw segment "
+        f"times, {sum(v[2] for v in verdicts)} of {n}.",
         "",
     ]
     return lines + ["```", *verdict_lines, "```", ""]
@@ -913,9 +953,11 @@ def markdown(results: list[dict[str, Any]], settings: dict[str, Any]) -> str:
         "timesteps; online: its actions), each segment timed at its fastest round, summed "
         "(`raw`; the host has slow spells of some seconds, at 1.6-1.8x, every few tens of "
         "seconds, so that every long run has some; every run is cut, and a short "
-        "length's runs are more, which can only favour the short), and the same among the "
-        "runs a probe found the core at its nominal speed in (`clean`, judged: the host's "
-        "spells also last minutes, which a fastest round cannot undo). `fastest run`: the "
+        "length's runs are more, which can only favour the short), the same among the "
+        "runs a probe found the core at its nominal speed in (`fastest clean`: the host's "
+        "spells also last minutes, which a fastest round cannot undo), and, judged, each "
+        "segment at the expected fastest of one such run drawn from each round (`judged`: "
+        "the same draws at every length). `fastest run`: the "
         "least whole window of the rounds, "
         f"with {settings['repeat']} run or more per round (emulated; "
         f"{settings.get('neural_repeat', 1)} or more on the network): more while their windows "
@@ -932,9 +974,10 @@ def markdown(results: list[dict[str, Any]], settings: dict[str, Any]) -> str:
         "## Batch runs",
         "",
         "| shape | backend | accounting | act | ok | = baseline | timesteps | setup | attr | "
-        "transit | bindings | namespaces | ts/action | CPU ms/action, clean | raw | "
-        "CPU ms/action, fastest run | wall ms/action | ns units | runs | RSS MB | load |",
-        "|:---|:---|:---|---:|:---|:---|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|",
+        "transit | bindings | namespaces | ts/action | CPU ms/action, judged | "
+        "fastest clean | raw | CPU ms/action, fastest run | wall ms/action | ns units | "
+        "runs | RSS MB | load |",
+        "|:---|:---|:---|---:|:---|:---|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|",
     ]
     failed = [r for r in results if r["kind"] == "batch" and not r["ok"]]
     batch = [r for r in results if r["kind"] == "batch" and r["ok"]]
@@ -945,7 +988,8 @@ def markdown(results: list[dict[str, Any]], settings: dict[str, Any]) -> str:
             f"{r['agrees_with_baseline']} | {r['timesteps']:,} | {r['setup_timesteps']:,} | "
             f"{r['attractors']:,} | {r['transitions']:,} | {r['bindings']:,} | "
             f"{r['namespaces']:,} | {r['timesteps'] / n:,.0f} | "
-            f"{_per_ms(r.get('cpu_s_clean'), n)} | {_per_ms(r.get('cpu_s_seg'), n)} | "
+            f"{_per_ms(r.get('cpu_s_draw'), n)} | {_per_ms(r.get('cpu_s_clean'), n)} | "
+            f"{_per_ms(r.get('cpu_s_seg'), n)} | "
             f"{1e3 * r['cpu_s'] / n:.2f} | {1e3 * r['wall_s'] / n:.2f} | "
             f"{r['ns_units']:,} | {r.get('runs', '')} | {r['rss_mb']:.0f} | {r['load']:.1f} |"
         )
@@ -969,9 +1013,9 @@ def markdown(results: list[dict[str, Any]], settings: dict[str, Any]) -> str:
             "machine's (sized by the rule for 4,096 actions on the network).",
             "",
             "| shape | backend | accounting | act | = batch | timesteps/action | CPU ms, "
-            "clean | raw | CPU ms, fastest run | wall ms | latency ms | worst ms | runs | "
-            "build s | RSS MB | load |",
-            "|:---|:---|:---|---:|:---|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|",
+            "judged | fastest clean | raw | CPU ms, fastest run | wall ms | latency ms | "
+            "worst ms | runs | build s | RSS MB | load |",
+            "|:---|:---|:---|---:|:---|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|",
         ]
         for r in sorted(
             online, key=lambda r: (r["shape"], r["backend"], r["accounting"], r["act"])
@@ -979,6 +1023,7 @@ def markdown(results: list[dict[str, Any]], settings: dict[str, Any]) -> str:
             lines.append(
                 f"| {r['shape']} | {r['backend']} | {r['accounting']} | {r['act']} | "
                 f"{r['agrees_with_batch']} | {r['mean_timesteps']:,.0f} | "
+                f"{_per_ms(r.get('mean_cpu_ms_draw'), 1e3)} | "
                 f"{_per_ms(r.get('mean_cpu_ms_clean'), 1e3)} | "
                 f"{_per_ms(r.get('mean_cpu_ms_seg'), 1e3)} | "
                 f"{r['mean_cpu_ms']:.2f} | {r['mean_wall_ms']:.2f} | "

@@ -128,10 +128,17 @@ def _series(seg, clean=None):
     return rows
 
 
+def _said(judged, clean, raw):
+    return (
+        f"Flat in {judged} of 1 series (judged); at the fastest clean run of all runs, "
+        f"{clean} of 1; on the raw segment times, {raw} of 1."
+    )
+
+
 def test_the_verdict_judges_the_segments_without_probes():
     # Whole runs: 0.1 s/action at 10 actions, 0.15 at 100 (a slow spell); segments 0.105.
     flat = scaling.markdown(_series(11.5), {**_settings(), "accountings": ["paper"]})
-    assert "Flat in 1 of 1 series (clean times); on the raw segment times, 1 of 1." in flat
+    assert _said(1, 1, 1) in flat
     assert "| 100.00-105.00 (5.0%) |" in flat
     steep = scaling.markdown(_series(16.0), _settings())
     assert "Flat in 0 of 1 series" in steep and "seg_net; bound 10%" in steep
@@ -141,11 +148,11 @@ def test_the_verdict_judges_the_clean_times_and_shows_the_raw_beside():
     # The 100-action run's segments all ran in a spell of every round (raw 0.16 s per
     # action); its clean runs cost 0.105: flat on the clean times, not on the raw.
     md = scaling.markdown(_series(16.0, clean=11.5), _settings())
-    assert "Flat in 1 of 1 series (clean times); on the raw segment times, 0 of 1." in md
-    assert "clean_net; bound 10%); raw 50.0% (cpu_s_seg_net)" in md
+    assert _said(1, 1, 0) in md
+    assert "clean_net; bound 10%); fastest clean 5.0%; raw 50.0% (cpu_s_seg_net)" in md
     # And a clean time that grows is judged so, whatever the raw one says.
     md = scaling.markdown(_series(11.5, clean=16.0), _settings())
-    assert "Flat in 0 of 1 series (clean times); on the raw segment times, 1 of 1." in md
+    assert _said(0, 0, 1) in md
 
 
 def test_a_segment_is_timed_at_its_fastest_clean_run():
@@ -157,6 +164,55 @@ def test_a_segment_is_timed_at_its_fastest_clean_run():
     probes = [[1.0, 2.0, 1.9], [1.8, 1.1, 2.0], [1.2, 1.0, 1.5]]
     parts, unconfirmed = fastest_clean(times, probes, nominal)
     assert parts == [1.0, 1.0, 3.0] and unconfirmed == 1
+
+
+def test_the_expected_fastest_draw_is_exact():
+    import itertools
+    import statistics
+
+    from host_probe import expected_fastest_draw
+
+    rounds = [[1.0, 3.0], [2.0], [4.0, 5.0, 0.5], []]
+    every = [min(d) for d in itertools.product(*[r for r in rounds if r])]
+    assert expected_fastest_draw(rounds) == pytest.approx(statistics.mean(every))
+    assert expected_fastest_draw([[2.0], [1.5], [3.0]]) == 1.5  # one run a round: the fastest
+    assert expected_fastest_draw([[7.0, 7.0]]) == 7.0
+    assert expected_fastest_draw([[], []]) == float("inf")
+
+
+def test_clean_draws_draw_a_clean_run_from_each_round():
+    from host_probe import clean_draws
+
+    times = [[1.0, 5.0], [3.0, 6.0], [2.0, 7.0], [0.5, 8.0]]
+    probes = [[1.0, 2.0], [1.0, 2.0], [1.0, 2.0], [2.0, 2.0]]  # part 1: no clean run
+    rounds = [0, 0, 1, 1]
+    parts, unconfirmed = clean_draws(times, probes, rounds, 1.0)
+    # Part 0: round 0 draws 1.0 or 3.0, round 1 only 2.0 (0.5 ran in a spell).
+    assert parts[0] == pytest.approx((1.0 + 2.0) / 2)
+    # Part 1: every run drawn, each round from all of its runs.
+    assert parts[1] == pytest.approx((5.0 + 6.0) / 2) and unconfirmed == 1
+
+
+def test_a_length_with_more_runs_is_judged_on_the_same_draws():
+    import random
+
+    from host_probe import clean_draws, fastest_clean
+
+    # The same work, with the same jitter, in 5 rounds: 40 runs a round (a short length)
+    # or 1 (a long one), over 400 segments. The fastest of all runs favours the short
+    # length by the jitter; a draw a round does not.
+    rng = random.Random(7)
+
+    def runs(per_round):
+        n = 5 * per_round
+        times = [[1.0 + rng.expovariate(10.0) for _ in range(400)] for _ in range(n)]
+        return times, [[1.0] * 400] * n, [i // per_round for i in range(n)]
+
+    short, long = runs(40), runs(1)
+    fast_short, fast_long = (sum(fastest_clean(t, p, 1.0)[0]) for t, p, _ in (short, long))
+    draw_short, draw_long = (sum(clean_draws(t, p, r, 1.0)[0]) for t, p, r in (short, long))
+    assert fast_long / fast_short > 1.015
+    assert draw_long / draw_short == pytest.approx(1.0, abs=0.004)
 
 
 def test_probes_around_a_span_are_the_slower_of_the_neighbours():
@@ -187,6 +243,8 @@ def test_rounds_keep_each_segment_at_its_fastest_clean_run_and_say_how_much_was_
     ]
     (row,) = scaling.fastest(rows)
     assert row["cpu_s_seg"] == pytest.approx(2.9) and row["cpu_s_clean"] == pytest.approx(3.0)
+    # One run a round: the expected fastest of a draw a round is the fastest clean run.
+    assert row["cpu_s_draw"] == pytest.approx(3.0)
     assert row["unconfirmed"] == 0.0 and row["clean_share"] == pytest.approx(7 / 12)
     assert row["round_spread_raw"] == pytest.approx(4.5 / 3.0 - 1)
     # Segments 0-2 have unclean runs: 1.8/1.0, 0.9/1.0 and 1.8/1.0 at their fastest.
@@ -197,6 +255,22 @@ def test_rounds_keep_each_segment_at_its_fastest_clean_run_and_say_how_much_was_
     (row,) = scaling.fastest(rows)
     assert row["cpu_s_clean"] == pytest.approx(3.0)
     assert row["unconfirmed"] == pytest.approx(1.0 / 3.0)
+
+
+def test_online_lengths_are_judged_on_the_same_runs():
+    # Each round ran the whole demonstration once (its first 2 actions: 2.0, 2.0), then
+    # shorter runs of those 2 actions with the process warm (1.0). The judged times take
+    # the first run of each round; the fastest clean run of all takes the warm ones.
+    rows = []
+    for first in (2.0, 2.2):
+        r = _cut(_row("online", 2, 1e3 * first), [first, first], steps=[5, 5])
+        runs = [[first, first], [1.0, 1.0], [1.0, 1.0]]
+        r.update(runs_cpu=runs, runs_wall=runs, runs_probe=[[1.0, 1.0]] * 3)
+        r.update(probe_nominal_s=1.0, same_runs=1)
+        rows.append(r)
+    (row,) = scaling.fastest(rows)
+    assert row["mean_cpu_ms_draw"] == pytest.approx(2000.0)
+    assert row["mean_cpu_ms_clean"] == pytest.approx(1000.0)
 
 
 def test_a_batch_run_is_cut_into_the_windows_batches(monkeypatch):
