@@ -143,8 +143,9 @@ class Turns:
 
 def _reference(baton: Baton, backend: str, shape: str, accounting: str) -> list[dict[str, Any]]:
     """The reference thread: the shortest length of the subject's shape explained again
-    and again, turn by turn, until the subject has finished; its turns (j: the turn's
-    place in its run; the last, cut short, dropped)."""
+    and again, turn by turn, until the subject has finished (its last run to the end);
+    its turns (j: the turn's place in its run: every turn ends at the same place in
+    every run, so turn j is the same work in each)."""
     from neuroceril.infer import explain
 
     kb, demo = scaling._kb(), scaling.make(shape, 10)
@@ -155,7 +156,7 @@ def _reference(baton: Baton, backend: str, shape: str, accounting: str) -> list[
         explain(demo, kb, backend, accounting=accounting, progress=turns)
         turns.end_turn()
     baton.finish("reference")
-    return turns.turns[:-1]
+    return turns.turns
 
 
 def _subject_batch(
@@ -227,11 +228,12 @@ def _subject_online(
     return {"act": len(demo.actions), "runs": runs, "ok": True}
 
 
-def paired_task(task: tuple[str, str, int, str, str, int]) -> dict[str, Any]:
+def paired_task(task: tuple[str, str, int, str, str, int | None]) -> dict[str, Any]:
     """One measurement in this (fresh) process, pinned to one core: (mode, shape,
     length, accounting, backend, core) -> the subject's runs and the reference's turns."""
     mode, shape, length, accounting, backend, core = task
-    os.sched_setaffinity(0, {core})
+    if core is not None:  # None: as it is (the tests)
+        os.sched_setaffinity(0, {core})
     from neuroceril.infer import explain
 
     # Untimed: both workloads once, so that neither's first calls are timed.
@@ -290,28 +292,47 @@ def host_factor(row: dict[str, Any], run: dict[str, Any], nom: dict[tuple, float
     return num / den if den > 0 else math.nan
 
 
+def reference_floor(row: dict[str, Any], nom: dict[tuple, float], q: float = 0.1) -> float:
+    """The `q` quantile of the row's reference turns over their nominal times, of the
+    turns in its runs' windows (nan if none). Near 1 where some of them ran at the
+    nominal speed; above 1 at every length's quantile if the subject beside them slows
+    them (their shared caches): a factor too large there, and so a cost too small."""
+    key = (row["mode"], row["shape"], row["backend"], row["accounting"])
+    ratios = sorted(
+        t["wall"] / nom[(*key, t["j"])]
+        for t in row["reference"]
+        if any(run["from_t"] < t["t"] <= run["to_t"] for run in row["runs"])
+    )
+    return ratios[int(q * len(ratios))] if ratios else math.nan
+
+
 def measure(rows: list[dict[str, Any]]) -> list[dict[str, Any]]:
-    """Per row: its runs' raw and corrected window times summed, per round, and the
-    host's factor over them."""
+    """Per row: its runs' mean window time, raw and corrected (each run over the host's
+    factor in its window; `unpaired`: runs with no reference turn in it, left out of
+    the corrected mean), and the mean factor."""
     nom = nominal(rows)
     out = []
     for r in rows:
         factors = [host_factor(r, run, nom) for run in r["runs"]]
-        wall = sum(run["wall_s"] for run in r["runs"])
-        cpu = sum(run["cpu_s"] for run in r["runs"])
-        corrected = sum(run["wall_s"] / f for run, f in zip(r["runs"], factors) if math.isfinite(f))
+        paired_runs = [(run, f) for run, f in zip(r["runs"], factors) if math.isfinite(f)]
         n = len(r["runs"])
         out.append(
             {
                 **{k: r[k] for k in ("mode", "shape", "backend", "accounting", "act", "ok")},
                 "round": r["round"],
                 "runs": n,
-                "wall_s": wall / n,
-                "cpu_s": cpu / n,
-                "corrected_s": corrected / n if all(map(math.isfinite, factors)) else math.nan,
-                "factor": statistics.mean(factors) if factors else math.nan,
+                "unpaired": n - len(paired_runs),
+                "wall_s": sum(run["wall_s"] for run in r["runs"]) / n,
+                "cpu_s": sum(run["cpu_s"] for run in r["runs"]) / n,
+                "corrected_s": (
+                    statistics.mean(run["wall_s"] / f for run, f in paired_runs)
+                    if paired_runs
+                    else math.nan
+                ),
+                "factor": statistics.mean(f for _, f in paired_runs) if paired_runs else math.nan,
                 "timesteps": r["runs"][0]["timesteps"],
                 "ref_turns": len(r["reference"]),
+                "ref_floor": reference_floor(r, nom),
                 "load": r["load"],
             }
         )
@@ -349,6 +370,7 @@ def series(measured: list[dict[str, Any]]) -> list[dict[str, Any]]:
             entry[f"{k}_spread"] = scaling._spread(entry[k])
             entry[f"{k}_rounds"] = max(scaling._spread([m[k] for m in by[n]]) for n in lengths)
         entry["factor"] = [mean(n, "factor") for n in acts]
+        entry["floor"] = [mean(n, "ref_floor") for n in acts]
         entry["flat"] = entry["corrected_s_spread"] <= FLAT and len(acts) > 1
         out.append(entry)
     return out
@@ -368,15 +390,18 @@ def markdown(measured: list[dict[str, Any]], settings: dict[str, Any]) -> str:
         "of the window (batch: net of the same world with no action), the mean of the "
         "rounds; corrected: over the host's factor (the reference's turns interleaved with "
         f"the window, over their nominal times: the {NOMINAL_Q:.0%} quantile of each turn's "
-        "times). Rounds: the largest spread between the rounds of one length (the same "
-        "work: what is left of it is what the correction does not explain).",
+        "times). Reference floor: the 10% quantile of the reference's turns over their "
+        "nominal times in the window, at the shortest and the longest length (above 1 at "
+        "the longest only: the subject's caches slow the reference, and the correction "
+        "favours the long). Rounds: the largest spread between the rounds of one length "
+        "(the same work: what is left of it is what the correction does not explain).",
         "",
         f"Flat in {flat} of {len(entries)} series corrected (bound {FLAT:.0%}); raw, "
         f"{raw_flat} of {len(entries)}.",
         "",
         "| mode | shape | backend | accounting | ms/action, corrected | raw | host factor | "
-        "rounds' spread, corrected | raw | flat |",
-        "|:---|:---|:---|:---|---:|---:|---:|---:|---:|:---|",
+        "reference floor, shortest-longest | rounds' spread, corrected | raw | flat |",
+        "|:---|:---|:---|:---|---:|---:|---:|---:|---:|---:|:---|",
     ]
     for e in entries:
         lines.append(
@@ -384,6 +409,7 @@ def markdown(measured: list[dict[str, Any]], settings: dict[str, Any]) -> str:
             f"{scaling._range(e['corrected_s'], 1e3, '{:.2f}')} | "
             f"{scaling._range(e['wall_s'], 1e3, '{:.2f}')} | "
             f"{min(e['factor']):.2f}-{max(e['factor']):.2f} | "
+            f"{e['floor'][0]:.2f}-{e['floor'][-1]:.2f} | "
             f"{e['corrected_s_rounds']:.1%} | {e['wall_s_rounds']:.1%} | "
             f"{'yes' if e['flat'] else 'no (%.0f%%)' % (100 * e['corrected_s_spread'])} |"
         )
@@ -391,9 +417,9 @@ def markdown(measured: list[dict[str, Any]], settings: dict[str, Any]) -> str:
         "",
         "## Measurements",
         "",
-        "| mode | shape | backend | accounting | act | round | runs | wall s | corrected s | "
-        "factor | timesteps | reference turns | load |",
-        "|:---|:---|:---|:---|---:|---:|---:|---:|---:|---:|---:|---:|---:|",
+        "| mode | shape | backend | accounting | act | round | runs | unpaired | wall s | "
+        "corrected s | factor | timesteps | reference turns | reference floor | load |",
+        "|:---|:---|:---|:---|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|",
     ]
     for m in sorted(
         measured,
@@ -401,8 +427,10 @@ def markdown(measured: list[dict[str, Any]], settings: dict[str, Any]) -> str:
     ):
         lines.append(
             f"| {m['mode']} | {m['shape']} | {m['backend']} | {m['accounting']} | {m['act']} | "
-            f"{m['round']} | {m['runs']} | {m['wall_s']:.3f} | {m['corrected_s']:.3f} | "
-            f"{m['factor']:.2f} | {m['timesteps']:,} | {m['ref_turns']} | {m['load']:.1f} |"
+            f"{m['round']} | {m['runs']} | {m['unpaired']} | {m['wall_s']:.3f} | "
+            f"{m['corrected_s']:.3f} | "
+            f"{m['factor']:.2f} | {m['timesteps']:,} | {m['ref_turns']} | "
+            f"{m['ref_floor']:.2f} | {m['load']:.1f} |"
         )
     return "\n".join(lines) + "\n"
 
