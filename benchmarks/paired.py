@@ -442,27 +442,30 @@ def plot(measured: list[dict[str, Any]], path: Path) -> Path:
     import matplotlib.pyplot as plt
 
     entries = series(measured)
-    fig, axes = plt.subplots(1, 2, figsize=(12, 4.5), sharey=False)
+    fig, axes = plt.subplots(1, 2, figsize=(12, 4.8))
+    colors = plt.get_cmap("tab20").colors
+    names = sorted({(e["shape"], e["backend"], e["accounting"]) for e in entries})
     for e in entries:
         ax = axes[0 if e["mode"] == "batch" else 1]
-        label = f"{e['shape']} {e['backend']} {e['accounting']}"
-        base = e["corrected_s"][0]
-        (line,) = ax.plot(
-            e["lengths"], [v / base for v in e["corrected_s"]], marker="o", label=label
-        )
-        ax.plot(
-            e["lengths"], [v / base for v in e["wall_s"]], ls=":", color=line.get_color(), alpha=0.6
-        )
-    for ax, mode in zip(axes, ("batch (net)", "online")):
+        name = (e["shape"], e["backend"], e["accounting"])
+        label = " ".join(name)
+        kw = {
+            "color": colors[names.index(name) % len(colors)],
+            "marker": "o" if e["backend"] == "neural" else "s",
+        }
+        corrected, raw = e["corrected_s"], e["wall_s"]
+        ax.plot(e["lengths"], [v / corrected[0] for v in corrected], label=label, **kw)
+        ax.plot(e["lengths"], [v / raw[0] for v in raw], ls=":", alpha=0.5, ms=2, **kw)
+    for ax, mode in zip(axes, ("batch, net of the empty world", "online")):
         ax.axhspan(1 - FLAT, 1 + FLAT, color="0.9", zorder=0)
         ax.set(
             xscale="log",
-            title=f"{mode}: wall time per action over the shortest's (corrected; raw dotted)",
+            title=f"{mode}: corrected (solid), raw (dotted)",
             xlabel="demonstration length (actions)",
-            ylabel="relative cost per action",
+            ylabel="wall time per action / the shortest's",
         )
         ax.grid(alpha=0.3)
-        ax.legend(fontsize=6)
+        ax.legend(fontsize=6, ncol=2)
     fig.tight_layout()
     fig.savefig(path)
     return path
