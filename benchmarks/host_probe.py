@@ -24,7 +24,7 @@ short loop (`probe`, about 0.3 ms, outside the timed parts) and keeps its time. 
 part is *clean* if the probes on both sides of it ran within CLEAN of the probe's
 nominal time (the fastest mode of the probes: in a spell the probe runs 1.6-2.1x
 slower, so the two modes are far apart). A clean part is timed at the core's nominal
-speed; the judged time of a part is its fastest clean run (`fastest_clean`).
+speed; a part is judged at its clean runs (`fastest_clean`, `clean_draws`).
 
 The probe does not look at the timed parts' own times, so it cannot select a part for
 being fast; and it only ever drops runs, so a part is judged on fewer runs, never on a
