@@ -141,7 +141,9 @@ class Turns:
             self.end_turn()
 
 
-def _reference(baton: Baton, backend: str, shape: str, accounting: str) -> list[dict[str, Any]]:
+def _reference(
+    baton: Baton, backend: str, shape: str, accounting: str, every: int
+) -> list[dict[str, Any]]:
     """The reference thread: the shortest length of the subject's shape explained again
     and again, turn by turn, until the subject has finished (its last run to the end);
     its turns (j: the turn's place in its run: every turn ends at the same place in
@@ -149,7 +151,7 @@ def _reference(baton: Baton, backend: str, shape: str, accounting: str) -> list[
     from neuroceril.infer import explain
 
     kb, demo = scaling._kb(), scaling.make(shape, 10)
-    turns = Turns(baton, "reference", TURN[backend])
+    turns = Turns(baton, "reference", every)
     baton.wait("reference")
     while "subject" not in baton.finished:
         turns.new_run()
@@ -160,7 +162,7 @@ def _reference(baton: Baton, backend: str, shape: str, accounting: str) -> list[
 
 
 def _subject_batch(
-    baton: Baton, turns: Turns, backend: str, shape: str, length: int, accounting: str
+    turns: Turns, backend: str, shape: str, length: int, accounting: str
 ) -> dict[str, Any]:
     """Batch runs of one length, the reference between their turns: each run's
     inference window (CPU and wall, the reference's turns apart) and its place among
@@ -192,7 +194,7 @@ def _subject_batch(
 
 
 def _subject_online(
-    baton: Baton, turns: Turns, backend: str, shape: str, length: int, accounting: str
+    turns: Turns, backend: str, shape: str, length: int, accounting: str
 ) -> dict[str, Any]:
     """Online runs of one length (OnlineInference, as the bridge's), the reference
     between every ONLINE_TURN actions: each run's actions' CPU and wall time and its
@@ -213,7 +215,7 @@ def _subject_online(
             wall += time.perf_counter() - w
             cpu += time.thread_time() - c
             steps += online.step_metrics["timesteps"]
-            if k % ONLINE_TURN[backend] == 0 or k == len(demo.actions):
+            if k % turns.every == 0 or k == len(demo.actions):
                 turns.end_turn()  # the last in the window, for a run shorter than a turn
         runs.append(
             {
@@ -228,10 +230,11 @@ def _subject_online(
     return {"act": len(demo.actions), "runs": runs, "ok": True}
 
 
-def paired_task(task: tuple[str, str, int, str, str, int | None]) -> dict[str, Any]:
+def paired_task(task: tuple[str, str, int, str, str, int | None, int]) -> dict[str, Any]:
     """One measurement in this (fresh) process, pinned to one core: (mode, shape,
-    length, accounting, backend, core) -> the subject's runs and the reference's turns."""
-    mode, shape, length, accounting, backend, core = task
+    length, accounting, backend, core, turn scale: turns that many times TURN or
+    ONLINE_TURN) -> the subject's runs and the reference's turns."""
+    mode, shape, length, accounting, backend, core, scale = task
     if core is not None:  # None: as it is (the tests)
         os.sched_setaffinity(0, {core})
     from neuroceril.infer import explain
@@ -242,15 +245,17 @@ def paired_task(task: tuple[str, str, int, str, str, int | None]) -> dict[str, A
     baton = Baton()
     ref: dict[str, list] = {}
     thread = threading.Thread(
-        target=lambda: ref.setdefault("turns", _reference(baton, backend, shape, accounting))
+        target=lambda: ref.setdefault(
+            "turns", _reference(baton, backend, shape, accounting, scale * TURN[backend])
+        )
     )
     thread.start()
-    every = TURN[backend] if mode == "batch" else ONLINE_TURN[backend]
+    every = scale * (TURN[backend] if mode == "batch" else ONLINE_TURN[backend])
     turns = Turns(baton, "subject", every)
     baton.wait("subject")
     run = _subject_batch if mode == "batch" else _subject_online
     try:
-        out = run(baton, turns, backend, shape, length, accounting)
+        out = run(turns, backend, shape, length, accounting)
     finally:
         baton.finish("subject")
         thread.join()
@@ -384,7 +389,8 @@ def markdown(measured: list[dict[str, Any]], settings: dict[str, Any]) -> str:
         "# Cost against length, timed against a reference on the same core",
         "",
         f"Lengths {settings['lengths']}, shapes {settings['shapes']}, accountings "
-        f"{settings['accountings']}, {settings['rounds']} rounds, core {settings['core']}; "
+        f"{settings['accountings']}, {settings['rounds']} rounds, core {settings['core']}, "
+        f"turns {settings.get('turn_scale', 1)}x TURN; "
         f"{settings['machine']}. Each measurement in a fresh process, its subject and the "
         "reference taking turns on one core (benchmarks/paired.py). Per action: wall time "
         "of the window (batch: net of the same world with no action), the mean of the "
@@ -480,6 +486,13 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--modes", default="batch,online")
     ap.add_argument("--rounds", type=int, default=2)
     ap.add_argument("--core", type=int, default=0, help="the core every measurement runs on")
+    ap.add_argument(
+        "--turn-scale",
+        type=int,
+        default=1,
+        help="turns this many times TURN and ONLINE_TURN (fewer handovers, so fewer "
+        "refills of the caches, and fewer reference turns beside a short run)",
+    )
     ap.add_argument("--out", type=Path, default=ROOT / "out" / "paired")
     ap.add_argument("--report-only", action="store_true")
     args = ap.parse_args(argv)
@@ -492,6 +505,7 @@ def main(argv: list[str] | None = None) -> int:
         "modes": args.modes.split(","),
         "rounds": args.rounds,
         "core": args.core,
+        "turn_scale": args.turn_scale,
         "machine": f"{os.cpu_count()} cores, Python {sys.version.split()[0]}",
     }
     path = args.out / "paired.json"
@@ -500,7 +514,7 @@ def main(argv: list[str] | None = None) -> int:
         rows, settings = data["rows"], data["settings"]
     else:
         tasks = [
-            (mode, s, n, a, b, args.core)
+            (mode, s, n, a, b, args.core, args.turn_scale)
             for mode in settings["modes"]
             for b in settings["backends"]
             for s in settings["shapes"]

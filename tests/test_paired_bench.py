@@ -109,7 +109,7 @@ def test_a_paired_run_does_the_same_work_and_times_only_its_own_turns(monkeypatc
 
     monkeypatch.setattr(paired, "MIN_SUBJECT_S", 0.0)
     t0 = time.perf_counter()
-    row = paired.paired_task((mode, "discards", 3, "paper", "emulated", None))
+    row = paired.paired_task((mode, "discards", 3, "paper", "emulated", None, 1))
     elapsed = time.perf_counter() - t0
     (run,) = row["runs"]
     if mode == "batch":
