@@ -272,14 +272,23 @@ def paired_task(task: tuple[str, str, int, str, str, int | None, int]) -> dict[s
 
 
 # ------------------------------------------------------------------------ analysis
+def _series_of(row: dict[str, Any]) -> tuple[str, str, str, str]:
+    """A row's series: (mode, shape, backend, accounting)."""
+    return row["mode"], row["shape"], row["backend"], row["accounting"]
+
+
+def _beside(run: dict[str, Any], turn: dict[str, Any]) -> bool:
+    """Whether a reference turn was interleaved with a run's window (it ended in it)."""
+    return run["from_t"] < turn["t"] <= run["to_t"]
+
+
 def nominal(rows: list[dict[str, Any]]) -> dict[tuple, float]:
     """Each reference turn's nominal wall time, by (mode, shape, backend, accounting,
     j): the NOMINAL_Q quantile of its times over every row."""
     times: dict[tuple, list[float]] = {}
     for r in rows:
         for t in r["reference"]:
-            key = (r["mode"], r["shape"], r["backend"], r["accounting"], t["j"])
-            times.setdefault(key, []).append(t["wall"])
+            times.setdefault((*_series_of(r), t["j"]), []).append(t["wall"])
     out = {}
     for key, vals in times.items():
         vals.sort()
@@ -290,8 +299,8 @@ def nominal(rows: list[dict[str, Any]]) -> dict[tuple, float]:
 def host_factor(row: dict[str, Any], run: dict[str, Any], nom: dict[tuple, float]) -> float:
     """The host's factor over one of a row's runs: the reference's wall time in the
     turns interleaved with the run's window over their nominal times (nan if none)."""
-    key = (row["mode"], row["shape"], row["backend"], row["accounting"])
-    inside = [t for t in row["reference"] if run["from_t"] < t["t"] <= run["to_t"]]
+    key = _series_of(row)
+    inside = [t for t in row["reference"] if _beside(run, t)]
     num = sum(t["wall"] for t in inside)
     den = sum(nom[(*key, t["j"])] for t in inside)
     return num / den if den > 0 else math.nan
@@ -302,11 +311,11 @@ def reference_floor(row: dict[str, Any], nom: dict[tuple, float], q: float = 0.1
     turns in its runs' windows (nan if none). Near 1 where some of them ran at the
     nominal speed; above 1 at every length's quantile if the subject beside them slows
     them (their shared caches): a factor too large there, and so a cost too small."""
-    key = (row["mode"], row["shape"], row["backend"], row["accounting"])
+    key = _series_of(row)
     ratios = sorted(
         t["wall"] / nom[(*key, t["j"])]
         for t in row["reference"]
-        if any(run["from_t"] < t["t"] <= run["to_t"] for run in row["runs"])
+        if any(_beside(run, t) for run in row["runs"])
     )
     return ratios[int(q * len(ratios))] if ratios else math.nan
 
@@ -349,11 +358,8 @@ def series(measured: list[dict[str, Any]]) -> list[dict[str, Any]]:
     raw and corrected, each the mean of its rounds (batch: net of length 0), their
     spreads over the lengths, and the rounds' spread at each length."""
     out = []
-    keys = sorted({(m["mode"], m["shape"], m["backend"], m["accounting"]) for m in measured})
-    for key in keys:
-        mine = [
-            m for m in measured if (m["mode"], m["shape"], m["backend"], m["accounting"]) == key
-        ]
+    for key in sorted({_series_of(m) for m in measured}):
+        mine = [m for m in measured if _series_of(m) == key]
         lengths = sorted({m["act"] for m in mine})
         by = {n: [m for m in mine if m["act"] == n] for n in lengths}
 
