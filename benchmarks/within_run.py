@@ -70,7 +70,8 @@ def tenths(vals: list[float], k: int = 10) -> list[float]:
 
 def task(t: tuple[str, int, str, str, int, int | None]) -> dict[str, Any]:
     """(shape, length, accounting, backend, runs, core or None) -> this process's runs:
-    each batch's cost per timestep at its fastest run, and the runs' own means."""
+    each run's cost per timestep of each full batch, in order (`costs`; merge_rounds
+    pools them with the other rounds')."""
     shape, length, accounting, backend, runs, core = t
     if core is not None:
         os.sched_setaffinity(0, {core})
