@@ -24,6 +24,7 @@ from ros_support import (  # noqa: F401 - fixtures ros, kb, nodes_alive are used
     GoalStatus,
     StreamError,
     action_to_msg,
+    actionlib,
     demo_labels,
     demo_path,
     demo_world,
@@ -243,6 +244,66 @@ def test_a_bad_parameter_is_fatal_names_the_parameter_and_exits_2(ros, script, p
     assert p.returncode == 2, log
     assert "[FATAL]" in log and text in log, log
     assert "Traceback" not in log
+
+
+# ---------------------------------------------------------------------------- shutdown
+
+
+class _ClosingTopic:
+    """A publisher whose topic closes as rospy's shutdown flag goes up: the race of a
+    thread that checked rospy.is_shutdown() just before the flag, then published."""
+
+    def __init__(self, shutting_down: list[bool]) -> None:
+        self.shutting_down = shutting_down
+
+    def publish(self, msg) -> None:
+        self.shutting_down[0] = True
+        raise rospy.ROSException("publish() to a closed topic")
+
+
+def _status_tick(server_class, monkeypatch) -> None:
+    """One tick of an action server's status timer that meets the shutdown."""
+    from neuroceril.ros import closing
+
+    shutting_down = [False]
+    monkeypatch.setattr(closing.rospy, "is_shutdown", lambda: shutting_down[0])
+    monkeypatch.setattr(actionlib.action_server.rospy, "is_shutdown", lambda: shutting_down[0])
+    server = server_class("race", types.ExecutePlanAction, lambda gh: None, auto_start=False)
+    server.status_pub = _ClosingTopic(shutting_down)
+    server.started = True
+    server.publish_status_async(None)
+
+
+def test_an_action_servers_status_tick_that_meets_the_shutdown_is_quiet(ros, monkeypatch):
+    from neuroceril.ros import closing
+
+    # actionlib's own server raises here: the traceback a launch printed at its end
+    with pytest.raises(rospy.ROSException, match="closed topic"):
+        _status_tick(actionlib.ActionServer, monkeypatch)
+    _status_tick(closing.ActionServer, monkeypatch)
+
+
+def test_a_failed_publish_is_an_error_unless_the_node_is_shutting_down(ros, monkeypatch):
+    from neuroceril.ros import closing
+
+    class Broken:
+        def publish(self, msg) -> None:
+            raise rospy.ROSException("publish() to an unregistered() handle")
+
+    shutting_down = [False]
+    monkeypatch.setattr(closing.rospy, "is_shutdown", lambda: shutting_down[0])
+    with pytest.raises(rospy.ROSException, match="unregistered"):
+        closing.publish(Broken(), None)
+    assert closing.publish(_ClosingTopic(shutting_down), None) is False
+    sent: list = []
+    shutting_down[0] = False
+    assert closing.publish(type("Open", (), {"publish": lambda self, m: sent.append(m)})(), 7)
+    assert sent == [7]
+    shutting_down[0] = True
+    assert (
+        closing.publish(type("Open", (), {"publish": lambda self, m: sent.append(m)})(), 8) is False
+    )
+    assert sent == [7]
 
 
 # ---------------------------------------------------------------------------- launch files

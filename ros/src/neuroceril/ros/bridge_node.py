@@ -38,6 +38,7 @@ from neuroceril.infer import OnlineInference, explain
 from neuroceril.kb import KB, load_kb
 from neuroceril.vm.machine import MachineError
 
+from .closing import publish
 from .convert import (
     action_from_msg,
     check_text,
@@ -148,14 +149,14 @@ class Bridge:
                 index,
                 f"{a.field}: {a.error}",
             )
-        self.ack_pub.publish(a)
+        publish(self.ack_pub, a)
 
     def publish_explanation(self, s: Session, stamp: Any, seconds: float) -> None:
         """Publish the session's current explanation (stamp: when its action arrived)."""
         m = types.Explanation()
         m.header.stamp = stamp
         fill_explanation(m, s.demo, len(s.actions), s.trees, types, seconds)
-        self.expl_pub.publish(m)
+        publish(self.expl_pub, m)
 
     def new_machine(self, objects: dict[str, dict[str, Any]]) -> OnlineInference:
         return OnlineInference(

@@ -102,6 +102,8 @@ class Diagnostics:
     def publish(self) -> None:
         from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 
+        from .closing import publish
+
         level, message, values = status_fields(self.info())
         st = DiagnosticStatus(
             level=level,
@@ -113,11 +115,4 @@ class Diagnostics:
         m = DiagnosticArray(status=[st])
         m.header.stamp = self.rospy.Time.now()
         with self.lock:
-            if self.rospy.is_shutdown():
-                return
-            try:
-                self.pub.publish(m)
-            except self.rospy.ROSException:
-                # the timer fired while the node shut down: its topics are closed
-                if not self.rospy.is_shutdown():
-                    raise
+            publish(self.pub, m)

@@ -30,7 +30,6 @@ import time
 from dataclasses import dataclass
 from typing import TYPE_CHECKING, Any
 
-import actionlib
 import rospy
 
 from neuroceril import msg as types
@@ -39,6 +38,7 @@ from neuroceril.errors import InputError
 from neuroceril.plan import PlanError, plan
 from neuroceril.world import World
 
+from .closing import ActionServer, publish
 from .convert import command_to_msg, objects_from_msgs, shorten
 from .sender import CommandSender, Outcome, Reply, call_with_timeout
 
@@ -90,7 +90,7 @@ class Executor:
         self.run_id = f"{node}-{time.time_ns():x}"
         self.exec_pub = rospy.Publisher("execution", types.Execution, queue_size=10, latch=True)
         rospy.Subscriber(self.settings.state_topic, types.WorldState, self.on_state, queue_size=1)
-        self.server = actionlib.ActionServer(
+        self.server = ActionServer(
             "execute", types.ExecutePlanAction, self.on_goal, self.on_cancel, auto_start=False
         )
 
@@ -254,8 +254,8 @@ class Executor:
             demo=demo, state=state, commands=commands, done=done, failed=failed, message=message
         )
         m.header.stamp = rospy.Time.now()
-        self.exec_pub.publish(m)
-        self.bridge.diagnostics_changed()
+        if publish(self.exec_pub, m):
+            self.bridge.diagnostics_changed()
 
     def execute(self, req: Request, feedback: Any) -> Report:
         """Plan the current explanation for the robot's world and send it; return the

@@ -33,6 +33,7 @@ from neuroceril import srv
 from neuroceril.errors import FormatError, InputError
 from neuroceril.world import Rejected, World, load_world, world_for_demo
 
+from .closing import publish
 from .convert import command_from_msg, objects_from_msgs, objects_to_msgs
 from .demos import load_named_demo
 from .master import MasterWatch
@@ -108,7 +109,7 @@ class BaxterSim:
         return m
 
     def publish(self) -> None:
-        self.state_pub.publish(self.state_msg())
+        publish(self.state_pub, self.state_msg())
 
     def on_command(self, req: Any) -> Any:
         c = req.command
