@@ -1,9 +1,10 @@
 #!/usr/bin/env python3
-"""The cost of a timestep, batch by batch, each batch at its fastest of back-to-back runs.
+"""The cost of a timestep, batch by batch, each batch at its fastest of back-to-back runs;
+or, online, the latency of each action at its fastest.
 
     python3 benchmarks/within_run.py [--lengths 10,100,1000] [--shapes discards,towers,drawers]
-        [--accountings paper,lean] [--backend emulated] [--runs 4] [--rounds 3]
-        [--core 0] [--out out/within_run]
+        [--accountings paper,lean] [--backend emulated] [--mode batch] [--runs 4]
+        [--rounds 3] [--core 0] [--out out/within_run]
 
 In each of --rounds rounds, every length runs in a fresh process pinned to one core (the
 rounds one after the other, each later one in a shuffled order: scaling.round_order):
@@ -24,6 +25,14 @@ grows with the run shows there). Timesteps per action are flat (scaling.py,
 tests/test_infer.py), so a flat cost per timestep is a flat cost per action. The
 verdict is the spread over the lengths against scaling.FLAT.
 
+With --mode online each run is an OnlineInference (the bridge's machine: the same
+memories at every length) fed the demonstration action by action, each `observe` timed;
+each action is taken at its fastest run as a batch is, and reported is the mean latency
+of an action at each length, and by tenth of the longest run: the issue's own measure,
+wall time per action, with no timestep count in between. The machine reads the world
+when it is built, outside the timed actions; the untimed warm-up is an online run over
+the first 2 actions (as scaling.online_task's).
+
 Writes OUT/within_run.json, .md and .png.
 """
 
@@ -43,6 +52,10 @@ sys.path.insert(0, str(ROOT / "python"))
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 
 import scaling  # noqa: E402
+
+MODES = ("batch", "online")
+# Reported units: a batch's cost is per timestep, an online cost is per action.
+UNITS = {"batch": ("µs a timestep", 1e6), "online": ("ms an action", 1e3)}
 
 
 def batch_costs(marks: list[tuple[float, int]], batch: int) -> list[float]:
@@ -68,17 +81,65 @@ def tenths(vals: list[float], k: int = 10) -> list[float]:
     return [statistics.mean(vals[i * n // k : (i + 1) * n // k]) for i in range(k)]
 
 
-def task(t: tuple[str, int, str, str, int, int | None]) -> dict[str, Any]:
-    """(shape, length, accounting, backend, runs, core or None) -> this process's runs:
-    each run's cost per timestep of each full batch, in order (`costs`; merge_rounds
-    pools them with the other rounds')."""
-    shape, length, accounting, backend, runs, core = t
+def task(t: tuple[str, int, str, str, int, int | None, str]) -> dict[str, Any]:
+    """(shape, length, accounting, backend, runs, core or None, mode) -> this process's
+    runs: each run's cost per timestep of each full batch (batch) or seconds per action
+    (online), in order (`costs`; merge_rounds pools them with the other rounds')."""
+    shape, length, accounting, backend, runs, core, mode = t
+    if mode not in MODES:
+        raise ValueError(f"mode {mode!r} is not one of {MODES}")
     if core is not None:
         os.sched_setaffinity(0, {core})
+    kb, demo = scaling._kb(), scaling.make(shape, length)
+    run = _online_runs if mode == "online" else _batch_runs
+    costs, steps = run(kb, demo, accounting, backend, runs)
+    return {
+        "shape": shape,
+        "length": length,
+        "act": len(demo.actions),
+        "accounting": accounting,
+        "backend": backend,
+        "mode": mode,
+        "runs": runs,
+        "timesteps": steps,
+        "costs": costs,
+        "load": os.getloadavg()[0],
+    }
+
+
+def _online_runs(
+    kb: Any, demo: Any, accounting: str, backend: str, runs: int
+) -> tuple[list[list[float]], int]:
+    """`runs` online runs after an untimed one over 2 actions -> each run's seconds per
+    action, and the last run's timesteps."""
+    from neuroceril.infer import OnlineInference
+
+    def one(upto: int | None) -> tuple[list[float], Any]:
+        online = OnlineInference(kb, demo.objects, backend, accounting=accounting)
+        cost = []
+        for a in demo.actions[:upto]:
+            t0 = time.perf_counter()
+            online.observe(a)
+            cost.append(time.perf_counter() - t0)
+        return cost, online
+
+    one(2)
+    costs, steps = [], 0
+    for _ in range(runs):
+        cost, online = one(None)
+        costs.append(cost)
+        steps = int(online.run.metrics["timesteps"])
+    return costs, steps
+
+
+def _batch_runs(
+    kb: Any, demo: Any, accounting: str, backend: str, runs: int
+) -> tuple[list[list[float]], int]:
+    """`runs` batch explanations after an untimed one -> each run's seconds per timestep
+    of each full batch of its inference window, and the last run's timesteps."""
     from neuroceril.infer import explain
     from neuroceril.vm.machine import PROGRESS_BATCH
 
-    kb, demo = scaling._kb(), scaling.make(shape, length)
     explain(demo, kb, backend, accounting=accounting)  # untimed: warms the process
     costs: list[list[float]] = []
     steps = 0
@@ -94,29 +155,19 @@ def task(t: tuple[str, int, str, str, int, int | None]) -> dict[str, Any]:
 
         inf = explain(demo, kb, backend, accounting=accounting, progress=progress)
         if not inf.ok:
-            raise RuntimeError(f"{shape} {length} {accounting} {backend}: {inf.error}")
+            raise RuntimeError(f"{demo.name} {accounting} {backend}: {inf.error}")
         costs.append(batch_costs(marks, PROGRESS_BATCH))
         steps = int(inf.run.metrics["timesteps"])
-    return {
-        "shape": shape,
-        "length": length,
-        "act": len(demo.actions),
-        "accounting": accounting,
-        "backend": backend,
-        "runs": runs,
-        "timesteps": steps,
-        "costs": costs,
-        "load": os.getloadavg()[0],
-    }
+    return costs, steps
 
 
 def merge_rounds(rows: list[dict[str, Any]]) -> list[dict[str, Any]]:
-    """Rows of every round -> one row per (shape, length, accounting, backend), its
+    """Rows of every round -> one row per (shape, length, accounting, backend, mode), its
     runs' costs pooled: each batch at its fastest run of every round (`minima`), and the
     runs' own mean costs (`run_means`)."""
     out: dict[tuple[Any, ...], dict[str, Any]] = {}
     for r in rows:
-        key = (r["shape"], r["act"], r["accounting"], r["backend"])
+        key = (r["shape"], r["act"], r["accounting"], r["backend"], r.get("mode", "batch"))
         if key in out:
             out[key]["costs"] = out[key]["costs"] + r["costs"]
             out[key]["rounds"] += 1
@@ -129,27 +180,31 @@ def merge_rounds(rows: list[dict[str, Any]]) -> list[dict[str, Any]]:
 
 
 def summarise(rows: list[dict[str, Any]]) -> list[dict[str, Any]]:
-    """Merged rows -> one entry per series (shape, accounting, backend): the mean cost
-    a timestep at each length (batches at their minima), its spread and verdict, and the
-    longest run's cost by tenth of its window."""
+    """Merged rows -> one entry per series (shape, accounting, backend, mode): the mean
+    cost at each length (a timestep's in batch, an action's online; each batch or action
+    at its minimum), in `unit`, its spread and verdict, and the longest run's cost by
+    tenth of its window."""
+
+    def series(r: dict[str, Any]) -> tuple[str, str, str, str]:
+        return r["shape"], r["accounting"], r["backend"], r.get("mode", "batch")
+
     out = []
-    for key in sorted({(r["shape"], r["accounting"], r["backend"]) for r in rows}):
-        mine = sorted(
-            (r for r in rows if (r["shape"], r["accounting"], r["backend"]) == key),
-            key=lambda r: r["act"],
-        )
-        per_ts = [statistics.mean(r["minima"]) for r in mine]
-        spread = scaling._spread(per_ts)
+    for key in sorted({series(r) for r in rows}):
+        mine = sorted((r for r in rows if series(r) == key), key=lambda r: r["act"])
+        unit, scale = UNITS[key[3]]
+        means = [statistics.mean(r["minima"]) for r in mine]
+        spread = scaling._spread(means)
         longest = mine[-1]["minima"]
         parts = tenths(longest) if len(longest) >= 10 else []
         out.append(
             {
-                **dict(zip(("shape", "accounting", "backend"), key)),
+                **dict(zip(("shape", "accounting", "backend", "mode"), key)),
+                "unit": unit,
                 "lengths": [r["act"] for r in mine],
-                "us_per_timestep": [1e6 * v for v in per_ts],
+                "cost": [scale * v for v in means],
                 "spread": spread,
                 "flat": spread <= scaling.FLAT,
-                "tenths_us": [1e6 * v for v in parts],
+                "tenths": [scale * v for v in parts],
                 "tenths_spread": scaling._spread(parts) if parts else None,
                 "last_over_first": parts[-1] / parts[0] if parts else None,
                 "run_spread": [scaling._spread(r["run_means"]) for r in mine],
@@ -160,32 +215,37 @@ def summarise(rows: list[dict[str, Any]]) -> list[dict[str, Any]]:
 
 def markdown(entries: list[dict[str, Any]], settings: dict[str, Any]) -> str:
     """The report: a verdict per series against the bound."""
+    online = settings.get("mode", "batch") == "online"
+    what = "action" if online else f"batch of {settings['batch']:,} timesteps"
     lines = [
-        "# The cost of a timestep, each batch at its fastest of back-to-back runs",
+        "# The latency of an action, each action at its fastest of back-to-back runs"
+        if online
+        else "# The cost of a timestep, each batch at its fastest of back-to-back runs",
         "",
         f"{settings['rounds']} rounds, each running every length in a fresh process "
-        f"pinned to core {settings['core']}: {settings['runs']} runs back to back after "
-        f"an untimed one; each batch of "
-        f"{settings['batch']:,} timesteps at its fastest run of all rounds; "
-        f"{settings['machine']}. "
-        "Tenths: the longest run's window in ten parts, each at its batches' minima. "
+        f"pinned to core {settings['core']}: {settings['runs']} "
+        f"{'online ' if online else ''}runs back to back after an untimed one; each "
+        f"{what} at its fastest run of all rounds; {settings['machine']}. "
+        f"Tenths: the longest run's {'actions' if online else 'window'} in ten parts, "
+        "each at its minima. "
         "Runs' spread: the runs' own mean costs, slowest over fastest - 1, at each "
         "length (the host, since they do the same work).",
         "",
-        "| shape | accounting | backend | lengths | µs a timestep | spread | flat "
-        "| longest run by tenth, µs | last / first tenth | runs' spread |",
-        "|---|---|---|---|---|---|---|---|---|---|",
+        "| shape | accounting | backend | mode | lengths | cost | spread | flat "
+        "| longest run by tenth | last / first tenth | runs' spread |",
+        "|---|---|---|---|---|---|---|---|---|---|---|",
     ]
     for e in entries:
-        t = e["tenths_us"]
+        t = e["tenths"]
         within = f"{min(t):.4f}-{max(t):.4f} ({e['tenths_spread']:.1%})" if t else "-"
         last = f"{e['last_over_first']:.3f}x" if t else "-"
         cells = [
             e["shape"],
             e["accounting"],
             e["backend"],
+            e["mode"],
             ", ".join(map(str, e["lengths"])),
-            ", ".join(f"{v:.4f}" for v in e["us_per_timestep"]),
+            ", ".join(f"{v:.4f}" for v in e["cost"]) + f" {e['unit']}",
             f"{e['spread']:.1%}",
             "yes" if e["flat"] else "no",
             within,
@@ -199,7 +259,7 @@ def markdown(entries: list[dict[str, Any]], settings: dict[str, Any]) -> str:
 
 
 def plot(entries: list[dict[str, Any]], path: Path) -> Path:
-    """Cost a timestep against length, and the longest run's by tenth, one line a series."""
+    """Cost against length, and the longest run's by tenth, one line a series."""
     import matplotlib
 
     matplotlib.use("Agg")
@@ -207,20 +267,22 @@ def plot(entries: list[dict[str, Any]], path: Path) -> Path:
 
     fig, (a, b) = plt.subplots(1, 2, figsize=(11, 4.2))
     for e in entries:
-        label = f"{e['shape']} {e['accounting']} {e['backend']}"
-        base = e["us_per_timestep"][0]
-        a.plot(e["lengths"], [v / base for v in e["us_per_timestep"]], marker="o", label=label)
-        if e["tenths_us"]:
-            first = e["tenths_us"][0]
-            b.plot(range(1, 11), [v / first for v in e["tenths_us"]], marker=".", label=label)
+        label = f"{e['shape']} {e['accounting']} {e['backend']} {e['mode']}"
+        base = e["cost"][0]
+        a.plot(e["lengths"], [v / base for v in e["cost"]], marker="o", label=label)
+        if e["tenths"]:
+            first = e["tenths"][0]
+            b.plot(range(1, 11), [v / first for v in e["tenths"]], marker=".", label=label)
     for ax in (a, b):
         ax.axhspan(1 - scaling.FLAT, 1 + scaling.FLAT, color="0.9", zorder=0)
+    units = sorted({e["unit"].split()[0] for e in entries})
+    per = " or ".join({"µs": "a timestep", "ms": "an action"}[u] for u in units)
     a.set_xscale("log")
     a.set_xlabel("actions")
-    a.set_ylabel("cost a timestep / at the shortest")
-    a.set_title("batches at their fastest of the runs")
-    b.set_xlabel("tenth of the longest run's window")
-    b.set_ylabel("cost a timestep / first tenth")
+    a.set_ylabel(f"cost {per} / at the shortest")
+    a.set_title("each batch or action at its fastest of the runs")
+    b.set_xlabel("tenth of the longest run")
+    b.set_ylabel(f"cost {per} / first tenth")
     b.set_title("within the longest run")
     b.legend(fontsize=7)
     fig.tight_layout()
@@ -235,6 +297,7 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--shapes", default=",".join(scaling.SHAPES))
     p.add_argument("--accountings", default="paper,lean")
     p.add_argument("--backend", default="emulated", choices=("emulated", "neural"))
+    p.add_argument("--mode", default="batch", choices=MODES, help="batch or online")
     p.add_argument("--runs", type=int, default=4, help="timed runs a length a round (default 4)")
     p.add_argument("--rounds", type=int, default=3, help="rounds, minutes apart (default 3)")
     p.add_argument("--core", type=int, default=0, help="the core to pin to (-1: none)")
@@ -246,7 +309,7 @@ def main(argv: list[str] | None = None) -> int:
 
     core = None if args.core < 0 else args.core
     tasks = [
-        (s, n, a, args.backend, args.runs, core)
+        (s, n, a, args.backend, args.runs, core, args.mode)
         for s in args.shapes.split(",")
         for a in args.accountings.split(",")
         for n in (int(x) for x in args.lengths.split(","))
@@ -260,6 +323,7 @@ def main(argv: list[str] | None = None) -> int:
     ]
     entries = summarise(merge_rounds(rows))
     settings = {
+        "mode": args.mode,
         "runs": args.runs,
         "rounds": args.rounds,
         "core": core,

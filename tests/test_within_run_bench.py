@@ -1,5 +1,5 @@
-"""benchmarks/within_run.py: batches are timed from the progress marks, each batch is
-taken at its fastest run, and the verdict can fail."""
+"""benchmarks/within_run.py: batches are timed from the progress marks, each batch (or
+online, each action) is taken at its fastest run, and the verdict can fail."""
 
 from __future__ import annotations
 
@@ -74,7 +74,7 @@ def test_a_real_run_times_every_full_batch_of_its_window():
     from neuroceril.vm.machine import PROGRESS_BATCH
 
     (row,) = within_run.merge_rounds(
-        [within_run.task(("discards", 10, "paper", "emulated", 2, None))]
+        [within_run.task(("discards", 10, "paper", "emulated", 2, None, "batch"))]
     )
     full = row["timesteps"] // PROGRESS_BATCH
     # The window the marks time starts at the inference's feed, a little before <begin>,
@@ -84,3 +84,32 @@ def test_a_real_run_times_every_full_batch_of_its_window():
     # Each batch at its fastest: on average no dearer than any one run.
     mean = sum(row["minima"]) / len(row["minima"])
     assert 0 < mean <= min(row["run_means"])
+
+
+def test_a_real_online_run_times_every_action_and_reports_per_action():
+    pytest.importorskip("neuroceril_cpp")
+    raw = within_run.task(("discards", 10, "lean", "emulated", 2, None, "online"))
+    (row,) = within_run.merge_rounds([raw])
+    assert row["mode"] == "online" and len(row["minima"]) == row["act"] == 9
+    assert all(c > 0 for c in row["minima"])
+    assert sum(row["minima"]) / 9 <= min(row["run_means"])
+    (e,) = within_run.summarise([row])
+    assert e["unit"] == "ms an action"
+    assert e["cost"] == [pytest.approx(1e3 * sum(row["minima"]) / 9)]
+    settings = {"mode": "online", "runs": 2, "rounds": 1, "core": 0, "batch": 1, "machine": "m"}
+    text = within_run.markdown([e], settings)
+    assert "ms an action" in text and "each action at its fastest" in text
+
+
+def test_batch_and_online_series_are_kept_apart_and_a_bad_mode_is_refused():
+    rows = [
+        {**_row(9, [1e-3] * 10), "mode": "online"},
+        {**_row(9, [2e-7] * 10), "mode": "batch"},
+    ]
+    batch, online = within_run.summarise(rows)
+    assert (batch["mode"], batch["unit"]) == ("batch", "µs a timestep")
+    assert batch["cost"] == [pytest.approx(0.2)]
+    assert (online["mode"], online["unit"]) == ("online", "ms an action")
+    assert online["cost"] == [pytest.approx(1.0)]
+    with pytest.raises(ValueError, match="mode 'offline'"):
+        within_run.task(("discards", 10, "paper", "emulated", 1, None, "offline"))
