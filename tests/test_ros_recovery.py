@@ -14,6 +14,7 @@ import re
 import subprocess
 import threading
 import time
+from types import SimpleNamespace
 
 import pytest
 from ros_support import (  # noqa: F401 - fixtures ros, kb, nodes_alive are used by name
@@ -266,8 +267,8 @@ def _status_tick(server_class, monkeypatch) -> None:
     from neuroceril.ros import closing
 
     shutting_down = [False]
+    # closing's rospy and actionlib's are one module: this patches both
     monkeypatch.setattr(closing.rospy, "is_shutdown", lambda: shutting_down[0])
-    monkeypatch.setattr(actionlib.action_server.rospy, "is_shutdown", lambda: shutting_down[0])
     server = server_class("race", types.ExecutePlanAction, lambda gh: None, auto_start=False)
     server.status_pub = _ClosingTopic(shutting_down)
     server.started = True
@@ -296,13 +297,12 @@ def test_a_failed_publish_is_an_error_unless_the_node_is_shutting_down(ros, monk
         closing.publish(Broken(), None)
     assert closing.publish(_ClosingTopic(shutting_down), None) is False
     sent: list = []
+    topic = SimpleNamespace(publish=sent.append)
     shutting_down[0] = False
-    assert closing.publish(type("Open", (), {"publish": lambda self, m: sent.append(m)})(), 7)
+    assert closing.publish(topic, 7)
     assert sent == [7]
     shutting_down[0] = True
-    assert (
-        closing.publish(type("Open", (), {"publish": lambda self, m: sent.append(m)})(), 8) is False
-    )
+    assert closing.publish(topic, 8) is False
     assert sent == [7]
 
 
