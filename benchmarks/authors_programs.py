@@ -26,12 +26,12 @@ import time
 from pathlib import Path
 from typing import Any
 
-from neuroceril.data import demo_path, kb_path
-from neuroceril.demo import load_demo
-from neuroceril.infer import explain
-from neuroceril.kb import load_kb
-from neuroceril.paper import TABLE1
-from neuroceril.reader import Symbol
+from neuroceril.formats.data import demo_path, kb_path
+from neuroceril.formats.demo import load_demo
+from neuroceril.formats.kb import load_kb
+from neuroceril.formats.paper import TABLE1
+from neuroceril.formats.reader import Symbol
+from neuroceril.inference.infer import explain
 from neuroceril.vm import authors
 from neuroceril.vm.build import assembly
 from neuroceril.vm.cli_run import _feed, _machine

@@ -33,11 +33,11 @@ from typing import Any
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "python"))
 
-from neuroceril.baseline import explain, interleaving_degree, node_to_tree  # noqa: E402
-from neuroceril.data import demo_path, kb_path  # noqa: E402
-from neuroceril.demo import Action, Change, Demo, load_demo  # noqa: E402
-from neuroceril.kb import KB, load_kb, parse_kb  # noqa: E402
-from neuroceril.paper import TABLE1  # noqa: E402
+from neuroceril.formats.data import demo_path, kb_path  # noqa: E402
+from neuroceril.formats.demo import Action, Change, Demo, load_demo  # noqa: E402
+from neuroceril.formats.kb import KB, load_kb, parse_kb  # noqa: E402
+from neuroceril.formats.paper import TABLE1  # noqa: E402
+from neuroceril.inference.baseline import explain, interleaving_degree, node_to_tree  # noqa: E402
 
 WINDOWS = (1, 2, 3, 12, 50)
 

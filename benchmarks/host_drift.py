@@ -86,7 +86,7 @@ def summary(times: list[float]) -> dict[str, float]:
 def workloads(seconds: float) -> dict[str, Any]:
     """The workloads in turn on one core for `seconds`: their times and correlations."""
     import numpy as np
-    from neuroceril.infer import explain
+    from neuroceril.inference.infer import explain
 
     os.sched_setaffinity(0, {0})
     kb = scaling._kb()

@@ -103,7 +103,7 @@ def child(
     """The measured process: one batch explanation, its counts printed as JSON. With a
     window (start, stop) in timesteps, instrumentation is on only from the first progress
     report at or past start to the first at or past stop; then the process ends."""
-    from neuroceril.infer import explain
+    from neuroceril.inference.infer import explain
 
     demo = scaling.make(shape, length)
     progress = None
@@ -172,7 +172,7 @@ def window_of(shape: str, length: int, accounting: str, steps: int) -> tuple[int
     the run allows, from the emulator's run of the same demonstration (the same
     timesteps as the network's). ValueError if the inference (after the setup) is
     shorter than the window."""
-    from neuroceril.infer import explain
+    from neuroceril.inference.infer import explain
     from neuroceril.vm.machine import PROGRESS_BATCH
 
     inf = explain(scaling.make(shape, length), scaling._kb(), "emulated", accounting=accounting)

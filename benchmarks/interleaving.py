@@ -36,8 +36,8 @@ from typing import Any
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "python"))
 
-from neuroceril.demo import Action, Change, Demo  # noqa: E402
-from neuroceril.kb import KB, load_kb, parse_kb  # noqa: E402
+from neuroceril.formats.demo import Action, Change, Demo  # noqa: E402
+from neuroceril.formats.kb import KB, load_kb, parse_kb  # noqa: E402
 
 BRAIDED_KB = """
 ; A task is three steps on one object, in order.
@@ -91,7 +91,7 @@ def braided(degree: int, tasks: int) -> Demo:
 
 def run(demo: Demo, kb: KB, window: int, expected_top: int) -> dict[str, Any]:
     """Explain `demo` in both orders on the emulator; return the measurements."""
-    from neuroceril.infer import explain
+    from neuroceril.inference.infer import explain
 
     out: dict[str, Any] = {"demo": demo.name, "actions": len(demo.actions), "window": window}
     for order in ("interleaved", "fixed"):

@@ -15,7 +15,7 @@ can be run again alone (``--parts``) without losing the others.
   cell register (2,048 do not hold the program's 1,155 cells): the fraction of program
   cells that recall exactly from a cue with 10% of its units flipped, probed every
   10,000 timesteps, through both stores and through long-term memory alone.
-* capacity -- a sweep (neuroceril.sweep, on the distributed runner) of the sizing
+* capacity -- a sweep (neuroceril.experiments.sweep, on the distributed runner) of the sizing
   rule's factor: the smallest network (all units) at which each demo runs clean.
 * lifetime -- 20 demonstrations in a row on one machine (remove_red_drive_1 and the toy
   demos, in turn), restarted between them, clearing short-term memory when separated.
@@ -45,8 +45,7 @@ os.environ.setdefault("OMP_NUM_THREADS", "1")
 ROOT = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(ROOT / "python"))
 
-from neuroceril.data import list_demos  # noqa: E402
-from neuroceril.memory import (  # noqa: E402
+from neuroceril.experiments.memory import (  # noqa: E402
     ACCOUNTING,
     NOISE_REGIONS,
     run_degradation,
@@ -54,7 +53,8 @@ from neuroceril.memory import (  # noqa: E402
     run_layouts,
     run_lifetime,
 )
-from neuroceril.sweep import run_sweep  # noqa: E402
+from neuroceril.experiments.sweep import run_sweep  # noqa: E402
+from neuroceril.formats.data import list_demos  # noqa: E402
 from neuroceril.vm.build import LAYOUTS  # noqa: E402
 
 PARTS = ("layouts", "interference", "capacity", "lifetime", "degradation")
@@ -279,7 +279,7 @@ def md_capacity(rows: list[dict[str, Any]], meta: dict[str, Any]) -> str:
         "## Capacity: the smallest network at which each demo runs clean (orthogonal codes)\n",
         _stamp(meta),
         f"Sizing-rule factors {', '.join(f'x{f:g}' for f in factors)}, seed 0, neural backend "
-        "with its self-check (neuroceril.sweep on neuroceril.runner).\n",
+        "with its self-check (neuroceril.experiments.sweep on neuroceril.experiments.runner).\n",
         "| demo | unified: units (factor) | separated: units (factor) | below it, unified "
         "stopped at |",
         "|---|---|---|---|",

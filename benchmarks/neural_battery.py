@@ -40,9 +40,11 @@ sys.path.insert(0, str(ROOT / "python"))
 
 import neuroceril_cpp as nc  # noqa: E402
 import numpy as np  # noqa: E402
-from neuroceril.data import demo_path, kb_path, list_demos  # noqa: E402
-from neuroceril.demo import load_demo  # noqa: E402
-from neuroceril.infer import (  # noqa: E402
+from neuroceril.formats.data import demo_path, kb_path, list_demos  # noqa: E402
+from neuroceril.formats.demo import load_demo  # noqa: E402
+from neuroceril.formats.kb import load_kb  # noqa: E402
+from neuroceril.formats.reader import read_all  # noqa: E402
+from neuroceril.inference.infer import (  # noqa: E402
     EXPLAIN,
     TREES,
     demo_facts,
@@ -53,8 +55,6 @@ from neuroceril.infer import (  # noqa: E402
     step_exprs,
     world_exprs,
 )
-from neuroceril.kb import load_kb  # noqa: E402
-from neuroceril.reader import read_all  # noqa: E402
 from neuroceril.vm.build import Sizes  # noqa: E402
 from neuroceril.vm.machine import Machine, _offer, load, render, tokens_of  # noqa: E402
 from tqdm import tqdm  # noqa: E402

@@ -148,7 +148,7 @@ def _reference(
     and again, turn by turn, until the subject has finished (its last run to the end);
     its turns (j: the turn's place in its run: every turn ends at the same place in
     every run, so turn j is the same work in each)."""
-    from neuroceril.infer import explain
+    from neuroceril.inference.infer import explain
 
     kb, demo = scaling._kb(), scaling.make(shape, 10)
     turns = Turns(baton, "reference", every)
@@ -167,7 +167,7 @@ def _subject_batch(
     """Batch runs of one length, the reference between their turns: each run's
     inference window (CPU and wall, the reference's turns apart) and its place among
     the turns."""
-    from neuroceril.infer import explain
+    from neuroceril.inference.infer import explain
 
     kb, demo = scaling._kb(), scaling.make(shape, length)
     runs, measured = [], 0.0
@@ -199,7 +199,7 @@ def _subject_online(
     """Online runs of one length (OnlineInference, as the bridge's), the reference
     between every ONLINE_TURN actions: each run's actions' CPU and wall time and its
     span."""
-    from neuroceril.infer import OnlineInference
+    from neuroceril.inference.infer import OnlineInference
 
     kb, demo = scaling._kb(), scaling.make(shape, length)
     runs, measured = [], 0.0
@@ -237,7 +237,7 @@ def paired_task(task: tuple[str, str, int, str, str, int | None, int]) -> dict[s
     mode, shape, length, accounting, backend, core, scale = task
     if core is not None:  # None: as it is (the tests)
         os.sched_setaffinity(0, {core})
-    from neuroceril.infer import explain
+    from neuroceril.inference.infer import explain
 
     # Untimed: both workloads once, so that neither's first calls are timed.
     kb = scaling._kb()

@@ -48,8 +48,8 @@ for _p in reversed(sourced_env(SETUP).get("PYTHONPATH", "").split(os.pathsep)):
         sys.path.insert(1, _p)
 neuroceril.__path__ = pkgutil.extend_path(neuroceril.__path__, "neuroceril")
 
-from neuroceril.data import demo_path, list_demos  # noqa: E402
-from neuroceril.demo import load_demo  # noqa: E402
+from neuroceril.formats.data import demo_path, list_demos  # noqa: E402
+from neuroceril.formats.demo import load_demo  # noqa: E402
 from neuroceril.ros.streamer import DemoStreamer, StreamError  # noqa: E402
 
 

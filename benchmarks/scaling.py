@@ -49,7 +49,7 @@ process (its peak RSS is the run's):
   (which must equal the emulator's), CPU time per action and the namespace space's
   size (sized by infer.sizes_for: it grows with the run, about 30-36 namespaces an
   action, times the names a binding can be made under);
-* the exhaustive CERIL-style baseline (neuroceril.baseline) on the same demonstrations:
+* the exhaustive CERIL-style baseline (neuroceril.inference.baseline) on the same demonstrations:
   the time to derive every intention and count the covers (exact, by dynamic
   programming), and the time to enumerate every cover, as CERIL does, stopped at
   --max-covers covers (the number of covers grows exponentially with the length: the
@@ -79,7 +79,7 @@ sys.path.insert(0, str(ROOT / "python"))
 sys.path.insert(0, str(ROOT / "benchmarks"))
 
 import host_probe  # noqa: E402
-from neuroceril.demo import Action, Change, Demo, write_demo  # noqa: E402
+from neuroceril.formats.demo import Action, Change, Demo, write_demo  # noqa: E402
 
 DEFAULT_LENGTHS = (10, 30, 100, 300, 1000)
 # A length's runs are repeated until their measured windows add up to this much CPU
@@ -180,8 +180,8 @@ def _rss_mb() -> float:
 
 
 def _kb():
-    from neuroceril.data import kb_path
-    from neuroceril.kb import load_kb
+    from neuroceril.formats.data import kb_path
+    from neuroceril.formats.kb import load_kb
 
     return load_kb(kb_path("il"))
 
@@ -272,8 +272,8 @@ def batch_task(task: tuple[str, int, str, str, int]) -> dict[str, Any]:
     `repeats` runs, and more while their inference windows add up to less than
     MIN_MEASURED_S of CPU time."""
     shape, length, accounting, backend, repeats = task
-    from neuroceril.baseline import explain as baseline
-    from neuroceril.infer import explain
+    from neuroceril.inference.baseline import explain as baseline
+    from neuroceril.inference.infer import explain
     from neuroceril.vm.machine import MachineError
 
     kb, demo = _kb(), make(shape, length)
@@ -359,7 +359,7 @@ def _online_run(
     """One OnlineInference over the demonstration's first `upto` actions (all if None):
     its build time and RSS, each action's CPU time, wall time and timesteps, and (if
     `keep`) the inference itself."""
-    from neuroceril.infer import OnlineInference
+    from neuroceril.inference.infer import OnlineInference
 
     w0 = time.perf_counter()
     # The bridge's machine: no cap on the paper accounting, memories for 4,096 actions.
@@ -407,7 +407,7 @@ def online_task(task: tuple[str, int, str, tuple[int, ...], str, int]) -> list[d
     MIN_MEASURED_S: 10 emulated actions last about 20 ms, so one scheduler tick moves
     their mean by 10%."""
     shape, length, accounting, lengths, backend, repeats = task
-    from neuroceril.infer import explain
+    from neuroceril.inference.infer import explain
 
     kb, demo = _kb(), make(shape, length)
     stops = whole_lengths(shape, lengths, demo)
@@ -483,7 +483,7 @@ def baseline_task(task: tuple[str, int, int]) -> dict[str, Any]:
     """The exhaustive baseline on one demonstration: the chart and exact counts, then
     every cover enumerated up to `max_covers`."""
     shape, length, max_covers = task
-    from neuroceril.baseline import build_chart, explain
+    from neuroceril.inference.baseline import build_chart, explain
 
     kb, demo = _kb(), make(shape, length)
     c0 = time.process_time()

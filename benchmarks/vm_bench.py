@@ -51,7 +51,7 @@ sys.path.insert(0, str(ROOT / "tests"))
 
 import neuroceril  # noqa: E402
 import neuroceril_cpp  # noqa: E402
-from neuroceril.reader import read_all  # noqa: E402
+from neuroceril.formats.reader import read_all  # noqa: E402
 from neuroceril.vm.build import Sizes, build  # noqa: E402
 from neuroceril.vm.machine import load, render, run_program  # noqa: E402
 from test_vm import INPUTS, PROGRAMS  # noqa: E402

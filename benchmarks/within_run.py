@@ -112,7 +112,7 @@ def _online_runs(
 ) -> tuple[list[list[float]], int]:
     """`runs` online runs after an untimed one over 2 actions -> each run's seconds per
     action, and the last run's timesteps."""
-    from neuroceril.infer import OnlineInference
+    from neuroceril.inference.infer import OnlineInference
 
     def one(upto: int | None) -> tuple[list[float], Any]:
         online = OnlineInference(kb, demo.objects, backend, accounting=accounting)
@@ -137,7 +137,7 @@ def _batch_runs(
 ) -> tuple[list[list[float]], int]:
     """`runs` batch explanations after an untimed one -> each run's seconds per timestep
     of each full batch of its inference window, and the last run's timesteps."""
-    from neuroceril.infer import explain
+    from neuroceril.inference.infer import explain
     from neuroceril.vm.machine import PROGRESS_BATCH
 
     explain(demo, kb, backend, accounting=accounting)  # untimed: warms the process

@@ -5,11 +5,11 @@ from __future__ import annotations
 
 from pathlib import Path
 
-from neuroceril.baseline import explain as baseline_explain
-from neuroceril.data import demo_path, list_demos
-from neuroceril.demo import load_demo
-from neuroceril.explanation import Tree
-from neuroceril.world import World, load_world, world_for_demo
+from neuroceril.formats.data import demo_path, list_demos
+from neuroceril.formats.demo import load_demo
+from neuroceril.formats.explanation import Tree
+from neuroceril.inference.baseline import explain as baseline_explain
+from neuroceril.robot.world import World, load_world, world_for_demo
 
 REPO = Path(__file__).resolve().parents[1]
 WORLDS = REPO / "ros" / "worlds"

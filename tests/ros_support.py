@@ -61,11 +61,12 @@ from actionlib_msgs.msg import GoalStatus  # noqa: E402
 from diagnostic_msgs.msg import DiagnosticArray  # noqa: E402
 from neuroceril import msg as types  # noqa: E402
 from neuroceril import srv  # noqa: E402
-from neuroceril.data import demo_path, kb_path, list_demos  # noqa: E402
-from neuroceril.demo import load_demo  # noqa: E402
-from neuroceril.explanation import format_explanation  # noqa: E402
-from neuroceril.infer import explain  # noqa: E402
-from neuroceril.kb import load_kb  # noqa: E402
+from neuroceril.formats.data import demo_path, kb_path, list_demos  # noqa: E402
+from neuroceril.formats.demo import load_demo  # noqa: E402
+from neuroceril.formats.explanation import format_explanation  # noqa: E402
+from neuroceril.formats.kb import load_kb  # noqa: E402
+from neuroceril.inference.infer import explain  # noqa: E402
+from neuroceril.robot.world import World, goal_of, load_world, unmet_goals, world_for_demo  # noqa: E402
 from neuroceril.ros.convert import (  # noqa: E402
     action_to_msg,
     objects_from_msgs,
@@ -74,7 +75,6 @@ from neuroceril.ros.convert import (  # noqa: E402
 )
 from neuroceril.ros.master import MasterWatch  # noqa: E402
 from neuroceril.ros.streamer import DemoStreamer, ExecuteClient, StreamError  # noqa: E402
-from neuroceril.world import World, goal_of, load_world, unmet_goals, world_for_demo  # noqa: E402
 
 # what the test modules take from here (besides the fixtures)
 __all__ = [

@@ -5,7 +5,13 @@ from __future__ import annotations
 from pathlib import Path
 
 import pytest
-from neuroceril.baseline import (
+from neuroceril.formats.data import demo_path, kb_path
+from neuroceril.formats.demo import Action, Change, Demo, load_demo, parse_demo
+from neuroceril.formats.explanation import Tree, format_explanation, parse_explanation
+from neuroceril.formats.kb import load_kb, parse_kb
+from neuroceril.formats.paper import TABLE1
+from neuroceril.formats.reader import read_one
+from neuroceril.inference.baseline import (
     ORDERS,
     BaselineLimitError,
     ConstraintLookupError,
@@ -22,12 +28,6 @@ from neuroceril.baseline import (
     truthy,
     verify,
 )
-from neuroceril.data import demo_path, kb_path
-from neuroceril.demo import Action, Change, Demo, load_demo, parse_demo
-from neuroceril.explanation import Tree, format_explanation, parse_explanation
-from neuroceril.kb import load_kb, parse_kb
-from neuroceril.paper import TABLE1
-from neuroceril.reader import read_one
 
 NAMES = [row.demo for row in TABLE1]
 
@@ -444,7 +444,7 @@ def _brute(demo: Demo, kb, order: str, window: int):
     """Every record and forest straight from the contract's definition, by a fixpoint
     over tuples of records (tiny demos only): (min cost, minimum forests, all forests),
     forests as frozensets of (tree, actions)."""
-    from neuroceril.demo import environment_states
+    from neuroceril.formats.demo import environment_states
 
     states = environment_states(demo)
     n = len(demo.actions)
@@ -717,7 +717,7 @@ def test_baseline_subcommand_with_the_interleaved_order(capsys, tmp_path) -> Non
 
 
 def test_baseline_subcommand_reports_a_search_past_its_caps(capsys, monkeypatch) -> None:
-    import neuroceril.baseline as baseline
+    import neuroceril.inference.baseline as baseline
     from neuroceril.cli import main
 
     def too_big(*args, **kwargs):

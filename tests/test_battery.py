@@ -11,14 +11,14 @@ import pytest
 
 if __name__ == "__main__":  # run as a script (--pin): the repository's sources
     sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "python"))
-from neuroceril.battery import (  # noqa: E402
+from neuroceril.experiments.battery import (  # noqa: E402
     CSV_COLUMNS,
     linear_fit,
     memory_load,
     peak_living_ratio,
     peak_working_set,
 )
-from neuroceril.paper import TABLE1  # noqa: E402
+from neuroceril.formats.paper import TABLE1  # noqa: E402
 
 PNG = b"\x89PNG\r\n\x1a\n"
 
@@ -109,7 +109,7 @@ def read_pinned() -> dict[tuple[str, str], dict[str, str]]:
 @pytest.fixture(scope="module")
 def battery(tmp_path_factory):
     pytest.importorskip("neuroceril_cpp")
-    from neuroceril.battery import run_battery
+    from neuroceril.experiments.battery import run_battery
 
     out = tmp_path_factory.mktemp("battery")
     return run_battery("emulated", out=out, progress=False), out
@@ -235,7 +235,7 @@ def test_figures_are_non_empty_pngs(battery, name):
 
 
 def test_figure8_has_a_column_per_accounting(battery, tmp_path):
-    from neuroceril.battery import figure8
+    from neuroceril.experiments.battery import figure8
 
     rows, out = battery
     chosen = [r for r in rows if r.demo == "replace_red_with_spare_1"]
@@ -276,7 +276,7 @@ def test_battery_subcommand_rejects_an_unknown_figure8_demo(tmp_path, capsys):
 
 
 if __name__ == "__main__" and "--pin" in sys.argv:
-    from neuroceril.battery import run_battery
+    from neuroceril.experiments.battery import run_battery
 
     rows = run_battery("emulated", progress=False)
     PINNED.parent.mkdir(exist_ok=True)

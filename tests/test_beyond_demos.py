@@ -11,11 +11,11 @@ import re
 from pathlib import Path
 
 import pytest
-from neuroceril import baseline
-from neuroceril.demo import load_demo
-from neuroceril.explanation import Tree, parse_explanation
-from neuroceril.kb import KB, load_kb
-from neuroceril.world import World, load_world, simulate, world_for_demo
+from neuroceril.formats.demo import load_demo
+from neuroceril.formats.explanation import Tree, parse_explanation
+from neuroceril.formats.kb import KB, load_kb
+from neuroceril.inference import baseline
+from neuroceril.robot.world import World, load_world, simulate, world_for_demo
 
 REPO = Path(__file__).resolve().parents[1]
 BEYOND = REPO / "demos" / "beyond"
@@ -188,7 +188,7 @@ def test_the_readme_table_lists_every_demo_as_the_specs_say():
 def test_the_machine_explains_each_demo_as_written(name):
     # the machine side, on the emulated backend: the written tree, at the window the demo
     # needs (the machine's cost grows with the window)
-    from neuroceril.infer import explain
+    from neuroceril.inference.infer import explain
 
     inference = explain(
         load_demo(BEYOND / f"{name}.demo"),

@@ -7,8 +7,8 @@ from pathlib import Path
 from typing import Any
 
 import pytest
-from neuroceril.data import data_dir, demo_path, list_demos
-from neuroceril.demo import (
+from neuroceril.formats.data import data_dir, demo_path, list_demos
+from neuroceril.formats.demo import (
     Action,
     Change,
     Demo,
@@ -18,9 +18,9 @@ from neuroceril.demo import (
     parse_demo,
     write_demo,
 )
-from neuroceril.errors import FormatError
-from neuroceril.paper import TABLE1
-from neuroceril.reader import Symbol, read_all
+from neuroceril.formats.errors import FormatError
+from neuroceril.formats.paper import TABLE1
+from neuroceril.formats.reader import Symbol, read_all
 
 REPO = Path(__file__).resolve().parents[1]
 NAMES = [row.demo for row in TABLE1]
@@ -272,7 +272,7 @@ def test_both_grippers_busy_at_once_is_representable() -> None:
     ]
     assert held == [("c1", "c2")] * 3 + [("c1", "none"), ("none", "none")]
     assert parse_demo(format_demo(demo)) == demo
-    from neuroceril.world import simulate, world_from_demo
+    from neuroceril.robot.world import simulate, world_from_demo
 
     end = simulate(world_from_demo(demo), demo.actions)
     assert end.get("c1", "at") == "shelf" and end.get("c2", "at") == "shelf"

@@ -12,7 +12,7 @@ import pytest
 pytest.importorskip("neuroceril_cpp")
 
 from neuroceril.cli import main  # noqa: E402
-from neuroceril.reader import Pos, read_all  # noqa: E402
+from neuroceril.formats.reader import Pos, read_all  # noqa: E402
 from neuroceril.vm.build import Sizes  # noqa: E402
 from neuroceril.vm.cli_run import run_exprs  # noqa: E402
 from neuroceril.vm.image import Image  # noqa: E402

@@ -16,7 +16,7 @@ import pytest
 nc = pytest.importorskip("neuroceril_cpp")
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
-from neuroceril.reader import read_all  # noqa: E402
+from neuroceril.formats.reader import read_all  # noqa: E402
 from neuroceril.vm.machine import Machine, _metrics, _metrics_from_events  # noqa: E402
 from test_vm import PROGRAMS  # noqa: E402
 
@@ -48,10 +48,10 @@ def test_summaries_equal_the_reference_from_every_window_start(name, backend):
 def test_summaries_on_an_online_run_with_events_cleared_between_feeds():
     # Online inference clears the events before each feed: the patterns of a window
     # were first learned in earlier ones, whose retrievals must not count there.
-    from neuroceril.data import demo_path, kb_path
-    from neuroceril.demo import load_demo
-    from neuroceril.infer import OnlineInference
-    from neuroceril.kb import load_kb
+    from neuroceril.formats.data import demo_path, kb_path
+    from neuroceril.formats.demo import load_demo
+    from neuroceril.formats.kb import load_kb
+    from neuroceril.inference.infer import OnlineInference
 
     demo, kb = load_demo(demo_path("remove_red_drive_1")), load_kb(kb_path("il"))
     online = OnlineInference(kb, demo.objects, "emulated")

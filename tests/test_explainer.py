@@ -5,8 +5,8 @@ from __future__ import annotations
 import json
 
 import pytest
-from neuroceril.explainer import explanation_picture, place
-from neuroceril.explanation import Tree, format_explanation
+from neuroceril.formats.explanation import Tree, format_explanation
+from neuroceril.inference.explainer import explanation_picture, place
 
 PNG = b"\x89PNG\r\n\x1a\n"
 RRD1_TOP = [
@@ -49,17 +49,17 @@ def test_picture_of_an_empty_explanation_is_a_png(tmp_path):
 @pytest.fixture(scope="module")
 def rrd1():
     pytest.importorskip("neuroceril_cpp")
-    from neuroceril.data import demo_path, kb_path
-    from neuroceril.demo import load_demo
-    from neuroceril.infer import explain
-    from neuroceril.kb import load_kb
+    from neuroceril.formats.data import demo_path, kb_path
+    from neuroceril.formats.demo import load_demo
+    from neuroceril.formats.kb import load_kb
+    from neuroceril.inference.infer import explain
 
     demo = load_demo(demo_path("remove_red_drive_1"))
     return demo, explain(demo, load_kb(kb_path("il")))
 
 
 def test_json_top_level_tree_and_stats(rrd1):
-    from neuroceril.explainer import explanation_json
+    from neuroceril.inference.explainer import explanation_json
 
     demo, inf = rrd1
     doc = json.loads(json.dumps(explanation_json(inf)))  # JSON-serialisable as it is
@@ -74,7 +74,7 @@ def test_json_top_level_tree_and_stats(rrd1):
 
 
 def test_text_is_the_indented_explanation(rrd1):
-    from neuroceril.explainer import explanation_text
+    from neuroceril.inference.explainer import explanation_text
 
     _, inf = rrd1
     text = explanation_text(inf)

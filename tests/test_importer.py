@@ -10,10 +10,15 @@ from pathlib import Path
 from typing import Any
 
 import pytest
-from neuroceril.data import demo_path
-from neuroceril.demo import Change, load_demo
-from neuroceril.importer import OFFSET_THRESHOLD, TranscriptError, load_transcript, parse_transcript
-from neuroceril.paper import TABLE1
+from neuroceril.formats.data import demo_path
+from neuroceril.formats.demo import Change, load_demo
+from neuroceril.formats.paper import TABLE1
+from neuroceril.robot.importer import (
+    OFFSET_THRESHOLD,
+    TranscriptError,
+    load_transcript,
+    parse_transcript,
+)
 
 NAMES = [row.demo for row in TABLE1]
 # The authors' files give these demos' final release no change record (the transcript
@@ -225,7 +230,7 @@ def test_invalid_json_names_the_file_line_and_column(tmp_path: Path) -> None:
     ],
 )
 def test_a_file_error_is_placed_at_its_json_value(tmp_path: Path, mutate: Any, path: str) -> None:
-    from neuroceril.importer import json_positions
+    from neuroceril.robot.importer import json_positions
 
     data = copy.deepcopy(SMALL)
     mutate(data)
@@ -243,7 +248,7 @@ def test_a_file_error_is_placed_at_its_json_value(tmp_path: Path, mutate: Any, p
 
 
 def test_json_positions_name_every_value_by_its_path() -> None:
-    from neuroceril.importer import json_positions
+    from neuroceril.robot.importer import json_positions
 
     text = '{"a": [1, {"b": "x"}],\n "c": {"d": [true, null]}}'
     pos = json_positions(text)
@@ -255,7 +260,7 @@ def test_import_subcommand_writes_a_demo_that_explains_as_the_bundled_one(
     shared: Path, tmp_path: Path, capsys: Any
 ) -> None:
     from neuroceril.cli import main
-    from neuroceril.demo import load_demo as read_demo
+    from neuroceril.formats.demo import load_demo as read_demo
 
     out = tmp_path / "rrd1.demo"
     assert main(["import", str(_corpus(shared, "remove_red_drive_1")), "-o", str(out)]) == 0
@@ -294,7 +299,7 @@ _EYE = [[1, 0, 0], [0, 1, 0], [0, 0, 1]]
 def _transcript(demo: Any) -> dict[str, Any]:
     """A CERIL/SMILE transcript of a Demo: the state before each step (types and what
     the grippers hold), the actions with SMILE's arguments."""
-    from neuroceril.demo import environment_states
+    from neuroceril.formats.demo import environment_states
 
     states = environment_states(demo)
     steps = []
@@ -339,7 +344,7 @@ def test_serializing_keeps_what_the_other_hand_must_do_first() -> None:
         "move_grasped_object(left_gripper, dock-body_6_1, false)",
         "release(left_gripper)",
     ]
-    from neuroceril.world import Rejected, simulate, world_from_demo
+    from neuroceril.robot.world import Rejected, simulate, world_from_demo
 
     simulate(world_from_demo(serial), serial.actions)
     # the old serialisation (every block pulled forward) could not run
@@ -384,7 +389,7 @@ def test_a_transcript_may_start_with_both_hands_full() -> None:
     assert demo.objects["left_gripper"] == {"gripping": "c1"}
     assert demo.objects["right_gripper"] == {"gripping": "c2"}
     assert demo.objects["c1"] == {"identity": "Cartridge"} == demo.objects["c2"]
-    from neuroceril.world import simulate, world_from_demo
+    from neuroceril.robot.world import simulate, world_from_demo
 
     assert simulate(world_from_demo(demo), demo.actions).get("c1", "at") == "shelf"
     data["steps"][1]["state"]["gripping"] = ["c1", "c9"]
@@ -398,9 +403,9 @@ def test_a_transcript_may_start_with_both_hands_full() -> None:
 
 @pytest.mark.parametrize("name", sorted(INTERLEAVED))
 def test_the_authors_two_handed_transcripts_explain_interleaved(name: str, shared: Path) -> None:
-    from neuroceril import baseline
-    from neuroceril.data import kb_path
-    from neuroceril.kb import load_kb
+    from neuroceril.formats.data import kb_path
+    from neuroceril.formats.kb import load_kb
+    from neuroceril.inference import baseline
 
     kb = load_kb(kb_path("il"))
     raw = load_transcript(_corpus(shared, name), serialize=False)

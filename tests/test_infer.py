@@ -12,14 +12,14 @@ import pytest
 
 pytest.importorskip("neuroceril_cpp")
 
-from neuroceril import baseline  # noqa: E402
-from neuroceril.battery import peak_working_set  # noqa: E402
-from neuroceril.data import demo_path, kb_path  # noqa: E402
-from neuroceril.demo import load_demo, parse_demo  # noqa: E402
-from neuroceril.explanation import parse_explanation  # noqa: E402
-from neuroceril.infer import ACCOUNTINGS, explain  # noqa: E402
-from neuroceril.kb import load_kb, parse_kb  # noqa: E402
-from neuroceril.paper import TABLE1  # noqa: E402
+from neuroceril.experiments.battery import peak_working_set  # noqa: E402
+from neuroceril.formats.data import demo_path, kb_path  # noqa: E402
+from neuroceril.formats.demo import load_demo, parse_demo  # noqa: E402
+from neuroceril.formats.explanation import parse_explanation  # noqa: E402
+from neuroceril.formats.kb import load_kb, parse_kb  # noqa: E402
+from neuroceril.formats.paper import TABLE1  # noqa: E402
+from neuroceril.inference import baseline  # noqa: E402
+from neuroceril.inference.infer import ACCOUNTINGS, explain  # noqa: E402
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "benchmarks"))
 import scaling  # noqa: E402  (the synthetic demonstrations of benchmarks/scaling.py)
@@ -83,7 +83,7 @@ def test_an_empty_demonstration_explains_to_nothing(kb, accounting):
 
 @BOTH
 def test_counts_grow_linearly_with_demonstration_length(kb, accounting):
-    from neuroceril.battery import linear_fit
+    from neuroceril.experiments.battery import linear_fit
 
     runs = [explain(load_demo(demo_path(n)), kb, accounting=accounting).run for n in sorted(ROWS)]
     length = [ROWS[name].act for name in sorted(ROWS)]
@@ -102,7 +102,7 @@ def test_every_period_of_a_long_demonstration_costs_the_same(shape, accounting, 
     # costs exactly the same timesteps, online and in batch: nothing the program does
     # grows with the length of the demonstration (the parsimony comparison walks the
     # difference of two lengths, not a length; the explanation is updated, not redone).
-    from neuroceril.infer import OnlineInference
+    from neuroceril.inference.infer import OnlineInference
 
     p = PERIOD[shape]
     demo = scaling.make(shape, 6 * p)
@@ -125,8 +125,8 @@ def test_every_period_of_a_long_demonstration_costs_the_same(shape, accounting, 
 
 
 def test_online_inference_has_no_action_cap_on_the_paper_accounting(kb):
-    from neuroceril.errors import InputError
-    from neuroceril.infer import OnlineInference
+    from neuroceril.formats.errors import InputError
+    from neuroceril.inference.infer import OnlineInference
 
     demo = scaling.make("discards", 300)
     online = OnlineInference(kb, demo.objects, accounting="paper")
@@ -152,7 +152,7 @@ def test_online_explanation_after_each_action_equals_the_offline_one_of_the_pref
 ):
     from dataclasses import replace
 
-    from neuroceril.infer import OnlineInference
+    from neuroceril.inference.infer import OnlineInference
 
     demo = load_demo(demo_path(name))
     online = OnlineInference(kb, demo.objects, accounting=accounting)
@@ -167,9 +167,9 @@ def test_online_explanation_after_each_action_equals_the_offline_one_of_the_pref
 
 @BOTH
 def test_online_inference_rejects_a_bad_action_and_goes_on(kb, accounting):
-    from neuroceril.demo import Action, Change
-    from neuroceril.errors import InputError
-    from neuroceril.infer import OnlineInference
+    from neuroceril.formats.demo import Action, Change
+    from neuroceril.formats.errors import InputError
+    from neuroceril.inference.infer import OnlineInference
 
     demo = load_demo(demo_path("remove_red_drive_1"))
     online = OnlineInference(kb, demo.objects, accounting=accounting)
@@ -188,7 +188,7 @@ def test_online_inference_rejects_a_bad_action_and_goes_on(kb, accounting):
 
 
 def test_explain_names_the_action_whose_arity_the_kb_does_not_know(kb):
-    from neuroceril.errors import FormatError
+    from neuroceril.formats.errors import FormatError
 
     text = """(demo bad (title "t") (objects (g (gripping none)) (b (identity Block)))
   (actions
@@ -275,7 +275,7 @@ def test_a_missing_property_is_unknown_as_in_the_baseline(objects, constraint, a
 def _lean_printed(text: str, base: int) -> list:
     """What the lean machine prints, from a sketch where #i stands for index i: the
     machine prints it as its two digits in `base`, (high low <index>)."""
-    from neuroceril.reader import read_all
+    from neuroceril.formats.reader import read_all
 
     return read_all(
         re.sub(r"#(\d+)", lambda m: f"({int(m[1]) // base} {int(m[1]) % base} <index>)", text)
@@ -283,8 +283,8 @@ def _lean_printed(text: str, base: int) -> list:
 
 
 def test_the_explainer_rebuilds_trees_from_what_the_machine_printed():
-    from neuroceril.demo import Action
-    from neuroceril.infer import Log
+    from neuroceril.formats.demo import Action
+    from neuroceril.inference.infer import Log
 
     actions = [Action("a", ("x",)), Action("b", ()), Action("c", ("y", 2.0))]
     log = Log(actions, base=2)  # 3 is (1 1 <index>): both digits are read
@@ -301,9 +301,9 @@ def test_the_explainer_rebuilds_trees_from_what_the_machine_printed():
 
 
 def test_an_update_replaces_only_the_end_of_the_cover():
-    from neuroceril.demo import Action
-    from neuroceril.infer import Log, PaperLog
-    from neuroceril.reader import read_all
+    from neuroceril.formats.demo import Action
+    from neuroceril.formats.reader import read_all
+    from neuroceril.inference.infer import Log, PaperLog
 
     actions = [Action(t, ()) for t in "abcd"]
     log = Log(actions, base=3)
@@ -322,7 +322,7 @@ def test_an_update_replaces_only_the_end_of_the_cover():
 
 
 def test_more_intentions_at_one_timepoint_than_the_lean_program_counts_is_a_clear_error():
-    from neuroceril.infer import MAX_INTENTIONS_PER_STEP
+    from neuroceril.inference.infer import MAX_INTENTIONS_PER_STEP
 
     n = MAX_INTENTIONS_PER_STEP + 2
     kb = parse_kb("\n".join(f"(schema (s{i} x) (effect (wave x)))" for i in range(n)))
@@ -361,7 +361,7 @@ CYCLIC_KBS = {
 @BOTH
 @pytest.mark.parametrize("name", sorted(CYCLIC_KBS))
 def test_a_kb_whose_schemas_explain_each_other_gets_the_baselines_answer(name, accounting):
-    from neuroceril.kb import schema_cycles
+    from neuroceril.formats.kb import schema_cycles
 
     kb = parse_kb(CYCLIC_KBS[name])
     assert schema_cycles(kb)  # it is a cycle
@@ -373,9 +373,9 @@ def test_a_kb_whose_schemas_explain_each_other_gets_the_baselines_answer(name, a
 
 @BOTH
 def test_a_constraint_nested_as_deep_as_allowed_runs_and_a_deeper_one_is_named(accounting):
-    from neuroceril.errors import FormatError
-    from neuroceril.kb import KB, MAX_CONSTRAINT_DEPTH, Effect, Schema, constraint_depth
-    from neuroceril.reader import read_one
+    from neuroceril.formats.errors import FormatError
+    from neuroceril.formats.kb import KB, MAX_CONSTRAINT_DEPTH, Effect, Schema, constraint_depth
+    from neuroceril.formats.reader import read_one
 
     demo = parse_demo(
         """(demo d (title "t") (objects (g (gripping none)) (b (identity Block)))
@@ -482,15 +482,15 @@ def test_the_sizing_rule_covers_what_every_run_learns(kb, accounting):
     # timestep (the program's own setup included), no run may learn more attractors or
     # namespaces than the rule expects, before its headroom: the battery's, and long
     # synthetic ones (the rule is per action: what holds at 300 holds at 1,000).
-    from neuroceril.data import list_demos
-    from neuroceril.infer import (
+    from neuroceril.formats.data import list_demos
+    from neuroceril.formats.reader import read_all
+    from neuroceril.inference.infer import (
         demo_facts,
         demo_inputs,
         expected_learning,
         program_source,
         sizes_for,
     )
-    from neuroceril.reader import read_all
     from neuroceril.vm.machine import Machine, _metrics
 
     demos = [load_demo(demo_path(n)) for n in list_demos()]
@@ -532,9 +532,9 @@ def test_explain_subcommand_takes_the_accounting(capsys):
 def test_a_paper_run_without_its_trees_is_an_error_not_an_empty_explanation():
     """The paper machine's TRACE prints the cover's heads only; parse_explanation given
     that output alone must say so instead of returning no trees."""
-    from neuroceril.infer import TREES, demo_inputs, program_source
-    from neuroceril.infer import parse_explanation as parse_output
-    from neuroceril.reader import read_all
+    from neuroceril.formats.reader import read_all
+    from neuroceril.inference.infer import TREES, demo_inputs, program_source
+    from neuroceril.inference.infer import parse_explanation as parse_output
     from neuroceril.vm.machine import Machine
 
     kb = load_kb(kb_path("il"))
@@ -554,8 +554,8 @@ def test_the_sizing_rule_leaves_names_for_the_symbols_a_demonstration_brings(kb)
     # tables): with 40 cartridges, 45 of them, and the lean lexicon's 229 symbols, more
     # than 256. The rule once left names for the lexicon alone (256 blocks), and the
     # neural run stopped on a full 'bctx' at its 288th timestep.
-    from neuroceril.infer import _sizes, demo_facts, demo_inputs, program_source
-    from neuroceril.reader import read_all
+    from neuroceril.formats.reader import read_all
+    from neuroceril.inference.infer import _sizes, demo_facts, demo_inputs, program_source
     from neuroceril.vm.build import lexicon_of, name_blocks
     from neuroceril.vm.machine import load
 
@@ -574,7 +574,7 @@ def test_the_sizing_rule_leaves_names_for_the_symbols_a_demonstration_brings(kb)
 
 @pytest.mark.parametrize("steps", [0, 7, 32, 33, 1_088, 1_089, 4_096, 100_000])
 def test_the_lean_indices_two_digits_reach_every_step_and_serial(steps):
-    from neuroceril.infer import MAX_INTENTIONS_PER_STEP, counter_base, counter_source
+    from neuroceril.inference.infer import MAX_INTENTIONS_PER_STEP, counter_base, counter_source
 
     b = counter_base(steps)
     n = max(steps, MAX_INTENTIONS_PER_STEP)

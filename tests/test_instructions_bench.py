@@ -107,7 +107,7 @@ def _measure(task):
 @pytest.mark.skipif(shutil.which("valgrind") is None, reason="valgrind is not installed")
 def test_a_run_under_callgrind_counts_the_same_run_as_without():
     pytest.importorskip("neuroceril_cpp")
-    from neuroceril.infer import explain
+    from neuroceril.inference.infer import explain
 
     got = _measure(("towers", 0, "paper", "emulated", instructions.l2_cache(), None))
     plain = explain(instructions.scaling.make("towers", 0), instructions.scaling._kb(), "emulated")

@@ -11,13 +11,13 @@ import pytest
 
 pytest.importorskip("neuroceril_cpp")
 
-from neuroceril.data import demo_path, kb_path  # noqa: E402
-from neuroceril.demo import load_demo  # noqa: E402
-from neuroceril.explainer import explanation_json, place  # noqa: E402
-from neuroceril.explanation import format_explanation  # noqa: E402
-from neuroceril.infer import OnlineInference, explain  # noqa: E402
-from neuroceril.kb import load_kb, parse_kb  # noqa: E402
-from neuroceril.paper import TABLE1  # noqa: E402
+from neuroceril.formats.data import demo_path, kb_path  # noqa: E402
+from neuroceril.formats.demo import load_demo  # noqa: E402
+from neuroceril.formats.explanation import format_explanation  # noqa: E402
+from neuroceril.formats.kb import load_kb, parse_kb  # noqa: E402
+from neuroceril.formats.paper import TABLE1  # noqa: E402
+from neuroceril.inference.explainer import explanation_json, place  # noqa: E402
+from neuroceril.inference.infer import OnlineInference, explain  # noqa: E402
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "benchmarks"))
 import interleaving  # noqa: E402  (its synthetic two-handed and braided demonstrations)
@@ -52,7 +52,7 @@ def test_two_hands_interleaved_are_grouped_fixed_are_not():
 
 
 def test_json_and_picture_show_the_actions_a_node_covers(tmp_path):
-    from neuroceril.explainer import explanation_picture
+    from neuroceril.inference.explainer import explanation_picture
 
     inf = explain(interleaving.two_hands(1), IL, order="interleaved")
     doc = explanation_json(inf)
@@ -129,7 +129,7 @@ def test_bad_order_or_window_is_refused():
 
 
 def test_the_machine_and_the_baseline_share_the_default_window():
-    from neuroceril import baseline, infer
+    from neuroceril.inference import baseline, infer
 
     assert infer.DEFAULT_WINDOW == baseline.DEFAULT_WINDOW
 
@@ -140,8 +140,8 @@ def test_the_machine_finds_a_minimum_forest_on_random_kbs(seed):
     # groups, constraints and changes; the baseline is an independent exact cover
     import random
 
-    from neuroceril.baseline import explain as baseline_explain
-    from neuroceril.baseline import verify
+    from neuroceril.inference.baseline import explain as baseline_explain
+    from neuroceril.inference.baseline import verify
     from test_baseline import _random_case
 
     # Windows 2 and 3: these KBs bind few variables (some none), so every record fits
@@ -165,7 +165,7 @@ def test_random_two_handed_interleavings_are_explained_minimally(seed):
     # steps stay in order, as a hand does one thing at a time)
     import random
 
-    from neuroceril.baseline import verify
+    from neuroceril.inference.baseline import verify
 
     rng = random.Random(seed)
     base = interleaving.two_hands(2)

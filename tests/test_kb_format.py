@@ -7,10 +7,10 @@ from pathlib import Path
 from typing import Any
 
 import pytest
-from neuroceril.data import kb_path
-from neuroceril.errors import FormatError
-from neuroceril.kb import constraint_variables, format_kb, load_kb, parse_kb, write_kb
-from neuroceril.reader import Symbol, is_symbol, read_all, read_one, sym
+from neuroceril.formats.data import kb_path
+from neuroceril.formats.errors import FormatError
+from neuroceril.formats.kb import constraint_variables, format_kb, load_kb, parse_kb, write_kb
+from neuroceril.formats.reader import Symbol, is_symbol, read_all, read_one, sym
 
 
 def _translate(x: Any) -> Any:
@@ -232,7 +232,7 @@ def test_variables_bound_by_any_effect_may_be_used() -> None:
 
 
 def test_a_constraint_of_any_depth_gives_a_named_error_not_a_recursion_error() -> None:
-    from neuroceril.kb import MAX_CONSTRAINT_DEPTH
+    from neuroceril.formats.kb import MAX_CONSTRAINT_DEPTH
 
     for n in (MAX_CONSTRAINT_DEPTH + 1, 5_000, 200_000):
         c = "(not " * n + "offset" + ")" * n
@@ -254,7 +254,7 @@ def test_the_inference_programs_own_names_are_no_types() -> None:
 
 
 def test_schema_cycles_names_the_one_effect_cycles() -> None:
-    from neuroceril.kb import schema_cycles
+    from neuroceril.formats.kb import schema_cycles
 
     kb = parse_kb(
         "(schema (A x) (effect (B x))) (schema (B x) (effect (A x))) "
@@ -411,14 +411,14 @@ def test_unordered_errors_name_file_line_column_and_field(
 
 
 def test_six_in_a_group_is_the_most_orders_allowed() -> None:
-    from neuroceril.kb import MAX_ORDERS
+    from neuroceril.formats.kb import MAX_ORDERS
 
     (s,) = parse_kb(f"(schema (a) (unordered {_seven(6)}))").schemas
     assert s.order_count() == MAX_ORDERS == len(s.orders()) == len(set(s.orders()))
 
 
 def test_a_programmatic_schema_must_have_well_formed_groups() -> None:
-    from neuroceril.kb import Effect, Schema
+    from neuroceril.formats.kb import Effect, Schema
 
     effs = tuple(Effect(t, ()) for t in "abc")
     assert Schema("s", (), effs, ((1, 2),)).orders() == [(0, 1, 2), (0, 2, 1)]

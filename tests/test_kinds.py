@@ -1,13 +1,13 @@
-"""Argument kinds (neuroceril.kinds): every argument of an observed action is checked
+"""Argument kinds (neuroceril.robot.kinds): every argument of an observed action is checked
 against the kind its position takes, before the machine sees the action."""
 
 from __future__ import annotations
 
 import pytest
-from neuroceril.data import demo_path, kb_path, list_demos
-from neuroceril.demo import load_demo
-from neuroceril.kb import load_kb
-from neuroceril.kinds import is_gripper, kind_problems, signature
+from neuroceril.formats.data import demo_path, kb_path, list_demos
+from neuroceril.formats.demo import load_demo
+from neuroceril.formats.kb import load_kb
+from neuroceril.robot.kinds import is_gripper, kind_problems, signature
 
 
 @pytest.fixture(scope="module")

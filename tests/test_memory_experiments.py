@@ -1,6 +1,7 @@
-"""The memory experiments (neuroceril.memory, benchmarks/memory.py) at their smallest: the
-pieces that could fail -- outcomes, the lifetime's clearing, damage, the sweep's layout,
-the probe during a run, and the benchmark's output. About a minute on 2 shared cores."""
+"""The memory experiments (neuroceril.experiments.memory, benchmarks/memory.py) at their
+smallest: the pieces that could fail -- outcomes, the lifetime's clearing, damage, the
+sweep's layout, the probe during a run, and the benchmark's output. About a minute on 2
+shared cores."""
 
 from __future__ import annotations
 
@@ -12,11 +13,7 @@ import pytest
 
 nc = pytest.importorskip("neuroceril_cpp")
 
-from neuroceril.data import demo_path, kb_path  # noqa: E402
-from neuroceril.demo import load_demo  # noqa: E402
-from neuroceril.infer import demo_facts, explain, program_source, sizes_for  # noqa: E402
-from neuroceril.kb import load_kb  # noqa: E402
-from neuroceril.memory import (  # noqa: E402
+from neuroceril.experiments.memory import (  # noqa: E402
     ACCOUNTING,
     MEMORY_CONNECTIONS,
     _degradation_task,
@@ -26,8 +23,12 @@ from neuroceril.memory import (  # noqa: E402
     run_degradation,
     run_interference,
 )
-from neuroceril.reader import read_all  # noqa: E402
-from neuroceril.sweep import _sweep_task  # noqa: E402
+from neuroceril.experiments.sweep import _sweep_task  # noqa: E402
+from neuroceril.formats.data import demo_path, kb_path  # noqa: E402
+from neuroceril.formats.demo import load_demo  # noqa: E402
+from neuroceril.formats.kb import load_kb  # noqa: E402
+from neuroceril.formats.reader import read_all  # noqa: E402
+from neuroceril.inference.infer import demo_facts, explain, program_source, sizes_for  # noqa: E402
 from neuroceril.vm.build import total_units  # noqa: E402
 from neuroceril.vm.machine import Machine  # noqa: E402
 

@@ -7,11 +7,11 @@ import pytest
 
 nc = pytest.importorskip("neuroceril_cpp")
 
-from neuroceril.data import demo_path, kb_path  # noqa: E402
-from neuroceril.demo import load_demo  # noqa: E402
-from neuroceril.infer import explain  # noqa: E402
-from neuroceril.kb import load_kb  # noqa: E402
-from neuroceril.reader import read_all  # noqa: E402
+from neuroceril.formats.data import demo_path, kb_path  # noqa: E402
+from neuroceril.formats.demo import load_demo  # noqa: E402
+from neuroceril.formats.kb import load_kb  # noqa: E402
+from neuroceril.formats.reader import read_all  # noqa: E402
+from neuroceril.inference.infer import explain  # noqa: E402
 from neuroceril.vm.build import Sizes, build  # noqa: E402
 from neuroceril.vm.machine import Machine, load, run_source  # noqa: E402
 

@@ -35,7 +35,7 @@ def test_the_networks_own_counts_equal_the_emulators(name, source, expected, bac
 def test_the_check_backend_counts_on_the_network_not_on_the_emulator():
     # Check steps two networks together: its result must be the neural one's record,
     # not the emulator's. Both records are there, apart; the result is the first.
-    from neuroceril.reader import read_all
+    from neuroceril.formats.reader import read_all
     from neuroceril.vm.machine import Machine, _metrics
 
     source = dict((p[0], p[1]) for p in PROGRAMS)["closure"]

@@ -5,7 +5,7 @@ rehearsal). About two minutes on 2 cores."""
 from __future__ import annotations
 
 import pytest
-from neuroceril.battery import run_battery
+from neuroceril.experiments.battery import run_battery
 
 
 @pytest.fixture(scope="module")

@@ -104,7 +104,7 @@ def test_the_rounds_spread_is_reported_raw_and_corrected():
 
 @pytest.mark.parametrize("mode", ["batch", "online"])
 def test_a_paired_run_does_the_same_work_and_times_only_its_own_turns(monkeypatch, mode):
-    from neuroceril.infer import explain
+    from neuroceril.inference.infer import explain
     from scaling import _kb, make
 
     monkeypatch.setattr(paired, "MIN_SUBJECT_S", 0.0)

@@ -4,13 +4,13 @@ explanations come from the symbolic baseline, which gives the machine's trees)."
 from __future__ import annotations
 
 import pytest
-from neuroceril.data import demo_path, kb_path
-from neuroceril.demo import load_demo
-from neuroceril.errors import FormatError
-from neuroceril.explanation import Tree, format_explanation, parse_explanation
-from neuroceril.kb import load_kb, parse_kb
-from neuroceril.plan import PlanError, Step, param_kinds, plan, to_command
-from neuroceril.world import (
+from neuroceril.formats.data import demo_path, kb_path
+from neuroceril.formats.demo import load_demo
+from neuroceril.formats.errors import FormatError
+from neuroceril.formats.explanation import Tree, format_explanation, parse_explanation
+from neuroceril.formats.kb import load_kb, parse_kb
+from neuroceril.robot.plan import PlanError, Step, param_kinds, plan, to_command
+from neuroceril.robot.world import (
     Rejected,
     World,
     format_world,

@@ -6,7 +6,7 @@ import random
 from pathlib import Path
 
 import pytest
-from neuroceril.reader import (
+from neuroceril.formats.reader import (
     Float,
     Int,
     Pos,

@@ -5,13 +5,13 @@ symbolic baseline, which gives the machine's trees)."""
 from __future__ import annotations
 
 import pytest
-from neuroceril.data import demo_path, kb_path
-from neuroceril.demo import load_demo
-from neuroceril.explanation import Tree
-from neuroceril.kb import load_kb
-from neuroceril.plan import PlanError, goal_reached, intention_goals, plan
-from neuroceril.primitives import effects
-from neuroceril.world import World, goal_of, simulate, unmet_goals
+from neuroceril.formats.data import demo_path, kb_path
+from neuroceril.formats.demo import load_demo
+from neuroceril.formats.explanation import Tree
+from neuroceril.formats.kb import load_kb
+from neuroceril.robot.plan import PlanError, goal_reached, intention_goals, plan
+from neuroceril.robot.primitives import effects
+from neuroceril.robot.world import World, goal_of, simulate, unmet_goals
 from plan_support import BATTERY, trees_of, world_of
 
 

@@ -384,8 +384,8 @@ def test_a_bridge_on_the_interleaved_order_explains_two_hands_online_and_execute
     # written tree), and its plan runs in the simulator to the demonstration's goal
     from pathlib import Path
 
-    from neuroceril.explanation import parse_explanation
-    from neuroceril.world import load_world, world_for_demo
+    from neuroceril.formats.explanation import parse_explanation
+    from neuroceril.robot.world import load_world, world_for_demo
     from ros_support import BRIDGE_PARAMS
 
     name = "hands_fetch_while_opening"

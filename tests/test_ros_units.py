@@ -13,18 +13,19 @@ from types import SimpleNamespace as NS
 
 import neuroceril
 import pytest
-from neuroceril.data import demo_path, kb_path
-from neuroceril.demo import load_demo
-from neuroceril.errors import InputError
-from neuroceril.explanation import parse_explanation
-from neuroceril.kb import load_kb
-from neuroceril.plan import Command
+from neuroceril.formats.data import demo_path, kb_path
+from neuroceril.formats.demo import load_demo
+from neuroceril.formats.errors import InputError
+from neuroceril.formats.explanation import parse_explanation
+from neuroceril.formats.kb import load_kb
+from neuroceril.robot.plan import Command
 
 REPO = Path(__file__).resolve().parents[1]
 ROS_PKG = REPO / "ros" / "src" / "neuroceril"
 if str(ROS_PKG) not in neuroceril.__path__:
     neuroceril.__path__.append(str(ROS_PKG))  # what the catkin namespace does
 
+from neuroceril.robot.world import World  # noqa: E402
 from neuroceril.ros.convert import (  # noqa: E402
     Limits,
     action_from_msg,
@@ -40,7 +41,6 @@ from neuroceril.ros.convert import (  # noqa: E402
 from neuroceril.ros.journal import Journal, default_path  # noqa: E402
 from neuroceril.ros.params import ParamError, bridge_settings, sim_settings  # noqa: E402
 from neuroceril.ros.sender import CommandSender, Reply, call_with_timeout  # noqa: E402
-from neuroceril.world import World  # noqa: E402
 
 TYPES = NS(Object=NS, Property=NS, Action=NS, Change=NS, Command=NS)
 

@@ -1,4 +1,4 @@
-"""Runs as tasks (neuroceril.runner): a local Dask cluster gives the serial results, a
+"""Runs as tasks (neuroceril.experiments.runner): a local Dask cluster gives the serial results, a
 worker that dies has its task run again, and the battery and sweep commands use it."""
 
 from __future__ import annotations
@@ -13,7 +13,7 @@ sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "python"))
 
 pytest.importorskip("distributed")
 import cloudpickle  # noqa: E402
-from neuroceril.runner import run_tasks  # noqa: E402
+from neuroceril.experiments.runner import run_tasks  # noqa: E402
 
 # Workers cannot import this test module: send its task functions by value.
 cloudpickle.register_pickle_by_value(sys.modules[__name__])
@@ -29,9 +29,9 @@ DEMO = """(demo d (title "t") (objects (g (gripping none)) (b (identity Block)))
 
 def explain_on_check(seed: int) -> tuple:
     """The 2-action demonstration on the check backend: what a run says about itself."""
-    from neuroceril.demo import parse_demo
-    from neuroceril.infer import explain
-    from neuroceril.kb import parse_kb
+    from neuroceril.formats.demo import parse_demo
+    from neuroceril.formats.kb import parse_kb
+    from neuroceril.inference.infer import explain
 
     inf = explain(parse_demo(DEMO), parse_kb(KB), "check", seed=seed)
     run = inf.run
@@ -73,7 +73,7 @@ def test_workers_must_be_positive():
 
 
 def test_battery_on_two_workers_equals_the_serial_battery():
-    from neuroceril.battery import run_battery
+    from neuroceril.experiments.battery import run_battery
 
     serial = run_battery(progress=False)
     parallel = run_battery(progress=False, workers=2)
@@ -85,7 +85,7 @@ def test_battery_on_two_workers_equals_the_serial_battery():
 
 
 def test_sweep_reports_where_an_undersized_network_stops(tmp_path):
-    from neuroceril.sweep import run_sweep, sweep_markdown, write_sweep
+    from neuroceril.experiments.sweep import run_sweep, sweep_markdown, write_sweep
 
     runs = run_sweep(["remove_red_drive_1"], [0.25, 1.0], progress=False)
     small, roomy = runs

@@ -9,7 +9,7 @@ the region, on every backend, where the run used to go on until max_steps (a han
 from __future__ import annotations
 
 import pytest
-from neuroceril.reader import read_all
+from neuroceril.formats.reader import read_all
 from neuroceril.vm.build import Sizes
 from neuroceril.vm.machine import MachineError, run_program
 

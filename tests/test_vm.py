@@ -8,7 +8,7 @@ pytest.importorskip("neuroceril_cpp")
 
 from pathlib import Path  # noqa: E402
 
-from neuroceril.reader import read_all  # noqa: E402
+from neuroceril.formats.reader import read_all  # noqa: E402
 from neuroceril.vm.build import Sizes  # noqa: E402
 from neuroceril.vm.machine import run_source  # noqa: E402
 
@@ -165,7 +165,7 @@ def test_run_reports_gate_counts_and_lifespans():
 
 @pytest.mark.parametrize("backend", ["emulated", "check"])
 def test_read_builds_expressions_from_input_and_interns_new_symbols(backend):
-    from neuroceril.reader import read_all
+    from neuroceril.formats.reader import read_all
 
     src = "(print (read)) (print (car (read))) (var e (read)) (print (eval e))"
     inputs = read_all("foo (a (b c) d) (cons 'never-seen '(x))")
@@ -178,7 +178,7 @@ def test_read_builds_expressions_from_input_and_interns_new_symbols(backend):
 
 @pytest.mark.parametrize("backend", ["emulated", "check"])
 def test_session_is_one_machine_whose_definitions_persist(backend):
-    from neuroceril.reader import read_all
+    from neuroceril.formats.reader import read_all
     from neuroceril.vm.machine import Session
 
     s = Session(backend, sizes=SMALL)

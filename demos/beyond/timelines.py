@@ -18,8 +18,8 @@ from pathlib import Path
 HERE = Path(__file__).resolve().parent
 sys.path.insert(0, str(HERE.parents[1] / "python"))
 
-from neuroceril.demo import load_demo  # noqa: E402
-from neuroceril.explanation import Tree, parse_explanation  # noqa: E402
+from neuroceril.formats.demo import load_demo  # noqa: E402
+from neuroceril.formats.explanation import Tree, parse_explanation  # noqa: E402
 
 
 def owners(trees: list[Tree], n: int, labels: list[str]) -> list[int]:

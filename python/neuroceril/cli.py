@@ -15,8 +15,8 @@ from pathlib import Path
 from typing import TYPE_CHECKING
 
 if TYPE_CHECKING:
-    from .demo import Demo
-    from .kb import KB
+    from .formats.demo import Demo
+    from .formats.kb import KB
 
 BACKENDS = ("neural", "emulated", "check")
 
@@ -216,7 +216,7 @@ def _import_parser(sub: argparse._SubParsersAction) -> None:
         "import",
         help="convert a CERIL/SMILE transcript (JSON) into a demo file",
         description="Read a CERIL/SMILE demonstration transcript and write it as a .demo "
-        "file (neuroceril.importer). Exit status: 0 ok, 2 unreadable or malformed transcript "
+        "file (neuroceril.robot.importer). Exit status: 0 ok, 2 unreadable or malformed transcript "
         "(file:line:col: path: message) or an output that cannot be written.",
     )
     imp.add_argument("transcript", help="the transcript, e.g. demo_il.json")
@@ -237,7 +237,7 @@ def _baseline_parser(sub: argparse._SubParsersAction) -> None:
         description="Derive every intention that explains the demonstration (a "
         "contiguous span in the fixed order; with --order interleaved, actions that "
         "other intentions' actions may separate) and print its minimum covers "
-        "(neuroceril.baseline); with --all, every cover. Exit status: 0 ok, 1 the "
+        "(neuroceril.inference.baseline); with --all, every cover. Exit status: 0 ok, 1 the "
         "exhaustive search outgrew its caps, 2 unreadable or malformed demo/KB file "
         "(file:line:col: field: message) or a bad option.",
     )
@@ -290,7 +290,8 @@ def _int_list(text: str) -> list[int]:
 
 
 def _worker_options(p: argparse.ArgumentParser) -> None:
-    """Add --workers and --cluster to parser p (runs as Dask tasks: neuroceril.runner)."""
+    """Add --workers and --cluster to parser p (runs as Dask tasks:
+    neuroceril.experiments.runner)."""
     p.add_argument(
         "--workers",
         type=_positive_int,
@@ -347,7 +348,7 @@ def _data_file(arg: str, kind: str, suffix: str) -> Path:
     p = Path(arg)
     if p.suffix == suffix or p.exists() or "/" in arg:
         return p
-    from .data import data_dir
+    from .formats.data import data_dir
 
     return data_dir(kind) / f"{arg}{suffix}"
 
@@ -356,15 +357,15 @@ def _explain(args: argparse.Namespace) -> int:
     """Run `neuroceril explain` with parsed args; return the exit status."""
     import json
 
-    from .errors import FormatError
+    from .formats.errors import FormatError
 
     loaded = _load_demo_and_kb(args, "explain")
     if isinstance(loaded, int):
         return loaded
     demo, kb = loaded
 
-    from .explainer import explanation_json, explanation_picture, explanation_text
-    from .infer import explain
+    from .inference.explainer import explanation_json, explanation_picture, explanation_text
+    from .inference.infer import explain
     from .vm.machine import MachineError
 
     try:
@@ -403,9 +404,9 @@ def _explain(args: argparse.Namespace) -> int:
 def _load_demo_and_kb(args: argparse.Namespace, command: str) -> tuple[Demo, KB] | int:
     """Load args.demo and args.kb; return (demo, kb), or the exit status 2 after
     printing why (file:line:col: field: message, or a missing or unreadable file)."""
-    from .demo import load_demo
-    from .errors import FormatError
-    from .kb import load_kb
+    from .formats.demo import load_demo
+    from .formats.errors import FormatError
+    from .formats.kb import load_kb
 
     loaded = []
     for arg, kind, suffix, loader in (
@@ -433,8 +434,8 @@ def _load_demo_and_kb(args: argparse.Namespace, command: str) -> tuple[Demo, KB]
 
 def _import(args: argparse.Namespace) -> int:
     """Run `neuroceril import` with parsed args; return the exit status."""
-    from .demo import format_demo
-    from .importer import TranscriptError, load_transcript
+    from .formats.demo import format_demo
+    from .robot.importer import TranscriptError, load_transcript
 
     try:
         demo = load_transcript(args.transcript, serialize=not args.no_serialize, name=args.name)
@@ -463,9 +464,9 @@ def _baseline(args: argparse.Namespace) -> int:
     if isinstance(loaded, int):
         return loaded
     demo, kb = loaded
-    from .baseline import DEFAULT_WINDOW, BaselineLimitError, baseline_text, explain
-    from .errors import FormatError
-    from .infer import check_demo
+    from .formats.errors import FormatError
+    from .inference.baseline import DEFAULT_WINDOW, BaselineLimitError, baseline_text, explain
+    from .inference.infer import check_demo
 
     if args.window is not None and args.order != "interleaved":
         print("neuroceril baseline: --window applies to --order interleaved only", file=sys.stderr)
@@ -487,8 +488,8 @@ def _baseline(args: argparse.Namespace) -> int:
 
 def _battery(args: argparse.Namespace) -> int:
     """Run `neuroceril battery` with parsed args; return the exit status."""
-    from .battery import markdown_table, run_battery
-    from .paper import TABLE1
+    from .experiments.battery import markdown_table, run_battery
+    from .formats.paper import TABLE1
 
     if args.figure8_demo not in {r.demo for r in TABLE1}:
         names = ", ".join(r.demo for r in TABLE1)
@@ -520,8 +521,8 @@ def _battery(args: argparse.Namespace) -> int:
 
 def _sweep(args: argparse.Namespace) -> int:
     """Run `neuroceril sweep` with parsed args; return the exit status."""
-    from .data import list_demos
-    from .sweep import DEFAULT_FACTORS, run_sweep, sweep_markdown, write_sweep
+    from .experiments.sweep import DEFAULT_FACTORS, run_sweep, sweep_markdown, write_sweep
+    from .formats.data import list_demos
 
     known = list_demos()
     demos = args.demos or known
@@ -551,7 +552,7 @@ def main(argv: list[str] | None = None) -> int:
     """Parse argv (sys.argv[1:] if None), run the subcommand, return an exit status."""
     args = _parser().parse_args(argv)
     if args.command == "engine-demo":
-        from .engine_demo import main as engine_main
+        from .experiments.engine_demo import main as engine_main
 
         engine_main(seed=args.seed)
         return 0

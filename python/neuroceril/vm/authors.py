@@ -17,7 +17,7 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
-from ..reader import read_all
+from ..formats.reader import read_all
 from .cli_run import Outcome, run_exprs
 
 __all__ = [

@@ -29,7 +29,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, TextIO
 
-from ..reader import ReaderError, SList, Symbol, read_all
+from ..formats.reader import ReaderError, SList, Symbol, read_all
 from .build import Sizes
 from .machine import BACKENDS, Machine, MachineError, RunResult, _metrics, render
 from .syntax import check_program

@@ -10,7 +10,7 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 from typing import Any
 
-from ..reader import Float, Int, Pos, SList, String, Symbol, pos_of
+from ..formats.reader import Float, Int, Pos, SList, String, Symbol, pos_of
 
 __all__ = ["Image", "Cell", "NIL", "atom_type", "symbol_text"]
 

@@ -14,7 +14,7 @@ from typing import Any
 
 import numpy as np
 
-from ..reader import read_all
+from ..formats.reader import read_all
 from .build import Built, Sizes, build
 from .image import NIL, Image, symbol_text
 from .interpreter import BEGIN

@@ -16,7 +16,7 @@ import sys
 from collections.abc import Iterable, Iterator
 from typing import Any, TextIO
 
-from ..reader import ReaderError, read_all
+from ..formats.reader import ReaderError, read_all
 from .build import Sizes
 from .machine import MachineError, render
 from .machine import Session as MachineSession

@@ -20,7 +20,7 @@ from collections.abc import Iterator
 from dataclasses import dataclass
 from typing import Any
 
-from ..reader import Pos, Symbol, is_symbol, pos_of, to_source
+from ..formats.reader import Pos, Symbol, is_symbol, pos_of, to_source
 from .interpreter import PRIMITIVES, SPECIAL_FORMS
 
 __all__ = ["SyntaxProblem", "check_program", "ARITY"]

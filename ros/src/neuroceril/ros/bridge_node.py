@@ -31,11 +31,11 @@ import rospy
 
 from neuroceril import msg as types
 from neuroceril import srv
-from neuroceril.demo import Action, load_demo
-from neuroceril.errors import FormatError, InputError
-from neuroceril.explanation import Tree
-from neuroceril.infer import OnlineInference, explain
-from neuroceril.kb import KB, load_kb
+from neuroceril.formats.demo import Action, load_demo
+from neuroceril.formats.errors import FormatError, InputError
+from neuroceril.formats.explanation import Tree
+from neuroceril.formats.kb import KB, load_kb
+from neuroceril.inference.infer import OnlineInference, explain
 from neuroceril.vm.machine import MachineError
 
 from .closing import publish

@@ -2,7 +2,7 @@
 objects are read by attribute, and built with the classes passed in (``types``), so these
 functions are tested without ROS.
 
-Errors are :class:`neuroceril.errors.InputError` whose field names the message field,
+Errors are :class:`neuroceril.formats.errors.InputError` whose field names the message field,
 e.g. ``objects[2].properties[0].name: empty property name``.  Sizes are bounded by
 :class:`Limits` (checked before anything is parsed, so a huge message is refused at
 once), and an error quotes at most a short prefix of what it received (:func:`shorten`).
@@ -14,13 +14,13 @@ from collections.abc import Sequence
 from dataclasses import dataclass, fields
 from typing import Any
 
-from neuroceril.demo import LITERALS, Action, Change, Demo, Value
-from neuroceril.errors import InputError
-from neuroceril.explanation import Tree, format_explanation
-from neuroceril.kb import KB
-from neuroceril.kinds import kind_problems
-from neuroceril.plan import Command
-from neuroceril.world import PRIMITIVES, World, format_value, parse_value
+from neuroceril.formats.demo import LITERALS, Action, Change, Demo, Value
+from neuroceril.formats.errors import InputError
+from neuroceril.formats.explanation import Tree, format_explanation
+from neuroceril.formats.kb import KB
+from neuroceril.robot.kinds import kind_problems
+from neuroceril.robot.plan import Command
+from neuroceril.robot.world import PRIMITIVES, World, format_value, parse_value
 
 __all__ = [
     "Limits",
@@ -159,7 +159,7 @@ def action_from_msg(
     Checks: sizes within ``limits``; the type is a robot primitive or a type the KB
     mentions; the arguments match the primitive's (or the KB's) arity, are objects,
     literals or numbers, and each is of the kind its position takes
-    (:mod:`neuroceril.kinds`: gripper, object, location, flag, switch, number); change
+    (:mod:`neuroceril.robot.kinds`: gripper, object, location, flag, switch, number); change
     records name known objects and non-empty properties.
     """
     q = limits.quote

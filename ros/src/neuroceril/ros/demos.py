@@ -7,9 +7,9 @@ from __future__ import annotations
 import sys
 from pathlib import Path
 
-from neuroceril.data import demo_path, list_demos
-from neuroceril.demo import Demo, load_demo
-from neuroceril.errors import FormatError
+from neuroceril.formats.data import demo_path, list_demos
+from neuroceril.formats.demo import Demo, load_demo
+from neuroceril.formats.errors import FormatError
 
 __all__ = ["find_demo", "load_named_demo", "main"]
 

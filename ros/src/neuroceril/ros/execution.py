@@ -1,7 +1,7 @@
 """Execution: the bridge's actionlib action ``execute`` (neuroceril/ExecutePlan).
 
 A goal plans the current explanation for the robot's current world
-(:func:`neuroceril.plan.plan`, from any state) and sends the commands with
+(:func:`neuroceril.robot.plan.plan`, from any state) and sends the commands with
 :class:`.sender.CommandSender`, with one feedback message per attempt (index, command,
 outcome).  The result says how it ended; the latched ``execution`` topic follows the same
 progress for observers that are not the goal's client.
@@ -34,9 +34,9 @@ import rospy
 
 from neuroceril import msg as types
 from neuroceril import srv
-from neuroceril.errors import InputError
-from neuroceril.plan import PlanError, plan
-from neuroceril.world import World
+from neuroceril.formats.errors import InputError
+from neuroceril.robot.plan import PlanError, plan
+from neuroceril.robot.world import World
 
 from .closing import ActionServer, publish
 from .convert import command_to_msg, objects_from_msgs, shorten

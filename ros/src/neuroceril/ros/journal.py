@@ -28,7 +28,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
-from neuroceril.demo import Action, Change, Value
+from neuroceril.formats.demo import Action, Change, Value
 
 __all__ = ["Journal", "Restored", "default_path"]
 

@@ -17,8 +17,8 @@ from dataclasses import dataclass, fields
 from pathlib import Path
 from typing import Any
 
-from neuroceril.data import kb_path
-from neuroceril.primitives import PRIMITIVES
+from neuroceril.formats.data import kb_path
+from neuroceril.robot.primitives import PRIMITIVES
 from neuroceril.vm.build import Sizes
 
 from .convert import Limits

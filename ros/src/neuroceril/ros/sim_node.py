@@ -3,7 +3,7 @@
 Services (names relative to the node's namespace):
 
 * ``baxter/command`` (neuroceril/BaxterCommand) -- execute one command. The world's
-  preconditions (python/neuroceril/world.py) decide acceptance; a rejected command
+  preconditions (python/neuroceril/robot/world.py) decide acceptance; a rejected command
   changes nothing. Every command id is executed at most once: a repeated id gets the
   first outcome again, with ``duplicate`` true.
 * ``baxter/get_state`` (neuroceril/GetWorld) -- the current world.
@@ -30,8 +30,8 @@ import rospy
 
 from neuroceril import msg as types
 from neuroceril import srv
-from neuroceril.errors import FormatError, InputError
-from neuroceril.world import Rejected, World, load_world, world_for_demo
+from neuroceril.formats.errors import FormatError, InputError
+from neuroceril.robot.world import Rejected, World, load_world, world_for_demo
 
 from .closing import publish
 from .convert import command_from_msg, objects_from_msgs, objects_to_msgs

@@ -26,7 +26,7 @@ from typing import Any
 import rospy
 
 from neuroceril import msg as types
-from neuroceril.demo import Demo
+from neuroceril.formats.demo import Demo
 
 from .convert import action_to_msg, objects_to_msgs
 

@@ -16,7 +16,7 @@ reported apart (``setup_timesteps``). Given an output directory it also writes
   one row per accounting;
 * ``figure8_<demo>.png`` -- attractor lifespans and memory load for one demonstration,
   one column per accounting;
-* ``figure6_<demo>.png`` -- that demonstration's explanation (see neuroceril.explainer).
+* ``figure6_<demo>.png`` -- that demonstration's explanation (see neuroceril.inference.explainer).
 """
 
 from __future__ import annotations
@@ -30,12 +30,12 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
-from .data import demo_path, kb_path
-from .demo import load_demo
-from .explainer import explanation_picture
-from .infer import ACCOUNTINGS, Inference, explain
-from .kb import load_kb
-from .paper import TABLE1, Table1Row
+from ..formats.data import demo_path, kb_path
+from ..formats.demo import load_demo
+from ..formats.kb import load_kb
+from ..formats.paper import TABLE1, Table1Row
+from ..inference.explainer import explanation_picture
+from ..inference.infer import ACCOUNTINGS, Inference, explain
 
 if TYPE_CHECKING:
     from matplotlib.figure import Figure
@@ -164,10 +164,10 @@ def _row(
 
 
 def _battery_task(task: tuple[str, ...]) -> Row:
-    """One battery run, as a task for neuroceril.runner: take (demo, KB file, backend,
+    """One battery run, as a task for neuroceril.experiments.runner: take (demo, KB file, backend,
     seed[, accounting[, layout]]); return its Row. A machine that stops (a self-check,
     a capacity error) gives a Row whose error says where, not an exception."""
-    from .vm.machine import MachineError
+    from ..vm.machine import MachineError
 
     name, kb_file, backend, seed = task[:4]
     accounting = str(task[4]) if len(task) > 4 else "paper"
@@ -212,7 +212,7 @@ def run_battery(
     the Table 1 demos in each and return their Rows, accounting by accounting (as
     given), each in the paper's order, writing the tables and figures into out. With
     `workers` > 1 or a `cluster` address the demos run as tasks on Dask workers
-    (neuroceril.runner); the Rows are the same."""
+    (neuroceril.experiments.runner); the Rows are the same."""
     from .runner import run_tasks
 
     if figure8_demo not in {r.demo for r in TABLE1}:

@@ -34,7 +34,7 @@ Mapping to our symbolic demos:
   one busy gripper at a time, and it changes what happened: the authors' two-handed
   swap transcripts, serialised, put a drive into a slot the other drive has not left
   yet.  A block is therefore only pulled forward when the demonstration still runs in
-  its deduced world (:func:`neuroceril.world.world_from_demo`: no drive put into a
+  its deduced world (:func:`neuroceril.robot.world.world_from_demo`: no drive put into a
   drawer before the other hand has opened it, ...); otherwise it stays where it was.
   The interleaved order (issue #13) explains two-handed work as it happened:
   ``serialize=False`` (``neuroceril import --no-serialize``) keeps the transcript's
@@ -48,8 +48,9 @@ import math
 from pathlib import Path
 from typing import Any
 
-from .demo import Action, Change, Demo, Value
-from .paper import table1_by_demo
+from ..formats.demo import Action, Change, Demo, Value
+from ..formats.paper import table1_by_demo
+from .world import Rejected, simulate, world_from_demo
 
 __all__ = [
     "TranscriptError",
@@ -313,8 +314,6 @@ def _diff(before: dict[str, Any], after: dict[str, Any]) -> list[Change]:
 
 def _runs(objects: dict[str, dict[str, Value]], actions: list[Action]) -> bool:
     """Whether the actions run, one after another, in the world deduced from them."""
-    from .world import Rejected, simulate, world_from_demo
-
     try:
         simulate(world_from_demo(Demo("check", "check", objects, actions)), actions)
     except Rejected:

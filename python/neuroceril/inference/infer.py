@@ -1,7 +1,7 @@
 """Causal inference on the machine: a demonstration and a knowledge base in, the most
 parsimonious explanation out.
 
-Takes a :class:`~neuroceril.demo.Demo` and a :class:`~neuroceril.kb.KB`. The KB is
+Takes a :class:`~neuroceril.formats.demo.Demo` and a :class:`~neuroceril.formats.kb.KB`. The KB is
 compiled into LISP and put after the inference program (``lisp/ceril.lisp``, its common
 section and the section of the chosen accounting). The machine runs that program on a
 backend and reads the demonstration as its input. Two accountings (``ACCOUNTINGS``):
@@ -26,14 +26,14 @@ from collections.abc import Callable, Iterator
 from dataclasses import dataclass, field
 from typing import Any
 
-from .data import data_dir
-from .demo import LITERALS, Action, Demo
-from .errors import FormatError, InputError
-from .explanation import Tree
-from .kb import KB, MAX_CONSTRAINT_DEPTH, Schema, constraint_depth, constraint_variables
-from .reader import SList, Symbol, read_all, to_source
-from .vm.build import Sizes, lexicon_of
-from .vm.machine import Machine, MachineError, RunResult, load
+from ..formats.data import data_dir
+from ..formats.demo import LITERALS, Action, Demo
+from ..formats.errors import FormatError, InputError
+from ..formats.explanation import Tree
+from ..formats.kb import KB, MAX_CONSTRAINT_DEPTH, Schema, constraint_depth, constraint_variables
+from ..formats.reader import SList, Symbol, read_all, to_source
+from ..vm.build import Sizes, lexicon_of
+from ..vm.machine import Machine, MachineError, RunResult, load
 
 __all__ = [
     "ACCOUNTINGS",

@@ -32,7 +32,7 @@ only parsimony pointers, so all explanations can be counted and enumerated.
 :func:`verify` checks a given forest (e.g. the machine's) against this: valid and of
 minimum cost; :func:`interleaving_degree` measures a forest's interleaving.
 
-Constraint language semantics (see :mod:`neuroceril.kb`): values are symbols (``str``)
+Constraint language semantics (see :mod:`neuroceril.formats.kb`): values are symbols (``str``)
 and numbers; ``NIL`` and ``false`` are false, everything else is true; ``eq``/``not``
 return ``true`` or ``NIL``.  A lookup of a missing object/property raises
 :class:`ConstraintLookupError`, which ``try`` catches; if it escapes the whole
@@ -46,10 +46,10 @@ from collections.abc import Iterable, Iterator, Mapping, Sequence
 from dataclasses import dataclass, field
 from typing import Any
 
-from .demo import Demo, Value, environment_states
-from .explanation import Tree
-from .kb import KB, Schema, constraint_variables
-from .reader import Symbol, to_source
+from ..formats.demo import Demo, Value, environment_states
+from ..formats.explanation import Tree
+from ..formats.kb import KB, Schema, constraint_variables
+from ..formats.reader import Symbol, to_source
 
 __all__ = [
     "ConstraintLookupError",
@@ -958,7 +958,7 @@ def baseline_text(result: Explanation, every: bool = False, limit: int = 10000) 
     cover (with `every`, each cover of any cardinality, up to `limit`) as indented
     explanation trees. An interleaved explanation calls covers forests and gives each
     one's interleaving degree and the actions (1-based) under each of its trees."""
-    from .explanation import format_explanation
+    from ..formats.explanation import format_explanation
 
     inter = result.order == "interleaved"
     if inter:

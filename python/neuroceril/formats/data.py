@@ -13,7 +13,7 @@ from pathlib import Path
 __all__ = ["KINDS", "data_root", "data_dir", "all_data_dirs", "demo_path", "kb_path", "list_demos"]
 
 KINDS = ("demos", "kb", "lisp")
-_PACKAGE = Path(__file__).resolve().parent
+_PACKAGE = Path(__file__).resolve().parents[1]  # the neuroceril package
 
 
 def _candidates() -> list[Path]:

@@ -5,7 +5,7 @@ with the program and its knowledge base, so run-time memories may degrade them. 
 separated layout (neuroceril.vm.build, ``layout="separated"``) keeps what the builder
 flashed as long-term memory and writes the run's learning to a short-term store that
 ``Machine.restart(clear=True)`` empties. Each function here runs one piece of the
-comparison as tasks (neuroceril.runner) and returns plain records; benchmarks/memory.py
+comparison as tasks (neuroceril.experiments.runner) and returns plain records; benchmarks/memory.py
 puts them together into tables and figures.
 
 * :func:`run_layouts` -- every demo in both layouts on the check backend: the
@@ -32,9 +32,11 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
-from .data import demo_path, kb_path
-from .demo import Demo, load_demo
-from .infer import (
+from ..formats.data import demo_path, kb_path
+from ..formats.demo import Demo, load_demo
+from ..formats.kb import load_kb
+from ..formats.reader import read_all
+from ..inference.infer import (
     EXPLAIN,
     Inference,
     demo_facts,
@@ -45,10 +47,8 @@ from .infer import (
     step_exprs,
     world_exprs,
 )
-from .kb import load_kb
-from .reader import read_all
+from ..vm.build import LAYOUTS, Sizes, program_cells
 from .runner import run_tasks
-from .vm.build import LAYOUTS, Sizes, program_cells
 
 __all__ = [
     "MEMORY_CONNECTIONS",
@@ -124,7 +124,7 @@ def observe(
     `progress` is passed to Machine.feed (called with each batch of timesteps); with
     `budget_s` a run still going after that many seconds ends as ``runaway`` (checked
     after each batch of timesteps). Machine.max_steps bounds its timesteps."""
-    from .vm.machine import PROGRESS_BATCH, MachineError
+    from ..vm.machine import PROGRESS_BATCH, MachineError
 
     start = time.perf_counter()
     before = machine.timesteps
@@ -202,7 +202,7 @@ class LayoutRun:
 
 def _layout_task(task: tuple[str, str, str, str, int]) -> LayoutRun:
     """Take (demo, KB file, layout, backend, seed); run the demo; return its LayoutRun."""
-    from .vm.machine import MachineError
+    from ..vm.machine import MachineError
 
     name, kb_file, layout, backend, seed = task
     kb = load_kb(Path(kb_file))
@@ -305,7 +305,7 @@ def _interference_task(
     """Take (demo, KB file, layout, mem, flip, seed, probe every n timesteps, cells to
     probe (0: all), codes); run the demo, probing; return its InterferenceRun."""
 
-    from .vm.machine import PROGRESS_BATCH, Machine
+    from ..vm.machine import PROGRESS_BATCH, Machine
 
     name, kb_file, layout, mem, flip, seed, every, n_cells, codes = task
     demo, kb, program = _setup(name, kb_file)
@@ -407,7 +407,7 @@ def _lifetime_task(
     short-term memory when separated); return a LifetimeStep for the machine as built
     (index 0, outcome ``built``) and one per demo."""
 
-    from .vm.machine import Machine
+    from ..vm.machine import Machine
 
     layout, names, kb_file, codes, seed, flip, n_cells = task
     kb = load_kb(Path(kb_file))
@@ -489,7 +489,7 @@ def _degradation_task(
     """Take (demo, KB file, layout, kind, level, seed, wall budget in s); damage a machine
     sized by the rule that way, run the demo (at most 3x the undamaged run's timesteps);
     return its DegradationRun."""
-    from .vm.machine import Machine
+    from ..vm.machine import Machine
 
     name, kb_file, layout, kind, level, seed, budget_s = task
     demo, kb, program = _setup(name, kb_file)

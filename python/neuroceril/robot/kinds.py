@@ -4,7 +4,7 @@ the machine would explain it, and the plan would fail much later ("'c1' is not a
 gripper") with no way to take the action back.  The ROS bridge refuses such an action
 before the machine sees it.
 
-Kinds (user-facing names; :data:`neuroceril.primitives.PRIMITIVES` uses the internal
+Kinds (user-facing names; :data:`neuroceril.robot.primitives.PRIMITIVES` uses the internal
 ones in brackets):
 
 ==========  =====================================================================
@@ -19,7 +19,7 @@ number      (``value``) a number
 ==========  =====================================================================
 
 A primitive's kinds are its signature; an action type that is an intention of the KB
-takes the kinds propagated through the schemas (:func:`neuroceril.plan.param_kinds`);
+takes the kinds propagated through the schemas (:func:`neuroceril.robot.plan.param_kinds`);
 a position whose kind is unknown is not checked.
 """
 
@@ -28,8 +28,8 @@ from __future__ import annotations
 from collections.abc import Iterator, Mapping, Sequence
 from typing import Any
 
-from .demo import LITERALS, Value
-from .kb import KB
+from ..formats.demo import LITERALS, Value
+from ..formats.kb import KB
 from .plan import param_kinds
 from .primitives import BOOLEANS, PRIMITIVES, format_value
 

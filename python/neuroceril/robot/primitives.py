@@ -1,6 +1,6 @@
 """The four Baxter primitives: what each requires of the world and what it changes.
 
-:class:`~neuroceril.world.World` holds the state and answers questions about it; this
+:class:`~neuroceril.robot.world.World` holds the state and answers questions about it; this
 module is its physics.  :func:`run` checks a primitive's preconditions against a world and
 applies its effects (the simulator executes commands with it, the planner searches with
 it); :func:`effects` gives what a sequence of primitives sets, without checking anything
@@ -30,7 +30,7 @@ from __future__ import annotations
 from collections.abc import Iterable, Sequence
 from typing import TYPE_CHECKING, Any
 
-from .demo import Value
+from ..formats.demo import Value
 
 if TYPE_CHECKING:
     from .world import World
@@ -38,7 +38,7 @@ if TYPE_CHECKING:
 __all__ = ["PRIMITIVES", "RELEASED", "NONE", "BOOLEANS", "Rejected", "run", "effects"]
 
 #: primitive -> the kind of each argument (kinds: gripper, object, place, offset, switch,
-#: value; :mod:`neuroceril.kinds` checks them and names them for users)
+#: value; :mod:`neuroceril.robot.kinds` checks them and names them for users)
 PRIMITIVES: dict[str, tuple[str, ...]] = {
     "move_arm_and_grasp": ("gripper", "object"),
     "move_grasped_object": ("gripper", "place", "offset"),

@@ -17,7 +17,7 @@ Parameters are variables (symbols); a name repeated anywhere in a schema must un
 a single value.  Every cause parameter must occur in some effect, otherwise the inferred
 intention would have an unbound argument.  A constraint is an expression of the small
 constraint language below; it may use the schema's variables and the constants ``NIL``,
-``true`` and ``false``; it is evaluated (by :mod:`neuroceril.baseline`) against the
+``true`` and ``false``; it is evaluated (by :mod:`neuroceril.inference.baseline`) against the
 environment at the start time of the hypothesis, after all effects have been matched.
 
 =========================  =================================================

@@ -1,12 +1,12 @@
 """Presenting an explanation: indented text, a JSON document, and a Figure 6 style picture.
 
-All three take the :class:`~neuroceril.infer.Inference` that :func:`neuroceril.infer.explain`
-returns (the picture also accepts bare trees).  On the fixed order each node of an
-explanation covers a contiguous run of observed actions; with timepoints ``t0..tN``
-delimiting the N actions, a node covering actions i..j-1 spans timepoints ``[t_i, t_j]``
-(its *span*).  On the interleaved order a node's actions need not be consecutive
-(``Inference.steps`` gives them): its span runs from before its first action to after its
-last, and ``steps`` lists the actions it covers.
+All three take the :class:`~neuroceril.inference.infer.Inference` that
+:func:`neuroceril.inference.infer.explain` returns (the picture also accepts bare trees).
+On the fixed order each node of an explanation covers a contiguous run of observed
+actions; with timepoints ``t0..tN`` delimiting the N actions, a node covering actions
+i..j-1 spans timepoints ``[t_i, t_j]`` (its *span*).  On the interleaved order a node's
+actions need not be consecutive (``Inference.steps`` gives them): its span runs from before
+its first action to after its last, and ``steps`` lists the actions it covers.
 """
 
 from __future__ import annotations
@@ -16,7 +16,7 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
-from .explanation import Tree, format_explanation
+from ..formats.explanation import Tree, format_explanation
 from .infer import Inference
 
 __all__ = [

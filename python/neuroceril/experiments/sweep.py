@@ -1,7 +1,7 @@
 """Sweeps of the battery on the neural machine: how small can each demonstration's network
 be, and does the answer depend on the seed?
 
-:func:`run_sweep` runs every (demo, size factor, seed) as a task (neuroceril.runner). A
+:func:`run_sweep` runs every (demo, size factor, seed) as a task (neuroceril.experiments.runner). A
 factor multiplies the sizing rule's estimate of what the run learns (infer.sizes_for with
 ``headroom=factor``): 1.5 is the rule's own headroom, below 1 the network is sized for
 less than the run needs. Each run ends
@@ -24,11 +24,11 @@ from collections.abc import Sequence
 from dataclasses import asdict, dataclass
 from pathlib import Path
 
-from .data import demo_path, kb_path
-from .demo import load_demo
-from .infer import DEFAULT_ACCOUNTING, demo_facts, explain, program_source, sizes_for
-from .kb import load_kb
-from .reader import read_all
+from ..formats.data import demo_path, kb_path
+from ..formats.demo import load_demo
+from ..formats.kb import load_kb
+from ..formats.reader import read_all
+from ..inference.infer import DEFAULT_ACCOUNTING, demo_facts, explain, program_source, sizes_for
 
 __all__ = ["SweepRun", "run_sweep", "write_sweep", "DEFAULT_FACTORS"]
 
@@ -60,8 +60,8 @@ class SweepRun:
 def _sweep_task(task: tuple[str, str, str, str, float, int, str]) -> SweepRun:
     """Take (demo, KB file, backend, codes, factor, seed, layout[, accounting]); run it;
     return its SweepRun."""
-    from .vm.build import total_units
-    from .vm.machine import MachineError
+    from ..vm.build import total_units
+    from ..vm.machine import MachineError
 
     name, kb_file, backend, codes, factor, seed, layout = task[:7]
     accounting = str(task[7]) if len(task) > 7 else DEFAULT_ACCOUNTING

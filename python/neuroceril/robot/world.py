@@ -22,7 +22,7 @@ anything            ``fixed`` (true)                never grasped (tables, bins,
 ==================  ==============================  ===========================================
 
 The four primitives (``move_arm_and_grasp``, ``move_grasped_object``, ``release``,
-``press_dock_toggle``), their preconditions and effects are in :mod:`neuroceril.primitives`;
+``press_dock_toggle``), their preconditions and effects are in :mod:`neuroceril.robot.primitives`;
 :meth:`World.apply` runs one and raises :class:`Rejected` with the reason.  The simulator
 and the planner share them.
 
@@ -50,11 +50,11 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
-from .demo import Action, Demo, Value
-from .errors import FormatError, error_at
+from ..formats.demo import Action, Demo, Value
+from ..formats.errors import FormatError, error_at
+from ..formats.reader import Float, Int, Pos, ReaderError, Symbol, pos_of, read_all, to_source
 from .primitives import BOOLEANS, NONE, PRIMITIVES, RELEASED, Rejected, format_value
 from .primitives import run as run_primitive
-from .reader import Float, Int, Pos, ReaderError, Symbol, pos_of, read_all, to_source
 
 __all__ = [
     "PRIMITIVES",
