@@ -2,14 +2,41 @@
 
 from __future__ import annotations
 
+import os
 import sys
 from pathlib import Path
 
 import pytest
 
+try:  # hypothesis is a test extra; without it only the fuzz tests are skipped (importorskip)
+    from hypothesis import HealthCheck, settings
+except ImportError:  # pragma: no cover - exercised only where the extra is not installed
+    HealthCheck = settings = None  # type: ignore[assignment,misc]
+
 REPO = Path(__file__).resolve().parents[1]
 SHARED = REPO.parent / "shared"
 sys.path.insert(0, str(REPO / "python"))
+
+# Property-based (fuzz) tests share two profiles. "default" is seeded (derandomize) and small so
+# CI stays fast; "long" runs thousands of cases for a deliberate hunt: HYPOTHESIS_PROFILE=long.
+# Deadlines are off: a case's time depends on the shared machine's load; speed is judged by counts.
+if settings is not None:
+    settings.register_profile(
+        "default",
+        derandomize=True,
+        max_examples=60,
+        deadline=None,
+        suppress_health_check=[HealthCheck.too_slow],
+    )
+    settings.register_profile(
+        "long",
+        derandomize=False,  # a fresh hunt each run; a failure prints its reproduce blob
+        print_blob=True,
+        max_examples=3000,
+        deadline=None,
+        suppress_health_check=[HealthCheck.too_slow],
+    )
+    settings.load_profile(os.environ.get("HYPOTHESIS_PROFILE", "default"))
 
 
 @pytest.fixture(scope="session")
