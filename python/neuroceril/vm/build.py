@@ -36,7 +36,7 @@ from typing import Any
 
 import numpy as np
 
-from .image import Image
+from .image import Image, load
 from .interpreter import (
     BEGIN,
     MEM_SPACE,
@@ -244,8 +244,6 @@ def program_cells(image: Image) -> list[str]:
 def total_units(program: list[Any], sizes: Sizes, spare_symbols: int = 64) -> int:
     """The number of units (all regions) of the machine `build` makes for the program
     expressions `program` at `sizes`, without building it."""
-    from .machine import load  # machine imports this module
-
     image, _ = load(program)
     return sum(_plan(image, sizes, spare_symbols).region_sizes.values())
 

@@ -31,7 +31,16 @@ from typing import Any, TextIO
 
 from ..formats.reader import ReaderError, SList, Symbol, read_all
 from .build import Sizes
-from .machine import BACKENDS, Machine, MachineError, RunResult, _metrics, render
+from .machine import (
+    BACKENDS,
+    Machine,
+    MachineError,
+    RunResult,
+    _metrics,
+    _offer,
+    render,
+    tokens_of,
+)
 from .syntax import check_program
 
 __all__ = [
@@ -212,8 +221,6 @@ def _feed(machine: Machine, exprs: list[Any]) -> tuple[str, list[tuple[int | Non
     if machine.lock is not None:
         res = machine.feed(exprs)
         return res.reason, [(None, t) for t in res.tokens], res.mismatch
-    from .machine import _offer, tokens_of
-
     tokens = tokens_of(exprs)
     _offer(machine.built, tokens)
     reason, printed = machine._run(tokens, None)

@@ -12,7 +12,7 @@ from typing import Any
 
 from ..formats.reader import Float, Int, Pos, SList, String, Symbol, pos_of
 
-__all__ = ["Image", "Cell", "NIL", "atom_type", "symbol_text"]
+__all__ = ["Image", "Cell", "NIL", "atom_type", "load", "symbol_text"]
 
 NIL = "NIL"
 SELF_EVALUATING = {"NIL": "nil", "true": "true", "false": "false"}
@@ -123,3 +123,10 @@ class Image:
 
     def symbols(self) -> list[str]:
         return [c.symbol for c in self.cells.values() if c.symbol is not None]
+
+
+def load(exprs: list[Any]) -> tuple[Image, str]:
+    """Lay a program (its top-level expressions) out in memory; returns the image and
+    the cell of the list of expressions."""
+    image = Image()
+    return image, image.add_list([image.add(e) for e in exprs])

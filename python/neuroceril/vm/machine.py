@@ -16,7 +16,7 @@ import numpy as np
 
 from ..formats.reader import read_all
 from .build import Built, Sizes, build
-from .image import NIL, Image, symbol_text
+from .image import NIL, Image, load, symbol_text
 from .interpreter import BEGIN
 
 __all__ = [
@@ -86,13 +86,6 @@ def render(tokens: list[str]) -> str:
             out.append(tok)
         prev = tok
     return "".join(out)
-
-
-def load(exprs: list[Any]) -> tuple[Image, str]:
-    """Lay a program (its top-level expressions) out in memory; returns the image and
-    the cell of the list of expressions."""
-    image = Image()
-    return image, image.add_list([image.add(e) for e in exprs])
 
 
 def _metrics(built: Built, since: int = 0) -> tuple[dict[str, int], list[tuple[int, int]]]:
