@@ -7,6 +7,7 @@ from pathlib import Path
 
 import pytest
 from neuroceril.formats.reader import (
+    MAX_DEPTH,
     Float,
     Int,
     Pos,
@@ -176,13 +177,48 @@ def test_read_one_requires_exactly_one() -> None:
         read_one("; nothing", "x")
 
 
-def test_deep_nesting_does_not_overflow() -> None:
+def test_deep_nesting_does_not_overflow_without_a_limit() -> None:
     depth = 50000
-    expr = read_one("(" * depth + ")" * depth)
+    exprs = read_all("(" * depth + ")" * depth, max_depth=None)
+    expr = exprs[0]
     for _ in range(depth - 1):
         expr = expr[0]
     assert expr == []
-    assert _err("(" * depth).message == "unclosed '('"
+    with pytest.raises(ReaderError, match="unclosed") as info:
+        read_all("(" * depth, max_depth=None)
+    assert (info.value.line, info.value.column) == (1, depth)
+    # the printer is iterative too: it writes what it was given at any depth
+    assert to_source(exprs[0]) == "(" * depth + ")" * depth
+
+
+@pytest.mark.parametrize(
+    "text, col",
+    [
+        ("(" * (MAX_DEPTH + 1) + ")" * (MAX_DEPTH + 1), MAX_DEPTH + 1),
+        ("(" * 10_000, MAX_DEPTH + 1),  # refused before the missing ')' is noticed
+        ("'" * 10_000 + "a", MAX_DEPTH + 1),  # a quote is the list (quote x)
+        ("(" * 200 + "'" * 100 + "x" + ")" * 200, 257),  # lists and quotes add up
+        ("(a\n  " + "(" * MAX_DEPTH + ")" * (MAX_DEPTH + 1), None),
+    ],
+)
+def test_nesting_deeper_than_the_limit_is_refused_at_its_place(text: str, col: int | None) -> None:
+    with pytest.raises(ReaderError, match=rf"nesting deeper than {MAX_DEPTH} lists") as info:
+        read_all(text, "deep.lisp")
+    err = info.value
+    if col is None:  # the second line: "  " then the 256th '(' of that line opens level 257
+        assert (err.line, err.column) == (2, 2 + MAX_DEPTH)
+    else:
+        assert (err.line, err.column) == (1, col)
+    assert str(err).startswith(f"deep.lisp:{err.line}:{err.column}: nesting deeper")
+
+
+def test_nesting_at_the_limit_is_read() -> None:
+    text = "(" * MAX_DEPTH + ")" * MAX_DEPTH
+    assert to_source(read_one(text)) == text
+    assert read_one("'" * (MAX_DEPTH - 1) + "(x)")[0] == sym("quote")
+    assert len(read_all("(" * MAX_DEPTH + ")" * MAX_DEPTH, max_depth=MAX_DEPTH + 5)) == 1
+    with pytest.raises(ReaderError, match="nesting deeper than 3 lists"):
+        read_all("((((a))))", max_depth=3)
 
 
 def test_random_input_never_crashes() -> None:

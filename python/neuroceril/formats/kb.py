@@ -339,7 +339,9 @@ def parse_kb(text: str, filename: str = "<string>") -> KB:
     Raises FormatError naming file:line:col and the field (``schemas[i]...``).
     """
     try:
-        forms = read_all(text, filename)
+        # No reader depth limit here: constraints have their own (MAX_CONSTRAINT_DEPTH,
+        # checked iteratively below), reported as a constraint error at its place.
+        forms = read_all(text, filename, max_depth=None)
     except ReaderError as err:
         raise FormatError.from_reader(err) from err
     ctx = _Ctx(filename)

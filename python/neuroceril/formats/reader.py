@@ -19,6 +19,14 @@ Representation (positions never take part in equality or hashing):
 Every object produced by the reader carries a ``pos`` attribute (:class:`Pos`: file,
 line, column, all 1-based) -- a side-channel that :func:`pos_of` reads.  Values built by
 hand (plain ``int``, ``list`` ...) are accepted everywhere and simply have no position.
+
+Nesting is limited to :data:`MAX_DEPTH` (256) lists, a quote ``'x`` counting as the list
+``(quote x)`` it stands for: deeper text is refused at the ``(`` or ``'`` that goes past
+the limit (``file:line:col: nesting deeper than 256 ...``).  The reader itself is
+iterative, but what consumes its expressions need not be: the syntax check and the
+image loader recurse once or twice per level, and the machine's call stack holds 510
+frames, so a program nested deeper could not run anyway.  The deepest program, demo or
+KB of the project nests 13 levels.  ``read_all(text, max_depth=None)`` lifts the limit.
 """
 
 from __future__ import annotations
@@ -44,6 +52,8 @@ __all__ = [
     "is_symbol",
     "SYMBOL_CHARS",
     "COMMENT_CHARS",
+    "MAX_DEPTH",
+    "symbol_problem",
 ]
 
 SYMBOL_CHARS = frozenset(
@@ -52,6 +62,8 @@ SYMBOL_CHARS = frozenset(
 COMMENT_CHARS = frozenset(";#")
 _NUMBER = re.compile(r"[+-]?(?:\d+\.?\d*(?:[eE][+-]?\d+)?|\.\d+(?:[eE][+-]?\d+)?)\Z")
 _INTEGER = re.compile(r"[+-]?\d+\Z")
+# Deepest nesting of lists (quotes included) read_all accepts by default; see the docstring.
+MAX_DEPTH = 256
 
 
 @dataclass(frozen=True)
@@ -222,25 +234,42 @@ def _atom(tok: str, pos: Pos) -> Any:
     return Symbol(tok, pos)
 
 
-def read_all(text: str, filename: str = "<string>") -> list[Any]:
-    """Take source text (and a file name for messages); return its expressions in order.
+def read_all(text: str, filename: str = "<string>", max_depth: int | None = MAX_DEPTH) -> list[Any]:
+    """Take source text (and a file name for messages, and the deepest nesting of lists to
+    accept, None for any); return its expressions in order.
 
-    Raises ReaderError for any syntax error.  Iterative, so deep nesting cannot overflow.
+    Raises ReaderError for any syntax error, and for a ``(`` or ``'`` that opens a list
+    nested deeper than `max_depth` (a quote counts as the list ``(quote x)``).  Iterative,
+    so no depth overflows the reader itself.
     """
     results: list[Any] = []
     stack: list[SList] = []  # open lists, innermost last
     quotes: list[list[Pos]] = [[]]  # pending quote marks per nesting level
+    pending = 0  # quote marks waiting for their expression, over all levels
 
     def emit(value: Any) -> None:
+        nonlocal pending
         # wrap in any pending quotes of the current level, innermost quote first
-        pending = quotes[-1]
-        while pending:
-            qpos = pending.pop()
+        marks = quotes[-1]
+        pending -= len(marks)
+        while marks:
+            qpos = marks.pop()
             value = _located(SList([Symbol("quote", qpos), value]), qpos)
         (stack[-1] if stack else results).append(value)
 
+    def too_deep(pos: Pos) -> ReaderError:
+        return ReaderError(
+            f"nesting deeper than {max_depth} lists (quotes count as lists); the reader's "
+            "limit, reader.MAX_DEPTH",
+            filename,
+            pos.line,
+            pos.column,
+        )
+
     for kind, value, pos in _tokens(text, filename):
         if kind == "(":
+            if max_depth is not None and len(stack) + pending >= max_depth:
+                raise too_deep(pos)
             stack.append(_located(SList(), pos))
             quotes.append([])
         elif kind == ")":
@@ -252,7 +281,10 @@ def read_all(text: str, filename: str = "<string>") -> list[Any]:
             quotes.pop()
             emit(stack.pop())
         elif kind == "'":
+            if max_depth is not None and len(stack) + pending >= max_depth:
+                raise too_deep(pos)
             quotes[-1].append(pos)
+            pending += 1
         else:
             emit(value)
     if quotes[-1]:
@@ -277,17 +309,60 @@ def read_one(text: str, filename: str = "<string>") -> Any:
     return exprs[0]
 
 
+def symbol_problem(name: str) -> str | None:
+    """Take a would-be symbol name; return why the dialect cannot write it as a symbol
+    (empty, a character outside SYMBOL_CHARS, or text that reads as a number), or None
+    if it can."""
+    if not name:
+        return "it is empty"
+    bad = next((c for c in name if c not in SYMBOL_CHARS), None)
+    if bad is not None:
+        shown = "a space" if bad == " " else f"'{bad}'" if bad.isprintable() else repr(bad)
+        return f"it has {shown}, which is not a symbol character (letters, digits, -_?*.!<>=+/~,$%)"
+    if _NUMBER.match(name):
+        return "it reads as a number"
+    return None
+
+
 def to_source(expr: Any) -> str:
     """Take an expression; return text that reads back to an equal expression.
 
     ``(quote x)`` prints as ``'x``.  Raises ValueError for values the dialect cannot
     express (e.g. a symbol whose name is not a valid symbol token, or a bool).
+    Iterative, so any depth prints.
     """
+    out: list[str] = []
+    # Work items: an expression to print, or a literal piece of text (str) to emit.
+    todo: list[tuple[bool, Any]] = [(False, expr)]
+    while todo:
+        literal, x = todo.pop()
+        if literal:
+            out.append(x)
+        elif isinstance(x, (list, tuple)):
+            if len(x) == 2 and is_symbol(x[0], "quote"):
+                out.append("'")
+                todo.append((False, x[1]))
+                continue
+            out.append("(")
+            todo.append((True, ")"))
+            for i in range(len(x) - 1, -1, -1):
+                todo.append((False, x[i]))
+                if i:
+                    todo.append((True, " "))
+        else:
+            out.append(_atom_source(x))
+    return "".join(out)
+
+
+def _atom_source(expr: Any) -> str:
+    """The source text of one atom (see to_source)."""
     if isinstance(expr, Symbol):
-        name = expr.name
-        if not name or any(c not in SYMBOL_CHARS for c in name) or _NUMBER.match(name):
-            raise ValueError(f"symbol name {name!r} cannot be written in this dialect")
-        return name
+        problem = symbol_problem(expr.name)
+        if problem:
+            raise ValueError(
+                f"symbol name {expr.name!r} cannot be written in this dialect: {problem}"
+            )
+        return expr.name
     if isinstance(expr, bool):
         raise ValueError("booleans have no source form; use the symbols true/false")
     if isinstance(expr, str):
@@ -301,8 +376,4 @@ def to_source(expr: Any) -> str:
         if _INTEGER.match(text):
             text += ".0"
         return text
-    if isinstance(expr, (list, tuple)):
-        if len(expr) == 2 and is_symbol(expr[0], "quote"):
-            return "'" + to_source(expr[1])
-        return "(" + " ".join(to_source(x) for x in expr) + ")"
     raise ValueError(f"cannot write {type(expr).__name__} {expr!r}")
