@@ -21,7 +21,7 @@ from dataclasses import dataclass
 from typing import Any
 
 from ..formats.reader import Pos, Symbol, is_symbol, pos_of, to_source
-from .interpreter import PRIMITIVES, SPECIAL_FORMS
+from .language import PRIMITIVES, SPECIAL_FORMS
 
 __all__ = ["SyntaxProblem", "check_program", "ARITY"]
 
