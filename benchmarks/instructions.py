@@ -57,6 +57,7 @@ ROOT = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(ROOT / "python"))
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 
+import common  # noqa: E402
 import scaling  # noqa: E402
 
 # callgrind's events with --cache-sim=yes: instruction fetches, data reads and writes,
@@ -254,7 +255,7 @@ def per_timestep(rows: list[dict[str, Any]]) -> list[dict[str, Any]]:
         for name, events in MEASURES.items():
             vals = [sum(r[e] for e in events) / r["window"] for r in mine]
             entry[name] = vals
-            entry[f"{name} spread"] = scaling._spread(vals)
+            entry[f"{name} spread"] = common.spread(vals)
         out.append(entry)
     return out
 
@@ -284,7 +285,7 @@ def per_action(rows: list[dict[str, Any]]) -> list[dict[str, Any]]:
 
             vals = [(total(r) - total(zero)) / r["act"] for r in longer]
             entry[name] = vals
-            entry[f"{name} spread"] = scaling._spread(vals)
+            entry[f"{name} spread"] = common.spread(vals)
         out.append(entry)
     return out
 
@@ -310,16 +311,16 @@ def markdown(entries: list[dict[str, Any]], settings: dict[str, Any]) -> str:
         "|---|---|---|---|" + "---|" * len(judged) + "---|",
     ]
     for e in entries:
-        cells = [scaling._range(e[name]) for name in judged]
-        flat = all(e[f"{name} spread"] <= scaling.FLAT for name in judged)
+        cells = [common.value_range(e[name]) for name in judged]
+        flat = all(e[f"{name} spread"] <= common.FLAT for name in judged)
         lines.append(
             f"| {e['shape']} | {e['accounting']} | {e['backend']} | "
             f"{', '.join(map(str, e['lengths']))} | "
             + " | ".join(cells)
             + f" | {'yes' if flat else 'no'} |"
         )
-    flat = sum(all(e[f"{n} spread"] <= scaling.FLAT for n in judged) for e in entries)
-    lines += ["", f"{flat} of {len(entries)} series within {scaling.FLAT:.0%} on every count."]
+    flat = sum(all(e[f"{n} spread"] <= common.FLAT for n in judged) for e in entries)
+    lines += ["", f"{flat} of {len(entries)} series within {common.FLAT:.0%} on every count."]
     return "\n".join(lines) + "\n"
 
 
@@ -340,7 +341,7 @@ def plot(entries: list[dict[str, Any]], path: Path) -> Path:
                 marker="o",
                 label=f"{e['shape']} {e['accounting']} {e['backend']}",
             )
-        ax.axhspan(1 - scaling.FLAT, 1 + scaling.FLAT, color="0.9", zorder=0)
+        ax.axhspan(1 - common.FLAT, 1 + common.FLAT, color="0.9", zorder=0)
         ax.set_xscale("log")
         ax.set_xlabel("actions")
         unit = "timestep" if "window" in entries[0] else "action"
@@ -433,7 +434,7 @@ def main(argv: list[str] | None = None) -> int:
         "neural_max": args.neural_max,
         "ll": ll or "valgrind's (the host's last level)",
         "window": args.window,
-        "machine": scaling.platform.node() + f", {os.cpu_count()} cores",
+        "machine": common.machine(),
     }
     (out / "instructions.json").write_text(
         json.dumps({"settings": settings, "rows": rows, "series": entries}, indent=1)
