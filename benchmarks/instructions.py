@@ -4,11 +4,10 @@ against length that the host cannot move.
 
     python3 benchmarks/instructions.py [--lengths 10,100,1000] [--shapes discards,towers,drawers]
         [--accountings paper,lean] [--backends emulated,neural] [--neural-max 300]
-        [--jobs 2] [--out out/instructions]
+        [--jobs 1] [--window N] [--quick] [--out DIR]
 
-Wall and CPU time on this shared machine swing by up to 2x for seconds to minutes
-(benchmarks/scaling.py's segment minima remove short spells, not long ones). valgrind's
-callgrind counts the instructions a run executes and, with its cache simulator, the
+Wall and CPU time on this shared machine swing by up to 2x for seconds to minutes.
+valgrind's callgrind counts the instructions a run executes and, with its cache simulator, the
 reads and writes that miss the first-level and the last-level cache: the same counts
 for the same program and input, whatever else the machine is doing. Each run is one
 batch `infer.explain` of a synthetic demonstration (scaling.make: the same shapes as
@@ -35,13 +34,11 @@ Counts are then per timestep, not net per action: timesteps per action are flat
 action. Valgrind runs the rest uninstrumented, about 10 times slower than natively
 (a 1,000-action run on the network: about 10 minutes).
 
-Writes OUT/instructions.json, .csv, .md and .png.
+Writes OUT/instructions.md and OUT/instructions.png.
 """
 
 from __future__ import annotations
 
-import argparse
-import csv
 import json
 import os
 import shutil
@@ -59,6 +56,8 @@ sys.path.insert(0, str(Path(__file__).resolve().parent))
 
 import common  # noqa: E402
 import scaling  # noqa: E402
+
+NAME = "instructions"
 
 # callgrind's events with --cache-sim=yes: instruction fetches, data reads and writes,
 # and their first-level (I1, D1) and last-level (IL, DL) misses.
@@ -291,7 +290,8 @@ def per_action(rows: list[dict[str, Any]]) -> list[dict[str, Any]]:
 
 
 def markdown(entries: list[dict[str, Any]], settings: dict[str, Any]) -> str:
-    """The report: a verdict per series and measure against the 10% bound."""
+    """The result's body: per series, each count per action (or per timestep of the
+    window) over the lengths, and whether every one is within common.FLAT."""
     window = settings.get("window")
     judged = (*MEASURES,) if window else ("timesteps", *MEASURES)
     what = (
@@ -300,38 +300,64 @@ def markdown(entries: list[dict[str, Any]], settings: dict[str, Any]) -> str:
         else "each count is a whole process's, per action net of the same world with no action"
     )
     lines = [
-        "# Instructions and cache misses per " + ("timestep" if window else "action"),
-        "",
-        f"callgrind (--cache-sim=yes, LL cache {settings.get('ll', '?')}) on "
-        f"{settings['machine']}; {what}. Lengths: "
+        f"callgrind (--cache-sim=yes, LL cache {settings.get('ll', '?')}); {what}. Lengths: "
         + ", ".join(map(str, settings["lengths"]))
-        + f" (the network to {settings['neural_max']}).",
+        + f" (the network to {settings['neural_max']}). Each cell: least-most over the "
+        f"lengths (spread); flat: every count within {common.FLAT:.0%}.",
         "",
-        "| shape | accounting | backend | lengths | " + " | ".join(judged) + " | flat |",
-        "|---|---|---|---|" + "---|" * len(judged) + "---|",
+        *common.table(
+            ["shape", "accounting", "backend", "lengths", *judged, "flat"],
+            (
+                [
+                    e["shape"],
+                    e["accounting"],
+                    e["backend"],
+                    ", ".join(map(str, e["lengths"])),
+                    *(common.value_range(e[name]) for name in judged),
+                    all(e[f"{name} spread"] <= common.FLAT for name in judged),
+                ]
+                for e in entries
+            ),
+            "llll" + "r" * len(judged) + "l",
+        ),
     ]
-    for e in entries:
-        cells = [common.value_range(e[name]) for name in judged]
-        flat = all(e[f"{name} spread"] <= common.FLAT for name in judged)
-        lines.append(
-            f"| {e['shape']} | {e['accounting']} | {e['backend']} | "
-            f"{', '.join(map(str, e['lengths']))} | "
-            + " | ".join(cells)
-            + f" | {'yes' if flat else 'no'} |"
-        )
     flat = sum(all(e[f"{n} spread"] <= common.FLAT for n in judged) for e in entries)
     lines += ["", f"{flat} of {len(entries)} series within {common.FLAT:.0%} on every count."]
     return "\n".join(lines) + "\n"
 
 
-def plot(entries: list[dict[str, Any]], path: Path) -> Path:
-    """Per-action instructions and LL misses against length, one line per series."""
-    import matplotlib
+def summary(entries: list[dict[str, Any]], settings: dict[str, Any]) -> str:
+    """The paragraph under the picture: what the counts show, and what is weak."""
+    judged = (*MEASURES,) if settings.get("window") else ("timesteps", *MEASURES)
+    flat = [e for e in entries if all(e[f"{n} spread"] <= common.FLAT for n in judged)]
+    worst = max(
+        ((e, n) for e in entries for n in judged),
+        key=lambda en: en[0][f"{en[1]} spread"],
+        default=None,
+    )
+    said = (
+        f" The widest spread: {worst[1]} of {worst[0]['shape']} {worst[0]['accounting']} "
+        f"{worst[0]['backend']}, {worst[0][f'{worst[1]} spread']:.1%}."
+        if worst
+        else ""
+    )
+    return (
+        f"{len(flat)} of {len(entries)} series are flat on every count from "
+        f"{min(settings['lengths'])} to {max(settings['lengths'])} actions.{said} These "
+        "counts are the same on any machine and at any load, so they are the measure of "
+        "time per action that a verdict can rest on. Weak: callgrind simulates the cache "
+        "(no TLB, no prefetcher, not the real replacement policy), so a flat miss count "
+        "is flat cost only up to what it leaves out; the network's runs stop at "
+        f"{settings['neural_max']} actions (an hour each at 1,000 under callgrind) unless "
+        "--window counts a slice of each run."
+    )
 
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
 
-    fig, axes = plt.subplots(1, 2, figsize=(11, 4.2))
+def plot(entries: list[dict[str, Any]]) -> Any:
+    """Per-action instructions and LL misses against length, one line per series, each
+    over its value at the shortest length (the band: within common.FLAT)."""
+    fig, axes = common.figure(11, 4.2, 1, 2)
+    unit = "timestep" if entries and "window" in entries[0] else "action"
     for ax, name in zip(axes, ("instructions", "LL misses")):
         for e in entries:
             base = e[name][0] or 1.0
@@ -344,14 +370,10 @@ def plot(entries: list[dict[str, Any]], path: Path) -> Path:
         ax.axhspan(1 - common.FLAT, 1 + common.FLAT, color="0.9", zorder=0)
         ax.set_xscale("log")
         ax.set_xlabel("actions")
-        unit = "timestep" if "window" in entries[0] else "action"
         ax.set_ylabel(f"{name} per {unit} / at the shortest")
         ax.set_title(f"{name} per {unit}" + ("" if unit == "timestep" else " (net of no action)"))
     axes[1].legend(fontsize=7)
-    fig.tight_layout()
-    fig.savefig(path, dpi=120)
-    plt.close(fig)
-    return path
+    return fig
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -361,11 +383,16 @@ def main(argv: list[str] | None = None) -> int:
         window = (int(argv[5]), int(argv[6])) if len(argv) >= 7 else None
         child(shape, int(length), accounting, backend, window)
         return 0
-    p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    p = common.parser(
+        __doc__,
+        NAME,
+        quick="the emulator alone, the paper accounting, lengths 10,100,1000 (about 10 "
+        "minutes on one job)",
+    )
     p.add_argument("--lengths", default="10,100,1000")
     p.add_argument("--shapes", default=",".join(scaling.SHAPES))
     p.add_argument("--accountings", default="paper,lean")
-    p.add_argument("--backends", default="emulated,neural")
+    common.add_backends(p, scaling.BACKENDS, scaling.BACKENDS)
     p.add_argument(
         "--neural-max",
         type=int,
@@ -375,8 +402,8 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument(
         "--jobs",
         type=int,
-        default=os.cpu_count() or 1,
-        help="runs at once (the counts do not depend on the load)",
+        default=1,
+        help="runs at once (default 1; the counts do not depend on the load)",
     )
     p.add_argument(
         "--ll",
@@ -392,23 +419,35 @@ def main(argv: list[str] | None = None) -> int:
         help="count only this many timesteps of each run, at 70%% of it, per timestep "
         "(0: whole runs, per action net of length 0)",
     )
-    p.add_argument("--out", default="out/instructions")
     args = p.parse_args(argv)
+    if args.quick:
+        args.backends, args.accountings, args.lengths = "emulated", "paper", "10,100,1000"
     if shutil.which("valgrind") is None:
-        print(
-            "instructions.py: valgrind is not installed (apt-get install valgrind)", file=sys.stderr
-        )
-        return 2
-    lengths = [int(x) for x in args.lengths.split(",")]
-    ll = {"l2": l2_cache(), "host": None}.get(args.ll, args.ll)
+        p.error("valgrind is not installed (apt-get install valgrind)")
     if args.window and shutil.which("callgrind_control") is None:
-        print("instructions.py: --window needs callgrind_control (valgrind)", file=sys.stderr)
-        return 2
+        p.error("--window needs callgrind_control (valgrind)")
+    from neuroceril.inference.infer import ACCOUNTINGS
+
+    lengths = common.listed(p, "--lengths", args.lengths, kind=int)
+    shapes = common.listed(p, "--shapes", args.shapes, scaling.SHAPES)
+    accountings = common.listed(p, "--accountings", args.accountings, tuple(ACCOUNTINGS))
+    backends = common.listed(p, "--backends", args.backends, scaling.BACKENDS)
+    ll = {"l2": l2_cache(), "host": None}.get(args.ll, args.ll)
+    report = common.Report(
+        NAME,
+        "Instructions and cache misses per " + ("timestep" if args.window else "action"),
+        argv,
+        settings=f"shapes {', '.join(shapes)}; accountings {', '.join(accountings)}; "
+        f"backends {', '.join(backends)}; lengths {', '.join(map(str, lengths))}"
+        + (f"; a window of {args.window:,} timesteps" if args.window else "")
+        + (" (--quick)" if args.quick else "")
+        + ".",
+    )
     series = [
         (s, n, a, b)
-        for b in args.backends.split(",")
-        for s in args.shapes.split(",")
-        for a in args.accountings.split(",")
+        for b in backends
+        for s in shapes
+        for a in accountings
         for n in (lengths if args.window else [0, *lengths])
         if b != "neural" or n <= args.neural_max
     ]
@@ -419,33 +458,23 @@ def main(argv: list[str] | None = None) -> int:
     print(
         f"{len(tasks)} runs under callgrind, LL cache {ll or 'valgrind default'}", file=sys.stderr
     )
-    from tqdm import tqdm
-
     rows: list[dict[str, Any]] = []
-    with ThreadPoolExecutor(args.jobs) as pool, tqdm(total=len(tasks), unit="run") as bar:
+    bar = common.progress(total=len(tasks), desc="callgrind")
+    with ThreadPoolExecutor(args.jobs) as pool, bar:
         for done in as_completed([pool.submit(measure, t) for t in tasks]):
             rows.append(done.result())
             bar.update()
     entries = per_timestep(rows) if args.window else per_action(rows)
-    out = Path(args.out)
-    out.mkdir(parents=True, exist_ok=True)
     settings = {
         "lengths": lengths,
-        "neural_max": args.neural_max,
+        "neural_max": args.neural_max if "neural" in backends else 0,
         "ll": ll or "valgrind's (the host's last level)",
         "window": args.window,
-        "machine": common.machine(),
     }
-    (out / "instructions.json").write_text(
-        json.dumps({"settings": settings, "rows": rows, "series": entries}, indent=1)
+    path = report.write(
+        args.out, [markdown(entries, settings)], summary(entries, settings), plot(entries)
     )
-    with open(out / "instructions.csv", "w", newline="") as f:
-        w = csv.DictWriter(f, fieldnames=sorted({k for r in rows for k in r}))
-        w.writeheader()
-        w.writerows(rows)
-    (out / "instructions.md").write_text(markdown(entries, settings))
-    plot(entries, out / "instructions.png")
-    print((out / "instructions.md").read_text())
+    print(path.read_text())
     return 0 if all(e["ok"] for e in entries) else 1
 
 
