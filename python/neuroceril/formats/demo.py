@@ -15,16 +15,27 @@ are only allowed in ``title``.  Validation rules for object references:
 * every change record's object must be listed in ``objects``;
 * every symbol used as an action argument must be an object listed in ``objects``,
   except the literal symbols in :data:`LITERALS` (``true``, ``false``, ``none``, ``NIL``);
-  numbers are always values.  Hence an unknown id, or a typo, is reported, not guessed.
+  numbers are always values.  Hence an unknown id, or a typo, is reported, not guessed;
+* an action type may not be a name the inference program reserves
+  (:data:`neuroceril.formats.kb.RESERVED_TYPES`, refused in KBs too).
+
+Values have one equality everywhere (the baseline, the machine, the planner), given by
+:func:`value_key`: a symbol equals the symbol of the same name, and ``nil`` is another
+spelling of ``NIL`` (the parser reads it as ``NIL``); a number equals a number of the
+same kind and value -- ``2.0``, ``2.00`` and ``2e0`` are one decimal, but the integer
+``2`` is another value, as in LISP's ``eql`` and on the machine, which names a number by
+its kind's canonical text.  A decimal must be finite.
 """
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, NamedTuple, Union
 
 from .errors import FormatError, error_at
+from .kb import reserved_type_problem
 from .reader import Float, Int, Pos, ReaderError, SList, Symbol, pos_of, read_all, to_source
 
 __all__ = [
@@ -38,10 +49,43 @@ __all__ = [
     "format_demo",
     "write_demo",
     "environment_states",
+    "canonical_value",
+    "value_key",
+    "same_value",
 ]
 
 Value = Union[str, int, float]
 LITERALS = frozenset({"true", "false", "none", "NIL", "nil"})
+
+
+def canonical_value(v: Value) -> Value:
+    """Take a value; return its one spelling: ``nil`` becomes ``NIL`` and ``-0.0`` the
+    decimal ``0.0``; anything else is returned as it is. What the parsers store, and what
+    the inference program is fed (a value made in Python need not be canonical)."""
+    if isinstance(v, str):
+        return "NIL" if v == "nil" else v
+    if isinstance(v, float) and v == 0.0:
+        return 0.0
+    return v
+
+
+def value_key(v: Value) -> tuple[str, Value]:
+    """Take a value; return its identity under the formats' one equality: (kind, value)
+    with kind ``symbol``, ``integer`` or ``decimal``. Python's ``2 == 2.0`` is not ours:
+    an integer never equals a decimal (see the module docstring)."""
+    v = canonical_value(v)
+    if isinstance(v, bool):  # no source form; never equal to the numbers 0 and 1
+        return ("bool", v)
+    if isinstance(v, int):
+        return ("integer", v)
+    if isinstance(v, float):
+        return ("decimal", v)
+    return ("symbol", v)
+
+
+def same_value(a: Value, b: Value) -> bool:
+    """Take two values; return True when they are the same value (see :func:`value_key`)."""
+    return value_key(a) == value_key(b)
 
 
 class Change(NamedTuple):
@@ -105,16 +149,31 @@ class _Ctx:
 
     def value(self, x: Any, fld: str) -> Value:
         if isinstance(x, Symbol):
-            return x.name
+            self.unreserved(x, fld)
+            return canonical_value(x.name)
         if isinstance(x, (Int, Float)) or (isinstance(x, (int, float)) and not isinstance(x, bool)):
-            return float(x) if isinstance(x, float) else int(x)
+            if isinstance(x, float) and not math.isfinite(x):
+                shown = getattr(x, "text", None) or repr(float(x))
+                raise self.err(
+                    x, fld, f"the number {shown} is out of range (at most about 1.8e308)"
+                )
+            return canonical_value(float(x)) if isinstance(x, float) else int(x)
         kind = "a list" if isinstance(x, list) else "a string"
         raise self.err(x, fld, f"expected a symbol or a number, found {kind}")
 
     def symbol(self, x: Any, fld: str, what: str) -> str:
         if not isinstance(x, Symbol):
             raise self.err(x, fld, f"expected {what} (a symbol), found {_kind(x)}")
+        self.unreserved(x, fld)
         return x.name
+
+    def unreserved(self, x: Symbol, fld: str) -> None:
+        """Refuse a name of the inference program's own (``<next>``, ``<end>`` ...): as a
+        type it would take a timepoint table's entry, as a value it would be read as one
+        of the markers the program prints or keeps."""
+        problem = reserved_type_problem(x.name)
+        if problem:
+            raise self.err(x, fld, problem)
 
 
 def _kind(x: Any) -> str:
@@ -223,6 +282,8 @@ def _objects(ctx: _Ctx, form: SList) -> dict[str, dict[str, Value]]:
         if not isinstance(entry, list) or not entry:
             raise ctx.err(entry, fld, "expected (OBJECT (PROPERTY VALUE) ...)")
         obj = ctx.symbol(entry[0], fld, "an object id")
+        if obj in LITERALS:
+            raise ctx.err(entry[0], fld, f"'{obj}' is a literal value and cannot name an object")
         if obj in objects:
             raise ctx.err(entry[0], fld, f"duplicate object '{obj}'")
         props: dict[str, Value] = {}

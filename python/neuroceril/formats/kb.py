@@ -17,7 +17,8 @@ Parameters are variables (symbols); a name repeated anywhere in a schema must un
 a single value.  Every cause parameter must occur in some effect, otherwise the inferred
 intention would have an unbound argument.  A constraint is an expression of the small
 constraint language below; it may use the schema's variables and the constants ``NIL``,
-``true`` and ``false``; it is evaluated (by :mod:`neuroceril.inference.baseline`) against the
+``true`` and ``false`` (``nil`` is another spelling of ``NIL``: the parser reads it, quoted
+or not, as ``NIL``); it is evaluated (by :mod:`neuroceril.inference.baseline`) against the
 environment at the start time of the hypothesis, after all effects have been matched.
 
 =========================  =================================================
@@ -58,6 +59,7 @@ __all__ = [
     "MAX_CONSTRAINT_DEPTH",
     "MAX_ORDERS",
     "RESERVED_TYPES",
+    "reserved_type_problem",
     "schema_cycles",
 ]
 
@@ -80,6 +82,21 @@ MAX_CONSTRAINT_DEPTH = 256
 # Names the inference program keeps in a timepoint's table next to the hypotheses it
 # keeps there by type (lisp/ceril.lisp, paper section): no type may take one.
 RESERVED_TYPES = frozenset({"<next>", "<best>", "<from>", "<len>", "<shown>"})
+
+
+def reserved_type_problem(name: str) -> str | None:
+    """Take the name of an action or intention type; return why it cannot be one, or
+    None. Besides RESERVED_TYPES, every name written ``<...>`` is refused: the inference
+    program prints such markers (``<in>``, ``<end>`` ...) between the heads it prints and
+    keeps ``<absent>`` in its histories, so a type of that form would be misread. The KB
+    reader and the demo reader both ask this."""
+    if name in RESERVED_TYPES or (len(name) >= 2 and name[0] == "<" and name[-1] == ">"):
+        return (
+            f"'{name}' is a name the inference program reserves (names written <...> are its own)"
+        )
+    return None
+
+
 # The most admissible orders of its effects a schema may have (6! = one group of six).
 # Every order is a path the inference program and the baseline may follow, so a schema
 # with more is refused when the KB loads rather than making inference slow without limit.
@@ -253,6 +270,8 @@ class _Ctx:
 
 def _check_constraint(ctx: _Ctx, x: Any, bound: set[str], fld: str, owner: Any) -> None:
     if isinstance(x, Symbol):
+        if x.name == "nil":  # another spelling of NIL: one meaning everywhere
+            x.name = "NIL"
         if x.name not in CONSTANTS and x.name not in bound:
             raise ctx.err(
                 x,
@@ -270,6 +289,7 @@ def _check_constraint(ctx: _Ctx, x: Any, bound: set[str], fld: str, owner: Any) 
             "string literals are not part of the constraint language; quote a symbol instead",
         )
     if isinstance(x, (Int, Float)) or (isinstance(x, (int, float)) and not isinstance(x, bool)):
+        _check_number(ctx, x, owner, fld)
         return
     if not isinstance(x, list) or not x:
         raise ctx.err(x, owner, fld, "empty list in constraint")
@@ -283,11 +303,23 @@ def _check_constraint(ctx: _Ctx, x: Any, bound: set[str], fld: str, owner: Any) 
         want = str(lo) if lo == hi else (f"{lo}..{hi}" if hi is not None else f">= {lo}")
         raise ctx.err(x, owner, fld, f"'{op.name}' takes {want} argument(s), got {n}")
     if op.name == "quote":
-        if isinstance(x[1], list):
-            raise ctx.err(x[1], x, fld, "only symbols and numbers may be quoted")
+        q = x[1]
+        if isinstance(q, list) or (isinstance(q, str) and not isinstance(q, Symbol)):
+            raise ctx.err(q, x, fld, "only symbols and numbers may be quoted")
+        if isinstance(q, Symbol) and q.name == "nil":
+            q.name = "NIL"
+        elif isinstance(q, (int, float)):
+            _check_number(ctx, q, x, fld)
         return
     for y in x[1:]:
         _check_constraint(ctx, y, bound, fld, x)
+
+
+def _check_number(ctx: _Ctx, x: Any, owner: Any, fld: str) -> None:
+    """Refuse a number the inference program cannot name: a decimal out of range."""
+    if isinstance(x, float) and not math.isfinite(x):
+        shown = getattr(x, "text", None) or repr(float(x))
+        raise ctx.err(x, owner, fld, f"the number {shown} is out of range (at most about 1.8e308)")
 
 
 def _params(ctx: _Ctx, form: Any, owner: Any, fld: str, what: str) -> tuple[str, tuple[str, ...]]:
@@ -295,10 +327,9 @@ def _params(ctx: _Ctx, form: Any, owner: Any, fld: str, what: str) -> tuple[str,
         raise ctx.err(form, owner, fld, f"expected ({what} PARAM ...)")
     if not isinstance(form[0], Symbol):
         raise ctx.err(form[0], form, fld, f"expected a {what} name (a symbol)")
-    if form[0].name in RESERVED_TYPES:
-        raise ctx.err(
-            form[0], form, fld, f"'{form[0].name}' is a name the inference program reserves"
-        )
+    reserved = reserved_type_problem(form[0].name)
+    if reserved:
+        raise ctx.err(form[0], form, fld, reserved)
     params = []
     for j, p in enumerate(form[1:]):
         if not isinstance(p, Symbol):

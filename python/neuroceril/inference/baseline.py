@@ -33,8 +33,11 @@ only parsimony pointers, so all explanations can be counted and enumerated.
 minimum cost; :func:`interleaving_degree` measures a forest's interleaving.
 
 Constraint language semantics (see :mod:`neuroceril.formats.kb`): values are symbols (``str``)
-and numbers; ``NIL`` and ``false`` are false, everything else is true; ``eq``/``not``
-return ``true`` or ``NIL``.  A lookup of a missing object/property raises
+and numbers; ``NIL`` (also spelt ``nil``) and ``false`` are false, everything else is
+true; ``eq``/``not`` return ``true`` or ``NIL``. Values are compared as the machine
+compares them (:func:`neuroceril.formats.demo.same_value`), in ``eq`` and in unification
+alike: an integer never equals a decimal (``2`` is not ``2.0``, unlike Python's ``==``).
+A lookup of a missing object/property raises
 :class:`ConstraintLookupError`, which ``try`` catches; if it escapes the whole
 constraint, the constraint counts as not satisfied (the hypothesis is abandoned).
 """
@@ -46,7 +49,7 @@ from collections.abc import Iterable, Iterator, Mapping, Sequence
 from dataclasses import dataclass, field
 from typing import Any
 
-from ..formats.demo import Demo, Value, environment_states
+from ..formats.demo import Demo, Value, canonical_value, environment_states, same_value, value_key
 from ..formats.explanation import Tree
 from ..formats.kb import KB, Schema, constraint_variables
 from ..formats.reader import Symbol, to_source
@@ -115,9 +118,9 @@ def truthy(v: Any) -> bool:
 
 def _const(x: Any) -> Value:
     if isinstance(x, Symbol):
-        return x.name
+        return canonical_value(x.name)
     if isinstance(x, (int, float)) and not isinstance(x, bool):
-        return x
+        return canonical_value(x)
     raise ConstraintError(f"cannot quote {x!r}")
 
 
@@ -129,12 +132,12 @@ def evaluate_constraint(expr: Any, bindings: Mapping[str, Value], env: Env) -> V
     """
     if isinstance(expr, Symbol):
         if expr.name in ("NIL", "nil", "true", "false"):
-            return expr.name
+            return canonical_value(expr.name)
         if expr.name not in bindings:
             raise ConstraintError(f"unbound variable '{expr.name}'")
         return bindings[expr.name]
     if isinstance(expr, (int, float)) and not isinstance(expr, bool):
-        return expr
+        return canonical_value(expr)
     if not isinstance(expr, (list, tuple)) or not expr or not isinstance(expr[0], Symbol):
         raise ConstraintError(f"not a constraint expression: {expr!r}")
     op, args = expr[0].name, expr[1:]
@@ -143,7 +146,7 @@ def evaluate_constraint(expr: Any, bindings: Mapping[str, Value], env: Env) -> V
     if op == "eq":
         a = evaluate_constraint(args[0], bindings, env)
         b = evaluate_constraint(args[1], bindings, env)
-        return TRUE if a == b else NIL
+        return TRUE if same_value(a, b) else NIL
     if op == "not":
         return NIL if truthy(evaluate_constraint(args[0], bindings, env)) else TRUE
     if op == "and":
@@ -212,8 +215,10 @@ class Node:
 
     @property
     def key(self) -> tuple[Any, ...]:
-        """Return an identity key: label, span and the children's identities."""
-        return (self.type, self.args, self.start, self.end, tuple(id(c) for c in self.children))
+        """Return an identity key: label (its arguments by value_key, so that 2 and 2.0
+        stay apart), span and the children's identities."""
+        args = tuple(map(value_key, self.args))
+        return (self.type, args, self.start, self.end, tuple(id(c) for c in self.children))
 
     def actions(self) -> tuple[int, ...]:
         """Return the 0-based indices of the actions under the node, ascending."""
@@ -263,7 +268,7 @@ def _unify(
     out = dict(bindings)
     for p, a in zip(params, args):
         if p in out:
-            if out[p] != a:
+            if not same_value(out[p], a):
                 return None
         else:
             out[p] = a
@@ -406,7 +411,11 @@ def _size(node: Node) -> int:
 
 def _in_unary_chain(node: Node, type_: str, args: tuple[Value, ...]) -> bool:
     while True:
-        if node.type == type_ and node.args == args:
+        if (
+            node.type == type_
+            and len(node.args) == len(args)
+            and all(map(same_value, node.args, args))
+        ):
             return True
         if len(node.children) != 1:
             return False

@@ -27,7 +27,7 @@ from dataclasses import dataclass, field
 from typing import Any
 
 from ..formats.data import data_dir
-from ..formats.demo import LITERALS, Action, Demo
+from ..formats.demo import LITERALS, Action, Demo, canonical_value
 from ..formats.errors import FormatError, InputError
 from ..formats.explanation import Tree
 from ..formats.kb import KB, MAX_CONSTRAINT_DEPTH, Schema, constraint_depth, constraint_variables
@@ -123,11 +123,22 @@ def _substitute(expr: Any, where: dict[str, str]) -> str:
             return where[x.name]
         if isinstance(x, (list, SList)):
             if x and isinstance(x[0], Symbol) and x[0].name == "quote":
-                return to_source(x)
+                return "'" + _constant(x[1])
             return "(" + " ".join(walk(y) for y in x) + ")"
-        return to_source(x)
+        return _constant(x)
 
     return walk(expr)
+
+
+def _constant(x: Any) -> str:
+    """A constant of a constraint as source, in the one spelling the demonstration's
+    values are fed in (`canonical_value`: nil is NIL, -0.0 is 0.0), so that the machine's
+    eq compares what the baseline compares."""
+    if isinstance(x, Symbol):
+        return to_source(Symbol(canonical_value(x.name)))
+    if isinstance(x, (int, float)) and not isinstance(x, bool):
+        return to_source(canonical_value(x))
+    return to_source(x)
 
 
 def _may_raise(expr: Any) -> bool:
@@ -357,8 +368,11 @@ def demo_inputs(demo: Demo) -> list[Any]:
 
 
 def _data(x: Any) -> Any:
+    """A fact or an action as the machine reads it: its values in their one spelling
+    (`canonical_value`), symbols as Symbols."""
     if isinstance(x, list):
         return SList(_data(y) for y in x)
+    x = canonical_value(x)
     return x if not isinstance(x, str) else Symbol(x)
 
 

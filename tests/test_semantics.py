@@ -1,0 +1,189 @@
+"""One meaning for the values of demos and KBs (issue 39): number kinds, ``nil``, names
+the inference program reserves. The machine (emulated and check backends) and the
+exhaustive baseline must give the same explanation, never two confident answers."""
+
+from __future__ import annotations
+
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+from neuroceril.formats.demo import parse_demo
+from neuroceril.formats.errors import FormatError
+from neuroceril.formats.kb import parse_kb
+from neuroceril.inference import baseline
+
+REPO = Path(__file__).resolve().parents[1]
+
+PRESS_KB = """
+(schema (press_and_let_go g s)
+  (effect (press_dock_toggle g s v) (eq v '{const}))
+  (effect (release g)))
+"""
+
+PRESS_DEMO = """
+(demo press
+  (title "a toggle pressed at {value}, then let go")
+  (objects (g (gripping none)) (s (identity Switch)))
+  (actions
+    (step (press_dock_toggle g s {value}))
+    (step (release g))))
+"""
+
+
+def _labels(trees) -> list[str]:
+    return [t.label() for t in trees]
+
+
+def _agree(demo, kb, backends=("emulated", "check")) -> list[str]:
+    """Explain on the baseline and the given backends; assert they give one answer and
+    return its top-level labels."""
+    from neuroceril.inference.infer import explain
+
+    base = baseline.explain(demo, kb)
+    assert base.min_covers == 1, "the test demos have one minimum cover"
+    want = _labels(base.trees())
+    for backend in backends:
+        inf = explain(demo, kb, backend=backend)
+        assert inf.ok, (backend, inf.error, inf.run.mismatch)
+        assert _labels(inf.trees) == want, backend
+        assert inf.trees == base.trees(), backend
+        assert baseline.verify(demo, kb, inf.trees, result=base) == []
+    return want
+
+
+def test_values_compare_by_kind_and_value():
+    from neuroceril.formats.demo import same_value, value_key
+
+    assert same_value(2.0, 2.0) and same_value(2, 2) and same_value("nil", "NIL")
+    assert not same_value(2, 2.0) and not same_value(2.0, 2) and not same_value(1, "1")
+    assert same_value(-0.0, 0.0) and value_key(-0.0) == value_key(0.0)
+    assert value_key(True) != value_key(1)
+
+
+@pytest.mark.parametrize(
+    ("value", "const", "joined"),
+    [
+        ("2.0", "2", False),  # a decimal never equals an integer...
+        ("2", "2.0", False),  # ...either way round
+        ("2.0", "2.00", True),  # one decimal, however written
+        ("2", "2", True),
+        ("2e0", "2.0", True),
+    ],
+)
+def test_number_kinds_mean_the_same_on_the_machine_and_the_baseline(value, const, joined):
+    pytest.importorskip("neuroceril_cpp")
+    demo = parse_demo(PRESS_DEMO.format(value=value), "press.demo")
+    kb = parse_kb(PRESS_KB.format(const=const), "press.kb")
+    labels = _agree(demo, kb)
+    shown = "2" if value == "2" else "2.0"
+    if joined:
+        assert labels == ["press_and_let_go(g, s)"]
+    else:
+        assert labels == [f"press_dock_toggle(g, s, {shown})", "release(g)"]
+
+
+DRAWER_DEMO = """
+(demo drawer
+  (title "the drawer moved with offset {offset}")
+  (objects (g (gripping none)) (d (identity DockDrawer)) (shelf (identity Place)))
+  (actions
+    (step (move_arm_and_grasp g d))
+    (step (move_grasped_object g shelf {offset}))
+    (step (release g))))
+"""
+
+
+@pytest.mark.parametrize(
+    ("offset", "intention"), [("nil", "close"), ("NIL", "close"), ("true", "open")]
+)
+def test_nil_is_NIL_as_a_demo_value(offset, intention, repo):
+    pytest.importorskip("neuroceril_cpp")
+    from neuroceril.formats.kb import load_kb
+
+    demo = parse_demo(DRAWER_DEMO.format(offset=offset), "drawer.demo")
+    assert demo.actions[1].args[2] == ("NIL" if offset != "true" else "true")
+    labels = _agree(demo, load_kb(repo / "kb" / "il.kb"))
+    assert labels == [f"{intention}_dock_drawer(d)"]
+
+
+NIL_KB = """
+(schema (plain obj)
+  (effect (move_arm_and_grasp gripper obj) (eq {nil} (try (prop obj 'color))))
+  (effect (release gripper)))
+"""
+
+
+@pytest.mark.parametrize("nil", ["nil", "'nil", "NIL", "(quote nil)"])
+def test_nil_is_NIL_as_a_kb_constant(nil):
+    pytest.importorskip("neuroceril_cpp")
+    demo = parse_demo(
+        """(demo grasp (title "t")
+             (objects (g (gripping none)) (a (color red)) (b (size 2)))
+             (actions (step (move_arm_and_grasp g a)) (step (release g))
+                      (step (move_arm_and_grasp g b)) (step (release g))))""",
+        "grasp.demo",
+    )
+    kb = parse_kb(NIL_KB.format(nil=nil), "nil.kb")
+    # a has a colour, so only b (whose colour is missing: try gives NIL) is plain
+    assert _agree(demo, kb) == ["move_arm_and_grasp(g, a)", "release(g)", "plain(b)"]
+
+
+@pytest.mark.parametrize("name", ["<next>", "<len>", "<best>", "<end>", "<in>"])
+def test_a_demo_refuses_the_names_the_inference_program_reserves(name, tmp_path):
+    text = f"""(demo r (title "t") (objects (g (gripping none)))
+  (actions
+    (step ({name} g))))"""
+    with pytest.raises(FormatError) as err:
+        parse_demo(text, "r.demo")
+    assert (err.value.line, err.value.column, err.value.field) == (3, 12, "actions[0].action")
+    assert "reserves" in err.value.message
+    # the KB reader refuses the same names, with the same words
+    with pytest.raises(FormatError) as kerr:
+        parse_kb(f"(schema (c g) (effect ({name} g)))", "r.kb")
+    assert kerr.value.message == err.value.message
+    path = tmp_path / "r.demo"
+    path.write_text(text)
+    cmd = [sys.executable, "-m", "neuroceril", "explain", str(path), "--backend", "emulated"]
+    env = {"PYTHONPATH": str(REPO / "python"), "PATH": "/usr/bin:/bin"}
+    done = subprocess.run(cmd, capture_output=True, text=True, env=env, timeout=120)
+    assert done.returncode == 2
+    assert done.stderr.startswith(f"{path}:3:12: actions[0].action: '{name}'")
+
+
+@pytest.mark.parametrize(
+    ("objects", "field"),
+    [
+        ("(g (color <absent>))", "objects.g.color"),
+        ("(<end> (color red))", "objects[0]"),
+        ("(g (<in> red))", "objects.g[0]"),
+    ],
+)
+def test_a_demo_refuses_reserved_names_as_objects_and_values(objects, field):
+    with pytest.raises(FormatError) as err:
+        parse_demo(f'(demo r (title "t") (objects {objects}) (actions))', "r.demo")
+    assert err.value.field == field and "reserves" in err.value.message
+
+
+@pytest.mark.parametrize("literal", ["true", "NIL", "nil", "none", "false"])
+def test_a_literal_cannot_name_an_object(literal):
+    with pytest.raises(FormatError) as err:
+        parse_demo(f'(demo r (title "t") (objects ({literal} (color red))) (actions))', "r.demo")
+    assert err.value.field == "objects[0]" and "literal" in err.value.message
+
+
+@pytest.mark.parametrize("number", ["1e999", "-1e400"])
+def test_a_number_out_of_range_is_refused_where_it_is_written(number):
+    with pytest.raises(FormatError) as err:
+        parse_demo(f'(demo r (title "t") (objects (g (w {number}))) (actions))', "r.demo")
+    assert (err.value.line, err.value.field) == (1, "objects.g.w") and number in err.value.message
+    with pytest.raises(FormatError) as kerr:
+        parse_kb(f"(schema (c g) (effect (a g) (eq g '{number})))", "r.kb")
+    assert kerr.value.field == "schemas[0].effects[0].constraint"
+
+
+def test_a_quoted_string_is_not_a_constant():
+    with pytest.raises(FormatError) as err:
+        parse_kb("""(schema (c g) (effect (a g) (eq g '"x")))""", "r.kb")
+    assert err.value.field == "schemas[0].effects[0].constraint"
