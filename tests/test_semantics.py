@@ -9,9 +9,12 @@ import sys
 from pathlib import Path
 
 import pytest
+from hypothesis import given
+from hypothesis import strategies as st
 from neuroceril.formats.demo import parse_demo
 from neuroceril.formats.errors import FormatError
 from neuroceril.formats.kb import parse_kb
+from neuroceril.formats.reader import sym
 from neuroceril.inference import baseline
 
 REPO = Path(__file__).resolve().parents[1]
@@ -187,3 +190,37 @@ def test_a_quoted_string_is_not_a_constant():
     with pytest.raises(FormatError) as err:
         parse_kb("""(schema (c g) (effect (a g) (eq g '"x")))""", "r.kb")
     assert err.value.field == "schemas[0].effects[0].constraint"
+
+
+# ------------------------------------------------------------------ the LISP printer
+
+_TEXT = st.text(
+    alphabet=st.one_of(
+        st.sampled_from("\"\\ \n\t;#()'abcXYZ019<>-_"),
+        st.characters(codec="utf-8", exclude_categories=("Cs", "Cc")),
+    ),
+    max_size=12,
+)
+
+
+@pytest.mark.parametrize("text", ['say "hi"', "a\\b", '\\"', '"', "\\", "", "(x) ; #"])
+def test_the_printer_escapes_what_the_reader_unescapes(text):
+    pytest.importorskip("neuroceril_cpp")
+    from neuroceril.formats.reader import read_all, to_source
+    from neuroceril.vm.machine import run_source
+
+    run = run_source(f"(print {to_source(text)}) (print '({to_source(text)} x))")
+    assert run.error is None
+    assert read_all(run.output) == [text, [text, sym("x")]]
+
+
+@given(strings=st.lists(_TEXT, min_size=1, max_size=4))
+def test_what_the_machine_prints_reads_back(strings):
+    # a program of string literals, printed by the machine's own printer, read back
+    pytest.importorskip("neuroceril_cpp")
+    from neuroceril.formats.reader import read_all, to_source
+    from neuroceril.vm.machine import run_source
+
+    run = run_source(" ".join(f"(print {to_source(s)})" for s in strings))
+    assert run.error is None, run.error
+    assert read_all(run.output) == strings

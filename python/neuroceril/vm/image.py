@@ -10,7 +10,7 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 from typing import Any
 
-from ..formats.reader import Float, Int, Pos, SList, String, Symbol, pos_of
+from ..formats.reader import Float, Int, Pos, SList, String, Symbol, pos_of, to_source
 
 __all__ = ["Image", "Cell", "NIL", "atom_type", "load", "symbol_text"]
 
@@ -20,11 +20,13 @@ SELF_EVALUATING = {"NIL": "nil", "true": "true", "false": "false"}
 
 def symbol_text(x: Any) -> str:
     """Take an atom; return its lexicon symbol. Numbers and strings keep their source
-    text, so ``2.0`` prints as written (the authors' machines read numbers as symbols)."""
+    text, so ``2.0`` prints as written (the authors' machines read numbers as symbols); a
+    string's is its source form, quotes and backslashes escaped, so that what the machine
+    prints reads back to the same string."""
     if isinstance(x, Symbol):
         return x.name
     if isinstance(x, String):
-        return '"' + str(x) + '"'
+        return to_source(str(x))
     if isinstance(x, bool):
         return "true" if x else "false"
     if isinstance(x, (Int, Float)) and x.text is not None:
