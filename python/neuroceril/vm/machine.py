@@ -59,6 +59,16 @@ class Mismatch:
 
 @dataclass
 class RunResult:
+    """What a run on the machine gave: `output`, the printed text (`tokens` rendered);
+    `tokens`, the printed lexicon tokens; `reason`, why it ended ("halted",
+    "input_exhausted", "max_steps"; "mismatch" on check); `timesteps`, all of the run's;
+    `metrics`, the memories learned (attractors, transitions, bindings, namespaces) and
+    the timesteps, counted from the program's first `<begin>` print on if it has one
+    (`setup_timesteps` before it); `error`, the first `error:...` token printed, if any;
+    `mismatch`, the check backend's first difference; `lifespans`, each attractor's
+    (first learned, last used) timesteps; `gates`, how often each gate opened; `sizes`,
+    each region's units."""
+
     output: str
     tokens: list[str]
     reason: str
@@ -419,11 +429,16 @@ class Lockstep:
         return self._steps_before + self.lock.steps
 
     def feed(self, tokens: list[str]) -> None:
+        """Queue input tokens for `(read)` on both networks alike."""
         for built in (self.neural, self.emul):
             _offer(built, tokens)
         self.lock.feed(tokens)
 
     def run(self, max_steps: int, progress: Callable[[int], object] | None = None) -> RunResult:
+        """Step both networks in lockstep for at most `max_steps` timesteps (calling
+        `progress` with each batch done); return the neural network's RunResult, with
+        the first mismatch if there was one. Raises MachineError if either network
+        stopped itself (a full pattern space, a stack overflow, the self-check)."""
         budget, printed = max_steps, []
         while budget > 0:
             batch = budget if progress is None else min(budget, PROGRESS_BATCH)

@@ -100,6 +100,7 @@ def read(region: str) -> Op:
 
 
 def halt_op() -> Op:
+    """The halt gate: the run stops after this timestep."""
     return Op("halt", "")
 
 
@@ -165,6 +166,7 @@ class Routine:
         return self._add(ops, ("return",))
 
     def halt(self, *ops: Op) -> Routine:
+        """A last step: its ops and the halt gate; the run stops there."""
         return self._add((*ops, halt_op()), ("halt",))
 
 
@@ -176,6 +178,8 @@ class Microcode:
         self.extra_states: list[str] = []
 
     def routine(self, name: str) -> Routine:
+        """Take a new routine's name; return the empty Routine, registered under it.
+        Raises ValueError if a routine of that name exists."""
         if name in self.routines:
             raise ValueError(f"routine {name!r} defined twice")
         r = Routine(name)
