@@ -336,14 +336,30 @@ def baseline_task(task: tuple[str, int, int]) -> dict[str, Any]:
 
 def _fresh(fn: Any, tasks: list[Any], desc: str) -> list[Any]:
     """Run each task in a fresh process, one at a time (so that each peak RSS is its
-    own and runs do not share the CPU), under a progress bar."""
+    own and runs do not share the CPU), under a progress bar. A task that raises gives
+    a row that says so (ok False, its error), and the others still run."""
     ctx = mp.get_context("spawn")
     out = []
     with common.progress(tasks, desc=desc) as bar:
         for t in bar:
             bar.set_postfix_str(" ".join(map(str, t[:4])))
             with ctx.Pool(1, maxtasksperchild=1) as pool:
-                out.append(pool.apply(fn, (t,)))
+                try:
+                    out.append(pool.apply(fn, (t,)))
+                except Exception as err:  # noqa: BLE001 - reported in the result
+                    kind = {batch_task: "batch", online_task: "online"}.get(fn, "baseline")
+                    backend = t[4] if kind == "online" else (t[3] if kind == "batch" else "")
+                    out.append(
+                        {
+                            "kind": kind,
+                            "shape": t[0],
+                            "backend": backend,
+                            "accounting": t[2] if kind != "baseline" else "",
+                            "act": t[1],
+                            "ok": False,
+                            "error": f"{type(err).__name__}: {err}",
+                        }
+                    )
     return out
 
 
@@ -380,7 +396,7 @@ def flatness(results: list[dict[str, Any]]) -> list[dict[str, Any]]:
         entry["rss_mb_per_action"] = (rss[-1] - rss[0]) / max(1, rows[-1]["act"] - rows[0]["act"])
         entry["load"] = max(r["load"] for r in mine)
         out.append(entry)
-    online = [r for r in results if r["kind"] == "online"]
+    online = [r for r in results if r["kind"] == "online" and r["ok"]]
     for key in sorted({(r["shape"], r["backend"], r["accounting"]) for r in online}):
         rows = sorted(
             (r for r in online if (r["shape"], r["backend"], r["accounting"]) == key),
@@ -558,7 +574,7 @@ def markdown(results: list[dict[str, Any]], settings: dict[str, Any]) -> list[st
         "",
     ]
     online = sorted(
-        (r for r in results if r["kind"] == "online"),
+        (r for r in results if r["kind"] == "online" and r["ok"]),
         key=lambda r: (r["shape"], r["backend"], r["accounting"], r["act"]),
     )
     if online:
@@ -714,7 +730,7 @@ def plot(results: list[dict[str, Any]]) -> Any:
         ax[3 if e["mode"] == "batch" else 4].plot(
             x, [1e3 * v for v in e["wall_s_net"]], label=label, **kw
         )
-    base = [r for r in results if r["kind"] == "baseline"]
+    base = [r for r in results if r["kind"] == "baseline" and r["ok"]]
     for shape in sorted({r["shape"] for r in base}):
         rows = sorted((r for r in base if r["shape"] == shape), key=lambda r: r["act"])
         ax[5].plot(
@@ -862,9 +878,10 @@ def main(argv: list[str] | None = None) -> int:
     for name, fn, tasks in _phases(shapes, accountings, backends, lengths, args):
         for res in _fresh(fn, tasks, name):
             results += res if isinstance(res, list) else [res]
-    path = report.write(
-        args.out, markdown(results, settings), summary(results, settings), plot(results)
-    )
+        # After each phase, so that a run stopped later keeps what it measured.
+        path = report.write(
+            args.out, markdown(results, settings), summary(results, settings), plot(results)
+        )
     print(path.read_text())
     return 1 if failures(results) else 0
 
