@@ -16,7 +16,9 @@ $SUDO apt-get install -y -qq --no-install-recommends \
 PY=${PYTHON:-python3}
 "$PY" -m pip install -q --upgrade pip
 "$PY" -m pip install -q cmake ninja "scikit-build-core>=0.10" "pybind11>=2.12"
-"$PY" -m pip install -q ".[test]"
+# test: pytest, ruff, hypothesis; docs: MkDocs with mkdocs-material and mkdocstrings
+# (scripts/test.sh builds the site with --strict)
+"$PY" -m pip install -q ".[test,docs]"
 echo "neuroceril installed for $("$PY" -c 'import sys; print(sys.executable)')"
 
 # ---------------------------------------------------------------------------- ROS 1 bridge

@@ -1,6 +1,6 @@
 #!/usr/bin/env bash
-# Runs every test: the C++ engine's unit tests (ctest), the Python style checks (ruff) and
-# the Python suite (pytest).
+# Runs every test: the C++ engine's unit tests (ctest), the Python style checks (ruff), the
+# documentation's build (mkdocs --strict) and the Python suite (pytest).
 set -euo pipefail
 cd "$(dirname "$0")/.."
 PY=${PYTHON:-python3}
@@ -12,6 +12,10 @@ ctest --test-dir build/ctest --output-on-failure
 # Style: PEP 8 and the lint rules of pyproject.toml, and ruff's formatting.
 "$PY" -m ruff check .
 "$PY" -m ruff format --check .
+
+# The documentation site: a broken link or anchor, a missing snippet or a docstring
+# griffe cannot read fails (mkdocs.yml); the site goes to site/ (ignored by git).
+NO_MKDOCS_2_WARNING=1 "$PY" -m mkdocs build --strict --quiet
 
 "$PY" -m pytest -q
 
