@@ -242,7 +242,10 @@ def test_baseline_subcommand_prints_the_minimum_covers_and_with_all_every_cover(
     assert out.count("## minimum cover") == 2 and "discard_object(c4)" in out
     assert main(["baseline", "remove_red_drive_1", "--all", "--max-covers", "3"]) == 0
     out = capsys.readouterr().out
-    assert out.count("## cover ") == 3 and "(shown: 3 of 8; see --max-covers)" in out
+    assert (
+        out.count("## cover ") == 3
+        and "(shown: 3 of 8; 5 more covers: --max-covers N to see more)" in out
+    )
 
 
 def test_baseline_subcommand_reports_bad_files_as_explain_does(tmp_path, capsys) -> None:

@@ -20,10 +20,11 @@ def write(tmp_path, text: str, name: str = "prog.lisp") -> str:
     return str(path)
 
 
-def session(*lines: str, **kw) -> str:
-    """Take REPL input lines; return everything the session wrote (errors included)."""
+def session(*lines: str, status: int = 0, **kw) -> str:
+    """Take REPL input lines (and the exit status the session should end with); return
+    everything the session wrote (errors included)."""
     out = io.StringIO()
-    assert repl(lines, out, **kw) == 0
+    assert repl(lines, out, **kw) == status
     return out.getvalue()
 
 
@@ -135,7 +136,7 @@ def test_repl_prints_output_then_the_value():
 
 
 def test_repl_reader_error_is_reported_and_the_session_goes_on():
-    out = session("(var x 'a)", "(print x))", "(cons x x)")
+    out = session("(var x 'a)", "(print x))", "(cons x x)", status=2)
     assert out == "a\n<repl>:2:10: unexpected ')'\n(a . a)\n"
 
 
@@ -145,17 +146,17 @@ def test_repl_multi_line_input_and_continuation_prompt():
 
 
 def test_repl_reports_locations_in_session_lines():
-    out = session("'a", "(print", "  'b @)")
+    out = session("'a", "(print", "  'b @)", status=2)
     assert out == "a\n<repl>:3:6: unexpected character '@'\n"
 
 
-def test_repl_uncaught_error_is_reported_and_the_machine_goes_on():
-    out = session("'a", "y", "(var y 'b)", "y")
-    assert out == "a\nerror:unbound-variable\nb\nb\n"
+def test_repl_uncaught_error_is_reported_at_its_form_and_the_machine_goes_on():
+    out = session("'a", "y", "(var y 'b)", "  y", status=1)
+    assert out == "a\n<repl>:2:1: uncaught error:unbound-variable\nb\nb\n"
 
 
 def test_repl_unfinished_input_at_eof_is_reported():
-    out = session("'a", "(print 'b")
+    out = session("'a", "(print 'b", status=2)
     assert out == "a\n<repl>:2:1: unclosed '('\n"
 
 

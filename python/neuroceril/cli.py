@@ -10,15 +10,25 @@ non-neural CERIL covering of a demonstration).
 from __future__ import annotations
 
 import argparse
+import math
 import sys
+import tempfile
 from pathlib import Path
-from typing import TYPE_CHECKING
+from typing import TYPE_CHECKING, Callable, TextIO, TypeVar
+
+T = TypeVar("T")
 
 if TYPE_CHECKING:
     from .formats.demo import Demo
     from .formats.kb import KB
 
 BACKENDS = ("neural", "emulated", "check")
+MAX_SEED = 2**64 - 1  # the engine's seed type: uint64
+MAX_UNITS = 2**24  # --mem/--ns; see _units
+MAX_STEPS = 2**63 - 1  # the engine's timestep counter: int64
+MAX_WORKERS = 256  # local Dask worker processes; more is a typo, not a cluster
+DEFAULT_CLUSTER_TIMEOUT = 5.0  # seconds to reach a --cluster scheduler (Dask's own is 30)
+DEFAULT_MAX_COVERS = 10  # baseline: covers printed unless --max-covers says otherwise
 
 
 def _machine_options(p: argparse.ArgumentParser) -> None:
@@ -26,24 +36,26 @@ def _machine_options(p: argparse.ArgumentParser) -> None:
     _backend_options(p)
     p.add_argument(
         "--mem",
-        type=int,
+        type=_units,
         default=None,
         metavar="N",
-        help="units in each memory (cell) region (default 4096)",
+        help=f"units in each memory (cell) region, 1 to {MAX_UNITS} (default: sized for the "
+        "run); below what the program needs to be built it is refused, naming that minimum",
     )
     p.add_argument(
         "--ns",
-        type=int,
+        type=_units,
         default=None,
         metavar="N",
-        help="units in each namespace region (default 4096)",
+        help=f"units in each namespace region, 1 to {MAX_UNITS} (default: sized for the run; "
+        "4096 when only --mem is given, and --mem is 4096 when only --ns is)",
     )
     p.add_argument(
         "--max-steps",
-        type=int,
+        type=_max_steps,
         default=50_000_000,
         metavar="N",
-        help="stop after N timesteps (default 50000000)",
+        help=f"stop after N timesteps, 0 to {MAX_STEPS} (default 50000000)",
     )
 
 
@@ -52,7 +64,7 @@ def _parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(prog="neuroceril", description=__doc__.splitlines()[0])
     sub = parser.add_subparsers(dest="command", required=True)
     demo = sub.add_parser("engine-demo", help="store and recall attractors, run a gated controller")
-    demo.add_argument("--seed", type=int, default=0, help="random seed (default 0)")
+    _seed_option(demo)
 
     run = sub.add_parser(
         "run",
@@ -88,7 +100,12 @@ def _parser() -> argparse.ArgumentParser:
         help="interactive session with the machine's own read-eval-print loop",
         description="Read and evaluate expressions interactively: one machine reads each "
         "expression with its read microcode, evaluates it and prints its value; definitions "
-        "persist and an uncaught error is reported without ending the session. Ctrl-D exits.",
+        "persist. An uncaught error, or a stop of the machine (stack overflow, step limit, "
+        "which counts per form), is reported at its form (<repl>:line:col) and the session "
+        "goes on with the next form. Ctrl-D exits. Exit status with piped input: 0 every "
+        "form read and evaluated cleanly, 1 some form raised an uncaught error or stopped "
+        "the machine, 2 some input could not be read (or --mem/--ns too small to build the "
+        "machine), 3 check-backend mismatch; an interactive session exits 0.",
     )
     _machine_options(repl)
 
@@ -161,7 +178,11 @@ def _parser() -> argparse.ArgumentParser:
         "(default 0.25,0.5,0.75,1,1.5)",
     )
     swp.add_argument(
-        "--seeds", type=_int_list, default=[0], metavar="S,S,...", help="seeds (default 0)"
+        "--seeds",
+        type=_seed_list,
+        default=[0],
+        metavar="S,S,...",
+        help=f"seeds, each 0 to {MAX_SEED} (default 0)",
     )
     swp.add_argument("--backend", choices=("neural", "check"), default="neural")
     swp.add_argument("--codes", choices=("orthogonal", "random"), default="orthogonal")
@@ -193,7 +214,7 @@ def _order_options(p: argparse.ArgumentParser) -> None:
         default=6,
         metavar="W",
         help="interleaved: an intention's next effect ends at most W actions after the one "
-        "before it (default 6)",
+        "before it (default 6; a W beyond the demonstration's length is that length)",
     )
 
 
@@ -221,7 +242,12 @@ def _import_parser(sub: argparse._SubParsersAction) -> None:
     )
     imp.add_argument("transcript", help="the transcript, e.g. demo_il.json")
     imp.add_argument("-o", "--output", required=True, metavar="DEMO", help="the .demo file")
-    imp.add_argument("--name", default=None, help="the demo's name (default: the transcript's)")
+    imp.add_argument(
+        "--name",
+        type=_demo_name,
+        default=None,
+        help="the demo's name, a symbol (default: the transcript's)",
+    )
     imp.add_argument(
         "--no-serialize",
         action="store_true",
@@ -245,13 +271,20 @@ def _baseline_parser(sub: argparse._SubParsersAction) -> None:
     base.add_argument(
         "--kb", default="il", help="a KB name in kb/ or a path to a .kb file (default il)"
     )
-    base.add_argument("--all", action="store_true", help="print every cover, not only the minimum")
+    base.add_argument(
+        "--all",
+        action="store_true",
+        help="print covers of every cardinality, not only the minimum ones (still at most "
+        "--max-covers of them)",
+    )
     base.add_argument(
         "--max-covers",
         type=_positive_int,
-        default=10_000,
+        default=DEFAULT_MAX_COVERS,
         metavar="N",
-        help="print at most N covers (default 10000); the counts are always exact",
+        help=f"print at most N covers (default {DEFAULT_MAX_COVERS}: a cover of a long "
+        "demonstration is a tree over all its actions); the counts are always exact, and "
+        "a last line says how many more there are",
     )
     base.add_argument(
         "--order",
@@ -276,17 +309,68 @@ def _float_list(text: str) -> list[float]:
     except ValueError:
         msg = f"expected numbers separated by commas: {text!r}"
         raise argparse.ArgumentTypeError(msg) from None
-    if not values or any(v <= 0 for v in values):
-        raise argparse.ArgumentTypeError(f"expected positive numbers: {text!r}")
+    if not values or not all(math.isfinite(v) and v > 0 for v in values):
+        raise argparse.ArgumentTypeError(f"expected positive finite numbers: {text!r}")
     return values
 
 
-def _int_list(text: str) -> list[int]:
+def _whole(text: str, low: int, high: int, what: str = "") -> int:
+    """Take an option's text and its range; return the whole number, or raise the
+    argparse error naming the range (argparse adds the option's name)."""
     try:
-        return [int(t) for t in text.split(",") if t.strip()]
+        n = int(text)
     except ValueError:
-        msg = f"expected whole numbers separated by commas: {text!r}"
-        raise argparse.ArgumentTypeError(msg) from None
+        raise argparse.ArgumentTypeError(f"not a whole number: {text!r}") from None
+    if not low <= n <= high:
+        raise argparse.ArgumentTypeError(f"{what}must be {low} to {high}, not {n}")
+    return n
+
+
+def _seed(text: str) -> int:
+    # The engine's seed is a 64-bit unsigned integer (neuroceril_cpp.Network(seed)).
+    return _whole(text, 0, MAX_SEED, "a seed ")
+
+
+def _seed_list(text: str) -> list[int]:
+    parts = [t for t in text.split(",") if t.strip()]
+    if not parts:
+        raise argparse.ArgumentTypeError(f"expected seeds separated by commas: {text!r}")
+    return [_seed(t) for t in parts]
+
+
+def _units(text: str) -> int:
+    # The builder rounds a memory up to a power of two per block, so above 2**30 units
+    # the engine's region size (a 32-bit signed integer) overflows; well before that the
+    # emulator's state outgrows the machine (--mem and --ns of 4,194,304 units: 0.6 GB),
+    # so the limit is 2**24.
+    return _whole(text, 1, MAX_UNITS)
+
+
+def _max_steps(text: str) -> int:
+    return _whole(text, 0, MAX_STEPS)  # the engine counts timesteps in a signed 64-bit int
+
+
+def _workers(text: str) -> int:
+    return _whole(text, 1, MAX_WORKERS)
+
+
+def _seconds(text: str) -> float:
+    try:
+        t = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"not a number of seconds: {text!r}") from None
+    if not (math.isfinite(t) and 0 < t <= 3600):
+        raise argparse.ArgumentTypeError(f"must be more than 0 and at most 3600 s, not {text}")
+    return t
+
+
+def _demo_name(text: str) -> str:
+    from .robot.importer import name_problem
+
+    problem = name_problem(text, "demo name")
+    if problem:
+        raise argparse.ArgumentTypeError(problem)
+    return text
 
 
 def _worker_options(p: argparse.ArgumentParser) -> None:
@@ -294,11 +378,11 @@ def _worker_options(p: argparse.ArgumentParser) -> None:
     neuroceril.experiments.runner)."""
     p.add_argument(
         "--workers",
-        type=_positive_int,
+        type=_workers,
         default=1,
         metavar="N",
-        help="run the demos as tasks on a local Dask cluster of N worker processes "
-        "(default 1: one after another in this process)",
+        help=f"run the demos as tasks on a local Dask cluster of N worker processes, 1 to "
+        f"{MAX_WORKERS} (default 1: one after another in this process)",
     )
     p.add_argument(
         "--cluster",
@@ -306,6 +390,14 @@ def _worker_options(p: argparse.ArgumentParser) -> None:
         metavar="ADDRESS",
         help="run the tasks on the Dask scheduler at ADDRESS (e.g. tcp://host:8786) "
         "instead of a local cluster",
+    )
+    p.add_argument(
+        "--cluster-timeout",
+        type=_seconds,
+        default=DEFAULT_CLUSTER_TIMEOUT,
+        metavar="SECONDS",
+        help="give up connecting to --cluster after SECONDS, exit status 2 (default "
+        f"{DEFAULT_CLUSTER_TIMEOUT:g})",
     )
 
 
@@ -319,6 +411,13 @@ def _positive_int(text: str) -> int:
     return n
 
 
+def _seed_option(p: argparse.ArgumentParser) -> None:
+    """Add --seed to parser p."""
+    p.add_argument(
+        "--seed", type=_seed, default=0, help=f"random seed, 0 to {MAX_SEED} (default 0)"
+    )
+
+
 def _backend_options(p: argparse.ArgumentParser) -> None:
     """Add --backend and --seed to parser p (the options of `explain` and `battery`)."""
     p.add_argument(
@@ -328,7 +427,7 @@ def _backend_options(p: argparse.ArgumentParser) -> None:
         help="neural network, its symbolic emulator, or both compared step by "
         "step (default emulated)",
     )
-    p.add_argument("--seed", type=int, default=0, help="random seed (default 0)")
+    _seed_option(p)
 
 
 def _layout_option(p: argparse.ArgumentParser) -> None:
@@ -340,6 +439,54 @@ def _layout_option(p: argparse.ArgumentParser) -> None:
         help="memory layout: one memory (the paper's), or long-term memory (the program, "
         "flashed) separated from short-term memory (what the run learns); default unified",
     )
+
+
+def output_problem(path: str, *, directory: bool = False) -> str | None:
+    """Take an output path (a file, or with `directory` a folder the command creates if
+    need be and writes into); return why it cannot be written, or None if it can.
+
+    Commands check their outputs before they run, so that a run of minutes does not end
+    in a traceback; a file that did not exist before is left absent."""
+    p = Path(path)
+    folder = p if directory else p.parent
+    for up in [folder, *folder.parents]:
+        if up.exists():
+            if not up.is_dir():
+                return f"{up} is a file, not a folder"
+            break
+    try:
+        if directory:
+            p.mkdir(parents=True, exist_ok=True)
+            with tempfile.TemporaryFile(dir=p):
+                pass
+            return None
+        if not folder.is_dir():
+            return f"its folder {folder} does not exist"
+        if p.is_dir():
+            return "it is a folder"
+        existed = p.exists()
+        with open(p, "ab"):
+            pass
+        if not existed:
+            p.unlink()
+    except OSError as exc:
+        return exc.strerror or str(exc)
+    return None
+
+
+def cannot_write(
+    command: str, option: str, path: str, reason: str, err: TextIO | None = None
+) -> int:
+    """Print to `err` (default stderr) that `option`'s output `path` cannot be written,
+    and why; return exit status 2."""
+    print(f"neuroceril {command}: {option} {path}: cannot write: {reason}", file=err or sys.stderr)
+    return 2
+
+
+def _check_output(command: str, option: str, path: str | None, directory: bool = False) -> int:
+    """0 if `path` (None: the option not given) can be written, else 2 after saying why."""
+    problem = None if path is None else output_problem(path, directory=directory)
+    return 0 if problem is None else cannot_write(command, option, str(path), problem)
 
 
 def _data_file(arg: str, kind: str, suffix: str) -> Path:
@@ -363,11 +510,17 @@ def _explain(args: argparse.Namespace) -> int:
     if isinstance(loaded, int):
         return loaded
     demo, kb = loaded
+    if _check_output("explain", "--picture", args.picture):
+        return 2
 
     from .inference.explainer import explanation_json, explanation_picture, explanation_text
     from .inference.infer import explain
     from .vm.machine import MachineError
 
+    # A window wider than the demonstration allows nothing more (an effect ends at most
+    # len - 1 actions after another), but the program lists 1 .. window: clamp it (never
+    # below the default, so that a short demo runs as it always has).
+    window = min(args.window, max(6, len(demo.actions)))
     try:
         inf = explain(
             demo,
@@ -377,7 +530,7 @@ def _explain(args: argparse.Namespace) -> int:
             accounting=args.accounting,
             layout=args.layout,
             order=args.order,
-            window=args.window,
+            window=window,
         )
     except FormatError as exc:  # an action the KB cannot take
         print(exc, file=sys.stderr)
@@ -391,7 +544,10 @@ def _explain(args: argparse.Namespace) -> int:
     else:
         sys.stdout.write(explanation_text(inf))
     if args.picture:
-        explanation_picture(inf, args.picture, title=demo.title)
+        try:
+            explanation_picture(inf, args.picture, title=demo.title)
+        except OSError as exc:
+            return cannot_write("explain", "--picture", args.picture, exc.strerror or str(exc))
     if run.mismatch is not None:
         print(f"neuroceril explain: check backend mismatch at {run.mismatch}", file=sys.stderr)
         return 3
@@ -448,12 +604,17 @@ def _import(args: argparse.Namespace) -> int:
     except (OSError, UnicodeDecodeError) as exc:
         print(f"neuroceril import: cannot read {args.transcript}: {exc}", file=sys.stderr)
         return 2
-    header = [demo.title, f"Imported from {Path(args.transcript).name} by neuroceril import."]
-    try:
-        Path(args.output).write_text(format_demo(demo, header=header), encoding="utf-8")
-    except OSError as exc:
-        print(f"neuroceril import: cannot write {args.output}: {exc}", file=sys.stderr)
-        return 2
+    # Header lines are comments: a line break in a file name would end one early.
+    source = " ".join(Path(args.transcript).name.splitlines())
+    header = [" ".join(demo.title.splitlines()), f"Imported from {source} by neuroceril import."]
+    problem = output_problem(args.output)
+    if problem is None:
+        try:
+            Path(args.output).write_text(format_demo(demo, header=header), encoding="utf-8")
+        except OSError as exc:
+            problem = exc.strerror or str(exc)
+    if problem is not None:
+        return cannot_write("import", "-o", args.output, problem)
     print(f"wrote {args.output}: {len(demo.actions)} actions, {len(demo.objects)} objects")
     return 0
 
@@ -498,17 +659,25 @@ def _battery(args: argparse.Namespace) -> int:
             file=sys.stderr,
         )
         return 2
-    rows = run_battery(
-        backend=args.backend,
-        out=Path(args.out),
-        seed=args.seed,
-        progress=not args.no_progress,
-        figure8_demo=args.figure8_demo,
-        workers=args.workers,
-        cluster=args.cluster,
-        accountings=("paper", "lean") if args.accounting == "both" else (args.accounting,),
-        layout=args.layout,
+    if _check_output("battery", "--out", args.out, directory=True):
+        return 2
+    rows = _as_tasks(
+        "battery",
+        args,
+        lambda: run_battery(
+            backend=args.backend,
+            out=Path(args.out),
+            seed=args.seed,
+            progress=not args.no_progress,
+            figure8_demo=args.figure8_demo,
+            workers=args.workers,
+            cluster=args.cluster,
+            accountings=("paper", "lean") if args.accounting == "both" else (args.accounting,),
+            layout=args.layout,
+        ),
     )
+    if isinstance(rows, int):
+        return rows
     sys.stdout.write(
         markdown_table(rows, figure8_demo=args.figure8_demo, backend=args.backend, seed=args.seed)
     )
@@ -531,21 +700,54 @@ def _sweep(args: argparse.Namespace) -> int:
             names = ", ".join(known)
             print(f"neuroceril sweep: unknown demo {d!r} (one of {names})", file=sys.stderr)
             return 2
-    runs = run_sweep(
-        demos,
-        args.factors or DEFAULT_FACTORS,
-        args.seeds,
-        backend=args.backend,
-        codes=args.codes,
-        workers=args.workers,
-        cluster=args.cluster,
-        progress=not args.no_progress,
-        layout=args.layout,
+    if _check_output("sweep", "--out", args.out, directory=True):
+        return 2
+    runs = _as_tasks(
+        "sweep",
+        args,
+        lambda: run_sweep(
+            demos,
+            args.factors or DEFAULT_FACTORS,
+            args.seeds,
+            backend=args.backend,
+            codes=args.codes,
+            workers=args.workers,
+            cluster=args.cluster,
+            progress=not args.no_progress,
+            layout=args.layout,
+        ),
     )
-    write_sweep(runs, Path(args.out))
+    if isinstance(runs, int):
+        return runs
+    try:
+        write_sweep(runs, Path(args.out))
+    except OSError as exc:
+        return cannot_write("sweep", "--out", args.out, exc.strerror or str(exc))
     sys.stdout.write(sweep_markdown(runs))
     print(f"\nwrote {args.out}/: sweep.csv sweep.md sweep.png")
     return 0
+
+
+def _as_tasks(command: str, args: argparse.Namespace, work: Callable[[], T]) -> T | int:
+    """Run `work` (a battery or sweep, as tasks on --workers or --cluster); return what
+    it returns, or exit status 2 after saying why when no scheduler answers at --cluster
+    within --cluster-timeout, or when an output under --out cannot be written."""
+    import dask
+
+    from .experiments.runner import CONFIG_KEY, ClusterError
+
+    try:
+        with dask.config.set({CONFIG_KEY: args.cluster_timeout}):
+            return work()
+    except ClusterError as exc:
+        print(f"neuroceril {command}: --cluster {exc}", file=sys.stderr)
+        return 2
+    except OSError as exc:
+        out = Path(args.out).resolve()
+        name = Path(exc.filename).resolve() if isinstance(exc.filename, str) else None
+        if name is None or (name != out and out not in name.parents):
+            raise
+        return cannot_write(command, "--out", args.out, f"{exc.filename}: {exc.strerror}")
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -571,6 +773,8 @@ def main(argv: list[str] | None = None) -> int:
 
     sizes = make_sizes(args.mem, args.ns)
     if args.command == "run":
+        if _check_output("run", "--stats-json", args.stats_json):
+            return 2
         return run_file(
             args.file,
             backend=args.backend,
@@ -582,13 +786,20 @@ def main(argv: list[str] | None = None) -> int:
             repl=args.repl,
             layout=args.layout,
         )
+    import neuroceril_cpp as nc
+
+    from .vm.cli_run import sizes_problem
     from .vm.repl import interactive, repl
 
     opts = dict(backend=args.backend, seed=args.seed, sizes=sizes, max_steps=args.max_steps)
-    if sys.stdin.isatty():
-        return interactive(**opts)
-    # Piped input: no prompts, like other interpreters reading a script from stdin.
-    return repl(sys.stdin, sys.stdout, err=sys.stderr, **opts)
+    try:
+        if sys.stdin.isatty():
+            return interactive(**opts)
+        # Piped input: no prompts, like other interpreters reading a script from stdin.
+        return repl(sys.stdin, sys.stdout, err=sys.stderr, **opts)
+    except (nc.CapacityError, MemoryError) as exc:  # building the machine at sizes given
+        print(f"neuroceril repl: {sizes_problem(exc, sizes, None)}", file=sys.stderr)
+        return 2
 
 
 if __name__ == "__main__":

@@ -9,7 +9,9 @@ address (start one with ``dask scheduler`` and workers with ``dask worker ADDRES
 --nthreads 1`` on each machine, each with neuroceril installed). A progress bar counts
 finished tasks. A task that raises is retried (``retries``); a worker process that dies
 takes its task with it, and the scheduler runs that task again on another worker (up to
-Dask's ``distributed.scheduler.allowed-failures`` times, 3 by default).
+Dask's ``distributed.scheduler.allowed-failures`` times, 3 by default). A scheduler that
+does not answer within ``connect_timeout`` seconds (5 by default, not Dask's 30) raises
+:class:`ClusterError` naming the address.
 
 Why Dask: its scheduler and workers are pure Python (a wheel of a few MB, nothing to
 build), a local cluster needs no setup, and the same client code reaches a cluster
@@ -25,7 +27,15 @@ import os
 from collections.abc import Callable, Sequence
 from typing import Any, TypeVar
 
-__all__ = ["run_tasks"]
+__all__ = ["run_tasks", "ClusterError", "DEFAULT_CONNECT_TIMEOUT"]
+
+DEFAULT_CONNECT_TIMEOUT = 5.0  # seconds
+CONFIG_KEY = "neuroceril.connect-timeout"  # a Dask configuration key of our own
+
+
+class ClusterError(RuntimeError):
+    """No Dask scheduler answered at the address given; ``str`` says which and how long."""
+
 
 T = TypeVar("T")
 R = TypeVar("R")
@@ -40,12 +50,15 @@ def run_tasks(
     desc: str = "tasks",
     progress: bool = True,
     retries: int = 2,
+    connect_timeout: float | None = None,
 ) -> list[R]:
     """Apply `fn` to every item; return the results in item order.
 
     workers <= 1 and no `cluster`: in this process, in order. Otherwise as Dask tasks on
-    a local cluster of `workers` processes, or on the scheduler at `cluster`. `fn` and
-    the items must be picklable (a module-level function and plain data)."""
+    a local cluster of `workers` processes, or on the scheduler at `cluster`, reached
+    within `connect_timeout` seconds (None: the Dask configuration's
+    ``neuroceril.connect-timeout``, else DEFAULT_CONNECT_TIMEOUT), or ClusterError. `fn`
+    and the items must be picklable (a module-level function and plain data)."""
     from tqdm import tqdm
 
     if workers < 1:
@@ -69,7 +82,15 @@ def run_tasks(
         )
         client = Client(local)
     else:
-        client = Client(cluster)
+        timeout = _connect_timeout(connect_timeout)
+        try:
+            client = Client(cluster, timeout=timeout)
+        except ValueError as exc:  # not an address at all
+            raise ClusterError(f"{cluster}: not a scheduler address ({exc})") from None
+        except (OSError, TimeoutError) as exc:  # nothing answered
+            raise ClusterError(
+                f"{cluster}: no Dask scheduler answered within {timeout:g} s ({exc})"
+            ) from None
     try:
         futures = [
             client.submit(fn, item, key=f"{desc}-{i}", pure=False, retries=retries)
@@ -84,3 +105,17 @@ def run_tasks(
         client.close()
         if local is not None:
             local.close()
+
+
+def _connect_timeout(given: float | None) -> float:
+    """Seconds to wait for a scheduler: `given`, else the Dask configuration's
+    ``neuroceril.connect-timeout`` (the command line's --cluster-timeout sets it; so does
+    the environment variable DASK_NEUROCERIL__CONNECT_TIMEOUT), else
+    DEFAULT_CONNECT_TIMEOUT."""
+    if given is not None:
+        return float(given)
+    import dask
+    from dask.utils import parse_timedelta
+
+    configured = dask.config.get(CONFIG_KEY, DEFAULT_CONNECT_TIMEOUT)
+    return float(parse_timedelta(configured, "s"))

@@ -1011,5 +1011,10 @@ def baseline_text(result: Explanation, every: bool = False, limit: int = 10000) 
             lines += body(cover)
         shown, total = len(result.covers), result.min_covers
     if shown < total:
-        lines += ["", f"(shown: {shown:,} of {total:,}; see --max-covers)"]
+        more = total - shown
+        lines += [
+            "",
+            f"(shown: {shown:,} of {total:,}; {more:,} more {what}{'s' if more > 1 else ''}: "
+            "--max-covers N to see more)",
+        ]
     return "\n".join(lines) + "\n"

@@ -38,18 +38,33 @@ Mapping to our symbolic demos:
   drawer before the other hand has opened it, ...); otherwise it stays where it was.
   The interleaved order (issue #13) explains two-handed work as it happened:
   ``serialize=False`` (``neuroceril import --no-serialize``) keeps the transcript's
-  order, and both grippers may be busy at once.
+  order, and both grippers may be busy at once;
+* ``objects`` also holds every object a change record names (an object whose type
+  changes although no action names it), so that the demo's changes all refer to
+  objects it lists.
+
+What is written must be readable: every object id, type and the demo's name become
+symbols of the demo format, so one that is not a symbol (``a b``, ``123``, ``x(y``,
+``café``, empty ...; :func:`neuroceril.formats.reader.symbol_problem`) or is one of the
+format's literals (``none``, ``true`` ...) is refused at its place in the transcript.
+Finally the demo is written out and read back with the demo reader
+(:func:`neuroceril.formats.demo.parse_demo`); a demo that does not read back as itself
+is refused at the step it came from, so the importer never writes what the demo
+reader cannot load.
 """
 
 from __future__ import annotations
 
 import json
 import math
+import re
 from pathlib import Path
 from typing import Any
 
-from ..formats.demo import Action, Change, Demo, Value
+from ..formats.demo import LITERALS, Action, Change, Demo, Value, format_demo, parse_demo
+from ..formats.errors import FormatError
 from ..formats.paper import table1_by_demo
+from ..formats.reader import symbol_problem
 from .world import Rejected, simulate, world_from_demo
 
 __all__ = [
@@ -60,6 +75,7 @@ __all__ = [
     "import_transcript",
     "load_transcript",
     "parse_transcript",
+    "name_problem",
 ]
 
 OFFSET_THRESHOLD = 0.5
@@ -236,7 +252,28 @@ def _object(ctx: _Ctx, x: Any, state: dict[str, Any], path: str) -> str:
         raise ctx.err(path, f"expected an object id, found {_json_type(x)}")
     if x not in state or x == "gripping":
         raise ctx.err(path, f"unknown object '{x}' (not in this step's state)")
+    _check_name(ctx, x, path, "object id")
     return x
+
+
+def name_problem(name: str, what: str) -> str | None:
+    """Take a name the demo will hold as a symbol and what it is (``object id``, ``type``,
+    ``demo name``); return why the demo format cannot hold it, or None if it can."""
+    problem = symbol_problem(name)
+    if problem:
+        return f"{what} {name!r} is not a symbol of the demo format: {problem}"
+    if what != "demo name" and name in LITERALS:
+        literals = ", ".join(sorted(LITERALS))
+        return f"{what} {name!r} is a literal of the demo format (one of {literals})"
+    return None
+
+
+def _check_name(ctx: _Ctx, name: str, path: str, what: str) -> None:
+    problem = name_problem(name, what)
+    if problem is None and what == "object id" and name in _GRIPPING_SLOTS:
+        problem = f"object id {name!r} is the name the importer gives a gripper"
+    if problem:
+        raise ctx.err(path, problem)
 
 
 def _translation(ctx: _Ctx, t: Any, path: str) -> list[float]:
@@ -301,14 +338,17 @@ def _held(name: str) -> str:
     return "none" if name == "nothing" else name
 
 
-def _diff(before: dict[str, Any], after: dict[str, Any]) -> list[Change]:
+def _diff(before: dict[str, Any], after: dict[str, Any], path: str) -> list[tuple[Change, str]]:
+    """The change records from state `before` to state `after` (at JSON `path`), each
+    with the path of the value it records."""
     changes = []
-    for slot, (b, a) in zip(_GRIPPING_SLOTS, zip(before["gripping"], after["gripping"])):
+    pairs = zip(before["gripping"], after["gripping"])
+    for k, (slot, (b, a)) in enumerate(zip(_GRIPPING_SLOTS, pairs)):
         if a != b:
-            changes.append(Change(slot, "gripping", _held(a)))
+            changes.append((Change(slot, "gripping", _held(a)), f"{path}.gripping[{k}]"))
     for obj, typ in after.items():
         if obj != "gripping" and obj in before and before[obj] != typ:
-            changes.append(Change(obj, "identity", typ))
+            changes.append((Change(obj, "identity", typ), f"{path}.{obj}"))
     return changes
 
 
@@ -371,49 +411,142 @@ def parse_transcript(
             "intentions, not observed actions)",
         )
     steps = ctx.get(data, "steps", "", list, "an array of steps")
-    raw_name = name or data.get("name") or Path(filename).stem
-    if not isinstance(raw_name, str):
-        raise ctx.err("name", f"expected a string, found {_json_type(raw_name)}")
-    demo_name = raw_name[5:] if raw_name.startswith("demo_") else raw_name
+    demo_name = _demo_name(ctx, data, filename, name)
 
     states = [_state(ctx, s, f"steps[{i}]") for i, s in enumerate(steps)]
     actions: list[Action] = []
-    referenced: list[str] = []
+    # Every object the demo will list, with the JSON path where the transcript names it.
+    referenced: list[tuple[str, str]] = []
     for i, step in enumerate(steps):
         path = f"steps[{i}]"
         action = ctx.get(step, "action", path, str, "an action name")
         args = ctx.get(step, "args", path, list, "an array of arguments")
         atype, aargs, objs = _convert_action(ctx, action, args, states[i], path)
-        referenced.extend(objs)
-        changes = _diff(states[i], states[i + 1]) if i + 1 < len(steps) else []
+        referenced.extend((obj, f"{path}.args") for obj in objs)
+        changes = []
+        if i + 1 < len(steps):
+            for change, where in _diff(states[i], states[i + 1], f"steps[{i + 1}].state"):
+                changes.append(change)
+                # A change names an object the demo must list even if no action does.
+                if change.prop == "identity":
+                    referenced.append((change.obj, where))
+                    _check_name(ctx, str(change.value), where, "type")
+                elif change.value != "none":
+                    referenced.append((str(change.value), where))
         actions.append(Action(atype, aargs, changes))
     if close_final_release and actions and actions[-1].type == "release":
         gripper = actions[-1].args[0]
         held = states[-1]["gripping"][_GRIPPING_SLOTS.index(str(gripper))]
         if held != "nothing":
             actions[-1].changes.append(Change(str(gripper), "gripping", "none"))
-    objects: dict[str, dict[str, Value]] = {}
-    if states:
-        first = states[0]
-        for slot, held in zip(_GRIPPING_SLOTS, first["gripping"]):
-            objects[slot] = {"gripping": _held(held)}
-            if held != "nothing":
-                referenced.insert(0, held)  # in hand from the start: an object too
-        wanted = set(referenced)
-        for obj, typ in first.items():
-            if obj in wanted:
-                objects[obj] = {"identity": typ}
-        for obj in referenced:  # objects absent initially but named later
-            if obj not in objects:
-                for st in states:
-                    if obj in st:
-                        objects[obj] = {"identity": st[obj]}
-                        break
+    objects, named = _objects(ctx, states, referenced)
+    step_of = {id(a): i for i, a in enumerate(actions)}
     if serialize:
         actions = _serialize(actions, objects)
     row = table1_by_demo().get(demo_name)
     title = row.task if row else demo_name
-    return Demo(demo_name, title, objects, actions, filename=filename)
+    demo = Demo(demo_name, title, objects, actions, filename=filename)
+    _reads_back(ctx, demo, [step_of[id(a)] for a in actions], named)
+    return demo
+
+
+def _demo_name(ctx: _Ctx, data: dict[str, Any], filename: str, name: str | None) -> str:
+    """The demo's name: `name` if given (ValueError if the format cannot hold it), else
+    the transcript's ``name`` field or its file's stem, without a ``demo_`` prefix."""
+    if name is not None:
+        problem = name_problem(name, "demo name")
+        if problem:
+            raise ValueError(problem)
+        return name
+    raw = data.get("name") or Path(filename).stem
+    where = "name" if data.get("name") else "$"
+    if not isinstance(raw, str):
+        raise ctx.err("name", f"expected a string, found {_json_type(raw)}")
+    demo_name = raw[5:] if raw.startswith("demo_") else raw
+    problem = name_problem(demo_name, "demo name")
+    if problem:
+        origin = "" if where == "name" else " (from the file name)"
+        raise ctx.err(where, f"{problem}{origin}; give another with --name")
+    return demo_name
+
+
+def _objects(
+    ctx: _Ctx, states: list[dict[str, Any]], referenced: list[tuple[str, str]]
+) -> tuple[dict[str, dict[str, Value]], dict[str, str]]:
+    """The demo's objects: both grippers with what they hold first, then every object
+    `referenced` (id, JSON path where it is named) or held at the start, in the first
+    state's order, then those absent from it, each with its first known type; and the
+    JSON path where each object is named. Raises a TranscriptError at its place for an
+    id or a type the demo format cannot hold."""
+    objects: dict[str, dict[str, Value]] = {}
+    named: dict[str, str] = {slot: "steps[0].state.gripping" for slot in _GRIPPING_SLOTS}
+    if not states:
+        return objects, named
+    first = states[0]
+    for k, (slot, held) in enumerate(zip(_GRIPPING_SLOTS, first["gripping"])):
+        objects[slot] = {"gripping": _held(held)}
+        if held != "nothing":  # in hand from the start: an object too
+            named.setdefault(held, f"steps[0].state.gripping[{k}]")
+    for obj, where in referenced:
+        named.setdefault(obj, where)
+    for obj, where in named.items():
+        if obj not in _GRIPPING_SLOTS:
+            _check_name(ctx, obj, where, "object id")
+    order = [obj for obj in first if obj in named] + [o for o in named if o not in first]
+    for obj in order:
+        if obj in _GRIPPING_SLOTS:  # listed already
+            continue
+        k = next(k for k, st in enumerate(states) if obj in st)
+        _check_name(ctx, states[k][obj], f"steps[{k}].state.{obj}", "type")
+        objects[obj] = {"identity": states[k][obj]}
+    return objects, named
+
+
+def _reads_back(ctx: _Ctx, demo: Demo, step_of: list[int], named: dict[str, str]) -> None:
+    """Write `demo` as demo text and read it back with the demo reader; unless it reads
+    back as the same demo, raise a TranscriptError at the step an action came from
+    (`step_of`: action index -> step) or where an object is named (`named`: id -> JSON
+    path): the importer writes only demos the demo reader loads."""
+    try:
+        text = format_demo(demo)
+    except ValueError as err:  # a value with no source form
+        raise ctx.err("$", f"the demo cannot be written: {err}") from None
+    try:
+        back = parse_demo(text, demo.filename)
+    except FormatError as err:
+        where = _origin(err.field, demo, step_of, named)
+        message = f"the demo written from it would not load: {err.field}: {err.message}"
+        raise ctx.err(where, message) from None
+    for k, (a, b) in enumerate(zip(demo.actions, back.actions)):
+        if a != b:
+            raise ctx.err(
+                f"steps[{step_of[k]}]", f"the demo written from it reads back as {b}, not {a}"
+            )
+    for obj, props in demo.objects.items():
+        if back.objects.get(obj) != props:
+            raise ctx.err(
+                named.get(obj, "$"),
+                f"the demo written from it reads object {obj!r} back as "
+                f"{back.objects.get(obj)}, not {props}",
+            )
+    if back != demo:
+        raise ctx.err("$", "the demo written from it does not read back as itself")
+
+
+def _origin(fld: str, demo: Demo, step_of: list[int], named: dict[str, str]) -> str:
+    """The JSON path a demo field (``actions[3].args[1]``, ``objects[2]``,
+    ``objects.box.identity``) came from; ``$`` if it cannot tell."""
+    at = re.match(r"actions\[(\d+)\]", fld)
+    if at and int(at.group(1)) < len(step_of):
+        return f"steps[{step_of[int(at.group(1))]}]"
+    ids = list(demo.objects)
+    at = re.match(r"objects\[(\d+)\]", fld)
+    if at and int(at.group(1)) < len(ids):
+        return named.get(ids[int(at.group(1))], "$")
+    at = re.match(r"objects\.([^.\[]+)", fld)
+    if at:
+        return named.get(at.group(1), "$")
+    return "$"
 
 
 def load_transcript(path: str | Path, **options: Any) -> Demo:

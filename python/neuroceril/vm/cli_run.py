@@ -16,7 +16,9 @@ diagnostics on stderr, optionally writes a stats JSON file, and returns the exit
 * 0 -- the program ran to its end with no uncaught error;
 * 1 -- an uncaught machine error (``error:...``), a backend failure, or the step limit;
 * 2 -- a file cannot be read, does not parse, or breaks a rule of the language
-  (``file:line:col: message``);
+  (``file:line:col: message``); memories given (``--mem``/``--ns``) too small to build
+  the machine for the program (the message names the least that builds); an output
+  (``--stats-json``) that cannot be written;
 * 3 -- the check backend found the network disagreeing with the emulator.
 """
 
@@ -56,6 +58,8 @@ __all__ = [
     "split_error",
     "error_message",
     "stats",
+    "build_minimum",
+    "sizes_problem",
 ]
 
 EXIT_OK, EXIT_ERROR, EXIT_USAGE, EXIT_MISMATCH = 0, 1, 2, 3
@@ -126,6 +130,46 @@ def make_sizes(mem: int | None, ns: int | None) -> Sizes | None:
         return None
     base = Sizes()
     return Sizes(mem=mem or base.mem, ns=ns or base.ns)
+
+
+def build_minimum(exprs: list[Any] | None, mode: str = "prog", layout: str = "unified") -> Sizes:
+    """Take a program's expressions (None: a REPL session's machine, which has none), its
+    mode and layout; return the smallest orthogonal Sizes the machine can be built at,
+    with no room for what a run learns (the lexicon's atoms counted as the builder adds
+    them, from an emulated build)."""
+    program = None if exprs is None else _program(exprs, mode)
+    built = Machine(program, "emulated", layout=layout).built
+    return Sizes.for_counts(built.image, 0, 0, headroom=1.0, input_names=0)
+
+
+def sizes_problem(
+    exc: BaseException,
+    sizes: Sizes | None,
+    exprs: list[Any] | None,
+    mode: str = "prog",
+    layout: str = "unified",
+) -> str:
+    """Take the error that stopped the machine's build (a CapacityError, a MemoryError),
+    the Sizes given and the program; return what to tell the user: which of --mem/--ns is
+    below the least that builds (the builder rounds a size up, so that least is half the
+    rounded minimum plus one), or why else it could not be built."""
+    if isinstance(exc, MemoryError):
+        return f"not enough memory to build the machine at these sizes ({exc})"
+    least = build_minimum(exprs, mode, layout)
+    what = "a REPL session" if exprs is None else "this program"
+    given = sizes or Sizes()
+    short = [
+        f"--{name} {value} is too small for {what}: the machine needs --{name} "
+        f"{need // 2 + 1} or more to be built (rounded up to {need} units)"
+        for name, value, need in (("mem", given.mem, least.mem), ("ns", given.ns, least.ns))
+        if value < need // 2 + 1
+    ]
+    if not short:
+        return f"the machine cannot be built at these sizes: {exc}"
+    return (
+        "; ".join(short) + ", and more for what a run learns (leave the option out to size "
+        "the memories for the run)"
+    )
 
 
 def _atoms(exprs: list[Any]) -> list[Any]:
@@ -324,6 +368,8 @@ def run_file(
     exprs, inputs = loaded
     mode = "repl" if repl else "prog"
     start = time.perf_counter()
+    import neuroceril_cpp as nc
+
     try:
         outcome = run_exprs(
             exprs,
@@ -338,6 +384,10 @@ def run_file(
     except MachineError as exc:
         print(f"neuroceril run: {exc}", file=err)
         return EXIT_ERROR
+    except (nc.CapacityError, MemoryError) as exc:
+        # A run's own overflow is a MachineError; this is the build, at sizes given.
+        print(f"neuroceril run: {sizes_problem(exc, sizes, exprs, mode, layout)}", file=err)
+        return EXIT_USAGE
     wall = time.perf_counter() - start
     result = outcome.result()
 
@@ -351,10 +401,17 @@ def run_file(
     out.write(printed)
     out.flush()
     if stats_json is not None:
-        Path(stats_json).write_text(
-            json.dumps(stats(result, backend, seed, wall, outcome.sizes or sizes), indent=2) + "\n",
-            encoding="utf-8",
-        )
+        text = json.dumps(stats(result, backend, seed, wall, outcome.sizes or sizes), indent=2)
+        from ..cli import cannot_write, output_problem
+
+        problem = output_problem(stats_json)
+        if problem is None:
+            try:
+                Path(stats_json).write_text(text + "\n", encoding="utf-8")
+            except OSError as exc:
+                problem = exc.strerror or str(exc)
+        if problem is not None:
+            return cannot_write("run", "--stats-json", stats_json, problem, err)
     return _status(outcome, path, repl, errors, err)
 
 

@@ -3,11 +3,28 @@
 One machine runs for the whole session (`neuroceril.vm.machine.Session`): it reads each
 input expression from its input tokens with the `read` microcode, evaluates it, prints
 its value, and waits for the next input -- so definitions persist because the machine
-remembers them. An uncaught error is caught by the machine's REPL handler, reported, and
-the loop goes on. Python buffers lines until they read as complete expressions (a
+remembers them. Python buffers lines until they read as complete expressions (a
 reader error is reported as ``<repl>:line:col: message``, lines counted over the whole
-session) and serves the tokens. The prompt is ``> ``, and ``. `` while the input so far
-has an unclosed ``(`` or string.
+session) and gives the machine one expression (form) at a time. The prompt is ``> ``,
+and ``. `` while the input so far has an unclosed ``(`` or string.
+
+What goes wrong in a form is reported at the form, ``<repl>:line:col: ...``, and the
+session goes on with the next form:
+
+* an uncaught error (``error:unbound-variable`` ...) is caught by the machine's own REPL
+  handler; the machine goes on;
+* a stop of the machine itself (a stack overflow, a full memory, the step limit
+  ``--max-steps``, which counts per form) leaves it mid-evaluation. A fresh machine
+  then replays the forms before this one with their output discarded (the machine is
+  deterministic, so it holds the same definitions) and the session goes on from there;
+* a check-backend mismatch ends the session: the networks disagree, so nothing after
+  it could be trusted. ``(halt)`` ends it too.
+
+Exit status of a session read from a pipe or file (:func:`repl`): 0 if every form was
+read and evaluated without an uncaught error, 1 if some form raised an uncaught error
+or stopped the machine, 2 if some input could not be read (a syntax error, nesting too
+deep; this takes precedence over 1), 3 on a check-backend mismatch. An interactive
+session (:func:`interactive`) exits 0.
 """
 
 from __future__ import annotations
@@ -16,7 +33,7 @@ import sys
 from collections.abc import Iterable, Iterator
 from typing import Any, TextIO
 
-from ..formats.reader import ReaderError, read_all
+from ..formats.reader import ReaderError, pos_of, read_all
 from .build import Sizes
 from .machine import MachineError, render
 from .machine import Session as MachineSession
@@ -40,11 +57,19 @@ class Session:
         max_steps: int = 50_000_000,
     ) -> None:
         """Take the backend and run options of the machine (which validates them)."""
-        self.machine = MachineSession(backend, seed=seed, sizes=sizes, max_steps=max_steps)
+        self.options: dict[str, Any] = dict(seed=seed, sizes=sizes, max_steps=max_steps)
+        self.backend = backend
+        self.machine = MachineSession(backend, **self.options)
         self.pending: list[str] = []  # lines of an input still being typed
         self.first_line = 1  # session line number of the pending input's first line
         self.lines_read = 0
         self.dead = ""  # why the machine stopped for good, if it did
+        # Forms the machine evaluated to the end of their evaluation, in order: what a
+        # fresh machine replays after a stop.
+        self.history: list[Any] = []
+        self.failed = 0  # forms that raised an uncaught error or stopped the machine
+        self.unreadable = 0  # inputs the reader refused
+        self.mismatch = False  # the check backend found the networks disagreeing
 
     @property
     def prompt(self) -> str:
@@ -68,6 +93,7 @@ class Session:
             if exc.message in _INCOMPLETE:
                 return "", ""  # wait for more lines
             self.pending = []
+            self.unreadable += 1
             return "", self._where(exc)
         self.pending = []
         if not exprs:
@@ -83,31 +109,85 @@ class Session:
         try:
             read_all(text, FILENAME)
         except ReaderError as exc:
+            self.unreadable += 1
             return self._where(exc)
         return ""
+
+    @property
+    def status(self) -> int:
+        """The session's exit status so far (see the module docstring)."""
+        if self.mismatch:
+            return 3
+        if self.unreadable:
+            return 2
+        return 1 if self.failed else 0
 
     def _where(self, exc: ReaderError) -> str:
         # The reader counts lines from the start of this input; report session lines.
         line = self.first_line + exc.line - 1
         return f"{FILENAME}:{line}:{exc.column}: {exc.message}"
 
+    def _at(self, form: Any) -> str:
+        """``<repl>:line:col`` of a form read from the pending input (session lines)."""
+        pos = pos_of(form)
+        if pos is None:
+            return FILENAME
+        return f"{FILENAME}:{self.first_line + pos.line - 1}:{pos.column}"
+
     def _evaluate(self, new: list[Any]) -> tuple[str, str]:
-        if self.dead:
-            return "", self.dead
+        """Evaluate the forms one at a time; return (their output, the errors, each at
+        its form), either may be ''."""
+        shown: list[str] = []
+        errors: list[str] = []
+        for form in new:
+            if self.dead:
+                errors.append(f"{self._at(form)}: not evaluated: {self.dead}")
+                continue
+            output, error = self._form(form)
+            shown.append(output)
+            if error:
+                errors.append(error)
+        return "".join(shown), "\n".join(errors)
+
+    def _form(self, form: Any) -> tuple[str, str]:
+        """Evaluate one form; return (its output, what went wrong at it or '')."""
+        at = self._at(form)
         try:
-            res = self.machine.feed(new)
+            res = self.machine.feed([form])
         except MachineError as exc:
-            self.dead = f"error: {exc}"
-            return "", self.dead
+            return "", self._stopped(at, str(exc))
         shown = [t for t in res.tokens if not t.startswith("error:")]
         errors = [t for t in res.tokens if t.startswith("error:")]
         if res.mismatch is not None:
+            self.mismatch = True
             self.dead = f"check backend mismatch at {res.mismatch}"
-            return render(shown), self.dead
-        if res.reason not in ("input_exhausted",):
-            self.dead = f"the machine stopped ({res.reason}) after {res.timesteps} timesteps"
-            return render(shown), self.dead
-        return render(shown), "\n".join(errors)
+            return render(shown), f"{at}: {self.dead}"
+        if res.reason == "halted":
+            self.history.append(form)
+            self.dead = "the session ended at (halt)"
+            return render(shown), ""
+        if res.reason != "input_exhausted":
+            why = f"the machine stopped ({res.reason}) after {res.timesteps} timesteps"
+            return render(shown), self._stopped(at, why)
+        self.history.append(form)
+        if errors:
+            self.failed += 1
+        return render(shown), "\n".join(f"{at}: uncaught {e}" for e in errors)
+
+    def _stopped(self, at: str, why: str) -> str:
+        """The machine stopped in the form at `at`: count it, put a fresh machine where
+        the session was (replaying the forms before it), and return the message."""
+        self.failed += 1
+        try:
+            self.machine = MachineSession(self.backend, **self.options)
+            for form in self.history:
+                res = self.machine.feed([form])
+                if res.reason not in ("input_exhausted", "halted") or res.mismatch is not None:
+                    raise MachineError(f"replaying the session stopped: {res.reason}")
+        except MachineError as exc:
+            self.dead = f"the session could not be restored after a stop ({exc})"
+            return f"{at}: {why}; {self.dead}"
+        return f"{at}: {why}; the session goes on without this form"
 
 
 def repl(
@@ -121,10 +201,12 @@ def repl(
     sizes: Sizes | None = None,
     max_steps: int = 50_000_000,
 ) -> int:
-    """Take input lines and an output stream; run the session, return 0 at end of input.
+    """Take input lines and an output stream; run the session, return its exit status
+    at end of input (0 if every form was read and evaluated cleanly; see the module
+    docstring).
 
     Errors go to `err` (default `out`); prompts are written to `out` when `prompts`.
-    One machine serves the whole session.
+    One machine serves the whole session (a fresh one after a stop of the machine).
     """
     err = err or out
     session = Session(backend, seed=seed, sizes=sizes, max_steps=max_steps)
@@ -140,7 +222,7 @@ def repl(
     if prompts:
         out.write("\n")
     _show(("", session.finish()), out, err)
-    return 0
+    return session.status
 
 
 def interactive(
