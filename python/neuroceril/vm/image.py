@@ -51,6 +51,10 @@ def atom_type(x: Any) -> str:
 
 @dataclass
 class Cell:
+    """One memory cell of the image: its name, its machine type ("cons", or an atom's:
+    symbol, number, string, nil, true, false), a cons cell's `car` and `cdr` (cell
+    names), and an atom's lexicon `symbol`."""
+
     name: str
     type: str
     car: str | None = None
@@ -124,6 +128,7 @@ class Image:
         return tail
 
     def symbols(self) -> list[str]:
+        """Return the lexicon symbols the image's atoms name, in cell order."""
         return [c.symbol for c in self.cells.values() if c.symbol is not None]
 
 
