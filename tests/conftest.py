@@ -20,12 +20,15 @@ sys.path.insert(0, str(REPO / "python"))
 # Property-based (fuzz) tests share two profiles. "default" is seeded (derandomize) and small so
 # CI stays fast; "long" runs thousands of cases for a deliberate hunt: HYPOTHESIS_PROFILE=long.
 # Deadlines are off: a case's time depends on the shared machine's load; speed is judged by counts.
+# No example database (no .hypothesis/ folder in the work tree): a failure prints how to
+# reproduce it (the seeded default reproduces by itself; the long profile prints a blob).
 if settings is not None:
     settings.register_profile(
         "default",
         derandomize=True,
         max_examples=60,
         deadline=None,
+        database=None,
         suppress_health_check=[HealthCheck.too_slow],
     )
     settings.register_profile(
@@ -34,6 +37,7 @@ if settings is not None:
         print_blob=True,
         max_examples=3000,
         deadline=None,
+        database=None,
         suppress_health_check=[HealthCheck.too_slow],
     )
     settings.load_profile(os.environ.get("HYPOTHESIS_PROFILE", "default"))

@@ -373,6 +373,11 @@ def test_a_piped_repl_goes_on_after_the_step_limit() -> None:
     assert res.stderr.startswith("<repl>:2:1: the machine stopped (max_steps)")
 
 
+def test_halt_ends_a_piped_repl_as_the_end_of_input_does() -> None:
+    res = cli("repl", stdin="(print 'a) (halt) (print 'b)\n(print 'c)\n")
+    assert (res.returncode, res.stdout, res.stderr) == (0, "a\na\n", "")
+
+
 def test_a_clean_piped_repl_exits_0() -> None:
     res = cli("repl", stdin="(defun f (x) (list x))\n(f 'a)\n")
     assert (res.returncode, res.stdout, res.stderr) == (0, "#FUNCTION\n(a)\n", "")

@@ -232,3 +232,18 @@ def test_random_input_never_crashes() -> None:
             assert err.line >= 1 and err.column >= 1
         else:
             assert read_all(" ".join(to_source(e) for e in exprs)) == exprs
+
+
+@pytest.mark.parametrize(
+    "text, fragment",
+    [
+        ("(a 1e400)", "number 1e400 is out of the range of a float"),
+        ("(a -1E999)", "number -1E999 is out of the range of a float"),
+        ("(a " + "7" * 5000 + ")", "integer with 5000 digits is too long to read"),
+    ],
+)
+def test_numbers_the_reader_cannot_hold_are_refused_at_their_place(text: str, fragment: str):
+    with pytest.raises(ReaderError, match=fragment) as info:
+        read_all(text, "n.lisp")
+    assert (info.value.line, info.value.column) == (1, 4)
+    assert read_all("1e300 " + "7" * 4000)[0] == 1e300  # in range: read as ever

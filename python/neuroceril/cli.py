@@ -655,7 +655,8 @@ def _battery(args: argparse.Namespace) -> int:
     if args.figure8_demo not in {r.demo for r in TABLE1}:
         names = ", ".join(r.demo for r in TABLE1)
         print(
-            f"neuroceril battery: unknown demo {args.figure8_demo!r} (one of {names})",
+            f"neuroceril battery: --figure8-demo: unknown demo {args.figure8_demo!r} "
+            f"(one of {names})",
             file=sys.stderr,
         )
         return 2
@@ -698,7 +699,9 @@ def _sweep(args: argparse.Namespace) -> int:
     for d in demos:
         if d not in known:
             names = ", ".join(known)
-            print(f"neuroceril sweep: unknown demo {d!r} (one of {names})", file=sys.stderr)
+            print(
+                f"neuroceril sweep: --demos: unknown demo {d!r} (one of {names})", file=sys.stderr
+            )
             return 2
     if _check_output("sweep", "--out", args.out, directory=True):
         return 2

@@ -20,6 +20,9 @@ Every object produced by the reader carries a ``pos`` attribute (:class:`Pos`: f
 line, column, all 1-based) -- a side-channel that :func:`pos_of` reads.  Values built by
 hand (plain ``int``, ``list`` ...) are accepted everywhere and simply have no position.
 
+A number the reader cannot hold is refused at its place: a float out of range (``1e400``)
+and an integer past Python's limit on digits (4300 by default).
+
 Nesting is limited to :data:`MAX_DEPTH` (256) lists, a quote ``'x`` counting as the list
 ``(quote x)`` it stands for: deeper text is refused at the ``(`` or ``'`` that goes past
 the limit (``file:line:col: nesting deeper than 256 ...``).  The reader itself is
@@ -31,6 +34,7 @@ KB of the project nests 13 levels.  ``read_all(text, max_depth=None)`` lifts the
 
 from __future__ import annotations
 
+import math
 import re
 from collections.abc import Iterator
 from dataclasses import dataclass
@@ -228,7 +232,19 @@ def _tokens(text: str, filename: str) -> Iterator[tuple[str, Any, Pos]]:
 
 def _atom(tok: str, pos: Pos) -> Any:
     if _NUMBER.match(tok):
-        number: Int | Float = Int(int(tok)) if _INTEGER.match(tok) else Float(float(tok))
+        number: Int | Float
+        if _INTEGER.match(tok):
+            try:
+                number = Int(int(tok))
+            except ValueError:  # past Python's limit on the digits of an int (4300)
+                digits = len(tok.lstrip("+-"))
+                msg = f"integer with {digits} digits is too long to read"
+                raise ReaderError(msg, pos.file, pos.line, pos.column) from None
+        else:
+            number = Float(float(tok))
+            if not math.isfinite(number):  # 1e400: no float holds it, nor prints it back
+                msg = f"number {tok} is out of the range of a float"
+                raise ReaderError(msg, pos.file, pos.line, pos.column)
         number.text = tok
         return _located(number, pos)
     return Symbol(tok, pos)

@@ -18,7 +18,9 @@ session goes on with the next form:
   then replays the forms before this one with their output discarded (the machine is
   deterministic, so it holds the same definitions) and the session goes on from there;
 * a check-backend mismatch ends the session: the networks disagree, so nothing after
-  it could be trusted. ``(halt)`` ends it too.
+  it could be trusted; each form after it is reported as not evaluated.
+
+``(halt)`` ends the session as the end of the input does: what follows is not read.
 
 Exit status of a session read from a pipe or file (:func:`repl`): 0 if every form was
 read and evaluated without an uncaught error, 1 if some form raised an uncaught error
@@ -70,6 +72,7 @@ class Session:
         self.failed = 0  # forms that raised an uncaught error or stopped the machine
         self.unreadable = 0  # inputs the reader refused
         self.mismatch = False  # the check backend found the networks disagreeing
+        self.halted = False  # a form evaluated (halt): the session is over
 
     @property
     def prompt(self) -> str:
@@ -140,6 +143,8 @@ class Session:
         shown: list[str] = []
         errors: list[str] = []
         for form in new:
+            if self.halted:
+                break  # the rest of the input is not read
             if self.dead:
                 errors.append(f"{self._at(form)}: not evaluated: {self.dead}")
                 continue
@@ -162,13 +167,10 @@ class Session:
             self.mismatch = True
             self.dead = f"check backend mismatch at {res.mismatch}"
             return render(shown), f"{at}: {self.dead}"
-        if res.reason == "halted":
-            self.history.append(form)
-            self.dead = "the session ended at (halt)"
-            return render(shown), ""
-        if res.reason != "input_exhausted":
+        if res.reason not in ("input_exhausted", "halted"):
             why = f"the machine stopped ({res.reason}) after {res.timesteps} timesteps"
             return render(shown), self._stopped(at, why)
+        self.halted = res.reason == "halted"
         self.history.append(form)
         if errors:
             self.failed += 1
@@ -211,7 +213,7 @@ def repl(
     err = err or out
     session = Session(backend, seed=seed, sizes=sizes, max_steps=max_steps)
     source: Iterator[str] = iter(lines)
-    while True:
+    while not session.halted:  # (halt) ends the session as the end of input does
         if prompts:
             out.write(session.prompt)
             out.flush()
@@ -253,6 +255,8 @@ def interactive(
             print()
             continue
         _show(session.feed(line), sys.stdout, sys.stderr)
+        if session.halted:
+            break
     _show(("", session.finish()), sys.stdout, sys.stderr)
     return 0
 
