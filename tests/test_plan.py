@@ -10,6 +10,7 @@ from neuroceril.formats.errors import FormatError
 from neuroceril.formats.explanation import Tree, format_explanation, parse_explanation
 from neuroceril.formats.kb import load_kb, parse_kb
 from neuroceril.robot.plan import PlanError, Step, param_kinds, plan, to_command
+from neuroceril.robot.primitives import apply
 from neuroceril.robot.world import (
     Rejected,
     World,
@@ -22,7 +23,7 @@ from neuroceril.robot.world import (
     unmet_goals,
     world_from_demo,
 )
-from plan_support import BATTERY, DOCK, WORLDS, trees_of, world_of
+from plan_support import BATTERY, DOCK, WORLDS, import_cycle, trees_of, world_of
 
 
 @pytest.fixture(scope="module")
@@ -38,6 +39,13 @@ def test_the_battery_has_worlds_for_the_dock_demos():
     assert len(DOCK) == 8 and set(DOCK) <= set(BATTERY)
 
 
+def test_the_robot_modules_import_one_way():
+    # state <- primitives <- world <- ...: no module imports one that imports it back,
+    # not even inside a function or for type hints only
+    robot = WORLDS.parents[1] / "python" / "neuroceril" / "robot"
+    assert import_cycle(robot, "neuroceril.robot") == []
+
+
 # ---------------------------------------------------------------------------- world model
 
 
@@ -46,7 +54,7 @@ def test_each_demonstration_runs_in_its_world_and_agrees_with_its_change_records
     demo = load_demo(demo_path(name))
     world = world_of(name)
     for i, a in enumerate(demo.actions):
-        world = world.apply(a.type, a.args)
+        world = apply(world, a.type, a.args)
         for c in a.changes:
             assert world.get(c.obj, c.prop) == c.value, (i, c)
     assert all(world.holding(g) is None for g in world.grippers())
@@ -147,7 +155,7 @@ def test_preconditions_reject_with_a_reason(prim, args, setup, reason):
     for obj, props in setup.items():
         w.objects[obj].update(props)
     with pytest.raises(Rejected, match=reason):
-        w.apply(prim, args)
+        apply(w, prim, args)
 
 
 def test_a_grasped_block_under_another_is_refused():
@@ -160,7 +168,7 @@ def test_a_grasped_block_under_another_is_refused():
         }
     )
     with pytest.raises(Rejected, match="b rests on a"):
-        w.apply("move_arm_and_grasp", ("g", "a"))
+        apply(w, "move_arm_and_grasp", ("g", "a"))
     w2 = simulate(
         w,
         [
@@ -170,7 +178,7 @@ def test_a_grasped_block_under_another_is_refused():
         ],
     )
     assert w2.get("b", "at") == "table"
-    w2.apply("move_arm_and_grasp", ("g", "a"))
+    apply(w2, "move_arm_and_grasp", ("g", "a"))
 
 
 def test_world_files_round_trip_and_report_errors():
@@ -379,7 +387,7 @@ def _beyond(name: str):
 
 def _holding_both(world: World, steps) -> bool:
     for s in steps:
-        world = world.apply(s.primitive, s.args)
+        world = apply(world, s.primitive, s.args)
         if all(world.holding(g) is not None for g in world.grippers()):
             return True
     return False

@@ -31,7 +31,8 @@ from typing import Any
 from ..formats.demo import LITERALS, Value
 from ..formats.kb import KB
 from .plan import param_kinds
-from .primitives import BOOLEANS, PRIMITIVES, format_value
+from .primitives import PRIMITIVES
+from .state import BOOLEANS, format_value
 
 __all__ = ["KIND_NAMES", "is_gripper", "signature", "kind_problems"]
 

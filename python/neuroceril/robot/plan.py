@@ -4,12 +4,12 @@ replay).  Pure Python; the ROS bridge (``ros/``) sends the result to a robot.
 
 :func:`plan` takes the top-level :class:`~neuroceril.formats.explanation.Tree` s of an
 explanation, the :class:`~neuroceril.formats.kb.KB` and a
-:class:`~neuroceril.robot.world.World`, and refines each intention, each starting from
+:class:`~neuroceril.robot.state.World`, and refines each intention, each starting from
 the world the previous ones leave:
 
 * A primitive (``move_arm_and_grasp``, ``move_grasped_object``, ``release``,
   ``press_dock_toggle``) is checked against the world's preconditions
-  (:meth:`World.apply <neuroceril.robot.world.World.apply>`) and becomes one :class:`Step`.
+  (:func:`neuroceril.robot.primitives.apply`) and becomes one :class:`Step`.
 * An intention is expanded through a schema of its type (the one the demonstration used
   first, then the others in KB order): its parameters are unified with the intention's
   arguments and its effects are refined in order, depth first, backtracking over choices.
@@ -78,8 +78,8 @@ from ..formats.demo import Value
 from ..formats.explanation import Tree
 from ..formats.kb import KB, Schema, constraint_variables
 from ..inference.baseline import ConstraintError, ConstraintLookupError, evaluate_constraint, truthy
-from .primitives import effects
-from .world import PRIMITIVES, RELEASED, Rejected, World, format_value, parse_value
+from .primitives import PRIMITIVES, Rejected, apply, effects
+from .state import RELEASED, World, format_value, parse_value
 
 __all__ = [
     "Step",
@@ -481,7 +481,7 @@ class _Search:
                 yield [], world
                 continue
             try:
-                after = world.apply(typ, values)
+                after = apply(world, typ, values)
             except Rejected as r:
                 self.note(str(r))
                 continue

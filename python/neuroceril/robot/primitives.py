@@ -1,11 +1,11 @@
 """The four Baxter primitives: what each requires of the world and what it changes.
 
-:class:`~neuroceril.robot.world.World` holds the state and answers questions about it; this
-module is its physics.  :func:`run` checks a primitive's preconditions against a world and
-applies its effects (the simulator executes commands with it, the planner searches with
-it); :func:`effects` gives what a sequence of primitives sets, without checking anything
-(the planner's goals, from a demonstration's actions).  The rules, with the
-demonstrations' argument order:
+:class:`~neuroceril.robot.state.World` holds the state and answers questions about it; this
+module is its physics.  :func:`check` tells whether a primitive can run in a world and
+:func:`apply` returns the world after it (the simulator executes commands with them, the
+planner searches with them; both go through :func:`run`); :func:`effects` gives what a
+sequence of primitives sets, without checking anything (the planner's goals, from a
+demonstration's actions).  The rules, with the demonstrations' argument order:
 
 * ``move_arm_and_grasp(gripper, obj)`` -- the gripper must be empty and its arm available;
   ``obj`` must not be fixed, held by the other gripper, under another object (something
@@ -28,14 +28,12 @@ A failed precondition raises :class:`Rejected` with the reason.
 from __future__ import annotations
 
 from collections.abc import Iterable, Sequence
-from typing import TYPE_CHECKING, Any
+from typing import Any
 
 from ..formats.demo import Value
+from .state import BOOLEANS, NONE, RELEASED, World, format_value
 
-if TYPE_CHECKING:
-    from .world import World
-
-__all__ = ["PRIMITIVES", "RELEASED", "NONE", "BOOLEANS", "Rejected", "run", "effects"]
+__all__ = ["PRIMITIVES", "Rejected", "check", "apply", "run", "effects"]
 
 #: primitive -> the kind of each argument (kinds: gripper, object, place, offset, switch,
 #: value; :mod:`neuroceril.robot.kinds` checks them and names them for users)
@@ -45,17 +43,6 @@ PRIMITIVES: dict[str, tuple[str, ...]] = {
     "release": ("gripper",),
     "press_dock_toggle": ("gripper", "switch", "value"),
 }
-#: the switch value that releases a slot (CERIL's demonstrations press 2.0 before taking a
-#: drive out and 1.0 after putting one in)
-RELEASED = 2.0
-#: what an empty gripper grips
-NONE = "none"
-BOOLEANS = ("true", "false")
-
-
-def format_value(v: Value) -> str:
-    """Take a Value; return its text (floats keep their point: ``2.0``)."""
-    return repr(v) if isinstance(v, float) else str(v)
 
 
 class Rejected(ValueError):
@@ -67,6 +54,20 @@ class Rejected(ValueError):
         self.reason = reason
         shown = ", ".join(format_value(a) for a in args)
         super().__init__(f"{primitive}({shown}): {reason}")
+
+
+def check(world: World, primitive: str, args: Sequence[Value]) -> None:
+    """Take a world, a primitive and its arguments; raise Rejected (with the reason)
+    unless it can run now. The world is not changed."""
+    run(world, primitive, tuple(args), dry=True)
+
+
+def apply(world: World, primitive: str, args: Sequence[Value]) -> World:
+    """Take a world, a primitive and its arguments; return the world after it (``world``
+    unchanged). Raises Rejected (with the reason) when a precondition fails."""
+    new = world.copy()
+    run(new, primitive, tuple(args), dry=False)
+    return new
 
 
 def run(world: World, primitive: str, args: tuple[Value, ...], dry: bool) -> None:

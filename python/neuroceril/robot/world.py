@@ -1,30 +1,13 @@
-"""A Baxter-style world: the state the planner reasons about and the simulator executes.
+"""A Baxter-style world: world files, the world a demonstration implies, and its goal.
 
-A :class:`World` is a set of objects with named properties, exactly like a demonstration's
-``objects`` (so KB constraints read it unchanged), plus the properties that a robot needs
-and a demonstration does not record.  Properties the model understands:
-
-==================  ==============================  ===========================================
-object              property                        meaning
-==================  ==============================  ===========================================
-gripper             ``arm`` (left/right)            the arm it belongs to (``*_gripper`` objects)
-                    ``gripping`` (object / none)    what it holds
-                    ``available`` (true/false)      false: the arm is busy with something else
-drawer (DockDrawer) ``housing`` (object)            what it slides in (the dock case)
-                    ``open`` (true/false)
-slot (DockSlot)     ``drawer``, ``switch``          the drawer it is in, its release switch
-                    ``capacity`` (number)           how many drives it holds at once (default 1)
-switch (DockSwitch) ``state`` (number)              the toggle value; ``2.0`` releases the slot
-                    ``slot``                        the slot it releases
-any movable object  ``at`` (object), ``offset``     where it rests; absent: at its start place,
-                                                    outside every drawer
-anything            ``fixed`` (true)                never grasped (tables, bins, dock parts)
-==================  ==============================  ===========================================
-
-The four primitives (``move_arm_and_grasp``, ``move_grasped_object``, ``release``,
-``press_dock_toggle``), their preconditions and effects are in :mod:`neuroceril.robot.primitives`;
-:meth:`World.apply` runs one and raises :class:`Rejected` with the reason.  The simulator
-and the planner share them.
+The state itself -- a :class:`~neuroceril.robot.state.World` of objects with properties,
+and the properties the model understands -- is in :mod:`neuroceril.robot.state`; the four
+primitives (``move_arm_and_grasp``, ``move_grasped_object``, ``release``,
+``press_dock_toggle``), their preconditions and effects in
+:mod:`neuroceril.robot.primitives` (:func:`~neuroceril.robot.primitives.apply` runs one
+and raises :class:`Rejected` with the reason).  This module builds on both, and
+re-exports the names its callers use with it (``World``, ``Rejected``, ``PRIMITIVES``,
+``RELEASED``, ``parse_value``, ``format_value``).
 
 **A world for a demonstration** (:func:`world_for_demo`): the demo's objects, plus what can
 be deduced -- grippers get their arm from the name (``left_gripper`` -> ``left``); a drawer's
@@ -46,15 +29,22 @@ from __future__ import annotations
 
 import re
 from collections.abc import Callable, Iterable, Mapping, Sequence
-from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
 from ..formats.demo import Action, Demo, Value
 from ..formats.errors import FormatError, error_at
 from ..formats.reader import Float, Int, Pos, ReaderError, Symbol, pos_of, read_all, to_source
-from .primitives import BOOLEANS, NONE, PRIMITIVES, RELEASED, Rejected, format_value
-from .primitives import run as run_primitive
+from .primitives import PRIMITIVES, Rejected, apply
+from .state import (
+    BOOLEANS,
+    FIXED_IDENTITIES,
+    NONE,
+    RELEASED,
+    World,
+    format_value,
+    parse_value,
+)
 
 __all__ = [
     "PRIMITIVES",
@@ -74,164 +64,13 @@ __all__ = [
     "format_value",
 ]
 
-FIXED_IDENTITIES = frozenset({"DockCase", "DockSlot", "DockSwitch"})
-_BOOL = BOOLEANS
 _SWITCH_NAME = re.compile(r"(.+)_(\d+)_2\Z")
 _SLOT_NAME = re.compile(r"(.+)_(\d+)_1\Z")
-
-
-def parse_value(text: str) -> Value:
-    """Take a value as text (``c4``, ``2.0``, ``true``); return it as a demo Value
-    (numbers become int/float with the reader's rules, anything else stays a str)."""
-    text = text.strip()
-    try:
-        forms = read_all(text)
-    except ReaderError:
-        return text
-    if len(forms) == 1 and isinstance(forms[0], Float):
-        return float(forms[0])
-    if len(forms) == 1 and isinstance(forms[0], Int):
-        return int(forms[0])
-    return text
 
 
 def _same(a: Any, b: Any) -> bool:
     """Values are equal as demo values (2 == 2.0 is fine, 'true' != True never arises)."""
     return a == b
-
-
-@dataclass
-class World:
-    """Objects and their properties (see the module docstring)."""
-
-    objects: dict[str, dict[str, Value]] = field(default_factory=dict)
-
-    # ------------------------------------------------------------------ reading
-    def copy(self) -> World:
-        """Return an independent copy."""
-        return World({o: dict(p) for o, p in self.objects.items()})
-
-    def get(self, obj: str, prop: str, default: Value | None = None) -> Value | None:
-        """Take an object and a property; return its value (or ``default``)."""
-        return self.objects.get(obj, {}).get(prop, default)
-
-    def identity(self, obj: str) -> str | None:
-        v = self.get(obj, "identity")
-        return None if v is None else str(v)
-
-    def grippers(self) -> list[str]:
-        """Return the grippers (objects with an ``arm``), in object order."""
-        return [o for o, p in self.objects.items() if "arm" in p]
-
-    def arm_of(self, gripper: str) -> str:
-        """Take a gripper; return its arm name (KeyError if it is not a gripper)."""
-        if not self.is_gripper(gripper):
-            raise KeyError(f"'{gripper}' is not a gripper")
-        return str(self.objects[gripper]["arm"])
-
-    def gripper_of_arm(self, arm: str) -> str:
-        """Take an arm name; return its gripper (KeyError if there is none)."""
-        for g in self.grippers():
-            if str(self.objects[g]["arm"]) == arm:
-                return g
-        raise KeyError(f"no gripper on arm '{arm}' (arms: {', '.join(self.arms())})")
-
-    def arms(self) -> list[str]:
-        return [str(self.objects[g]["arm"]) for g in self.grippers()]
-
-    def is_gripper(self, obj: Any) -> bool:
-        return isinstance(obj, str) and "arm" in self.objects.get(obj, {})
-
-    def holding(self, gripper: str) -> str | None:
-        """Take a gripper; return what it holds (None when empty)."""
-        v = self.get(gripper, "gripping", NONE)
-        return None if v in (NONE, "NIL", "nil", None) else str(v)
-
-    def holder_of(self, obj: str) -> str | None:
-        """Take an object; return the gripper holding it, or None."""
-        for g in self.grippers():
-            if self.holding(g) == obj:
-                return g
-        return None
-
-    def available(self, gripper: str) -> bool:
-        return self.get(gripper, "available", "true") != "false"
-
-    def is_drawer(self, obj: Any) -> bool:
-        return isinstance(obj, str) and self.identity(obj) == "DockDrawer"
-
-    def is_switch(self, obj: Any) -> bool:
-        return isinstance(obj, str) and self.identity(obj) == "DockSwitch"
-
-    def is_fixed(self, obj: str) -> bool:
-        return self.get(obj, "fixed") == "true" or self.identity(obj) in FIXED_IDENTITIES
-
-    def drawer_open(self, drawer: str) -> bool:
-        return self.get(drawer, "open", "false") == "true"
-
-    def drawer_containing(self, obj: str) -> str | None:
-        """Take an object or a slot; return the drawer it is inside (None: outside)."""
-        seen: set[str] = set()
-        cur: str | None = obj
-        while cur is not None and cur not in seen:
-            seen.add(cur)
-            if cur != obj and self.is_drawer(cur):
-                return cur
-            if self.identity(cur) == "DockSlot":
-                d = self.get(cur, "drawer")
-                return str(d) if d is not None else None
-            nxt = self.get(cur, "at")
-            cur = str(nxt) if nxt is not None else None
-        return None
-
-    def slot_capacity(self, slot: str) -> int:
-        """Take a slot; return how many objects may rest in it at once (its
-        ``capacity``, default 1)."""
-        v = self.get(slot, "capacity", 1)
-        return int(v) if isinstance(v, (int, float)) else 1
-
-    def slot_lock(self, obj: str) -> tuple[str, str, Value] | None:
-        """Take an object; return (slot, switch, state) if it sits in a locked slot."""
-        slot = self.get(obj, "at")
-        if slot is None or self.identity(str(slot)) != "DockSlot":
-            return None
-        switch = self.get(str(slot), "switch")
-        if switch is None:
-            return None
-        state = self.get(str(switch), "state")
-        if state is None or _same(state, RELEASED):
-            return None
-        return str(slot), str(switch), state
-
-    def env(self) -> dict[str, dict[str, Value]]:
-        """Return the objects as a constraint environment (a copy)."""
-        return {o: dict(p) for o, p in self.objects.items()}
-
-    def values(self) -> list[Value]:
-        """Return every object id and property value in the world, without repeats."""
-        out: list[Value] = []
-        seen: set[Any] = set()
-        for o, props in self.objects.items():
-            for v in (o, *props.values()):
-                key = (type(v).__name__ if not isinstance(v, (int, float)) else "num", v)
-                if key not in seen:
-                    seen.add(key)
-                    out.append(v)
-        return out
-
-    # ---------------------------------------------------------------- acting
-    def check(self, primitive: str, args: Sequence[Value]) -> None:
-        """Take a primitive and its arguments; raise Rejected unless it can run now."""
-        run_primitive(self, primitive, tuple(args), dry=True)
-
-    def apply(self, primitive: str, args: Sequence[Value]) -> World:
-        """Take a primitive and its arguments; return the world after it (self unchanged).
-
-        Raises Rejected (with the reason) when a precondition fails.
-        """
-        new = self.copy()
-        run_primitive(new, primitive, tuple(args), dry=False)
-        return new
 
 
 # ---------------------------------------------------------------------------- deduction
@@ -402,7 +241,7 @@ def _check_values(
                 continue
             if not isinstance(v, str) or v not in objects:
                 raise err(expr, f"objects.{obj}.{prop}", f"unknown object '{format_value(v)}'")
-        if prop in ("open", "offset", "available", "fixed") and v not in _BOOL:
+        if prop in ("open", "offset", "available", "fixed") and v not in BOOLEANS:
             raise err(expr, f"objects.{obj}.{prop}", f"expected true or false, got '{v}'")
 
 
@@ -436,7 +275,7 @@ def simulate(world: World, actions: Iterable[Action | tuple[str, Sequence[Value]
     for i, a in enumerate(actions):
         ptype, args = (a.type, a.args) if isinstance(a, Action) else (a[0], tuple(a[1]))
         try:
-            world = world.apply(ptype, args)
+            world = apply(world, ptype, args)
         except Rejected as r:
             raise Rejected(r.primitive, r.args, f"action {i}: {r.reason}") from None
     return world
@@ -451,7 +290,7 @@ def goal_of(demo: Demo, world: World | None = None) -> dict[tuple[str, str], Val
     touched: list[tuple[str, str]] = []
     for i, a in enumerate(demo.actions):
         try:
-            nxt = cur.apply(a.type, a.args)
+            nxt = apply(cur, a.type, a.args)
         except Rejected as r:
             raise Rejected(r.primitive, r.args, f"action {i}: {r.reason}") from None
         for o, props in nxt.objects.items():

@@ -298,7 +298,7 @@ def command_from_msg(
     msg: Any, world: World, limits: Limits = DEFAULT_LIMITS
 ) -> tuple[str, tuple[Value, ...]]:
     """Take a Command message and the world; return (primitive, args with the gripper
-    first), ready for World.apply. Raises InputError naming the field."""
+    first), ready for primitives.apply. Raises InputError naming the field."""
     if not check_text(getattr(msg, "id", ""), "command.id", limits):
         raise InputError("missing command id", "command.id")
     prim = check_text(getattr(msg, "primitive", ""), "command.primitive", limits)

@@ -31,6 +31,7 @@ import rospy
 from neuroceril import msg as types
 from neuroceril import srv
 from neuroceril.formats.errors import FormatError, InputError
+from neuroceril.robot.primitives import apply
 from neuroceril.robot.world import Rejected, World, load_world, world_for_demo
 
 from .closing import publish
@@ -130,7 +131,7 @@ class BaxterSim:
                     prim, args = command_from_msg(c, self.world)
                     if prim in self.reject or f"#{number}" in self.reject:
                         raise Rejected(prim, args, "rejected by fault injection")
-                    self.world = self.world.apply(prim, args)
+                    self.world = apply(self.world, prim, args)
                     self.executed += 1
                     ok, message = True, f"executed {prim}[{c.arm}]({', '.join(c.args)})"
                     rospy.logdebug("command %s: %s", c.id, message)
