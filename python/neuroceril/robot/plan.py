@@ -71,12 +71,13 @@ from __future__ import annotations
 
 import dataclasses
 import itertools
-from collections.abc import Iterator, Sequence
+from collections.abc import Callable, Iterator, Sequence
+from contextlib import contextmanager
 from dataclasses import dataclass, field
 
 from ..formats.demo import Value
 from ..formats.explanation import Tree
-from ..formats.kb import KB, Schema, constraint_variables
+from ..formats.kb import KB, Effect, Schema, constraint_variables
 from ..inference.baseline import ConstraintError, ConstraintLookupError, evaluate_constraint, truthy
 from .primitives import PRIMITIVES, Rejected, apply, effects
 from .state import RELEASED, World, format_value, parse_value
@@ -92,6 +93,14 @@ __all__ = [
     "plan",
     "to_command",
 ]
+
+# The search, bottom up: _Tally (the node budget, and what failed, for PlanError);
+# _Schemas (the ways to refine a cause with the KB's schemas, the demonstrated one first,
+# with _effect_orders for unordered groups); _effect_choices and _primitive_choices (the
+# candidates of free parameters, from the world); _constraint_failure (the schemas'
+# constraints); _Search and _primitive_steps (one intention refined whole, depth first).
+# Above them, plan() tries suffixes; _Serialiser runs whole intentions in some order, and
+# _Interleaver, when no order runs, advances them one effect at a time (two hands).
 
 
 @dataclass(frozen=True)
@@ -167,51 +176,8 @@ class PlanError(ValueError):
         self.reasons = list(reasons)
 
 
-@dataclass(frozen=True)
-class _Unit:
-    """A top-level intention being refined one effect at a time (the interleaving
-    search): its index, schema (None: a primitive), effect order, effects done,
-    bindings so far, demonstrated children (None: no preference), cause arguments (None:
-    free) and the environment at its start (where its constraints are evaluated)."""
-
-    t: int
-    schema: int | None
-    order: tuple[int, ...]
-    k: int
-    bs: tuple[tuple[str, Value], ...]
-    kids: tuple[Tree, ...] | None
-    args: tuple[Value | None, ...]
-    env: dict = field(compare=False, hash=False, repr=False)
-
-    def done(self) -> bool:
-        return self.k >= (1 if self.schema is None else len(self.order))
-
-    def key(self) -> tuple:
-        return (self.t, self.schema, self.order, self.k, self.bs)
-
-
-@dataclass(frozen=True)
-class _Refining:
-    """What stays fixed while a schema's effects are refined one by one: the schema
-    (its index i and itself), the order of its effects, the demonstrated children (None:
-    no preference), the environment its constraints are evaluated in, the path of
-    labels for messages and the top-level intention it serves."""
-
-    i: int
-    s: Schema
-    order: tuple[int, ...]
-    kids: list[Tree] | None
-    env: dict
-    path: tuple[str, ...]
-    top: int
-
-
 #: how many intention refinements one plan may try while looking for an order
 MAX_ORDERS = 2_000
-
-
-class _Budget(Exception):
-    pass
 
 
 def param_kinds(kb: KB) -> list[dict[str, str]]:
@@ -237,27 +203,116 @@ def param_kinds(kb: KB) -> list[dict[str, str]]:
     return kinds
 
 
-def _domain(kind: str | None, world: World) -> list[Value]:
-    objs = list(world.objects)
-    if kind == "gripper":
-        return list(world.grippers())
-    if kind in ("object", "place"):
-        return objs
-    if kind == "offset":
-        return ["true", "false"]
-    if kind == "switch":
-        return [o for o in objs if world.is_switch(o)]
-    numbers = [v for v in world.values() if isinstance(v, (int, float))]
-    if kind == "value":
-        return numbers + [v for v in (RELEASED, 1.0) if v not in numbers]
-    return [*world.values(), *[b for b in ("true", "false") if b not in world.values()]]
+# ---------------------------------------------------------------------------- budget
 
 
-def _candidates(kind: str | None, world: World, preferred: Value | None) -> list[Value]:
-    dom = _domain(kind, world)
-    if preferred is None:
-        return dom
-    return [preferred, *[v for v in dom if v != preferred]]
+class _Budget(Exception):
+    pass
+
+
+class _Tally:
+    """What the refinement of one intention spends and meets: the nodes visited (``tick``
+    raises _Budget past ``max_nodes``) and, each once in the order met, the failed
+    preconditions and missing schemas (``reasons``) and the candidates that a constraint
+    excluded (``filtered``) -- what a PlanError reports."""
+
+    def __init__(self, max_nodes: int) -> None:
+        self.max_nodes = max_nodes
+        self.nodes = 0
+        self.reasons: list[str] = []
+        self.filtered: list[str] = []
+
+    def reset(self) -> None:
+        """Begin a new refinement: nothing spent, nothing met."""
+        self.nodes = 0
+        self.reasons, self.filtered = [], []
+
+    def tick(self) -> None:
+        self.nodes += 1
+        if self.nodes > self.max_nodes:
+            raise _Budget
+
+    def note(self, reason: str, constraint: bool = False) -> None:
+        box = self.filtered if constraint else self.reasons
+        if reason not in box:
+            box.append(reason)
+
+    @contextmanager
+    def refining(self, t: int, node: Tree) -> Iterator[None]:
+        """Reset, then run the body as the refinement of top-level intention ``t``
+        (``node``): a _Budget in it becomes the PlanError that names the intention."""
+        self.reset()
+        try:
+            yield
+        except _Budget:
+            raise PlanError(
+                f"intentions[{t}] {node.label()}: search budget of {self.max_nodes} nodes "
+                "exhausted",
+                t,
+                node.label(),
+                self.reasons,
+            ) from None
+
+
+# ---------------------------------------------------------------------------- schemas
+
+
+class _Schemas:
+    """The KB as the planner reads it: the schemas of each cause type, the kinds of their
+    parameters (:func:`param_kinds`), and the ways to refine a cause with them."""
+
+    def __init__(self, kb: KB) -> None:
+        self.kb = kb
+        self.kinds = param_kinds(kb)
+        self.by_type: dict[str, list[int]] = {}
+        for i, s in enumerate(kb.schemas):
+            self.by_type.setdefault(s.type, []).append(i)
+
+    def is_cause(self, typ: str) -> bool:
+        """Whether some schema of the KB has cause type ``typ``."""
+        return typ in self.by_type
+
+    def cause_kinds(self, typ: str) -> list[str | None]:
+        """Take an action type; return the kind of each of its arguments (a primitive's
+        signature, else its first schema's; empty for an unknown type)."""
+        if typ in PRIMITIVES:
+            return list(PRIMITIVES[typ])
+        for i in self.by_type.get(typ, []):
+            return [self.kinds[i].get(p) for p in self.kb.schemas[i].params]
+        return []
+
+    def ways(
+        self,
+        typ: str,
+        args: Sequence[Value | None],
+        demo: Tree | None,
+        note: Callable[[str], None],
+    ) -> Iterator[tuple[int, dict[str, Value], tuple[int, ...], list[Tree] | None]]:
+        """Take a cause type of the KB, its arguments (None: free), the demonstrated node
+        (or None) and where to note a schema of another arity; yield (schema index,
+        its parameters' bindings, effect order, the demonstrated children that go with
+        that order) for each way to refine it, preferred first: the schemas whose
+        effects have the demonstrated children's types, then the KB's order; each in
+        the orders of :func:`_effect_orders`."""
+        order = list(self.by_type[typ])
+        if demo is not None and demo.children:
+            kids = [c.type for c in demo.children]
+            order.sort(key=lambda i: [e.type for e in self.kb.schemas[i].effects] != kids)
+        for i in order:
+            s = self.kb.schemas[i]
+            if len(s.params) != len(args):
+                note(f"{_label(typ, args)}: schema {s} takes {len(s.params)} arguments")
+                continue
+            bs = _bind(s.params, args)
+            if bs is None:
+                continue
+            for effect_order, kids_ in _effect_orders(s, demo, bs):
+                yield i, bs, effect_order, kids_
+
+
+def _label(typ: str, args: Sequence[Value | None]) -> str:
+    """Name an intention in messages and step paths: ``typ(a, ?, b)`` (?: free)."""
+    return f"{typ}({', '.join('?' if a is None else format_value(a) for a in args)})"
 
 
 def _bind(params: Sequence[str], args: Sequence[Value | None]) -> dict[str, Value] | None:
@@ -271,225 +326,6 @@ def _bind(params: Sequence[str], args: Sequence[Value | None]) -> dict[str, Valu
             return None
         bs[p] = a
     return bs
-
-
-class _Search:
-    def __init__(self, kb: KB, max_nodes: int) -> None:
-        self.kb = kb
-        self.kinds = param_kinds(kb)
-        self.by_type: dict[str, list[int]] = {}
-        for i, s in enumerate(kb.schemas):
-            self.by_type.setdefault(s.type, []).append(i)
-        self.max_nodes = max_nodes
-        self.nodes = 0
-        self.reasons: list[str] = []  # failed preconditions, missing schemas
-        self.filtered: list[str] = []  # candidates that a constraint excluded
-
-    def note(self, reason: str, constraint: bool = False) -> None:
-        box = self.filtered if constraint else self.reasons
-        if reason not in box:
-            box.append(reason)
-
-    def tick(self) -> None:
-        self.nodes += 1
-        if self.nodes > self.max_nodes:
-            raise _Budget
-
-    def cause_kinds(self, typ: str) -> list[str | None]:
-        if typ in PRIMITIVES:
-            return list(PRIMITIVES[typ])
-        for i in self.by_type.get(typ, []):
-            return [self.kinds[i].get(p) for p in self.kb.schemas[i].params]
-        return []
-
-    # ------------------------------------------------------------------ expansion
-    def expand(
-        self,
-        typ: str,
-        args: Sequence[Value | None],
-        demo: Tree | None,
-        world: World,
-        path: tuple[str, ...],
-        top: int,
-    ) -> Iterator[tuple[list[Step], World]]:
-        """Yield (steps, world after) for each refinement of typ(args), preferred first;
-        a None argument is free (the demo's value at that position is preferred)."""
-        self.tick()
-        if typ in PRIMITIVES:
-            yield from self.primitive(typ, args, demo, world, path, top)
-            return
-        if typ not in self.by_type:
-            self.note(f"'{typ}' is neither a primitive nor the cause of a schema")
-            return
-        if (
-            path
-            and demo is not None
-            and demo.children
-            and goal_reached(_demo_goal(demo, world), world)
-        ):
-            # a demonstrated sub-intention whose changes already hold (a plan resumed
-            # after it): no step, as for a top-level one
-            yield [], world
-            return
-        order = list(self.by_type[typ])
-        if demo is not None and demo.children:
-            kids = [c.type for c in demo.children]
-            order.sort(key=lambda i: [e.type for e in self.kb.schemas[i].effects] != kids)
-        label = f"{typ}({', '.join('?' if a is None else format_value(a) for a in args)})"
-        for i in order:
-            s = self.kb.schemas[i]
-            if len(s.params) != len(args):
-                self.note(f"{label}: schema {s} takes {len(s.params)} arguments")
-                continue
-            bs = _bind(s.params, args)
-            if bs is None:
-                continue
-            for effect_order, kids in _effect_orders(s, demo, bs):
-                ref = _Refining(i, s, effect_order, kids, world.env(), (*path, label), top)
-                yield from self.effects(ref, 0, bs, world, [])
-
-    def effects(
-        self, ref: _Refining, k: int, bs: dict[str, Value], world: World, steps: list[Step]
-    ) -> Iterator[tuple[list[Step], World]]:
-        """Yield (steps, world after) for each refinement of the effects of ``ref`` from
-        its k-th on, after ``steps``, preferred first."""
-        if k == len(ref.order):
-            yield steps, world
-            return
-        for bs2, sub, after in self.effect(ref, k, bs, world):
-            yield from self.effects(ref, k + 1, bs2, after, steps + sub)
-
-    def effect(
-        self, ref: _Refining, k: int, bs: dict[str, Value], world: World
-    ) -> Iterator[tuple[dict[str, Value], list[Step], World]]:
-        """Yield (bindings after, steps, world after) for each refinement of the k-th
-        effect (in ``ref.order``) of schema ``ref.s`` from ``world``, preferred first."""
-        i, s, env, path, top = ref.i, ref.s, ref.env, ref.path, ref.top
-        e = s.effects[ref.order[k]]
-        kid = ref.kids[k] if ref.kids is not None else None
-        free = list(dict.fromkeys(p for p in e.params if p not in bs))
-        options = []
-        for p in free:
-            pref = None
-            if kid is not None:
-                pos = e.params.index(p)
-                if pos < len(kid.args):
-                    pref = parse_value(kid.args[pos])
-            options.append(_candidates(self.kinds[i].get(p), world, pref))
-        for values in itertools.product(*options):
-            self.tick()
-            bs2 = {**bs, **dict(zip(free, values))}
-            if not self.constraints_hold(s, bs2, env, path):
-                continue
-            args = tuple(bs2[p] for p in e.params)
-            for sub, after in self.expand(e.type, args, kid, world, path, top):
-                yield bs2, sub, after
-
-    def starts(self, node: Tree, t: int, world: World) -> Iterator[_Unit]:
-        """Yield the ways to begin refining top-level intention ``t`` (``node``) from
-        ``world``: one _Unit per schema and effect order, preferred first (as expand)."""
-        args: list[Value | None] = [parse_value(a) for a in node.args]
-        for pos, kind in enumerate(self.cause_kinds(node.type)):
-            if kind == "gripper" and pos < len(args):
-                args[pos] = None  # grippers are means, not ends
-        if node.type in PRIMITIVES or node.type not in self.by_type:
-            yield _Unit(t, None, (), 0, (), None, tuple(args), world.env())
-            return
-        order = list(self.by_type[node.type])
-        if node.children:
-            kids = [c.type for c in node.children]
-            order.sort(key=lambda i: [e.type for e in self.kb.schemas[i].effects] != kids)
-        for i in order:
-            sch = self.kb.schemas[i]
-            if len(sch.params) != len(args):
-                continue
-            bs = _bind(sch.params, args)
-            if bs is None:
-                continue
-            for effect_order, kids_ in _effect_orders(sch, node, bs):
-                yield _Unit(
-                    t,
-                    i,
-                    effect_order,
-                    0,
-                    tuple(bs.items()),
-                    None if kids_ is None else tuple(kids_),
-                    tuple(args),
-                    world.env(),
-                )
-
-    def advance(
-        self, unit: _Unit, node: Tree, world: World
-    ) -> Iterator[tuple[_Unit, list[Step], World]]:
-        """Yield (unit after, steps, world after) for each refinement of the unit's next
-        effect from ``world`` (a primitive or unknown top-level node: the whole node)."""
-        if unit.schema is None:
-            for sub, after in self.expand(node.type, unit.args, node, world, (), unit.t):
-                yield dataclasses.replace(unit, k=1), sub, after
-            return
-        sch = self.kb.schemas[unit.schema]
-        shown = ", ".join("?" if a is None else format_value(a) for a in unit.args)
-        label = f"{node.type}({shown})"
-        kids = list(unit.kids) if unit.kids is not None else None
-        ref = _Refining(unit.schema, sch, unit.order, kids, unit.env, (label,), unit.t)
-        for bs2, sub, after in self.effect(ref, unit.k, dict(unit.bs), world):
-            yield dataclasses.replace(unit, k=unit.k + 1, bs=tuple(bs2.items())), sub, after
-
-    def constraints_hold(
-        self, s: Schema, bs: dict[str, Value], env: dict, path: tuple[str, ...]
-    ) -> bool:
-        for e in s.effects:
-            if e.constraint is None or not constraint_variables(e.constraint) <= set(bs):
-                continue
-            try:
-                ok = truthy(evaluate_constraint(e.constraint, bs, env))
-            except (ConstraintLookupError, ConstraintError):
-                ok = False
-            if not ok:
-                shown = ", ".join(f"{k}={format_value(v)}" for k, v in bs.items())
-                where = path[-1] if path else s.type
-                self.note(f"{where}: constraint of {e.type} fails for {shown}", True)
-                return False
-        return True
-
-    def primitive(
-        self,
-        typ: str,
-        args: Sequence[Value | None],
-        demo: Tree | None,
-        world: World,
-        path: tuple[str, ...],
-        top: int,
-    ) -> Iterator[tuple[list[Step], World]]:
-        kinds = PRIMITIVES[typ]
-        if len(args) != len(kinds):
-            self.note(f"{typ} takes {len(kinds)} arguments, got {len(args)}")
-            return
-        options: list[list[Value]] = []
-        for pos, (a, kind) in enumerate(zip(args, kinds)):
-            if a is not None:
-                options.append([a])
-                continue
-            pref = (
-                parse_value(demo.args[pos]) if demo is not None and pos < len(demo.args) else None
-            )
-            options.append(_candidates(kind, world, pref))
-        for values in itertools.product(*options):
-            self.tick()
-            if typ == "move_arm_and_grasp" and world.holding(str(values[0])) == values[1]:
-                # already in this hand (a plan interrupted after its grasp): nothing to do
-                yield [], world
-                continue
-            try:
-                after = apply(world, typ, values)
-            except Rejected as r:
-                self.note(str(r))
-                continue
-            # a primitive that changes nothing (pulling an open drawer open) is no step
-            yield (
-                ([] if after.objects == world.objects else [Step(typ, tuple(values), top, path)]),
-                after,
-            )
 
 
 def _effect_orders(
@@ -530,6 +366,225 @@ def _matches(s: Schema, order: tuple[int, ...], kids: list[Tree], bs: dict[str, 
                 return False
             bs[p] = v
     return True
+
+
+# ---------------------------------------------------------------------------- free parameters
+
+
+def _domain(kind: str | None, world: World) -> list[Value]:
+    """Take a parameter kind (None: unknown) and a world; return the world's values of
+    that kind, in the world's order (unknown: every value, and true/false)."""
+    objs = list(world.objects)
+    if kind == "gripper":
+        return list(world.grippers())
+    if kind in ("object", "place"):
+        return objs
+    if kind == "offset":
+        return ["true", "false"]
+    if kind == "switch":
+        return [o for o in objs if world.is_switch(o)]
+    numbers = [v for v in world.values() if isinstance(v, (int, float))]
+    if kind == "value":
+        return numbers + [v for v in (RELEASED, 1.0) if v not in numbers]
+    return [*world.values(), *[b for b in ("true", "false") if b not in world.values()]]
+
+
+def _candidates(kind: str | None, world: World, preferred: Value | None) -> list[Value]:
+    """The values a free parameter of ``kind`` may take in ``world``, ``preferred`` (the
+    demonstration's, None: none) first."""
+    dom = _domain(kind, world)
+    if preferred is None:
+        return dom
+    return [preferred, *[v for v in dom if v != preferred]]
+
+
+def _effect_choices(
+    e: Effect, free: Sequence[str], kinds: dict[str, str], kid: Tree | None, world: World
+) -> list[list[Value]]:
+    """Take an effect, its parameters not bound yet, the schema's parameter kinds, the
+    demonstrated child for the effect (or None) and the world; return each free
+    parameter's candidates, the child's value at its position first."""
+    options = []
+    for p in free:
+        pref = None
+        if kid is not None:
+            pos = e.params.index(p)
+            if pos < len(kid.args):
+                pref = parse_value(kid.args[pos])
+        options.append(_candidates(kinds.get(p), world, pref))
+    return options
+
+
+def _primitive_choices(
+    kinds: Sequence[str], args: Sequence[Value | None], demo: Tree | None, world: World
+) -> list[list[Value]]:
+    """Take a primitive's signature, its arguments (None: free), the demonstrated action
+    (or None) and the world; return each argument's candidates (a bound one: itself)."""
+    options: list[list[Value]] = []
+    for pos, (a, kind) in enumerate(zip(args, kinds)):
+        if a is not None:
+            options.append([a])
+            continue
+        pref = parse_value(demo.args[pos]) if demo is not None and pos < len(demo.args) else None
+        options.append(_candidates(kind, world, pref))
+    return options
+
+
+# ---------------------------------------------------------------------------- constraints
+
+
+def _constraint_failure(
+    s: Schema, bs: dict[str, Value], env: dict, path: tuple[str, ...]
+) -> str | None:
+    """Take a schema, bindings, the environment at the intention's start and the path of
+    labels; return why a constraint of the schema whose variables are all bound fails
+    (None: every such constraint holds). A constraint that cannot be evaluated fails."""
+    for e in s.effects:
+        if e.constraint is None or not constraint_variables(e.constraint) <= set(bs):
+            continue
+        try:
+            ok = truthy(evaluate_constraint(e.constraint, bs, env))
+        except (ConstraintLookupError, ConstraintError):
+            ok = False
+        if not ok:
+            shown = ", ".join(f"{k}={format_value(v)}" for k, v in bs.items())
+            where = path[-1] if path else s.type
+            return f"{where}: constraint of {e.type} fails for {shown}"
+    return None
+
+
+# ---------------------------------------------------------------------------- one intention
+
+
+@dataclass(frozen=True)
+class _Refining:
+    """What stays fixed while a schema's effects are refined one by one: the schema
+    (its index i and itself), the order of its effects, the demonstrated children (None:
+    no preference), the environment its constraints are evaluated in, the path of
+    labels for messages and the top-level intention it serves."""
+
+    i: int
+    s: Schema
+    order: tuple[int, ...]
+    kids: list[Tree] | None
+    env: dict
+    path: tuple[str, ...]
+    top: int
+
+
+class _Search:
+    """The refinement of one intention, depth first, backtracking over choices,
+    preferred first: through the KB's schemas (:class:`_Schemas`), with free parameters
+    chosen from the world (:func:`_effect_choices`), kept while the schema's constraints
+    hold (:func:`_constraint_failure`), down to primitives whose preconditions hold
+    (:func:`_primitive_steps`); what it spends and meets goes to ``tally``."""
+
+    def __init__(self, kb: KB, max_nodes: int) -> None:
+        self.schemas = _Schemas(kb)
+        self.tally = _Tally(max_nodes)
+
+    def expand(
+        self,
+        typ: str,
+        args: Sequence[Value | None],
+        demo: Tree | None,
+        world: World,
+        path: tuple[str, ...],
+        top: int,
+    ) -> Iterator[tuple[list[Step], World]]:
+        """Yield (steps, world after) for each refinement of typ(args), preferred first;
+        a None argument is free (the demo's value at that position is preferred)."""
+        self.tally.tick()
+        if typ in PRIMITIVES:
+            yield from _primitive_steps(self.tally, typ, args, demo, world, path, top)
+            return
+        if not self.schemas.is_cause(typ):
+            self.tally.note(f"'{typ}' is neither a primitive nor the cause of a schema")
+            return
+        if (
+            path
+            and demo is not None
+            and demo.children
+            and goal_reached(_demo_goal(demo, world), world)
+        ):
+            # a demonstrated sub-intention whose changes already hold (a plan resumed
+            # after it): no step, as for a top-level one
+            yield [], world
+            return
+        label = _label(typ, args)
+        for i, bs, effect_order, kids in self.schemas.ways(typ, args, demo, self.tally.note):
+            s = self.schemas.kb.schemas[i]
+            ref = _Refining(i, s, effect_order, kids, world.env(), (*path, label), top)
+            yield from self.effects(ref, 0, bs, world, [])
+
+    def effects(
+        self, ref: _Refining, k: int, bs: dict[str, Value], world: World, steps: list[Step]
+    ) -> Iterator[tuple[list[Step], World]]:
+        """Yield (steps, world after) for each refinement of the effects of ``ref`` from
+        its k-th on, after ``steps``, preferred first."""
+        if k == len(ref.order):
+            yield steps, world
+            return
+        for bs2, sub, after in self.effect(ref, k, bs, world):
+            yield from self.effects(ref, k + 1, bs2, after, steps + sub)
+
+    def effect(
+        self, ref: _Refining, k: int, bs: dict[str, Value], world: World
+    ) -> Iterator[tuple[dict[str, Value], list[Step], World]]:
+        """Yield (bindings after, steps, world after) for each refinement of the k-th
+        effect (in ``ref.order``) of schema ``ref.s`` from ``world``, preferred first."""
+        e = ref.s.effects[ref.order[k]]
+        kid = ref.kids[k] if ref.kids is not None else None
+        free = list(dict.fromkeys(p for p in e.params if p not in bs))
+        options = _effect_choices(e, free, self.schemas.kinds[ref.i], kid, world)
+        for values in itertools.product(*options):
+            self.tally.tick()
+            bs2 = {**bs, **dict(zip(free, values))}
+            why = _constraint_failure(ref.s, bs2, ref.env, ref.path)
+            if why is not None:
+                self.tally.note(why, constraint=True)
+                continue
+            args = tuple(bs2[p] for p in e.params)
+            for sub, after in self.expand(e.type, args, kid, world, ref.path, ref.top):
+                yield bs2, sub, after
+
+
+def _primitive_steps(
+    tally: _Tally,
+    typ: str,
+    args: Sequence[Value | None],
+    demo: Tree | None,
+    world: World,
+    path: tuple[str, ...],
+    top: int,
+) -> Iterator[tuple[list[Step], World]]:
+    """Take the tally, a primitive, its arguments (None: free), the demonstrated action
+    (or None), the world, the path of labels and the top-level intention; yield (steps,
+    world after) for each choice of the free arguments whose preconditions hold,
+    preferred first (a failed precondition is noted)."""
+    kinds = PRIMITIVES[typ]
+    if len(args) != len(kinds):
+        tally.note(f"{typ} takes {len(kinds)} arguments, got {len(args)}")
+        return
+    for values in itertools.product(*_primitive_choices(kinds, args, demo, world)):
+        tally.tick()
+        if typ == "move_arm_and_grasp" and world.holding(str(values[0])) == values[1]:
+            # already in this hand (a plan interrupted after its grasp): nothing to do
+            yield [], world
+            continue
+        try:
+            after = apply(world, typ, values)
+        except Rejected as r:
+            tally.note(str(r))
+            continue
+        # a primitive that changes nothing (pulling an open drawer open) is no step
+        yield (
+            ([] if after.objects == world.objects else [Step(typ, tuple(values), top, path)]),
+            after,
+        )
+
+
+# ---------------------------------------------------------------------------- goals and the plan
 
 
 def intention_goals(intentions: Sequence[Tree], world: World) -> list[dict[tuple[str, str], Value]]:
@@ -601,99 +656,30 @@ def plan(
         try:
             # a suffix is tried in its given order only (one refinement per intention:
             # most suffixes fail, and fast); the whole plan gets the search for an order
-            p = _refine(
-                search, intentions, goals, world, start, max_nodes, max_orders, reorder=False
-            )
+            p = _refine(search, intentions, goals, world, start, max_orders, reorder=False)
         except PlanError:
             continue
         if p.steps and goal_reached(goal, p.world):
             return p
-    return _refine(search, intentions, goals, world, 0, max_nodes, max_orders)
+    return _refine(search, intentions, goals, world, 0, max_orders)
 
 
-def _interleave(
-    search: _Search,
-    intentions: Sequence[Tree],
-    goals: list[dict[tuple[str, str], Value]],
-    world: World,
-    todo: list[int],
-    budget: int,
-    max_nodes: int,
-) -> tuple[list[Step], list[int], World, list[int]] | None:
-    """Refine the intentions ``todo`` from ``world`` with their effects interleaved;
-    return (steps, skipped, world after, intentions in the order they start) or None.
-
-    For when no serial order runs: two drives swapped between two slots of one drive
-    each need both hands holding at once.  The search advances one intention by one
-    effect at a time (an effect is refined whole, as in the serial plan), depth first:
-    the intention it advanced last first (so it stays serial as long as it can), then
-    the others already begun, then a new one, in their given order.  Dead ends are
-    remembered by world and progress; at most ``budget`` effect refinements."""
-    tries = 0
-    dead: set[tuple[object, ...]] = set()
-
-    def attempts(unit: _Unit, cur: World) -> Iterator[tuple[_Unit, list[Step], World]]:
-        nonlocal tries
-        if tries >= budget:
-            return
-        tries += 1
-        search.reasons, search.filtered = [], []
-        search.nodes = 0
-        try:
-            yield from search.advance(unit, intentions[unit.t], cur)
-        except _Budget:
-            raise PlanError(
-                f"intentions[{unit.t}] {intentions[unit.t].label()}: search budget of "
-                f"{max_nodes} nodes exhausted",
-                unit.t,
-                intentions[unit.t].label(),
-                search.reasons,
-            ) from None
-
-    def dfs(
-        cur: World, active: tuple[_Unit, ...], waiting: tuple[int, ...], last: int | None
-    ) -> tuple[list[Step], list[int], World, list[int]] | None:
-        if not active and not waiting:
-            return [], [], cur, []
-        key = (_world_key(cur), tuple(u.key() for u in active), waiting, last)
-        if key in dead or tries >= budget:
-            return None
-        ranked = sorted(active, key=lambda u: (u.t != last, u.t))
-        for u in ranked:
-            others = tuple(x for x in active if x is not u)
-            for u2, sub, after in attempts(u, cur):
-                nxt = others if u2.done() else tuple(sorted((*others, u2), key=lambda x: x.t))
-                res = dfs(after, nxt, waiting, u.t)
-                if res is not None:
-                    return sub + res[0], res[1], res[2], res[3]
-        for j, t in enumerate(waiting):
-            rest = waiting[:j] + waiting[j + 1 :]
-            if goal_reached(goals[t], cur):
-                res = dfs(cur, active, rest, last)
-                if res is not None:
-                    return res[0], sorted([t, *res[1]]), res[2], res[3]
-                continue
-            for unit in search.starts(intentions[t], t, cur):
-                for u2, sub, after in attempts(unit, cur):
-                    nxt = active if u2.done() else tuple(sorted((*active, u2), key=lambda x: x.t))
-                    res = dfs(after, nxt, rest, t)
-                    if res is not None:
-                        return sub + res[0], res[1], res[2], [t, *res[3]]
-        dead.add(key)
-        return None
-
-    result = dfs(world, (), tuple(todo), None)
-    if result is None:
-        return None
-    steps, skipped, end, order = result
-    planned = {s.intention for s in steps}
-    skipped = sorted(set(skipped) | {t for t in todo if t not in planned})
-    return steps, skipped, end, [t for t in order if t in planned]
+# ---------------------------------------------------------------------------- serial orders
 
 
 def _world_key(world: World) -> frozenset:
     """Take a World; return a hashable key equal for equal worlds."""
     return frozenset((o, frozenset(p.items())) for o, p in world.objects.items())
+
+
+def _top_args(schemas: _Schemas, node: Tree) -> list[Value | None]:
+    """Take the KB's schemas and a top-level intention; return its arguments with the
+    grippers free (None): grippers are means, not ends."""
+    args: list[Value | None] = [parse_value(a) for a in node.args]
+    for pos, kind in enumerate(schemas.cause_kinds(node.type)):
+        if kind == "gripper" and pos < len(args):
+            args[pos] = None
+    return args
 
 
 class _Serialiser:
@@ -705,12 +691,11 @@ class _Serialiser:
         search: _Search,
         intentions: Sequence[Tree],
         goals: list[dict[tuple[str, str], Value]],
-        max_nodes: int,
         max_orders: int,
         reorder: bool,
     ) -> None:
         self.search, self.intentions, self.goals = search, intentions, goals
-        self.max_nodes, self.max_orders, self.reorder = max_nodes, max_orders, reorder
+        self.max_orders, self.reorder = max_orders, reorder
         self.tries = 0
         # intentions that commute reach the same world by different orders: a dead end
         # is remembered by the world and what is left, so each is explored once
@@ -724,23 +709,10 @@ class _Serialiser:
         """The first refinement of intentions[t] from ``cur``: its steps and the world
         after them, or None."""
         search, node = self.search, self.intentions[t]
-        args: list[Value | None] = [parse_value(a) for a in node.args]
-        for pos, kind in enumerate(search.cause_kinds(node.type)):
-            if kind == "gripper" and pos < len(args):
-                args[pos] = None
-        search.reasons, search.filtered = [], []
-        search.nodes = 0
+        args = _top_args(search.schemas, node)
         self.tries += 1
-        try:
+        with search.tally.refining(t, node):
             return next(search.expand(node.type, args, node, cur, (), t), None)
-        except _Budget:
-            raise PlanError(
-                f"intentions[{t}] {node.label()}: search budget of {self.max_nodes} nodes "
-                "exhausted",
-                t,
-                node.label(),
-                search.reasons,
-            ) from None
 
     def place(
         self, cur: World, todo: list[int], done: int
@@ -761,7 +733,8 @@ class _Serialiser:
                 found = self.refine_one(t, cur)
             if found is None:
                 if self.worst is None:
-                    self.worst = (done, t, list(self.search.reasons or self.search.filtered))
+                    tally = self.search.tally
+                    self.worst = (done, t, list(tally.reasons or tally.filtered))
                 continue
             sub, after = found
             tail = self.place(after, rest, done + 1)
@@ -781,7 +754,6 @@ def _refine(
     goals: list[dict[tuple[str, str], Value]],
     world: World,
     start: int,
-    max_nodes: int,
     max_orders: int = MAX_ORDERS,
     reorder: bool = True,
 ) -> Plan:
@@ -798,17 +770,11 @@ def _refine(
     ``reorder``, only the given order is tried (serially).
     """
     n = len(intentions)
-    serial = _Serialiser(search, intentions, goals, max_nodes, max_orders, reorder)
+    serial = _Serialiser(search, intentions, goals, max_orders, reorder)
     result = serial.place(world, list(range(start, n)), 0)
     if result is None and reorder and serial.tries < max_orders:
         result = _interleave(
-            search,
-            intentions,
-            goals,
-            world,
-            list(range(start, n)),
-            max_orders - serial.tries,
-            max_nodes,
+            search, intentions, goals, world, list(range(start, n)), max_orders - serial.tries
         )
     if result is None:
         # only None when max_orders stopped the search before any try
@@ -831,3 +797,157 @@ def _refine(
     return Plan(
         list(intentions), steps, sorted(list(range(start)) + skipped), world, end, start, order
     )
+
+
+# ---------------------------------------------------------------------------- two hands
+
+
+@dataclass(frozen=True)
+class _Unit:
+    """A top-level intention being refined one effect at a time (the interleaving
+    search): its index, schema (None: a primitive), effect order, effects done,
+    bindings so far, demonstrated children (None: no preference), cause arguments (None:
+    free) and the environment at its start (where its constraints are evaluated)."""
+
+    t: int
+    schema: int | None
+    order: tuple[int, ...]
+    k: int
+    bs: tuple[tuple[str, Value], ...]
+    kids: tuple[Tree, ...] | None
+    args: tuple[Value | None, ...]
+    env: dict = field(compare=False, hash=False, repr=False)
+
+    def done(self) -> bool:
+        return self.k >= (1 if self.schema is None else len(self.order))
+
+    def key(self) -> tuple:
+        return (self.t, self.schema, self.order, self.k, self.bs)
+
+
+#: what an interleaving gives: (steps, skipped, world after, intentions in the order
+#: they start)
+_Interleaving = tuple[list[Step], list[int], World, list[int]]
+
+
+class _Interleaver:
+    """The search of :func:`_interleave`: intentions advanced one effect at a time (a
+    :class:`_Unit` each), depth first, at most ``budget`` effect refinements; dead ends
+    are remembered by world and progress."""
+
+    def __init__(
+        self,
+        search: _Search,
+        intentions: Sequence[Tree],
+        goals: list[dict[tuple[str, str], Value]],
+        budget: int,
+    ) -> None:
+        self.search, self.intentions, self.goals, self.budget = search, intentions, goals, budget
+        self.tries = 0
+        self.dead: set[tuple[object, ...]] = set()
+
+    def starts(self, t: int, world: World) -> Iterator[_Unit]:
+        """Yield the ways to begin refining top-level intention ``t`` from ``world``: one
+        _Unit per schema and effect order, preferred first (as _Search.expand)."""
+        node, schemas = self.intentions[t], self.search.schemas
+        args = _top_args(schemas, node)
+        if node.type in PRIMITIVES or not schemas.is_cause(node.type):
+            yield _Unit(t, None, (), 0, (), None, tuple(args), world.env())
+            return
+        for i, bs, effect_order, kids in schemas.ways(
+            node.type, args, node, self.search.tally.note
+        ):
+            yield _Unit(
+                t,
+                i,
+                effect_order,
+                0,
+                tuple(bs.items()),
+                None if kids is None else tuple(kids),
+                tuple(args),
+                world.env(),
+            )
+
+    def advance(self, unit: _Unit, world: World) -> Iterator[tuple[_Unit, list[Step], World]]:
+        """Yield (unit after, steps, world after) for each refinement of the unit's next
+        effect from ``world`` (a primitive or unknown top-level node: the whole node)."""
+        search, node = self.search, self.intentions[unit.t]
+        if unit.schema is None:
+            for sub, after in search.expand(node.type, unit.args, node, world, (), unit.t):
+                yield dataclasses.replace(unit, k=1), sub, after
+            return
+        sch = search.schemas.kb.schemas[unit.schema]
+        kids = list(unit.kids) if unit.kids is not None else None
+        path = (_label(node.type, unit.args),)
+        ref = _Refining(unit.schema, sch, unit.order, kids, unit.env, path, unit.t)
+        for bs2, sub, after in search.effect(ref, unit.k, dict(unit.bs), world):
+            yield dataclasses.replace(unit, k=unit.k + 1, bs=tuple(bs2.items())), sub, after
+
+    def attempts(self, unit: _Unit, cur: World) -> Iterator[tuple[_Unit, list[Step], World]]:
+        """advance, counted against the budget (nothing once it is spent)."""
+        if self.tries >= self.budget:
+            return
+        self.tries += 1
+        with self.search.tally.refining(unit.t, self.intentions[unit.t]):
+            yield from self.advance(unit, cur)
+
+    def place(
+        self, cur: World, active: tuple[_Unit, ...], waiting: tuple[int, ...], last: int | None
+    ) -> _Interleaving | None:
+        """Finish the ``active`` units and the ``waiting`` intentions from ``cur``, the one
+        advanced ``last`` first, then the others begun, then a new one; return the
+        interleaving or None."""
+        if not active and not waiting:
+            return [], [], cur, []
+        key = (_world_key(cur), tuple(u.key() for u in active), waiting, last)
+        if key in self.dead or self.tries >= self.budget:
+            return None
+        ranked = sorted(active, key=lambda u: (u.t != last, u.t))
+        for u in ranked:
+            others = tuple(x for x in active if x is not u)
+            for u2, sub, after in self.attempts(u, cur):
+                nxt = others if u2.done() else tuple(sorted((*others, u2), key=lambda x: x.t))
+                res = self.place(after, nxt, waiting, u.t)
+                if res is not None:
+                    return sub + res[0], res[1], res[2], res[3]
+        for j, t in enumerate(waiting):
+            rest = waiting[:j] + waiting[j + 1 :]
+            if goal_reached(self.goals[t], cur):
+                res = self.place(cur, active, rest, last)
+                if res is not None:
+                    return res[0], sorted([t, *res[1]]), res[2], res[3]
+                continue
+            for unit in self.starts(t, cur):
+                for u2, sub, after in self.attempts(unit, cur):
+                    nxt = active if u2.done() else tuple(sorted((*active, u2), key=lambda x: x.t))
+                    res = self.place(after, nxt, rest, t)
+                    if res is not None:
+                        return sub + res[0], res[1], res[2], [t, *res[3]]
+        self.dead.add(key)
+        return None
+
+
+def _interleave(
+    search: _Search,
+    intentions: Sequence[Tree],
+    goals: list[dict[tuple[str, str], Value]],
+    world: World,
+    todo: list[int],
+    budget: int,
+) -> _Interleaving | None:
+    """Refine the intentions ``todo`` from ``world`` with their effects interleaved;
+    return (steps, skipped, world after, intentions in the order they start) or None.
+
+    For when no serial order runs: two drives swapped between two slots of one drive
+    each need both hands holding at once.  The search advances one intention by one
+    effect at a time (an effect is refined whole, as in the serial plan), depth first:
+    the intention it advanced last first (so it stays serial as long as it can), then
+    the others already begun, then a new one, in their given order.  Dead ends are
+    remembered by world and progress; at most ``budget`` effect refinements."""
+    result = _Interleaver(search, intentions, goals, budget).place(world, (), tuple(todo), None)
+    if result is None:
+        return None
+    steps, skipped, end, order = result
+    planned = {s.intention for s in steps}
+    skipped = sorted(set(skipped) | {t for t in todo if t not in planned})
+    return steps, skipped, end, [t for t in order if t in planned]
