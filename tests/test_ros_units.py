@@ -540,6 +540,14 @@ def test_the_default_journal_is_under_ros_home(monkeypatch, tmp_path):
 # ---------------------------------------------------------------------------- diagnostics
 
 
+def test_the_bridge_modules_import_one_way():
+    # diagnostics and execution are below the bridge node: they name what they use of it
+    # (a callable, the Host protocol) instead of importing it, even for type hints
+    from plan_support import import_cycle
+
+    assert import_cycle(ROS_PKG / "ros", "neuroceril.ros") == []
+
+
 def test_the_diagnostic_status_levels_and_values():
     from neuroceril.ros.diagnostics import status_fields
 

@@ -107,13 +107,33 @@ class Bridge:
         rospy.Subscriber("demo/end", types.DemoEnd, self.on_end, queue_size=None)
         rospy.Service("explain_demo", srv.ExplainDemo, self.on_explain_demo)
         self.executor.start()
-        self.diagnostics = Diagnostics(self, settings.diagnostic_period)
+        self.diagnostics = Diagnostics(self.status_figures, settings.diagnostic_period)
 
     def diagnostics_changed(self) -> None:
         """An execution changed state: publish the status now, not at the next tick."""
         d = getattr(self, "diagnostics", None)
         if d is not None:
             d.publish()
+
+    def status_figures(self) -> dict[str, Any]:
+        """Return what /diagnostics reports (the keys of diagnostics.status_fields)."""
+        s, ex = self.session, self.executor
+        return {
+            "backend": self.settings.backend,
+            "kb": self.settings.kb_file.stem,
+            "demo": s.demo if s is not None else "",
+            "actions": len(s.actions) if s is not None else 0,
+            "broken": s.broken if s is not None else None,
+            "last_latency": self.stats.last_latency,
+            "last_inference": self.stats.last_inference,
+            "execution": ex.state,
+            "executions": ex.executions,
+            "commands_sent": ex.commands_sent,
+            "refused": self.stats.refused,
+            "duplicates": self.stats.duplicates,
+            "journal": self.settings.journal,
+            "restored": self.stats.restored,
+        }
 
     # -------------------------------------------------------------------- replies
     def ack(

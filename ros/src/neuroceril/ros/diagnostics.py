@@ -10,15 +10,15 @@ receiving an action to publishing its explanation), last inference (ms), executi
 state, executions, command attempts, refused messages, duplicates, journal, resumed.
 
 :func:`status_fields` builds the content; it imports no ROS module (it is unit-tested).
+:class:`Diagnostics` asks for the figures through a callable (the bridge's
+``status_figures``), so this module knows nothing of the bridge.
 """
 
 from __future__ import annotations
 
 import threading
-from typing import TYPE_CHECKING, Any
-
-if TYPE_CHECKING:
-    from .bridge_node import Bridge
+from collections.abc import Callable
+from typing import Any
 
 __all__ = ["status_fields", "Diagnostics"]
 
@@ -65,46 +65,27 @@ def status_fields(info: dict[str, Any]) -> tuple[int, str, list[tuple[str, str]]
 
 
 class Diagnostics:
-    """Publishes the bridge's status (see the module docstring)."""
+    """Publishes the bridge's status (see the module docstring): ``figures()`` returns
+    what :func:`status_fields` takes, at every publication."""
 
-    def __init__(self, bridge: Bridge, period: float) -> None:
+    def __init__(self, figures: Callable[[], dict[str, Any]], period: float) -> None:
         import rospy
         from diagnostic_msgs.msg import DiagnosticArray
 
         self.rospy = rospy
-        self.bridge = bridge
+        self.figures = figures
         self.name = f"{rospy.get_name().lstrip('/')}: bridge"
         self.pub = rospy.Publisher("/diagnostics", DiagnosticArray, queue_size=10)
         self.lock = threading.Lock()
         self.timer = rospy.Timer(rospy.Duration(period), lambda _event: self.publish())
         rospy.on_shutdown(self.timer.shutdown)
 
-    def info(self) -> dict[str, Any]:
-        b, ex = self.bridge, self.bridge.executor
-        s = b.session
-        return {
-            "backend": b.settings.backend,
-            "kb": b.settings.kb_file.stem,
-            "demo": s.demo if s is not None else "",
-            "actions": len(s.actions) if s is not None else 0,
-            "broken": s.broken if s is not None else None,
-            "last_latency": b.stats.last_latency,
-            "last_inference": b.stats.last_inference,
-            "execution": ex.state,
-            "executions": ex.executions,
-            "commands_sent": ex.commands_sent,
-            "refused": b.stats.refused,
-            "duplicates": b.stats.duplicates,
-            "journal": b.settings.journal,
-            "restored": b.stats.restored,
-        }
-
     def publish(self) -> None:
         from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 
         from .closing import publish
 
-        level, message, values = status_fields(self.info())
+        level, message, values = status_fields(self.figures())
         st = DiagnosticStatus(
             level=level,
             name=self.name,

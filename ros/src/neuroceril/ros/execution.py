@@ -20,6 +20,9 @@ progress for observers that are not the goal's client.
 Terminal states: succeeded (also 0 commands: the goal already held), planned (dry run) ->
 SUCCEEDED; aborted (a command rejected), failed (no plan, no acknowledgement) -> ABORTED;
 preempted -> PREEMPTED.  Each is also published on ``execution``.
+
+What the executor uses of the bridge is :class:`Host` (the bridge satisfies it), so this
+module does not import the bridge.
 """
 
 from __future__ import annotations
@@ -28,24 +31,40 @@ import math
 import threading
 import time
 from dataclasses import dataclass
-from typing import TYPE_CHECKING, Any
+from typing import Any, Protocol
 
 import rospy
 
 from neuroceril import msg as types
 from neuroceril import srv
 from neuroceril.formats.errors import InputError
+from neuroceril.formats.explanation import Tree
+from neuroceril.formats.kb import KB
 from neuroceril.robot.plan import PlanError, plan
 from neuroceril.robot.world import World
 
 from .closing import ActionServer, publish
 from .convert import command_to_msg, objects_from_msgs, shorten
+from .params import BridgeSettings
 from .sender import CommandSender, Outcome, Reply, call_with_timeout
 
-if TYPE_CHECKING:
-    from .bridge_node import Bridge
+__all__ = ["Host", "Request", "Executor"]
 
-__all__ = ["Request", "Executor"]
+
+class Host(Protocol):
+    """What the executor uses of the node that runs it (the bridge): its settings, the KB
+    it plans with, the current explanation, and a way to publish the status now."""
+
+    settings: BridgeSettings
+    kb: KB
+
+    def snapshot(self) -> tuple[str, list[Tree], int]:
+        """Return the current demonstration's name, its explanation and action count."""
+        ...
+
+    def diagnostics_changed(self) -> None:
+        """An execution changed state: publish the status now."""
+        ...
 
 
 @dataclass(frozen=True)
@@ -75,9 +94,9 @@ class Report:
 class Executor:
     """Plans and sends; serves the execute action (see the module docstring)."""
 
-    def __init__(self, bridge: Bridge) -> None:
-        self.bridge = bridge
-        self.settings = bridge.settings
+    def __init__(self, host: Host) -> None:
+        self.host = host
+        self.settings = host.settings
         self.busy = threading.Lock()
         self.active: Any = None  # the running goal's handle (None: none, or internal)
         self.cancelled = threading.Event()
@@ -127,7 +146,7 @@ class Executor:
     def request(self, goal: Any) -> Request:
         """Take an ExecutePlanGoal; return the Request (InputError naming the field)."""
         demo = str(goal.demo)
-        current = self.bridge.snapshot()[0]
+        current = self.host.snapshot()[0]
         if demo and demo != current:
             raise InputError(
                 f"{shorten(demo)} is not the current demonstration "
@@ -187,7 +206,7 @@ class Executor:
                 gh.set_aborted(res, rep.message)
         except Exception as err:  # noqa: BLE001 - never leave a goal (or the topic) running
             rospy.logerr("execute: %s: %s", type(err).__name__, err)
-            self.report(self.bridge.snapshot()[0], "failed", [], 0, -1, f"internal error: {err}")
+            self.report(self.host.snapshot()[0], "failed", [], 0, -1, f"internal error: {err}")
             gh.set_aborted(self.result(Report("failed", f"internal error: {err}")), str(err))
         finally:
             self.active = None
@@ -255,13 +274,13 @@ class Executor:
         )
         m.header.stamp = rospy.Time.now()
         if publish(self.exec_pub, m):
-            self.bridge.diagnostics_changed()
+            self.host.diagnostics_changed()
 
     def execute(self, req: Request, feedback: Any) -> Report:
         """Plan the current explanation for the robot's world and send it; return the
         Report. ``feedback(index, total, command, outcome, attempt, message)`` hears every
         attempt."""
-        demo, trees, _ = self.bridge.snapshot()
+        demo, trees, _ = self.host.snapshot()
         timeout = req.timeout or self.settings.command_timeout
         retries = self.settings.command_retries if req.retries is None else req.retries
         if not trees:
@@ -271,7 +290,7 @@ class Executor:
         self.report(demo, "running", [], 0, -1, "planning")
         try:
             world = self.fetch_world(timeout)
-            p = plan(trees, self.bridge.kb, world)
+            p = plan(trees, self.host.kb, world)
         except PlanError as err:
             rospy.logerr("cannot plan %r: %s", demo, err)
             self.report(demo, "failed", [], 0, -1, str(err))
