@@ -208,21 +208,22 @@ def _online_run(
     kb: Any, demo: Demo, accounting: str, backend: str, keep: bool, upto: int | None = None
 ) -> dict[str, Any]:
     """One OnlineInference over the demonstration's first `upto` actions (all if None):
-    its build time, each action's wall time, timesteps and attractors, and (if `keep`)
-    the inference itself."""
+    its build time, each action's wall time, timesteps, attractors and the peak RSS after
+    it, and (if `keep`) the inference itself."""
     from neuroceril.inference.infer import OnlineInference
 
     w0 = time.perf_counter()
     # The bridge's machine: no cap on the paper accounting, memories for 4,096 actions.
     online = OnlineInference(kb, demo.objects, backend, accounting=accounting)
     run: dict[str, Any] = {"build_s": time.perf_counter() - w0}
-    run["wall"], run["steps"], run["attractors"] = [], [], []
+    run["wall"], run["steps"], run["attractors"], run["rss"] = [], [], [], []
     for a in demo.actions[:upto]:
         w0 = time.perf_counter()
         online.observe(a)
         run["wall"].append(time.perf_counter() - w0)
         run["steps"].append(online.step_metrics["timesteps"])
         run["attractors"].append(online.step_metrics["attractors"])
+        run["rss"].append(common.rss_mb())  # the process's peak so far, after this action
     if keep:
         run["online"] = online
     return run
@@ -253,7 +254,8 @@ def online_task(task: tuple[str, int, str, tuple[int, ...], str, int]) -> list[d
     lengths, backend, repeats) -> a row per length: the mean timesteps and attractors of
     an action so far and of the last tenth of the actions before it, the median over the
     `repeats` runs of the mean wall time of an action and of the last tenth's median
-    latency (and its worst), the machine's build time, the load and the peak RSS.
+    latency (and its worst), the machine's build time, the load and the peak RSS after
+    the n-th action of the first run.
     RuntimeError if the runs differ in timesteps (the machine is deterministic)."""
     shape, length, accounting, lengths, backend, repeats = task
     from neuroceril.inference.infer import explain
@@ -293,7 +295,9 @@ def online_task(task: tuple[str, int, str, tuple[int, ...], str, int]) -> list[d
                 "build_s": statistics.median(r["build_s"] for r in runs),
                 "ns_units": online.run.sizes.get("ns", 0),
                 "load": max(load0, common.load_average()),
-                "rss_mb": common.rss_mb(),
+                # The first timed run's peak after action n (the untimed warm-up's is
+                # below it: two actions).
+                "rss_mb": runs[0]["rss"][n - 1],
             }
         )
     return out
@@ -408,6 +412,9 @@ def flatness(results: list[dict[str, Any]]) -> list[dict[str, Any]]:
         entry["attractors_net"] = [r["mean_attractors"] for r in rows]
         entry["wall_s_net"] = [r["mean_wall_ms"] / 1e3 for r in rows]
         entry["rss_mb"] = [r["rss_mb"] for r in rows]
+        entry["rss_mb_per_action"] = (entry["rss_mb"][-1] - entry["rss_mb"][0]) / max(
+            1, rows[-1]["act"] - rows[0]["act"]
+        )
         entry["build_s"] = rows[0]["build_s"]
         entry["load"] = max(r["load"] for r in rows)
         out.append(entry)
@@ -433,11 +440,7 @@ def _flatness_section(results: list[dict[str, Any]]) -> tuple[list[str], int, in
         ok, worst, what = verdict(e)
         flat += ok
         said = "yes" if ok else (f"no ({what} {worst:.0%})" if len(e["lengths"]) > 1 else "-")
-        rss = (
-            f"{1e3 * e['rss_mb_per_action']:,.0f} kB/action"
-            if e["mode"] == "batch"
-            else f"{e['rss_mb'][0]:,.0f}-{e['rss_mb'][-1]:,.0f} MB"
-        )
+        rss = f"{1e3 * e['rss_mb_per_action']:,.0f}"
         rows.append(
             [
                 e["mode"],
@@ -459,10 +462,10 @@ def _flatness_section(results: list[dict[str, Any]]) -> tuple[list[str], int, in
         "Each cell: the least-most value over the lengths and the spread (most / least "
         f"- 1); flat if timesteps and attractors per action spread at most {FLAT:.0%}. "
         "Batch: net of the same world with no action, per action; online: the mean of "
-        "the actions so far. RSS: batch, the peak RSS's growth per action in kB (its "
-        "fresh processes' peaks from the shortest to the longest); online, the peak at "
-        "the shortest and the longest. Wall ms/action: the median of the repeated runs, "
-        "net like the counts (context: the load is beside).",
+        "the actions so far. RSS kB/action: the peak RSS's growth per action from the "
+        "shortest length to the longest (batch: each length's fresh process; online: the "
+        "one process after each length's last action). Wall ms/action: the median of "
+        "the repeated runs, net like the counts (context: the load is beside).",
         "",
         *common.table(
             [
@@ -474,7 +477,7 @@ def _flatness_section(results: list[dict[str, Any]]) -> tuple[list[str], int, in
                 "timesteps/action",
                 "attractors/action",
                 "flat",
-                "RSS",
+                "RSS kB/action",
                 "wall ms/action",
                 "load",
             ],
@@ -692,7 +695,7 @@ def summary(results: list[dict[str, Any]], settings: dict[str, Any]) -> str:
     bad = failures(results)
     return (
         f"Counts per action are flat in {len(flat)} of {len(entries)} series from "
-        f"{min(settings['lengths'])} to {max(settings['lengths'])} actions.{worst_s} "
+        f"{min(settings['lengths']):,} to {max(settings['lengths']):,} actions.{worst_s} "
         + (
             f"{len(bad)} run(s) failed or disagreed (see Failures). "
             if bad
@@ -701,8 +704,9 @@ def summary(results: list[dict[str, Any]], settings: dict[str, Any]) -> str:
         + "Weak: the demonstrations are synthetic and periodic (three shapes cycling a "
         "small pool of objects), so a cost that grows only with the variety of a long run "
         "would not show; the network's runs are shorter than the emulator's "
-        f"(batch to {settings['neural_max']}, online to {settings['online_neural_max']} "
-        "actions) and count the same timesteps by construction, so they add RSS and "
+        f"(batch to {settings['neural_max']} actions, online "
+        + (f"to {settings['online_neural_max']}" if settings["online_neural_max"] else "not at all")
+        + ") and count the same timesteps by construction, so they add RSS and "
         "the namespace space's growth rather than a second opinion on timesteps; wall "
         "times are medians on a shared 2-core machine and are context only."
     )
@@ -726,7 +730,7 @@ def plot(results: list[dict[str, Any]]) -> Any:
         x = e["lengths"]
         ax[0].plot(x, e["timesteps_net"], label=label, **kw)
         ax[1].plot(x, e["attractors_net"], label=label, **kw)
-        ax[2].plot(x, e["rss_mb"], label=label, **kw)
+        ax[2].plot(x, e["rss_mb"], label=label, **kw)  # batch: fresh processes; online: one
         ax[3 if e["mode"] == "batch" else 4].plot(
             x, [1e3 * v for v in e["wall_s_net"]], label=label, **kw
         )
@@ -743,7 +747,7 @@ def plot(results: list[dict[str, Any]]) -> Any:
     titles = [
         ("Timesteps per action (batch net; online mean)", "timesteps / action"),
         ("Attractors learned per action (memory)", "attractors / action"),
-        ("Peak RSS of the run's process", "MB"),
+        ("Peak RSS (batch: each run's process; online: after n actions)", "MB"),
         ("Batch wall time per action, median (context)", "ms / action"),
         ("Online wall time per action, median (context)", "ms / action"),
         ("Exhaustive baseline: covers", "log10 covers"),
@@ -754,6 +758,7 @@ def plot(results: list[dict[str, Any]]) -> Any:
         a.legend(fontsize=5)
     ax[0].set(ylim=(0, None))
     ax[1].set(ylim=(0, None))
+    ax[3].set(yscale="log")  # the network's actions cost some tens of the emulator's
     return fig
 
 
