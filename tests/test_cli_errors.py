@@ -324,6 +324,17 @@ def test_a_cluster_with_no_scheduler_is_a_named_error_within_its_timeout() -> No
     refused(cli("battery", "--cluster-timeout", "0"), "argument --cluster-timeout")
 
 
+def test_run_tasks_names_the_address_and_takes_its_timeout_from_the_config() -> None:
+    import dask
+    from neuroceril.experiments.runner import CONFIG_KEY, ClusterError, run_tasks
+
+    with pytest.raises(ClusterError, match=r"^tcp://127\.0\.0\.1:1: no Dask .* within 0\.5 s"):
+        run_tasks(str, [1], cluster="tcp://127.0.0.1:1", connect_timeout=0.5, progress=False)
+    with dask.config.set({CONFIG_KEY: "0.25s"}):
+        with pytest.raises(ClusterError, match=r"within 0\.25 s"):
+            run_tasks(str, [1], cluster="tcp://127.0.0.1:1", progress=False)
+
+
 # -- nesting -------------------------------------------------------------------------------
 def test_a_program_nested_deeper_than_the_readers_limit_is_refused_at_its_place(tmp_path):
     n = 500

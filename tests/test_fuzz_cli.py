@@ -142,6 +142,12 @@ def check_named(status: int, err: str, argv: list[str]) -> None:
         assert named, (argv, err)
 
 
+def last(argv: list[str], option: str) -> str | None:
+    """The value `option` has in `argv`: its last occurrence's, as argparse takes it."""
+    at = [i for i, a in enumerate(argv[:-1]) if a == option]
+    return argv[at[-1] + 1] if at else None
+
+
 def options(pairs: dict[str, Any]) -> st.SearchStrategy[list[str]]:
     """Argument vectors of some of `pairs` (option -> strategy of values, or None for a
     flag), in any order."""
@@ -184,9 +190,9 @@ def test_run_arguments_give_a_result_or_a_named_error(program: str, argv: list[s
     status, out, err = run_cli(full)
     assert status in (0, 1, 2, 3), (full, status, err)
     check_named(status, err, full)
-    if status == 0 and "--stats-json" in argv:
-        path = Path(argv[argv.index("--stats-json") + 1])
-        assert json.loads(path.read_text())["reason"] in ("halted", "input_exhausted")
+    stats = last(argv, "--stats-json")
+    if status == 0 and stats is not None:
+        assert json.loads(Path(stats).read_text())["reason"] in ("halted", "input_exhausted")
 
 
 # -- repl: executes piped input ------------------------------------------------------------
@@ -284,7 +290,7 @@ def test_baseline_arguments_give_covers_or_a_named_error(demo: str, argv: list[s
     if status == 0:
         assert re.match(r"# \S+: \d+ actions; ", out), out[:200]
         shown = out.count("\n## ")
-        limit = int(argv[argv.index("--max-covers") + 1]) if "--max-covers" in argv else 10
+        limit = int(last(argv, "--max-covers") or 10)
         assert 1 <= shown <= limit
 
 

@@ -70,8 +70,10 @@ def _parser() -> argparse.ArgumentParser:
         "run",
         help="run a LISP file on the machine",
         description="Run a LISP file; its output goes to stdout. Exit status: 0 ok, "
-        "1 uncaught machine error or step limit, 2 unreadable file, syntax error or a "
-        "form used against the language's rules (file:line:col), 3 check-backend mismatch.",
+        "1 uncaught machine error or step limit, 2 unreadable file, syntax error, nesting "
+        "deeper than the reader's limit (256) or a form used against the language's rules "
+        "(file:line:col), an option out of its range, --mem/--ns too small to build the "
+        "machine, or a --stats-json that cannot be written; 3 check-backend mismatch.",
     )
     run.add_argument("file", help="LISP source file")
     _machine_options(run)
@@ -114,8 +116,8 @@ def _parser() -> argparse.ArgumentParser:
         help="infer the most parsimonious explanation of a demonstration",
         description="Explain a demonstration with a knowledge base on the machine and print "
         "the explanation. Exit status: 0 ok, 1 the run failed (machine error, step limit), "
-        "2 unreadable or malformed demo/KB file (file:line:col: field: message), "
-        "3 check-backend mismatch.",
+        "2 unreadable or malformed demo/KB file (file:line:col: field: message), an option "
+        "out of its range or a --picture that cannot be written, 3 check-backend mismatch.",
     )
     exp.add_argument("demo", help="a demo name in demos/ (e.g. il) or a path to a .demo file")
     exp.add_argument(
@@ -140,7 +142,9 @@ def _parser() -> argparse.ArgumentParser:
         help="run the Table 1 battery and draw Figures 6-8",
         description="Explain the 11 Table 1 demonstrations; write table1.csv, table1.md, "
         "figure7.png, figure8_<demo>.png and figure6_<demo>.png into the output directory "
-        "and print the markdown table. Exit status 1 if any run failed.",
+        "and print the markdown table. Exit status 1 if any run failed, 2 for an option "
+        "out of its range, an --out that cannot be made or written, or no scheduler at "
+        "--cluster.",
     )
     _backend_options(bat)
     _layout_option(bat)
@@ -164,7 +168,8 @@ def _parser() -> argparse.ArgumentParser:
         description="Run each demo on the network at sizes scaled from the sizing rule "
         "(infer.sizes_for) and over seeds, as tasks; write sweep.csv, sweep.md and "
         "sweep.png (demo x size -> clean, or where the run stopped) into the output "
-        "directory and print the markdown table.",
+        "directory and print the markdown table. Exit status 2 for an option out of its "
+        "range, an --out that cannot be made or written, or no scheduler at --cluster.",
     )
     swp.add_argument(
         "--demos", nargs="+", default=None, metavar="NAME", help="demos (default: all 11)"
