@@ -12,10 +12,12 @@ machine accept. Seeded and bounded by the profiles in conftest.py.
 
 from __future__ import annotations
 
+import atexit
 import contextlib
 import io
 import json
 import re
+import shutil
 import sys
 import tempfile
 from collections.abc import Iterator
@@ -36,6 +38,7 @@ from neuroceril.formats.demo import load_demo  # noqa: E402
 RUNS = settings(max_examples=max(10, settings().max_examples // 3))
 
 WORK = Path(tempfile.mkdtemp(prefix="neuroceril-fuzz-"))
+atexit.register(shutil.rmtree, WORK, ignore_errors=True)
 A_FILE = WORK / "a_file"  # a file in the way of a folder; never an output
 A_FILE.write_text("x")
 (WORK / "existing.txt").write_text("x")
