@@ -1,8 +1,8 @@
 """A griffe extension for the API reference: Sphinx roles in docstrings become links.
 
 Some module docstrings cross-reference with Sphinx roles (``:class:`~neuroceril.formats.
-demo.Demo```, ``:mod:`.battery```, ``:meth:`World.apply <neuroceril.robot.world.World.
-apply>```). Markdown has no roles, so mkdocstrings would print them as they are. This
+demo.Demo```, ``:mod:`.battery```, ``:meth:`World.copy <neuroceril.robot.state.World.
+copy>```). Markdown has no roles, so mkdocstrings would print them as they are. This
 rewrites each into an *optional* mkdocs-autorefs cross-reference: a link where the
 target is documented, plain code where it is not (a private name, another package), so
 a role never fails ``mkdocs build --strict``. Loaded by mkdocs.yml's mkdocstrings
