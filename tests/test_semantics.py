@@ -178,12 +178,14 @@ def test_a_literal_cannot_name_an_object(literal):
 
 @pytest.mark.parametrize("number", ["1e999", "-1e400"])
 def test_a_number_out_of_range_is_refused_where_it_is_written(number):
+    # the reader refuses it (it has no float), so no reader of the formats sees it
     with pytest.raises(FormatError) as err:
         parse_demo(f'(demo r (title "t") (objects (g (w {number}))) (actions))', "r.demo")
-    assert (err.value.line, err.value.field) == (1, "objects.g.w") and number in err.value.message
+    assert (err.value.line, err.value.column, err.value.field) == (1, 36, "syntax")
+    assert number in err.value.message
     with pytest.raises(FormatError) as kerr:
         parse_kb(f"(schema (c g) (effect (a g) (eq g '{number})))", "r.kb")
-    assert kerr.value.field == "schemas[0].effects[0].constraint"
+    assert (kerr.value.line, kerr.value.column, kerr.value.field) == (1, 36, "syntax")
 
 
 def test_a_quoted_string_is_not_a_constant():
@@ -224,3 +226,57 @@ def test_what_the_machine_prints_reads_back(strings):
     run = run_source(" ".join(f"(print {to_source(s)})" for s in strings))
     assert run.error is None, run.error
     assert read_all(run.output) == strings
+
+
+# ------------------------------------------------------------------ the sizing rule
+
+
+def _many_properties(n: int) -> str:
+    props = " ".join(f"(p{i} v{i})" for i in range(n))
+    return f"""(demo props (title "an object of {n} properties moved")
+  (objects (g (gripping none)) (b {props}) (table (identity Block)))
+  (actions
+    (step (move_arm_and_grasp g b) (change g gripping b))
+    (step (move_grasped_object g table true))
+    (step (release g) (change g gripping none))))"""
+
+
+@pytest.mark.parametrize("backend", ["neural", "check"])
+@pytest.mark.parametrize("n", [20, 50])
+def test_an_object_of_many_properties_fits_the_sized_lexicon(n, backend, repo):
+    # 2n new symbols: the lexicon the rule sizes has room for them and stays at most half
+    # full (it lost an attractor at 224 symbols of 256 units)
+    pytest.importorskip("neuroceril_cpp")
+    from neuroceril.formats.kb import load_kb
+    from neuroceril.formats.reader import read_all
+    from neuroceril.inference.infer import (
+        demo_facts,
+        demo_inputs,
+        explain,
+        program_source,
+        sizes_for,
+    )
+    from neuroceril.vm.machine import Machine
+
+    demo = parse_demo(_many_properties(n), "props.demo")
+    kb = load_kb(repo / "kb" / "il.kb")
+    inf = explain(demo, kb, backend=backend)
+    assert inf.ok, inf.error
+    assert _labels(inf.trees) == ["move_object(b, table, true)"]
+    program = read_all(program_source(kb, 3))
+    sizes = sizes_for(program, 3, demo_facts(demo), inputs=demo_inputs(demo))
+    assert sizes.input_names >= 2 * n
+    lex = Machine(program, "emulated", sizes=sizes).built.net.region("lex")
+    assert lex.size >= 2 * (len(lex.symbols) + sizes.input_names)
+
+
+def test_an_online_machine_is_sized_for_its_worlds_symbols(repo):
+    pytest.importorskip("neuroceril_cpp")
+    from neuroceril.formats.kb import load_kb
+    from neuroceril.inference.infer import OnlineInference
+
+    demo = parse_demo(_many_properties(50), "props.demo")
+    online = OnlineInference(load_kb(repo / "kb" / "il.kb"), demo.objects, "neural")
+    for a in demo.actions:
+        trees = online.observe(a)
+    assert _labels(trees) == ["move_object(b, table, true)"]

@@ -32,7 +32,7 @@ from ..formats.errors import FormatError, InputError
 from ..formats.explanation import Tree
 from ..formats.kb import KB, MAX_CONSTRAINT_DEPTH, Schema, constraint_depth, constraint_variables
 from ..formats.reader import SList, Symbol, read_all, to_source
-from ..vm.build import Sizes, lexicon_of
+from ..vm.build import INPUT_NAMES, Sizes, lexicon_of
 from ..vm.machine import Machine, MachineError, RunResult, load
 
 __all__ = [
@@ -980,16 +980,22 @@ def sizes_for(
     codes: str = "orthogonal",
     accounting: str = DEFAULT_ACCOUNTING,
     inputs: list[Any] | None = None,
+    more_names: int = 0,
+    least_names: int = 0,
 ) -> Sizes:
     """Memory sizes for the inference program over `actions` actions and `facts` facts,
     with no rehearsal: the rule's counts (`expected_learning`) times `headroom`, and
     names for the symbols of `inputs` (the expressions the machine will read) that the
-    program does not have (if not given, the lexicon's room for new symbols)."""
+    program does not have, plus `more_names` for symbols of input not yet known, and at
+    least `least_names` (if `inputs` is not given, the lexicon's room for new symbols,
+    INPUT_NAMES). The builder
+    gives the lexicon twice the units of the symbols so counted (an object of 50
+    properties brings 100 new ones): loaded near full, it loses attractors."""
     image, _ = load(program)
     need = expected_learning(program, actions, facts, accounting)
     fresh = None
     if inputs is not None:
-        fresh = len(_symbols(inputs) - set(lexicon_of(image)))
+        fresh = max(least_names, len(_symbols(inputs) - set(lexicon_of(image))) + more_names)
     return Sizes.for_counts(
         image,
         need["attractors"],
@@ -1017,15 +1023,18 @@ def _sizes(
     order: str,
     window: int,
     inputs: list[Any] | None = None,
+    more_names: int = 0,
+    least_names: int = 0,
 ) -> Sizes:
     """The sizing rule for a run of either order (see sizes_for). The interleaved
     program keeps more configurations the wider its window: past DEFAULT_WINDOW the
     rule's headroom grows with the window's square (a bound the self-check guards: a
     space too small raises CapacityError naming its region)."""
+    names = {"inputs": inputs, "more_names": more_names, "least_names": least_names}
     if order != "interleaved":
-        return sizes_for(program, actions, facts, accounting=accounting, inputs=inputs)
+        return sizes_for(program, actions, facts, accounting=accounting, **names)
     headroom = HEADROOM * max(1.0, (window / DEFAULT_WINDOW) ** 2)
-    return sizes_for(program, actions, facts, headroom, accounting="interleaved", inputs=inputs)
+    return sizes_for(program, actions, facts, headroom, accounting="interleaved", **names)
 
 
 def demo_facts(demo: Demo) -> int:
@@ -1043,9 +1052,12 @@ def online_sizes(
 ) -> Sizes:
     """Memory sizes for a machine that will observe about `actions` actions in a world of
     `objects` (the sizing rule, with two changes per action, which also covers an
-    update per action)."""
+    update per action), with names for the world's new symbols and half INPUT_NAMES more
+    for what the actions will bring (at least INPUT_NAMES in all)."""
     facts = sum(len(p) for p in objects.values()) + 2 * actions
-    return _sizes(program, actions, facts, accounting, order, window)
+    world = world_exprs(objects)
+    more = INPUT_NAMES // 2
+    return _sizes(program, actions, facts, accounting, order, window, world, more, INPUT_NAMES)
 
 
 _COUNTED = ("attractors", "transitions", "bindings", "namespaces")

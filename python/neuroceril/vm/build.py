@@ -282,18 +282,25 @@ def _plan(image: Image, sizes: Sizes, spare_symbols: int) -> _Plan:
     lexicon = lexicon_of(image)
     n_ctrl = _pow2(len(asm.states) + 2)
     mem, ns, names = sizes.mem, sizes.ns, 1
+    # The lexicon's room for symbols first seen in the input: spare_symbols, or as many
+    # as the sizing rule counted in the input (an object of 50 properties brings 100).
+    room = max(spare_symbols, sizes.input_names)
     if sizes.codes in ("orthogonal", "mixed"):
         # One block per binding name for ns (the program's, and the input's new ones).
-        names = name_blocks(image, min(sizes.input_names, spare_symbols))
+        names = name_blocks(image, min(sizes.input_names, room))
         ns = names * _pow2(max(ns, names) / names)
     if sizes.codes == "orthogonal":
         # Two blocks of rows for mem (car, cdr).
         mem = 2 * _pow2(max(mem, 2) / 2)
+    # Loaded to 224 symbols of 256 units, or 388 of 512, the lexicon loses attractors (the
+    # self-check stops a converge through lex_auto); at half its units it keeps them. So a
+    # lexicon whose input the sizing rule counted gets twice the units it will hold.
+    lex_known = 2 * (len(lexicon) + 2 + sizes.input_names) if sizes.input_names else 0
     region_sizes = {
         "ctrl": n_ctrl,
         "ret": n_ctrl,
         "gates": max(len(asm.gates), 1),
-        "lex": _pow2(len(lexicon) + 2 + spare_symbols),
+        "lex": _pow2(max(len(lexicon) + 2 + room, lex_known)),
         "type": 16,
         "cmp": 4,
         "stk": _pow2(sizes.stack_depth + 2),
