@@ -3,7 +3,7 @@ Table 1 counts on our machine beside the paper's (the same program on two machin
 
     python3 benchmarks/authors_programs.py [--network [--small]]
         [--check-demo remove_red_drive_1] [--only NAME ...] [--capacity 1.0]
-        [--programs DIR] [--out out/authors]
+        [--programs DIR] [--out DIR]
 
 Reads the programs where they are (default ../shared/reference/authors-programs). For
 each it reports pass/fail against what the authors' interpreter printed: on the
@@ -13,29 +13,34 @@ Table 1: the authors' program (imitA_demo_*) on each battery demo, emulated, cou
 from its BEGIN_DEMO on
 (the paper counts inference only, not the program or the knowledge base), beside the
 paper's counts and beside our own inference program's (lisp/ceril.lisp). --check-demo
-runs one demo of the authors' program on the check backend. Writes DIR/authors.json and
-DIR/authors.md.
+runs one demo of the authors' program on the check backend. Every verdict is an
+output or a count; wall seconds per program are one run's, context. Writes
+OUT/authors_programs.md and OUT/authors_programs.png.
 """
 
 from __future__ import annotations
 
-import argparse
 import json
 import sys
 import time
 from pathlib import Path
 from typing import Any
 
-from neuroceril.formats.data import demo_path, kb_path
-from neuroceril.formats.demo import load_demo
-from neuroceril.formats.kb import load_kb
-from neuroceril.formats.paper import TABLE1
-from neuroceril.formats.reader import Symbol
-from neuroceril.inference.infer import explain
-from neuroceril.vm import authors
-from neuroceril.vm.build import assembly
-from neuroceril.vm.cli_run import _feed, _machine
+sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "python"))
+sys.path.insert(0, str(Path(__file__).resolve().parent))
 
+import common  # noqa: E402
+from neuroceril.formats.data import demo_path, kb_path  # noqa: E402
+from neuroceril.formats.demo import load_demo  # noqa: E402
+from neuroceril.formats.kb import load_kb  # noqa: E402
+from neuroceril.formats.paper import TABLE1  # noqa: E402
+from neuroceril.formats.reader import Symbol  # noqa: E402
+from neuroceril.inference.infer import explain  # noqa: E402
+from neuroceril.vm import authors  # noqa: E402
+from neuroceril.vm.build import assembly  # noqa: E402
+from neuroceril.vm.cli_run import _feed, _machine  # noqa: E402
+
+NAME = "authors_programs"
 REPO = Path(__file__).resolve().parents[1]
 DEFAULT_PROGRAMS = REPO.parent / "shared" / "reference" / "authors-programs"
 COUNTS = ("timesteps", "attractors", "transitions", "bindings")
@@ -159,9 +164,9 @@ def check_demo(directory: Path, demo: str, capacity: float) -> dict[str, Any]:
     return row
 
 
-def markdown(results: list[dict], rows: list[dict], checked: dict | None) -> str:
-    """The report: pass/fail per backend, failures, Table 1 and the check run."""
-    out = ["# The authors' programs on our machine", ""]
+def markdown(results: list[dict], rows: list[dict], checked: dict | None) -> list[str]:
+    """The result's body: pass/fail per backend, failures, Table 1 and the check run."""
+    out = []
     by_backend: dict[str, list[dict]] = {}
     for r in results:
         by_backend.setdefault(r["backend"], []).append(r)
@@ -234,12 +239,77 @@ def markdown(results: list[dict], rows: list[dict], checked: dict | None) -> str
             f"mem = {checked['mem']:,}, ns = {checked['ns']:,} units, {checked['wall_s']:,} s.",
             "",
         ]
-    return "\n".join(out)
+    return out
+
+
+def summary(results: list[dict], rows: list[dict]) -> str:
+    """The paragraph under the picture: what the run shows, and what is weak."""
+    ok = sum(r["verdict"] in ("pass", "neuroceril-cond") for r in results)
+    backends = ", ".join(dict.fromkeys(r["backend"] for r in results))
+    ratios = (
+        "; on Table 1 ours / the paper's: "
+        + ", ".join(
+            f"{k} {min(r[k] / r['paper'][k] for r in rows):.2f}-"
+            f"{max(r[k] / r['paper'][k] for r in rows):.2f}"
+            for k in COUNTS
+        )
+        if rows
+        else ""
+    )
+    return (
+        f"{ok} of {len(results)} program runs ({backends}) print what the authors' "
+        f"interpreter printed{ratios}. The counts differ where the two machines differ "
+        "(bindings for super, objects as conses), as the notes under the table say. Weak: "
+        "the verdict compares printed tokens, not the machines' internal states; the "
+        "network runs only with --network (the large programs take long), and the wall "
+        "seconds are one run each on a shared machine."
+    )
+
+
+def plot(results: list[dict], rows: list[dict]) -> Any:
+    """Pass / NeuroCERIL's cond / fail per backend, and Table 1's counts, ours over the
+    paper's, per demo."""
+    fig, axes = common.figure(13, 4.5, 1, 2)
+    ax = axes[0]
+    backends = list(dict.fromkeys(r["backend"] for r in results))
+    bottom = [0] * len(backends)
+    for verdict, colour in (("pass", "C2"), ("neuroceril-cond", "C1"), (None, "C3")):
+        counts = [
+            sum(
+                1
+                for r in results
+                if r["backend"] == b
+                and (
+                    r["verdict"] == verdict
+                    if verdict
+                    else r["verdict"] not in ("pass", "neuroceril-cond")
+                )
+            )
+            for b in backends
+        ]
+        ax.bar(backends, counts, bottom=bottom, color=colour, label=verdict or "fail")
+        bottom = [x + c for x, c in zip(bottom, counts)]
+    ax.set(title="the authors' programs: verdict per backend", ylabel="programs")
+    ax.legend(fontsize=8)
+    ax = axes[1]
+    for k in COUNTS:
+        ax.plot(
+            [r["task"] for r in rows],
+            [r[k] / r["paper"][k] for r in rows],
+            marker="o",
+            label=k,
+        )
+    ax.axhline(1.0, color="0.5", lw=0.8)
+    ax.set(title="Table 1: ours / the paper's", ylabel="ratio")
+    ax.tick_params(axis="x", rotation=60, labelsize=6)
+    ax.legend(fontsize=8)
+    return fig
 
 
 def main(argv: list[str] | None = None) -> int:
     """Run the report; return 0 if every program printed what it should, else 1."""
-    ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    argv = sys.argv[1:] if argv is None else argv
+    ap = common.parser(__doc__, NAME)
     ap.add_argument("--programs", type=Path, default=DEFAULT_PROGRAMS)
     ap.add_argument("--only", nargs="*", default=None, help="these programs only")
     ap.add_argument("--network", action="store_true", help="also on the neural and check backends")
@@ -249,29 +319,37 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--no-table", action="store_true", help="skip Table 1")
     ap.add_argument("--check-demo", default=None, metavar="DEMO")
     ap.add_argument("--capacity", type=float, default=1.0, help="Sizes.for_run capacity")
-    ap.add_argument("--out", type=Path, default=Path("out/authors"))
     args = ap.parse_args(argv)
     if not (args.programs / "manifest.json").exists():
-        print(f"no authors' programs at {args.programs}", file=sys.stderr)
-        return 2
+        ap.error(f"--programs: no authors' programs at {args.programs} (no manifest.json)")
+    report = common.Report(
+        NAME,
+        "The authors' programs on our machine",
+        argv,
+        settings=("every backend" if args.network else "the emulated backend")
+        + (" (the small programs on the network)" if args.small else "")
+        + ("; Table 1 left out" if args.no_table or args.only else "; Table 1")
+        + ".",
+    )
     names = args.only or authors.names(args.programs)
+    plan = [
+        (backend, name)
+        for backend in ("emulated", "neural", "check")
+        for name in names
+        if backend == "emulated" or args.network
+    ]
     results = []
-    for backend in ("emulated", "neural", "check"):
-        for name in names:
-            program = authors.load(args.programs, name)
-            if backend != "emulated" and (not args.network or (args.small and program.large)):
-                continue
-            row = run_one(program, backend, args.capacity)
-            print(json.dumps(row), flush=True)
-            results.append(row)
+    for backend, name in common.progress(plan, desc="authors' programs", unit="program"):
+        program = authors.load(args.programs, name)
+        if backend != "emulated" and args.small and program.large:
+            continue
+        results.append(run_one(program, backend, args.capacity))
     rows = [] if args.no_table or args.only else table1(args.programs)
     checked = check_demo(args.programs, args.check_demo, args.capacity) if args.check_demo else None
-    args.out.mkdir(parents=True, exist_ok=True)
-    report = {"programs": results, "table1": rows, "check_demo": checked}
-    (args.out / "authors.json").write_text(json.dumps(report, indent=1) + "\n")
-    text = markdown(results, rows, checked)
-    (args.out / "authors.md").write_text(text + "\n")
-    print(text)
+    path = report.write(
+        args.out, markdown(results, rows, checked), summary(results, rows), plot(results, rows)
+    )
+    print(path.read_text())
     ok = all(r["verdict"] in ("pass", "neuroceril-cond") for r in results)
     return 0 if ok and (checked is None or checked["verdict"] == "pass") else 1
 

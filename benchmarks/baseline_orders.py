@@ -1,8 +1,9 @@
 #!/usr/bin/env python3
 """The exhaustive baseline in the fixed and the interleaved order (issue #13).
 
-Three parts, each timed as CPU seconds of this process (the best of `--repeats`) with
-the machine's load average recorded beside every figure:
+Three parts; the verdicts are counts (minimum cost, forests, records, states searched),
+and each case's CPU time (the median of `--repeats` runs) stands beside them with the
+machine's load average, as context:
 
 * **battery**: the 11 Table 1 demos with ``kb/il.kb``, fixed order against the
   interleaved order at windows 1, 2, 3, 12 and 50: minimum cost, number of minimum
@@ -17,44 +18,43 @@ the machine's load average recorded beside every figure:
   ``(A B)^n``: any A pairs with any later B within the window, so records and states
   grow exponentially until the window bounds them -- the baseline's limit.
 
-Writes ``orders.md``, ``orders.csv``, ``orders.json`` and ``orders.png`` to `--out`.
+    python3 benchmarks/baseline_orders.py [--repeats 3] [--quick] [--out DIR]
+
+Writes OUT/baseline_orders.md and OUT/baseline_orders.png.
 """
 
 from __future__ import annotations
 
-import argparse
-import csv
-import json
-import os
+import statistics
 import sys
 import time
 from pathlib import Path
 from typing import Any
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "python"))
+sys.path.insert(0, str(Path(__file__).resolve().parent))
 
+import common  # noqa: E402
 from neuroceril.formats.data import demo_path, kb_path  # noqa: E402
 from neuroceril.formats.demo import Action, Change, Demo, load_demo  # noqa: E402
 from neuroceril.formats.kb import KB, load_kb, parse_kb  # noqa: E402
 from neuroceril.formats.paper import TABLE1  # noqa: E402
 from neuroceril.inference.baseline import explain, interleaving_degree, node_to_tree  # noqa: E402
 
+NAME = "baseline_orders"
 WINDOWS = (1, 2, 3, 12, 50)
-
-
-def _load() -> float:
-    return os.getloadavg()[0]
+_load = common.load_average
 
 
 def _timed(fn: Any, repeats: int) -> tuple[Any, float]:
-    """Run fn `repeats` times; return its last result and the least CPU time."""
-    best = float("inf")
-    out = None
-    for _ in range(repeats):
+    """Run fn `repeats` times (at least once); return its last result and the median CPU
+    time (context beside the counts, not a verdict)."""
+    times, out = [], None
+    for _ in range(max(1, repeats)):
         t = time.process_time()
         out = fn()
-        best = min(best, time.process_time() - t)
-    return out, best
+        times.append(time.process_time() - t)
+    return out, statistics.median(times)
 
 
 def _key(cover: tuple[Any, ...]) -> frozenset[Any]:
@@ -165,9 +165,9 @@ def worst(repeats: int, sizes: list[int], bar: Any) -> list[dict[str, Any]]:
     return rows
 
 
-def _markdown(res: dict[str, Any]) -> str:
-    out = ["# The exhaustive baseline: fixed and interleaved orders", ""]
-    out += [f"Run {res['when']}, {res['repeats']} repeat(s), CPU time of one process.", ""]
+def _markdown(res: dict[str, Any]) -> list[str]:
+    """The result's body: the battery, k hands and the worst case, each a table."""
+    out = [f"CPU times: the median of {res['repeats']} run(s) in one process.", ""]
     out += ["## Battery (kb/il.kb)", ""]
     head = "| demo | act | fixed cost/min | " + " | ".join(f"W={w}" for w in WINDOWS)
     out += [
@@ -217,16 +217,34 @@ def _markdown(res: dict[str, Any]) -> str:
             f"| {r['act']} | {r['cost']} | {r['min_forests']:,} | {r['forests']:.3g} | "
             f"{r['records']:,} | {r['states']:,} | {r['s']:.2f} | {r['load']:.2f} |"
         )
-    return "\n".join(out) + "\n"
+    return out
 
 
-def _figure(res: dict[str, Any], path: Path) -> None:
-    import matplotlib
+def _summary(res: dict[str, Any]) -> str:
+    """The paragraph under the picture: what the counts show, and what is weak."""
+    wide = [w for w in WINDOWS if w > 1]
+    same = sum(all(r[f"W{w}_same"] for w in wide) for r in res["battery"])
+    narrow = sum(r["W1_cost"] > r["fixed_cost"] for r in res["battery"])
+    grow = [r["records_per_action"] for r in res["hands"] if r["hands"] == 4]
+    worst = res["worst"][-1]
+    return (
+        f"On {same} of {len(res['battery'])} battery demos the interleaved order finds the "
+        f"fixed order's minimum forests at every window from {min(wide)} on, at the price of "
+        f"more records and states searched; at W=1 its minimum costs more than the fixed "
+        f"order's on {narrow}. With k hands round robin the minimum forest's interleaving "
+        "degree is k, and records per action stay "
+        + (f"{min(grow):.1f}-{max(grow):.1f} at 4 hands" if grow else "bounded")
+        + f"; the parameterless worst case reaches {worst['states']:,} states at "
+        f"{worst['act']} actions, growing by a bounded amount per action once the window "
+        "bounds it. Weak: the hands and worst-case "
+        "demonstrations are synthetic, the CPU times are one process's on a shared "
+        "machine (context), and the exhaustive baseline is Python, not the machine."
+    )
 
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
 
-    fig, axes = plt.subplots(1, 3, figsize=(15, 4.2))
+def _figure(res: dict[str, Any]) -> Any:
+    """Records per demo, CPU time per action of k hands, and the worst case's growth."""
+    fig, axes = common.figure(15, 4.2, 1, 3)
     ax = axes[0]
     names = [r["demo"] for r in res["battery"]]
     x = range(len(names))
@@ -256,47 +274,36 @@ def _figure(res: dict[str, Any], path: Path) -> None:
     ax.set_xlabel("actions")
     ax.set_title("worst case: (A B)^n, no parameters")
     ax.legend()
-    fig.suptitle(f"exhaustive baseline, fixed vs interleaved ({res['when']})", fontsize=10)
-    fig.tight_layout()
-    fig.savefig(path, dpi=120)
+    return fig
 
 
 def main(argv: list[str] | None = None) -> int:
-    p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    p.add_argument("--out", default="out/baseline_orders", help="output directory")
-    p.add_argument("--repeats", type=int, default=3, help="timings: the best of N (default 3)")
-    p.add_argument(
-        "--quick", action="store_true", help="small sizes only (~20 s: the battery at W=50 stays)"
+    argv = sys.argv[1:] if argv is None else argv
+    p = common.parser(
+        __doc__, NAME, quick="small sizes only (about 20 s: the battery at W=50 stays)"
     )
+    p.add_argument("--repeats", type=int, default=3, help="timings: the median of N (default 3)")
     args = p.parse_args(argv)
-    from tqdm import tqdm
-
     lengths = [24, 48] if args.quick else [24, 48, 96, 192]
     sizes = [8, 16] if args.quick else [8, 16, 24, 32]
+    report = common.Report(
+        NAME,
+        "The exhaustive baseline: fixed and interleaved orders",
+        argv,
+        settings=f"k hands at {', '.join(map(str, lengths))} actions; worst case at "
+        f"{', '.join(map(str, sizes))}; {args.repeats} repeat(s)"
+        + (" (--quick)" if args.quick else "")
+        + ".",
+    )
     kb = load_kb(kb_path("il"))
-    res: dict[str, Any] = {
-        "when": time.strftime("%Y-%m-%d %H:%M UTC", time.gmtime()),
-        "repeats": args.repeats,
-    }
+    res: dict[str, Any] = {"repeats": args.repeats}
     total = len(TABLE1) + 4 * len(lengths) + len(sizes)
-    with tqdm(total=total, desc="baseline orders", unit="case", file=sys.stderr) as bar:
+    with common.progress(total=total, desc="baseline orders", unit="case") as bar:
         res["battery"] = battery(kb, args.repeats, bar)
         res["hands"] = hands(kb, args.repeats, lengths, bar)
         res["worst"] = worst(1, sizes, bar)  # seconds each: one run is enough
-    out = Path(args.out)
-    out.mkdir(parents=True, exist_ok=True)
-    (out / "orders.json").write_text(json.dumps(res, indent=1, default=str))
-    with (out / "orders.csv").open("w", newline="") as fh:
-        w = csv.writer(fh)
-        for part in ("battery", "hands", "worst"):
-            keys = list(res[part][0])
-            w.writerow(["part", *keys])
-            for r in res[part]:
-                w.writerow([part, *(r[k] for k in keys)])
-    md = _markdown(res)
-    (out / "orders.md").write_text(md)
-    _figure(res, out / "orders.png")
-    print(md)
+    path = report.write(args.out, _markdown(res), _summary(res), _figure(res))
+    print(path.read_text())
     return 0
 
 

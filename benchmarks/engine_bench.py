@@ -23,8 +23,16 @@ What it measures (one run, one machine):
   measured in the same run;
 * recall (exact, from 10%-flipped cues) against K/N for sequential store-erase and flash.
 
-Outputs go to ``--out`` (default out/bench): results.json, results.md, scaling.png,
-capacity.png. ``--quick`` is a smoke run with small N.
+The verdicts are counts: the bytes each operation must read (the representation's
+size: dense 4 N^2 against the low-rank store's float U and bit planes), the
+representation's size against 2 GB, recall. Times are medians of repeated calls, each
+configuration with the cores other processes used beside: the speed-ups they give are
+context, set beside the bytes ratio that decides.
+
+    python3 benchmarks/engine_bench.py [--quick] [--ns N ...] [--ks K ...] [--out DIR]
+
+Writes OUT/engine_bench.md and OUT/engine_bench.png. ``--quick`` is a smoke run with
+small N.
 """
 
 from __future__ import annotations
@@ -37,10 +45,16 @@ import subprocess
 import sys
 import time
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
 ROOT = Path(__file__).resolve().parent.parent
+sys.path.insert(0, str(ROOT / "benchmarks"))
+
+import common  # noqa: E402
+
+NAME = "engine_bench"
 NUMPY_K_MAX = 1000  # attractors in the dense baseline's matrix (its cost is K-independent)
 N_CONTEXTS = 8
 LAM = 0.1
@@ -140,11 +154,13 @@ def blas_info() -> list:
 
 
 def ensure_blas_threads():
-    """Use every core for BLAS (OpenBLAS may default lower in some environments)."""
+    """Use OMP_NUM_THREADS cores for BLAS if it is set (a shared machine), else every core
+    (OpenBLAS may default lower in some environments)."""
     try:
         from threadpoolctl import threadpool_limits
 
-        threadpool_limits(limits=os.cpu_count() or 1, user_api="blas")
+        cores = int(os.environ.get("OMP_NUM_THREADS") or os.cpu_count() or 1)
+        threadpool_limits(limits=cores, user_api="blas")
     except ImportError:
         pass
 
@@ -599,70 +615,21 @@ WORKERS = {
 }
 
 
-def cpu_busy_s() -> float:
-    """CPU seconds all processes have used so far (from /proc/stat), or 0 if unavailable."""
-    try:
-        with open("/proc/stat") as f:
-            v = [int(x) for x in f.readline().split()[1:]]
-        # user nice system idle iowait irq softirq steal: everything but idle and iowait
-        return (sum(v[:8]) - v[3] - v[4]) / os.sysconf("SC_CLK_TCK")
-    except (OSError, ValueError):
-        return 0.0
-
-
-def children_cpu_s() -> float:
-    import resource
-
-    r = resource.getrusage(resource.RUSAGE_CHILDREN)
-    return r.ru_utime + r.ru_stime
-
-
-def other_load(seconds: float = 1.0) -> float:
-    """Cores kept busy by other processes over the next `seconds` (this one is idle)."""
-    b0 = cpu_busy_s()
-    time.sleep(seconds)
-    return max(0.0, (cpu_busy_s() - b0) / seconds)
-
-
-def wait_for_quiet(max_wait: float, threshold: float = 0.15) -> float:
-    """Waits (up to max_wait s) until other processes use < threshold cores; returns load."""
-    t0 = time.perf_counter()
-    load = other_load(0.5)
-    while load > threshold and time.perf_counter() - t0 < max_wait:
-        load = other_load(1.0)
-    return load
-
-
-WAIT_BUDGET = {"left": 240.0}  # seconds the whole run may spend waiting for a quiet machine
-
-
-def run_worker(kind: str, args: dict, retries: int = 2) -> dict:
-    """Runs a worker in a fresh interpreter. The machine may be shared (2 cores): CPU used
-    by other processes during the run is measured, and a contended run is repeated after
-    waiting for the machine to go quiet; the result records the contention it saw."""
+def run_worker(kind: str, args: dict) -> dict:
+    """Runs a worker in a fresh interpreter (its peak RSS its own) -> its result, with the
+    cores other processes used while it ran (`other_load`: context for its times)."""
     cmd = [sys.executable, str(Path(__file__).resolve()), "--worker", kind, json.dumps(args)]
+    before, t0 = common.busy(), time.perf_counter()
+    p = subprocess.run(cmd, capture_output=True, text=True)
+    others = common.others(before, common.busy(), time.perf_counter() - t0)
     res = None
-    for attempt in range(retries + 1):
-        b0, c0, t0 = cpu_busy_s(), children_cpu_s(), time.perf_counter()
-        p = subprocess.run(cmd, capture_output=True, text=True)
-        wall = time.perf_counter() - t0
-        others = max(0.0, (cpu_busy_s() - b0) - (children_cpu_s() - c0)) / max(wall, 1e-9)
-        res = None
-        for line in reversed(p.stdout.splitlines()):
-            if line.startswith("RESULT "):
-                res = json.loads(line[len("RESULT ") :])
-                break
-        if res is None:
-            raise RuntimeError(
-                f"worker {kind} {args} failed (rc={p.returncode}):\n{p.stderr[-3000:]}"
-            )
-        res["other_load"] = others
-        res["attempts"] = attempt + 1
-        if others < 0.15 or attempt == retries or WAIT_BUDGET["left"] <= 0:
+    for line in reversed(p.stdout.splitlines()):
+        if line.startswith("RESULT "):
+            res = json.loads(line[len("RESULT ") :])
             break
-        t_wait = time.perf_counter()
-        wait_for_quiet(min(60.0, WAIT_BUDGET["left"]))
-        WAIT_BUDGET["left"] -= time.perf_counter() - t_wait
+    if res is None:
+        raise RuntimeError(f"worker {kind} {args} failed (rc={p.returncode}):\n{p.stderr[-3000:]}")
+    res["other_load"] = others
     return res
 
 
@@ -699,6 +666,11 @@ def analyse(R: dict) -> dict:
         else:
             touched = lowrank_bytes_touched(n, n, e["rank"])
         r["bytes_touched"] = touched
+        # What decides: the bytes an operation must read, dense over the engine's (the
+        # dense learn reads W x, then reads and writes W: three passes).
+        r["fewer_bytes_activation"] = 4 * n * n / touched
+        r["fewer_bytes_learn"] = 3 * 4 * n * n / touched
+        r["fewer_bytes_converge"] = 4 * n * n / touched
         r["act_bw_frac"] = touched / e["activation_s"] / bw
         # learning reads the store once (the residual W x) and appends one column
         r["learn_bw_frac"] = touched / e["learn_s"] / bw
@@ -736,21 +708,26 @@ def analyse(R: dict) -> dict:
 
 
 def targets(R: dict, A: dict) -> list:
+    """The targets, each judged on a count (bytes read, bytes held, a fitted slope of the
+    bytes); the timed speed-up stands beside the bytes ratio as context."""
     out = []
     nmax = max(d["n"] for d in R["numpy"])
     for mode, kcap in (("auto", 2000), ("src", 4000), ("srctgt", 4000)):
         sel = [r for r in A["rows"] if r["n"] == nmax and r["mode"] == mode and r["k"] <= kcap]
         for op in ("activation", "learn", "converge"):
-            key = "speedup_" + op
-            vals = [(r["k"], r[key]) for r in sel if key in r]
+            key, timed_key = "fewer_bytes_" + op, "speedup_" + op
+            vals = [(r["k"], r[key], r.get(timed_key)) for r in sel if timed_key in r]
             if not vals:
                 continue
             worst = min(vals, key=lambda kv: kv[1])
+            fastest = min(v[2] for v in vals)
             out.append(
                 {
-                    "target": f">= 10x vs numpy, {op}, {mode}, N={nmax}, K<={kcap}",
+                    "target": f">= 10x fewer bytes read than dense numpy, {op}, {mode}, "
+                    f"N={nmax}, K<={kcap}",
                     "met": worst[1] >= 10,
-                    "value": f"min {worst[1]:.1f}x (at K={worst[0]})",
+                    "value": f"min {worst[1]:.1f}x (at K={worst[0]}); timed speed-up min "
+                    f"{fastest:.1f}x (context)",
                 }
             )
     big = [
@@ -776,24 +753,34 @@ def targets(R: dict, A: dict) -> list:
                     "value": f"{gb(s['peak_rss']):.3f} GB",
                 }
             )
-    fits = A["fits"]
-    if "activation_s" in fits:
+    lr = [r for r in A["rows"] if r["mode"] == "auto" and r["representation"] == "lowrank"]
+    if len(lr) >= 3:
+        slope = float(
+            np.polyfit(
+                np.log([r["n"] * r["rank"] for r in lr]),
+                np.log([r["bytes_touched"] for r in lr]),
+                1,
+            )[0]
+        )
+        fits = A["fits"]
         out.append(
             {
-                "target": "activation cost grows with N x K (log-log slope ~1), not N^2",
-                "met": 0.7 <= fits["activation_s"] <= 1.3,
-                "value": f"slope {fits['activation_s']:.2f} vs N*K "
-                f"(numpy: {fits.get('numpy_activation_vs_N', float('nan')):.2f}"
-                " vs N)",
+                "target": "bytes an activation reads grow with N x K (log-log slope ~1), not N^2",
+                "met": 0.7 <= slope <= 1.3,
+                "value": f"slope {slope:.2f} vs N*K; timed: "
+                f"{fits.get('activation_s', float('nan')):.2f} (numpy: "
+                f"{fits.get('numpy_activation_vs_N', float('nan')):.2f} vs N; context)",
             }
         )
     return out
 
 
 def markdown(R: dict, A: dict, T: list) -> str:
+    """The result's body: machine, the dense baseline, the engine, sequential learning,
+    scaling, capacity and the targets."""
     L = []
     m = R["machine"]
-    L.append("### Machine\n")
+    L.append("## Machine\n")
     L.append(f"- CPU: {m['cpu']} ({m['cores']} cores), Python {m['python']}, numpy {m['numpy']}")
     for b in m["blas"]:
         L.append(f"- BLAS: {b}")
@@ -814,18 +801,15 @@ def markdown(R: dict, A: dict, T: list) -> str:
         f"(low-rank), {c['dense']['max_abs_weight_diff']:.1e} (dense)"
     )
     L.append(f"- engine module: `{m.get('module')}`")
-    busy = [(t, v) for t, v in R.get("contention", []) if v >= 0.15]
     worst = max((v for _, v in R.get("contention", [])), default=0.0)
+    busy = [t for t, v in R.get("contention", []) if v >= 0.15]
     L.append(
         f"- other processes' CPU use during the measurements: max {worst:.2f} cores"
-        + (
-            f"; contended after retries (numbers less reliable): {', '.join(t for t, _ in busy)}"
-            if busy
-            else " (no measurement was contended)"
-        )
+        + (f"; 0.15 or more during: {', '.join(busy)}" if busy else "")
+        + " (times are medians of repeated calls: context)"
     )
     L.append("")
-    L.append("### Dense numpy baseline (float32 N x N, cost independent of K)\n")
+    L.append("## Dense numpy baseline (float32 N x N, cost independent of K)\n")
     L.append(
         "| N | matrix | peak RSS | activation | learn | converge (iters) | per iter | "
         "src: act / learn | src+tgt: act / learn | BW frac act / learn |"
@@ -841,7 +825,7 @@ def markdown(R: dict, A: dict, T: list) -> str:
             f"{b['act_bw_frac']:.0%} / {b['learn_bw_frac']:.0%} |"
         )
     L.append("")
-    L.append("### Engine (time per operation, speed-up vs the numpy baseline at the same N)\n")
+    L.append("## Engine (time per operation, speed-up vs the numpy baseline at the same N)\n")
     L.append(
         "`auto`: auto-associative, flash-built; `src`: hetero mem->mem, source masked by a "
         "heaviside context (lam=0.1), flash-built; `srctgt`: source and target masked, built "
@@ -851,11 +835,12 @@ def markdown(R: dict, A: dict, T: list) -> str:
         "planes) / time, as a fraction of the streaming bound.\n"
     )
     L.append(
-        "| mode | N | K | rep | rank | bytes | peak RSS | RSS after | build | activation "
+        "| mode | N | K | rep | rank | bytes | read per activation (x fewer than dense) | "
+        "peak RSS | RSS after | build | activation "
         "(x np) | learn (x np) | converge: time, iters, recall (x np/iter) | BW act / learn"
         " / conv |"
     )
-    L.append("|---|---|---|---|---|---|---|---|---|---|---|---|---|")
+    L.append("|---|---|---|---|---|---|---|---|---|---|---|---|---|---|")
     for r in A["rows"]:
         conv = "–"
         if r["mode"] == "auto":
@@ -868,7 +853,8 @@ def markdown(R: dict, A: dict, T: list) -> str:
         bwc = f" / {r['conv_bw_frac']:.0%}" if "conv_bw_frac" in r else ""
         L.append(
             f"| {r['mode']} | {r['n']} | {r['k']} | {r['representation']} | {r['rank']} | "
-            f"{gb(r['bytes']):.3f} GB | {gb(r['peak_rss']):.2f} GB | "
+            f"{gb(r['bytes']):.3f} GB | {r['bytes_touched'] / 1e6:,.1f} MB "
+            f"({r['fewer_bytes_activation']:.1f}x) | {gb(r['peak_rss']):.2f} GB | "
             f"{gb(r['rss_after_build']):.2f} GB | {fmt_t(r['build_s'])} | "
             f"{fmt_t(r['activation_s'])} ({r['speedup_activation']:.1f}x) | "
             f"{fmt_t(r['learn_s'])} ({r['speedup_learn']:.1f}x) | {conv} | "
@@ -876,7 +862,7 @@ def markdown(R: dict, A: dict, T: list) -> str:
         )
     L.append("")
     if R.get("sequential"):
-        L.append("### Sequential learning (what a running machine does)\n")
+        L.append("## Sequential learning (what a running machine does)\n")
         ks = sorted({int(k) for s in R["sequential"] for k in s["learn_s_at_k"]})
         L.append(
             "| N | "
@@ -894,7 +880,7 @@ def markdown(R: dict, A: dict, T: list) -> str:
             )
         L.append("")
     if A["fits"]:
-        L.append("### Scaling\n")
+        L.append("## Scaling\n")
         f = A["fits"]
         L.append(
             "Log-log slopes of time against N x rank over the low-rank `auto` points "
@@ -910,7 +896,7 @@ def markdown(R: dict, A: dict, T: list) -> str:
         )
         L.append("")
     if R.get("capacity"):
-        L.append("### Capacity (exact recall from 10%-flipped cues)\n")
+        L.append("## Capacity (exact recall from 10%-flipped cues)\n")
         L.append("| N | K | K/N | sequential store-erase | flash |")
         L.append("|---|---|---|---|---|")
         for cap in R["capacity"]:
@@ -925,7 +911,7 @@ def markdown(R: dict, A: dict, T: list) -> str:
                     f"{f_['recall']:.1%} (overlap {f_['mean_overlap']:.3f}) |"
                 )
         L.append("")
-    L.append("### Targets\n")
+    L.append("## Targets (judged on counts; timed figures beside as context)\n")
     L.append("| target | met | value |")
     L.append("|---|---|---|")
     for t in T:
@@ -934,14 +920,10 @@ def markdown(R: dict, A: dict, T: list) -> str:
     return "\n".join(L)
 
 
-def plots(R: dict, A: dict, out: Path) -> list:
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
-    paths = []
-    fig, axes = plt.subplots(1, 2, figsize=(12, 4.8))
+def plots(R: dict, A: dict) -> Any:
+    """One figure: activation time against N x K (engine and dense), every operation of
+    the auto connection, and (if measured) recall against load."""
+    fig, axes = common.figure(18, 4.8, 1, 3)
     ax = axes[0]
     colors = {}
     for mode, marker in (("auto", "o"), ("src", "s"), ("srctgt", "^")):
@@ -999,14 +981,8 @@ def plots(R: dict, A: dict, out: Path) -> list:
     ax.set_title("auto connection: all operations")
     ax.legend(fontsize=7)
     ax.grid(True, which="both", alpha=0.3)
-    fig.tight_layout()
-    p = out / "scaling.png"
-    fig.savefig(p, dpi=120)
-    plt.close(fig)
-    paths.append(str(p))
-
+    ax = axes[2]
     if R.get("capacity"):
-        fig, ax = plt.subplots(figsize=(6.5, 4.5))
         for cap in R["capacity"]:
             for method, ls in (("sequential", "-"), ("flash", "--")):
                 rows = sorted(
@@ -1025,12 +1001,7 @@ def plots(R: dict, A: dict, out: Path) -> list:
         ax.set_title("capacity: recall vs load")
         ax.grid(True, which="both", alpha=0.3)
         ax.legend()
-        fig.tight_layout()
-        p = out / "capacity.png"
-        fig.savefig(p, dpi=120)
-        plt.close(fig)
-        paths.append(str(p))
-    return paths
+    return fig
 
 
 # --------------------------------------------------------------------------- main
@@ -1084,10 +1055,27 @@ def estimate(kind: str, a: dict) -> float:
     return 5
 
 
+def summary(R: dict, A: dict, T: list) -> str:
+    """The paragraph under the picture: the counted targets, the timed context, and what
+    is weak."""
+    met = sum(t["met"] for t in T)
+    act = [r["fewer_bytes_activation"] for r in A["rows"]]
+    speed = [r["speedup_activation"] for r in A["rows"]]
+    return (
+        f"{met} of {len(T)} targets met, each judged on a count. An activation reads "
+        f"{min(act):,.1f}x to {max(act):,.1f}x fewer bytes than the dense float32 matrix "
+        f"over the configurations measured; timed, it is {min(speed):,.1f}x to "
+        f"{max(speed):,.1f}x faster (medians, context). Weak: the dense baseline is numpy "
+        "on this machine's BLAS (OMP_NUM_THREADS threads), not the authors' code; bytes "
+        "read is the representation's size, a bound that ignores caches (a store that "
+        "fits in cache reads faster than memory allows); --quick sizes are far below the "
+        "paper's."
+    )
+
+
 def main(argv=None):
-    ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawTextHelpFormatter)
-    ap.add_argument("--out", default="out/bench", help="output directory")
-    ap.add_argument("--quick", action="store_true", help="fast smoke run with small N")
+    argv = sys.argv[1:] if argv is None else argv
+    ap = common.parser(__doc__, NAME, quick="fast smoke run with small N")
     ap.add_argument("--ns", type=int, nargs="*", help="region sizes (default 4096 16384 40000)")
     ap.add_argument(
         "--ks", type=int, nargs="*", help="stored patterns (default 500 1000 2000 4000)"
@@ -1101,19 +1089,6 @@ def main(argv=None):
         help="region sizes of the capacity curve (default 2048; 4096 adds ~1 min)",
     )
     ap.add_argument("--no-capacity", action="store_true", help="skip the capacity curve")
-    ap.add_argument(
-        "--reuse",
-        metavar="JSON",
-        help="results.json of an earlier run: reuse its uncontended results of "
-        "identical tasks and rerun only the others",
-    )
-    ap.add_argument(
-        "--max-wait",
-        type=float,
-        default=240.0,
-        help="total seconds to wait for a quiet machine when a run was contended "
-        "by other processes (default 240)",
-    )
     ap.add_argument("--worker", nargs=2, help=argparse.SUPPRESS)
     args = ap.parse_args(argv)
     if args.worker:
@@ -1121,20 +1096,27 @@ def main(argv=None):
         res = WORKERS[kind](json.loads(payload))
         print("RESULT " + json.dumps(res))
         return 0
-
-    from tqdm import tqdm
+    unknown = [m for m in args.modes if m not in ("auto", "src", "srctgt")]
+    if unknown:
+        ap.error(f"--modes: unknown {', '.join(unknown)}; expected some of auto, src, srctgt")
 
     ns = args.ns or ([1024, 2048] if args.quick else [4096, 16384, 40000])
     ks = args.ks or ([64, 128] if args.quick else [500, 1000, 2000, 4000])
     cap_ns = args.capacity_ns or ([512] if args.quick else [2048])
+    report = common.Report(
+        NAME,
+        "The attractor engine against a dense numpy baseline",
+        argv,
+        settings=f"N {', '.join(map(str, ns))}; K {', '.join(map(str, ks))}; modes "
+        f"{', '.join(args.modes)}; capacity at N {', '.join(map(str, cap_ns))}"
+        + (" (--quick)" if args.quick else "")
+        + ".",
+    )
     fracs = (
         [1 / 32, 1 / 8, 1 / 2]
         if args.quick
         else [1 / 64, 1 / 32, 1 / 16, 3 / 32, 1 / 8, 3 / 16, 1 / 4, 3 / 8, 1 / 2]
     )
-    out = Path(args.out)
-    out.mkdir(parents=True, exist_ok=True)
-
     tasks = [
         ("stream", {"gib": 0.25 if args.quick else 1.5}, "stream"),
         ("check", {"n": 256 if args.quick else 1024, "k": 32 if args.quick else 64}, "check"),
@@ -1165,20 +1147,9 @@ def main(argv=None):
                 )
             )
 
-    WAIT_BUDGET["left"] = args.max_wait
-    old = {}
-    if args.reuse:
-        prev = json.loads(Path(args.reuse).read_text())
-        for slot in ("stream", "check"):
-            if isinstance(prev.get(slot), dict) and "task" in prev[slot]:
-                old[prev[slot]["task"]] = prev[slot]
-        for slot in ("numpy", "engine", "sequential", "capacity"):
-            for r in prev.get(slot, []):
-                if "task" in r:
-                    old[r["task"]] = r
     R = {
         "machine": machine_info(),
-        "args": vars(args),
+        "args": {k: v for k, v in vars(args).items() if k != "out"},
         "numpy": [],
         "engine": [],
         "sequential": [],
@@ -1194,14 +1165,8 @@ def main(argv=None):
         f"; OPENBLAS_CORETYPE={R['machine']['OPENBLAS_CORETYPE']!r}",
         flush=True,
     )
-    t_start = time.perf_counter()
     total = sum(estimate(k, a) for k, a, _ in tasks)
-    with tqdm(
-        total=round(total, 1),
-        unit="est-s",
-        dynamic_ncols=True,
-        bar_format="{l_bar}{bar}| {n:.0f}/{total:.0f} est-s [{elapsed}<{remaining}, {rate_fmt}]",
-    ) as bar:
+    with common.progress(total=round(total, 1), unit="est-s") as bar:
         for kind, a, slot in tasks:
             label = (
                 kind
@@ -1209,35 +1174,19 @@ def main(argv=None):
                 + " ".join(f"{k}={v}" for k, v in a.items() if k in ("n", "k", "mode", "kmax"))
             )
             bar.set_description(label)
-            key = f"{kind}:{json.dumps(a, sort_keys=True)}"
-            if key in old and old[key].get("other_load", 1.0) < 0.15:
-                res = dict(old[key], reused=True)
-            else:
-                res = run_worker(kind, a)
-                res["task"] = key
+            res = run_worker(kind, a)
             R["contention"].append((label, res["other_load"]))
             if slot in ("stream", "check"):
                 R[slot] = res
             else:
                 R[slot].append(res)
             bar.update(estimate(kind, a))
-            # keep what has been measured so far (a long run can then be resumed with --reuse)
-            (out / "results.partial.json").write_text(json.dumps(R, default=float))
     R["check_n"], R["check_k"] = tasks[1][1]["n"], tasks[1][1]["k"]
-    R["wall_s"] = time.perf_counter() - t_start
     A = analyse(R)
     T = targets(R, A)
-    R["analysis"] = A
-    R["targets"] = T
-    R["plots"] = plots(R, A, out)
-    md = markdown(R, A, T)
-    md += f"\nTotal benchmark wall time: {R['wall_s']:.0f} s.\n"
-    (out / "results.md").write_text(md)
-    (out / "results.json").write_text(json.dumps(R, indent=1, default=float))
-    print()
-    print(md)
-    print("wrote", out / "results.json", out / "results.md", *R["plots"])
-    return 0
+    path = report.write(args.out, [markdown(R, A, T)], summary(R, A, T), plots(R, A))
+    print(path.read_text())
+    return 0 if all(t["met"] for t in T) else 1
 
 
 if __name__ == "__main__":

@@ -16,29 +16,30 @@ many configurations the machine keeps.
 
 Each demonstration runs on the emulator in the interleaved order (and the fixed order,
 as a baseline measured in the same run: it cannot group interleaved steps, so it leaves
-every action at the top level). Reported: timesteps, CPU seconds and learned attractors
-per action, and the top-level intentions found against those the generator made.
+every action at the top level). Reported: timesteps and learned attractors per action
+(the cost), the top-level intentions found against those the generator made, and CPU
+milliseconds per action beside (context, one run).
 
-    python3 benchmarks/interleaving.py [--quick] [--out out/interleaving]
+    python3 benchmarks/interleaving.py [--quick] [--out DIR]
 
-writes interleaving.json, interleaving.md and interleaving.png.
+writes OUT/interleaving.md and OUT/interleaving.png.
 """
 
 from __future__ import annotations
 
-import argparse
-import json
-import os
 import sys
 import time
 from pathlib import Path
 from typing import Any
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "python"))
+sys.path.insert(0, str(Path(__file__).resolve().parent))
 
+import common  # noqa: E402
 from neuroceril.formats.demo import Action, Change, Demo  # noqa: E402
 from neuroceril.formats.kb import KB, load_kb, parse_kb  # noqa: E402
 
+NAME = "interleaving"
 BRAIDED_KB = """
 ; A task is three steps on one object, in order.
 (schema (task x) (effect (a x)) (effect (b x)) (effect (c x)))
@@ -111,12 +112,15 @@ def run(demo: Demo, kb: KB, window: int, expected_top: int) -> dict[str, Any]:
 
 
 def main(argv: list[str] | None = None) -> int:
-    ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
-    ap.add_argument("--quick", action="store_true", help="fewer and shorter demonstrations")
-    ap.add_argument("--out", default="out/interleaving", help="output directory")
-    args = ap.parse_args(argv)
-    from tqdm import tqdm
-
+    argv = sys.argv[1:] if argv is None else argv
+    p = common.parser(__doc__, NAME, quick="fewer and shorter demonstrations")
+    args = p.parse_args(argv)
+    report = common.Report(
+        NAME,
+        "Cost of the interleaved order",
+        argv,
+        settings="--quick: fewer and shorter demonstrations." if args.quick else "",
+    )
     root = Path(__file__).resolve().parents[1]
     il = load_kb(root / "kb" / "il.kb")
     braid_kb = parse_kb(BRAIDED_KB, "<braided>")
@@ -130,49 +134,84 @@ def main(argv: list[str] | None = None) -> int:
     windows = (4, 6) if args.quick else (4, 6, 8)  # past 8 the cost explodes (README)
     jobs += [("window", two_hands(8), il, w, 16, 2) for w in windows]
     results = []
-    for family, demo, kb, window, top, degree in tqdm(jobs, desc="interleaving", unit="demo"):
+    for family, demo, kb, window, top, degree in common.progress(
+        jobs, desc="interleaving", unit="demo"
+    ):
         r = run(demo, kb, window, top)
-        r.update(family=family, degree=degree)
+        r.update(family=family, degree=degree, load=common.load_average())
         results.append(r)
-    out = Path(args.out)
-    out.mkdir(parents=True, exist_ok=True)
-    settings = {"load": os.getloadavg(), "quick": args.quick}
-    (out / "interleaving.json").write_text(json.dumps({"settings": settings, "results": results}))
-    md = markdown(results, settings)
-    (out / "interleaving.md").write_text(md)
-    plot(results, out / "interleaving.png")
-    sys.stdout.write(md)
+    path = report.write(args.out, markdown(results), summary(results), plot(results))
+    print(path.read_text())
     return 0 if all(r["interleaved"]["ok"] for r in results) else 1
 
 
-def markdown(results: list[dict[str, Any]], settings: dict[str, Any]) -> str:
-    """The results as a markdown table, with the load they were measured at."""
-    load = ", ".join(f"{x:.2f}" for x in settings["load"])
-    lines = [
-        f"Interleaved order on the emulator (load {load}); the fixed order in the same run.",
+def markdown(results: list[dict[str, Any]]) -> list[str]:
+    """The result's body: a row per demonstration, both orders."""
+    return [
+        "Interleaved order on the emulator; the fixed order in the same run. Top level: "
+        "the intentions found (the generator's). CPU ms: one run (context).",
         "",
-        "| demo | degree | actions | W | top level (made) | interleaved ts/action | "
-        "CPU ms/action | attractors/action | fixed: top level, ts/action |",
-        "|---|---|---|---|---|---|---|---|---|",
+        *common.table(
+            [
+                "family",
+                "demo",
+                "degree",
+                "actions",
+                "W",
+                "top level (made)",
+                "interleaved timesteps/action",
+                "attractors/action",
+                "CPU ms/action",
+                "fixed: top level, timesteps/action",
+                "load",
+            ],
+            (
+                [
+                    r["family"],
+                    r["demo"],
+                    r["degree"],
+                    r["actions"],
+                    r["window"],
+                    f"{r['interleaved']['top_level']} ({r['expected_top_level']})",
+                    f"{r['interleaved']['timesteps_per_action']:,.0f}",
+                    f"{r['interleaved']['attractors_per_action']:.0f}",
+                    f"{r['interleaved']['cpu_ms_per_action']:.1f}",
+                    f"{r['fixed']['top_level']}, {r['fixed']['timesteps_per_action']:,.0f}",
+                    f"{r['load']:.1f}",
+                ]
+                for r in results
+            ),
+            "llrrrrrrrrr",
+        ),
     ]
-    for r in results:
-        i, f = r["interleaved"], r["fixed"]
-        lines.append(
-            f"| {r['demo']} | {r['degree']} | {r['actions']} | {r['window']} | "
-            f"{i['top_level']} ({r['expected_top_level']}) | {i['timesteps_per_action']:,.0f} | "
-            f"{i['cpu_ms_per_action']:.1f} | {i['attractors_per_action']:.0f} | "
-            f"{f['top_level']}, {f['timesteps_per_action']:,.0f} |"
-        )
-    return "\n".join(lines) + "\n"
 
 
-def plot(results: list[dict[str, Any]], path: Path) -> Path:
-    """Timesteps per action against length (two hands) and against degree (braided)."""
-    from matplotlib.backends.backend_agg import FigureCanvasAgg
-    from matplotlib.figure import Figure
+def summary(results: list[dict[str, Any]]) -> str:
+    """The paragraph under the picture: what the counts show, and what is weak."""
+    found = sum(r["interleaved"]["top_level"] == r["expected_top_level"] for r in results)
 
-    fig = Figure(figsize=(14, 4))
-    FigureCanvasAgg(fig)
+    def ratio(family: str, key: str, first: int = 0) -> str:
+        rs = [r for r in results if r["family"] == family]
+        if len(rs) < 2:
+            return "-"
+        return f"{rs[-1]['interleaved'][key] / rs[first]['interleaved'][key]:.2f}x"
+
+    return (
+        f"The interleaved order finds the generator's top-level intentions in {found} of "
+        f"{len(results)} demonstrations. Timesteps per action from the shortest to the "
+        f"longest two-handed demonstration: {ratio('length', 'timesteps_per_action')} "
+        f"(between the two longest: {ratio('length', 'timesteps_per_action', -2)}); "
+        f"from degree 1 to the highest braided: {ratio('degree', 'timesteps_per_action')}; "
+        f"from the smallest window to the largest: {ratio('window', 'timesteps_per_action')} "
+        "(the window, more than the degree, sets how many configurations the machine "
+        "keeps). Weak: the demonstrations are synthetic, on the emulator only (the network "
+        "takes the same timesteps), and the CPU times are one run each on a shared machine."
+    )
+
+
+def plot(results: list[dict[str, Any]]) -> Any:
+    """Timesteps per action against length (two hands), degree (braided) and window."""
+    fig, axes = common.figure(14, 4, 1, 3)
     for k, (family, xkey, xlabel) in enumerate(
         (
             ("length", "actions", "actions (two hands, degree 2)"),
@@ -180,7 +219,7 @@ def plot(results: list[dict[str, Any]], path: Path) -> Path:
             ("window", "window", "window W (two hands, 48 actions)"),
         )
     ):
-        ax = fig.add_subplot(1, 3, k + 1)
+        ax = axes[k]
         rs = [r for r in results if r["family"] == family]
         for order, style in (("interleaved", "o-"), ("fixed", "s--")):
             ax.plot(
@@ -192,13 +231,14 @@ def plot(results: list[dict[str, Any]], path: Path) -> Path:
         ax.set_xlabel(xlabel)
         ax.set_ylabel("timesteps per action")
         if family == "length":
+            from matplotlib.ticker import NullFormatter
+
             ax.set_xscale("log")
+            ax.xaxis.set_minor_formatter(NullFormatter())  # minor labels overlap
         ax.set_yscale("log")
         ax.grid(alpha=0.3)
         ax.legend()
-    fig.tight_layout()
-    fig.savefig(path, dpi=120)
-    return path
+    return fig
 
 
 if __name__ == "__main__":

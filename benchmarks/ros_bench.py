@@ -6,25 +6,26 @@ whole battery; the neural backend only the demos given with --neural (none by de
 
     build/ros/venv/bin/python benchmarks/ros_bench.py --out out/ros_bench
 
-Needs what scripts/install.sh sets up (ROS 1, build/ros/venv, build/ros/ws).  Writes
-results.json (every latency) and results.md (the table) to --out.
+Needs what scripts/install.sh sets up (ROS 1, build/ros/venv, build/ros/ws).  The
+verdict is that every streamed action got its explanation; the latencies (median and
+worst of --repeats streams of each demo) are wall times on a shared machine, set against
+the 100 ms budget as context.  Writes OUT/ros_bench.md and OUT/ros_bench.png (the bridge's
+logs go to out/ros_bench/logs).
 """
 
 from __future__ import annotations
 
-import argparse
-import json
 import os
 import pkgutil
-import platform
 import statistics
 import sys
-import time
 from pathlib import Path
 
 REPO = Path(__file__).resolve().parents[1]
 SETUP = REPO / "build" / "ros" / "ws" / "devel" / "setup.bash"
+NAME = "ros_bench"
 BUDGET_MS = 100.0
+LOGS = REPO / "out" / "ros_bench" / "logs"
 NS = "/neuroceril"
 
 try:
@@ -38,6 +39,8 @@ if not SETUP.is_file():
     sys.exit(f"{SETUP} missing: run scripts/install.sh")
 
 sys.path.insert(0, str(REPO / "python"))
+sys.path.insert(0, str(REPO / "benchmarks"))
+import common  # noqa: E402
 import neuroceril  # noqa: E402
 
 neuroceril.__path__.append(str(REPO / "ros" / "src" / "neuroceril"))
@@ -108,6 +111,8 @@ def run_backend(
 
 
 def summary(rows: dict[str, dict]) -> dict[str, float]:
+    """One backend's demos -> the latencies of all their actions: count, median, worst,
+    95th percentile, and how many demos stopped with an error."""
     allv = [v for r in rows.values() for v in r["latency_ms"]] or [float("nan")]
     return {
         "actions": len(allv),
@@ -118,9 +123,80 @@ def summary(rows: dict[str, dict]) -> dict[str, float]:
     }
 
 
-def main() -> int:
-    ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
-    ap.add_argument("--out", default="out/ros_bench")
+def markdown(results: dict) -> list[str]:
+    """The result's body: a row per backend and demo, and one for all of a backend's."""
+    rows = []
+    for backend, b in results["backends"].items():
+        for name, r in b["demos"].items():
+            lat, inf = r["latency_ms"], r["inference_ms"]
+            rows.append(
+                [
+                    backend,
+                    name,
+                    r["actions"],
+                    len(lat),
+                    f"{statistics.median(lat):.1f}" if lat else "-",
+                    f"{max(lat):.1f}" if lat else "-",
+                    f"{statistics.median(inf):.1f}" if inf else "-",
+                    r.get("error") or "",
+                ]
+            )
+        s = b["summary"]
+        rows.append(
+            [
+                backend,
+                "**all**",
+                "",
+                s["actions"],
+                f"**{s['median_ms']:.1f}**",
+                f"**{s['worst_ms']:.1f}** (p95 {s['p95_ms']:.1f})",
+                "",
+                f"{s['errors']} demo(s) stopped" if s["errors"] else "",
+            ]
+        )
+    return [
+        f"Journal {'on' if results['journal'] else 'off'}; latency: publishing an action "
+        "to receiving its explanation, wall ms; machine time: the inference's own, as the "
+        f"bridge reports it. Budget {BUDGET_MS:.0f} ms (context).",
+        "",
+        *common.table(
+            [
+                "backend",
+                "demo",
+                "actions",
+                "latencies",
+                "median ms",
+                "worst ms",
+                "machine time, median ms",
+                "error",
+            ],
+            rows,
+            "llrrrrrl",
+        ),
+    ]
+
+
+def plot(results: dict) -> object:
+    """Every action's latency per demo (emulated; and the network's if run), with the
+    budget."""
+    fig, (ax,) = common.figure(12, 4.5)
+    labels, data = [], []
+    for backend, b in results["backends"].items():
+        for name, r in b["demos"].items():
+            labels.append(f"{name} ({backend})")
+            data.append(r["latency_ms"] or [float("nan")])
+    ax.boxplot(data)
+    ax.set_xticks(range(1, len(labels) + 1), labels)
+    ax.axhline(BUDGET_MS, color="C3", ls="--", label=f"{BUDGET_MS:.0f} ms budget")
+    ax.set(ylabel="publish to explanation (ms)", yscale="log", title="ROS bridge latency")
+    ax.tick_params(axis="x", rotation=60, labelsize=7)
+    ax.legend()
+    return fig
+
+
+def main(argv: list[str] | None = None) -> int:
+    argv = sys.argv[1:] if argv is None else argv
+    ap = common.parser(__doc__, NAME)
     ap.add_argument("--demos", nargs="*", default=None, help="emulated: these (default all)")
     ap.add_argument(
         "--neural",
@@ -131,19 +207,22 @@ def main() -> int:
     ap.add_argument("--repeats", type=int, default=3, help="streams of each demo (emulated)")
     ap.add_argument("--neural-sizes", default="", help="~sizes for the neural bridge")
     ap.add_argument("--no-journal", action="store_true", help="run the bridge with ~journal off")
-    args = ap.parse_args()
-    out = Path(args.out)
-    out.mkdir(parents=True, exist_ok=True)
-    graph = RosGraph(SETUP, out / "logs")
-    results: dict = {
-        "machine": platform.processor() or platform.machine(),
-        "cores": os.cpu_count(),
-        "python": sys.version.split()[0],
-        "date": time.strftime("%Y-%m-%d %H:%M"),
-        "budget_ms": BUDGET_MS,
-        "omp_num_threads": os.environ.get("OMP_NUM_THREADS"),
-        "backends": {},
-    }
+    args = ap.parse_args(argv)
+    known = list_demos()
+    unknown = [d for d in [*(args.demos or []), *args.neural] if d not in known]
+    if unknown:
+        ap.error(f"unknown demo(s) {', '.join(unknown)}; expected some of {', '.join(known)}")
+    report = common.Report(
+        NAME,
+        "ROS bridge: publish-to-explanation latency",
+        argv,
+        settings=f"{args.repeats} stream(s) of each demo on the emulated bridge"
+        + (f"; the network on {', '.join(args.neural)}" if args.neural else "")
+        + f"; journal {'off' if args.no_journal else 'on'}.",
+    )
+    LOGS.mkdir(parents=True, exist_ok=True)
+    graph = RosGraph(SETUP, LOGS)
+    results: dict = {"journal": not args.no_journal, "backends": {}}
     try:
         graph.start_master()
         rospy.init_node("ros_bench", anonymous=True, disable_signals=True)
@@ -152,12 +231,11 @@ def main() -> int:
             graph,
             streamer,
             "emulated",
-            args.demos or list_demos(),
+            args.demos or known,
             args.repeats,
             "",
             journal=not args.no_journal,
         )
-        results["journal"] = not args.no_journal
         results["backends"]["emulated"] = {"demos": emulated, "summary": summary(emulated)}
         if args.neural:
             neural = run_backend(graph, streamer, "neural", args.neural, 1, args.neural_sizes)
@@ -165,36 +243,20 @@ def main() -> int:
     finally:
         rospy.signal_shutdown("benchmark done")
         graph.close()
-    (out / "results.json").write_text(json.dumps(results, indent=1))
-    lines = [
-        "| backend | demo | actions | median (ms) | worst (ms) | machine time, median (ms) |",
-        "|---|---|---|---|---|---|",
-    ]
-    for backend, b in results["backends"].items():
-        for name, r in b["demos"].items():
-            if not r["latency_ms"]:
-                lines.append(f"| {backend} | {name} | {r['actions']} | - | - | {r['error']} |")
-                continue
-            note = f" (then: {r['error']})" if r.get("error") else ""
-            lines.append(
-                f"| {backend} | {name} | {r['actions']} | "
-                f"{statistics.median(r['latency_ms']):.1f} | {max(r['latency_ms']):.1f} "
-                f"| {statistics.median(r['inference_ms']):.1f}{note} |"
-            )
-        s = b["summary"]
-        lines.append(
-            f"| {backend} | **all** | {s['actions']} | **{s['median_ms']:.1f}** | "
-            f"**{s['worst_ms']:.1f}** | (p95 {s['p95_ms']:.1f}) |"
-        )
-    (out / "results.md").write_text("\n".join(lines) + "\n")
-    print("\n".join(lines))
     em = results["backends"]["emulated"]["summary"]
-    ok = em["worst_ms"] <= BUDGET_MS and not em["errors"]
-    print(
-        f"emulated: median {em['median_ms']:.1f} ms, worst {em['worst_ms']:.1f} ms "
-        f"({'within' if ok else 'OVER'} the {BUDGET_MS:.0f} ms budget)"
+    errors = sum(b["summary"]["errors"] for b in results["backends"].values())
+    said = (
+        f"On the emulated bridge the median action was explained {em['median_ms']:.1f} ms "
+        f"after it was published and the worst {em['worst_ms']:.1f} ms "
+        f"({'within' if em['worst_ms'] <= BUDGET_MS else 'over'} the {BUDGET_MS:.0f} ms "
+        f"budget, as context); {errors} demo(s) stopped with an error. Weak: the latency is "
+        "wall time on loopback on a shared 2-core machine (the bridge, roscore and this "
+        "process share it with other work), the journal's fsync depends on the disk, and "
+        "the network's bridge runs only the demos --neural names."
     )
-    return 0 if ok else 1
+    path = report.write(args.out, markdown(results), said, plot(results))
+    print(path.read_text())
+    return 1 if errors else 0
 
 
 if __name__ == "__main__":

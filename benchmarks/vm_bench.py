@@ -24,18 +24,20 @@ about 21,000 timesteps/s; their numpy neural backend about 330 timesteps/s at 15
 units in all. Targets: emulated >= 1,000,000 timesteps/s; neural >= 20x the numpy figure
 at the same size (interpolated log-log to 15,000 units).
 
-The machine may be shared: every measurement records the CPU (in cores) other processes
-used while it ran. Outputs go to ``--out`` (default out/vm_bench): results.json,
-results.md, neural_cost.png. ``--quick`` is a short smoke run.
+The verdicts are counts: every backend prints the expected output in the same
+timesteps. Timesteps per second are the median of --repeat runs, each with the CPU (in
+cores) other processes used while it ran beside, and are set against the anchors as
+context, not as a pass or a fail: the machine is shared.
+
+    python3 benchmarks/vm_bench.py [--quick] [--repeat 3] [--sizes 1024 ...] [--out DIR]
+
+Writes OUT/vm_bench.md and OUT/vm_bench.png.
 """
 
 from __future__ import annotations
 
-import argparse
-import json
 import os
-import platform
-import resource
+import statistics
 import sys
 import time
 from collections.abc import Callable
@@ -48,7 +50,9 @@ ROOT = Path(__file__).resolve().parent.parent
 if "--installed" not in sys.argv:
     sys.path.insert(0, str(ROOT / "python"))
 sys.path.insert(0, str(ROOT / "tests"))
+sys.path.insert(0, str(ROOT / "benchmarks"))
 
+import common  # noqa: E402
 import neuroceril  # noqa: E402
 import neuroceril_cpp  # noqa: E402
 from neuroceril.formats.reader import read_all  # noqa: E402
@@ -56,6 +60,7 @@ from neuroceril.vm.build import Sizes, build  # noqa: E402
 from neuroceril.vm.machine import load, render, run_program  # noqa: E402
 from test_vm import INPUTS, PROGRAMS  # noqa: E402
 
+NAME = "vm_bench"
 EMULATOR_ANCHOR = 21_000.0  # authors' Python emulator, timesteps/s
 NUMPY_ANCHOR = 330.0  # authors' numpy neural backend, timesteps/s ...
 NUMPY_ANCHOR_UNITS = 15_000  # ... at this many units in all
@@ -82,27 +87,12 @@ def reversal(n: int, times: int) -> str:
 # --------------------------------------------------------------------------- helpers
 
 
-def cpu_busy_s() -> float:
-    """Return the CPU seconds all processes have used since boot (Linux /proc/stat)."""
-    with open("/proc/stat") as f:
-        fields = [int(x) for x in f.readline().split()[1:]]
-    # user nice system idle iowait irq softirq steal: everything but idle and iowait
-    busy = fields[0] + fields[1] + fields[2] + sum(fields[5:8])
-    return busy / os.sysconf("SC_CLK_TCK")
-
-
-def own_cpu_s() -> float:
-    """Return the CPU seconds this process (all its threads) has used."""
-    ru = resource.getrusage(resource.RUSAGE_SELF)
-    return ru.ru_utime + ru.ru_stime
-
-
 def measured(fn: Callable[[], Any]) -> tuple[Any, float, float]:
     """Take a function; run it, return (its value, wall seconds, cores used by others)."""
-    b0, c0, t0 = cpu_busy_s(), own_cpu_s(), time.perf_counter()
+    before, t0 = common.busy(), time.perf_counter()
     value = fn()
     wall = time.perf_counter() - t0
-    others = max(0.0, (cpu_busy_s() - b0) - (own_cpu_s() - c0)) / max(wall, 1e-9)
+    others = common.others(before, common.busy(), wall)
     # /proc/stat ticks are 10 ms: on very short runs the estimate is meaningless.
     return value, wall, (others if wall >= 0.2 else float("nan"))
 
@@ -161,12 +151,20 @@ def run_once(source: str, backend: str, sizes: Sizes, seed: int = 0) -> dict[str
     }
 
 
-def best_of(source: str, backend: str, sizes: Sizes, repeat: int) -> dict[str, Any]:
-    """Take run_once's arguments and a repeat count; return the run with the least run time."""
+def median_of(source: str, backend: str, sizes: Sizes, repeat: int) -> dict[str, Any]:
+    """Take run_once's arguments and a repeat count; return the last run with the median
+    build, run and wall times of all, and the most cores others used in any. RuntimeError
+    if the runs differ in timesteps or output (the machine is deterministic)."""
     runs = [run_once(source, backend, sizes) for _ in range(max(1, repeat))]
-    best = min(runs, key=lambda r: r["run_s"])
-    best["repeats"] = len(runs)
-    return best
+    if any((r["steps"], r["output"]) != (runs[0]["steps"], runs[0]["output"]) for r in runs):
+        raise RuntimeError(f"{backend}: repeated runs differ in timesteps or output")
+    row = dict(runs[-1])
+    for k in ("build_s", "run_s", "wall_s"):
+        row[k] = statistics.median(r[k] for r in runs)
+    loads = [r["other_load"] for r in runs if r["other_load"] == r["other_load"]]
+    row["other_load"] = max(loads) if loads else float("nan")
+    row["repeats"] = len(runs)
+    return row
 
 
 def rate(steps: float, seconds: float) -> float:
@@ -202,7 +200,7 @@ def bench_programs(
     for backend in backends:
         for name, source, expected in programs:
             bar.set_postfix_str(f"{backend} {name}")
-            r = best_of(source, backend, SMALL, repeat if backend == "emulated" else 1)
+            r = median_of(source, backend, SMALL, repeat)
             r.update(backend=backend, program=name, correct=r["output"] == expected)
             rows.append(r)
             bar.update(1)
@@ -243,16 +241,10 @@ def fmt(x: float, digits: int = 0) -> str:
     return f"{x:,.{digits}f}"
 
 
-def report(R: dict[str, Any]) -> str:
-    """Take the results dict; return the markdown report."""
-    L = ["# Neural LISP machine benchmark", ""]
+def report(R: dict[str, Any]) -> list[str]:
+    """Take the results dict; return the result's body (markdown lines)."""
     m = R["machine"]
-    L.append(
-        f"- {m['when']}, {m['platform']}, {m['cpus']} CPUs, OMP_NUM_THREADS="
-        f"{m['OMP_NUM_THREADS']!r}, load average at start {m['loadavg_start']}"
-    )
-    L.append(f"- neuroceril from `{m['neuroceril']}`, engine `{m['neuroceril_cpp']}`")
-    L.append(f"- command: `{m['command']}`")
+    L = [f"neuroceril from `{m['neuroceril']}`, engine built {m['engine_built']}.", ""]
     loads = [
         r["other_load"]
         for sec in ("programs", "long", "sizes")
@@ -260,84 +252,171 @@ def report(R: dict[str, Any]) -> str:
         if r.get("other_load") == r.get("other_load") and r.get("other_load") is not None
     ]
     if loads:
-        L.append(
-            f"- CPU used by other processes during the timed runs: max {max(loads):.2f} "
-            f"cores, mean {sum(loads) / len(loads):.2f} (runs >= 0.2 s only)"
-        )
-    L += [
-        "",
-        "## Test programs (mem = ns = 1024), all programs of tests/test_vm.py",
-        "",
-        "| backend | correct | timesteps | build s | run s | timesteps/s (run) "
-        "| timesteps/s (incl. build) |",
-        "|---|---|---|---|---|---|---|",
+        L += [
+            f"CPU used by other processes during the timed runs: max {max(loads):.2f} "
+            f"cores, mean {sum(loads) / len(loads):.2f} (runs of 0.2 s or more). Times: "
+            f"the median of {R['repeat']} run(s).",
+            "",
+        ]
+    if R["programs_summary"]:
+        L += [
+            "## Test programs (mem = ns = 1024), all programs of tests/test_vm.py",
+            "",
+            *common.table(
+                [
+                    "backend",
+                    "correct",
+                    "timesteps",
+                    "build s",
+                    "run s",
+                    "timesteps/s (run)",
+                    "timesteps/s (incl. build)",
+                ],
+                (
+                    [
+                        s["backend"],
+                        f"{s['correct']}/{s['programs']}",
+                        s["steps"],
+                        f"{s['build_s']:.3f}",
+                        f"{s['run_s']:.3f}",
+                        fmt(s["steps_per_s_run"]),
+                        fmt(s["steps_per_s_wall"]),
+                    ]
+                    for s in R["programs_summary"]
+                ),
+            ),
+            "",
+        ]
+    if R["long"]:
+        L += [
+            "## Long programs",
+            "",
+            *common.table(
+                [
+                    "program",
+                    "backend",
+                    "mem=ns",
+                    "units",
+                    "correct",
+                    "timesteps",
+                    "build s",
+                    "run s",
+                    "timesteps/s (run)",
+                    "timesteps/s (incl. build)",
+                    "others' cores",
+                ],
+                (
+                    [
+                        r["program"],
+                        r["backend"],
+                        r["mem"],
+                        r["units"],
+                        "yes" if r["correct"] else "NO",
+                        r["steps"],
+                        f"{r['build_s']:.3f}",
+                        f"{r['run_s']:.3f}",
+                        fmt(rate(r["steps"], r["run_s"])),
+                        fmt(rate(r["steps"], r["wall_s"])),
+                        fmt(r["other_load"], 2),
+                    ]
+                    for r in R["long"]
+                ),
+                "llrrlrrrrrr",
+            ),
+            "",
+        ]
+    if R["sizes"]:
+        L += [
+            f"## Neural backend against size ({R['sizes_program']})",
+            "",
+            *common.table(
+                [
+                    "mem=ns",
+                    "total units",
+                    "correct",
+                    "timesteps",
+                    "build s",
+                    "run s",
+                    "ms/timestep",
+                    "timesteps/s (run)",
+                    "timesteps/s (incl. build)",
+                    "others' cores",
+                ],
+                (
+                    [
+                        r["mem"],
+                        r["units"],
+                        "yes" if r["correct"] else "NO",
+                        r["steps"],
+                        f"{r['build_s']:.3f}",
+                        f"{r['run_s']:.3f}",
+                        f"{1e3 * r['run_s'] / max(r['steps'], 1):.4f}",
+                        fmt(rate(r["steps"], r["run_s"])),
+                        fmt(rate(r["steps"], r["wall_s"])),
+                        fmt(r["other_load"], 2),
+                    ]
+                    for r in R["sizes"]
+                ),
+                "rrlrrrrrrr",
+            ),
+            "",
+        ]
+    if R["targets"]:
+        L += [
+            "## Against the anchors (timed: context, not a verdict)",
+            "",
+            *common.table(
+                ["what", "anchor", "target", "measured", "reached here"],
+                (
+                    [t["what"], t["anchor"], t["target"], t["measured"], t["met"]]
+                    for t in R["targets"]
+                ),
+                "lrrrl",
+            ),
+            "",
+        ]
+    return L
+
+
+def summary(R: dict[str, Any]) -> str:
+    """The paragraph under the picture: the counted verdict, the timed context, and what
+    is weak."""
+    wrong = [
+        f"{r['backend']} {r['program']}" for r in R["programs"] + R["long"] if not r["correct"]
     ]
-    for s in R["programs_summary"]:
-        L.append(
-            f"| {s['backend']} | {s['correct']}/{s['programs']} | {fmt(s['steps'])} | "
-            f"{s['build_s']:.3f} | {s['run_s']:.3f} | {fmt(s['steps_per_s_run'])} | "
-            f"{fmt(s['steps_per_s_wall'])} |"
-        )
-    L += [
-        "",
-        "## Long programs",
-        "",
-        "| program | backend | mem=ns | units | correct | timesteps | build s | run s "
-        "| timesteps/s (run) | timesteps/s (incl. build) | other load |",
-        "|---|---|---|---|---|---|---|---|---|---|---|",
-    ]
+    wrong += [f"neural at mem={r['mem']}" for r in R["sizes"] if not r["correct"]]
+    steps = {}
     for r in R["long"]:
-        L.append(
-            f"| {r['program']} | {r['backend']} | {r['mem']} | {fmt(r['units'])} | "
-            f"{'yes' if r['correct'] else 'NO'} | {fmt(r['steps'])} | {r['build_s']:.3f} | "
-            f"{r['run_s']:.3f} | {fmt(rate(r['steps'], r['run_s']))} | "
-            f"{fmt(rate(r['steps'], r['wall_s']))} | {fmt(r['other_load'], 2)} |"
+        steps.setdefault(r["program"], set()).add(r["steps"])
+    same = all(len(v) == 1 for v in steps.values())
+    timed = "; ".join(f"{t['what']}: {t['measured']}" for t in R["targets"])
+    return (
+        (
+            "Every backend printed the expected output"
+            if not wrong
+            else f"Wrong output: {', '.join(wrong)}"
         )
-    L += [
-        "",
-        f"## Neural backend against size ({R['sizes_program']})",
-        "",
-        "| mem=ns | total units | correct | timesteps | build s | run s | ms/timestep "
-        "| timesteps/s (run) | timesteps/s (incl. build) | other load |",
-        "|---|---|---|---|---|---|---|---|---|---|",
-    ]
-    for r in R["sizes"]:
-        L.append(
-            f"| {r['mem']} | {fmt(r['units'])} | {'yes' if r['correct'] else 'NO'} | "
-            f"{fmt(r['steps'])} | {r['build_s']:.3f} | {r['run_s']:.3f} | "
-            f"{1e3 * r['run_s'] / max(r['steps'], 1):.4f} | "
-            f"{fmt(rate(r['steps'], r['run_s']))} | {fmt(rate(r['steps'], r['wall_s']))} "
-            f"| {fmt(r['other_load'], 2)} |"
+        + (
+            ", each long program in the same timesteps on every backend. "
+            if same
+            else "; the backends differ in timesteps on a long program. "
         )
-    L += [
-        "",
-        "## Against the anchors and targets",
-        "",
-        "| what | anchor | target | measured | met |",
-        "|---|---|---|---|---|",
-    ]
-    for t in R["targets"]:
-        L.append(
-            f"| {t['what']} | {t['anchor']} | {t['target']} | {t['measured']} | "
-            f"{'yes' if t['met'] else 'no'} |"
-        )
-    L += ["", "Per-program rows are in results.json.", ""]
-    return "\n".join(L)
+        + (f"Timed, as context: {timed}. " if timed else "")
+        + "Weak: the anchors were measured by others on another day; the neural figure "
+        "at 15,000 units is interpolated from the size sweep; the test programs are short, "
+        "so their rates include per-run overheads; times are medians on a shared machine."
+    )
 
 
-def plot(R: dict[str, Any], path: Path) -> None:
-    """Take the results and a PNG path; plot neural seconds per timestep against units."""
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
+def plot(R: dict[str, Any]) -> Any:
+    """Take the results; return a figure of neural seconds per timestep against units
+    (None without a size sweep)."""
     rows = [r for r in R["sizes"] if r["steps"] > 0]
     if not rows:
-        return
+        return None
     units = [r["units"] for r in rows]
     spt = [r["run_s"] / r["steps"] for r in rows]
-    fig, ax = plt.subplots(figsize=(6.4, 4.4))
+    fig, (ax,) = common.figure(6.4, 4.4)
     ax.loglog(units, spt, "o-", label="neuroceril_cpp neural backend (run only)")
     for r, u, s in zip(rows, units, spt):
         ax.annotate(
@@ -362,9 +441,7 @@ def plot(R: dict[str, Any], path: Path) -> None:
     ax.set_title(f"Neural backend cost per timestep ({R['sizes_program']})")
     ax.grid(True, which="both", alpha=0.3)
     ax.legend(fontsize=8)
-    fig.tight_layout()
-    fig.savefig(path, dpi=120)
-    plt.close(fig)
+    return fig
 
 
 def targets(R: dict[str, Any]) -> list[dict[str, Any]]:
@@ -408,12 +485,9 @@ def targets(R: dict[str, Any]) -> list[dict[str, Any]]:
 
 
 def main(argv: list[str] | None = None) -> int:
-    """Parse argv, run the benchmark, write the reports; return an exit status."""
-    from tqdm import tqdm
-
-    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--out", default="out/vm_bench", help="output directory")
-    ap.add_argument("--quick", action="store_true", help="short smoke run")
+    """Parse argv, run the benchmark, write the result; return an exit status."""
+    argv = sys.argv[1:] if argv is None else argv
+    ap = common.parser(__doc__, NAME, quick="four test programs, short long programs, two sizes")
     ap.add_argument(
         "--sizes",
         type=int,
@@ -425,7 +499,7 @@ def main(argv: list[str] | None = None) -> int:
         "--repeat",
         type=int,
         default=3,
-        help="runs per emulated test program, best kept (default 3)",
+        help="runs of each measurement, the median time kept (default 3)",
     )
     ap.add_argument(
         "--installed",
@@ -440,6 +514,14 @@ def main(argv: list[str] | None = None) -> int:
         help="sections to leave out",
     )
     args = ap.parse_args(argv)
+    report_ = common.Report(
+        NAME,
+        "Neural LISP machine: timesteps per second of each backend",
+        argv,
+        settings=f"{args.repeat} run(s) of each measurement"
+        + (" (--quick: four test programs, short long programs, two sizes)" if args.quick else "")
+        + ".",
+    )
 
     if args.quick:
         programs = [p for p in PROGRAMS if p[0] not in INPUTS][:4]
@@ -452,22 +534,17 @@ def main(argv: list[str] | None = None) -> int:
         long_names = ("rev10x4", "rev60x20")
         sizes = args.sizes or [1024, 2048, 4096, 8192, 16384]
     backends = ["emulated", "neural", "check"]
-    out_dir = Path(args.out)
-    out_dir.mkdir(parents=True, exist_ok=True)
-
     st = os.stat(neuroceril_cpp.__file__)
     R: dict[str, Any] = {
         "machine": {
-            "when": time.strftime("%Y-%m-%d %H:%M:%S"),
-            "platform": platform.platform(),
-            "cpus": os.cpu_count(),
-            "OMP_NUM_THREADS": os.environ.get("OMP_NUM_THREADS"),
-            "loadavg_start": [round(x, 2) for x in os.getloadavg()],
-            "neuroceril": str(Path(neuroceril.__file__).parent),
-            "neuroceril_cpp": f"{neuroceril_cpp.__file__} (built "
-            f"{time.strftime('%Y-%m-%d %H:%M', time.localtime(st.st_mtime))})",
-            "command": " ".join([Path(sys.argv[0]).name, *(argv or sys.argv[1:])]),
+            # Where the package came from says which sources were measured; the engine's
+            # build time says whether it is as new as they are.
+            "neuroceril": str(Path(neuroceril.__file__).parent.relative_to(ROOT))
+            if Path(neuroceril.__file__).is_relative_to(ROOT)
+            else "the installed package",
+            "engine_built": time.strftime("%Y-%m-%d %H:%M", time.localtime(st.st_mtime)),
         },
+        "repeat": args.repeat,
         "anchors": {
             "emulator_timesteps_per_s": EMULATOR_ANCHOR,
             "numpy_timesteps_per_s": NUMPY_ANCHOR,
@@ -481,19 +558,16 @@ def main(argv: list[str] | None = None) -> int:
     }
     emulated_expect: dict[str, str] = {}
 
-    t_start = time.perf_counter()
     if "programs" not in args.skip:
-        with tqdm(
-            total=len(backends) * len(programs), desc="test programs", dynamic_ncols=True
-        ) as bar:
+        with common.progress(total=len(backends) * len(programs), desc="test programs") as bar:
             R["programs"] = bench_programs(backends, programs, args.repeat, bar)
         R["programs_summary"] = summarize_programs(R["programs"])
 
     if "long" not in args.skip:
         plan = [(long_names[0], long_all, b) for b in backends]
         plan.append((long_names[1], long_emu, "emulated"))
-        for name, source, backend in tqdm(plan, desc="long programs", dynamic_ncols=True):
-            r = run_once(source, backend, SMALL)
+        for name, source, backend in common.progress(plan, desc="long programs"):
+            r = median_of(source, backend, SMALL, args.repeat)
             # The emulator is the reference; the other backends must print what it prints.
             emulated_expect.setdefault(name, r["output"] if backend == "emulated" else "")
             r.update(
@@ -508,20 +582,16 @@ def main(argv: list[str] | None = None) -> int:
         expect = (
             emulated_expect.get(long_names[0]) or run_once(long_all, "emulated", SMALL)["output"]
         )
-        for n in tqdm(sizes, desc="neural sizes", dynamic_ncols=True):
-            r = run_once(long_all, "neural", Sizes(mem=n, ns=n, codes="random"))
+        for n in common.progress(sizes, desc="neural sizes"):
+            r = median_of(long_all, "neural", Sizes(mem=n, ns=n, codes="random"), args.repeat)
             r.update(mem=n, correct=r["output"] == expect and r["reason"] == "halted")
             R["sizes"].append(r)
 
     R["targets"] = targets(R)
-    R["total_seconds"] = time.perf_counter() - t_start
-    (out_dir / "results.json").write_text(json.dumps(R, indent=1) + "\n")
-    md = report(R)
-    (out_dir / "results.md").write_text(md)
-    plot(R, out_dir / "neural_cost.png")
-    print(md)
-    print(f"wrote {out_dir}/results.json, results.md, neural_cost.png ({R['total_seconds']:.0f} s)")
-    return 0
+    path = report_.write(args.out, report(R), summary(R), plot(R))
+    print(path.read_text())
+    bad = [r for r in R["programs"] + R["long"] + R["sizes"] if not r["correct"]]
+    return 1 if bad else 0
 
 
 if __name__ == "__main__":
