@@ -31,6 +31,7 @@ run and leaves the program.
 
 from __future__ import annotations
 
+import re
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -38,13 +39,18 @@ import numpy as np
 
 from .image import Image, load
 from .interpreter import (
+    ARITHMETIC,
     BEGIN,
+    EXTENSION_PRIMITIVES,
+    GLOBAL_NS,
     MEM_SPACE,
     NS_SPACE,
     PARENT,
     PRIMITIVES,
     REPL_MARKER,
+    TABLE_LINKS,
     TYPES,
+    extension_vocabulary,
     layout,
     microcode,
     vocabulary,
@@ -58,13 +64,15 @@ __all__ = [
     "assembly",
     "lexicon_of",
     "name_blocks",
+    "IntegerTable",
+    "integer_table",
+    "extensions_used",
     "program_cells",
     "total_units",
     "CODES",
     "LAYOUTS",
 ]
 
-GLOBAL_NS = "G"
 CODES = ("orthogonal", "random", "mixed")
 LAYOUTS = ("unified", "separated")
 _ASSEMBLY: Assembly | None = None
@@ -98,10 +106,15 @@ def _pow2(n: float) -> int:
     return p
 
 
-def lexicon_of(image: Image) -> list[str]:
+def lexicon_of(image: Image, integers: int | None = None) -> list[str]:
     """The symbols the machine's lexicon holds for a program: the interpreter's
-    vocabulary, then the program's symbols, in order."""
-    return list(dict.fromkeys([*vocabulary(), *image.symbols()]))
+    vocabulary (and the extensions', if it has them: `extensions_used` with `integers`,
+    Sizes.integers), then the program's symbols, in order, then the integers of its
+    table (`integer_table`) that the program does not write."""
+    extended = extension_vocabulary() if extensions_used(image, integers) else []
+    table = integer_table(image, integers)
+    names = table.names if table else ()
+    return list(dict.fromkeys([*vocabulary(), *extended, *image.symbols(), *names]))
 
 
 # The symbols first seen in the input that a sizing rule leaves names for, unless it
@@ -109,18 +122,101 @@ def lexicon_of(image: Image) -> list[str]:
 INPUT_NAMES = 64
 
 
-def name_blocks(image: Image, input_names: int = 0) -> int:
+def name_blocks(image: Image, input_names: int = 0, integers: int | None = None) -> int:
     """Blocks of the namespace registers under orthogonal codes: one per symbol a
-    binding can be made under (the lexicon, the parent link and `input_names` symbols
-    first seen in the input), a power of two."""
-    return _pow2(len(lexicon_of(image)) + 1 + input_names)
+    binding can be made under (the lexicon with the integer table for `integers`, the
+    parent link and `input_names` symbols first seen in the input), a power of two."""
+    return _pow2(len(lexicon_of(image, integers)) + 1 + input_names)
 
 
-def _memory_cells(image: Image) -> int:
+def _memory_cells(image: Image, integers: int | None = None) -> int:
     """Cells the builder stores for a program: its image, the atoms of the interpreter's
-    vocabulary and constants it adds, and the primitives."""
-    extra = {n for n in vocabulary() if n not in image.atoms}
-    return len(image.cells) + len(extra) + 3 + len(PRIMITIVES)
+    vocabulary and constants it adds, the primitives and its integer table's atoms."""
+    extra = {n for n in lexicon_of(image, integers) if n not in image.atoms}
+    return len(image.cells) + len(extra) + 3 + len(_primitives(image, integers))
+
+
+# -- the extensions -------------------------------------------------------------------
+def _listed(image: Image) -> set[str]:
+    """The cells a list of the image holds: what the program writes. The atoms the
+    builder adds (the vocabulary's, the integer table's) are in no list, so a built image
+    gives what the program's gave."""
+    return {c.car for c in image.cells.values() if c.type == "cons"}
+
+
+def extensions_used(image: Image, integers: int | None = None) -> bool:
+    """Does the machine for a program have the extensions (docs/machine-extensions.md):
+    does a list of the program hold one of EXTENSION_PRIMITIVES' names, or are
+    `integers` (Sizes.integers) given? A machine without them has the lexicon, memories
+    and namespaces it had before there were extensions: reading their names at run
+    time gives symbols that nothing binds."""
+    if integers is not None:
+        return True
+    listed = _listed(image)
+    return any(image.atoms.get(p) in listed for p in EXTENSION_PRIMITIVES)
+
+
+def _primitives(image: Image, integers: int | None = None) -> list[str]:
+    """The primitives the machine for a program has (and binds in its global namespace)."""
+    if extensions_used(image, integers):
+        return list(PRIMITIVES)
+    return [p for p in PRIMITIVES if p not in EXTENSION_PRIMITIVES]
+
+
+# -- the integer table ---------------------------------------------------------------
+# Arithmetic walks associations between the names of integers that the builder learns
+# (routines/arithmetic.py): four namespaces, reached from the global one by the links
+# TABLE_LINKS, each binding every integer of the table's range under its name's mask.
+INTEGER_MARGIN = 16
+TABLES = ("#sign", "#succ", "#pred", "#down")  # the namespaces, in TABLE_LINKS' order
+_INTEGER_TEXT = re.compile(r"[+-]?[0-9]+\Z")
+
+
+@dataclass(frozen=True)
+class IntegerTable:
+    """The integers the machine can compute with: `low` .. `high` (written as Python
+    writes them, `names`), and `aliases`, the program's other spellings of integers in
+    that range (``007``, ``+5``, ``-0``: each is its own atom, printed as written, and
+    arithmetic takes it as the integer it spells)."""
+
+    low: int
+    high: int
+    aliases: tuple[tuple[str, int], ...] = ()
+
+    @property
+    def names(self) -> list[str]:
+        return [str(n) for n in range(self.low, self.high + 1)]
+
+    def entries(self) -> list[tuple[str, int]]:
+        """Every name the table binds and the integer it stands for."""
+        return [(str(n), n) for n in range(self.low, self.high + 1)] + list(self.aliases)
+
+
+def integer_table(image: Image, integers: int | None = None) -> IntegerTable | None:
+    """The machine's integer table for a program image, or None if it has none.
+
+    `integers` is Sizes.integers. With None the program has a table if it uses
+    arithmetic (a list holds one of ARITHMETIC's names), holding -N .. N with N twice
+    the largest magnitude among the integers the program writes, at least
+    INTEGER_MARGIN; with a number N >= 0 it has the table -N .. N whatever it uses.
+    Either way the range grows to take in every integer the program writes. Floats are
+    numbers but not integers: the table has none (``2.0`` is not ``2``)."""
+    if integers is not None and integers < 0:
+        raise ValueError(f"Sizes.integers must be at least 0, not {integers}")
+    used = _listed(image)
+    written = {
+        text: int(text)
+        for text, name in image.atoms.items()
+        if name in used and image.cells[name].type == "number" and _INTEGER_TEXT.match(text)
+    }
+    if integers is None:
+        if not any(image.atoms.get(p) in used for p in ARITHMETIC):
+            return None
+        integers = max(INTEGER_MARGIN, 2 * max(map(abs, written.values()), default=0))
+    low = min(-integers, *written.values()) if written else -integers
+    high = max(integers, *written.values()) if written else integers
+    aliases = tuple(sorted((t, n) for t, n in written.items() if t != str(n)))
+    return IntegerTable(low, high, aliases)
 
 
 @dataclass
@@ -154,13 +250,28 @@ class Sizes:
     # the sizing rules (for_counts and what calls it) leave the lexicon's room for new
     # symbols, INPUT_NAMES, or what the input is known to bring.
     input_names: int = 0
+    # The machine's integers, for arithmetic (+ - < <=): None, a table only if the program
+    # uses arithmetic, of -N .. N with N twice the largest magnitude it writes (at least
+    # INTEGER_MARGIN); a number N, the table -N .. N. Each integer costs a lexicon symbol,
+    # an atom in mem and a block of the namespace registers; the table takes 4 of the
+    # namespaces (`integer_table`).
+    integers: int | None = None
 
     @classmethod
-    def for_program(cls, image: Image, capacity: float = 1.0, codes: str = "orthogonal") -> Sizes:
+    def for_program(
+        cls,
+        image: Image,
+        capacity: float = 1.0,
+        codes: str = "orthogonal",
+        integers: int | None = None,
+    ) -> Sizes:
         """Sizes for a program with room for what a short run learns: `capacity` scales
         the room for run-time memories (orthogonal: 64 patterns and 32 namespaces, at
-        least; random: 16 units per program cell, at least 1024 units)."""
-        return cls.for_counts(image, 64 * capacity, 32 * capacity, codes=codes, headroom=1.0)
+        least; random: 16 units per program cell, at least 1024 units), and for the
+        integer table of `integers` (Sizes.integers)."""
+        return cls.for_counts(
+            image, 64 * capacity, 32 * capacity, codes=codes, headroom=1.0, integers=integers
+        )
 
     @classmethod
     def for_run(
@@ -186,34 +297,43 @@ class Sizes:
         codes: str = "orthogonal",
         headroom: float = 1.5,
         input_names: int | None = None,
+        integers: int | None = None,
     ) -> Sizes:
         """Sizes for a program whose run learns about `attractors` memories and
         `namespaces` namespaces, times `headroom`, with names for `input_names` symbols
-        first seen in the input (INPUT_NAMES if None).
+        first seen in the input (INPUT_NAMES if None), and the integer table for
+        `integers` (Sizes.integers): its atoms and its 4 namespaces.
 
         Orthogonal codes: mem = 2 x the power of two above (program cells + headroom x
-        attractors + 1), ns = names x the power of two above (headroom x namespaces + 2).
+        attractors + 1), ns = names x the power of two above (headroom x namespaces + 2,
+        + 4 with an integer table).
         Random codes: 16 units per program cell (flashed) and 32 per run-time memory
         (the store-erase rule's exact range), times `headroom`, in multiples of 256."""
         if codes not in CODES:
             raise ValueError(f"unknown codes {codes!r}; expected one of {', '.join(CODES)}")
         if input_names is None:
             input_names = INPUT_NAMES
-        cells = _memory_cells(image)
-        names = name_blocks(image, input_names)
-        ortho_ns = names * _pow2(headroom * namespaces + 2)
+        cells = _memory_cells(image, integers)
+        names = name_blocks(image, input_names, integers)
+        tables = len(TABLES) if integer_table(image, integers) else 0
+        ortho_ns = names * _pow2(headroom * namespaces + 2 + tables)
         if codes == "orthogonal":
             mem = 2 * _pow2(cells + headroom * attractors + 1)
-            return cls(mem=mem, ns=ortho_ns, codes=codes, input_names=input_names)
-        cells = len(image.cells) + 64
+            return cls(
+                mem=mem, ns=ortho_ns, codes=codes, input_names=input_names, integers=integers
+            )
+        table = integer_table(image, integers)
+        cells = len(image.cells) + 64 + (len(table.names) if table else 0)
 
         def size(n: float) -> int:
             return max(1024, int(-(-n * headroom // 256) * 256))
 
         mem = size(16 * cells + 32 * attractors)
         if codes == "mixed":
-            return cls(mem=mem, ns=ortho_ns, codes=codes, input_names=input_names)
-        return cls(mem=mem, ns=size(16 * cells + 32 * namespaces), codes=codes)
+            return cls(
+                mem=mem, ns=ortho_ns, codes=codes, input_names=input_names, integers=integers
+            )
+        return cls(mem=mem, ns=size(16 * cells + 32 * namespaces), codes=codes, integers=integers)
 
 
 @dataclass
@@ -237,8 +357,11 @@ class Built:
 
 def program_cells(image: Image) -> list[str]:
     """The mem symbols the builder flashes for a program: its image's cells and the
-    primitives (after `build`, which adds the interpreter's atoms to the image)."""
-    return [*image.cells, *[f"p:{p}" for p in PRIMITIVES]]
+    primitives (after `build`, which adds the interpreter's atoms to the image, and the
+    extensions' if the machine has them)."""
+    extended = all(p in image.atoms for p in EXTENSION_PRIMITIVES)
+    prims = [p for p in PRIMITIVES if extended or p not in EXTENSION_PRIMITIVES]
+    return [*image.cells, *[f"p:{p}" for p in prims]]
 
 
 def total_units(program: list[Any], sizes: Sizes, spare_symbols: int = 64) -> int:
@@ -266,6 +389,8 @@ class _Plan:
     names_blocks: int
     cells: list[str]
     prim_cells: list[str]
+    integers: IntegerTable | None = None
+    named: list[str] = field(default_factory=list)  # the lexicon's symbols with a block
 
 
 def _plan(image: Image, sizes: Sizes, spare_symbols: int) -> _Plan:
@@ -273,13 +398,22 @@ def _plan(image: Image, sizes: Sizes, spare_symbols: int) -> _Plan:
     for constant in ("true", "false"):
         image.atom(constant, constant)  # primitives answer with these atoms
     image.atom(REPL_MARKER, "marker")
-    for name in vocabulary():
+    prims = _primitives(image, sizes.integers)
+    extended = extension_vocabulary() if extensions_used(image, sizes.integers) else []
+    for name in [*vocabulary(), *extended]:
         if name not in ("NIL", "true", "false", REPL_MARKER):
             # Every symbol the interpreter knows has its atom, so reading it at run time
             # finds the atom (and its context mask) instead of making a new one.
             image.atom(name)
+    table = integer_table(image, sizes.integers)
+    for name in table.names if table else ():
+        image.atom(name, "number")  # every integer of the table has its atom
     asm = assembly()
-    lexicon = lexicon_of(image)
+    # The symbols a binding can be made under (each has a block of the namespace
+    # registers), and the lexicon's code book: those and the extensions' names, which the
+    # interpreter's tables name whether the machine has the extensions or not.
+    named = lexicon_of(image)
+    lexicon = [*named, *(s for s in extension_vocabulary() if s not in named)]
     n_ctrl = _pow2(len(asm.states) + 2)
     mem, ns, names = sizes.mem, sizes.ns, 1
     # The lexicon's room for symbols first seen in the input: spare_symbols, or as many
@@ -312,7 +446,14 @@ def _plan(image: Image, sizes: Sizes, spare_symbols: int) -> _Plan:
         **{r: ns for r in NS_SPACE},
     }
     return _Plan(
-        sizes, lexicon, region_sizes, names, list(image.cells), [f"p:{p}" for p in PRIMITIVES]
+        sizes,
+        lexicon,
+        region_sizes,
+        names,
+        list(image.cells),
+        [f"p:{p}" for p in prims],
+        table,
+        named,
     )
 
 
@@ -376,11 +517,13 @@ def _add_code_books(net: Any, plan: _Plan, symbolic: bool, rng: np.random.Genera
         half[1, order[n_mem // 2 :]] = 1.0
         net.add_symbol("mctx", "car", half[0])
         net.add_symbol("mctx", "cdr", half[1])
-    for s in [*plan.lexicon, PARENT]:
+    for s in [*plan.named, PARENT]:
         net.add_symbol("bctx", s)
     for s in [*plan.cells, *plan.prim_cells]:
         net.add_symbol("mem", s)
     net.add_symbol("ns", GLOBAL_NS)
+    for s in TABLES if plan.integers else ():
+        net.add_symbol("ns", s)
 
 
 def _add_connections_and_gates(net: Any) -> None:
@@ -459,14 +602,14 @@ def _flash_memory(net: Any, plan: _Plan, image: Image) -> None:
     typed += [(p, "prim") for p in plan.prim_cells]
     net.flash_symbols("mem_type", [n for n, _ in typed], [t for _, t in typed])
     atoms = [(c.name, c.symbol) for c in image.cells.values() if c.symbol is not None]
-    atoms += [(f"p:{p}", p) for p in PRIMITIVES]
+    atoms += [(p, p[2:]) for p in plan.prim_cells]
     net.flash_symbols("mem_lex", [n for n, _ in atoms], [s for _, s in atoms])
     interned = [(s, image.atoms[s]) for s in plan.lexicon if s in image.atoms]
     net.flash_symbols("lex_mem", [s for s, _ in interned], [c for _, c in interned])
-    net.flash_symbols("lex_bctx", plan.lexicon, plan.lexicon)
+    net.flash_symbols("lex_bctx", plan.named, plan.named)
     # The global namespace binds each primitive's name to it, and knows that it does:
     # each binding's key (the namespace under the name's mask) maps to itself in nschk.
-    names = list(PRIMITIVES)
+    names = [p[2:] for p in plan.prim_cells]
     net.flash_symbols(
         "ns_val", [GLOBAL_NS] * len(names), plan.prim_cells, context_region="bctx", contexts=names
     )
@@ -485,6 +628,65 @@ def _flash_memory(net: Any, plan: _Plan, image: Image) -> None:
     handlers = [f"e{i}" for i in range(plan.sizes.handler_depth + 1)]
     net.flash_symbols("estk_push", handlers[:-1], handlers[1:])
     net.flash_symbols("estk_pop", handlers[1:], handlers[:-1])
+    if plan.integers is not None:
+        _flash_integers(net, plan.integers, image)
+
+
+def _bind(net: Any, namespace: str, pairs: list[tuple[str, str]]) -> None:
+    """Flash bindings name -> value cell in `namespace`, and their keys (as lookups
+    that check a binding exists expect: the key maps to itself, masked)."""
+    names = [n for n, _ in pairs]
+    net.flash_symbols(
+        "ns_val",
+        [namespace] * len(pairs),
+        [v for _, v in pairs],
+        context_region="bctx",
+        contexts=names,
+    )
+    net.flash_symbols(
+        "ns_chk",
+        [namespace] * len(pairs),
+        [namespace] * len(pairs),
+        context_region="bctx",
+        contexts=names,
+        mask_targets=True,
+        target_scale=0.9999,
+    )
+
+
+def _flash_integers(net: Any, table: IntegerTable, image: Image) -> None:
+    """The integer table: the global namespace links to each of TABLES under its name in
+    TABLE_LINKS (and binds TABLE_LINKS[0], so arithmetic can tell there is a table);
+    #sign binds each integer to true, NIL or false (positive, zero, negative), #succ to
+    the next integer, #pred to the one before, #down to the next one towards zero."""
+    net.flash_symbols("ns_auto", list(TABLES), list(TABLES))
+    net.flash_symbols(
+        "ns_up",
+        [GLOBAL_NS] * len(TABLES),
+        list(TABLES),
+        context_region="bctx",
+        contexts=list(TABLE_LINKS),
+    )
+    net.flash_symbols(
+        "ns_chk",
+        [GLOBAL_NS],
+        [GLOBAL_NS],
+        context_region="bctx",
+        contexts=[TABLE_LINKS[0]],
+        mask_targets=True,
+        target_scale=0.9999,
+    )
+    cell = {n: image.atoms[str(n)] for n in range(table.low, table.high + 1)}
+    signs = {1: image.atoms["true"], 0: "NIL", -1: image.atoms["false"]}
+    entries = table.entries()
+    sign, succ, pred, down = (
+        [(name, signs[(n > 0) - (n < 0)]) for name, n in entries],
+        [(name, cell[n + 1]) for name, n in entries if n < table.high],
+        [(name, cell[n - 1]) for name, n in entries if n > table.low],
+        [(name, cell[n - 1 if n > 0 else n + 1]) for name, n in entries if n != 0],
+    )
+    for namespace, pairs in zip(TABLES, (sign, succ, pred, down)):
+        _bind(net, namespace, pairs)
 
 
 def _guard_stacks(net: Any, sizes: Sizes) -> None:

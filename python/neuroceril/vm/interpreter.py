@@ -14,9 +14,12 @@ from __future__ import annotations
 
 from .coder import DEREF, Coder, cp
 from .language import (
+    ARITHMETIC,
     BEGIN,
     CLASS_NAMES,
     ERRORS,
+    EXTENSION_PRIMITIVES,
+    GLOBAL_NS,
     NAME_TYPES,
     OPAQUE,
     PARENT,
@@ -24,7 +27,9 @@ from .language import (
     PUNCTUATION,
     REPL_MARKER,
     SPECIAL_FORMS,
+    TABLE_LINKS,
     TYPES,
+    extension_vocabulary,
     vocabulary,
 )
 from .layout import (
@@ -38,12 +43,14 @@ from .layout import (
     layout,
 )
 from .micro import Microcode
+from .routines.arithmetic import arithmetic
 from .routines.attributes import attributes
 from .routines.classes import classes, find
 from .routines.evaluator import apply, body, evaluate, main
 from .routines.exceptions import exceptions
 from .routines.forms import other_forms, special_forms
 from .routines.loops import loops
+from .routines.ordered import ordered_hashes
 from .routines.primitives import cons, hashes, primitives, printer
 from .routines.reader import reader
 
@@ -72,6 +79,11 @@ __all__ = [
     "EXCEPTION_SLOTS",
     "COPIES",
     "PARENT",
+    "ARITHMETIC",
+    "TABLE_LINKS",
+    "GLOBAL_NS",
+    "EXTENSION_PRIMITIVES",
+    "extension_vocabulary",
 ]
 
 
@@ -80,7 +92,8 @@ def microcode() -> Microcode:
 
     Takes nothing; returns a fresh :class:`Microcode` (``.assemble()`` makes the
     controller's tables). The order of the groups below is part of the machine: it
-    numbers the controller states and the gates, so it must not change."""
+    numbers the controller states and the gates, so it must not change: groups added
+    later (the extensions of docs/machine-extensions.md) come after the first ones."""
     m = Microcode()
     k = Coder(m)
     main(m, k)
@@ -99,4 +112,6 @@ def microcode() -> Microcode:
     hashes(m, k)
     other_forms(m, k)
     reader(m, k)
+    arithmetic(m, k)
+    ordered_hashes(m, k)
     return m

@@ -20,8 +20,8 @@ from collections.abc import Iterator
 from dataclasses import dataclass
 from typing import Any
 
-from ..formats.reader import Pos, Symbol, is_symbol, pos_of, to_source
-from .language import PRIMITIVES, SPECIAL_FORMS
+from ..formats.reader import Float, Int, Pos, String, Symbol, is_symbol, pos_of, to_source
+from .language import ARITHMETIC, PRIMITIVES, SPECIAL_FORMS
 
 __all__ = ["SyntaxProblem", "check_program", "ARITY"]
 
@@ -86,6 +86,9 @@ ARITY: dict[str, tuple[int, int | None]] = {
     "checkhash": (2, 2),
     "remhash": (2, 2),
     "halt": (0, 0),
+    **{p: (2, 2) for p in ARITHMETIC},
+    "makeorderedhash": (0, 0),
+    "hashkeys": (1, 1),
 }
 assert set(ARITY) == set(SPECIAL_FORMS) | set(PRIMITIVES), "every form has an arity"
 
@@ -95,7 +98,7 @@ _COND_HINT = (
 )
 _LISTS = {"car", "cdr", "caar", "cdar", "cadr", "cddr", "caddr", "cdddr", "cadddr"}
 _OBJECTS = {"send": 0, "get_attr": 0, "set_attr": 0, "has_attr": 0, "chain": 0}
-_HASHES = {"sethash": 2, "gethash": 1, "checkhash": 1, "remhash": 1}
+_HASHES = {"sethash": 2, "gethash": 1, "checkhash": 1, "remhash": 1, "hashkeys": 0}
 
 
 def _name(x: Any) -> str | None:
@@ -114,6 +117,21 @@ def _literal_atom(x: Any) -> bool:
     if isinstance(x, list):
         return len(x) == 2 and is_symbol(x[0], "quote") and not isinstance(x[1], list)
     return True  # numbers and strings
+
+
+def _no_integer(x: Any) -> bool:
+    """Is x an expression whose value is certainly no integer (a literal or quoted
+    value other than an integer)?"""
+    if isinstance(x, list) and len(x) == 2 and is_symbol(x[0], "quote"):
+        return not isinstance(x[1], Int)
+    return _literal_atom(x) and not isinstance(x, Int)
+
+
+def _kind(x: Any) -> str:
+    """Why a literal is no integer, for a message: ' (a float)' or ''."""
+    if isinstance(x, Float):
+        return " (a float: the machine's integers are written without a point)"
+    return " (a string)" if isinstance(x, String) else ""
 
 
 def to_text(x: Any) -> str:
@@ -221,7 +239,12 @@ class _Checker:
             self.problem(x[1], x, f"{head} needs an object, not an atom")
         i = _HASHES.get(head)
         if i is not None and len(x) > i + 1 and _literal_atom(x[i + 1]):
-            self.problem(x[i + 1], x, f"{head} needs a hash table (makehash), not an atom")
+            maker = "makeorderedhash" if head == "hashkeys" else "makehash"
+            self.problem(x[i + 1], x, f"{head} needs a hash table ({maker}), not an atom")
+        if head in ARITHMETIC:
+            for a in x[1:3]:
+                if _no_integer(a):
+                    self.problem(a, x, f"{head} needs integers, not {to_text(a)}{_kind(a)}")
 
     def params(self, p: Any, form: list[Any], what: str) -> None:
         if _name(p) == "NIL":

@@ -15,5 +15,9 @@ Every public function of these modules takes the
 * `loops` -- loop and dolist;
 * `classes` -- namespace search, defclass, new, send and super;
 * `attributes` -- get_attr, has_attr, set_attr, type, type-of, instance_of and chain;
-* `reader` -- reading expressions from the input, interning symbols, and the REPL.
+* `reader` -- reading expressions from the input, interning symbols, and the REPL;
+* `arithmetic` -- +, -, < and <= on the builder's table of integers;
+* `ordered` -- makeorderedhash and hashkeys, and sethash and remhash on ordered tables.
+
+The last two are the extensions (docs/machine-extensions.md), added after the others.
 """

@@ -8,7 +8,7 @@ mem; a value that is not an object where one is needed raises error:not-an-objec
 from __future__ import annotations
 
 from ..coder import DEREF, Coder, check_kind, cp, eval_args, own, pairs_next, truth
-from ..language import NAME_TYPES, PARENT, TYPES
+from ..language import LATER_TYPES, NAME_TYPES, PARENT, TYPES
 from ..micro import Microcode, act, bias, conv, learn, stash
 from .classes import class_ns, object_ns, parent_class
 
@@ -130,9 +130,10 @@ def _types(m: Microcode, k: Coder) -> None:
     r.label("start")
     eval_args(k, r, 1)
     r.step(act("mem_type"))
-    plain = {t: t for t in TYPES if t not in ("object", "class")}
+    plain = {t: t for t in TYPES if t not in ("object", "class", *LATER_TYPES)}
     plain["ctor"] = "closure"  # an init is a function like any other
     cases = {"object": "object", "class": "class", **{t: f"is_{t}" for t in plain}}
+    cases["ordered-hash"] = "type_of_ordered.start"  # routines/ordered.py
     r.branch("type", cases, None)
     r.label("object")
     class_ns(k, r)

@@ -9,8 +9,8 @@ and mem = cdr and gives back a new cons cell.
 from __future__ import annotations
 
 from ..coder import DEREF, Coder, check_kind, cp, eval_args, own, truth
-from ..language import NAME_TYPES, OPAQUE
-from ..micro import Microcode, act, bias, conv, learn, noise, prt, stash
+from ..language import LATER_TYPES, NAME_TYPES, OPAQUE
+from ..micro import Microcode, Op, Routine, act, bias, conv, learn, noise, prt, stash
 
 
 def primitives(m: Microcode, k: Coder) -> None:
@@ -169,11 +169,14 @@ def printer(m: Microcode, k: Coder) -> None:
     # which prints (a . b) and (a b) alike.
     r = m.routine("print_value")
     r.step(act("mem_type"))
-    r.branch("type", {"cons": "list", **{t: f"opaque_{t}" for t in OPAQUE}}, "atom")
+    # An ordered hash prints as a hash does, through its step.
+    opaque = {t: token for t, token in OPAQUE.items() if t not in LATER_TYPES}
+    later = {"ordered-hash": "opaque_hash"}
+    r.branch("type", {"cons": "list", **{t: f"opaque_{t}" for t in opaque}, **later}, "atom")
     r.label("atom")
     r.step(act("mem_lex"), conv("lex_auto"))
     k.give_back(r, prt("lex"))
-    for t, token in OPAQUE.items():
+    for t, token in opaque.items():
         r.label(f"opaque_{t}")
         k.give_back(r, bias("lex", token), prt("lex"))
     r.label("list")
@@ -211,7 +214,7 @@ def hashes(m: Microcode, k: Coder) -> None:
     r.label("start")
     eval_args(k, r, 3)  # val = key, tmp = value, mem = hash
     r.step(act("mem_type"), cp("mem", "ex"))
-    check_kind(k, r, ("hash",), "error:not-a-hash", act("mem_ns"), cp("val", "mem"))
+    _hash_kind(k, r, "prim_sethash_ordered.start", act("mem_ns"), cp("val", "mem"))
     r.step(conv("ns_auto"), act("mem_type"))
     check_kind(k, r, NAME_TYPES, "error:bad-name", act("mem_lex"), cp("tmp", "mem"))
     k.define(r, None, conv("lex_auto"))
@@ -222,7 +225,8 @@ def hashes(m: Microcode, k: Coder) -> None:
         r.label("start")
         eval_args(k, r, 2)  # val = key, mem = hash
         r.step(act("mem_type"), cp("mem", "ex"))
-        check_kind(k, r, ("hash",), "error:not-a-hash", act("mem_ns"), cp("val", "mem"))
+        ordered = "prim_remhash_ordered.start" if name == "remhash" else None
+        _hash_kind(k, r, ordered, act("mem_ns"), cp("val", "mem"))
         r.step(conv("ns_auto"), act("mem_type"))
         check_kind(k, r, NAME_TYPES, "error:bad-name", act("mem_lex"))
         r.step(conv("lex_auto"))
@@ -243,3 +247,14 @@ def hashes(m: Microcode, k: Coder) -> None:
             r.ret()
         else:
             truth(k, r, "yes", "no")
+
+
+def _hash_kind(k: Coder, r: Routine, ordered: str | None, *ops: Op) -> None:
+    """check_kind for a hash table (the type set by the step before): go on with one of
+    makehash's, continue at `ordered` with one of makeorderedhash's (None: go on with it
+    too), else raise error:not-a-hash. 1 step, which also runs `ops`, as check_kind's."""
+    ok, bad = k.fresh("kind_ok"), k.fresh("kind_bad")
+    r.branch("type", {"hash": ok, "ordered-hash": ordered or ok}, bad, *ops)
+    r.label(bad)
+    k.error(r, "error:not-a-hash")
+    r.label(ok)
