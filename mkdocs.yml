@@ -27,7 +27,9 @@ nav:
   - Getting started: getting-started.md
   - Tutorial: tutorial.md
   - Formats: formats.md
-  - The machine: machine.md
+  - The machine:
+      - The engine and the LISP: machine.md
+      - Arithmetic and ordered tables: machine-extensions.md
   - The inference program: inference.md
   - Experiments:
       - Table 1 and its figures: experiments/index.md
