@@ -244,7 +244,8 @@ def markdown(results: list[dict], rows: list[dict], checked: dict | None) -> lis
 
 def summary(results: list[dict], rows: list[dict]) -> str:
     """The paragraph under the picture: what the run shows, and what is weak."""
-    ok = sum(r["verdict"] in ("pass", "neuroceril-cond") for r in results)
+    passed = sum(r["verdict"] == "pass" for r in results)
+    cond = sum(r["verdict"] == "neuroceril-cond" for r in results)
     backends = ", ".join(dict.fromkeys(r["backend"] for r in results))
     ratios = (
         "; on Table 1 ours / the paper's: "
@@ -257,8 +258,10 @@ def summary(results: list[dict], rows: list[dict]) -> str:
         else ""
     )
     return (
-        f"{ok} of {len(results)} program runs ({backends}) print what the authors' "
-        f"interpreter printed{ratios}. The counts differ where the two machines differ "
+        f"{passed} of {len(results)} program runs ({backends}) print what the authors' "
+        f"interpreter printed, {cond} NeuroLISP's expected output up to the cond clause "
+        f"NeuroCERIL evaluates (above), {len(results) - passed - cond} fail{ratios}. The "
+        "counts differ where the two machines differ "
         "(bindings for super, objects as conses), as the notes under the table say. Weak: "
         "the verdict compares printed tokens, not the machines' internal states; the "
         "network runs only with --network (the large programs take long), and the wall "

@@ -63,8 +63,8 @@ from neuroceril.vm.build import Sizes  # noqa: E402
 from neuroceril.vm.machine import Machine, _offer, load, render, tokens_of  # noqa: E402
 
 NAME = "neural_battery"
-# Two toy demos and the CI demo: the battery's shortest runs, for --quick.
-QUICK_DEMOS = ("il", "um", "remove_red_drive_1")
+# The CI demo and a toy demo: short runs of the battery, for --quick.
+QUICK_DEMOS = ("remove_red_drive_1", "il")
 
 
 def streaming_bandwidth() -> float:
@@ -275,11 +275,17 @@ def main(argv: list[str] | None = None) -> int:
     p = common.parser(
         __doc__,
         NAME,
-        quick=f"three demos ({', '.join(QUICK_DEMOS)}), 2,000 baseline timesteps",
+        quick=f"{len(QUICK_DEMOS)} demos ({', '.join(QUICK_DEMOS)}), 1,000 baseline timesteps, "
+        "one run of each",
     )
     p.add_argument("demos", nargs="*")
     p.add_argument("--baseline-steps", type=int, default=5000)
-    p.add_argument("--repeats", type=int, default=3, help="runs of each figure (median time)")
+    p.add_argument(
+        "--repeats",
+        type=int,
+        default=None,
+        help="runs of each figure, the median time kept (default 3; 1 with --quick)",
+    )
     args = p.parse_args(argv)
     known = list_demos()
     unknown = [d for d in args.demos if d not in known]
@@ -287,7 +293,9 @@ def main(argv: list[str] | None = None) -> int:
         p.error(f"unknown demo(s) {', '.join(unknown)}; expected some of {', '.join(known)}")
     if args.quick:
         args.demos = args.demos or list(QUICK_DEMOS)
-        args.baseline_steps = min(args.baseline_steps, 2000)
+        args.baseline_steps = min(args.baseline_steps, 1000)
+    if args.repeats is None:
+        args.repeats = 1 if args.quick else 3
     demos = args.demos or known
     report = common.Report(
         NAME,

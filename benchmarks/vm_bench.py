@@ -260,7 +260,8 @@ def report(R: dict[str, Any]) -> list[str]:
         ]
     if R["programs_summary"]:
         L += [
-            "## Test programs (mem = ns = 1024), all programs of tests/test_vm.py",
+            f"## Test programs (mem = ns = 1024): {R['programs_summary'][0]['programs']} of "
+            "tests/test_vm.py's (those that read no input)",
             "",
             *common.table(
                 [
