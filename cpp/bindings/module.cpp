@@ -273,9 +273,23 @@ PYBIND11_MODULE(neuroceril_cpp, m) {
         .def_property_readonly("long_term_keys", &Connection::long_term_keys,
                                "Distinct source patterns its long-term memory holds.")
         .def("set_lesion", &Connection::set_lesion, py::arg("fraction"), py::arg("seed") = 0, py::arg("colours") = 16,
-             "Removes that fraction of its synapses at random, in colour classes (0 restores them).")
+             "Removes round(fraction x source units) synapses of every target unit, chosen at random (seeded) "
+             "once for each of `colours` classes of target units (0 restores them). ValueError for a fraction "
+             "outside [0, 1] or one that rounds to no synapse (below 1 / (2 x source units)).")
         .def_property_readonly("lesioned", [](const Connection& c) { return c.lesion().fraction(); },
-                               "The fraction of its synapses removed.")
+                               "The fraction of its synapses removed: removed / existing synapses, exactly.")
+        .def_property_readonly("lesion", [](const Connection& c) {
+                 const Lesion& l = c.lesion();
+                 py::dict d;
+                 d["asked"] = l.asked;
+                 d["fraction"] = l.fraction();
+                 d["removed"] = l.removed;
+                 d["synapses"] = l.synapses;
+                 d["per_unit"] = l.per_unit;
+                 d["classes"] = l.colours;
+                 return d;
+             }, "The lesion: asked and removed fraction, removed and existing synapses, synapses each target unit "
+                "loses (per_unit) and classes of target units.")
         .def("recall_probe", [](const Connection& c, const std::vector<std::string>& symbols, double flip, uint64_t seed,
                                 int max_iters, bool long_term_only) {
                  std::vector<int> ids;
@@ -295,8 +309,22 @@ PYBIND11_MODULE(neuroceril_cpp, m) {
              "connection; True where it ends exactly at the symbol's pattern. Changes nothing.");
 
     py::class_<Network>(m, "Network", "Regions, connections and gates, stepped in timesteps.")
-        .def(py::init<uint64_t, bool>(), py::arg("seed") = 0, py::arg("symbolic") = false)
+        .def(py::init([](uint64_t seed, bool symbolic, const std::string& representation) {
+                 // The network-wide switch: the names a connection takes, but "auto" and
+                 // "spectral" are one default (spectral where the codes allow it).
+                 return std::make_unique<Network>(seed, symbolic, parse_enum("representation", representation, kReps));
+             }),
+             py::arg("seed") = 0, py::arg("symbolic") = false, py::arg("representation") = "spectral",
+             "A network. `representation` is the weights of every connection added with representation='auto' "
+             "(the default), on the same codes: 'spectral' (or 'auto'): spectral between regions with orthogonal "
+             "or Hadamard codes, else low-rank while smaller, then dense; 'lowrank': low-rank where the sources "
+             "are discrete, dense where not; 'dense': dense everywhere. A connection's own representation, when "
+             "not 'auto', is kept.")
         .def_property_readonly("symbolic", &Network::symbolic)
+        .def_property_readonly("representation", [](const Network& n) {
+                 return n.representation() == Representation::Auto ? std::string("spectral")
+                                                                   : enum_name(n.representation(), kReps);
+             }, "The network-wide representation switch (see the constructor).")
         .def_readwrite("converge_iters", &Network::converge_iters)
         .def_readwrite("record_events", &Network::record_events)
         .def_readwrite("self_check", &Network::self_check)

@@ -4,6 +4,7 @@
 #include <Eigen/QR>
 
 #include <algorithm>
+#include <map>
 #include <cmath>
 #include <optional>
 #include <unordered_set>
@@ -662,9 +663,12 @@ int Connection::converge_spectral(int max_iters) {
     Spec& x = conv_x_;
     x = target_->output_spec();
     const uint64_t start_hash = hash_spec(x);
-    const uint64_t version = sweights_->version() * 64 + static_cast<uint64_t>(max_iters);
+    // The key is the pair (weights version, budget): the two in one number (version x 64
+    // + max_iters until issue 39) collide, e.g. converge(70) and, one learning event
+    // later, converge(6), which then took the first one's end.
+    const uint64_t version = sweights_->version();
     for (const Converged& m : memo_) {
-        if (m.version == version && m.start_hash == start_hash && m.start == x) {
+        if (m.version == version && m.max_iters == max_iters && m.start_hash == start_hash && m.start == x) {
             stats_.activations += m.iters;
             converged_ = m.fixed;
             if (m.end != x) target_->set_output_spec(m.end);
@@ -698,7 +702,7 @@ int Connection::converge_spectral(int max_iters) {
     if (it > 1) {
         // Only converges that moved are worth remembering; keep the few latest.
         if (memo_.size() == 4) memo_.erase(memo_.begin());
-        memo_.push_back({version, start_hash, target_->output_spec(), x, it, converged_});
+        memo_.push_back({version, max_iters, start_hash, target_->output_spec(), x, it, converged_});
     }
     if (x != target_->output_spec()) target_->set_output_spec(x);
     return it;
@@ -850,6 +854,7 @@ void Connection::clear_short_term() {
     stored_norm2_ = lt_->stored_norm2;
     stored_spec_ = lt_->stored_spec;
     memo_.clear();
+    diag_of_ = nullptr;  // the restored weights may repeat a version number
     converged_ = true;
 }
 
@@ -970,26 +975,105 @@ void Connection::apply_coeffs_into(const Spec& x, Spec& out, bool long_term_only
         acc_.take_into(out);
         return;
     }
-    // Through unit space, one target colour at a time: the source masked by what that
-    // colour keeps, the result read on that colour's units.
+    apply_lesioned_coeffs(w, x, out);
+}
+
+// The lesioned product on the spectral route. A removed synapse is a unit-space notion,
+// and a random set of units has every coefficient of its block, so this product cannot
+// stay sparse: once per class of target units, the source with that class's removed
+// units zeroed is analysed into a dense array (one transform per live source block),
+// taken through the weights term by term (apply_dense: an index lookup per coefficient
+// would be the most of it), and read on that class's units (one transform per target
+// block the product reaches); the zero diagonal comes off in unit space. So a lesioned
+// connection costs about 2 x classes block transforms per activation or learning event
+// where the intact one costs a few coefficients: the "cliff" of issue 39, a timestep of
+// the inference machine with its memory connections lesioned is ~100x dearer (counts in
+// the README's degradation notes). Fewer classes (set_lesion's `colours`) cost less.
+void Connection::apply_lesioned_coeffs(const SpectralWeights& w, const Spec& x, Spec& out) const {
+    const Lesion& les = lesion_;
     const Basis& sb = *sources_[0]->basis();
-    const Vec xu = sb.synthesise(x);
-    Vec y = Vec::Zero(target_->size());
-    for (int c = 0; c < lesion_.colours; ++c) {
-        const auto& rows = lesion_.rows[c];
+    const int B = sb.block();
+    const std::vector<BlockRange> live = block_ranges(x, sb.shift());
+    // The source in units on its live blocks; below, masked and analysed in place into
+    // `s`, one float per source coefficient (zero outside the live blocks).
+    std::vector<float> xu(live.size() * static_cast<std::size_t>(B));
+    for (std::size_t k = 0; k < live.size(); ++k)
+        sb.synthesise_block(live[k].block, x, live[k].lo, live[k].hi, xu.data() + k * B);
+    std::vector<float> s(static_cast<std::size_t>(source_size_), 0.0f);
+    const Basis* tb = target_->spectral() ? target_->basis() : nullptr;
+    const int T = target_->size();
+    const int TB = tb ? tb->block() : T;  // a dense target: one block of all units
+    std::vector<float> a(static_cast<std::size_t>(T), 0.0f);  // one class's product
+    // The target's units on the blocks some product reaches, by block (ascending).
+    std::map<int, std::vector<float>> y;
+    auto block_of = [&](int t) -> std::vector<float>& {
+        auto& v = y[t];
+        if (v.empty()) v.assign(TB, 0.0f);
+        return v;
+    };
+    for (int c = 0; c < les.colours; ++c) {
+        const std::vector<int>& rows = les.rows[c];
         if (rows.empty()) continue;
-        w.apply(sb.analyse(xu.cwiseProduct(lesion_.keep_units[c])), acc_);
-        const Spec yc = acc_.take();
-        const Vec yu = target_->spectral() ? target_->basis()->synthesise(yc) : units_of(yc, target_->size());
-        for (int i : rows) y[i] = yu[i];
+        const std::vector<int>& cut = les.cut[c];
+        for (std::size_t k = 0; k < live.size(); ++k) {
+            const int base = live[k].block * B;
+            float* sb_ = s.data() + base;
+            std::copy(xu.begin() + static_cast<std::ptrdiff_t>(k * B), xu.begin() + static_cast<std::ptrdiff_t>((k + 1) * B),
+                      sb_);
+            for (auto it = std::lower_bound(cut.begin(), cut.end(), base); it != cut.end() && *it < base + B; ++it)
+                sb_[*it - base] = 0.0f;
+            sb.analyse_dense_block(live[k].block, sb_);
+        }
+        w.apply_dense(s.data(), a.data());
+        // Read the product on the class's units, block by block; clear it for the next.
+        for (int t = 0; t < T / TB; ++t) {
+            float* ab = a.data() + static_cast<std::size_t>(t) * TB;
+            if (std::all_of(ab, ab + TB, [](float v) { return v == 0.0f; })) continue;
+            const int base = t * TB;
+            auto lo = std::lower_bound(rows.begin(), rows.end(), base);
+            if (lo != rows.end() && *lo < base + TB) {
+                if (tb) tb->synthesise_dense_block(t, ab);
+                std::vector<float>& yb = block_of(t);
+                for (auto it = lo; it != rows.end() && *it < base + TB; ++it) yb[*it - base] = ab[*it - base];
+            }
+            std::fill(ab, ab + TB, 0.0f);
+        }
     }
-    out = target_->spectral() ? target_->basis()->analyse(y) : unit_spec(y);
+    if (spec_.kind == ConnKind::Auto && !w.diagonal().empty()) {
+        // The zero diagonal: y_i -= diag_i x_i where the self-synapse i <- i survives
+        // (apply_dense leaves it in; source = target).
+        if (diag_of_ != &w || diag_version_ != w.version()) {
+            diag_units_ = w.diagonal_units();
+            diag_of_ = &w;
+            diag_version_ = w.version();
+        }
+        for (std::size_t k = 0; k < live.size(); ++k) {
+            const int base = live[k].block * B;
+            std::vector<float>& yb = block_of(live[k].block);
+            const float* xb = xu.data() + k * B;
+            for (int j = 0; j < B; ++j) yb[j] -= diag_units_[base + j] * xb[j];
+            for (int c = 0; c < les.colours; ++c) {  // back where i's own synapse is cut
+                const std::vector<int>& cut = les.cut[c];
+                for (auto it = std::lower_bound(cut.begin(), cut.end(), base); it != cut.end() && *it < base + B; ++it)
+                    if (les.target_colour[*it] == c) yb[*it - base] += diag_units_[*it] * xb[*it - base];
+            }
+        }
+    }
+    out.clear();
+    if (!tb) {
+        if (!y.empty())
+            for (int i = 0; i < TB; ++i)
+                if (y.begin()->second[i] != 0.0f) out.push(i, y.begin()->second[i]);
+        return;
+    }
+    for (const auto& [t, yb] : y) tb->analyse_block(t, yb.data(), out);
 }
 
 void Connection::set_lesion(double fraction, uint64_t seed, int colours) {
     if (!has_weights()) throw ValueError("connection '" + name() + "' has no weights to remove");
     if (sources_.size() != 1) throw ValueError("connection '" + name() + "': a lesion needs a single source region");
-    lesion_ = Lesion::make(target_->size(), source_size_, fraction, colours, seed);
+    lesion_ = Lesion::make(target_->size(), source_size_, fraction, colours, seed, spec_.kind == ConnKind::Auto,
+                           !spectral_path_, "lesion of connection '" + name() + "'");
     memo_.clear();
 }
 

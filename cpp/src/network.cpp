@@ -20,7 +20,8 @@ const char* kind_name(GateKind k) {
 
 }  // namespace
 
-Network::Network(uint64_t seed, bool symbolic) : rng_(seed), symbolic_(symbolic) {}
+Network::Network(uint64_t seed, bool symbolic, Representation representation)
+    : rng_(seed), symbolic_(symbolic), representation_(representation) {}
 
 int Network::add_region(const RegionSpec& spec) {
     if (region_of_.count(spec.name)) throw ValueError("region '" + spec.name + "' already exists");
@@ -126,7 +127,18 @@ int Network::add_connection(const ConnectionSpec& spec) {
     for (const auto& s : spec.sources) sources.push_back(&region(s));
     if (symbolic_ && spec.rule == Rule::Hebbian)
         throw ValueError("connection '" + spec.name + "': symbolic mode models store-erase learning only");
-    connections_.push_back(std::make_unique<Connection>(spec, std::move(sources), &region(spec.target)));
+    ConnectionSpec s = spec;
+    if (s.representation == Representation::Auto && !symbolic_) {
+        // The network's default (see the constructor); Spectral is what Auto picks.
+        if (representation_ == Representation::Dense) {
+            s.representation = Representation::Dense;
+        } else if (representation_ == Representation::LowRank) {
+            bool discrete = true;
+            for (const Region* r : sources) discrete = discrete && r->discrete();
+            s.representation = discrete ? Representation::LowRank : Representation::Dense;
+        }
+    }
+    connections_.push_back(std::make_unique<Connection>(s, std::move(sources), &region(spec.target)));
     connections_.back()->set_symbolic(symbolic_);
     const int i = static_cast<int>(connections_.size()) - 1;
     conn_of_.emplace(spec.name, i);

@@ -245,7 +245,7 @@ void SpectralWeights::index(int t) {
     }
 }
 
-void SpectralWeights::apply(const Spec& x, SpecAccum& y) const {
+void SpectralWeights::apply(const Spec& x, SpecAccum& y, bool diagonal) const {
     if (z_.size() < terms_.size()) {
         z_.resize(terms_.size(), 0.0f);
         zmark_.resize(terms_.size(), 0);
@@ -276,10 +276,39 @@ void SpectralWeights::apply(const Spec& x, SpecAccum& y) const {
     // overlapping term's target coefficients (read, then added into the accumulator).
     Traffic::add(x.nnz() * 12 + links * sizeof(Link) + touched_.size() * 8 + uvals * 13);
     touched_.clear();
-    if (zero_diag_ && !diag_.empty()) {
+    if (diagonal && zero_diag_ && !diag_.empty()) {
         Traffic::add(diag_.nnz() * 8 + x.nnz() * 8);
         xor_convolve(diag_, x, target_block_, target_shift_, -scale_, y);
     }
+}
+
+void SpectralWeights::apply_dense(const float* s, float* y) const {
+    const bool one_part = src_.parts.size() == 1;
+    const float inv = one_part ? 1.0f / static_cast<float>(src_.parts[0].block) : 0.0f;
+    for (const Term& t : terms_) {
+        const int* xi = store_.idx(t.x);
+        const float* xv = store_.val(t.x);
+        float z = 0.0f;
+        for (std::size_t k = 0; k < t.x.n; ++k) z += s[xi[k]] * (xv[k] * (one_part ? inv : src_.inv_block(xi[k])));
+        if (z == 0.0f) continue;
+        z *= scale_;
+        const int* ui = store_.idx(t.u);
+        const float* uv = store_.val(t.u);
+        for (std::size_t k = 0; k < t.u.n; ++k) y[ui[k]] += z * uv[k];
+    }
+}
+
+Vec SpectralWeights::diagonal_units() const {
+    // diag_ is in the target's plain Hadamard basis (no sign flips; see xor_convolve).
+    Vec d = Vec::Zero(target_size_);
+    const float inv = scale_ / static_cast<float>(target_block_);
+    for (const BlockRange& r : block_ranges(diag_, target_shift_)) {
+        float* p = d.data() + static_cast<std::size_t>(r.block) * target_block_;
+        for (std::size_t k = r.lo; k < r.hi; ++k) p[diag_.idx[k] - r.block * target_block_] = diag_.val[k];
+        fwht(p, target_block_);
+        for (int j = 0; j < target_block_; ++j) p[j] *= inv;
+    }
+    return d;
 }
 
 bool SpectralWeights::apply_one_term(const Spec& x, Spec& out) const {

@@ -226,6 +226,18 @@ void Basis::analyse_block(int b, const float* x, Spec& out) const {
         if (t[q] != 0.0f) out.push(base + q, t[q]);
 }
 
+void Basis::analyse_dense_block(int b, float* x) const {
+    flip(b, x);
+    fwht(x, block_);
+}
+
+void Basis::synthesise_dense_block(int b, float* x) const {
+    fwht(x, block_);
+    const float inv = 1.0f / static_cast<float>(block_);
+    for (int j = 0; j < block_; ++j) x[j] *= inv;
+    flip(b, x);
+}
+
 Spec Basis::analyse(const VecRef& x) const {
     check_size(x.size(), n_, "vector for a spectral basis");
     Spec out;

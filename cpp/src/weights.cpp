@@ -98,28 +98,71 @@ const Vec& Mask::units() const {
     return dense;
 }
 
-Lesion Lesion::make(int target_size, int source_size, double fraction, int colours, uint64_t seed) {
-    if (!(fraction >= 0.0 && fraction <= 1.0)) throw ValueError("a lesion removes a fraction of synapses in [0, 1]");
-    if (colours < 1) throw ValueError("a lesion needs at least one colour class");
+bool Lesion::removes(int i, int j) const {
+    if (!active()) return false;
+    const auto& c = cut[target_colour.at(static_cast<std::size_t>(i))];
+    return std::binary_search(c.begin(), c.end(), j);
+}
+
+Lesion Lesion::make(int target_size, int source_size, double fraction, int colours, uint64_t seed,
+                    bool zero_diagonal, bool units, const std::string& where) {
+    if (!(fraction >= 0.0 && fraction <= 1.0))
+        throw ValueError(where + ": a lesion removes a fraction of synapses in [0, 1], not " + std::to_string(fraction));
+    if (colours < 1) throw ValueError(where + ": a lesion needs at least one class of target units");
+    if (target_size < 1 || source_size < 1) throw ValueError(where + ": a lesion needs target and source units");
     Lesion l;
+    l.asked = fraction;
+    l.synapses = static_cast<long long>(target_size) * (source_size - (zero_diagonal ? 1 : 0));
+    const int r = static_cast<int>(std::lround(fraction * source_size));
+    if (fraction > 0.0 && r == 0) {
+        // Refuse rather than remove nothing: the finest lesion removes one synapse of
+        // each target unit, 1 / source_size of them.
+        throw ValueError(where + ": a lesion of " + std::to_string(fraction) + " of the " + std::to_string(source_size) +
+                         " synapses of each target unit rounds to none; the least it removes is one of each, 1 / " +
+                         std::to_string(source_size) + " = " + std::to_string(1.0 / source_size) +
+                         " (asked from half that on)");
+    }
+    if (r == 0) return l;
     l.colours = colours;
-    l.removed = static_cast<int>(std::lround(fraction * colours));
-    if (!l.active()) return l;
+    l.per_unit = r;
     Rng rng(seed);
+    // A partial Fisher-Yates shuffle: the first k entries of `order` become a uniform
+    // random choice of k of its n values.
+    auto choose = [&rng](std::vector<int>& order, int k) {
+        const int n = static_cast<int>(order.size());
+        for (int i = 0; i < k; ++i) {
+            const int j = i + static_cast<int>(rng.next() % static_cast<uint64_t>(n - i));
+            std::swap(order[i], order[j]);
+        }
+    };
+    std::vector<int> order(target_size);
+    for (int i = 0; i < target_size; ++i) order[i] = i;
+    choose(order, target_size);
     l.target_colour.resize(target_size);
     l.rows.assign(colours, {});
-    for (int i = 0; i < target_size; ++i) {
-        l.target_colour[i] = static_cast<int>(rng.next() % static_cast<uint64_t>(colours));
-        l.rows[l.target_colour[i]].push_back(i);
-    }
-    std::vector<int> source_colour(source_size);
-    for (int j = 0; j < source_size; ++j) source_colour[j] = static_cast<int>(rng.next() % static_cast<uint64_t>(colours));
-    l.keep.resize(colours);
-    l.keep_units.assign(colours, Vec::Zero(source_size));
+    for (int k = 0; k < target_size; ++k) l.target_colour[order[k]] = k % colours;
+    for (int i = 0; i < target_size; ++i) l.rows[l.target_colour[i]].push_back(i);
+    std::vector<int> src(source_size);
+    l.cut.assign(colours, {});
     for (int c = 0; c < colours; ++c) {
-        Vec& k = l.keep_units[c];
-        for (int j = 0; j < source_size; ++j) k[j] = (c + source_colour[j]) % colours < l.removed ? 0.0f : 1.0f;
-        pack_unchecked(k, l.keep[c]);
+        for (int j = 0; j < source_size; ++j) src[j] = j;
+        choose(src, r);
+        l.cut[c].assign(src.begin(), src.begin() + r);
+        std::sort(l.cut[c].begin(), l.cut[c].end());
+    }
+    l.removed = static_cast<long long>(target_size) * r;
+    if (zero_diagonal) {
+        // A removed self-synapse never existed.
+        for (int i = 0; i < target_size; ++i)
+            if (i < source_size && l.removes(i, i)) --l.removed;
+    }
+    if (units) {
+        l.keep.resize(colours);
+        l.keep_units.assign(colours, Vec::Ones(source_size));
+        for (int c = 0; c < colours; ++c) {
+            for (int j : l.cut[c]) l.keep_units[c][j] = 0.0f;
+            pack_unchecked(l.keep_units[c], l.keep[c]);
+        }
     }
     return l;
 }
@@ -222,6 +265,8 @@ void Weights::apply_lesioned(const VecRef& x, const Bits* xb, const Lesion& les,
         return;
     }
     check_size(static_cast<Eigen::Index>(les.target_colour.size()), rows_, "lesion (target units)");
+    if (les.keep_units.size() != static_cast<std::size_t>(les.colours))
+        throw ValueError("a lesion of dense or low-rank weights needs its kept units (Lesion::make with units)");
     check_size(les.keep_units[0].size(), cols_, "lesion (source units)");
     const int G = les.colours;
     if (dense_) {

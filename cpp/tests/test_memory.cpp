@@ -202,41 +202,141 @@ TEST(Separated, SymbolicTablesForgetTheRun) {
     EXPECT_THROW(unified.clear_short_term(), Error);
 }
 
-// A lesion computes the product with the removed synapses zeroed, on every route, and
-// removes about the fraction asked for.
+namespace {
+
+// Lesion tests: an auto connection on low-rank and dense random memories, and on an
+// orthogonal-code region (spectral), with a spectral hetero connection from that region
+// into a second orthogonal region and one into a random-code (dense-coordinate) region.
+struct LesionNets {
+    static constexpr int N = 256, K = 24;
+    RandomMemory low{N, K, 4, Representation::LowRank}, dense{N, K, 4, Representation::Dense};
+    Network sp{4};
+    LesionNets() {
+        RegionSpec a{"a", N};
+        a.code = CodeKind::Orthogonal;
+        a.blocks = 2;
+        a.space = "A";
+        sp.add_region(a);
+        RegionSpec b{"b", N / 2};
+        b.code = CodeKind::Orthogonal;
+        b.blocks = 4;
+        b.space = "B";
+        sp.add_region(b);
+        sp.add_region(RegionSpec{"d", 96});
+        sp.add_connection(conn("auto", "a", "a", ConnKind::Auto));
+        sp.add_connection(conn("ab", "a", "b", ConnKind::Hetero));
+        sp.add_connection(conn("ad", "a", "d", ConnKind::Hetero));
+        std::vector<Spec> X, Y;
+        Mat Xu(N, K), Du(96, K);
+        for (int k = 0; k < K; ++k) {
+            Codebook& cb = sp.region("a").codebook();
+            X.push_back(cb.spec(cb.add("p" + std::to_string(k), sp.rng())));
+            Codebook& cbb = sp.region("b").codebook();
+            Y.push_back(cbb.spec(cbb.add("q" + std::to_string(k), sp.rng())));
+            Xu.col(k) = sp.region("a").basis()->synthesise(X.back());
+            Du.col(k) = sp.rng().pattern(96, Activation::Sign, 0, 1);
+        }
+        sp.connection("auto").flash_spec(X, X);
+        sp.connection("ab").flash_spec(X, Y);
+        sp.connection("ad").flash(Xu, Du);
+    }
+    std::vector<Connection*> connections() {
+        return {&low.net.connection("auto"), &dense.net.connection("auto"), &sp.connection("auto"),
+                &sp.connection("ab"), &sp.connection("ad")};
+    }
+};
+
+// The lesion's synapse mask (1: kept), from its own rule, without the diagonal an auto
+// connection lacks.
+Mat kept(const Connection& c) {
+    const Lesion& l = c.lesion();
+    const int rows = c.target().size(), cols = c.source_size();
+    Mat M(rows, cols);
+    for (int i = 0; i < rows; ++i)
+        for (int j = 0; j < cols; ++j) M(i, j) = l.removes(i, j) ? 0.0f : 1.0f;
+    return M;
+}
+
+}  // namespace
+
+// A lesion computes the product with the removed synapses zeroed, on every route: the
+// dense and low-rank weights and the spectral ones (into a spectral or a dense-coordinate
+// target, with and without a zero diagonal).
 TEST(Lesion, EveryRouteEqualsTheMaskedDenseProduct) {
-    const int N = 256, K = 24;
-    RandomMemory low(N, K, 4, Representation::LowRank), dense(N, K, 4, Representation::Dense);
-    Network sp(4);
-    RegionSpec a{"a", N};
-    a.code = CodeKind::Orthogonal;
-    a.blocks = 2;
-    a.space = "A";
-    sp.add_region(a);
-    sp.add_connection(conn("auto", "a", "a", ConnKind::Auto));
-    std::vector<Spec> X;
-    for (int k = 0; k < K; ++k) X.push_back(sp.region("a").codebook().spec(sp.region("a").codebook().add("p" + std::to_string(k), sp.rng())));
-    sp.connection("auto").flash_spec(X, X);
+    LesionNets nets;
     Rng rng(2);
-    for (Network* net : {&low.net, &dense.net, &sp}) {
-        Connection& c = net->connection("auto");
+    for (Connection* cp : nets.connections()) {
+        Connection& c = *cp;
+        SCOPED_TRACE(c.name() + (c.spectral() ? " (spectral)" : " (dense or low-rank)"));
+        Region& src = *c.sources()[0];
         const Mat W = c.weight_matrix();
+        const float tol = 1e-4f * std::max(1.0f, W.cwiseAbs().maxCoeff() * static_cast<float>(src.size()));
         c.set_lesion(0.25, 17, 16);
-        const Lesion& l = c.lesion();
-        ASSERT_TRUE(l.active());
-        Mat M(N, N);
-        for (int i = 0; i < N; ++i) M.row(i) = l.keep_units[l.target_colour[i]].transpose();
-        EXPECT_NEAR(1.0 - M.mean(), 0.25, 0.03);
-        const Mat Wl = W.cwiseProduct(M);
+        ASSERT_TRUE(c.lesion().active());
+        const Mat Wl = W.cwiseProduct(kept(c));
         for (int t = 0; t < 4; ++t) {
-            const Vec x = rng.pattern(N, Activation::Sign, 0, 1);
-            net->region(c.sources()[0]->name()).set_output(x);
+            // Random states and the code patterns themselves (sparse coefficients).
+            Vec x = rng.pattern(src.size(), Activation::Sign, 0, 1);
+            if (t % 2 && c.spectral()) x = src.basis()->synthesise(src.codebook().spec(t));
+            src.set_output(x);
             const Vec y = c.compute(nullptr, nullptr);
-            EXPECT_LT((y - Wl * x).cwiseAbs().maxCoeff(), 1e-3f);
+            EXPECT_LT((y - Wl * x).cwiseAbs().maxCoeff(), tol);
+            EXPECT_GT((W * x - Wl * x).cwiseAbs().maxCoeff(), 10 * tol);  // the lesion changed something
         }
         c.set_lesion(0.0, 17, 16);
-        net->region(c.sources()[0]->name()).set_output(low.P.col(0));
-        EXPECT_LT((c.compute(nullptr, nullptr) - W * low.P.col(0)).cwiseAbs().maxCoeff(), 1e-3f);
+        EXPECT_FALSE(c.lesion().active());
+        const Vec x = rng.pattern(src.size(), Activation::Sign, 0, 1);
+        src.set_output(x);
+        EXPECT_LT((c.compute(nullptr, nullptr) - W * x).cwiseAbs().maxCoeff(), tol);
+    }
+}
+
+// Issue 39: a lesion removes the fraction asked, to within one synapse per target unit
+// (1 / source units), on every route, down to 0.5%: each target unit loses exactly
+// round(fraction x source units) synapses (one fewer where an auto connection's own
+// unit is chosen: that synapse does not exist), and fraction() is the count of the
+// mask's removed synapses over those that exist. (Before, 0.5% to 3% removed nothing
+// and 5% removed 6.25%.) A fraction that rounds to no synapse is refused.
+TEST(Lesion, RemovesTheFractionAskedToWithinOneSynapsePerUnit) {
+    LesionNets nets;
+    for (Connection* cp : nets.connections()) {
+        Connection& c = *cp;
+        SCOPED_TRACE(c.name());
+        const int rows = c.target().size(), cols = c.source_size();
+        const bool self = c.kind() == ConnKind::Auto;
+        for (double f : {0.005, 0.01, 0.02, 0.03, 0.05, 0.3}) {
+            SCOPED_TRACE(f);
+            c.set_lesion(f, 7, 16);
+            const Lesion& l = c.lesion();
+            ASSERT_TRUE(l.active());
+            const Mat M = kept(c);
+            const int r = static_cast<int>(std::lround(f * cols));
+            long long removed = 0;
+            for (int i = 0; i < rows; ++i) {
+                const int lost = static_cast<int>(cols - M.row(i).sum());
+                const bool own = self && l.removes(i, i);
+                EXPECT_EQ(lost - (own ? 1 : 0), r - (own ? 1 : 0));
+                removed += lost - (own ? 1 : 0);
+            }
+            const long long synapses = static_cast<long long>(rows) * (cols - (self ? 1 : 0));
+            EXPECT_EQ(l.removed, removed);
+            EXPECT_EQ(l.synapses, synapses);
+            EXPECT_DOUBLE_EQ(l.fraction(), static_cast<double>(removed) / static_cast<double>(synapses));
+            EXPECT_LE(std::abs(l.fraction() - f), 1.0 / cols);
+        }
+        // Another seed, another choice; the same seed, the same one.
+        c.set_lesion(0.05, 7, 16);
+        const Mat a = kept(c);
+        c.set_lesion(0.05, 8, 16);
+        EXPECT_NE(kept(c), a);
+        c.set_lesion(0.05, 7, 16);
+        EXPECT_EQ(kept(c), a);
+        // Less than half a synapse per target unit cannot be lesioned: refused, not dropped.
+        EXPECT_THROW(c.set_lesion(0.4 / cols, 7, 16), ValueError);
+        EXPECT_THROW(c.set_lesion(1.5, 7, 16), ValueError);
+        EXPECT_THROW(c.set_lesion(0.1, 7, 0), ValueError);
+        c.set_lesion(0.0, 7, 16);
+        EXPECT_EQ(c.lesion().fraction(), 0.0);
     }
 }
 

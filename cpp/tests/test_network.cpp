@@ -202,3 +202,67 @@ TEST(Network, ErrorsNameWhatIsWrong) {
         EXPECT_NE(std::string(e.what()).find("missing"), std::string::npos);
     }
 }
+
+// Issue 39: the network-wide representation switch. A connection left at Auto takes the
+// network's representation on the same codes (low-rank falling back to dense where its
+// sources are not discrete); one that names its own keeps it; and spectral and dense
+// weights store and recall the same attractors on an orthogonal code.
+TEST(Network, RepresentationSwitchChoosesTheWeightsOfAutoConnections) {
+    auto make = [](Representation rep) {
+        auto net = std::make_unique<Network>(5, false, rep);
+        RegionSpec a{"a", 256};
+        a.code = CodeKind::Orthogonal;
+        a.blocks = 2;
+        a.space = "A";
+        net->add_region(a);
+        net->add_region(RegionSpec{"t", 64, Activation::Tanh});
+        auto add = [&](const std::string& name, const std::string& src, const std::string& tgt, ConnKind kind,
+                       Representation own = Representation::Auto) {
+            ConnectionSpec c;
+            c.name = name;
+            c.sources = {src};
+            c.target = tgt;
+            c.kind = kind;
+            c.representation = own;
+            net->add_connection(c);
+        };
+        add("auto", "a", "a", ConnKind::Auto);
+        add("from_tanh", "t", "a", ConnKind::Hetero);
+        add("own", "a", "a", ConnKind::Hetero, Representation::Spectral);
+        return net;
+    };
+    auto kind = [](const Connection& c) {
+        return c.spectral() ? std::string("spectral") : c.weights().is_dense() ? std::string("dense") : std::string("lowrank");
+    };
+    const auto spectral = make(Representation::Auto), low = make(Representation::LowRank),
+               dense = make(Representation::Dense);
+    EXPECT_EQ(kind(spectral->connection("auto")), "spectral");
+    EXPECT_EQ(kind(low->connection("auto")), "lowrank");
+    EXPECT_EQ(kind(low->connection("from_tanh")), "dense");  // tanh sources are not discrete
+    EXPECT_EQ(kind(dense->connection("auto")), "dense");
+    EXPECT_EQ(kind(dense->connection("from_tanh")), "dense");
+    for (const auto* net : {&spectral, &low, &dense}) EXPECT_EQ(kind((*net)->connection("own")), "spectral");
+    EXPECT_EQ(make(Representation::Spectral)->connection("auto").spectral(), true);
+    // The same learning and recall on each: every state equal.
+    Rng rng(1);
+    std::vector<Vec> pats;
+    for (int k = 0; k < 6; ++k) pats.push_back(spectral->region("a").codebook().pattern(
+                                    spectral->region("a").codebook().add("p" + std::to_string(k), spectral->rng())));
+    for (const auto* net : {&spectral, &low, &dense}) {
+        for (const Vec& p : pats) {
+            (*net)->region("a").set_output(p);
+            (*net)->connection("auto").learn(nullptr, nullptr, false, false);
+        }
+    }
+    for (int trial = 0; trial < 6; ++trial) {
+        Vec cue = pats[trial];
+        for (int i = 0; i < 20; ++i) cue[static_cast<int>(rng.next() % 256)] *= -1.0f;
+        for (const auto* net : {&spectral, &low, &dense}) {
+            (*net)->region("a").set_output(cue);
+            (*net)->connection("auto").converge(20);
+        }
+        EXPECT_EQ(spectral->region("a").output(), pats[trial]);
+        EXPECT_EQ(low->region("a").output(), pats[trial]);
+        EXPECT_EQ(dense->region("a").output(), pats[trial]);
+    }
+}

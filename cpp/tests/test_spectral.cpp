@@ -232,6 +232,67 @@ TEST(Spectral, ConvergeThatCyclesEndsWhereIteratingEnds) {
     EXPECT_GT(cycled, 0) << "no start fell into a cycle: the shortcut went untested";
 }
 
+// Issue 39: converge's memo of recent results was keyed on version x 64 + max_iters, so
+// converge(70) and, one learning event later (version + 1), converge(6) had one key, and
+// the second returned the first one's end. Keyed on the pair, the second computes its
+// own: the same as a network that never ran the first converge.
+TEST(Spectral, ConvergeMemoTellsBudgetsAndWeightVersionsApart) {
+    auto make = [] {
+        auto net = std::make_unique<Network>(9);
+        RegionSpec a{"a", 256};
+        a.code = CodeKind::Orthogonal;
+        a.blocks = 2;
+        a.space = "A";
+        net->add_region(a);
+        ConnectionSpec c;
+        c.name = "c";
+        c.sources = {"a"};
+        c.target = "a";
+        c.kind = ConnKind::Auto;
+        net->add_connection(c);
+        Region& r = net->region("a");
+        for (int k = 0; k < 8; ++k) {
+            r.set_output(r.codebook().pattern(r.codebook().add("p" + std::to_string(k), net->rng())));
+            net->connection("c").learn(nullptr, nullptr, false, false);
+        }
+        return net;
+    };
+    // A start near p0 that takes more than one iteration (so the memo keeps it).
+    Vec start;
+    {
+        auto net = make();
+        start = net->region("a").codebook().pattern("p0");
+        Rng rng(3);
+        for (int i = 0; i < 40; ++i) start[static_cast<int>(rng.next() % 256)] *= -1.0f;
+    }
+    auto learn_start = [&](Network& net) {
+        net.region("a").set_output(start);
+        const uint64_t v = net.connection("c").spectral_weights().version();
+        net.connection("c").learn(nullptr, nullptr, false, false);
+        ASSERT_EQ(net.connection("c").spectral_weights().version(), v + 1);  // one version step
+    };
+    auto memoised = make(), fresh = make();
+    Connection& c = memoised->connection("c");
+    memoised->region("a").set_output(start);
+    ASSERT_GT(c.converge(70), 1);
+    const Vec stale = memoised->region("a").output();
+    EXPECT_EQ(stale, memoised->region("a").codebook().pattern("p0"));
+    learn_start(*memoised);
+    learn_start(*fresh);
+    memoised->region("a").set_output(start);
+    fresh->region("a").set_output(start);
+    const int it = c.converge(6), want = fresh->connection("c").converge(6);
+    const Vec end = fresh->region("a").output();
+    ASSERT_NE(end, stale) << "the learning event left converge's end as it was: the test shows nothing";
+    EXPECT_EQ(memoised->region("a").output(), end);
+    EXPECT_EQ(it, want);
+    EXPECT_EQ(c.converged(), fresh->connection("c").converged());
+    // The same converge again (now from the memo): the same end.
+    memoised->region("a").set_output(start);
+    EXPECT_EQ(c.converge(6), want);
+    EXPECT_EQ(memoised->region("a").output(), end);
+}
+
 TEST(Spectral, WithoutFlipsNoInputIsOneCoefficientPerBlock) {
     // sign(0) = +1 on every unit: row 0 of each block, which no code hands out.
     Network net(3);

@@ -152,9 +152,11 @@ public:
     int long_term_keys() const;
 
     // -- Damage and probes ---------------------------------------------------------------
-    // Removes the fraction of this connection's synapses given (colour classes of
-    // `colours`, see Lesion); applies to both stores and to what is learned afterwards
-    // (a removed synapse does not exist). Fraction 0 restores every synapse.
+    // Removes round(fraction x source units) synapses of every target unit, chosen at
+    // random (seeded) once per class of target units, `colours` classes (see Lesion);
+    // applies to both stores and to what is learned afterwards (a removed synapse does
+    // not exist). Fraction 0 restores every synapse. A fraction this connection cannot
+    // express (above 0 but below half a synapse per target unit) throws ValueError.
     void set_lesion(double fraction, uint64_t seed, int colours = 16);
     const Lesion& lesion() const { return lesion_; }
     // Cue recall (auto connections of sign regions): for each target symbol, a cue with
@@ -172,6 +174,8 @@ private:
     void apply_units(const Vec& x, const Bits* xb, Vec& y, bool long_term_only = false) const;
     Spec apply_coeffs(const Spec& x, bool long_term_only = false) const;
     void apply_coeffs_into(const Spec& x, Spec& out, bool long_term_only = false) const;
+    // The same through the lesion (spectral route; see the definition).
+    void apply_lesioned_coeffs(const SpectralWeights& w, const Spec& x, Spec& out) const;
     // One short-term update W_s += r k^T (see freeze_long_term) on each route.
     void short_term_update(const Vec& r, const Mask* tgt_mask, const Vec& x, const Bits& xb, double denom);
     void short_term_update_spec(const Spec& r, const Spec& x, double denom);
@@ -210,7 +214,9 @@ private:
     // The last converges' results: the same start under the same weights ends the same
     // way (the dynamics are deterministic), as failed lookups do many times over.
     struct Converged {
-        uint64_t version, start_hash;
+        uint64_t version;  // of the weights
+        int max_iters;
+        uint64_t start_hash;
         Spec start, end;
         int iters;
         bool fixed;
@@ -237,6 +243,11 @@ private:
     std::vector<Bits> keys_;
     std::unordered_map<uint64_t, std::vector<int>> key_index_;
     Lesion lesion_;
+    // The zero diagonal of the weights `diag_of_` at `diag_version_` as units (the
+    // lesioned spectral product takes it off there).
+    mutable Vec diag_units_;
+    mutable const SpectralWeights* diag_of_ = nullptr;
+    mutable uint64_t diag_version_ = 0;
 };
 
 }  // namespace nc

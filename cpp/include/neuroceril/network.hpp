@@ -58,7 +58,16 @@ class Network {
 public:
     // symbolic: every region holds a symbol id and every connection a table of learned
     // associations (the emulated backend); the gate loop is the same code in both modes.
-    explicit Network(uint64_t seed = 0, bool symbolic = false);
+    // `representation` is the weights of every connection whose spec leaves it at Auto,
+    // on the same codes (a switch to compare representations; issue 39):
+    //   Auto or Spectral: spectral between regions with orthogonal or Hadamard codes,
+    //     else low-rank while that is smaller, then dense (Representation::Auto);
+    //   LowRank: low-rank where the sources are discrete (packed ternary terms need
+    //     them), dense where they are not;
+    //   Dense: dense everywhere.
+    // A connection's own representation, when not Auto, is kept. Symbolic networks have
+    // no weights and ignore it.
+    explicit Network(uint64_t seed = 0, bool symbolic = false, Representation representation = Representation::Auto);
     Network(const Network&) = delete;
     Network& operator=(const Network&) = delete;
     Network(Network&&) = default;
@@ -86,6 +95,7 @@ public:
 
     Rng& rng() { return rng_; }
     bool symbolic() const { return symbolic_; }
+    Representation representation() const { return representation_; }
     // The open gates for a symbolic gate-region state (cached per state).
     const std::vector<int>& gates_of_state(int id);
     int converge_iters = 50;
@@ -181,6 +191,7 @@ private:
 
     Rng rng_;
     bool symbolic_ = false;
+    Representation representation_ = Representation::Auto;
     // Open gates per controller state id (ids are dense code-book indices), filled on
     // first use: a flat array, not a hash map, since it is read every timestep.
     std::vector<std::vector<int>> open_of_state_;

@@ -151,8 +151,10 @@ public:
 
     int rank() const { return static_cast<int>(terms_.size()); }
     std::size_t bytes() const;
-    // y += W x (x in source coefficients, y in target coefficients).
-    void apply(const Spec& x, SpecAccum& y) const;
+    // y += W x (x in source coefficients, y in target coefficients). Without `diagonal`
+    // the zero diagonal of an auto connection is not enforced: y += (W + diag) x, whose
+    // diag the caller takes off in unit space (diagonal_units; the lesioned product).
+    void apply(const Spec& x, SpecAccum& y, bool diagonal = true) const;
     // out = W x, when x overlaps one term and there is no diagonal correction (a
     // controller state read out to its gate pattern, a stored key to its target): that
     // term's target, scaled, is already the sorted sum, so nothing is accumulated. The
@@ -173,6 +175,13 @@ public:
     std::vector<std::pair<Spec, Spec>> terms() const;
     // The diagonal correction's spectrum (plain Hadamard basis of the target).
     const Spec& diagonal() const { return diag_; }
+    // y += (W + diag) s for a source with (nearly) every coefficient: s and y dense, one
+    // float per source / target coefficient. Term by term, so it costs the terms'
+    // coefficients, where apply would follow an index head for each of s's.
+    void apply_dense(const float* s, float* y) const;
+    // That diagonal as target units, scale applied: what apply(x, y, true) takes off
+    // unit by unit (zeros for a connection with self-synapses).
+    Vec diagonal_units() const;
     float current_scale() const { return scale_; }
     // Whether the hashed heads have turned into pages (HeadTable); false for dense heads.
     bool heads_paged() const { return head_hashed_ && head_table_.paged(); }

@@ -153,6 +153,10 @@ public:
     Spec analyse(const VecRef& x) const;
     // Coefficients of one block b of a unit vector (x points at the block's B values).
     void analyse_block(int b, const float* x, Spec& out) const;
+    // The same in place on block b's B values, kept dense (the lesioned product, whose
+    // masked vectors have every coefficient): analyse H (d . x), synthesise d . H x / B.
+    void analyse_dense_block(int b, float* x) const;
+    void synthesise_dense_block(int b, float* x) const;
     // The unit vector of a spectrum: per block d . H s / B.
     Vec synthesise(const Spec& s) const;
     // Writes block b of the unit vector (its coefficients are s.idx[lo, hi)).

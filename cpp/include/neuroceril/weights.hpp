@@ -6,6 +6,7 @@
 #include "neuroceril/spectrum.hpp"
 
 #include <memory>
+#include <string>
 #include <unordered_map>
 #include <vector>
 
@@ -37,23 +38,43 @@ struct Mask {
     const Vec& units() const;
 };
 
-// Synapses removed at random (a lesion), in colour classes. Every target unit and every
-// source unit has a seeded random colour in [0, colours); the synapse i <- j is removed
-// when (colour(i) + colour(j)) mod colours < removed. So each unit loses the fraction
-// removed / colours of its synapses, at random places, and units of one colour lose the
-// same partners: a lesioned product is then a few masked products of the intact weights
-// (one per colour), where removing synapses one by one would need the dense matrix.
+// Synapses removed at random (a lesion). The target units are dealt into `colours`
+// classes of (nearly) equal size in a seeded random order, and each class gets its own
+// seeded random set of exactly r = round(fraction x source units) source units: the
+// synapse i <- j is removed when j is in the set of i's class. So every target unit
+// loses exactly r of its synapses (the fraction asked, to within one synapse per target
+// unit: 1 / source units), at random places, and units of one class lose the same
+// partners: a lesioned product is then one masked product of the intact weights per
+// class, where removing synapses one by one would need the dense matrix. (Until issue
+// 39 a class removed whole colour classes of sources, round(fraction x 16) of 16: 0.5%
+// to 3% removed nothing and 5% removed 6.25%.) An auto connection has no self-synapses;
+// where i's own unit is in its class's set, i loses r - 1 synapses that exist, which
+// fraction() counts.
 struct Lesion {
-    int colours = 0, removed = 0;
+    int colours = 0;                        // target classes (0: no lesion)
+    int per_unit = 0;                       // r: synapses each target unit loses
+    double asked = 0.0;                     // the fraction asked for
+    long long synapses = 0, removed = 0;    // that exist / that the lesion removes
     std::vector<int> target_colour;         // per target unit
-    std::vector<std::vector<int>> rows;     // target units of each colour
-    std::vector<Bits> keep;                 // per target colour: the source units it keeps
-    std::vector<Vec> keep_units;            // the same as 0/1 floats
+    std::vector<std::vector<int>> rows;     // target units of each class, ascending
+    std::vector<std::vector<int>> cut;      // per class: the r source units removed, ascending
+    // Dense and low-rank routes only (`units` in make): per class, the source units kept.
+    std::vector<Bits> keep;
+    std::vector<Vec> keep_units;
 
-    bool active() const { return removed > 0; }
-    double fraction() const { return colours > 0 ? double(removed) / colours : 0.0; }
-    // Removes round(fraction x colours) of `colours` classes; fraction 0 removes nothing.
-    static Lesion make(int target_size, int source_size, double fraction, int colours, uint64_t seed);
+    bool active() const { return per_unit > 0; }
+    // The fraction of the existing synapses removed (exact, not the fraction asked).
+    double fraction() const { return synapses > 0 ? double(removed) / double(synapses) : 0.0; }
+    // Is the synapse i <- j removed?
+    bool removes(int i, int j) const;
+    // Removes round(fraction x source_size) synapses of every target unit (see above);
+    // fraction 0 removes nothing. `zero_diagonal`: there are no self-synapses (auto
+    // connections, target = source); `units`: also build keep and keep_units. Throws
+    // ValueError for a fraction outside [0, 1], fewer than one class, or a fraction
+    // above 0 that rounds to no synapse at all (smaller than 1 / (2 x source_size)),
+    // naming `where`.
+    static Lesion make(int target_size, int source_size, double fraction, int colours, uint64_t seed,
+                       bool zero_diagonal = false, bool units = true, const std::string& where = "lesion");
 };
 
 class Weights {

@@ -472,7 +472,8 @@ def run_lifetime(
 class DegradationRun:
     """One run under damage: `kind` noise (each unit of NOISE_REGIONS flips with
     probability `level` after every timestep) or lesion (a `level` fraction of the
-    synapses of MEMORY_CONNECTIONS removed at random)."""
+    synapses of MEMORY_CONNECTIONS removed at random: see lesion_memory). `removed` is
+    the fraction of each lesioned connection's synapses actually removed."""
 
     demo: str
     layout: str
@@ -481,6 +482,23 @@ class DegradationRun:
     seed: int
     outcome: Outcome
     flips: int = 0
+    removed: dict[str, float] = field(default_factory=dict)
+
+
+def lesion_memory(net: Any, level: float, seed: int) -> dict[str, float]:
+    """Remove the fraction `level` of the synapses of every MEMORY_CONNECTIONS connection
+    of the engine network `net` (seeded by `seed` and the connection's place): each
+    target unit loses round(level x source units) synapses, the same ones within each of
+    16 classes of target units (neuroceril_cpp Connection.set_lesion). Return each
+    connection's fraction of synapses removed, which is `level` to within one synapse
+    per target unit. A level that rounds to no synapse of some connection raises
+    ValueError (the engine refuses it rather than remove nothing)."""
+    removed = {}
+    for i, c in enumerate(MEMORY_CONNECTIONS):
+        conn = net.connection(c)
+        conn.set_lesion(level, seed * 101 + i)
+        removed[c] = float(conn.lesioned)
+    return removed
 
 
 def _degradation_task(
@@ -499,15 +517,15 @@ def _degradation_task(
         program, "neural", seed=seed, sizes=sizes, layout=layout, max_steps=3 * ref.run.timesteps
     )
     net = machine.built.net
+    removed: dict[str, float] = {}
     if kind == "noise":
         net.set_unit_noise(list(NOISE_REGIONS), level, seed)
     elif kind == "lesion":
-        for i, c in enumerate(MEMORY_CONNECTIONS):
-            net.connection(c).set_lesion(level, seed * 101 + i)
+        removed = lesion_memory(net, level, seed)
     else:
         raise ValueError(f"unknown damage {kind!r}; expected noise or lesion")
     out = observe(machine, demo, ref.trees, budget_s=budget_s)
-    return DegradationRun(name, layout, kind, level, seed, out, int(net.unit_flips))
+    return DegradationRun(name, layout, kind, level, seed, out, int(net.unit_flips), removed)
 
 
 def run_degradation(
