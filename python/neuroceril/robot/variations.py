@@ -243,10 +243,13 @@ class _Maker:
             out.append(d)
         return out
 
-    def name(self, base: str) -> str:
-        """A new object name from ``base``, not in the world."""
-        self.fresh += 1
-        return f"{base}-x{self.fresh}"
+    def name(self, base: str, world: World) -> str:
+        """A new object name from ``base`` (``base-xN``), not in ``world``."""
+        while True:
+            self.fresh += 1
+            name = f"{base}-x{self.fresh}"
+            if name not in world.objects:
+                return name
 
 
 def _rests_on(world: World, d: str, obj: str) -> bool:
@@ -291,7 +294,7 @@ def _distractor(mk: _Maker, world: World) -> tuple[str, World] | None:
     if like is None:
         return None
     new = world.copy()
-    obj = mk.name(like)
+    obj = mk.name(like, world)
     new.objects[obj] = {
         p: v for p, v in world.objects[like].items() if p not in ("at", "offset", "gripping")
     }
@@ -304,7 +307,7 @@ def _distractor(mk: _Maker, world: World) -> tuple[str, World] | None:
 def _distractor_slot(mk: _Maker, world: World, like: str) -> tuple[str, World]:
     """A new slot in ``like``'s drawer, with its switch, locked or released."""
     new = world.copy()
-    slot = mk.name(like)
+    slot = mk.name(like, world)
     switch = f"{slot}-switch"
     state = mk.rng.choice((1.0, 2.0))
     new.objects[slot] = {
