@@ -8,6 +8,8 @@ import contextlib
 import io
 import random
 import re
+import sys
+from pathlib import Path
 
 import pytest
 from neuroceril.formats.explanation import parse_explanation
@@ -33,6 +35,8 @@ from neuroceril.robot.world import format_world, parse_world, simulate, unmet_go
 with contextlib.redirect_stdout(io.StringIO()):
     # a declared test dependency (pyproject's test extra); it prints a banner on import
     import gtpyhop
+
+BENCHMARKS = Path(__file__).resolve().parents[1] / "benchmarks"
 
 # ---------------------------------------------------------------------------- translation
 # A tiny KB whose plans follow from the rules alone: what each primitive requires
@@ -349,3 +353,17 @@ def test_issue_39_plan_py_locks_another_switch_where_the_pressed_one_is_missing(
         assert c.ours_unmet == ["dock-body_8_2.state should be 1.0, is missing"]
         pytest.xfail("issue #39: plan.py returns a plan that misses its goal")
     assert isinstance(c.error, PlanError) and c.error.intention is not None
+
+
+def test_the_benchmark_writes_its_table_for_the_demonstrated_worlds(tmp_path):
+    # benchmarks/imitation.py on the 20 demonstrated worlds only: 17 serial demos both
+    # plan, the 3 that need two hands at once only plan.py plans
+    sys.path.insert(0, str(BENCHMARKS))
+    import imitation as bench
+
+    with contextlib.redirect_stdout(io.StringIO()):
+        assert bench.main(["--per-demo", "1", "--out", str(tmp_path)]) == 0
+    text = (tmp_path / "imitation.md").read_text()
+    assert "| original | 20 | 17 | 3 | 0 | 0 | 0 | 0 | 0 |" in text
+    assert "## Disagreements\n\nNone." in text
+    assert (tmp_path / "imitation.png").stat().st_size > 0
