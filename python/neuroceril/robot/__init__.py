@@ -7,6 +7,8 @@ helpers); :mod:`.primitives` the four primitives' preconditions and effects
 world a demonstration implies and its goal; :mod:`.plan` refines top-level intentions into
 primitive commands for the current world; :mod:`.kinds` checks that an action's arguments
 are the kinds of thing its primitive takes; :mod:`.importer` turns CERIL/SMILE transcripts
-recorded on the robot into demos. Uses :mod:`neuroceril.formats` and
-:mod:`neuroceril.inference`.
+recorded on the robot into demos; :mod:`.htn` translates a KB into a GTPyhop domain, the
+independent reference planner the tests hold :mod:`.plan` to, and :mod:`.variations`
+makes seeded changed worlds of the demonstrations to judge planners on. Uses
+:mod:`neuroceril.formats` and :mod:`neuroceril.inference`.
 """
