@@ -375,7 +375,7 @@ def test_a_kb_whose_schemas_explain_each_other_gets_the_baselines_answer(name, a
 def test_a_constraint_nested_as_deep_as_allowed_runs_and_a_deeper_one_is_named(accounting):
     from neuroceril.formats.errors import FormatError
     from neuroceril.formats.kb import KB, MAX_CONSTRAINT_DEPTH, Effect, Schema, constraint_depth
-    from neuroceril.formats.reader import read_one
+    from neuroceril.formats.reader import read_all
 
     demo = parse_demo(
         """(demo d (title "t") (objects (g (gripping none)) (b (identity Block)))
@@ -404,7 +404,12 @@ def test_a_constraint_nested_as_deep_as_allowed_runs_and_a_deeper_one_is_named(a
                 "grab",
                 ("obj",),
                 (
-                    Effect("move_arm_and_grasp", ("g", "obj"), read_one(nested(k + 2))),
+                    # deeper than the reader takes from a file, too: read past its limit
+                    Effect(
+                        "move_arm_and_grasp",
+                        ("g", "obj"),
+                        read_all(nested(k + 2), max_depth=None)[0],
+                    ),
                     Effect("release", ("g",)),
                 ),
             )

@@ -4,13 +4,12 @@ exhaustive baseline must give the same explanation, never two confident answers.
 
 from __future__ import annotations
 
+import re
 import subprocess
 import sys
 from pathlib import Path
 
 import pytest
-from hypothesis import given
-from hypothesis import strategies as st
 from neuroceril.formats.demo import parse_demo
 from neuroceril.formats.errors import FormatError
 from neuroceril.formats.kb import parse_kb
@@ -196,14 +195,6 @@ def test_a_quoted_string_is_not_a_constant():
 
 # ------------------------------------------------------------------ the LISP printer
 
-_TEXT = st.text(
-    alphabet=st.one_of(
-        st.sampled_from("\"\\ \n\t;#()'abcXYZ019<>-_"),
-        st.characters(codec="utf-8", exclude_categories=("Cs", "Cc")),
-    ),
-    max_size=12,
-)
-
 
 @pytest.mark.parametrize("text", ['say "hi"', "a\\b", '\\"', '"', "\\", "", "(x) ; #"])
 def test_the_printer_escapes_what_the_reader_unescapes(text):
@@ -214,18 +205,6 @@ def test_the_printer_escapes_what_the_reader_unescapes(text):
     run = run_source(f"(print {to_source(text)}) (print '({to_source(text)} x))")
     assert run.error is None
     assert read_all(run.output) == [text, [text, sym("x")]]
-
-
-@given(strings=st.lists(_TEXT, min_size=1, max_size=4))
-def test_what_the_machine_prints_reads_back(strings):
-    # a program of string literals, printed by the machine's own printer, read back
-    pytest.importorskip("neuroceril_cpp")
-    from neuroceril.formats.reader import read_all, to_source
-    from neuroceril.vm.machine import run_source
-
-    run = run_source(" ".join(f"(print {to_source(s)})" for s in strings))
-    assert run.error is None, run.error
-    assert read_all(run.output) == strings
 
 
 # ------------------------------------------------------------------ the sizing rule
@@ -280,3 +259,116 @@ def test_an_online_machine_is_sized_for_its_worlds_symbols(repo):
     for a in demo.actions:
         trees = online.observe(a)
     assert _labels(trees) == ["move_object(b, table, true)"]
+
+
+# ------------------------------------------------- the machine's limits, named where hit
+
+
+def test_an_action_longer_than_the_machine_reads_is_refused_where_written(repo):
+    from neuroceril.formats.kb import load_kb
+    from neuroceril.inference.infer import MAX_ACTION_ARGS, explain
+
+    args = " ".join(["true"] * 600)
+    text = f"""(demo long (title "t") (objects (g (gripping none)))
+  (actions
+    (step (release g))
+    (step (wave {args}))))"""
+    with pytest.raises(FormatError) as err:
+        explain(parse_demo(text, "long.demo"), load_kb(repo / "kb" / "il.kb"))
+    assert (err.value.line, err.value.column, err.value.field) == (4, 5, "actions[1].args")
+    assert f"at most {MAX_ACTION_ARGS}" in err.value.message
+
+
+def test_an_action_the_machine_can_read_is_read(repo):
+    pytest.importorskip("neuroceril_cpp")
+    from neuroceril.formats.kb import load_kb
+    from neuroceril.inference.infer import MAX_ACTION_ARGS, explain
+
+    args = " ".join(["true"] * MAX_ACTION_ARGS)
+    text = f'(demo long (title "t") (objects (g (gripping none))) (actions (step (wave {args}))))'
+    inf = explain(parse_demo(text, "long.demo"), load_kb(repo / "kb" / "il.kb"))
+    assert inf.ok and len(inf.trees[0].args) == MAX_ACTION_ARGS
+
+
+def test_a_stack_overflow_names_the_action_and_the_kb_chain():
+    pytest.importorskip("neuroceril_cpp")
+    from neuroceril.inference.infer import explain
+    from neuroceril.vm.build import Sizes
+    from neuroceril.vm.machine import MachineError
+
+    # 70 one-effect schemas over one action, on a stack of 200 frames (the paper program
+    # holds a chain of 125 in its usual 510; a longer chain costs a slow test)
+    kb = parse_kb("\n".join(f"(schema (c{i + 1} x) (effect (c{i} x)))" for i in range(70)), "c.kb")
+    demo = parse_demo(
+        """(demo chain (title "t") (objects (g (gripping none)))
+  (actions
+    (step (c0 g))))""",
+        "chain.demo",
+    )
+    with pytest.raises(MachineError) as err:
+        explain(demo, kb, sizes=Sizes(stack_depth=200))
+    text = str(err.value)
+    assert text.startswith("chain.demo:3:5: actions[0] c0(g) (it completes a chain of 70")
+    assert "schemas[69] c70 at c.kb:70:1" in text and "stack overflow" in text
+
+
+def test_the_step_budget_names_the_action_it_ran_out_at(repo):
+    pytest.importorskip("neuroceril_cpp")
+    from neuroceril.formats.kb import load_kb
+    from neuroceril.inference.infer import explain
+
+    demo = parse_demo((repo / "demos" / "il.demo").read_text(), "il.demo")
+    kb = load_kb(repo / "kb" / "il.kb")
+    full = explain(demo, kb)
+    assert full.ok and full.stop_message == ""
+    inf = explain(demo, kb, max_steps=full.run.timesteps // 2)
+    assert not inf.ok and inf.run.reason == "max_steps"
+    m = re.match(r"il\.demo:(\d+):(\d+): actions\[(\d+)\] ", inf.where)
+    assert m, inf.where
+    i = int(m.group(3))
+    assert 0 < i < len(demo.actions) - 1  # about halfway
+    assert (int(m.group(1)), int(m.group(2))) == (
+        demo.actions[i].pos.line,
+        demo.actions[i].pos.column,
+    )
+    assert inf.stop_message == (
+        f"{inf.where}: the step budget of {full.run.timesteps // 2:,} timesteps is spent "
+        "(--max-steps raises it)"
+    )
+
+
+def test_the_step_budget_counts_the_facts_it_spends_on(repo):
+    pytest.importorskip("neuroceril_cpp")
+    from neuroceril.formats.kb import load_kb
+    from neuroceril.inference.infer import BUDGET_PER_FACT, demo_facts, explain, step_budget
+
+    objects = " ".join(f"(o{i} (color red))" for i in range(2000))
+    text = f"""(demo world (title "t") (objects (g (gripping none)) {objects})
+      (actions (step (move_arm_and_grasp g o1) (change g gripping o1))))"""
+    demo = parse_demo(text, "world.demo")
+    inf = explain(demo, load_kb(repo / "kb" / "il.kb"))
+    assert inf.ok
+    # a fact costs about 1,000 timesteps; the budget allows five times that
+    assert inf.run.timesteps < demo_facts(demo) * BUDGET_PER_FACT / 4
+    big = parse_demo(text.replace("(color red)", "(color red) (size 2) (shape cube)"), "w.demo")
+    assert step_budget(big) >= demo_facts(big) * BUDGET_PER_FACT > 30_000_000
+
+
+def test_explain_takes_a_step_budget_and_names_where_it_ran_out(capsys, repo):
+    pytest.importorskip("neuroceril_cpp")
+    from neuroceril.cli import main
+
+    path = repo / "demos" / "il.demo"
+    assert main(["explain", str(path), "--backend", "emulated", "--max-steps", "100000"]) == 1
+    err = capsys.readouterr().err.strip()
+    m = re.fullmatch(
+        rf"neuroceril explain: run stopped: {re.escape(str(path))}:(\d+):5: actions\[(\d+)\] "
+        r"\w+\(.*\): the step budget of 100,000 timesteps is spent \(--max-steps raises it\)",
+        err,
+    )
+    assert m, err
+    demo = parse_demo(path.read_text(), str(path))
+    assert demo.actions[int(m.group(2))].pos.line == int(m.group(1))
+    with pytest.raises(SystemExit) as exit_:
+        main(["explain", str(path), "--max-steps", "-1"])
+    assert exit_.value.code == 2

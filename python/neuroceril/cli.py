@@ -136,6 +136,14 @@ def _parser() -> argparse.ArgumentParser:
     )
     _accounting_option(exp, ("paper", "lean"), "paper")
     _order_options(exp)
+    exp.add_argument(
+        "--max-steps",
+        type=_max_steps,
+        default=None,
+        metavar="N",
+        help="stop the run after N timesteps (default: what the demonstration's actions and "
+        "facts and the program spend, with a margin; at least 50000000)",
+    )
 
     bat = sub.add_parser(
         "battery",
@@ -536,6 +544,7 @@ def _explain(args: argparse.Namespace) -> int:
             layout=args.layout,
             order=args.order,
             window=window,
+            max_steps=args.max_steps,
         )
     except FormatError as exc:  # an action the KB cannot take
         print(exc, file=sys.stderr)
@@ -556,8 +565,8 @@ def _explain(args: argparse.Namespace) -> int:
     if run.mismatch is not None:
         print(f"neuroceril explain: check backend mismatch at {run.mismatch}", file=sys.stderr)
         return 3
-    if not inf.ok:
-        print(f"neuroceril explain: run stopped: {inf.error or run.reason}", file=sys.stderr)
+    if not inf.ok:  # where it stopped (file:line:col of the action) and why
+        print(f"neuroceril explain: run stopped: {inf.stop_message}", file=sys.stderr)
         return 1
     return 0
 

@@ -29,7 +29,6 @@ its kind's canonical text.  A decimal must be finite.
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, NamedTuple, Union
@@ -152,11 +151,6 @@ class _Ctx:
             self.unreserved(x, fld)
             return canonical_value(x.name)
         if isinstance(x, (Int, Float)) or (isinstance(x, (int, float)) and not isinstance(x, bool)):
-            if isinstance(x, float) and not math.isfinite(x):
-                shown = getattr(x, "text", None) or repr(float(x))
-                raise self.err(
-                    x, fld, f"the number {shown} is out of range (at most about 1.8e308)"
-                )
             return canonical_value(float(x)) if isinstance(x, float) else int(x)
         kind = "a list" if isinstance(x, list) else "a string"
         raise self.err(x, fld, f"expected a symbol or a number, found {kind}")

@@ -289,7 +289,6 @@ def _check_constraint(ctx: _Ctx, x: Any, bound: set[str], fld: str, owner: Any) 
             "string literals are not part of the constraint language; quote a symbol instead",
         )
     if isinstance(x, (Int, Float)) or (isinstance(x, (int, float)) and not isinstance(x, bool)):
-        _check_number(ctx, x, owner, fld)
         return
     if not isinstance(x, list) or not x:
         raise ctx.err(x, owner, fld, "empty list in constraint")
@@ -308,18 +307,9 @@ def _check_constraint(ctx: _Ctx, x: Any, bound: set[str], fld: str, owner: Any) 
             raise ctx.err(q, x, fld, "only symbols and numbers may be quoted")
         if isinstance(q, Symbol) and q.name == "nil":
             q.name = "NIL"
-        elif isinstance(q, (int, float)):
-            _check_number(ctx, q, x, fld)
         return
     for y in x[1:]:
         _check_constraint(ctx, y, bound, fld, x)
-
-
-def _check_number(ctx: _Ctx, x: Any, owner: Any, fld: str) -> None:
-    """Refuse a number the inference program cannot name: a decimal out of range."""
-    if isinstance(x, float) and not math.isfinite(x):
-        shown = getattr(x, "text", None) or repr(float(x))
-        raise ctx.err(x, owner, fld, f"the number {shown} is out of range (at most about 1.8e308)")
 
 
 def _params(ctx: _Ctx, form: Any, owner: Any, fld: str, what: str) -> tuple[str, tuple[str, ...]]:

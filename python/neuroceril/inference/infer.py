@@ -33,7 +33,7 @@ from ..formats.explanation import Tree
 from ..formats.kb import KB, MAX_CONSTRAINT_DEPTH, Schema, constraint_depth, constraint_variables
 from ..formats.reader import SList, Symbol, read_all, to_source
 from ..vm.build import INPUT_NAMES, Sizes, lexicon_of
-from ..vm.machine import Machine, MachineError, RunResult, load
+from ..vm.machine import Machine, MachineError, RunResult, load, tokens_of
 
 __all__ = [
     "ACCOUNTINGS",
@@ -55,6 +55,8 @@ __all__ = [
     "problems",
     "check_demo",
     "explain",
+    "step_budget",
+    "stopped_at",
 ]
 
 
@@ -246,6 +248,10 @@ class _Node:
     type: str
     test: str
     children: list[_Node] = field(default_factory=list)
+    # the children by (type, test): a KB of thousands of schemas that begin differently
+    # has as many roots, and finding a path's node by scanning them made compiling it
+    # quadratic (12.5 million comparisons for 5,000 schemas)
+    index: dict[tuple[str, str], _Node] = field(default_factory=dict, repr=False)
 
     def source(self, indent: str) -> str:
         groups: dict[str, list[_Node]] = {}
@@ -285,11 +291,12 @@ def _orders(schema: Schema) -> list[tuple[int, ...]]:
     return list(orders()) if orders is not None else [tuple(range(len(schema.effects)))]
 
 
-def _add_path(roots: list[_Node], schema: Schema, order: tuple[int, ...], mixed: set[str]) -> None:
-    """Add the schema's effects in `order` to the trie, sharing the nodes it agrees on;
-    effects of a type in `mixed` test their arity."""
+def _add_path(root: _Node, schema: Schema, order: tuple[int, ...], mixed: set[str]) -> None:
+    """Add the schema's effects in `order` to the trie below `root` (whose children are
+    the roots), sharing the nodes it agrees on; effects of a type in `mixed` test their
+    arity."""
     bound: list[str] = []
-    level = roots
+    level = root
     # A constraint is tested at the first effect of the order after which all its
     # variables are bound (any later effect would read the same world: the intention's
     # start); in the written order of a KB that binds them first, at its own effect.
@@ -305,11 +312,11 @@ def _add_path(roots: list[_Node], schema: Schema, order: tuple[int, ...], mixed:
         test, bound = _effect_test(
             schema, i, bound, last, arity_check=e.type in mixed, constraints=now
         )
-        node = next((n for n in level if (n.type, n.test) == (e.type, test)), None)
+        node = level.index.get((e.type, test))
         if node is None:
-            node = _Node(e.type, test)
-            level.append(node)
-        level = node.children
+            node = level.index[e.type, test] = _Node(e.type, test)
+            level.children.append(node)
+        level = node
 
 
 def kb_source(kb: KB) -> str:
@@ -324,19 +331,23 @@ def kb_source(kb: KB) -> str:
     A schema with unordered effects is a path per admissible order (`Schema.orders`):
     orders that agree on their first effects share those nodes too."""
     _check_depths(kb)
-    roots: list[_Node] = []
+    top = _Node("", "")  # its children are the roots
     mixed = _mixed_arities(kb)
     for s in kb.schemas:
         for order in _orders(s):
-            _add_path(roots, s, order, mixed)
+            _add_path(top, s, order, mixed)
+    roots = top.children
     out = [f"; {s}" for s in kb.schemas]
     # `evokes` puts a node in front of its type's list: register them last to first.
     out += [f"(evokes '{n.type} {n.source('  ')})" for n in reversed(roots)]
     waited: list[str] = []  # the types of effects that follow another
+    known: set[str] = set()  # waited's, for a test in constant time
     stack = list(roots)
     while stack:
         n = stack.pop()
-        waited += [c.type for c in n.children if c.type not in waited]
+        new = [c.type for c in n.children if c.type not in known]
+        waited += new
+        known.update(new)
         stack += n.children
     out += [f"(expects '{t})" for t in waited]
     return "\n".join(out)
@@ -759,12 +770,26 @@ def parse_explanation(
     return trees
 
 
+# The most arguments an action may have: the machine's reader takes a list's elements on
+# its call stack (Sizes.stack_depth = 510 frames), and a longer list stops the run with a
+# stack overflow (the paper program read 505 arguments of an action, not 506).
+MAX_ACTION_ARGS = 400
+
+
 def problems(
     kb: KB, objects: dict[str, dict[str, Any]], action: Action
 ) -> Iterator[tuple[str, str]]:
     """What is wrong with an action, as (field, message) pairs: arguments or change
     records naming unknown objects, or an arity other than the knowledge base's for
     that action type. An action type no schema mentions is fine: it explains itself."""
+    if len(action.args) > MAX_ACTION_ARGS:
+        yield (
+            "args",
+            (
+                f"{len(action.args)} arguments; the machine reads at most {MAX_ACTION_ARGS} "
+                "(it reads a list on its call stack, whose 510 frames hold about 505 elements)"
+            ),
+        )
     arities = {len(e.params) for s in kb.schemas for e in s.effects if e.type == action.type}
     arities |= {len(s.params) for s in kb.schemas if s.type == action.type}
     if arities and len(action.args) not in arities:
@@ -806,6 +831,26 @@ class Inference:
     # same in this process's CPU seconds.
     seconds: dict[str, float] = field(default_factory=dict)
     cpu_seconds: dict[str, float] = field(default_factory=dict)
+    # Where a failed run was: "FILE:LINE:COL: actions[i] label" of the input the machine
+    # read last (see `stopped_at`), "" if it did not fail or it stopped in the setup.
+    where: str = ""
+    budget: int | None = None  # the run's step budget (timesteps)
+
+    @property
+    def stop_message(self) -> str:
+        """Why a failed run stopped and where: the error (or the step budget spent), after
+        the place of the input the machine was processing. "" for a run that is ok."""
+        if self.ok:
+            return ""
+        run = self.presentation if self.run.reason == "input_exhausted" else self.run
+        why = self.error
+        if why is None and run is not None and run.mismatch is not None:
+            why = f"check backend mismatch at {run.mismatch}"
+        if why is None and run is not None and run.reason == "max_steps":
+            spent = f" of {self.budget:,} timesteps" if self.budget else ""
+            why = f"the step budget{spent} is spent (--max-steps raises it)"
+        why = why or (run.reason if run is not None else "stopped")
+        return f"{self.where}: {why}" if self.where else why
 
     @property
     def error(self) -> str | None:
@@ -839,13 +884,18 @@ def explain(
     layout: str = "unified",
     order: str = DEFAULT_ORDER,
     window: int = DEFAULT_WINDOW,
+    max_steps: int | None = None,
 ) -> Inference:
     """Run the inference program of an accounting (`ACCOUNTINGS`) on the demonstration;
     return its explanation. Raises FormatError for an action the KB cannot take (see
-    `problems`) or a KB the program cannot compile; `progress` is called with each batch
-    of timesteps done, and with 0 as the timed inference begins (after the setup's
-    batches and the setup's own bookkeeping). On the neural and check backends, memories
-    without given `sizes` follow the sizing rule (`sizes_for`). The run's metrics count
+    `problems`) or a KB the program cannot compile, and MachineError, naming the input
+    being processed (file:line:col, see `stopped_at`), for a machine that stopped itself
+    (a stack overflow, a full memory); a run past its step budget (`max_steps`, by
+    default `step_budget`) returns, not ok, with `where` and `stop_message` set.
+    `progress` is called with each batch of timesteps done, and with 0 as the timed
+    inference begins (after the setup's batches and the setup's own bookkeeping). On the
+    neural and check backends, memories without given `sizes` follow the sizing rule
+    (`sizes_for`). The run's metrics count
     from `begin` on (the demonstration's world included) to the end of the TRACE; its
     setup is `metrics["setup_timesteps"]`. `layout` is the machine's memory layout (unified, or
     separated: neuroceril.vm.build). `order` and `window`: see ORDERS; on the interleaved
@@ -855,7 +905,9 @@ def explain(
     _check_order(order, window)
     check_demo(demo, kb)
     source = program_source(kb, len(demo.actions), accounting, order=order, window=window)
-    program = read_all(source, f"<{demo.name}>")
+    # The program nests a constraint (at most MAX_CONSTRAINT_DEPTH, checked when the KB
+    # loads) inside its tests: deeper than the reader allows text from a user's file.
+    program = read_all(source, f"<{demo.name}>", max_depth=None)
     if sizes is None and backend != "emulated":
         sizes = _sizes(
             program,
@@ -866,7 +918,7 @@ def explain(
             window,
             demo_inputs(demo),
         )
-    budget = _budget(len(demo.actions), order, window)
+    budget = step_budget(demo, order, window) if max_steps is None else max_steps
     seconds: dict[str, float] = {}
     cpu: dict[str, float] = {}
     clock = (time.perf_counter(), time.process_time())
@@ -878,21 +930,39 @@ def explain(
         clock = now
 
     machine = Machine(program, backend, seed=seed, sizes=sizes, max_steps=budget, layout=layout)
+    if max_steps is None:  # the setup spends on the program too: a large KB takes long
+        budget = machine.max_steps = budget + BUDGET_PER_CELL * len(machine.built.image.cells)
     lap("build")
-    setup = machine.feed([], progress=progress)  # the program, up to its first (read)
+    try:
+        setup = machine.feed([], progress=progress)  # the program, up to its first (read)
+    except MachineError as err:
+        raise MachineError(f"{kb.filename}: while the machine set up the KB: {err}") from err
     lap("setup")
     if progress is not None:
         progress(0)  # the inference's clock starts here: a timer of batches can cut there
     win = window if order == "interleaved" else None
     if setup.reason != "input_exhausted" or setup.error or setup.mismatch:
         return Inference(
-            [], setup, accounting, seconds=seconds, cpu_seconds=cpu, order=order, window=win
+            [],
+            setup,
+            accounting,
+            seconds=seconds,
+            cpu_seconds=cpu,
+            order=order,
+            window=win,
+            where=f"{kb.filename}: while the machine set up the KB",
+            budget=budget,
         )
-    run = machine.feed(demo_inputs(demo), progress=progress)
-    inf = Inference([], run, accounting, order=order, window=win)
+    inputs = demo_inputs(demo)
+    try:
+        run = machine.feed(inputs, progress=progress)
+    except MachineError as err:
+        raise MachineError(f"{stopped_at(machine, inputs, demo, kb)}: {err}") from err
+    inf = Inference([], run, accounting, order=order, window=win, budget=budget)
     lap("inference")
     inf.seconds, inf.cpu_seconds = seconds, cpu
     if not inf.ok:
+        inf.where = stopped_at(machine, inputs, demo, kb)
         return inf
     log = log_for(accounting, demo.actions, order)
     log.read(read_all(inf.run.output))
@@ -907,13 +977,95 @@ def explain(
     return inf
 
 
-def _budget(actions: int, order: str, window: int) -> int:
-    """The timesteps a run of `actions` actions may take before it is stopped."""
-    # About 15,000 timesteps an action on the fixed order; on the interleaved one up to
-    # about 700,000 at window 6 with il.kb and 5,000,000 at window 7 with
-    # kb/unordered.kb (hands_clear_and_refill), growing with the window's square.
-    per_action = 200_000 if order == "fixed" else int(10_000_000 * (window / DEFAULT_WINDOW) ** 2)
-    return max(50_000_000, per_action * actions)
+# What a run spends, for its step budget: about 15,000 timesteps an action on the fixed
+# order; on the interleaved one up to about 700,000 at window 6 with il.kb and
+# 5,000,000 at window 7 with kb/unordered.kb (hands_clear_and_refill), growing with the
+# window's square; and about 1,000 a fact the machine notes (the world's properties and
+# the changes: 10,078,301 timesteps for a world of 10,000 objects of one property).
+BUDGET_PER_ACTION = 200_000
+BUDGET_PER_ACTION_INTERLEAVED = 10_000_000
+BUDGET_PER_FACT = 5_000
+# and the setup about 24 a cell of the program (3,371,916 timesteps for the 143,452
+# cells of a KB of 2,500 three-effect schemas), which the budget of each feed covers
+BUDGET_PER_CELL = 200
+MIN_BUDGET = 50_000_000
+
+
+def step_budget(demo: Demo, order: str = DEFAULT_ORDER, window: int = DEFAULT_WINDOW) -> int:
+    """Take a demonstration, the order and window; return the timesteps its run may take
+    before it is stopped: what its actions and its facts spend, with a margin."""
+    if order == "fixed":
+        per_action = BUDGET_PER_ACTION
+    else:
+        per_action = int(BUDGET_PER_ACTION_INTERLEAVED * (window / DEFAULT_WINDOW) ** 2)
+    spend = per_action * len(demo.actions) + BUDGET_PER_FACT * demo_facts(demo)
+    return max(MIN_BUDGET, spend)
+
+
+def stopped_at(machine: Machine, inputs: list[Any], demo: Demo, kb: KB) -> str:
+    """Take a machine that stopped while reading `inputs` (demo_inputs of `demo`) and the
+    KB; return where it was: ``FILE:LINE:COL: actions[i] label`` of the action whose
+    input it read last (its step, its arguments or its changes), ``FILE: the world
+    (objects.OBJ.PROP)`` for a fact of the initial world, ``FILE: after the last action``
+    once all was read. A stop in a chain of intentions deeper than the machine's stack
+    also names the KB's schema there (see `_completion_chain`)."""
+    pending = machine.networks()[0].pending_inputs
+    consumed = len(tokens_of(inputs)) - pending
+    facts = [(obj, prop) for obj, props in demo.objects.items() for prop in props]
+    i, seen, what = -1, 0, None  # i: the action whose input it was (-1: the world)
+    for j, x in enumerate(inputs):
+        if x is STEP:
+            i += 1
+        seen += len(tokens_of([x]))
+        if seen >= consumed:
+            what = (j, x)
+            break
+    if what is None or what[1] is EXPLAIN:
+        return f"{demo.filename}: after the last action, while explaining"
+    if i < 0:
+        j = what[0] - 1  # inputs[0] is BEGIN
+        if 0 <= j < len(facts):
+            obj, prop = facts[j]
+            return f"{demo.filename}: the world (objects.{obj}.{prop})"
+        return f"{demo.filename}: the world"
+    a = demo.actions[i]
+    line, col = (a.pos.line, a.pos.column) if a.pos else (1, 1)
+    where = f"{demo.filename}:{line}:{col}: actions[{i}] {a}"
+    chain = _completion_chain(kb, a.type)
+    if len(chain) > CHAIN_NOTED:
+        k, s = chain[-1]
+        at = f"{kb.filename}:{s.pos.line}:{s.pos.column}" if s.pos else kb.filename
+        where += (
+            f" (it completes a chain of {len(chain)} intentions at once in the KB, up to "
+            f"schemas[{k}] {s.type} at {at})"
+        )
+    return where
+
+
+# A chain of intentions completed by one record (an action that is the last effect of
+# A, which is the last effect of B ...) nests on the machine's stack: the paper program
+# holds 125 such over one action in its 510 frames. Longer than this, a stop names it.
+CHAIN_NOTED = 64
+
+
+def _completion_chain(kb: KB, type_: str) -> list[tuple[int, Schema]]:
+    """The longest chain of schemas that a record of `type_` completes at once: each
+    schema's last effect (in written order) has the type of the one before. Returns
+    (index, schema) pairs, innermost first; iterative, and each type once."""
+    by_last: dict[str, list[tuple[int, Schema]]] = {}
+    for k, s in enumerate(kb.schemas):
+        if s.effects:
+            by_last.setdefault(s.effects[-1].type, []).append((k, s))
+    chain: list[tuple[int, Schema]] = []
+    seen = {type_}
+    t = type_
+    while True:  # follow the first schema of each type: the depth, not every branch
+        nxt = next(((k, s) for k, s in by_last.get(t, ()) if s.type not in seen), None)
+        if nxt is None:
+            return chain
+        chain.append(nxt)
+        seen.add(nxt[1].type)
+        t = nxt[1].type
 
 
 def _present(machine: Machine, log: PaperLog, inf: Inference) -> None:
@@ -1110,7 +1262,7 @@ class OnlineInference:
             expected_actions = min(ONLINE_ACTIONS, max_actions or ONLINE_ACTIONS)
         self.expected_actions = expected_actions
         source = program_source(kb, max_actions, accounting, order=order, window=window)
-        program = read_all(source, "<online>")
+        program = read_all(source, "<online>", max_depth=None)  # as in explain
         if sizes is None and backend != "emulated":
             sizes = online_sizes(program, self.objects, expected_actions, accounting, order, window)
         self.machine = Machine(program, backend, seed=seed, sizes=sizes)

@@ -363,29 +363,81 @@ def _runs(objects: dict[str, dict[str, Value]], actions: list[Action]) -> bool:
 
 def _serialize(actions: list[Action], objects: dict[str, dict[str, Value]]) -> list[Action]:
     """Take the actions (and the objects); return them with each arm's grasp..release
-    block made contiguous where that keeps the demonstration runnable (module doc)."""
+    block made contiguous where that keeps the demonstration runnable (module doc).
+
+    Linear in the common case: a block already contiguous leaves the order as it is (and
+    the order runs: it is the one that ran), and a block pulled forward is checked over
+    its span only, from the world before it, when after the span that world is the
+    same either way; else the whole demonstration is simulated again, as before."""
     checked = _runs(objects, actions)  # a transcript our world cannot run: no check
-    remaining = list(actions)
-    out: list[Action] = []
-    while remaining:
-        a = remaining.pop(0)
-        out.append(a)
-        if a.type != "move_arm_and_grasp":
-            continue
-        arm, block = a.args[0], []
-        for b in remaining:
-            if b.args and b.args[0] == arm:
-                block.append(b)
-                if b.type == "release":
-                    break
-        else:
-            continue  # never released: leave the order alone
-        rest = [b for b in remaining if not any(b is x for x in block)]
-        if checked and not _runs(objects, out + block + rest):
-            continue  # the other hand's work in between is needed first: keep the order
-        out.extend(block)
-        remaining = rest
-    return out
+    cur = list(actions)  # the order so far: out + remaining, at index p
+    # the world before cur[p] (None without the check); cur always runs in it
+    state = world_from_demo(Demo("check", "check", objects, cur)) if checked else None
+    p = 0
+    while p < len(cur):
+        a, take = cur[p], 1
+        if a.type == "move_arm_and_grasp":
+            block = _block(cur, p)  # indices of the arm's actions up to its release
+            if block is not None:
+                e = block[-1]
+                if e == p + len(block):  # contiguous: nothing moves
+                    take += len(block)
+                else:
+                    inside = set(block)
+                    span = [cur[j] for j in block]
+                    span += [cur[j] for j in range(p + 1, e + 1) if j not in inside]
+                    if not checked or _span_runs(objects, cur, p, e, span, state):
+                        cur[p + 1 : e + 1] = span
+                        take += len(block)
+        if state is not None:
+            state = simulate(state, cur[p : p + take])
+        p += take
+    return cur
+
+
+def _block(cur: list[Action], p: int) -> list[int] | None:
+    """The indices after p of the actions of cur[p]'s arm, up to and with its release;
+    None if it is never released."""
+    arm, block = cur[p].args[0], []
+    for j in range(p + 1, len(cur)):
+        b = cur[j]
+        if b.args and b.args[0] == arm:
+            block.append(j)
+            if b.type == "release":
+                return block
+    return None
+
+
+def _span_runs(
+    objects: dict[str, dict[str, Value]],
+    cur: list[Action],
+    p: int,
+    e: int,
+    span: list[Action],
+    state: Any,
+) -> bool:
+    """Does cur run with cur[p + 1 : e + 1] reordered as `span`? `state` is the world
+    before cur[p]. The world deduced from the demo depends on the order only through
+    each drawer's first move, which moves only if a drawer is grasped in the span; when
+    none is, and the span ends in the world it ended in, the rest runs as it ran. Any
+    other case is simulated whole (`_runs`)."""
+    whole = [*cur[: p + 1], *span, *cur[e + 1 :]]
+    drawers = (
+        b.type == "move_arm_and_grasp"
+        and len(b.args) > 1
+        and objects.get(str(b.args[1]), {}).get("identity") == "DockDrawer"
+        for b in span
+    )
+    if any(drawers):
+        return _runs(objects, whole)
+    before = simulate(state, [cur[p]])
+    try:
+        after = simulate(before, span)
+    except Rejected:
+        return False
+    if after == simulate(before, cur[p + 1 : e + 1]):
+        return True
+    return _runs(objects, whole)
 
 
 def parse_transcript(
