@@ -63,8 +63,25 @@ robot carries on inside the intention it was in, instead of redoing earlier ones
 may no longer be possible: a drive already locked in its new slot cannot be taken out
 again to put it back).  When no suffix reaches the goal, the whole sequence is planned.
 
-No refinement for an intention raises :class:`PlanError`, which names the intention and
-the preconditions that failed.  There is no randomness: choices are deterministic.
+**Every plan reaches its goal.**  A free parameter is a preference, not a promise: where
+the demonstrated choice does not carry over (``replace_drive`` leaves its switch free,
+and the switch it pressed is gone, or the tree does not say which), the world's first
+valid candidate may do something else.  So a refinement of an intention counts only if
+it reaches that intention's own goal (what it sets and no other intention does:
+:func:`_own_goals`); one that misses it is dropped and the search backtracks to the next
+choice, and an order of the intentions counts only if its end reaches the whole goal.
+A goal that names an object the world lacks is refused at once, and :func:`plan`
+replays the plan it returns with :func:`~neuroceril.robot.primitives.apply` and checks
+the goal once more.
+
+**When there is no plan** :class:`PlanError` names the intention that failed -- on the
+search path that placed the most intentions, so not the first intention merely because
+it was tried before the drawer it needs was opened -- and why, each reason once: the
+goal properties missed (``dock-body_8_2.state should be 1.0, is missing``), the
+preconditions that failed, else the constraints, each with its failing part and the
+world's values it read (``(eq (prop switch 'state) 1.0) is false for
+switch=dock-body_8_2: dock-body_8_2.state is 2.0``).  There is no randomness: choices are
+deterministic.
 """
 
 from __future__ import annotations
@@ -78,9 +95,11 @@ from dataclasses import dataclass, field
 from ..formats.demo import Value
 from ..formats.explanation import Tree
 from ..formats.kb import KB, Effect, Schema, constraint_variables
+from ..formats.reader import is_symbol, to_source
 from ..inference.baseline import ConstraintError, ConstraintLookupError, evaluate_constraint, truthy
 from .primitives import PRIMITIVES, Rejected, apply, effects
 from .state import RELEASED, World, format_value, parse_value
+from .world import unmet_goals
 
 __all__ = [
     "Step",
@@ -98,9 +117,12 @@ __all__ = [
 # _Schemas (the ways to refine a cause with the KB's schemas, the demonstrated one first,
 # with _effect_orders for unordered groups); _effect_choices and _primitive_choices (the
 # candidates of free parameters, from the world); _constraint_failure (the schemas'
-# constraints); _Search and _primitive_steps (one intention refined whole, depth first).
-# Above them, plan() tries suffixes; _Serialiser runs whole intentions in some order, and
-# _Interleaver, when no order runs, advances them one effect at a time (two hands).
+# constraints, and _failing_part for the message); _Search and _primitive_steps (one
+# intention refined whole, depth first). Above them, plan() refuses unreachable goals
+# (_unreachable), tries suffixes and checks what it returns (_checked); _Serialiser runs
+# whole intentions in some order, and _Interleaver, when no order runs, advances them one
+# effect at a time (two hands); both keep only refinements that reach their intention's
+# own goal (_own_goals) and ends that reach the whole goal (_goal_misses).
 
 
 @dataclass(frozen=True)
@@ -214,18 +236,37 @@ class _Tally:
     """What the refinement of one intention spends and meets: the nodes visited (``tick``
     raises _Budget past ``max_nodes``) and, each once in the order met, the failed
     preconditions and missing schemas (``reasons``) and the candidates that a constraint
-    excluded (``filtered``) -- what a PlanError reports."""
+    excluded (``filtered``); and the goal properties that the refinements which ran
+    missed (``missed``: the first one's, narrowed to those every later one missed too)
+    -- what a PlanError reports (:meth:`why`)."""
 
     def __init__(self, max_nodes: int) -> None:
         self.max_nodes = max_nodes
         self.nodes = 0
+        self.missed: list[str] | None = None
+        self.first_missed: list[str] = []
         self.reasons: list[str] = []
         self.filtered: list[str] = []
 
     def reset(self) -> None:
         """Begin a new refinement: nothing spent, nothing met."""
         self.nodes = 0
-        self.reasons, self.filtered = [], []
+        self.missed, self.first_missed, self.reasons, self.filtered = None, [], [], []
+
+    def miss(self, lines: Sequence[str]) -> None:
+        """Note the goal properties (``unmet_goals`` lines) a refinement left unmet:
+        what every refinement misses is what no choice reaches (the switch), not what
+        one odd choice gets wrong (an offset)."""
+        if self.missed is None:
+            self.missed, self.first_missed = list(lines), list(lines)
+        else:
+            self.missed = [line for line in self.missed if line in lines]
+
+    def why(self) -> tuple[list[str], list[str]]:
+        """Return what failed: the goal properties missed (a refinement ran, and did not
+        do the intention's work: those every refinement missed, else the first one's),
+        and the failed preconditions, else the constraints."""
+        return list(self.missed or self.first_missed), list(self.reasons or self.filtered)
 
     def tick(self) -> None:
         self.nodes += 1
@@ -438,19 +479,88 @@ def _constraint_failure(
 ) -> str | None:
     """Take a schema, bindings, the environment at the intention's start and the path of
     labels; return why a constraint of the schema whose variables are all bound fails
-    (None: every such constraint holds). A constraint that cannot be evaluated fails."""
+    (None: every such constraint holds), naming its failing part and what that read
+    (:func:`_failing_part`). A constraint that cannot be evaluated fails."""
     for e in s.effects:
         if e.constraint is None or not constraint_variables(e.constraint) <= set(bs):
             continue
         try:
             ok = truthy(evaluate_constraint(e.constraint, bs, env))
-        except (ConstraintLookupError, ConstraintError):
-            ok = False
+            broken = None
+        except ConstraintLookupError:
+            ok, broken = False, None
+        except ConstraintError as err:
+            ok, broken = False, f"cannot be evaluated: {err}"
         if not ok:
             shown = ", ".join(f"{k}={format_value(v)}" for k, v in bs.items())
             where = path[-1] if path else s.type
-            return f"{where}: constraint of {e.type} fails for {shown}"
+            detail = broken or _failing_part(e.constraint, bs, env)
+            return f"{where}: constraint of {e.type} fails for {shown}: {detail}"
     return None
+
+
+def _holds(expr: object, bs: dict[str, Value], env: dict) -> bool:
+    """Whether a constraint (part) holds; a missing object or property fails it."""
+    try:
+        return truthy(evaluate_constraint(expr, bs, env))
+    except ConstraintLookupError:
+        return False
+
+
+def _failing_part(expr: object, bs: dict[str, Value], env: dict) -> str:
+    """Take a constraint that fails, the bindings and the environment; return its
+    failing part, the variables that part reads and the world's values it reads:
+    ``(eq (prop switch 'state) 1.0) is false for switch=s: s.state is 2.0``.  The
+    failing part is the first false conjunct of an ``and`` (recursively) and the
+    expression a bare ``try`` guards; any other expression is shown whole."""
+    part = expr
+    while isinstance(part, list) and part:
+        if is_symbol(part[0], "and"):
+            false = [a for a in part[1:] if not _holds(a, bs, env)]
+            if not false:
+                break
+            part = false[0]
+        elif is_symbol(part[0], "try") and len(part) == 2:
+            part = part[1]
+        else:
+            break
+    names = sorted(constraint_variables(part))
+    used = ", ".join(f"{v}={format_value(bs[v])}" for v in names if v in bs)
+    text = f"{to_source(part)} is false" + (f" for {used}" if used else "")
+    reads = _reads(part, bs, env)
+    return text + (f": {', '.join(reads)}" if reads else "")
+
+
+def _reads(expr: object, bs: dict[str, Value], env: dict) -> list[str]:
+    """Take a constraint (part), bindings and the environment; return, once each and
+    innermost first, the world's values its ``prop`` lookups read (``c4.identity is
+    Cartridge``, ``c4.identity is missing``, ``no object x``)."""
+    out: list[str] = []
+    todo: list[tuple[object, bool]] = [(expr, False)]
+    while todo:  # iterative, post-order: a constraint may nest deeply
+        x, visited = todo.pop()
+        if not isinstance(x, list) or not x or is_symbol(x[0], "quote"):
+            continue
+        if not visited:
+            todo.append((x, True))
+            todo.extend((a, False) for a in reversed(x[1:]))
+            continue
+        if not (is_symbol(x[0], "prop") and len(x) == 3):
+            continue
+        try:
+            obj = evaluate_constraint(x[1], bs, env)
+            prop = evaluate_constraint(x[2], bs, env)
+        except (ConstraintLookupError, ConstraintError):
+            continue  # an inner lookup failed: already said
+        if not isinstance(obj, str) or obj not in env:
+            line = f"no object {format_value(obj)}"
+        else:
+            have = env[obj].get(prop) if isinstance(prop, str) else None
+            shown = "missing" if have is None else format_value(have)
+            line = f"{obj}.{format_value(prop)} is {shown}"
+        if line not in out:
+            out.append(line)
+    return out
 
 
 # ---------------------------------------------------------------------------- one intention
@@ -623,6 +733,97 @@ def goal_reached(goal: dict[tuple[str, str], Value], world: World) -> bool:
     return all(world.get(o, p) == v and o not in held for (o, p), v in goal.items())
 
 
+def _goal_misses(goal: dict[tuple[str, str], Value], world: World) -> list[tuple[str, str]]:
+    """Take a goal and a world; return (object, line) for each unmet goal property
+    (``unmet_goals``'s line) and each goal object still in a hand (empty: reached; an
+    empty goal asks nothing and is reached)."""
+    out = []
+    for (o, p), v in goal.items():
+        out.extend((o, line) for line in unmet_goals(world, {(o, p): v}))
+    held = {world.holding(g): g for g in world.grippers() if world.holding(g) is not None}
+    for o in dict.fromkeys(o for o, _ in goal):
+        if o in held:
+            out.append((o, f"{o} is still held by {held[o]}"))
+    return out
+
+
+def _own_goals(goals: list[dict[tuple[str, str], Value]]) -> list[dict[tuple[str, str], Value]]:
+    """Take the intentions' goals; return, per intention, the part no other intention
+    sets: what its refinement alone must achieve (a drawer one intention opens and a
+    later one closes is neither's to check; the whole goal is checked at the end)."""
+    count: dict[tuple[str, str], int] = {}
+    for g in goals:
+        for k in g:
+            count[k] = count.get(k, 0) + 1
+    return [{k: v for k, v in g.items() if count[k] == 1} for g in goals]
+
+
+def _owner(goals: list[dict[tuple[str, str], Value]], obj: str, start: int = 0) -> int:
+    """Take the intentions' goals, an object of the goal and the first intention planned;
+    return the last intention from ``start`` on whose goal names the object (its value
+    is the one that counts), else ``start``."""
+    found = [t for t in range(start, len(goals)) if any(o == obj for o, _ in goals[t])]
+    return found[-1] if found else start
+
+
+def _unreachable(
+    goals: list[dict[tuple[str, str], Value]], world: World
+) -> tuple[int, list[str]] | None:
+    """Take the intentions' goals and the world; return (the first intention whose goal
+    names an object the world lacks -- as the object to set, or as the place an object
+    is to be ``at`` --, one line each) or None. No plan can reach such a goal."""
+    for t, g in enumerate(goals):
+        lines = [
+            f"{o}.{p} should be {format_value(v)}, is missing"
+            for (o, p), v in g.items()
+            if o not in world.objects
+        ]
+        lines += [
+            f"{o}.{p} should be {format_value(v)}, which is not in the world"
+            for (o, p), v in g.items()
+            if p == "at" and o in world.objects and isinstance(v, str) and v not in world.objects
+        ]
+        if lines:
+            return t, lines
+    return None
+
+
+def _checked(
+    p: Plan,
+    intentions: Sequence[Tree],
+    goals: list[dict[tuple[str, str], Value]],
+    goal: dict[tuple[str, str], Value],
+) -> Plan:
+    """Take a Plan, the intentions, their goals and the whole goal; return the Plan once
+    its steps, run with ``primitives.apply`` from its start world, have all run and
+    reached the goal; else raise PlanError naming the step or the goal missed (the
+    search never returns such a plan: this is the last line of defence)."""
+    cur = p.start
+    for k, s in enumerate(p.steps):
+        try:
+            cur = apply(cur, s.primitive, s.args)
+        except Rejected as r:
+            node = intentions[s.intention]
+            raise PlanError(
+                f"intentions[{s.intention}] {node.label()}: step {k} of the plan does not run: {r}",
+                s.intention,
+                node.label(),
+                [str(r)],
+            ) from None
+    misses = _goal_misses(goal, cur)
+    if misses:
+        t = _owner(goals, misses[0][0])
+        node = intentions[t]
+        lines = [line for _, line in misses]
+        raise PlanError(
+            f"intentions[{t}] {node.label()}: the plan misses the goal: {'; '.join(lines)}",
+            t,
+            node.label(),
+            lines,
+        )
+    return p
+
+
 def plan(
     intentions: Sequence[Tree],
     kb: KB,
@@ -638,8 +839,11 @@ def plan(
 
     ``max_nodes`` bounds the search for one intention's refinement and ``max_orders`` the
     refinements tried while looking for an order of the intentions (see the module
-    docstring). Raises PlanError naming the first intention that has no valid
-    refinement.
+    docstring). A plan always reaches the goal: a refinement that misses its
+    intention's goal is no refinement, and an order whose end misses the whole goal no
+    order. Raises PlanError naming the intention that has no valid refinement (on the
+    search path that placed the most intentions) and what failed: the goal properties
+    missed, the preconditions, the constraints' failing parts.
     """
     for t, node in enumerate(intentions):
         if not isinstance(node, Tree):
@@ -652,6 +856,16 @@ def plan(
     n = len(intentions)
     if goal_reached(goal, world):
         return Plan(list(intentions), [], list(range(n)), world, world, n)
+    absent = _unreachable(goals, world)
+    if absent is not None:
+        t, lines = absent
+        raise PlanError(
+            f"intentions[{t}] {intentions[t].label()}: its goal cannot be reached in the "
+            f"current world: {'; '.join(lines)}",
+            t,
+            intentions[t].label(),
+            lines,
+        )
     for start in range(n - 1, 0, -1):
         try:
             # a suffix is tried in its given order only (one refinement per intention:
@@ -660,8 +874,10 @@ def plan(
         except PlanError:
             continue
         if p.steps and goal_reached(goal, p.world):
-            return p
-    return _refine(search, intentions, goals, world, 0, max_orders)
+            return _checked(p, intentions, goals, goal)
+    return _checked(
+        _refine(search, intentions, goals, world, 0, max_orders), intentions, goals, goal
+    )
 
 
 # ---------------------------------------------------------------------------- serial orders
@@ -684,7 +900,9 @@ def _top_args(schemas: _Schemas, node: Tree) -> list[Value | None]:
 
 class _Serialiser:
     """The serial orders of _refine: each intention refined whole in turn, the given
-    order first, depth first over the others while `max_orders` refinements last."""
+    order first, depth first over the others while `max_orders` refinements last.  A
+    refinement must reach its intention's own goal (:func:`_own_goals`), and the end of
+    an order the whole ``goal``."""
 
     def __init__(
         self,
@@ -695,31 +913,54 @@ class _Serialiser:
         reorder: bool,
     ) -> None:
         self.search, self.intentions, self.goals = search, intentions, goals
+        self.own = _own_goals(goals)
+        self.goal: dict[tuple[str, str], Value] = {}
+        for g in goals:
+            self.goal.update(g)
         self.max_orders, self.reorder = max_orders, reorder
         self.tries = 0
         # intentions that commute reach the same world by different orders: a dead end
         # is remembered by the world and what is left, so each is explored once
         self.dead: set[tuple[object, tuple[int, ...]]] = set()
-        # the first failure met, on the path closest to the given order: the one a
-        # reader expects (later ones come from odd orders tried after it): (how many
-        # intentions were placed, index, reasons)
-        self.worst: tuple[int, int, list[str]] | None = None
+        # whom to blame: the intention that failed on the path that placed the most
+        # intentions (the first met among those), the one that could not be done once
+        # every other that could was -- not an earlier one tried too soon, before the
+        # drawer it needs is opened: (how many placed, index)
+        self.worst: tuple[int, int] | None = None
+        # why, per intention: what failed the first time it did, on the path closest to
+        # the given order (later failures come from odd orders: the drawer closed first):
+        # (goal properties missed, other reasons)
+        self.why: dict[int, tuple[list[str], list[str]]] = {}
+        # the first order that ran to the end and missed the whole goal: (object,
+        # line) per miss
+        self.missed: list[tuple[str, str]] | None = None
 
     def refine_one(self, t: int, cur: World) -> tuple[list[Step], World] | None:
-        """The first refinement of intentions[t] from ``cur``: its steps and the world
-        after them, or None."""
+        """The first refinement of intentions[t] from ``cur`` that reaches its own goal:
+        its steps and the world after them, or None. A refinement that misses it (a free
+        switch bound to another switch) is dropped and the search backtracks."""
         search, node = self.search, self.intentions[t]
         args = _top_args(search.schemas, node)
         self.tries += 1
         with search.tally.refining(t, node):
-            return next(search.expand(node.type, args, node, cur, (), t), None)
+            for steps, after in search.expand(node.type, args, node, cur, (), t):
+                missed = unmet_goals(after, self.own[t])
+                if not missed:
+                    return steps, after
+                search.tally.miss(missed)
+        return None
 
     def place(
         self, cur: World, todo: list[int], done: int
     ) -> tuple[list[Step], list[int], World, list[int]] | None:
         """Serialise ``todo`` from ``cur``; return (steps, skipped, world, order) or None."""
         if not todo:
-            return [], [], cur, []
+            misses = _goal_misses(self.goal, cur)
+            if not misses:
+                return [], [], cur, []
+            if self.missed is None:
+                self.missed = misses
+            return None
         key = (_world_key(cur), tuple(todo))
         if key in self.dead:
             return None
@@ -732,9 +973,9 @@ class _Serialiser:
             else:
                 found = self.refine_one(t, cur)
             if found is None:
-                if self.worst is None:
-                    tally = self.search.tally
-                    self.worst = (done, t, list(tally.reasons or tally.filtered))
+                if self.worst is None or done > self.worst[0]:
+                    self.worst = (done, t)
+                self.why.setdefault(t, self.search.tally.why())
                 continue
             sub, after = found
             tail = self.place(after, rest, done + 1)
@@ -777,15 +1018,32 @@ def _refine(
             search, intentions, goals, world, list(range(start, n)), max_orders - serial.tries
         )
     if result is None:
-        # only None when max_orders stopped the search before any try
-        _, t, reasons = serial.worst or (0, start, [])
-        node = intentions[t]
-        why = "; ".join(reasons[:8]) or "no schema applies"
         more = (
             f" (no order of the intentions found in {max_orders} refinements)"
             if serial.tries >= max_orders
             else ""
         )
+        if serial.missed is not None:
+            # every intention refined, and the end missed the goal (an intention's
+            # value that a later one was to keep): blame the one that sets the first
+            # property missed
+            t = _owner(goals, serial.missed[0][0], start)
+            lines = [line for _, line in serial.missed]
+            node = intentions[t]
+            raise PlanError(
+                f"intentions[{t}] {node.label()}: no order of the intentions reaches the "
+                f"goal: {'; '.join(lines[:8])}{more}",
+                t,
+                node.label(),
+                lines,
+            )
+        # worst is None only when max_orders stopped the search before any try
+        _, t = serial.worst or (0, start)
+        missed, others = serial.why.get(t, ([], []))
+        reasons = [*missed, *others]
+        node = intentions[t]
+        parts = [f"no refinement reaches its goal: {'; '.join(missed)}"] if missed else []
+        why = "; ".join([*parts, *others][:8]) or "no schema applies"
         raise PlanError(
             f"intentions[{t}] {node.label()}: no valid refinement in the current world: "
             f"{why}{more}",
@@ -843,6 +1101,10 @@ class _Interleaver:
         budget: int,
     ) -> None:
         self.search, self.intentions, self.goals, self.budget = search, intentions, goals, budget
+        self.own = _own_goals(goals)
+        self.goal: dict[tuple[str, str], Value] = {}
+        for g in goals:
+            self.goal.update(g)
         self.tries = 0
         self.dead: set[tuple[object, ...]] = set()
 
@@ -884,12 +1146,19 @@ class _Interleaver:
             yield dataclasses.replace(unit, k=unit.k + 1, bs=tuple(bs2.items())), sub, after
 
     def attempts(self, unit: _Unit, cur: World) -> Iterator[tuple[_Unit, list[Step], World]]:
-        """advance, counted against the budget (nothing once it is spent)."""
+        """advance, counted against the budget (nothing once it is spent); a unit that
+        is done only when its intention's own goal holds (:func:`_own_goals`)."""
         if self.tries >= self.budget:
             return
         self.tries += 1
         with self.search.tally.refining(unit.t, self.intentions[unit.t]):
-            yield from self.advance(unit, cur)
+            for u2, sub, after in self.advance(unit, cur):
+                if u2.done():
+                    missed = unmet_goals(after, self.own[unit.t])
+                    if missed:
+                        self.search.tally.miss(missed)
+                        continue
+                yield u2, sub, after
 
     def place(
         self, cur: World, active: tuple[_Unit, ...], waiting: tuple[int, ...], last: int | None
@@ -898,7 +1167,7 @@ class _Interleaver:
         advanced ``last`` first, then the others begun, then a new one; return the
         interleaving or None."""
         if not active and not waiting:
-            return [], [], cur, []
+            return None if _goal_misses(self.goal, cur) else ([], [], cur, [])
         key = (_world_key(cur), tuple(u.key() for u in active), waiting, last)
         if key in self.dead or self.tries >= self.budget:
             return None
