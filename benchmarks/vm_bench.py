@@ -288,6 +288,28 @@ def report(R: dict[str, Any]) -> list[str]:
             ),
             "",
         ]
+    wrong = [r for r in R["programs"] if not r["correct"] or r.get("mismatch")]
+    steps: dict[str, dict[str, int]] = {}
+    for r in R["programs"]:
+        steps.setdefault(r["program"], {})[r["backend"]] = r["steps"]
+    apart = {p: by for p, by in steps.items() if len(set(by.values())) > 1}
+    if wrong or apart:
+        L += [
+            "Test programs whose output is wrong, or whose timesteps differ between "
+            "backends (the same program: the same timesteps, unless the network "
+            "diverged from the emulator):",
+            "",
+            *(
+                f"- {r['program']} on {r['backend']}: {r['reason']}"
+                + (f"; {r['mismatch']}" if r.get("mismatch") else "")
+                for r in wrong
+            ),
+            *(
+                f"- {p}: timesteps " + ", ".join(f"{b} {n:,}" for b, n in by.items())
+                for p, by in apart.items()
+            ),
+            "",
+        ]
     if R["long"]:
         L += [
             "## Long programs",
@@ -386,10 +408,14 @@ def summary(R: dict[str, Any]) -> str:
         f"{r['backend']} {r['program']}" for r in R["programs"] + R["long"] if not r["correct"]
     ]
     wrong += [f"neural at mem={r['mem']}" for r in R["sizes"] if not r["correct"]]
-    steps = {}
+    steps: dict[str, set[int]] = {}
     for r in R["long"]:
         steps.setdefault(r["program"], set()).add(r["steps"])
     same = all(len(v) == 1 for v in steps.values())
+    tests: dict[str, set[int]] = {}
+    for r in R["programs"]:
+        tests.setdefault(r["program"], set()).add(r["steps"])
+    apart = sorted(p for p, v in tests.items() if len(v) > 1)
     timed = "; ".join(f"{t['what']}: {t['measured']}" for t in R["targets"])
     return (
         (
@@ -398,9 +424,15 @@ def summary(R: dict[str, Any]) -> str:
             else f"Wrong output: {', '.join(wrong)}"
         )
         + (
-            ", each long program in the same timesteps on every backend. "
+            ", each long program in the same timesteps on every backend"
             if same
-            else "; the backends differ in timesteps on a long program. "
+            else "; the backends differ in timesteps on a long program"
+        )
+        + (
+            f"; {len(apart)} test program(s) take other timesteps on the network than on "
+            f"the emulator ({', '.join(apart)}): its run differed from the emulator's there. "
+            if apart
+            else ". "
         )
         + (f"Timed, as context: {timed}. " if timed else "")
         + "Weak: the anchors were measured by others on another day; the neural figure "
