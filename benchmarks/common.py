@@ -246,6 +246,7 @@ class Report:
     started: float = field(default_factory=time.time)
     load_start: float = field(default_factory=load_average)
     settings: str = ""
+    python: str = "python3"  # the interpreter the command is run with
 
     def command(self) -> str:
         """The command that made the result, as typed from the repository (--out left out
@@ -255,7 +256,7 @@ class Report:
             i = args.index("--out")
             if i + 1 < len(args) and Path(args[i + 1]).resolve() == RESULTS.resolve():
                 del args[i : i + 2]
-        return shlex.join(["python3", f"benchmarks/{self.name}.py", *args])
+        return shlex.join([self.python, f"benchmarks/{self.name}.py", *args])
 
     def header(self) -> list[str]:
         """The result's first lines: title, command, date and time taken, machine, load."""

@@ -219,6 +219,7 @@ def main(argv: list[str] | None = None) -> int:
         settings=f"{args.repeats} stream(s) of each demo on the emulated bridge"
         + (f"; the network on {', '.join(args.neural)}" if args.neural else "")
         + f"; journal {'off' if args.no_journal else 'on'}.",
+        python="build/ros/venv/bin/python",
     )
     LOGS.mkdir(parents=True, exist_ok=True)
     graph = RosGraph(SETUP, LOGS)
