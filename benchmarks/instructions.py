@@ -386,8 +386,8 @@ def main(argv: list[str] | None = None) -> int:
     p = common.parser(
         __doc__,
         NAME,
-        quick="the emulator alone, the paper accounting, lengths 10,100,1000 (about 10 "
-        "minutes on one job)",
+        quick="the emulator alone, the paper accounting, lengths 10,100,1000 (a shape's "
+        "runs take some minutes on one job, 1,000 actions most of them)",
     )
     p.add_argument("--lengths", default="10,100,1000")
     p.add_argument("--shapes", default=",".join(scaling.SHAPES))
