@@ -281,9 +281,9 @@ def test_each_world_is_a_valid_world_file_and_says_what_changed(everything):
 # find one that reaches the demonstration's goal in the World simulator; where neither
 # does, plan.py says which intention failed (PlanError). Disagreements are collected.
 
-#: disagreements known today: (demo, change) -> the issue that names them. Issue #39: a
-#: switch that the demonstration presses is missing, and plan.py locks another one.
-KNOWN = {("any_order_replace", "dock-body_8_2 is missing"): "issue #39"}
+#: disagreements known today: (demo, change) -> the issue that names them (none since
+#: plan.py checks its plans against the goal)
+KNOWN: dict[tuple[str, str], str] = {}
 #: the sample: small enough for CI (about half a minute on 2 shared cores)
 SAMPLE = 20
 
@@ -340,7 +340,8 @@ def test_plan_py_agrees_with_gtpyhop_on_the_sample(judged):
     assert unknown == []
 
 
-def test_issue_39_plan_py_locks_another_switch_where_the_pressed_one_is_missing():
+def test_plan_py_refuses_where_the_pressed_switch_is_missing():
+    # issue 39: plan.py used to lock another switch here, a plan that missed its goal
     case = next(c for c in demo_cases() if c.name == "any_order_replace")
     world = case.world.copy()
     del world.objects["dock-body_8_2"]
@@ -349,9 +350,7 @@ def test_issue_39_plan_py_locks_another_switch_where_the_pressed_one_is_missing(
     # the goal needs the switch: GTPyhop knows at once that no plan exists
     assert c.reference.steps is None and c.reference.nodes == 0
     assert "dock-body_8_2" in c.reference.reasons[0]
-    if c.ours is not None:
-        assert c.ours_unmet == ["dock-body_8_2.state should be 1.0, is missing"]
-        pytest.xfail("issue #39: plan.py returns a plan that misses its goal")
+    assert c.ours is None, c.ours_unmet
     assert isinstance(c.error, PlanError) and c.error.intention is not None
 
 
