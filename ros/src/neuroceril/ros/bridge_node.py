@@ -43,6 +43,7 @@ from .convert import (
     action_from_msg,
     check_text,
     demo_from_msgs,
+    demo_name,
     fill_explanation,
     objects_from_msgs,
     shorten,
@@ -241,10 +242,8 @@ class Bridge:
         # for it (clients should still wait for this message's Ack before streaming).
         with self.lock:
             try:
-                demo = check_text(msg.demo, "demo", self.limits)
+                demo = demo_name(msg.demo, "demo", self.limits)
                 stream_id = check_text(msg.stream_id, "stream_id", self.limits)
-                if not demo.strip():
-                    raise InputError("missing demonstration name", "demo")
                 objects = objects_from_msgs(msg.objects, "objects", self.limits)
                 s = self.session
                 if stream_id and s is not None and (s.demo, s.stream_id) == (demo, stream_id):

@@ -14,10 +14,11 @@ from collections.abc import Sequence
 from dataclasses import dataclass, fields
 from typing import Any
 
-from neuroceril.formats.demo import LITERALS, Action, Change, Demo, Value
+from neuroceril.formats.demo import LITERALS, Action, Change, Demo, Value, canonical_value
 from neuroceril.formats.errors import InputError
 from neuroceril.formats.explanation import Tree, format_explanation
-from neuroceril.formats.kb import KB
+from neuroceril.formats.kb import KB, reserved_type_problem
+from neuroceril.formats.reader import symbol_problem
 from neuroceril.robot.kinds import kind_problems
 from neuroceril.robot.plan import Command
 from neuroceril.robot.world import PRIMITIVES, World, format_value, parse_value
@@ -26,6 +27,7 @@ __all__ = [
     "Limits",
     "shorten",
     "check_text",
+    "demo_name",
     "objects_from_msgs",
     "objects_to_msgs",
     "action_from_msg",
@@ -87,6 +89,22 @@ def check_text(text: Any, fld: str, limits: Limits = DEFAULT_LIMITS) -> str:
     return text
 
 
+def demo_name(text: Any, fld: str, limits: Limits = DEFAULT_LIMITS) -> str:
+    """Take a demonstration name field; return it, or raise InputError naming the field
+    when it is not text, too long, blank, or has characters that do not print (a name
+    the journal, the log and every Ack show: "" would start an explanation no one can
+    tell apart)."""
+    text = check_text(text, fld, limits)
+    if not text.strip():
+        raise InputError("missing demonstration name", fld)
+    if not text.isprintable():
+        raise InputError(
+            f"demonstration name {shorten(text, limits.quote)} has characters that do not print",
+            fld,
+        )
+    return text
+
+
 def _count(items: Sequence[Any], limit: int, what: str, param: str, fld: str) -> None:
     if len(items) > limit:
         raise InputError(f"{len(items)} {what}, more than the limit of {limit} ({param})", fld)
@@ -97,11 +115,21 @@ def _value(text: Any, fld: str, limits: Limits = DEFAULT_LIMITS) -> Value:
     if not text.strip():
         raise InputError("empty value", fld)
     v = parse_value(text)
-    if isinstance(v, str) and any(c.isspace() or c in "()'\";" for c in v):
+    problem = _symbol_problem(v) if isinstance(v, str) else None
+    if problem:
         raise InputError(
-            f"malformed value {shorten(text, limits.quote)} (a symbol or a number)", fld
+            f"malformed value {shorten(text, limits.quote)} (a symbol or a number: {problem})",
+            fld,
         )
-    return v
+    return canonical_value(v)  # nil is NIL, as the demo reader reads it
+
+
+def _symbol_problem(name: str) -> str | None:
+    """Why a name cannot be a symbol of a demonstration, or None: the machine names it in
+    its lexicon and prints it, and what it prints is read back, so a name the dialect
+    cannot write (``a#b`` would print as ``a`` and a comment) or one of the inference
+    program's own (``<end>``) would be misread (the demo format refuses both too)."""
+    return symbol_problem(name) or reserved_type_problem(name)
 
 
 def objects_from_msgs(
@@ -119,9 +147,15 @@ def objects_from_msgs(
         oid = getattr(o, "id", None)
         if not isinstance(oid, str) or not oid.strip():
             raise InputError(f"bad object id {shorten(oid, q)}", f"{ofld}.id")
-        if not isinstance(_value(oid, f"{ofld}.id", limits), str):
+        parsed = _value(oid, f"{ofld}.id", limits)
+        if not isinstance(parsed, str):
             raise InputError(
                 f"bad object id {shorten(oid, q)}: a symbol, not a number", f"{ofld}.id"
+            )
+        oid = parsed  # as an argument names it: without the blanks around it
+        if oid in LITERALS:
+            raise InputError(
+                f"bad object id {shorten(oid, q)}: a literal value, not an object", f"{ofld}.id"
             )
         if oid in out:
             raise InputError(f"duplicate object {shorten(oid, q)}", f"{ofld}.id")
@@ -131,6 +165,9 @@ def objects_from_msgs(
             name = check_text(getattr(p, "name", ""), f"{pfld}.name", limits)
             if not name.strip():
                 raise InputError("empty property name", f"{pfld}.name")
+            problem = _symbol_problem(name)
+            if problem:
+                raise InputError(f"bad property name {shorten(name, q)}: {problem}", f"{pfld}.name")
             if name in props:
                 raise InputError(
                     f"duplicate property {shorten(name, q)} of {shorten(oid, q)}", f"{pfld}.name"
@@ -202,6 +239,11 @@ def action_from_msg(
         prop = check_text(getattr(c, "property", ""), f"changes[{k}].property", limits)
         if not prop.strip():
             raise InputError("empty property name", f"changes[{k}].property")
+        problem = _symbol_problem(prop)
+        if problem:
+            raise InputError(
+                f"bad property name {shorten(prop, q)}: {problem}", f"changes[{k}].property"
+            )
         changes.append(
             Change(obj, prop, _value(getattr(c, "value", None), f"changes[{k}].value", limits))
         )
@@ -234,7 +276,7 @@ def demo_from_msgs(
             acts.append(action_from_msg(a, objects, kb, limits))
         except InputError as err:
             raise InputError(err.message, f"actions[{i}].{err.field}") from None
-    name = check_text(getattr(env, "demo", ""), "environment.demo", limits) or "demo"
+    name = demo_name(getattr(env, "demo", ""), "environment.demo", limits)
     return Demo(name, name, objects, acts)
 
 
