@@ -1,31 +1,72 @@
 ; Hypothetico-deductive causal inference (Davis et al., Algorithm 1), in the machine's
-; LISP. The knowledge base arrives compiled (python/neuroceril/infer.py): a trie of
-; effect nodes whose roots are registered with `evokes`, and `expects` for each type a
-; hypothesis may wait for. The program serves its input (infer.py's loop): `begin`
-; starts the inference, a fact (object property value) holds from the latest timepoint
-; on, `step` and an action (type arg ...) observes it, `explain` prints the explanation
-; (TRACE), `trees` prints its trees, `update` prints what changed in the explanation
-; since the last `update`, its trees whole.
+; LISP. The knowledge base arrives compiled (python/neuroceril/inference/infer.py): a
+; trie of effect nodes whose roots are registered with `evokes`, and `expects` for each
+; type a hypothesis may wait for. The program serves its input (infer.py's loop):
+; `begin` starts the inference, a fact (object property value) holds from the latest
+; timepoint on, `step` and an action (type arg ...) observes it, `explain` prints the
+; explanation (TRACE), `trees` prints its trees, `update` prints what changed in the
+; explanation since the last update, its trees whole.
 ;
-; The file has five sections; infer.py takes common, then counter for the lean and
-; interleaved programs, then lean or paper by the accounting asked for on the fixed order,
-; or interleaved on that order (see the README, "Causal inference", "Interleaved and
+; The file has six sections, and infer.py makes each program of some of them, in this
+; order (PROGRAM_SECTIONS; see the README, "Causal inference", "Interleaved and
 ; unordered"):
 ;
-;   common  the environment, the knowledge base's tables, the unary-cycle rule
-;   counter the timeline as the tails of COUNTER (lean and interleaved take it too)
-;   lean    the timeline is the tails of a constant list COUNTER ((0 0) (0 1) ...) of
-;           two-digit indices that comes with the program (infer.py defines it first)
-;           and what is known at a timepoint sits in tables keyed by its index, so the
-;           timeline learns nothing;
-;           an intention is printed once, when inferred, and Python rebuilds the trees
-;   paper   as Algorithm 1: the timeline is a chain of timepoints learned at run time,
-;           each its own table (parsimony pointer, path length, waiting hypotheses);
-;           an intention is a structure in memory, (head . children), kept until the
-;           end, when TRACE follows the parsimony pointers and prints the top-level
-;           cover; `trees` then reads the whole trees back from memory
+;   lean accounting    common  counter  lean   fixed
+;   paper accounting   common  paper    fixed
+;   interleaved order  common  counter  interleaved
+;
+;   common   the environment, the knowledge base's tables, the unary-cycle rule
+;   counter  the timeline as the tails of COUNTER, a constant list that comes with the
+;            program, and the walks along it (state-at, after, before)
+;   lean     the lean accounting's timepoints and records: a timepoint is a tail of
+;            COUNTER ((0 0) (0 1) ...), of two-digit indices, and what is known at it
+;            sits in tables keyed by its index, so the timeline learns nothing; an
+;            intention is printed once, when inferred, and Python rebuilds the trees
+;   paper    the paper accounting's, as Algorithm 1: the timeline is a chain of
+;            timepoints learned at run time, each its own table (parsimony pointer,
+;            path length, waiting hypotheses), and its walks; an intention is a
+;            structure in memory, (head . children), kept until the end, when TRACE
+;            follows the parsimony pointers and prints the top-level cover; `trees` then
+;            reads the whole trees back from memory
+;   fixed    Algorithm 1 on the fixed order, once for both accountings: observe, process
+;            (parsimony, evocation, prediction), verify, TRACE and update
 ;   interleaved  an intention's effects may be separated by other intentions' actions:
-;           configurations of open hypotheses, the cheapest cover kept in memory
+;            configurations of open hypotheses, the cheapest cover kept in memory
+;
+; What fixed (and common) ask of an accounting, which lean and paper each define:
+;
+;   *zero* *now* *shown*   the first timepoint, the latest, where the last update began
+;   (start)                print <begin>; make the first timepoint: *zero*, *now*, *shown*
+;   (observation head)     make *end*, the timepoint after *now*; return the record of
+;                          the observed action `head`, which ends there
+;   (intention head kids)  the record of a new intention, ending at *end*
+;   (parsimony rec start)  keep rec, from start, at *end* if its path back to the start
+;                          is the shortest there (on a tie the later, more abstract one)
+;   (waiting type tp)      the hypotheses waiting at tp for an effect of that type
+;   (wait groups h)        for each group, hypothesis (group . h) waits at *end* for an
+;                          effect of the group's type
+;   (from-at tp) (cite tp) where the record on tp's most parsimonious path starts (NIL:
+;                          none); print that record as TRACE names it
+;   (fresh tp) (drop tp m) an update's walks: print the records not shown yet from tp
+;                          back, return where they begin; <drop> those from tp to m
+;   (trees)                print the explanation's trees
+;   (expects type)         the KB's: hypotheses may wait for an effect of that type
+;   (state-at h) (before a b)  history h's value at *tp*, a past timepoint; is length
+;                          a shorter than b: walks along the timeline (lean: counter's)
+;
+; Each is a call where the two sections had the same code inline: a call costs a
+; namespace (its frame) and a binding per argument (the battery's counts are pinned in
+; tests/data/table1_counts.csv), and each name is a symbol of the lexicon, of which the
+; lean program with a battery demonstration's input needs 252 of the network's 256 name
+; blocks (a power of two: 257 would double its namespace registers). So what is left
+; apart is where a shared copy would cost most. `parsimony` is each accounting's own,
+; the rule (no path there yet, or a longer one) in each: through accessors, reading the
+; two lengths and writing the three fields would cost up to four calls a record (paper,
+; on um, the longest battery demonstration: 1,394 namespaces for 1,277). The walks of an
+; update would cost a call per field read, and an update follows every action online.
+; The walks along the timeline are counter's and paper's: they are the inner loops of a
+; query at a past timepoint and of a comparison of lengths, and a call per step (to the
+; next timepoint) would cost about 100 namespaces more on um (1,379).
 ;
 ; Data:  effect node   (type test . groups)  test: (lambda (args bs) ...) -> the
 ;                                            extended bindings, or for a last effect
@@ -34,7 +75,9 @@
 ;                                            one list per type (NIL: last effect)
 ;        head          (type arg ...)        an observed action or inferred intention
 ;        hypothesis    (group bs start . kids)   group: the next effects it may meet,
-;                                                 of one type; kids: records, newest first
+;                                                 of one type; kids: records, newest
+;                                                 first; one hypothesis per group of a
+;                                                 node, all sharing (bs start . kids)
 ;        bindings      values, newest first; the compiler knows each variable's place
 ;        history       the initial value, or ((timepoint . value) ... . initial) of
 ;                      one property of one object, newest first; <absent> as the
@@ -139,53 +182,35 @@
   (print '<begin>)
   (sethash (cadr (car COUNTER)) COUNTER (gethash (caar COUNTER) LEN)))
 
+; A timepoint's parsimony pointer and waiting hypotheses, in those tables.
+(defun from-at (tp) (gethash (cadr (car tp)) (gethash (caar tp) FROM)))
+(defun parsimony (rec start)
+  (if (or (not (gethash (cadr (car *end*)) (gethash (caar *end*) LEN)))
+          (before (gethash (cadr (car start)) (gethash (caar start) LEN))
+                  (gethash (cadr (car *end*)) (gethash (caar *end*) LEN))))
+      (progn (sethash (cadr (car *end*)) rec (gethash (caar *end*) BEST))
+             (sethash (cadr (car *end*)) start (gethash (caar *end*) FROM))
+             (sethash (cadr (car *end*))
+                      (cdr (gethash (cadr (car start)) (gethash (caar start) LEN)))
+                      (gethash (caar *end*) LEN)))
+      NIL))
+(defun waiting (type tp)     ; (a type nothing waits for has no table)
+  (if (gethash type WAITING)
+      (gethash (cadr (car tp)) (gethash (caar tp) (gethash type WAITING)))
+      NIL))
+(defun wait (groups h)
+  (dolist (g groups)
+    (let ((w (gethash (caar *end*) (gethash (caar g) WAITING))))
+      (sethash (cadr (car *end*)) (cons (cons g h) (gethash (cadr (car *end*)) w)) w))))
+
 ; Records: an observation is named by the timepoint it ends at, an intention by
 ; (timepoint . k), the k-th inferred there (k a tail of COUNTER too); printed, a
 ; timepoint and a serial are their indices.
-
-; An observation or an inferred intention, with head `head` and record `rec`, from
-; `start` to *end*.
-(defun process (head rec start below)
-  ; Parsimony: keep the record with the shortest path back to the start (on a tie the
-  ; later, more abstract one).
-  (let ((ls (gethash (cadr (car start)) (gethash (caar start) LEN)))
-        (le (gethash (cadr (car *end*)) (gethash (caar *end*) LEN))))
-    (if (or (not le) (before ls le))
-        (progn (sethash (cadr (car *end*)) rec (gethash (caar *end*) BEST))
-               (sethash (cadr (car *end*)) start (gethash (caar *end*) FROM))
-               (sethash (cadr (car *end*)) (cdr ls) (gethash (caar *end*) LEN)))
-        NIL))
-  ; Evocation: schemas whose first effect this could be.
-  (dolist (e (gethash (car head) EVOKES))
-    (verify e NIL start NIL head rec below))
-  ; Prediction: the hypotheses waiting at the start for this type.
-  ; A hypothesis is read once, so that its cells can die before its successors are made.
-  (let ((w (gethash (car head) WAITING)))
-    (if w
-        (dolist (h (gethash (cadr (car start)) (gethash (caar start) w)))
-          (let ((group (car h)) (bs (cadr h)) (hstart (caddr h)) (kids (cdddr h)))
-            (dolist (e group) (verify e bs hstart kids head rec below))))
-        NIL)))
-
-; Does `rec` fulfil effect node `e` of a hypothesis (bindings bs, started at hstart,
-; children so far kids)? If so, wait at *end* for its next effects, one hypothesis per
-; type, or, when it was the last, explain the new intention in turn.
-(defun verify (e bs hstart kids head rec below)
-  (setq *tp* hstart)
-  (let ((r ((cadr e) (cdr head) bs)))
-    (cond ((eq r 'fail) NIL)
-          ((cddr e)
-           (let ((kids (cons rec kids)))
-             (dolist (g (cddr e))
-               (let ((w (gethash (caar *end*) (gethash (caar g) WAITING))))
-                 (sethash (cadr (car *end*))
-                          (cons (cons g (cons r (cons hstart kids)))
-                                (gethash (cadr (car *end*)) w))
-                          w)))))
-          (kids (process r (intention r (cons rec kids)) hstart NIL))
-          ((in-chain r head below) NIL)
-          (true (process r (intention r (cons rec NIL)) hstart (cons head below))))))
-
+(defun observation (head)
+  (if (cdr *now*) NIL (progn (print 'more-steps-than-the-program-counts) (raise)))
+  (setq *end* (cdr *now*))
+  (setq *made* COUNTER)
+  *end*)
 ; A new intention's record, printed at once with its head and its children's records.
 (defun intention (head kids)
   (if *made* NIL (progn (print 'too-many-intentions-at-one-timepoint) (raise)))
@@ -197,33 +222,10 @@
   (if (eq (type-of (caar rec)) 'cons)
       (progn (print '<i>) (print (caar rec)) (print (cadr rec)))
       (print (car rec))))
+(defun cite (tp) (show (gethash (cadr (car tp)) (gethash (caar tp) BEST))))
+(defun trees () (explanation))   ; Python has the trees from the intentions printed
 
-; One observed action, head = (type arg ...). Its changes follow as facts.
-(defun observe (head)
-  (if (cdr *now*) NIL (progn (print 'more-steps-than-the-program-counts) (raise)))
-  (setq *end* (cdr *now*))
-  (setq *made* COUNTER)
-  (process head *end* *now* NIL)
-  (setq *now* *end*))
-
-; The explanation at the latest timepoint: the records of the top-level cover, newest
-; first.
-(defun explanation () (print '<explanation>) (trace *now*) (print '<end>))
-(defun trees () (explanation))
-(defun trace (tp)
-  (if (gethash (cadr (car tp)) (gethash (caar tp) BEST))
-      (progn (show (gethash (cadr (car tp)) (gethash (caar tp) BEST)))
-             (trace (gethash (cadr (car tp)) (gethash (caar tp) FROM))))
-      NIL))
-
-; What changed in the cover since the last update: its new records, newest first, down
-; to the first timepoint of the cover shown before, then one <drop> per record of that
-; cover that is no longer in it. Each costs the change, not the cover.
-(defun update ()
-  (print '<update>)
-  (drop *shown* (fresh *now*))
-  (setq *shown* *now*)
-  (print '<end>))
+; The update's walks (see fixed's `update`).
 (defun fresh (tp)
   (cond ((not (gethash (cadr (car tp)) (gethash (caar tp) BEST))) tp)
         ((gethash (cadr (car tp)) (gethash (caar tp) SHOWN)) tp)
@@ -254,9 +256,18 @@
   (sethash '<len> *zero* *zero*)
   (setq *now* *zero*)
   (setq *shown* *zero*))
+(defun from-at (tp) (gethash '<from> tp))
+(defun parsimony (rec start)
+  (if (or (not (gethash '<len> *end*)) (before (gethash '<len> start) (gethash '<len> *end*)))
+      (progn (sethash '<best> rec *end*)
+             (sethash '<from> start *end*)
+             (sethash '<len> (gethash '<next> (gethash '<len> start)) *end*))
+      NIL))
+(defun waiting (type tp) (gethash type tp))
+(defun wait (groups h)
+  (dolist (g groups) (sethash (caar g) (cons (cons g h) (gethash (caar g) *end*)) *end*)))
 
-; Records: an observation is its head, an intention (head . children), children newest
-; first; both stay in memory for TRACE.
+; The walks along the timeline (as counter's, with <next> for cdr).
 (defun state-at (h)          ; *tp* is before *now*
   (cond ((not (eq (type-of h) 'cons)) (if (eq h '<absent>) (raise) h))
         ((after (caar h) (gethash '<next> *tp*)) (state-at (cdr h)))
@@ -271,60 +282,19 @@
   (cond ((eq x b) true) ((eq y a) false) ((not x) false) ((not y) true)
         (true (ahead (gethash '<next> x) (gethash '<next> y) a b))))
 
-; An observation or an inferred intention, with head `head` and record `rec`, from
-; `start` to *end*.
-(defun process (head rec start below)
-  ; Parsimony: keep the record with the shortest path back to the start (on a tie the
-  ; later, more abstract one).
-  (let ((ls (gethash '<len> start)) (le (gethash '<len> *end*)))
-    (if (or (not le) (before ls le))
-        (progn (sethash '<best> rec *end*)
-               (sethash '<from> start *end*)
-               (sethash '<len> (gethash '<next> ls) *end*))
-        NIL))
-  ; Evocation: schemas whose first effect this could be.
-  (dolist (e (gethash (car head) EVOKES))
-    (verify e NIL start NIL head rec below))
-  ; Prediction: the hypotheses waiting at the start for this type.
-  (dolist (h (gethash (car head) start))
-    (let ((group (car h)) (bs (cadr h)) (hstart (caddr h)) (kids (cdddr h)))
-      (dolist (e group) (verify e bs hstart kids head rec below)))))
-
-; Does `rec` fulfil effect node `e` of a hypothesis (bindings bs, started at hstart,
-; children so far kids)? If so, wait at *end* for its next effects, one hypothesis per
-; type, or, when it was the last, explain the new intention in turn.
-(defun verify (e bs hstart kids head rec below)
-  (setq *tp* hstart)
-  (let ((r ((cadr e) (cdr head) bs)))
-    (cond ((eq r 'fail) NIL)
-          ((cddr e)
-           (let ((kids (cons rec kids)))
-             (dolist (g (cddr e))
-               (sethash (caar g)
-                        (cons (cons g (cons r (cons hstart kids))) (gethash (caar g) *end*))
-                        *end*))))
-          (kids (process r (cons r (cons rec kids)) hstart NIL))
-          ((in-chain r head below) NIL)
-          (true (process r (cons r (cons rec NIL)) hstart (cons head below))))))
-
-; One observed action, head = (type arg ...). Its changes follow as facts.
-(defun observe (head)
+; Records: an observation is its head, an intention (head . children), children newest
+; first; both stay in memory for TRACE, which names a top-level record by its head (as
+; the authors' program printed the top-level intentions' identities and arguments); an
+; update prints it whole.
+(defun observation (head)
   (setq *end* (makehash))
   (sethash '<next> *end* *now*)
-  (process head head *now* NIL)
-  (setq *now* *end*))
-
-; TRACE: the explanation at the latest timepoint, read back from memory by following
-; the parsimony pointers: the heads of the top-level cover, newest first (as the
-; authors' program printed the top-level intentions' identities and arguments).
-(defun explanation () (print '<explanation>) (trace *now*) (print '<end>))
-(defun trace (tp)
-  (if (gethash '<best> tp)
-      (progn (print (head-of (gethash '<best> tp))) (trace (gethash '<from> tp)))
-      NIL))
+  head)
+(defun intention (head kids) (cons head kids))
+(defun cite (tp) (print (head-of (gethash '<best> tp))))
 (defun head-of (rec) (if (eq (type-of (car rec)) 'cons) (car rec) rec))
 
-; The trees of that cover, read back from memory: each top-level record printed whole
+; The trees of the cover, read back from memory: each top-level record printed whole
 ; (head and children, recursively). infer.py asks for them after the inference, as the
 ; authors' published logs came from a trace run after theirs.
 (defun trees () (print '<trees>) (whole *now*) (print '<end>))
@@ -333,12 +303,7 @@
       (progn (print (gethash '<best> tp)) (whole (gethash '<from> tp)))
       NIL))
 
-; What changed in the cover since the last update (see the lean section's).
-(defun update ()
-  (print '<update>)
-  (drop *shown* (fresh *now*))
-  (setq *shown* *now*)
-  (print '<end>))
+; The update's walks (see fixed's `update`).
 (defun fresh (tp)
   (cond ((not (gethash '<best> tp)) tp)
         ((gethash '<shown> tp) tp)
@@ -349,6 +314,63 @@
   (if (eq tp m)
       NIL
       (progn (print '<drop>) (sethash '<shown> NIL tp) (drop (gethash '<from> tp) m))))
+
+;;;; fixed
+
+; Algorithm 1 on the fixed order, for both accountings: what differs between them is
+; asked of the accounting's section by name (see the header).
+
+; One observed action, head = (type arg ...), from *now* to the timepoint after it. Its
+; changes follow as facts.
+(defun observe (head)
+  (process head (observation head) *now* NIL)
+  (setq *now* *end*))
+
+; An observation or an inferred intention, with head `head` and record `rec`, from
+; `start` to *end*.
+(defun process (head rec start below)
+  ; Parsimony: keep the record with the shortest path back to the start (on a tie the
+  ; later, more abstract one).
+  (parsimony rec start)
+  ; Evocation: schemas whose first effect this could be.
+  (dolist (e (gethash (car head) EVOKES))
+    (verify e NIL start NIL head rec below))
+  ; Prediction: the hypotheses waiting at the start for this type.
+  ; A hypothesis is read once, so that its cells can die before its successors are made.
+  (dolist (h (waiting (car head) start))
+    (let ((group (car h)) (bs (cadr h)) (hstart (caddr h)) (kids (cdddr h)))
+      (dolist (e group) (verify e bs hstart kids head rec below)))))
+
+; Does `rec` fulfil effect node `e` of a hypothesis (bindings bs, started at hstart,
+; children so far kids)? If so, wait at *end* for its next effects, one hypothesis per
+; group (of one type) of e's, or, when it was the last, explain the new intention in
+; turn.
+(defun verify (e bs hstart kids head rec below)
+  (setq *tp* hstart)
+  (let ((r ((cadr e) (cdr head) bs)))
+    (cond ((eq r 'fail) NIL)
+          ((cddr e) (wait (cddr e) (cons r (cons hstart (cons rec kids)))))
+          (kids (process r (intention r (cons rec kids)) hstart NIL))
+          ((in-chain r head below) NIL)
+          (true (process r (intention r (cons rec NIL)) hstart (cons head below))))))
+
+; TRACE: the explanation at the latest timepoint, following the parsimony pointers: the
+; records of the top-level cover, newest first.
+(defun explanation () (print '<explanation>) (trace *now*) (print '<end>))
+(defun trace (tp)           ; (a timepoint with a record has its start: *zero* has none)
+  (if (from-at tp)
+      (progn (cite tp) (trace (from-at tp)))
+      NIL))
+
+; What changed in the cover since the last update: its new records, newest first, down
+; to the first timepoint of the cover shown before (the accounting's `fresh`), then one
+; <drop> per record of that cover that is no longer in it (its `drop`). Each costs the
+; change, not the cover.
+(defun update ()
+  (print '<update>)
+  (drop *shown* (fresh *now*))
+  (setq *shown* *now*)
+  (print '<end>))
 
 ;;;; interleaved
 

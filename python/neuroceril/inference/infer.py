@@ -2,8 +2,8 @@
 parsimonious explanation out.
 
 Takes a :class:`~neuroceril.formats.demo.Demo` and a :class:`~neuroceril.formats.kb.KB`. The KB is
-compiled into LISP and put after the inference program (``lisp/ceril.lisp``, its common
-section and the section of the chosen accounting). The machine runs that program on a
+compiled into LISP and put after the inference program (``lisp/ceril.lisp``: the sections
+of the chosen accounting, ``PROGRAM_SECTIONS``). The machine runs that program on a
 backend and reads the demonstration as its input. Two accountings (``ACCOUNTINGS``):
 
 * ``lean``: the timeline is the tails of a constant list that comes with the program,
@@ -395,11 +395,11 @@ def program_source(
     order: str = DEFAULT_ORDER,
     window: int = DEFAULT_WINDOW,
 ) -> str:
-    """The program the machine runs: the inference program (its common section and the
-    accounting's) and the compiled KB, then a loop that serves its input (see
-    `world_exprs` and `step_exprs`): `begin`, on which the inference starts; a fact,
-    which holds from the latest timepoint on; the symbol `step` and an action, which it
-    observes; `explain`, on which it prints the explanation so far, or `update`, on
+    """The program the machine runs: the inference program (the accounting's sections of
+    lisp/ceril.lisp, PROGRAM_SECTIONS) and the compiled KB, then a loop that serves its
+    input (see `world_exprs` and `step_exprs`): `begin`, on which the inference starts; a
+    fact, which holds from the latest timepoint on; the symbol `step` and an action, which
+    it observes; `explain`, on which it prints the explanation so far, or `update`, on
     which it prints what changed in it since the last update.
 
     The lean program's timeline, COUNTER, counts `max_actions` steps (required); the
@@ -476,22 +476,34 @@ _SECTION = re.compile(r"^;;;; (\w+)[ \t]*$", re.M)
 
 
 def ceril_sections() -> dict[str, str]:
-    """lisp/ceril.lisp by section: its header comment ("header"), "common", "counter"
-    (the lean and interleaved programs' timeline), "lean", "paper" and "interleaved"."""
-    text = (data_dir("lisp") / "ceril.lisp").read_text()
-    parts = _SECTION.split(text)
+    """lisp/ceril.lisp by section: its header comment ("header"), then each section by
+    its name ("common", "counter", "lean", "paper", "fixed", "interleaved"). Raises
+    ValueError naming the file and the sections of PROGRAM_SECTIONS it lacks."""
+    path = data_dir("lisp") / "ceril.lisp"
+    parts = _SECTION.split(path.read_text())
     out = {"header": parts[0]}
     out.update(zip(parts[1::2], parts[2::2]))
-    missing = {"common", "counter", "interleaved", *ACCOUNTINGS} - set(out)
+    missing = {s for names in PROGRAM_SECTIONS.values() for s in names} - set(out)
     if missing:
-        raise ValueError(f"lisp/ceril.lisp lacks the section(s) {', '.join(sorted(missing))}")
+        raise ValueError(f"{path} lacks the section(s) {', '.join(sorted(missing))}")
     return out
 
 
-def _ceril(section: str = DEFAULT_ACCOUNTING) -> str:
+# The sections of lisp/ceril.lisp each program takes, in this order (see the file's
+# header): an accounting's timeline and records, then Algorithm 1 written once for both
+# ("fixed"); the interleaved order's program has an accounting of its own.
+PROGRAM_SECTIONS = {
+    "lean": ("common", "counter", "lean", "fixed"),
+    "paper": ("common", "paper", "fixed"),
+    "interleaved": ("common", "counter", "interleaved"),
+}
+
+
+def _ceril(program: str = DEFAULT_ACCOUNTING) -> str:
+    """The inference program's source for an accounting ("lean", "paper") on the fixed
+    order, or for the "interleaved" order: its sections, in PROGRAM_SECTIONS' order."""
     sections = ceril_sections()
-    counter = sections["counter"] if section in ("lean", "interleaved") else ""
-    return sections["common"] + counter + sections[section]
+    return "".join(sections[s] for s in PROGRAM_SECTIONS[program])
 
 
 Record = tuple[int, ...]  # (i,): the i-th observation; (i, k): the k-th intention at i
@@ -1093,11 +1105,14 @@ STOPS = ("too-many-intentions-at-one-timepoint", "more-steps-than-the-program-co
 # or of its changes, and per program cell for its setup. `sizes_for` multiplies the sum
 # by HEADROOM. tests/test_infer.py checks it, and that it is not twice too generous, for
 # every battery demo and for the synthetic ones of benchmarks/scaling.py up to 1,000
-# actions (what they learn is 0.54-0.70 of the rule's attractors and 0.60-0.90 of its
+# actions (what they learn is 0.56-0.71 of the rule's attractors and 0.64-0.89 of its
 # namespaces); online, an update per action adds about 7 namespaces (`online_sizes`).
+# (Namespaces per action rose from 30 and 36 when the two accountings came to share
+# lisp/ceril.lisp's `fixed` section: what an accounting does its own way is a call
+# there, and a call's frame is a namespace.)
 PER_ACTION = {
-    "lean": {"attractors": 20, "namespaces": 36},
-    "paper": {"attractors": 22, "namespaces": 30},
+    "lean": {"attractors": 20, "namespaces": 40},
+    "paper": {"attractors": 22, "namespaces": 36},
     # at window 6 (DEFAULT_WINDOW); measured at most 216 and 2,036 on the battery's demos
     "interleaved": {"attractors": 240, "namespaces": 2400},
 }
