@@ -31,6 +31,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, TextIO
 
+from ..formats.outputs import cannot_write, output_problem
 from ..formats.reader import ReaderError, SList, Symbol, read_all
 from .build import Sizes
 from .machine import (
@@ -402,8 +403,6 @@ def run_file(
     out.flush()
     if stats_json is not None:
         text = json.dumps(stats(result, backend, seed, wall, outcome.sizes or sizes), indent=2)
-        from ..cli import cannot_write, output_problem
-
         problem = output_problem(stats_json)
         if problem is None:
             try:
