@@ -302,7 +302,12 @@ def markdown(entries: list[dict[str, Any]], settings: dict[str, Any]) -> str:
     lines = [
         f"callgrind (--cache-sim=yes, LL cache {settings.get('ll', '?')}); {what}. Lengths: "
         + ", ".join(map(str, settings["lengths"]))
-        + f" (the network to {settings['neural_max']}). Each cell: least-most over the "
+        + (
+            f" (the network to {settings['neural_max']})"
+            if settings["neural_max"]
+            else " (the emulator only)"
+        )
+        + ". Each cell: least-most over the "
         f"lengths (spread); flat: every count within {common.FLAT:.0%}.",
         "",
         *common.table(
@@ -343,13 +348,19 @@ def summary(entries: list[dict[str, Any]], settings: dict[str, Any]) -> str:
     )
     return (
         f"{len(flat)} of {len(entries)} series are flat on every count from "
-        f"{min(settings['lengths'])} to {max(settings['lengths'])} actions.{said} These "
+        f"{min(settings['lengths']):,} to {max(settings['lengths']):,} actions.{said} These "
         "counts are the same on any machine and at any load, so they are the measure of "
-        "time per action that a verdict can rest on. Weak: callgrind simulates the cache "
-        "(no TLB, no prefetcher, not the real replacement policy), so a flat miss count "
-        "is flat cost only up to what it leaves out; the network's runs stop at "
-        f"{settings['neural_max']} actions (an hour each at 1,000 under callgrind) unless "
-        "--window counts a slice of each run."
+        "time per action that a verdict can rest on; a miss count that grows where "
+        "instructions do not says the working set outgrew the simulated cache. Weak: "
+        "callgrind simulates the cache (no TLB, no prefetcher, not the real replacement "
+        "policy), so a flat miss count is flat cost only up to what it leaves out; "
+        + (
+            f"the network's runs stop at {settings['neural_max']:,} actions"
+            if settings["neural_max"]
+            else "the network was not run"
+        )
+        + " (an hour a run at 1,000 actions under callgrind) unless --window counts a "
+        "slice of each run."
     )
 
 
