@@ -19,6 +19,7 @@ from neuroceril.formats.kb import KB, load_kb, parse_kb
 from neuroceril.robot import plan as plan_module
 from neuroceril.robot.plan import PlanError, Step, intention_goals, plan
 from neuroceril.robot.primitives import Rejected, apply
+from neuroceril.robot.variations import without
 from neuroceril.robot.world import World, unmet_goals
 from plan_support import BATTERY, REPO, trees_of, world_of
 from test_beyond_demos import NAMES as BEYOND
@@ -28,24 +29,6 @@ hypothesis = pytest.importorskip("hypothesis")
 st = pytest.importorskip("hypothesis.strategies")
 
 IL = load_kb(kb_path("il"))
-
-
-def _without(world: World, obj: str) -> World:
-    """The world without ``obj``: what rested on it rests where it did, and what named it
-    (a slot's switch) no longer does."""
-    w = world.copy()
-    gone = w.objects.pop(obj)
-    for props in w.objects.values():
-        if props.get("at") == obj:
-            if "at" in gone:
-                props["at"], props["offset"] = gone["at"], gone.get("offset", "false")
-            else:
-                props.pop("at")
-                props.pop("offset", None)
-        for ref in ("switch", "slot", "drawer", "housing"):
-            if props.get(ref) == obj:
-                props.pop(ref)
-    return w
 
 
 def _goal(trees: list[Tree], world: World) -> dict:
@@ -69,7 +52,7 @@ def test_a_missing_switch_is_an_unmet_goal_not_another_switch_locked():
     # issue 39: replace_drive leaves its switch free; without dock-body_8_2 the planner
     # locked dock-body_6_2 instead (a 10-step plan that misses its own goal)
     trees, kb = _trees("any_order_replace"), _kb("any_order_replace")
-    world = _without(_world("any_order_replace"), "dock-body_8_2")
+    world = without(_world("any_order_replace"), "dock-body_8_2")
     assert [o for o in world.objects if world.is_switch(o)] == ["dock-body_6_2"]
     with pytest.raises(PlanError) as err:
         plan(trees, kb, world)
@@ -111,7 +94,7 @@ def test_a_free_switch_that_misses_the_goal_is_dropped_and_the_search_backtracks
 
 
 def test_a_goal_object_the_world_lacks_is_named_without_a_search():
-    world = _without(world_of("remove_red_drive_1"), "c4")
+    world = without(world_of("remove_red_drive_1"), "c4")
     with pytest.raises(PlanError) as err:
         plan(trees_of("remove_red_drive_1", IL), IL, world, max_nodes=1)
     assert err.value.intention == 2  # discard_object(c4), not the drawer before it
@@ -141,7 +124,7 @@ def test_the_intention_that_fails_is_blamed_not_the_first():
     # the switch that press_dock_toggle (intentions[2]) needs is gone; the first
     # intention only failed where it was tried before the drawer was opened
     trees, kb = _trees("hands_fetch_while_opening"), _kb("hands_fetch_while_opening")
-    world = _without(_world("hands_fetch_while_opening"), "dock-body_6_2")
+    world = without(_world("hands_fetch_while_opening"), "dock-body_6_2")
     with pytest.raises(PlanError) as err:
         plan(trees, kb, world)
     assert err.value.intention == 2
@@ -276,7 +259,7 @@ def changed_worlds(draw):
             named = [o for o in pool if o in NAMED[name]]
             obj = draw(st.sampled_from(named if named and draw(st.booleans()) else pool))
             if obj not in held:
-                world = _without(world, obj)
+                world = without(world, obj)
                 done.append(f"{obj} missing")
         elif kind == "moved" and _graspable(world):
             obj = draw(st.sampled_from(_graspable(world)))

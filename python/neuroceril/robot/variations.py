@@ -62,6 +62,7 @@ __all__ = [
     "demo_cases",
     "variations",
     "all_variations",
+    "without",
 ]
 
 #: the kinds of change, in the order :func:`variations` cycles through them
@@ -360,11 +361,16 @@ def _missing(mk: _Maker, world: World) -> tuple[str, World] | None:
     obj = mk.deal("missing", [o for o in dict.fromkeys(needed) if o not in held])
     if obj is None:
         return None
+    return f"{obj} is missing", without(world, obj)
+
+
+def without(world: World, obj: str) -> World:
+    """Take a world and an object of it; return a copy without the object: what rested
+    on it rests where it did, and what named it (a slot's switch) no longer does."""
     new = world.copy()
     below = new.objects.pop(obj)
     for props in new.objects.values():
         if props.get("at") == obj:
-            # what rested on it rests where it did
             if "at" in below:
                 props["at"], props["offset"] = below["at"], below.get("offset", "false")
             else:
@@ -374,7 +380,7 @@ def _missing(mk: _Maker, world: World) -> tuple[str, World] | None:
             # a slot without its switch is never locked
             if props.get(ref) == obj:
                 props.pop(ref)
-    return f"{obj} is missing", new
+    return new
 
 
 def _drawer(mk: _Maker, world: World) -> tuple[str, World] | None:
