@@ -87,7 +87,9 @@ def test_battery_on_two_workers_equals_the_serial_battery():
 def test_sweep_reports_where_an_undersized_network_stops(tmp_path):
     from neuroceril.experiments.sweep import run_sweep, sweep_markdown, write_sweep
 
-    runs = run_sweep(["remove_red_drive_1"], [0.25, 1.0], progress=False)
+    # 0.35: since the namespace registers have a block for every name the input brings,
+    # at 0.25 of the rule's size the network is refused before its first timestep
+    runs = run_sweep(["remove_red_drive_1"], [0.35, 1.0], progress=False)
     small, roomy = runs
     assert small.outcome == "stopped" and small.timestep > 0 and small.region == "nns"
     assert "pattern space 'ns' is full" in small.detail
