@@ -587,3 +587,21 @@ def test_the_lean_indices_two_digits_reach_every_step_and_serial(steps):
     assert b == 33 if steps <= 1_088 else b > 33  # the lexicon stays put to 1,088 steps
     src = counter_source(steps, digits=True)
     assert src.count("<index>") == n + 1 and f"({n // b} {n % b} <index>)" in src
+
+
+def test_numbers_of_the_input_count_as_names_for_the_network():
+    # A number is an atom, and a name a binding can be made under: the lean program with
+    # a long dock demonstration (switch values 1.0 and 2.0) needs its blocks counted, or
+    # the namespace registers run out of name blocks at 256 (bctx full) on the network.
+    from neuroceril.formats.reader import read_all
+    from neuroceril.inference import infer
+
+    kb = load_kb(kb_path("il"))
+    demo = scaling.make("drawers", 14)
+    program = read_all(infer.program_source(kb, 14, "lean"), "<t>", max_depth=None)
+    sizes = infer._sizes(
+        program, 14, infer.demo_facts(demo), "lean", "fixed", 6, infer.demo_inputs(demo)
+    )
+    assert {"1.0", "2.0"} <= infer._symbols(infer.demo_inputs(demo))
+    run = explain(demo, kb, backend="neural", accounting="lean", sizes=sizes)
+    assert len(run.trees) == len(explain(demo, kb, accounting="lean").trees)

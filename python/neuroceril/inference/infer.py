@@ -33,6 +33,7 @@ from ..formats.explanation import Tree
 from ..formats.kb import KB, MAX_CONSTRAINT_DEPTH, Schema, constraint_depth, constraint_variables
 from ..formats.reader import SList, Symbol, read_all, to_source
 from ..vm.build import INPUT_NAMES, Sizes, lexicon_of
+from ..vm.image import symbol_text
 from ..vm.machine import Machine, MachineError, RunResult, load, tokens_of
 
 __all__ = [
@@ -1174,11 +1175,15 @@ def sizes_for(
 
 
 def _symbols(exprs: Any) -> set[str]:
-    """The names of the symbols in expressions."""
+    """The names of the atoms in expressions: symbols, and numbers by their text (a
+    number is an atom of the lexicon too, and a name a binding can be made under, so it
+    takes a block of the namespace registers like a symbol)."""
     if isinstance(exprs, Symbol):
         return {exprs.name}
     if isinstance(exprs, (list, SList)):
         return set().union(*map(_symbols, exprs)) if exprs else set()
+    if isinstance(exprs, (int, float)) and not isinstance(exprs, bool):
+        return {symbol_text(exprs)}
     return set()
 
 
