@@ -981,14 +981,16 @@ void Connection::apply_coeffs_into(const Spec& x, Spec& out, bool long_term_only
 // The lesioned product on the spectral route. A removed synapse is a unit-space notion,
 // and a random set of units has every coefficient of its block, so this product cannot
 // stay sparse: once per class of target units, the source with that class's removed
-// units zeroed is analysed into a dense array (one transform per live source block),
-// taken through the weights term by term (apply_dense: an index lookup per coefficient
-// would be the most of it), and read on that class's units (one transform per target
-// block the product reaches); the zero diagonal comes off in unit space. So a lesioned
-// connection costs about 2 x classes block transforms per activation or learning event
-// where the intact one costs a few coefficients: the "cliff" of issue 39, a timestep of
-// the inference machine with its memory connections lesioned is ~100x dearer (counts in
-// the README's degradation notes). Fewer classes (set_lesion's `colours`) cost less.
+// units zeroed (its coefficients the terms read, directly or by one transform per live
+// source block), taken through the weights term by term (apply_dense), and read on that
+// class's units (directly or by one transform per target block the terms write); the
+// zero diagonal comes off in unit space. So a lesioned connection costs per activation
+// or learning event about classes x (terms + the cut units' share of the coefficients
+// the terms read), where the intact one costs the few terms its source overlaps: the
+// "cliff" of issue 39. Lesioned at 0.5% or 5% (16 classes), the memory connections of
+// the inference machine make its timestep cost ~100x the instructions of an undamaged
+// one (callgrind counts in the README's degradation notes). Fewer classes (set_lesion's
+// `colours`) cost proportionally less.
 void Connection::apply_lesioned_coeffs(const SpectralWeights& w, const Spec& x, Spec& out) const {
     const Lesion& les = lesion_;
     const Basis& sb = *sources_[0]->basis();
@@ -1011,32 +1013,83 @@ void Connection::apply_lesioned_coeffs(const SpectralWeights& w, const Spec& x, 
         if (v.empty()) v.assign(TB, 0.0f);
         return v;
     };
+    // Only the coefficients some term reads (Q) of the masked source matter, and only
+    // those some term writes (U) of a product can be non-zero. Where a block has few of
+    // them, they are computed directly (a masked source coefficient is the source's own
+    // minus the cut units' share, a unit of the product a sum over U) instead of by a
+    // block transform: a namespace pattern has one coefficient per block, so a namespace
+    // connection's lesion costs that, not two transforms of a huge region per class.
+    const std::vector<int>& Q = w.source_support();
+    const std::vector<int>& U = w.target_support();
+    auto range = [](const std::vector<int>& v, int lo, int hi) {
+        const auto a = std::lower_bound(v.begin(), v.end(), lo);
+        return std::make_pair(a, std::lower_bound(a, v.end(), hi));
+    };
+    auto parity = [](int a, int b) { return (__builtin_popcount(static_cast<unsigned>(a & b)) & 1) != 0; };
+    // A direct term (a popcount and a branch) costs about kDirect butterflies of a
+    // vectorised transform (measured on the inference machine's memories).
+    constexpr double kDirect = 8.0;
+    const double source_transform = static_cast<double>(B) * (sb.shift() + 1) / kDirect;
+    const double target_transform = tb ? static_cast<double>(TB) * (tb->shift() + 1) / kDirect : 0.0;
     for (int c = 0; c < les.colours; ++c) {
         const std::vector<int>& rows = les.rows[c];
         if (rows.empty()) continue;
         const std::vector<int>& cut = les.cut[c];
         for (std::size_t k = 0; k < live.size(); ++k) {
             const int base = live[k].block * B;
+            const auto [c0, c1] = range(cut, base, base + B);
+            const auto [q0, q1] = range(Q, base, base + B);
+            const float* xb = xu.data() + k * B;
             float* sb_ = s.data() + base;
-            std::copy(xu.begin() + static_cast<std::ptrdiff_t>(k * B), xu.begin() + static_cast<std::ptrdiff_t>((k + 1) * B),
-                      sb_);
-            for (auto it = std::lower_bound(cut.begin(), cut.end(), base); it != cut.end() && *it < base + B; ++it)
-                sb_[*it - base] = 0.0f;
+            if (static_cast<double>(q1 - q0) * static_cast<double>(c1 - c0) < source_transform) {
+                std::size_t p = live[k].lo;  // x's coefficients in this block, ascending
+                for (auto q = q0; q != q1; ++q) {
+                    while (p < live[k].hi && x.idx[p] < *q) ++p;
+                    float v = p < live[k].hi && x.idx[p] == *q ? x.val[p] : 0.0f;
+                    const int ql = *q - base;
+                    for (auto j = c0; j != c1; ++j) {
+                        const float t = sb.sign(*j) * xb[*j - base];
+                        v -= parity(ql, *j - base) ? -t : t;
+                    }
+                    sb_[ql] = v;
+                }
+                continue;
+            }
+            std::copy(xb, xb + B, sb_);
+            for (auto j = c0; j != c1; ++j) sb_[*j - base] = 0.0f;
             sb.analyse_dense_block(live[k].block, sb_);
         }
         w.apply_dense(s.data(), a.data());
         // Read the product on the class's units, block by block; clear it for the next.
         for (int t = 0; t < T / TB; ++t) {
-            float* ab = a.data() + static_cast<std::size_t>(t) * TB;
-            if (std::all_of(ab, ab + TB, [](float v) { return v == 0.0f; })) continue;
             const int base = t * TB;
-            auto lo = std::lower_bound(rows.begin(), rows.end(), base);
-            if (lo != rows.end() && *lo < base + TB) {
-                if (tb) tb->synthesise_dense_block(t, ab);
+            const auto [u0, u1] = range(U, base, base + TB);
+            if (u0 == u1) continue;
+            const auto [r0, r1] = range(rows, base, base + TB);
+            float* ab = a.data() + static_cast<std::size_t>(base);
+            if (r0 != r1) {
                 std::vector<float>& yb = block_of(t);
-                for (auto it = lo; it != rows.end() && *it < base + TB; ++it) yb[*it - base] = ab[*it - base];
+                if (!tb) {
+                    for (auto i = r0; i != r1; ++i) yb[*i - base] = ab[*i - base];
+                } else if (static_cast<double>(u1 - u0) * static_cast<double>(r1 - r0) < target_transform) {
+                    const float inv = 1.0f / static_cast<float>(TB);
+                    for (auto i = r0; i != r1; ++i) {
+                        const int il = *i - base;
+                        float v = 0.0f;
+                        for (auto q = u0; q != u1; ++q) {
+                            const float aq = ab[*q - base];
+                            v += parity(*q - base, il) ? -aq : aq;
+                        }
+                        yb[il] = tb->sign(*i) * (v * inv);
+                    }
+                } else {
+                    tb->synthesise_dense_block(t, ab);
+                    for (auto i = r0; i != r1; ++i) yb[*i - base] = ab[*i - base];
+                    std::fill(ab, ab + TB, 0.0f);
+                    continue;
+                }
             }
-            std::fill(ab, ab + TB, 0.0f);
+            for (auto q = u0; q != u1; ++q) ab[*q - base] = 0.0f;
         }
     }
     if (spec_.kind == ConnKind::Auto && !w.diagonal().empty()) {

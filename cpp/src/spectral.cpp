@@ -298,6 +298,31 @@ void SpectralWeights::apply_dense(const float* s, float* y) const {
     }
 }
 
+void SpectralWeights::update_support() const {
+    if (support_version_ == version_) return;
+    src_support_.clear();
+    tgt_support_.clear();
+    for (const Term& t : terms_) {
+        src_support_.insert(src_support_.end(), store_.idx(t.x), store_.idx(t.x) + t.x.n);
+        tgt_support_.insert(tgt_support_.end(), store_.idx(t.u), store_.idx(t.u) + t.u.n);
+    }
+    for (auto* v : {&src_support_, &tgt_support_}) {
+        std::sort(v->begin(), v->end());
+        v->erase(std::unique(v->begin(), v->end()), v->end());
+    }
+    support_version_ = version_;
+}
+
+const std::vector<int>& SpectralWeights::source_support() const {
+    update_support();
+    return src_support_;
+}
+
+const std::vector<int>& SpectralWeights::target_support() const {
+    update_support();
+    return tgt_support_;
+}
+
 Vec SpectralWeights::diagonal_units() const {
     // diag_ is in the target's plain Hadamard basis (no sign flips; see xor_convolve).
     Vec d = Vec::Zero(target_size_);

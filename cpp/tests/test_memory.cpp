@@ -261,17 +261,20 @@ Mat kept(const Connection& c) {
 
 // A lesion computes the product with the removed synapses zeroed, on every route: the
 // dense and low-rank weights and the spectral ones (into a spectral or a dense-coordinate
-// target, with and without a zero diagonal).
+// target, with and without a zero diagonal). The spectral route computes few
+// coefficients directly and many by block transforms: a quarter in 16 classes takes
+// the first way, 60% in one class the second, 5% in 4 classes a mix.
 TEST(Lesion, EveryRouteEqualsTheMaskedDenseProduct) {
     LesionNets nets;
     Rng rng(2);
     for (Connection* cp : nets.connections()) {
+      for (const auto& [fraction, classes] : std::vector<std::pair<double, int>>{{0.25, 16}, {0.6, 1}, {0.05, 4}}) {
         Connection& c = *cp;
-        SCOPED_TRACE(c.name() + (c.spectral() ? " (spectral)" : " (dense or low-rank)"));
+        SCOPED_TRACE(c.name() + (c.spectral() ? " (spectral) " : " (dense or low-rank) ") + std::to_string(fraction));
         Region& src = *c.sources()[0];
         const Mat W = c.weight_matrix();
         const float tol = 1e-4f * std::max(1.0f, W.cwiseAbs().maxCoeff() * static_cast<float>(src.size()));
-        c.set_lesion(0.25, 17, 16);
+        c.set_lesion(fraction, 17, classes);
         ASSERT_TRUE(c.lesion().active());
         const Mat Wl = W.cwiseProduct(kept(c));
         for (int t = 0; t < 4; ++t) {
@@ -288,6 +291,7 @@ TEST(Lesion, EveryRouteEqualsTheMaskedDenseProduct) {
         const Vec x = rng.pattern(src.size(), Activation::Sign, 0, 1);
         src.set_output(x);
         EXPECT_LT((c.compute(nullptr, nullptr) - W * x).cwiseAbs().maxCoeff(), tol);
+      }
     }
 }
 

@@ -179,6 +179,11 @@ public:
     // float per source / target coefficient. Term by term, so it costs the terms'
     // coefficients, where apply would follow an index head for each of s's.
     void apply_dense(const float* s, float* y) const;
+    // The source coefficients some term reads, and the target coefficients some term
+    // writes, each ascending (cached until the weights change): what apply_dense reads
+    // of s and may write of y.
+    const std::vector<int>& source_support() const;
+    const std::vector<int>& target_support() const;
     // That diagonal as target units, scale applied: what apply(x, y, true) takes off
     // unit by unit (zeros for a connection with self-synapses).
     Vec diagonal_units() const;
@@ -246,6 +251,9 @@ private:
     std::vector<Link> links_;
     Spec diag_;
     SpecAccum diag_acc_;
+    void update_support() const;
+    mutable std::vector<int> src_support_, tgt_support_;
+    mutable uint64_t support_version_ = ~uint64_t{0};
     mutable std::vector<float> z_;
     mutable std::vector<int> touched_;
     mutable std::vector<char> zmark_;
