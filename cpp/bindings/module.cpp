@@ -308,6 +308,14 @@ PYBIND11_MODULE(neuroceril_cpp, m) {
              "For each symbol, a cue with that fraction of units flipped (seeded) is iterated through this auto "
              "connection; True where it ends exactly at the symbol's pattern. Changes nothing.");
 
+    m.def("state_difference", [](Network& a, Network& b) {
+              py::dict d;
+              for (const auto& [name, diff] : state_difference(a, b)) d[py::str(name)] = diff;
+              return d;
+          }, py::arg("a"), py::arg("b"),
+          "How far two networks with the same regions are apart now: {region: largest |a_i - b_i| of the "
+          "outputs}, exactly 0.0 where equal. ValueError (ShapeError) if the regions differ.");
+
     py::class_<Network>(m, "Network", "Regions, connections and gates, stepped in timesteps.")
         .def(py::init([](uint64_t seed, bool symbolic, const std::string& representation) {
                  // The network-wide switch: the names a connection takes, but "auto" and

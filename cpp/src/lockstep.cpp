@@ -110,4 +110,28 @@ LockstepResult Lockstep::run(long long max_steps) {
     return res;
 }
 
+std::vector<std::pair<std::string, double>> state_difference(Network& a, Network& b) {
+    if (a.num_regions() != b.num_regions())
+        throw ShapeError("state_difference: the networks have " + std::to_string(a.num_regions()) + " and " +
+                         std::to_string(b.num_regions()) + " regions");
+    std::vector<std::pair<std::string, double>> out;
+    out.reserve(static_cast<std::size_t>(a.num_regions()));
+    for (int i = 0; i < a.num_regions(); ++i) {
+        const Region& ra = a.region(i);
+        const Region& rb = b.region(i);
+        if (ra.name() != rb.name() || ra.size() != rb.size())
+            throw ShapeError("state_difference: region " + std::to_string(i) + " is '" + ra.name() + "' (" +
+                             std::to_string(ra.size()) + " units) in one network and '" + rb.name() + "' (" +
+                             std::to_string(rb.size()) + ") in the other");
+        double d = 0.0;
+        if (ra.spectral() && rb.spectral() && ra.output_spec() == rb.output_spec()) {
+            d = 0.0;
+        } else {
+            d = static_cast<double>((ra.output() - rb.output()).cwiseAbs().maxCoeff());
+        }
+        out.emplace_back(ra.name(), d);
+    }
+    return out;
+}
+
 }  // namespace nc

@@ -1,3 +1,4 @@
+#include "neuroceril/lockstep.hpp"
 #include "neuroceril/network.hpp"
 
 #include <gtest/gtest.h>
@@ -265,4 +266,31 @@ TEST(Network, RepresentationSwitchChoosesTheWeightsOfAutoConnections) {
         EXPECT_EQ(low->region("a").output(), pats[trial]);
         EXPECT_EQ(dense->region("a").output(), pats[trial]);
     }
+}
+
+// state_difference: 0 exactly for one description built twice and stepped alike, the
+// largest unit difference once a region differs, and ShapeError for other regions.
+TEST(Network, StateDifferenceIsZeroForEqualStatesAndTheLargestUnitGapElse) {
+    auto make = [](Representation rep) {
+        auto net = std::make_unique<Network>(2, false, rep);
+        RegionSpec a{"a", 64};
+        a.code = CodeKind::Orthogonal;
+        a.blocks = 2;
+        net->add_region(a);
+        net->add_region(RegionSpec{"t", 8, Activation::Tanh});
+        return net;
+    };
+    auto x = make(Representation::Auto), y = make(Representation::Dense);
+    for (const auto& [name, d] : state_difference(*x, *y)) EXPECT_EQ(d, 0.0) << name;
+    Vec v = x->region("t").output();
+    v[3] += 0.25f;
+    x->region("t").set_output(v);
+    const auto diff = state_difference(*x, *y);
+    ASSERT_EQ(diff.size(), 2u);
+    EXPECT_EQ(diff[0].second, 0.0);
+    EXPECT_FLOAT_EQ(static_cast<float>(diff[1].second), 0.25f);
+    Network other(2);
+    other.add_region(RegionSpec{"a", 64});
+    other.add_region(RegionSpec{"u", 8});
+    EXPECT_THROW(state_difference(*x, other), ShapeError);
 }

@@ -5,6 +5,7 @@
 
 #include <optional>
 #include <string>
+#include <utility>
 #include <vector>
 
 namespace nc {
@@ -54,5 +55,11 @@ private:
     long long steps_ = 0;
     std::optional<Mismatch> mismatch_;
 };
+
+// How far two networks with the same regions (one description built twice, e.g. in two
+// weight representations) are apart now: per region, in order, the largest |a_i - b_i|
+// of their outputs, exactly 0 where equal (two spectral regions: equal coefficients;
+// else compared unit by unit). ShapeError if the regions differ in name or size.
+std::vector<std::pair<std::string, double>> state_difference(Network& a, Network& b);
 
 }  // namespace nc

@@ -71,10 +71,13 @@ __all__ = [
     "total_units",
     "CODES",
     "LAYOUTS",
+    "REPRESENTATIONS",
 ]
 
 CODES = ("orthogonal", "random", "mixed")
 LAYOUTS = ("unified", "separated")
+# The engine's weight representations on the same codes (build's `representation`).
+REPRESENTATIONS = ("spectral", "lowrank", "dense")
 _ASSEMBLY: Assembly | None = None
 
 # Regions with Hadamard (control) codes; the rest are the machine's memories.
@@ -722,6 +725,7 @@ def build(
     spare_symbols: int = 64,
     layout: str = "unified",
     record_events: bool = False,
+    representation: str = "spectral",
 ) -> Built:
     """Build the machine for `image`, starting at controller state `start` (main: run
     the program list in mem = program_cell; repl/0: read-eval-print input), with room in
@@ -732,7 +736,12 @@ def build(
     The network summarises its events as they happen, from each clear and from the
     program's print of BEGIN (the window the metrics count), with the lifespans of
     mem's attractors; `record_events` also keeps every event in a log (Network.events,
-    and summaries from any timestep), which a long run fills with millions."""
+    and summaries from any timestep), which a long run fills with millions.
+
+    `representation` is the engine's weights on the same codes (neuroceril_cpp.Network):
+    spectral (the default: spectral between orthogonal- and Hadamard-code regions),
+    lowrank or dense; the emulated backend has no weights and ignores it. Dense weights
+    cost rows x columns floats a connection: gigabytes at the default sizes."""
     import neuroceril_cpp as nc
 
     sizes = sizes or Sizes.for_program(image)
@@ -744,7 +753,10 @@ def build(
         if getattr(sizes, name) < 1:
             raise ValueError(f"Sizes.{name} must be at least 1, not {getattr(sizes, name)}")
     plan = _plan(image, sizes, spare_symbols)
-    net = nc.Network(seed, symbolic=symbolic)
+    if representation not in REPRESENTATIONS:
+        valid = ", ".join(REPRESENTATIONS)
+        raise ValueError(f"unknown representation {representation!r}; expected one of {valid}")
+    net = nc.Network(seed, symbolic=symbolic, representation=representation)
     _add_regions(net, plan)
     _add_code_books(net, plan, symbolic, np.random.default_rng(seed + 1))
     _add_connections_and_gates(net)

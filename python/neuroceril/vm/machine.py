@@ -257,7 +257,8 @@ class Machine:
 
     `layout` is the machine's memory layout (neuroceril.vm.build): unified, or separated
     into the long-term memory the builder flashed and a short-term one for the run,
-    which `restart(clear=True)` empties between demonstrations.
+    which `restart(clear=True)` empties between demonstrations. `representation` is the
+    engine's weights on the same codes (spectral, lowrank or dense; see vm.build.build).
 
     A run's metrics count from the program's print of BEGIN (or the last clear of the
     events); `record_events` also keeps every learning and retrieval event (the
@@ -275,6 +276,7 @@ class Machine:
         self_check: bool = True,
         layout: str = "unified",
         record_events: bool = False,
+        representation: str = "spectral",
     ) -> None:
         if backend not in BACKENDS:
             raise ValueError(f"unknown backend {backend!r}; expected one of {', '.join(BACKENDS)}")
@@ -288,7 +290,14 @@ class Machine:
         self.max_steps = max_steps
         if backend == "check":
             self.lock: Lockstep | None = Lockstep(
-                image, program, seed, sizes, start=start, layout=layout, record_events=record_events
+                image,
+                program,
+                seed,
+                sizes,
+                start=start,
+                layout=layout,
+                record_events=record_events,
+                representation=representation,
             )
             self.built = self.lock.neural
         else:
@@ -302,6 +311,7 @@ class Machine:
                 start=start,
                 layout=layout,
                 record_events=record_events,
+                representation=representation,
             )
             self.built.net.self_check = self_check and backend == "neural"
         self.timesteps = 0
@@ -399,6 +409,7 @@ class Lockstep:
         start: str = "main/0",
         layout: str = "unified",
         record_events: bool = False,
+        representation: str = "spectral",
     ) -> None:
         kw: dict[str, Any] = {
             "seed": seed,
@@ -406,6 +417,7 @@ class Lockstep:
             "start": start,
             "layout": layout,
             "record_events": record_events,
+            "representation": representation,
         }
         self.neural = build(image, program, symbolic=False, **kw)
         self.emul = build(image, program, symbolic=True, **kw)
