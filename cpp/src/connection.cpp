@@ -987,10 +987,12 @@ void Connection::apply_coeffs_into(const Spec& x, Spec& out, bool long_term_only
 // zero diagonal comes off in unit space. So a lesioned connection costs per activation
 // or learning event about classes x (terms + the cut units' share of the coefficients
 // the terms read), where the intact one costs the few terms its source overlaps: the
-// "cliff" of issue 39. Lesioned at 0.5% or 5% (16 classes), the memory connections of
-// the inference machine make its timestep cost ~100x the instructions of an undamaged
-// one (callgrind counts in the README's degradation notes). Fewer classes (set_lesion's
-// `colours`) cost proportionally less.
+// "cliff" of issue 39. With its six memory connections lesioned at 0.5% or at 5% (16
+// classes), the inference machine's first 300 timesteps of remove_red_drive_1 take
+// 12.2M and 12.6M instructions a timestep, against 26k undamaged: ~470x (callgrind;
+// before this product worked block by block, dense and direct, a 6.25% lesion took
+// several times more again; see docs/experiments/memory.md). Fewer classes
+// (set_lesion's `colours`) cost proportionally less.
 void Connection::apply_lesioned_coeffs(const SpectralWeights& w, const Spec& x, Spec& out) const {
     const Lesion& les = lesion_;
     const Basis& sb = *sources_[0]->basis();
