@@ -372,3 +372,28 @@ def test_explain_takes_a_step_budget_and_names_where_it_ran_out(capsys, repo):
     with pytest.raises(SystemExit) as exit_:
         main(["explain", str(path), "--max-steps", "-1"])
     assert exit_.value.code == 2
+
+
+def test_the_world_simulator_compares_values_as_the_machine_does():
+    """A switch pressed from 2 to 2.0 has changed (the machine's eq tells them apart), so
+    it is part of the goal, and a world whose switch is at 2 has not met a goal of 2.0;
+    a slot whose switch is at the integer 2 is not released (RELEASED is the decimal)."""
+    from neuroceril.robot.state import World
+    from neuroceril.robot.world import goal_of, unmet_goals
+
+    demo = parse_demo(
+        """(demo press (title "a switch at 2 pressed to 2.0")
+             (objects (g (gripping none)) (s (identity DockSwitch) (state 2)))
+             (actions (step (press_dock_toggle g s 2.0))))""",
+        "press.demo",
+    )
+    goal = goal_of(demo)
+    assert ("s", "state") in goal and goal[("s", "state")] == 2.0
+    assert isinstance(goal[("s", "state")], float)
+    at_int = World({"s": {"identity": "DockSwitch", "state": 2}})
+    assert unmet_goals(at_int, {("s", "state"): 2.0}) == ["s.state should be 2.0, is 2"]
+    assert unmet_goals(World({"s": {"state": 2.0}}), {("s", "state"): 2.0}) == []
+    slot = {"identity": "DockSlot", "switch": "s"}
+    locked = World({"d": {"at": "slot"}, "slot": slot, "s": {"state": 2}})
+    released = World({"d": {"at": "slot"}, "slot": slot, "s": {"state": 2.0}})
+    assert locked.slot_lock("d") == ("slot", "s", 2) and released.slot_lock("d") is None

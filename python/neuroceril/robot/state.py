@@ -35,7 +35,7 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 from typing import Any
 
-from ..formats.demo import Value
+from ..formats.demo import Value, same_value
 from ..formats.reader import Float, Int, ReaderError, read_all
 
 __all__ = [
@@ -177,7 +177,8 @@ class World:
         if switch is None:
             return None
         state = self.get(str(switch), "state")
-        if state is None or state == RELEASED:
+        # The machine's eq: the integer 2 is not the decimal RELEASED (2.0).
+        if state is None or same_value(state, RELEASED):
             return None
         return str(slot), str(switch), state
 

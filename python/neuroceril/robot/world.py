@@ -32,7 +32,7 @@ from collections.abc import Callable, Iterable, Mapping, Sequence
 from pathlib import Path
 from typing import Any
 
-from ..formats.demo import Action, Demo, Value
+from ..formats.demo import Action, Demo, Value, same_value
 from ..formats.errors import FormatError, error_at
 from ..formats.reader import Float, Int, Pos, ReaderError, Symbol, pos_of, read_all, to_source
 from .primitives import PRIMITIVES, Rejected, apply
@@ -66,11 +66,6 @@ __all__ = [
 
 _SWITCH_NAME = re.compile(r"(.+)_(\d+)_2\Z")
 _SLOT_NAME = re.compile(r"(.+)_(\d+)_1\Z")
-
-
-def _same(a: Any, b: Any) -> bool:
-    """Values are equal as demo values (2 == 2.0 is fine, 'true' != True never arises)."""
-    return a == b
 
 
 # ---------------------------------------------------------------------------- deduction
@@ -296,7 +291,7 @@ def goal_of(demo: Demo, world: World | None = None) -> dict[tuple[str, str], Val
         for o, props in nxt.objects.items():
             for p, v in props.items():
                 before = cur.get(o, p)
-                if (before is None or not _same(before, v)) and (o, p) not in touched:
+                if (before is None or not same_value(before, v)) and (o, p) not in touched:
                     touched.append((o, p))
         cur = nxt
     for o, p in list(touched):
@@ -312,7 +307,7 @@ def unmet_goals(world: World, goal: Mapping[tuple[str, str], Value]) -> list[str
     out = []
     for (o, p), v in goal.items():
         have = world.get(o, p)
-        if have is None or not _same(have, v):
+        if have is None or not same_value(have, v):
             shown = "missing" if have is None else format_value(have)
             out.append(f"{o}.{p} should be {format_value(v)}, is {shown}")
     return out
