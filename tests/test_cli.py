@@ -4,6 +4,10 @@ from __future__ import annotations
 
 import io
 import json
+import os
+import subprocess
+import sys
+from pathlib import Path
 
 import pytest
 
@@ -162,3 +166,29 @@ def test_repl_unfinished_input_at_eof_is_reported():
 
 def test_repl_blank_lines_and_comments_are_ignored():
     assert session("", "; just a comment", "   ", "'x") == "x\n"
+
+
+# The machine's reader makes an unseen token a symbol; numbers, strings and the
+# extensions' names mean what they say in a session as in `run --repl`.
+def test_repl_script_numbers_strings_and_arithmetic():
+    out = session("2", "(print 2)", '"say \\"hi\\""', "(+ 1 2)", "(eq 2 2.0)")
+    assert out == '2\n2\n2\n"say \\"hi\\""\n3\nfalse\n'
+
+
+def test_repl_typed_numbers_rebuild_the_machine_and_keep_the_definitions():
+    # With prompts the input is not read ahead: each new number is met as it is typed.
+    out = session("(defun f (x) (list x x))", "(f 2)", "(+ 1 (car (f 4)))", prompts=True)
+    assert out == "> #FUNCTION\n> (2 2)\n> 5\n> \n"
+
+
+def test_piped_repl_prints_a_number():
+    python = str(Path(__file__).resolve().parents[1] / "python")
+    done = subprocess.run(
+        [sys.executable, "-m", "neuroceril", "repl"],
+        input="(print 2)\n",
+        capture_output=True,
+        text=True,
+        env={**os.environ, "PYTHONPATH": python},
+        timeout=120,
+    )
+    assert (done.returncode, done.stdout, done.stderr) == (0, "2\n2\n", "")

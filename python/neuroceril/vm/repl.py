@@ -22,6 +22,15 @@ session goes on with the next form:
 
 ``(halt)`` ends the session as the end of the input does: what follows is not read.
 
+The machine's reader makes every symbol it has not seen a symbol atom (the authors'
+machines read numbers as symbols), so a number, a string or an extension's name (``+``)
+means what it says only if the machine was built knowing it, as ``neuroceril run
+--repl`` builds it for the file's atoms. A form that brings such an atom the machine
+does not know therefore builds a fresh machine for the session's atoms so far and
+replays the forms before it (their output discarded), as after a stop. Input read from
+a pipe or file is read to its end first, so that one machine, built for all its atoms,
+serves the whole session.
+
 Exit status of a session read from a pipe or file (:func:`repl`): 0 if every form was
 read and evaluated without an uncaught error, 1 if some form raised an uncaught error
 or stopped the machine, 2 if some input could not be read (a syntax error, nesting too
@@ -35,9 +44,11 @@ import sys
 from collections.abc import Iterable, Iterator
 from typing import Any, TextIO
 
-from ..formats.reader import ReaderError, pos_of, read_all
+from ..formats.reader import ReaderError, SList, Symbol, pos_of, read_all
 from .build import Sizes
-from .machine import MachineError, render
+from .image import atom_type, load
+from .language import EXTENSION_PRIMITIVES
+from .machine import Machine, MachineError, render
 from .machine import Session as MachineSession
 
 __all__ = ["Session", "repl", "interactive", "PROMPT", "CONTINUE", "FILENAME"]
@@ -57,11 +68,19 @@ class Session:
         seed: int = 0,
         sizes: Sizes | None = None,
         max_steps: int = 50_000_000,
+        expected: Iterable[Any] = (),
     ) -> None:
-        """Take the backend and run options of the machine (which validates them)."""
+        """Take the backend and run options of the machine (which validates them), and
+        forms the session is `expected` to read, whose atoms the machine is built to
+        know (see the module docstring)."""
         self.options: dict[str, Any] = dict(seed=seed, sizes=sizes, max_steps=max_steps)
         self.backend = backend
-        self.machine = MachineSession(backend, **self.options)
+        # The atoms that mean what they say only on a machine built knowing them, by
+        # (type, text): the machine is built for these (none: the bare session machine).
+        self.known: dict[tuple[type, str], Any] = {}
+        for form in expected:
+            self.known.update(_literals(form))
+        self.machine = self._build()
         self.pending: list[str] = []  # lines of an input still being typed
         self.first_line = 1  # session line number of the pending input's first line
         self.lines_read = 0
@@ -157,6 +176,13 @@ class Session:
     def _form(self, form: Any) -> tuple[str, str]:
         """Evaluate one form; return (its output, what went wrong at it or '')."""
         at = self._at(form)
+        new = {k: v for k, v in _literals(form).items() if k not in self.known}
+        if new:
+            self.known.update(new)
+            restored = self._restore()
+            if restored:
+                self.failed += 1
+                return "", f"{at}: not evaluated: {restored}"
         try:
             res = self.machine.feed([form])
         except MachineError as exc:
@@ -180,16 +206,54 @@ class Session:
         """The machine stopped in the form at `at`: count it, put a fresh machine where
         the session was (replaying the forms before it), and return the message."""
         self.failed += 1
+        restored = self._restore()
+        if restored:
+            return f"{at}: {why}; {restored}"
+        return f"{at}: {why}; the session goes on without this form"
+
+    def _build(self) -> Machine:
+        """A fresh machine for the session: the bare session machine, or one built for
+        the known atoms as `neuroceril run --repl` builds it (the REPL after a quoted
+        list of them)."""
+        if not self.known:
+            return MachineSession(self.backend, **self.options)
+        program = [
+            SList([Symbol("quote"), SList(list(self.known.values()))]),
+            SList([Symbol("repl")]),
+        ]
+        sizes = self.options["sizes"] or Sizes.for_program(load(program)[0], capacity=4.0)
+        return Machine(program, self.backend, **{**self.options, "sizes": sizes})
+
+    def _restore(self) -> str:
+        """Put a fresh machine where the session was, replaying the forms evaluated so
+        far; return '' or, when that fails, why the session cannot go on (also kept in
+        `dead`)."""
         try:
-            self.machine = MachineSession(self.backend, **self.options)
+            self.machine = self._build()
             for form in self.history:
                 res = self.machine.feed([form])
                 if res.reason not in ("input_exhausted", "halted") or res.mismatch is not None:
                     raise MachineError(f"replaying the session stopped: {res.reason}")
         except MachineError as exc:
-            self.dead = f"the session could not be restored after a stop ({exc})"
-            return f"{at}: {why}; {self.dead}"
-        return f"{at}: {why}; the session goes on without this form"
+            self.dead = f"the session could not be restored ({exc})"
+            return self.dead
+        return ""
+
+
+def _literals(form: Any) -> dict[tuple[type, str], Any]:
+    """The atoms of a form that a machine must be built knowing (numbers, strings, the
+    extensions' names), by (type, text)."""
+    out: dict[tuple[type, str], Any] = {}
+    stack = [form]
+    while stack:  # no recursion: a form may nest deeper than Python's stack
+        x = stack.pop()
+        if isinstance(x, list):
+            stack.extend(reversed(x))
+        elif atom_type(x) in ("number", "string") or (
+            isinstance(x, Symbol) and x.name in EXTENSION_PRIMITIVES
+        ):
+            out.setdefault((type(x), str(x)), x)
+    return out
 
 
 def repl(
@@ -211,7 +275,16 @@ def repl(
     One machine serves the whole session (a fresh one after a stop of the machine).
     """
     err = err or out
-    session = Session(backend, seed=seed, sizes=sizes, max_steps=max_steps)
+    expected: list[Any] = []
+    if not prompts:
+        # A script: read it to its end, so one machine built for its atoms serves it all
+        # (input that does not read is left to the session to report, form by form).
+        lines = list(lines)
+        try:
+            expected = read_all("\n".join(x.rstrip("\n") for x in lines), FILENAME)
+        except ReaderError:
+            pass
+    session = Session(backend, seed=seed, sizes=sizes, max_steps=max_steps, expected=expected)
     source: Iterator[str] = iter(lines)
     while not session.halted:  # (halt) ends the session as the end of input does
         if prompts:
