@@ -358,6 +358,28 @@ def test_deep_input_is_refused_at_its_place_in_every_reader(tmp_path, program) -
     assert res.stdout == "z\nz\n"  # the session went on
 
 
+# -- run: a stop of the machine names the file and the place ----------------------------------
+def test_run_names_the_expression_a_stack_overflow_stopped_in(tmp_path) -> None:
+    prog = tmp_path / "deep.lisp"
+    prog.write_text("(print 'before)\n(defun f (x) (cons x (f x)))\n(print (f 'a))\n")
+    res = cli("run", str(prog))
+    assert res.returncode == 1 and "Traceback" not in res.stderr, res.stderr
+    # the call (f x) at 2:22, in whose evaluation the stack ran out
+    assert res.stderr.startswith(f"{prog}:2:22: the machine stopped: "), res.stderr
+    assert "stack overflow" in res.stderr and res.stderr.count("\n") == 1
+
+
+def test_run_names_the_read_and_the_input_a_stack_overflow_stopped_in(tmp_path) -> None:
+    prog = tmp_path / "reader.lisp"
+    prog.write_text("(print (read))\n")
+    data = tmp_path / "long.txt"
+    data.write_text("(" + " ".join(f"a{i}" for i in range(600)) + ")\n")
+    res = cli("run", str(prog), "--input", str(data))
+    assert res.returncode == 1 and "Traceback" not in res.stderr, res.stderr
+    assert res.stderr.startswith(f"{prog}:1:8: the machine stopped reading {data}: "), res.stderr
+    assert "stack overflow" in res.stderr
+
+
 # -- the piped REPL --------------------------------------------------------------------------
 def test_a_piped_repl_names_the_form_of_an_uncaught_error() -> None:
     res = cli("repl", stdin="(print 'a)\n  (foo)\n(print 'b)\n")

@@ -52,12 +52,14 @@ __all__ = [
     "EXIT_USAGE",
     "EXIT_MISMATCH",
     "MODES",
+    "MachineStop",
     "Outcome",
     "make_sizes",
     "run_exprs",
     "run_file",
     "split_error",
     "error_message",
+    "stop_message",
     "stats",
     "build_minimum",
     "sizes_problem",
@@ -249,7 +251,10 @@ def run_exprs(
     times: list[int | None] = []
     while True:
         machine.max_steps = max_steps - machine.timesteps
-        reason, printed, mismatch = _feed(machine, feed)
+        try:
+            reason, printed, mismatch = _feed(machine, feed)
+        except MachineError as exc:
+            raise MachineStop(str(exc), machine) from exc
         tokens += [s for _, s in printed]
         times += [t for t, _ in printed]
         # A program that reads past its input gets NIL, like an end-of-file value; a
@@ -272,6 +277,47 @@ def _feed(machine: Machine, exprs: list[Any]) -> tuple[str, list[tuple[int | Non
     return reason, printed, None
 
 
+class MachineStop(MachineError):
+    """The machine stopped itself in a run of run_exprs (a stack overflow, a full
+    memory, the self-check): the MachineError, with the stopped `machine`, whose
+    registers tell where it was (:func:`stop_message`)."""
+
+    def __init__(self, message: str, machine: Machine) -> None:
+        super().__init__(message)
+        self.machine = machine
+
+
+def _ex_place(machine: Machine, path: str) -> tuple[str, str]:
+    """(where, more): the source place of the expression in the machine's ex register
+    (the file when the machine cannot tell), and where else the same expression is."""
+    built = machine.built
+    region = built.net.region("ex")
+    name = region.symbol if built.symbolic else region.decode_output()[0]
+    places = built.image.where.get(name, []) if name in built.image.cells else []
+    if not places:
+        return path, ""
+    also = ", ".join(f"{p.line}:{p.column}" for p in places[1:])
+    return str(places[0]), f" (the same expression is also at {also})" if also else ""
+
+
+def stop_message(stop: MachineStop, path: str, input_path: str | None = None) -> str:
+    """Take a stop of the machine in a run of the program at `path`; return
+    ``file:line:col: the machine stopped[ reading INPUT]: <why>`` at the expression the
+    machine was evaluating when it stopped (the ex register holds it: the call whose
+    evaluation overflowed the stack, or the (read) that was reading the input)."""
+    where, more = _ex_place(stop.machine, path)
+    built = stop.machine.built
+    ctrl = built.net.region("ctrl")
+    state = ctrl.symbol if built.symbolic else ctrl.decode_output()[0]
+    routine = str(state or "").split("/")[0]
+    reading = f" reading {input_path}" if input_path and routine in _READ_ROUTINES else ""
+    return f"{where}: the machine stopped{reading}: {stop}{more}"
+
+
+# The reader's routines (vm.routines.reader): a stop in them is a stop reading input.
+_READ_ROUTINES = ("read_expr", "read_list", "intern", "prim_read")
+
+
 def error_message(outcome: Outcome, path: str, error: str) -> str:
     """Take the outcome of a run that stopped on an uncaught error; return the message
     ``file:line:col: uncaught error:... <what>``, with the place in the source where it
@@ -285,13 +331,9 @@ def error_message(outcome: Outcome, path: str, error: str) -> str:
     region = built.net.region("ex")
     name = region.symbol if built.symbolic else region.decode_output()[0]
     cell = built.image.cells.get(name) if name else None
-    places = built.image.where.get(name, []) if cell is not None else []
     what = f" {cell.symbol}" if cell is not None and cell.symbol else ""
-    if not places:
-        return f"{path}: uncaught {error}{what}"
-    also = ", ".join(f"{p.line}:{p.column}" for p in places[1:])
-    more = f" (the same expression is also at {also})" if also else ""
-    return f"{places[0]}: uncaught {error}{what}{more}"
+    where, more = _ex_place(outcome.machine, path)
+    return f"{where}: uncaught {error}{what}{more}"
 
 
 def split_error(result: RunResult | Outcome) -> tuple[str, str | None]:
@@ -382,6 +424,9 @@ def run_file(
             max_steps=max_steps,
             layout=layout,
         )
+    except MachineStop as stop:
+        print(stop_message(stop, path, input_path), file=err)
+        return EXIT_ERROR
     except MachineError as exc:
         print(f"neuroceril run: {exc}", file=err)
         return EXIT_ERROR
