@@ -1,0 +1,515 @@
+; Plan generation on the machine (the paper's first limitation): the explanation's
+; top-level intentions, which the inference program (lisp/ceril.lisp, paper accounting
+; or interleaved order) has just left in memory, refined top-down through the knowledge
+; base into the four Baxter primitives for the robot's current world, then watched as
+; the robot runs them. python/neuroceril/robot/machine_plan.py makes the program: the
+; inference program, this file and the KB's planning tables (`way`, one per schema and
+; admissible order of its effects), with a loop that serves both.
+;
+; Input, after the demonstration and its `explain`:
+;   world  facts (object property value) ...  plan
+;       the robot's world, then: print <plan> and the commands, one per line, <end>; or
+;       <no-plan>, the intention that has none, the reason, <end>. Nothing is printed
+;       for an intention skipped (its demonstrated changes already hold).
+;   did ok|refused  world facts ...  look
+;       the robot ran the next command (or refused it) and this is the world it sees:
+;       print <ok> when it is the world the plan predicted; else <diverged>, the first
+;       fact that differs (or the command refused), and the new plan from the world seen.
+;
+; The search. A top-level intention is refined whole, depth first, over an agenda of
+; what is left to do: a task (head . demonstrated record), the rest of a schema's
+; effects (<eff> effects bindings demonstrated-children mark) and the intention's own
+; goal (<goal> . facts). A free parameter is chosen from the world by its kind (the
+; KB's analysis, plan.param_kinds), the demonstrated value first; each choice is a
+; closure called on each candidate in turn, which returns true when the rest of the
+; agenda succeeded, so backtracking is the return of false, and the world's changes are
+; undone from TRAIL. A constraint is tested as soon as its variables are bound, against
+; the world at the start of its intention (`was` reads back through TRAIL to the mark).
+; The intentions run one after another, in the given order where it runs: one that has
+; no refinement in the world reached gives its place to the next ones, and the plan
+; fails only when none of those left can start. A refinement counts only if it reaches
+; its intention's own goal (what its demonstrated actions set and no other intention
+; does) and a plan only if it reaches the whole goal; when the whole sequence does not
+; (a plan resumed after an interruption, where an earlier intention cannot be redone),
+; the shortest suffix of the intentions that does is the plan.
+;
+; Data:  way      (type types arity kinds test . effects)  kinds: the parameters';
+;                 test: (lambda (bs) ...) of the constraints bound at the start, or NIL
+;        effect   (kinds prefs test head)   kinds: of the variables it binds first;
+;                 prefs: (lambda (kid-head) ...) their demonstrated values; head:
+;                 (lambda (bs) ...) the subtask
+;        bindings values, newest first (the compiler knows each variable's place)
+;        goal     ((object property . value) ...)
+;        TRAIL    ((object property . old) ...) newest first; old <absent>: none
+
+(var WAYS (makehash))        ; cause type -> its ways, in the KB's order
+(var PRIMITIVE (makehash))   ; the four primitives -> their argument kinds
+(var TRAIL NIL)              ; the changes made to WORLD while planning, newest first
+(var STEPS NIL)              ; the plan so far, newest first
+(var *mark* NIL)             ; the TRAIL where the intention being tested began
+(var FUEL NIL)               ; what is left of one intention's search (BUDGET's tail)
+(var WHY NIL)                ; the first reason the intention being refined met
+(var LOADING NIL)            ; the world being read (facts)
+(var KNOWN NIL)              ; object -> true, of the world being read
+(var OBJECTS NIL) (var GRIPPERS NIL) (var SWITCHES NIL) (var NUMBERS NIL) (var ANY NIL)
+(var TOPS NIL)               ; the top-level intentions: (record goal own-goal) ...
+(var WHOLE NIL)              ; the whole goal, the later value winning
+(var AHEAD NIL)              ; the commands planned and not yet run, in order
+(var SEEN NIL)               ; the facts of the world the robot sees
+(var OUTCOME NIL)            ; ok or refused: what the robot said of the last command
+
+(defun way (type types arity kinds test effects)
+  (sethash type (cons (cons type (cons types (cons arity (cons kinds (cons test effects)))))
+                      (gethash type WAYS))
+           WAYS))
+
+;;; The world: WORLD's tables (common's), plain values, changed through the trail. The
+;;; tables the physics reads most are held in globals too (AT, GRIPPING ...), and BELOW
+;;; keeps, per place, the objects at it, so that no question walks the whole world.
+
+(var AT NIL) (var OFFSET NIL) (var GRIPPING NIL) (var IDENTITY NIL) (var OPEN NIL)
+(var STATE NIL) (var ARM NIL) (var BELOW NIL)
+(defun get (obj p)           ; obj's p now, NIL when it has none
+  (let ((tbl (gethash p WORLD))) (if tbl (gethash obj tbl) NIL)))
+(defun put (obj p v)         ; set obj's p, remembering the old value (no change: nothing)
+  (let ((tbl (gethash p WORLD)))
+    (if tbl NIL (progn (setq tbl (makehash)) (sethash p tbl WORLD)))
+    (cond ((not (checkhash obj tbl))
+           (setq TRAIL (cons (cons obj (cons p '<absent>)) TRAIL)) (sethash obj v tbl)
+           (if (eq p 'at) (below obj NIL v) NIL))
+          ((eq (gethash obj tbl) v) NIL)
+          (true (setq TRAIL (cons (cons obj (cons p (gethash obj tbl))) TRAIL))
+                (if (eq p 'at) (below obj (gethash obj tbl) v) NIL)
+                (sethash obj v tbl)))))
+(defun below (obj from to)   ; obj leaves place `from` for `to` (NIL: none)
+  (if from (sethash from (drop-one obj (gethash from BELOW)) BELOW) NIL)
+  (if to (sethash to (cons obj (gethash to BELOW)) BELOW) NIL))
+(defun undo (mark)           ; back to the world of TRAIL's tail `mark`
+  (if (eq TRAIL mark)
+      NIL
+      (let ((e (car TRAIL)))
+        (if (eq (cadr e) 'at)
+            (below (car e) (gethash (car e) AT) (if (eq (cddr e) '<absent>) NIL (cddr e)))
+            NIL)
+        (if (eq (cddr e) '<absent>)
+            (remhash (car e) (gethash (cadr e) WORLD))
+            (sethash (car e) (cddr e) (gethash (cadr e) WORLD)))
+        (setq TRAIL (cdr TRAIL))
+        (undo mark))))
+(defun was (obj p)           ; obj's p at *mark*; raises when unknown (as common's prop)
+  (let ((tbl (gethash p WORLD)))
+    (let ((v (back obj p (if (checkhash obj tbl) (gethash obj tbl) '<absent>) TRAIL)))
+      (if (eq v '<absent>) (raise) v))))
+(defun back (obj p v tr)
+  (cond ((eq tr *mark*) v)
+        ((and (eq (caar tr) obj) (eq (cadr (car tr)) p)) (back obj p (cddr (car tr)) (cdr tr)))
+        (true (back obj p v (cdr tr)))))
+
+; Reading a world: each fact as it comes; its objects and values make the domains.
+(var VALUES NIL)             ; value -> true, of the world being read
+(defun loading ()
+  (print '<begin>)             ; (the machine's counts start again here)
+  (setq LOADING (makehash)) (setq KNOWN (makehash)) (setq VALUES (makehash))
+  (setq OBJECTS NIL) (setq GRIPPERS NIL) (setq SWITCHES NIL) (setq NUMBERS NIL)
+  (setq ANY NIL))
+(defun fact (c)
+  (let ((tbl (gethash (cadr c) LOADING)))
+    (if tbl NIL (progn (setq tbl (makehash)) (sethash (cadr c) tbl LOADING)))
+    (sethash (car c) (caddr c) tbl)
+    (if (checkhash (car c) KNOWN) NIL
+        (progn (sethash (car c) true KNOWN) (setq OBJECTS (cons (car c) OBJECTS)) (value (car c))))
+    (value (caddr c))
+    (cond ((eq (cadr c) 'arm) (setq GRIPPERS (cons (car c) GRIPPERS)))
+          ((and (eq (cadr c) 'identity) (eq (caddr c) 'DockSwitch))
+           (setq SWITCHES (cons (car c) SWITCHES)))
+          (true NIL))))
+(defun value (v)             ; a value of the world, for the domains of kinds
+  (if (checkhash v VALUES) NIL
+      (progn (sethash v true VALUES)
+             (setq ANY (cons v ANY))
+             (if (eq (type-of v) 'number) (setq NUMBERS (cons v NUMBERS)) NIL))))
+(defun loaded ()             ; the world read becomes WORLD, its domains in its order
+  (setq WORLD LOADING) (setq LOADING NIL) (setq TRAIL NIL)
+  (dolist (p '(gripping at offset open state identity arm))
+    (if (gethash p WORLD) NIL (sethash p (makehash) WORLD)))
+  (setq AT (gethash 'at WORLD)) (setq OFFSET (gethash 'offset WORLD))
+  (setq GRIPPING (gethash 'gripping WORLD)) (setq IDENTITY (gethash 'identity WORLD))
+  (setq OPEN (gethash 'open WORLD)) (setq STATE (gethash 'state WORLD))
+  (setq ARM (gethash 'arm WORLD))
+  (setq BELOW (makehash))
+  (setq OBJECTS (reverse OBJECTS))
+  (dolist (o OBJECTS) (below o NIL (gethash o AT)))
+  (setq GRIPPERS (reverse GRIPPERS)) (setq SWITCHES (reverse SWITCHES))
+  (setq NUMBERS (reverse NUMBERS))
+  (dolist (v '(2.0 1.0)) (if (checkhash v VALUES) NIL (setq NUMBERS (append NUMBERS (list v)))))
+  (setq ANY (reverse ANY))
+  (dolist (v '(true false)) (if (checkhash v VALUES) NIL (setq ANY (append ANY (list v))))))
+(defun reverse (l) (rev l NIL))
+(defun rev (l acc) (if l (rev (cdr l) (cons (car l) acc)) acc))
+(defun append (a b) (if a (cons (car a) (append (cdr a) b)) b))
+(defun drop-one (x l) (cond ((not l) NIL) ((eq (car l) x) (cdr l)) (true (cons (car l) (drop-one x (cdr l))))))
+
+(defun domain (kind)         ; the world's values of a kind, in the world's order
+  (cond ((eq kind 'gripper) GRIPPERS)
+        ((eq kind 'object) OBJECTS)
+        ((eq kind 'place) OBJECTS)
+        ((eq kind 'offset) '(true false))
+        ((eq kind 'switch) SWITCHES)
+        ((eq kind 'value) NUMBERS)
+        (true ANY)))
+(defun fits-kind (v kind)    ; may the demonstrated value v be chosen here?
+  (cond ((eq kind 'gripper) (checkhash v ARM))
+        ((eq kind 'object) (checkhash v KNOWN))
+        ((eq kind 'place) (checkhash v KNOWN))
+        ((eq kind 'offset) (or (eq v 'true) (eq v 'false)))
+        ((eq kind 'switch) (eq (gethash v IDENTITY) 'DockSwitch))
+        ((eq kind 'value) (eq (type-of v) 'number))
+        (true (checkhash v VALUES))))
+
+;;; The physics of the four primitives (as python/neuroceril/robot/primitives.py): what
+;;; each requires, as the reason it is refused (NIL: it can run), and what it changes.
+
+(defun holding (g) (let ((v (gethash g GRIPPING))) (if (eq v 'none) NIL v)))
+(defun holder (obj) (holder-in obj GRIPPERS))
+(defun holder-in (obj gs)
+  (cond ((not gs) NIL) ((eq (gethash (car gs) GRIPPING) obj) (car gs)) (true (holder-in obj (cdr gs)))))
+(defun drawer (o) (eq (gethash o IDENTITY) 'DockDrawer))
+(defun fixed (o)
+  (let ((i (gethash o IDENTITY)))
+    (or (eq (get o 'fixed) 'true) (eq i 'DockCase) (eq i 'DockSlot) (eq i 'DockSwitch))))
+(defun container (obj) (inside obj (gethash obj AT) OBJECTS))   ; the drawer obj is in
+(defun inside (obj cur fuel)
+  (cond ((not cur) (if (eq (gethash obj IDENTITY) 'DockSlot) (get obj 'drawer) NIL))
+        ((not fuel) NIL)
+        ((eq (gethash cur IDENTITY) 'DockDrawer) cur)
+        ((eq (gethash cur IDENTITY) 'DockSlot) (get cur 'drawer))
+        (true (inside obj (gethash cur AT) (cdr fuel)))))
+(defun closed-in (obj)       ; the closed drawer obj is in, or NIL
+  (let ((d (container obj))) (if (and d (not (eq (gethash d OPEN) 'true))) d NIL)))
+(defun lock (obj)            ; the switch that locks obj in its slot, or NIL
+  (let ((slot (gethash obj AT)))
+    (if (eq (gethash slot IDENTITY) 'DockSlot)
+        (let ((sw (get slot 'switch)))
+          (cond ((not sw) NIL)
+                ((not (gethash sw STATE)) NIL)
+                ((eq (gethash sw STATE) 2.0) NIL)
+                (true sw)))
+        NIL)))
+(defun resting (obj os)      ; an object resting on obj (at obj, offset false), or NIL
+  (cond ((not os) NIL)
+        ((and (eq (gethash (car os) OFFSET) 'false) (not (eq (car os) obj))) (car os))
+        (true (resting obj (cdr os)))))
+(defun under (cur held fuel) ; does `cur` rest (through `at`) on held?
+  (cond ((not cur) false) ((not fuel) false) ((eq cur held) true)
+        (true (under (gethash cur AT) held (cdr fuel)))))
+(defun occupants (held os n) ; how many of os (a slot's) take up room: held is lifted out
+  (cond ((not os) n)
+        ((and (not (eq (car os) held)) (not (holder (car os)))) (occupants held (cdr os) (+ n 1)))
+        (true (occupants held (cdr os) n))))
+
+(defun refused (head)        ; why primitive `head` cannot run now, or NIL
+  (let ((p (car head)) (g (cadr head)))
+    (cond ((not (checkhash g ARM)) (list 'not-a-gripper g))
+          ((eq (get g 'available) 'false) (list 'arm-busy g))
+          ((eq p 'move_arm_and_grasp) (grasp-refused g (caddr head)))
+          ((eq p 'move_grasped_object) (move-refused g (caddr head) (cadddr head)))
+          ((eq p 'release) (if (holding g) NIL (list 'holds-nothing g)))
+          (true (press-refused g (caddr head) (cadddr head))))))
+(defun grasp-refused (g obj)
+  (cond ((not (checkhash obj KNOWN)) (list 'unknown-object obj))
+        ((holding g) (list 'already-holds g (holding g)))
+        ((checkhash obj ARM) (list 'is-a-gripper obj))
+        ((holder obj) (list 'held-by obj (holder obj)))
+        ((fixed obj) (list 'fixed obj))
+        ((resting obj (gethash obj BELOW)) (list 'rests-on (resting obj (gethash obj BELOW)) obj))
+        ((drawer obj) NIL)
+        ((closed-in obj) (list 'in-closed-drawer obj (closed-in obj)))
+        ((lock obj) (list 'locked obj (gethash obj AT) (lock obj) (gethash (lock obj) STATE)))
+        (true NIL)))
+(defun move-refused (g place offset)
+  (let ((held (holding g)))
+    (cond ((not held) (list 'holds-nothing g))
+          ((not (or (eq offset 'true) (eq offset 'false))) (list 'bad-offset offset))
+          ((not (checkhash place KNOWN)) (list 'unknown-place place))
+          ((drawer held) (drawer-refused held place offset))
+          ((eq place held) (list 'onto-itself held))
+          ((checkhash place ARM) (list 'not-a-place place))
+          ((eq (gethash place IDENTITY) 'DockSwitch) (list 'not-a-place place))
+          ((holder place) (list 'held-by place (holder place)))
+          ((closed-in place) (list 'into-closed-drawer held (closed-in place)))
+          ((and (eq (gethash place IDENTITY) 'DockSlot)
+                (<= (if (get place 'capacity) (get place 'capacity) 1)
+                    (occupants held (gethash place BELOW) 0)))
+           (list 'full place))
+          ((under place held OBJECTS) (list 'rests-on place held))
+          (true NIL))))
+(defun drawer-refused (d place offset)
+  (cond ((and (get d 'housing) (not (eq place (get d 'housing)))) (list 'housing d (get d 'housing)))
+        ((eq offset 'false) (closing-on d GRIPPERS))
+        (true NIL)))
+(defun closing-on (d gs)     ; a gripper holding something inside drawer d, as a reason
+  (cond ((not gs) NIL)
+        ((and (holding (car gs)) (not (eq (holding (car gs)) d))
+              (eq (container (holding (car gs))) d))
+         (list 'holds-inside d (car gs) (holding (car gs))))
+        (true (closing-on d (cdr gs)))))
+(defun press-refused (g sw v)
+  (cond ((holding g) (list 'press-holding g (holding g)))
+        ((not (eq (gethash sw IDENTITY) 'DockSwitch)) (list 'not-a-switch sw))
+        ((not (eq (type-of v) 'number)) (list 'not-a-number v))
+        ((closed-in (get sw 'slot)) (list 'switch-in-closed-drawer sw (closed-in (get sw 'slot))))
+        (true NIL)))
+
+(defun act (head)            ; what primitive `head` changes, through the trail
+  (let ((p (car head)) (g (cadr head)))
+    (cond ((eq p 'move_arm_and_grasp) (put g 'gripping (caddr head)))
+          ((eq p 'release) (put g 'gripping 'none))
+          ((eq p 'press_dock_toggle) (put (caddr head) 'state (cadddr head)))
+          ((drawer (holding g)) (put (holding g) 'open (cadddr head)))
+          (true (put (holding g) 'at (caddr head)) (put (holding g) 'offset (cadddr head))))))
+
+;;; Goals: what a demonstrated intention's actions set (primitives.effects), hands apart.
+
+(var HANDS NIL)              ; gripper -> what it holds, along the demonstration
+(defun head-of (rec) (if (eq (type-of (car rec)) 'cons) (car rec) rec))
+(defun leaves (rec acc)      ; rec's observed actions, in order, before acc
+  (if (eq (type-of (car rec)) 'cons)
+      (progn (dolist (k (cdr rec)) (setq acc (leaves k acc))) acc)
+      (cons rec acc)))
+(defun sets (a goal)         ; goal after action a
+  (let ((p (car a)) (g (cadr a)))
+    (cond ((eq p 'move_arm_and_grasp) (sethash g (caddr a) HANDS) goal)
+          ((eq p 'release) (sethash g NIL HANDS) goal)
+          ((eq p 'press_dock_toggle) (setting (caddr a) 'state (cadddr a) goal))
+          ((not (eq p 'move_grasped_object)) goal)
+          ((not (gethash g HANDS)) goal)
+          ((drawer (gethash g HANDS)) (setting (gethash g HANDS) 'open (cadddr a) goal))
+          (true (setting (gethash g HANDS) 'offset (cadddr a)
+                         (setting (gethash g HANDS) 'at (caddr a) goal))))))
+(defun setting (obj p v goal)
+  (cons (cons obj (cons p v)) (unset obj p goal)))
+(defun unset (obj p goal)
+  (cond ((not goal) NIL)
+        ((and (eq (caar goal) obj) (eq (cadr (car goal)) p)) (cdr goal))
+        (true (cons (car goal) (unset obj p (cdr goal))))))
+(defun goal-of (rec)
+  (let ((goal NIL)) (dolist (a (leaves rec NIL)) (setq goal (sets a goal))) goal))
+(defun met (goal)            ; every fact holds, no object of it in a hand (empty: met)
+  (cond ((not goal) true)
+        ((not (eq (get (caar goal) (cadr (car goal))) (cddr (car goal)))) false)
+        ((holder (caar goal)) false)
+        (true (met (cdr goal)))))
+(defun reached (goal) (if goal (met goal) false))   ; an empty goal says nothing
+
+; The intentions and their goals: TOPS, each (record goal own), and WHOLE. A table per
+; property of who sets each object's (COUNT: the record, or <many>) and its last value
+; (FINAL), so that a long demonstration costs a lookup a fact, not a walk of the goal.
+(var COUNT NIL) (var FINAL NIL)
+(defun intentions (recs)
+  (setq HANDS (makehash)) (setq COUNT (makehash)) (setq FINAL (makehash))
+  (let ((tops NIL) (keys NIL))
+    (dolist (r recs)
+      (let ((goal (goal-of r)))
+        (dolist (f goal)
+          (let ((tbl (gethash (cadr f) COUNT)))
+            (if tbl NIL (progn (setq tbl (makehash)) (sethash (cadr f) tbl COUNT)
+                               (sethash (cadr f) (makehash) FINAL)))
+            (if (checkhash (car f) tbl)
+                (sethash (car f) '<many> tbl)
+                (progn (sethash (car f) r tbl) (setq keys (cons f keys))))
+            (sethash (car f) (cddr f) (gethash (cadr f) FINAL))))
+        (setq tops (cons (cons r goal) tops))))
+    (setq WHOLE NIL)
+    (dolist (f keys)
+      (setq WHOLE (cons (cons (car f) (cons (cadr f) (gethash (car f) (gethash (cadr f) FINAL))))
+                        WHOLE)))
+    (setq TOPS NIL)
+    (dolist (x tops) (setq TOPS (cons (list (car x) (cdr x) (own (car x) (cdr x))) TOPS)))))
+(defun own (r goal)          ; the facts of goal that only r sets
+  (cond ((not goal) NIL)
+        ((eq (gethash (caar goal) (gethash (cadr (car goal)) COUNT)) r) (cons (car goal) (own r (cdr goal))))
+        (true (own r (cdr goal)))))
+
+;;; The search.
+
+(defun note-why (why) (if WHY NIL (setq WHY why)))
+(defun tick ()
+  (if FUEL (setq FUEL (cdr FUEL)) (progn (note-why (list 'search-budget)) (raise))))
+
+(defun seek (ag)             ; do the agenda: true, or false with the world as it was
+  (tick)
+  (cond ((not ag) true)
+        ((eq (caar ag) '<goal>)
+         (if (met (cdar ag)) (seek (cdr ag)) (progn (note-why (cons 'misses (cdar ag))) false)))
+        ((eq (caar ag) '<eff>) (next-effect (car ag) (cdr ag)))
+        ((gethash (car (cadr (car ag))) PRIMITIVE) (primitive (cadr (car ag)) (cddr (car ag)) (cdr ag)))
+        (true (task (cadr (car ag)) (cddr (car ag)) (cdr ag)))))
+
+(defun choose (kind pref k)  ; call k on each candidate of kind, pref first, until true
+  (cond ((eq pref NIL) (choose-in (domain kind) pref k))   ; (a value may be false)
+        ((not (fits-kind pref kind)) (choose-in (domain kind) pref k))
+        ((k pref) true)
+        (true (choose-in (domain kind) pref k))))
+(defun choose-in (vals pref k)
+  (cond ((not vals) false)
+        ((eq (car vals) pref) (choose-in (cdr vals) pref k))
+        ((k (car vals)) true)
+        (true (choose-in (cdr vals) pref k))))
+
+(defun primitive (head demo ag)
+  (if (not (eq (cadr head) '<free>))
+      (run head ag)
+      (choose 'gripper (cadr (head-of demo))
+              (lambda (g) (run (cons (car head) (cons g (cddr head))) ag)))))
+(defun run (head ag)         ; a grasp of what the gripper holds, or no change: no step
+  (if (and (eq (car head) 'move_arm_and_grasp) (eq (gethash (cadr head) GRIPPING) (caddr head)))
+      (seek ag)
+      (let ((why (refused head)) (mark TRAIL) (steps STEPS))
+        (cond (why (note-why (cons head why)) false)
+              (true (act head)
+                    (if (eq TRAIL mark) NIL (setq STEPS (cons head STEPS)))
+                    (if (seek ag) true (progn (undo mark) (setq STEPS steps) false)))))))
+
+(defun task (head demo ag)   ; an intention: its ways, those the demonstration fits first
+  (cond ((not (gethash (car head) WAYS)) (note-why (list 'no-schema (car head))) false)
+        ((and demo (eq (type-of (car demo)) 'cons) (reached (goal-of-sub demo))) (seek ag))
+        (true
+         (let ((kids (if (and demo (eq (type-of (car demo)) 'cons)) (reverse (cdr demo)) NIL))
+               (ways (gethash (car head) WAYS)))
+           (or (ways-of head demo kids ways true ag) (ways-of head demo kids ways false ag))))))
+(defun goal-of-sub (rec)     ; a demonstrated sub-intention's changes (its own hands)
+  (let ((hands HANDS))
+    (setq HANDS (makehash))
+    (let ((goal (goal-of rec))) (setq HANDS hands) goal)))
+(defun ways-of (head demo kids ways fitting ag)
+  (cond ((not ways) false)
+        ((and (eq (fits kids (cadr (car ways))) fitting) (begin (car ways) head demo kids ag)) true)
+        (true (ways-of head demo kids (cdr ways) fitting ag))))
+(defun fits (kids types)     ; do the demonstrated children have the way's effect types?
+  (cond ((not kids) (if types false true))
+        ((not types) false)
+        ((eq (car (head-of (car kids))) (car types)) (fits (cdr kids) (cdr types)))
+        (true false)))
+(defun begin (w head demo kids ag)   ; w = (type types arity kinds test . effects)
+  (if (same-length (cdr head) (caddr w))
+      (params (cdr head) (cadddr w) (cdr (head-of demo)) NIL w (if (fits kids (cadr w)) kids NIL) TRAIL ag)
+      (progn (note-why (list 'arity head)) false)))
+(defun same-length (a b)
+  (cond ((not a) (not b)) ((not b) false) (true (same-length (cdr a) (cdr b)))))
+(defun params (args kinds prefs bs w kids mark ag)   ; bind the parameters, a free one chosen
+  (cond ((not args) (effects bs w kids mark ag))
+        ((not (eq (car args) '<free>)) (params (cdr args) (cdr kinds) (cdr prefs) (cons (car args) bs) w kids mark ag))
+        (true (choose (car kinds) (car prefs)
+                      (lambda (v) (params (cdr args) (cdr kinds) (cdr prefs) (cons v bs) w kids mark ag))))))
+(defun holds (test bs)       ; the constraints bound now (NIL: none), read at *mark*
+  (if test (test bs) true))
+(defun effects (bs w kids mark ag)
+  (setq *mark* mark)
+  (if (holds (car (cdr (cdddr w))) bs)
+      (seek (cons (list '<eff> (cdr (cdr (cdddr w))) bs kids mark) ag))
+      (progn (note-why (list 'constraint (car w))) false)))
+(defun next-effect (item ag) ; item = (<eff> effects bs kids mark)
+  (let ((e (car (cadr item))) (kids (cadddr item)))
+    (frees (car e) ((cadr e) (if kids (head-of (car kids)) NIL)) (caddr item) e (cdr (cadr item))
+           kids (car (cdr (cdddr item))) ag)))
+(defun frees (kinds prefs bs e rest kids mark ag)    ; bind the effect's new variables
+  (if kinds
+      (choose (car kinds) (car prefs)
+              (lambda (v) (frees (cdr kinds) (cdr prefs) (cons v bs) e rest kids mark ag)))
+      (progn
+        (setq *mark* mark)
+        (if (holds (caddr e) bs)
+            (seek (cons (cons '<task> (cons ((cadddr e) bs) (car kids)))
+                        (if rest (cons (list '<eff> rest bs (cdr kids) mark) ag) ag)))
+            (progn (note-why (list 'constraint (car ((cadddr e) bs)))) false)))))
+
+;;; The intentions, one after another.
+
+(var BUDGET NIL)             ; one intention's search: a list of that many nodes (Python)
+(var FAILED NIL)             ; (record . why) of the first intention that had no refinement
+(defun loosen (head)         ; a top-level head with its grippers free: means, not ends
+  (cons (car head) (loose (cdr head) (kinds-of (car head)))))
+(defun kinds-of (type)
+  (if (gethash type PRIMITIVE) (gethash type PRIMITIVE) (cadddr (car (gethash type WAYS)))))
+(defun loose (args kinds)
+  (cond ((not args) NIL)
+        ((eq (car kinds) 'gripper) (cons '<free> (loose (cdr args) (cdr kinds))))
+        (true (cons (car args) (loose (cdr args) (cdr kinds))))))
+(defun refine (top)          ; top = (record goal own): true, its steps on STEPS
+  (if (reached (cadr top))
+      true
+      (let ((mark TRAIL) (steps STEPS) (rec (car top)))
+        (setq FUEL BUDGET) (setq WHY NIL)
+        (if (eq (try (seek (list (cons '<task> (cons (loosen (head-of rec)) rec))
+                                 (cons '<goal> (caddr top))))
+                     false)
+                true)
+            true
+            (progn (undo mark) (setq STEPS steps)
+                   (if FAILED NIL (setq FAILED (cons (head-of rec) WHY)))
+                   false)))))
+(defun serial (pending)      ; refine them all, the given order where it runs
+  (cond ((not pending) true)
+        (true (let ((top (first-refined pending)))
+                (if top (serial (drop-one top pending)) false)))))
+(defun first-refined (pending)
+  (cond ((not pending) NIL) ((refine (car pending)) (car pending)) (true (first-refined (cdr pending)))))
+(defun in-order (tops)       ; each in turn, the given order only
+  (cond ((not tops) true) ((refine (car tops)) (in-order (cdr tops))) (true false)))
+
+; The plan from the world now: empty when the goal holds; the whole sequence if it
+; reaches the goal; else the shortest suffix that does. Prints it; AHEAD holds it.
+(defun plan ()
+  (setq STEPS NIL) (setq FAILED NIL) (setq TRAIL NIL)
+  (cond ((reached WHOLE) (found))
+        ((and (serial TOPS) (met WHOLE)) (found))
+        (true (let ((failed FAILED)) (undo NIL) (setq STEPS NIL)
+                (if (suffix (tails (cdr TOPS) NIL)) NIL (no-plan failed))))))
+(defun suffix (tops)         ; the shortest suffix, in its order, that reaches the goal
+  (cond ((not tops) false)
+        ((and (in-order (car tops)) STEPS (met WHOLE)) (found) true)
+        (true (undo NIL) (setq STEPS NIL) (suffix (cdr tops)))))
+(defun tails (l acc) (if l (tails (cdr l) (cons l acc)) acc))   ; shortest first
+(defun found ()
+  (setq AHEAD (reverse STEPS))
+  (undo NIL)                 ; WORLD is the world the plan starts from again
+  (print '<plan>) (dolist (s AHEAD) (print s)) (print '<end>))
+(defun no-plan (failed)
+  (setq AHEAD NIL)
+  (print '<no-plan>)
+  (print (if failed (car failed) (list 'the-goal)))
+  (print (if failed (if (cdr failed) (cdr failed) (list 'unknown)) (cons 'misses WHOLE)))
+  (print '<end>))
+
+;;; Watching the robot: each command's predicted changes against the changes seen.
+
+(var SEEING false)           ; true between `did` and `look`: facts are what changed
+(defun planning (recs)       ; the world read is the robot's: plan the intentions recs
+  (loaded) (intentions recs) (plan))
+(defun did (outcome) (print '<begin>) (setq OUTCOME outcome) (setq SEEN NIL) (setq SEEING true))
+(defun look ()               ; after `did` and the changes seen: go on, or replan
+  (setq SEEING false)
+  (let ((cmd (car AHEAD)))
+    (setq TRAIL NIL)
+    (if (eq OUTCOME 'refused) NIL (if cmd (act cmd) NIL))
+    (let ((d (cond ((not cmd) (list 'no-command))
+                   ((eq OUTCOME 'refused) (list 'refused cmd))
+                   (true (differs SEEN TRAIL)))))
+      (undo NIL)                              ; WORLD: before the command, then
+      (dolist (f SEEN) (put (car f) (cadr f) (caddr f)))   ; what happened
+      (setq TRAIL NIL)
+      (setq AHEAD (cdr AHEAD))
+      (if d (progn (print '<diverged>) (print d) (plan)) (print '<ok>)))))
+(defun differs (seen predicted)   ; a change seen and not predicted, or the reverse
+  (cond ((not seen) (missing predicted))
+        ((eq (get (caar seen) (cadr (car seen))) (caddr (car seen))) (differs (cdr seen) predicted))
+        (true (cons 'seen (car seen)))))
+(defun missing (predicted)   ; a predicted change that was not seen
+  (cond ((not predicted) NIL)
+        ((seen-change (caar predicted) (cadr (car predicted)) SEEN) (missing (cdr predicted)))
+        (true (list 'not-seen (caar predicted) (cadr (car predicted))
+                    (get (caar predicted) (cadr (car predicted)))))))
+(defun seen-change (obj p facts)
+  (cond ((not facts) false)
+        ((and (eq (caar facts) obj) (eq (cadr (car facts)) p)) true)
+        (true (seen-change obj p (cdr facts)))))
