@@ -146,6 +146,10 @@ def _parser() -> argparse.ArgumentParser:
         "facts and the program spend, with a margin; at least 50000000)",
     )
 
+    from .robot.cli_imitate import add_parser as add_imitate
+
+    add_imitate(sub, _imitate_options)
+
     bat = sub.add_parser(
         "battery",
         help="run the Table 1 battery and draw Figures 6-8",
@@ -230,6 +234,24 @@ def _order_options(p: argparse.ArgumentParser) -> None:
         help="interleaved: an intention's next effect ends at most W actions after the one "
         "before it (default 6; a W beyond the demonstration's length is that length)",
     )
+
+
+def _imitate_options(p: argparse.ArgumentParser) -> None:
+    """The options `imitate` shares with `explain`."""
+    _backend_options(p)
+    _layout_option(p)
+    _accounting_option(p, ("paper", "lean"), "paper")
+    _order_options(p)
+
+
+def _imitate(args: argparse.Namespace) -> int:
+    """Run `neuroceril imitate` with parsed args; return the exit status."""
+    loaded = _load_demo_and_kb(args, "imitate")
+    if isinstance(loaded, int):
+        return loaded
+    from .robot.cli_imitate import run
+
+    return run(args, *loaded)
 
 
 def _accounting_option(p: argparse.ArgumentParser, choices: tuple[str, ...], default: str) -> None:
@@ -738,6 +760,8 @@ def main(argv: list[str] | None = None) -> int:
         return _explain(args)
     if args.command == "battery":
         return _battery(args)
+    if args.command == "imitate":
+        return _imitate(args)
     if args.command == "sweep":
         return _sweep(args)
     if args.command == "import":

@@ -332,6 +332,7 @@ class Imitation:
         nodes: int = NODES_PER_INTENTION,
         max_steps: int | None = None,
         world: World | None = None,
+        layout: str = "unified",
     ) -> None:
         infer.check_demo(demo, kb)
         self.demo, self.kb = demo, kb
@@ -345,7 +346,9 @@ class Imitation:
                 program, 4 * len(demo.actions) + 8, facts, headroom=3.0, inputs=inputs
             )
         budget = max_steps or infer.step_budget(demo) * 4
-        self.machine = Machine(program, backend, seed=seed, sizes=sizes, max_steps=budget)
+        self.machine = Machine(
+            program, backend, seed=seed, sizes=sizes, max_steps=budget, layout=layout
+        )
         self.counts: dict[str, dict[str, int]] = {
             "inference": dict.fromkeys(_COUNTED, 0),
             "planning": dict.fromkeys(_COUNTED, 0),
@@ -414,8 +417,9 @@ class Outcome:
     goal_reached: bool
     error: str | None
     replans: list[str] = field(default_factory=list)
-    counts: dict[str, dict[str, int]] = field(default_factory=dict)
+    counts: dict[str, dict[str, int] | None] = field(default_factory=dict)
     first_plan: list[Step] = field(default_factory=list)
+    explanation: str = ""  # what the machine printed of its explanation (TRACE)
 
 
 def changes(before: World, after: World) -> list[tuple[str, str, Value]]:
@@ -457,6 +461,7 @@ def imitate(
     seed: int = 0,
     max_replans: int = 8,
     goal: dict[tuple[str, str], Value] | None = None,
+    layout: str = "unified",
 ) -> Outcome:
     """Explain `demo` on the machine, plan for `world` (default: the demonstration's own
     start), run the plan in the World simulator with `faults`, replanning on the
@@ -465,7 +470,7 @@ def imitate(
     from .world import goal_of
 
     start = world if world is not None else world_for_demo(demo)
-    imi = Imitation(demo, kb, backend, seed=seed, world=start)
+    imi = Imitation(demo, kb, backend, seed=seed, world=start, layout=layout)
     planned = imi.plan(start)
     first = list(planned.steps)
     due = {f.at: f for f in faults}
@@ -490,4 +495,4 @@ def imitate(
             ahead = list(said.steps)
     target = goal if goal is not None else goal_of(demo, world_for_demo(demo))
     reached = not target or goal_reached(target, cur)
-    return Outcome(done, cur, reached, error, replans, imi.counts, first)
+    return Outcome(done, cur, reached, error, replans, dict(imi.counts), first, imi.explanation)
