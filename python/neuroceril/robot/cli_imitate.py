@@ -12,16 +12,18 @@ from __future__ import annotations
 import argparse
 import json
 import sys
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 from ..formats.demo import Demo
 from ..formats.errors import FormatError
 from ..formats.kb import KB
 from ..formats.outputs import cannot_write, output_problem
 from ..formats.reader import Symbol, read_all, to_source
-from .machine_plan import Fault, Outcome, Step, imitate
-from .plan import Command
 from .state import World, format_value
+
+if TYPE_CHECKING:  # (the machine's modules load the engine: only when `imitate` runs)
+    from .machine_plan import Fault, Outcome, Step
+    from .plan import Command
 
 __all__ = ["add_parser", "run", "outcome_json", "parse_fault"]
 
@@ -31,6 +33,8 @@ FAULT_KINDS = ("move", "slip", "refuse")
 def parse_fault(text: str) -> Fault:
     """``AT:KIND[:OBJ:TO]`` (AT the command's index from 0): ``3:slip``, ``0:refuse``,
     ``4:move:c4:table``. Raises argparse.ArgumentTypeError naming what is wrong."""
+    from .machine_plan import Fault
+
     parts = text.split(":")
     if len(parts) < 2 or not parts[0].isdigit() or parts[1] not in FAULT_KINDS:
         raise argparse.ArgumentTypeError(
@@ -113,6 +117,8 @@ def _world(args: argparse.Namespace, demo: Demo) -> World | int:
 
 
 def _command(step: Step, world: World) -> Command:
+    from .plan import Command
+
     g = str(step.args[0])
     arm = world.arm_of(g) if world.is_gripper(g) else g
     return Command(step.primitive, arm, tuple(format_value(a) for a in step.args[1:]))
@@ -152,6 +158,7 @@ def outcome_json(out: Outcome, start: World, planner: str, explanation: list[str
 def _python_plan(demo: Demo, kb: KB, world: World, args: argparse.Namespace) -> Outcome:
     """The reference path: the explanation on the machine, plan.py's plan in Python."""
     from ..inference.infer import explain
+    from .machine_plan import Outcome, Step
     from .plan import PlanError, goal_reached, plan
     from .world import goal_of, simulate, world_for_demo
 
@@ -230,6 +237,7 @@ def _picture(out: Outcome, start: World, path: str, title: str) -> None:
 def run(args: argparse.Namespace, demo: Demo, kb: KB) -> int:
     """Run `neuroceril imitate` (demo and KB already loaded); return the exit status."""
     from ..vm.machine import MachineError
+    from .machine_plan import imitate
 
     if args.order != "fixed" or args.accounting != "paper":
         print(
