@@ -49,6 +49,38 @@ def test_compiling_a_kb_costs_what_its_schemas_do(monkeypatch):
     assert small <= 20 * 1000
 
 
+def _reader_positions(monkeypatch: pytest.MonkeyPatch, text: str) -> tuple[int, int]:
+    """(source positions the LISP reader makes, tokens it yields) reading a KB's text."""
+    from neuroceril.formats import reader
+
+    made = 0
+
+    class Counted(reader.Pos):
+        def __init__(self, *args: object) -> None:
+            nonlocal made
+            made += 1
+            super().__init__(*args)
+
+    tokens = sum(1 for _ in reader._tokens(text, "kb.kb"))
+    monkeypatch.setattr(reader, "Pos", Counted)
+    parse_kb(text, "kb.kb")
+    monkeypatch.undo()
+    return made, tokens
+
+
+def test_reading_a_kb_costs_what_its_tokens_do(monkeypatch):
+    # The tokenizer stepped a character at a time between tokens and made a source
+    # position at each step (every blank and line break too): a KB of 5,000 schemas
+    # (980,560 characters, 270,000 tokens) made 425,000. Now it skips what separates
+    # tokens a match at a time and makes one position a token.
+    half, whole = _distinct_kb(2500), _distinct_kb(5000)
+    assert len(whole) > 900_000
+    made_half, tokens_half = _reader_positions(monkeypatch, half)
+    made, tokens = _reader_positions(monkeypatch, whole)
+    assert made == tokens and made_half == tokens_half
+    assert tokens <= 2.01 * tokens_half and tokens < len(whole) / 3
+
+
 def _copies(shared: Path, name: str, k: int) -> dict:
     """A transcript of the authors' demo `name` done k times over."""
     data = json.loads((shared / "corpus" / "ceril_baxter" / f"demo_{name}.json").read_text())

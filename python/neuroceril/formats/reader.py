@@ -172,25 +172,48 @@ def _located(value: Any, pos: Pos) -> Any:
     return value
 
 
+# One token (or a run of what separates tokens) at a position: the tokenizer steps from
+# match to match, not from character to character, and makes a Pos only for a token.
+_TOKEN = re.compile(
+    r"(?P<nl>\n)|(?P<blank>[ \t\r\f\v]+)"
+    r"|(?P<comment>[" + re.escape("".join(sorted(COMMENT_CHARS))) + r"][^\n]*)"
+    r"|(?P<punct>[()'])|(?P<string>\")"
+    r"|(?P<symbol>[" + re.escape("".join(sorted(SYMBOL_CHARS))) + r"]+)"
+)
+
+
 def _tokens(text: str, filename: str) -> Iterator[tuple[str, Any, Pos]]:
-    """Yield (kind, value, pos) with kind in '(', ')', "'", 'atom'."""
-    i, n, line, col = 0, len(text), 1, 1
+    """Yield (kind, value, pos) with kind in '(', ')', "'", 'atom'.
+
+    A column is counted from the start of its line (`start`, the index after the last
+    newline), so blanks, comments and symbols are skipped a match at a time."""
+    i, n, line, start = 0, len(text), 1, 0
+    match = _TOKEN.match
     while i < n:
-        c = text[i]
-        pos = Pos(filename, line, col)
-        if c == "\n":
-            i, line, col = i + 1, line + 1, 1
-        elif c in " \t\r\f\v":
-            i, col = i + 1, col + 1
-        elif c in COMMENT_CHARS:
-            while i < n and text[i] != "\n":
-                i += 1
-        elif c in "()'":
-            yield c, None, pos
-            i, col = i + 1, col + 1
-        elif c == '"':
+        m = match(text, i)
+        if m is None:
+            c = text[i]
+            shown = c if c.isprintable() else repr(c)
+            raise ReaderError(f"unexpected character '{shown}'", filename, line, i - start + 1)
+        kind = m.lastgroup
+        if kind == "nl":
+            i = start = i + 1
+            line += 1
+            continue
+        if kind == "blank" or kind == "comment":
+            i = m.end()
+            continue
+        pos = Pos(filename, line, i - start + 1)
+        if kind == "punct":
+            yield text[i], None, pos
+            i += 1
+        elif kind == "symbol":
+            j = m.end()
+            yield "atom", _atom(text[i:j], pos), pos
+            i = j
+        elif kind == "string":
             j, chars = i + 1, []
-            l2, c2 = line, col + 1
+            l2, c2 = line, pos.column + 1
             while True:
                 if j >= n:
                     raise ReaderError("unterminated string", filename, pos.line, pos.column)
@@ -211,23 +234,12 @@ def _tokens(text: str, filename: str) -> Iterator[tuple[str, Any, Pos]]:
                     continue
                 chars.append(d)
                 if d == "\n":
-                    l2, c2 = l2 + 1, 1
+                    l2, c2, start = l2 + 1, 1, j + 1
                 else:
                     c2 += 1
                 j += 1
             yield "atom", _located(String("".join(chars)), pos), pos
-            i, line, col = j + 1, l2, c2 + 1
-        elif c in SYMBOL_CHARS:
-            j = i
-            while j < n and text[j] in SYMBOL_CHARS:
-                j += 1
-            tok = text[i:j]
-            yield "atom", _atom(tok, pos), pos
-            col += j - i
-            i = j
-        else:
-            shown = c if c.isprintable() else repr(c)
-            raise ReaderError(f"unexpected character '{shown}'", filename, line, col)
+            i, line = j + 1, l2
 
 
 def _atom(tok: str, pos: Pos) -> Any:
