@@ -164,6 +164,25 @@ def test_an_attribute_never_stands_for_a_method_nor_a_global_for_an_attribute():
     assert run_source(src).output == "method attribute false global\n"
 
 
+@pytest.mark.parametrize("value", ["'a", "2", "2.0", '"s"', "true", "(lambda (x) x)", "(makehash)"])
+@pytest.mark.parametrize("prim", ["car", "cdr", "cadr", "cddr", "caddr"])
+def test_car_and_cdr_of_what_is_no_list_is_a_named_error(prim, value):
+    # they printed ? (no symbol) and went on; the argument's kind is checked in a step
+    # the primitive already takes, so a list costs no timestep more (the pinned counts)
+    res = run_source(f"(var x {value}) (print ({prim} x)) (print 'after)", backend="emulated")
+    assert res.error == "error:not-a-list" and res.reason == "halted", res.output
+    assert res.output.split() == ["error:not-a-list"]
+
+
+def test_car_and_cdr_of_a_list_or_NIL_cost_what_they_did():
+    src = "(var n NIL l '(a b c)) (print (car n) (cdr n) (car l) (cdr l) (cadr l) (caddr l))"
+    res = run_source(src, backend="check")
+    assert res.output == "NIL NIL a (b c) b c\n" and res.error is None
+    assert res.timesteps == 477  # as before the check
+    caught = run_source("(var x 'a) (print (try (car x) 'caught))")
+    assert caught.output == "caught\n"
+
+
 # -- where an uncaught error happened ------------------------------------------------
 def test_image_knows_where_each_cell_was_written():
     image = Image()

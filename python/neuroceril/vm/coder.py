@@ -47,6 +47,13 @@ class Coder:
         previous cell when that step begins)."""
         ctx = {"a": "car", "d": "cdr"}
         r.step(*first, bias("mctx", ctx[path[0]]))
+        self.walk_from(r, path, last=last)
+
+    @staticmethod
+    def walk_from(r: Routine, path: str, last: tuple[Op, ...] = ()) -> None:
+        """The dereference steps of walk, after a step that set mctx to path[0]'s
+        context (walk's first step, or one that does more)."""
+        ctx = {"a": "car", "d": "cdr"}
         for i in range(len(path)):
             ops = list(DEREF)
             if i + 1 < len(path):

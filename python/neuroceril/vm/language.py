@@ -150,6 +150,7 @@ ERRORS = (
     "error:bad-defclass",
     "error:bad-name",
     "error:too-many-arguments",
+    "error:not-a-list",  # c[ad]+r of an argument that is neither a list nor NIL
 )
 EXTENSION_ERRORS = (
     "error:not-an-integer",  # an argument of arithmetic that is no integer of the table

@@ -20,6 +20,9 @@ def primitives(m: Microcode, k: Coder) -> None:
     _longer(m, k)
 
 
+_CTX = {"a": "car", "d": "cdr"}
+
+
 def _list_prims(m: Microcode, k: Coder) -> None:
     """Primitives c[ad]+r, cons, list, eq and the type predicates."""
     # Each starts with ex = the whole form.
@@ -37,8 +40,14 @@ def _list_prims(m: Microcode, k: Coder) -> None:
     ):
         r = m.routine(f"prim_{name}")
         r.label("start")
-        eval_args(k, r, 1)
-        k.walk(r, path, last=(act("stk_ret"),))
+        # eval_args(k, r, 1), whose last step (the call's continuation, mem = the
+        # argument) also looks up the argument's type, so that the walk's first step
+        # can branch on it: a list or NIL goes on, anything else raises
+        # error:not-a-list. No timestep more for a list.
+        k.walk(r, "da", cp("ex", "mem"))
+        k.call(r, "eval", (), act("mem_type"))
+        check_kind(k, r, ("cons", "nil"), "error:not-a-list", bias("mctx", _CTX[path[0]]))
+        k.walk_from(r, path, last=(act("stk_ret"),))
         r.ret()
 
     r = m.routine("prim_cons")
