@@ -69,7 +69,6 @@
 
 (var AT NIL) (var OFFSET NIL) (var GRIPPING NIL) (var IDENTITY NIL) (var OPEN NIL)
 (var STATE NIL) (var ARM NIL) (var BELOW NIL) (var AVAILABLE NIL)
-(var FIXED NIL)              ; object -> true: never grasped (its identity does not change)
 (defun get (obj p)           ; obj's p now, NIL when it has none
   (let ((tbl (gethash p WORLD))) (if tbl (gethash obj tbl) NIL)))
 (defun put (obj p v)         ; set obj's p, remembering the old value (no change: nothing)
@@ -106,54 +105,60 @@
         ((and (eq (caar tr) obj) (eq (cadr (car tr)) p)) (back obj p (cddr (car tr)) (cdr tr)))
         (true (back obj p v (cdr tr)))))
 
-; Reading a world: each fact as it comes; its objects and values make the domains.
-(var VALUES NIL)             ; value -> true, of the world being read
+; Reading a world: each fact as it comes, into tables of its own (LOADING), with its
+; objects and what rests on what; the domains of kinds come from its facts when first
+; asked (a plan that takes every demonstrated choice asks for none).
+(var FACTS NIL)              ; the facts read, newest first
+(var LBELOW NIL)             ; BELOW of the world being read
+(var READY false)            ; are the domains made?
+(var VALUES NIL)             ; value -> true, of the world
 (defun loading ()
   (print '<begin>)             ; (the machine's counts start again here)
-  (setq LOADING (makehash)) (setq KNOWN (makehash)) (setq VALUES (makehash))
-  (setq OBJECTS NIL) (setq GRIPPERS NIL) (setq SWITCHES NIL) (setq NUMBERS NIL)
-  (setq ANY NIL))
+  (setq LOADING (makehash)) (setq KNOWN (makehash)) (setq LBELOW (makehash))
+  (setq OBJECTS NIL) (setq GRIPPERS NIL) (setq SWITCHES NIL) (setq FACTS NIL))
 (defun fact (c)
   (let ((tbl (gethash (cadr c) LOADING)))
     (if tbl NIL (progn (setq tbl (makehash)) (sethash (cadr c) tbl LOADING)))
     (sethash (car c) (caddr c) tbl)
+    (setq FACTS (cons c FACTS))
     (if (checkhash (car c) KNOWN) NIL
-        (progn (sethash (car c) true KNOWN) (setq OBJECTS (cons (car c) OBJECTS)) (value (car c))))
-    (value (caddr c))
-    (cond ((eq (cadr c) 'arm) (setq GRIPPERS (cons (car c) GRIPPERS)))
-          ((and (eq (cadr c) 'identity) (eq (caddr c) 'DockSwitch))
-           (setq SWITCHES (cons (car c) SWITCHES)))
+        (progn (sethash (car c) true KNOWN) (setq OBJECTS (cons (car c) OBJECTS))))
+    (cond ((eq (cadr c) 'at) (sethash (caddr c) (cons (car c) (gethash (caddr c) LBELOW)) LBELOW))
+          ((eq (cadr c) 'arm) (setq GRIPPERS (cons (car c) GRIPPERS)))
+          ((eq (caddr c) 'DockSwitch) (setq SWITCHES (cons (car c) SWITCHES)))
           (true NIL))))
-(defun value (v)             ; a value of the world, for the domains of kinds
-  (if (checkhash v VALUES) NIL
-      (progn (sethash v true VALUES)
-             (setq ANY (cons v ANY))
-             (if (eq (type-of v) 'number) (setq NUMBERS (cons v NUMBERS)) NIL))))
-(defun loaded ()             ; the world read becomes WORLD, its domains in its order
-  (setq WORLD LOADING) (setq LOADING NIL) (setq TRAIL NIL)
+(defun loaded ()             ; the world read becomes WORLD
+  (setq WORLD LOADING) (setq LOADING NIL) (setq TRAIL NIL) (setq BELOW LBELOW)
+  (setq READY false)
   (dolist (p '(gripping at offset open state identity arm))
     (if (gethash p WORLD) NIL (sethash p (makehash) WORLD)))
   (setq AT (gethash 'at WORLD)) (setq OFFSET (gethash 'offset WORLD))
   (setq GRIPPING (gethash 'gripping WORLD)) (setq IDENTITY (gethash 'identity WORLD))
   (setq OPEN (gethash 'open WORLD)) (setq STATE (gethash 'state WORLD))
   (setq ARM (gethash 'arm WORLD))
-  (setq AVAILABLE (gethash 'available WORLD))
-  (setq BELOW (makehash)) (setq FIXED (makehash))
-  (setq OBJECTS (reverse OBJECTS))
-  (dolist (o OBJECTS)
-    (if (gethash o AT) (below o NIL (gethash o AT)) NIL)
-    (if (fixed o) (sethash o true FIXED) NIL))
-  (setq GRIPPERS (reverse GRIPPERS)) (setq SWITCHES (reverse SWITCHES))
+  (setq AVAILABLE (gethash 'available WORLD)))
+(defun domains ()            ; the kinds' domains, in the world's order (its facts')
+  (setq READY true)
+  (setq OBJECTS (reverse OBJECTS)) (setq GRIPPERS (reverse GRIPPERS))
+  (setq SWITCHES (reverse SWITCHES))
+  (setq VALUES (makehash)) (setq ANY NIL) (setq NUMBERS NIL)
+  (dolist (f (reverse FACTS)) (value (car f)) (value (caddr f)))
   (setq NUMBERS (reverse NUMBERS))
   (dolist (v '(2.0 1.0)) (if (checkhash v VALUES) NIL (setq NUMBERS (append NUMBERS (list v)))))
   (setq ANY (reverse ANY))
   (dolist (v '(true false)) (if (checkhash v VALUES) NIL (setq ANY (append ANY (list v))))))
+(defun value (v)             ; a value of the world, for the domains of kinds
+  (if (checkhash v VALUES) NIL
+      (progn (sethash v true VALUES)
+             (setq ANY (cons v ANY))
+             (if (eq (type-of v) 'number) (setq NUMBERS (cons v NUMBERS)) NIL))))
 (defun reverse (l) (rev l NIL))
 (defun rev (l acc) (if l (rev (cdr l) (cons (car l) acc)) acc))
 (defun append (a b) (if a (cons (car a) (append (cdr a) b)) b))
 (defun drop-one (x l) (cond ((not l) NIL) ((eq (car l) x) (cdr l)) (true (cons (car l) (drop-one x (cdr l))))))
 
 (defun domain (kind)         ; the world's values of a kind, in the world's order
+  (if READY NIL (domains))
   (cond ((eq kind 'gripper) GRIPPERS)
         ((eq kind 'object) OBJECTS)
         ((eq kind 'place) OBJECTS)
@@ -168,7 +173,7 @@
         ((eq kind 'offset) (or (eq v 'true) (eq v 'false)))
         ((eq kind 'switch) (eq (gethash v IDENTITY) 'DockSwitch))
         ((eq kind 'value) (eq (type-of v) 'number))
-        (true (checkhash v VALUES))))
+        (true (if READY NIL (domains)) (checkhash v VALUES))))
 
 ;;; The physics of the four primitives (as python/neuroceril/robot/primitives.py): what
 ;;; each requires, as the reason it is refused (NIL: it can run), and what it changes.
@@ -224,7 +229,7 @@
         ((holding g) (list 'already-holds g (holding g)))
         ((checkhash obj ARM) (list 'is-a-gripper obj))
         ((holder obj) (list 'held-by obj (holder obj)))
-        ((checkhash obj FIXED) (list 'fixed obj))
+        ((fixed obj) (list 'fixed obj))
         ((resting obj (gethash obj BELOW)) (list 'rests-on (resting obj (gethash obj BELOW)) obj))
         ((drawer obj) NIL)
         ((closed-in obj) (list 'in-closed-drawer obj (closed-in obj)))
@@ -337,11 +342,10 @@
 ;;; The search.
 
 (defun note-why (why) (if WHY NIL (setq WHY why)))
-(defun tick ()
-  (if FUEL (setq FUEL (cdr FUEL)) (progn (note-why (list 'search-budget)) (raise))))
+(defun spent () (note-why (list 'search-budget)) (raise))
 
 (defun seek (ag)             ; do the agenda: true, or false with the world as it was
-  (tick)
+  (if FUEL (setq FUEL (cdr FUEL)) (spent))
   (cond ((not ag) true)
         ((eq (caar ag) '<goal>)
          (if (met (cdar ag)) (seek (cdr ag)) (progn (note-why (cons 'misses (cdar ag))) false)))

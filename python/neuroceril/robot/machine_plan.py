@@ -18,6 +18,7 @@ injected where asked. Takes a Demo, a KB and a World; returns :class:`Outcome`.
 
 from __future__ import annotations
 
+import time
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 from typing import Any
@@ -354,6 +355,7 @@ class Imitation:
             "planning": dict.fromkeys(_COUNTED, 0),
             "watching": dict.fromkeys(_COUNTED, 0),
         }
+        self.cpu_seconds: dict[str, float] = {}
         setup = self._feed([], None)
         if setup.error or setup.reason != "input_exhausted":
             why = setup.error or setup.reason
@@ -365,7 +367,10 @@ class Imitation:
 
     def _feed(self, exprs: list[Any], phase: str | None) -> RunResult:
         # Each phase counts from the <begin> it prints (`start`, `loading`, `did`).
+        clock = time.process_time()
         res = self.machine.feed(exprs)
+        if phase is not None:  # CPU seconds of this process: context, never a bound
+            self.cpu_seconds[phase] = self.cpu_seconds.get(phase, 0.0) + time.process_time() - clock
         if res.mismatch is not None:
             raise MachineError(f"check backend mismatch at {res.mismatch}")
         if phase is not None:
