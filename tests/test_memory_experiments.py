@@ -180,3 +180,23 @@ def test_a_run_cut_by_its_wall_budget_is_undecided_not_wrong():
     assert curves["separated"] == [(1e-4, 1, 1, 1)]
     md = bench.md_degradation(rows, {"wall_s": 1.0, "workers": 1, "load": 0.0, "budget_s": 300})
     assert "| separated | 1/1 +1 cut |" in md and "| unified | 1/2 |" in md
+
+
+def test_the_wall_budget_is_checked_often_enough_to_hold_within_a_tenth(setup, monkeypatch):
+    # The budget was checked every 10,000 timesteps: on a network that takes 1 ms a
+    # timestep (a lesioned one took up to 10) a 10 s budget was first seen spent at
+    # 20 s. Now the batch between checks follows the run's pace, 1/20 of the budget.
+    from types import SimpleNamespace
+
+    from neuroceril.experiments import memory
+
+    demo, program, _, reference = setup
+    machine = Machine(program, "emulated")
+    net = machine.built.net
+    start = net.time
+    monkeypatch.setattr(memory, "time", SimpleNamespace(perf_counter=lambda: net.time * 1e-3))
+    checks = []
+    out = observe(machine, demo, reference, progress=checks.append, budget_s=10.0)
+    assert out.outcome == "runaway" and "still running after" in out.detail
+    assert 10.0 < out.wall <= 11.0 and net.time - start <= 11_000
+    assert len(checks) >= 20 and sum(checks) == net.time - start

@@ -83,6 +83,14 @@ ACCOUNTING = "lean"
 OUTCOMES = ("right", "wrong", "stopped", "mismatch", "runaway")
 
 
+# observe's wall budget: checked after a first batch of FIRST_BATCH timesteps, then
+# BUDGET_CHECKS times a budget at the run's pace (batches of MIN_BATCH timesteps at
+# least, Machine's PROGRESS_BATCH at most).
+BUDGET_CHECKS = 20
+FIRST_BATCH = 1_000
+MIN_BATCH = 100
+
+
 class _OverBudget(Exception):
     """Raised from a progress callback: a damaged run took longer than its wall budget."""
 
@@ -122,21 +130,35 @@ def observe(
     """Feed a demonstration to a built inference machine (neuroceril.vm.machine.Machine,
     at the start of its program); return its Outcome against the `reference` trees.
     `progress` is passed to Machine.feed (called with each batch of timesteps); with
-    `budget_s` a run still going after that many seconds ends as ``runaway`` (checked
-    after each batch of timesteps). Machine.max_steps bounds its timesteps."""
+    `budget_s` a run still going after that many seconds ends as ``runaway``, checked
+    BUDGET_CHECKS times a budget at the run's pace so far (a lesioned network may take
+    milliseconds a timestep), so that a run ends within a tenth past its budget.
+    Machine.max_steps bounds its timesteps."""
     from ..vm.machine import PROGRESS_BATCH, MachineError
 
     start = time.perf_counter()
     before = machine.timesteps
+    done = 0
+    if budget_s is not None:
+        machine.progress_batch = FIRST_BATCH
 
     def watch(steps: int) -> None:
+        nonlocal done
         if progress is not None:
             progress(steps)
-        # A batch shorter than PROGRESS_BATCH is the run's last (it ended for another
-        # reason): only a run still going is cut.
-        over = budget_s is not None and time.perf_counter() - start > budget_s
-        if over and steps >= PROGRESS_BATCH:
+        asked, done = machine.progress_batch, done + steps
+        if budget_s is None:
+            return
+        spent = time.perf_counter() - start
+        # A batch shorter than asked is the run's last (it ended for another reason):
+        # only a run still going is cut.
+        if spent > budget_s and steps >= asked:
             raise _OverBudget
+        # The next batch: the timesteps that take a BUDGET_CHECKS-th of the budget at
+        # the pace so far.
+        pace = spent / max(done, 1)
+        fit = int(budget_s / BUDGET_CHECKS / pace) if pace > 0 else PROGRESS_BATCH
+        machine.progress_batch = max(MIN_BATCH, min(PROGRESS_BATCH, fit))
 
     try:
         res = machine.feed(demo_inputs(demo), progress=watch)
@@ -157,6 +179,8 @@ def observe(
             machine.timesteps - before,
             time.perf_counter() - start,
         )
+    finally:
+        machine.progress_batch = PROGRESS_BATCH
     wall = time.perf_counter() - start
     steps = res.timesteps - before
     if res.mismatch is not None:

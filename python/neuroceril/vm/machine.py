@@ -316,6 +316,9 @@ class Machine:
             self.built.net.self_check = self_check and backend == "neural"
         self.timesteps = 0
         self.halted = False
+        # Timesteps between progress reports; a progress callback may change it between
+        # batches (a wall budget checked at the run's own pace).
+        self.progress_batch = PROGRESS_BATCH
 
     def feed(self, exprs: list[Any], progress: Callable[[int], object] | None = None) -> RunResult:
         """Give the machine expressions to read and run it; returns what it printed.
@@ -356,7 +359,7 @@ class Machine:
         # Without a progress callback the engine runs in one call; with one, in batches.
         net, budget, printed = self.built.net, self.max_steps, []
         while True:
-            batch = budget if progress is None else min(budget, PROGRESS_BATCH)
+            batch = budget if progress is None else min(budget, self.progress_batch)
             try:
                 out = net.run(batch, tokens)
             except (RuntimeError, ValueError) as err:
