@@ -31,6 +31,7 @@ nav:
       - The engine and the LISP: machine.md
       - Arithmetic and ordered tables: machine-extensions.md
   - The inference program: inference.md
+  - Imitation on the machine: imitation.md
   - Experiments:
       - Table 1 and its figures: experiments/index.md
       - Short- and long-term memory: experiments/memory.md

@@ -194,7 +194,7 @@ def _text(out: Outcome, start: World, planner: str, explanation: list[str]) -> s
         lines += [f"  {k + 1:3d}  {_command(s, start).label()}" for k, s in enumerate(out.commands)]
     lines.append(f"goal reached: {'yes' if out.goal_reached else 'no'}")
     for phase, c in out.counts.items():
-        if c is not None:
+        if c is not None and (phase != "watching" or c["timesteps"]):
             lines.append(f"{phase}: {c['timesteps']:,} timesteps, {c['attractors']:,} attractors")
     return "\n".join(lines) + "\n"
 
