@@ -376,7 +376,17 @@ def test_run_names_the_read_and_the_input_a_stack_overflow_stopped_in(tmp_path) 
     data.write_text("(" + " ".join(f"a{i}" for i in range(600)) + ")\n")
     res = cli("run", str(prog), "--input", str(data))
     assert res.returncode == 1 and "Traceback" not in res.stderr, res.stderr
-    assert res.stderr.startswith(f"{prog}:1:8: the machine stopped reading {data}: "), res.stderr
+    # the (read) at 1:8, reading the list at 1:1 of the input
+    assert res.stderr.startswith(f"{prog}:1:8: the machine stopped reading {data}:1:1: ")
+    assert "stack overflow" in res.stderr
+
+
+def test_run_repl_names_the_form_a_stack_overflow_stopped_in(tmp_path) -> None:
+    prog = tmp_path / "session.lisp"
+    prog.write_text("(defun f (x) (cons x (f x)))\n'a\n  (f 'a)\n'b\n")
+    res = cli("run", "--repl", str(prog))
+    assert res.returncode == 1 and "Traceback" not in res.stderr, res.stderr
+    assert res.stderr.startswith(f"{prog}:3:3: the machine stopped: "), res.stderr
     assert "stack overflow" in res.stderr
 
 

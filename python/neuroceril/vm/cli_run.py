@@ -32,7 +32,7 @@ from pathlib import Path
 from typing import Any, TextIO
 
 from ..formats.outputs import cannot_write, output_problem
-from ..formats.reader import ReaderError, SList, Symbol, read_all
+from ..formats.reader import ReaderError, SList, Symbol, pos_of, read_all
 from .build import Sizes
 from .machine import (
     BACKENDS,
@@ -254,7 +254,7 @@ def run_exprs(
         try:
             reason, printed, mismatch = _feed(machine, feed)
         except MachineError as exc:
-            raise MachineStop(str(exc), machine) from exc
+            raise MachineStop(str(exc), machine, feed) from exc
         tokens += [s for _, s in printed]
         times += [t for t, _ in printed]
         # A program that reads past its input gets NIL, like an end-of-file value; a
@@ -280,11 +280,24 @@ def _feed(machine: Machine, exprs: list[Any]) -> tuple[str, list[tuple[int | Non
 class MachineStop(MachineError):
     """The machine stopped itself in a run of run_exprs (a stack overflow, a full
     memory, the self-check): the MachineError, with the stopped `machine`, whose
-    registers tell where it was (:func:`stop_message`)."""
+    registers tell where it was, and the expressions it was fed (`feed`), of which it
+    had read some (:func:`stop_message`)."""
 
-    def __init__(self, message: str, machine: Machine) -> None:
+    def __init__(self, message: str, machine: Machine, feed: list[Any]) -> None:
         super().__init__(message)
         self.machine = machine
+        self.feed = feed
+
+
+def _read_last(stop: MachineStop) -> Any | None:
+    """The expression of the feed whose tokens the machine read last (None: none)."""
+    consumed = len(tokens_of(stop.feed)) - stop.machine.networks()[0].pending_inputs
+    seen = 0
+    for x in stop.feed if consumed > 0 else ():
+        seen += len(tokens_of([x]))
+        if seen >= consumed:
+            return x
+    return None
 
 
 def _ex_place(machine: Machine, path: str) -> tuple[str, str]:
@@ -300,17 +313,27 @@ def _ex_place(machine: Machine, path: str) -> tuple[str, str]:
     return str(places[0]), f" (the same expression is also at {also})" if also else ""
 
 
-def stop_message(stop: MachineStop, path: str, input_path: str | None = None) -> str:
+def stop_message(
+    stop: MachineStop, path: str, input_path: str | None = None, repl: bool = False
+) -> str:
     """Take a stop of the machine in a run of the program at `path`; return
-    ``file:line:col: the machine stopped[ reading INPUT]: <why>`` at the expression the
-    machine was evaluating when it stopped (the ex register holds it: the call whose
-    evaluation overflowed the stack, or the (read) that was reading the input)."""
+    ``file:line:col: the machine stopped[ reading PLACE]: <why>``. A program names the
+    expression it was evaluating (the ex register holds it: the call whose evaluation
+    overflowed the stack, or the (read) that was reading the input) and, when it
+    stopped in the reader, the input expression it was reading; a REPL session (`repl`)
+    names the form it read last."""
+    last = _read_last(stop)
+    if repl:
+        pos = pos_of(last)
+        return f"{pos if pos is not None else path}: the machine stopped: {stop}"
     where, more = _ex_place(stop.machine, path)
     built = stop.machine.built
     ctrl = built.net.region("ctrl")
     state = ctrl.symbol if built.symbolic else ctrl.decode_output()[0]
-    routine = str(state or "").split("/")[0]
-    reading = f" reading {input_path}" if input_path and routine in _READ_ROUTINES else ""
+    reading = ""
+    if input_path and str(state or "").split("/")[0] in _READ_ROUTINES:
+        pos = pos_of(last)
+        reading = f" reading {pos if pos is not None else input_path}"
     return f"{where}: the machine stopped{reading}: {stop}{more}"
 
 
@@ -425,7 +448,7 @@ def run_file(
             layout=layout,
         )
     except MachineStop as stop:
-        print(stop_message(stop, path, input_path), file=err)
+        print(stop_message(stop, path, input_path, repl), file=err)
         return EXIT_ERROR
     except MachineError as exc:
         print(f"neuroceril run: {exc}", file=err)
