@@ -17,6 +17,8 @@ import os
 import pkgutil
 import shutil
 import sys
+from collections.abc import Iterator
+from contextlib import contextmanager
 from pathlib import Path
 
 import pytest
@@ -89,6 +91,7 @@ __all__ = [
     "StreamError",
     "World",
     "action",
+    "bridge_with",
     "action_to_msg",
     "actionlib",
     "demo_labels",
@@ -240,6 +243,28 @@ class Ros:
 
     def stream(self, name: str, **kw):
         return self.streamer.stream(load_demo(demo_path(name)), **kw)
+
+
+@contextmanager
+def bridge_with(ros: Ros, **params: object) -> Iterator[None]:
+    """Run the body with the bridge restarted with ``params`` over the tests' own (its
+    journal is the same file), then start it again as it was."""
+    ros.graph.kill("bridge")
+    try:
+        ros.graph.node("bridge", "bridge.py", ns=NS, **{**BRIDGE_PARAMS, **params})
+        rospy.wait_for_service(f"{NS}/explain_demo", 60)
+        assert ros.client.wait_server(30.0), "the restarted bridge serves no execute action"
+        yield
+    finally:
+        ros.graph.kill("bridge")
+        # `_name:=value` stays on the parameter server after the node is gone: the next
+        # bridge would read it as its own setting
+        for k in params:
+            if rospy.has_param(f"{NS}/bridge/{k}"):
+                rospy.delete_param(f"{NS}/bridge/{k}")
+        ros.start_bridge()
+        rospy.wait_for_service(f"{NS}/explain_demo", 60)
+        assert ros.client.wait_server(30.0)
 
 
 _ROS: list[Ros] = []  # the one graph of the session

@@ -23,6 +23,7 @@ from ros_support import (  # noqa: F401 - fixtures ros, kb, nodes_alive are used
     action,
     action_to_msg,
     actionlib,
+    bridge_with,
     demo_labels,
     demo_path,
     demo_world,
@@ -185,31 +186,74 @@ def test_an_impossible_plan_is_reported_and_nothing_is_sent(ros):
     ros.stream("remove_red_drive_1")
     res = ros.execute()
     assert res.state == "failed" and res.status == GoalStatus.ABORTED
-    assert "intentions[0] open_dock_drawer(dock-body)" in res.message and "busy" in res.message
+    # the machine's named error: the intention, and the precondition that failed
+    assert res.message.startswith("no plan for open_dock_drawer(dock-body): ")
+    assert "busy" in res.message and res.commands == []
     assert ros.world()[1] == 0
 
 
 # ---------------------------------------------------------------------------- faults
 
 
-def test_a_rejected_command_aborts_and_a_new_execution_resumes(ros):
+def test_a_rejected_command_is_replanned_on_the_machine_and_the_replan_reported(ros):
+    # ~planner machine (the default): the robot refuses command 3; the machine sees it in
+    # the world the robot reports, plans again from there, and the goal is reached
     name = "replace_red_with_spare_1"
     world = demo_world(name)
     ros.reset(world, reject=["#3"])
     ros.stream(name)
     res = ros.execute()
-    assert res.state == "aborted" and res.status == GoalStatus.ABORTED
-    assert res.failed == 3 and res.done == 3
-    assert "command 3" in res.message and "rejected" in res.message
-    assert "fault injection" in res.message
-    _, executed = ros.world()
-    assert executed == 3  # the three before it; nothing after it was sent
-    # executing again replans from where the robot stopped and reaches the goal
-    again = ros.execute()
-    assert again.state == "succeeded", again.message
-    assert labels(again.commands) == demo_labels(name)[3:]
-    final, _ = ros.world()
+    assert res.state == "succeeded" and res.status == GoalStatus.SUCCEEDED, res.message
+    assert "1 replan" in res.message
+    fb = [f for _, f in ros.client.feedback]
+    outcomes = [(f.index, f.outcome) for f in fb]
+    k = outcomes.index((3, "rejected"))
+    assert outcomes[k + 1] == (3, "replanned") and "refused" in fb[k + 1].message
+    assert fb[k + 1].command.id and fb[k + 1].command.id != fb[k].command.id
+    assert outcomes[k + 2] == (3, "accepted") and fb[k + 2].command.id == fb[k + 1].command.id
+    # the result lists what ran; the refused command is not among them
+    assert res.done == len(res.commands) and res.failed == -1
+    final, executed = ros.world()
+    assert executed == len(res.commands)
     assert unmet_goals(final, goal_of(load_demo(demo_path(name)), world)) == []
+
+
+def test_on_the_python_planner_a_rejected_command_aborts_and_a_new_execution_resumes(ros):
+    name = "replace_red_with_spare_1"
+    world = demo_world(name)
+    with bridge_with(ros, planner="python"):
+        ros.reset(world, reject=["#3"])
+        ros.stream(name)
+        res = ros.execute()
+        assert res.state == "aborted" and res.status == GoalStatus.ABORTED
+        assert res.failed == 3 and res.done == 3
+        assert "command 3" in res.message and "rejected" in res.message
+        assert "fault injection" in res.message
+        assert "replanned" not in [f.outcome for _, f in ros.client.feedback]
+        _, executed = ros.world()
+        assert executed == 3  # the three before it; nothing after it was sent
+        # executing again replans from where the robot stopped and reaches the goal
+        again = ros.execute()
+        assert again.state == "succeeded", again.message
+        assert labels(again.commands) == demo_labels(name)[3:]
+        assert len(again.skipped) == 1  # the intention the robot had finished
+        final, _ = ros.world()
+        assert unmet_goals(final, goal_of(load_demo(demo_path(name)), world)) == []
+
+
+def test_a_robot_that_keeps_refusing_ends_aborted_after_the_machines_replans(ros):
+    name = "remove_red_drive_1"
+    world = demo_world(name)
+    with bridge_with(ros, max_replans=1):
+        ros.reset(world, reject=["release"])
+        ros.stream(name)
+        res = ros.execute()
+        assert res.state == "aborted" and res.status == GoalStatus.ABORTED, res.message
+        assert (res.done, res.failed) == (2, 2)
+        assert "more than 1 replan(s)" in res.message and "fault injection" in res.message
+        fb = [f.outcome for _, f in ros.client.feedback]
+        assert fb.count("replanned") == 1 and fb.count("rejected") == 2
+        assert ros.world()[1] == 2
 
 
 def test_a_lost_acknowledgement_is_retried_and_nothing_runs_twice(ros):
@@ -392,7 +436,7 @@ def test_at_the_goal_a_second_execution_succeeds_with_no_command(ros):
     assert again.status == GoalStatus.SUCCEEDED and again.state == "succeeded"
     assert again.commands == [] and "0 commands" in again.message
     assert ros.world()[1] == done
-    assert len(again.skipped) == 6
+    assert again.skipped == []  # the machine plans for the goal; it names no skips
 
 
 def test_after_a_hung_simulator_the_robot_holding_c1_finishes_the_job(ros):

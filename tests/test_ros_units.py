@@ -1,6 +1,8 @@
 """The ROS-free parts of the bridge (ros/src/neuroceril/ros): message conversion with its
 input checks and limits, command sending with acknowledgement, timeout, retry, backoff,
-abort and cancel, parameter validation and the journal.
+abort and cancel, the machine planner's watched execution (plan, send, watch, replan)
+against a robot made of the World simulator's rules, parameter validation and the
+journal.
 Messages are stand-ins (SimpleNamespace), so these run without ROS."""
 
 from __future__ import annotations
@@ -425,6 +427,10 @@ def test_default_parameters_are_valid(tmp_path, monkeypatch):
     assert (s.order, s.window) == ("fixed", 6)
     inter = bridge_settings(params(order="interleaved", window=9))
     assert (inter.order, inter.window) == ("interleaved", 9)
+    # the machine plans by default; it explains on the fixed order, so the interleaved
+    # order's default is the Python planner (which plans the published explanation)
+    assert (s.planner, s.max_replans, inter.planner) == ("machine", 8, "python")
+    assert bridge_settings(params(planner="python", max_replans=0)).planner == "python"
     assert bridge_settings(params(journal="off")).journal is None
     assert bridge_settings(params(journal=False)).journal is None  # _journal:=off, as YAML
     got = bridge_settings(
@@ -464,6 +470,13 @@ def test_default_parameters_are_valid(tmp_path, monkeypatch):
         ({"master_check_period": 0}, "~master_check_period: must be a number > 0"),
         ({"diagnostic_period": -1}, "~diagnostic_period: must be a number > 0"),
         ({"journal": "/proc/nope/x.journal"}, "~journal: cannot"),
+        ({"planner": "gtpyhop"}, "~planner: unknown planner 'gtpyhop' (machine, python)"),
+        ({"planner": 1}, "~planner: unknown planner 1"),
+        (
+            {"planner": "machine", "order": "interleaved"},
+            "~planner: the machine plans from its own explanation on the fixed order",
+        ),
+        ({"max_replans": -1}, "~max_replans: must be an integer >= 0, got -1"),
     ],
 )
 def test_a_bad_parameter_is_named(values, text):
@@ -562,6 +575,8 @@ def test_the_diagnostic_status_levels_and_values():
         "execution": "succeeded",
         "executions": 2,
         "commands_sent": 9,
+        "planner": "machine",
+        "replans": 3,
         "refused": 1,
         "duplicates": 0,
         "journal": "/tmp/j",
@@ -573,6 +588,7 @@ def test_the_diagnostic_status_levels_and_values():
     assert got["last latency (ms)"] == "12.3" and got["last inference (ms)"] == "-"
     assert got["actions explained"] == "5" and got["execution state"] == "succeeded"
     assert got["journal"] == "/tmp/j" and got["resumed"] == "-"
+    assert (got["planner"], got["replans"]) == ("machine", "3")
     assert status_fields({**info, "execution": "aborted"})[:2] == (1, "last execution aborted")
     assert status_fields({**info, "broken": "out of memory"})[:2] == (
         2,
@@ -581,3 +597,171 @@ def test_the_diagnostic_status_levels_and_values():
     assert status_fields({"execution": "idle"})[1] == (
         "waiting for a demonstration; execution idle"
     )
+
+
+# ---------------------------------------------------------------------------- machine planner
+
+
+class WorldRobot:
+    """A robot made of the World simulator's rules (primitives.apply), answering
+    Command messages as baxter_sim does: an id runs at most once; ``reject`` holds
+    primitives or ``#N`` (the N-th command received) to refuse; ``after[N](before,
+    after)`` returns the world the robot then reports (a failed grasp, someone moving
+    something)."""
+
+    def __init__(self, world, reject=(), after=None):
+        self.world = world.copy()
+        self.reject = set(reject)
+        self.after = dict(after or {})
+        self.received = []  # (id, primitive, args) of each command run or refused
+        self.outcomes = {}
+
+    def call(self, msg):
+        from neuroceril.robot.primitives import Rejected, apply
+
+        if msg.id in self.outcomes:
+            ok, text = self.outcomes[msg.id]
+            return Reply(ok, True, text)
+        k = len(self.received)
+        prim, args = command_from_msg(msg, self.world)
+        self.received.append((msg.id, prim, args))
+        try:
+            if prim in self.reject or f"#{k}" in self.reject:
+                raise Rejected(prim, args, "rejected by fault injection")
+            before, self.world = self.world, apply(self.world, prim, args)
+            if k in self.after:
+                self.world = self.after[k](before, self.world)
+            self.outcomes[msg.id] = (True, f"executed {prim}")
+        except Rejected as err:
+            self.outcomes[msg.id] = (False, str(err))
+        ok, text = self.outcomes[msg.id]
+        return Reply(ok, False, text)
+
+
+def demo_and_world(name):
+    from neuroceril.robot.world import load_world, world_for_demo
+
+    demo = load_demo(demo_path(name))
+    wf = ROS_PKG.parents[1] / "worlds" / f"{name}.world"
+    return demo, world_for_demo(demo, load_world(wf)[1] if wf.is_file() else None)
+
+
+def run_on_machine(name, kb, robot=None, world=None, max_replans=8, cancel=lambda: False):
+    """Plan `name` on the machine for the robot's world and run it watched, as the
+    bridge's execute does; return (Watched, robot, feedback, demo)."""
+    from neuroceril.ros.watched import WatchedRun, plan_on_machine
+
+    demo, start = demo_and_world(name)
+    start = world if world is not None else start
+    robot = robot or WorldRobot(start)
+    feedback = []
+    ids = iter(range(10_000))
+    imi, steps = plan_on_machine(demo, kb, "emulated", robot.world)
+    sender = CommandSender(
+        robot.call,
+        attempted=lambda i, c, outcome, attempt, msg: feedback.append((i, outcome, c.id, msg)),
+        cancel=cancel,
+    )
+    run = WatchedRun(
+        imi,
+        sender,
+        lambda: robot.world.copy(),
+        lambda c: command_to_msg(f"t-{next(ids)}", c, TYPES),
+        max_replans=max_replans,
+        replanned=lambda i, total, c, text: feedback.append(
+            (i, "replanned", c.id if c is not None else None, text)
+        ),
+    )
+    out = run.run(robot.world, run.messages(steps, robot.world))
+    return out, robot, feedback, demo
+
+
+def goal_met(demo, world):
+    from neuroceril.robot.world import goal_of, unmet_goals
+
+    return unmet_goals(world, goal_of(demo, demo_and_world(demo.name)[1])) == []
+
+
+@pytest.mark.parametrize("name", ["remove_red_drive_1", "replace_red_with_spare_1"])
+def test_the_machines_plan_for_a_demonstrations_world_reaches_its_goal(kb, name):
+    out, robot, feedback, demo = run_on_machine(name, kb)
+    assert out.outcome.state == "succeeded" and out.replans == []
+    assert out.outcome.done == len(out.commands) == len(robot.received) > 0
+    assert [o for _, o, _, _ in feedback] == ["accepted"] * len(robot.received)
+    assert goal_met(demo, robot.world)  # judged by the World simulator, not the machine
+    assert not goal_met(demo, demo_and_world(name)[1])  # (it did not hold at the start)
+
+
+def test_a_rejected_command_is_replanned_and_the_replan_reported(kb):
+    demo, world = demo_and_world("remove_red_drive_1")
+    robot = WorldRobot(world, reject=["#2"])  # the third command received is refused
+    out, robot, feedback, _ = run_on_machine("remove_red_drive_1", kb, robot)
+    i, outcome, refused_id, _ = feedback[2]
+    assert (i, outcome) == (2, "rejected")
+    assert feedback[3][:2] == (2, "replanned") and "refused" in feedback[3][3]
+    assert out.replans == [feedback[3][3]]
+    # the new plan's command 2 is sent under a new id (the robot remembers the refused one)
+    assert feedback[4][:2] == (2, "accepted") and feedback[4][2] != refused_id
+    assert out.outcome.state == "succeeded" and "1 replan" in out.outcome.message
+    assert goal_met(demo, robot.world)
+    assert len({r[0] for r in robot.received}) == len(robot.received)
+
+
+def test_a_grasp_that_failed_is_seen_and_the_machine_grasps_again(kb):
+    demo, world = demo_and_world("remove_red_drive_1")
+    # the fifth command grasps the drive c4; the robot says it ran, the hand stays empty
+    robot = WorldRobot(world, after={4: lambda before, after: before})
+    out, robot, feedback, _ = run_on_machine("remove_red_drive_1", kb, robot)
+    assert robot.received[4][1:] == ("move_arm_and_grasp", ("right_gripper", "c4"))
+    assert len(out.replans) == 1 and [f[1] for f in feedback].count("replanned") == 1
+    grasps = [r for r in robot.received if r[1:] == robot.received[4][1:]]
+    assert len(grasps) == 2  # grasped again after the replan
+    assert out.outcome.state == "succeeded" and goal_met(demo, robot.world)
+
+
+def test_a_robot_that_keeps_refusing_ends_the_goal_aborted_after_the_replans(kb):
+    demo, world = demo_and_world("remove_red_drive_1")
+    robot = WorldRobot(world, reject=["release"])
+    out, robot, feedback, _ = run_on_machine("remove_red_drive_1", kb, robot, max_replans=2)
+    assert (out.outcome.state, out.outcome.done, out.outcome.failed) == ("aborted", 2, 2)
+    assert "more than 2 replan(s)" in out.outcome.message
+    assert "rejected by fault injection" in out.outcome.message
+    assert [f[1] for f in feedback].count("replanned") == 2 and len(out.replans) == 3
+    assert not goal_met(demo, robot.world)
+
+
+def test_no_plan_is_the_machines_named_error_before_and_after_a_replan(kb):
+    from neuroceril.robot.plan import PlanError
+    from neuroceril.ros.watched import plan_on_machine
+
+    demo, world = demo_and_world("remove_red_drive_1")
+    stuck = world.copy()
+    stuck.objects["c4"]["fixed"] = "true"
+    with pytest.raises(PlanError) as err:
+        plan_on_machine(demo, kb, "emulated", stuck)
+    assert str(err.value).startswith(
+        "no plan for discard_object(c4): move_arm_and_grasp(right_gripper, c4): "
+        "c4 is fixed and cannot be grasped"
+    )
+
+    def cover(before, after):  # someone puts the discard bin onto the drive meanwhile
+        after = after.copy()
+        after.objects["discard-bin"]["at"] = "c4"
+        return after
+
+    robot = WorldRobot(world, after={0: cover})
+    out, robot, feedback, _ = run_on_machine("remove_red_drive_1", kb, robot)
+    assert (out.outcome.state, out.outcome.done, out.outcome.failed) == ("failed", 1, -1)
+    assert out.outcome.message.startswith("no plan for discard_object(c4): ")
+    assert "discard-bin rests on c4" in out.outcome.message
+    assert feedback[-1] == (1, "replanned", None, "(seen discard-bin at c4)")
+    assert len(robot.received) == 1  # nothing sent after the no-plan
+
+
+def test_a_cancel_stops_the_watched_run_before_its_next_command(kb):
+    sent = []
+    out, robot, _, _ = run_on_machine(
+        "remove_red_drive_1", kb, cancel=lambda: len(sent) >= 1 or (sent.append(1) and False)
+    )
+    assert (out.outcome.state, out.outcome.done) == ("preempted", 1)
+    assert len(robot.received) == 1 and "6 command(s) not sent" in out.outcome.message

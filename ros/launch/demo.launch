@@ -9,6 +9,8 @@
        doc="the demonstration: a bundled name (ai, il, um, remove_red_drive_1, ...) or a .demo path"/>
   <arg name="backend" default="emulated" doc="inference machine: emulated, neural or check"/>
   <arg name="execute" default="true" doc="execute the plan on the simulator after streaming"/>
+  <arg name="planner" default="machine"
+       doc="machine: plan, watch and replan on the machine that explains; python: robot/plan.py"/>
   <arg name="ns" default="neuroceril" doc="namespace of the nodes"/>
   <arg name="journal" default="off"
        doc="the bridge's journal (off: every run starts afresh; auto, or a path)"/>
@@ -21,6 +23,7 @@
     <arg name="ns" value="$(arg ns)"/>
     <arg name="demo" value="$(arg demo)"/>
     <arg name="backend" value="$(arg backend)"/>
+    <arg name="planner" value="$(arg planner)"/>
     <arg name="journal" value="$(arg journal)"/>
   </include>
   <group ns="$(arg ns)">

@@ -28,6 +28,9 @@
   <arg name="retry_backoff_max" default="4.0" doc="the longest wait between retries"/>
   <arg name="journal" default="auto"
        doc="the bridge's journal: auto (ROS_HOME/neuroceril/NODE.journal), off, or a path"/>
+  <arg name="planner" default="machine"
+       doc="machine: the machine that explains plans, watches and replans; python: robot/plan.py"/>
+  <arg name="max_replans" default="8" doc="replans of one execution on the machine planner"/>
   <arg name="max_objects" default="500" doc="most objects in a demonstration's environment"/>
   <arg name="max_string" default="128" doc="most characters in any one text field"/>
 
@@ -51,6 +54,8 @@
       <param name="retry_backoff" type="double" value="$(arg retry_backoff)"/>
       <param name="retry_backoff_max" type="double" value="$(arg retry_backoff_max)"/>
       <param name="journal" type="str" value="$(arg journal)"/>
+      <param name="planner" type="str" value="$(arg planner)"/>
+      <param name="max_replans" type="int" value="$(arg max_replans)"/>
       <param name="max_objects" type="int" value="$(arg max_objects)"/>
       <param name="max_string" type="int" value="$(arg max_string)"/>
     </node>

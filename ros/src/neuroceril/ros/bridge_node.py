@@ -31,7 +31,7 @@ import rospy
 
 from neuroceril import msg as types
 from neuroceril import srv
-from neuroceril.formats.demo import Action, load_demo
+from neuroceril.formats.demo import Action, Demo, load_demo
 from neuroceril.formats.errors import FormatError, InputError
 from neuroceril.formats.explanation import Tree
 from neuroceril.formats.kb import KB, load_kb
@@ -122,6 +122,7 @@ class Bridge:
         return {
             "backend": self.settings.backend,
             "kb": self.settings.kb_file.stem,
+            "planner": self.settings.planner,
             "demo": s.demo if s is not None else "",
             "actions": len(s.actions) if s is not None else 0,
             "broken": s.broken if s is not None else None,
@@ -130,6 +131,7 @@ class Bridge:
             "execution": ex.state,
             "executions": ex.executions,
             "commands_sent": ex.commands_sent,
+            "replans": ex.replans,
             "refused": self.stats.refused,
             "duplicates": self.stats.duplicates,
             "journal": self.settings.journal,
@@ -375,6 +377,15 @@ class Bridge:
             s = self.session
             return (s.demo, list(s.trees), len(s.actions)) if s is not None else ("", [], 0)
 
+    def demonstration(self) -> Demo | None:
+        """Return the current demonstration as acknowledged so far: its environment and
+        actions (what the machine planner explains again; None: none)."""
+        with self.lock:
+            s = self.session
+            if s is None:
+                return None
+            return Demo(s.demo, s.demo, s.objects, list(s.actions))
+
     # ---------------------------------------------------------------- offline
     def on_explain_demo(self, req: Any) -> Any:
         try:
@@ -418,9 +429,10 @@ def main() -> None:
     Bridge(settings, kb)
     MasterWatch(settings.master_check_period).start()
     rospy.loginfo(
-        "NeuroCERIL bridge ready: KB %s, backend %s, commands to %s, journal %s",
+        "NeuroCERIL bridge ready: KB %s, backend %s, planner %s, commands to %s, journal %s",
         settings.kb_file,
         settings.backend,
+        settings.planner,
         rospy.resolve_name(settings.command_service),
         settings.journal or "off",
     )

@@ -31,8 +31,8 @@ def _ms(seconds: float | None) -> str:
 
 def status_fields(info: dict[str, Any]) -> tuple[int, str, list[tuple[str, str]]]:
     """Take the bridge's figures (backend, kb, demo, actions, broken, last_latency,
-    last_inference, execution, executions, commands_sent, refused, duplicates, journal,
-    restored); return (level, message, [(key, value), ...])."""
+    last_inference, planner, execution, executions, commands_sent, replans, refused,
+    duplicates, journal, restored); return (level, message, [(key, value), ...])."""
     demo = info.get("demo") or ""
     execution = info.get("execution", "idle")
     if info.get("broken"):
@@ -49,6 +49,7 @@ def status_fields(info: dict[str, Any]) -> tuple[int, str, list[tuple[str, str]]
     values = [
         ("backend", str(info.get("backend", ""))),
         ("kb", str(info.get("kb", ""))),
+        ("planner", str(info.get("planner", ""))),
         ("demo", demo or "-"),
         ("actions explained", str(info.get("actions", 0))),
         ("last latency (ms)", _ms(info.get("last_latency"))),
@@ -56,6 +57,7 @@ def status_fields(info: dict[str, Any]) -> tuple[int, str, list[tuple[str, str]]
         ("execution state", execution),
         ("executions", str(info.get("executions", 0))),
         ("command attempts", str(info.get("commands_sent", 0))),
+        ("replans", str(info.get("replans", 0))),
         ("refused messages", str(info.get("refused", 0))),
         ("duplicates", str(info.get("duplicates", 0))),
         ("journal", str(info.get("journal") or "off")),

@@ -1,10 +1,19 @@
 """Execution: the bridge's actionlib action ``execute`` (neuroceril/ExecutePlan).
 
-A goal plans the current explanation for the robot's current world
-(:func:`neuroceril.robot.plan.plan`, from any state) and sends the commands with
-:class:`.sender.CommandSender`, with one feedback message per attempt (index, command,
-outcome).  The result says how it ended; the latched ``execution`` topic follows the same
-progress for observers that are not the goal's client.
+A goal plans the current demonstration for the robot's current world and sends the
+commands with :class:`.sender.CommandSender`, with one feedback message per attempt
+(index, command, outcome).  ``~planner`` chooses who plans:
+
+* ``machine`` (the default): a fresh planning machine per goal explains the acknowledged
+  actions and plans on the machine (:class:`neuroceril.robot.machine_plan.Imitation`);
+  after each command's outcome the robot's world is read again and the machine watches
+  it, replanning where it diverged (a rejected command included), reported as feedback
+  with outcome ``replanned`` (:mod:`.watched`);
+* ``python``: :func:`neuroceril.robot.plan.plan` refines the bridge's explanation, and a
+  rejected command aborts the goal.
+
+The result says how it ended; the latched ``execution`` topic follows the same progress
+for observers that are not the goal's client.
 
 * **One goal at a time.**  A goal that arrives while another runs is *rejected*, with the
   running goal's id in the text; a second client cannot silently stop a robot that is
@@ -18,8 +27,9 @@ progress for observers that are not the goal's client.
 * ``demo/end`` with ``execute: true`` runs the same execution without a goal.
 
 Terminal states: succeeded (also 0 commands: the goal already held), planned (dry run) ->
-SUCCEEDED; aborted (a command rejected), failed (no plan, no acknowledgement) -> ABORTED;
-preempted -> PREEMPTED.  Each is also published on ``execution``.
+SUCCEEDED; aborted (a command rejected; on the machine planner, rejected past
+``~max_replans`` replans), failed (no plan, also after a replan; no acknowledgement) ->
+ABORTED; preempted -> PREEMPTED.  Each is also published on ``execution``.
 
 What the executor uses of the bridge is :class:`Host` (the bridge satisfies it), so this
 module does not import the bridge.
@@ -37,16 +47,20 @@ import rospy
 
 from neuroceril import msg as types
 from neuroceril import srv
+from neuroceril.formats.demo import Demo
 from neuroceril.formats.errors import InputError
 from neuroceril.formats.explanation import Tree
 from neuroceril.formats.kb import KB
+from neuroceril.robot.machine_plan import Imitation
 from neuroceril.robot.plan import PlanError, plan
 from neuroceril.robot.world import World
+from neuroceril.vm.machine import MachineError
 
 from .closing import ActionServer, publish
 from .convert import command_to_msg, objects_from_msgs, shorten
 from .params import BridgeSettings
 from .sender import CommandSender, Outcome, Reply, call_with_timeout
+from .watched import WatchedRun, plan_on_machine, to_command
 
 __all__ = ["Host", "Request", "Executor"]
 
@@ -60,6 +74,10 @@ class Host(Protocol):
 
     def snapshot(self) -> tuple[str, list[Tree], int]:
         """Return the current demonstration's name, its explanation and action count."""
+        ...
+
+    def demonstration(self) -> Demo | None:
+        """Return the current demonstration as acknowledged so far (None: none)."""
         ...
 
     def diagnostics_changed(self) -> None:
@@ -103,6 +121,7 @@ class Executor:
         self.state = "idle"  # for /diagnostics: idle | running | the last outcome
         self.executions = 0
         self.commands_sent = 0
+        self.replans = 0  # replans on the machine planner, all executions together
         self.last_state: Any = None
         # command ids unique across restarts: the robot executes an id at most once
         node = rospy.get_name().strip("/").replace("/", ".")
@@ -277,33 +296,53 @@ class Executor:
             self.host.diagnostics_changed()
 
     def execute(self, req: Request, feedback: Any) -> Report:
-        """Plan the current explanation for the robot's world and send it; return the
+        """Plan the current demonstration for the robot's world and send it; return the
         Report. ``feedback(index, total, command, outcome, attempt, message)`` hears every
-        attempt."""
+        attempt, and every replan (outcome ``replanned``, attempt 0)."""
         demo, trees, _ = self.host.snapshot()
         timeout = req.timeout or self.settings.command_timeout
         retries = self.settings.command_retries if req.retries is None else req.retries
+        planner = self.settings.planner
         if not trees:
             msg = "nothing to execute: no explanation yet"
             self.report(demo, "failed", [], 0, -1, msg)
             return Report("failed", msg, demo)
-        self.report(demo, "running", [], 0, -1, "planning")
+        self.report(demo, "running", [], 0, -1, f"planning ({planner})")
+        imi: Imitation | None = None
+        steps: list[Any] = []
         try:
             world = self.fetch_world(timeout)
-            p = plan(trees, self.host.kb, world)
+            if planner == "machine":
+                d = self.host.demonstration()
+                if d is None or d.name != demo:
+                    raise PlanError(f"demonstration {demo!r} was replaced while planning")
+                cfg = self.settings
+                imi, steps = plan_on_machine(
+                    d, self.host.kb, cfg.backend, world, cfg.seed, cfg.sizes
+                )
+            else:
+                p = plan(trees, self.host.kb, world)
         except PlanError as err:
-            rospy.logerr("cannot plan %r: %s", demo, err)
+            rospy.logerr("cannot plan %r (%s planner): %s", demo, planner, err)
             self.report(demo, "failed", [], 0, -1, str(err))
             return Report("failed", str(err), demo)
         self.executions += 1
-        cmds = [
-            command_to_msg(f"{self.run_id}-{self.executions}-{k}", c, types)
-            for k, c in enumerate(p.commands())
-        ]
-        skipped = [trees[i].label() for i in p.skipped]
+        sent = [0]  # commands made in this execution: each gets its own id
+
+        def to_msg(c: Any) -> Any:
+            sent[0] += 1
+            return command_to_msg(f"{self.run_id}-{self.executions}-{sent[0] - 1}", c, types)
+
+        if imi is not None:
+            cmds = [to_msg(to_command(s, world)) for s in steps]
+            skipped: list[str] = []  # the machine plans from the goal; it names no skips
+        else:
+            cmds = [to_msg(c) for c in p.commands()]
+            skipped = [trees[i].label() for i in p.skipped]
         rospy.loginfo(
-            "plan for %r: %d commands%s",
+            "plan for %r (%s planner): %d commands%s",
             demo,
+            planner,
             len(cmds),
             f"; not planned (achieved or done): {skipped}" if skipped else "",
         )
@@ -316,6 +355,7 @@ class Executor:
             self.report(demo, "succeeded", cmds, 0, -1, msg)
             return Report("succeeded", msg, demo, cmds, skipped=skipped)
         self.report(demo, "running", cmds, 0, -1, f"sending {len(cmds)} command(s)")
+        current = [cmds]  # the plan as it stands (a replan replaces its rest)
 
         def log(level: str, text: str) -> None:
             (rospy.logerr if level == "error" else rospy.logwarn)("%s", text)
@@ -325,12 +365,24 @@ class Executor:
             rospy.loginfo(
                 "command %d/%d %s: %s%s",
                 i + 1,
-                len(cmds),
+                len(current[0]),
                 label(cmd),
                 outcome,
                 f" ({message})" if message and outcome != "accepted" else "",
             )
-            feedback(i, len(cmds), cmd, outcome, attempt, message)
+            feedback(i, len(current[0]), cmd, outcome, attempt, message)
+
+        def replanned(i: int, total: int, cmd: Any, divergence: str) -> None:
+            self.replans += 1
+            rospy.logwarn(
+                "replanned before command %d: %s; %d command(s) to go",
+                i + 1,
+                divergence,
+                total - i,
+            )
+            self.report(demo, "running", current[0], i, -1, f"replanned: {divergence}")
+            shown = cmd if cmd is not None else types.Command()  # none: no plan from there
+            feedback(i, total, shown, "replanned", 0, divergence)
 
         sender = CommandSender(
             self.send,
@@ -343,9 +395,27 @@ class Executor:
             attempted=attempted,
             cancel=self.cancelled.is_set,
             stop=rospy.is_shutdown,
-            progress=lambda d: self.report(demo, "running", cmds, d, -1, "running"),
+            progress=lambda d: self.report(demo, "running", current[0], d, -1, "running"),
         )
-        out: Outcome = sender.send_all(cmds)
+        if imi is None:
+            out: Outcome = sender.send_all(cmds)
+        else:
+            run = WatchedRun(
+                imi,
+                sender,
+                lambda: self.fetch_world(timeout),
+                to_msg,
+                max_replans=self.settings.max_replans,
+                replanned=replanned,
+                changed=lambda c: current.__setitem__(0, list(c)),
+            )
+            try:
+                watched = run.run(world, cmds)
+                out, current[0] = watched.outcome, watched.commands
+            except MachineError as err:
+                out = Outcome("failed", len(run.done), -1, f"the planning machine stopped: {err}")
+                current[0] = run.commands
+        cmds = current[0]
         self.report(demo, out.state, cmds, out.done, out.failed, out.message)
         (rospy.loginfo if out.state in ("succeeded", "preempted") else rospy.logerr)(
             "execution of %r %s: %s", demo, out.state, out.message

@@ -37,6 +37,7 @@ __all__ = [
 
 Getter = Callable[[str, Any], Any]
 BACKENDS = ("emulated", "neural", "check")
+PLANNERS = ("machine", "python")
 #: a ROS graph resource name, relative, private or global (rosgraph.names' rules)
 _NAME = re.compile(r"^[~/]?([A-Za-z][\w]*)(/[A-Za-z][\w]*)*$")
 
@@ -201,6 +202,27 @@ class BridgeSettings:
     diagnostic_period: float
     journal: Path | None
     limits: Limits
+    planner: str = "machine"
+    max_replans: int = 8
+
+
+def planner_choice(get: Getter, order: str) -> str:
+    """Return the ~planner parameter: ``machine`` (the default) or ``python``. The
+    machine plans from the explanation it builds itself, on the fixed order (paper
+    accounting), so with ~order interleaved the default is ``python`` (which plans the
+    interleaved explanation the bridge publishes), and ``machine`` is refused."""
+    v = get("planner", None)
+    if v is None or v == "":
+        return "python" if order == "interleaved" else "machine"
+    if v not in PLANNERS:
+        raise ParamError("planner", f"unknown planner {_show(v)} ({', '.join(PLANNERS)})")
+    if v == "machine" and order == "interleaved":
+        raise ParamError(
+            "planner",
+            "the machine plans from its own explanation on the fixed order; with "
+            "~order interleaved use ~planner python",
+        )
+    return str(v)
 
 
 def bridge_settings(get: Getter, node_name: str = "/neuroceril/bridge") -> BridgeSettings:
@@ -244,6 +266,8 @@ def bridge_settings(get: Getter, node_name: str = "/neuroceril/bridge") -> Bridg
         diagnostic_period=number(get, "diagnostic_period", 1.0, strict=True),
         journal=journal_path(get, node_name),
         limits=limits,
+        planner=planner_choice(get, order),
+        max_replans=integer(get, "max_replans", 8),
     )
 
 

@@ -127,53 +127,62 @@ class CommandSender:
     def send_all(self, commands: Sequence[Any]) -> Outcome:
         """Take the commands in order; send them; return the Outcome."""
         for i, cmd in enumerate(commands):
-            name = f"command {i} {self.label(cmd)}"
             if self.cancel():
-                after = f"after command {i - 1} was acknowledged" if i else "before command 0"
-                return Outcome(
-                    "preempted",
-                    i,
-                    -1,
-                    f"cancelled {after}; {len(commands) - i} command(s) not sent",
-                )
-            last = ""
-            for attempt in range(self.retries + 1):
-                if self.stop():
-                    return Outcome("failed", i, i, f"{name}: stopped (shutdown) before sending")
-                if attempt:
-                    self.sleep(self.wait_before(attempt))
-                self.attempts += 1
-                try:
-                    reply = call_with_timeout(lambda c=cmd: self.call(c), self.timeout)
-                except TimeoutError as err:
-                    last = str(err)
-                except Exception as err:  # noqa: BLE001 - any transport failure is retried
-                    last = f"{type(err).__name__}: {err}"
-                else:
-                    if not reply.accepted:
-                        msg = f"{name} rejected by the robot: {reply.message or 'no reason'}"
-                        self.attempted(i, cmd, "rejected", attempt + 1, reply.message)
-                        self.log("error", msg + "; aborting, later commands not sent")
-                        return Outcome("aborted", i, i, msg)
-                    if reply.duplicate:
-                        self.log("warn", f"{name}: acknowledged as a duplicate (executed once)")
-                    self.attempted(
-                        i,
-                        cmd,
-                        "duplicate" if reply.duplicate else "accepted",
-                        attempt + 1,
-                        reply.message,
-                    )
-                    self.progress(i + 1)
-                    break
-                final = attempt == self.retries
-                self.attempted(i, cmd, "failed" if final else "lost", attempt + 1, last)
-                self.log("warn", f"{name}: attempt {attempt + 1}/{self.retries + 1}: {last}")
-            else:
-                msg = (
-                    f"{name}: no acknowledgement after {self.retries + 1} attempt(s) "
-                    f"({last}); aborting, later commands not sent"
-                )
-                self.log("error", msg)
-                return Outcome("failed", i, i, msg)
+                return self.preempted(i, len(commands) - i)
+            end = self.send_one(i, cmd)
+            if end is not None:
+                if end.state == "aborted":
+                    self.log("error", end.message + "; aborting, later commands not sent")
+                return end
         return Outcome("succeeded", len(commands), -1, f"{len(commands)} command(s) executed")
+
+    @staticmethod
+    def preempted(i: int, unsent: int) -> Outcome:
+        """The Outcome of a cancel seen before command ``i``, with ``unsent`` not sent."""
+        after = f"after command {i - 1} was acknowledged" if i else "before command 0"
+        return Outcome("preempted", i, -1, f"cancelled {after}; {unsent} command(s) not sent")
+
+    def send_one(self, i: int, cmd: Any) -> Outcome | None:
+        """Send command ``i`` until it is acknowledged, with the retries; return None when
+        the robot accepted it (or answered a duplicate), else the Outcome that ends the
+        plan as it stands: ``aborted`` (rejected; the caller decides whether that is
+        final), ``failed`` (no acknowledgement after the last retry, or a shutdown)."""
+        name = f"command {i} {self.label(cmd)}"
+        last = ""
+        for attempt in range(self.retries + 1):
+            if self.stop():
+                return Outcome("failed", i, i, f"{name}: stopped (shutdown) before sending")
+            if attempt:
+                self.sleep(self.wait_before(attempt))
+            self.attempts += 1
+            try:
+                reply = call_with_timeout(lambda c=cmd: self.call(c), self.timeout)
+            except TimeoutError as err:
+                last = str(err)
+            except Exception as err:  # noqa: BLE001 - any transport failure is retried
+                last = f"{type(err).__name__}: {err}"
+            else:
+                if not reply.accepted:
+                    self.attempted(i, cmd, "rejected", attempt + 1, reply.message)
+                    reason = reply.message or "no reason"
+                    return Outcome("aborted", i, i, f"{name} rejected by the robot: {reason}")
+                if reply.duplicate:
+                    self.log("warn", f"{name}: acknowledged as a duplicate (executed once)")
+                self.attempted(
+                    i,
+                    cmd,
+                    "duplicate" if reply.duplicate else "accepted",
+                    attempt + 1,
+                    reply.message,
+                )
+                self.progress(i + 1)
+                return None
+            final = attempt == self.retries
+            self.attempted(i, cmd, "failed" if final else "lost", attempt + 1, last)
+            self.log("warn", f"{name}: attempt {attempt + 1}/{self.retries + 1}: {last}")
+        msg = (
+            f"{name}: no acknowledgement after {self.retries + 1} attempt(s) "
+            f"({last}); aborting, later commands not sent"
+        )
+        self.log("error", msg)
+        return Outcome("failed", i, i, msg)
