@@ -536,6 +536,7 @@ def test_diagnostics_report_backend_actions_latency_and_execution(ros):
     assert values["actions explained"] == "7" and values["execution state"] == "succeeded"
     assert float(values["last latency (ms)"]) > 0
     assert int(values["executions"]) >= 1 and int(values["refused messages"]) >= 0
+    assert values["planner"] == "machine" and int(values["replans"]) >= 0
 
 
 # ---------------------------------------------------------------------------- master restart

@@ -386,7 +386,7 @@ def test_a_bridge_on_the_interleaved_order_explains_two_hands_online_and_execute
 
     from neuroceril.formats.explanation import parse_explanation
     from neuroceril.robot.world import load_world, world_for_demo
-    from ros_support import BRIDGE_PARAMS
+    from ros_support import bridge_with
 
     name = "hands_fetch_while_opening"
     beyond = Path(__file__).resolve().parents[1] / "demos" / "beyond"
@@ -396,20 +396,16 @@ def test_a_bridge_on_the_interleaved_order_explains_two_hands_online_and_execute
         load_world(Path(__file__).resolve().parents[1] / "ros" / "worlds" / f"{name}.world")[1],
     )
     written = parse_explanation((beyond / f"{name}.tree").read_text())
-    ros.graph.kill("bridge")
-    try:
-        ros.graph.node("bridge", "bridge.py", ns=NS, **BRIDGE_PARAMS, order="interleaved")
-        rospy.wait_for_service(f"{NS}/explain_demo", 60)
-        assert ros.client.wait_server(30.0)
+    # the machine plans from its own fixed-order explanation, so on this order the
+    # bridge's default planner is the Python one, which plans the published explanation
+    with bridge_with(ros, order="interleaved"):
         ros.reset(world)
         res = ros.streamer.stream(demo, name)
         assert all(a.ok for a in res.acks)
         assert res.last.text == format_explanation(written)
         assert res.last.text == format_explanation(explain(demo, kb, order="interleaved").trees)
         out = ros.execute()
+        # (the machine, explaining this demonstration on the fixed order, finds no plan)
         assert out.state == "succeeded", out.message
         final, _ = ros.world()
         assert unmet_goals(final, goal_of(demo, world)) == []
-    finally:
-        ros.graph.kill("bridge")
-        restart_bridge(ros)
