@@ -126,6 +126,20 @@ def test_rows_follow_table1_in_both_accountings_and_every_run_succeeds(battery):
         assert len(r.lifespans) == r.attr  # one lifespan per attractor learned
 
 
+def test_the_machine_plans_every_demo_for_its_own_world(battery):
+    # imitation on the machine that has just explained: in the demonstrated world the
+    # plan is as long as the demonstration, and the simulator finds its goal reached
+    rows, out = battery
+    paper = [r for r in rows if r.accounting == "paper"]
+    assert all(r.planning is not None for r in paper)
+    assert all(r.planning is None for r in rows if r.accounting == "lean")
+    for r in paper:
+        assert r.planning.goal_reached and r.planning.error is None, r.demo
+        assert r.planning.commands == r.act, r.demo
+        assert r.planning.timesteps > 0 and r.planning.inference_timesteps > 0
+    assert "## Planning on the machine" in (out / "table1.md").read_text()
+
+
 def test_every_count_equals_the_pinned_table(battery):
     rows, _ = battery
     pinned = read_pinned()

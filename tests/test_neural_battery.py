@@ -15,7 +15,8 @@ def emulated():
 
 @pytest.mark.parametrize("backend", ["neural", "check"])
 def test_every_demo_runs_on_the_network_and_counts_what_the_emulator_counts(backend, emulated):
-    rows = run_battery(backend, progress=False, workers=2)
+    # the plans on check only: check runs the network in lockstep with the emulator
+    rows = run_battery(backend, progress=False, workers=2, plan=backend == "check")
     assert len(rows) == 22  # 11 demos, paper and lean accountings
     for r in rows:
         ref = emulated[(r.demo, r.accounting)]
@@ -39,3 +40,9 @@ def test_every_demo_runs_on_the_network_and_counts_what_the_emulator_counts(back
             want.lifespans,
         ), (r.demo, r.accounting)
         assert r.inference.run.sizes["mem"] <= 8192  # the rule's sizes, not a rehearsal's
+        if r.planning is not None:  # imitation: the network plans what the emulator plans
+            assert r.planning.goal_reached and r.planning.commands == r.act, r.demo
+            assert (r.planning.timesteps, r.planning.attractors) == (
+                ref.planning.timesteps,
+                ref.planning.attractors,
+            ), r.demo

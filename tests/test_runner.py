@@ -75,8 +75,8 @@ def test_workers_must_be_positive():
 def test_battery_on_two_workers_equals_the_serial_battery():
     from neuroceril.experiments.battery import run_battery
 
-    serial = run_battery(progress=False)
-    parallel = run_battery(progress=False, workers=2)
+    serial = run_battery(progress=False, plan=False)
+    parallel = run_battery(progress=False, workers=2, plan=False)
     keys = ("demo", "act", "interp", "timesteps", "attr", "transit", "bindings", "reason")
     assert [[getattr(r, k) for k in keys] for r in parallel] == [
         [getattr(r, k) for k in keys] for r in serial

@@ -172,6 +172,12 @@ def _parser() -> argparse.ArgumentParser:
         "replace_red_with_spare_1)",
     )
     bat.add_argument("--no-progress", action="store_true", help="hide the progress bar")
+    bat.add_argument(
+        "--no-plan",
+        action="store_true",
+        help="do not also plan each demo for its own world on the machine (the table's "
+        "'Planning on the machine' section; paper accounting)",
+    )
     _accounting_option(bat, ("paper", "lean", "both"), "both")
     _worker_options(bat)
 
@@ -670,6 +676,7 @@ def _battery(args: argparse.Namespace) -> int:
             cluster=args.cluster,
             accountings=("paper", "lean") if args.accounting == "both" else (args.accounting,),
             layout=args.layout,
+            plan=not args.no_plan,
         ),
     )
     if isinstance(rows, int):
@@ -681,7 +688,8 @@ def _battery(args: argparse.Namespace) -> int:
         f"\nwrote {args.out}/: table1.csv table1.md figure7.png "
         f"figure8_{args.figure8_demo}.png figure6_{args.figure8_demo}.png"
     )
-    return 0 if all(r.ok for r in rows) else 1
+    planned = all(r.planning is None or r.planning.goal_reached for r in rows)
+    return 0 if planned and all(r.ok for r in rows) else 1
 
 
 def _sweep(args: argparse.Namespace) -> int:

@@ -89,6 +89,49 @@ WARMUP = 0.05
 
 
 @dataclass
+class Planned:
+    """The machine's plan of a battery demo for its own world: its commands, whether the
+    simulator finds the goal reached, the named error if there is no plan, and the
+    counts of the planning phase (the world read in, goals, search) beside the
+    inference's on the same machine."""
+
+    commands: int
+    goal_reached: bool
+    error: str | None
+    timesteps: int
+    attractors: int
+    inference_timesteps: int
+
+
+def plan_on_machine(name: str, kb_file: str, backend: str, seed: int, layout: str) -> Planned:
+    """Explain battery demo `name` and plan it on one machine for its world (the
+    checkout's ros/worlds/NAME.world over the world the demo implies; the demo's own
+    when there is none); return the Planned."""
+    from ..formats.data import data_root
+    from ..robot.machine_plan import Imitation
+    from ..robot.world import goal_of, load_world, simulate, unmet_goals, world_for_demo
+
+    demo = load_demo(demo_path(name))
+    try:
+        wf = data_root("demos") / "ros" / "worlds" / f"{name}.world"
+        world = world_for_demo(demo, load_world(wf)[1] if wf.is_file() else None)
+    except FileNotFoundError:
+        world = world_for_demo(demo)
+    imi = Imitation(demo, load_kb(Path(kb_file)), backend, seed=seed, world=world, layout=layout)
+    got = imi.plan(world)
+    end = simulate(world, [(s.primitive, s.args) for s in got.steps])
+    c = imi.counts
+    return Planned(
+        len(got.steps),
+        got.error is None and not unmet_goals(end, goal_of(demo, world)),
+        got.error,
+        c["planning"]["timesteps"],
+        c["planning"]["attractors"],
+        c["inference"]["timesteps"],
+    )
+
+
+@dataclass
 class Row:
     """One demonstration's result: our Table 1 numbers, the paper's row and run details."""
 
@@ -109,6 +152,9 @@ class Row:
     wall: float = 0.0
     lifespans: list[tuple[int, int]] = field(default_factory=list, repr=False)
     inference: Inference | None = field(default=None, repr=False, compare=False)
+    # Imitation on the machine (paper accounting only): the demonstration planned for its
+    # own world by lisp/plan.lisp on a machine that has just explained it (None: not run)
+    planning: Planned | None = field(default=None, repr=False, compare=False)
 
     @property
     def ok(self) -> bool:
@@ -164,14 +210,17 @@ def _row(
 
 
 def _battery_task(task: tuple[str, ...]) -> Row:
-    """One battery run, as a task for neuroceril.experiments.runner: take (demo, KB file, backend,
-    seed[, accounting[, layout]]); return its Row. A machine that stops (a self-check,
-    a capacity error) gives a Row whose error says where, not an exception."""
+    """One battery run, as a task for neuroceril.experiments.runner: take (demo, KB file,
+    backend, seed[, accounting[, layout[, plan]]]); return its Row, with the machine's
+    plan of the demo (`planning`) on the paper accounting unless `plan` is false. A
+    machine that stops (a self-check, a capacity error) gives a Row whose error says
+    where, not an exception."""
     from ..vm.machine import MachineError
 
     name, kb_file, backend, seed = task[:4]
     accounting = str(task[4]) if len(task) > 4 else "paper"
     layout = str(task[5]) if len(task) > 5 else "unified"
+    plan = bool(task[6]) if len(task) > 6 else True
     paper = next(r for r in TABLE1 if r.demo == name)
     demo = load_demo(demo_path(name))
     labels = [str(a) for a in demo.actions]
@@ -191,7 +240,13 @@ def _battery_task(task: tuple[str, ...]) -> Row:
         row.wall = wall
         row.reason, row.error, row.covers = "stopped", str(err), False
         return row
-    return _row(paper, inf, labels, time.perf_counter() - start, accounting)
+    row = _row(paper, inf, labels, time.perf_counter() - start, accounting)
+    if plan and accounting == "paper":
+        try:
+            row.planning = plan_on_machine(name, str(kb_file), backend, int(seed), layout)
+        except MachineError as err:
+            row.planning = Planned(0, False, str(err), 0, 0, 0)
+    return row
 
 
 def run_battery(
@@ -205,10 +260,12 @@ def run_battery(
     cluster: str | None = None,
     accountings: Sequence[str] = ACCOUNTING_ORDER,
     layout: str = "unified",
+    plan: bool = True,
 ) -> list[Row]:
     """Take a backend, an optional output directory, a seed, whether to show a progress
     bar, the demo for Figures 6 and 8, the KB (name or path), the accountings and the
-    memory layout (unified or separated); run
+    memory layout (unified or separated) and whether to plan each demo on the machine
+    too (`Row.planning`, paper accounting); run
     the Table 1 demos in each and return their Rows, accounting by accounting (as
     given), each in the paper's order, writing the tables and figures into out. With
     `workers` > 1 or a `cluster` address the demos run as tasks on Dask workers
@@ -223,7 +280,7 @@ def run_battery(
     kb_file = Path(kb) if Path(kb).suffix == ".kb" else kb_path(str(kb))
     load_kb(kb_file)  # a broken KB fails here, with its file and line, not in a worker
     tasks = [
-        (paper.demo, str(kb_file), backend, seed, accounting, layout)
+        (paper.demo, str(kb_file), backend, seed, accounting, layout, plan)
         for accounting in dict.fromkeys(accountings)
         for paper in TABLE1
     ]
@@ -439,6 +496,7 @@ def markdown_table(
             cells.append(" / ".join([*vals, _n(getattr(first.paper, c))]))
         cells.append(" / ".join(_n(mine[a].setup_timesteps) if a in mine else "—" for a in names))
         lines.append("| " + " | ".join(cells) + " |")
+    lines += _planning_lines(rows)
     for a, mine in groups.items():
         lines += _accounting_section(a, mine, figure8_demo)
     bad = [r for r in rows if not r.ok]
@@ -456,6 +514,37 @@ def markdown_table(
         )
     lines.append(f"Wall time: {sum(r.wall for r in rows):.1f} s.")
     return "\n".join(lines) + "\n"
+
+
+def _planning_lines(rows: Sequence[Row]) -> list[str]:
+    """The section on imitation: each demo planned by the machine for its own world."""
+    planned = [r for r in rows if r.planning is not None]
+    if not planned:
+        return []
+    lines = [
+        "",
+        "## Planning on the machine",
+        "",
+        "Each demonstration planned for its own world by `lisp/plan.lisp`, on the machine "
+        "that has just explained it (paper accounting): the commands, whether the World "
+        "simulator finds the demonstration's goal reached, and the planning phase's counts "
+        "(the world read in, the goals, the search) beside the inference's on that machine "
+        "(beyond the paper, which does not plan).",
+        "",
+        "| Task | Commands | Goal reached | Planning timesteps | Planning attractors "
+        "| Inference timesteps | Planning / inference |",
+        "|:---|---:|:---:|---:|---:|---:|---:|",
+    ]
+    for r in planned:
+        p = r.planning
+        assert p is not None
+        ratio = f"{p.timesteps / p.inference_timesteps:.2f}" if p.inference_timesteps else "—"
+        reached = "yes" if p.goal_reached else f"no ({p.error})" if p.error else "no"
+        lines.append(
+            f"| {r.title} | {p.commands} | {reached} | {_n(p.timesteps)} | {_n(p.attractors)} "
+            f"| {_n(p.inference_timesteps)} | {ratio} |"
+        )
+    return lines
 
 
 def _accounting_section(accounting: str, rows: list[Row], figure8_demo: str) -> list[str]:
