@@ -179,6 +179,8 @@ def test_repl_typed_numbers_rebuild_the_machine_and_keep_the_definitions():
     # With prompts the input is not read ahead: each new number is met as it is typed.
     out = session("(defun f (x) (list x x))", "(f 2)", "(+ 1 (car (f 4)))", prompts=True)
     assert out == "> #FUNCTION\n> (2 2)\n> 5\n> \n"
+    # a number is named as written: 2.00 after 2.0 is a name the machine must know too
+    assert session("(print 2.0)", "(print 2.00)", prompts=True) == "> 2.0\n2.0\n> 2.00\n2.00\n> \n"
 
 
 def test_piped_repl_prints_a_number():

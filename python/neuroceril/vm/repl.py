@@ -46,7 +46,7 @@ from typing import Any, TextIO
 
 from ..formats.reader import ReaderError, SList, Symbol, pos_of, read_all
 from .build import Sizes
-from .image import atom_type, load
+from .image import atom_type, load, symbol_text
 from .language import EXTENSION_PRIMITIVES
 from .machine import Machine, MachineError, render
 from .machine import Session as MachineSession
@@ -242,7 +242,7 @@ class Session:
 
 def _literals(form: Any) -> dict[tuple[type, str], Any]:
     """The atoms of a form that a machine must be built knowing (numbers, strings, the
-    extensions' names), by (type, text)."""
+    extensions' names), by (type, lexicon symbol)."""
     out: dict[tuple[type, str], Any] = {}
     stack = [form]
     while stack:  # no recursion: a form may nest deeper than Python's stack
@@ -252,7 +252,8 @@ def _literals(form: Any) -> dict[tuple[type, str], Any]:
         elif atom_type(x) in ("number", "string") or (
             isinstance(x, Symbol) and x.name in EXTENSION_PRIMITIVES
         ):
-            out.setdefault((type(x), str(x)), x)
+            # by the lexicon's name: 2.0 and 2.00 are one value, but two names
+            out.setdefault((type(x), symbol_text(x)), x)
     return out
 
 
