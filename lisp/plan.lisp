@@ -279,11 +279,18 @@
 ;;; Goals: what a demonstrated intention's actions set (primitives.effects), hands apart.
 
 (var HANDS NIL)              ; gripper -> what it holds, along the demonstration
-(defun head-of (rec) (if (eq (type-of (car rec)) 'cons) (car rec) rec))
+; A record is an intention (head . children, newest first) or an observation: on the
+; paper accounting its head, on the interleaved order its timepoint (a tail of COUNTER,
+; whose first number OBS maps to the head read there).
+(var OBS (makehash))         ; interleaved: timepoint number -> the action observed there
+(defun head-of (rec)
+  (cond ((eq (type-of (car rec)) 'cons) (car rec))
+        ((eq (type-of (car rec)) 'number) (gethash (car rec) OBS))
+        (true rec)))
 (defun leaves (rec acc)      ; rec's observed actions, in order, before acc
   (if (eq (type-of (car rec)) 'cons)
       (progn (dolist (k (cdr rec)) (setq acc (leaves k acc))) acc)
-      (cons rec acc)))
+      (cons (head-of rec) acc)))
 (defun sets (a goal)         ; goal after action a
   (let ((p (car a)) (g (cadr a)))
     (cond ((eq p 'move_arm_and_grasp) (sethash g (caddr a) HANDS) goal)
@@ -402,7 +409,7 @@
 (defun fits (kids types)     ; do the demonstrated children have the way's effect types?
   (cond ((not kids) (not types))
         ((not types) false)
-        ((eq (if (eq (type-of (caar kids)) 'cons) (car (caar kids)) (caar kids)) (car types))
+        ((eq (car (head-of (car kids))) (car types))
          (fits (cdr kids) (cdr types)))
         (true false)))
 (defun begin (w head demo kids ag)   ; w = (type types arity kinds test . effects)
@@ -500,6 +507,7 @@
 
 (var SEEING false)           ; true between `did` and `look`: facts are what changed
 (defun planning (recs)       ; the world read is the robot's: plan the intentions recs
+  (print '<intentions>) (dolist (r recs) (print (head-of r))) (print '<end>)
   (loaded) (intentions recs) (plan))
 (defun did (outcome) (print '<begin>) (setq OUTCOME outcome) (setq SEEN NIL) (setq SEEING true))
 (defun look ()               ; after `did` and the changes seen: go on, or replan

@@ -195,6 +195,24 @@ def test_cli_bad_world_file_names_the_place_and_exits_2(tmp_path: Path) -> None:
     assert f"{wf}:" in r.stderr and r.stdout == ""
 
 
-def test_cli_refuses_an_order_whose_explanation_is_not_in_memory() -> None:
-    r = _cli("remove_red_drive_1", "--order", "interleaved")
-    assert r.returncode == 2 and "paper accounting on the fixed order" in r.stderr
+def test_cli_refuses_an_accounting_whose_explanation_is_not_in_memory() -> None:
+    r = _cli("remove_red_drive_1", "--accounting", "lean")
+    assert r.returncode == 2 and "lean keeps no trees in memory" in r.stderr
+
+
+def test_an_interleaved_explanation_is_read_from_memory_and_planned_serially() -> None:
+    # Two hands demonstrated it at once: the left hand fetched the spare while the right
+    # opened the drawer. The interleaved order's records name observations by their
+    # timepoint; the planner reads the heads back and runs the intentions one after
+    # another, in an order that runs (the drawer opened before the spare goes in).
+    demo = load_demo(REPO / "demos" / "beyond" / "hands_fetch_while_opening.demo")
+    kb = load_kb(REPO / "kb" / "unordered.kb")
+    wf = REPO / "ros" / "worlds" / "hands_fetch_while_opening.world"
+    world = world_for_demo(demo, load_world(wf)[1])
+    out = imitate(demo, kb, world, order="interleaved")
+    assert out.intentions[0] == "move_object(c5, dock-body_6_1, false)"  # first action first
+    assert out.error is None and out.goal_reached
+    assert _judge(world, out.first_plan, goal_of(demo, world)) == []
+    first = [s.primitive for s in out.first_plan[:3]]
+    assert first == ["move_arm_and_grasp", "move_grasped_object", "release"]
+    assert out.first_plan[0].args[1] == "dock-body"  # the drawer is opened first

@@ -18,7 +18,6 @@ from ..formats.demo import Demo
 from ..formats.errors import FormatError
 from ..formats.kb import KB
 from ..formats.outputs import cannot_write, output_problem
-from ..formats.reader import Symbol, read_all, to_source
 from .state import World, format_value
 
 if TYPE_CHECKING:  # (the machine's modules load the engine: only when `imitate` runs)
@@ -124,23 +123,6 @@ def _command(step: Step, world: World) -> Command:
     return Command(step.primitive, arm, tuple(format_value(a) for a in step.args[1:]))
 
 
-def _top_level(explanation: str) -> list[str]:
-    """The explanation's top-level intentions, first first, from the TRACE printed."""
-    forms = read_all(explanation) if explanation.strip() else []
-    names = [f.name if isinstance(f, Symbol) else None for f in forms]
-    if "<explanation>" not in names:
-        return []
-    k = names.index("<explanation>")
-    end = names.index("<end>", k)
-    heads = forms[k + 1 : end]
-    return [_label(h) for h in reversed(heads)]
-
-
-def _label(head: Any) -> str:
-    items = list(head)
-    return f"{to_source(items[0])}({', '.join(to_source(a) for a in items[1:])})"
-
-
 def outcome_json(out: Outcome, start: World, planner: str, explanation: list[str]) -> dict:
     """The JSON document of a run (keys documented in docs/robot.md)."""
     return {
@@ -239,11 +221,11 @@ def run(args: argparse.Namespace, demo: Demo, kb: KB) -> int:
     from ..vm.machine import MachineError
     from .machine_plan import imitate
 
-    if args.order != "fixed" or args.accounting != "paper":
+    if args.order == "fixed" and args.accounting != "paper":
         print(
             "neuroceril imitate: the machine plans from the explanation it keeps in memory: "
-            "the paper accounting on the fixed order (--order interleaved and --accounting "
-            "lean keep no observed actions there)",
+            "the paper accounting on the fixed order, or the interleaved order (--accounting "
+            "lean keeps no trees in memory)",
             file=sys.stderr,
         )
         return 2
@@ -260,9 +242,17 @@ def run(args: argparse.Namespace, demo: Demo, kb: KB) -> int:
             explanation: list[str] = []
         else:
             out = imitate(
-                demo, kb, start, args.backend, faults=args.fault, seed=args.seed, layout=args.layout
+                demo,
+                kb,
+                start,
+                args.backend,
+                faults=args.fault,
+                seed=args.seed,
+                layout=args.layout,
+                order=args.order,
+                window=args.window,
             )
-            explanation = _top_level(out.explanation)
+            explanation = out.intentions
     except FormatError as exc:
         print(exc, file=sys.stderr)
         return 2

@@ -142,28 +142,76 @@ _SERVE = """(loop (let ((s (read)))
               ((eq s 'explain) (explanation))
               ((eq s 'begin) (start))
               ((eq s 'world) (loading))
-              ((eq s 'plan) (planning (cover *now* NIL)))
+              ((eq s 'plan) (planning (cover)))
               ((eq s 'did) (did (read)))
               ((eq s 'look) (look)))))"""
 
-# The explanation's top-level records on the paper accounting's timeline, first first.
-_COVER = """(defun cover (tp acc)
-  (if (gethash '<from> tp) (cover (gethash '<from> tp) (cons (gethash '<best> tp) acc)) acc))"""
+# The explanation's top-level records, first first: on the paper accounting's timeline
+# (its parsimony pointers back from the last timepoint); on the interleaved order the
+# cheapest configuration's cover with its open hypotheses abandoned (as the program's
+# show-best), in the order of the records' first actions.
+_COVER = {
+    "fixed": """(defun cover ()
+  (walk-back *now* NIL))
+(defun walk-back (tp acc)
+  (if (gethash '<from> tp)
+      (walk-back (gethash '<from> tp) (cons (gethash '<best> tp) acc))
+      acc))""",
+    "interleaved": """(defun cover ()
+  (let ((b (car CONFIGS)) (recs NIL) (out NIL))
+    (dolist (c CONFIGS) (if (before (car c) (car b)) (setq b c) NIL))
+    (dolist (r (cdddr b)) (setq recs (cons r recs)))
+    (dolist (h (caddr b)) (dolist (k (kids-of h)) (setq recs (cons k recs))))
+    (dolist (r recs) (setq out (by-start r out)))
+    out))
+(defun first-at (rec)        ; the number of a record's first action
+  (if (eq (type-of (car rec)) 'cons) (first-at (last-of (cdr rec))) (car rec)))
+(defun last-of (l) (if (cdr l) (last-of (cdr l)) (car l)))
+(defun by-start (r out)      ; out, sorted by first action, with r in its place
+  (cond ((not out) (list r))
+        ((< (first-at r) (first-at (car out))) (cons r out))
+        (true (cons (car out) (by-start r (cdr out))))))""",
+}
+
+# The interleaved program names an observation by its timepoint: the loop keeps the
+# head read there (OBS) for the planner.
+_STEP = {
+    "fixed": "((eq s 'step) (observe (read)))",
+    "interleaved": "((eq s 'step) (let ((h (read))) (observe h) (sethash (car *now*) h OBS)))",
+}
 
 
-def program_source(kb: KB, nodes: int = NODES_PER_INTENTION) -> str:
+def program_source(
+    kb: KB,
+    nodes: int = NODES_PER_INTENTION,
+    *,
+    order: str = "fixed",
+    window: int = infer.DEFAULT_WINDOW,
+    max_actions: int | None = None,
+) -> str:
     """The program of one machine run from demonstration to plan: the inference program
-    (paper accounting, fixed order), its KB, the planning program, its tables, and the
-    loop that serves both (see lisp/plan.lisp for the input)."""
+    (paper accounting on the fixed `order`; the interleaved order's own, with COUNTER for
+    `max_actions` steps and its `window`), its KB, the planning program, its tables, and
+    the loop that serves both (see lisp/plan.lisp for the input)."""
+    if order == "interleaved":
+        if max_actions is None:
+            raise ValueError("the interleaved program needs max_actions: its timeline is COUNTER")
+        head = [
+            infer.counter_source(max_actions),
+            f"(var WINDOW '({' '.join(map(str, range(1, window + 1)))}))",
+            infer._ceril("interleaved"),
+        ]
+    else:
+        head = [infer._ceril("paper")]
     return "\n".join(
         [
-            infer._ceril("paper"),
+            *head,
             infer.kb_source(kb),
             _plan_lisp(),
-            _COVER,
+            _COVER[order],
             f"(setq BUDGET '({' '.join(['_'] * nodes)}))",
             planning_tables(kb),
-            _SERVE,
+            _SERVE.replace("((eq s 'step) (observe (read)))", _STEP[order]),
         ]
     )
 
@@ -289,6 +337,7 @@ class Planned:
     steps: list[Step]
     error: str | None = None
     diverged: str | None = None
+    intentions: list[str] = field(default_factory=list)  # the top level planned, as labels
 
 
 def _read_plan(res: RunResult) -> Planned:
@@ -296,6 +345,11 @@ def _read_plan(res: RunResult) -> Planned:
     before either; `<ok>` alone is an empty Planned with no error."""
     forms = read_all(res.output) if res.output.strip() else []
     names = [f.name if isinstance(f, Symbol) else None for f in forms]
+    intentions = []
+    if "<intentions>" in names:
+        k = names.index("<intentions>")
+        end = names.index("<end>", k)
+        intentions = [_label(*_head(f)) for f in forms[k + 1 : end]]
     diverged = None
     if "<diverged>" in names:
         k = names.index("<diverged>")
@@ -304,14 +358,17 @@ def _read_plan(res: RunResult) -> Planned:
         k = names.index("<plan>")
         end = names.index("<end>", k)
         steps = [Step(*_head(f)) for f in forms[k + 1 : end]]
-        return Planned(steps, None, diverged)
+        return Planned(steps, None, diverged, intentions)
     if "<no-plan>" in names:
         k = names.index("<no-plan>")
         head, why = forms[k + 1], forms[k + 2]
-        p, args = _head(head)
-        label = f"{p}({', '.join(format_value(a) for a in args)})"
-        return Planned([], f"no plan for {label}: {reason_text(why)}", diverged)
-    return Planned([], None, diverged)
+        label = _label(*_head(head))
+        return Planned([], f"no plan for {label}: {reason_text(why)}", diverged, intentions)
+    return Planned([], None, diverged, intentions)
+
+
+def _label(p: str, args: tuple[Value, ...]) -> str:
+    return f"{p}({', '.join(format_value(a) for a in args)})"
 
 
 _COUNTED = ("timesteps", "attractors")
@@ -334,19 +391,32 @@ class Imitation:
         max_steps: int | None = None,
         world: World | None = None,
         layout: str = "unified",
+        order: str = "fixed",
+        window: int = infer.DEFAULT_WINDOW,
     ) -> None:
         infer.check_demo(demo, kb)
         self.demo, self.kb = demo, kb
-        source = program_source(kb, nodes)
+        window = min(window, max(infer.DEFAULT_WINDOW, len(demo.actions)))
+        source = program_source(
+            kb, nodes, order=order, window=window, max_actions=len(demo.actions)
+        )
         program = read_all(source, f"<{demo.name}>", max_depth=None)
         if sizes is None and backend != "emulated":
             w = world or world_for_demo(demo)
             inputs = infer.demo_inputs(demo) + world_facts(w)
             facts = infer.demo_facts(demo) + 2 * sum(len(p) for p in w.objects.values())
+            # the inference's rule with room for the planning: about four times the
+            # learning of explaining, measured on the battery
+            interleaved = order == "interleaved"
             sizes = infer.sizes_for(
-                program, 4 * len(demo.actions) + 8, facts, headroom=3.0, inputs=inputs
+                program,
+                4 * len(demo.actions) + 8,
+                facts,
+                headroom=3.0 * max(1.0, (window / infer.DEFAULT_WINDOW) ** 2),
+                accounting="interleaved" if interleaved else "paper",
+                inputs=inputs,
             )
-        budget = max_steps or infer.step_budget(demo) * 4
+        budget = max_steps or infer.step_budget(demo, order, window) * 4
         self.machine = Machine(
             program, backend, seed=seed, sizes=sizes, max_steps=budget, layout=layout
         )
@@ -425,6 +495,7 @@ class Outcome:
     counts: dict[str, dict[str, int] | None] = field(default_factory=dict)
     first_plan: list[Step] = field(default_factory=list)
     explanation: str = ""  # what the machine printed of its explanation (TRACE)
+    intentions: list[str] = field(default_factory=list)  # the top level it planned
 
 
 def changes(before: World, after: World) -> list[tuple[str, str, Value]]:
@@ -467,6 +538,8 @@ def imitate(
     max_replans: int = 8,
     goal: dict[tuple[str, str], Value] | None = None,
     layout: str = "unified",
+    order: str = "fixed",
+    window: int = infer.DEFAULT_WINDOW,
 ) -> Outcome:
     """Explain `demo` on the machine, plan for `world` (default: the demonstration's own
     start), run the plan in the World simulator with `faults`, replanning on the
@@ -475,7 +548,9 @@ def imitate(
     from .world import goal_of
 
     start = world if world is not None else world_for_demo(demo)
-    imi = Imitation(demo, kb, backend, seed=seed, world=start, layout=layout)
+    imi = Imitation(
+        demo, kb, backend, seed=seed, world=start, layout=layout, order=order, window=window
+    )
     planned = imi.plan(start)
     first = list(planned.steps)
     due = {f.at: f for f in faults}
@@ -500,4 +575,14 @@ def imitate(
             ahead = list(said.steps)
     target = goal if goal is not None else goal_of(demo, world_for_demo(demo))
     reached = not target or goal_reached(target, cur)
-    return Outcome(done, cur, reached, error, replans, dict(imi.counts), first, imi.explanation)
+    return Outcome(
+        done,
+        cur,
+        reached,
+        error,
+        replans,
+        dict(imi.counts),
+        first,
+        imi.explanation,
+        planned.intentions,
+    )
