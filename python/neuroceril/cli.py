@@ -150,6 +150,10 @@ def _parser() -> argparse.ArgumentParser:
 
     add_imitate(sub, _imitate_options)
 
+    from .formats.hddl_cli import add_parser as add_import_hddl
+
+    add_import_hddl(sub)
+
     bat = sub.add_parser(
         "battery",
         help="run the Table 1 battery and draw Figures 6-8",
@@ -772,6 +776,10 @@ def main(argv: list[str] | None = None) -> int:
         return _imitate(args)
     if args.command == "sweep":
         return _sweep(args)
+    if args.command == "import-hddl":
+        from .formats.hddl_cli import run as import_hddl
+
+        return import_hddl(args)
     if args.command == "import":
         return _import(args)
     if args.command == "baseline":

@@ -1,0 +1,646 @@
+"""An HDDL domain, problem and plan as a knowledge base, a demonstration and the truth.
+
+:func:`import_hddl` maps what today's formats can express and refuses the rest with a
+named error at its ``file:line:col`` (docs/formats.md, section HDDL, says the mapping):
+
+* **World.** HDDL's world is a set of ground facts; ours is object -> property ->
+  value.  Every object (the problem's objects and the domain's constants) has
+  ``identity`` = its declared type.  A predicate is held as:
+
+  - nullary ``(p)``: property ``p`` of the object ``_world`` (a name HDDL cannot give an
+    object, since HDDL names begin with a letter) = ``true``/``false``;
+  - unary ``(p x)``: property ``p`` of ``x`` = ``true``/``false``;
+  - binary ``(p x y)`` when the domain makes it *functional* in ``x`` (every action that
+    adds ``(p x y)`` deletes some ``(p x z)`` too, or no action adds it, and ``:init``
+    gives each ``x`` at most one ``y``): property ``p`` of ``x`` = ``y``, ``none`` once
+    deleted;
+  - any other ``(p x y ...)``: property ``p/y/...`` of ``x`` = ``true``/``false``.  The
+    world keeps every fact this way, but a KB constraint cannot name a property from a
+    variable, so a method precondition that reads such a predicate with a variable
+    beyond its first argument is a named error (which says why ``p`` is not functional).
+
+  Absent properties are false: the start world lists the facts that hold.
+
+* **Knowledge base.** One schema per method (cause: the method's task; effects: its
+  subtasks in order, an ``(unordered ...)`` group for an unordered network); the method's
+  precondition, ``:constraints`` and typed parameters become the first effect's
+  constraint, read at the start of the intention as HDDL reads a method's precondition.
+  A variable that no subtask binds is found from the world where a functional
+  precondition names it (``(at ?v ?l)`` with ``?v`` bound gives ``?l`` = ``(prop ?v
+  'at)``); otherwise it is a named error.  A method without subtasks yields no schema (it
+  produces no action to observe); its task is *nullable*, and every method with a
+  nullable subtask also yields the schemas with that subtask left out (as a grammar
+  drops its empty productions) -- the empty method's own precondition is not checked
+  then, the one approximation of the mapping, said here and in the docs.
+
+* **Demonstration.** The plan's primitive actions in order, each checked against the
+  domain (known action, arity, argument types, precondition in the world it runs in),
+  with the changes its delete-then-add effects make; the goal must hold at the end.
+
+* **Truth.** ``root_tasks``: the root tasks as the plan instantiates them (its ``root``
+  line where it has one, else the problem's ``:htn``), in order; ``tree``: the
+  decomposition where the plan gives it (else ``null``).
+"""
+
+from __future__ import annotations
+
+import itertools
+from dataclasses import dataclass, field
+from typing import Any
+
+from .demo import LITERALS, Action, Change, Demo, Value, format_demo, parse_demo
+from .errors import FormatError
+from .hddl import ROOT_TYPE, Atom, Domain, Formula, Method, Plan, Problem, is_var
+from .kb import KB, Effect, Schema, format_kb, parse_kb, reserved_type_problem
+from .reader import Pos, SList, Symbol, symbol_problem
+
+__all__ = ["Imported", "import_hddl", "WORLD_OBJECT", "TYPE_PROPERTY", "MAX_VARIANTS"]
+
+WORLD_OBJECT = "_world"
+TYPE_PROPERTY = "identity"
+# A method with k nullable subtasks yields up to 2**k schemas; past this many the KB
+# would grow without bound for a domain of many optional steps, so it is refused.
+MAX_VARIANTS = 64
+# The KB's limit on one schema's admissible orders (kb.MAX_ORDERS = 720 = 6!).
+MAX_UNORDERED = 6
+
+
+def _err(pos: Pos | None, fld: str, message: str, filename: str) -> FormatError:
+    if pos is None:
+        return FormatError(message, filename, 1, 1, fld)
+    return FormatError(message, pos.file, pos.line, pos.column, fld)
+
+
+@dataclass
+class Encoding:
+    """How each predicate is held in the object -> property -> value world."""
+
+    kind: dict[str, str]  # predicate -> nullary | unary | functional | relation
+    why_not_functional: dict[str, str] = field(default_factory=dict)
+
+
+def _encoding(d: Domain, prob: Problem) -> Encoding:
+    enc = Encoding({})
+    for p, params in d.predicates.items():
+        n = len(params)
+        if n == 0:
+            enc.kind[p] = "nullary"
+        elif n == 1:
+            enc.kind[p] = "unary"
+        elif n == 2:
+            why = _not_functional(d, prob, p)
+            enc.kind[p] = "functional" if why is None else "relation"
+            if why is not None:
+                enc.why_not_functional[p] = why
+        else:
+            enc.kind[p] = "relation"
+            enc.why_not_functional[p] = f"it has {n} arguments"
+    return enc
+
+
+def _not_functional(d: Domain, prob: Problem, p: str) -> str | None:
+    """Why binary predicate p is not functional in its first argument, or None."""
+    for op in d.actions.values():
+        for a in op.adds:
+            if a.name == p and not any(x.name == p and x.args[0] == a.args[0] for x in op.deletes):
+                return f"action '{op.name}' adds {a} without deleting another ({p} {a.args[0]} _)"
+    seen: dict[str, Atom] = {}
+    for a in prob.init:
+        if a.name == p:
+            if a.args[0] in seen and seen[a.args[0]].args[1] != a.args[1]:
+                return f":init gives {a.args[0]} two values ({seen[a.args[0]]} and {a})"
+            seen[a.args[0]] = a
+    return None
+
+
+def _prop(enc: Encoding, a: Atom) -> tuple[str, str, Value]:
+    """A ground fact -> (object, property, value when it holds)."""
+    kind = enc.kind[a.name]
+    if kind == "nullary":
+        return WORLD_OBJECT, a.name, "true"
+    if kind == "unary":
+        return a.args[0], a.name, "true"
+    if kind == "functional":
+        return a.args[0], a.name, a.args[1]
+    return a.args[0], "/".join((a.name, *a.args[1:])), "true"
+
+
+def _world(enc: Encoding, facts: set[Atom]) -> dict[tuple[str, str], Value]:
+    out: dict[tuple[str, str], Value] = {}
+    for a in sorted(facts, key=str):
+        obj, prop, val = _prop(enc, a)
+        out[(obj, prop)] = val
+    return out
+
+
+def _absent(enc: Encoding, prop_kind: str) -> Value:
+    return "none" if prop_kind == "functional" else "false"
+
+
+# ---------------------------------------------------------------------------- the KB
+
+
+def _q(x: str) -> SList:
+    return SList([Symbol("quote"), Symbol(x)])
+
+
+def _lst(*xs: Any) -> SList:
+    return SList(list(xs))
+
+
+class _Unexpressible(Exception):
+    def __init__(self, pos: Pos | None, message: str) -> None:
+        super().__init__(message)
+        self.pos = pos
+        self.message = message
+
+
+def _term(t: str, env: dict[str, Any], pos: Pos | None) -> Any:
+    if is_var(t):
+        if t not in env:
+            raise _Unexpressible(pos, f"variable '{t}' is bound by no subtask")
+        return env[t]
+    return _q(t)
+
+
+def _truthy(e: Any) -> SList:
+    return _lst(Symbol("eq"), _lst(Symbol("try"), e), _q("true"))
+
+
+def _translate(f: Formula, env: dict[str, Any], enc: Encoding) -> SList:
+    """A condition -> a KB constraint over the world at the intention's start."""
+    tag = f[0]
+    if tag == "atom":
+        a: Atom = f[1]
+        kind = enc.kind[a.name]
+        if kind == "nullary":
+            return _truthy(_lst(Symbol("prop"), _q(WORLD_OBJECT), _q(a.name)))
+        first = _term(a.args[0], env, a.pos)
+        if kind == "unary":
+            return _truthy(_lst(Symbol("prop"), first, _q(a.name)))
+        if kind == "functional":
+            val = _term(a.args[1], env, a.pos)
+            return _lst(
+                Symbol("eq"), _lst(Symbol("try"), _lst(Symbol("prop"), first, _q(a.name))), val
+            )
+        rest = a.args[1:]
+        if any(is_var(t) for t in rest):
+            raise _Unexpressible(
+                a.pos,
+                f"predicate '{a.name}' is held as properties '{a.name}/...' (not functional: "
+                f"{enc.why_not_functional[a.name]}), so a constraint cannot read {a} "
+                "with a variable beyond its first argument",
+            )
+        return _truthy(_lst(Symbol("prop"), first, _q("/".join((a.name, *rest)))))
+    if tag == "=":
+        return _lst(Symbol("eq"), _term(f[1], env, f[3]), _term(f[2], env, f[3]))
+    if tag == "not":
+        return _lst(Symbol("not"), _translate(f[1], env, enc))
+    return _lst(Symbol(tag), *(_translate(g, env, enc) for g in f[1]))
+
+
+def _conjuncts(f: Formula | None) -> list[Formula]:
+    if f is None:
+        return []
+    if f[0] == "and":
+        return [c for g in f[1] for c in _conjuncts(g)]
+    return [f]
+
+
+def _formula_vars(f: Formula) -> set[str]:
+    if f[0] == "atom":
+        return {t for t in f[1].args if is_var(t)}
+    if f[0] == "=":
+        return {t for t in f[1:3] if is_var(t)}
+    if f[0] == "not":
+        return _formula_vars(f[1])
+    return {v for g in f[1] for v in _formula_vars(g)}
+
+
+def _type_check(d: Domain, e: Any, t: str) -> SList:
+    below = sorted(d.subtypes(t))
+    got = _lst(Symbol("try"), _lst(Symbol("prop"), e, _q(TYPE_PROPERTY)))
+    tests = [_lst(Symbol("eq"), got, _q(s)) for s in below]
+    return tests[0] if len(tests) == 1 else _lst(Symbol("or"), *tests)
+
+
+def _declared(d: Domain, name: str) -> list[tuple[str, str]]:
+    if name in d.tasks:
+        return d.tasks[name].params
+    return d.actions[name].params
+
+
+def _schema(d: Domain, enc: Encoding, m: Method, keep: list[int]) -> Schema:
+    """The schema of method m with only the subtasks `keep` (indices into its network,
+    in execution order); raises _Unexpressible for what the KB cannot say."""
+    subs = m.network.subtasks
+    fresh = itertools.count()
+    pins: list[SList] = []
+
+    def var_of(t: str) -> str:
+        if is_var(t):
+            return t
+        v = f"?_c{next(fresh)}"
+        pins.append(_lst(Symbol("eq"), Symbol(v), _q(t)))
+        return v
+
+    cparams = tuple(var_of(t) for t in m.task.args)
+    effects: list[tuple[str, tuple[str, ...]]] = []
+    bound: set[str] = set()
+    covered: dict[str, list[str]] = {}  # variable -> declared types of its subtask places
+    for k in keep:
+        a = subs[k][1]
+        params = tuple(var_of(t) for t in a.args)
+        effects.append((a.name, params))
+        bound |= set(params)
+        for (_, t), v in zip(_declared(d, a.name), params):
+            covered.setdefault(v, []).append(t)
+    for j, v in enumerate(cparams):
+        if v not in bound:
+            raise _Unexpressible(
+                m.task.pos,
+                f"task parameter {m.task.args[j]} of method '{m.name}' is bound by no "
+                "subtask"
+                + (" left once the empty ones are dropped" if len(keep) < len(subs) else ""),
+            )
+    env: dict[str, Any] = {v: Symbol(v) for v in bound}
+    conds = _conjuncts(m.precondition) + _conjuncts(m.network.constraints)
+    # Find unbound variables from functional preconditions, until nothing more is found.
+    defining: dict[int, Any] = {}
+    grew = True
+    while grew:
+        grew = False
+        for i, c in enumerate(conds):
+            if i in defining or c[0] != "atom":
+                continue
+            a = c[1]
+            if (
+                enc.kind[a.name] == "functional"
+                and is_var(a.args[1])
+                and a.args[1] not in env
+                and (not is_var(a.args[0]) or a.args[0] in env)
+            ):
+                first = _term(a.args[0], env, a.pos)
+                e = _lst(Symbol("try"), _lst(Symbol("prop"), first, _q(a.name)))
+                env[a.args[1]] = e
+                defining[i] = e
+                covered.setdefault(a.args[1], []).append(d.predicates[a.name][1][1])
+                grew = True
+    parts: list[SList] = list(pins)
+    for i, c in enumerate(conds):
+        if i in defining:
+            e = defining[i]
+            parts.append(
+                _lst(Symbol("and"), e, _lst(Symbol("not"), _lst(Symbol("eq"), e, _q("none"))))
+            )
+            continue
+        missing = sorted(v for v in _formula_vars(c) if v not in env)
+        if missing:
+            raise _Unexpressible(
+                c[-1],
+                f"variable {missing[0]} of method '{m.name}' is bound by no subtask and no "
+                "functional precondition names it; the knowledge base cannot choose a "
+                "value from the world",
+            )
+        parts.append(_translate(c, env, enc))
+    for v, t in m.params.items():
+        if v not in env or t == ROOT_TYPE:
+            continue
+        if any(d.is_subtype(ct, t) for ct in covered.get(v, [])):
+            continue  # the subtask's own declared type already implies it
+        parts.append(_type_check(d, env[v], t))
+    constraint: Any = None
+    if len(parts) == 1:
+        constraint = parts[0]
+    elif parts:
+        constraint = _lst(Symbol("and"), *parts)
+    effs = tuple(
+        Effect(name, params, constraint if i == 0 else None)
+        for i, (name, params) in enumerate(effects)
+    )
+    groups: tuple[tuple[int, ...], ...] = ()
+    if m.network.order is None and len(effs) >= 2:
+        if len(effs) > MAX_UNORDERED:
+            raise _Unexpressible(
+                m.pos,
+                f"method '{m.name}' has {len(effs)} unordered subtasks; a schema takes at "
+                f"most {MAX_UNORDERED} in any order (kb.MAX_ORDERS)",
+            )
+        groups = (tuple(range(len(effs))),)
+    return Schema(m.task.name, cparams, effs, groups)
+
+
+def _nullable(d: Domain) -> set[str]:
+    null: set[str] = set()
+    grew = True
+    while grew:
+        grew = False
+        for m in d.methods:
+            if m.task.name not in null and all(a.name in null for _, a in m.network.subtasks):
+                null.add(m.task.name)
+                grew = True
+    return null
+
+
+def _kb(d: Domain, enc: Encoding) -> tuple[KB, dict[int, list[str]]]:
+    null = _nullable(d)
+    schemas: list[Schema] = []
+    comments: dict[int, list[str]] = {}
+    seen: set[str] = set()
+    for m in d.methods:
+        subs = m.network.subtasks
+        order = m.network.order if m.network.order is not None else list(range(len(subs)))
+        optional = [k for k in order if subs[k][1].name in null]
+        if len(subs) == 0:
+            continue
+        if 2 ** len(optional) > MAX_VARIANTS:
+            raise _err(
+                m.pos,
+                f"domain.methods.{m.name}",
+                f"method '{m.name}' has {len(optional)} subtasks that may decompose into "
+                f"nothing: {2 ** len(optional)} schemas, more than {MAX_VARIANTS}",
+                d.filename,
+            )
+        for r in range(len(optional) + 1):
+            for dropped in itertools.combinations(optional, r):
+                keep = [k for k in order if k not in dropped]
+                if not keep:
+                    continue
+                try:
+                    s = _schema(d, enc, m, keep)
+                except _Unexpressible as exc:
+                    raise _err(
+                        exc.pos, f"domain.methods.{m.name}", exc.message, d.filename
+                    ) from None
+                key = str(s) + repr([e.constraint for e in s.effects])
+                if key in seen:
+                    continue
+                seen.add(key)
+                note = f"method {m.name}"
+                if dropped:
+                    note += (
+                        " without "
+                        + ", ".join(f"{subs[k][0]} {subs[k][1]}" for k in dropped)
+                        + " (decomposed into nothing)"
+                    )
+                comments[len(schemas)] = [note]
+                schemas.append(s)
+    return KB(schemas), comments
+
+
+# ---------------------------------------------------------------------------- the plan
+
+
+def _holds(f: Formula | None, facts: set[Atom], binding: dict[str, str]) -> bool:
+    if f is None:
+        return True
+    tag = f[0]
+    if tag == "atom":
+        a = f[1]
+        return Atom(a.name, tuple(binding.get(t, t) for t in a.args)) in facts
+    if tag == "=":
+        return binding.get(f[1], f[1]) == binding.get(f[2], f[2])
+    if tag == "not":
+        return not _holds(f[1], facts, binding)
+    if tag == "and":
+        return all(_holds(g, facts, binding) for g in f[1])
+    return any(_holds(g, facts, binding) for g in f[1])
+
+
+def _failing(f: Formula | None, facts: set[Atom], binding: dict[str, str]) -> str:
+    """The first conjunct of f that does not hold, as text."""
+    for c in _conjuncts(f):
+        if not _holds(c, facts, binding):
+            return _show(c, binding)
+    return "?"
+
+
+def _show(f: Formula, b: dict[str, str]) -> str:
+    tag = f[0]
+    if tag == "atom":
+        return str(Atom(f[1].name, tuple(b.get(t, t) for t in f[1].args)))
+    if tag == "=":
+        return f"(= {b.get(f[1], f[1])} {b.get(f[2], f[2])})"
+    if tag == "not":
+        return f"(not {_show(f[1], b)})"
+    return f"({tag} {' '.join(_show(g, b) for g in f[1])})"
+
+
+def _label(a: Atom) -> str:
+    return f"{a.name}({', '.join(a.args)})"
+
+
+@dataclass
+class Imported:
+    """What import_hddl makes: the KB (with a comment per schema), the demo, the truth."""
+
+    kb: KB
+    kb_comments: dict[int, list[str]]
+    demo: Demo
+    truth: dict[str, Any]
+    encoding: Encoding
+
+
+def _name_ok(name: str, pos: Pos | None, fld: str, what: str, filename: str) -> None:
+    problem = symbol_problem(name) or reserved_type_problem(name)
+    if problem is None and name in LITERALS:
+        problem = f"'{name}' is a literal value of the demo format"
+    if problem:
+        raise _err(
+            pos,
+            fld,
+            f"{what} '{name}' cannot be written in the demo/KB formats: {problem}",
+            filename,
+        )
+
+
+def import_hddl(d: Domain, prob: Problem, plan: Plan) -> Imported:
+    """Take a domain, a problem and a plan; return the KB, demo and truth (FormatError
+    naming the file:line:col of what does not fit)."""
+    enc = _encoding(d, prob)
+    for name in d.predicates:
+        if name == TYPE_PROPERTY:
+            raise _err(
+                d.predicate_pos.get(name),
+                f"domain.:predicates.{name}",
+                f"predicate '{name}' would take the property that holds an object's type",
+                d.filename,
+            )
+        _name_ok(
+            name, d.predicate_pos.get(name), f"domain.:predicates.{name}", "predicate", d.filename
+        )
+    for t in d.tasks.values():
+        _name_ok(t.name, t.pos, f"domain.tasks.{t.name}", "task", d.filename)
+    for op in d.actions.values():
+        _name_ok(op.name, op.pos, f"domain.actions.{op.name}", "action", d.filename)
+    types = {**d.constants, **prob.objects}
+    for o in types:
+        _name_ok(o, prob.object_pos.get(o), "problem.:objects", "object", prob.filename)
+    kb, comments = _kb(d, enc)
+
+    # --- the demonstration: run the plan in the problem's world
+    facts = set(Atom(a.name, a.args) for a in prob.init)
+    objects: dict[str, dict[str, Value]] = {o: {TYPE_PROPERTY: t} for o, t in types.items()}
+    if any(k == "nullary" for k in enc.kind.values()):
+        objects[WORLD_OBJECT] = {}
+    world = _world(enc, facts)
+    for (o, p), v in world.items():
+        objects[o][p] = v
+    actions: list[Action] = []
+    step_index: dict[int, int] = {}
+    for i, st in enumerate(plan.steps):
+        a = st.atom
+        fld = f"plan.actions[{i}]"
+        if a.name not in d.actions:
+            what = (
+                "a compound task, not a primitive action" if a.name in d.tasks else "unknown action"
+            )
+            raise _err(a.pos, fld, f"'{a.name}': {what}", plan.filename)
+        op = d.actions[a.name]
+        if len(a.args) != len(op.params):
+            raise _err(
+                a.pos,
+                fld,
+                f"'{a.name}' takes {len(op.params)} argument(s), got {len(a.args)}",
+                plan.filename,
+            )
+        for j, ((v, t), x) in enumerate(zip(op.params, a.args)):
+            if x not in types:
+                raise _err(a.pos, f"{fld}.args[{j}]", f"unknown object '{x}'", plan.filename)
+            if not d.is_subtype(types[x], t):
+                raise _err(
+                    a.pos,
+                    f"{fld}.args[{j}]",
+                    f"'{x}' is a {types[x]}, not a {t} ({v} of {a.name})",
+                    plan.filename,
+                )
+        binding = {v: x for (v, _), x in zip(op.params, a.args)}
+        if not _holds(op.precondition, facts, binding):
+            raise _err(
+                a.pos,
+                fld,
+                f"precondition of {a} does not hold: {_failing(op.precondition, facts, binding)}",
+                plan.filename,
+            )
+        after = set(facts)
+        for x in op.deletes:
+            after.discard(Atom(x.name, tuple(binding.get(t, t) for t in x.args)))
+        added = [Atom(x.name, tuple(binding.get(t, t) for t in x.args)) for x in op.adds]
+        after |= set(added)
+        for x in added:
+            if enc.kind[x.name] == "functional":
+                vals = {f.args[1] for f in after if f.name == x.name and f.args[0] == x.args[0]}
+                if len(vals) > 1:
+                    raise _err(
+                        a.pos, fld, f"{a} gives {x.args[0]} two values of '{x.name}'", plan.filename
+                    )
+        new_world = _world(enc, after)
+        changes = []
+        for key in sorted(set(world) | set(new_world)):
+            before_v, after_v = world.get(key), new_world.get(key)
+            if before_v == after_v:
+                continue
+            obj, prop = key
+            pname = prop.split("/", 1)[0]
+            changes.append(
+                Change(obj, prop, after_v if after_v is not None else _absent(enc, enc.kind[pname]))
+            )
+        actions.append(Action(a.name, a.args, changes, pos=a.pos))
+        step_index[st.id] = i
+        facts, world = after, new_world
+    if prob.goal is not None and not _holds(prob.goal, facts, {}):
+        pos = prob.goal[-1]
+        raise _err(
+            pos,
+            "problem.:goal",
+            f"the plan does not reach the goal: {_failing(prob.goal, facts, {})}",
+            prob.filename,
+        )
+    name = prob.name
+    _name_ok(name, None, "problem", "problem name", prob.filename)
+    demo = Demo(name, f"HDDL {d.name} / {prob.name}", objects, actions)
+
+    truth = _truth(d, prob, plan, step_index)
+    # Never write what our readers cannot load: read both back here.
+    kb_text = format_kb(kb, comments=comments)
+    kb = parse_kb(kb_text, "domain.kb")
+    parse_demo(format_demo(demo), "plan.demo")
+    return Imported(kb, comments, demo, truth, enc)
+
+
+def _truth(d: Domain, prob: Problem, plan: Plan, step_index: dict[int, int]) -> dict[str, Any]:
+    """root_tasks and the tree, checked against the domain where the plan gives one."""
+    methods = {m.name: m for m in d.methods}
+    used: set[int] = set()
+
+    def node(sid: int, fld: str) -> dict[str, Any]:
+        if sid in step_index:
+            if sid in used:
+                raise _err(
+                    plan.steps[step_index[sid]].atom.pos,
+                    fld,
+                    f"step {sid} is used twice",
+                    plan.filename,
+                )
+            used.add(sid)
+            k = step_index[sid]
+            return {"action": _label(plan.steps[k].atom), "step": k}
+        dec = plan.decompositions[sid]
+        if dec.atom.name not in d.tasks:
+            raise _err(dec.pos, fld, f"unknown task '{dec.atom.name}'", plan.filename)
+        m = methods.get(dec.method)
+        if m is None:
+            raise _err(dec.pos, fld, f"unknown method '{dec.method}'", plan.filename)
+        if m.task.name != dec.atom.name:
+            raise _err(
+                dec.pos,
+                fld,
+                f"method '{m.name}' decomposes '{m.task.name}', not '{dec.atom.name}'",
+                plan.filename,
+            )
+        if len(dec.children) != len(m.network.subtasks):
+            raise _err(
+                dec.pos,
+                fld,
+                f"method '{m.name}' has {len(m.network.subtasks)} subtasks, the line gives "
+                f"{len(dec.children)}",
+                plan.filename,
+            )
+        kids = [node(k, f"plan.step[{k}]") for k in dec.children]
+        return {"task": _label(dec.atom), "method": m.name, "children": kids}
+
+    def first(n: dict[str, Any]) -> float:
+        if "step" in n:
+            return n["step"]
+        return min((first(c) for c in n["children"]), default=float("inf"))
+
+    if plan.roots is not None:
+        tree = [node(r, f"plan.root[{r}]") for r in plan.roots]
+        unused = sorted(set(step_index) - used)
+        if unused:
+            st = plan.steps[step_index[unused[0]]]
+            raise _err(
+                st.atom.pos, "plan.root", f"step {st.id} is under no root task", plan.filename
+            )
+        if prob.htn is not None and prob.htn.order is None:
+            tree.sort(key=first)
+        roots = [n["task"] for n in tree]
+        empty = [n["task"] for n in tree if first(n) == float("inf")]
+        return {
+            "domain": d.name,
+            "problem": prob.name,
+            "root_tasks": roots,
+            "empty_root_tasks": empty,
+            "tree": tree,
+        }
+    roots = []
+    if prob.htn is not None:
+        order = prob.htn.order if prob.htn.order is not None else range(len(prob.htn.subtasks))
+        roots = [_label(prob.htn.subtasks[k][1]) for k in order]
+    return {
+        "domain": d.name,
+        "problem": prob.name,
+        "root_tasks": roots,
+        "empty_root_tasks": None,
+        "tree": None,
+    }
