@@ -489,7 +489,7 @@ def _network(
         if pairs:
             if ordered:
                 raise _err(keys[":ordering"].pos, ofld, "ordering constraints on :ordered-subtasks")
-            order = _total_order(pairs, len(subtasks), keys[":ordering"].pos, ofld)
+            order = _total_order(pairs, [s for s, _ in subtasks], keys[":ordering"].pos, ofld)
     if order is None and len(subtasks) < 2:
         order = list(range(len(subtasks)))
     cons = None
@@ -523,9 +523,12 @@ def _ordering(x: Any, fld: str, ids: list[str]) -> list[tuple[int, int]]:
     return pairs
 
 
-def _total_order(pairs: list[tuple[int, int]], n: int, pos: Pos | None, fld: str) -> list[int]:
+def _total_order(
+    pairs: list[tuple[int, int]], ids: list[str], pos: Pos | None, fld: str
+) -> list[int]:
     """The one order the ``<`` pairs allow, or a named error: a cycle, or a partial order
     (two subtasks whose order no constraint fixes)."""
+    n = len(ids)
     after = {i: set() for i in range(n)}
     indeg = [0] * n
     for a, b in set(pairs):
@@ -538,7 +541,7 @@ def _total_order(pairs: list[tuple[int, int]], n: int, pos: Pos | None, fld: str
             raise _err(
                 pos,
                 fld,
-                f"partial order: no constraint orders subtasks {ready[0]} and {ready[1]} "
+                f"partial order: no constraint orders {ids[ready[0]]} and {ids[ready[1]]} "
                 "(only total orders and unordered networks are supported)",
             )
         i = ready.pop()

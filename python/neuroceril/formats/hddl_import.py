@@ -88,28 +88,39 @@ def _encoding(d: Domain, prob: Problem) -> Encoding:
         elif n == 1:
             enc.kind[p] = "unary"
         elif n == 2:
-            why = _not_functional(d, prob, p)
-            enc.kind[p] = "functional" if why is None else "relation"
-            if why is not None:
-                enc.why_not_functional[p] = why
+            why = _not_functional(d, prob, p, 0)
+            why_inverse = _not_functional(d, prob, p, 1) if why is not None else None
+            if why is None:
+                enc.kind[p] = "functional"
+            elif why_inverse is None:
+                enc.kind[p] = "inverse"
+            else:
+                enc.kind[p] = "relation"
+                enc.why_not_functional[p] = f"{why}; nor the other way round: {why_inverse}"
         else:
             enc.kind[p] = "relation"
             enc.why_not_functional[p] = f"it has {n} arguments"
     return enc
 
 
-def _not_functional(d: Domain, prob: Problem, p: str) -> str | None:
-    """Why binary predicate p is not functional in its first argument, or None."""
+def _not_functional(d: Domain, prob: Problem, p: str, key: int) -> str | None:
+    """Why binary predicate p is not functional in argument `key` (0: each first argument
+    has at most one second, 1: the other way round), or None when it is."""
+    other = 1 - key
     for op in d.actions.values():
         for a in op.adds:
-            if a.name == p and not any(x.name == p and x.args[0] == a.args[0] for x in op.deletes):
-                return f"action '{op.name}' adds {a} without deleting another ({p} {a.args[0]} _)"
+            if a.name == p and not any(
+                x.name == p and x.args[key] == a.args[key] for x in op.deletes
+            ):
+                hole = f"({p} {a.args[0]} _)" if key == 0 else f"({p} _ {a.args[1]})"
+                return f"action '{op.name}' adds {a} without deleting another {hole}"
     seen: dict[str, Atom] = {}
     for a in prob.init:
         if a.name == p:
-            if a.args[0] in seen and seen[a.args[0]].args[1] != a.args[1]:
-                return f":init gives {a.args[0]} two values ({seen[a.args[0]]} and {a})"
-            seen[a.args[0]] = a
+            k = a.args[key]
+            if k in seen and seen[k].args[other] != a.args[other]:
+                return f":init gives {k} two values ({seen[k]} and {a})"
+            seen[k] = a
     return None
 
 
@@ -122,6 +133,8 @@ def _prop(enc: Encoding, a: Atom) -> tuple[str, str, Value]:
         return a.args[0], a.name, "true"
     if kind == "functional":
         return a.args[0], a.name, a.args[1]
+    if kind == "inverse":
+        return a.args[1], a.name, a.args[0]
     return a.args[0], "/".join((a.name, *a.args[1:])), "true"
 
 
@@ -134,7 +147,7 @@ def _world(enc: Encoding, facts: set[Atom]) -> dict[tuple[str, str], Value]:
 
 
 def _absent(enc: Encoding, prop_kind: str) -> Value:
-    return "none" if prop_kind == "functional" else "false"
+    return "none" if prop_kind in ("functional", "inverse") else "false"
 
 
 # ---------------------------------------------------------------------------- the KB
@@ -178,6 +191,11 @@ def _translate(f: Formula, env: dict[str, Any], enc: Encoding) -> SList:
         first = _term(a.args[0], env, a.pos)
         if kind == "unary":
             return _truthy(_lst(Symbol("prop"), first, _q(a.name)))
+        if kind == "inverse":
+            key, val = _term(a.args[1], env, a.pos), first
+            return _lst(
+                Symbol("eq"), _lst(Symbol("try"), _lst(Symbol("prop"), key, _q(a.name))), val
+            )
         if kind == "functional":
             val = _term(a.args[1], env, a.pos)
             return _lst(
@@ -274,17 +292,17 @@ def _schema(d: Domain, enc: Encoding, m: Method, keep: list[int]) -> Schema:
             if i in defining or c[0] != "atom":
                 continue
             a = c[1]
-            if (
-                enc.kind[a.name] == "functional"
-                and is_var(a.args[1])
-                and a.args[1] not in env
-                and (not is_var(a.args[0]) or a.args[0] in env)
-            ):
-                first = _term(a.args[0], env, a.pos)
-                e = _lst(Symbol("try"), _lst(Symbol("prop"), first, _q(a.name)))
-                env[a.args[1]] = e
+            kind = enc.kind[a.name]
+            if kind not in ("functional", "inverse"):
+                continue
+            key, val = (0, 1) if kind == "functional" else (1, 0)
+            ready = not is_var(a.args[key]) or a.args[key] in env
+            if is_var(a.args[val]) and a.args[val] not in env and ready:
+                holder = _term(a.args[key], env, a.pos)
+                e = _lst(Symbol("try"), _lst(Symbol("prop"), holder, _q(a.name)))
+                env[a.args[val]] = e
                 defining[i] = e
-                covered.setdefault(a.args[1], []).append(d.predicates[a.name][1][1])
+                covered.setdefault(a.args[val], []).append(d.predicates[a.name][val][1])
                 grew = True
     parts: list[SList] = list(pins)
     for i, c in enumerate(conds):
@@ -528,11 +546,17 @@ def import_hddl(d: Domain, prob: Problem, plan: Plan) -> Imported:
         added = [Atom(x.name, tuple(binding.get(t, t) for t in x.args)) for x in op.adds]
         after |= set(added)
         for x in added:
-            if enc.kind[x.name] == "functional":
-                vals = {f.args[1] for f in after if f.name == x.name and f.args[0] == x.args[0]}
+            kind = enc.kind[x.name]
+            if kind in ("functional", "inverse"):
+                key = 0 if kind == "functional" else 1
+                vals = {f for f in after if f.name == x.name and f.args[key] == x.args[key]}
                 if len(vals) > 1:
                     raise _err(
-                        a.pos, fld, f"{a} gives {x.args[0]} two values of '{x.name}'", plan.filename
+                        a.pos,
+                        fld,
+                        f"{a} makes {' and '.join(sorted(map(str, vals)))} hold at once, but "
+                        f"'{x.name}' is held as one value of {x.args[key]}",
+                        plan.filename,
                     )
         new_world = _world(enc, after)
         changes = []

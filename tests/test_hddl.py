@@ -1,0 +1,561 @@
+"""Tests for the HDDL reader and ``neuroceril import-hddl`` (formats/hddl*.py): every
+supported feature on the courier example of tests/data/hddl/, every named error at its
+file:line:col, and the round trip through the demo and KB readers and the machine."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import pytest
+from conftest import REPO
+from neuroceril.cli import main
+from neuroceril.formats.demo import load_demo
+from neuroceril.formats.errors import FormatError
+from neuroceril.formats.hddl import (
+    load_domain,
+    load_plan,
+    load_problem,
+    parse_plan,
+    read_hddl,
+)
+from neuroceril.formats.hddl_import import import_hddl
+from neuroceril.formats.kb import load_kb
+from neuroceril.formats.reader import pos_of, to_source
+
+DATA = REPO / "tests" / "data" / "hddl"
+DOMAIN = DATA / "courier-domain.hddl"
+PROBLEM = DATA / "courier-problem.hddl"
+PLAN = DATA / "courier-plan.txt"
+FILES = {"domain": DOMAIN, "problem": PROBLEM, "plan": PLAN}
+
+
+def _import(domain: Path = DOMAIN, problem: Path = PROBLEM, plan: Path = PLAN):
+    d = load_domain(domain)
+    return import_hddl(d, load_problem(problem, d), load_plan(plan))
+
+
+def _where(text: str, snippet: str) -> str:
+    """line:col of the first occurrence of snippet in text."""
+    i = text.index(snippet)
+    line = text.count("\n", 0, i) + 1
+    col = i - (text.rfind("\n", 0, i) + 1) + 1
+    return f"{line}:{col}"
+
+
+# ---------------------------------------------------------------------------- reader
+
+
+def test_reader_keeps_positions_variables_keywords_typing_and_lower_case():
+    forms = read_hddl("; a comment\n(:Method M-1\n  :parameters (?X - Truck))", "f.hddl")
+    (top,) = forms
+    assert [str(x) if not isinstance(x, list) else "L" for x in top] == [
+        ":method",
+        "m-1",
+        ":parameters",
+        "L",
+    ]
+    assert [x.name for x in top[3]] == ["?x", "-", "truck"]
+    assert str(pos_of(top)) == "f.hddl:2:1"
+    assert str(pos_of(top[3][2])) == "f.hddl:3:21"
+
+
+def test_domain_model():
+    d = load_domain(DOMAIN)
+    assert d.name == "courier"
+    assert d.types["truck"] == "thing" and d.types["thing"] == "object"
+    assert d.types["location"] == "object"
+    assert d.constants == {"depot": "location"}
+    assert d.predicates["day-open"] == []
+    assert [m.name for m in d.methods] == [
+        "m-deliver",
+        "m-drive",
+        "m-drive-via",
+        "m-here",
+        "m-prepare",
+    ]
+    via = d.methods[2]
+    # written t2 before t1; the ordering (< t1 t2) puts t1 first
+    assert [s for s, _ in via.network.subtasks] == ["t2", "t1"]
+    assert via.network.order == [1, 0]
+    assert d.methods[4].network.order is None  # unordered
+    assert d.methods[3].network.subtasks == []  # m-here: no subtasks
+    drive = d.actions["drive"]
+    assert [str(a) for a in drive.adds] == ["(truck-at ?t ?b)"]
+    assert [str(a) for a in drive.deletes] == ["(truck-at ?t ?a)"]
+
+
+def test_problem_and_plan_model():
+    d = load_domain(DOMAIN)
+    p = load_problem(PROBLEM, d)
+    assert p.objects == {
+        "t1": "truck",
+        "p1": "package",
+        "p2": "package",
+        "a": "location",
+        "b": "location",
+    }
+    assert p.htn is not None and p.htn.order == [0, 1, 2]
+    assert len(p.init) == 8
+    plan = load_plan(PLAN)
+    assert [s.id for s in plan.steps] == list(range(10))
+    assert str(plan.steps[2].atom) == "(drive t1 depot a)"  # written in parentheses
+    assert plan.roots == [10, 11, 12]
+    assert plan.decompositions[15].children == []  # m-here: decomposed into nothing
+
+
+def test_corpus_plan_format():
+    plan = parse_plan("dom.hddl\nprob.hddl\nCheck[T1];refuel[t1,depot];nop[]\n", "x.plan")
+    assert [str(s.atom) for s in plan.steps] == ["(check t1)", "(refuel t1 depot)", "(nop)"]
+    assert plan.roots is None
+
+
+# ---------------------------------------------------------------------------- mapping
+
+
+def test_world_mapping():
+    demo = _import().demo
+    assert demo.objects["t1"] == {"identity": "truck", "truck-at": "depot"}  # functional
+    assert demo.objects["a"] == {"identity": "location", "road/b": "true", "road/depot": "true"}
+    assert demo.objects["_world"] == {"day-open": "true"}  # nullary
+    assert demo.objects["depot"]["identity"] == "location"  # a constant is an object too
+    steps = {str(a): [tuple(c) for c in a.changes] for a in demo.actions}
+    assert steps["check(t1)"] == [("t1", "checked", "true")]  # unary
+    assert steps["drive(t1, depot, a)"] == [("t1", "truck-at", "a")]  # delete then add
+    assert steps["load(t1, p1, a)"] == [("p1", "in/t1", "true"), ("p1", "pkg-at/a", "false")]
+    assert len(demo.actions) == 10
+
+
+def test_kb_mapping():
+    imp = _import()
+    kb = imp.kb
+    text = [str(s) for s in kb.schemas]
+    assert text == [
+        "deliver(?p, ?to) -> get-to(?t, ?from), load(?t, ?p, ?from), get-to(?t, ?to), "
+        "unload(?t, ?p, ?to)",
+        "deliver(?p, ?to) -> load(?t, ?p, ?from), get-to(?t, ?to), unload(?t, ?p, ?to)",
+        "deliver(?p, ?to) -> get-to(?t, ?from), load(?t, ?p, ?from), unload(?t, ?p, ?to)",
+        "deliver(?p, ?to) -> load(?t, ?p, ?from), unload(?t, ?p, ?to)",
+        "get-to(?t, ?to) -> drive(?t, ?from, ?to)",
+        "get-to(?t, ?to) -> get-to(?t, ?mid), drive(?t, ?mid, ?to)",
+        "get-to(?t, ?to) -> drive(?t, ?mid, ?to)",
+        "prepare(?t) -> {refuel(?t, ?_c0), check(?t)}",
+    ]
+    drive = kb.schemas[4].effects[0].constraint
+    assert to_source(drive) == "(and (eq (try (prop ?t 'truck-at)) ?from) (not (eq ?from ?to)))"
+    prep = to_source(kb.schemas[7].effects[0].constraint)
+    assert "(eq ?_c0 'depot)" in prep  # a constant in a subtask
+    assert "(prop '_world 'day-open)" in prep  # nullary
+    assert "(not (eq (try (prop ?t 'fueled)) 'true))" in prep  # negated unary
+    # ?l is bound by no subtask: found from the functional truck-at, then read
+    assert "(not (eq (try (prop (try (prop ?t 'truck-at)) 'road/depot)) 'true))" in prep
+    assert kb.schemas[7].groups == ((0, 1),)  # unordered subtasks
+    assert imp.kb_comments[1] == [
+        "method m-deliver without _0 (get-to ?t ?from) (decomposed into nothing)"
+    ]
+
+
+def test_type_checks_only_where_a_subtask_does_not_imply_them(tmp_path: Path):
+    text = DOMAIN.read_text().replace(
+        "(:types truck package - thing", "(:types van - truck truck package - thing"
+    )
+    text = text.replace(
+        ":parameters (?t - truck ?from ?to - location)",
+        ":parameters (?t - van ?from ?to - location)",
+    )
+    d = tmp_path / "d.hddl"
+    d.write_text(text)
+    kb = _import(domain=d).kb
+    cons = to_source(kb.schemas[4].effects[0].constraint)
+    assert "(eq (try (prop ?t 'identity)) 'van)" in cons
+    # the other schemas' variables are all typed by their subtasks' declarations
+    assert sum("identity" in to_source(s.effects[0].constraint or []) for s in kb.schemas) == 1
+
+
+def test_truth():
+    truth = _import().truth
+    assert truth["root_tasks"] == ["prepare(t1)", "deliver(p1, b)", "deliver(p2, depot)"]
+    assert truth["empty_root_tasks"] == []
+    second = truth["tree"][2]
+    assert second["method"] == "m-deliver"
+    assert second["children"][0] == {"task": "get-to(t1, b)", "method": "m-here", "children": []}
+    assert second["children"][1] == {"action": "load(t1, p2, b)", "step": 6}
+
+
+def test_truth_without_decomposition_comes_from_the_problem(tmp_path: Path):
+    lines = PLAN.read_text().splitlines()
+    cut = next(i for i, ln in enumerate(lines) if ln.startswith("root"))
+    plan = tmp_path / "p.txt"
+    plan.write_text("\n".join(lines[:cut] + ["<=="]) + "\n")
+    truth = _import(plan=plan).truth
+    assert truth["tree"] is None
+    assert truth["root_tasks"] == ["prepare(t1)", "deliver(p1, b)", "deliver(p2, depot)"]
+
+
+# ---------------------------------------------------------------------------- the CLI
+
+
+def test_cli_writes_files_the_readers_load_and_the_machine_explains(tmp_path: Path, capsys):
+    out = tmp_path / "out"
+    argv = ["import-hddl", str(DOMAIN), str(PROBLEM), str(PLAN), "--out", str(out)]
+    assert main(argv) == 0
+    said = capsys.readouterr().out
+    assert "domain.kb (8 schemas from 5 methods)" in said
+    assert "plan.demo (10 actions, 7 objects)" in said
+    kb = load_kb(out / "domain.kb")
+    demo = load_demo(out / "plan.demo")
+    assert kb.schemas == _import().kb.schemas
+    assert demo.actions == _import().demo.actions and demo.objects == _import().demo.objects
+    truth = json.loads((out / "truth.json").read_text())
+    assert main(["explain", str(out / "plan.demo"), "--kb", str(out / "domain.kb")]) == 0
+    explained = capsys.readouterr().out.splitlines()
+    top = [ln for ln in explained if ln and not ln.startswith(" ")]
+    assert top == truth["root_tasks"]
+    # the machine's tree of the second delivery is the plan's, the empty get-to left out
+    i = explained.index("deliver(p2, depot)")
+    assert explained[i + 1 : i + 3] == ["  load(t1, p2, b)", "  get-to(t1, depot)"]
+
+
+def test_cli_errors_exit_2(tmp_path: Path, capsys):
+    argv = ["import-hddl", str(DOMAIN), str(PROBLEM), str(tmp_path / "none.txt")]
+    assert main([*argv, "--out", str(tmp_path / "o")]) == 2
+    assert "none.txt: no such file" in capsys.readouterr().err
+    blocker = tmp_path / "file"
+    blocker.write_text("")
+    argv = ["import-hddl", str(DOMAIN), str(PROBLEM), str(PLAN), "--out", str(blocker / "o")]
+    assert main(argv) == 2
+    assert "cannot write" in capsys.readouterr().err
+
+
+# ---------------------------------------------------------------------------- named errors
+
+# (file, old, new, where the error points (first occurrence in the new text), field, message)
+ERRORS = [
+    # syntax
+    (
+        "domain",
+        "depot - location)",
+        "depot - location [)",
+        "[",
+        "syntax",
+        "unexpected character '['",
+    ),
+    ("domain", "(checked ?t))))\n", "(checked ?t)))))\n", None, "syntax", "unexpected ')'"),
+    ("problem", "(define (problem", "((define (problem", "((define", "syntax", "unclosed '('"),
+    # unsupported HDDL
+    (
+        "domain",
+        "(truck-at ?t ?from) (not (= ?from ?to))",
+        "(truck-at ?t ?from) (forall (?x - truck) (fueled ?x))",
+        "forall",
+        "domain.methods.m-drive.:precondition[1]",
+        "universal conditions (forall) are not supported",
+    ),
+    (
+        "domain",
+        ":effect (and (checked ?t))",
+        ":effect (and (checked ?t) (when (fueled ?t) (checked ?t)))",
+        "when",
+        "domain.actions.check.:effect[1]",
+        "conditional effects (when) are not supported",
+    ),
+    (
+        "domain",
+        "  (:task deliver",
+        "  (:functions (fuel ?t - truck))\n  (:task deliver",
+        ":functions",
+        "domain.:functions",
+        "numeric fluents (:functions) are not supported",
+    ),
+    (
+        "domain",
+        "(:constants depot - location)",
+        "(:constants depot - (either location thing))",
+        "(either",
+        "domain.:constants",
+        "'either' types are not supported",
+    ),
+    (
+        "domain",
+        ":subtasks (and (t1 (drive ?t ?from ?to))))",
+        ":subtasks (and (t1 (drive ?t ?from ?to))) :effect ())",
+        ":effect ()",
+        "domain.methods.m-drive.:effect",
+        "':effect' is not supported here",
+    ),
+    (
+        "problem",
+        ":ordered-subtasks (and (task0 (prepare t1))",
+        ":ordering (and (< task1 task2)) :subtasks (and (task0 (prepare t1))",
+        "(and (< task1",
+        "problem.:htn.:ordering",
+        "partial order: no constraint orders task0 and task1",
+    ),
+    (
+        "domain",
+        ":ordering (and (< t1 t2))",
+        ":ordering (and (< t1 t2) (< t2 t1))",
+        "(and (< t1 t2) (<",
+        "domain.methods.m-drive-via.:ordering",
+        "the ordering constraints form a cycle",
+    ),
+    (
+        "problem",
+        ":parameters ()",
+        ":parameters (?x - truck)",
+        "(?x - truck)",
+        "problem.:htn.:parameters",
+        "an initial task network with parameters is not supported",
+    ),
+    (
+        "problem",
+        "(day-open)",
+        "(day-open) (= (fuel t1) 3)",
+        "(= (fuel",
+        "problem.:init[6]",
+        "numeric fluents are not supported",
+    ),
+    # a domain that is wrong
+    (
+        "domain",
+        "(truck-at ?t ?from) (not",
+        "(truck-is ?t ?from) (not",
+        "(truck-is",
+        "domain.methods.m-drive.:precondition",
+        "unknown predicate 'truck-is'",
+    ),
+    (
+        "domain",
+        "(not (fueled ?t))",
+        "(not (fueled ?t ?l))",
+        "(fueled ?t ?l)",
+        "domain.methods.m-prepare.:precondition",
+        "'fueled' takes 1 argument(s), got 2",
+    ),
+    (
+        "domain",
+        "(not (= ?from ?to))",
+        "(not (= ?from ?nowhere))",
+        "(= ?from ?nowhere)",
+        "domain.methods.m-drive.:precondition",
+        "unknown variable '?nowhere'",
+    ),
+    (
+        "domain",
+        "(:constants depot - location)",
+        "(:constants depot - place)",
+        "depot - place",
+        "domain.:constants",
+        "unknown type 'place'",
+    ),
+    # what the formats cannot express
+    (
+        "domain",
+        "(not (road ?l depot))",
+        "(not (road ?l ?l))",
+        "(road ?l ?l)",
+        "domain.methods.m-prepare",
+        "predicate 'road' is held as properties 'road/...' (not functional: :init gives a two "
+        "values ((road a depot) and (road a b)); nor the other way round: :init gives a two "
+        "values ((road depot a) and (road b a))), so a constraint cannot read (road ?l ?l)",
+    ),
+    (
+        "domain",
+        "(truck-at ?t ?l) (not (road ?l depot))",
+        "(not (road ?l depot))",
+        "(not (road ?l depot))",
+        "domain.methods.m-prepare",
+        "variable ?l of method 'm-prepare' is bound by no subtask and no functional "
+        "precondition names it",
+    ),
+    (
+        "domain",
+        ":task (prepare ?t)",
+        ":task (prepare ?l)",
+        "(prepare ?l)",
+        "domain.methods.m-prepare",
+        "task parameter ?l of method 'm-prepare' is bound by no subtask",
+    ),
+    (
+        "domain",
+        "(get-to ?t ?to) (unload ?t ?p ?to)",
+        "(get-to ?t ?to) " * 6 + "(unload ?t ?p ?to)",
+        "(:method m-deliver",
+        "domain.methods.m-deliver",
+        "7 subtasks that may decompose into nothing: 128 schemas, more than 64",
+    ),
+    (
+        "domain",
+        "(b (check ?t))))",
+        "(b (check ?t)) (c (check ?t)) (d (check ?t)) (e (check ?t)) (f (check ?t)) "
+        "(g (check ?t))))",
+        "(:method m-prepare",
+        "domain.methods.m-prepare",
+        "method 'm-prepare' has 7 unordered subtasks; a schema takes at most 6",
+    ),
+    (
+        "domain",
+        "(checked ?t - truck)",
+        "(checked ?t - truck) (identity ?t - truck)",
+        "(identity ?t - truck)",
+        "domain.:predicates.identity",
+        "predicate 'identity' would take the property that holds an object's type",
+    ),
+    (
+        "problem",
+        "a b - location",
+        "a b none - location",
+        "none",
+        "problem.:objects",
+        "object 'none' cannot be written in the demo/KB formats",
+    ),
+    (
+        "domain",
+        "(and (not (truck-at ?t ?a)) (truck-at ?t ?b))",
+        "(and (not (truck-at ?t ?a)) (truck-at ?t ?b) (truck-at ?t ?a))",
+        None,  # in the plan: see below
+        "plan.actions[2]",
+        "makes (truck-at t1 a) and (truck-at t1 depot) hold at once",
+    ),
+    # a problem that does not fit its domain
+    (
+        "problem",
+        "(:domain courier)",
+        "(:domain lorry)",
+        "lorry",
+        "problem.:domain",
+        "the problem is for domain 'lorry', not 'courier'",
+    ),
+    (
+        "problem",
+        "(pkg-at p2 b))",
+        "(pkg-at p3 b))",
+        "(pkg-at p3 b)",
+        "problem.:init[7].args[0]",
+        "unknown constant 'p3'",
+    ),
+    (
+        "problem",
+        "(pkg-at p2 depot)",
+        "(pkg-at p2 a)",
+        "(and (pkg-at p1 b)",
+        "problem.:goal",
+        "the plan does not reach the goal: (pkg-at p2 a)",
+    ),
+    # a plan that is malformed or does not fit
+    ("plan", "==>\n", "", None, "plan", "no '==>' line"),
+    ("plan", "<==\n", "", None, "plan", "no '<==' line after the plan"),
+    ("plan", "4 drive t1 a b", "4 fly t1 a b", "fly", "plan.actions[4]", "'fly': unknown action"),
+    (
+        "plan",
+        "0 check t1",
+        "0 prepare t1",
+        "prepare t1\n",
+        "plan.actions[0]",
+        "'prepare': a compound task, not a primitive action",
+    ),
+    (
+        "plan",
+        "4 drive t1 a b",
+        "4 drive t1 a",
+        "drive t1 a\n",
+        "plan.actions[4]",
+        "'drive' takes 3 argument(s), got 2",
+    ),
+    (
+        "plan",
+        "4 drive t1 a b",
+        "4 drive t1 a zz",
+        "drive t1 a zz",
+        "plan.actions[4].args[2]",
+        "unknown object 'zz'",
+    ),
+    (
+        "plan",
+        "3 load t1 p1 a",
+        "3 load t1 a a",
+        "load t1 a a",
+        "plan.actions[3].args[1]",
+        "'a' is a location, not a package",
+    ),
+    (
+        "plan",
+        "4 drive t1 a b",
+        "4 drive t1 b a",
+        "drive t1 b a",
+        "plan.actions[4]",
+        "precondition of (drive t1 b a) does not hold: (truck-at t1 b)",
+    ),
+    (
+        "plan",
+        "4 drive t1 a b",
+        "3 drive t1 a b",
+        "3 drive t1 a b",
+        "plan.line[7]",
+        "step id 3 is used twice (first on line 6)",
+    ),
+    ("plan", "-> m-here", "-> m-here 99", "15 get-to", "plan.line[19]", "unknown step id 99"),
+    ("plan", "-> m-here", "-> m-there", "15 get-to", "plan.step[15]", "unknown method 'm-there'"),
+    (
+        "plan",
+        "-> m-drive 2",
+        "-> m-deliver 2",
+        "13 get-to",
+        "plan.step[13]",
+        "method 'm-deliver' decomposes 'deliver', not 'get-to'",
+    ),
+    (
+        "plan",
+        "-> m-prepare 1 0",
+        "-> m-prepare 1",
+        "10 prepare",
+        "plan.root[10]",
+        "method 'm-prepare' has 2 subtasks, the line gives 1",
+    ),
+    (
+        "plan",
+        "9 unload t1 p2 depot\n",
+        "9 unload t1 p2 depot\n18 check t1\n",
+        "check t1\nroot",
+        "plan.root",
+        "step 18 is under no root task",
+    ),
+    (
+        "plan",
+        "root 10 11 12\n",
+        "",
+        "10 prepare",
+        "plan.root",
+        "decomposition lines without a 'root' line",
+    ),
+]
+
+
+@pytest.mark.parametrize("which,old,new,where,fld,message", ERRORS, ids=[e[5][:40] for e in ERRORS])
+def test_named_error(tmp_path: Path, capsys, which, old, new, where, fld, message):
+    paths = dict(FILES)
+    text = paths[which].read_text()
+    assert text.count(old) == 1, old
+    changed = text.replace(old, new)
+    path = tmp_path / paths[which].name
+    path.write_text(changed)
+    paths[which] = path
+    if where is not None:
+        place = f"{path}:{_where(changed, where)}"
+    elif fld.startswith("plan.actions"):  # an error the domain makes show in the plan
+        place = f"{PLAN}:{_where(PLAN.read_text(), 'drive t1 depot a')}"
+    elif fld == "syntax":
+        place = f"{path}:{changed.count(chr(10))}:"
+    else:
+        place = f"{path}:"
+    with pytest.raises(FormatError) as exc:
+        _import(paths["domain"], paths["problem"], paths["plan"])
+    assert str(exc.value).startswith(place), str(exc.value)
+    assert f": {fld}: " in str(exc.value), str(exc.value)
+    assert message in str(exc.value)
+    # and the command says the same, exit 2, no traceback
+    argv = ["import-hddl", str(paths["domain"]), str(paths["problem"]), str(paths["plan"])]
+    assert main([*argv, "--out", str(tmp_path / "out")]) == 2
+    err = capsys.readouterr().err
+    assert err.strip() == str(exc.value)
+    assert not (tmp_path / "out").exists()
