@@ -27,18 +27,21 @@ the ``:ordering`` constraints imply (``None``: the subtasks are unordered, no co
 a partial order that is neither is refused here, where it is written).
 
 **Why a reader of our own, not unified-planning.**  The ``unified-planning`` package
-(1.3.0 on the registry, 740 KB, with pyparsing, networkx and ConfigSpace) reads HDDL into
-its own problem model, but: (1) its parse errors come from pyparsing and its semantic
-errors ("undefined type", a bad arity) name no place at all, while every error of this
-project names file:line:col and the field; (2) it compiles a domain into its own
-expression trees and loses the positions of the source, so the importer could not point
-at the method whose precondition the KB cannot express; (3) it accepts far more than the
-knowledge base can express (numeric fluents, conditional effects, ``forall``), so each of
-those would still need our own check and named error, on its model.  This reader is
-about 600 lines, has no dependency, and on the IPC 2020 total-order domains reads a
-domain and a problem in milliseconds (Monroe's 6,000-line problem included); the plan
-format is not HDDL at all and unified-planning does not read it.  So the project keeps
-its own reader and does not take the dependency.
+(1.3.0 on the registry) reads HDDL into its own problem model.  Measured here (one core,
+domain and problem of the IPC 2020 total-order set): its errors do carry a line and
+column, but not the file, nor which field (an unknown predicate is ``Not able to handle:
+(truck-is ?t ?from) found at line: 31, col 24 ...``), and its model keeps no source
+positions, so the importer could not point at the method whose precondition the KB
+cannot express; it accepts much that the KB cannot hold (numeric fluents, conditional
+effects, ``forall``), each of which would still need a check and a named error of our
+own on its model; it is slow to load and to read (importing it takes 4.8 s; Transport
+pfile01 0.69 s against this reader's 0.007 s, Childsnack p01 0.55 s against 0.023 s,
+Minecraft-Player p-003 with 6,689 facts 28.5 s against 0.44 s); and it weighs 246 MB
+installed with what it pulls in (pyparsing, networkx, ConfigSpace and with it numpy and
+scipy).  Its plan reader takes the ``(action arg ...)`` lines of a classical plan, not
+the IPC 2020 hierarchical format with its decomposition, which is read here in about 120
+lines.  So the project keeps its own reader, with no dependency, and names every error
+``file:line:col: field: message`` like its other formats.
 """
 
 from __future__ import annotations
