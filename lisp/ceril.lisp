@@ -382,32 +382,36 @@
 ; explanations, configurations, each a set of open hypotheses and a cover so far, and
 ; extends every one of them by every way an action or an intention can be placed: as
 ; the next effect of an open hypothesis, as the first effect of a new one, or at the
-; top level. The cost of a configuration is its cover's size with every open
-; hypothesis abandoned (its children at the top level), so opening a hypothesis costs
-; nothing, and a configuration is dropped when another one has all its open
-; hypotheses and costs no more: whatever follows the dropped one, the other can do as
-; well. A hypothesis nothing can extend any more (WINDOW has passed) is abandoned.
+; top level. A configuration's gain is what its completed intentions saved: each
+; intention of k children makes k - 1 fewer records, so the cover's size with every
+; open hypothesis abandoned (its children at the top level) is the number of actions
+; less the gain, and opening a hypothesis costs nothing. A configuration is dropped
+; when another one has all its open hypotheses and gains no less: whatever follows the
+; dropped one, the other can do as well (only some such pairs are compared, see
+; `keep`). A hypothesis nothing can extend any more (WINDOW has passed) is abandoned.
 ; This is exact: the explanation is a minimum cover of the interleaved space.
 ;
-; Data:  configuration  (cost top open . cover)  cost, top: tails of COUNTER (lengths)
+; Data:  configuration  (gain open . cover)  gain: a tail of COUNTER (a length)
 ;        hypothesis     (group bs start last . kids)  last: where its last child ended
 ;        record         a tail of COUNTER (the observation ending there), or an
 ;                       intention (head . kids), kids newest first
 
 (var *zero* COUNTER)         ; the first timepoint
 (var *now* COUNTER)          ; the latest timepoint: the facts read hold from it on
+(var *gone* NIL)             ; a hypothesis whose last child ended here is out of WINDOW
 (var CONFIGS NIL)            ; the configurations kept after the latest action
-(var NEXT NIL)               ; those being made for the action being explained
 (defun expects (type) NIL)
-(defun start () (print '<begin>) (setq CONFIGS (list (cons COUNTER (cons COUNTER NIL)))))
+; *gone* starts W places before COUNTER, on cells of its own, and moves on with *end*.
+(defun start ()
+  (print '<begin>)
+  (setq *gone* COUNTER)
+  (dolist (w WINDOW) (setq *gone* (cons w *gone*)))
+  (setq CONFIGS (list (cons COUNTER NIL))))
 
-(defun reaches (x to w)      ; is `to` at most (length w) timepoints after x?
-  (cond ((eq x to) true) ((not w) false) (true (reaches (cdr x) to (cdr w)))))
-(defun follows (x from w)    ; does a record from `from` to *end* follow a child ended at
-  (cond ((eq x from) (reaches x *end* w))   ; x, and end in the window?
+(defun follows (x from)      ; does a record from `from` start at or after x, a timepoint
+  (cond ((eq x from) true)   ; before *end*?
         ((eq x *end*) false)
-        ((not w) false)
-        (true (follows (cdr x) from (cdr w)))))
+        (true (follows (cdr x) from))))
 (defun plus (n kids)         ; length n plus the number of kids
   (if kids (plus (cdr n) (cdr kids)) n))
 (defun kids-of (h) (cdr (cdddr h)))
@@ -416,88 +420,112 @@
 (defun observe (head)
   (if (cdr *now*) NIL (progn (print 'more-steps-than-the-program-counts) (raise)))
   (setq *end* (cdr *now*))
-  (setq NEXT NIL)
   (dolist (c CONFIGS) (place head *end* *now* NIL (expire c)))
-  (setq CONFIGS NEXT)
+  (setq CONFIGS (gather))
+  (setq *gone* (cdr *gone*))
   (setq *now* *end*))
 
 ; Every way to place a record `rec` with head `head`, from `start` to *end*, in
-; configuration c; `below` as in `verify` (the unary-cycle rule).
+; configuration c; `below` as in `verify` (the unary-cycle rule). The top level only if
+; no schema takes it first: a new hypothesis with `rec` its one child costs what `rec`
+; at the top does and can only do more.
 (defun place (head rec start below c)
-  (dolist (h (caddr c))
+  (dolist (h (cadr c))
     (if (eq (car (caar h)) (car head))
-        (if (follows (cadddr h) start WINDOW)
-            (let ((rest (cons (car c) (cons (cadr c) (cons (without h (caddr c)) (cdddr c))))))
+        (if (or (eq start *now*) (follows (cadddr h) start))
+            (let ((rest (cons (car c) (cons (without h (cadr c)) (cddr c)))))
               (dolist (e (car h))
                 (fulfil e (cadr h) (caddr h) (kids-of h) head rec below rest)))
             NIL)
         NIL))
-  (dolist (e (gethash (car head) EVOKES))
-    (fulfil e NIL start NIL head rec below c))
-  (keep (cdr (cadr c)) (caddr c) (cons rec (cdddr c))))
+  (let ((opened false))
+    (dolist (e (gethash (car head) EVOKES))
+      (if (fulfil e NIL start NIL head rec below c) (setq opened true) NIL))
+    (if opened NIL (keep (car c) (cadr c) (cons rec (cddr c))))))
 
 ; Does `rec` fulfil effect node `e` of a hypothesis (bindings bs, from hstart, children
 ; so far kids)? If so, the hypothesis waits for its next effects, one per type, or, when
-; it was the last, the new intention is placed in turn.
+; it was the last, the new intention is placed in turn; true then, else false.
 (defun fulfil (e bs hstart kids head rec below c)
   (setq *tp* hstart)
   (let ((r ((cadr e) (cdr head) bs)))
-    (cond ((eq r 'fail) NIL)
+    (cond ((eq r 'fail) false)
           ((cddr e)
            (let ((kids (cons rec kids)))
              (dolist (g (cddr e))
-               (keep (cadr c) (cons (cons g (cons r (cons hstart (cons *end* kids)))) (caddr c))
-                     (cdddr c)))))
-          (kids (place r (cons r (cons rec kids)) hstart NIL c))
-          ((in-chain r head below) NIL)
-          (true (place r (cons r (cons rec NIL)) hstart (cons head below) c)))))
+               (keep (car c) (cons (cons g (cons r (cons hstart (cons *end* kids)))) (cadr c))
+                     (cddr c))))
+           true)
+          (kids (place r (cons r (cons rec kids)) hstart NIL
+                       (cons (plus (car c) kids) (cdr c)))
+                true)
+          ((in-chain r head below) false)
+          (true (place r (cons r (cons rec NIL)) hstart (cons head below) c) true))))
 
 (defun without (h hs)        ; hs less h (hs holds it once)
   (if (eq (car hs) h) (cdr hs) (cons (car hs) (without h (cdr hs)))))
 
-; A new configuration for NEXT, unless one there has all its open hypotheses and costs
-; no more; those it beats in the same way leave.
-(defun keep (top open cover)
-  (let ((cost top))
-    (dolist (h open) (setq cost (plus cost (kids-of h))))
-    (let ((n (cons cost (cons top (cons open cover)))))
-      (if (beaten n NEXT)
+; A new configuration, unless one made for this action has all its open hypotheses
+; and gains no less; those it beats in the same way leave. They are kept by the number
+; of their open hypotheses (BUCKET: that number -> the configurations; SIZES: the
+; numbers in use, as tails of COUNTER), and a new one is compared with those of its
+; number, and of one more, only: a comparison with every configuration made for the
+; action cost the most of the program (80% of its timesteps on um), and dropping fewer
+; dominated ones loses nothing but time.
+(var BUCKET (makehash))
+(var SIZES NIL)
+(defun keep (gain open cover)
+  (let ((size (plus COUNTER open)))
+    (let ((b (gethash (car size) BUCKET)))
+      (if b NIL (setq SIZES (cons size SIZES)))
+      (if (or (beaten gain open b) (if (cdr size) (beaten gain open (gethash (cadr size) BUCKET)) false))
           NIL
-          (setq NEXT (cons n (if (beats-any n NEXT) (survivors n NEXT) NEXT)))))))
-(defun beats (a b)           ; a has every open hypothesis of b and costs no more
-  (if (before (car b) (car a)) false (subset (caddr b) (caddr a))))
-(defun beaten (n cs)
-  (cond ((not cs) false) ((beats (car cs) n) true) (true (beaten n (cdr cs)))))
-(defun beats-any (n cs)
-  (cond ((not cs) false) ((beats n (car cs)) true) (true (beats-any n (cdr cs)))))
-(defun survivors (n cs)
+          (sethash (car size) (cons (cons gain (cons open cover)) (survivors gain open b))
+                   BUCKET)))))
+(defun beaten (gain open cs)  ; by one of cs: as much gain, and all of these open
+  (cond ((not cs) false)
+        ((before (caar cs) gain) (beaten gain open (cdr cs)))
+        ((subset open (cadr (car cs))) true)
+        (true (beaten gain open (cdr cs)))))
+(defun survivors (gain open cs)  ; those of cs (of as many open) that it does not beat
   (let ((out NIL))
-    (dolist (c cs) (if (beats n c) NIL (setq out (cons c out))))
+    (dolist (c cs)
+      (cond ((before gain (car c)) (setq out (cons c out)))
+            ((subset (cadr c) open) NIL)
+            (true (setq out (cons c out)))))
+    out))
+(defun gather ()             ; the configurations made for this action; BUCKET left empty
+  (let ((out NIL))
+    (dolist (s SIZES)
+      (dolist (c (gethash (car s) BUCKET)) (setq out (cons c out)))
+      (sethash (car s) NIL BUCKET))
+    (setq SIZES NIL)
     out))
 (defun subset (hs gs)
   (cond ((not hs) true) ((member-h (car hs) gs) (subset (cdr hs) gs)) (true false)))
 (defun member-h (h gs)
   (cond ((not gs) false) ((same-h h (car gs)) true) (true (member-h h (cdr gs)))))
 (defun same-h (a b)          ; the same future: node group, start, last child, bindings
-  (cond ((not (eq (car a) (car b))) false)
+  (cond ((eq a b) true)
+        ((not (eq (car a) (car b))) false)
         ((not (eq (caddr a) (caddr b))) false)
         ((not (eq (cadddr a) (cadddr b))) false)
         (true (same (cadr a) (cadr b)))))
 
 ; Abandon the hypotheses of c that WINDOW has passed: their children go to the top.
 (defun expire (c)
-  (if (stale (caddr c)) (abandon c) c))
+  (if (stale (cadr c)) (abandon c) c))
 (defun stale (hs)
-  (cond ((not hs) false) ((reaches (cadddr (car hs)) *end* WINDOW) (stale (cdr hs))) (true true)))
+  (cond ((not hs) false) ((eq (cadddr (car hs)) *gone*) true) (true (stale (cdr hs)))))
 (defun abandon (c)
-  (let ((top (cadr c)) (cover (cdddr c)) (open NIL))
-    (dolist (h (caddr c))
-      (if (reaches (cadddr h) *end* WINDOW)
-          (setq open (cons h open))
-          (dolist (k (kids-of h)) (setq top (cdr top)) (setq cover (cons k cover)))))
-    (cons (car c) (cons top (cons open cover)))))
+  (let ((cover (cddr c)) (open NIL))
+    (dolist (h (cadr c))
+      (if (eq (cadddr h) *gone*)
+          (dolist (k (kids-of h)) (setq cover (cons k cover)))
+          (setq open (cons h open))))
+    (cons (car c) (cons open cover))))
 
-; The explanation: the cheapest configuration (the first of equals), its open
+; The explanation: the configuration that gains most (the first of equals), its open
 ; hypotheses abandoned, each top-level record printed whole; `trees` is the same, and
 ; so is `update` (online, the whole cover each time).
 (defun explanation () (print '<explanation>) (show-best) (print '<end>))
@@ -505,9 +533,9 @@
 (defun update () (print '<update>) (show-best) (print '<end>))
 (defun show-best ()
   (let ((b (car CONFIGS)))
-    (dolist (c CONFIGS) (if (before (car c) (car b)) (setq b c) NIL))
-    (dolist (r (cdddr b)) (show r))
-    (dolist (h (caddr b)) (dolist (k (kids-of h)) (show k)))))
+    (dolist (c CONFIGS) (if (before (car b) (car c)) (setq b c) NIL))
+    (dolist (r (cddr b)) (show r))
+    (dolist (h (cadr b)) (dolist (k (kids-of h)) (show k)))))
 (defun show (rec)            ; an observation as its index, an intention as <in> head kids <out>
   (if (eq (type-of (car rec)) 'cons)
       (progn (print '<in>) (print (car rec)) (dolist (k (cdr rec)) (show k)) (print '<out>))

@@ -179,3 +179,18 @@ def test_random_two_handed_interleavings_are_explained_minimally(seed):
     inf = explain(demo, IL, order="interleaved")
     assert inf.ok
     assert verify(demo, IL, inf.trees, order="interleaved", window=6) == []
+
+
+def test_a_window_past_the_demonstration_is_its_length():
+    # A next effect ends at most len - 1 actions after another, so a wider window allows
+    # nothing more; the program, its budget and its memories are built for the length
+    # (a window of 10**9 once built a list of 10**9 elements, and 1,000 sized the
+    # network's regions for it).
+    demo = interleaving.two_hands(1)  # 6 actions
+    exact = explain(demo, IL, order="interleaved", window=len(demo.actions))
+    for window in (7, 1000, 10**9):
+        wide = explain(demo, IL, order="interleaved", window=window)
+        assert wide.ok and wide.trees == exact.trees
+        assert wide.run.timesteps == exact.run.timesteps, window
+    chk = explain(demo, IL, backend="check", order="interleaved", window=1000)
+    assert chk.ok and chk.trees == exact.trees

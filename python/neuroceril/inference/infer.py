@@ -99,6 +99,14 @@ def _check_order(order: str, window: int) -> None:
         raise ValueError(f"the window must be a whole number of actions >= 1, got {window!r}")
 
 
+def effective_window(window: int, actions: int) -> int:
+    """The window the interleaved program is built with for a timeline of `actions`
+    actions: `window`, or `actions` if fewer. A next effect ends at most actions - 1
+    after the one before it, so a wider window allows nothing more; but the program
+    lists 1 .. window (WINDOW), and its budget and memories grow with it."""
+    return max(1, min(window, actions))
+
+
 def _check_accounting(accounting: str) -> None:
     if accounting not in ACCOUNTINGS:
         raise ValueError(
@@ -413,7 +421,7 @@ def program_source(
     if order == "interleaved":
         if max_actions is None:
             raise ValueError("the interleaved program needs max_actions: its timeline is COUNTER")
-        window_list = " ".join(map(str, range(1, window + 1)))
+        window_list = " ".join(map(str, range(1, effective_window(window, max_actions) + 1)))
         return "\n".join(
             [
                 counter_source(max_actions),
@@ -1010,7 +1018,8 @@ def step_budget(demo: Demo, order: str = DEFAULT_ORDER, window: int = DEFAULT_WI
     if order == "fixed":
         per_action = BUDGET_PER_ACTION
     else:
-        per_action = int(BUDGET_PER_ACTION_INTERLEAVED * (window / DEFAULT_WINDOW) ** 2)
+        w = effective_window(window, len(demo.actions))
+        per_action = int(BUDGET_PER_ACTION_INTERLEAVED * (w / DEFAULT_WINDOW) ** 2)
     spend = per_action * len(demo.actions) + BUDGET_PER_FACT * demo_facts(demo)
     return max(MIN_BUDGET, spend)
 
@@ -1205,7 +1214,8 @@ def _sizes(
     names = {"inputs": inputs, "more_names": more_names, "least_names": least_names}
     if order != "interleaved":
         return sizes_for(program, actions, facts, accounting=accounting, **names)
-    headroom = HEADROOM * max(1.0, (window / DEFAULT_WINDOW) ** 2)
+    w = effective_window(window, actions)
+    headroom = HEADROOM * max(1.0, (w / DEFAULT_WINDOW) ** 2)
     return sizes_for(program, actions, facts, headroom, accounting="interleaved", **names)
 
 
