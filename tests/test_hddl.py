@@ -413,7 +413,7 @@ ERRORS = [
         "domain",
         "(and (not (truck-at ?t ?a)) (truck-at ?t ?b))",
         "(and (not (truck-at ?t ?a)) (truck-at ?t ?b) (truck-at ?t ?a))",
-        None,  # in the plan: see below
+        "plan:drive t1 depot a",  # the domain's error shows in the plan
         "plan.actions[2]",
         "makes (truck-at t1 a) and (truck-at t1 depot) hold at once",
     ),
@@ -514,6 +514,24 @@ ERRORS = [
     ),
     (
         "plan",
+        "11 deliver p1 b",
+        "11 deliver p1 a",
+        "11 deliver",
+        "plan.root[11]",
+        "child 3 (get-to t1 b) does not match subtask (get-to ?t ?to) of method 'm-deliver' "
+        "with (deliver p1 a)",
+    ),
+    (
+        "problem",
+        "(day-open)",
+        "(day-open) (fueled t1)",
+        "plan:10 prepare",
+        "plan.root[10]",
+        "the precondition of method 'm-prepare' does not hold before its first action "
+        "(step 0): (not (fueled t1))",
+    ),
+    (
+        "plan",
         "9 unload t1 p2 depot\n",
         "9 unload t1 p2 depot\n18 check t1\n",
         "check t1\nroot",
@@ -540,10 +558,10 @@ def test_named_error(tmp_path: Path, capsys, which, old, new, where, fld, messag
     path = tmp_path / paths[which].name
     path.write_text(changed)
     paths[which] = path
-    if where is not None:
+    if where is not None and where.startswith("plan:"):
+        place = f"{PLAN}:{_where(PLAN.read_text(), where[5:])}"
+    elif where is not None:
         place = f"{path}:{_where(changed, where)}"
-    elif fld.startswith("plan.actions"):  # an error the domain makes show in the plan
-        place = f"{PLAN}:{_where(PLAN.read_text(), 'drive t1 depot a')}"
     elif fld == "syntax":
         place = f"{path}:{changed.count(chr(10))}:"
     else:

@@ -498,6 +498,7 @@ def import_hddl(d: Domain, prob: Problem, plan: Plan) -> Imported:
 
     # --- the demonstration: run the plan in the problem's world
     facts = set(Atom(a.name, a.args) for a in prob.init)
+    states = [facts]  # the facts before each action, and after the last
     objects: dict[str, dict[str, Value]] = {o: {TYPE_PROPERTY: t} for o, t in types.items()}
     if any(k == "nullary" for k in enc.kind.values()):
         objects[WORLD_OBJECT] = {}
@@ -572,6 +573,7 @@ def import_hddl(d: Domain, prob: Problem, plan: Plan) -> Imported:
         actions.append(Action(a.name, a.args, changes, pos=a.pos))
         step_index[st.id] = i
         facts, world = after, new_world
+        states.append(facts)
     if prob.goal is not None and not _holds(prob.goal, facts, {}):
         pos = prob.goal[-1]
         raise _err(
@@ -584,7 +586,7 @@ def import_hddl(d: Domain, prob: Problem, plan: Plan) -> Imported:
     _name_ok(name, None, "problem", "problem name", prob.filename)
     demo = Demo(name, f"HDDL {d.name} / {prob.name}", objects, actions)
 
-    truth = _truth(d, prob, plan, step_index)
+    truth = _truth(d, prob, plan, step_index, states)
     # Never write what our readers cannot load: read both back here.
     kb_text = format_kb(kb, comments=comments)
     kb = parse_kb(kb_text, "domain.kb")
@@ -592,9 +594,73 @@ def import_hddl(d: Domain, prob: Problem, plan: Plan) -> Imported:
     return Imported(kb, comments, demo, truth, enc)
 
 
-def _truth(d: Domain, prob: Problem, plan: Plan, step_index: dict[int, int]) -> dict[str, Any]:
-    """root_tasks and the tree, checked against the domain where the plan gives one."""
+def _unify(pattern: tuple[str, ...], values: tuple[str, ...], binding: dict[str, str]) -> bool:
+    """Extend binding so that pattern (variables and constants) matches values."""
+    if len(pattern) != len(values):
+        return False
+    for t, v in zip(pattern, values):
+        if is_var(t):
+            if binding.setdefault(t, v) != v:
+                return False
+        elif t != v:
+            return False
+    return True
+
+
+def _method_binding(m: Method, dec: Any, kids: list[Atom]) -> dict[str, str] | str:
+    """The binding of m's variables that makes its task the line's task and its subtasks
+    the line's children (listed in the written order or in the execution order), or why
+    there is none."""
+    subs = [a for _, a in m.network.subtasks]
+    orders = [list(range(len(subs)))]
+    if m.network.order is not None and m.network.order != orders[0]:
+        orders.append(m.network.order)
+    why = ""
+    for order in orders:
+        binding: dict[str, str] = {}
+        if not _unify(m.task.args, dec.atom.args, binding):
+            return f"method '{m.name}' decomposes {m.task}, which does not match {dec.atom}"
+        for j, k in enumerate(order):
+            if subs[k].name != kids[j].name or not _unify(subs[k].args, kids[j].args, binding):
+                why = why or (
+                    f"child {j + 1} {kids[j]} does not match subtask {subs[k]} of method "
+                    f"'{m.name}' with {dec.atom}"
+                )
+                break
+        else:
+            return binding
+    return why
+
+
+def _satisfy(
+    conds: list[Formula], facts: set[Atom], binding: dict[str, str]
+) -> dict[str, str] | None:
+    """A binding extending `binding` under which all of conds hold (variables that are
+    still free are found from the facts, as a planner chooses them), or None."""
+    for i, c in enumerate(conds):
+        if c[0] == "atom" and any(is_var(t) and t not in binding for t in c[1].args):
+            rest = conds[:i] + conds[i + 1 :]
+            a = c[1]
+            for f in facts:
+                if f.name == a.name:
+                    b = dict(binding)
+                    if _unify(a.args, f.args, b):
+                        found = _satisfy(rest, facts, b)
+                        if found is not None:
+                            return found
+            return None
+    return binding if all(_holds(c, facts, binding) for c in conds) else None
+
+
+def _truth(
+    d: Domain, prob: Problem, plan: Plan, step_index: dict[int, int], states: list[set[Atom]]
+) -> dict[str, Any]:
+    """root_tasks and the tree, checked against the domain where the plan gives one: each
+    line's method decomposes its task into its children, its precondition holding before
+    its first action."""
     methods = {m.name: m for m in d.methods}
+    atoms = {st.id: st.atom for st in plan.steps}
+    atoms.update({k: dec.atom for k, dec in plan.decompositions.items()})
     used: set[int] = set()
 
     def node(sid: int, fld: str) -> dict[str, Any]:
@@ -631,6 +697,21 @@ def _truth(d: Domain, prob: Problem, plan: Plan, step_index: dict[int, int]) -> 
                 plan.filename,
             )
         kids = [node(k, f"plan.step[{k}]") for k in dec.children]
+        binding = _method_binding(m, dec, [atoms[k] for k in dec.children])
+        if isinstance(binding, str):
+            raise _err(dec.pos, fld, binding, plan.filename)
+        start = min((first(c) for c in kids), default=float("inf"))
+        if m.precondition is not None and start != float("inf"):
+            facts = states[int(start)]
+            if _satisfy(_conjuncts(m.precondition), facts, binding) is None:
+                raise _err(
+                    dec.pos,
+                    fld,
+                    f"the precondition of method '{m.name}' does not hold before its first "
+                    f"action (step {plan.steps[int(start)].id}): "
+                    f"{_failing(m.precondition, facts, binding)}",
+                    plan.filename,
+                )
         return {"task": _label(dec.atom), "method": m.name, "children": kids}
 
     def first(n: dict[str, Any]) -> float:
