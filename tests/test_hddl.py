@@ -577,3 +577,30 @@ def test_named_error(tmp_path: Path, capsys, which, old, new, where, fld, messag
     err = capsys.readouterr().err
     assert err.strip() == str(exc.value)
     assert not (tmp_path / "out").exists()
+
+
+def test_nary_functional_predicate(tmp_path: Path):
+    """(p x y z) that gives each x one (y, z) is held as p.2 and p.3 of x, and finds
+    the variables a method binds in no subtask."""
+    text = DOMAIN.read_text().replace(
+        "    (day-open))", "    (day-open)\n    (route ?t - truck ?a - location ?b - location))"
+    )
+    text = text.replace(
+        ":parameters (?t - truck ?l - location)\n    :task (prepare ?t)",
+        ":parameters (?t - truck ?l ?x ?y - location)\n    :task (prepare ?t)",
+    )
+    text = text.replace("(not (road ?l depot)))", "(not (road ?l depot)) (route ?t ?x ?y))")
+    assert text.count("route") == 2
+    d = tmp_path / "d.hddl"
+    d.write_text(text)
+    p = tmp_path / "p.hddl"
+    p.write_text(PROBLEM.read_text().replace("(day-open)", "(day-open) (route t1 depot a)"))
+    imp = _import(domain=d, problem=p)
+    assert imp.demo.objects["t1"]["route.2"] == "depot"
+    assert imp.demo.objects["t1"]["route.3"] == "a"
+    cons = to_source(imp.kb.schemas[7].effects[0].constraint)
+    assert "(and (try (prop ?t 'route.2)) (not (eq (try (prop ?t 'route.2)) 'none)))" in cons
+    assert "(and (try (prop ?t 'route.3)) (not (eq (try (prop ?t 'route.3)) 'none)))" in cons
+    # and the command writes it
+    out = tmp_path / "out"
+    assert main(["import-hddl", str(d), str(p), str(PLAN), "--out", str(out)]) == 0

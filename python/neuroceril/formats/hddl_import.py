@@ -14,6 +14,8 @@ named error at its ``file:line:col`` (docs/formats.md, section HDDL, says the ma
     adds ``(p x y)`` deletes some ``(p x z)`` too, or no action adds it, and ``:init``
     gives each ``x`` at most one ``y``): property ``p`` of ``x`` = ``y``, ``none`` once
     deleted;
+  - binary ``(p x y)`` functional in ``y`` only: property ``p`` of ``y`` = ``x``;
+  - N-ary ``(p x y z ...)`` functional in ``x``: properties ``p.2``, ``p.3`` ... of ``x``;
   - any other ``(p x y ...)``: property ``p/y/...`` of ``x`` = ``true``/``false``.  The
     world keeps every fact this way, but a KB constraint cannot name a property from a
     variable, so a method precondition that reads such a predicate with a variable
@@ -98,15 +100,20 @@ def _encoding(d: Domain, prob: Problem) -> Encoding:
                 enc.kind[p] = "relation"
                 enc.why_not_functional[p] = f"{why}; nor the other way round: {why_inverse}"
         else:
-            enc.kind[p] = "relation"
-            enc.why_not_functional[p] = f"it has {n} arguments"
+            why = _not_functional(d, prob, p, 0)
+            enc.kind[p] = "functional" if why is None else "relation"
+            if why is not None:
+                enc.why_not_functional[p] = why
     return enc
 
 
 def _not_functional(d: Domain, prob: Problem, p: str, key: int) -> str | None:
     """Why binary predicate p is not functional in argument `key` (0: each first argument
     has at most one second, 1: the other way round), or None when it is."""
-    other = 1 - key
+
+    def rest(a: Atom) -> tuple[str, ...]:
+        return a.args[:key] + a.args[key + 1 :]
+
     for op in d.actions.values():
         for a in op.adds:
             if a.name == p and not any(
@@ -118,36 +125,39 @@ def _not_functional(d: Domain, prob: Problem, p: str, key: int) -> str | None:
     for a in prob.init:
         if a.name == p:
             k = a.args[key]
-            if k in seen and seen[k].args[other] != a.args[other]:
+            if k in seen and rest(seen[k]) != rest(a):
                 return f":init gives {k} two values ({seen[k]} and {a})"
             seen[k] = a
     return None
 
 
-def _prop(enc: Encoding, a: Atom) -> tuple[str, str, Value]:
-    """A ground fact -> (object, property, value when it holds)."""
+def value_props(p: str, arity: int) -> list[str]:
+    """The properties that hold the arguments after the first of a predicate functional
+    in its first argument: ``p`` for a binary one, ``p.2`` ... ``p.N`` for an N-ary one."""
+    return [p] if arity == 2 else [f"{p}.{k + 1}" for k in range(1, arity)]
+
+
+def _props(enc: Encoding, a: Atom) -> list[tuple[str, str, Value]]:
+    """A ground fact -> the (object, property, value) that say it holds."""
     kind = enc.kind[a.name]
     if kind == "nullary":
-        return WORLD_OBJECT, a.name, "true"
+        return [(WORLD_OBJECT, a.name, "true")]
     if kind == "unary":
-        return a.args[0], a.name, "true"
+        return [(a.args[0], a.name, "true")]
     if kind == "functional":
-        return a.args[0], a.name, a.args[1]
+        names = value_props(a.name, len(a.args))
+        return [(a.args[0], n, v) for n, v in zip(names, a.args[1:])]
     if kind == "inverse":
-        return a.args[1], a.name, a.args[0]
-    return a.args[0], "/".join((a.name, *a.args[1:])), "true"
+        return [(a.args[1], a.name, a.args[0])]
+    return [(a.args[0], "/".join((a.name, *a.args[1:])), "true")]
 
 
 def _world(enc: Encoding, facts: set[Atom]) -> dict[tuple[str, str], Value]:
     out: dict[tuple[str, str], Value] = {}
     for a in sorted(facts, key=str):
-        obj, prop, val = _prop(enc, a)
-        out[(obj, prop)] = val
+        for obj, prop, val in _props(enc, a):
+            out[(obj, prop)] = val
     return out
-
-
-def _absent(enc: Encoding, prop_kind: str) -> Value:
-    return "none" if prop_kind in ("functional", "inverse") else "false"
 
 
 # ---------------------------------------------------------------------------- the KB
@@ -197,10 +207,15 @@ def _translate(f: Formula, env: dict[str, Any], enc: Encoding) -> SList:
                 Symbol("eq"), _lst(Symbol("try"), _lst(Symbol("prop"), key, _q(a.name))), val
             )
         if kind == "functional":
-            val = _term(a.args[1], env, a.pos)
-            return _lst(
-                Symbol("eq"), _lst(Symbol("try"), _lst(Symbol("prop"), first, _q(a.name))), val
-            )
+            tests = [
+                _lst(
+                    Symbol("eq"),
+                    _lst(Symbol("try"), _lst(Symbol("prop"), first, _q(n))),
+                    _term(t, env, a.pos),
+                )
+                for n, t in zip(value_props(a.name, len(a.args)), a.args[1:])
+            ]
+            return tests[0] if len(tests) == 1 else _lst(Symbol("and"), *tests)
         rest = a.args[1:]
         if any(is_var(t) for t in rest):
             raise _Unexpressible(
@@ -295,22 +310,37 @@ def _schema(d: Domain, enc: Encoding, m: Method, keep: list[int]) -> Schema:
             kind = enc.kind[a.name]
             if kind not in ("functional", "inverse"):
                 continue
-            key, val = (0, 1) if kind == "functional" else (1, 0)
+            if kind == "functional":
+                key, vals = 0, list(range(1, len(a.args)))
+                names = value_props(a.name, len(a.args))
+            else:
+                key, vals, names = 1, [0], [a.name]
             ready = not is_var(a.args[key]) or a.args[key] in env
-            if is_var(a.args[val]) and a.args[val] not in env and ready:
-                holder = _term(a.args[key], env, a.pos)
-                e = _lst(Symbol("try"), _lst(Symbol("prop"), holder, _q(a.name)))
-                env[a.args[val]] = e
-                defining[i] = e
-                covered.setdefault(a.args[val], []).append(d.predicates[a.name][val][1])
-                grew = True
+            free = [j for j in vals if is_var(a.args[j]) and a.args[j] not in env]
+            if not ready or not free:
+                continue
+            holder = _term(a.args[key], env, a.pos)
+            got = []
+            for j in free:
+                if a.args[j] in env:  # a variable repeated in the atom, found just now
+                    continue
+                e = _lst(Symbol("try"), _lst(Symbol("prop"), holder, _q(names[vals.index(j)])))
+                env[a.args[j]] = e
+                got.append(e)
+                covered.setdefault(a.args[j], []).append(d.predicates[a.name][j][1])
+            defining[i] = (got, len(got) < len(vals))
+            grew = True
     parts: list[SList] = list(pins)
     for i, c in enumerate(conds):
         if i in defining:
-            e = defining[i]
-            parts.append(
-                _lst(Symbol("and"), e, _lst(Symbol("not"), _lst(Symbol("eq"), e, _q("none"))))
-            )
+            # the values it names exist; and the rest of the atom holds, if it says more
+            got, more = defining[i]
+            for e in got:
+                parts.append(
+                    _lst(Symbol("and"), e, _lst(Symbol("not"), _lst(Symbol("eq"), e, _q("none"))))
+                )
+            if more:
+                parts.append(_translate(c, env, enc))
             continue
         missing = sorted(v for v in _formula_vars(c) if v not in env)
         if missing:
@@ -566,10 +596,9 @@ def import_hddl(d: Domain, prob: Problem, plan: Plan) -> Imported:
             if before_v == after_v:
                 continue
             obj, prop = key
-            pname = prop.split("/", 1)[0]
-            changes.append(
-                Change(obj, prop, after_v if after_v is not None else _absent(enc, enc.kind[pname]))
-            )
+            # a fact that stops holding: false for a truth value, none for an object
+            gone: Value = "false" if before_v == "true" else "none"
+            changes.append(Change(obj, prop, after_v if after_v is not None else gone))
         actions.append(Action(a.name, a.args, changes, pos=a.pos))
         step_index[st.id] = i
         facts, world = after, new_world
