@@ -5,6 +5,7 @@ file:line:col, and the round trip through the demo and KB readers and the machin
 from __future__ import annotations
 
 import json
+import re
 from pathlib import Path
 
 import pytest
@@ -604,3 +605,20 @@ def test_nary_functional_predicate(tmp_path: Path):
     # and the command writes it
     out = tmp_path / "out"
     assert main(["import-hddl", str(d), str(p), str(PLAN), "--out", str(out)]) == 0
+
+
+def test_binary_predicate_functional_in_its_second_argument(tmp_path: Path):
+    """truck-at written (truck-at PLACE TRUCK): each truck is at one place, so it is held
+    on the truck as before; the world and the KB are the same."""
+    swap = re.compile(r"\(truck-at (\S+) (\S+?)\)")
+    text = DOMAIN.read_text().replace(
+        "(truck-at ?t - truck ?l - location)", "(truck-at ?l - location ?t - truck)"
+    )
+    d, p = tmp_path / "d.hddl", tmp_path / "p.hddl"
+    d.write_text(swap.sub(r"(truck-at \2 \1)", text))
+    p.write_text(swap.sub(r"(truck-at \2 \1)", PROBLEM.read_text()))
+    assert "(truck-at ?a ?t)" in d.read_text() and "(truck-at depot t1)" in p.read_text()
+    imp, ref = _import(domain=d, problem=p), _import()
+    assert imp.encoding.kind["truck-at"] == "inverse"
+    assert imp.demo.objects == ref.demo.objects and imp.demo.actions == ref.demo.actions
+    assert imp.kb.schemas == ref.kb.schemas
