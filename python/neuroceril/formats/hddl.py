@@ -454,9 +454,7 @@ def _effect(x: Any, fld: str) -> tuple[list[Atom], list[Atom]]:
     return [_atom(x, fld)], []
 
 
-def _network(
-    keys: dict[str, Any], fld: str, owner_pos: Pos | None
-) -> tuple[Network, list[tuple[str, Atom]]]:
+def _network(keys: dict[str, Any], fld: str) -> tuple[Network, list[tuple[str, Atom]]]:
     """The subtask network of a method or of a problem's :htn."""
     forms = [k for k in (":subtasks", ":tasks", ":ordered-subtasks", ":ordered-tasks") if k in keys]
     if len(forms) > 1:
@@ -498,7 +496,6 @@ def _network(
     cons = None
     if ":constraints" in keys:
         cons = _condition(keys[":constraints"], f"{fld}.:constraints")
-    del owner_pos
     return Network(subtasks, order, cons), subtasks
 
 
@@ -697,7 +694,7 @@ def _check_atom(
     d: Domain, a: Atom, scope: dict[str, str], fld: str, kinds: tuple[str, ...]
 ) -> list[tuple[str, str]]:
     """Check an atom's name (a predicate / task / action, as `kinds` allows), arity and
-    terms (variables of `scope`, constants of the domain or `extra`); return its
+    terms (variables or objects of `scope`, constants of the domain); return its
     declared parameters."""
     if "predicate" in kinds and a.name in d.predicates:
         params = d.predicates[a.name]
@@ -768,7 +765,7 @@ def _method(d: Domain, sec: SList) -> Method:
     if task.name not in d.tasks:
         raise _err(task.pos, f"{fld}.:task", f"unknown task '{task.name}'")
     _check_atom(d, task, scope, f"{fld}.:task", ("task",))
-    net, subtasks = _network(keys, fld, sec.pos)
+    net, subtasks = _network(keys, fld)
     for i, (_, a) in enumerate(subtasks):
         _check_atom(d, a, scope, f"{fld}.subtasks[{i}]", ("task", "action"))
     pre = None
@@ -791,7 +788,7 @@ def load_domain(path: str | Path) -> Domain:
 def parse_problem(text: str, domain: Domain, filename: str = "<string>") -> Problem:
     """Take HDDL problem text, its domain and file name; return the Problem (checked
     against the domain: known objects, predicates, tasks and arities)."""
-    name, body, top = _define(read_hddl(text, filename), filename, "problem")
+    name, body, _ = _define(read_hddl(text, filename), filename, "problem")
     prob = Problem(name, "", {}, None, [], None, filename=filename)
     for key, sec in _sections(body, "problem"):
         fld = f"problem.{key}"
@@ -834,7 +831,7 @@ def parse_problem(text: str, domain: Domain, filename: str = "<string>") -> Prob
                     f"{fld}.:parameters",
                     "an initial task network with parameters is not supported",
                 )
-            net, _ = _network(keys, fld, sec.pos)
+            net, _ = _network(keys, fld)
             prob.htn = net
         elif key == ":init":
             for i, a in enumerate(sec[1:]):
@@ -857,7 +854,6 @@ def parse_problem(text: str, domain: Domain, filename: str = "<string>") -> Prob
             if any(is_var(t) for t in a.args):
                 raise _err(a.pos, f"problem.:htn.subtasks[{i}]", "a variable in the initial tasks")
     _check_formula(domain, prob.goal, scope, "problem.:goal")
-    del top
     return prob
 
 
