@@ -33,8 +33,11 @@
 ; (a plan resumed after an interruption, where an earlier intention cannot be redone),
 ; the shortest suffix of the intentions that does is the plan.
 ;
-; Data:  way      (type types arity kinds test . effects)  kinds: the parameters';
-;                 test: (lambda (bs) ...) of the constraints bound at the start, or NIL
+; Data:  way      (type types arity kinds test match . effects)  kinds: the
+;                 parameters'; test: (lambda (bs) ...) of the constraints bound at the
+;                 start, or NIL; match: (lambda (args kids) ...) do the demonstrated
+;                 children, in the way's order, show the intention's arguments where its
+;                 effects take them (in an unordered group: which discard was whose)
 ;        effect   (kinds prefs test head)   kinds: of the variables it binds first;
 ;                 prefs: (lambda (kid-head) ...) their demonstrated values; head:
 ;                 (lambda (bs) ...) the subtask
@@ -58,9 +61,10 @@
 (var SEEN NIL)               ; the facts of the world the robot sees
 (var OUTCOME NIL)            ; ok or refused: what the robot said of the last command
 
-(defun way (type types arity kinds test effects)
-  (sethash type (cons (cons type (cons types (cons arity (cons kinds (cons test effects)))))
-                      (gethash type WAYS))
+(defun way (type types arity kinds test match effects)
+  (sethash type
+           (cons (cons type (cons types (cons arity (cons kinds (cons test (cons match effects))))))
+                 (gethash type WAYS))
            WAYS))
 
 ;;; The world: WORLD's tables (common's), plain values, changed through the trail. The
@@ -399,20 +403,23 @@
     (dolist (w ways)
       (cond (done NIL)
             ((not kids) (setq later (cons w later)))
-            ((fits kids (cadr w)) (if (begin w head demo kids ag) (setq done true) NIL))
+            ((and (fits kids (cadr w)) ((car (cdr (cdr (cdddr w)))) (cdr head) kids))
+             (if (begin w head demo kids ag) (setq done true) NIL))
             (true (setq later (cons w later)))))
     (if done true (others head demo (reverse later) ag))))
 (defun others (head demo ways ag)
   (cond ((not ways) false)
         ((begin (car ways) head demo NIL ag) true)
         (true (others head demo (cdr ways) ag))))
+(defun agree (given shown)   ; a demonstrated argument where the intention's is given
+  (or (eq given '<free>) (eq given shown)))
 (defun fits (kids types)     ; do the demonstrated children have the way's effect types?
   (cond ((not kids) (not types))
         ((not types) false)
         ((eq (car (head-of (car kids))) (car types))
          (fits (cdr kids) (cdr types)))
         (true false)))
-(defun begin (w head demo kids ag)   ; w = (type types arity kinds test . effects)
+(defun begin (w head demo kids ag)   ; w = (type types arity kinds test match . effects)
   (if (same-length (cdr head) (caddr w))
       (params (cdr head) (cadddr w) (cdr (head-of demo)) NIL w kids TRAIL ag)
       (progn (note-why (list 'arity head)) false)))
@@ -428,7 +435,7 @@
 (defun effects (bs w kids mark ag)
   (setq *mark* mark)
   (if (holds (car (cdr (cdddr w))) bs)
-      (seek (cons (list '<eff> (cdr (cdr (cdddr w))) bs kids mark) ag))
+      (seek (cons (list '<eff> (cdr (cdr (cdr (cdddr w)))) bs kids mark) ag))
       (progn (note-why (list 'constraint (car w))) false)))
 (defun next-effect (item ag) ; item = (<eff> effects bs kids mark)
   (let ((e (car (cadr item))) (kids (cadddr item)))
@@ -486,7 +493,35 @@
   (cond ((reached WHOLE) (found))
         ((and (serial TOPS) (met WHOLE)) (found))
         (true (let ((failed FAILED)) (undo NIL) (setq STEPS NIL)
-                (if (suffix (tails (cdr TOPS) NIL)) NIL (no-plan failed))))))
+                (if (or (reorder) (suffix (tails (cdr TOPS) NIL))) NIL (no-plan failed))))))
+
+; When the intentions, each taken as soon as it runs, do not reach the goal (the drawer
+; closed by the first before the second takes its drive out of it), a search over their
+; serial orders, depth first and the given order first, undoing an intention that leaves
+; the rest with no order. It is bounded by TRIES (a list of that many refinements,
+; Python's), and tried only for as many intentions as the stack holds levels of it.
+(var TRIES NIL)
+(defun reorder ()
+  (setq FUEL-ORDERS TRIES)
+  (if (shorter-than TOPS ORDER-DEPTH)
+      (if (orders TOPS) (progn (found) true) (progn (undo NIL) (setq STEPS NIL) false))
+      false))
+(var FUEL-ORDERS NIL)
+(var ORDER-DEPTH '(_ _ _ _ _ _ _ _ _ _ _ _ _ _ _ _ _ _ _ _ _ _ _ _ _ _ _ _ _ _ _ _))
+(defun shorter-than (a b) (cond ((not a) true) ((not b) false) (true (shorter-than (cdr a) (cdr b)))))
+(defun orders (pending)      ; an order of pending that runs and reaches the whole goal?
+  (if pending (orders-from pending pending) (met WHOLE)))
+(defun orders-from (cands pending)
+  (cond ((not cands) false)
+        ((not FUEL-ORDERS) false)
+        ((first-of (car cands) pending) true)
+        (true (orders-from (cdr cands) pending))))
+(defun first-of (top pending)   ; top first, then an order of the others
+  (setq FUEL-ORDERS (cdr FUEL-ORDERS))
+  (let ((mark TRAIL) (steps STEPS))
+    (cond ((not (refine top)) false)
+          ((orders (drop-one top pending)) true)
+          (true (undo mark) (setq STEPS steps) false))))
 (defun suffix (tops)         ; the shortest suffix, in its order, that reaches the goal
   (cond ((not tops) false)
         ((and (in-order (car tops)) STEPS (met WHOLE)) (found) true)

@@ -51,6 +51,9 @@ __all__ = [
 #: one intention's search, in agenda items visited (a world with no plan costs at most
 #: this per intention tried)
 NODES_PER_INTENTION = 400
+#: intention refinements the search over serial orders may try, when taking each
+#: intention as soon as it runs does not reach the goal
+ORDER_TRIES = 64
 
 
 def _plan_lisp() -> str:
@@ -117,9 +120,24 @@ def _way(s: Schema, order: Sequence[int], kinds: dict[str, str]) -> str:
     arity = " ".join("_" for _ in s.params)
     pkinds = " ".join(kinds.get(p, "any") for p in s.params)
     return (
-        f"(way '{s.type} '({types}) '({arity}) '({pkinds}) {start_test}\n"
+        f"(way '{s.type} '({types}) '({arity}) '({pkinds}) {start_test} {_match(s, order)}\n"
         f"  (list {' '.join(effects)}))"
     )
+
+
+def _match(s: Schema, order: Sequence[int]) -> str:
+    """Do demonstrated children (records, in `order`) show the intention's arguments
+    (`args`) where the schema's effects take its parameters? The test that pairs each
+    child of an unordered group with its effect, as plan.py's _matches does."""
+    tests = []
+    for k, i in enumerate(order):
+        for j, p in enumerate(s.effects[i].params):
+            if p in s.params:
+                shown = _nth(j + 1, f"(head-of {_nth(k, 'kids')})")
+                tests.append(f"(agree {_nth(s.params.index(p), 'args')} {shown})")
+    if not tests:
+        return "(lambda (args kids) true)"
+    return f"(lambda (args kids) (and {' '.join(tests)}))"
 
 
 def planning_tables(kb: KB) -> str:
@@ -157,11 +175,12 @@ _COVER = {
   (if (gethash '<from> tp)
       (walk-back (gethash '<from> tp) (cons (gethash '<best> tp) acc))
       acc))""",
+    # (configuration: (gain open . cover), the best the one of most gain: as show-best)
     "interleaved": """(defun cover ()
   (let ((b (car CONFIGS)) (recs NIL) (out NIL))
-    (dolist (c CONFIGS) (if (before (car c) (car b)) (setq b c) NIL))
-    (dolist (r (cdddr b)) (setq recs (cons r recs)))
-    (dolist (h (caddr b)) (dolist (k (kids-of h)) (setq recs (cons k recs))))
+    (dolist (c CONFIGS) (if (before (car b) (car c)) (setq b c) NIL))
+    (dolist (r (cddr b)) (setq recs (cons r recs)))
+    (dolist (h (cadr b)) (dolist (k (kids-of h)) (setq recs (cons k recs))))
     (dolist (r recs) (setq out (by-start r out)))
     out))
 (defun first-at (rec)        ; the number of a record's first action
@@ -210,6 +229,7 @@ def program_source(
             _plan_lisp(),
             _COVER[order],
             f"(setq BUDGET '({' '.join(['_'] * nodes)}))",
+            f"(setq TRIES '({' '.join(['_'] * ORDER_TRIES)}))",
             planning_tables(kb),
             _SERVE.replace("((eq s 'step) (observe (read)))", _STEP[order]),
         ]
