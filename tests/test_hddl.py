@@ -246,11 +246,20 @@ ERRORS = [
     # unsupported HDDL
     (
         "domain",
-        "(truck-at ?t ?from) (not (= ?from ?to))",
-        "(truck-at ?t ?from) (forall (?x - truck) (fueled ?x))",
+        ":effect (and (checked ?t))",
+        ":effect (and (checked ?t) (forall (?x - truck) (checked ?x)))",
         "forall",
-        "domain.methods.m-drive.:precondition[1]",
-        "universal conditions (forall) are not supported",
+        "domain.actions.check.:effect[1]",
+        "universal effects (forall) are not supported",
+    ),
+    (
+        "domain",
+        "(and (truck-at ?t ?a) (road ?a ?b) (fueled ?t))",
+        "(and (truck-at ?t ?a) (road ?a ?b) (fueled ?t) (exists (?x - location) (road ?x ?x)))",
+        "plan:drive t1 depot a",
+        "plan.actions[2]",
+        "precondition of (drive t1 depot a) does not hold: (or (road a a) (road b b) "
+        "(road depot depot))",
     ),
     (
         "domain",
@@ -622,3 +631,27 @@ def test_binary_predicate_functional_in_its_second_argument(tmp_path: Path):
     assert imp.encoding.kind["truck-at"] == "inverse"
     assert imp.demo.objects == ref.demo.objects and imp.demo.actions == ref.demo.actions
     assert imp.kb.schemas == ref.kb.schemas
+
+
+def test_quantifiers_are_grounded_over_the_problems_objects(tmp_path: Path):
+    text = DOMAIN.read_text().replace(
+        "(not (road ?l depot)))",
+        "(not (road ?l depot)) (forall (?p - package) (not (pkg-at ?p depot))))",
+    )
+    text = text.replace(
+        "(and (truck-at ?t ?a) (road ?a ?b) (fueled ?t))",
+        "(and (truck-at ?t ?a) (road ?a ?b) (fueled ?t) (exists (?x - location) (road ?b ?x)))",
+    )
+    d, p = tmp_path / "d.hddl", tmp_path / "p.hddl"
+    d.write_text(text)
+    p.write_text(
+        PROBLEM.read_text().replace(
+            "(:goal (and", "(:goal (and (forall (?p - package) (not (in ?p t1)))"
+        )
+    )
+    imp = _import(domain=d, problem=p)
+    cons = to_source(imp.kb.schemas[7].effects[0].constraint)
+    # one literal an object of the type, in the method's conjunction
+    assert "(not (eq (try (prop 'p1 'pkg-at/depot)) 'true))" in cons
+    assert "(not (eq (try (prop 'p2 'pkg-at/depot)) 'true))" in cons
+    assert imp.demo.actions == _import().demo.actions

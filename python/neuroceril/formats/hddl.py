@@ -8,9 +8,11 @@ What is read, and what is refused with a named error at its ``file:line:col``
   ``:task``, ``:method`` (``:parameters :task :subtasks/:tasks/:ordered-subtasks/
   :ordered-tasks :ordering :constraints :precondition``) and ``:action``
   (``:parameters :precondition :effect``).  Conditions: atoms, ``=``, ``not``, ``and``,
-  ``or``; effects: atoms, ``(not ATOM)`` and ``and``.  Refused by name: ``forall``,
-  ``exists``, ``imply``, ``when`` (conditional effects), numeric fluents (``:functions``,
-  ``increase`` ...), ``either`` types, durative actions, and any other keyword.
+  ``or``, ``forall`` and ``exists`` (which the importer grounds over the problem's
+  objects); effects: atoms, ``(not ATOM)`` and ``and``.  Refused by name: ``imply``,
+  ``when`` (conditional effects), ``forall`` in an effect, numeric fluents
+  (``:functions``, ``increase`` ...), ``either`` types, durative actions, and any other
+  keyword.
 * **problem** -- ``(define (problem NAME) (:domain D) (:objects ...) (:htn ...) (:init
   ...) (:goal ...))``; ``:htn`` takes ``:parameters`` (only ``()``), the subtask forms
   above and ``:ordering``.
@@ -159,8 +161,9 @@ class Atom:
         return f"({' '.join((self.name, *self.args))})"
 
 
-# A condition: ("atom", Atom) | ("=", Term, Term) | ("not", F) | ("and", [F]) | ("or", [F]),
-# each tuple followed by its position as the last element.
+# A condition: ("atom", Atom) | ("=", Term, Term) | ("not", F) | ("and", [F]) | ("or", [F])
+# | ("forall" or "exists", [(variable, type)], F), each tuple followed by its position as
+# the last element.
 Formula = tuple[Any, ...]
 
 
@@ -383,8 +386,6 @@ def _atom(x: Any, fld: str, what: str = "an atom (NAME ARG ...)") -> Atom:
 
 
 _UNSUPPORTED_CONDITIONS = {
-    "forall": "universal conditions (forall) are not supported",
-    "exists": "existential conditions (exists) are not supported",
     "imply": "implications (imply) are not supported",
     "when": "conditional effects (when) are not supported",
     "<": "numeric comparisons are not supported (no numeric fluents)",
@@ -408,6 +409,15 @@ def _condition(x: Any, fld: str) -> Formula | None:
     head = x[0]
     if isinstance(head, Symbol) and head.name in _UNSUPPORTED_CONDITIONS:
         raise _err(head.pos, fld, _UNSUPPORTED_CONDITIONS[head.name])
+    if _is(head, "forall") or _is(head, "exists"):
+        # (forall (?x - t ...) C): the importer grounds it over the problem's objects
+        if len(x) != 3:
+            raise _err(x.pos, fld, f"'{head.name}' takes (VARIABLES) and one condition")
+        qvars = [(v, t) for v, t, _ in _typed_list(x[1], f"{fld}.{head.name}", True)]
+        inner = _condition(x[2], f"{fld}.{head.name}")
+        if inner is None:
+            return None
+        return (head.name, qvars, inner, x.pos)
     if _is(head, "and") or _is(head, "or"):
         parts = [_condition(y, f"{fld}[{i}]") for i, y in enumerate(x[1:])]
         kept = [p for p in parts if p is not None]
@@ -437,6 +447,8 @@ def _effect(x: Any, fld: str) -> tuple[list[Atom], list[Atom]]:
     head = x[0]
     if isinstance(head, Symbol) and head.name in _UNSUPPORTED_CONDITIONS:
         raise _err(head.pos, fld, _UNSUPPORTED_CONDITIONS[head.name])
+    if _is(head, "forall"):
+        raise _err(head.pos, fld, "universal effects (forall) are not supported")
     if isinstance(head, Symbol) and head.name in ("or", "exists", "="):
         raise _err(head.pos, fld, f"'{head.name}' is not an effect")
     if _is(head, "and"):
@@ -727,6 +739,10 @@ def _check_formula(d: Domain, f: Formula | None, scope: dict[str, str], fld: str
                 raise _err(f[3], fld, f"unknown variable '{t}' (not a parameter)")
     elif f[0] == "not":
         _check_formula(d, f[1], scope, fld)
+    elif f[0] in ("forall", "exists"):
+        for _, t in f[1]:
+            _known_type(d, t, f[3], fld)
+        _check_formula(d, f[2], {**scope, **dict(f[1])}, fld)
     else:
         for g in f[1]:
             _check_formula(d, g, scope, fld)

@@ -46,6 +46,7 @@ named error at its ``file:line:col`` (docs/formats.md, section HDDL, says the ma
 
 from __future__ import annotations
 
+import dataclasses
 import itertools
 from dataclasses import dataclass, field
 from typing import Any
@@ -65,6 +66,9 @@ TYPE_PROPERTY = "identity"
 MAX_VARIANTS = 64
 # The KB's limit on one schema's admissible orders (kb.MAX_ORDERS = 720 = 6!).
 MAX_UNORDERED = 6
+# A forall/exists is grounded over the problem's objects; past this many instances of
+# one quantifier the constraint would be too large to evaluate on the machine.
+MAX_GROUND = 10_000
 
 
 def _err(pos: Pos | None, fld: str, message: str, filename: str) -> FormatError:
@@ -158,6 +162,78 @@ def _world(enc: Encoding, facts: set[Atom]) -> dict[tuple[str, str], Value]:
         for obj, prop, val in _props(enc, a):
             out[(obj, prop)] = val
     return out
+
+
+# ---------------------------------------------------------------------------- quantifiers
+
+
+def _subst(f: Formula, m: dict[str, str]) -> Formula:
+    tag = f[0]
+    if tag == "atom":
+        a = f[1]
+        return ("atom", Atom(a.name, tuple(m.get(t, t) for t in a.args), a.pos), f[2])
+    if tag == "=":
+        return ("=", m.get(f[1], f[1]), m.get(f[2], f[2]), f[3])
+    if tag == "not":
+        return ("not", _subst(f[1], m), f[2])
+    if tag in ("forall", "exists"):
+        inner = {k: v for k, v in m.items() if k not in dict(f[1])}  # its own shadow
+        return (tag, f[1], _subst(f[2], inner), f[3])
+    return (tag, [_subst(g, m) for g in f[1]], f[2])
+
+
+def _ground(f: Formula | None, d: Domain, types: dict[str, str], filename: str) -> Any:
+    """f with every forall an ``and`` and every exists an ``or`` over the objects of
+    its variables' types (the problem's world is finite, so this says the same)."""
+    if f is None:
+        return None
+    tag = f[0]
+    if tag in ("forall", "exists"):
+        pools = [sorted(o for o, t in types.items() if d.is_subtype(t, qt)) for _, qt in f[1]]
+        count = 1
+        for pool in pools:
+            count *= len(pool)
+        if count > MAX_GROUND:
+            raise _err(
+                f[3],
+                "condition",
+                f"{tag} over {count:,} combinations of objects; at most {MAX_GROUND:,}",
+                filename,
+            )
+        names = [v for v, _ in f[1]]
+        parts = [
+            _ground(_subst(f[2], dict(zip(names, combo))), d, types, filename)
+            for combo in itertools.product(*pools)
+        ]
+        return ("and" if tag == "forall" else "or", parts, f[3])
+    if tag == "not":
+        return ("not", _ground(f[1], d, types, filename), f[2])
+    if tag in ("and", "or"):
+        return (tag, [_ground(g, d, types, filename) for g in f[1]], f[2])
+    return f
+
+
+def _grounded(d: Domain, prob: Problem, types: dict[str, str]) -> tuple[Domain, Problem]:
+    """The domain and problem with their quantifiers grounded."""
+
+    def g(f: Formula | None, filename: str = d.filename) -> Any:
+        return _ground(f, d, types, filename)
+
+    methods = [
+        dataclasses.replace(
+            m,
+            precondition=g(m.precondition),
+            network=dataclasses.replace(m.network, constraints=g(m.network.constraints)),
+        )
+        for m in d.methods
+    ]
+    actions = {
+        k: dataclasses.replace(op, precondition=g(op.precondition)) for k, op in d.actions.items()
+    }
+    return (
+        dataclasses.replace(d, methods=methods, actions=actions),
+        dataclasses.replace(prob, goal=g(prob.goal, prob.filename)),
+    )
 
 
 # ---------------------------------------------------------------------------- the KB
@@ -524,6 +600,7 @@ def import_hddl(d: Domain, prob: Problem, plan: Plan) -> Imported:
     types = {**d.constants, **prob.objects}
     for o in types:
         _name_ok(o, prob.object_pos.get(o), "problem.:objects", "object", prob.filename)
+    d, prob = _grounded(d, prob, types)
     kb, comments = _kb(d, enc)
 
     # --- the demonstration: run the plan in the problem's world
