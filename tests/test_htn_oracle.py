@@ -354,15 +354,66 @@ def test_plan_py_refuses_where_the_pressed_switch_is_missing():
     assert isinstance(c.error, PlanError) and c.error.intention is not None
 
 
-def test_the_benchmark_writes_its_table_for_the_demonstrated_worlds(tmp_path):
-    # benchmarks/imitation.py on the 20 demonstrated worlds only: 17 serial demos both
-    # plan, the 3 that need two hands at once only plan.py plans
+@pytest.fixture(scope="module")
+def quick_result(tmp_path_factory):
+    """benchmarks/imitation.py --quick (4 worlds a demo, 80 worlds: GTPyhop, plan.py and
+    the machine's planner on each), run once for the tests that read its result."""
+    out = tmp_path_factory.mktemp("imitation")
     sys.path.insert(0, str(BENCHMARKS))
     import imitation as bench
 
     with contextlib.redirect_stdout(io.StringIO()):
-        assert bench.main(["--per-demo", "1", "--out", str(tmp_path)]) == 0
-    text = (tmp_path / "imitation.md").read_text()
+        assert bench.main(["--quick", "--out", str(out)]) == 0
+    return out, (out / "imitation.md").read_text()
+
+
+def test_the_benchmark_writes_its_table_for_the_demonstrated_worlds(quick_result):
+    # the 20 demonstrated worlds (each demo's first): 17 serial demos both plan, the 3
+    # that need two hands at once only plan.py plans
+    out, text = quick_result
     assert "| original | 20 | 17 | 3 | 0 | 0 | 0 | 0 | 0 |" in text
     assert "## Disagreements\n\nNone." in text
-    assert (tmp_path / "imitation.png").stat().st_size > 0
+    assert "Settings: seed 0; 4 worlds a demonstration;" in text
+    assert (out / "imitation.png").stat().st_size > 0
+
+
+def _row(text: str, section: str, name: str) -> list[str]:
+    """The cells of the row `name` in the first table after the heading `section`."""
+    part = text[text.index(section) :]
+    line = next(ln for ln in part.splitlines() if ln.startswith(f"| {name} |"))
+    return [c.strip() for c in line.strip("|").split("|")]
+
+
+def test_the_machine_section_has_no_miss(quick_result):
+    _, text = quick_result
+    assert "## The machine's planner" in text
+    cells = _row(text, "## The machine's planner", "**all**")
+    worlds, reached, no_plan, misses, disagree, limit = (int(c) for c in cells[1:7])
+    assert worlds == 80
+    # every world has a verdict: reached, a named no-plan, or a miss -- and no miss
+    assert reached + no_plan + misses == worlds
+    assert misses == 0
+    assert reached > 0 and no_plan > 0
+    # every disagreement with GTPyhop is the known limit (bare primitives on top)
+    assert disagree == limit
+    other = text[text.index("### Other disagreements and misses") :]
+    assert other.split("###")[1].rstrip().endswith("*none*: no plan).\n\nNone."), other[:600]
+
+
+def test_the_machine_plans_the_serial_demonstrations_in_their_own_worlds(quick_result):
+    # the battery's demonstrations and the beyond ones the fixed order explains whole:
+    # the machine's plan reaches the goal in the demonstrated world, at a planning cost
+    _, text = quick_result
+    section = "### Explaining and planning the demonstrated world"
+    for demo in ("ai", "il", "um", "remove_red_drive_1", "any_order_replace"):
+        cells = _row(text, section, demo)
+        assert cells[-1] == "reached", (demo, cells)
+        assert int(cells[2].replace(",", "")) > 0 and int(cells[4]) > 0
+    # the known limit: a two-handed demonstration has no plan on the machine, named
+    assert _row(text, section, "hands_two_towers")[-1] == "no plan"
+    ratio = re.search(r"with one \(median planning timesteps\): ([\d.]+)x", text)
+    assert ratio is not None and float(ratio.group(1)) > 0
+    # --quick plans each known-limit demonstration's first world again from the
+    # interleaved explanation: the 8 demonstrations of the known limit, one world each
+    again = _row(text, "#### The same worlds from the interleaved explanation", "**all**")
+    assert int(again[1]) == len(re.findall(r"\| yes \|\n", text)) == 8
