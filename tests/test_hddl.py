@@ -243,6 +243,14 @@ ERRORS = [
     ),
     ("domain", "(checked ?t))))\n", "(checked ?t)))))\n", None, "syntax", "unexpected ')'"),
     ("problem", "(define (problem", "((define (problem", "((define", "syntax", "unclosed '('"),
+    (
+        "domain",
+        ":precondition (truck-at ?t ?l)\n    :subtasks ()",
+        ":precondition " + "(and " * 300 + "(truck-at ?t ?l)" + ")" * 300 + "\n    :subtasks ()",
+        "(and " * 46 + "(truck-at",  # the 255th (and: define, :method and 254 above it
+        "syntax",
+        "nesting deeper than 256 lists",
+    ),
     # unsupported HDDL
     (
         "domain",

@@ -54,7 +54,7 @@ from pathlib import Path
 from typing import Any, Union
 
 from .errors import FormatError
-from .reader import Pos, SList, Symbol
+from .reader import MAX_DEPTH, Pos, SList, Symbol
 
 __all__ = [
     "Atom",
@@ -96,7 +96,9 @@ def _err(pos: Pos | None, fld: str, message: str, filename: str = "<string>") ->
 def read_hddl(text: str, filename: str = "<string>") -> list[Any]:
     """Take HDDL text (and its file name); return its s-expressions (``SList`` of
     ``Symbol``, names in lower case, each with its ``pos``).  Raises FormatError (field
-    ``syntax``) for a character HDDL has no use for, a stray ``)`` or an unclosed ``(``."""
+    ``syntax``) for a character HDDL has no use for, a stray ``)``, an unclosed ``(`` or
+    lists nested deeper than the project's readers take (reader.MAX_DEPTH, 256: what
+    reads the expressions recurses; IPC 2020's deepest file nests 6)."""
     out: list[Any] = []
     stack: list[SList] = []
     i, n, line, start = 0, len(text), 1, 0
@@ -119,6 +121,14 @@ def read_hddl(text: str, filename: str = "<string>") -> list[Any]:
         pos = Pos(filename, line, i - start + 1)
         if kind == "punct":
             if text[i] == "(":
+                if len(stack) >= MAX_DEPTH:
+                    raise FormatError(
+                        f"nesting deeper than {MAX_DEPTH} lists",
+                        filename,
+                        pos.line,
+                        pos.column,
+                        "syntax",
+                    )
                 lst = SList()
                 lst.pos = pos
                 stack.append(lst)
