@@ -663,3 +663,14 @@ def test_quantifiers_are_grounded_over_the_problems_objects(tmp_path: Path):
     assert "(not (eq (try (prop 'p1 'pkg-at/depot)) 'true))" in cons
     assert "(not (eq (try (prop 'p2 'pkg-at/depot)) 'true))" in cons
     assert imp.demo.actions == _import().demo.actions
+
+
+def test_a_compiled_top_task_is_not_a_root_task(tmp_path: Path):
+    """Planners that compile the initial network into one '__top' task print it as the
+    root; its children are the problem's root tasks."""
+    text = PLAN.read_text().replace(
+        "root 10 11 12\n", "root 20\n20 __top -> __top_method 10 11 12\n"
+    )
+    plan = tmp_path / "p.txt"
+    plan.write_text(text)
+    assert _import(plan=plan).truth == _import().truth

@@ -758,6 +758,15 @@ def _satisfy(
     return binding if all(_holds(c, facts, binding) for c in conds) else None
 
 
+def _compiled_top(d: Domain, plan: Plan, sid: int) -> bool:
+    dec = plan.decompositions.get(sid)
+    return dec is not None and dec.atom.name.startswith("__top") and dec.atom.name not in d.tasks
+
+
+def _children(plan: Plan, sid: int) -> list[int]:
+    return plan.decompositions[sid].children
+
+
 def _truth(
     d: Domain, prob: Problem, plan: Plan, step_index: dict[int, int], states: list[set[Atom]]
 ) -> dict[str, Any]:
@@ -826,7 +835,14 @@ def _truth(
         return min((first(c) for c in n["children"]), default=float("inf"))
 
     if plan.roots is not None:
-        tree = [node(r, f"plan.root[{r}]") for r in plan.roots]
+        # Planners that compile the initial network into one task print its root,
+        # '__top' (not a task of the domain): its children are the root tasks.
+        roots = list(plan.roots)
+        while any(_compiled_top(d, plan, r) for r in roots):
+            roots = [
+                k for r in roots for k in (_children(plan, r) if _compiled_top(d, plan, r) else [r])
+            ]
+        tree = [node(r, f"plan.root[{r}]") for r in roots]
         unused = sorted(set(step_index) - used)
         if unused:
             st = plan.steps[step_index[unused[0]]]
