@@ -674,3 +674,21 @@ def test_a_compiled_top_task_is_not_a_root_task(tmp_path: Path):
     plan = tmp_path / "p.txt"
     plan.write_text(text)
     assert _import(plan=plan).truth == _import().truth
+
+
+def test_a_constant_in_the_task_and_a_subtask_is_one_variable(tmp_path: Path):
+    """(:task (prepare depot)) with (refuel ?t depot): one pinned variable, so the
+    cause's argument is bound by the subtask."""
+    text = DOMAIN.read_text().replace(
+        "(:task prepare :parameters (?t - truck))",
+        "(:task prepare :parameters (?t - truck ?l - location))",
+    )
+    text = text.replace(":task (prepare ?t)", ":task (prepare ?t depot)")
+    d, p = tmp_path / "d.hddl", tmp_path / "p.hddl"
+    d.write_text(text)
+    p.write_text(PROBLEM.read_text().replace("(task0 (prepare t1))", "(task0 (prepare t1 depot))"))
+    plan = tmp_path / "plan.txt"
+    plan.write_text(PLAN.read_text().replace("10 prepare t1 ->", "10 prepare t1 depot ->"))
+    imp = _import(d, p, plan)
+    assert str(imp.kb.schemas[7]) == "prepare(?t, ?_c0) -> {refuel(?t, ?_c0), check(?t)}"
+    assert imp.truth["root_tasks"][0] == "prepare(t1, depot)"

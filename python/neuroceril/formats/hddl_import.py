@@ -343,15 +343,16 @@ def _schema(d: Domain, enc: Encoding, m: Method, keep: list[int]) -> Schema:
     """The schema of method m with only the subtasks `keep` (indices into its network,
     in execution order); raises _Unexpressible for what the KB cannot say."""
     subs = m.network.subtasks
-    fresh = itertools.count()
     pins: list[SList] = []
+    named: dict[str, str] = {}  # constant -> its variable: one for every place it occurs
 
     def var_of(t: str) -> str:
         if is_var(t):
             return t
-        v = f"?_c{next(fresh)}"
-        pins.append(_lst(Symbol("eq"), Symbol(v), _q(t)))
-        return v
+        if t not in named:
+            named[t] = f"?_c{len(named)}"
+            pins.append(_lst(Symbol("eq"), Symbol(named[t]), _q(t)))
+        return named[t]
 
     cparams = tuple(var_of(t) for t in m.task.args)
     effects: list[tuple[str, tuple[str, ...]]] = []
