@@ -33,7 +33,8 @@ named error at its ``file:line:col`` (docs/formats.md, section HDDL, says the ma
   produces no action to observe); its task is *nullable*, and every method with a
   nullable subtask also yields the schemas with that subtask left out (as a grammar
   drops its empty productions) -- the empty method's own precondition is not checked
-  then, the one approximation of the mapping, said here and in the docs.
+  then, the one approximation of the mapping, said here and in the docs.  ``forall``
+  and ``exists`` are grounded over the problem's objects first (an ``and``, an ``or``).
 
 * **Demonstration.** The plan's primitive actions in order, each checked against the
   domain (known action, arity, argument types, precondition in the world it runs in),
@@ -41,7 +42,8 @@ named error at its ``file:line:col`` (docs/formats.md, section HDDL, says the ma
 
 * **Truth.** ``root_tasks``: the root tasks as the plan instantiates them (its ``root``
   line where it has one, else the problem's ``:htn``), in order; ``tree``: the
-  decomposition where the plan gives it (else ``null``).
+  decomposition where the plan gives it (else ``null``), checked: each line's method
+  binds its task and its children, and its precondition holds before its first action.
 """
 
 from __future__ import annotations
@@ -57,7 +59,17 @@ from .hddl import ROOT_TYPE, Atom, Domain, Formula, Method, Plan, Problem, is_va
 from .kb import KB, Effect, Schema, format_kb, parse_kb, reserved_type_problem
 from .reader import Pos, SList, Symbol, symbol_problem
 
-__all__ = ["Imported", "import_hddl", "WORLD_OBJECT", "TYPE_PROPERTY", "MAX_VARIANTS"]
+__all__ = [
+    "Imported",
+    "Encoding",
+    "import_hddl",
+    "value_props",
+    "WORLD_OBJECT",
+    "TYPE_PROPERTY",
+    "MAX_VARIANTS",
+    "MAX_UNORDERED",
+    "MAX_GROUND",
+]
 
 WORLD_OBJECT = "_world"
 TYPE_PROPERTY = "identity"
@@ -81,7 +93,7 @@ def _err(pos: Pos | None, fld: str, message: str, filename: str) -> FormatError:
 class Encoding:
     """How each predicate is held in the object -> property -> value world."""
 
-    kind: dict[str, str]  # predicate -> nullary | unary | functional | relation
+    kind: dict[str, str]  # predicate -> nullary | unary | functional | inverse | relation
     why_not_functional: dict[str, str] = field(default_factory=dict)
 
 
