@@ -369,13 +369,14 @@ ERRORS = [
     # what the formats cannot express
     (
         "domain",
-        "(not (road ?l depot))",
-        "(not (road ?l ?l))",
-        "(road ?l ?l)",
-        "domain.methods.m-prepare",
-        "predicate 'road' is held as properties 'road/...' (not functional: :init gives a two "
-        "values ((road a depot) and (road a b)); nor the other way round: :init gives a two "
-        "values ((road depot a) and (road b a))), so a constraint cannot read (road ?l ?l)",
+        ":task (deliver ?p ?to)\n",
+        ":task (deliver ?p ?to)\n    :precondition (not (in ?p ?t))\n",
+        "(in ?p ?t)",
+        "domain.methods.m-deliver",
+        "predicate 'in' is held as properties 'in/...' (not functional: action 'load' adds "
+        "(in ?p ?t) without deleting another (in ?p _); nor the other way round: action "
+        "'load' adds (in ?p ?t) without deleting another (in _ ?t)), so a constraint cannot "
+        "read (in ?p ?t) with a variable beyond its first argument",
     ),
     (
         "domain",
@@ -692,3 +693,26 @@ def test_a_constant_in_the_task_and_a_subtask_is_one_variable(tmp_path: Path):
     imp = _import(d, p, plan)
     assert str(imp.kb.schemas[7]) == "prepare(?t, ?_c0) -> {refuel(?t, ?_c0), check(?t)}"
     assert imp.truth["root_tasks"][0] == "prepare(t1, depot)"
+
+
+def test_a_static_relation_read_with_variables_is_one_of_its_facts(tmp_path: Path, capsys):
+    """road is in no action's effects: (road ?from ?to) is a disjunction over :init."""
+    text = DOMAIN.read_text().replace(
+        "(and (truck-at ?t ?from) (not (= ?from ?to)))",
+        "(and (truck-at ?t ?from) (not (= ?from ?to)) (road ?from ?to))",
+    )
+    d = tmp_path / "d.hddl"
+    d.write_text(text)
+    imp = _import(domain=d)
+    assert imp.encoding.static["road"] == [("a", "b"), ("a", "depot"), ("b", "a"), ("depot", "a")]
+    cons = to_source(imp.kb.schemas[4].effects[0].constraint)
+    assert cons.endswith(
+        "(or (and (eq ?from 'a) (eq ?to 'b)) (and (eq ?from 'a) (eq ?to 'depot)) "
+        "(and (eq ?from 'b) (eq ?to 'a)) (and (eq ?from 'depot) (eq ?to 'a))))"
+    )
+    out = tmp_path / "out"
+    assert main(["import-hddl", str(d), str(PROBLEM), str(PLAN), "--out", str(out)]) == 0
+    capsys.readouterr()
+    assert main(["explain", str(out / "plan.demo"), "--kb", str(out / "domain.kb")]) == 0
+    top = [ln for ln in capsys.readouterr().out.splitlines() if not ln.startswith(" ")]
+    assert top == imp.truth["root_tasks"]

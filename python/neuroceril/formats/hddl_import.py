@@ -19,7 +19,9 @@ named error at its ``file:line:col`` (docs/formats.md, section HDDL, says the ma
   - any other ``(p x y ...)``: property ``p/y/...`` of ``x`` = ``true``/``false``.  The
     world keeps every fact this way, but a KB constraint cannot name a property from a
     variable, so a method precondition that reads such a predicate with a variable
-    beyond its first argument is a named error (which says why ``p`` is not functional).
+    beyond its first argument is a named error (which says why ``p`` is not functional),
+    unless ``p`` is static (in no action's effects): then it is one of its ``:init``
+    facts, a disjunction of equalities.
 
   Absent properties are false: the start world lists the facts that hold.
 
@@ -69,6 +71,7 @@ __all__ = [
     "MAX_VARIANTS",
     "MAX_UNORDERED",
     "MAX_GROUND",
+    "MAX_STATIC",
 ]
 
 WORLD_OBJECT = "_world"
@@ -81,6 +84,9 @@ MAX_UNORDERED = 6
 # A forall/exists is grounded over the problem's objects; past this many instances of
 # one quantifier the constraint would be too large to evaluate on the machine.
 MAX_GROUND = 10_000
+# A static relation read with variables is a disjunction over its facts; past this many
+# the constraint would cost the machine too much on every hypothesis.
+MAX_STATIC = 1_000
 
 
 def _err(pos: Pos | None, fld: str, message: str, filename: str) -> FormatError:
@@ -95,10 +101,13 @@ class Encoding:
 
     kind: dict[str, str]  # predicate -> nullary | unary | functional | inverse | relation
     why_not_functional: dict[str, str] = field(default_factory=dict)
+    # a relation no action adds or deletes -> its facts (the same in every world)
+    static: dict[str, list[tuple[str, ...]]] = field(default_factory=dict)
 
 
 def _encoding(d: Domain, prob: Problem) -> Encoding:
     enc = Encoding({})
+    changed = {a.name for op in d.actions.values() for a in op.adds + op.deletes}
     for p, params in d.predicates.items():
         n = len(params)
         if n == 0:
@@ -120,6 +129,9 @@ def _encoding(d: Domain, prob: Problem) -> Encoding:
             enc.kind[p] = "functional" if why is None else "relation"
             if why is not None:
                 enc.why_not_functional[p] = why
+    for p, kind in enc.kind.items():
+        if kind == "relation" and p not in changed:
+            enc.static[p] = sorted(a.args for a in prob.init if a.name == p)
     return enc
 
 
@@ -305,6 +317,8 @@ def _translate(f: Formula, env: dict[str, Any], enc: Encoding) -> SList:
             ]
             return tests[0] if len(tests) == 1 else _lst(Symbol("and"), *tests)
         rest = a.args[1:]
+        if any(is_var(t) for t in rest) and a.name in enc.static:
+            return _static_test(a, env, enc)
         if any(is_var(t) for t in rest):
             raise _Unexpressible(
                 a.pos,
@@ -318,6 +332,25 @@ def _translate(f: Formula, env: dict[str, Any], enc: Encoding) -> SList:
     if tag == "not":
         return _lst(Symbol("not"), _translate(f[1], env, enc))
     return _lst(Symbol(tag), *(_translate(g, env, enc) for g in f[1]))
+
+
+def _static_test(a: Atom, env: dict[str, Any], enc: Encoding) -> SList:
+    """A static relation read with variables: one of its facts, by equalities (its facts
+    are those of :init in every world), at most MAX_STATIC of them."""
+    facts = [f for f in enc.static[a.name] if all(is_var(t) or t == v for t, v in zip(a.args, f))]
+    if len(facts) > MAX_STATIC:
+        raise _Unexpressible(
+            a.pos,
+            f"predicate '{a.name}' (held as properties '{a.name}/...', static) has "
+            f"{len(facts):,} facts that {a} may be; a constraint lists at most {MAX_STATIC:,}",
+        )
+    alts = []
+    for f in facts:
+        tests = [
+            _lst(Symbol("eq"), _term(t, env, a.pos), _q(v)) for t, v in zip(a.args, f) if is_var(t)
+        ]
+        alts.append(tests[0] if len(tests) == 1 else _lst(Symbol("and"), *tests))
+    return alts[0] if len(alts) == 1 else _lst(Symbol("or"), *alts)
 
 
 def _conjuncts(f: Formula | None) -> list[Formula]:
