@@ -651,7 +651,9 @@ def import_hddl(d: Domain, prob: Problem, plan: Plan) -> Imported:
 
     # --- the demonstration: run the plan in the problem's world
     facts = set(Atom(a.name, a.args) for a in prob.init)
-    states = [facts]  # the facts before each action, and after the last
+    # the facts before each action and after the last, for checking the decomposition
+    keep_states = plan.roots is not None
+    states = [facts]
     objects: dict[str, dict[str, Value]] = {o: {TYPE_PROPERTY: t} for o, t in types.items()}
     if any(k == "nullary" for k in enc.kind.values()):
         objects[WORLD_OBJECT] = {}
@@ -712,9 +714,18 @@ def import_hddl(d: Domain, prob: Problem, plan: Plan) -> Imported:
                         f"'{x.name}' is held as one value of {x.args[key]}",
                         plan.filename,
                     )
-        new_world = _world(enc, after)
+        # Only the facts that changed can change a property: a plan of N actions in a
+        # world of F facts costs N times the effects, not N times F.
+        new_world = dict(world)
+        for f in sorted(facts - after, key=str):
+            for obj, prop, _ in _props(enc, f):
+                new_world.pop((obj, prop), None)
+        for f in sorted(after - facts, key=str):
+            for obj, prop, val in _props(enc, f):
+                new_world[(obj, prop)] = val
         changes = []
-        for key in sorted(set(world) | set(new_world)):
+        touched = {(o, p) for f in facts ^ after for o, p, _ in _props(enc, f)}
+        for key in sorted(touched):
             before_v, after_v = world.get(key), new_world.get(key)
             if before_v == after_v:
                 continue
@@ -725,7 +736,8 @@ def import_hddl(d: Domain, prob: Problem, plan: Plan) -> Imported:
         actions.append(Action(a.name, a.args, changes, pos=a.pos))
         step_index[st.id] = i
         facts, world = after, new_world
-        states.append(facts)
+        if keep_states:
+            states.append(facts)
     if prob.goal is not None and not _holds(prob.goal, facts, {}):
         pos = prob.goal[-1]
         raise _err(
