@@ -466,22 +466,31 @@
   (if (eq (car hs) h) (cdr hs) (cons (car hs) (without h (cdr hs)))))
 
 ; A new configuration, unless one made for this action has all its open hypotheses
-; and gains no less; those it beats in the same way leave. They are kept by the number
-; of their open hypotheses (BUCKET: that number -> the configurations; SIZES: the
-; numbers in use, as tails of COUNTER), and a new one is compared with those of its
-; number, and of one more, only: a comparison with every configuration made for the
-; action cost the most of the program (80% of its timesteps on um), and dropping fewer
+; and gains no less; those it beats in the same way leave. Configurations are shelved
+; by the number of their open hypotheses and where the oldest of them ended (BUCKET:
+; that number -> a table: that timepoint's number, or none -> the configurations;
+; SIZES: the shelves in use), and a new one is compared with those of its shelf, and of
+; the shelf of one more hypothesis with the same oldest, only: a configuration's open
+; hypotheses stay newest first (a new one ends at *end*; `without` and `live` keep the
+; order), so equal sets share a shelf. A comparison with every configuration made for
+; the action cost the most of the program (80% of its timesteps on um); dropping fewer
 ; dominated ones loses nothing but time.
 (var BUCKET (makehash))
 (var SIZES NIL)
+(defun oldest (open)         ; where the oldest of open ended (open is newest first)
+  (cond ((not open) 'none) ((cdr open) (oldest (cdr open))) (true (car (cadddr (car open))))))
+(defun shelf (size key)      ; the configurations of that size and oldest hypothesis
+  (let ((t2 (gethash (car size) BUCKET)))
+    (if t2 (gethash key t2) NIL)))
 (defun keep (gain open cover)
-  (let ((size (plus COUNTER open)))
-    (let ((b (gethash (car size) BUCKET)))
-      (if b NIL (setq SIZES (cons size SIZES)))
-      (if (or (beaten gain open b) (if (cdr size) (beaten gain open (gethash (cadr size) BUCKET)) false))
-          NIL
-          (sethash (car size) (cons (cons gain (cons open cover)) (survivors gain open b))
-                   BUCKET)))))
+  (let ((size (plus COUNTER open)) (key (oldest open)))
+    (let ((t2 (gethash (car size) BUCKET)))
+      (if t2 NIL (progn (setq t2 (makehash)) (sethash (car size) t2 BUCKET)))
+      (let ((b (gethash key t2)))
+        (if b NIL (setq SIZES (cons (cons t2 key) SIZES)))
+        (if (or (beaten gain open b) (if (cdr size) (beaten gain open (shelf (cdr size) key)) false))
+            NIL
+            (sethash key (cons (cons gain (cons open cover)) (survivors gain open b)) t2))))))
 (defun beaten (gain open cs)  ; by one of cs: as much gain, and all of these open
   (cond ((not cs) false)
         ((before (caar cs) gain) (beaten gain open (cdr cs)))
@@ -497,18 +506,20 @@
 (defun gather ()             ; the configurations made for this action; BUCKET left empty
   (let ((out NIL))
     (dolist (s SIZES)
-      (dolist (c (gethash (car s) BUCKET)) (setq out (cons c out)))
-      (sethash (car s) NIL BUCKET))
+      (dolist (c (gethash (cdr s) (car s))) (setq out (cons c out)))
+      (sethash (cdr s) NIL (car s)))
     (setq SIZES NIL)
     out))
 (defun subset (hs gs)
   (cond ((not hs) true) ((member-h (car hs) gs) (subset (cdr hs) gs)) (true false)))
-(defun member-h (h gs)
-  (cond ((not gs) false) ((same-h h (car gs)) true) (true (member-h h (cdr gs)))))
-(defun same-h (a b)          ; the same future: node group, start, last child, bindings
-  (cond ((eq a b) true)
-        ((not (eq (car a) (car b))) false)
-        ((not (eq (caddr a) (caddr b))) false)
+(defun member-h (h gs)       ; (the node group compared here: most differ in it)
+  (cond ((not gs) false)
+        ((eq h (car gs)) true)
+        ((not (eq (car h) (caar gs))) (member-h h (cdr gs)))
+        ((same-h h (car gs)) true)
+        (true (member-h h (cdr gs)))))
+(defun same-h (a b)          ; the same future: (node group,) start, last child, bindings
+  (cond ((not (eq (caddr a) (caddr b))) false)
         ((not (eq (cadddr a) (cadddr b))) false)
         (true (same (cadr a) (cadr b)))))
 
@@ -518,12 +529,14 @@
 (defun stale (hs)
   (cond ((not hs) false) ((eq (cadddr (car hs)) *gone*) true) (true (stale (cdr hs)))))
 (defun abandon (c)
-  (let ((cover (cddr c)) (open NIL))
+  (let ((cover (cddr c)))
     (dolist (h (cadr c))
-      (if (eq (cadddr h) *gone*)
-          (dolist (k (kids-of h)) (setq cover (cons k cover)))
-          (setq open (cons h open))))
-    (cons (car c) (cons open cover))))
+      (if (eq (cadddr h) *gone*) (dolist (k (kids-of h)) (setq cover (cons k cover))) NIL))
+    (cons (car c) (cons (live (cadr c)) cover))))
+(defun live (hs)             ; hs less those out of WINDOW, in their order
+  (cond ((not hs) NIL)
+        ((eq (cadddr (car hs)) *gone*) (live (cdr hs)))
+        (true (cons (car hs) (live (cdr hs))))))
 
 ; The explanation: the configuration that gains most (the first of equals), its open
 ; hypotheses abandoned, each top-level record printed whole; `trees` is the same, and
