@@ -117,13 +117,15 @@ def test_corpus_plan_format():
 def test_world_mapping():
     demo = _import().demo
     assert demo.objects["t1"] == {"identity": "truck", "truck-at": "depot"}  # functional
+    # functional too: a package is at one place or in one truck (the group {pkg-at, in})
+    assert demo.objects["p1"] == {"identity": "package", "pkg-at": "a"}
     assert demo.objects["a"] == {"identity": "location", "road/b": "true", "road/depot": "true"}
     assert demo.objects["_world"] == {"day-open": "true"}  # nullary
     assert demo.objects["depot"]["identity"] == "location"  # a constant is an object too
     steps = {str(a): [tuple(c) for c in a.changes] for a in demo.actions}
     assert steps["check(t1)"] == [("t1", "checked", "true")]  # unary
     assert steps["drive(t1, depot, a)"] == [("t1", "truck-at", "a")]  # delete then add
-    assert steps["load(t1, p1, a)"] == [("p1", "in/t1", "true"), ("p1", "pkg-at/a", "false")]
+    assert steps["load(t1, p1, a)"] == [("p1", "in", "t1"), ("p1", "pkg-at", "none")]
     assert len(demo.actions) == 10
 
 
@@ -369,17 +371,6 @@ ERRORS = [
     # what the formats cannot express
     (
         "domain",
-        ":task (deliver ?p ?to)\n",
-        ":task (deliver ?p ?to)\n    :precondition (not (in ?p ?t))\n",
-        "(in ?p ?t)",
-        "domain.methods.m-deliver",
-        "predicate 'in' is held as properties 'in/...' (not functional: action 'load' adds "
-        "(in ?p ?t) without deleting another (in ?p _); nor the other way round: action "
-        "'load' adds (in ?p ?t) without deleting another (in _ ?t)), so a constraint cannot "
-        "read (in ?p ?t) with a variable beyond its first argument",
-    ),
-    (
-        "domain",
         "(truck-at ?t ?l) (not (road ?l depot))",
         "(not (road ?l depot))",
         "(not (road ?l depot))",
@@ -432,9 +423,11 @@ ERRORS = [
         "domain",
         "(and (not (truck-at ?t ?a)) (truck-at ?t ?b))",
         "(and (not (truck-at ?t ?a)) (truck-at ?t ?b) (truck-at ?t ?a))",
-        "plan:drive t1 depot a",  # the domain's error shows in the plan
-        "plan.actions[2]",
-        "makes (truck-at t1 a) and (truck-at t1 depot) hold at once",
+        "(truck-at ?t ?from)",
+        "domain.methods.m-drive",
+        "predicate 'truck-at' is held as properties 'truck-at/...' (not functional: action "
+        "'drive' adds (truck-at ?t ?a) and (truck-at ?t ?b), both for ?t; nor the other way "
+        "round: action 'drive' adds (truck-at ?t ?b) without deleting another (truck-at _ ?b))",
     ),
     # a problem that does not fit its domain
     (
@@ -661,8 +654,8 @@ def test_quantifiers_are_grounded_over_the_problems_objects(tmp_path: Path):
     imp = _import(domain=d, problem=p)
     cons = to_source(imp.kb.schemas[7].effects[0].constraint)
     # one literal an object of the type, in the method's conjunction
-    assert "(not (eq (try (prop 'p1 'pkg-at/depot)) 'true))" in cons
-    assert "(not (eq (try (prop 'p2 'pkg-at/depot)) 'true))" in cons
+    assert "(not (eq (try (prop 'p1 'pkg-at)) 'depot))" in cons
+    assert "(not (eq (try (prop 'p2 'pkg-at)) 'depot))" in cons
     assert imp.demo.actions == _import().demo.actions
 
 
@@ -716,3 +709,66 @@ def test_a_static_relation_read_with_variables_is_one_of_its_facts(tmp_path: Pat
     assert main(["explain", str(out / "plan.demo"), "--kb", str(out / "domain.kb")]) == 0
     top = [ln for ln in capsys.readouterr().out.splitlines() if not ln.startswith(" ")]
     assert top == imp.truth["root_tasks"]
+
+
+def test_a_dynamic_relation_read_with_variables_is_a_named_error(tmp_path: Path):
+    """visited: drive adds (visited ?t ?b) and nothing deletes it, so a truck has visited
+    many places; a method cannot read (visited ?t ?to)."""
+    text = DOMAIN.read_text().replace(
+        "    (day-open))", "    (day-open)\n    (visited ?t - truck ?l - location))"
+    )
+    text = text.replace(
+        "(and (not (truck-at ?t ?a)) (truck-at ?t ?b))",
+        "(and (not (truck-at ?t ?a)) (truck-at ?t ?b) (visited ?t ?b))",
+    )
+    text = text.replace(
+        ":task (deliver ?p ?to)\n",
+        ":task (deliver ?p ?to)\n    :precondition (not (visited ?t ?to))\n",
+    )
+    d = tmp_path / "d.hddl"
+    d.write_text(text)
+    with pytest.raises(FormatError) as exc:
+        _import(domain=d)
+    assert str(exc.value).startswith(
+        f"{d}:{_where(text, '(visited ?t ?to)')}: domain.methods.m-deliver: "
+    )
+    assert (
+        "predicate 'visited' is held as properties 'visited/...' (not functional: action "
+        "'drive' adds (visited ?t ?b) without deleting another (visited ?t _); nor the other "
+        "way round: action 'drive' adds (visited ?t ?b) without deleting another (visited _ "
+        "?b)), so a constraint cannot read (visited ?t ?to) with a variable beyond its first "
+        "argument" in str(exc.value)
+    )
+    # and the world holds it all the same, as a relation
+    plain = tmp_path / "d2.hddl"
+    plain.write_text(text.replace("    :precondition (not (visited ?t ?to))\n", ""))
+    imp = _import(domain=plain)
+    assert imp.demo.actions[2].changes == [("t1", "truck-at", "a"), ("t1", "visited/a", "true")]
+
+
+def test_a_group_of_predicates_makes_one_functional(tmp_path: Path, capsys):
+    """Blocks: stack adds (on ?x ?y) without deleting an (on ?x _), but deletes (holding
+    ?x), which pick-up and unstack add deleting (ontable ?x) and (on ?x ?y): a block is
+    the first argument of one of on, ontable, holding at most, so on is functional (the
+    search passes over clear, which stack adds for ?x beside on)."""
+    d = load_domain(DATA / "blocks-domain.hddl")
+    p = load_problem(DATA / "blocks-problem.hddl", d)
+    imp = import_hddl(d, p, load_plan(DATA / "blocks-plan.txt"))
+    assert imp.encoding.kind["on"] == "functional"
+    assert imp.demo.objects["a"] == {"identity": "block", "on": "b", "clear": "true"}
+    assert imp.demo.actions[0].changes == [
+        ("_world", "handempty", "false"),
+        ("a", "clear", "false"),
+        ("a", "holding", "true"),
+        ("a", "on", "none"),
+        ("b", "clear", "true"),
+    ]
+    cons = to_source(imp.kb.schemas[0].effects[0].constraint)
+    assert cons == "(eq (try (prop ?x 'on)) ?from)"
+    out = tmp_path / "out"
+    argv = ["import-hddl", *(str(DATA / f) for f in ("blocks-domain.hddl", "blocks-problem.hddl"))]
+    assert main([*argv, str(DATA / "blocks-plan.txt"), "--out", str(out)]) == 0
+    capsys.readouterr()
+    assert main(["explain", str(out / "plan.demo"), "--kb", str(out / "domain.kb")]) == 0
+    top = [ln for ln in capsys.readouterr().out.splitlines() if not ln.startswith(" ")]
+    assert top == ["move(a, c)", "move(b, a)"]

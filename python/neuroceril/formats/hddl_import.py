@@ -10,7 +10,7 @@ named error at its ``file:line:col`` (docs/formats.md, section HDDL, says the ma
   - nullary ``(p)``: property ``p`` of the object ``_world`` (a name HDDL cannot give an
     object, since HDDL names begin with a letter) = ``true``/``false``;
   - unary ``(p x)``: property ``p`` of ``x`` = ``true``/``false``;
-  - binary ``(p x y)`` when the domain makes it *functional* in ``x`` (every action that
+  - binary ``(p x y)`` when the domain makes it *functional* in ``x`` (a group of
     adds ``(p x y)`` deletes some ``(p x z)`` too, or no action adds it, and ``:init``
     gives each ``x`` at most one ``y``): property ``p`` of ``x`` = ``y``, ``none`` once
     deleted;
@@ -87,6 +87,8 @@ MAX_GROUND = 10_000
 # A static relation read with variables is a disjunction over its facts; past this many
 # the constraint would cost the machine too much on every hypothesis.
 MAX_STATIC = 1_000
+# The most predicates a group that makes a predicate functional may have (searched).
+MAX_GROUP = 6
 
 
 def _err(pos: Pos | None, fld: str, message: str, filename: str) -> FormatError:
@@ -136,27 +138,64 @@ def _encoding(d: Domain, prob: Problem) -> Encoding:
 
 
 def _not_functional(d: Domain, prob: Problem, p: str, key: int) -> str | None:
-    """Why binary predicate p is not functional in argument `key` (0: each first argument
-    has at most one second, 1: the other way round), or None when it is."""
+    """Why predicate p is not functional in argument `key` (0: each first argument has
+    at most one fact of p, 1: each second argument), or None when it is.
 
-    def rest(a: Atom) -> tuple[str, ...]:
-        return a.args[:key] + a.args[key + 1 :]
+    p is functional when some group G of predicates that holds p keeps the invariant
+    "each object is the key argument of at most one fact of G": :init keeps it, and
+    every action that adds a fact of G for a key deletes one of G for the same key that
+    its precondition requires (so it held, and was the only one), and never adds two for
+    one key.  Two parameters that name one object could still break it; the importer's
+    run of the plan checks every state for that.  G = {p} is the usual
+    move (delete the old place, add the new); a larger G is found by search (Blocksworld:
+    a block is on one block, on the table or held, so ``on`` is functional)."""
+    groups: list[frozenset[str]] = [frozenset({p})]
+    first_why: str | None = None
+    tried: set[frozenset[str]] = set()
+    while groups:
+        g = groups.pop()
+        if g in tried or len(g) > MAX_GROUP:
+            continue
+        tried.add(g)
+        why, grow = _group_problem(d, prob, g, key)
+        if why is None:
+            return None
+        first_why = first_why or why
+        groups.extend(g | {q} for q in sorted(grow, reverse=True))
+    return first_why
 
+
+def _group_problem(
+    d: Domain, prob: Problem, g: frozenset[str], key: int
+) -> tuple[str | None, set[str]]:
+    """Why group g does not keep its invariant (see _not_functional), or None; and the
+    predicates that could witness the first failing add if they joined g."""
+    if any(len(d.predicates[q]) <= key for q in g):
+        return "a member has no such argument", set()
     for op in d.actions.values():
-        for a in op.adds:
-            if a.name == p and not any(
-                x.name == p and x.args[key] == a.args[key] for x in op.deletes
-            ):
-                hole = f"({p} {a.args[0]} _)" if key == 0 else f"({p} _ {a.args[1]})"
-                return f"action '{op.name}' adds {a} without deleting another {hole}"
+        pre = [c[1] for c in _conjuncts(op.precondition) if c[0] == "atom"]
+        adds = sorted(set(a for a in op.adds if a.name in g), key=str)
+        for k in sorted({a.args[key] for a in adds}):
+            same = [a for a in adds if a.args[key] == k]
+            if len(same) > 1:
+                shown = " and ".join(map(str, same))
+                return f"action '{op.name}' adds {shown}, both for {k}", set()
+        for a in adds:
+            k = a.args[key]
+            witnesses = [x for x in op.deletes if len(x.args) > key and x.args[key] == k]
+            if any(x.name in g and x in pre for x in witnesses):
+                continue
+            hole = " ".join("_" if j != key else k for j in range(len(a.args)))
+            why = f"action '{op.name}' adds {a} without deleting another ({a.name} {hole})"
+            return why, {x.name for x in witnesses if x in pre and x.name not in g}
     seen: dict[str, Atom] = {}
     for a in prob.init:
-        if a.name == p:
+        if a.name in g:
             k = a.args[key]
-            if k in seen and rest(seen[k]) != rest(a):
-                return f":init gives {k} two values ({seen[k]} and {a})"
+            if k in seen and seen[k] != a:
+                return f":init gives {k} two values ({seen[k]} and {a})", set()
             seen[k] = a
-    return None
+    return None, set()
 
 
 def value_props(p: str, arity: int) -> list[str]:
@@ -703,6 +742,8 @@ def import_hddl(d: Domain, prob: Problem, plan: Plan) -> Imported:
         after |= set(added)
         for x in added:
             kind = enc.kind[x.name]
+            # the domain's invariant (_not_functional) holds unless two parameters of one
+            # action name the same object (two adds, one key): the run checks that
             if kind in ("functional", "inverse"):
                 key = 0 if kind == "functional" else 1
                 vals = {f for f in after if f.name == x.name and f.args[key] == x.args[key]}
