@@ -427,9 +427,8 @@ def test_default_parameters_are_valid(tmp_path, monkeypatch):
     assert (s.order, s.window) == ("fixed", 6)
     inter = bridge_settings(params(order="interleaved", window=9))
     assert (inter.order, inter.window) == ("interleaved", 9)
-    # the machine plans by default; it explains on the fixed order, so the interleaved
-    # order's default is the Python planner (which plans the published explanation)
-    assert (s.planner, s.max_replans, inter.planner) == ("machine", 8, "python")
+    # the machine plans by default, on either order (it explains on the bridge's order)
+    assert (s.planner, s.max_replans, inter.planner) == ("machine", 8, "machine")
     assert bridge_settings(params(planner="python", max_replans=0)).planner == "python"
     assert bridge_settings(params(journal="off")).journal is None
     assert bridge_settings(params(journal=False)).journal is None  # _journal:=off, as YAML
@@ -472,10 +471,6 @@ def test_default_parameters_are_valid(tmp_path, monkeypatch):
         ({"journal": "/proc/nope/x.journal"}, "~journal: cannot"),
         ({"planner": "gtpyhop"}, "~planner: unknown planner 'gtpyhop' (machine, python)"),
         ({"planner": 1}, "~planner: unknown planner 1"),
-        (
-            {"planner": "machine", "order": "interleaved"},
-            "~planner: the machine plans from its own explanation on the fixed order",
-        ),
         ({"max_replans": -1}, "~max_replans: must be an integer >= 0, got -1"),
     ],
 )

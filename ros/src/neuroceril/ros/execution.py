@@ -318,7 +318,14 @@ class Executor:
                     raise PlanError(f"demonstration {demo!r} was replaced while planning")
                 cfg = self.settings
                 imi, steps = plan_on_machine(
-                    d, self.host.kb, cfg.backend, world, cfg.seed, cfg.sizes
+                    d,
+                    self.host.kb,
+                    cfg.backend,
+                    world,
+                    cfg.seed,
+                    cfg.sizes,
+                    order=cfg.order,
+                    window=cfg.window,
                 )
             else:
                 p = plan(trees, self.host.kb, world)

@@ -208,20 +208,13 @@ class BridgeSettings:
 
 def planner_choice(get: Getter, order: str) -> str:
     """Return the ~planner parameter: ``machine`` (the default) or ``python``. The
-    machine plans from the explanation it builds itself, on the fixed order (paper
-    accounting), so with ~order interleaved the default is ``python`` (which plans the
-    interleaved explanation the bridge publishes), and ``machine`` is refused."""
+    machine plans from the explanation it builds itself, on the bridge's order (the
+    paper accounting on the fixed order, or the interleaved order's own)."""
     v = get("planner", None)
     if v is None or v == "":
-        return "python" if order == "interleaved" else "machine"
+        return "machine"
     if v not in PLANNERS:
         raise ParamError("planner", f"unknown planner {_show(v)} ({', '.join(PLANNERS)})")
-    if v == "machine" and order == "interleaved":
-        raise ParamError(
-            "planner",
-            "the machine plans from its own explanation on the fixed order; with "
-            "~order interleaved use ~planner python",
-        )
     return str(v)
 
 

@@ -49,12 +49,16 @@ def plan_on_machine(
     world: World,
     seed: int = 0,
     sizes: Sizes | None = None,
+    order: str = "fixed",
+    window: int = 6,
 ) -> tuple[Imitation, list[Step]]:
     """Build a planning machine that explains ``demo`` (the actions acknowledged so far)
     and plan for ``world``; return the machine and its steps. Raises PlanError with the
     machine's named error (``no plan for INTENTION: why``), or why the machine stopped."""
     try:
-        imi = Imitation(demo, kb, backend, seed=seed, sizes=sizes, world=world)
+        imi = Imitation(
+            demo, kb, backend, seed=seed, sizes=sizes, world=world, order=order, window=window
+        )
         planned = imi.plan(world)
     except (MachineError, FormatError, InputError) as err:
         raise PlanError(f"the planning machine stopped: {err}") from None
