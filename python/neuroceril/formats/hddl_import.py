@@ -449,13 +449,13 @@ def _schema(d: Domain, enc: Encoding, m: Method, keep: list[int]) -> Schema:
         bound |= set(params)
         for (_, t), v in zip(_declared(d, a.name), params):
             covered.setdefault(v, []).append(t)
+    left = " left once the empty ones are dropped"
     for j, v in enumerate(cparams):
         if v not in bound:
             raise _Unexpressible(
                 m.task.pos,
                 f"task parameter {m.task.args[j]} of method '{m.name}' is bound by no "
-                "subtask"
-                + (" left once the empty ones are dropped" if len(keep) < len(subs) else ""),
+                "subtask" + (left if len(keep) < len(subs) else ""),
             )
     env: dict[str, Any] = {v: Symbol(v) for v in bound}
     conds = _conjuncts(m.precondition) + _conjuncts(m.network.constraints)
@@ -507,9 +507,10 @@ def _schema(d: Domain, enc: Encoding, m: Method, keep: list[int]) -> Schema:
         if missing:
             raise _Unexpressible(
                 c[-1],
-                f"variable {missing[0]} of method '{m.name}' is bound by no subtask and no "
-                "functional precondition names it; the knowledge base cannot choose a "
-                "value from the world",
+                f"variable {missing[0]} of method '{m.name}' is bound by no subtask"
+                + (left if len(keep) < len(subs) else "")
+                + " and no functional precondition names it; the knowledge base cannot "
+                "choose a value from the world",
             )
         parts.append(_translate(c, env, enc))
     for v, t in m.params.items():
