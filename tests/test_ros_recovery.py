@@ -396,8 +396,8 @@ def test_a_bridge_on_the_interleaved_order_explains_two_hands_online_and_execute
         load_world(Path(__file__).resolve().parents[1] / "ros" / "worlds" / f"{name}.world")[1],
     )
     written = parse_explanation((beyond / f"{name}.tree").read_text())
-    # the machine plans from its own fixed-order explanation, so on this order the
-    # bridge's default planner is the Python one, which plans the published explanation
+    # the bridge's default planner, the machine, explains on this order too and plans
+    # from that explanation in its memory
     with bridge_with(ros, order="interleaved"):
         ros.reset(world)
         res = ros.streamer.stream(demo, name)
@@ -405,7 +405,6 @@ def test_a_bridge_on_the_interleaved_order_explains_two_hands_online_and_execute
         assert res.last.text == format_explanation(written)
         assert res.last.text == format_explanation(explain(demo, kb, order="interleaved").trees)
         out = ros.execute()
-        # (the machine, explaining this demonstration on the fixed order, finds no plan)
         assert out.state == "succeeded", out.message
         final, _ = ros.world()
         assert unmet_goals(final, goal_of(demo, world)) == []
