@@ -772,3 +772,14 @@ def test_a_group_of_predicates_makes_one_functional(tmp_path: Path, capsys):
     assert main(["explain", str(out / "plan.demo"), "--kb", str(out / "domain.kb")]) == 0
     top = [ln for ln in capsys.readouterr().out.splitlines() if not ln.startswith(" ")]
     assert top == ["move(a, c)", "move(b, a)"]
+
+
+def test_an_empty_first_subtask_is_read_at_the_intentions_start():
+    """m-deliver without its first get-to: that get-to was m-here, whose precondition
+    held where the delivery starts, so the schema reads it there; a get-to left out
+    later (schema 2) happened after the start and is not read (the approximation)."""
+    kb = _import().kb
+    assert to_source(kb.schemas[1].effects[0].constraint) == "(eq (try (prop ?t 'truck-at)) ?from)"
+    assert to_source(kb.schemas[3].effects[0].constraint) == "(eq (try (prop ?t 'truck-at)) ?from)"
+    assert to_source(kb.schemas[6].effects[0].constraint) == "(eq (try (prop ?t 'truck-at)) ?mid)"
+    assert kb.schemas[2].effects[0].constraint is None

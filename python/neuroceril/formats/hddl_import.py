@@ -34,8 +34,9 @@ named error at its ``file:line:col`` (docs/formats.md, section HDDL, says the ma
   'at)``); otherwise it is a named error.  A method without subtasks yields no schema (it
   produces no action to observe); its task is *nullable*, and every method with a
   nullable subtask also yields the schemas with that subtask left out (as a grammar
-  drops its empty productions) -- the empty method's own precondition is not checked
-  then, the one approximation of the mapping, said here and in the docs.  ``forall``
+  drops its empty productions).  The empty method's precondition is read at the
+  intention's start where the left-out subtasks come first; elsewhere it is not checked,
+  the one approximation of the mapping, said here and in the docs.  ``forall``
   and ``exists`` are grounded over the problem's objects first (an ``and``, an ``or``).
 
 * **Demonstration.** The plan's primitive actions in order, each checked against the
@@ -513,6 +514,13 @@ def _schema(d: Domain, enc: Encoding, m: Method, keep: list[int]) -> Schema:
                 "choose a value from the world",
             )
         parts.append(_translate(c, env, enc))
+    for c in _empty_prefix(d, m, keep):
+        # read where it can be; where not, the documented approximation: not checked
+        if all(v in env for v in _formula_vars(c)):
+            try:
+                parts.append(_translate(c, env, enc))
+            except _Unexpressible:
+                pass
     for v, t in m.params.items():
         if v not in env or t == ROOT_TYPE:
             continue
@@ -538,6 +546,49 @@ def _schema(d: Domain, enc: Encoding, m: Method, keep: list[int]) -> Schema:
             )
         groups = (tuple(range(len(effs))),)
     return Schema(m.task.name, cparams, effs, groups)
+
+
+def _empty_prefix(d: Domain, m: Method, keep: list[int]) -> list[Formula]:
+    """What the subtasks left out before the first kept one required: each decomposed by
+    an empty method whose precondition held where the intention starts, so the schema
+    reads it there (one alternative an empty method of its task).  A subtask that could
+    also be empty through non-empty methods, or whose empty method reads a variable its
+    task does not pass, is left unread -- the approximation the docs name."""
+    order = m.network.order
+    if order is None or not keep:
+        return []
+    out: list[Formula] = []
+    for k in order[: order.index(keep[0])]:
+        atom = m.network.subtasks[k][1]
+        ways = [e for e in d.methods if e.task.name == atom.name]
+        empty = [e for e in ways if not e.network.subtasks]
+        if len(empty) < len(ways) and _can_be_empty_otherwise(d, atom.name):
+            continue
+        alts: list[Formula] = []
+        for e in empty:
+            if e.precondition is None:
+                alts = []
+                break  # always possible: nothing to read
+            binding = dict(zip(e.task.args, atom.args))
+            free = _formula_vars(e.precondition) - {t for t in e.task.args if is_var(t)}
+            if free or any(not is_var(t) for t in e.task.args):
+                alts = []
+                break  # an existential or a constant argument: not read, approximated
+            alts.append(_subst(e.precondition, binding))
+        if alts:
+            out.append(alts[0] if len(alts) == 1 else ("or", alts, m.pos))
+    return out
+
+
+def _can_be_empty_otherwise(d: Domain, task: str) -> bool:
+    """Whether task decomposes into nothing through a method that has subtasks."""
+    null = _nullable(d)
+    return any(
+        e.task.name == task
+        and e.network.subtasks
+        and all(a.name in null for _, a in e.network.subtasks)
+        for e in d.methods
+    )
 
 
 def _nullable(d: Domain) -> set[str]:
