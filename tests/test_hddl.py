@@ -756,13 +756,16 @@ def test_a_group_of_predicates_makes_one_functional(tmp_path: Path, capsys):
     imp = import_hddl(d, p, load_plan(DATA / "blocks-plan.txt"))
     assert imp.encoding.kind["on"] == "functional"
     assert imp.demo.objects["a"] == {"identity": "block", "on": "b", "clear": "true"}
+    # one block is held at a time ({holding, handempty}): holding is held on _world
+    assert imp.encoding.kind["holding"] == "singleton"
     assert imp.demo.actions[0].changes == [
         ("_world", "handempty", "false"),
+        ("_world", "holding", "a"),
         ("a", "clear", "false"),
-        ("a", "holding", "true"),
         ("a", "on", "none"),
         ("b", "clear", "true"),
     ]
+    assert imp.demo.actions[1].changes[1] == ("_world", "holding", "none")
     cons = to_source(imp.kb.schemas[0].effects[0].constraint)
     assert cons == "(eq (try (prop ?x 'on)) ?from)"
     out = tmp_path / "out"
@@ -783,3 +786,43 @@ def test_an_empty_first_subtask_is_read_at_the_intentions_start():
     assert to_source(kb.schemas[3].effects[0].constraint) == "(eq (try (prop ?t 'truck-at)) ?from)"
     assert to_source(kb.schemas[6].effects[0].constraint) == "(eq (try (prop ?t 'truck-at)) ?mid)"
     assert kb.schemas[2].effects[0].constraint is None
+
+
+ROBOT = """
+(define (domain rooms)
+  (:types room)
+  (:predicates (rloc ?r - room) (door ?a - room ?b - room) (lit ?r - room))
+  (:task light-here :parameters ())
+  ; ?r is bound by no subtask: the robot is in one room at a time, so rloc names it
+  (:method m-light
+    :parameters (?r - room)
+    :task (light-here)
+    :precondition (and (rloc ?r) (not (lit ?r)))
+    :ordered-subtasks (switch-on))
+  (:action move :parameters (?a ?b - room)
+    :precondition (and (rloc ?a) (door ?a ?b))
+    :effect (and (not (rloc ?a)) (rloc ?b)))
+  (:action switch-on :parameters ()
+    :precondition ()
+    :effect ()))
+"""
+
+
+def test_a_unary_predicate_true_of_one_object_at_a_time(tmp_path: Path):
+    d = tmp_path / "d.hddl"
+    d.write_text(ROBOT)
+    p = tmp_path / "p.hddl"
+    p.write_text(
+        "(define (problem p) (:domain rooms) (:objects k h - room)"
+        " (:htn :ordered-subtasks (light-here)) (:init (rloc k) (door k h)))"
+    )
+    plan = tmp_path / "plan.txt"
+    plan.write_text("==>\n0 move k h\n1 switch-on\n<==\n")
+    imp = _import(d, p, plan)
+    assert imp.encoding.kind["rloc"] == "singleton" and imp.encoding.kind["lit"] == "unary"
+    assert imp.demo.objects["_world"] == {"rloc": "k"}
+    assert imp.demo.actions[0].changes == [("_world", "rloc", "h")]
+    assert to_source(imp.kb.schemas[0].effects[0].constraint) == (
+        "(and (and (try (prop '_world 'rloc)) (not (eq (try (prop '_world 'rloc)) 'none))) "
+        "(not (eq (try (prop (try (prop '_world 'rloc)) 'lit)) 'true)))"
+    )

@@ -10,6 +10,9 @@ named error at its ``file:line:col`` (docs/formats.md, section HDDL, says the ma
   - nullary ``(p)``: property ``p`` of the object ``_world`` (a name HDDL cannot give an
     object, since HDDL names begin with a letter) = ``true``/``false``;
   - unary ``(p x)``: property ``p`` of ``x`` = ``true``/``false``;
+  - unary ``(p x)`` that actions keep true of one object at a time (a group of
+    predicates keeps one fact in the world: the robot's room, the block held): property
+    ``p`` of ``_world`` = ``x``, so a method finds ``x`` from the world;
   - binary ``(p x y)`` when the domain makes it *functional* in ``x`` (a group of
     adds ``(p x y)`` deletes some ``(p x z)`` too, or no action adds it, and ``:init``
     gives each ``x`` at most one ``y``): property ``p`` of ``x`` = ``y``, ``none`` once
@@ -102,7 +105,8 @@ def _err(pos: Pos | None, fld: str, message: str, filename: str) -> FormatError:
 class Encoding:
     """How each predicate is held in the object -> property -> value world."""
 
-    kind: dict[str, str]  # predicate -> nullary | unary | functional | inverse | relation
+    # predicate -> nullary | unary | singleton | functional | inverse | relation
+    kind: dict[str, str]
     why_not_functional: dict[str, str] = field(default_factory=dict)
     # a relation no action adds or deletes -> its facts (the same in every world)
     static: dict[str, list[tuple[str, ...]]] = field(default_factory=dict)
@@ -116,7 +120,10 @@ def _encoding(d: Domain, prob: Problem) -> Encoding:
         if n == 0:
             enc.kind[p] = "nullary"
         elif n == 1:
-            enc.kind[p] = "unary"
+            # true of one object at a time as actions change it (the robot's room):
+            # held on _world, so a method finds the object from the world
+            one = p in changed and _not_functional(d, prob, p, None) is None
+            enc.kind[p] = "singleton" if one else "unary"
         elif n == 2:
             why = _not_functional(d, prob, p, 0)
             why_inverse = _not_functional(d, prob, p, 1) if why is not None else None
@@ -138,7 +145,7 @@ def _encoding(d: Domain, prob: Problem) -> Encoding:
     return enc
 
 
-def _not_functional(d: Domain, prob: Problem, p: str, key: int) -> str | None:
+def _not_functional(d: Domain, prob: Problem, p: str, key: int | None) -> str | None:
     """Why predicate p is not functional in argument `key` (0: each first argument has
     at most one fact of p, 1: each second argument), or None when it is.
 
@@ -167,34 +174,46 @@ def _not_functional(d: Domain, prob: Problem, p: str, key: int) -> str | None:
 
 
 def _group_problem(
-    d: Domain, prob: Problem, g: frozenset[str], key: int
+    d: Domain, prob: Problem, g: frozenset[str], key: int | None
 ) -> tuple[str | None, set[str]]:
     """Why group g does not keep its invariant (see _not_functional), or None; and the
-    predicates that could witness the first failing add if they joined g."""
-    if any(len(d.predicates[q]) <= key for q in g):
+    predicates that could witness the first failing add if they joined g.  With `key`
+    None the invariant is "at most one fact of g in the world" (a robot in one room)."""
+
+    def k_of(a: Atom) -> str | None:
+        return None if key is None else a.args[key]
+
+    if key is not None and any(len(d.predicates[q]) <= key for q in g):
         return "a member has no such argument", set()
     for op in d.actions.values():
         pre = [c[1] for c in _conjuncts(op.precondition) if c[0] == "atom"]
         adds = sorted(set(a for a in op.adds if a.name in g), key=str)
-        for k in sorted({a.args[key] for a in adds}):
-            same = [a for a in adds if a.args[key] == k]
+        for k in sorted({k_of(a) or "" for a in adds}):
+            same = [a for a in adds if (k_of(a) or "") == k]
             if len(same) > 1:
                 shown = " and ".join(map(str, same))
-                return f"action '{op.name}' adds {shown}, both for {k}", set()
+                whom = f"both for {k}" if key is not None else "at once"
+                return f"action '{op.name}' adds {shown}, {whom}", set()
         for a in adds:
-            k = a.args[key]
-            witnesses = [x for x in op.deletes if len(x.args) > key and x.args[key] == k]
+            k = k_of(a)
+            witnesses = [
+                x for x in op.deletes if key is None or (len(x.args) > key and x.args[key] == k)
+            ]
             if any(x.name in g and x in pre for x in witnesses):
                 continue
-            hole = " ".join("_" if j != key else k for j in range(len(a.args)))
-            why = f"action '{op.name}' adds {a} without deleting another ({a.name} {hole})"
+            if key is None:
+                why = f"action '{op.name}' adds {a} without deleting another of its kind"
+            else:
+                hole = " ".join("_" if j != key else str(k) for j in range(len(a.args)))
+                why = f"action '{op.name}' adds {a} without deleting another ({a.name} {hole})"
             return why, {x.name for x in witnesses if x in pre and x.name not in g}
     seen: dict[str, Atom] = {}
     for a in prob.init:
         if a.name in g:
-            k = a.args[key]
+            k = k_of(a) or ""
             if k in seen and seen[k] != a:
-                return f":init gives {k} two values ({seen[k]} and {a})", set()
+                where = f"{k} two values" if key is not None else "two of them"
+                return f":init gives {where} ({seen[k]} and {a})", set()
             seen[k] = a
     return None, set()
 
@@ -212,6 +231,8 @@ def _props(enc: Encoding, a: Atom) -> list[tuple[str, str, Value]]:
         return [(WORLD_OBJECT, a.name, "true")]
     if kind == "unary":
         return [(a.args[0], a.name, "true")]
+    if kind == "singleton":
+        return [(WORLD_OBJECT, a.name, a.args[0])]
     if kind == "functional":
         names = value_props(a.name, len(a.args))
         return [(a.args[0], n, v) for n, v in zip(names, a.args[1:])]
@@ -341,6 +362,9 @@ def _translate(f: Formula, env: dict[str, Any], enc: Encoding) -> SList:
         first = _term(a.args[0], env, a.pos)
         if kind == "unary":
             return _truthy(_lst(Symbol("prop"), first, _q(a.name)))
+        if kind == "singleton":
+            held = _lst(Symbol("try"), _lst(Symbol("prop"), _q(WORLD_OBJECT), _q(a.name)))
+            return _lst(Symbol("eq"), held, first)
         if kind == "inverse":
             key, val = _term(a.args[1], env, a.pos), first
             return _lst(
@@ -470,6 +494,13 @@ def _schema(d: Domain, enc: Encoding, m: Method, keep: list[int]) -> Schema:
                 continue
             a = c[1]
             kind = enc.kind[a.name]
+            if kind == "singleton" and is_var(a.args[0]) and a.args[0] not in env:
+                e = _lst(Symbol("try"), _lst(Symbol("prop"), _q(WORLD_OBJECT), _q(a.name)))
+                env[a.args[0]] = e
+                defining[i] = ([e], False)
+                covered.setdefault(a.args[0], []).append(d.predicates[a.name][0][1])
+                grew = True
+                continue
             if kind not in ("functional", "inverse"):
                 continue
             if kind == "functional":
@@ -746,7 +777,7 @@ def import_hddl(d: Domain, prob: Problem, plan: Plan) -> Imported:
     keep_states = plan.roots is not None
     states = [facts]
     objects: dict[str, dict[str, Value]] = {o: {TYPE_PROPERTY: t} for o, t in types.items()}
-    if any(k == "nullary" for k in enc.kind.values()):
+    if any(k in ("nullary", "singleton") for k in enc.kind.values()):
         objects[WORLD_OBJECT] = {}
     world = _world(enc, facts)
     for (o, p), v in world.items():
@@ -794,6 +825,14 @@ def import_hddl(d: Domain, prob: Problem, plan: Plan) -> Imported:
         after |= set(added)
         for x in added:
             kind = enc.kind[x.name]
+            if kind == "singleton" and len({f for f in after if f.name == x.name}) > 1:
+                held = " and ".join(sorted(str(f) for f in after if f.name == x.name))
+                raise _err(
+                    a.pos,
+                    fld,
+                    f"{a} makes {held} hold at once, but '{x.name}' is held as one value",
+                    plan.filename,
+                )
             # the domain's invariant (_not_functional) holds unless two parameters of one
             # action name the same object (two adds, one key): the run checks that
             if kind in ("functional", "inverse"):
