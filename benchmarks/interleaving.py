@@ -11,8 +11,9 @@ Two families of synthetic demonstrations, built here:
   `degree` intentions are open at once and each next effect ends `degree` actions after
   the one before it (the window is set to max(6, degree)).
 
-and ``two_hands(8)`` at windows 4 to 12: the window, more than the degree, sets how
-many configurations the machine keeps.
+and ``two_hands(8)`` at windows 2 to 12: the window, more than the degree, sets how
+many configurations the machine keeps. The two-handed demonstrations run from 12 to
+1,002 actions (--quick: 12 to 192, windows 2 to 8).
 
 Each demonstration runs on the emulator in the interleaved order (and the fixed order,
 as a baseline measured in the same run: it cannot group interleaved steps, so it leaves
@@ -90,7 +91,7 @@ def braided(degree: int, tasks: int) -> Demo:
     return Demo(f"braided_{degree}_{tasks}", f"Braided, degree {degree}", objects, actions)
 
 
-def run(demo: Demo, kb: KB, window: int, expected_top: int) -> dict[str, Any]:
+def run(demo: Demo, kb: KB, window: int, expected_top: int | None) -> dict[str, Any]:
     """Explain `demo` in both orders on the emulator; return the measurements."""
     from neuroceril.inference.infer import explain
 
@@ -124,15 +125,19 @@ def main(argv: list[str] | None = None) -> int:
     root = Path(__file__).resolve().parents[1]
     il = load_kb(root / "kb" / "il.kb")
     braid_kb = parse_kb(BRAIDED_KB, "<braided>")
-    rounds = (2, 8, 32) if args.quick else (2, 8, 32, 64, 128)
+    rounds = (2, 8, 32) if args.quick else (2, 8, 32, 64, 167)
     degrees = (1, 2, 3) if args.quick else (1, 2, 3, 4, 5, 6)
-    jobs: list[tuple[str, Demo, KB, int, int, int]] = [
+    jobs: list[tuple[str, Demo, KB, int, int | None, int]] = [
         ("length", two_hands(r), il, 6, 2 * r, 2) for r in rounds
     ]
     tasks = 12 if args.quick else 60
     jobs += [("degree", braided(d, tasks), braid_kb, max(6, d), tasks, d) for d in degrees]
-    windows = (4, 6) if args.quick else (4, 6, 8)  # past 8 the cost explodes (README)
-    jobs += [("window", two_hands(8), il, w, 16, 2) for w in windows]
+    # the cost grows steeply with the window (docs/experiments/interleaving.md): W = 12
+    # takes minutes of the emulator's time
+    windows = (2, 4, 6, 8) if args.quick else (2, 4, 6, 8, 10, 12)
+    # below W = 4 the generator's intentions do not fit (put_down ends 4 actions after
+    # its grasp): the minimum cover has more, and nothing is expected
+    jobs += [("window", two_hands(8), il, w, 16 if w >= 4 else None, 2) for w in windows]
     results = []
     for family, demo, kb, window, top, degree in common.progress(
         jobs, desc="interleaving", unit="demo"
@@ -172,7 +177,7 @@ def markdown(results: list[dict[str, Any]]) -> list[str]:
                     r["degree"],
                     r["actions"],
                     r["window"],
-                    f"{r['interleaved']['top_level']} ({r['expected_top_level']})",
+                    f"{r['interleaved']['top_level']} ({r['expected_top_level'] or '-'})",
                     f"{r['interleaved']['timesteps_per_action']:,.0f}",
                     f"{r['interleaved']['attractors_per_action']:.0f}",
                     f"{r['interleaved']['cpu_ms_per_action']:.1f}",
@@ -188,7 +193,8 @@ def markdown(results: list[dict[str, Any]]) -> list[str]:
 
 def summary(results: list[dict[str, Any]]) -> str:
     """The paragraph under the picture: what the counts show, and what is weak."""
-    found = sum(r["interleaved"]["top_level"] == r["expected_top_level"] for r in results)
+    expected = [r for r in results if r["expected_top_level"] is not None]
+    found = sum(r["interleaved"]["top_level"] == r["expected_top_level"] for r in expected)
 
     def ratio(family: str, key: str, first: int = 0) -> str:
         rs = [r for r in results if r["family"] == family]
@@ -196,16 +202,30 @@ def summary(results: list[dict[str, Any]]) -> str:
             return "-"
         return f"{rs[-1]['interleaved'][key] / rs[first]['interleaved'][key]:.2f}x"
 
+    def at(window: int) -> float | None:
+        rs = [r for r in results if r["family"] == "window" and r["window"] == window]
+        return rs[0]["interleaved"]["timesteps_per_action"] if rs else None
+
+    w4, w8 = at(4), at(8)
+    eight = f"; W = 8 costs {w8 / w4:.1f}x W = 4" if w4 and w8 else ""
+    over = [
+        r["interleaved"]["timesteps_per_action"] / r["fixed"]["timesteps_per_action"]
+        for r in results
+        if r["window"] == 6
+    ]
     return (
         f"The interleaved order finds the generator's top-level intentions in {found} of "
-        f"{len(results)} demonstrations. Timesteps per action from the shortest to the "
-        f"longest two-handed demonstration: {ratio('length', 'timesteps_per_action')} "
+        f"{len(expected)} demonstrations where they fit the window. Timesteps per action "
+        "from the shortest to the longest two-handed demonstration: "
+        f"{ratio('length', 'timesteps_per_action')} "
         f"(between the two longest: {ratio('length', 'timesteps_per_action', -2)}); "
         f"from degree 1 to the highest braided: {ratio('degree', 'timesteps_per_action')}; "
-        f"from the smallest window to the largest: {ratio('window', 'timesteps_per_action')} "
-        "(the window, more than the degree, sets how many configurations the machine "
-        "keeps). Weak: the demonstrations are synthetic, on the emulator only (the network "
-        "takes the same timesteps), and the CPU times are one run each on a shared machine."
+        f"from the smallest window to the largest: {ratio('window', 'timesteps_per_action')}"
+        f"{eight} (the window, more than the degree, sets how many configurations the "
+        f"machine keeps). At W = 6 the interleaved order costs {min(over):.0f}-"
+        f"{max(over):.0f}x the fixed order's timesteps per action. Weak: the "
+        "demonstrations are synthetic, on the emulator only (the network takes the same "
+        "timesteps), and the CPU times are one run each on a shared machine."
     )
 
 

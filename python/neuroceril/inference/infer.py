@@ -999,10 +999,11 @@ def explain(
 
 
 # What a run spends, for its step budget: about 15,000 timesteps an action on the fixed
-# order; on the interleaved one up to about 700,000 at window 6 with il.kb and
-# 5,000,000 at window 7 with kb/unordered.kb (hands_clear_and_refill), growing with the
-# window's square; and about 1,000 a fact the machine notes (the world's properties and
-# the changes: 10,078,301 timesteps for a world of 10,000 objects of one property).
+# order; on the interleaved one up to about 220,000 at window 6 with il.kb (um) and
+# 1,900,000 at window 7 with kb/unordered.kb (hands_clear_and_refill), growing with the
+# window (the budget keeps the margin it had when they cost 3x more); and about 1,000 a
+# fact the machine notes (the world's properties and the changes: 10,078,301 timesteps
+# for a world of 10,000 objects of one property).
 BUDGET_PER_ACTION = 200_000
 BUDGET_PER_ACTION_INTERLEAVED = 10_000_000
 BUDGET_PER_FACT = 5_000
