@@ -481,8 +481,47 @@
   (if pending (serial-after (first-refined pending) pending) true))
 (defun serial-after (top pending)   ; (a loop: no let around the tail call)
   (if top (serial (drop-one top pending)) false))
-(defun first-refined (pending)
-  (cond ((not pending) NIL) ((refine (car pending)) (car pending)) (true (first-refined (cdr pending)))))
+(defun first-refined (pending)   ; the first that runs, or what would unblock it
+  (cond ((not pending) NIL)
+        ((refine (car pending)) (car pending))
+        (true (means-first (means (cdr WHY) (cdr pending)) pending))))
+
+; Means before ends: an intention refused because of an object (M4 rests on A2) gives its
+; place to a later one whose goal moves that object, brought forward with the ones that
+; place where it puts it (M4 goes onto M3, which goes onto I1: I1, M3, then M4), so that
+; the demonstrated order is changed no more than the world asks; undone if one fails.
+(defun means-first (m pending)
+  (if (and m (brought m pending)) m (first-refined (cdr pending))))
+(defun brought (m pending)
+  (let ((mark TRAIL) (steps STEPS))
+    (if (bring m pending pending) true (progn (undo mark) (setq STEPS steps) false))))
+(defun bring (m pending fuel)   ; m, after the intention that places where m puts its object
+  (let ((p (mover (goes-to (cadr m)) pending m)))
+    (cond ((not fuel) false)
+          ((and p (not (bring p pending (cdr fuel)))) false)
+          (true (refine m)))))
+(defun goes-to (goal)        ; where a goal puts its object, or NIL
+  (cond ((not goal) NIL) ((eq (cadr (car goal)) 'at) (cddr (car goal))) (true (goes-to (cdr goal)))))
+(defun mover (obj tops m)    ; the first of tops but m whose goal sets obj's place
+  (cond ((not obj) NIL)
+        ((not tops) NIL)
+        ((and (not (eq (car tops) m)) (moves (cadr (car tops)) obj)) (car tops))
+        (true (mover obj (cdr tops) m))))
+(defun moves (goal obj)
+  (cond ((not goal) false)
+        ((and (eq (caar goal) obj) (eq (cadr (car goal)) 'at)) true)
+        (true (moves (cdr goal) obj))))
+(defun means (named tops)    ; the first of tops whose goal sets an object named
+  (cond ((not tops) NIL)
+        ((sets-any (cadr (car tops)) named) (car tops))
+        (true (means named (cdr tops)))))
+(defun sets-any (goal named)
+  (cond ((not goal) false) ((mentions named (caar goal)) true) (true (sets-any (cdr goal) named))))
+(defun mentions (x obj)      ; is obj an atom of the reason x?
+  (cond ((eq x obj) true)
+        ((not (eq (type-of x) 'cons)) false)
+        ((mentions (car x) obj) true)
+        (true (mentions (cdr x) obj))))
 (defun in-order (tops)       ; each in turn, the given order only
   (cond ((not tops) true) ((refine (car tops)) (in-order (cdr tops))) (true false)))
 

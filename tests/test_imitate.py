@@ -83,6 +83,20 @@ def test_machine_plans_where_gtpyhop_finds_a_plan_and_names_why_where_none_exist
         assert out.goal_reached
 
 
+def test_a_blocked_intention_waits_for_the_one_that_moves_the_blocker() -> None:
+    # ai's world with M_blk4 put onto A_blk2: A_blk2 cannot be taken until M_blk4's own
+    # intention moves it onto M_blk3, which must first be on I_blk1 -- those are brought
+    # forward (I_blk1, M_blk3, M_blk4), the rest keeps the demonstrated order
+    case = next(c for c in demo_cases() if c.name == "ai")
+    changed = next(w for w in variations(case, seed=0) if w.label == "M_blk4 starts at A_blk2")
+    out = imitate(case.demo, case.kb, changed.world, goal=case.goal())
+    assert out.error is None and out.goal_reached
+    assert _judge(changed.world, out.first_plan, case.goal()) == []
+    grasped = [s.args[1] for s in out.first_plan if s.primitive == "move_arm_and_grasp"]
+    assert grasped.index("M_blk4") < grasped.index("A_blk2")
+    assert grasped.index("M_blk3") < grasped.index("M_blk4")
+
+
 def test_a_world_with_a_missing_object_has_no_plan_and_the_error_names_the_intention() -> None:
     demo, world = _world("remove_red_drive_1")
     out = imitate(demo, KB, without(world, "c4"))
