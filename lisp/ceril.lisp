@@ -488,21 +488,25 @@
       (if t2 NIL (progn (setq t2 (makehash)) (sethash (car size) t2 BUCKET)))
       (let ((b (gethash key t2)))
         (if b NIL (setq SIZES (cons (cons t2 key) SIZES)))
-        (if (or (beaten gain open b) (if (cdr size) (beaten gain open (shelf (cdr size) key)) false))
+        (if (if (cdr size) (beaten gain open (shelf (cdr size) key)) false)
             NIL
-            (sethash key (cons (cons gain (cons open cover)) (survivors gain open b)) t2))))))
+            (let ((rest (admit gain open b)))
+              (if (eq rest 'beaten)
+                  NIL
+                  (sethash key (cons (cons gain (cons open cover)) rest) t2))))))))
 (defun beaten (gain open cs)  ; by one of cs: as much gain, and all of these open
   (cond ((not cs) false)
         ((before (caar cs) gain) (beaten gain open (cdr cs)))
         ((subset open (cadr (car cs))) true)
         (true (beaten gain open (cdr cs)))))
-(defun survivors (gain open cs)  ; those of cs (of as many open) that it does not beat
-  (let ((out NIL))
+(defun admit (gain open cs)  ; cs (of as many open) less those it beats, or beaten
+  (let ((out NIL) (lost false))
     (dolist (c cs)
-      (cond ((before gain (car c)) (setq out (cons c out)))
-            ((subset (cadr c) open) NIL)
+      (cond (lost NIL)
+            ((before (car c) gain) (if (subset (cadr c) open) NIL (setq out (cons c out))))
+            ((subset open (cadr c)) (setq lost true))
             (true (setq out (cons c out)))))
-    out))
+    (if lost 'beaten out)))
 (defun gather ()             ; the configurations made for this action; BUCKET left empty
   (let ((out NIL))
     (dolist (s SIZES)
