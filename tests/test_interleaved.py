@@ -145,8 +145,8 @@ def test_the_machine_finds_a_minimum_forest_on_random_kbs(seed):
     from test_baseline import _random_case
 
     # Windows 2 and 3: these KBs bind few variables (some none), so every record fits
-    # many hypotheses and the configurations grow exponentially with the window (at 6,
-    # 1 of the 60 passes the run's 50 M timestep budget; docs/experiments/interleaving.md).
+    # many hypotheses and the configurations grow exponentially with the window (at 6 the
+    # costliest takes 5.6 M timesteps an action; docs/experiments/interleaving.md).
     kb, demo = _random_case(random.Random(seed))
     for order, window in (("fixed", 6), ("interleaved", 2), ("interleaved", 3)):
         inf = explain(demo, kb, order=order, window=window)
