@@ -436,7 +436,7 @@
   (setq *mark* mark)
   (if (holds (car (cdr (cdddr w))) bs)
       (seek (cons (list '<eff> (cdr (cdr (cdr (cdddr w)))) bs kids mark) ag))
-      (progn (note-why (list 'constraint (car w))) false)))
+      (progn (note-why (list 'constraint-of (car w))) false)))
 (defun next-effect (item ag) ; item = (<eff> effects bs kids mark)
   (let ((e (car (cadr item))) (kids (cadddr item)))
     (frees (car e) ((cadr e) (if kids (head-of (car kids)) NIL)) (caddr item) e (cdr (cadr item))
@@ -450,7 +450,7 @@
         (if (holds (caddr e) bs)
             (seek (cons (cons '<task> (cons ((cadddr e) bs) (car kids)))
                         (if rest (cons (list '<eff> rest bs (cdr kids) mark) ag) ag)))
-            (progn (note-why (list 'constraint (car ((cadddr e) bs)))) false)))))
+            (progn (note-why (list 'constraint-at (car ((cadddr e) bs)))) false)))))
 
 ;;; The intentions, one after another.
 

@@ -307,7 +307,8 @@ _REASONS: dict[str, Callable[..., str]] = {
     "search-budget": lambda: "the search budget is spent",
     "no-schema": lambda t: f"'{t}' is neither a primitive nor the cause of a schema",
     "arity": lambda h: f"no schema of {h} takes its number of arguments",
-    "constraint": lambda t: f"a constraint of the schema fails at its effect {t}",
+    "constraint-of": lambda t: f"a constraint of a schema of {t} fails at its start",
+    "constraint-at": lambda t: f"a constraint fails where the schema's effect is {t}",
     "unknown": lambda: "no refinement",
 }
 
