@@ -324,15 +324,19 @@
 ; property of who sets each object's (COUNT: the record, or <many>) and its last value
 ; (FINAL), so that a long demonstration costs a lookup a fact, not a walk of the goal.
 (var COUNT NIL) (var FINAL NIL)
+(var LAST NIL)               ; property -> object -> the record that sets it last
 (defun intentions (recs)
   (setq HANDS (makehash)) (setq COUNT (makehash)) (setq FINAL (makehash))
+  (setq LAST (makehash))
   (let ((tops NIL) (keys NIL))
     (dolist (r recs)
       (let ((goal (goal-of r)))
         (dolist (f goal)
           (let ((tbl (gethash (cadr f) COUNT)))
             (if tbl NIL (progn (setq tbl (makehash)) (sethash (cadr f) tbl COUNT)
-                               (sethash (cadr f) (makehash) FINAL)))
+                               (sethash (cadr f) (makehash) FINAL)
+                               (sethash (cadr f) (makehash) LAST)))
+            (sethash (car f) r (gethash (cadr f) LAST))
             (if (checkhash (car f) tbl)
                 (sethash (car f) '<many> tbl)
                 (progn (sethash (car f) r tbl) (setq keys (cons f keys))))
@@ -530,6 +534,7 @@
 (defun plan ()
   (setq STEPS NIL) (setq FAILED NIL) (setq TRAIL NIL)
   (cond ((reached WHOLE) (found))
+        ((resumed (resume-at TOPS)) true)
         ((and (serial TOPS) (met WHOLE)) (found))
         (true (let ((failed FAILED)) (undo NIL) (setq STEPS NIL)
                 (if (or (reorder) (suffix (tails (cdr TOPS) NIL))) NIL (no-plan failed))))))
@@ -565,6 +570,22 @@
   (cond ((not tops) false)
         ((and (in-order (car tops)) STEPS (met WHOLE)) (found) true)
         (true (undo NIL) (setq STEPS NIL) (suffix (cdr tops)))))
+; After an interruption: the intentions before the first one that has a fact of the
+; whole goal (set by it last) not holding are done; the plan carries on from there if
+; that suffix reaches the goal (before trying the whole, which may redo them).
+(defun resume-at (tops)
+  (cond ((not tops) NIL) ((shown-done (cadr (car tops)) (car (car tops))) (resume-at (cdr tops))) (true tops)))
+(defun shown-done (goal r)   ; do the facts of goal that r sets last hold (not in a hand)?
+  (cond ((not goal) true)
+        ((not (eq (gethash (caar goal) (gethash (cadr (car goal)) LAST)) r)) (shown-done (cdr goal) r))
+        ((not (eq (get (caar goal) (cadr (car goal))) (cddr (car goal)))) false)
+        ((holder (caar goal)) false)
+        (true (shown-done (cdr goal) r))))
+(defun resumed (at)          ; the suffix from `at` (not the whole), if it reaches the goal
+  (cond ((not at) false)
+        ((eq at TOPS) false)
+        ((and (in-order at) STEPS (met WHOLE)) (found) true)
+        (true (undo NIL) (setq STEPS NIL) false)))
 (defun tails (l acc) (if l (tails (cdr l) (cons l acc)) acc))   ; shortest first
 (defun found ()
   (setq AHEAD (reverse STEPS))
