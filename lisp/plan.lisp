@@ -534,7 +534,7 @@
 (defun plan ()
   (setq STEPS NIL) (setq FAILED NIL) (setq TRAIL NIL)
   (cond ((reached WHOLE) (found))
-        ((resumed (resume-at TOPS)) true)
+        ((resumed (resume-at TOPS false)) true)
         ((and (serial TOPS) (met WHOLE)) (found))
         (true (let ((failed FAILED)) (undo NIL) (setq STEPS NIL)
                 (if (or (reorder) (suffix (tails (cdr TOPS) NIL))) NIL (no-plan failed))))))
@@ -571,16 +571,22 @@
         ((and (in-order (car tops)) STEPS (met WHOLE)) (found) true)
         (true (undo NIL) (setq STEPS NIL) (suffix (cdr tops)))))
 ; After an interruption: the intentions before the first one that has a fact of the
-; whole goal (set by it last) not holding are done; the plan carries on from there if
-; that suffix reaches the goal (before trying the whole, which may redo them).
-(defun resume-at (tops)
-  (cond ((not tops) NIL) ((shown-done (cadr (car tops)) (car (car tops))) (resume-at (cdr tops))) (true tops)))
-(defun shown-done (goal r)   ; do the facts of goal that r sets last hold (not in a hand)?
-  (cond ((not goal) true)
-        ((not (eq (gethash (caar goal) (gethash (cadr (car goal)) LAST)) r)) (shown-done (cdr goal) r))
+; whole goal (set by it last) not holding are done, if one of them shows it (sets a fact
+; last, and it holds); the plan carries on from there if that suffix reaches the goal,
+; before trying the whole, which may redo them. (In a world where nothing is done yet,
+; no intention before shows it, and the whole is planned at once.)
+(defun resume-at (tops seen) ; seen: an intention before showed it is done
+  (if tops (resume-next (shown-done (cadr (car tops)) (car (car tops)) '<none>) tops seen) NIL))
+(defun resume-next (d tops seen)
+  (cond ((eq d false) (if seen tops NIL))
+        ((eq d true) (resume-at (cdr tops) true))
+        (true (resume-at (cdr tops) seen))))
+(defun shown-done (goal r acc)   ; <none>: r sets no fact last; else do they all hold?
+  (cond ((not goal) acc)
+        ((not (eq (gethash (caar goal) (gethash (cadr (car goal)) LAST)) r)) (shown-done (cdr goal) r acc))
         ((not (eq (get (caar goal) (cadr (car goal))) (cddr (car goal)))) false)
         ((holder (caar goal)) false)
-        (true (shown-done (cdr goal) r))))
+        (true (shown-done (cdr goal) r true))))
 (defun resumed (at)          ; the suffix from `at` (not the whole), if it reaches the goal
   (cond ((not at) false)
         ((eq at TOPS) false)
