@@ -97,6 +97,16 @@ def test_a_blocked_intention_waits_for_the_one_that_moves_the_blocker() -> None:
     assert grasped.index("M_blk3") < grasped.index("M_blk4")
 
 
+def test_a_plan_resumed_late_does_not_redo_what_is_done() -> None:
+    # remove_red_drive_2 stopped after 9 of its 10 actions, the drawer in hand: the
+    # drive is already in the bin, so the plan is the one release left (the whole
+    # sequence would open the drawer again and close it)
+    case = next(c for c in demo_cases() if c.name == "remove_red_drive_2")
+    changed = next(w for w in variations(case, seed=0) if w.label.startswith("after 9 of 10"))
+    out = imitate(case.demo, case.kb, changed.world, goal=case.goal())
+    assert out.goal_reached and [s.primitive for s in out.first_plan] == ["release"]
+
+
 def test_a_world_with_a_missing_object_has_no_plan_and_the_error_names_the_intention() -> None:
     demo, world = _world("remove_red_drive_1")
     out = imitate(demo, KB, without(world, "c4"))
