@@ -240,3 +240,27 @@ def test_an_interleaved_explanation_is_read_from_memory_and_planned_serially() -
     first = [s.primitive for s in out.first_plan[:3]]
     assert first == ["move_arm_and_grasp", "move_grasped_object", "release"]
     assert out.first_plan[0].args[1] == "dock-body"  # the drawer is opened first
+
+
+def test_a_profile_gives_every_planning_timestep_to_a_function_and_changes_nothing() -> None:
+    # --profile steps the emulated machine one timestep at a time and reads its registers;
+    # the run (plan and counts) is the unprofiled one's, and the profile's timesteps add up
+    # to the phase's. The planner refines each top-level intention once here, and prints
+    # one plan: the calls it counts are those the program makes.
+    demo, world = _world("remove_red_drive_1")
+    plain = imitate(demo, KB, world)
+    out = imitate(demo, KB, world, profile=True)
+    assert out.first_plan == plain.first_plan and out.counts == plain.counts
+    assert out.profiles is not None
+    prof = out.profiles["planning"]
+    assert prof.timesteps == out.counts["planning"]["timesteps"]
+    assert sum(prof.self_steps.values()) == prof.timesteps == sum(prof.routines.values())
+    assert prof.calls["refine"] == len(out.intentions) == 3
+    assert prof.calls["found"] == 1
+    assert prof.total_steps["refine"] > prof.self_steps["refine"]
+    assert out.profiles["inference"].timesteps == out.counts["inference"]["timesteps"]
+
+
+def test_cli_profile_needs_the_emulated_backend() -> None:
+    r = _cli("remove_red_drive_1", "--profile", "--backend", "neural")
+    assert r.returncode == 2 and "--backend emulated" in r.stderr and r.stdout == ""

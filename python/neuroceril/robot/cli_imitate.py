@@ -96,7 +96,24 @@ def add_parser(sub: argparse._SubParsersAction, common: Any) -> None:
         help="text, or JSON with plan, goal_reached, error, planner, counts (default text)",
     )
     p.add_argument("--picture", metavar="PATH", default=None, help="also draw the run as a PNG")
+    p.add_argument(
+        "--profile",
+        type=_positive,
+        nargs="?",
+        const=25,
+        default=None,
+        metavar="N",
+        help="also show where each phase's timesteps go: the N LISP functions (default 25) "
+        "of most timesteps of their own, and the interpreter's routines (emulated backend "
+        "only; JSON: key profile)",
+    )
     common(p)
+
+
+def _positive(text: str) -> int:
+    if not text.isdigit() or int(text) < 1:
+        raise argparse.ArgumentTypeError(f"'{text}': expected a positive number of functions")
+    return int(text)
 
 
 def _world(args: argparse.Namespace, demo: Demo) -> World | int:
@@ -229,6 +246,14 @@ def run(args: argparse.Namespace, demo: Demo, kb: KB) -> int:
             file=sys.stderr,
         )
         return 2
+    profile = getattr(args, "profile", None)
+    if profile is not None and (args.backend != "emulated" or args.planner != "machine"):
+        print(
+            "neuroceril imitate: --profile reads the machine's registers as symbols: it needs "
+            "--backend emulated and the machine planner",
+            file=sys.stderr,
+        )
+        return 2
     if args.picture is not None:
         problem = output_problem(args.picture)
         if problem is not None:
@@ -251,6 +276,7 @@ def run(args: argparse.Namespace, demo: Demo, kb: KB) -> int:
                 layout=args.layout,
                 order=args.order,
                 window=args.window,
+                profile=profile is not None,
             )
             explanation = out.intentions
     except FormatError as exc:
@@ -262,9 +288,15 @@ def run(args: argparse.Namespace, demo: Demo, kb: KB) -> int:
         return 3 if "mismatch" in msg else 1
     if args.format == "json":
         doc = outcome_json(out, start, args.planner, explanation)
+        if profile is not None and out.profiles is not None:
+            doc["profile"] = {k: p.as_json(profile) for k, p in out.profiles.items()}
         sys.stdout.write(json.dumps(doc, indent=2) + "\n")
     else:
         sys.stdout.write(_text(out, start, args.planner, explanation))
+        if profile is not None and out.profiles is not None:
+            for phase, prof in out.profiles.items():
+                if prof.timesteps:
+                    sys.stdout.write(f"{phase} {prof.table(profile)}\n")
     if args.picture is not None:
         try:
             _picture(out, start, args.picture, demo.title or demo.name)

@@ -31,6 +31,7 @@ from ..inference import infer
 from ..inference.infer import _may_raise, _nth, _substitute
 from ..vm.build import Sizes
 from ..vm.machine import Machine, MachineError, RunResult
+from ..vm.profile import Profile, profile_feed
 from .plan import goal_reached, param_kinds
 from .primitives import PRIMITIVES, Rejected, apply
 from .state import World, format_value
@@ -414,6 +415,7 @@ class Imitation:
         layout: str = "unified",
         order: str = "fixed",
         window: int = infer.DEFAULT_WINDOW,
+        profile: bool = False,
     ) -> None:
         infer.check_demo(demo, kb)
         self.demo, self.kb = demo, kb
@@ -447,6 +449,10 @@ class Imitation:
             "watching": dict.fromkeys(_COUNTED, 0),
         }
         self.cpu_seconds: dict[str, float] = {}
+        # With `profile` (emulated backend only), each phase's timesteps by LISP function
+        self.profiles: dict[str, Profile] | None = (
+            {k: Profile() for k in self.counts} if profile else None
+        )
         setup = self._feed([], None)
         if setup.error or setup.reason != "input_exhausted":
             why = setup.error or setup.reason
@@ -459,7 +465,10 @@ class Imitation:
     def _feed(self, exprs: list[Any], phase: str | None) -> RunResult:
         # Each phase counts from the <begin> it prints (`start`, `loading`, `did`).
         clock = time.process_time()
-        res = self.machine.feed(exprs)
+        if self.profiles is not None and phase is not None:
+            res = profile_feed(self.machine, exprs, self.profiles[phase])
+        else:
+            res = self.machine.feed(exprs)
         if phase is not None:  # CPU seconds of this process: context, never a bound
             self.cpu_seconds[phase] = self.cpu_seconds.get(phase, 0.0) + time.process_time() - clock
         if res.mismatch is not None:
@@ -517,6 +526,7 @@ class Outcome:
     first_plan: list[Step] = field(default_factory=list)
     explanation: str = ""  # what the machine printed of its explanation (TRACE)
     intentions: list[str] = field(default_factory=list)  # the top level it planned
+    profiles: dict[str, Profile] | None = None  # by phase, when profiled
 
 
 def changes(before: World, after: World) -> list[tuple[str, str, Value]]:
@@ -561,16 +571,27 @@ def imitate(
     layout: str = "unified",
     order: str = "fixed",
     window: int = infer.DEFAULT_WINDOW,
+    profile: bool = False,
 ) -> Outcome:
     """Explain `demo` on the machine, plan for `world` (default: the demonstration's own
     start), run the plan in the World simulator with `faults`, replanning on the
     machine where the world diverges; return the Outcome. `goal` (default: the
-    demonstration's, :func:`~neuroceril.robot.world.goal_of`) judges the end."""
+    demonstration's, :func:`~neuroceril.robot.world.goal_of`) judges the end. With
+    `profile` (emulated backend) the Outcome has each phase's timesteps by LISP function
+    (:mod:`neuroceril.vm.profile`)."""
     from .world import goal_of
 
     start = world if world is not None else world_for_demo(demo)
     imi = Imitation(
-        demo, kb, backend, seed=seed, world=start, layout=layout, order=order, window=window
+        demo,
+        kb,
+        backend,
+        seed=seed,
+        world=start,
+        layout=layout,
+        order=order,
+        window=window,
+        profile=profile,
     )
     planned = imi.plan(start)
     first = list(planned.steps)
@@ -606,4 +627,5 @@ def imitate(
         first,
         imi.explanation,
         planned.intentions,
+        imi.profiles,
     )
