@@ -73,6 +73,9 @@
 
 (var AT NIL) (var OFFSET NIL) (var GRIPPING NIL) (var IDENTITY NIL) (var OPEN NIL)
 (var STATE NIL) (var ARM NIL) (var BELOW NIL) (var AVAILABLE NIL)
+(var HELD NIL)               ; object -> the gripper that holds it (GRIPPING reversed)
+(var FIXED NIL) (var CAPACITY NIL) (var DRAWER NIL) (var SWITCH NIL) (var HOUSING NIL)
+(var SLOT NIL)
 (defun get (obj p)           ; obj's p now, NIL when it has none
   (let ((tbl (gethash p WORLD))) (if tbl (gethash obj tbl) NIL)))
 (defun put (obj p v)         ; set obj's p, remembering the old value (no change: nothing)
@@ -80,11 +83,16 @@
     (if tbl NIL (progn (setq tbl (makehash)) (sethash p tbl WORLD)))
     (cond ((not (checkhash obj tbl))
            (setq TRAIL (cons (cons obj (cons p '<absent>)) TRAIL)) (sethash obj v tbl)
-           (if (eq p 'at) (below obj NIL v) NIL))
+           (moved obj p NIL v))
           ((eq (gethash obj tbl) v) NIL)
           (true (setq TRAIL (cons (cons obj (cons p (gethash obj tbl))) TRAIL))
-                (if (eq p 'at) (below obj (gethash obj tbl) v) NIL)
+                (moved obj p (gethash obj tbl) v)
                 (sethash obj v tbl)))))
+(defun moved (obj p from to) ; obj's p goes from `from` to `to`: keep BELOW and HELD
+  (cond ((eq p 'at) (below obj from to)) ((eq p 'gripping) (held obj from to)) (true NIL)))
+(defun held (g from to)      ; gripper g lets go of `from` and takes `to` (none: nothing)
+  (if (and from (not (eq from 'none))) (remhash from HELD) NIL)
+  (if (and to (not (eq to 'none))) (sethash to g HELD) NIL))
 (defun below (obj from to)   ; obj leaves place `from` for `to` (NIL: none)
   (if from (sethash from (drop-one obj (gethash from BELOW)) BELOW) NIL)
   (if to (sethash to (cons obj (gethash to BELOW)) BELOW) NIL))
@@ -93,9 +101,8 @@
       NIL
       (progn (restore (car TRAIL)) (setq TRAIL (cdr TRAIL)) (undo mark))))
 (defun restore (e)           ; e = (object property . old)
-  (if (eq (cadr e) 'at)
-      (below (car e) (gethash (car e) AT) (if (eq (cddr e) '<absent>) NIL (cddr e)))
-      NIL)
+  (moved (car e) (cadr e) (gethash (car e) (gethash (cadr e) WORLD))
+         (if (eq (cddr e) '<absent>) NIL (cddr e)))
   (if (eq (cddr e) '<absent>)
       (remhash (car e) (gethash (cadr e) WORLD))
       (sethash (car e) (cddr e) (gethash (cadr e) WORLD))))
@@ -111,7 +118,7 @@
 ; Reading a world: each fact as it comes, into tables of its own (LOADING), with its
 ; objects and what rests on what; the domains of kinds come from its facts when first
 ; asked (a plan that takes every demonstrated choice asks for none).
-(var FACTS NIL)              ; the facts read, newest first
+(var FACTS NIL)              ; the facts read: (object property value ...)
 (var LBELOW NIL)             ; BELOW of the world being read
 (var READY false)            ; are the domains made?
 (var VALUES NIL)             ; value -> true, of the world
@@ -119,37 +126,44 @@
   (print '<begin>)             ; (the machine's counts start again here)
   (setq LOADING (makehash)) (setq KNOWN (makehash)) (setq LBELOW (makehash))
   (setq OBJECTS NIL) (setq GRIPPERS NIL) (setq SWITCHES NIL) (setq FACTS NIL))
-(defun fact (c)
-  (let ((tbl (gethash (cadr c) LOADING)))
-    (if tbl NIL (progn (setq tbl (makehash)) (sethash (cadr c) tbl LOADING)))
-    (sethash (car c) (caddr c) tbl)
-    (setq FACTS (cons c FACTS))
-    (if (checkhash (car c) KNOWN) NIL
-        (progn (sethash (car c) true KNOWN) (setq OBJECTS (cons (car c) OBJECTS))))
-    (cond ((eq (cadr c) 'at) (sethash (caddr c) (cons (car c) (gethash (caddr c) LBELOW)) LBELOW))
-          ((eq (cadr c) 'arm) (setq GRIPPERS (cons (car c) GRIPPERS)))
-          ((eq (caddr c) 'DockSwitch) (setq SWITCHES (cons (car c) SWITCHES)))
-          (true NIL))))
+(defun facts (l)             ; l = (object property value ...), the world's facts
+  (if l (progn (fact (car l) (cadr l) (caddr l)) (facts (cdddr l))) NIL))
+(defun fact (o p v)
+  (if (checkhash p LOADING) NIL (sethash p (makehash) LOADING))
+  (sethash o v (gethash p LOADING))
+  (if (checkhash o KNOWN) NIL (progn (sethash o true KNOWN) (setq OBJECTS (cons o OBJECTS))))
+  (cond ((eq p 'at) (sethash v (cons o (gethash v LBELOW)) LBELOW))
+        ((eq p 'arm) (setq GRIPPERS (cons o GRIPPERS)))
+        ((eq v 'DockSwitch) (setq SWITCHES (cons o SWITCHES)))
+        (true NIL)))
 (defun loaded ()             ; the world read becomes WORLD
   (setq WORLD LOADING) (setq LOADING NIL) (setq TRAIL NIL) (setq BELOW LBELOW)
   (setq READY false)
-  (dolist (p '(gripping at offset open state identity arm))
+  (dolist (p '(gripping at offset open state identity arm fixed capacity drawer switch
+               housing slot))
     (if (gethash p WORLD) NIL (sethash p (makehash) WORLD)))
   (setq AT (gethash 'at WORLD)) (setq OFFSET (gethash 'offset WORLD))
   (setq GRIPPING (gethash 'gripping WORLD)) (setq IDENTITY (gethash 'identity WORLD))
   (setq OPEN (gethash 'open WORLD)) (setq STATE (gethash 'state WORLD))
   (setq ARM (gethash 'arm WORLD))
-  (setq AVAILABLE (gethash 'available WORLD)))
+  (setq AVAILABLE (gethash 'available WORLD))
+  (setq FIXED (gethash 'fixed WORLD)) (setq CAPACITY (gethash 'capacity WORLD))
+  (setq DRAWER (gethash 'drawer WORLD)) (setq SWITCH (gethash 'switch WORLD))
+  (setq HOUSING (gethash 'housing WORLD)) (setq SLOT (gethash 'slot WORLD))
+  (setq HELD (makehash))
+  (dolist (g GRIPPERS) (held g NIL (gethash g GRIPPING))))
 (defun domains ()            ; the kinds' domains, in the world's order (its facts')
   (setq READY true)
   (setq OBJECTS (reverse OBJECTS)) (setq GRIPPERS (reverse GRIPPERS))
   (setq SWITCHES (reverse SWITCHES))
   (setq VALUES (makehash)) (setq ANY NIL) (setq NUMBERS NIL)
-  (dolist (f (reverse FACTS)) (value (car f)) (value (caddr f)))
+  (values-in FACTS)
   (setq NUMBERS (reverse NUMBERS))
   (dolist (v '(2.0 1.0)) (if (checkhash v VALUES) NIL (setq NUMBERS (append NUMBERS (list v)))))
   (setq ANY (reverse ANY))
   (dolist (v '(true false)) (if (checkhash v VALUES) NIL (setq ANY (append ANY (list v))))))
+(defun values-in (l)         ; each fact's object and value, in the world's order
+  (if l (progn (value (car l)) (value (caddr l)) (values-in (cdddr l))) NIL))
 (defun value (v)             ; a value of the world, for the domains of kinds
   (if (checkhash v VALUES) NIL
       (progn (sethash v true VALUES)
@@ -182,26 +196,24 @@
 ;;; each requires, as the reason it is refused (NIL: it can run), and what it changes.
 
 (defun holding (g) (let ((v (gethash g GRIPPING))) (if (eq v 'none) NIL v)))
-(defun holder (obj) (holder-in obj GRIPPERS))
-(defun holder-in (obj gs)
-  (cond ((not gs) NIL) ((eq (gethash (car gs) GRIPPING) obj) (car gs)) (true (holder-in obj (cdr gs)))))
+(defun holder (obj) (gethash obj HELD))
 (defun drawer (o) (eq (gethash o IDENTITY) 'DockDrawer))
 (defun fixed (o)
   (let ((i (gethash o IDENTITY)))
-    (or (eq (get o 'fixed) 'true) (eq i 'DockCase) (eq i 'DockSlot) (eq i 'DockSwitch))))
+    (or (eq (gethash o FIXED) 'true) (eq i 'DockCase) (eq i 'DockSlot) (eq i 'DockSwitch))))
 (defun container (obj) (inside obj (gethash obj AT) OBJECTS))   ; the drawer obj is in
 (defun inside (obj cur fuel)
-  (cond ((not cur) (if (eq (gethash obj IDENTITY) 'DockSlot) (get obj 'drawer) NIL))
+  (cond ((not cur) (if (eq (gethash obj IDENTITY) 'DockSlot) (gethash obj DRAWER) NIL))
         ((not fuel) NIL)
         ((eq (gethash cur IDENTITY) 'DockDrawer) cur)
-        ((eq (gethash cur IDENTITY) 'DockSlot) (get cur 'drawer))
+        ((eq (gethash cur IDENTITY) 'DockSlot) (gethash cur DRAWER))
         (true (inside obj (gethash cur AT) (cdr fuel)))))
 (defun closed-in (obj)       ; the closed drawer obj is in, or NIL
   (let ((d (container obj))) (if (and d (not (eq (gethash d OPEN) 'true))) d NIL)))
 (defun lock (obj)            ; the switch that locks obj in its slot, or NIL
   (let ((slot (gethash obj AT)))
     (if (eq (gethash slot IDENTITY) 'DockSlot)
-        (let ((sw (get slot 'switch)))
+        (let ((sw (gethash slot SWITCH)))
           (cond ((not sw) NIL)
                 ((not (gethash sw STATE)) NIL)
                 ((eq (gethash sw STATE) 2.0) NIL)
@@ -250,13 +262,13 @@
           ((holder place) (list 'held-by place (holder place)))
           ((closed-in place) (list 'into-closed-drawer held (closed-in place)))
           ((and (eq (gethash place IDENTITY) 'DockSlot)
-                (<= (if (get place 'capacity) (get place 'capacity) 1)
+                (<= (if (gethash place CAPACITY) (gethash place CAPACITY) 1)
                     (occupants held (gethash place BELOW) 0)))
            (list 'full place))
           ((under place held OBJECTS) (list 'rests-on place held))
           (true NIL))))
 (defun drawer-refused (d place offset)
-  (cond ((and (get d 'housing) (not (eq place (get d 'housing)))) (list 'housing d (get d 'housing)))
+  (cond ((and (gethash d HOUSING) (not (eq place (gethash d HOUSING)))) (list 'housing d (gethash d HOUSING)))
         ((eq offset 'false) (closing-on d GRIPPERS))
         (true NIL)))
 (defun closing-on (d gs)     ; a gripper holding something inside drawer d, as a reason
@@ -269,7 +281,7 @@
   (cond ((holding g) (list 'press-holding g (holding g)))
         ((not (eq (gethash sw IDENTITY) 'DockSwitch)) (list 'not-a-switch sw))
         ((not (eq (type-of v) 'number)) (list 'not-a-number v))
-        ((closed-in (get sw 'slot)) (list 'switch-in-closed-drawer sw (closed-in (get sw 'slot))))
+        ((closed-in (gethash sw SLOT)) (list 'switch-in-closed-drawer sw (closed-in (gethash sw SLOT))))
         (true NIL)))
 
 (defun act (head)            ; what primitive `head` changes, through the trail
@@ -287,10 +299,6 @@
 ; paper accounting its head, on the interleaved order its timepoint (a tail of COUNTER,
 ; whose first number OBS maps to the head read there).
 (var OBS (makehash))         ; interleaved: timepoint number -> the action observed there
-(defun head-of (rec)
-  (cond ((eq (type-of (car rec)) 'cons) (car rec))
-        ((eq (type-of (car rec)) 'number) (gethash (car rec) OBS))
-        (true rec)))
 (defun leaves (rec acc)      ; rec's observed actions, in order, before acc
   (if (eq (type-of (car rec)) 'cons)
       (progn (dolist (k (cdr rec)) (setq acc (leaves k acc))) acc)
@@ -315,42 +323,38 @@
   (let ((goal NIL)) (dolist (a (leaves rec NIL)) (setq goal (sets a goal))) goal))
 (defun met (goal)            ; every fact holds, no object of it in a hand (empty: met)
   (cond ((not goal) true)
-        ((not (eq (get (caar goal) (cadr (car goal))) (cddr (car goal)))) false)
-        ((holder (caar goal)) false)
+        ((not (eq (gethash (caar goal) (gethash (cadr (car goal)) WORLD)) (cddr (car goal)))) false)
+        ((checkhash (caar goal) HELD) false)
         (true (met (cdr goal)))))
 (defun reached (goal) (if goal (met goal) false))   ; an empty goal says nothing
 
-; The intentions and their goals: TOPS, each (record goal own), and WHOLE. A table per
-; property of who sets each object's (COUNT: the record, or <many>) and its last value
-; (FINAL), so that a long demonstration costs a lookup a fact, not a walk of the goal.
-(var COUNT NIL) (var FINAL NIL)
-(var LAST NIL)               ; property -> object -> the record that sets it last
+; The intentions and their goals: TOPS, each (record goal own), and WHOLE. SETTERS keeps,
+; per property and object, (first-record last-record . last value) of those that set it
+; (a record sets a fact at most once), so that a long demonstration costs a lookup a fact,
+; not a walk of the goal: one table entry says who sets it, who last, and to what.
+(var SETTERS NIL)            ; property -> object -> (first last . value)
+(var KEYS NIL)               ; the goal facts, the first of each object's property, newest first
 (defun intentions (recs)
-  (setq HANDS (makehash)) (setq COUNT (makehash)) (setq FINAL (makehash))
-  (setq LAST (makehash))
-  (let ((tops NIL) (keys NIL))
-    (dolist (r recs)
-      (let ((goal (goal-of r)))
-        (dolist (f goal)
-          (let ((tbl (gethash (cadr f) COUNT)))
-            (if tbl NIL (progn (setq tbl (makehash)) (sethash (cadr f) tbl COUNT)
-                               (sethash (cadr f) (makehash) FINAL)
-                               (sethash (cadr f) (makehash) LAST)))
-            (sethash (car f) r (gethash (cadr f) LAST))
-            (if (checkhash (car f) tbl)
-                (sethash (car f) '<many> tbl)
-                (progn (sethash (car f) r tbl) (setq keys (cons f keys))))
-            (sethash (car f) (cddr f) (gethash (cadr f) FINAL))))
-        (setq tops (cons (cons r goal) tops))))
-    (setq WHOLE NIL)
-    (dolist (f keys)
-      (setq WHOLE (cons (cons (car f) (cons (cadr f) (gethash (car f) (gethash (cadr f) FINAL))))
-                        WHOLE)))
+  (setq HANDS (makehash)) (setq SETTERS (makehash)) (setq KEYS NIL) (setq TOPS NIL)
+  (dolist (p '(at offset open state)) (sethash p (makehash) SETTERS))   ; those `sets` sets
+  (dolist (r recs) (setq TOPS (cons (cons r (noted (goal-of r) r)) TOPS)))
+  (setq WHOLE NIL)
+  (dolist (f KEYS) (setq WHOLE (cons (cons (car f) (cons (cadr f) (cddr (setter f)))) WHOLE)))
+  (let ((tops TOPS))
     (setq TOPS NIL)
     (dolist (x tops) (setq TOPS (cons (list (car x) (cdr x) (own (car x) (cdr x))) TOPS)))))
+(defun setter (f) (gethash (car f) (gethash (cadr f) SETTERS)))   ; f = (object property . v)
+(defun noted (goal r)        ; goal, its facts noted as r's
+  (dolist (f goal) (note-fact f r (gethash (cadr f) SETTERS)))
+  goal)
+(defun note-fact (f r tbl)
+  (if (checkhash (car f) tbl)
+      (sethash (car f) (cons (car (gethash (car f) tbl)) (cons r (cddr f))) tbl)
+      (progn (sethash (car f) (cons r (cons r (cddr f))) tbl) (setq KEYS (cons f KEYS)))))
 (defun own (r goal)          ; the facts of goal that only r sets
   (cond ((not goal) NIL)
-        ((eq (gethash (caar goal) (gethash (cadr (car goal)) COUNT)) r) (cons (car goal) (own r (cdr goal))))
+        ((eq (car (setter (car goal))) (cadr (setter (car goal))))
+         (cons (car goal) (own r (cdr goal))))
         (true (own r (cdr goal)))))
 
 ;;; The search.
@@ -583,7 +587,7 @@
         (true (resume-at (cdr tops) seen))))
 (defun shown-done (goal r acc)   ; <none>: r sets no fact last; else do they all hold?
   (cond ((not goal) acc)
-        ((not (eq (gethash (caar goal) (gethash (cadr (car goal)) LAST)) r)) (shown-done (cdr goal) r acc))
+        ((not (eq (cadr (setter (car goal))) r)) (shown-done (cdr goal) r acc))
         ((not (eq (get (caar goal) (cadr (car goal))) (cddr (car goal)))) false)
         ((holder (caar goal)) false)
         (true (shown-done (cdr goal) r true))))

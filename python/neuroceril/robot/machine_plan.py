@@ -160,12 +160,13 @@ _SERVE = """(loop (let ((s (read)))
                (cond (LOADING (fact s)) (SEEING (setq SEEN (cons s SEEN))) (true (note s))))
               ((eq s 'explain) (explanation))
               ((eq s 'begin) (start))
-              ((eq s 'world) (loading))
+              ((eq s 'world) (loading) (setq FACTS (read)) (facts FACTS))
               ((eq s 'plan) (planning (cover)))
               ((eq s 'did) (did (read)))
               ((eq s 'look) (look)))))"""
 
-# The explanation's top-level records, first first: on the paper accounting's timeline
+# The explanation's top-level records, first first (and a record's head: on the paper
+# accounting ceril.lisp's head-of): on the paper accounting's timeline
 # (its parsimony pointers back from the last timepoint); on the interleaved order the
 # cheapest configuration's cover with its open hypotheses abandoned (as the program's
 # show-best), in the order of the records' first actions.
@@ -177,7 +178,11 @@ _COVER = {
       (walk-back (gethash '<from> tp) (cons (gethash '<best> tp) acc))
       acc))""",
     # (configuration: (gain open . cover), the best the one of most gain: as show-best)
-    "interleaved": """(defun cover ()
+    "interleaved": """(defun head-of (rec)      ; an observation is named by its timepoint
+  (cond ((eq (type-of (car rec)) 'cons) (car rec))
+        ((eq (type-of (car rec)) 'number) (gethash (car rec) OBS))
+        (true rec)))
+(defun cover ()
   (let ((b (car CONFIGS)) (recs NIL) (out NIL))
     (dolist (c CONFIGS) (if (before (car b) (car c)) (setq b c) NIL))
     (dolist (r (cddr b)) (setq recs (cons r recs)))
@@ -246,15 +251,16 @@ def _atom(v: Value) -> Any:
 
 
 def world_facts(world: World) -> list[Any]:
-    """The world as the machine reads it: `world`, then one (object property value) fact
-    per property (a slot's capacity as an integer)."""
-    out: list[Any] = [Symbol("world")]
+    """The world as the machine reads it: `world`, then one list of its facts, object
+    property value after object property value, one per property (a slot's capacity as
+    an integer): one read for the whole world."""
+    out: list[Any] = []
     for obj, props in world.objects.items():
         for p, v in props.items():
             if p == "capacity":
                 v = world.slot_capacity(obj)
-            out.append(SList([_atom(obj), _atom(p), _atom(v)]))
-    return out
+            out += [_atom(obj), _atom(p), _atom(v)]
+    return [Symbol("world"), SList(out)]
 
 
 @dataclass(frozen=True)
