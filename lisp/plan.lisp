@@ -35,9 +35,10 @@
 ;
 ; Data:  way      (type types arity kinds test match . effects)  kinds: the
 ;                 parameters'; test: (lambda (bs) ...) of the constraints bound at the
-;                 start, or NIL; match: (lambda (args kids) ...) do the demonstrated
-;                 children, in the way's order, show the intention's arguments where its
-;                 effects take them (in an unordered group: which discard was whose)
+;                 start, or NIL; match: (lambda (args kids) ...) are the demonstrated
+;                 children the way's effects, in its order (their number and types), and
+;                 do they show the intention's arguments where its effects take them (in
+;                 an unordered group: which discard was whose)
 ;        effect   (kinds prefs test head)   kinds: of the variables it binds first;
 ;                 prefs: (lambda (kid-head) ...) their demonstrated values; head:
 ;                 (lambda (bs) ...) the subtask
@@ -78,18 +79,18 @@
 (var SLOT NIL)
 (defun get (obj p)           ; obj's p now, NIL when it has none
   (let ((tbl (gethash p WORLD))) (if tbl (gethash obj tbl) NIL)))
-(defun put (obj p v)         ; set obj's p, remembering the old value (no change: nothing)
+(defun put (obj p v)         ; set obj's p, remembering the old value (no change: nothing);
+                             ; a place changed keeps BELOW, a grip HELD
   (let ((tbl (gethash p WORLD)))
     (if tbl NIL (progn (setq tbl (makehash)) (sethash p tbl WORLD)))
     (cond ((not (checkhash obj tbl))
            (setq TRAIL (cons (cons obj (cons p '<absent>)) TRAIL)) (sethash obj v tbl)
-           (moved obj p NIL v))
+           (if (eq p 'at) (below obj NIL v) (if (eq p 'gripping) (held obj NIL v) NIL)))
           ((eq (gethash obj tbl) v) NIL)
           (true (setq TRAIL (cons (cons obj (cons p (gethash obj tbl))) TRAIL))
-                (moved obj p (gethash obj tbl) v)
+                (if (eq p 'at) (below obj (gethash obj tbl) v)
+                    (if (eq p 'gripping) (held obj (gethash obj tbl) v) NIL))
                 (sethash obj v tbl)))))
-(defun moved (obj p from to) ; obj's p goes from `from` to `to`: keep BELOW and HELD
-  (cond ((eq p 'at) (below obj from to)) ((eq p 'gripping) (held obj from to)) (true NIL)))
 (defun held (g from to)      ; gripper g lets go of `from` and takes `to` (none: nothing)
   (if (and from (not (eq from 'none))) (remhash from HELD) NIL)
   (if (and to (not (eq to 'none))) (sethash to g HELD) NIL))
@@ -101,8 +102,11 @@
       NIL
       (progn (restore (car TRAIL)) (setq TRAIL (cdr TRAIL)) (undo mark))))
 (defun restore (e)           ; e = (object property . old)
-  (moved (car e) (cadr e) (gethash (car e) (gethash (cadr e) WORLD))
-         (if (eq (cddr e) '<absent>) NIL (cddr e)))
+  (cond ((eq (cadr e) 'at)
+         (below (car e) (gethash (car e) AT) (if (eq (cddr e) '<absent>) NIL (cddr e))))
+        ((eq (cadr e) 'gripping)
+         (held (car e) (gethash (car e) GRIPPING) (if (eq (cddr e) '<absent>) NIL (cddr e))))
+        (true NIL))
   (if (eq (cddr e) '<absent>)
       (remhash (car e) (gethash (cadr e) WORLD))
       (sethash (car e) (cddr e) (gethash (cadr e) WORLD))))
@@ -411,7 +415,7 @@
     (dolist (w ways)
       (cond (done NIL)
             ((not kids) (setq later (cons w later)))
-            ((and (fits kids (cadr w)) ((car (cdr (cdr (cdddr w)))) (cdr head) kids))
+            (((car (cdr (cdr (cdddr w)))) (cdr head) kids)
              (if (begin w head demo kids ag) (setq done true) NIL))
             (true (setq later (cons w later)))))
     (if done true (others head demo (reverse later) ag))))
@@ -419,18 +423,17 @@
   (cond ((not ways) false)
         ((begin (car ways) head demo NIL ag) true)
         (true (others head demo (cdr ways) ag))))
-(defun agree (given shown)   ; a demonstrated argument where the intention's is given
-  (or (eq given '<free>) (eq given shown)))
-(defun fits (kids types)     ; do the demonstrated children have the way's effect types?
-  (cond ((not kids) (not types))
-        ((not types) false)
-        ((eq (car (head-of (car kids))) (car types))
-         (fits (cdr kids) (cdr types)))
-        (true false)))
 (defun begin (w head demo kids ag)   ; w = (type types arity kinds test match . effects)
-  (if (same-length (cdr head) (caddr w))
-      (params (cdr head) (cadddr w) (cdr (head-of demo)) NIL w kids TRAIL ag)
-      (progn (note-why (list 'arity head)) false)))
+  (bound (given (cdr head) (caddr w) NIL) w head demo kids ag))
+(defun bound (bs w head demo kids ag)   ; bs: the arguments given, <free> or <arity>
+  (cond ((eq bs '<arity>) (note-why (list 'arity head)) false)
+        ((eq bs '<free>) (params (cdr head) (cadddr w) (cdr (head-of demo)) NIL w kids TRAIL ag))
+        (true (effects bs w kids TRAIL ag))))
+(defun given (args arity bs) ; the bindings of args when none is free (else <free>) and
+  (cond ((not args) (if arity '<arity> bs))   ; they are as many as the way's (<arity>)
+        ((not arity) '<arity>)
+        ((eq (car args) '<free>) (if (same-length args arity) '<free> '<arity>))
+        (true (given (cdr args) (cdr arity) (cons (car args) bs)))))
 (defun same-length (a b)
   (cond ((not a) (not b)) ((not b) false) (true (same-length (cdr a) (cdr b)))))
 (defun params (args kinds prefs bs w kids mark ag)   ; bind the parameters, a free one chosen
@@ -438,16 +441,15 @@
         ((not (eq (car args) '<free>)) (params (cdr args) (cdr kinds) (cdr prefs) (cons (car args) bs) w kids mark ag))
         (true (choose (car kinds) (car prefs)
                       (lambda (v) (params (cdr args) (cdr kinds) (cdr prefs) (cons v bs) w kids mark ag))))))
-(defun holds (test bs)       ; the constraints bound now (NIL: none), read at *mark*
-  (if test (test bs) true))
+; A way's or an effect's test: the constraints bound there (NIL: none), read at *mark*.
 (defun effects (bs w kids mark ag)
   (setq *mark* mark)
-  (if (holds (car (cdr (cdddr w))) bs)
+  (if (if (car (cdr (cdddr w))) ((car (cdr (cdddr w))) bs) true)
       (seek (cons (list '<eff> (cdr (cdr (cdr (cdddr w)))) bs kids mark) ag))
       (progn (note-why (list 'constraint-of (car w))) false)))
 (defun next-effect (item ag) ; item = (<eff> effects bs kids mark)
   (let ((e (car (cadr item))) (kids (cadddr item)))
-    (frees (car e) ((cadr e) (if kids (head-of (car kids)) NIL)) (caddr item) e (cdr (cadr item))
+    (frees (car e) (if (cadr e) ((cadr e) (if kids (head-of (car kids)) NIL)) NIL) (caddr item) e (cdr (cadr item))
            kids (car (cdr (cdddr item))) ag)))
 (defun frees (kinds prefs bs e rest kids mark ag)    ; bind the effect's new variables
   (if kinds
@@ -455,7 +457,7 @@
               (lambda (v) (frees (cdr kinds) (cdr prefs) (cons v bs) e rest kids mark ag)))
       (progn
         (setq *mark* mark)
-        (if (holds (caddr e) bs)
+        (if (if (caddr e) ((caddr e) bs) true)
             (seek (cons (cons '<task> (cons ((cadddr e) bs) (car kids)))
                         (if rest (cons (list '<eff> rest bs (cdr kids) mark) ag) ag)))
             (progn (note-why (list 'constraint-at (car ((cadddr e) bs)))) false)))))

@@ -108,14 +108,15 @@ def _way(s: Schema, order: Sequence[int], kinds: dict[str, str]) -> str:
         e = s.effects[i]
         fresh = list(dict.fromkeys(p for p in e.params if p not in bound))
         prefs = " ".join(_nth(e.params.index(p) + 1, "kh") for p in fresh)
+        # (an effect that binds nothing new has no preferences to read: NIL, not called)
+        prefer = f"(lambda (kh) (list {prefs}))" if fresh else "NIL"
         bound = list(reversed(fresh)) + bound
         now = [c for c in waiting if constraint_variables(c) <= set(bound)]
         waiting = [c for c in waiting if c not in now]
         args = " ".join(_nth(bound.index(p), "bs") for p in e.params)
         kinds_ = " ".join(kinds.get(p, "any") for p in fresh)
         effects.append(
-            f"(list '({kinds_}) (lambda (kh) (list {prefs})) {_test(now, bound)}"
-            f" (lambda (bs) (list '{e.type} {args})))"
+            f"(list '({kinds_}) {prefer} {_test(now, bound)} (lambda (bs) (list '{e.type} {args})))"
         )
     types = " ".join(s.effects[i].type for i in order)
     arity = " ".join("_" for _ in s.params)
@@ -126,19 +127,35 @@ def _way(s: Schema, order: Sequence[int], kinds: dict[str, str]) -> str:
     )
 
 
+def _cdrs(n: int, x: str) -> str:
+    """The expression for list x without its first n elements."""
+    for _ in range(n):
+        x = f"(cdr {x})"
+    return x
+
+
 def _match(s: Schema, order: Sequence[int]) -> str:
-    """Do demonstrated children (records, in `order`) show the intention's arguments
-    (`args`) where the schema's effects take its parameters? The test that pairs each
-    child of an unordered group with its effect, as plan.py's _matches does."""
-    tests = []
+    """Are the demonstrated children (records, newest last) the schema's effects in
+    `order` -- as many, of the same types -- and do they show the intention's arguments
+    (`args`) where the effects take its parameters? The test that pairs each child of
+    an unordered group with its effect, as plan.py's _matches does."""
+    n = len(order)
+    # each child's head once (a call of head-of costs more than any test), read by an
+    # inner closure, and the tests written out (a call of `agree` costs more than its
+    # test)
+    heads = [f"h{k}" for k in range(n)]
+    tests = [f"(eq (car h{k}) '{s.effects[i].type})" for k, i in enumerate(order)]
     for k, i in enumerate(order):
         for j, p in enumerate(s.effects[i].params):
             if p in s.params:
-                shown = _nth(j + 1, f"(head-of {_nth(k, 'kids')})")
-                tests.append(f"(agree {_nth(s.params.index(p), 'args')} {shown})")
-    if not tests:
-        return "(lambda (args kids) true)"
-    return f"(lambda (args kids) (and {' '.join(tests)}))"
+                given = _nth(s.params.index(p), "args")
+                tests.append(f"(or (eq {given} '<free>) (eq {given} {_nth(j + 1, f'h{k}')}))")
+    inner = f"(lambda ({' '.join(heads)}) (and {' '.join(tests)}))"
+    kids = " ".join(f"(head-of {_nth(k, 'kids')})" for k in range(n))
+    return (
+        f"(lambda (args kids) (and {_cdrs(n - 1, 'kids')} (not {_cdrs(n, 'kids')})"
+        f" ({inner} {kids})))"
+    )
 
 
 def planning_tables(kb: KB) -> str:
