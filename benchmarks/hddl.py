@@ -48,7 +48,7 @@ sys.path.insert(0, str(Path(__file__).resolve().parent))
 import common  # noqa: E402
 from neuroceril.formats.errors import FormatError  # noqa: E402
 from neuroceril.formats.hddl import parse_domain, parse_plan, parse_problem  # noqa: E402
-from neuroceril.formats.hddl_import import Imported, import_hddl  # noqa: E402
+from neuroceril.formats.hddl_import import Imported, import_hddl, nullable_tasks  # noqa: E402
 from neuroceril.inference import baseline  # noqa: E402
 from neuroceril.inference.infer import explain  # noqa: E402
 from neuroceril.vm.machine import MachineError  # noqa: E402
@@ -132,23 +132,41 @@ class DomainResult:
     neural: tuple[str, int, bool, bool, int] | None = None  # plan, actions, same, top, ts
 
 
-def _roots_tile(chart: baseline.Chart, roots: list[str]) -> bool:
-    """Do records of the chart with the root tasks' labels, in order, tile the plan?"""
+def _roots_tile(chart: baseline.Chart, roots: list[str], optional: set[int]) -> set[int]:
+    """How many of the root tasks, in order, records of the chart with their labels
+    may tile the plan with: every root once, but those in `optional` (a task that may
+    decompose into nothing, where the plan does not say) may be left out."""
     by_start: dict[int, dict[str, set[int]]] = defaultdict(lambda: defaultdict(set))
     for node in chart.nodes():
         by_start[node.start][node.label()].add(node.end)
-    reach = {0}
-    for label in roots:
-        reach = {e for t in reach for e in by_start[t].get(label, ())}
-        if not reach:
-            return False
-    return chart.n in reach
+    reach = {(0, 0)}  # (timepoint, roots used)
+    for k, label in enumerate(roots):
+        nxt = {(e, u + 1) for t, u in reach for e in by_start[t].get(label, ())}
+        reach = nxt | (reach if k in optional else set())
+    return {u for t, u in reach if t == chart.n}
 
 
-def run_plan(imp: Imported, plan: str) -> PlanResult:
-    """Explain one imported plan on the emulated backend and judge it with the baseline."""
+def _matches(top: list[str], roots: list[str], optional: set[int]) -> bool:
+    """Is `top` the root tasks in order, some of those in `optional` left out?"""
+    ways = {0}  # how many of top are matched
+    for k, label in enumerate(roots):
+        nxt = {i + 1 for i in ways if i < len(top) and top[i] == label}
+        ways = nxt | (ways if k in optional else set())
+    return len(top) in ways
+
+
+def run_plan(imp: Imported, plan: str, nullable: set[str]) -> PlanResult:
+    """Explain one imported plan on the emulated backend and judge it with the baseline.
+    Where the plan gives no decomposition, a root task of a `nullable` task may have
+    decomposed into nothing: it may be missing from the explanation."""
     demo, kb, truth = imp.demo, imp.kb, imp.truth
-    roots = [r for r in truth["root_tasks"] if r not in set(truth["empty_root_tasks"] or [])]
+    empty = truth["empty_root_tasks"]
+    roots = [r for r in truth["root_tasks"] if r not in set(empty or [])]
+    optional = (
+        set()
+        if empty is not None
+        else {k for k, r in enumerate(roots) if r.split("(")[0] in nullable}
+    )
     inf = explain(demo, kb, "emulated")
     if not inf.ok:
         raise MachineError(inf.stop_message)
@@ -158,7 +176,7 @@ def run_plan(imp: Imported, plan: str) -> PlanResult:
     try:
         chart = baseline.build_chart(demo, kb, max_records=MAX_RECORDS)
         best, _, _ = baseline._tables(chart)
-        truth_min = best[0] == len(roots) and _roots_tile(chart, roots)
+        truth_min = best[0] in _roots_tile(chart, roots, optional)
         result = baseline.Explanation(demo.name, len(demo.actions), best[0], [], 0, chart)
         machine_min = not baseline.verify(demo, kb, inf.trees, result=result)
     except baseline.BaselineLimitError:
@@ -166,7 +184,7 @@ def run_plan(imp: Imported, plan: str) -> PlanResult:
     return PlanResult(
         plan,
         len(demo.actions),
-        top == roots,
+        _matches(top, roots, optional),
         truth_min,
         machine_min,
         inf.run.metrics["timesteps"],
@@ -176,10 +194,11 @@ def run_plan(imp: Imported, plan: str) -> PlanResult:
     )
 
 
-def load(corpus: Corpus, plan: str, dom: str, prob: str) -> Imported:
+def load(corpus: Corpus, plan: str, dom: str, prob: str) -> tuple[Imported, set[str]]:
+    """The plan imported, and the domain's nullable tasks."""
     d = parse_domain(corpus.show(corpus.domains, _in_domains(dom)), dom)
     p = parse_problem(corpus.show(corpus.domains, _in_domains(prob)), d, prob)
-    return import_hddl(d, p, parse_plan(corpus.show(corpus.plans, plan), plan))
+    return import_hddl(d, p, parse_plan(corpus.show(corpus.plans, plan), plan)), nullable_tasks(d)
 
 
 def select(rows: list[tuple[str, str, str, int]], max_plans: int, max_actions: int) -> list[Any]:
@@ -240,14 +259,14 @@ def main() -> int:
         if r.stopped:
             continue
         try:
-            imp = load(corpus, plan, dom, prob)
+            imp, nullable = load(corpus, plan, dom, prob)
         except FormatError as exc:
             if not r.plans:
                 r.stopped = str(exc)
             continue
         try:
-            r.plans.append(run_plan(imp, Path(plan).name))
-        except MachineError as exc:
+            r.plans.append(run_plan(imp, Path(plan).name, nullable))
+        except (MachineError, FormatError) as exc:
             r.failed.append(f"{Path(plan).name}: {exc}")
     if args.neural_max_actions > 0:
         todo = [r for r in res.values() if r.plans]
@@ -256,6 +275,9 @@ def main() -> int:
             if pr.actions > args.neural_max_actions or pr.imported is None:
                 continue
             inf = explain(pr.imported.demo, pr.imported.kb, "neural")
+            if not inf.ok:
+                r.failed.append(f"{pr.plan} on the neural backend: {inf.stop_message}")
+                continue
             roots = [t.label() for t in pr.trees]
             top = [t.label() for t in inf.trees]
             r.neural = (

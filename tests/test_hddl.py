@@ -21,7 +21,7 @@ from neuroceril.formats.hddl import (
     read_hddl,
 )
 from neuroceril.formats.hddl_import import import_hddl
-from neuroceril.formats.kb import load_kb
+from neuroceril.formats.kb import format_kb, load_kb, parse_kb
 from neuroceril.formats.reader import pos_of, to_source
 
 DATA = REPO / "tests" / "data" / "hddl"
@@ -369,23 +369,6 @@ ERRORS = [
         "unknown type 'place'",
     ),
     # what the formats cannot express
-    (
-        "domain",
-        "(truck-at ?t ?l) (not (road ?l depot))",
-        "(not (road ?l depot))",
-        "(not (road ?l depot))",
-        "domain.methods.m-prepare",
-        "variable ?l of method 'm-prepare' is bound by no subtask and no functional "
-        "precondition names it",
-    ),
-    (
-        "domain",
-        ":task (prepare ?t)",
-        ":task (prepare ?l)",
-        "(prepare ?l)",
-        "domain.methods.m-prepare",
-        "task parameter ?l of method 'm-prepare' is bound by no subtask",
-    ),
     (
         "domain",
         "(get-to ?t ?to) (unload ?t ?p ?to)",
@@ -826,3 +809,98 @@ def test_a_unary_predicate_true_of_one_object_at_a_time(tmp_path: Path):
         "(and (and (try (prop '_world 'rloc)) (not (eq (try (prop '_world 'rloc)) 'none))) "
         "(not (eq (try (prop (try (prop '_world 'rloc)) 'lit)) 'true)))"
     )
+
+
+# ------------------------------------------------- variables found from the world
+
+LAMPS = {k: DATA / f"lamps-{k}.hddl" for k in ("domain", "problem")}
+LAMPS_PLAN = DATA / "lamps-plan.txt"
+
+
+def _lamps(tmp_path: Path, plan: str | None = None):
+    path = LAMPS_PLAN
+    if plan is not None:
+        path = tmp_path / "plan.txt"
+        path.write_text(plan)
+    return _import(LAMPS["domain"], LAMPS["problem"], path)
+
+
+def _explained(imp):
+    """The machine's trees of an imported plan, and what the baseline says of them."""
+    from neuroceril.inference import baseline
+    from neuroceril.inference.infer import explain
+
+    inf = explain(imp.demo, imp.kb, "emulated")
+    assert inf.ok, inf.stop_message
+    return inf.trees, baseline.verify(imp.demo, imp.kb, inf.trees)
+
+
+def test_the_importer_finds_a_task_parameter_no_subtask_binds_from_the_world(tmp_path: Path):
+    imp = _lamps(tmp_path)
+    light, dim = imp.kb.schemas
+    # ?r (a task parameter) and ?y (read by the precondition only) are found
+    assert light.finds == (("?r", ("room",)),) and dim.finds == (("?y", ("lamp",)),)
+    text = format_kb(imp.kb)
+    assert "(schema (light-room ?r)\n  (find ?r room)\n  (effect (switch-on ?x)" in text
+    assert parse_kb(text).schemas == imp.kb.schemas
+    trees, problems = _explained(imp)
+    assert [t.label() for t in trees] == imp.truth["root_tasks"] == ["light-room(hall)", "dim(l3)"]
+    assert problems == []
+
+
+def test_several_values_are_several_hypotheses_and_none_fails(tmp_path: Path):
+    from neuroceril.inference import baseline
+
+    # l2 is in the hall and in the kitchen: switching it on lights either
+    imp = _lamps(tmp_path, "==>\n0 switch-on l2\n1 switch-off l3\n<==\n")
+    chart = baseline.build_chart(imp.demo, imp.kb)
+    rooms = sorted(n.label() for n in chart.nodes() if n.type == "light-room")
+    assert rooms == ["light-room(hall)", "light-room(kitchen)"]
+    trees, problems = _explained(imp)
+    assert trees[0].label() in rooms and problems == []
+    # dim needs another lamp lit where it starts: before anything is switched on, none
+    # is, so no dim is hypothesised; after l1 is, one is
+    imp = _lamps(tmp_path, "==>\n0 switch-off l3\n1 switch-on l1\n<==\n")
+    trees, problems = _explained(imp)
+    assert [t.label() for t in trees] == ["switch-off(l3)", "light-room(hall)"]
+    assert problems == []
+    assert not [n for n in baseline.build_chart(imp.demo, imp.kb).nodes() if n.type == "dim"]
+
+
+def test_find_in_a_kb_file_and_its_errors():
+    kb = parse_kb(
+        "(schema (go t l) (find l Place Depot) (effect (drive t x))"
+        " (effect (wait t) (eq (try (prop t 'at)) l)))"
+    )
+    assert kb.schemas[0].finds == (("l", ("Place", "Depot")),)
+    assert parse_kb(format_kb(kb)).schemas == kb.schemas
+    bad = {
+        "(schema (go t l) (find l) (effect (drive t x)))": (
+            "1:18: schemas[0].finds[0]: expected (find VAR KIND ...)"
+        ),
+        "(schema (go t x) (find x A) (effect (drive t x)))": (
+            "1:24: schemas[0].finds[0]: variable 'x' is bound by an effect"
+        ),
+        "(schema (go t l) (find l A) (find l B) (effect (drive t x)))": (
+            "1:35: schemas[0].finds[1]: 'l' is found twice"
+        ),
+        "(schema (go t l) (effect (drive t x)))": (
+            "1:15: schemas[0].cause.params[1]: cause parameter 'l' does not occur in any "
+            "effect (nor is it found"
+        ),
+    }
+    for text, message in bad.items():
+        with pytest.raises(FormatError) as exc:
+            parse_kb(text, "x.kb")
+        assert str(exc.value).startswith(f"x.kb:{message}"), str(exc.value)
+
+
+def test_too_many_ways_to_find_values_is_a_named_error(tmp_path: Path, monkeypatch):
+    from neuroceril.inference import infer
+
+    imp = _lamps(tmp_path)
+    monkeypatch.setattr(infer, "MAX_GROUNDED", 2)
+    with pytest.raises(
+        FormatError, match=r"schema 'dim' finds \?y among 3 objects: 3 ways; at most 2"
+    ):
+        infer.explain(imp.demo, imp.kb, "emulated")

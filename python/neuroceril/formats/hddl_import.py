@@ -475,14 +475,22 @@ def _schema(d: Domain, enc: Encoding, m: Method, keep: list[int]) -> Schema:
         for (_, t), v in zip(_declared(d, a.name), params):
             covered.setdefault(v, []).append(t)
     left = " left once the empty ones are dropped"
-    for j, v in enumerate(cparams):
-        if v not in bound:
-            raise _Unexpressible(
-                m.task.pos,
-                f"task parameter {m.task.args[j]} of method '{m.name}' is bound by no "
-                "subtask" + (left if len(keep) < len(subs) else ""),
-            )
-    env: dict[str, Any] = {v: Symbol(v) for v in bound}
+    # A variable no subtask binds is found from the world, as a planner binds it: one
+    # of the objects of its type at the intention's start that satisfy the precondition
+    # (a task parameter: each such object a hypothesis; kb/README.md, "Variables found
+    # from the world"). A task parameter first; the others where no functional
+    # precondition names them.
+    found: dict[str, tuple[str, ...]] = {}
+
+    def kinds_of(v: str) -> tuple[str, ...]:
+        const = next((c for c, n in named.items() if n == v), None)
+        t = d.constants.get(const, ROOT_TYPE) if const is not None else m.params.get(v, ROOT_TYPE)
+        return tuple(sorted(d.subtypes(t)))
+
+    for v in cparams:
+        if v not in bound and v not in found:
+            found[v] = kinds_of(v)
+    env: dict[str, Any] = {v: Symbol(v) for v in [*bound, *found]}
     conds = _conjuncts(m.precondition) + _conjuncts(m.network.constraints)
     # Find unbound variables from functional preconditions, until nothing more is found.
     defining: dict[int, Any] = {}
@@ -535,15 +543,15 @@ def _schema(d: Domain, enc: Encoding, m: Method, keep: list[int]) -> Schema:
             if more:
                 parts.append(_translate(c, env, enc))
             continue
-        missing = sorted(v for v in _formula_vars(c) if v not in env)
-        if missing:
-            raise _Unexpressible(
-                c[-1],
-                f"variable {missing[0]} of method '{m.name}' is bound by no subtask"
-                + (left if len(keep) < len(subs) else "")
-                + " and no functional precondition names it; the knowledge base cannot "
-                "choose a value from the world",
-            )
+        for v in sorted(v for v in _formula_vars(c) if v not in env):
+            if v not in m.params:
+                raise _Unexpressible(
+                    c[-1],
+                    f"variable {v} of method '{m.name}' is not a parameter of the method"
+                    + (left if len(keep) < len(subs) else ""),
+                )
+            found[v] = kinds_of(v)
+            env[v] = Symbol(v)
         parts.append(_translate(c, env, enc))
     for c in _empty_prefix(d, m, keep):
         # read where it can be; where not, the documented approximation: not checked
@@ -553,7 +561,7 @@ def _schema(d: Domain, enc: Encoding, m: Method, keep: list[int]) -> Schema:
             except _Unexpressible:
                 pass
     for v, t in m.params.items():
-        if v not in env or t == ROOT_TYPE:
+        if v not in env or t == ROOT_TYPE or v in found:  # a found one is of its kinds
             continue
         if any(d.is_subtype(ct, t) for ct in covered.get(v, [])):
             continue  # the subtask's own declared type already implies it
@@ -576,7 +584,7 @@ def _schema(d: Domain, enc: Encoding, m: Method, keep: list[int]) -> Schema:
                 f"most {MAX_UNORDERED} in any order (kb.MAX_ORDERS)",
             )
         groups = (tuple(range(len(effs))),)
-    return Schema(m.task.name, cparams, effs, groups)
+    return Schema(m.task.name, cparams, effs, groups, finds=tuple(found.items()))
 
 
 def _empty_prefix(d: Domain, m: Method, keep: list[int]) -> list[Formula]:
@@ -620,6 +628,11 @@ def _can_be_empty_otherwise(d: Domain, task: str) -> bool:
         and all(a.name in null for _, a in e.network.subtasks)
         for e in d.methods
     )
+
+
+def nullable_tasks(d: Domain) -> set[str]:
+    """The domain's tasks that some decomposition turns into no action at all."""
+    return _nullable(d)
 
 
 def _nullable(d: Domain) -> set[str]:

@@ -14,12 +14,16 @@ not nested) lets its effects occur in any order; ungrouped effects keep their pl
 admissible order (at most :data:`MAX_ORDERS` per schema, checked when the KB loads).
 
 Parameters are variables (symbols); a name repeated anywhere in a schema must unify with
-a single value.  Every cause parameter must occur in some effect, otherwise the inferred
-intention would have an unbound argument.  A constraint is an expression of the small
-constraint language below; it may use the schema's variables and the constants ``NIL``,
-``true`` and ``false`` (``nil`` is another spelling of ``NIL``: the parser reads it, quoted
-or not, as ``NIL``); it is evaluated (by :mod:`neuroceril.inference.baseline`) against the
-environment at the start time of the hypothesis, after all effects have been matched.
+a single value.  Every cause parameter must occur in some effect or be found from the
+world: ``(find VAR KIND ...)``, written before the effects, makes VAR (bound by no effect)
+one of the objects whose ``identity`` is one of the KINDs at the start of the intention,
+for which every constraint holds -- each such value of a cause parameter is a hypothesis
+of its own, and a variable only the constraints use needs one (``Schema.finds``).
+A constraint is an expression of the small constraint language below; it may use the
+schema's variables and the constants ``NIL``, ``true`` and ``false`` (``nil`` is another
+spelling of ``NIL``: the parser reads it, quoted or not, as ``NIL``); it is evaluated
+(by :mod:`neuroceril.inference.baseline`) against the environment at the start time of
+the hypothesis, after all effects have been matched.
 
 =========================  =================================================
 ``'x`` / ``(quote x)``     the symbol (or number) x
@@ -130,6 +134,13 @@ class Schema:
     effects: tuple[Effect, ...]
     groups: tuple[tuple[int, ...], ...] = ()
     pos: Pos | None = field(default=None, compare=False, repr=False)
+    # variables found from the world: (variable, the kinds its value may have), in the
+    # order written; bound by no effect (kb/README.md, "Variables found from the world")
+    finds: tuple[tuple[str, tuple[str, ...]], ...] = ()
+
+    def found(self) -> dict[str, tuple[str, ...]]:
+        """Return variable -> kinds of the variables found from the world."""
+        return dict(self.finds)
 
     def __post_init__(self) -> None:
         # a programmatic Schema must obey what parse_kb enforces: orders() relies on it
@@ -380,17 +391,33 @@ def _schema(ctx: _Ctx, form: Any, fld: str) -> Schema:
     if len(form) < 2:
         raise ctx.err(form, None, f"{fld}.cause", "missing cause (CAUSE PARAM ...)")
     ctype, cparams = _params(ctx, form[1], form, f"{fld}.cause", "cause")
-    if not form[2:]:
+    items = list(form[2:])
+    finds: list[tuple[str, tuple[str, ...]]] = []
+    while items and isinstance(items[0], list) and items[0] and is_symbol(items[0][0], "find"):
+        finds.append(_find(ctx, items.pop(0), form, f"{fld}.finds[{len(finds)}]"))
+    if not items:
         raise ctx.err(form, None, f"{fld}.effects", f"schema '{ctype}' has no effects")
-    raw, groups = _effect_items(ctx, form, fld, ctype)
+    raw, groups = _effect_items(ctx, form, fld, ctype, items)
     bound = {p for _, ps, _, _ in raw for p in ps}
+    for j, (v, _) in enumerate(finds):
+        if v in bound:
+            raise ctx.err(
+                form[2 + j][1],
+                form[2 + j],
+                f"{fld}.finds[{j}]",
+                f"variable '{v}' is bound by an effect; find is for a variable no effect binds",
+            )
+        if v in dict(finds[:j]):
+            raise ctx.err(form[2 + j][1], form[2 + j], f"{fld}.finds[{j}]", f"'{v}' is found twice")
+    bound |= {v for v, _ in finds}
     for j, p in enumerate(cparams):
         if p not in bound:
             raise ctx.err(
                 form[1][j + 1],
                 form,
                 f"{fld}.cause.params[{j}]",
-                f"cause parameter '{p}' does not occur in any effect",
+                f"cause parameter '{p}' does not occur in any effect (nor is it found: "
+                f"(find {p} KIND ...))",
             )
     effects = []
     for k, (etype, eparams, cons, ef) in enumerate(raw):
@@ -405,11 +432,28 @@ def _schema(ctx: _Ctx, form: Any, fld: str) -> Schema:
                 )
             _check_constraint(ctx, cons, bound, f"{fld}.effects[{k}].constraint", ef)
         effects.append(Effect(etype, eparams, cons, pos=pos_of(ef)))
-    return Schema(ctype, cparams, tuple(effects), tuple(groups), pos=pos_of(form))
+    return Schema(
+        ctype, cparams, tuple(effects), tuple(groups), pos=pos_of(form), finds=tuple(finds)
+    )
+
+
+def _find(ctx: _Ctx, f: list[Any], form: Any, fld: str) -> tuple[str, tuple[str, ...]]:
+    """One ``(find VAR KIND ...)`` form, checked: a variable and at least one kind."""
+    if len(f) < 3:
+        raise ctx.err(f, form, fld, "expected (find VAR KIND ...): a variable and its kinds")
+    v = f[1]
+    if not isinstance(v, Symbol) or v.name in CONSTANTS:
+        raise ctx.err(v, f, fld, "the variable found must be a symbol, not a constant")
+    kinds = []
+    for k in f[2:]:
+        if not isinstance(k, Symbol):
+            raise ctx.err(k, f, fld, "a kind is a symbol: an identity the value may have")
+        kinds.append(k.name)
+    return v.name, tuple(kinds)
 
 
 def _effect_items(
-    ctx: _Ctx, form: list[Any], fld: str, ctype: str
+    ctx: _Ctx, form: list[Any], fld: str, ctype: str, items: list[Any]
 ) -> tuple[list[_RawEffect], list[tuple[int, ...]]]:
     """A schema's effects, in the order written, and its unordered groups (the indices
     of their effects). Raises FormatError for a group nested, of fewer than 2 effects,
@@ -417,7 +461,7 @@ def _effect_items(
     raw: list[_RawEffect] = []
     groups: list[tuple[int, ...]] = []
     orders = 1
-    for item in form[2:]:
+    for item in items:
         if not (isinstance(item, list) and item and is_symbol(item[0], "unordered")):
             raw.append(_effect(ctx, item, form, f"{fld}.effects[{len(raw)}]"))
             continue
@@ -465,6 +509,8 @@ def format_kb(
         for c in (comments or {}).get(i, []):
             out.append(f"; {c}".rstrip())
         out.append(f"(schema ({' '.join((s.type, *s.params))})")
+        for v, kinds in s.finds:
+            out.append(f"  (find {' '.join((v, *kinds))})")
         starts = {g[0]: g for g in s.groups}
         k = 0
         while k < len(s.effects):

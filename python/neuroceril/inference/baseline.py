@@ -44,6 +44,7 @@ constraint, the constraint counts as not satisfied (the hypothesis is abandoned)
 
 from __future__ import annotations
 
+import itertools
 from collections import Counter
 from collections.abc import Iterable, Iterator, Mapping, Sequence
 from dataclasses import dataclass, field
@@ -380,11 +381,53 @@ class _ChartBuilder:
             nxt = _Hyp(hyp.schema, hyp.order, hyp.k + 1, b, hyp.start, children, deferred, mask)
             self.waiting.setdefault(node.end, []).append(nxt)
             return
-        assert not deferred  # every variable is bound once all effects matched
-        args = tuple(b[p] for p in hyp.schema.params)
-        if len(children) == 1 and _in_unary_chain(children[0], hyp.schema.type, args):
-            return  # a cycle of one-effect schemas would otherwise never terminate
-        self.process(Node(hyp.schema.type, args, hyp.start, node.end, children, hyp.schema, mask))
+        if hyp.schema.finds:
+            complete = self._found(hyp, b, deferred)
+        else:
+            assert not deferred  # every variable is bound once all effects matched
+            complete = [b]
+        for b in complete:
+            args = tuple(b[p] for p in hyp.schema.params)
+            if len(children) == 1 and _in_unary_chain(children[0], hyp.schema.type, args):
+                continue  # a cycle of one-effect schemas would otherwise never terminate
+            self.process(
+                Node(hyp.schema.type, args, hyp.start, node.end, children, hyp.schema, mask)
+            )
+
+    def _found(
+        self, hyp: _Hyp, b: dict[str, Value], deferred: tuple[int, ...]
+    ) -> list[dict[str, Value]]:
+        """The bindings that complete a hypothesis whose schema finds variables from the
+        world: each value of the cause's found variables among the objects of their kinds
+        at the intention's start, for which some value of the other found variables makes
+        every constraint left hold (kb/README.md, "Variables found from the world")."""
+        env = self.states[hyp.start]
+        kinds = hyp.schema.found()
+
+        def of_kind(v: str) -> list[Value]:
+            want = kinds[v]
+            return [
+                o
+                for o, props in env.items()
+                if "identity" in props and any(same_value(props["identity"], k) for k in want)
+            ]
+
+        cause = [v for v in dict.fromkeys(hyp.schema.params) if v in kinds]
+        other = [v for v, _ in hyp.schema.finds if v not in cause]
+        rest = [hyp.schema.effects[k].constraint for k in deferred]
+
+        def holds(x: dict[str, Value]) -> bool:
+            return all(_satisfied(c, x, env) for c in rest)
+
+        out = []
+        for values in itertools.product(*(of_kind(v) for v in cause)):
+            x = b | dict(zip(cause, values))
+            if any(
+                holds(x | dict(zip(other, more)))
+                for more in itertools.product(*map(of_kind, other))
+            ):
+                out.append(x)
+        return out
 
     def _constraints(self, hyp: _Hyp, ki: int, b: Mapping[str, Value]) -> tuple[int, ...] | None:
         """Test, on the bindings `b` after effect `ki`, every constraint whose variables

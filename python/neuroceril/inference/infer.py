@@ -19,6 +19,7 @@ Both give the same explanation. :func:`explain` runs a whole demonstration;
 
 from __future__ import annotations
 
+import itertools
 import math
 import re
 import time
@@ -50,6 +51,7 @@ __all__ = [
     "expected_learning",
     "demo_facts",
     "program_source",
+    "find_candidates",
     "world_exprs",
     "step_exprs",
     "parse_explanation",
@@ -197,6 +199,9 @@ def _effect_test(
     last: bool | None = None,
     arity_check: bool = False,
     constraints: list[Any] | None = None,
+    found: dict[str, str] | None = None,
+    checks: list[str] | None = None,
+    exists: list[tuple[list[Any], list[str]]] | None = None,
 ) -> tuple[str, list[str]]:
     """Effect i's test, compiled: unification against the values bound so far (`bound`,
     newest first, as the bindings list holds them) and the constraints tested here
@@ -206,7 +211,13 @@ def _effect_test(
     Head unification is compiled, as a Prolog compiler compiles clause heads: each
     parameter already bound becomes an eq test against its known place in the bindings,
     each new one is taken from the arguments. Returns the test's source and the bound
-    variables after it."""
+    variables after it.
+
+    A variable found from the world (`Schema.finds`) is a constant here: `found` maps
+    each of the cause's to the object it is on this path (the constraints come with it
+    in their place), `checks` are tests on those objects' kinds, and `exists` the ways to
+    give the others values, each its constraints and kind tests: one of them must
+    hold."""
     effect = schema.effects[i]
     where: dict[str, str] = {}
     tests: list[str] = []
@@ -225,12 +236,22 @@ def _effect_test(
             fresh.append(name)
     if constraints is None:
         constraints = [] if effect.constraint is None else [effect.constraint]
-    known = {name: _nth(k, "bs") for k, name in enumerate(bound)} | where
+    known = {name: _nth(k, "bs") for k, name in enumerate(bound)} | where | (found or {})
+    tests += checks or []
     for c in constraints:
         test = _substitute(c, known)
         # A lookup of a missing object or property outside any try raises; the
         # constraint then does not hold (as in the baseline), it does not stop the run.
         tests.append(f"(try {test} NIL)" if _may_raise(c) else test)
+    if exists is not None:
+        alts = []
+        for cs, kinds in exists:
+            parts = kinds + [
+                f"(try {_substitute(c, known)} NIL)" if _may_raise(c) else _substitute(c, known)
+                for c in cs
+            ]
+            alts.append(parts[0] if len(parts) == 1 else f"(and {' '.join(parts)})")
+        tests.append(alts[0] if len(alts) == 1 else f"(or {' '.join(alts)})")
     if last is None:
         last = i + 1 == len(schema.effects)
     if not last:
@@ -240,6 +261,8 @@ def _effect_test(
         after = list(reversed(fresh)) + bound
     else:  # the last effect yields the intention's head
         for p in schema.params:
+            if found and p in found:
+                where.setdefault(p, found[p])
             where.setdefault(p, _nth(bound.index(p), "bs") if p in bound else "NIL")
         value = f"(list '{schema.type} {' '.join(where[p] for p in schema.params)})"
         after = bound
@@ -328,7 +351,212 @@ def _add_path(root: _Node, schema: Schema, order: tuple[int, ...], mixed: set[st
         level = node
 
 
-def kb_source(kb: KB) -> str:
+# What a variable found from the world may be, by kind: (object, may its identity change
+# in the demonstration?) in the world's order (`find_candidates`).
+Candidates = dict[str, list[tuple[str, bool]]]
+# The most ways one path of a schema may give its found variables values (the product
+# of their candidates): each way of the cause's is a node of the compiled KB, each of
+# the others' an alternative of one test.
+MAX_GROUNDED = 4096
+
+
+def find_candidates(objects: dict[str, dict[str, Any]], actions: list[Action] = ()) -> Candidates:
+    """The objects a found variable may take, by kind: every object whose `identity` is
+    that kind in `objects` (the start world) or in a change of `actions`; flagged where
+    its identity changes (then the test reads it at the intention's start)."""
+    kinds: dict[str, dict[str, None]] = {}
+    changing = {c.obj for a in actions for c in a.changes if c.prop == "identity"}
+    for obj, props in objects.items():
+        if "identity" in props:
+            kinds.setdefault(str(canonical_value(props["identity"])), {})[obj] = None
+    for a in actions:
+        for c in a.changes:
+            if c.prop == "identity":
+                kinds.setdefault(str(canonical_value(c.value)), {})[c.obj] = None
+    return {k: [(o, o in changing) for o in objs] for k, objs in kinds.items()}
+
+
+def _candidates_for(
+    kb: KB, objects: dict[str, dict[str, Any]], actions: list[Action] = ()
+) -> Candidates | None:
+    """The candidates a KB with found variables compiles against (None: it has none)."""
+    return find_candidates(objects, actions) if any(s.finds for s in kb.schemas) else None
+
+
+def _conjuncts(c: Any) -> list[Any]:
+    """A constraint's top-level conjuncts (an `and` flattened), each tested where it can."""
+    if isinstance(c, (list, SList)) and c and isinstance(c[0], Symbol) and c[0].name == "and":
+        return [x for y in c[1:] for x in _conjuncts(y)]
+    return [c]
+
+
+def _ways(
+    names: list[str], kinds: dict[str, tuple[str, ...]], cands: Candidates
+) -> list[tuple[dict[str, str], list[str]]]:
+    """Every way to give the found variables `names` values: (variable -> the object's
+    source, the tests of the kinds of those objects whose identity may change)."""
+    per: list[list[tuple[str, str | None]]] = []
+    for v in names:
+        seen: dict[str, str | None] = {}
+        for k in kinds[v]:
+            for obj, changes in cands.get(k, ()):
+                if obj not in seen:
+                    test = None
+                    if changes:
+                        got = f"(try (prop '{_constant(Symbol(obj))} 'identity) NIL)"
+                        alts = [f"(eq {got} '{_constant(Symbol(x))})" for x in kinds[v]]
+                        test = alts[0] if len(alts) == 1 else f"(or {' '.join(alts)})"
+                    seen[obj] = test
+        per.append(list(seen.items()))
+    out = []
+    for combo in itertools.product(*per):
+        values = {v: obj for v, (obj, _) in zip(names, combo)}
+        out.append((values, [t for _, t in combo if t is not None]))
+    return out
+
+
+_QUOTE = Symbol("quote")
+
+
+def _grounded(c: Any, values: dict[str, str]) -> Any:
+    """A constraint with each found variable in `values` replaced by its object, quoted,
+    and what is then constant folded (`_fold`): True or False if it is decided."""
+
+    def sub(x: Any) -> Any:
+        if isinstance(x, Symbol):
+            return SList([_QUOTE, Symbol(values[x.name])]) if x.name in values else x
+        if isinstance(x, (list, SList)) and x:
+            if isinstance(x[0], Symbol) and x[0].name == "quote":
+                return x
+            return SList([x[0], *(sub(y) for y in x[1:])])
+        return x
+
+    return _fold(sub(c))
+
+
+def _quoted(x: Any) -> str | None:
+    """The canonical text of a quoted symbol or number, else None."""
+    if (
+        isinstance(x, (list, SList))
+        and len(x) == 2
+        and isinstance(x[0], Symbol)
+        and x[0].name == "quote"
+    ):
+        return _constant(x[1])
+    return None
+
+
+def _fold(x: Any) -> Any:
+    """Decide what a grounded constraint decides without the world, in a test's place
+    (where only truth counts): `eq` of two constants, and the `and`, `or` and `not` of
+    decided parts. A static relation read with a found variable is a disjunction over
+    its facts, most of which a value decides (`(eq 'kitchen 'hall)`): folded, a path
+    tests only what is left. Returns True, False or the expression left."""
+    if not isinstance(x, (list, SList)) or not x or not isinstance(x[0], Symbol):
+        return x
+    op = x[0].name
+    if op == "eq":
+        a, b = _quoted(x[1]), _quoted(x[2])
+        return (a == b) if a is not None and b is not None else x
+    if op == "not":
+        inner = _fold(x[1])
+        return (not inner) if isinstance(inner, bool) else SList([x[0], inner])
+    if op in ("and", "or"):
+        decisive = op == "or"  # the value that decides the whole
+        kept = []
+        for y in x[1:]:
+            f = _fold(y)
+            if f is decisive:
+                return decisive
+            if f is not (not decisive):
+                kept.append(f)
+        if not kept:
+            return not decisive
+        return kept[0] if len(kept) == 1 else SList([x[0], *kept])
+    return x
+
+
+def _add_found_path(
+    root: _Node, schema: Schema, order: tuple[int, ...], mixed: set[str], cands: Candidates
+) -> None:
+    """`_add_path` for a schema with variables found from the world: its constraints
+    tested conjunct by conjunct where their variables are bound, those that read a
+    found variable at the last effect, one last node for each way of giving the cause's
+    found variables values (the candidates of their kinds), the other found variables
+    one of their ways in its test. A variable with no candidate adds no last node: the
+    hypothesis never completes."""
+    kinds = schema.found()
+    cause = [v for v in dict.fromkeys(schema.params) if v in kinds]
+    other = [v for v, _ in schema.finds if v not in cause]
+    ways = _ways(cause, kinds, cands)
+    others = _ways(other, kinds, cands) if other else []
+    if len(ways) * max(1, len(others)) > MAX_GROUNDED:
+        line, col = (schema.pos.line, schema.pos.column) if schema.pos else (1, 1)
+        counts = " x ".join(str(len(_ways([v], kinds, cands))) for v in cause + other)
+        raise FormatError(
+            f"schema '{schema.type}' finds {', '.join(cause + other)} among {counts} "
+            f"objects: {len(ways) * max(1, len(others)):,} ways; at most {MAX_GROUNDED:,}",
+            "<kb>" if schema.pos is None else schema.pos.file,
+            line,
+            col,
+            "finds",
+        )
+    if not ways or (other and not others):
+        return
+    bound: list[str] = []
+    level = root
+    waiting: list[Any] = []
+    for k, i in enumerate(order):
+        e = schema.effects[i]
+        last = k + 1 == len(order)
+        if e.constraint is not None:
+            waiting += _conjuncts(e.constraint)
+        arity = e.type in mixed
+        if not last:
+            ready = {*bound, *e.params}
+            now = [c for c in waiting if constraint_variables(c) <= ready]
+            waiting = [c for c in waiting if not constraint_variables(c) <= ready]
+            test, bound = _effect_test(schema, i, bound, False, arity, now)
+            node = level.index.get((e.type, test))
+            if node is None:
+                node = level.index[e.type, test] = _Node(e.type, test)
+                level.children.append(node)
+            level = node
+            continue
+        reads_other = [c for c in waiting if constraint_variables(c) & set(other)]
+        plain = [c for c in waiting if not constraint_variables(c) & set(other)]
+        for values, checks in ways:
+            cs = [_grounded(c, values) for c in plain]
+            if False in cs:
+                continue  # this value never satisfies the constraints
+            exists: list[tuple[list[Any], list[str]]] | None = None
+            if other:
+                exists = []
+                for more, kinds_test in others:
+                    alt = [_grounded(c, values | more) for c in reads_other]
+                    if False not in alt:
+                        exists.append(([c for c in alt if c is not True], kinds_test))
+                if not exists:
+                    continue
+                if any(not a and not t for a, t in exists):
+                    exists = None  # one way holds whatever the world: nothing to test
+            test, _ = _effect_test(
+                schema,
+                i,
+                bound,
+                True,
+                arity,
+                [c for c in cs if c is not True],
+                found={v: "'" + _constant(Symbol(o)) for v, o in values.items()},
+                checks=checks,
+                exists=exists,
+            )
+            if (e.type, test) not in level.index:
+                level.index[e.type, test] = node = _Node(e.type, test)
+                level.children.append(node)
+
+
+def kb_source(kb: KB, candidates: Candidates | None = None) -> str:
     """The knowledge base compiled into the program, as a trie of effect nodes whose
     roots are registered under their types with `evokes`; `expects` makes the table of
     hypotheses waiting for each type that follows another.
@@ -338,13 +566,28 @@ def kb_source(kb: KB) -> str:
     compiled source is (it names places in the bindings, not variables). So one
     hypothesis stands for all the schemas that agree so far, and it is tested once.
     A schema with unordered effects is a path per admissible order (`Schema.orders`):
-    orders that agree on their first effects share those nodes too."""
+    orders that agree on their first effects share those nodes too.
+
+    A schema with variables found from the world (`Schema.finds`) is compiled against
+    `candidates` (`find_candidates` of the demonstration's world): a path per way of
+    giving its cause's found variables values, whose last test checks the constraints
+    on them at the intention's start. So several values are several hypotheses, and
+    the inference program is the same for every KB."""
     _check_depths(kb)
     top = _Node("", "")  # its children are the roots
     mixed = _mixed_arities(kb)
     for s in kb.schemas:
+        if s.finds and candidates is None:
+            raise ValueError(
+                f"schema '{s.type}' finds a variable from the world: its KB compiles "
+                "against the world's objects (candidates)"
+            )
         for order in _orders(s):
-            _add_path(top, s, order, mixed)
+            if s.finds:
+                assert candidates is not None
+                _add_found_path(top, s, order, mixed, candidates)
+            else:
+                _add_path(top, s, order, mixed)
     roots = top.children
     out = [f"; {s}" for s in kb.schemas]
     # `evokes` puts a node in front of its type's list: register them last to first.
@@ -403,6 +646,7 @@ def program_source(
     *,
     order: str = DEFAULT_ORDER,
     window: int = DEFAULT_WINDOW,
+    candidates: Candidates | None = None,
 ) -> str:
     """The program the machine runs: the inference program (the accounting's sections of
     lisp/ceril.lisp, PROGRAM_SECTIONS) and the compiled KB, then a loop that serves its
@@ -427,11 +671,11 @@ def program_source(
                 counter_source(max_actions),
                 f"(var WINDOW '({window_list}))",
                 _ceril("interleaved"),
-                kb_source(kb),
+                kb_source(kb, candidates),
                 _SERVE,
             ]
         )
-    parts = [_ceril(accounting), kb_source(kb), _SERVE]
+    parts = [_ceril(accounting), kb_source(kb, candidates), _SERVE]
     if accounting == "lean":
         if max_actions is None:
             raise ValueError("the lean program needs max_actions: its timeline is COUNTER")
@@ -925,7 +1169,14 @@ def explain(
     _check_accounting(accounting)
     _check_order(order, window)
     check_demo(demo, kb)
-    source = program_source(kb, len(demo.actions), accounting, order=order, window=window)
+    source = program_source(
+        kb,
+        len(demo.actions),
+        accounting,
+        order=order,
+        window=window,
+        candidates=_candidates_for(kb, demo.objects, demo.actions),
+    )
     # The program nests a constraint (at most MAX_CONSTRAINT_DEPTH, checked when the KB
     # loads) inside its tests: deeper than the reader allows text from a user's file.
     program = read_all(source, f"<{demo.name}>", max_depth=None)
@@ -1292,7 +1543,14 @@ class OnlineInference:
         if expected_actions is None:
             expected_actions = min(ONLINE_ACTIONS, max_actions or ONLINE_ACTIONS)
         self.expected_actions = expected_actions
-        source = program_source(kb, max_actions, accounting, order=order, window=window)
+        source = program_source(
+            kb,
+            max_actions,
+            accounting,
+            order=order,
+            window=window,
+            candidates=_candidates_for(kb, self.objects),
+        )
         program = read_all(source, "<online>", max_depth=None)  # as in explain
         if sizes is None and backend != "emulated":
             sizes = online_sizes(program, self.objects, expected_actions, accounting, order, window)
