@@ -290,10 +290,15 @@ def main() -> int:
     results = [res[d] for d in domains]
     body = _body(results, args)
     done = [r for r in results if r.plans]
+    imported = [r for r in results if r.plans or r.failed]
     right = [r for r in done if all(x.top_right for x in r.plans)]
+    plans = [x for r in done for x in r.plans]
     summary = (
-        f"{len(done)} of {len(results)} total-order domains import; on {len(right)} the "
-        f"machine's top level is the root tasks on every plan run. Where it is not, the "
+        f"{len(imported)} of {len(results)} total-order domains import and the machine "
+        f"explains plans of {len(done)}; on {len(right)} its top level is the root tasks on "
+        f"every plan run ({sum(x.top_right for x in plans)} of {len(plans)} plans), and its "
+        f"forest is a minimum cover on {sum(bool(x.machine_minimum) for x in plans)}. "
+        "Where the top level is not the root tasks, the "
         "column 'truth among minimum covers' says whether the root tasks are one of the "
         "equally parsimonious explanations (the machine keeps one of them by its tie rule). "
         "The corpus' plans hold primitive actions only, so no tree is compared; the caps "
@@ -369,9 +374,14 @@ def _body(results: list[DomainResult], args: Any) -> list[str]:
     body += [
         "## Domains left out",
         "",
-        "Each with the importer's named error for its shortest plan (the feature that stopped it):",
+        "Each with the importer's named error for its shortest plan (the feature that "
+        "stopped it), or, where the plans imported, why the machine did not explain them:",
         "",
-        *common.table(["domain", "stopped by"], [[r.name, r.stopped] for r in left], "ll"),
+        *common.table(
+            ["domain", "stopped by"],
+            [[r.name, r.stopped or (r.failed[0] if r.failed else "-")] for r in left],
+            "ll",
+        ),
         "",
     ]
     return body

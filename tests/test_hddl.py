@@ -402,16 +402,6 @@ ERRORS = [
         "problem.:objects",
         "object 'none' cannot be written in the demo/KB formats",
     ),
-    (
-        "domain",
-        "(and (not (truck-at ?t ?a)) (truck-at ?t ?b))",
-        "(and (not (truck-at ?t ?a)) (truck-at ?t ?b) (truck-at ?t ?a))",
-        "(truck-at ?t ?from)",
-        "domain.methods.m-drive",
-        "predicate 'truck-at' is held as properties 'truck-at/...' (not functional: action "
-        "'drive' adds (truck-at ?t ?a) and (truck-at ?t ?b), both for ?t; nor the other way "
-        "round: action 'drive' adds (truck-at ?t ?b) without deleting another (truck-at _ ?b))",
-    ),
     # a problem that does not fit its domain
     (
         "problem",
@@ -694,9 +684,12 @@ def test_a_static_relation_read_with_variables_is_one_of_its_facts(tmp_path: Pat
     assert top == imp.truth["root_tasks"]
 
 
-def test_a_dynamic_relation_read_with_variables_is_a_named_error(tmp_path: Path):
+def test_a_dynamic_relation_read_with_variables_is_its_fact_looked_up(tmp_path: Path, monkeypatch):
     """visited: drive adds (visited ?t ?b) and nothing deletes it, so a truck has visited
-    many places; a method cannot read (visited ?t ?to)."""
+    many places; (visited ?t ?to) is the property of the fact ?to picks, for each place
+    ?to may be."""
+    import neuroceril.formats.hddl_import as hi
+
     text = DOMAIN.read_text().replace(
         "    (day-open))", "    (day-open)\n    (visited ?t - truck ?l - location))"
     )
@@ -710,6 +703,19 @@ def test_a_dynamic_relation_read_with_variables_is_a_named_error(tmp_path: Path)
     )
     d = tmp_path / "d.hddl"
     d.write_text(text)
+    imp = _import(domain=d)
+    deliver = next(s for s in imp.kb.schemas if s.type == "deliver")
+    assert to_source(deliver.effects[0].constraint) == (
+        "(not (or (and (eq ?to 'a) (eq (try (prop ?t 'visited/a)) 'true)) "
+        "(and (eq ?to 'b) (eq (try (prop ?t 'visited/b)) 'true)) "
+        "(and (eq ?to 'depot) (eq (try (prop ?t 'visited/depot)) 'true))))"
+    )
+    # the world holds it as a relation; the machine reads it, as the baseline does
+    assert imp.demo.actions[2].changes == [("t1", "truck-at", "a"), ("t1", "visited/a", "true")]
+    trees, problems = _explained(imp)
+    assert [t.label() for t in trees] == imp.truth["root_tasks"] and problems == []
+    # a relation of more facts than a constraint lists is a named error
+    monkeypatch.setattr(hi, "MAX_STATIC", 2)
     with pytest.raises(FormatError) as exc:
         _import(domain=d)
     assert str(exc.value).startswith(
@@ -719,14 +725,9 @@ def test_a_dynamic_relation_read_with_variables_is_a_named_error(tmp_path: Path)
         "predicate 'visited' is held as properties 'visited/...' (not functional: action "
         "'drive' adds (visited ?t ?b) without deleting another (visited ?t _); nor the other "
         "way round: action 'drive' adds (visited ?t ?b) without deleting another (visited _ "
-        "?b)), so a constraint cannot read (visited ?t ?to) with a variable beyond its first "
-        "argument" in str(exc.value)
+        "?b)), and (visited ?t ?to) may be 3 of its facts; a constraint lists at most 2"
+        in str(exc.value)
     )
-    # and the world holds it all the same, as a relation
-    plain = tmp_path / "d2.hddl"
-    plain.write_text(text.replace("    :precondition (not (visited ?t ?to))\n", ""))
-    imp = _import(domain=plain)
-    assert imp.demo.actions[2].changes == [("t1", "truck-at", "a"), ("t1", "visited/a", "true")]
 
 
 def test_a_group_of_predicates_makes_one_functional(tmp_path: Path, capsys):
@@ -901,6 +902,8 @@ def test_too_many_ways_to_find_values_is_a_named_error(tmp_path: Path, monkeypat
     imp = _lamps(tmp_path)
     monkeypatch.setattr(infer, "MAX_GROUNDED", 2)
     with pytest.raises(
-        FormatError, match=r"schema 'dim' finds \?y among 3 objects: 3 ways; at most 2"
+        FormatError,
+        match=r"schema 'dim' finds \?y among 3 objects: 3 ways that the constraints leave; "
+        "at most 2",
     ):
         infer.explain(imp.demo, imp.kb, "emulated")

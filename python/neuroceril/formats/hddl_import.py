@@ -56,6 +56,7 @@ from __future__ import annotations
 
 import dataclasses
 import itertools
+import math
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -110,6 +111,10 @@ class Encoding:
     why_not_functional: dict[str, str] = field(default_factory=dict)
     # a relation no action adds or deletes -> its facts (the same in every world)
     static: dict[str, list[tuple[str, ...]]] = field(default_factory=dict)
+    # each predicate's argument types, and the objects of each type (its subtypes'
+    # included): what a changing relation's variable may be
+    arg_types: dict[str, list[str]] = field(default_factory=dict)
+    objects_of: dict[str, list[str]] = field(default_factory=dict)
 
 
 def _encoding(d: Domain, prob: Problem) -> Encoding:
@@ -142,6 +147,11 @@ def _encoding(d: Domain, prob: Problem) -> Encoding:
     for p, kind in enc.kind.items():
         if kind == "relation" and p not in changed:
             enc.static[p] = sorted(a.args for a in prob.init if a.name == p)
+    enc.arg_types = {p: [t for _, t in params] for p, params in d.predicates.items()}
+    typed = {**d.constants, **prob.objects}
+    for t in d.types:
+        below = d.subtypes(t)
+        enc.objects_of[t] = sorted(o for o, ot in typed.items() if ot in below)
     return enc
 
 
@@ -384,18 +394,46 @@ def _translate(f: Formula, env: dict[str, Any], enc: Encoding) -> SList:
         if any(is_var(t) for t in rest) and a.name in enc.static:
             return _static_test(a, env, enc)
         if any(is_var(t) for t in rest):
-            raise _Unexpressible(
-                a.pos,
-                f"predicate '{a.name}' is held as properties '{a.name}/...' (not functional: "
-                f"{enc.why_not_functional[a.name]}), so a constraint cannot read {a} "
-                "with a variable beyond its first argument",
-            )
+            return _relation_test(a, first, env, enc)
         return _truthy(_lst(Symbol("prop"), first, _q("/".join((a.name, *rest)))))
     if tag == "=":
         return _lst(Symbol("eq"), _term(f[1], env, f[3]), _term(f[2], env, f[3]))
     if tag == "not":
         return _lst(Symbol("not"), _translate(f[1], env, enc))
     return _lst(Symbol(tag), *(_translate(g, env, enc) for g in f[1]))
+
+
+def _relation_test(a: Atom, first: Any, env: dict[str, Any], enc: Encoding) -> SList:
+    """A changing relation read with variables beyond its first argument: its fact for
+    the values they have, looked up as the property that fact is held as -- for each
+    way to give them objects of their types, at most MAX_STATIC, the equalities that
+    pick it and that property: (or (and (eq ?y 'b1) (prop ?x 'on/b1)) ...). The values
+    are the world's at the intention's start, as every constraint reads it."""
+    rest = list(a.args[1:])
+    names = list(dict.fromkeys(t for t in rest if is_var(t)))
+    types = enc.arg_types[a.name][1:]
+    per: dict[str, list[str]] = {}
+    for t, ty in zip(rest, types):
+        if is_var(t):
+            objs = set(enc.objects_of.get(ty, []))
+            per[t] = sorted(objs & set(per[t])) if t in per else sorted(objs)
+    ways = math.prod(len(per[v]) for v in names)
+    if ways > MAX_STATIC:
+        raise _Unexpressible(
+            a.pos,
+            f"predicate '{a.name}' is held as properties '{a.name}/...' (not functional: "
+            f"{enc.why_not_functional[a.name]}), and {a} may be {ways:,} of its facts; a "
+            f"constraint lists at most {MAX_STATIC:,}",
+        )
+    alts = []
+    for combo in itertools.product(*(per[v] for v in names)):
+        value = dict(zip(names, combo))
+        prop = "/".join((a.name, *(value.get(t, t) for t in rest)))
+        tests = [_lst(Symbol("eq"), _term(v, env, a.pos), _q(o)) for v, o in value.items()]
+        alts.append(_lst(Symbol("and"), *tests, _truthy(_lst(Symbol("prop"), first, _q(prop)))))
+    if not alts:
+        return _lst(Symbol("or"))  # no object of the type: the fact never holds
+    return alts[0] if len(alts) == 1 else _lst(Symbol("or"), *alts)
 
 
 def _static_test(a: Atom, env: dict[str, Any], enc: Encoding) -> SList:

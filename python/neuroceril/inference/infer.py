@@ -354,10 +354,12 @@ def _add_path(root: _Node, schema: Schema, order: tuple[int, ...], mixed: set[st
 # What a variable found from the world may be, by kind: (object, may its identity change
 # in the demonstration?) in the world's order (`find_candidates`).
 Candidates = dict[str, list[tuple[str, bool]]]
-# The most ways one path of a schema may give its found variables values (the product
-# of their candidates): each way of the cause's is a node of the compiled KB, each of
-# the others' an alternative of one test.
+# The most ways one path of a schema may give its found variables values that its
+# constraints do not rule out at compile time: each way of the cause's is a node of the
+# compiled KB, each of the others' an alternative of one test. And the most ways tried
+# at compile time (the product of their candidates).
 MAX_GROUNDED = 4096
+MAX_TRIED = 1_000_000
 
 
 def find_candidates(objects: dict[str, dict[str, Any]], actions: list[Action] = ()) -> Candidates:
@@ -488,21 +490,27 @@ def _add_found_path(
     kinds = schema.found()
     cause = [v for v in dict.fromkeys(schema.params) if v in kinds]
     other = [v for v, _ in schema.finds if v not in cause]
-    ways = _ways(cause, kinds, cands)
-    others = _ways(other, kinds, cands) if other else []
-    if len(ways) * max(1, len(others)) > MAX_GROUNDED:
+    sizes = [len(_ways([v], kinds, cands)) for v in cause + other]
+
+    def too_many(n: int, limit: int, what: str) -> FormatError:
         line, col = (schema.pos.line, schema.pos.column) if schema.pos else (1, 1)
-        counts = " x ".join(str(len(_ways([v], kinds, cands))) for v in cause + other)
-        raise FormatError(
+        counts = " x ".join(map(str, sizes))
+        return FormatError(
             f"schema '{schema.type}' finds {', '.join(cause + other)} among {counts} "
-            f"objects: {len(ways) * max(1, len(others)):,} ways; at most {MAX_GROUNDED:,}",
+            f"objects: {n:,} ways{what}; at most {limit:,}",
             "<kb>" if schema.pos is None else schema.pos.file,
             line,
             col,
             "finds",
         )
+
+    if math.prod(sizes) > MAX_TRIED:
+        raise too_many(math.prod(sizes), MAX_TRIED, "")
+    ways = _ways(cause, kinds, cands)
+    others = _ways(other, kinds, cands) if other else []
     if not ways or (other and not others):
         return
+    made = 0  # the ways the constraints leave, each a node or an alternative
     bound: list[str] = []
     level = root
     waiting: list[Any] = []
@@ -538,8 +546,12 @@ def _add_found_path(
                         exists.append(([c for c in alt if c is not True], kinds_test))
                 if not exists:
                     continue
+                made += len(exists) - 1
                 if any(not a and not t for a, t in exists):
                     exists = None  # one way holds whatever the world: nothing to test
+            made += 1
+            if made > MAX_GROUNDED:
+                continue  # counted, for the error below
             test, _ = _effect_test(
                 schema,
                 i,
@@ -554,6 +566,8 @@ def _add_found_path(
             if (e.type, test) not in level.index:
                 level.index[e.type, test] = node = _Node(e.type, test)
                 level.children.append(node)
+        if made > MAX_GROUNDED:
+            raise too_many(made, MAX_GROUNDED, " that the constraints leave")
 
 
 def kb_source(kb: KB, candidates: Candidates | None = None) -> str:
