@@ -132,27 +132,68 @@ class DomainResult:
     neural: tuple[str, int, bool, bool, int] | None = None  # plan, actions, same, top, ts
 
 
+Head = tuple[str, tuple[str, ...]]  # a task's name and arguments
+Binding = frozenset[tuple[str, str]]  # the problem's open root arguments (?x) so far
+
+
+def _head(label: str) -> Head:
+    """'t(a, ?x)' -> ('t', ('a', '?x'))."""
+    name, _, rest = label.partition("(")
+    args = rest.rstrip(")")
+    return name, tuple(args.split(", ")) if args else ()
+
+
+def _unify(root: Head, head: Head, b: Binding) -> Binding | None:
+    """Does an intention's head instantiate a root task (its ?x arguments, left open by
+    the problem's :htn parameters, the same value wherever they occur)? The binding
+    extended, or None."""
+    if root[0] != head[0] or len(root[1]) != len(head[1]):
+        return None
+    got = dict(b)
+    for r, v in zip(root[1], head[1]):
+        if r.startswith("?"):
+            if got.setdefault(r, v) != v:
+                return None
+        elif r != v:
+            return None
+    return frozenset(got.items())
+
+
 def _roots_tile(chart: baseline.Chart, roots: list[str], optional: set[int]) -> set[int]:
-    """How many of the root tasks, in order, records of the chart with their labels
+    """How many of the root tasks, in order, records of the chart that instantiate them
     may tile the plan with: every root once, but those in `optional` (a task that may
     decompose into nothing, where the plan does not say) may be left out."""
-    by_start: dict[int, dict[str, set[int]]] = defaultdict(lambda: defaultdict(set))
+    by_start: dict[int, list[baseline.Node]] = defaultdict(list)
     for node in chart.nodes():
-        by_start[node.start][node.label()].add(node.end)
-    reach = {(0, 0)}  # (timepoint, roots used)
+        by_start[node.start].append(node)
+    empty: Binding = frozenset()
+    reach = {(0, 0, empty)}  # (timepoint, roots used, binding)
     for k, label in enumerate(roots):
-        nxt = {(e, u + 1) for t, u in reach for e in by_start[t].get(label, ())}
+        root = _head(label)
+        nxt = set()
+        for t, u, b in reach:
+            for node in by_start[t]:
+                got = _unify(root, (node.type, tuple(map(str, node.args))), b)
+                if got is not None:
+                    nxt.add((node.end, u + 1, got))
         reach = nxt | (reach if k in optional else set())
-    return {u for t, u in reach if t == chart.n}
+    return {u for t, u, _ in reach if t == chart.n}
 
 
-def _matches(top: list[str], roots: list[str], optional: set[int]) -> bool:
-    """Is `top` the root tasks in order, some of those in `optional` left out?"""
-    ways = {0}  # how many of top are matched
+def _matches(top: list[Head], roots: list[str], optional: set[int]) -> bool:
+    """Is `top` the root tasks in order, instantiated, some of those in `optional` left
+    out?"""
+    empty: Binding = frozenset()
+    ways = {(0, empty)}  # (how many of top are matched, binding)
     for k, label in enumerate(roots):
-        nxt = {i + 1 for i in ways if i < len(top) and top[i] == label}
+        root = _head(label)
+        nxt = set()
+        for i, b in ways:
+            got = _unify(root, top[i], b) if i < len(top) else None
+            if got is not None:
+                nxt.add((i + 1, got))
         ways = nxt | (ways if k in optional else set())
-    return len(top) in ways
+    return any(i == len(top) for i, _ in ways)
 
 
 def run_plan(imp: Imported, plan: str, nullable: set[str]) -> PlanResult:
@@ -170,7 +211,7 @@ def run_plan(imp: Imported, plan: str, nullable: set[str]) -> PlanResult:
     inf = explain(demo, kb, "emulated")
     if not inf.ok:
         raise MachineError(inf.stop_message)
-    top = [t.label() for t in inf.trees]
+    top = [(t.type, tuple(t.args)) for t in inf.trees]
     truth_min: bool | None
     machine_min: bool | None
     try:
@@ -279,7 +320,7 @@ def main() -> int:
                 r.failed.append(f"{pr.plan} on the neural backend: {inf.stop_message}")
                 continue
             roots = [t.label() for t in pr.trees]
-            top = [t.label() for t in inf.trees]
+            top = [(t.type, tuple(t.args)) for t in inf.trees]
             r.neural = (
                 pr.plan,
                 pr.actions,

@@ -322,10 +322,18 @@ ERRORS = [
     (
         "problem",
         ":parameters ()",
-        ":parameters (?x - truck)",
-        "(?x - truck)",
+        ":parameters (?x - lorry)",
+        "?x - lorry",
         "problem.:htn.:parameters",
-        "an initial task network with parameters is not supported",
+        "unknown type 'lorry'",
+    ),
+    (
+        "problem",
+        "(task0 (prepare t1))",
+        "(task0 (prepare ?x))",
+        "(prepare ?x)",
+        "problem.:htn.subtasks[0].args[0]",
+        "unknown variable '?x' (not a parameter)",
     ),
     (
         "problem",
@@ -907,3 +915,17 @@ def test_too_many_ways_to_find_values_is_a_named_error(tmp_path: Path, monkeypat
         "at most 2",
     ):
         infer.explain(imp.demo, imp.kb, "emulated")
+
+
+def test_an_initial_network_with_parameters_leaves_root_arguments_open(tmp_path: Path):
+    text = PROBLEM.read_text().replace(":parameters ()", ":parameters (?x - truck)")
+    text = text.replace("(task0 (prepare t1))", "(task0 (prepare ?x))")
+    problem = tmp_path / "p.hddl"
+    problem.write_text(text)
+    # the plan's decomposition instantiates it; without one the truth keeps it open
+    assert _import(problem=problem).truth["root_tasks"][0] == "prepare(t1)"
+    lines = PLAN.read_text().splitlines()
+    cut = next(i for i, ln in enumerate(lines) if ln.startswith("root"))
+    plan = tmp_path / "plan.txt"
+    plan.write_text("\n".join(lines[:cut] + ["<=="]) + "\n")
+    assert _import(problem=problem, plan=plan).truth["root_tasks"][0] == "prepare(?x)"

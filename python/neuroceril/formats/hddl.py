@@ -269,6 +269,9 @@ class Problem:
     goal: Formula | None
     filename: str = "<string>"
     object_pos: dict[str, Pos | None] = field(default_factory=dict)
+    # the :htn's parameters (variable -> type): root task arguments the problem leaves
+    # open, which the plan instantiates
+    htn_params: dict[str, str] = field(default_factory=dict)
 
 
 @dataclass
@@ -851,12 +854,10 @@ def parse_problem(text: str, domain: Domain, filename: str = "<string>") -> Prob
                     ":constraints",
                 ),
             )
-            if ":parameters" in keys and keys[":parameters"]:
-                raise _err(
-                    keys[":parameters"].pos,
-                    f"{fld}.:parameters",
-                    "an initial task network with parameters is not supported",
-                )
+            if ":parameters" in keys:
+                for v, t, pos in _typed_list(keys[":parameters"], f"{fld}.:parameters", True):
+                    _known_type(domain, t, pos, f"{fld}.:parameters")
+                    prob.htn_params[v] = t
             net, _ = _network(keys, fld)
             prob.htn = net
         elif key == ":init":
@@ -875,10 +876,9 @@ def parse_problem(text: str, domain: Domain, filename: str = "<string>") -> Prob
             if is_var(t):
                 raise _err(a.pos, f"problem.:init[{i}]", f"variable '{t}' in :init")
     if prob.htn is not None:
+        htn_scope = {**scope, **prob.htn_params}
         for i, (_, a) in enumerate(prob.htn.subtasks):
-            _check_atom(domain, a, scope, f"problem.:htn.subtasks[{i}]", ("task", "action"))
-            if any(is_var(t) for t in a.args):
-                raise _err(a.pos, f"problem.:htn.subtasks[{i}]", "a variable in the initial tasks")
+            _check_atom(domain, a, htn_scope, f"problem.:htn.subtasks[{i}]", ("task", "action"))
     _check_formula(domain, prob.goal, scope, "problem.:goal")
     return prob
 
