@@ -18,9 +18,10 @@
 ;
 ; The search. A top-level intention is refined whole, depth first, over an agenda of
 ; what is left to do: a task (head . demonstrated record), the rest of a schema's
-; effects (<eff> effects bindings demonstrated-children mark) and the intention's own
-; goal (<goal> . facts). A free parameter is chosen from the world by its kind (the
-; KB's analysis, plan.param_kinds), the demonstrated value first; each choice is a
+; effects (effects bindings demonstrated-children mark) and the intention's own goal
+; (facts), each item with the function that does it (see seek). A free parameter is
+; chosen from the world by its kind (the KB's analysis, plan.param_kinds), the
+; demonstrated value first; each choice is a
 ; closure called on each candidate in turn, which returns true when the rest of the
 ; agenda succeeded, so backtracking is the return of false, and the world's changes are
 ; undone from TRAIL. A constraint is tested as soon as its variables are bound, against
@@ -33,15 +34,18 @@
 ; (a plan resumed after an interruption, where an earlier intention cannot be redone),
 ; the shortest suffix of the intentions that does is the plan.
 ;
-; Data:  way      (type types arity kinds test match . effects)  kinds: the
-;                 parameters'; test: (lambda (bs) ...) of the constraints bound at the
+; Data:  way      (type types bind kinds test match . effects)  bind: (lambda (args)
+;                 ...) the bindings of an intention's arguments, <free> when one is
+;                 free (then chosen), <arity> when they are not the way's number;
+;                 kinds: the parameters'; test: (lambda (bs) ...) of the constraints bound at the
 ;                 start, or NIL; match: (lambda (args kids) ...) are the demonstrated
 ;                 children the way's effects, in its order (their number and types), and
 ;                 do they show the intention's arguments where its effects take them (in
 ;                 an unordered group: which discard was whose)
-;        effect   (kinds prefs test head)   kinds: of the variables it binds first;
-;                 prefs: (lambda (kid-head) ...) their demonstrated values; head:
-;                 (lambda (bs) ...) the subtask
+;        effect   (kinds prefs test head handler)   kinds: of the variables it binds
+;                 first; prefs: (lambda (kid-head) ...) their demonstrated values, or
+;                 NIL (none); head: (lambda (bs) ...) the subtask; handler: primitive or
+;                 task, the function that does it
 ;        bindings values, newest first (the compiler knows each variable's place)
 ;        goal     ((object property . value) ...)
 ;        TRAIL    ((object property . old) ...) newest first; old <absent>: none
@@ -62,9 +66,9 @@
 (var SEEN NIL)               ; the facts of the world the robot sees
 (var OUTCOME NIL)            ; ok or refused: what the robot said of the last command
 
-(defun way (type types arity kinds test match effects)
+(defun way (type types bind kinds test match effects)
   (sethash type
-           (cons (cons type (cons types (cons arity (cons kinds (cons test (cons match effects))))))
+           (cons (cons type (cons types (cons bind (cons kinds (cons test (cons match effects))))))
                  (gethash type WAYS))
            WAYS))
 
@@ -91,9 +95,19 @@
                 (if (eq p 'at) (below obj (gethash obj tbl) v)
                     (if (eq p 'gripping) (held obj (gethash obj tbl) v) NIL))
                 (sethash obj v tbl)))))
-(defun held (g from to)      ; gripper g lets go of `from` and takes `to` (none: nothing)
-  (if (and from (not (eq from 'none))) (remhash from HELD) NIL)
-  (if (and to (not (eq to 'none))) (sethash to g HELD) NIL))
+(defun held (g from to)      ; gripper g lets go of `from` and takes `to` (NIL: absent;
+  (if from (remhash from HELD) NIL)   ; `none` is kept too, and never asked for)
+  (if to (sethash to g HELD) NIL))
+(defun put-in (obj p v tbl)  ; put, for act's properties, whose table tbl is there
+  (if (and (eq (gethash obj tbl) v) (checkhash obj tbl))
+      NIL
+      (progn
+        (setq TRAIL (cons (cons obj (cons p (if (checkhash obj tbl) (gethash obj tbl) '<absent>)))
+                          TRAIL))
+        (cond ((eq p 'at) (below obj (gethash obj tbl) v))
+              ((eq p 'gripping) (held obj (gethash obj tbl) v))
+              (true NIL))
+        (sethash obj v tbl))))
 (defun below (obj from to)   ; obj leaves place `from` for `to` (NIL: none)
   (if from (sethash from (drop-one obj (gethash from BELOW)) BELOW) NIL)
   (if to (sethash to (cons obj (gethash to BELOW)) BELOW) NIL))
@@ -289,12 +303,12 @@
         (true NIL)))
 
 (defun act (head)            ; what primitive `head` changes, through the trail
-  (let ((p (car head)) (g (cadr head)))
-    (cond ((eq p 'move_arm_and_grasp) (put g 'gripping (caddr head)))
-          ((eq p 'release) (put g 'gripping 'none))
-          ((eq p 'press_dock_toggle) (put (caddr head) 'state (cadddr head)))
-          ((drawer (holding g)) (put (holding g) 'open (cadddr head)))
-          (true (put (holding g) 'at (caddr head)) (put (holding g) 'offset (cadddr head))))))
+  (let ((p (car head)) (g (cadr head)) (h (gethash (cadr head) GRIPPING)))
+    (cond ((eq p 'move_arm_and_grasp) (put-in g 'gripping (caddr head) GRIPPING))
+          ((eq p 'release) (put-in g 'gripping 'none GRIPPING))
+          ((eq p 'press_dock_toggle) (put-in (caddr head) 'state (cadddr head) STATE))
+          ((drawer h) (put-in h 'open (cadddr head) OPEN))   ; (a move: h is what it holds)
+          (true (put-in h 'at (caddr head) AT) (put-in h 'offset (cadddr head) OFFSET)))))
 
 ;;; Goals: what a demonstrated intention's actions set (primitives.effects), hands apart.
 
@@ -303,10 +317,6 @@
 ; paper accounting its head, on the interleaved order its timepoint (a tail of COUNTER,
 ; whose first number OBS maps to the head read there).
 (var OBS (makehash))         ; interleaved: timepoint number -> the action observed there
-(defun leaves (rec acc)      ; rec's observed actions, in order, before acc
-  (if (eq (type-of (car rec)) 'cons)
-      (progn (dolist (k (cdr rec)) (setq acc (leaves k acc))) acc)
-      (cons (head-of rec) acc)))
 (defun sets (a goal)         ; goal after action a
   (let ((p (car a)) (g (cadr a)))
     (cond ((eq p 'move_arm_and_grasp) (sethash g (caddr a) HANDS) goal)
@@ -323,8 +333,11 @@
   (cond ((not goal) NIL)
         ((and (eq (caar goal) obj) (eq (cadr (car goal)) p)) (cdr goal))
         (true (cons (car goal) (unset obj p (cdr goal))))))
-(defun goal-of (rec)
-  (let ((goal NIL)) (dolist (a (leaves rec NIL)) (setq goal (sets a goal))) goal))
+(defun goal-of (rec) (goal-in rec NIL))
+(defun goal-in (rec goal)    ; goal after rec's observed actions, in order
+  (if (eq (type-of (car rec)) 'cons) (goal-kids (cdr rec) goal) (sets (head-of rec) goal)))
+(defun goal-kids (kids goal) ; children newest first: the older ones' changes first
+  (if kids (goal-in (car kids) (goal-kids (cdr kids) goal)) goal))
 (defun met (goal)            ; every fact holds, no object of it in a hand (empty: met)
   (cond ((not goal) true)
         ((not (eq (gethash (caar goal) (gethash (cadr (car goal)) WORLD)) (cddr (car goal)))) false)
@@ -366,14 +379,14 @@
 (defun note-why (why) (if WHY NIL (setq WHY why)))
 (defun spent () (note-why (list 'search-budget)) (raise))
 
+; An agenda item is (handler a . b): seek calls (handler a b rest-of-agenda), so that an
+; item costs no dispatch: (primitive head . demo) or (task head . demo), the compiler
+; knowing which an effect's subtask is; (next-effect effects bs kids mark); (goal-met facts).
 (defun seek (ag)             ; do the agenda: true, or false with the world as it was
   (if FUEL (setq FUEL (cdr FUEL)) (spent))
-  (cond ((not ag) true)
-        ((eq (caar ag) '<goal>)
-         (if (met (cdar ag)) (seek (cdr ag)) (progn (note-why (cons 'misses (cdar ag))) false)))
-        ((eq (caar ag) '<eff>) (next-effect (car ag) (cdr ag)))
-        ((gethash (car (cadr (car ag))) PRIMITIVE) (primitive (cadr (car ag)) (cddr (car ag)) (cdr ag)))
-        (true (task (cadr (car ag)) (cddr (car ag)) (cdr ag)))))
+  (if ag ((caar ag) (cadr (car ag)) (cddr (car ag)) (cdr ag)) true))
+(defun goal-met (facts none ag)
+  (if (met facts) (seek ag) (progn (note-why (cons 'misses facts)) false)))
 
 (defun choose (kind pref k)  ; call k on each candidate of kind, pref first, until true
   (cond ((eq pref NIL) (choose-in (domain kind) pref k))   ; (a value may be false)
@@ -423,19 +436,12 @@
   (cond ((not ways) false)
         ((begin (car ways) head demo NIL ag) true)
         (true (others head demo (cdr ways) ag))))
-(defun begin (w head demo kids ag)   ; w = (type types arity kinds test match . effects)
-  (bound (given (cdr head) (caddr w) NIL) w head demo kids ag))
+(defun begin (w head demo kids ag)   ; w = (type types bind kinds test match . effects)
+  (bound ((caddr w) (cdr head)) w head demo kids ag))
 (defun bound (bs w head demo kids ag)   ; bs: the arguments given, <free> or <arity>
   (cond ((eq bs '<arity>) (note-why (list 'arity head)) false)
         ((eq bs '<free>) (params (cdr head) (cadddr w) (cdr (head-of demo)) NIL w kids TRAIL ag))
         (true (effects bs w kids TRAIL ag))))
-(defun given (args arity bs) ; the bindings of args when none is free (else <free>) and
-  (cond ((not args) (if arity '<arity> bs))   ; they are as many as the way's (<arity>)
-        ((not arity) '<arity>)
-        ((eq (car args) '<free>) (if (same-length args arity) '<free> '<arity>))
-        (true (given (cdr args) (cdr arity) (cons (car args) bs)))))
-(defun same-length (a b)
-  (cond ((not a) (not b)) ((not b) false) (true (same-length (cdr a) (cdr b)))))
 (defun params (args kinds prefs bs w kids mark ag)   ; bind the parameters, a free one chosen
   (cond ((not args) (effects bs w kids mark ag))
         ((not (eq (car args) '<free>)) (params (cdr args) (cdr kinds) (cdr prefs) (cons (car args) bs) w kids mark ag))
@@ -445,12 +451,12 @@
 (defun effects (bs w kids mark ag)
   (setq *mark* mark)
   (if (if (car (cdr (cdddr w))) ((car (cdr (cdddr w))) bs) true)
-      (seek (cons (list '<eff> (cdr (cdr (cdr (cdddr w)))) bs kids mark) ag))
+      (seek (cons (list next-effect (cdr (cdr (cdr (cdddr w)))) bs kids mark) ag))
       (progn (note-why (list 'constraint-of (car w))) false)))
-(defun next-effect (item ag) ; item = (<eff> effects bs kids mark)
-  (let ((e (car (cadr item))) (kids (cadddr item)))
-    (frees (car e) (if (cadr e) ((cadr e) (if kids (head-of (car kids)) NIL)) NIL) (caddr item) e (cdr (cadr item))
-           kids (car (cdr (cdddr item))) ag)))
+(defun next-effect (effs more ag)   ; more = (bs kids mark)
+  (let ((e (car effs)) (kids (cadr more)))
+    (frees (car e) (if (cadr e) ((cadr e) (if kids (head-of (car kids)) NIL)) NIL) (car more) e
+           (cdr effs) kids (caddr more) ag)))
 (defun frees (kinds prefs bs e rest kids mark ag)    ; bind the effect's new variables
   (if kinds
       (choose (car kinds) (car prefs)
@@ -458,8 +464,8 @@
       (progn
         (setq *mark* mark)
         (if (if (caddr e) ((caddr e) bs) true)
-            (seek (cons (cons '<task> (cons ((cadddr e) bs) (car kids)))
-                        (if rest (cons (list '<eff> rest bs (cdr kids) mark) ag) ag)))
+            (seek (cons (cons (car (cdr (cdddr e))) (cons ((cadddr e) bs) (car kids)))
+                        (if rest (cons (list next-effect rest bs (cdr kids) mark) ag) ag)))
             (progn (note-why (list 'constraint-at (car ((cadddr e) bs)))) false)))))
 
 ;;; The intentions, one after another.
@@ -474,13 +480,14 @@
   (cond ((not args) NIL)
         ((eq (car kinds) 'gripper) (cons '<free> (loose (cdr args) (cdr kinds))))
         (true (cons (car args) (loose (cdr args) (cdr kinds))))))
+(defun top-item (head rec)   ; the agenda item of a top-level intention
+  (cons (if (checkhash (car head) PRIMITIVE) primitive task) (cons head rec)))
 (defun refine (top)          ; top = (record goal own): true, its steps on STEPS
   (if (reached (cadr top))
       true
       (let ((mark TRAIL) (steps STEPS) (rec (car top)))
         (setq FUEL BUDGET) (setq WHY NIL) (setq TOP rec)
-        (if (eq (try (seek (list (cons '<task> (cons (loosen (head-of rec)) rec))
-                                 (cons '<goal> (caddr top))))
+        (if (eq (try (seek (list (top-item (loosen (head-of rec)) rec) (list goal-met (caddr top))))
                      false)
                 true)
             true

@@ -116,14 +116,28 @@ def _way(s: Schema, order: Sequence[int], kinds: dict[str, str]) -> str:
         args = " ".join(_nth(bound.index(p), "bs") for p in e.params)
         kinds_ = " ".join(kinds.get(p, "any") for p in fresh)
         effects.append(
-            f"(list '({kinds_}) {prefer} {_test(now, bound)} (lambda (bs) (list '{e.type} {args})))"
+            f"(list '({kinds_}) {prefer} {_test(now, bound)} (lambda (bs) (list '{e.type} {args}))"
+            f" {'primitive' if e.type in PRIMITIVES else 'task'})"
         )
     types = " ".join(s.effects[i].type for i in order)
-    arity = " ".join("_" for _ in s.params)
+    bind = _bind(len(s.params))
     pkinds = " ".join(kinds.get(p, "any") for p in s.params)
     return (
-        f"(way '{s.type} '({types}) '({arity}) '({pkinds}) {start_test} {_match(s, order)}\n"
+        f"(way '{s.type} '({types}) {bind} '({pkinds}) {start_test} {_match(s, order)}\n"
         f"  (list {' '.join(effects)}))"
+    )
+
+
+def _bind(n: int) -> str:
+    """The bindings of an intention's n arguments `a` (newest first: the last on top), or
+    <free> when one is to be chosen, or <arity> when they are not n: one call, where a
+    walk of the arguments made a call an argument."""
+    size = f"(and {_cdrs(n - 1, 'a')} (not {_cdrs(n, 'a')}))" if n else "(not a)"
+    free = " ".join(f"(eq {_nth(i, 'a')} '<free>)" for i in range(n))
+    bs = " ".join(_nth(i, "a") for i in reversed(range(n)))
+    return (
+        f"(lambda (a) (cond ((not {size}) '<arity>) ((or {free} false) '<free>)"
+        f" (true (list {bs}))))"
     )
 
 
