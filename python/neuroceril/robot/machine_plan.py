@@ -202,7 +202,9 @@ _SERVE = """(loop (let ((s (read)))
 # cheapest configuration's cover with its open hypotheses abandoned (as the program's
 # show-best), in the order of the records' first actions.
 _COVER = {
-    "fixed": """(defun cover ()
+    "fixed": """(defun goal-in (rec goal)    ; (an observation is its head: no head-of)
+  (if (eq (type-of (car rec)) 'cons) (goal-kids (cdr rec) goal) (sets rec goal)))
+(defun cover ()
   (walk-back *now* NIL))
 (defun walk-back (tp acc)
   (if (gethash '<from> tp)
