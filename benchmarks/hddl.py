@@ -50,7 +50,7 @@ from neuroceril.formats.errors import FormatError  # noqa: E402
 from neuroceril.formats.hddl import parse_domain, parse_plan, parse_problem  # noqa: E402
 from neuroceril.formats.hddl_import import Imported, import_hddl, nullable_tasks  # noqa: E402
 from neuroceril.inference import baseline  # noqa: E402
-from neuroceril.inference.infer import explain  # noqa: E402
+from neuroceril.inference.infer import explain, measured_sizes  # noqa: E402
 from neuroceril.vm.machine import MachineError  # noqa: E402
 
 MIRROR = Path("/work/.mirror")
@@ -119,6 +119,7 @@ class PlanResult:
     machine_minimum: bool | None
     timesteps: int
     attractors: int
+    namespaces: int
     trees: list[Any] = field(repr=False, default_factory=list)
     imported: Imported | None = field(repr=False, default=None)
 
@@ -129,7 +130,7 @@ class DomainResult:
     plans: list[PlanResult] = field(default_factory=list)
     stopped: str = ""  # the importer's error for the first plan, if none imported
     failed: list[str] = field(default_factory=list)  # plans imported, the machine failed
-    neural: tuple[str, int, bool, bool, int] | None = None  # plan, actions, same, top, ts
+    neural: tuple[str, int, bool, str, int] | None = None  # plan, actions, same, sized, ts
 
 
 Head = tuple[str, tuple[str, ...]]  # a task's name and arguments
@@ -230,9 +231,17 @@ def run_plan(imp: Imported, plan: str, nullable: set[str]) -> PlanResult:
         machine_min,
         inf.run.metrics["timesteps"],
         inf.run.metrics.get("attractors", 0),
+        inf.run.metrics.get("namespaces", 0),
         inf.trees,
         imp,
     )
+
+
+def _rehearsed(pr: PlanResult) -> Any:
+    """The network's sizes for a plan from what its emulated run learned."""
+    assert pr.imported is not None
+    learned = {"attractors": pr.attractors, "namespaces": pr.namespaces}
+    return measured_sizes(pr.imported.demo, pr.imported.kb, learned)
 
 
 def load(corpus: Corpus, plan: str, dom: str, prob: str) -> tuple[Imported, set[str]]:
@@ -315,17 +324,28 @@ def main() -> int:
             pr = min(r.plans, key=lambda x: (x.actions, x.plan))
             if pr.actions > args.neural_max_actions or pr.imported is None:
                 continue
-            inf = explain(pr.imported.demo, pr.imported.kb, "neural")
+            sized = "the rule"
+            try:
+                inf = explain(pr.imported.demo, pr.imported.kb, "neural")
+            except MachineError as exc:
+                # The sizing rule's per-action counts are the battery's: a KB that tests
+                # many more hypotheses an action outgrows them. Say so, and run the
+                # network sized from what the emulated run learned.
+                r.failed.append(f"{pr.plan} on the neural backend, sized by the rule: {exc}")
+                sized = "the emulated run"
+                try:
+                    inf = explain(pr.imported.demo, pr.imported.kb, "neural", sizes=_rehearsed(pr))
+                except MachineError as exc2:
+                    r.failed.append(f"{pr.plan} on the neural backend, sized by its run: {exc2}")
+                    continue
             if not inf.ok:
                 r.failed.append(f"{pr.plan} on the neural backend: {inf.stop_message}")
                 continue
-            roots = [t.label() for t in pr.trees]
-            top = [(t.type, tuple(t.args)) for t in inf.trees]
             r.neural = (
                 pr.plan,
                 pr.actions,
                 inf.trees == pr.trees,
-                top == roots and pr.top_right,
+                sized,
                 inf.run.metrics["timesteps"],
             )
     results = [res[d] for d in domains]
@@ -334,11 +354,17 @@ def main() -> int:
     imported = [r for r in results if r.plans or r.failed]
     right = [r for r in done if all(x.top_right for x in r.plans)]
     plans = [x for r in done for x in r.plans]
+    ran = [r.neural for r in done if r.neural is not None]
+    same = sum(n[2] for n in ran)
+    by_run = sum(n[3] != "the rule" for n in ran)
     summary = (
         f"{len(imported)} of {len(results)} total-order domains import and the machine "
         f"explains plans of {len(done)}; on {len(right)} its top level is the root tasks on "
         f"every plan run ({sum(x.top_right for x in plans)} of {len(plans)} plans), and its "
         f"forest is a minimum cover on {sum(bool(x.machine_minimum) for x in plans)}. "
+        f"The network gave the emulated backend's trees on {same} of {len(ran)} plans; the "
+        f"sizing rule's namespaces were too few for {by_run} of them (KBs that test far more "
+        "hypotheses an action than the battery's), which ran sized from their emulated run. "
         "Where the top level is not the root tasks, the "
         "column 'truth among minimum covers' says whether the root tasks are one of the "
         "equally parsimonious explanations (the machine keeps one of them by its tie rule). "
@@ -380,9 +406,9 @@ def _body(results: list[DomainResult], args: Any) -> list[str]:
                 "-"
                 if r.neural is None
                 else (
-                    f"{r.neural[0][:28]} ({r.neural[1]}): "
+                    f"{r.neural[1]} actions: "
                     f"{'same trees' if r.neural[2] else 'OTHER TREES'}, "
-                    f"{r.neural[4] / r.neural[1]:,.0f} ts/action"
+                    f"{r.neural[4] / r.neural[1]:,.0f} ts/action, sized by {r.neural[3]}"
                 ),
             ]
         )
@@ -400,7 +426,7 @@ def _body(results: list[DomainResult], args: Any) -> list[str]:
                 "machine's a minimum cover",
                 "timesteps / action",
                 "attractors / action",
-                "neural (plan, actions)",
+                "neural (shortest plan)",
             ],
             rows,
             "lrrrrrrrrl",
@@ -409,7 +435,11 @@ def _body(results: list[DomainResult], args: Any) -> list[str]:
     ]
     failed = [(r.name, f) for r in results for f in r.failed]
     if failed:
-        body += ["Plans imported that the machine did not explain:", ""]
+        body += [
+            "Runs that stopped, each with its error (a neural run the sizing rule stopped ran "
+            "again, sized from what its emulated run learned: `infer.measured_sizes`):",
+            "",
+        ]
         body += [f"- {d}: {f}" for d, f in failed] + [""]
     left = [r for r in results if not r.plans]
     body += [
@@ -420,7 +450,7 @@ def _body(results: list[DomainResult], args: Any) -> list[str]:
         "",
         *common.table(
             ["domain", "stopped by"],
-            [[r.name, r.stopped or (r.failed[0] if r.failed else "-")] for r in left],
+            [[r.name, (r.failed[0] if r.failed else r.stopped) or "-"] for r in left],
             "ll",
         ),
         "",

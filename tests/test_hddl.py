@@ -929,3 +929,20 @@ def test_an_initial_network_with_parameters_leaves_root_arguments_open(tmp_path:
     plan = tmp_path / "plan.txt"
     plan.write_text("\n".join(lines[:cut] + ["<=="]) + "\n")
     assert _import(problem=problem, plan=plan).truth["root_tasks"][0] == "prepare(?x)"
+
+
+def test_sizes_from_a_run_add_what_it_learned_to_the_rule(tmp_path: Path):
+    # The rule's per-action counts are the battery's; an IPC KB that tests many more
+    # hypotheses an action outgrows them, and the network is sized from its run instead
+    from neuroceril.formats.reader import read_all
+    from neuroceril.inference import infer
+
+    imp = _lamps(tmp_path)
+    demo, kb = imp.demo, imp.kb
+    cands = infer.find_candidates(demo.objects, demo.actions)
+    program = read_all(infer.program_source(kb, 2, candidates=cands), "x", max_depth=None)
+    rule = infer.sizes_for(program, 2, infer.demo_facts(demo), inputs=infer.demo_inputs(demo))
+    same = infer.measured_sizes(demo, kb, {})
+    more = infer.measured_sizes(demo, kb, {"attractors": 5000, "namespaces": 5000})
+    assert (same.mem, same.ns) == (rule.mem, rule.ns)
+    assert more.mem > rule.mem and more.ns > rule.ns

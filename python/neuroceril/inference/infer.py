@@ -48,6 +48,7 @@ __all__ = [
     "OnlineInference",
     "online_sizes",
     "sizes_for",
+    "measured_sizes",
     "expected_learning",
     "demo_facts",
     "program_source",
@@ -1446,6 +1447,26 @@ def sizes_for(
         codes=codes,
         headroom=headroom,
         input_names=fresh,
+    )
+
+
+def measured_sizes(demo: Demo, kb: KB, learned: dict[str, int]) -> Sizes:
+    """Memory sizes for the fixed order's paper program on `demo` from what a run of it
+    learned (`learned`: an emulated run's metrics, attractors and namespaces) on top of
+    the sizing rule's counts: for a KB whose actions test far more hypotheses than the
+    battery's, which the rule's per-action counts do not foresee."""
+    source = program_source(
+        kb, len(demo.actions), candidates=_candidates_for(kb, demo.objects, demo.actions)
+    )
+    program = read_all(source, f"<{demo.name}>", max_depth=None)
+    need = expected_learning(program, len(demo.actions), demo_facts(demo))
+    image, _ = load(program)
+    return Sizes.for_counts(
+        image,
+        need["attractors"] + learned.get("attractors", 0),
+        need["namespaces"] + learned.get("namespaces", 0),
+        headroom=HEADROOM,
+        input_names=len(_symbols(demo_inputs(demo)) - set(lexicon_of(image))),
     )
 
 
