@@ -7,7 +7,7 @@
 ; admissible order of its effects), with a loop that serves both.
 ;
 ; Input, after the demonstration and its `explain`:
-;   world  facts (object property value) ...  plan
+;   world  (object property value object property value ...)  plan
 ;       the robot's world, then: print <plan> and the commands, one per line, <end>; or
 ;       <no-plan>, the intention that has none, the reason, <end>. Nothing is printed
 ;       for an intention skipped (its demonstrated changes already hold).
