@@ -8,8 +8,9 @@ read off the machine's own registers: the controller state names the routine, th
 register (``stk``, whose symbols are the stack positions ``s0, s1, ...``) the depth, and
 the form in ``ex`` when `apply` starts names the function called (its head symbol, as
 written where it is called: a closure called through a variable is named by the
-variable). A closure called at stack depth d is running while the depth stays at or above
-d; a tail call at the same depth replaces it. Each timestep counts to the innermost
+variable). A closure called at stack depth d runs from its body's first timestep (the
+evaluation and binding of its arguments are the caller's) while the depth stays at or
+above d; a tail call at the same depth replaces it. Each timestep counts to the innermost
 closure's *self* timesteps and once to every distinct function on the stack (*total*),
 and to the routine of the interpreter running (lookup, eval, apply, a primitive ...).
 
@@ -144,6 +145,7 @@ def profile_feed(machine: Any, exprs: list[Any], profile: Profile) -> Any:
     open_: Counter[str] = Counter()  # function -> its entries on the stack
     printed: list[tuple[int, str]] = []
     pending: dict[int, str] = {}  # depth -> the function the form applied there calls
+    entering: dict[int, str] = {}  # depth -> a closure called there, its body not begun
     begun, step, reason = False, 0, "max_steps"
     budget = machine.max_steps
 
@@ -174,12 +176,17 @@ def profile_feed(machine: Any, exprs: list[Any], profile: Profile) -> Any:
         if state == "apply/0":
             pending[depth] = _callee(image, ex.symbol)
         elif state == "apply_closure/0":
+            entering[depth] = pending.get(depth, "<lambda>")
+        elif state == "body/0" and depth in entering:
+            # the callee's body begins (its arguments evaluated and bound: the caller's)
             while stack and stack[-1][1] >= depth:
                 pop()
-            name = pending.get(depth, "<lambda>")
+            name = entering.pop(depth)
             stack.append((name, depth, step))
             open_[name] += 1
             mine.calls[name] += 1
+        elif entering and max(entering) > depth:  # a call abandoned (an error unwound it)
+            entering = {d: n for d, n in entering.items() if d <= depth}
         mine.self_steps[stack[-1][0] if stack else "<top>"] += 1
         mine.routines[state.split("/")[0]] += 1
         mine.timesteps += 1
