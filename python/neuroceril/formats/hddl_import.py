@@ -20,34 +20,39 @@ named error at its ``file:line:col`` (docs/formats.md, section HDDL, says the ma
   - binary ``(p x y)`` functional in ``y`` only: property ``p`` of ``y`` = ``x``;
   - N-ary ``(p x y z ...)`` functional in ``x``: properties ``p.2``, ``p.3`` ... of ``x``;
   - any other ``(p x y ...)``: property ``p/y/...`` of ``x`` = ``true``/``false``.  The
-    world keeps every fact this way, but a KB constraint cannot name a property from a
+    world keeps every fact this way; a KB constraint cannot name a property from a
     variable, so a method precondition that reads such a predicate with a variable
-    beyond its first argument is a named error (which says why ``p`` is not functional),
-    unless ``p`` is static (in no action's effects): then it is one of its ``:init``
-    facts, a disjunction of equalities.
+    beyond its first argument reads the fact's property for each object that variable
+    may be, picked by an equality (at most MAX_STATIC; more is a named error that says
+    why ``p`` is not functional), and a static ``p`` (in no action's effects) is one of
+    its ``:init`` facts, a disjunction of equalities.
 
   Absent properties are false: the start world lists the facts that hold.
 
 * **Knowledge base.** One schema per method (cause: the method's task; effects: its
-  subtasks in order, an ``(unordered ...)`` group for an unordered network); the method's
-  precondition, ``:constraints`` and typed parameters become the first effect's
+  subtasks in order, an ``(unordered ...)`` group for an unordered network); the
+  method's precondition, ``:constraints`` and typed parameters become the first effect's
   constraint, read at the start of the intention as HDDL reads a method's precondition.
   A variable that no subtask binds is found from the world where a functional
   precondition names it (``(at ?v ?l)`` with ``?v`` bound gives ``?l`` = ``(prop ?v
-  'at)``); otherwise it is a named error.  A method without subtasks yields no schema (it
-  produces no action to observe); its task is *nullable*, and every method with a
-  nullable subtask also yields the schemas with that subtask left out (as a grammar
-  drops its empty productions).  The empty method's precondition is read at the
-  intention's start where the left-out subtasks come first; elsewhere it is not checked,
-  the one approximation of the mapping, said here and in the docs.  ``forall``
-  and ``exists`` are grounded over the problem's objects first (an ``and``, an ``or``).
+  'at)``); otherwise -- and always for a task parameter -- it is found as a planner
+  finds it, ``(find ?l TYPE ...)``: an object of its type at the intention's start that
+  satisfies the precondition, each one a hypothesis of its own for a task parameter. A
+  method without subtasks yields no schema (it produces no action to observe); its task
+  is *nullable*, and every method with a nullable subtask also yields the schemas with
+  that subtask left out (as a grammar drops its empty productions). The empty method's
+  precondition is read at the intention's start where the left-out subtasks come first;
+  elsewhere it is not checked, the one approximation of the mapping, said here and in
+  the docs. ``forall`` and ``exists`` are grounded over the problem's objects first (an
+  ``and``, an ``or``).
 
 * **Demonstration.** The plan's primitive actions in order, each checked against the
   domain (known action, arity, argument types, precondition in the world it runs in),
   with the changes its delete-then-add effects make; the goal must hold at the end.
 
 * **Truth.** ``root_tasks``: the root tasks as the plan instantiates them (its ``root``
-  line where it has one, else the problem's ``:htn``), in order; ``tree``: the
+  line where it has one, else the problem's ``:htn``, an argument its ``:parameters``
+  leave open written ``?x``), in order; ``tree``: the
   decomposition where the plan gives it (else ``null``), checked: each line's method
   binds its task and its children, and its precondition holds before its first action.
 """
