@@ -855,6 +855,13 @@ def test_the_importer_finds_a_task_parameter_no_subtask_binds_from_the_world(tmp
     trees, problems = _explained(imp)
     assert [t.label() for t in trees] == imp.truth["root_tasks"] == ["light-room(hall)", "dim(l3)"]
     assert problems == []
+    # the interleaved program compiles the same paths
+    from neuroceril.inference import baseline
+    from neuroceril.inference.infer import explain
+
+    inter = explain(imp.demo, imp.kb, "emulated", order="interleaved")
+    assert inter.ok and inter.trees == trees
+    assert baseline.verify(imp.demo, imp.kb, inter.trees, order="interleaved") == []
 
 
 def test_several_values_are_several_hypotheses_and_none_fails(tmp_path: Path):
