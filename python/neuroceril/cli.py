@@ -97,6 +97,17 @@ def _parser() -> argparse.ArgumentParser:
         default=None,
         help="write timesteps, metrics and wall time as JSON to PATH",
     )
+    run.add_argument(
+        "--profile",
+        type=_positive_int,
+        nargs="?",
+        const=25,
+        default=None,
+        metavar="N",
+        help="after the run, print to stderr where its timesteps went: the N LISP functions "
+        "(default 25) of most timesteps of their own, and the interpreter's routines "
+        "(emulated backend only)",
+    )
 
     repl = sub.add_parser(
         "repl",
@@ -801,6 +812,7 @@ def main(argv: list[str] | None = None) -> int:
             input_path=args.input,
             repl=args.repl,
             layout=args.layout,
+            profile=args.profile,
         )
     import neuroceril_cpp as nc
 

@@ -44,6 +44,7 @@ from .machine import (
     render,
     tokens_of,
 )
+from .profile import Profile, profile_run
 from .syntax import check_program
 
 __all__ = [
@@ -230,6 +231,7 @@ def run_exprs(
     max_steps: int = DEFAULT_MAX_STEPS,
     capacity: float = 1.0,
     layout: str = "unified",
+    profile: Profile | None = None,
 ) -> Outcome:
     """Run expressions as a program (`inputs` served to (read), then NIL) or as a REPL
     session (the expressions are its input); returns the Outcome.
@@ -237,7 +239,8 @@ def run_exprs(
     On the neural and check backends without `sizes`, the memories are sized from an
     emulated rehearsal of the same run (Sizes.for_run with `capacity`), since a REPL
     session learns every expression it reads. `layout` is the machine's memory layout
-    (unified or separated)."""
+    (unified or separated). With a `profile` (emulated only) the run's timesteps are
+    added to it by LISP function (:mod:`neuroceril.vm.profile`)."""
     if mode not in MODES:
         raise ValueError(f"unknown mode {mode!r}; expected one of {', '.join(MODES)}")
     if backend not in BACKENDS:
@@ -252,7 +255,7 @@ def run_exprs(
     while True:
         machine.max_steps = max_steps - machine.timesteps
         try:
-            reason, printed, mismatch = _feed(machine, feed)
+            reason, printed, mismatch = _feed(machine, feed, profile)
         except MachineError as exc:
             raise MachineStop(str(exc), machine, feed) from exc
         tokens += [s for _, s in printed]
@@ -265,14 +268,19 @@ def run_exprs(
     return Outcome(tokens, reason, machine.timesteps, machine, times, mismatch, sizes)
 
 
-def _feed(machine: Machine, exprs: list[Any]) -> tuple[str, list[tuple[int | None, str]], Any]:
-    """Give the machine expressions to read and run it; returns (stop reason, printed
-    (timestep, token) pairs, mismatch). The check backend does not time its output."""
+def _feed(
+    machine: Machine, exprs: list[Any], profile: Profile | None = None
+) -> tuple[str, list[tuple[int | None, str]], Any]:
+    """Give the machine expressions to read and run it (one timestep at a time into
+    `profile`, if given); returns (stop reason, printed (timestep, token) pairs,
+    mismatch). The check backend does not time its output."""
     if machine.lock is not None:
         res = machine.feed(exprs)
         return res.reason, [(None, t) for t in res.tokens], res.mismatch
     tokens = tokens_of(exprs)
     _offer(machine.built, tokens)
+    if profile is not None:
+        return (*profile_run(machine, tokens, profile), None)
     reason, printed = machine._run(tokens, None)
     return reason, printed, None
 
@@ -418,16 +426,26 @@ def run_file(
     stdout: TextIO | None = None,
     stderr: TextIO | None = None,
     layout: str = "unified",
+    profile: int | None = None,
 ) -> int:
     """Take a LISP file path and run options; print the output, return the exit status.
 
     `input_path` names a file whose expressions (read) returns; `repl` runs the file as
-    a REPL session (see the module docstring)."""
+    a REPL session (see the module docstring); `profile` N prints to stderr, after the
+    run, the N LISP functions of most timesteps (:mod:`neuroceril.vm.profile`)."""
     out = stdout or sys.stdout
     err = stderr or sys.stderr
     if backend not in BACKENDS:
         print(f"neuroceril run: unknown backend {backend!r}", file=err)
         return EXIT_USAGE
+    if profile is not None and backend != "emulated":
+        print(
+            "neuroceril run: --profile reads the machine's registers as symbols: it needs "
+            "--backend emulated",
+            file=err,
+        )
+        return EXIT_USAGE
+    timed = Profile() if profile is not None else None
     loaded = _load(path, input_path, repl, err)
     if loaded is None:
         return EXIT_USAGE
@@ -446,6 +464,7 @@ def run_file(
             sizes=sizes,
             max_steps=max_steps,
             layout=layout,
+            profile=timed,
         )
     except MachineStop as stop:
         print(stop_message(stop, path, input_path, repl), file=err)
@@ -469,6 +488,8 @@ def run_file(
         errors = [error] if error else []
     out.write(printed)
     out.flush()
+    if timed is not None and profile is not None:
+        print(timed.table(profile), file=err)
     if stats_json is not None:
         text = json.dumps(stats(result, backend, seed, wall, outcome.sizes or sizes), indent=2)
         problem = output_problem(stats_json)

@@ -29,7 +29,7 @@ from typing import Any
 from .image import Image
 from .language import BEGIN
 
-__all__ = ["Profile", "profile_feed", "ProfileError"]
+__all__ = ["Profile", "profile_feed", "profile_run", "ProfileError"]
 
 
 class ProfileError(ValueError):
@@ -133,12 +133,22 @@ def profile_feed(machine: Any, exprs: list[Any], profile: Profile) -> Any:
     prints none, as the machine's counts) to `profile`; return the RunResult."""
     from .machine import _finish, _offer, tokens_of
 
+    tokens = tokens_of(exprs)
+    _offer(machine.built, tokens)
+    reason, printed = profile_run(machine, tokens, profile)
+    res = _finish(machine.built, printed, reason, machine.timesteps)
+    machine.halted = res.reason == "halted"
+    return res
+
+
+def profile_run(machine: Any, tokens: list[str], profile: Profile) -> tuple[str, list[Any]]:
+    """Run an emulated `machine` on input `tokens` (already offered to its lexicon) as
+    its `_run` does, one timestep at a time, adding to `profile`; return the stop reason
+    and the printed (timestep, symbol) pairs."""
     if machine.lock is not None or not machine.built.symbolic:
         raise ProfileError("a profile needs the emulated backend (--backend emulated)")
     built = machine.built
     net, image = built.net, built.image
-    tokens = tokens_of(exprs)
-    _offer(built, tokens)
     ctrl, stk, ex = net.region("ctrl"), net.region("stk"), net.region("ex")
     mine = Profile()
     stack: list[tuple[str, int, int]] = []  # (function, depth, timestep it began)
@@ -152,7 +162,7 @@ def profile_feed(machine: Any, exprs: list[Any], profile: Profile) -> Any:
     def pop() -> None:
         name, _, began = stack.pop()
         open_[name] -= 1
-        if not open_[name] and begun:
+        if not open_[name]:
             mine.total_steps[name] += step - began
 
     while budget > 0:
@@ -197,6 +207,4 @@ def profile_feed(machine: Any, exprs: list[Any], profile: Profile) -> Any:
     while stack:
         pop()
     profile.add(mine)
-    res = _finish(built, printed, reason, machine.timesteps)
-    machine.halted = res.reason == "halted"
-    return res
+    return reason, printed
