@@ -855,6 +855,10 @@ void Connection::clear_short_term() {
     stored_spec_ = lt_->stored_spec;
     memo_.clear();
     diag_of_ = nullptr;  // the restored weights may repeat a version number
+    // and their terms' places: the dense targets' units the lesioned product keeps by
+    // term are of terms that are gone.
+    les_.unit_u.clear();
+    les_.unit_u_changes.clear();
     converged_ = true;
 }
 
@@ -978,150 +982,336 @@ void Connection::apply_coeffs_into(const Spec& x, Spec& out, bool long_term_only
     apply_lesioned_coeffs(w, x, out);
 }
 
-// The lesioned product on the spectral route. A removed synapse is a unit-space notion,
-// and a random set of units has every coefficient of its block, so this product cannot
-// stay sparse: once per class of target units, the source with that class's removed
-// units zeroed (its coefficients the terms read, directly or by one transform per live
-// source block), taken through the weights term by term (apply_dense), and read on that
-// class's units (directly or by one transform per target block the terms write); the
-// zero diagonal comes off in unit space. So a lesioned connection costs per activation
-// or learning event about classes x (terms + the cut units' share of the coefficients
-// the terms read), where the intact one costs the few terms its source overlaps: the
-// "cliff" of issue 39. With its six memory connections lesioned at 0.5% or at 5% (16
-// classes), the inference machine's first 300 timesteps of remove_red_drive_1 take
-// 12.2M and 12.6M instructions a timestep, against 26k undamaged: ~470x (callgrind;
-// before this product worked block by block, dense and direct, a 6.25% lesion took
-// several times more again; see docs/experiments/memory.md). Fewer classes
-// (set_lesion's `colours`) cost proportionally less.
+// The lesioned product on the spectral route. A removed synapse is a unit-space notion
+// and a random set of units has every coefficient of its block, so the product cannot
+// stay sparse; it is computed as what each term gives minus what the removed synapses
+// carried: for target unit i of class c,
+//   y_i = sum_t u_t,i (z_t - g_t,c) - diag_i x_i [i's own synapse not cut],
+// z_t the overlap of term t's source with x, g_t,c its overlap with d_c, the spectrum
+// of x on c's cut units. On a source block where x has few coefficients,
+// d_c[p] = (1/B) sum_q x_q K_c[p ^ q], K_c the plain Hadamard spectrum of c's cut units
+// in that block (a table made once per block a source reaches), so a term costs one
+// table row (all classes) per coefficient it shares a block with x, whatever the cut;
+// where x has many, d_c comes from one transform per class. Then, by the term's target:
+// a target with few coefficients adds z_t u_t to a sparse sum (the intact product of
+// those terms) and g_t,c u_t to a per-class sum at its coefficients, which goes to
+// units on each class's own units by a table of the block's few Walsh functions
+// (namespace patterns: one row a block, the same rows in every block) or else one
+// transform per class and block; a target with many (learned through the lesion: the
+// error it corrects is everywhere) goes by units, cached in class order, each class's
+// run times its own z_t - g_t,c: T floats a term instead of classes x T. The units
+// are analysed once per target block and added to the sparse sum.
+// Its cost follows the terms that share a block with x, not the classes' masked
+// sources through every term and back as before (issue 39): measured in
+// docs/experiments/memory.md. What remains is a lesion's own: an exact product of a
+// network whose removed synapses touch every stored pattern, and whose learned targets
+// are dense.
 void Connection::apply_lesioned_coeffs(const SpectralWeights& w, const Spec& x, Spec& out) const {
     const Lesion& les = lesion_;
+    const int C = les.colours;
     const Basis& sb = *sources_[0]->basis();
-    const int B = sb.block();
-    const std::vector<BlockRange> live = block_ranges(x, sb.shift());
-    // The source in units on its live blocks; below, masked and analysed in place into
-    // `s`, one float per source coefficient (zero outside the live blocks).
-    std::vector<float> xu(live.size() * static_cast<std::size_t>(B));
-    for (std::size_t k = 0; k < live.size(); ++k)
-        sb.synthesise_block(live[k].block, x, live[k].lo, live[k].hi, xu.data() + k * B);
-    std::vector<float> s(static_cast<std::size_t>(source_size_), 0.0f);
+    const int B = sb.block(), sshift = sb.shift();
     const Basis* tb = target_->spectral() ? target_->basis() : nullptr;
     const int T = target_->size();
     const int TB = tb ? tb->block() : T;  // a dense target: one block of all units
-    std::vector<float> a(static_cast<std::size_t>(T), 0.0f);  // one class's product
-    // The target's units on the blocks some product reaches, by block (ascending).
-    std::map<int, std::vector<float>> y;
-    auto block_of = [&](int t) -> std::vector<float>& {
-        auto& v = y[t];
-        if (v.empty()) v.assign(TB, 0.0f);
-        return v;
-    };
-    // Only the coefficients some term reads (Q) of the masked source matter, and only
-    // those some term writes (U) of a product can be non-zero. Where a block has few of
-    // them, they are computed directly (a masked source coefficient is the source's own
-    // minus the cut units' share, a unit of the product a sum over U) instead of by a
-    // block transform: a namespace pattern has one coefficient per block, so a namespace
-    // connection's lesion costs that, not two transforms of a huge region per class.
+    const int tshift = tb ? tb->shift() : 0;
+    LesionScratch& s = les_;
+    if (acc_.size() != T) acc_.resize(T);
+    out.clear();
+    if (x.empty()) return;
+    block_ranges(x, sshift, s.live);
+    const int nblocks = source_size_ / B;
+    if (static_cast<int>(s.slot.size()) != nblocks) s.slot.assign(static_cast<std::size_t>(nblocks), -1);
+    if (cut_spectra_.size() != static_cast<std::size_t>(nblocks)) cut_spectra_.assign(static_cast<std::size_t>(nblocks), {});
+    if (s.dense.size() < s.live.size()) s.dense.resize(s.live.size());
+    s.tmp.resize(static_cast<std::size_t>(std::max(B, TB)));
     const std::vector<int>& Q = w.source_support();
-    const std::vector<int>& U = w.target_support();
-    auto range = [](const std::vector<int>& v, int lo, int hi) {
-        const auto a = std::lower_bound(v.begin(), v.end(), lo);
-        return std::make_pair(a, std::lower_bound(a, v.end(), hi));
-    };
-    auto parity = [](int a, int b) { return (__builtin_popcount(static_cast<unsigned>(a & b)) & 1) != 0; };
-    // A direct term (a popcount and a branch) costs about kDirect butterflies of a
-    // vectorised transform (measured on the inference machine's memories).
-    constexpr double kDirect = 8.0;
-    const double source_transform = static_cast<double>(B) * (sb.shift() + 1) / kDirect;
-    const double target_transform = tb ? static_cast<double>(TB) * (tb->shift() + 1) / kDirect : 0.0;
-    for (int c = 0; c < les.colours; ++c) {
-        const std::vector<int>& rows = les.rows[c];
-        if (rows.empty()) continue;
-        const std::vector<int>& cut = les.cut[c];
-        for (std::size_t k = 0; k < live.size(); ++k) {
-            const int base = live[k].block * B;
-            const auto [c0, c1] = range(cut, base, base + B);
-            const auto [q0, q1] = range(Q, base, base + B);
-            const float* xb = xu.data() + k * B;
-            float* sb_ = s.data() + base;
-            if (static_cast<double>(q1 - q0) * static_cast<double>(c1 - c0) < source_transform) {
-                std::size_t p = live[k].lo;  // x's coefficients in this block, ascending
-                for (auto q = q0; q != q1; ++q) {
-                    while (p < live[k].hi && x.idx[p] < *q) ++p;
-                    float v = p < live[k].hi && x.idx[p] == *q ? x.val[p] : 0.0f;
-                    const int ql = *q - base;
-                    for (auto j = c0; j != c1; ++j) {
-                        const float t = sb.sign(*j) * xb[*j - base];
-                        v -= parity(ql, *j - base) ? -t : t;
-                    }
-                    sb_[ql] = v;
+    for (std::size_t k = 0; k < s.live.size(); ++k) {
+        const BlockRange& r = s.live[k];
+        const int base = r.block * B;
+        s.slot[static_cast<std::size_t>(r.block)] = static_cast<int>(k);
+        const auto q0 = std::lower_bound(Q.begin(), Q.end(), base);
+        const auto q1 = std::lower_bound(q0, Q.end(), base + B);
+        // Few coefficients of x here: d_c from the cut spectra (nnz x |Q| table rows);
+        // many: one transform per class of x's units on the cut (B log B each).
+        const double sparse_cost = static_cast<double>(r.hi - r.lo) * static_cast<double>(q1 - q0);
+        const double dense_cost = static_cast<double>(B) * (sshift + 1);
+        std::vector<float>& D = s.dense[k];
+        if (sparse_cost <= dense_cost) {
+            D.clear();
+            std::vector<float>& K = cut_spectra_[static_cast<std::size_t>(r.block)];
+            if (K.empty()) {
+                K.assign(static_cast<std::size_t>(B) * C, 0.0f);
+                for (int c = 0; c < C; ++c) {
+                    std::fill(s.tmp.begin(), s.tmp.begin() + B, 0.0f);
+                    const std::vector<int>& cut = les.cut[static_cast<std::size_t>(c)];
+                    for (auto j = std::lower_bound(cut.begin(), cut.end(), base); j != cut.end() && *j < base + B; ++j)
+                        s.tmp[static_cast<std::size_t>(*j - base)] = 1.0f;
+                    fwht(s.tmp.data(), B);
+                    for (int h = 0; h < B; ++h) K[static_cast<std::size_t>(h) * C + c] = s.tmp[static_cast<std::size_t>(h)];
                 }
-                continue;
             }
-            std::copy(xb, xb + B, sb_);
-            for (auto j = c0; j != c1; ++j) sb_[*j - base] = 0.0f;
-            sb.analyse_dense_block(live[k].block, sb_);
+            continue;
         }
-        w.apply_dense(s.data(), a.data());
-        // Read the product on the class's units, block by block; clear it for the next.
-        for (int t = 0; t < T / TB; ++t) {
-            const int base = t * TB;
-            const auto [u0, u1] = range(U, base, base + TB);
-            if (u0 == u1) continue;
-            const auto [r0, r1] = range(rows, base, base + TB);
-            float* ab = a.data() + static_cast<std::size_t>(base);
-            if (r0 != r1) {
-                std::vector<float>& yb = block_of(t);
-                if (!tb) {
-                    for (auto i = r0; i != r1; ++i) yb[*i - base] = ab[*i - base];
-                } else if (static_cast<double>(u1 - u0) * static_cast<double>(r1 - r0) < target_transform) {
-                    const float inv = 1.0f / static_cast<float>(TB);
-                    for (auto i = r0; i != r1; ++i) {
-                        const int il = *i - base;
-                        float v = 0.0f;
-                        for (auto q = u0; q != u1; ++q) {
-                            const float aq = ab[*q - base];
-                            v += parity(*q - base, il) ? -aq : aq;
-                        }
-                        yb[il] = tb->sign(*i) * (v * inv);
-                    }
-                } else {
-                    tb->synthesise_dense_block(t, ab);
-                    for (auto i = r0; i != r1; ++i) yb[*i - base] = ab[*i - base];
-                    std::fill(ab, ab + TB, 0.0f);
-                    continue;
-                }
-            }
-            for (auto q = u0; q != u1; ++q) ab[*q - base] = 0.0f;
+        D.assign(static_cast<std::size_t>(B) * C, 0.0f);
+        std::vector<float> xu(static_cast<std::size_t>(B));
+        sb.synthesise_block(r.block, x, r.lo, r.hi, xu.data());
+        for (int c = 0; c < C; ++c) {
+            std::fill(s.tmp.begin(), s.tmp.begin() + B, 0.0f);
+            const std::vector<int>& cut = les.cut[static_cast<std::size_t>(c)];
+            for (auto j = std::lower_bound(cut.begin(), cut.end(), base); j != cut.end() && *j < base + B; ++j)
+                s.tmp[static_cast<std::size_t>(*j - base)] = xu[static_cast<std::size_t>(*j - base)];
+            sb.analyse_dense_block(r.block, s.tmp.data());
+            for (int h = 0; h < B; ++h) D[static_cast<std::size_t>(h) * C + c] = s.tmp[static_cast<std::size_t>(h)];
         }
     }
+    // Each term's overlap with x (z[t]) and with every class's removed source
+    // (g[t * C + c]), in one pass over its coefficients in x's blocks.
+    const int R = w.rank();
+    s.g.assign(static_cast<std::size_t>(R) * C, 0.0f);
+    s.z.assign(static_cast<std::size_t>(R), 0.0f);
+    const float inv = 1.0f / static_cast<float>(B);
+    const float scale = w.current_scale();
+    std::vector<char> hit(static_cast<std::size_t>(R), 0);
+    for (int t = 0; t < R; ++t) {
+        const SpectralWeights::TermView v = w.term_view(t);
+        float* g = s.g.data() + static_cast<std::size_t>(t) * C;
+        bool any = false;
+        float zt = 0.0f;
+        for (std::size_t k = 0; k < v.xn; ++k) {
+            const int i = v.xi[k];
+            const int sl = s.slot[static_cast<std::size_t>(i >> sshift)];
+            if (sl < 0) continue;
+            any = true;
+            const float wt = v.xv[k] * inv * scale;
+            const int il = i & (B - 1);
+            const std::vector<float>& D = s.dense[static_cast<std::size_t>(sl)];
+            const BlockRange& r = s.live[static_cast<std::size_t>(sl)];
+            if (!D.empty()) {
+                const float* d = D.data() + static_cast<std::size_t>(il) * C;
+                for (int c = 0; c < C; ++c) g[c] += wt * d[c];
+                const auto xb = x.idx.begin();
+                const auto at = std::lower_bound(xb + static_cast<std::ptrdiff_t>(r.lo), xb + static_cast<std::ptrdiff_t>(r.hi), i);
+                if (at != xb + static_cast<std::ptrdiff_t>(r.hi) && *at == i) zt += wt * x.val[static_cast<std::size_t>(at - xb)];
+                continue;
+            }
+            const float* K = cut_spectra_[static_cast<std::size_t>(r.block)].data();
+            const int base = r.block * B;
+            for (std::size_t p = r.lo; p < r.hi; ++p) {
+                if (x.idx[p] == i) zt += wt * x.val[p];
+                const float f = wt * x.val[p] * inv;
+                const float* kr = K + static_cast<std::size_t>(il ^ (x.idx[p] - base)) * C;
+                for (int c = 0; c < C; ++c) g[c] += f * kr[c];
+            }
+        }
+        hit[static_cast<std::size_t>(t)] = any;
+        s.z[static_cast<std::size_t>(t)] = zt;
+    }
+    // A term whose target has few coefficients goes by coefficients: what W d_c writes,
+    // per class, at the places of the coefficients such terms write (e[place * C + c]),
+    // then to units block by block. One with many (a target learned through the lesion:
+    // its error is everywhere) goes by units: its target's units in class order, cached,
+    // each class's run times that class's overlap (T a term, where coefficients would
+    // cost classes x T).
+    if (s.units.size() != static_cast<std::size_t>(T)) {
+        s.units.assign(static_cast<std::size_t>(T), 0.0f);
+        s.mark.assign(static_cast<std::size_t>(T), 0);
+        s.place.assign(static_cast<std::size_t>(T), -1);
+    }
+    if (s.of != &w) {
+        s.unit_u.clear();
+        s.unit_u_changes.clear();
+        s.of = &w;
+    }
+    if (s.unit_u.size() < static_cast<std::size_t>(R)) {
+        s.unit_u.resize(static_cast<std::size_t>(R));
+        s.unit_u_changes.resize(static_cast<std::size_t>(R), 0);
+    }
+    auto dense_term = [&](std::size_t un) { return un * 4 > static_cast<std::size_t>(T); };
+    std::vector<int>& SU = s.sparse_support;
+    SU.clear();
+    bool any_dense = false;
+    for (int t = 0; t < R; ++t) {
+        if (!hit[static_cast<std::size_t>(t)]) continue;
+        const SpectralWeights::TermView v = w.term_view(t);
+        if (dense_term(v.un)) {
+            any_dense = true;
+            continue;
+        }
+        for (std::size_t k = 0; k < v.un; ++k)
+            if (!s.mark[static_cast<std::size_t>(v.ui[k])]) {
+                s.mark[static_cast<std::size_t>(v.ui[k])] = 1;
+                SU.push_back(v.ui[k]);
+            }
+    }
+    std::sort(SU.begin(), SU.end());
+    for (std::size_t p = 0; p < SU.size(); ++p) {
+        s.place[static_cast<std::size_t>(SU[p])] = static_cast<int>(p);
+        s.mark[static_cast<std::size_t>(SU[p])] = 0;
+    }
+    s.e.assign(SU.size() * static_cast<std::size_t>(C), 0.0f);
+    if (any_dense) s.permuted.assign(static_cast<std::size_t>(T), 0.0f);
+    for (int t = 0; t < R; ++t) {
+        if (!hit[static_cast<std::size_t>(t)]) continue;
+        const SpectralWeights::TermView v = w.term_view(t);
+        const float* g = s.g.data() + static_cast<std::size_t>(t) * C;
+        if (dense_term(v.un)) {
+            std::vector<float>& uu = s.unit_u[static_cast<std::size_t>(t)];
+            if (uu.empty() || s.unit_u_changes[static_cast<std::size_t>(t)] != v.changes) {
+                Spec u;
+                u.idx.assign(v.ui, v.ui + v.un);
+                u.val.assign(v.uv, v.uv + v.un);
+                Vec units;
+                if (tb) {
+                    units = tb->synthesise(u);
+                } else {
+                    units = Vec::Zero(T);
+                    for (std::size_t k = 0; k < v.un; ++k) units[v.ui[k]] = v.uv[k];
+                }
+                uu.resize(static_cast<std::size_t>(T));
+                for (int k = 0; k < T; ++k) uu[static_cast<std::size_t>(k)] = units[perm_[static_cast<std::size_t>(k)]];
+                s.unit_u_changes[static_cast<std::size_t>(t)] = v.changes;
+            }
+            const float zt = s.z[static_cast<std::size_t>(t)];
+            for (int c = 0; c < C; ++c) {
+                const float a = zt - g[c];
+                if (a == 0.0f) continue;
+                float* pr = s.permuted.data();
+                const float* ur = uu.data();
+                for (int k = seg_[static_cast<std::size_t>(c)]; k < seg_[static_cast<std::size_t>(c) + 1]; ++k) pr[k] += a * ur[k];
+            }
+            continue;
+        }
+        if (s.z[static_cast<std::size_t>(t)] != 0.0f) acc_.add(v.ui, v.uv, v.un, s.z[static_cast<std::size_t>(t)]);
+        for (std::size_t k = 0; k < v.un; ++k) {
+            float* e = s.e.data() + static_cast<std::size_t>(s.place[static_cast<std::size_t>(v.ui[k])]) * C;
+            const float a = v.uv[k];
+            for (int c = 0; c < C; ++c) e[c] += g[c] * a;
+        }
+    }
+    const std::vector<int>& U = SU;
+    // The removed part in target units, per target block that has some.
+    const int ntblocks = T / TB;
+    if (static_cast<int>(s.tslot.size()) != ntblocks) s.tslot.assign(static_cast<std::size_t>(ntblocks), -1);
+    s.tblocks.clear();
+    auto buffer = [&](int t) -> float* {
+        int& sl = s.tslot[static_cast<std::size_t>(t)];
+        if (sl < 0) {
+            sl = 1;
+            s.tblocks.push_back(t);
+        }
+        return s.units.data() + static_cast<std::size_t>(t) * TB;
+    };
+    if (any_dense) {
+        for (int t = 0; t < ntblocks; ++t) buffer(t);
+        for (int k = 0; k < T; ++k) s.units[static_cast<std::size_t>(perm_[static_cast<std::size_t>(k)])] = s.permuted[static_cast<std::size_t>(k)];
+    }
+    const std::vector<int>& colour = les.target_colour;
+    const float tinv = 1.0f / static_cast<float>(TB);
+    for (std::size_t p0 = 0; p0 < U.size();) {
+        const int t = U[p0] >> tshift;
+        const int base = t * TB;
+        std::size_t p1 = p0;
+        while (p1 < U.size() && U[p1] < base + TB) ++p1;
+        const std::size_t L = p1 - p0;
+        float* yb = buffer(t);
+        if (!tb) {
+            for (std::size_t p = p0; p < p1; ++p)
+                yb[U[p] - base] -= s.e[p * C + static_cast<std::size_t>(colour[static_cast<std::size_t>(U[p])])];
+        } else if (static_cast<double>(L) * 4.0 <= static_cast<double>(C) * (tshift + 1)) {
+            // A table of the block's L Walsh functions on its units (kept while the next
+            // block has the same rows), each unit the dot product of its class's values.
+            bool same = s.table_rows.size() == L;
+            for (std::size_t l = 0; same && l < L; ++l) same = s.table_rows[l] == U[p0 + l] - base;
+            if (!same) {
+                s.table_rows.resize(L);
+                for (std::size_t l = 0; l < L; ++l) s.table_rows[l] = U[p0 + l] - base;
+                s.table.resize(static_cast<std::size_t>(TB) * L);
+                for (int i = 0; i < TB; ++i)
+                    for (std::size_t l = 0; l < L; ++l)
+                        s.table[static_cast<std::size_t>(i) * L + l] =
+                            (__builtin_popcount(static_cast<unsigned>(s.table_rows[l] & i)) & 1) ? -1.0f : 1.0f;
+            }
+            s.et.resize(static_cast<std::size_t>(C) * L);
+            for (std::size_t l = 0; l < L; ++l)
+                for (int c = 0; c < C; ++c) s.et[static_cast<std::size_t>(c) * L + l] = s.e[(p0 + l) * C + c];
+            for (int i = 0; i < TB; ++i) {
+                const float* row = s.table.data() + static_cast<std::size_t>(i) * L;
+                const float* ec = s.et.data() + static_cast<std::size_t>(colour[static_cast<std::size_t>(base + i)]) * L;
+                float v = 0.0f;
+                for (std::size_t l = 0; l < L; ++l) v += ec[l] * row[l];
+                yb[i] -= tb->sign(base + i) * (v * tinv);
+            }
+        } else {
+            for (int c = 0; c < C; ++c) {
+                const std::vector<int>& rows = les.rows[static_cast<std::size_t>(c)];
+                const auto r0 = std::lower_bound(rows.begin(), rows.end(), base);
+                const auto r1 = std::lower_bound(r0, rows.end(), base + TB);
+                if (r0 == r1) continue;
+                std::fill(s.tmp.begin(), s.tmp.begin() + TB, 0.0f);
+                for (std::size_t p = p0; p < p1; ++p) s.tmp[static_cast<std::size_t>(U[p] - base)] = s.e[p * C + c];
+                tb->synthesise_dense_block(t, s.tmp.data());
+                for (auto i = r0; i != r1; ++i) yb[*i - base] -= s.tmp[static_cast<std::size_t>(*i - base)];
+            }
+        }
+        p0 = p1;
+    }
     if (spec_.kind == ConnKind::Auto && !w.diagonal().empty()) {
-        // The zero diagonal: y_i -= diag_i x_i where the self-synapse i <- i survives
-        // (apply_dense leaves it in; source = target).
+        // No self-synapses: -diag_i x_i on every unit of x's blocks, except where the
+        // lesion already cut i's own synapse (source = target, B = TB).
         if (diag_of_ != &w || diag_version_ != w.version()) {
             diag_units_ = w.diagonal_units();
             diag_of_ = &w;
             diag_version_ = w.version();
         }
-        for (std::size_t k = 0; k < live.size(); ++k) {
-            const int base = live[k].block * B;
-            std::vector<float>& yb = block_of(live[k].block);
-            const float* xb = xu.data() + k * B;
-            for (int j = 0; j < B; ++j) yb[j] -= diag_units_[base + j] * xb[j];
-            for (int c = 0; c < les.colours; ++c) {  // back where i's own synapse is cut
-                const std::vector<int>& cut = les.cut[c];
-                for (auto it = std::lower_bound(cut.begin(), cut.end(), base); it != cut.end() && *it < base + B; ++it)
-                    if (les.target_colour[*it] == c) yb[*it - base] += diag_units_[*it] * xb[*it - base];
-            }
+        std::vector<float> xu(static_cast<std::size_t>(B));
+        for (const BlockRange& r : s.live) {
+            const int base = r.block * B;
+            sb.synthesise_block(r.block, x, r.lo, r.hi, xu.data());
+            float* yb = buffer(r.block);
+            const float* d = diag_units_.data() + base;
+            for (int j = 0; j < B; ++j) yb[j] -= d[j] * xu[static_cast<std::size_t>(j)];
+            for (auto i = std::lower_bound(self_cut_.begin(), self_cut_.end(), base); i != self_cut_.end() && *i < base + B; ++i)
+                yb[*i - base] += d[*i - base] * xu[static_cast<std::size_t>(*i - base)];
         }
     }
-    out.clear();
-    if (!tb) {
-        if (!y.empty())
+    // Analysed block by block (ascending), added to the sparse terms' intact product.
+    std::sort(s.tblocks.begin(), s.tblocks.end());
+    s.corr.clear();
+    for (int t : s.tblocks) {
+        const float* yb = s.units.data() + static_cast<std::size_t>(t) * TB;
+        if (tb) {
+            tb->analyse_block(t, yb, s.corr);
+        } else {
             for (int i = 0; i < TB; ++i)
-                if (y.begin()->second[i] != 0.0f) out.push(i, y.begin()->second[i]);
-        return;
+                if (yb[i] != 0.0f) s.corr.push(i, yb[i]);
+        }
     }
-    for (const auto& [t, yb] : y) tb->analyse_block(t, yb.data(), out);
+    for (int t : s.tblocks) {
+        s.tslot[static_cast<std::size_t>(t)] = -1;
+        std::fill(s.units.begin() + static_cast<std::ptrdiff_t>(t) * TB, s.units.begin() + static_cast<std::ptrdiff_t>(t + 1) * TB, 0.0f);
+    }
+    for (int i : SU) s.place[static_cast<std::size_t>(i)] = -1;
+    for (const BlockRange& r : s.live) s.slot[static_cast<std::size_t>(r.block)] = -1;
+    acc_.take_into(s.intact);
+    const Spec& a = s.intact;
+    const Spec& b = s.corr;
+    std::size_t i = 0, j = 0;
+    while (i < a.nnz() || j < b.nnz()) {
+        int k;
+        float v;
+        if (j == b.nnz() || (i < a.nnz() && a.idx[i] < b.idx[j])) {
+            k = a.idx[i];
+            v = a.val[i++];
+        } else if (i == a.nnz() || b.idx[j] < a.idx[i]) {
+            k = b.idx[j];
+            v = b.val[j++];
+        } else {
+            k = a.idx[i];
+            v = a.val[i++] + b.val[j++];
+        }
+        if (v != 0.0f) out.push(k, v);
+    }
 }
 
 void Connection::set_lesion(double fraction, uint64_t seed, int colours) {
@@ -1129,6 +1319,19 @@ void Connection::set_lesion(double fraction, uint64_t seed, int colours) {
     if (sources_.size() != 1) throw ValueError("connection '" + name() + "': a lesion needs a single source region");
     lesion_ = Lesion::make(target_->size(), source_size_, fraction, colours, seed, spec_.kind == ConnKind::Auto,
                            !spectral_path_, "lesion of connection '" + name() + "'");
+    cut_spectra_.clear();
+    self_cut_.clear();
+    les_.unit_u.clear();
+    les_.unit_u_changes.clear();
+    perm_.clear();
+    seg_.assign(1, 0);
+    for (const std::vector<int>& rows : lesion_.rows) {
+        perm_.insert(perm_.end(), rows.begin(), rows.end());
+        seg_.push_back(static_cast<int>(perm_.size()));
+    }
+    if (spec_.kind == ConnKind::Auto && lesion_.active())
+        for (int i = 0; i < target_->size(); ++i)
+            if (lesion_.removes(i, i)) self_cut_.push_back(i);
     memo_.clear();
 }
 

@@ -300,17 +300,55 @@ void SpectralWeights::apply_dense(const float* s, float* y) const {
 
 void SpectralWeights::update_support() const {
     if (support_version_ == version_) return;
-    src_support_.clear();
-    tgt_support_.clear();
-    for (const Term& t : terms_) {
-        src_support_.insert(src_support_.end(), store_.idx(t.x), store_.idx(t.x) + t.x.n);
-        tgt_support_.insert(tgt_support_.end(), store_.idx(t.u), store_.idx(t.u) + t.u.n);
+    auto mark = [](const int* idx, std::size_t n, std::vector<char>& m, std::vector<int>& pend) {
+        for (std::size_t k = 0; k < n; ++k)
+            if (!m[static_cast<std::size_t>(idx[k])]) {
+                m[static_cast<std::size_t>(idx[k])] = 1;
+                pend.push_back(idx[k]);
+            }
+    };
+    if (!support_init_) {
+        src_mark_.assign(static_cast<std::size_t>(src_.size), 0);
+        tgt_mark_.assign(static_cast<std::size_t>(target_size_), 0);
+        tgt_pos_.assign(static_cast<std::size_t>(target_size_), -1);
+        for (const Term& t : terms_) {
+            mark(store_.idx(t.x), t.x.n, src_mark_, pend_src_);
+            mark(store_.idx(t.u), t.u.n, tgt_mark_, pend_tgt_);
+        }
+        support_init_ = true;
     }
-    for (auto* v : {&src_support_, &tgt_support_}) {
-        std::sort(v->begin(), v->end());
-        v->erase(std::unique(v->begin(), v->end()), v->end());
-    }
+    auto merge = [](std::vector<int>& pend, std::vector<int>& sup) {
+        if (pend.empty()) return false;
+        std::sort(pend.begin(), pend.end());
+        const std::size_t old = sup.size();
+        sup.insert(sup.end(), pend.begin(), pend.end());
+        std::inplace_merge(sup.begin(), sup.begin() + static_cast<std::ptrdiff_t>(old), sup.end());
+        pend.clear();
+        return true;
+    };
+    merge(pend_src_, src_support_);
+    if (merge(pend_tgt_, tgt_support_))
+        for (std::size_t p = 0; p < tgt_support_.size(); ++p) tgt_pos_[static_cast<std::size_t>(tgt_support_[p])] = static_cast<int>(p);
     support_version_ = version_;
+}
+
+void SpectralWeights::mark_support(const Spec& x, const Spec& u) {
+    if (!support_init_) return;  // built from the terms on first use
+    for (std::size_t k = 0; k < x.nnz(); ++k)
+        if (!src_mark_[static_cast<std::size_t>(x.idx[k])]) {
+            src_mark_[static_cast<std::size_t>(x.idx[k])] = 1;
+            pend_src_.push_back(x.idx[k]);
+        }
+    for (std::size_t k = 0; k < u.nnz(); ++k)
+        if (!tgt_mark_[static_cast<std::size_t>(u.idx[k])]) {
+            tgt_mark_[static_cast<std::size_t>(u.idx[k])] = 1;
+            pend_tgt_.push_back(u.idx[k]);
+        }
+}
+
+const std::vector<int>& SpectralWeights::target_position() const {
+    update_support();
+    return tgt_pos_;
 }
 
 const std::vector<int>& SpectralWeights::source_support() const {
@@ -408,6 +446,7 @@ void SpectralWeights::add(const Spec& x, const Spec& u) {
         if (store_.equals(terms_[c].x, x)) t = c;
     if (t >= 0) {
         store_.set(terms_[t].u, axpy(store_.get(terms_[t].u), u, inv));
+        ++terms_[t].changes;
     } else {
         const Spec su = scaled(u, inv);
         terms_.push_back({store_.add(x, x.nnz()), store_.add(su, su.nnz()), h, last ? *last : -1});
@@ -415,6 +454,7 @@ void SpectralWeights::add(const Spec& x, const Spec& u) {
         *by_hash_.emplace(h, t).first = t;
         index(t);
     }
+    mark_support(x, u);
     if (zero_diag_) {
         // diag(W) gains u . x unit by unit; keep its spectrum (see xor_convolve).
         if (diag_acc_.size() != target_size_) diag_acc_.resize(target_size_);
@@ -429,7 +469,10 @@ void SpectralWeights::scale(float factor) {
     ++version_;
     scale_ *= factor;
     if (scale_ < 1e-12f) {
-        for (Term& t : terms_) store_.set(t.u, scaled(store_.get(t.u), scale_));
+        for (Term& t : terms_) {
+            store_.set(t.u, scaled(store_.get(t.u), scale_));
+            ++t.changes;
+        }
         diag_ = scaled(diag_, scale_);
         scale_ = 1.0f;
     }

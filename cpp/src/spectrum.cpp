@@ -1,5 +1,9 @@
 #include "neuroceril/spectrum.hpp"
 
+#ifdef __AVX__
+#include <immintrin.h>
+#endif
+
 #include <algorithm>
 #include <cstring>
 
@@ -130,6 +134,27 @@ void SpecAccum::take_into(Spec& out) {
     Traffic::add(touched_.size() * 9);
     out.idx.reserve(touched_.size());
     out.val.reserve(touched_.size());
+    if (hashed_ && touched_.size() * 16 > static_cast<std::size_t>(n_)) {
+        // A sum over much of a huge region (a target learned through a lesion has every
+        // coefficient): the entries by key in a dense spill, read in one pass, where
+        // sorting the slots took some 20 compares an entry. The same floats.
+        spill_.resize(static_cast<std::size_t>(n_), 0.0f);
+        spill_mark_.resize(static_cast<std::size_t>(n_), 0);
+        for (int h : touched_) {
+            spill_[static_cast<std::size_t>(keys_[h])] = val_[h];
+            spill_mark_[static_cast<std::size_t>(keys_[h])] = 1;
+            keys_[h] = -1;
+            val_[h] = 0.0f;
+        }
+        for (int i = 0; i < n_; ++i) {
+            if (!spill_mark_[static_cast<std::size_t>(i)]) continue;
+            if (spill_[static_cast<std::size_t>(i)] != 0.0f) out.push(i, spill_[static_cast<std::size_t>(i)]);
+            spill_[static_cast<std::size_t>(i)] = 0.0f;
+            spill_mark_[static_cast<std::size_t>(i)] = 0;
+        }
+        touched_.clear();
+        return;
+    }
     if (hashed_) {
         // Slots in order of their entries; each slot is freed as it is read.
         std::sort(touched_.begin(), touched_.end(), [this](int a, int b) { return keys_[a] < keys_[b]; });
@@ -174,7 +199,26 @@ void fwht(float* x, int n) {
     int passes = 0;
     for (int h = 1; h < n; h <<= 1) ++passes;
     Traffic::add(static_cast<std::size_t>(n) * 4 * passes);
-    for (int h = 1; h < n; h <<= 1) {
+    int h = 1;
+#ifdef __AVX__
+    // The first three passes (h = 1, 2, 4) on 8 values in one register: the same
+    // butterflies (u + v, u - v), so the same floats, where the generic loop below runs
+    // them one by one (they were most of a lesioned product's instructions).
+    if (n >= 8) {
+        for (int i = 0; i < n; i += 8) {
+            __m256 v = _mm256_loadu_ps(x + i);
+            __m256 s = _mm256_permute_ps(v, 0xB1);  // pairs swapped: s[2k] = v[2k+1]
+            v = _mm256_blend_ps(_mm256_add_ps(v, s), _mm256_sub_ps(s, v), 0xAA);
+            s = _mm256_permute_ps(v, 0x4E);  // 2-groups swapped
+            v = _mm256_blend_ps(_mm256_add_ps(v, s), _mm256_sub_ps(s, v), 0xCC);
+            s = _mm256_permute2f128_ps(v, v, 0x01);  // halves swapped
+            v = _mm256_blend_ps(_mm256_add_ps(v, s), _mm256_sub_ps(s, v), 0xF0);
+            _mm256_storeu_ps(x + i, v);
+        }
+        h = 8;
+    }
+#endif
+    for (; h < n; h <<= 1) {
         for (int i = 0; i < n; i += h << 1) {
             float* a = x + i;
             float* b = x + i + h;

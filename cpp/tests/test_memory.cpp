@@ -295,6 +295,71 @@ TEST(Lesion, EveryRouteEqualsTheMaskedDenseProduct) {
     }
 }
 
+// Learning through a lesion: the store-erase error t - W x of a lesioned product has
+// every coefficient, so the terms learned after it have dense targets, which the
+// lesioned spectral product takes by units (its other terms by coefficients). Both, with
+// the sparse overlap of the source and the zero diagonal, equal the masked dense product
+// of the learned weights, on code patterns (few coefficients: the cut spectra) and
+// random states (many: a transform per class).
+TEST(Lesion, LearningThroughItEqualsTheMaskedDenseProduct) {
+    LesionNets nets;
+    Rng rng(5);
+    for (Connection* cp : {&nets.sp.connection("auto"), &nets.sp.connection("ab")}) {
+        Connection& c = *cp;
+        SCOPED_TRACE(c.name());
+        Region& src = *c.sources()[0];
+        Region& tgt = c.target();
+        c.set_lesion(0.05, 23, 16);
+        const int before = c.rank();
+        for (int k = 0; k < 6; ++k) {
+            Codebook& cb = src.codebook();
+            const int p = cb.add("new" + std::to_string(k) + c.name(), nets.sp.rng());
+            src.set_output(src.basis()->synthesise(cb.spec(p)));
+            if (&tgt != &src) tgt.set_output(tgt.basis()->synthesise(tgt.codebook().spec(k)));
+            c.learn(nullptr, nullptr, false, false);
+        }
+        ASSERT_GT(c.rank(), before);
+        const Mat W = c.weight_matrix();
+        const float tol = 1e-4f * std::max(1.0f, W.cwiseAbs().maxCoeff() * static_cast<float>(src.size()));
+        const Mat Wl = W.cwiseProduct(kept(c));
+        for (int t = 0; t < 6; ++t) {
+            Vec x = rng.pattern(src.size(), Activation::Sign, 0, 1);
+            if (t % 2) x = src.basis()->synthesise(src.codebook().spec(t));
+            src.set_output(x);
+            const Vec y = c.compute(nullptr, nullptr);
+            EXPECT_LT((y - Wl * x).cwiseAbs().maxCoeff(), tol);
+            EXPECT_GT((W * x - Wl * x).cwiseAbs().maxCoeff(), 10 * tol);
+        }
+    }
+}
+
+// The lesioned product keeps dense targets' units by term; forgetting short-term memory
+// puts other terms at those places, which it must not take for the old ones.
+TEST(Lesion, ClearingShortTermMemoryForgetsWhatTheLesionedProductKept) {
+    LesionNets nets;
+    Connection& c = nets.sp.connection("auto");
+    Region& r = c.target();
+    Codebook& cb = r.codebook();
+    c.freeze_long_term();
+    c.set_lesion(0.05, 29, 16);
+    auto learn_new = [&](const std::string& tag) {
+        for (int k = 0; k < 3; ++k) {
+            r.set_output(r.basis()->synthesise(cb.spec(cb.add(tag + std::to_string(k), nets.sp.rng()))));
+            c.learn(nullptr, nullptr, false, false);
+        }
+    };
+    const Vec probe = r.basis()->synthesise(cb.spec(1));
+    learn_new("first");
+    r.set_output(probe);
+    c.compute(nullptr, nullptr);  // the first terms' units are kept
+    c.clear_short_term();
+    learn_new("second");
+    const Mat Wl = c.weight_matrix().cwiseProduct(kept(c));
+    const float tol = 1e-4f * std::max(1.0f, Wl.cwiseAbs().maxCoeff() * static_cast<float>(r.size()));
+    r.set_output(probe);
+    EXPECT_LT((c.compute(nullptr, nullptr) - Wl * probe).cwiseAbs().maxCoeff(), tol);
+}
+
 // Issue 39: a lesion removes the fraction asked, to within one synapse per target unit
 // (1 / source units), on every route, down to 0.5%: each target unit loses exactly
 // round(fraction x source units) synapses (one fewer where an auto connection's own

@@ -244,10 +244,37 @@ private:
     std::unordered_map<uint64_t, std::vector<int>> key_index_;
     Lesion lesion_;
     // The zero diagonal of the weights `diag_of_` at `diag_version_` as units (the
-    // lesioned spectral product takes it off there).
+    // lesioned spectral product puts it back where a self-synapse is cut).
     mutable Vec diag_units_;
     mutable const SpectralWeights* diag_of_ = nullptr;
     mutable uint64_t diag_version_ = 0;
+    // The lesioned spectral product's tables and scratch (see apply_lesioned_coeffs).
+    // Per source block (empty until a source first has coefficients there): the plain
+    // Hadamard spectrum of each class's removed units in that block, [h * classes + c].
+    mutable std::vector<std::vector<float>> cut_spectra_;
+    std::vector<int> self_cut_;  // auto: the units whose own synapse their class removes, ascending
+    std::vector<int> perm_, seg_;  // target units class by class (les.rows concatenated), and where each class starts
+    struct LesionScratch {
+        std::vector<BlockRange> live;
+        std::vector<int> slot;                  // per source block: its place in `live`, or -1
+        std::vector<std::vector<float>> dense;  // per live block: the cut source's spectrum, or empty
+        std::vector<float> g, z, e, tmp, et;
+        std::vector<int> tslot;                 // per target block: 1 if in tblocks, else -1
+        std::vector<int> tblocks;               // target blocks `units` has some of
+        std::vector<float> units;               // the removed part in target units (T)
+        std::vector<char> mark;                 // per target coefficient: written by a sparse term
+        std::vector<int> place, sparse_support; // its place in sparse_support (ascending)
+        std::vector<float> permuted;            // dense terms' removed part, units by class
+        // Dense terms' targets as units in class order (perm), by term, and the term's
+        // `changes` they were made at; for the weights `of`.
+        std::vector<std::vector<float>> unit_u;
+        std::vector<uint32_t> unit_u_changes;
+        const SpectralWeights* of = nullptr;
+        std::vector<int> table_rows;            // the local rows `table` is for
+        std::vector<float> table;               // [unit * rows + l]: +-1, rows' Walsh functions
+        Spec intact, corr;
+    };
+    mutable LesionScratch les_;
 };
 
 }  // namespace nc

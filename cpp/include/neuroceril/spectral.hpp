@@ -184,6 +184,24 @@ public:
     // of s and may write of y.
     const std::vector<int>& source_support() const;
     const std::vector<int>& target_support() const;
+    // For each target coefficient, its place in target_support() (-1 where no term
+    // writes): the lesioned product accumulates per class at those places.
+    const std::vector<int>& target_position() const;
+    // Term t's coefficients without a copy: its source (raw values; the inner product
+    // weighs them by 1 / B) and its target (without current_scale()).
+    struct TermView {
+        const int* xi;
+        const float* xv;
+        std::size_t xn;
+        const int* ui;
+        const float* uv;
+        std::size_t un;
+        uint32_t changes;  // times the target was rewritten since the term was made
+    };
+    TermView term_view(int t) const {
+        const Term& m = terms_[static_cast<std::size_t>(t)];
+        return {store_.idx(m.x), store_.val(m.x), m.x.n, store_.idx(m.u), store_.val(m.u), m.u.n, m.changes};
+    }
     // That diagonal as target units, scale applied: what apply(x, y, true) takes off
     // unit by unit (zeros for a connection with self-synapses).
     Vec diagonal_units() const;
@@ -198,6 +216,7 @@ private:
         SpecStore::Ref x, u;
         uint64_t h;
         int same_hash;  // the previous term whose source has the same hash, or -1
+        uint32_t changes = 0;  // times its target was rewritten (caches of it key on this)
     };
     struct Link {
         int next, term;
@@ -251,8 +270,15 @@ private:
     std::vector<Link> links_;
     Spec diag_;
     SpecAccum diag_acc_;
+    // The supports grow with the terms: add() marks the coefficients a term brings
+    // (pending until the next read), so a learning event costs its own coefficients, not
+    // a sort of every term's (a lesioned memory learns dense targets every few timesteps).
     void update_support() const;
-    mutable std::vector<int> src_support_, tgt_support_;
+    void mark_support(const Spec& x, const Spec& u);
+    mutable std::vector<int> src_support_, tgt_support_, tgt_pos_;
+    mutable std::vector<char> src_mark_, tgt_mark_;
+    mutable std::vector<int> pend_src_, pend_tgt_;
+    mutable bool support_init_ = false;
     mutable uint64_t support_version_ = ~uint64_t{0};
     mutable std::vector<float> z_;
     mutable std::vector<int> touched_;

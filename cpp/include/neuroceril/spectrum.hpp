@@ -123,6 +123,8 @@ private:
     std::vector<char> mark_;
     std::vector<int> touched_;
     std::vector<int> keys_;
+    std::vector<float> spill_;      // hashed: take's dense pass for a sum over much of n
+    std::vector<char> spill_mark_;
     uint32_t slot_mask_ = 0;
     int slot_shift_ = 32;
 };
