@@ -3,6 +3,7 @@
 
     python3 benchmarks/memory.py [--out out/memory] [--quick] [--workers 2]
                                  [--parts layouts,interference,capacity,lifetime,degradation]
+                                 [--noise 0,1e-5] [--lesion 0,0.02] [--seeds 0,1] [--budget S]
 
 Five parts, each a table (DIR/<part>.md, DIR/<part>.json) and, but for the first, a
 figure (DIR/<part>.png); DIR/memory.md puts together every part found in DIR, so a part
@@ -447,6 +448,8 @@ def md_degradation(rows: list[dict[str, Any]], meta: dict[str, Any]) -> str:
         '("+k cut"): slower is not wrong.\n',
     ]
     for kind, label in (("noise", "flip probability"), ("lesion", "synapses removed")):
+        if not any(r["kind"] == kind for r in rows):
+            continue
         curves = _curves(rows, kind)
         levels = [pt[0] for pt in curves["unified"]]
         lines.append(f"| {label} | " + " | ".join(f"{lv:g}" for lv in levels) + " |")
@@ -454,6 +457,22 @@ def md_degradation(rows: list[dict[str, Any]], meta: dict[str, Any]) -> str:
         for lay in LAYOUTS:
             cells = [f"{ok}/{n}" + (f" +{c} cut" if c else "") for _, ok, n, c in curves[lay]]
             lines.append(f"| {lay} | " + " | ".join(cells) + " |")
+        lines.append("")
+        # How each run ended and after how many timesteps (the network's clock).
+        lines.append(f"Runs under {label}: outcome, timesteps (region where stopped), per seed.\n")
+        lines.append(f"| {label} | layout | seed | outcome | timesteps | wall s |")
+        lines.append("|---|---|---|---|---|---|")
+        for r in sorted(
+            (r for r in rows if r["kind"] == kind),
+            key=lambda r: (r["level"], r["layout"], r.get("seed", 0)),
+        ):
+            o = r["outcome"]
+            where = f" ({o['region']})" if o.get("region") else ""
+            lines.append(
+                f"| {r['level']:g} | {r['layout']} | {r.get('seed', '?')} | "
+                f"{o['outcome']}{where} | "
+                f"{o.get('timesteps', 0):,} | {o.get('wall', 0.0):.0f} |"
+            )
         lines.append("")
     return "\n".join(lines)
 
@@ -464,6 +483,9 @@ def fig_degradation(rows: list[dict[str, Any]], path: Path) -> None:
         (axes[0], "noise", "unit flip probability per timestep"),
         (axes[1], "lesion", "fraction of memory synapses removed"),
     ):
+        if not any(r["kind"] == kind for r in rows):
+            ax.set_axis_off()
+            continue
         for k, (lay, pts) in enumerate(_curves(rows, kind).items()):
             # Level 0 sits at the left edge on the symlog axis; a level with no decided
             # run has no point, only its label.
@@ -530,6 +552,44 @@ def summary(out: Path) -> str:
     return text
 
 
+def _add_runs(
+    path: Path, rows: list[dict[str, Any]], meta: dict[str, Any]
+) -> tuple[list[dict[str, Any]], dict[str, Any]]:
+    """The degradation runs of an earlier DIR/degradation.json whose point (kind, level,
+    layout, seed) was not run now, then the new ones; the wall times add up, the load is
+    the wall-weighted mean."""
+    if not path.exists():
+        return rows, meta
+    old = json.loads(path.read_text())
+
+    def point(r: dict[str, Any]) -> tuple[Any, ...]:
+        return (r["kind"], r["level"], r["layout"], r["seed"])
+
+    new = {point(r) for r in rows}
+    kept = [r for r in old["rows"] if point(r) not in new]
+    m, w = old["meta"], meta["wall_s"] + old["meta"]["wall_s"]
+    load = (meta["load"] * meta["wall_s"] + m["load"] * m["wall_s"]) / w if w else meta["load"]
+    merged = dict(meta, wall_s=round(w, 1), load=round(load, 2))
+    for key in ("noise", "lesion", "seeds"):
+        merged[key] = sorted({*m.get(key, ()), *meta.get(key, ())})
+    return kept + rows, merged
+
+
+def publish(out: Path) -> None:
+    """benchmarks/results/memory.md (every part found in DIR, as DIR/memory.md) and
+    memory.png (the degradation figure, the part the docs quote)."""
+    results = ROOT / "benchmarks" / "results"
+    text = (out / "memory.md").read_text()
+    for part in PARTS:
+        text = text.replace(
+            f"![{part}]({part}.png)", "![memory](memory.png)" if part == "degradation" else ""
+        )
+    (results / "memory.md").write_text(text)
+    if (out / "degradation.png").exists():
+        (results / "memory.png").write_bytes((out / "degradation.png").read_bytes())
+    print(f"wrote {results}/memory.md and memory.png", file=sys.stderr)
+
+
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("--out", default="out/memory", help="output directory (default out/memory)")
@@ -541,6 +601,21 @@ def main(argv: list[str] | None = None) -> int:
         help=f"comma-separated parts to run (default all: {','.join(PARTS)})",
     )
     ap.add_argument("--no-progress", action="store_true", help="no progress bars")
+    # The degradation part's points, to run some of them (a lesioned run takes minutes).
+    ap.add_argument("--noise", help="degradation: comma-separated flip probabilities ('' for none)")
+    ap.add_argument("--lesion", help="degradation: comma-separated lesion fractions ('' for none)")
+    ap.add_argument("--seeds", help="degradation: comma-separated seeds")
+    ap.add_argument("--budget", type=float, help="degradation: wall budget of a run in s")
+    ap.add_argument(
+        "--add",
+        action="store_true",
+        help="degradation: keep DIR's earlier runs of other points (one run of a point at a time)",
+    )
+    ap.add_argument(
+        "--publish",
+        action="store_true",
+        help="also write benchmarks/results/memory.md and .png (the docs show them)",
+    )
     args = ap.parse_args(argv)
     parts = [p.strip() for p in args.parts.split(",") if p.strip()]
     unknown = [p for p in parts if p not in PARTS]
@@ -550,7 +625,24 @@ def main(argv: list[str] | None = None) -> int:
         ap.error(f"--workers: at least 1, not {args.workers}")
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
-    config = QUICK if args.quick else FULL
+    config = {k: dict(v) for k, v in (QUICK if args.quick else FULL).items()}
+    deg = config["degradation"]
+    for opt, key, conv in (
+        ("noise", "noise", float),
+        ("lesion", "lesion", float),
+        ("seeds", "seeds", int),
+    ):
+        text = getattr(args, opt)
+        if text is None:
+            continue
+        try:
+            deg[key] = tuple(conv(v) for v in text.split(",") if v.strip())
+        except ValueError:
+            ap.error(f"--{opt}: comma-separated numbers, not {text!r}")
+    if args.budget is not None:
+        if not args.budget > 0:
+            ap.error(f"--budget: a positive number of seconds, not {args.budget}")
+        deg["budget_s"] = args.budget
     for part in parts:
         run = RUNNERS[part][0]
         print(f"[memory] {part} ...", file=sys.stderr, flush=True)
@@ -558,9 +650,13 @@ def main(argv: list[str] | None = None) -> int:
             lambda run=run, part=part: run(config[part], args.workers, not args.no_progress)
         )
         meta.update(workers=args.workers, quick=args.quick, **config[part])
+        if args.add and part == "degradation":
+            rows, meta = _add_runs(out / f"{part}.json", rows, meta)
         write_part(out, part, rows, meta)
         print(f"[memory] {part}: {meta['wall_s']} s, load {meta['load']}", file=sys.stderr)
     sys.stdout.write(summary(out))
+    if args.publish:
+        publish(out)
     print(f"\nwrote {out}/memory.md and the parts' .md/.json/.png", file=sys.stderr)
     return 0
 
