@@ -73,8 +73,9 @@ FULL: dict[str, Any] = {
         "lesion": (0.0, 0.005, 0.01, 0.02, 0.05),
         "seeds": (0, 1),
         # Under noise the separated machine runs slower, not wrong: 60 s cut its runs
-        # at every rate, 300 s decided them at 1e-5 and 3e-5.
-        "budget_s": 300.0,
+        # at every rate, 300 s decided them at 1e-5 and 3e-5. A lesioned run of the
+        # exact engine took 337-517 s at 2% (108,028 timesteps), so 300 s cut it.
+        "budget_s": 1200.0,
     },
 }
 QUICK: dict[str, Any] = {
